@@ -1,0 +1,181 @@
+"""Operator node: executes a scenario through the standard interfaces, prints live status, reports.
+
+ROS I/O only; the scenario definitions and the metrics live in `mission.py`. It does what an
+operator at the Aqueous-style GUI does: `dp/enable` (std_srvs/SetBool) at the engage time,
+setpoints on `dp/setpoint` (geometry_msgs/PoseStamped), current changes through the sim's
+`set_parameters` service (what `ros2 param set` calls). Time is sim time: actions fire on the
+ground-truth stamps.
+"""
+import math
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.srv import SetParameters
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool
+
+from rov_dp_controller import mission
+from rov_msgs_py import contract as c
+from rov_msgs_py import convert as cv
+from rov_msgs_py.node_utils import Param, ParamSet
+
+
+def status_line(st: dict) -> str:
+    """One operator line from a dp/state dict (also used by rovctl)."""
+    def g(k, fmt='{:7.2f}'):
+        v = st.get(k)
+        return fmt.format(v) if isinstance(v, float) else '   -   '
+    return (f"t={g('time', '{:8.1f}')}s mode={st.get('mode', '?'):<6} "
+            f"est=[{g('estimate_n')} {g('estimate_e')} {g('estimate_d')} "
+            f"{g('estimate_yaw_deg', '{:6.1f}')}] "
+            f"sp=[{g('setpoint_n')} {g('setpoint_e')} {g('setpoint_d')} "
+            f"{g('setpoint_yaw_deg', '{:6.1f}')}] "
+            f"err_ne={g('error_ne', '{:.3f}')}m err_d={g('error_d', '{:+.3f}')}m "
+            f"err_yaw={g('error_yaw_deg', '{:+.2f}')}deg")
+
+
+class OperatorNode(Node):
+    def __init__(self, scenario: mission.Scenario, duration_s: float = 0.0,
+                 print_status: bool = True, **kwargs):
+        super().__init__(c.NODE_OPERATOR, **kwargs)
+        self.params = ParamSet(self, [
+            Param('status_period_s', 1.0, 'sim seconds between status lines', lo=0.05, hi=3600.0),
+        ])
+        self.scenario = scenario
+        self.duration_s = float(duration_s)
+        self.print_status = print_status
+        self.events = scenario.all_events()
+        self.recorder = mission.Recorder()
+        self.done = False
+        self.sim_time = 0.0
+        self.dp_state = {}
+        self.psi_hat = None
+        self.psi_hat_history = []       # (t, 15 values) at 1 Hz
+        self.lines = []
+        self._next_status = 0.0
+        self._pending = None            # in-flight service future
+        self._retry_at = -1.0
+        self._wall_start = time.monotonic()
+        self._t_first = None
+
+        self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, self._on_truth, c.QOS_ODOM)
+        self.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, self._on_state, c.QOS_LATCHED)
+        self.create_subscription(Float64MultiArray, c.TOPIC_DP_ESTIMATES, self._on_estimates,
+                                 c.QOS_LATCHED)
+        self.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND)
+        self.sp_pub = self.create_publisher(PoseStamped, c.TOPIC_SETPOINT, c.QOS_COMMAND)
+        self.enable_cli = self.create_client(SetBool, c.SRV_DP_ENABLE)
+        self.sim_param_cli = self.create_client(SetParameters, f'{c.NODE_SIM}/set_parameters')
+
+    # ---------------------------------------------------------------- callbacks
+    def _on_state(self, msg):
+        self.dp_state = cv.dp_state_from_msg(msg)
+
+    def _on_estimates(self, msg):
+        try:
+            self.psi_hat = [v for v in cv.estimates_from_msg(msg).values()]
+        except cv.MessageError as e:
+            self.get_logger().warn(f'estimates: {e}')
+
+    def _on_cmd(self, msg):
+        try:
+            t, u = cv.thruster_command_from_msg(msg)
+        except cv.MessageError:
+            return
+        if self.dp_state.get('mode') == 'dp':
+            self.recorder.add_command(t, u)
+
+    def _active_setpoint(self):
+        st = self.dp_state
+        if st.get('mode') != 'dp':
+            return None
+        try:
+            return np.array([st['setpoint_n'], st['setpoint_e'], st['setpoint_d'],
+                             math.radians(st['setpoint_yaw_deg'])], dtype=float)
+        except (KeyError, TypeError):
+            return None
+
+    def _on_truth(self, msg):
+        try:
+            t, eta, _nu, _ = cv.odometry_from_msg(msg)
+        except cv.MessageError as e:
+            self.get_logger().warn(f'ground truth: {e}')
+            return
+        if self._t_first is None:
+            self._t_first = t
+        self.sim_time = t
+        self.recorder.add_truth(t, eta, self._active_setpoint())
+        self._run_events(t)
+        if t + 1e-9 >= self._next_status:
+            self._next_status = math.floor(t / self.params['status_period_s'] + 1e-9 + 1) * \
+                self.params['status_period_s']
+            if self.psi_hat is not None:
+                self.psi_hat_history.append([t] + list(self.psi_hat))
+            st = dict(self.dp_state)
+            st['time'] = t
+            if st.get('mode') != 'dp':
+                st.update(estimate_n=float(eta[0]), estimate_e=float(eta[1]),
+                          estimate_d=float(eta[2]), estimate_yaw_deg=math.degrees(eta[3]))
+            line = status_line(st)
+            self.lines.append(line)
+            if self.print_status:
+                print(line, flush=True)
+        if self.duration_s > 0 and t >= self.duration_s - 1e-9:
+            self.done = True
+
+    # ---------------------------------------------------------------- scenario
+    def _run_events(self, t):
+        if self._pending is not None:
+            if not self._pending.done():
+                return
+            res = self._pending.result()
+            self._pending = None
+            ok = getattr(res, 'success', True)
+            if hasattr(res, 'results'):
+                ok = all(r.successful for r in res.results)
+            if not ok:
+                self.get_logger().warn(f'operator action refused: {res}; retrying in 0.5 s')
+                self._retry_at = t + 0.5
+                return
+            self.events.pop(0)
+        if not self.events or t + 1e-9 < self.events[0].t or t < self._retry_at:
+            return
+        ev = self.events[0]
+        if ev.kind in ('enable', 'disable'):
+            if not self.enable_cli.service_is_ready():
+                return
+            self.get_logger().info(f'[{t:.2f} s] dp {"on" if ev.kind == "enable" else "off"}')
+            self._pending = self.enable_cli.call_async(SetBool.Request(data=ev.kind == 'enable'))
+        elif ev.kind == 'setpoint':
+            n, e, d, yaw = ev.value
+            self.get_logger().info(f'[{t:.2f} s] setpoint {n} {e} {d} {yaw} deg')
+            self.sp_pub.publish(cv.setpoint_to_msg(t, [n, e, d, math.radians(yaw)]))
+            self.events.pop(0)
+        elif ev.kind == 'current':
+            if not self.sim_param_cli.service_is_ready():
+                return
+            self.get_logger().info(f'[{t:.2f} s] current {list(ev.value)} N')
+            req = SetParameters.Request(parameters=[
+                Parameter('current_force_ned', value=[float(x) for x in ev.value]).to_parameter_msg()])
+            self._pending = self.sim_param_cli.call_async(req)
+        else:
+            self.get_logger().error(f'unknown scenario event {ev.kind}')
+            self.events.pop(0)
+
+    # ---------------------------------------------------------------- report
+    def report(self, controller: str, extra: dict = None) -> dict:
+        r = dict(controller=controller, scenario=self.scenario.name,
+                 sim_time_s=float(self.sim_time),
+                 wall_time_s=float(time.monotonic() - self._wall_start))
+        r.update(self.recorder.report(self.scenario.metrics_from_s))
+        r['psi_hat'] = None if self.psi_hat is None else [float(v) for v in self.psi_hat]
+        r['psi_labels'] = list(c.PSI_LABELS)
+        if extra:
+            r.update(extra)
+        return r

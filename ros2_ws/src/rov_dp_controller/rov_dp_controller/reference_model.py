@@ -1,0 +1,112 @@
+"""Third-order reference model of Ohrem et al. (2022), eq. 43 (corrected, see paper-notes erratum 1).
+
+Per DOF::
+
+    eta_d(s) / eta_r(s) = w^3 / ((s + w)(s^2 + 2 zeta w s + w^2))
+                        = w^3 / (s^3 + (2 zeta + 1) w s^2 + (2 zeta + 1) w^2 s + w^3)     (eq. 43)
+
+State x = [eta_d, eta_d_dot, eta_d_ddot]; continuous model x_dot = A x + b eta_r with A the
+companion matrix of the denominator. The model is discretized EXACTLY with a zero-order hold on the
+setpoint eta_r (matrix exponential of the augmented system), cached per dt, so the trajectory at the
+sample instants does not depend on the step size.
+
+Heading (index 3): the commanded yaw is unwrapped to lie within pi of the current reference yaw,
+so the reference always takes the shortest turn; the reference yaw state itself is kept within
+(-pi, pi] by shifting it by whole turns (velocity and acceleration are unaffected).
+
+Pure module: numpy / scipy only.
+"""
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+N_DOF = 4
+YAW = 3
+
+
+def _wrap(a: float) -> float:
+    w = math.fmod(a + math.pi, 2.0 * math.pi)
+    if w <= 0.0:
+        w += 2.0 * math.pi
+    return w - math.pi
+
+
+def continuous_matrices(omega: float, zeta: float):
+    """(A 3x3, b 3) of eq. 43 in companion form for one DOF."""
+    w, z = float(omega), float(zeta)
+    A = np.array([[0.0, 1.0, 0.0],
+                  [0.0, 0.0, 1.0],
+                  [-w ** 3, -(2.0 * z + 1.0) * w ** 2, -(2.0 * z + 1.0) * w]])   # eq. 43
+    b = np.array([0.0, 0.0, w ** 3])
+    return A, b
+
+
+def discretize_zoh(A: np.ndarray, b: np.ndarray, dt: float):
+    """Exact ZOH discretization: expm([[A, b], [0, 0]] dt) = [[Ad, bd], [0, 1]]."""
+    n = A.shape[0]
+    Maug = np.zeros((n + 1, n + 1))
+    Maug[:n, :n] = A
+    Maug[:n, n] = b
+    E = expm(Maug * dt)
+    return E[:n, :n], E[:n, n]
+
+
+class ReferenceModel:
+    """Four decoupled 3rd-order reference models (N, E, D, psi), eq. 43."""
+
+    def __init__(self, omega=(0.2, 0.2, 0.2, 0.5), zeta=(1.0, 1.0, 1.0, 1.0)):
+        self.set_params(omega, zeta)
+        self.x = np.zeros((N_DOF, 3))     # rows: DOF; cols: eta_d, eta_d_dot, eta_d_ddot
+
+    def set_params(self, omega, zeta):
+        omega = np.asarray(omega, dtype=float).reshape(N_DOF)
+        zeta = np.asarray(zeta, dtype=float).reshape(N_DOF)
+        if np.any(omega <= 0) or np.any(zeta <= 0) or not np.all(np.isfinite(omega + zeta)):
+            raise ValueError('reference model omega and zeta must be positive and finite')
+        self.omega, self.zeta = omega, zeta
+        self._cont = [continuous_matrices(w, z) for w, z in zip(omega, zeta)]
+        self._cache = {}
+
+    def _discrete(self, dt: float):
+        key = int(round(dt * 1e9))            # cache per dt (integer nanoseconds)
+        d = self._cache.get(key)
+        if d is None:
+            if len(self._cache) > 64:
+                self._cache.clear()
+            d = [discretize_zoh(A, b, key * 1e-9) for A, b in self._cont]
+            self._cache[key] = d
+        return d
+
+    def reset(self, eta, eta_dot=None, eta_ddot=None):
+        """Bumpless engage: the reference starts at eta with zero velocity / acceleration
+        (unless given)."""
+        eta = np.asarray(eta, dtype=float).reshape(N_DOF).copy()
+        eta[YAW] = _wrap(eta[YAW])
+        self.x[:, 0] = eta
+        self.x[:, 1] = 0.0 if eta_dot is None else np.asarray(eta_dot, dtype=float)
+        self.x[:, 2] = 0.0 if eta_ddot is None else np.asarray(eta_ddot, dtype=float)
+
+    def unwrap_setpoint(self, eta_r) -> np.ndarray:
+        """The setpoint with its yaw moved by whole turns to within pi of the reference yaw."""
+        r = np.asarray(eta_r, dtype=float).reshape(N_DOF).copy()
+        r[YAW] = self.x[YAW, 0] + _wrap(r[YAW] - self.x[YAW, 0])
+        return r
+
+    def step(self, eta_r, dt: float):
+        """Advance by dt (s) with eta_r held constant over the step (ZOH); dt <= 0 only returns
+        the current output. -> (eta_d, eta_d_dot, eta_d_ddot), each (4,) in NED."""
+        if dt > 0.0:
+            r = self.unwrap_setpoint(eta_r)
+            for i, (Ad, bd) in enumerate(self._discrete(dt)):
+                self.x[i] = Ad @ self.x[i] + bd * r[i]
+            wrapped = _wrap(self.x[YAW, 0])
+            self.x[YAW, 0] = wrapped
+        return self.output()
+
+    def output(self):
+        return self.x[:, 0].copy(), self.x[:, 1].copy(), self.x[:, 2].copy()
+
+    @property
+    def eta_d(self) -> np.ndarray:
+        return self.x[:, 0].copy()

@@ -1,0 +1,134 @@
+"""The interface contract of the ROV DP suite: the one place where names, QoS and frames live.
+
+Every node, the launcher, the operator CLI and the tests import these names; nothing else spells a
+topic, a service or a frame id. All topic and service names are *relative*, so they resolve under
+the node namespace (default ``/rov``), except ``/clock`` and ``/diagnostics`` which are global
+by ROS convention.
+
+Frames (REP-105 names with the REP-156 draft suffixes for marine vehicles):
+
+* ``map_ned``       world-fixed, North-East-Down, origin at the cage reference point (metres).
+* ``base_link_frd`` body frame, x forward, y right (starboard), z down; origin at the vehicle's CO.
+
+Units are SI everywhere (m, m/s, rad, rad/s, N, N m, Pa); headings on operator-facing interfaces
+(``setpoint`` parameter, rovctl, dp/state) are degrees and are marked ``_deg``.
+
+Topic map (types from common_interfaces only):
+
+===============================  =========================================  ===========  =======
+name (relative to namespace)     type                                       frame        QoS
+===============================  =========================================  ===========  =======
+sensors/dvl                      geometry_msgs/TwistWithCovarianceStamped   base_link_frd SENSOR
+sensors/usbl                     geometry_msgs/PoseWithCovarianceStamped    map_ned      SENSOR
+sensors/pressure                 sensor_msgs/FluidPressure (absolute, Pa)   base_link_frd SENSOR
+sensors/compass                  sensor_msgs/Imu (orientation = heading)    base_link_frd SENSOR
+ground_truth/odometry            nav_msgs/Odometry                          map_ned      ODOM
+odometry/filtered                nav_msgs/Odometry (EKF output)             map_ned      ODOM
+dp/wrench                        geometry_msgs/WrenchStamped (X,Y,Z,N)      base_link_frd COMMAND
+thrusters/command                sensor_msgs/JointState, effort = u in      base_link_frd COMMAND
+                                 [-1, 1] for thruster_1..thruster_6
+thrusters/achieved_wrench        geometry_msgs/WrenchStamped                base_link_frd COMMAND
+dp/setpoint                      geometry_msgs/PoseStamped (input)          map_ned      COMMAND
+dp/enabled                       std_msgs/Bool                              -            LATCHED
+dp/state                         diagnostic_msgs/DiagnosticStatus           -            LATCHED
+dp/estimates                     std_msgs/Float64MultiArray (15, labelled)  -            LATCHED
+/clock                           rosgraph_msgs/Clock (sim only)             -            CLOCK
+===============================  =========================================  ===========  =======
+
+Services: ``dp/enable`` (std_srvs/SetBool), ``dp/hold`` (std_srvs/Trigger).
+"""
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+
+# --------------------------------------------------------------------------------------------
+# Namespace, node names
+# --------------------------------------------------------------------------------------------
+DEFAULT_NAMESPACE = '/rov'
+
+NODE_SIM = 'sim'
+NODE_EKF = 'ekf'
+NODE_CONTROLLER = 'dp_controller'
+NODE_ALLOCATOR = 'thrust_allocator'
+NODE_OPERATOR = 'operator'
+
+# --------------------------------------------------------------------------------------------
+# Frames
+# --------------------------------------------------------------------------------------------
+WORLD_FRAME = 'map_ned'
+BODY_FRAME = 'base_link_frd'
+
+# --------------------------------------------------------------------------------------------
+# Topics (relative: they resolve under the node namespace)
+# --------------------------------------------------------------------------------------------
+TOPIC_DVL = 'sensors/dvl'
+TOPIC_USBL = 'sensors/usbl'
+TOPIC_PRESSURE = 'sensors/pressure'
+TOPIC_COMPASS = 'sensors/compass'
+TOPIC_GROUND_TRUTH = 'ground_truth/odometry'
+TOPIC_ODOM_FILTERED = 'odometry/filtered'
+TOPIC_WRENCH = 'dp/wrench'
+TOPIC_THRUSTER_CMD = 'thrusters/command'
+TOPIC_ACHIEVED_WRENCH = 'thrusters/achieved_wrench'
+TOPIC_SETPOINT = 'dp/setpoint'
+TOPIC_DP_ENABLED = 'dp/enabled'
+TOPIC_DP_STATE = 'dp/state'
+TOPIC_DP_ESTIMATES = 'dp/estimates'
+TOPIC_CLOCK = '/clock'
+TOPIC_DIAGNOSTICS = '/diagnostics'
+
+# --------------------------------------------------------------------------------------------
+# Services
+# --------------------------------------------------------------------------------------------
+SRV_DP_ENABLE = 'dp/enable'      # std_srvs/SetBool: true latches the current estimate as setpoint
+SRV_DP_HOLD = 'dp/hold'          # std_srvs/Trigger: hold the current estimate
+
+# --------------------------------------------------------------------------------------------
+# Thrusters
+# --------------------------------------------------------------------------------------------
+N_THRUSTERS = 6
+THRUSTER_NAMES = tuple(f'thruster_{i + 1}' for i in range(N_THRUSTERS))
+
+# --------------------------------------------------------------------------------------------
+# The adaptive parameter vector Psi (paper eq. 28 / Appendix B), in order
+# --------------------------------------------------------------------------------------------
+PSI_LABELS = ('m11', 'm22', 'm33', 'm44',
+              'X_u', 'Y_v', 'Z_w', 'N_r',
+              'X_uu', 'Y_vv', 'Z_ww', 'N_rr',
+              'g_z', 'tau_cN', 'tau_cE')
+N_PSI = len(PSI_LABELS)
+
+# Controlled DOFs: the 4-DOF model [N, E, D, psi] / [u, v, w, r] / [X, Y, Z, N]
+DOF_LABELS = ('N', 'E', 'D', 'psi')
+
+# --------------------------------------------------------------------------------------------
+# Physical constants used by conversions (pressure <-> depth)
+# --------------------------------------------------------------------------------------------
+ATMOSPHERIC_PRESSURE_PA = 101325.0
+SEAWATER_DENSITY = 1025.0   # kg/m^3; fresh water 997
+GRAVITY = 9.80665
+
+# --------------------------------------------------------------------------------------------
+# QoS profiles
+# --------------------------------------------------------------------------------------------
+#: Sensor streams: best effort, small queue (accepts reliable and best-effort publishers,
+#: like rclpy's qos_profile_sensor_data but a queue deep enough for bursts of stamped data).
+QOS_SENSOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
+                        reliability=ReliabilityPolicy.BEST_EFFORT,
+                        durability=DurabilityPolicy.VOLATILE)
+#: Odometry (estimate, ground truth): reliable, volatile.
+QOS_ODOM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+#: Commands (wrench, thruster commands, setpoints): reliable, volatile, so that
+#: `ros2 topic pub` with its defaults can drive them.
+QOS_COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+#: Latched state (DP mode, state, estimates): reliable, transient local, depth 1; a late
+#: subscriber gets the last value at once.
+QOS_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: /clock as rclpy's time source subscribes to it.
+QOS_CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                       reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE)

@@ -1,0 +1,395 @@
+"""Conversions between numpy arrays and the contract's standard messages.
+
+Every ``*_from_msg`` function validates what it reads and raises :class:`MessageError` with a
+human-readable reason (non-finite values, wrong lengths, wrong frame, bad quaternion), so that a
+node can log the reason and take its safe action instead of crashing. Every ``*_to_msg`` function
+fills the header (stamp and frame) and the covariance.
+
+Conventions: eta = [N, E, D, psi] (m, rad, NED), nu = [u, v, w, r] (m/s, rad/s, FRD body frame),
+tau = [X, Y, Z, N] (N, N m, body frame). Times are float seconds in algorithm code and
+``builtin_interfaces/Time`` in messages; :func:`time_to_stamp` is exact for integer nanoseconds.
+"""
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import (PoseStamped, PoseWithCovarianceStamped,
+                               TwistWithCovarianceStamped, WrenchStamped)
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import FluidPressure, Imu, JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from rov_msgs_py import contract as c
+
+#: variance used for a quantity a message carries but the sensor does not measure
+UNMEASURED_VARIANCE = 1.0e6
+
+
+class MessageError(ValueError):
+    """A message that cannot be used: the text says why."""
+
+
+# ------------------------------------------------------------------------------------------
+# time
+# ------------------------------------------------------------------------------------------
+def time_to_stamp(t: float) -> Time:
+    ns = int(round(t * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def ns_to_stamp(ns: int) -> Time:
+    return Time(sec=int(ns) // 1_000_000_000, nanosec=int(ns) % 1_000_000_000)
+
+
+def stamp_to_time(stamp: Time) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def stamp_to_ns(stamp: Time) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+# ------------------------------------------------------------------------------------------
+# angles
+# ------------------------------------------------------------------------------------------
+def wrap_angle(a):
+    """Wrap to (-pi, pi] (works on scalars and arrays)."""
+    w = np.mod(np.asarray(a, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
+    w = np.where(w == -math.pi, math.pi, w)
+    return float(w) if np.ndim(w) == 0 else w
+
+
+def yaw_to_quaternion(psi: float):
+    """(x, y, z, w) of a rotation by psi about the down axis (NED heading, roll = pitch = 0)."""
+    return (0.0, 0.0, math.sin(psi / 2.0), math.cos(psi / 2.0))
+
+
+def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
+    """ZYX yaw of a unit quaternion; raises MessageError for a non-finite or zero quaternion."""
+    q = np.array([x, y, z, w], dtype=float)
+    if not np.all(np.isfinite(q)):
+        raise MessageError('quaternion has non-finite components')
+    n = float(np.linalg.norm(q))
+    if n < 1e-6:
+        raise MessageError('quaternion has zero norm')
+    if abs(n - 1.0) > 0.05:
+        raise MessageError(f'quaternion is not normalized (norm {n:.3f})')
+    x, y, z, w = q / n
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def _finite(name: str, arr) -> np.ndarray:
+    a = np.asarray(arr, dtype=float)
+    if not np.all(np.isfinite(a)):
+        raise MessageError(f'{name} has non-finite values: {np.array2string(a, precision=3)}')
+    return a
+
+
+def _check_frame(name: str, frame_id: str, expected: str):
+    if frame_id and frame_id != expected:
+        raise MessageError(f'{name} frame_id is "{frame_id}", expected "{expected}"')
+
+
+def _cov6(diag6) -> list:
+    m = np.zeros((6, 6))
+    np.fill_diagonal(m, diag6)
+    return m.flatten().tolist()
+
+
+# ------------------------------------------------------------------------------------------
+# odometry (estimate and ground truth)
+# ------------------------------------------------------------------------------------------
+def odometry_to_msg(t: float, eta, nu, P8=None) -> Odometry:
+    """eta [N,E,D,psi], nu [u,v,w,r], P8 optional 8x8 covariance of [eta, nu]."""
+    m = Odometry()
+    m.header.stamp = time_to_stamp(t)
+    m.header.frame_id = c.WORLD_FRAME
+    m.child_frame_id = c.BODY_FRAME
+    p = m.pose.pose
+    p.position.x, p.position.y, p.position.z = float(eta[0]), float(eta[1]), float(eta[2])
+    qx, qy, qz, qw = yaw_to_quaternion(float(eta[3]))
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = qx, qy, qz, qw
+    tw = m.twist.twist
+    tw.linear.x, tw.linear.y, tw.linear.z = float(nu[0]), float(nu[1]), float(nu[2])
+    tw.angular.z = float(nu[3])
+    if P8 is None:
+        pose_cov = np.zeros((6, 6))
+        twist_cov = np.zeros((6, 6))
+    else:
+        P8 = np.asarray(P8, dtype=float)
+        idx = [0, 1, 2, 5]        # x y z yaw in the 6x6 [x y z roll pitch yaw]
+        pose_cov = np.diag([0, 0, 0, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE, 0.0])
+        twist_cov = np.diag([0, 0, 0, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE, 0.0])
+        for i, a in enumerate(idx):
+            for j, b in enumerate(idx):
+                pose_cov[a, b] = P8[i, j]
+                twist_cov[a, b] = P8[4 + i, 4 + j]
+    m.pose.covariance = pose_cov.flatten().tolist()
+    m.twist.covariance = twist_cov.flatten().tolist()
+    return m
+
+
+def odometry_from_msg(m: Odometry):
+    """-> (t, eta[4], nu[4], P8 (8x8, pose/twist blocks; cross terms zero))."""
+    _check_frame('odometry', m.header.frame_id, c.WORLD_FRAME)
+    p = m.pose.pose
+    pos = _finite('odometry position', [p.position.x, p.position.y, p.position.z])
+    psi = quaternion_to_yaw(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
+    tw = m.twist.twist
+    nu = _finite('odometry twist', [tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.z])
+    eta = np.array([pos[0], pos[1], pos[2], psi])
+    pc = np.asarray(m.pose.covariance, dtype=float).reshape(6, 6)
+    tc = np.asarray(m.twist.covariance, dtype=float).reshape(6, 6)
+    idx = [0, 1, 2, 5]
+    P8 = np.zeros((8, 8))
+    P8[:4, :4] = pc[np.ix_(idx, idx)]
+    P8[4:, 4:] = tc[np.ix_(idx, idx)]
+    return stamp_to_time(m.header.stamp), eta, nu, P8
+
+
+# ------------------------------------------------------------------------------------------
+# wrench (commanded and achieved)
+# ------------------------------------------------------------------------------------------
+def wrench_to_msg(t: float, tau4) -> WrenchStamped:
+    m = WrenchStamped()
+    m.header.stamp = time_to_stamp(t)
+    m.header.frame_id = c.BODY_FRAME
+    m.wrench.force.x, m.wrench.force.y, m.wrench.force.z = (float(tau4[0]), float(tau4[1]),
+                                                            float(tau4[2]))
+    m.wrench.torque.z = float(tau4[3])
+    return m
+
+
+def wrench_from_msg(m: WrenchStamped):
+    """-> (t, tau[4]). Roll and pitch torques must be zero-ish (they are not controlled)."""
+    _check_frame('wrench', m.header.frame_id, c.BODY_FRAME)
+    w = m.wrench
+    tau = _finite('wrench', [w.force.x, w.force.y, w.force.z, w.torque.z])
+    _finite('wrench roll/pitch torque', [w.torque.x, w.torque.y])
+    return stamp_to_time(m.header.stamp), tau
+
+
+# ------------------------------------------------------------------------------------------
+# thruster commands: sensor_msgs/JointState, names thruster_1..6, effort = normalized u
+# ------------------------------------------------------------------------------------------
+def thruster_command_to_msg(t: float, u6) -> JointState:
+    m = JointState()
+    m.header.stamp = time_to_stamp(t)
+    m.header.frame_id = c.BODY_FRAME
+    m.name = list(c.THRUSTER_NAMES)
+    m.effort = [float(x) for x in u6]
+    return m
+
+
+def thruster_command_from_msg(m: JointState):
+    """-> (t, u[6]) ordered thruster_1..6; validates names, length, finiteness and [-1, 1]."""
+    eff = list(m.effort)
+    if len(eff) != c.N_THRUSTERS:
+        raise MessageError(f'thruster command has {len(eff)} efforts, expected {c.N_THRUSTERS}')
+    names = list(m.name)
+    if names and sorted(names) != sorted(c.THRUSTER_NAMES):
+        raise MessageError(f'thruster command names {names} are not {list(c.THRUSTER_NAMES)}')
+    u = _finite('thruster command', eff)
+    if names:
+        u = np.array([u[names.index(n)] for n in c.THRUSTER_NAMES])
+    if np.any(np.abs(u) > 1.0 + 1e-9):
+        raise MessageError(f'thruster command outside [-1, 1]: {np.array2string(u, precision=3)}')
+    return stamp_to_time(m.header.stamp), u
+
+
+# ------------------------------------------------------------------------------------------
+# sensors
+# ------------------------------------------------------------------------------------------
+def dvl_to_msg(t: float, v3, sigma: float) -> TwistWithCovarianceStamped:
+    """DVL bottom-track velocity [u, v, w] in the body frame, isotropic sigma (m/s)."""
+    m = TwistWithCovarianceStamped()
+    m.header.stamp = time_to_stamp(t)
+    m.header.frame_id = c.BODY_FRAME
+    lin = m.twist.twist.linear
+    lin.x, lin.y, lin.z = float(v3[0]), float(v3[1]), float(v3[2])
+    s2 = max(float(sigma) ** 2, 1e-12)
+    m.twist.covariance = _cov6([s2, s2, s2, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE,
+                                UNMEASURED_VARIANCE])
+    return m
+
+
+def dvl_from_msg(m: TwistWithCovarianceStamped):
+    """-> (t, v[3], R[3x3])."""
+    _check_frame('DVL', m.header.frame_id, c.BODY_FRAME)
+    lin = m.twist.twist.linear
+    v = _finite('DVL velocity', [lin.x, lin.y, lin.z])
+    R = np.asarray(m.twist.covariance, dtype=float).reshape(6, 6)[:3, :3]
+    R = _finite('DVL covariance', R)
+    return stamp_to_time(m.header.stamp), v, R
+
+
+def usbl_to_msg(t: float, pos3, sigma_h: float, sigma_v: float) -> PoseWithCovarianceStamped:
+    """USBL fix [N, E, D] in the world frame; orientation not measured."""
+    m = PoseWithCovarianceStamped()
+    m.header.stamp = time_to_stamp(t)
+    m.header.frame_id = c.WORLD_FRAME
+    p = m.pose.pose
+    p.position.x, p.position.y, p.position.z = float(pos3[0]), float(pos3[1]), float(pos3[2])
+    p.orientation.w = 1.0
+    sh, sv = max(float(sigma_h) ** 2, 1e-12), max(float(sigma_v) ** 2, 1e-12)
+    m.pose.covariance = _cov6([sh, sh, sv, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE,
+                               UNMEASURED_VARIANCE])
+    return m
+
+
+def usbl_from_msg(m: PoseWithCovarianceStamped):
+    """-> (t, pos[3], R[3x3])."""
+    _check_frame('USBL', m.header.frame_id, c.WORLD_FRAME)
+    p = m.pose.pose.position
+    pos = _finite('USBL position', [p.x, p.y, p.z])
+    R = _finite('USBL covariance', np.asarray(m.pose.covariance, dtype=float).reshape(6, 6)[:3, :3])
+    return stamp_to_time(m.header.stamp), pos, R
+
+
+def depth_to_pressure(depth: float, rho: float = c.SEAWATER_DENSITY,
+                      p_atm: float = c.ATMOSPHERIC_PRESSURE_PA) -> float:
+    return p_atm + rho * c.GRAVITY * depth
+
+
+def pressure_to_depth(p: float, rho: float = c.SEAWATER_DENSITY,
+                      p_atm: float = c.ATMOSPHERIC_PRESSURE_PA) -> float:
+    return (p - p_atm) / (rho * c.GRAVITY)
+
+
+def pressure_to_msg(t: float, depth: float, sigma_depth: float,
+                    rho: float = c.SEAWATER_DENSITY,
+                    p_atm: float = c.ATMOSPHERIC_PRESSURE_PA) -> FluidPressure:
+    """Absolute pressure (Pa) at `depth` (m); variance from the depth sigma."""
+    m = FluidPressure()
+    m.header.stamp = time_to_stamp(t)
+    m.header.frame_id = c.BODY_FRAME
+    m.fluid_pressure = float(depth_to_pressure(depth, rho, p_atm))
+    m.variance = float((sigma_depth * rho * c.GRAVITY) ** 2)
+    return m
+
+
+def pressure_from_msg(m: FluidPressure, rho: float = c.SEAWATER_DENSITY,
+                      p_atm: float = c.ATMOSPHERIC_PRESSURE_PA):
+    """-> (t, depth (m), depth variance (m^2))."""
+    p = _finite('pressure', [m.fluid_pressure, m.variance])
+    if p[0] <= 0.0:
+        raise MessageError(f'absolute pressure {p[0]:.1f} Pa is not positive')
+    k = rho * c.GRAVITY
+    return stamp_to_time(m.header.stamp), pressure_to_depth(p[0], rho, p_atm), p[1] / (k * k)
+
+
+def compass_to_msg(t: float, psi: float, sigma: float) -> Imu:
+    """Heading psi (rad, NED) as an orientation-only Imu message (REP-145: -1 = not provided)."""
+    m = Imu()
+    m.header.stamp = time_to_stamp(t)
+    m.header.frame_id = c.BODY_FRAME
+    qx, qy, qz, qw = yaw_to_quaternion(psi)
+    m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w = qx, qy, qz, qw
+    oc = np.diag([UNMEASURED_VARIANCE, UNMEASURED_VARIANCE, max(float(sigma) ** 2, 1e-12)])
+    m.orientation_covariance = oc.flatten().tolist()
+    m.angular_velocity_covariance[0] = -1.0
+    m.linear_acceleration_covariance[0] = -1.0
+    return m
+
+
+def compass_from_msg(m: Imu):
+    """-> (t, psi (rad), variance (rad^2))."""
+    if m.orientation_covariance[0] == -1.0:
+        raise MessageError('compass message carries no orientation (covariance[0] == -1)')
+    o = m.orientation
+    psi = quaternion_to_yaw(o.x, o.y, o.z, o.w)
+    var = _finite('compass variance', [m.orientation_covariance[8]])[0]
+    return stamp_to_time(m.header.stamp), psi, float(var)
+
+
+# ------------------------------------------------------------------------------------------
+# setpoints
+# ------------------------------------------------------------------------------------------
+def setpoint_to_msg(t: float, eta4) -> PoseStamped:
+    m = PoseStamped()
+    m.header.stamp = time_to_stamp(t)
+    m.header.frame_id = c.WORLD_FRAME
+    p = m.pose
+    p.position.x, p.position.y, p.position.z = float(eta4[0]), float(eta4[1]), float(eta4[2])
+    qx, qy, qz, qw = yaw_to_quaternion(float(eta4[3]))
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = qx, qy, qz, qw
+    return m
+
+
+def setpoint_from_msg(m: PoseStamped) -> np.ndarray:
+    """-> eta_r [N, E, D, psi (rad)]; bounds are the controller's job."""
+    _check_frame('setpoint', m.header.frame_id, c.WORLD_FRAME)
+    p = m.pose
+    pos = _finite('setpoint position', [p.position.x, p.position.y, p.position.z])
+    psi = quaternion_to_yaw(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
+    return np.array([pos[0], pos[1], pos[2], psi])
+
+
+def setpoint_from_param(values) -> np.ndarray:
+    """The controller's `setpoint` parameter [N, E, D, yaw_deg] -> eta_r (rad)."""
+    v = list(values)
+    if len(v) != 4:
+        raise MessageError(f'setpoint needs 4 values [N, E, D, yaw_deg], got {len(v)}')
+    a = _finite('setpoint', v)
+    return np.array([a[0], a[1], a[2], math.radians(a[3])])
+
+
+def setpoint_to_param(eta4) -> list:
+    return [float(eta4[0]), float(eta4[1]), float(eta4[2]), math.degrees(float(eta4[3]))]
+
+
+# ------------------------------------------------------------------------------------------
+# adaptive estimates: Float64MultiArray, dim[0].label lists the labels
+# ------------------------------------------------------------------------------------------
+def estimates_to_msg(psi_hat) -> Float64MultiArray:
+    m = Float64MultiArray()
+    m.layout.dim = [MultiArrayDimension(label=','.join(c.PSI_LABELS), size=c.N_PSI,
+                                        stride=c.N_PSI)]
+    m.data = [float(x) for x in psi_hat]
+    return m
+
+
+def estimates_from_msg(m: Float64MultiArray) -> dict:
+    if len(m.data) != c.N_PSI:
+        raise MessageError(f'estimates have {len(m.data)} values, expected {c.N_PSI}')
+    labels = m.layout.dim[0].label.split(',') if m.layout.dim else list(c.PSI_LABELS)
+    return dict(zip(labels, [float(x) for x in m.data]))
+
+
+# ------------------------------------------------------------------------------------------
+# DP state: DiagnosticStatus with labelled key/values (readable with `ros2 topic echo`)
+# ------------------------------------------------------------------------------------------
+DP_STATE_KEYS = ('mode', 'controller', 'time',
+                 'setpoint_n', 'setpoint_e', 'setpoint_d', 'setpoint_yaw_deg',
+                 'reference_n', 'reference_e', 'reference_d', 'reference_yaw_deg',
+                 'estimate_n', 'estimate_e', 'estimate_d', 'estimate_yaw_deg',
+                 'error_n', 'error_e', 'error_d', 'error_yaw_deg', 'error_ne',
+                 'reason')
+
+
+def dp_state_to_msg(level: int, mode: str, values: dict) -> DiagnosticStatus:
+    """level: DiagnosticStatus.OK/WARN/ERROR; values: any of DP_STATE_KEYS (floats or str)."""
+    m = DiagnosticStatus()
+    m.level = bytes([level])
+    m.name = 'dp'
+    m.message = mode
+    m.hardware_id = 'rov'
+    kv = [KeyValue(key='mode', value=mode)]
+    for k in DP_STATE_KEYS:
+        if k in values and k != 'mode':
+            v = values[k]
+            kv.append(KeyValue(key=k, value=(f'{v:.6f}' if isinstance(v, float) else str(v))))
+    m.values = kv
+    return m
+
+
+def dp_state_from_msg(m: DiagnosticStatus) -> dict:
+    out = {}
+    for kv in m.values:
+        try:
+            out[kv.key] = float(kv.value)
+        except ValueError:
+            out[kv.key] = kv.value
+    out['mode'] = m.message
+    return out

@@ -1,0 +1,195 @@
+"""Plant models of the simulator (pure: numpy only, no ROS).
+
+The paper's 4-DOF control plant model (Ohrem et al. 2022, eqs. 1-2)::
+
+    eta_dot = J(psi) nu,                  J = blockdiag(R_z(psi), 1) on [N, E], D and psi pass
+    M nu_dot + D_l nu + D_n(nu) nu + g = tau + J(psi)^T tau_c
+
+with eta = [N, E, D, psi] (NED, m, rad), nu = [u, v, w, r] (body FRD), M, D_l, D_n diagonal,
+D_n(nu) = diag(D_n * |nu|), g constant (positive = net buoyancy, pushes the vehicle up), tau = B f
+the thruster wrench and tau_c a constant current force in NED ([X_N, X_E, Z, N]).
+
+All plants implement :class:`Plant` so that a 6-DOF plant (issue 4) can be swapped in behind the
+same API: ``step(dt, u6)`` with normalized thruster commands, and the properties ``eta``, ``nu``,
+``nu_dot``, ``thrust``, ``tau`` in the 4-DOF conventions of the contract.
+"""
+import abc
+import math
+
+import numpy as np
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap a scalar angle to (-pi, pi]."""
+    w = math.fmod(float(a) + math.pi, 2.0 * math.pi)
+    if w < 0.0:
+        w += 2.0 * math.pi
+    w -= math.pi
+    return math.pi if w == -math.pi else w
+
+
+def rot_z(psi: float) -> np.ndarray:
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([[c, -s], [s, c]])
+
+
+def J4(psi: float) -> np.ndarray:
+    """4x4 kinematic transform body -> NED for [u, v, w, r] -> [N_dot, E_dot, D_dot, psi_dot]."""
+    J = np.eye(4)
+    J[:2, :2] = rot_z(psi)
+    return J
+
+
+def steady_state_speed(D_l, D_n, tau):
+    """Analytic solution v of D_l v + D_n |v| v = tau (elementwise, diagonal damping).
+
+    For D_n > 0: v = sign(tau) (-D_l + sqrt(D_l^2 + 4 D_n |tau|)) / (2 D_n); for D_n = 0:
+    v = tau / D_l.
+    """
+    D_l = np.asarray(D_l, dtype=float)
+    D_n = np.asarray(D_n, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    a = np.abs(tau)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        quad = (-D_l + np.sqrt(D_l * D_l + 4.0 * D_n * a)) / (2.0 * D_n)
+        # numerically stable form of the same root (avoids cancellation for small D_n |tau|)
+        quad = np.where(D_n > 0.0, 2.0 * a / (D_l + np.sqrt(D_l * D_l + 4.0 * D_n * a)), quad)
+        lin = a / D_l
+    v = np.where(D_n > 0.0, quad, lin)
+    return np.sign(tau) * v
+
+
+class Plant(abc.ABC):
+    """Common API of the simulator plants (4-DOF paper model now, 6-DOF later)."""
+
+    @abc.abstractmethod
+    def step(self, dt: float, u6) -> None:
+        """Advance by dt seconds with the normalized thruster commands u6 held constant."""
+
+    @property
+    @abc.abstractmethod
+    def eta(self) -> np.ndarray:
+        """[N, E, D, psi] (m, rad; psi wrapped to (-pi, pi])."""
+
+    @property
+    @abc.abstractmethod
+    def nu(self) -> np.ndarray:
+        """[u, v, w, r] body velocities."""
+
+    @property
+    @abc.abstractmethod
+    def nu_dot(self) -> np.ndarray:
+        """Body acceleration at the end of the last step."""
+
+    @property
+    @abc.abstractmethod
+    def thrust(self) -> np.ndarray:
+        """The 6 thruster forces (N) applied over the last step."""
+
+    @property
+    @abc.abstractmethod
+    def tau(self) -> np.ndarray:
+        """4-DOF thruster wrench [X, Y, Z, N] applied over the last step."""
+
+    @abc.abstractmethod
+    def set_current(self, tau_c_ned) -> None:
+        """Change the constant NED current force [X_N, X_E, Z, N]."""
+
+
+class Paper4DofPlant(Plant):
+    """The paper's 4-DOF control plant model, integrated with one RK4 step per call."""
+
+    def __init__(self, vehicle, tau_c_ned=(50.0, 50.0, 0.0, 0.0), eta0=(0.0, 0.0, 5.0, 0.0),
+                 nu0=(0.0, 0.0, 0.0, 0.0)):
+        self.vehicle = vehicle
+        self._M = np.asarray(vehicle.M, dtype=float)
+        self._Dl = np.asarray(vehicle.D_l, dtype=float)
+        self._Dn = np.asarray(vehicle.D_n, dtype=float)
+        self._g = np.asarray(vehicle.g, dtype=float)
+        self._B = np.asarray(vehicle.B, dtype=float)
+        self.set_current(tau_c_ned)
+        eta0 = np.asarray(eta0, dtype=float).copy()
+        nu0 = np.asarray(nu0, dtype=float).copy()
+        if eta0.shape != (4,) or nu0.shape != (4,):
+            raise ValueError('eta0 and nu0 need 4 values each')
+        if not (np.all(np.isfinite(eta0)) and np.all(np.isfinite(nu0))):
+            raise ValueError('eta0 and nu0 must be finite')
+        eta0[3] = wrap_angle(eta0[3])
+        self._eta = eta0
+        self._nu = nu0
+        self._thrust = np.zeros(self._B.shape[1])
+        self._tau = np.zeros(4)
+        self._nu_dot = self._accel(self._eta, self._nu, self._tau)
+
+    # -- model ------------------------------------------------------------------------------
+    def set_current(self, tau_c_ned) -> None:
+        tc = np.asarray(tau_c_ned, dtype=float)
+        if tc.shape == (2,):
+            tc = np.array([tc[0], tc[1], 0.0, 0.0])
+        if tc.shape != (4,) or not np.all(np.isfinite(tc)):
+            raise ValueError('current force needs 4 finite values [X_N, X_E, Z, N]')
+        self._tau_c = tc.copy()
+
+    @property
+    def tau_c_ned(self) -> np.ndarray:
+        return self._tau_c.copy()
+
+    def thruster_forces(self, u6) -> np.ndarray:
+        """Normalized commands (clipped to [-1, 1]; non-finite -> 0) -> forces (N)."""
+        u = np.asarray(u6, dtype=float).reshape(-1)
+        if u.shape != (self._B.shape[1],):
+            raise ValueError(f'need {self._B.shape[1]} thruster commands, got {u.shape[0]}')
+        u = np.where(np.isfinite(u), u, 0.0)
+        u = np.clip(u, -1.0, 1.0)
+        return self.vehicle.normalized_to_thrust(u)
+
+    def _accel(self, eta, nu, tau) -> np.ndarray:
+        tau_c_body = J4(eta[3]).T @ self._tau_c
+        rhs = tau + tau_c_body - self._Dl * nu - self._Dn * np.abs(nu) * nu - self._g
+        return rhs / self._M
+
+    def derivative(self, x, tau) -> np.ndarray:
+        """State derivative of x = [eta, nu] (8) under the body wrench tau."""
+        eta, nu = x[:4], x[4:]
+        return np.concatenate([J4(eta[3]) @ nu, self._accel(eta, nu, tau)])
+
+    def step(self, dt: float, u6) -> None:
+        dt = float(dt)
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ValueError(f'dt must be positive and finite, got {dt}')
+        f = self.thruster_forces(u6)
+        tau = self._B @ f
+        x = np.concatenate([self._eta, self._nu])
+        k1 = self.derivative(x, tau)
+        k2 = self.derivative(x + 0.5 * dt * k1, tau)
+        k3 = self.derivative(x + 0.5 * dt * k2, tau)
+        k4 = self.derivative(x + dt * k3, tau)
+        x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        x[3] = wrap_angle(x[3])
+        self._eta, self._nu = x[:4].copy(), x[4:].copy()
+        self._thrust, self._tau = f, tau
+        self._nu_dot = self._accel(self._eta, self._nu, tau)
+
+    # -- state ------------------------------------------------------------------------------
+    @property
+    def eta(self) -> np.ndarray:
+        return self._eta.copy()
+
+    @property
+    def nu(self) -> np.ndarray:
+        return self._nu.copy()
+
+    @property
+    def nu_dot(self) -> np.ndarray:
+        return self._nu_dot.copy()
+
+    @property
+    def thrust(self) -> np.ndarray:
+        return self._thrust.copy()
+
+    @property
+    def tau(self) -> np.ndarray:
+        return self._tau.copy()
+
+    def kinetic_energy(self) -> float:
+        return float(0.5 * np.sum(self._M * self._nu * self._nu))

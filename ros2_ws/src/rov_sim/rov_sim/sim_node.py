@@ -1,0 +1,273 @@
+"""The simulator node: ROS I/O over dynamics.py (plant) and sensors.py (sensor models).
+
+Lockstep protocol (docs/architecture.md): at frame k, t_k = k * dt in integer nanoseconds, the
+node publishes ground truth and the due sensors stamped t_k, then ``/clock = t_k``. With
+``lockstep`` it waits for the *ack*, a ``thrusters/command`` stamped >= t_k, or for
+``lockstep_timeout_s`` of wall time, and (when ``speed`` > 0) for wall time to allow it; then it
+integrates to t_{k+1} with the newest command (zero when older than ``command_timeout_s`` or when
+none has arrived yet).
+
+The node is driven by wall time: a 1 ms STEADY_TIME timer for pacing and timeouts, and an
+immediate advance from inside the command callback when the ack arrives and pacing allows. No
+callback blocks and there is no thread. A real-vehicle bridge replaces this node by publishing
+the same sensor topics.
+"""
+import math
+import time
+
+import numpy as np
+from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import FluidPressure, Imu, JointState
+
+from rov_msgs_py import contract as c
+from rov_msgs_py import convert
+from rov_msgs_py.node_utils import Param, ParamSet, find_config, spin_node
+from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
+
+from rov_sim.dynamics import Paper4DofPlant
+from rov_sim.sensors import PROFILES, SensorSuite
+
+NS = 1_000_000_000
+TIMER_PERIOD_S = 0.001
+#: when wall time runs ahead of sim time by more than this (graph stalled), re-anchor the pacing
+#: instead of bursting to catch up
+PACING_MAX_LAG_NS = NS // 2
+#: most frames one timer tick may advance when not waiting for acks
+MAX_STEPS_PER_TICK = 20     # <= the sensor/odom queue depth
+
+
+def _dt_check(v):
+    ns = int(round(float(v) * NS))
+    if abs(ns - float(v) * NS) > 1.0:
+        return f'dt {v} s is not a whole number of nanoseconds'
+    return None
+
+
+SPECS = [
+    Param('dt', 0.01, 'integration and frame step (s, sim time)', lo=0.001, hi=0.05,
+          read_only=True, validator=_dt_check),
+    Param('lockstep', True, 'advance only after a thruster command stamped >= the frame time'),
+    Param('lockstep_timeout_s', 0.25, 'wall seconds to wait for the ack before stepping anyway',
+          lo=0.001, hi=60.0),
+    Param('speed', 1.0, 'sim seconds per wall second (0 = as fast as the graph allows)',
+          lo=0.0, hi=1000.0),
+    Param('noise', 'field', 'sensor noise profile', choices=PROFILES, read_only=True),
+    Param('seed', 1, 'random seed of the sensor noise', lo=0, hi=2**31 - 1, read_only=True),
+    Param('initial_pose', [0.0, 0.0, 5.0, 0.0], 'initial pose [N, E, D (m), yaw_deg]',
+          length=4, read_only=True),
+    Param('current_force_ned', [50.0, 50.0, 0.0, 0.0],
+          'constant current force in NED [X_N, X_E, Z, N] (N, N m); settable at run time',
+          length=4, lo=-1000.0, hi=1000.0),
+    Param('vehicle_file', '', 'vehicle description YAML ("" = rov_msgs_py argus_mini.yaml)',
+          read_only=True),
+    Param('command_timeout_s', 0.5, 'sim seconds after which a thruster command is stale (zero)',
+          lo=0.0, hi=60.0),
+    Param('wait_for_graph_s', 10.0,
+          'wall seconds to wait for a thrusters/command publisher before the first frame',
+          lo=0.0, hi=600.0, read_only=True),
+    Param('publish_clock', True, 'publish /clock (the sim owns time)', read_only=True),
+]
+
+
+def _vehicle_path(p: str) -> str:
+    if p:
+        return p
+    try:
+        return find_config('rov_msgs_py', 'argus_mini.yaml')
+    except FileNotFoundError:
+        return DEFAULT_VEHICLE_FILE
+
+
+class SimNode(Node):
+    """Plant + sensors + /clock with the lockstep protocol."""
+
+    def __init__(self, **kwargs):
+        kwargs.setdefault('namespace', c.DEFAULT_NAMESPACE)
+        super().__init__(c.NODE_SIM, **kwargs)
+        self.params = ParamSet(self, SPECS, on_change=self._on_param)
+        p = self.params
+        self.dt_ns = int(round(p['dt'] * NS))
+        self.vehicle_path = _vehicle_path(p['vehicle_file'])
+        self.vehicle = load_vehicle(self.vehicle_path)
+        pose = p['initial_pose']
+        eta0 = [pose[0], pose[1], pose[2], math.radians(pose[3])]
+        self.plant = Paper4DofPlant(self.vehicle, p['current_force_ned'], eta0)
+        self.sensors = SensorSuite(p['noise'], p['seed'])
+
+        # counters / state (read by tests and diagnostics)
+        self.k = 0                      # frame index; t_k = k * dt_ns
+        self.frames = 0                 # frames published
+        self.steps = 0                  # RK4 steps taken
+        self.timeouts = 0               # lockstep timeouts
+        self.rejected_commands = 0
+        self.accepted_commands = 0
+        self.stale_steps = 0            # steps integrated with zero thrust (stale / no command)
+        self._cmd_u = None              # last good command
+        self._cmd_ns = None             # its stamp
+        self._acked = False
+        self._started = False
+        self._start_wall_ns = time.monotonic_ns()
+        self._frame_wall_ns = 0
+        self._anchor_wall_ns = 0
+        self._anchor_sim_ns = 0
+
+        self.pub_gt = self.create_publisher(Odometry, c.TOPIC_GROUND_TRUTH, c.QOS_ODOM)
+        self.pub_dvl = self.create_publisher(TwistWithCovarianceStamped, c.TOPIC_DVL,
+                                             c.QOS_SENSOR)
+        self.pub_usbl = self.create_publisher(PoseWithCovarianceStamped, c.TOPIC_USBL,
+                                              c.QOS_SENSOR)
+        self.pub_pressure = self.create_publisher(FluidPressure, c.TOPIC_PRESSURE, c.QOS_SENSOR)
+        self.pub_compass = self.create_publisher(Imu, c.TOPIC_COMPASS, c.QOS_SENSOR)
+        self.pub_clock = (self.create_publisher(ClockMsg, c.TOPIC_CLOCK, c.QOS_CLOCK)
+                          if p['publish_clock'] else None)
+        self.sub_cmd = self.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd,
+                                                c.QOS_COMMAND)
+        self._wall_clock = Clock(clock_type=ClockType.STEADY_TIME)
+        self.timer = self.create_timer(TIMER_PERIOD_S, self._on_tick, clock=self._wall_clock)
+
+        tc = self.plant.tau_c_ned
+        self.get_logger().info(
+            f'sim: vehicle "{self.vehicle.name}" ({self.vehicle_path}), noise profile '
+            f'"{p["noise"]}", seed {p["seed"]}, current NED [{tc[0]:.1f}, {tc[1]:.1f}, '
+            f'{tc[2]:.1f}, {tc[3]:.1f}], dt {p["dt"]} s, lockstep {p["lockstep"]}, '
+            f'speed {p["speed"]}, initial pose {pose}')
+
+    # ------------------------------------------------------------------------------------------
+    @property
+    def sim_time_ns(self) -> int:
+        return self.k * self.dt_ns
+
+    @property
+    def started(self) -> bool:
+        return self._started
+
+    def _on_param(self, name, value):
+        if name == 'current_force_ned':
+            self.plant.set_current(value)
+            self.get_logger().info(f'current force NED set to {list(value)}')
+        elif name in ('speed',):
+            self._reanchor(time.monotonic_ns())
+
+    # ------------------------------------------------------------------------------------------
+    def _on_cmd(self, msg: JointState):
+        try:
+            t, u = convert.thruster_command_from_msg(msg)
+        except convert.MessageError as e:
+            self.rejected_commands += 1
+            self.get_logger().warning(f'rejected thruster command ({e}); keeping the last good '
+                                      'one', throttle_duration_sec=1.0)
+            return
+        stamp_ns = convert.stamp_to_ns(msg.header.stamp)
+        self.accepted_commands += 1
+        if self._cmd_ns is None or stamp_ns >= self._cmd_ns:
+            self._cmd_u, self._cmd_ns = np.asarray(u, dtype=float), stamp_ns
+        if self._started and stamp_ns >= self.sim_time_ns:
+            self._acked = True
+            self._advance(time.monotonic_ns())
+
+    def _on_tick(self):
+        now = time.monotonic_ns()
+        if not self._started:
+            waited = (now - self._start_wall_ns) / NS
+            if self.count_publishers(c.TOPIC_THRUSTER_CMD) > 0 or \
+                    waited >= self.params['wait_for_graph_s']:
+                if self.count_publishers(c.TOPIC_THRUSTER_CMD) == 0:
+                    self.get_logger().warning(
+                        f'no {c.TOPIC_THRUSTER_CMD} publisher after {waited:.1f} s; starting '
+                        'anyway (zero thrust)')
+                self._started = True
+                self._reanchor(now)
+                self._publish_frame(now)
+            return
+        if self.params['lockstep'] and not self._acked:
+            if now - self._frame_wall_ns >= self.params['lockstep_timeout_s'] * NS:
+                self.timeouts += 1
+                self.get_logger().warning(
+                    f'no {c.TOPIC_THRUSTER_CMD} stamped >= {self.sim_time_ns / NS:.3f} s within '
+                    f'{self.params["lockstep_timeout_s"]} s wall; stepping anyway '
+                    f'({self.timeouts} timeouts)', throttle_duration_sec=2.0)
+                self._acked = True
+            else:
+                return
+        self._advance(now)
+
+    # ------------------------------------------------------------------------------------------
+    def _reanchor(self, now_ns: int):
+        self._anchor_wall_ns = now_ns
+        self._anchor_sim_ns = self.sim_time_ns
+
+    def _pacing_allows(self, now_ns: int) -> bool:
+        speed = self.params['speed']
+        if speed <= 0.0:
+            return True
+        allowed = self._anchor_sim_ns + speed * (now_ns - self._anchor_wall_ns)
+        next_ns = self.sim_time_ns + self.dt_ns
+        if allowed - next_ns > PACING_MAX_LAG_NS * max(speed, 1.0):
+            self._reanchor(now_ns - int(self.dt_ns / speed))   # graph stalled: no burst
+            return True
+        return next_ns <= allowed
+
+    def _advance(self, now_ns: int):
+        """Step as far as the protocol allows (one frame in lockstep)."""
+        lockstep = self.params['lockstep']
+        for _ in range(1 if lockstep else MAX_STEPS_PER_TICK):
+            if lockstep and not self._acked:
+                return
+            if not self._pacing_allows(now_ns):
+                return
+            self._step()
+            self._publish_frame(now_ns)
+
+    def _current_command(self) -> np.ndarray:
+        t = self.sim_time_ns
+        if self._cmd_u is None or \
+                t - self._cmd_ns > self.params['command_timeout_s'] * NS:
+            self.stale_steps += 1
+            return np.zeros(c.N_THRUSTERS)
+        return self._cmd_u
+
+    def _step(self):
+        self.plant.step(self.dt_ns / NS, self._current_command())
+        self.steps += 1
+        self.k += 1
+
+    def _publish_frame(self, now_ns: int):
+        t_ns = self.sim_time_ns
+        t = t_ns / NS
+        stamp = convert.ns_to_stamp(t_ns)
+        eta, nu = self.plant.eta, self.plant.nu
+        gt = convert.odometry_to_msg(t, eta, nu)
+        gt.header.stamp = stamp
+        self.pub_gt.publish(gt)
+        for m in self.sensors.sample(t_ns, eta, nu):
+            if m.name == 'usbl':
+                msg = convert.usbl_to_msg(t, m.value, m.sigma[0], m.sigma[2])
+                pub = self.pub_usbl
+            elif m.name == 'dvl':
+                msg = convert.dvl_to_msg(t, m.value, float(np.max(m.sigma)))
+                pub = self.pub_dvl
+            elif m.name == 'depth':
+                msg = convert.pressure_to_msg(t, float(m.value[0]), float(m.sigma[0]))
+                pub = self.pub_pressure
+            else:
+                msg = convert.compass_to_msg(t, float(m.value[0]), float(m.sigma[0]))
+                pub = self.pub_compass
+            msg.header.stamp = stamp
+            pub.publish(msg)
+        if self.pub_clock is not None:
+            self.pub_clock.publish(ClockMsg(clock=stamp))
+        self.frames += 1
+        self._acked = False
+        self._frame_wall_ns = now_ns
+
+
+def main(args=None):
+    spin_node(SimNode, args=args)
+
+
+if __name__ == '__main__':
+    main()

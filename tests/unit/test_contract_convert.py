@@ -1,0 +1,104 @@
+"""The interface contract: conversions round-trip, bad messages are rejected with a reason."""
+import math
+
+import numpy as np
+import pytest
+
+from rov_msgs_py import contract as c
+from rov_msgs_py import convert as cv
+from rov_msgs_py.vehicle import appendix_a_B, load_vehicle
+
+
+def test_names_are_relative_and_unique():
+    topics = [v for k, v in vars(c).items() if k.startswith('TOPIC_')]
+    assert len(topics) == len(set(topics))
+    for t in topics:
+        assert t.startswith('/') == (t in (c.TOPIC_CLOCK, c.TOPIC_DIAGNOSTICS)), t
+    assert c.WORLD_FRAME == 'map_ned' and c.BODY_FRAME == 'base_link_frd'
+    assert len(c.PSI_LABELS) == 15
+
+
+def test_stamp_exact_in_nanoseconds():
+    for ns in (0, 10_000_000, 123_456_789_012, 7 * 10_000_000):
+        assert cv.stamp_to_ns(cv.ns_to_stamp(ns)) == ns
+    assert cv.stamp_to_ns(cv.time_to_stamp(0.07)) == 70_000_000
+
+
+@pytest.mark.parametrize('psi', [0.0, 1.0, -2.5, math.pi, -math.pi + 1e-6, 3.1])
+def test_yaw_quaternion_round_trip(psi):
+    q = cv.yaw_to_quaternion(psi)
+    assert abs(cv.wrap_angle(cv.quaternion_to_yaw(*q) - psi)) < 1e-12
+
+
+def test_odometry_round_trip_with_covariance():
+    eta = np.array([1.0, -2.0, 5.5, 0.3])
+    nu = np.array([0.1, -0.2, 0.05, 0.01])
+    P = np.diag(np.arange(1, 9) * 0.01)
+    t, eta2, nu2, P2 = cv.odometry_from_msg(cv.odometry_to_msg(12.34, eta, nu, P))
+    assert t == pytest.approx(12.34)
+    np.testing.assert_allclose(eta2, eta, atol=1e-12)
+    np.testing.assert_allclose(nu2, nu, atol=1e-12)
+    np.testing.assert_allclose(P2, P, atol=1e-12)
+
+
+def test_sensors_round_trip():
+    t, v, R = cv.dvl_from_msg(cv.dvl_to_msg(1.0, [0.1, 0.2, 0.3], 0.01))
+    np.testing.assert_allclose(v, [0.1, 0.2, 0.3])
+    assert R[0, 0] == pytest.approx(1e-4)
+    t, p, R = cv.usbl_from_msg(cv.usbl_to_msg(1.0, [3.0, 4.0, 5.0], 0.15, 0.3))
+    np.testing.assert_allclose(p, [3, 4, 5])
+    assert R[1, 1] == pytest.approx(0.0225) and R[2, 2] == pytest.approx(0.09)
+    t, d, var = cv.pressure_from_msg(cv.pressure_to_msg(1.0, 7.5, 0.02))
+    assert d == pytest.approx(7.5) and var == pytest.approx(0.0004)
+    t, psi, var = cv.compass_from_msg(cv.compass_to_msg(1.0, -3.0, math.radians(0.5)))
+    assert psi == pytest.approx(-3.0) and var == pytest.approx(math.radians(0.5) ** 2)
+
+
+def test_thruster_command_validation():
+    m = cv.thruster_command_to_msg(2.0, [0.1, -0.2, 0.3, -0.4, 0.5, -0.6])
+    t, u = cv.thruster_command_from_msg(m)
+    np.testing.assert_allclose(u, [0.1, -0.2, 0.3, -0.4, 0.5, -0.6])
+    m.name = list(reversed(m.name))       # names define the order
+    _, u2 = cv.thruster_command_from_msg(m)
+    np.testing.assert_allclose(u2, u[::-1])
+    for bad in ([0.0] * 5, [float('nan')] + [0.0] * 5, [1.5] + [0.0] * 5):
+        with pytest.raises(cv.MessageError):
+            cv.thruster_command_from_msg(cv.thruster_command_to_msg(0.0, bad))
+
+
+def test_bad_messages_rejected_with_reason():
+    m = cv.dvl_to_msg(1.0, [float('nan'), 0, 0], 0.01)
+    with pytest.raises(cv.MessageError, match='non-finite'):
+        cv.dvl_from_msg(m)
+    sp = cv.setpoint_to_msg(0.0, [1, 2, 3, 0])
+    sp.pose.orientation.w = 0.0
+    with pytest.raises(cv.MessageError, match='zero norm'):
+        cv.setpoint_from_msg(sp)
+    sp = cv.setpoint_to_msg(0.0, [1, 2, 3, 0])
+    sp.header.frame_id = 'map'
+    with pytest.raises(cv.MessageError, match='frame_id'):
+        cv.setpoint_from_msg(sp)
+    with pytest.raises(cv.MessageError):
+        cv.setpoint_from_param([1.0, 2.0, float('inf'), 0.0])
+    with pytest.raises(cv.MessageError):
+        cv.setpoint_from_param([1.0, 2.0])
+    w = cv.wrench_to_msg(0.0, [1, 2, 3, 4])
+    w.wrench.force.y = float('inf')
+    with pytest.raises(cv.MessageError):
+        cv.wrench_from_msg(w)
+
+
+def test_estimates_and_state_labelled():
+    d = cv.estimates_from_msg(cv.estimates_to_msg(np.arange(15.0)))
+    assert list(d) == list(c.PSI_LABELS) and d['tau_cE'] == 14.0
+    st = cv.dp_state_from_msg(cv.dp_state_to_msg(0, 'dp', {'setpoint_n': 1.5, 'controller': 'x'}))
+    assert st['mode'] == 'dp' and st['setpoint_n'] == 1.5 and st['controller'] == 'x'
+
+
+def test_vehicle_file_matches_appendix_a():
+    v = load_vehicle()
+    np.testing.assert_allclose(v.B, appendix_a_B(), atol=1e-12)
+    np.testing.assert_allclose(v.psi_true(), [144, 162, 450, 18.2, 250, 200, 175, 15, 350, 350,
+                                              400, 75, 98.1, 50, 50])
+    np.testing.assert_allclose(v.normalized_to_thrust([1, -1, 0.5, -0.5, 0, 0]),
+                               [117, -95, 58.5, -47.5, 0, 0])
