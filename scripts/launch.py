@@ -11,13 +11,11 @@ Everything runs on simulated time published by the sim in lockstep with the grap
 docs/architecture.md), so ``--speed 0`` (as fast as possible) and ``--speed 1`` give the same run.
 """
 import argparse
-import importlib
 import json
 import os
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -26,25 +24,8 @@ for _p in sorted(os.listdir(SRC)):
     if os.path.isdir(os.path.join(SRC, _p)) and os.path.join(SRC, _p) not in sys.path:
         sys.path.insert(0, os.path.join(SRC, _p))
 
-import yaml  # noqa: E402
-
-from rov_dp_controller import mission  # noqa: E402
+from rov_dp_controller import mission, suite  # noqa: E402
 from rov_msgs_py import contract as c  # noqa: E402
-
-#: node name -> (package, module, class) ; the order is the start order in --multiprocess
-NODES = [
-    (c.NODE_ALLOCATOR, 'rov_dp_controller', 'rov_dp_controller.allocator_node', 'AllocatorNode'),
-    (c.NODE_CONTROLLER, 'rov_dp_controller', 'rov_dp_controller.controller_node', 'ControllerNode'),
-    (c.NODE_EKF, 'rov_ekf', 'rov_ekf.ekf_node', 'EkfNode'),
-    (c.NODE_SIM, 'rov_sim', 'rov_sim.sim_node', 'SimNode'),
-]
-CONFIG_FILES = [
-    os.path.join(SRC, 'rov_sim', 'config', 'sim.yaml'),
-    os.path.join(SRC, 'rov_ekf', 'config', 'ekf.yaml'),
-    os.path.join(SRC, 'rov_dp_controller', 'config', 'controller.yaml'),
-    os.path.join(SRC, 'rov_dp_controller', 'config', 'allocator.yaml'),
-]
-
 
 def parse_args(argv=None):
     ap = argparse.ArgumentParser(
@@ -65,6 +46,7 @@ def parse_args(argv=None):
                     help='sensor noise profile (default: the scenario\'s)')
     ap.add_argument('--seed', type=int, default=1, help='noise seed')
     ap.add_argument('--report', default=None, help='write the JSON report here')
+    ap.add_argument('--trace', default=None, help='write a 10 Hz CSV trace (truth, setpoint)')
     ap.add_argument('--params', action='append', default=[],
                     help='extra ROS 2 parameter YAML file(s), applied last')
     ap.add_argument('--namespace', default=c.DEFAULT_NAMESPACE)
@@ -79,97 +61,62 @@ def parse_args(argv=None):
     return a
 
 
-def override_params(a, scenario: mission.Scenario) -> dict:
-    """The run's parameter overrides, as a ROS 2 parameter file dict."""
-    per_node = {name: dict(p) for name, p in scenario.params.items()}
-    sim = per_node.setdefault(c.NODE_SIM, {})
-    sim.update(noise=a.noise or scenario.noise, seed=a.seed, speed=float(a.speed))
-    ctl = per_node.setdefault(c.NODE_CONTROLLER, {})
-    if a.controller:
-        ctl['controller'] = a.controller
-    ctl['odometry_topic'] = (c.TOPIC_GROUND_TRUTH if scenario.feedback == 'truth'
-                             else c.TOPIC_ODOM_FILTERED)
-    doc = {'/**': {'ros__parameters': {'use_sim_time': True}}}
-    for name, p in per_node.items():
-        doc[f'/**/{name}'] = {'ros__parameters': p}
-    return doc
-
-
-def ros_args(a, param_files):
-    args = ['--ros-args', '-r', f'__ns:={a.namespace}']
-    for f in param_files:
-        args += ['--params-file', f]
-    return args
-
-
 def main(argv=None):
     a = parse_args(argv)
     scenario = mission.get_scenario(a.scenario)
     if a.domain_id is not None:
         os.environ['ROS_DOMAIN_ID'] = str(a.domain_id)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    tmp = tempfile.NamedTemporaryFile('w', prefix='rov_dp_', suffix='.yaml', delete=False)
-    yaml.safe_dump(override_params(a, scenario), tmp)
-    tmp.close()
-    param_files = CONFIG_FILES + [tmp.name] + [os.path.abspath(p) for p in a.params]
-    for f in param_files:
+    extra = [os.path.abspath(p) for p in a.params]
+    for f in extra:
         if not os.path.exists(f):
             print(f'parameter file not found: {f}', file=sys.stderr)
             return 2
+    per_node = suite.scenario_overrides(scenario, noise=a.noise, seed=a.seed, speed=a.speed,
+                                        controller=a.controller)
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rov_dp_controller.operator_node import OperatorNode
+    from rclpy.executors import ExternalShutdownException
 
-    rclpy.init(args=ros_args(a, param_files))
-    children = []
-    nodes = []
     stop = {'signal': None}
 
     def _on_term(signum, _frame):
         stop['signal'] = signum
     signal.signal(signal.SIGTERM, _on_term)
 
+    s = suite.InProcessSuite(scenario, per_node, namespace=a.namespace, duration_s=a.duration,
+                             print_status=not a.quiet, extra_param_files=extra,
+                             skip_nodes=[n for n, _, _ in suite.NODES] if a.multiprocess else ())
+    operator = s.operator
+    children = []
     exit_code = 0
-    operator = None
     try:
-        operator = OperatorNode(scenario, duration_s=a.duration, print_status=not a.quiet)
-        nodes.append(operator)
         if a.multiprocess:
             env = dict(os.environ)
             env['PYTHONPATH'] = os.pathsep.join(
                 [os.path.join(SRC, p) for p in sorted(os.listdir(SRC))] +
                 ([env['PYTHONPATH']] if env.get('PYTHONPATH') else []))
-            for name, _pkg, module, _cls in NODES:
+            for name, module, _cls in suite.NODES:
                 cmd = [sys.executable, '-c', f'from {module} import main; main()'] + \
-                    ros_args(a, param_files)
+                    suite.ros_args(a.namespace, s.param_files)
                 children.append((name, subprocess.Popen(cmd, env=env)))
-        else:
-            for _name, _pkg, module, cls in NODES:
-                nodes.append(getattr(importlib.import_module(module), cls)())
-        ex = SingleThreadedExecutor()
-        for n in nodes:
-            ex.add_node(n)
         print(f'[launch] scenario {scenario.name}, {"multi" if a.multiprocess else "one"}-process,'
               f' speed {a.speed:g}, noise {a.noise or scenario.noise}, '
               f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, ns {a.namespace}',
               flush=True)
         while rclpy.ok() and not operator.done and stop['signal'] is None:
-            ex.spin_once(timeout_sec=0.05)
+            s.executor.spin_once(timeout_sec=0.05)
             for name, p in children:
                 if p.poll() is not None:
                     print(f'[launch] node {name} exited with code {p.returncode}', flush=True)
                     stop['signal'] = 'child'
-            if stop['signal'] is not None:
-                break
         if stop['signal'] == 'child':
             exit_code = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if operator is not None and a.report:
-            ctl = a.controller or scenario.params.get(c.NODE_CONTROLLER, {}).get(
-                'controller', 'adaptive-backstepping')
+        if a.report:
+            ctl = operator.dp_state.get('controller') or a.controller or 'unknown'
             rep = operator.report(ctl, extra=dict(
                 noise=a.noise or scenario.noise, seed=a.seed, speed=a.speed,
                 multiprocess=bool(a.multiprocess), duration_requested_s=a.duration))
@@ -178,6 +125,8 @@ def main(argv=None):
             print(f'[launch] report written to {a.report}: ne_mean_m={rep["ne_mean_m"]} '
                   f'heading_rms_deg={rep["heading_rms_deg"]} sim {rep["sim_time_s"]:.1f} s in '
                   f'{rep["wall_time_s"]:.1f} s wall', flush=True)
+        if a.trace:
+            operator.write_trace(a.trace)
         for name, p in children:
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
@@ -187,14 +136,7 @@ def main(argv=None):
                 p.wait(timeout=max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 p.kill()
-        for n in nodes:
-            try:
-                n.destroy_node()
-            except Exception:  # noqa: BLE001
-                pass
-        if rclpy.ok():
-            rclpy.shutdown()
-        os.unlink(tmp.name)
+        s.close()
     return exit_code
 
 

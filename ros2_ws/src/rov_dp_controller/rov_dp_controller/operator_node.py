@@ -63,6 +63,8 @@ class OperatorNode(Node):
         self._retry_at = -1.0
         self._wall_start = time.monotonic()
         self._t_first = None
+        self._next_trace = 0.0
+        self.trace = []                 # 10 Hz rows of TRACE_COLUMNS
 
         self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, self._on_truth, c.QOS_ODOM)
         self.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, self._on_state, c.QOS_LATCHED)
@@ -110,7 +112,12 @@ class OperatorNode(Node):
         if self._t_first is None:
             self._t_first = t
         self.sim_time = t
-        self.recorder.add_truth(t, eta, self._active_setpoint())
+        sp = self._active_setpoint()
+        self.recorder.add_truth(t, eta, sp)
+        if t + 1e-9 >= self._next_trace:
+            self._next_trace = t + 0.1 - 1e-6
+            spv = sp if sp is not None else [float('nan')] * 4
+            self.trace.append([t, *eta, *spv, *_nu])
         self._run_events(t)
         if t + 1e-9 >= self._next_status:
             self._next_status = math.floor(t / self.params['status_period_s'] + 1e-9 + 1) * \
@@ -169,6 +176,16 @@ class OperatorNode(Node):
             self.events.pop(0)
 
     # ---------------------------------------------------------------- report
+    TRACE_COLUMNS = ('t', 'n', 'e', 'd', 'psi', 'sp_n', 'sp_e', 'sp_d', 'sp_psi',
+                     'u', 'v', 'w', 'r')
+
+    def write_trace(self, path: str):
+        with open(path, 'w') as f:
+            f.write(','.join(self.TRACE_COLUMNS + ('metrics_from_s',)) + '\n')
+            for row in self.trace:
+                f.write(','.join(f'{x:.6g}' for x in row) +
+                        f',{self.scenario.metrics_from_s:g}\n')
+
     def report(self, controller: str, extra: dict = None) -> dict:
         r = dict(controller=controller, scenario=self.scenario.name,
                  sim_time_s=float(self.sim_time),

@@ -349,7 +349,8 @@ class DpEkf(ExtendedKalmanFilter):
                                 'duplicate')
         keys = [b.key for b in self._entries]
         i = bisect.bisect_right(keys, key)
-        if i == len(self._entries):
+        late = i < len(self._entries)
+        if not late:
             self._predict(t)
             self._fuse(e)
             self._entries.append(e)
@@ -361,7 +362,7 @@ class DpEkf(ExtendedKalmanFilter):
         r = UpdateResult(e.status == 'accepted',
                          'accepted' if e.status == 'accepted' else self._gate_reason(e),
                          sensor, t, e.nis)
-        if i != len(self._entries) - 1:
+        if late:
             r.reason += ' (late: re-filtered)'
         st.last_reason = r.reason
         return r

@@ -21,7 +21,10 @@ import numpy as np
 
 def wrap_angle(a: float) -> float:
     """Wrap a scalar angle to (-pi, pi]."""
-    w = math.fmod(float(a) + math.pi, 2.0 * math.pi)
+    a = float(a)
+    if -math.pi < a <= math.pi:
+        return a
+    w = math.fmod(a + math.pi, 2.0 * math.pi)
     if w < 0.0:
         w += 2.0 * math.pi
     w -= math.pi

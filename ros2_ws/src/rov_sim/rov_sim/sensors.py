@@ -52,7 +52,10 @@ class Measurement:
 
 
 def _wrap(a: float) -> float:
-    w = math.fmod(float(a) + math.pi, 2.0 * math.pi)
+    a = float(a)
+    if -math.pi < a <= math.pi:
+        return a
+    w = math.fmod(a + math.pi, 2.0 * math.pi)
     if w < 0.0:
         w += 2.0 * math.pi
     w -= math.pi

@@ -107,7 +107,7 @@ class SimNode(Node):
         self.accepted_commands = 0
         self.stale_steps = 0            # steps integrated with zero thrust (stale / no command)
         self._cmd_u = None              # last good command
-        self._cmd_ns = None             # its stamp
+        self._cmd_ns = None             # its age reference (stamp, or arrival if in the future)
         self._acked = False
         self._started = False
         self._start_wall_ns = time.monotonic_ns()
@@ -163,8 +163,10 @@ class SimNode(Node):
             return
         stamp_ns = convert.stamp_to_ns(msg.header.stamp)
         self.accepted_commands += 1
-        if self._cmd_ns is None or stamp_ns >= self._cmd_ns:
-            self._cmd_u, self._cmd_ns = np.asarray(u, dtype=float), stamp_ns
+        # the newest received command applies; its age counts from its stamp, or from its
+        # arrival when the stamp lies in the future (a wrong clock must not keep it fresh forever)
+        self._cmd_u = np.asarray(u, dtype=float)
+        self._cmd_ns = min(stamp_ns, self.sim_time_ns)
         if self._started and stamp_ns >= self.sim_time_ns:
             self._acked = True
             self._advance(time.monotonic_ns())
@@ -263,6 +265,12 @@ class SimNode(Node):
         self.frames += 1
         self._acked = False
         self._frame_wall_ns = now_ns
+
+
+    def on_shutdown(self):
+        self.get_logger().info(
+            f'sim: stopped at t = {self.sim_time_ns / NS:.2f} s after {self.steps} steps, '
+            f'{self.timeouts} lockstep timeouts, {self.rejected_commands} rejected commands')
 
 
 def main(args=None):

@@ -102,7 +102,11 @@ class AdaptiveBacksteppingLaw(DpLaw):
 
 
 class DisturbanceAdaptiveLaw(AdaptiveBacksteppingLaw):
-    """Sec. 4.3.1: eqs. 15-16 with Gamma zero except the g_z, tau_cN, tau_cE entries."""
+    """Sec. 4.3.1: eqs. 15-16 with Gamma zero except the g_z, tau_cN, tau_cE entries.
+
+    The model parameters then stay at psi_hat_initial, which should hold the nominal model
+    (M, D_l, D_n): with zero model estimates the missing M nu_v_dot feedforward can make the
+    loop unstable (heave, Sec. 4.1 gains)."""
 
     name = 'disturbance-adaptive'
 

@@ -1,0 +1,363 @@
+"""DP controller node (ROS I/O only; the equations live in reference_model.py and laws/).
+
+Runs the selected DP law on EVERY odometry message while DP is enabled and publishes dp/wrench
+stamped with the odometry stamp (the lockstep ack chain of docs/architecture.md). Safety: setpoints
+that are non-finite, outside the workspace or carry a bad quaternion are rejected (old one kept);
+when odometry is older than odom_timeout_s (node time) the mode becomes 'stale' and no wrench is
+published, so the allocator watchdog zeroes thrust.
+"""
+import math
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from std_msgs.msg import Bool, Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
+
+from rov_dp_controller.laws import law_names, law_params, make_law
+from rov_dp_controller.laws.adaptive_backstepping import default_gamma
+from rov_dp_controller.reference_model import ReferenceModel
+from rov_msgs_py import contract as c
+from rov_msgs_py import convert as cv
+from rov_msgs_py.node_utils import Param, ParamSet, spin_node
+
+GAIN_KEYS = ('K1', 'K2', 'gamma', 'psi_hat_initial', 'K_I')
+MAX_DT = 0.5          # a gap longer than this restarts the step instead of integrating it
+
+
+def _specs():
+    return [
+        Param('odometry_topic', c.TOPIC_ODOM_FILTERED,
+              'odometry input (odometry/filtered, or ground_truth/odometry for full state '
+              'feedback)', choices=(c.TOPIC_ODOM_FILTERED, c.TOPIC_GROUND_TRUTH),
+              read_only=True),
+        Param('controller', 'adaptive-backstepping', 'DP law', choices=law_names()),
+        Param('K1', [0.5, 0.5, 0.5, 10.0], 'K1 diagonal (eq. 13)', length=4, lo=0.0),
+        Param('K2', [30.0, 30.0, 30.0, 0.5], 'K2 diagonal (eq. 15)', length=4, lo=0.0),
+        Param('gamma', [float(x) for x in default_gamma()], 'Gamma diagonal (eq. 16)',
+              length=c.N_PSI, lo=0.0),
+        Param('psi_hat_initial', [0.0] * c.N_PSI, 'initial Psi_hat (eq. 28 order)',
+              length=c.N_PSI),
+        Param('K_I', [50.0, 50.0, 20.0, 50.0], 'integral gains (eq. 44, integral-backstepping)',
+              length=4, lo=0.0),
+        Param('ref_omega', [0.2, 0.2, 0.2, 0.5], 'reference model natural frequencies (eq. 43)',
+              length=4, lo=1e-3, hi=100.0),
+        Param('ref_zeta', [1.0, 1.0, 1.0, 1.0], 'reference model damping ratios (eq. 43)',
+              length=4, lo=1e-3, hi=100.0),
+        Param('workspace_min', [-50.0, -50.0, 0.0], 'setpoint bounds min [N, E, D] (m)',
+              length=3),
+        Param('workspace_max', [50.0, 50.0, 100.0], 'setpoint bounds max [N, E, D] (m)',
+              length=3),
+        Param('odom_timeout_s', 0.5, 'odometry older than this (node time) -> stale',
+              lo=0.01, hi=10.0),
+        Param('max_wrench', [800.0, 800.0, 400.0, 200.0], 'clip of the law output [X,Y,Z,N]',
+              length=4, lo=0.0),
+        Param('setpoint', [0.0, 0.0, 5.0, 0.0], 'DP target [N, E, D, yaw_deg]', length=4),
+        Param('auto_enable', False,
+              'engage DP on the first odometry with the setpoint parameter as target'),
+        Param('reset_estimates_on_enable', True, 'Psi_hat := psi_hat_initial on each enable'),
+        Param('state_rate_hz', 10.0, 'dp/state and dp/estimates rate (message time)',
+              lo=0.1, hi=100.0),
+    ]
+
+
+class ControllerNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__(c.NODE_CONTROLLER, **kwargs)
+        self._internal_set = False
+        self.enabled = False
+        self.mode = 'off'
+        self.eta_r = None                 # setpoint (rad)
+        self.odom = None                  # (t, eta, nu, stamp)
+        self.odom_rx_ns = None            # node-clock time of the last good odometry
+        self.t_prev = None                # stamp time of the last law step
+        self.last_state_t = None
+        self.achieved_wrench = None       # (t, tau) from the allocator, for anti-windup later
+        self.last_ref = None
+        self.last_tau = np.zeros(4)
+        self._bad_odom_logged = False
+        self._auto_done = False
+
+        self.params = ParamSet(self, _specs(), on_change=self._on_param)
+        p = self.params
+        self.ref_model = ReferenceModel(p['ref_omega'], p['ref_zeta'])
+        self.law = make_law(p['controller'], self._gain_dict())
+        try:
+            self.eta_r = self._validate_setpoint(cv.setpoint_from_param(p['setpoint']))
+        except ValueError as e:
+            self.get_logger().error(f'initial setpoint rejected: {e}')
+
+        self.pub_wrench = self.create_publisher(WrenchStamped, c.TOPIC_WRENCH, c.QOS_COMMAND)
+        self.pub_enabled = self.create_publisher(Bool, c.TOPIC_DP_ENABLED, c.QOS_LATCHED)
+        self.pub_state = self.create_publisher(DiagnosticStatus, c.TOPIC_DP_STATE, c.QOS_LATCHED)
+        self.pub_est = self.create_publisher(Float64MultiArray, c.TOPIC_DP_ESTIMATES,
+                                             c.QOS_LATCHED)
+        self.create_subscription(Odometry, p['odometry_topic'], self._on_odom, c.QOS_ODOM)
+        self.create_subscription(PoseStamped, c.TOPIC_SETPOINT, self._on_setpoint_msg,
+                                 c.QOS_COMMAND)
+        self.create_subscription(WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self._on_achieved,
+                                 c.QOS_COMMAND)
+        self.create_service(SetBool, c.SRV_DP_ENABLE, self._srv_enable)
+        self.create_service(Trigger, c.SRV_DP_HOLD, self._srv_hold)
+        self.create_timer(0.05, self._check_stale)
+        self._publish_enabled()
+        self._publish_state(force=True)
+        self.get_logger().info(f'{p["controller"]} controller ready, odometry from '
+                               f'{p["odometry_topic"]}')
+
+    # ------------------------------------------------------------------ parameters
+    def _gain_dict(self) -> dict:
+        return {k: self.params[k] for k in GAIN_KEYS}
+
+    def _on_param(self, name, value):
+        """Called by ParamSet for a validated value; raising ValueError rejects it."""
+        if name == 'setpoint':
+            if self._internal_set:
+                return
+            eta_r = self._validate_setpoint(self._param_setpoint(value))
+            self.eta_r = eta_r
+            self.get_logger().info(f'new setpoint {self._fmt(eta_r)}')
+            self._publish_state(force=True)
+        elif name in GAIN_KEYS:
+            self.law.configure(law_params(self.params['controller'], {name: value}))
+        elif name == 'controller':
+            law = make_law(value, self._gain_dict())
+            self.law = law
+            self.t_prev = None
+            self.get_logger().info(f'controller switched to {value} (states reset)')
+        elif name in ('ref_omega', 'ref_zeta'):
+            om = value if name == 'ref_omega' else self.params['ref_omega']
+            ze = value if name == 'ref_zeta' else self.params['ref_zeta']
+            self.ref_model.set_params(om, ze)
+        elif name in ('workspace_min', 'workspace_max'):
+            lo = np.asarray(value if name == 'workspace_min' else self.params['workspace_min'])
+            hi = np.asarray(value if name == 'workspace_max' else self.params['workspace_max'])
+            if np.any(lo >= hi):
+                raise ValueError('workspace_min must be below workspace_max')
+
+    @staticmethod
+    def _param_setpoint(value):
+        try:
+            return cv.setpoint_from_param(value)
+        except cv.MessageError as e:
+            raise ValueError(str(e)) from None
+
+    def _validate_setpoint(self, eta_r) -> np.ndarray:
+        eta_r = np.asarray(eta_r, dtype=float)
+        if eta_r.shape != (4,) or not np.all(np.isfinite(eta_r)):
+            raise ValueError(f'setpoint is not 4 finite values: {eta_r}')
+        lo = np.asarray(self.params['workspace_min'])
+        hi = np.asarray(self.params['workspace_max'])
+        if np.any(eta_r[:3] < lo) or np.any(eta_r[:3] > hi):
+            raise ValueError(f'setpoint {self._fmt(eta_r)} is outside the workspace '
+                             f'{lo.tolist()} .. {hi.tolist()}')
+        out = eta_r.copy()
+        out[3] = cv.wrap_angle(out[3])
+        return out
+
+    def _set_setpoint_param(self, eta_r):
+        """Mirror a latched setpoint into the `setpoint` parameter without re-applying it."""
+        self._internal_set = True
+        try:
+            self.params.set_quietly('setpoint', cv.setpoint_to_param(eta_r))
+        finally:
+            self._internal_set = False
+
+    @staticmethod
+    def _fmt(eta):
+        return (f'[{eta[0]:.2f}, {eta[1]:.2f}, {eta[2]:.2f}, '
+                f'{math.degrees(eta[3]):.1f} deg]')
+
+    # ------------------------------------------------------------------ inputs
+    def _on_setpoint_msg(self, msg):
+        try:
+            eta_r = self._validate_setpoint(cv.setpoint_from_msg(msg))
+        except ValueError as e:          # MessageError is a ValueError
+            self.get_logger().warn(f'setpoint rejected: {e}; keeping the old one')
+            return
+        self.eta_r = eta_r
+        self._set_setpoint_param(eta_r)
+        self.get_logger().info(f'new setpoint {self._fmt(eta_r)}')
+        self._publish_state(force=True)
+
+    def _on_achieved(self, msg):
+        try:
+            self.achieved_wrench = cv.wrench_from_msg(msg)
+        except cv.MessageError:
+            pass
+
+    def _fresh_odom(self) -> bool:
+        if self.odom is None or self.odom_rx_ns is None:
+            return False
+        age = (self.get_clock().now().nanoseconds - self.odom_rx_ns) * 1e-9
+        return age <= self.params['odom_timeout_s']
+
+    def _on_odom(self, msg):
+        try:
+            t, eta, nu, _ = cv.odometry_from_msg(msg)
+        except cv.MessageError as e:
+            if not self._bad_odom_logged:
+                self.get_logger().warn(f'odometry unusable, no output: {e}')
+                self._bad_odom_logged = True
+            return
+        self._bad_odom_logged = False
+        self.odom = (t, eta, nu, msg.header.stamp)
+        self.odom_rx_ns = self.get_clock().now().nanoseconds
+        if self.params['auto_enable'] and not self.enabled and self.mode == 'off' \
+                and self.eta_r is not None and not self._auto_done:
+            self._auto_done = True
+            self._engage(latch=False)
+        if not self.enabled:
+            self._publish_state(t=t)
+            return
+        if self.mode == 'stale':
+            self.get_logger().info('odometry is back: DP resumes')
+            self.ref_model.reset(self.ref_model.eta_d)      # re-latch: no jump
+            self.t_prev = None
+            self._set_mode('dp')
+        if self.t_prev is None:
+            dt = 0.0
+        else:
+            dt = t - self.t_prev
+            if dt <= 0.0:
+                return                                      # duplicate / out of order
+            if dt > MAX_DT:
+                self.get_logger().warn(f'odometry gap of {dt:.2f} s: restarting the step')
+                dt = 0.0
+        self.t_prev = t
+        ref = self.ref_model.step(self.eta_r, dt)
+        tau = self.law.compute(eta, nu, ref, dt)
+        if not np.all(np.isfinite(tau)):
+            self.get_logger().error('law produced a non-finite wrench: no output, law reset')
+            self.law.reset()
+            return
+        mw = np.asarray(self.params['max_wrench'])
+        tau = np.clip(tau, -mw, mw)
+        self.last_ref, self.last_tau = ref, tau
+        out = cv.wrench_to_msg(t, tau)
+        out.header.stamp = msg.header.stamp                 # exact stamp for the lockstep ack
+        self.pub_wrench.publish(out)
+        self._publish_state(t=t)
+
+    # ------------------------------------------------------------------ mode
+    def _engage(self, latch: bool):
+        t, eta, _, _ = self.odom
+        if latch:
+            self.eta_r = self._clamp_ws(eta)
+            self._set_setpoint_param(self.eta_r)
+        self.ref_model.reset(eta)
+        if self.params['reset_estimates_on_enable']:
+            self.law.reset()
+        self.t_prev = None
+        self.enabled = True
+        self._set_mode('dp')
+        self._publish_enabled()
+        self.get_logger().info(f'DP engaged, setpoint {self._fmt(self.eta_r)}')
+
+    def _clamp_ws(self, eta):
+        out = np.array(eta, dtype=float)
+        out[:3] = np.clip(out[:3], self.params['workspace_min'], self.params['workspace_max'])
+        out[3] = cv.wrap_angle(out[3])
+        return out
+
+    def _disengage(self):
+        self.enabled = False
+        self.t_prev = None
+        self._set_mode('off')
+        self._publish_enabled()
+        self.get_logger().info('DP disabled')
+
+    def _set_mode(self, mode, reason=''):
+        if mode != self.mode:
+            self.mode = mode
+            self._publish_state(force=True, reason=reason)
+
+    def _srv_enable(self, req, res):
+        if req.data:
+            if self.enabled:
+                res.success, res.message = True, 'DP already enabled'
+                return res
+            if not self._fresh_odom():
+                res.success = False
+                res.message = 'no fresh odometry: cannot latch the current position'
+                self.get_logger().warn(f'dp/enable refused: {res.message}')
+                return res
+            self._engage(latch=True)
+            res.success, res.message = True, f'DP enabled, holding {self._fmt(self.eta_r)}'
+        else:
+            if self.enabled:
+                self._disengage()
+            res.success, res.message = True, 'DP disabled'
+        return res
+
+    def _srv_hold(self, req, res):
+        if not self._fresh_odom():
+            res.success = False
+            res.message = 'no fresh odometry: cannot hold the current position'
+            self.get_logger().warn(f'dp/hold refused: {res.message}')
+            return res
+        if not self.enabled:
+            self._engage(latch=True)
+        else:
+            self.eta_r = self._clamp_ws(self.odom[1])
+            self._set_setpoint_param(self.eta_r)
+            self._publish_state(force=True)
+        res.success, res.message = True, f'holding {self._fmt(self.eta_r)}'
+        return res
+
+    def _check_stale(self):
+        if not self.enabled or self.mode != 'dp':
+            return
+        if not self._fresh_odom():
+            self.get_logger().warn(f'odometry older than {self.params["odom_timeout_s"]} s: '
+                                   'stale, wrench output stopped')
+            self._set_mode('stale', reason='odometry stale')
+
+    # ------------------------------------------------------------------ outputs
+    def _publish_enabled(self):
+        self.pub_enabled.publish(Bool(data=self.enabled))
+
+    def _publish_state(self, t=None, force=False, reason=''):
+        if t is None:
+            t = self.odom[0] if self.odom is not None else 0.0
+        period = 1.0 / self.params['state_rate_hz']
+        if not force and self.last_state_t is not None and \
+                self.last_state_t <= t < self.last_state_t + period - 1e-9:
+            return
+        self.last_state_t = t
+        v = {'controller': self.params['controller'], 'time': float(t)}
+        if reason:
+            v['reason'] = reason
+        if self.eta_r is not None:
+            v.update(setpoint_n=float(self.eta_r[0]), setpoint_e=float(self.eta_r[1]),
+                     setpoint_d=float(self.eta_r[2]),
+                     setpoint_yaw_deg=math.degrees(self.eta_r[3]))
+        if self.enabled and self.last_ref is not None:
+            r = self.last_ref[0]
+            v.update(reference_n=float(r[0]), reference_e=float(r[1]), reference_d=float(r[2]),
+                     reference_yaw_deg=math.degrees(cv.wrap_angle(r[3])))
+        if self.odom is not None:
+            eta = self.odom[1]
+            v.update(estimate_n=float(eta[0]), estimate_e=float(eta[1]),
+                     estimate_d=float(eta[2]), estimate_yaw_deg=math.degrees(eta[3]))
+            if self.eta_r is not None:
+                e = eta - self.eta_r
+                v.update(error_n=float(e[0]), error_e=float(e[1]), error_d=float(e[2]),
+                         error_yaw_deg=math.degrees(cv.wrap_angle(e[3])),
+                         error_ne=float(math.hypot(e[0], e[1])))
+        level = {'off': DiagnosticStatus.OK, 'dp': DiagnosticStatus.OK,
+                 'stale': DiagnosticStatus.ERROR}[self.mode]
+        level = level if isinstance(level, int) else level[0]
+        self.pub_state.publish(cv.dp_state_to_msg(level, self.mode, v))
+        self.pub_est.publish(cv.estimates_to_msg(self.law.estimates))
+
+
+def main(args=None):
+    spin_node(ControllerNode, args=args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,134 @@
+"""Build and run the whole DP suite in one process (used by scripts/launch.py and the graph tests).
+
+The parameter files are the packages' own YAML files (found in the install share directory or in
+the source tree) plus one generated override file per run, exactly what `ros2 run ... --ros-args
+--params-file` would receive on a full install.
+"""
+import importlib
+import os
+import tempfile
+import time
+from typing import Dict, List, Optional
+
+import yaml
+
+from rov_dp_controller import mission
+from rov_msgs_py import contract as c
+from rov_msgs_py.node_utils import find_config
+
+#: (node name, module, class); the order is the start order in --multiprocess
+NODES = [
+    (c.NODE_ALLOCATOR, 'rov_dp_controller.allocator_node', 'AllocatorNode'),
+    (c.NODE_CONTROLLER, 'rov_dp_controller.controller_node', 'ControllerNode'),
+    (c.NODE_EKF, 'rov_ekf.ekf_node', 'EkfNode'),
+    (c.NODE_SIM, 'rov_sim.sim_node', 'SimNode'),
+]
+
+
+def config_files() -> List[str]:
+    return [find_config('rov_sim', 'sim.yaml'), find_config('rov_ekf', 'ekf.yaml'),
+            find_config('rov_dp_controller', 'controller.yaml'),
+            find_config('rov_dp_controller', 'allocator.yaml')]
+
+
+def scenario_overrides(scenario: mission.Scenario, noise: Optional[str] = None, seed: int = 1,
+                       speed: float = 1.0, controller: Optional[str] = None,
+                       extra: Optional[Dict[str, dict]] = None) -> dict:
+    """Per-node parameter overrides of a run (node name -> {param: value})."""
+    per_node = {name: dict(p) for name, p in scenario.params.items()}
+    sim = per_node.setdefault(c.NODE_SIM, {})
+    sim.update(noise=noise or scenario.noise, seed=int(seed), speed=float(speed))
+    ctl = per_node.setdefault(c.NODE_CONTROLLER, {})
+    if controller:
+        ctl['controller'] = controller
+    ctl['odometry_topic'] = (c.TOPIC_GROUND_TRUTH if scenario.feedback == 'truth'
+                             else c.TOPIC_ODOM_FILTERED)
+    for name, p in (extra or {}).items():
+        per_node.setdefault(name, {}).update(p)
+    return per_node
+
+
+def write_override_file(per_node: dict, use_sim_time: bool = True) -> str:
+    doc = {'/**': {'ros__parameters': {'use_sim_time': bool(use_sim_time)}}}
+    for name, p in per_node.items():
+        doc[f'/**/{name}'] = {'ros__parameters': p}
+    f = tempfile.NamedTemporaryFile('w', prefix='rov_dp_', suffix='.yaml', delete=False)
+    yaml.safe_dump(doc, f)
+    f.close()
+    return f.name
+
+
+def ros_args(namespace: str, param_files: List[str]) -> List[str]:
+    args = ['--ros-args', '-r', f'__ns:={namespace}']
+    for f in param_files:
+        args += ['--params-file', f]
+    return args
+
+
+def make_node(module: str, cls: str, **kwargs):
+    return getattr(importlib.import_module(module), cls)(**kwargs)
+
+
+class InProcessSuite:
+    """All nodes (plus optionally the operator) on one SingleThreadedExecutor.
+
+    ``rclpy`` must not be initialised by the caller for the default context: the suite calls
+    ``rclpy.init`` with the run's --ros-args (namespace remap and parameter files) and
+    ``close()`` shuts it down.
+    """
+
+    def __init__(self, scenario: mission.Scenario, per_node: dict,
+                 namespace: str = c.DEFAULT_NAMESPACE, duration_s: float = 0.0,
+                 with_operator: bool = True, print_status: bool = False,
+                 extra_param_files: Optional[List[str]] = None, skip_nodes=()):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        from rov_dp_controller.operator_node import OperatorNode
+        self._override = write_override_file(per_node)
+        self.param_files = config_files() + [self._override] + list(extra_param_files or [])
+        rclpy.init(args=ros_args(namespace, self.param_files))
+        self.nodes = {}
+        self.operator = None
+        try:
+            if with_operator:
+                self.operator = OperatorNode(scenario, duration_s=duration_s,
+                                             print_status=print_status)
+                self.nodes[c.NODE_OPERATOR] = self.operator
+            for name, module, cls in NODES:
+                if name not in skip_nodes:
+                    self.nodes[name] = make_node(module, cls)
+        except Exception:
+            self.close()
+            raise
+        self.executor = SingleThreadedExecutor()
+        for n in self.nodes.values():
+            self.executor.add_node(n)
+
+    def sim_time(self) -> float:
+        n = self.nodes.get(c.NODE_SIM) or next(iter(self.nodes.values()))
+        return n.get_clock().now().nanoseconds * 1e-9
+
+    def spin_until(self, pred, wall_timeout_s: float = 60.0) -> bool:
+        t_end = time.monotonic() + wall_timeout_s
+        while time.monotonic() < t_end:
+            if pred():
+                return True
+            self.executor.spin_once(timeout_sec=0.05)
+        return pred()
+
+    def spin_until_sim_time(self, t: float, wall_timeout_s: float = 120.0) -> bool:
+        return self.spin_until(lambda: self.sim_time() >= t - 1e-9, wall_timeout_s)
+
+    def close(self):
+        import rclpy
+        for n in list(self.nodes.values()):
+            try:
+                n.destroy_node()
+            except Exception:  # noqa: BLE001
+                pass
+        self.nodes = {}
+        if rclpy.ok():
+            rclpy.shutdown()
+        if os.path.exists(self._override):
+            os.unlink(self._override)

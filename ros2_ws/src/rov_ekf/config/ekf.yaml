@@ -1,0 +1,17 @@
+# rov_ekf: EKF fusing DVL, USBL, pressure and compass into odometry/filtered.
+# Every parameter is declared with a range in rov_ekf/ekf_node.py (SPECS); bad values are rejected.
+/**/ekf:
+  ros__parameters:
+    publish_rate_hz: 100.0            # output timer on the node clock; period exactly 1/rate
+    accel_noise_sigma: [0.05, 0.05, 0.05]   # white body acceleration density x y z (m/s^2/sqrt(Hz))
+    yaw_accel_noise_sigma: 0.02       # white yaw acceleration density (rad/s^2/sqrt(Hz))
+    gate_usbl: 16.266                 # chi2.ppf(0.999, 3); 0 disables the gate
+    gate_dvl: 16.266                  # chi2.ppf(0.999, 3)
+    gate_depth: 10.828                # chi2.ppf(0.999, 1)
+    gate_compass: 10.828              # chi2.ppf(0.999, 1)
+    buffer_s: 3.0                     # replay buffer for late / out-of-order measurements (s)
+    init_velocity_sigma: 0.5          # initial velocity sigma (m/s)
+    water_density: 1025.0             # kg/m^3 (contract.SEAWATER_DENSITY); fresh water 997
+    atmospheric_pressure_pa: 101325.0 # contract.ATMOSPHERIC_PRESSURE_PA
+    stale_timeout_s: 5.0              # no USBL for this long -> diagnostics WARN (still publishes)
+    max_future_s: 0.5                 # drop sensor stamps this far ahead of the node clock

@@ -1,0 +1,128 @@
+#!/usr/bin/env python3
+"""Measures the "Must show" figures of the end-to-end DP loop and records them.
+
+Runs the main job (`scripts/launch.py`, what `./scripts/run` executes) for 120 sim-seconds with
+field noise and the EKF in the loop: one process and multiprocess, each at --speed 0 (as fast as
+possible) and --speed 1 (real time), same seed. Prints every figure, checks it against its
+target, writes docs/results/acceptance.json + .md and a DP footprint PNG.
+
+    .venv/bin/python scripts/acceptance.py [--duration 120] [--skip-realtime]
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+OUT = os.path.join(ROOT, 'docs', 'results')
+
+
+def run(name, args, duration, seed):
+    rep = os.path.join(OUT, f'acceptance_{name}.json')
+    trace = os.path.join(OUT, f'acceptance_{name}_trace.csv')
+    cmd = [sys.executable, os.path.join(ROOT, 'scripts', 'launch.py'), '--duration', str(duration),
+           '--seed', str(seed), '--report', rep, '--trace', trace, '--quiet'] + args
+    print(f'[acceptance] {name}: {" ".join(cmd[2:])}', flush=True)
+    t0 = time.monotonic()
+    p = subprocess.run(cmd, cwd=ROOT)
+    wall = time.monotonic() - t0
+    with open(rep) as f:
+        r = json.load(f)
+    r['exit_code'] = p.returncode
+    r['process_wall_s'] = wall
+    print(f'[acceptance] {name}: exit {p.returncode}, ne_mean {r["ne_mean_m"]:.4f} m, '
+          f'heading_rms {r["heading_rms_deg"]:.3f} deg, sim {r["sim_time_s"]:.1f} s in '
+          f'{r["wall_time_s"]:.1f} s wall', flush=True)
+    return r
+
+
+def footprint_png(traces, path):
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    import numpy as np
+    fig, axes = plt.subplots(1, len(traces), figsize=(5 * len(traces), 5), squeeze=False)
+    for ax, (name, csv) in zip(axes[0], traces):
+        d = np.genfromtxt(csv, delimiter=',', names=True)
+        sel = d['t'] >= d['metrics_from_s'][0]
+        en, ee = d['n'][sel] - d['sp_n'][sel], d['e'][sel] - d['sp_e'][sel]
+        ax.plot(ee, en, '.', ms=1.5, alpha=0.5)
+        for r in (0.1, 0.2, 0.5):
+            a = np.linspace(0, 2 * np.pi, 200)
+            ax.plot(r * np.sin(a), r * np.cos(a), 'k--', lw=0.6)
+            ax.text(r * 0.707, r * 0.707, f'{r} m', fontsize=7)
+        ax.plot(0, 0, 'r+', ms=12)
+        ax.set_aspect('equal')
+        ax.set_xlim(-0.55, 0.55)
+        ax.set_ylim(-0.55, 0.55)
+        ax.set_xlabel('East error (m)')
+        ax.set_ylabel('North error (m)')
+        ax.set_title(f'DP footprint: {name}')
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f'[acceptance] wrote {path}')
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--duration', type=float, default=120.0)
+    ap.add_argument('--seed', type=int, default=1)
+    ap.add_argument('--skip-realtime', action='store_true', help='skip the --speed 1 runs')
+    a = ap.parse_args()
+    os.makedirs(OUT, exist_ok=True)
+    runs = {'one_process_speed0': run('one_process_speed0', ['--speed', '0'], a.duration, a.seed),
+            'multiprocess_speed0': run('multiprocess_speed0', ['--speed', '0', '--multiprocess'],
+                                       a.duration, a.seed)}
+    if not a.skip_realtime:
+        runs['one_process_speed1'] = run('one_process_speed1', ['--speed', '1'], a.duration, a.seed)
+        runs['multiprocess_speed1'] = run('multiprocess_speed1', ['--speed', '1', '--multiprocess'],
+                                          a.duration, a.seed)
+    checks = []
+
+    def check(what, value, target, ok):
+        checks.append(dict(what=what, value=value, target=target, ok=bool(ok)))
+        print(f'[acceptance] {"PASS" if ok else "FAIL"} {what}: {value} (target {target})')
+
+    for name in ('one_process_speed0', 'multiprocess_speed0'):
+        r = runs[name]
+        check(f'{name} exit code', r['exit_code'], 0, r['exit_code'] == 0)
+        check(f'{name} ne_mean_m', round(r['ne_mean_m'], 4), '<= 0.114', r['ne_mean_m'] <= 0.114)
+        check(f'{name} heading_rms_deg', round(r['heading_rms_deg'], 3), '<= 2',
+              r['heading_rms_deg'] <= 2.0)
+        ratio = r['wall_time_s'] / r['sim_time_s']
+        check(f'{name} wall/sim', round(ratio, 4), '<= 0.2', ratio <= 0.2)
+    if not a.skip_realtime:
+        for mode in ('one_process', 'multiprocess'):
+            r0, r1 = runs[f'{mode}_speed0'], runs[f'{mode}_speed1']
+            rel = abs(r1['ne_mean_m'] - r0['ne_mean_m']) / r0['ne_mean_m']
+            check(f'{mode} ne_mean speed 1 vs 0 relative difference', round(rel, 4), '<= 0.05',
+                  rel <= 0.05)
+    footprint_png([(n, os.path.join(OUT, f'acceptance_{n}_trace.csv'))
+                   for n in ('one_process_speed0', 'multiprocess_speed0')],
+                  os.path.join(OUT, 'acceptance_footprint.png'))
+    with open(os.path.join(OUT, 'acceptance.json'), 'w') as f:
+        json.dump(dict(runs=runs, checks=checks), f, indent=2)
+    with open(os.path.join(OUT, 'acceptance.md'), 'w') as f:
+        f.write('# End-to-end DP loop: measured figures\n\n'
+                f'Written by `scripts/acceptance.py` ({a.duration:g} sim-s, seed {a.seed}, '
+                'field noise, EKF in the loop, field-trial gains).\n\n'
+                '| run | exit | ne_mean_m | ne_std_m | ne_max_m | down_rms_m | heading_rms_deg '
+                '| sim s | wall s | wall/sim |\n|---|---|---|---|---|---|---|---|---|---|\n')
+        for n, r in runs.items():
+            f.write(f'| {n} | {r["exit_code"]} | {r["ne_mean_m"]:.4f} | {r["ne_std_m"]:.4f} | '
+                    f'{r["ne_max_m"]:.4f} | {r["down_rms_m"]:.4f} | {r["heading_rms_deg"]:.3f} | '
+                    f'{r["sim_time_s"]:.1f} | {r["wall_time_s"]:.1f} | '
+                    f'{r["wall_time_s"] / r["sim_time_s"]:.3f} |\n')
+        f.write('\n| check | value | target | result |\n|---|---|---|---|\n')
+        for ch in checks:
+            f.write(f'| {ch["what"]} | {ch["value"]} | {ch["target"]} | '
+                    f'{"pass" if ch["ok"] else "FAIL"} |\n')
+        f.write('\n![DP footprint](acceptance_footprint.png)\n')
+    return 0 if all(ch['ok'] for ch in checks) else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,161 @@
+"""The whole graph, closed loop, in one process on simulated time (lockstep, as fast as possible).
+
+sim -> ekf -> dp_controller -> thrust_allocator -> sim, plus the operator node that engages DP at
+t = 5 s. Driven with the operator CLI's functions (the same standard service/parameter calls a
+full ROS 2 install makes).
+"""
+import math
+
+import numpy as np
+import pytest
+from rcl_interfaces.msg import Log
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, DurabilityPolicy
+from sensor_msgs.msg import JointState
+from nav_msgs.msg import Odometry
+
+from rov_dp_controller import mission, rovctl, suite
+from rov_msgs_py import contract as c
+from rov_msgs_py import convert as cv
+
+
+class Probe:
+    """Test-side node: records truth, thruster commands and /rosout."""
+
+    def __init__(self, s):
+        self.node = Node('probe', parameter_overrides=[])
+        self.truth = []
+        self.cmds = []
+        self.logs = []
+        self.node.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH,
+                                      lambda m: self.truth.append(cv.odometry_from_msg(m)),
+                                      c.QOS_ODOM)
+        self.node.create_subscription(JointState, c.TOPIC_THRUSTER_CMD,
+                                      lambda m: self.cmds.append(
+                                          cv.thruster_command_from_msg(m)), c.QOS_COMMAND)
+        self.node.create_subscription(
+            Log, '/rosout', lambda m: self.logs.append(m.msg),
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE))
+        s.executor.add_node(self.node)
+
+
+@pytest.fixture
+def graph():
+    sc = mission.get_scenario('station-keeping')
+    per_node = suite.scenario_overrides(sc, noise='field', seed=3, speed=0.0)
+    s = suite.InProcessSuite(sc, per_node)
+    probe = Probe(s)
+    yield s, probe
+    probe.node.destroy_node()
+    s.close()
+
+
+def test_setpoint_change_converges_and_dp_off_zeroes_thrust(graph):
+    s, probe = graph
+    assert s.spin_until_sim_time(10.0, wall_timeout_s=60)
+    assert s.operator.dp_state.get('mode') == 'dp', s.operator.dp_state
+    ok, msg = rovctl.set_setpoint(probe.node, s.executor, 2.0, -1.0, 6.0, 45.0)
+    assert ok, msg
+    assert s.spin_until_sim_time(110.0, wall_timeout_s=240)
+    t, eta, nu, _ = probe.truth[-1]
+    dist = math.dist(eta[:3], [2.0, -1.0, 6.0])
+    dyaw = math.degrees(abs(cv.wrap_angle(eta[3] - math.radians(45.0))))
+    assert dist < 0.2, f'position error {dist:.3f} m'
+    assert dyaw < 2.0, f'heading error {dyaw:.2f} deg'
+    assert np.max(np.abs(probe.cmds[-1][1])) > 0.01      # really holding against the current
+    ok, msg = rovctl.dp_enable(probe.node, s.executor, False)
+    assert ok, msg
+    t_off = s.sim_time()
+    assert s.spin_until_sim_time(t_off + 2.0, wall_timeout_s=60)
+    after = [(tc, u) for tc, u in probe.cmds if tc >= t_off + 1.0]
+    assert after, 'no thruster commands after dp off'
+    assert all(np.all(u == 0.0) for _, u in after)
+    assert s.operator.dp_state.get('mode') == 'off'
+
+
+def test_status_and_hold_through_cli(graph):
+    s, probe = graph
+    assert s.spin_until_sim_time(8.0, wall_timeout_s=60)
+    st = rovctl.read_state(probe.node, s.executor)
+    assert st is not None and st['mode'] == 'dp'
+    ok, msg = rovctl.dp_hold(probe.node, s.executor)
+    assert ok, msg
+    t, eta, _, _ = probe.truth[-1]
+    assert s.spin_until_sim_time(12.0, wall_timeout_s=60)
+    st = rovctl.read_state(probe.node, s.executor)
+    # hold latched the estimate: within EKF accuracy of where the vehicle was
+    assert math.hypot(st['setpoint_n'] - eta[0], st['setpoint_e'] - eta[1]) < 0.5
+
+
+def test_bad_setpoints_rejected_no_crash_no_thrust_jump(graph):
+    s, probe = graph
+    assert s.spin_until_sim_time(10.0, wall_timeout_s=60)
+    sp_before = (s.operator.dp_state['setpoint_n'], s.operator.dp_state['setpoint_e'])
+    pub = probe.node.create_publisher(type(cv.setpoint_to_msg(0, [0, 0, 0, 0])),
+                                      c.TOPIC_SETPOINT, c.QOS_COMMAND)
+    for bad in ([float('nan'), 0, 5, 0], [1e9, 0, 5, 0], [0, 0, -30, 0],
+                [float('inf'), 1, 1, 0]):
+        pub.publish(cv.setpoint_to_msg(s.sim_time(), bad))
+        s.spin_until_sim_time(s.sim_time() + 0.2)
+    m = cv.setpoint_to_msg(s.sim_time(), [1, 1, 5, 0])
+    m.pose.orientation.w = 0.0                              # zero quaternion
+    pub.publish(m)
+    for vals in ([0.0, 0.0, -5.0, 0.0], [float('nan'), 0.0, 5.0, 0.0], [1.0, 2.0, 3.0],
+                 [1e6, 0.0, 5.0, 0.0]):
+        ok, reason = rovctl.set_setpoint(probe.node, s.executor, *vals) if len(vals) == 4 else \
+            (False, 'length')
+        assert not ok, vals
+        assert reason
+    n_before = len(probe.cmds)
+    assert s.spin_until_sim_time(s.sim_time() + 3.0, wall_timeout_s=60)
+    st = s.operator.dp_state
+    assert st['mode'] == 'dp'
+    assert (st['setpoint_n'], st['setpoint_e']) == pytest.approx(sp_before)
+    # the thrust path stayed smooth: no step larger than the slew limit allows
+    u = np.array([x[1] for x in probe.cmds[n_before - 1:]])
+    tt = np.array([x[0] for x in probe.cmds[n_before - 1:]])
+    du = np.abs(np.diff(u, axis=0)).max(axis=1)
+    dt = np.maximum(np.diff(tt), 1e-3)
+    assert np.all(du <= 1.5 * dt + 1e-6)
+    text = '\n'.join(probe.logs).lower()
+    assert 'non-finite' in text or 'nan' in text
+    assert 'workspace' in text or 'outside' in text or 'above' in text or 'below' in text
+
+
+def test_nan_sensor_messages_rejected_vehicle_keeps_station(graph):
+    s, probe = graph
+    assert s.spin_until_sim_time(30.0, wall_timeout_s=90)
+    from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
+    from sensor_msgs.msg import FluidPressure, Imu
+    nan = float('nan')
+    pubs = {
+        'dvl': probe.node.create_publisher(TwistWithCovarianceStamped, c.TOPIC_DVL, c.QOS_SENSOR),
+        'usbl': probe.node.create_publisher(PoseWithCovarianceStamped, c.TOPIC_USBL, c.QOS_SENSOR),
+        'pressure': probe.node.create_publisher(FluidPressure, c.TOPIC_PRESSURE, c.QOS_SENSOR),
+        'compass': probe.node.create_publisher(Imu, c.TOPIC_COMPASS, c.QOS_SENSOR),
+    }
+    n_before = len(probe.cmds)
+    t0 = s.sim_time()
+    for k in range(10):
+        t = s.sim_time()
+        pubs['dvl'].publish(cv.dvl_to_msg(t, [nan, 0.0, 0.0], 0.01))
+        pubs['usbl'].publish(cv.usbl_to_msg(t, [nan, nan, 5.0], 0.15, 0.3))
+        m = cv.pressure_to_msg(t, 5.0, 0.02)
+        m.fluid_pressure = nan
+        pubs['pressure'].publish(m)
+        m = cv.compass_to_msg(t, 0.0, 0.01)
+        m.orientation.w = nan
+        pubs['compass'].publish(m)
+        s.spin_until_sim_time(t + 0.3)
+    assert s.spin_until_sim_time(t0 + 5.0, wall_timeout_s=60)
+    st = s.operator.dp_state
+    assert st['mode'] == 'dp'
+    assert st['error_ne'] < 0.3
+    u = np.array([x[1] for x in probe.cmds[n_before - 1:]])
+    tt = np.array([x[0] for x in probe.cmds[n_before - 1:]])
+    assert np.all(np.isfinite(u))
+    du = np.abs(np.diff(u, axis=0)).max(axis=1)
+    assert np.all(du <= 1.5 * np.maximum(np.diff(tt), 1e-3) + 1e-6)
+    text = '\n'.join(probe.logs).lower()
+    assert 'non-finite' in text
