@@ -9,8 +9,8 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from geometry_msgs.msg import WrenchStamped
 from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -59,7 +59,8 @@ class Harness:
         deadline = time.monotonic() + 5.0
         while time.monotonic() < deadline and (self.pub_odom.get_subscription_count() < 1 or
                                                self.pub_clock.get_subscription_count() < 3 or
-                                               not self.cli_enable.service_is_ready()):
+                                               not self.cli_enable.service_is_ready() or
+                                               not self.enabled):
             self.ex.spin_once(timeout_sec=0.01)
 
     def spin(self, seconds=0.05):
@@ -67,7 +68,7 @@ class Harness:
         while time.monotonic() < end:
             self.ex.spin_once(timeout_sec=0.005)
 
-    def frame(self, odom=True, eta=None):
+    def frame(self, odom=True, eta=None, wait=0.5):
         """One 10 ms frame: /clock t_k, odometry t_k; wait for an ack stamped >= t_k."""
         self.k += 1
         ns = self.k * DT_NS
@@ -75,9 +76,9 @@ class Harness:
         if odom:
             e = self.eta if eta is None else eta
             self.pub_odom.publish(cv.odometry_to_msg(ns * 1e-9, e, self.nu))
-        deadline = time.monotonic() + 0.5
+        deadline = time.monotonic() + wait
         while time.monotonic() < deadline:
-            self.ex.spin_once(timeout_sec=0.005)
+            self.ex.spin_once(timeout_sec=0.002)
             if self.cmds and cv.stamp_to_ns(self.cmds[-1].header.stamp) >= ns:
                 return True
         return False
@@ -224,7 +225,7 @@ def test_watchdog_and_stale(h):
     # odometry stops, /clock keeps running
     h.wrenches.clear()
     n0 = len(h.cmds)
-    h.frames(70, odom=False)
+    h.frames(70, odom=False, wait=0.01)  # no ack while the allocator still holds
     assert not h.wrenches
     later = [m for m in h.cmds[n0:]]
     nonzero = [cv.stamp_to_ns(m.header.stamp) for m in later if np.any(_u(m) != 0.0)]
@@ -240,3 +241,28 @@ def test_watchdog_and_stale(h):
     assert h.ctrl.mode == 'dp'
     assert len(h.wrenches) >= 9
     np.testing.assert_allclose(h.ctrl.ref_model.eta_d, ref_before, atol=1e-3)
+
+
+def test_bad_odometry_and_absurd_wrench(h):
+    h.frames(5)
+    assert h.enable(True).success
+    h.frames(20, eta=h.eta + np.array([0.5, 0.5, 0.5, 0.0]))
+    # non-finite odometry: the controller publishes nothing for that frame
+    h.wrenches.clear()
+    h.frame(eta=np.array([float('nan'), 0.0, 5.0, 0.0]), wait=0.05)
+    assert not any(cv.stamp_to_ns(w.header.stamp) == h.k * DT_NS for w in h.wrenches)
+    # an absurd wrench (e.g. from a faulty controller) -> zero thrust with that stamp
+    pub = h.node.create_publisher(WrenchStamped, c.TOPIC_WRENCH, c.QOS_COMMAND)
+    h.spin(0.05)
+    h.k += 1
+    ns = h.k * DT_NS
+    h.pub_clock.publish(Clock(clock=cv.ns_to_stamp(ns)))
+    w = cv.wrench_to_msg(ns * 1e-9, [1e6, 0.0, 0.0, 0.0])
+    pub.publish(w)
+    deadline = time.monotonic() + 1.0
+    while time.monotonic() < deadline:
+        h.ex.spin_once(timeout_sec=0.005)
+        got = [m for m in h.cmds if cv.stamp_to_ns(m.header.stamp) == ns]
+        if got:
+            break
+    assert got and np.all(_u(got[-1]) == 0.0)

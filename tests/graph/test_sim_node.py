@@ -17,7 +17,8 @@ from rov_msgs_py import contract as c
 from rov_msgs_py import convert
 from rov_sim.sim_node import SimNode
 
-DT_NS = 10_000_000
+DT_NS = 10_000_000          # RK4 step
+FRAME_NS = 20_000_000       # lockstep frame = /clock step (sim.yaml frame_period_s)
 
 
 @pytest.fixture(scope='module')
@@ -113,15 +114,15 @@ def test_lockstep_clock_sensors_and_drift(graph):
     spin_until(ex, lambda: False, 0.05)          # drain in-flight messages
     clocks = np.array(tester.clock_ns)
     assert clocks[0] == 0
-    np.testing.assert_array_equal(np.diff(clocks), DT_NS)        # exact, integer ns
+    np.testing.assert_array_equal(np.diff(clocks), FRAME_NS)     # exact, integer ns
     assert sim.timeouts == 0
-    # per simulated second: 1 USBL, 5 DVL, 10 depth, 10 compass, 100 ground truth
+    # per simulated second: 1 USBL, 5 DVL, 10 depth, 10 compass, 50 ground truth (frames)
     window = lambda k: [s for s in tester.stamps[k] if s < 3_000_000_000]   # noqa: E731
     assert len(window('usbl')) == 3
     assert len(window('dvl')) == 15
     assert len(window('pressure')) == 30
     assert len(window('compass')) == 30
-    assert len(window('gt')) == 300
+    assert len(window('gt')) == 150
     assert all(s % 1_000_000_000 == 0 for s in tester.stamps['usbl'])
     assert all(s % 200_000_000 == 0 for s in tester.stamps['dvl'])
     # zero thrust: drifts north-east with the current [50, 50] N and rises (buoyant)

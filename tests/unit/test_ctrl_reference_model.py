@@ -8,7 +8,7 @@ from rov_dp_controller.reference_model import ReferenceModel
 
 
 def analytic_step(w, t):
-    """Step response of w^3/((s+w)(s+w)^2) = w^3/(s+w)^3 (zeta = 1): 1 - e^{-wt}(1 + wt + (wt)^2/2)."""
+    """Step response of w^3/(s+w)^3 (zeta = 1): 1 - e^{-wt}(1 + wt + (wt)^2/2)."""
     x = w * t
     return 1.0 - np.exp(-x) * (1.0 + x + x * x / 2.0)
 

@@ -6,4 +6,4 @@
     slew_rate: 1.5                   # 1/s on the normalized command
     watchdog_timeout_s: 0.5
     max_wrench: [2000.0, 2000.0, 2000.0, 1000.0]
-    output_rate: 100.0
+    output_rate: 50.0                # idle/watchdog timer (Hz); period = the sim frame_period_s

@@ -8,9 +8,7 @@ disabled, no wrench was ever received, or the last one is older than watchdog_ti
 also the lockstep ack while the controller is idle.
 """
 import numpy as np
-import rclpy
 from geometry_msgs.msg import WrenchStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
@@ -18,7 +16,7 @@ from rov_dp_controller.allocation import make_allocator
 from rov_dp_controller.slew import RateLimiter
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
-from rov_msgs_py.node_utils import Param, ParamSet, spin_node
+from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
 from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 
 
@@ -39,7 +37,7 @@ def _specs():
     ]
 
 
-class AllocatorNode(Node):
+class AllocatorNode(LeanNode):
     def __init__(self, **kwargs):
         super().__init__(c.NODE_ALLOCATOR, **kwargs)
         self.params = ParamSet(self, _specs(), on_change=self._on_param)

@@ -9,11 +9,10 @@ published, so the allocator watchdog zeroes thrust.
 import math
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
+from rclpy.event_handler import SubscriptionEventCallbacks
 from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
@@ -22,7 +21,7 @@ from rov_dp_controller.laws.adaptive_backstepping import default_gamma
 from rov_dp_controller.reference_model import ReferenceModel
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
-from rov_msgs_py.node_utils import Param, ParamSet, spin_node
+from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
 
 GAIN_KEYS = ('K1', 'K2', 'gamma', 'psi_hat_initial', 'K_I')
 MAX_DT = 0.5          # a gap longer than this restarts the step instead of integrating it
@@ -64,7 +63,7 @@ def _specs():
     ]
 
 
-class ControllerNode(Node):
+class ControllerNode(LeanNode):
     def __init__(self, **kwargs):
         super().__init__(c.NODE_CONTROLLER, **kwargs)
         self._internal_set = False
@@ -96,8 +95,9 @@ class ControllerNode(Node):
         self.pub_est = self.create_publisher(Float64MultiArray, c.TOPIC_DP_ESTIMATES,
                                              c.QOS_LATCHED)
         self.create_subscription(Odometry, p['odometry_topic'], self._on_odom, c.QOS_ODOM)
+        # user-facing input: keep rclpy's incompatible-QoS warning (see LeanNode)
         self.create_subscription(PoseStamped, c.TOPIC_SETPOINT, self._on_setpoint_msg,
-                                 c.QOS_COMMAND)
+                                 c.QOS_COMMAND, event_callbacks=SubscriptionEventCallbacks())
         self.create_subscription(WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self._on_achieved,
                                  c.QOS_COMMAND)
         self.create_service(SetBool, c.SRV_DP_ENABLE, self._srv_enable)

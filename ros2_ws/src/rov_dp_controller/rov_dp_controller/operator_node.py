@@ -14,7 +14,6 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import SetParameters
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -23,7 +22,7 @@ from std_srvs.srv import SetBool
 from rov_dp_controller import mission
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
-from rov_msgs_py.node_utils import Param, ParamSet
+from rov_msgs_py.node_utils import LeanNode, Param, ParamSet
 
 
 def status_line(st: dict) -> str:
@@ -40,9 +39,11 @@ def status_line(st: dict) -> str:
             f"err_yaw={g('error_yaw_deg', '{:+.2f}')}deg")
 
 
-class OperatorNode(Node):
+class OperatorNode(LeanNode):
     def __init__(self, scenario: mission.Scenario, duration_s: float = 0.0,
                  print_status: bool = True, **kwargs):
+        # a tool node: no parameter services (each service costs the in-process executor time)
+        kwargs.setdefault('start_parameter_services', False)
         super().__init__(c.NODE_OPERATOR, **kwargs)
         self.params = ParamSet(self, [
             Param('status_period_s', 1.0, 'sim seconds between status lines', lo=0.05, hi=3600.0),
@@ -63,6 +64,7 @@ class OperatorNode(Node):
         self._retry_at = -1.0
         self._wall_start = time.monotonic()
         self._t_first = None
+        self._wall_first = None
         self._next_trace = 0.0
         self.trace = []                 # 10 Hz rows of TRACE_COLUMNS
 
@@ -111,6 +113,7 @@ class OperatorNode(Node):
             return
         if self._t_first is None:
             self._t_first = t
+            self._wall_first = time.monotonic()
         self.sim_time = t
         sp = self._active_setpoint()
         self.recorder.add_truth(t, eta, sp)
@@ -187,9 +190,14 @@ class OperatorNode(Node):
                         f',{self.scenario.metrics_from_s:g}\n')
 
     def report(self, controller: str, extra: dict = None) -> dict:
+        now = time.monotonic()
+        t0 = self._t_first or 0.0
+        w0 = self._wall_first or now
+        # wall_time_s: wall seconds while the simulation ran (first to last ground truth);
+        # startup_wall_s: process start (imports, node construction, discovery) until then
         r = dict(controller=controller, scenario=self.scenario.name,
-                 sim_time_s=float(self.sim_time),
-                 wall_time_s=float(time.monotonic() - self._wall_start))
+                 sim_time_s=float(self.sim_time - t0), sim_end_s=float(self.sim_time),
+                 wall_time_s=float(now - w0), startup_wall_s=float(w0 - self._wall_start))
         r.update(self.recorder.report(self.scenario.metrics_from_s))
         r['psi_hat'] = None if self.psi_hat is None else [float(v) for v in self.psi_hat]
         r['psi_labels'] = list(c.PSI_LABELS)

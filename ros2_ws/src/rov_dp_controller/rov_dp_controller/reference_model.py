@@ -1,4 +1,4 @@
-"""Third-order reference model of Ohrem et al. (2022), eq. 43 (corrected, see paper-notes erratum 1).
+"""Third-order reference model of Ohrem et al. (2022), eq. 43 (corrected: paper-notes erratum 1).
 
 Per DOF::
 

@@ -70,7 +70,8 @@ def make_node(module: str, cls: str, **kwargs):
 
 
 class InProcessSuite:
-    """All nodes (plus optionally the operator) on one SingleThreadedExecutor.
+    """All nodes (plus optionally the operator) on one single-threaded executor
+    (`rov_msgs_py.executor.LeanExecutor` unless ``lean_executor=False``).
 
     ``rclpy`` must not be initialised by the caller for the default context: the suite calls
     ``rclpy.init`` with the run's --ros-args (namespace remap and parameter files) and
@@ -80,9 +81,9 @@ class InProcessSuite:
     def __init__(self, scenario: mission.Scenario, per_node: dict,
                  namespace: str = c.DEFAULT_NAMESPACE, duration_s: float = 0.0,
                  with_operator: bool = True, print_status: bool = False,
-                 extra_param_files: Optional[List[str]] = None, skip_nodes=()):
+                 extra_param_files: Optional[List[str]] = None, skip_nodes=(),
+                 lean_executor: bool = True):
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
 
         from rov_dp_controller.operator_node import OperatorNode
         self._override = write_override_file(per_node)
@@ -101,7 +102,8 @@ class InProcessSuite:
         except Exception:
             self.close()
             raise
-        self.executor = SingleThreadedExecutor()
+        from rov_msgs_py.executor import make_executor
+        self.executor = make_executor(lean_executor)
         for n in self.nodes.values():
             self.executor.add_node(n)
 

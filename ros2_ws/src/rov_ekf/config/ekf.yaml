@@ -2,7 +2,7 @@
 # Every parameter is declared with a range in rov_ekf/ekf_node.py (SPECS); bad values are rejected.
 /**/ekf:
   ros__parameters:
-    publish_rate_hz: 100.0            # output timer on the node clock; period exactly 1/rate
+    publish_rate_hz: 50.0             # output timer; period exactly 1/rate = the sim frame_period_s
     accel_noise_sigma: [0.05, 0.05, 0.05]   # white body acceleration density x y z (m/s^2/sqrt(Hz))
     yaw_accel_noise_sigma: 0.02       # white yaw acceleration density (rad/s^2/sqrt(Hz))
     gate_usbl: 16.266                 # chi2.ppf(0.999, 3); 0 disables the gate

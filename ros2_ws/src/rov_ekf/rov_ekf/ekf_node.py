@@ -9,23 +9,20 @@ fix and first compass heading). Diagnostics at 1 Hz on /diagnostics; ``ekf/reset
 """
 import math
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
+from rclpy._rclpy_pybind11 import RCLError
 from sensor_msgs.msg import FluidPressure, Imu
 from std_srvs.srv import Trigger
 
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert
-from rov_msgs_py.node_utils import Param, ParamSet, spin_node
+from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
 
 from rov_ekf.ekf import DEPTH, DVL, HEADING, SENSORS, USBL, DpEkf, default_gate
 
 #: std_srvs/Trigger: reset the filter (re-initializes on the next USBL + compass).
-#: TODO(lead): move to contract.py as SRV_EKF_RESET.
-SRV_EKF_RESET = 'ekf/reset'
 
 #: sensor id -> (topic, message type, parameter suffix)
 _TOPICS = {
@@ -75,7 +72,7 @@ def _period_s(rate_hz: float) -> float:
     return p
 
 
-class EkfNode(Node):
+class EkfNode(LeanNode):
 
     def __init__(self, **kwargs):
         super().__init__(c.NODE_EKF, **kwargs)
@@ -92,12 +89,13 @@ class EkfNode(Node):
         self._last_now_ns = None
 
         self.pub_odom = self.create_publisher(Odometry, c.TOPIC_ODOM_FILTERED, c.QOS_ODOM)
-        self.pub_diag = self.create_publisher(DiagnosticArray, c.TOPIC_DIAGNOSTICS, 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, c.TOPIC_DIAGNOSTICS,
+                                               c.QOS_DIAGNOSTICS)
         self.subs = [
             self.create_subscription(_TOPICS[s][1], _TOPICS[s][0],
                                      lambda m, s=s: self._on_sensor(s, m), c.QOS_SENSOR)
             for s in SENSORS]
-        self.srv_reset = self.create_service(Trigger, SRV_EKF_RESET, self._on_reset)
+        self.srv_reset = self.create_service(Trigger, c.SRV_EKF_RESET, self._on_reset)
         self.timer = self.create_timer(_period_s(p['publish_rate_hz']), self._on_timer)
         self.diag_timer = self.create_timer(1.0, self._on_diagnostics)
         self.get_logger().info(
@@ -174,8 +172,8 @@ class EkfNode(Node):
         x, P = self.ekf.predict_to(ns * 1e-9)
         msg = convert.odometry_to_msg(ns * 1e-9, x[:4], x[4:], P)
         msg.header.stamp = now.to_msg()
-        self.pub_odom.publish(msg)
-        self.n_published += 1
+        if self._publish(self.pub_odom, msg):
+            self.n_published += 1
 
     def _on_reset(self, request, response):
         self.ekf.reset()
@@ -226,7 +224,19 @@ class EkfNode(Node):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [self.diagnostic_status()]
-        self.pub_diag.publish(arr)
+        self._publish(self.pub_diag, arr)
+
+    def _publish(self, pub, msg) -> bool:
+        """Publish unless the context is shutting down (SIGTERM races a timer callback)."""
+        if not self.context.ok():
+            return False
+        try:
+            pub.publish(msg)
+        except RCLError:
+            if self.context.ok():
+                raise
+            return False
+        return True
 
 
 def main(args=None):

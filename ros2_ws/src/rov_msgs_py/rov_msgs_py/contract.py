@@ -35,7 +35,9 @@ dp/estimates                     std_msgs/Float64MultiArray (15, labelled)  -   
 /clock                           rosgraph_msgs/Clock (sim only)             -            CLOCK
 ===============================  =========================================  ===========  =======
 
-Services: ``dp/enable`` (std_srvs/SetBool), ``dp/hold`` (std_srvs/Trigger).
+Services: ``dp/enable`` (std_srvs/SetBool), ``dp/hold`` (std_srvs/Trigger),
+``ekf/reset`` (std_srvs/Trigger). Diagnostics: ``/diagnostics`` (diagnostic_msgs/DiagnosticArray,
+QOS_DIAGNOSTICS).
 """
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
@@ -80,6 +82,7 @@ TOPIC_DIAGNOSTICS = '/diagnostics'
 # --------------------------------------------------------------------------------------------
 SRV_DP_ENABLE = 'dp/enable'      # std_srvs/SetBool: true latches the current estimate as setpoint
 SRV_DP_HOLD = 'dp/hold'          # std_srvs/Trigger: hold the current estimate
+SRV_EKF_RESET = 'ekf/reset'      # std_srvs/Trigger: re-initialise the EKF from the next fixes
 
 # --------------------------------------------------------------------------------------------
 # Thrusters
@@ -132,3 +135,7 @@ QOS_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 QOS_CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                        reliability=ReliabilityPolicy.BEST_EFFORT,
                        durability=DurabilityPolicy.VOLATILE)
+#: /diagnostics: reliable, volatile (as diagnostic_updater publishes).
+QOS_DIAGNOSTICS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)

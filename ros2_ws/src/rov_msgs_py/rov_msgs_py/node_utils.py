@@ -21,6 +21,7 @@ from typing import Any, Callable, Optional, Sequence
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.parameter import Parameter
 
 
@@ -120,7 +121,13 @@ class ParamSet:
         self._values = {}
         for s in specs:
             default = list(s.default) if isinstance(s.default, tuple) else s.default
-            p = node.declare_parameter(s.name, default, s.descriptor())
+            try:
+                p = node.declare_parameter(s.name, default, s.descriptor())
+            except (InvalidParameterValueException, InvalidParameterTypeException) as e:
+                node.get_logger().error(
+                    f'parameter {s.name}: the configured value is invalid ({e}); '
+                    f'using the default {default}')
+                p = node.declare_parameter(s.name, default, s.descriptor(), ignore_override=True)
             v = p.value
             reason = s.check(v)
             if reason:
@@ -183,15 +190,18 @@ def find_config(package: str, filename: str) -> str:
 
 
 def spin_node(node_factory, args=None):
-    """Entry-point body for `ros2 run`: init, build the node, spin one SingleThreadedExecutor,
+    """Entry-point body for `ros2 run`: init, build the node, spin one (lean) single-threaded
+    executor (rov_msgs_py.executor),
     exit cleanly on Ctrl-C or SIGTERM (rclpy raises ExternalShutdownException then)."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
+
+    from rov_msgs_py.executor import make_executor
     rclpy.init(args=args)
     node = None
     try:
         node = node_factory()
-        ex = SingleThreadedExecutor()
+        ex = make_executor()
         ex.add_node(node)
         ex.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -205,3 +215,31 @@ def spin_node(node_factory, args=None):
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+
+
+try:
+    from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+    from rclpy.node import Node as _Node
+except ImportError:       # pragma: no cover
+    _Node = object
+
+
+class LeanNode(_Node):
+    """rclpy Node whose publishers and subscriptions skip the default QoS-event handlers.
+
+    rclpy attaches two event handlers (incompatible QoS, incompatible type) to every publisher
+    and subscription, and the executor re-adds each of them to its wait set on every wake-up:
+    measured here, they are about a third of the in-process loop's time. Our internal streams
+    all use the contract's QoS, so they do without; user-facing inputs (`dp/setpoint`) pass
+    ``event_callbacks=SubscriptionEventCallbacks()`` to keep the incompatible-QoS warning, and
+    the remote peer of any mismatch still reports it on its side.
+    """
+
+    def create_publisher(self, *args, **kwargs):
+        kwargs.setdefault('event_callbacks', PublisherEventCallbacks(use_default_callbacks=False))
+        return super().create_publisher(*args, **kwargs)
+
+    def create_subscription(self, *args, **kwargs):
+        kwargs.setdefault('event_callbacks',
+                          SubscriptionEventCallbacks(use_default_callbacks=False))
+        return super().create_subscription(*args, **kwargs)

@@ -1,7 +1,8 @@
 # Simulator node parameters (rov_sim/sim_node.py). Ranges and descriptions: `ros2 param describe`.
 /**/sim:
   ros__parameters:
-    dt: 0.01                  # frame / RK4 step (s, sim time); read-only
+    dt: 0.01                  # RK4 step (s, sim time); read-only
+    frame_period_s: 0.02      # lockstep frame = /clock step (50 Hz); a multiple of dt; read-only
     lockstep: true            # advance only after thrusters/command stamped >= t_k (or timeout)
     lockstep_timeout_s: 0.25  # wall seconds to wait for that ack
     speed: 1.0                # sim s per wall s; 0 = as fast as the graph allows

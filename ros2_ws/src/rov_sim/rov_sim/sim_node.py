@@ -19,20 +19,23 @@ import numpy as np
 from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import FluidPressure, Imu, JointState
 
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert
-from rov_msgs_py.node_utils import Param, ParamSet, find_config, spin_node
+from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, find_config, spin_node
 from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 
 from rov_sim.dynamics import Paper4DofPlant
 from rov_sim.sensors import PROFILES, SensorSuite
 
 NS = 1_000_000_000
+#: wall timer of the pacing / timeout logic: fine when pacing (speed > 0); when running as fast as
+#: possible it only checks lockstep timeouts, and every wake-up costs the executor a wait-set
+#: rebuild, so it ticks slowly then.
 TIMER_PERIOD_S = 0.001
+TIMER_PERIOD_AFAP_S = 0.05
 #: when wall time runs ahead of sim time by more than this (graph stalled), re-anchor the pacing
 #: instead of bursting to catch up
 PACING_MAX_LAG_NS = NS // 2
@@ -48,8 +51,12 @@ def _dt_check(v):
 
 
 SPECS = [
-    Param('dt', 0.01, 'integration and frame step (s, sim time)', lo=0.001, hi=0.05,
+    Param('dt', 0.01, 'RK4 integration step (s, sim time)', lo=0.001, hi=0.05,
           read_only=True, validator=_dt_check),
+    Param('frame_period_s', 0.02,
+          'lockstep frame: /clock step and ack period (s, a whole multiple of dt); the other '
+          'nodes run their timers at this period', lo=0.001, hi=0.1, read_only=True,
+          validator=_dt_check),
     Param('lockstep', True, 'advance only after a thruster command stamped >= the frame time'),
     Param('lockstep_timeout_s', 0.25, 'wall seconds to wait for the ack before stepping anyway',
           lo=0.001, hi=60.0),
@@ -82,7 +89,7 @@ def _vehicle_path(p: str) -> str:
         return DEFAULT_VEHICLE_FILE
 
 
-class SimNode(Node):
+class SimNode(LeanNode):
     """Plant + sensors + /clock with the lockstep protocol."""
 
     def __init__(self, **kwargs):
@@ -91,6 +98,13 @@ class SimNode(Node):
         self.params = ParamSet(self, SPECS, on_change=self._on_param)
         p = self.params
         self.dt_ns = int(round(p['dt'] * NS))
+        frame_ns = int(round(p['frame_period_s'] * NS))
+        if frame_ns < self.dt_ns or frame_ns % self.dt_ns:
+            self.get_logger().error(f'frame_period_s {p["frame_period_s"]} is not a whole multiple'
+                                    f' of dt {p["dt"]}; using dt')
+            frame_ns = self.dt_ns
+        self.frame_ns = frame_ns
+        self.substeps = frame_ns // self.dt_ns
         self.vehicle_path = _vehicle_path(p['vehicle_file'])
         self.vehicle = load_vehicle(self.vehicle_path)
         pose = p['initial_pose']
@@ -127,7 +141,8 @@ class SimNode(Node):
         self.sub_cmd = self.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd,
                                                 c.QOS_COMMAND)
         self._wall_clock = Clock(clock_type=ClockType.STEADY_TIME)
-        self.timer = self.create_timer(TIMER_PERIOD_S, self._on_tick, clock=self._wall_clock)
+        self.timer = None
+        self._make_timer()
 
         tc = self.plant.tau_c_ned
         self.get_logger().info(
@@ -145,12 +160,19 @@ class SimNode(Node):
     def started(self) -> bool:
         return self._started
 
+    def _make_timer(self):
+        if self.timer is not None:
+            self.destroy_timer(self.timer)
+        period = TIMER_PERIOD_S if self.params['speed'] > 0 else TIMER_PERIOD_AFAP_S
+        self.timer = self.create_timer(period, self._on_tick, clock=self._wall_clock)
+
     def _on_param(self, name, value):
         if name == 'current_force_ned':
             self.plant.set_current(value)
             self.get_logger().info(f'current force NED set to {list(value)}')
         elif name in ('speed',):
             self._reanchor(time.monotonic_ns())
+            self._make_timer()
 
     # ------------------------------------------------------------------------------------------
     def _on_cmd(self, msg: JointState):
@@ -207,9 +229,9 @@ class SimNode(Node):
         if speed <= 0.0:
             return True
         allowed = self._anchor_sim_ns + speed * (now_ns - self._anchor_wall_ns)
-        next_ns = self.sim_time_ns + self.dt_ns
+        next_ns = self.sim_time_ns + self.frame_ns
         if allowed - next_ns > PACING_MAX_LAG_NS * max(speed, 1.0):
-            self._reanchor(now_ns - int(self.dt_ns / speed))   # graph stalled: no burst
+            self._reanchor(now_ns - int(self.frame_ns / speed))   # graph stalled: no burst
             return True
         return next_ns <= allowed
 
@@ -221,7 +243,10 @@ class SimNode(Node):
                 return
             if not self._pacing_allows(now_ns):
                 return
-            self._step()
+            for i in range(self.substeps):
+                self._step()
+                if i < self.substeps - 1:
+                    self._publish_sensors()        # sensors due inside the frame, own stamps
             self._publish_frame(now_ns)
 
     def _current_command(self) -> np.ndarray:
@@ -238,13 +263,24 @@ class SimNode(Node):
         self.k += 1
 
     def _publish_frame(self, now_ns: int):
+        """Ground truth and the due sensors at the frame time, then /clock (the frame tick)."""
+        t_ns = self.sim_time_ns
+        stamp = convert.ns_to_stamp(t_ns)
+        gt = convert.odometry_to_msg(t_ns / NS, self.plant.eta, self.plant.nu)
+        gt.header.stamp = stamp
+        self.pub_gt.publish(gt)
+        self._publish_sensors()
+        if self.pub_clock is not None:
+            self.pub_clock.publish(ClockMsg(clock=stamp))
+        self.frames += 1
+        self._acked = False
+        self._frame_wall_ns = now_ns
+
+    def _publish_sensors(self):
         t_ns = self.sim_time_ns
         t = t_ns / NS
         stamp = convert.ns_to_stamp(t_ns)
         eta, nu = self.plant.eta, self.plant.nu
-        gt = convert.odometry_to_msg(t, eta, nu)
-        gt.header.stamp = stamp
-        self.pub_gt.publish(gt)
         for m in self.sensors.sample(t_ns, eta, nu):
             if m.name == 'usbl':
                 msg = convert.usbl_to_msg(t, m.value, m.sigma[0], m.sigma[2])
@@ -260,11 +296,6 @@ class SimNode(Node):
                 pub = self.pub_compass
             msg.header.stamp = stamp
             pub.publish(msg)
-        if self.pub_clock is not None:
-            self.pub_clock.publish(ClockMsg(clock=stamp))
-        self.frames += 1
-        self._acked = False
-        self._frame_wall_ns = now_ns
 
 
     def on_shutdown(self):

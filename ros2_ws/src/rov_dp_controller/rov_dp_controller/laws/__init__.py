@@ -1,4 +1,6 @@
 """DP control laws, selectable by name: make_law(name, params)."""
+from typing import Optional
+
 from rov_dp_controller.laws.adaptive_backstepping import (AdaptiveBacksteppingLaw,
                                                            DisturbanceAdaptiveLaw, phi_matrix)
 from rov_dp_controller.laws.base import DpLaw, backstepping_signals
@@ -27,7 +29,7 @@ def law_params(name: str, params: dict) -> dict:
     return {k: params[k] for k in _KEYS[name] if k in params}
 
 
-def make_law(name: str, params: dict = None) -> DpLaw:
+def make_law(name: str, params: Optional[dict] = None) -> DpLaw:
     """Build a law by name; params may hold more keys than the law needs."""
     if name not in LAWS:
         raise ValueError(f'unknown controller "{name}", known: {sorted(LAWS)}')

@@ -1,0 +1,1 @@
+"""rov_ekf: asynchronous EKF (DVL, USBL, pressure, compass) -> odometry/filtered."""
