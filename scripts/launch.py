@@ -80,9 +80,10 @@ def main(argv=None):
 
     stop = {'signal': None}
 
-    def _on_term(signum, _frame):
+    def _on_signal(signum, _frame):
         stop['signal'] = signum
-    signal.signal(signal.SIGTERM, _on_term)
+    signal.signal(signal.SIGTERM, _on_signal)
+    signal.signal(signal.SIGINT, _on_signal)
 
     s = suite.InProcessSuite(scenario, per_node, namespace=a.namespace, duration_s=a.duration,
                              print_status=not a.quiet, extra_param_files=extra,

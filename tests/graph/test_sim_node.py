@@ -72,7 +72,8 @@ class GraphPeer(Node):
 
 
 def make_sim(context, **params):
-    p = dict(speed=0.0, noise='none', wait_for_graph_s=2.0, lockstep_timeout_s=1.0)
+    p = dict(speed=0.0, noise='none', wait_for_graph_s=2.0, lockstep_timeout_s=1.0,
+             wait_for_nodes=[''])
     p.update(params)
     overrides = [Parameter('use_sim_time', value=True)] + [Parameter(k, value=v)
                                                             for k, v in p.items()]

@@ -130,6 +130,11 @@ class AllocatorNode(LeanNode):
             self.active = False
         self._publish_zero(now.to_msg())
 
+    def on_shutdown(self):
+        """Last words on the thrust path: zero to every thruster."""
+        self._publish_zero(self.get_clock().now().to_msg())
+        self.get_logger().info('shutdown: zero thrust commanded')
+
 
 def main(args=None):
     spin_node(AllocatorNode, args=args)

@@ -88,7 +88,10 @@ class InProcessSuite:
         from rov_dp_controller.operator_node import OperatorNode
         self._override = write_override_file(per_node)
         self.param_files = config_files() + [self._override] + list(extra_param_files or [])
-        rclpy.init(args=ros_args(namespace, self.param_files))
+        from rclpy.signals import SignalHandlerOptions
+        # signals are the caller's business (launch.py sets flags and stops cleanly)
+        rclpy.init(args=ros_args(namespace, self.param_files),
+                   signal_handler_options=SignalHandlerOptions.NO)
         self.nodes = {}
         self.operator = None
         try:
@@ -124,11 +127,10 @@ class InProcessSuite:
 
     def close(self):
         import rclpy
-        for n in list(self.nodes.values()):
-            try:
-                n.destroy_node()
-            except Exception:  # noqa: BLE001
-                pass
+
+        from rov_msgs_py.node_utils import shutdown_nodes
+        if rclpy.ok():
+            shutdown_nodes(list(self.nodes.values()))
         self.nodes = {}
         if rclpy.ok():
             rclpy.shutdown()

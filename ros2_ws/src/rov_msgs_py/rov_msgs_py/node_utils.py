@@ -189,30 +189,59 @@ def find_config(package: str, filename: str) -> str:
     raise FileNotFoundError(f'config {filename} of package {package} not found')
 
 
+def install_stop_handlers():
+    """SIGINT/SIGTERM set a flag instead of tearing the context down, so nodes can still
+    publish on the way out (the allocator and the bridge send zero thrust). Returns the flag
+    list (non-empty once a signal arrived)."""
+    import signal
+    stop = []
+
+    def _handler(signum, _frame):
+        stop.append(signum)
+    signal.signal(signal.SIGINT, _handler)
+    signal.signal(signal.SIGTERM, _handler)
+    return stop
+
+
+def shutdown_nodes(nodes):
+    """Call each node's ``on_shutdown()`` (while the context is still valid), then destroy it."""
+    for n in nodes:
+        hook = getattr(n, 'on_shutdown', None)
+        if hook is not None:
+            try:
+                hook()
+            except Exception as e:  # noqa: BLE001
+                print(f'{n.get_name()}: on_shutdown failed: {e}', flush=True)
+    for n in nodes:
+        try:
+            n.destroy_node()
+        except Exception:  # noqa: BLE001
+            pass
+
+
 def spin_node(node_factory, args=None):
     """Entry-point body for `ros2 run`: init, build the node, spin one (lean) single-threaded
-    executor (rov_msgs_py.executor),
-    exit cleanly on Ctrl-C or SIGTERM (rclpy raises ExternalShutdownException then)."""
+    executor (rov_msgs_py.executor) until Ctrl-C or SIGTERM, then ``on_shutdown()`` (e.g. zero
+    thrust) while the context is still valid, destroy and shut down cleanly."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
     from rov_msgs_py.executor import make_executor
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = install_stop_handlers()
     node = None
     try:
         node = node_factory()
         ex = make_executor()
         ex.add_node(node)
-        ex.spin()
+        while rclpy.ok() and not stop:
+            ex.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         if node is not None:
-            try:
-                node.on_shutdown() if hasattr(node, 'on_shutdown') else None
-            except Exception:    # noqa: BLE001
-                pass
-            node.destroy_node()
+            shutdown_nodes([node])
         if rclpy.ok():
             rclpy.shutdown()
 

@@ -13,4 +13,5 @@
     vehicle_file: ''          # '' = rov_msgs_py/config/argus_mini.yaml
     command_timeout_s: 0.5    # sim s: older thruster commands -> zero thrust
     wait_for_graph_s: 10.0    # wall s to wait for a thrusters/command publisher before frame 0
+    wait_for_nodes: [ekf, dp_controller, thrust_allocator]   # up before frame 0; [''] = none
     publish_clock: true

@@ -36,6 +36,8 @@ NS = 1_000_000_000
 #: rebuild, so it ticks slowly then.
 TIMER_PERIOD_S = 0.001
 TIMER_PERIOD_AFAP_S = 0.05
+#: wall time between "all endpoints discovered" and frame 0 (DDS matching completes)
+GRAPH_SETTLE_NS = 300_000_000
 #: when wall time runs ahead of sim time by more than this (graph stalled), re-anchor the pacing
 #: instead of bursting to catch up
 PACING_MAX_LAG_NS = NS // 2
@@ -76,6 +78,8 @@ SPECS = [
     Param('wait_for_graph_s', 10.0,
           'wall seconds to wait for a thrusters/command publisher before the first frame',
           lo=0.0, hi=600.0, read_only=True),
+    Param('wait_for_nodes', ['ekf', 'dp_controller', 'thrust_allocator'],
+          'nodes (in this namespace) that must be up before frame 0; [""] = none'),
     Param('publish_clock', True, 'publish /clock (the sim owns time)', read_only=True),
 ]
 
@@ -124,6 +128,7 @@ class SimNode(LeanNode):
         self._cmd_ns = None             # its age reference (stamp, or arrival if in the future)
         self._acked = False
         self._started = False
+        self._graph_ready_ns = None
         self._start_wall_ns = time.monotonic_ns()
         self._frame_wall_ns = 0
         self._anchor_wall_ns = 0
@@ -159,6 +164,24 @@ class SimNode(LeanNode):
     @property
     def started(self) -> bool:
         return self._started
+
+    def _graph_missing(self):
+        """What the sim still waits for before frame 0: nodes, a thruster command publisher and
+        a subscriber on every sensor topic (so that no early message is lost)."""
+        missing = []
+        names = {(n, ns) for n, ns in self.get_node_names_and_namespaces()}
+        ns = self.get_namespace()
+        nodes = [n for n in self.params['wait_for_nodes'] if n]
+        for node in nodes:
+            if (node, ns) not in names:
+                missing.append(f'node {node}')
+        if self.count_publishers(c.TOPIC_THRUSTER_CMD) == 0:
+            missing.append(f'a {c.TOPIC_THRUSTER_CMD} publisher')
+        if nodes:
+            for topic in (c.TOPIC_DVL, c.TOPIC_USBL, c.TOPIC_PRESSURE, c.TOPIC_COMPASS):
+                if self.count_subscribers(topic) == 0:
+                    missing.append(f'a {topic} subscriber')
+        return missing
 
     def _make_timer(self):
         if self.timer is not None:
@@ -197,15 +220,25 @@ class SimNode(LeanNode):
         now = time.monotonic_ns()
         if not self._started:
             waited = (now - self._start_wall_ns) / NS
-            if self.count_publishers(c.TOPIC_THRUSTER_CMD) > 0 or \
-                    waited >= self.params['wait_for_graph_s']:
-                if self.count_publishers(c.TOPIC_THRUSTER_CMD) == 0:
-                    self.get_logger().warning(
-                        f'no {c.TOPIC_THRUSTER_CMD} publisher after {waited:.1f} s; starting '
-                        'anyway (zero thrust)')
-                self._started = True
-                self._reanchor(now)
-                self._publish_frame(now)
+            missing = self._graph_missing()
+            if missing and waited < self.params['wait_for_graph_s']:
+                self._graph_ready_ns = None
+                return
+            if missing:
+                self.get_logger().warning(
+                    f'graph incomplete after {waited:.1f} s (missing: {", ".join(missing)}); '
+                    'starting anyway')
+            elif self._graph_ready_ns is None:
+                self._graph_ready_ns = now          # let endpoint matching settle
+                return
+            elif now - self._graph_ready_ns < GRAPH_SETTLE_NS:
+                return
+            self._started = True
+            self.get_logger().info(f'graph ready after {waited:.2f} s wall; simulation starts')
+            self._reanchor(now)
+            self._publish_frame(now)
+            # frame 0 needs no ack: timers created at t = 0 first fire one period later
+            self._acked = True
             return
         if self.params['lockstep'] and not self._acked:
             if now - self._frame_wall_ns >= self.params['lockstep_timeout_s'] * NS:
