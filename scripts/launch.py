@@ -67,6 +67,11 @@ def main(argv=None):
     if a.domain_id is not None:
         os.environ['ROS_DOMAIN_ID'] = str(a.domain_id)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if a.multiprocess:
+        # same-host processes: Fast DDS shared-memory transport only. Measured on 2 cores, a
+        # 60 s run took 9.1 s wall with SHM against 11.3-12.5 s with the default (UDP + SHM);
+        # tools on the default transports (rovctl, ros2 CLI on this host) still connect.
+        os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'SHM')
     extra = [os.path.abspath(p) for p in a.params]
     for f in extra:
         if not os.path.exists(f):

@@ -102,7 +102,7 @@ class ControllerNode(LeanNode):
                                  c.QOS_COMMAND)
         self.create_service(SetBool, c.SRV_DP_ENABLE, self._srv_enable)
         self.create_service(Trigger, c.SRV_DP_HOLD, self._srv_hold)
-        self.create_timer(0.05, self._check_stale)
+        self.create_timer(0.1, self._check_stale)      # odometry watchdog (10 Hz)
         self._publish_enabled()
         self._publish_state(force=True)
         self.get_logger().info(f'{p["controller"]} controller ready, odometry from '

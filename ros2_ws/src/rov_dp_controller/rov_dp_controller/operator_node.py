@@ -44,6 +44,8 @@ class OperatorNode(LeanNode):
                  print_status: bool = True, **kwargs):
         # a tool node: no parameter services (each service costs the in-process executor time)
         kwargs.setdefault('start_parameter_services', False)
+        # it works on message stamps, so it needs no /clock subscription of its own
+        kwargs.setdefault('parameter_overrides', [Parameter('use_sim_time', value=False)])
         super().__init__(c.NODE_OPERATOR, **kwargs)
         self.params = ParamSet(self, [
             Param('status_period_s', 1.0, 'sim seconds between status lines', lo=0.05, hi=3600.0),

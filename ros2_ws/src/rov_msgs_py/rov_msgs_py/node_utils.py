@@ -241,6 +241,8 @@ def spin_node(node_factory, args=None):
         pass
     finally:
         if node is not None:
+            import time
+            node.get_logger().info(f'process CPU time {time.process_time():.2f} s')
             shutdown_nodes([node])
         if rclpy.ok():
             rclpy.shutdown()
