@@ -61,6 +61,21 @@ def parse_args(argv=None):
     return a
 
 
+def _release(s, operator, stop, timeout_s=60.0) -> bool:
+    """Spin until the operator sees dp/enable and the sim's parameters, then un-pause the sim."""
+    t_end = time.monotonic() + timeout_s
+    while not operator.connected():
+        if time.monotonic() > t_end or stop['signal'] is not None:
+            return False
+        s.executor.spin_once(timeout_sec=0.05)
+    fut = operator.set_sim_parameter('paused', False)
+    while not fut.done():
+        if time.monotonic() > t_end or stop['signal'] is not None:
+            return False
+        s.executor.spin_once(timeout_sec=0.05)
+    return all(r.successful for r in fut.result().results)
+
+
 def main(argv=None):
     a = parse_args(argv)
     scenario = mission.get_scenario(a.scenario)
@@ -77,8 +92,11 @@ def main(argv=None):
         if not os.path.exists(f):
             print(f'parameter file not found: {f}', file=sys.stderr)
             return 2
+    # the sim starts paused and is released once the operator has discovered the services it
+    # needs, so that the scenario's actions happen at their sim times in one process or many
     per_node = suite.scenario_overrides(scenario, noise=a.noise, seed=a.seed, speed=a.speed,
-                                        controller=a.controller)
+                                        controller=a.controller,
+                                        extra={c.NODE_SIM: {'paused': True}})
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -106,6 +124,10 @@ def main(argv=None):
                 cmd = [sys.executable, '-c', f'from {module} import main; main()'] + \
                     suite.ros_args(a.namespace, s.param_files)
                 children.append((name, subprocess.Popen(cmd, env=env)))
+        if not _release(s, operator, stop):
+            print('[launch] the graph did not come up within 60 s', file=sys.stderr, flush=True)
+            exit_code = 1
+            stop['signal'] = 'startup'
         print(f'[launch] scenario {scenario.name}, {"multi" if a.multiprocess else "one"}-process,'
               f' speed {a.speed:g}, noise {a.noise or scenario.noise}, '
               f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, ns {a.namespace}',
@@ -116,7 +138,7 @@ def main(argv=None):
                 if p.poll() is not None:
                     print(f'[launch] node {name} exited with code {p.returncode}', flush=True)
                     stop['signal'] = 'child'
-        if stop['signal'] == 'child':
+        if stop['signal'] in ('child', 'startup'):
             exit_code = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

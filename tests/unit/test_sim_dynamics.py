@@ -35,7 +35,7 @@ def test_steady_state_speed_solves_balance():
 def test_steady_state_under_constant_thrust(vehicle):
     # no current: the body DOFs are decoupled, each settles at D_l v + D_n |v| v = tau - g
     p = Paper4DofPlant(vehicle, tau_c_ned=[0, 0, 0, 0])
-    u = np.array([0.5, 0.5, 0.5, 0.5, 0.3, 0.3])   # surge plus a small yaw moment, heave down
+    u = np.array([0.5, 0.5, 0.5, 0.5, 0.6, 0.6])   # surge plus a small yaw moment, heave down
     for _ in range(6000):                            # 60 s at 0.01 s
         p.step(0.01, u)
     tau = p.tau
@@ -129,3 +129,14 @@ def test_set_current(vehicle):
     np.testing.assert_allclose(p.tau_c_ned, [10, -10, 0, 0])
     with pytest.raises(ValueError):
         p.set_current([np.nan, 0, 0, 0])
+
+
+def test_free_surface_stops_a_buoyant_vehicle(vehicle):
+    p = Paper4DofPlant(vehicle, tau_c_ned=[0, 0, 0, 0], eta0=[0, 0, 0.5, 0])
+    for _ in range(3000):                        # 30 s unpowered: rises, must stop at D = 0
+        p.step(0.01, np.zeros(6))
+    assert p.eta[2] == 0.0 and p.nu[2] == 0.0
+    u = np.array([0, 0, 0, 0, 1.0, 1.0])         # full down thrust leaves the surface again
+    for _ in range(200):
+        p.step(0.01, u)
+    assert p.eta[2] > 0.0 and p.nu[2] > 0.0

@@ -79,6 +79,16 @@ class OperatorNode(LeanNode):
         self.enable_cli = self.create_client(SetBool, c.SRV_DP_ENABLE)
         self.sim_param_cli = self.create_client(SetParameters, f'{c.NODE_SIM}/set_parameters')
 
+    # ---------------------------------------------------------------- start-up
+    def connected(self) -> bool:
+        """True once the services the scenario needs are discovered (dp/enable, sim params)."""
+        return self.enable_cli.service_is_ready() and self.sim_param_cli.service_is_ready()
+
+    def set_sim_parameter(self, name, value):
+        """Future of a SetParameters call on the sim (e.g. paused=False releases the run)."""
+        req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        return self.sim_param_cli.call_async(req)
+
     # ---------------------------------------------------------------- callbacks
     def _on_state(self, msg):
         self.dp_state = cv.dp_state_from_msg(msg)

@@ -35,7 +35,7 @@ _GATE_PARAM = {USBL: 'gate_usbl', DVL: 'gate_dvl', DEPTH: 'gate_depth', HEADING:
 
 SPECS = [
     Param('publish_rate_hz', 100.0, 'rate of odometry/filtered (timer on the node clock; period '
-          'exactly 1/rate so that it fires on every 100 Hz /clock tick)', lo=1.0, hi=1000.0),
+          'exactly 1/rate so that it fires on every /clock tick: 1 / the sim frame_period_s)', lo=1.0, hi=1000.0),
     Param('accel_noise_sigma', [0.05, 0.05, 0.05], 'process noise: white body acceleration '
           'density per axis x y z (m/s^2/sqrt(Hz))', length=3, lo=0.0, hi=100.0),
     Param('yaw_accel_noise_sigma', 0.02, 'process noise: white yaw acceleration density '

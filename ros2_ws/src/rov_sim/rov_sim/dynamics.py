@@ -100,7 +100,12 @@ class Plant(abc.ABC):
 
 
 class Paper4DofPlant(Plant):
-    """The paper's 4-DOF control plant model, integrated with one RK4 step per call."""
+    """The paper's 4-DOF control plant model, integrated with one RK4 step per call.
+
+    One addition to eqs. 1-2: the free surface. The vehicle is positively buoyant and the model
+    has no surface, so without thrust it would rise through D = 0 and keep flying; the plant
+    holds it at D = 0 (heave velocity clipped to >= 0) instead, as a floating ROV would stop.
+    """
 
     def __init__(self, vehicle, tau_c_ned=(50.0, 50.0, 0.0, 0.0), eta0=(0.0, 0.0, 5.0, 0.0),
                  nu0=(0.0, 0.0, 0.0, 0.0)):
@@ -169,6 +174,9 @@ class Paper4DofPlant(Plant):
         k4 = self.derivative(x + dt * k3, tau)
         x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         x[3] = wrap_angle(x[3])
+        if x[2] < 0.0:                    # free surface: a buoyant vehicle stops at D = 0
+            x[2] = 0.0
+            x[6] = max(x[6], 0.0)
         self._eta, self._nu = x[:4].copy(), x[4:].copy()
         self._thrust, self._tau = f, tau
         self._nu_dot = self._accel(self._eta, self._nu, tau)

@@ -80,6 +80,8 @@ SPECS = [
           lo=0.0, hi=600.0, read_only=True),
     Param('wait_for_nodes', ['ekf', 'dp_controller', 'thrust_allocator'],
           'nodes (in this namespace) that must be up before frame 0; [""] = none'),
+    Param('paused', False, 'hold the simulation (sim time stops; the launcher starts the run '
+          'paused and releases it once the operator is connected)'),
     Param('publish_clock', True, 'publish /clock (the sim owns time)', read_only=True),
 ]
 
@@ -196,6 +198,10 @@ class SimNode(LeanNode):
         elif name in ('speed',):
             self._reanchor(time.monotonic_ns())
             self._make_timer()
+        elif name == 'paused':
+            self.get_logger().info('paused' if value else 'running')
+            self._reanchor(time.monotonic_ns())
+            self._frame_wall_ns = time.monotonic_ns()   # no lockstep timeout for the pause
 
     # ------------------------------------------------------------------------------------------
     def _on_cmd(self, msg: JointState):
@@ -218,6 +224,8 @@ class SimNode(LeanNode):
 
     def _on_tick(self):
         now = time.monotonic_ns()
+        if self.params['paused']:
+            return
         if not self._started:
             waited = (now - self._start_wall_ns) / NS
             missing = self._graph_missing()
@@ -270,6 +278,8 @@ class SimNode(LeanNode):
 
     def _advance(self, now_ns: int):
         """Step as far as the protocol allows (one frame in lockstep)."""
+        if self.params['paused']:
+            return
         lockstep = self.params['lockstep']
         for _ in range(1 if lockstep else MAX_STEPS_PER_TICK):
             if lockstep and not self._acked:
