@@ -42,7 +42,9 @@ def parse_args(argv=None):
                     help='ROS_DOMAIN_ID for this run (default: from the environment, else 0)')
     ap.add_argument('--controller', default=None, help='controller law (dp_controller parameter)')
     ap.add_argument('--scenario', default='station-keeping', choices=sorted(mission.SCENARIOS))
-    ap.add_argument('--noise', default=None, choices=['none', 'field'],
+    ap.add_argument('--plant', default=None, choices=['paper4dof', '6dof'],
+                    help='simulator plant (default: paper4dof)')
+    ap.add_argument('--noise', default=None, choices=['none', 'field', 'harsh'],
                     help='sensor noise profile (default: the scenario\'s)')
     ap.add_argument('--seed', type=int, default=1, help='noise seed')
     ap.add_argument('--report', default=None, help='write the JSON report here')
@@ -96,7 +98,13 @@ def main(argv=None):
     # needs, so that the scenario's actions happen at their sim times in one process or many
     per_node = suite.scenario_overrides(scenario, noise=a.noise, seed=a.seed, speed=a.speed,
                                         controller=a.controller,
-                                        extra={c.NODE_SIM: {'paused': True}})
+                                        extra={c.NODE_SIM: dict(
+                                            {'paused': True},
+                                            **({'plant': a.plant} if a.plant else {})),
+                                            # the 6-DOF plant has thruster lag: so does the
+                                            # allocator's achieved-wrench model
+                                            c.NODE_ALLOCATOR: {'thruster_lag_model':
+                                                               a.plant == '6dof'}})
 
     import rclpy
     from rclpy.executors import ExternalShutdownException

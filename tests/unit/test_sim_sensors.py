@@ -46,7 +46,14 @@ def test_coarse_step_still_fires_once_per_period():
 
 
 def test_noise_std_field():
-    ms = _run(SensorSuite('field', 7), seconds=1000.0, dt_ns=100_000_000)
+    # the white noise of the field profile (biases, dropouts and outliers off: tested below)
+    import dataclasses
+    from rov_sim.sensors import FIELD_SPECS
+    specs = {n: dataclasses.replace(sp, outlier_prob=0.0, bias_rw=(), dropout_every_s=0.0,
+                                    extra={k: v for k, v in sp.extra.items()
+                                           if k == 'range_coeff'})
+             for n, sp in FIELD_SPECS.items()}
+    ms = _run(SensorSuite('field', 7, specs=specs), seconds=1000.0, dt_ns=100_000_000)
     expected = {'usbl': [0.15, 0.15, 0.30], 'dvl': [0.01] * 3, 'depth': [0.02],
                 'compass': [math.radians(0.5)]}
     truth = {'usbl': ETA[:3], 'dvl': NU[:3], 'depth': ETA[2:3], 'compass': ETA[3:4]}
@@ -58,7 +65,7 @@ def test_noise_std_field():
         np.testing.assert_allclose(std, sig, rtol=0.10)
         assert np.all(np.abs(err.mean(axis=0)) < 4 * np.array(sig) / math.sqrt(len(vals)))
         reported = [m for m in ms if m.name == name][0].sigma
-        np.testing.assert_allclose(reported, sig)
+        np.testing.assert_allclose(reported, sig, rtol=0.01)     # USBL: grows with range
 
 
 def test_seeded_determinism_and_independence():

@@ -2,7 +2,11 @@
 /**/thrust_allocator:
   ros__parameters:
     vehicle_file: ''                 # '' = rov_msgs_py/config/argus_mini.yaml
-    allocator: pseudo-inverse
+    allocator: bounded-lsq           # bounded-lsq | pseudo-inverse
+    dof_priority: [2, 2, 1, 1]       # [X, Y, Z, N]: depth and heading first, then surge/sway
+    dof_weights: [1.0, 1.0, 1.0, 1.0]
+    thrust_curve: linear             # linear (the 4-DOF plant) | vehicle (file curve / 6-DOF model)
+    thrusters_enabled_at_start: true # sim suite: gate open; a bridge must honour thrusters/enabled
     slew_rate: 1.5                   # 1/s on the normalized command
     watchdog_timeout_s: 0.5
     max_wrench: [2000.0, 2000.0, 2000.0, 1000.0]

@@ -1,36 +1,201 @@
 """Thrust allocation: tau = B f (Ohrem et al. 2022, Appendix A), as a swappable strategy.
 
-:class:`PseudoInverseAllocator` solves f = pinv(B) tau (minimum-norm, exact for the 4 controlled
-DOFs when unsaturated) and, when a thruster would exceed its asymmetric limit (f_min < 0 < f_max),
-scales the WHOLE thrust vector by one common factor so that the achieved wrench keeps the direction
-of the commanded one. A bounded least-squares strategy can implement the same :class:`Allocator`
-interface later.
+Two strategies implement :class:`Allocator` (``allocate(tau) -> AllocationResult``):
 
-Pure module: numpy only.
+* :class:`PseudoInverseAllocator` (``'pseudo-inverse'``): f = pinv(B) tau (minimum-norm, exact
+  when unsaturated); when a thruster would exceed its asymmetric limit (f_min < 0 < f_max) the
+  WHOLE thrust vector is scaled by one common factor so the achieved wrench keeps the direction
+  of the commanded one.
+* :class:`BoundedLsqAllocator` (``'bounded-lsq'``): the exact lexicographic (hierarchical)
+  bounded weighted least-squares allocation
+
+      level 1:   e_1* = min ||W_1 (B_1 f - tau_1)||          s.t. f_min <= f <= f_max
+      level 2:   e_2* = min ||W_2 (B_2 f - tau_2)||          s.t. level 1 kept, bounds
+      ...
+      last:      f*   = argmin ||f||                          s.t. all levels kept, bounds
+
+  where level k holds the DOFs with ``priority == k`` (1 = first) and W_k their weights. The last
+  level is the minimum-norm regularisation of the thrust null space (4 DOFs, 6 thrusters).
+  Fast path: when the unconstrained minimum-norm solution pinv(B) tau is within the limits it is
+  the exact answer (every level error is zero, and it has the smallest norm) and is returned at
+  once. Otherwise the optimum is found exactly by vectorised active-set enumeration: for each of
+  the 3^n assignments of the thrusters to {free, at f_min, at f_max} the hierarchical solution
+  with the free thrusters unbounded is an affine function of tau, G_S tau + h_S, precomputed at
+  construction (recursive null-space projections). The optimum of the bounded problem is the
+  candidate that is within the limits and lexicographically best (level errors, then norm): the
+  optimum's own active set yields exactly the optimum (convexity), and no candidate within the
+  limits can beat it. One allocation is one batched product and a few reductions (n = 6:
+  729 candidates).
+
+The normalized command u in [-1, 1] maps to thrust through each thruster's forward / reverse
+limit (linear, as ``vehicle.normalized_to_thrust``) or through a monotone piecewise-linear
+:class:`ThrustCurve` read from the optional ``thrust_curve`` entry of a thruster in the vehicle
+file (see :func:`load_thrust_curves`).
+
+:class:`AllocationPipeline` is the node's whole wrench path without ROS: validate (NaN / inf /
+out of bounds -> zero and a reason) -> allocate -> normalize -> slew limit on the stamps ->
+achieved wrench of the slewed commands; the enable gate and the DP-disable reset zero the output
+and reset the slew state.
+
+Pure module: numpy and PyYAML only.
 """
+import itertools
+import math
 from dataclasses import dataclass
+from typing import Optional, Sequence
 
 import numpy as np
+
+from rov_dp_controller.slew import RateLimiter
+
+DOF_NAMES = ('X', 'Y', 'Z', 'N')
+# Scale between consecutive priority levels in the scalar priority-weighted error norm
+# (:meth:`Allocator.weighted_error`): the lexicographic optimum is the limit of its minimiser.
+LEVEL_GAIN = 1.0e3
 
 
 @dataclass
 class AllocationResult:
     f: np.ndarray             # (n,) thrust after saturation (N)
-    f_unsaturated: np.ndarray
-    scale: float              # common scale factor in (0, 1]
-    saturated: bool
-    tau_achieved: np.ndarray  # (4,) B f
+    f_unsaturated: np.ndarray  # (n,) pinv(B) tau
+    scale: float              # common scale factor in (0, 1] (1 for bounded-lsq)
+    saturated: bool           # the unconstrained solution was outside the limits
+    tau_achieved: np.ndarray  # (m,) B f
+
+
+class ThrustCurve:
+    """Monotone piecewise-linear map u in [-1, 1] <-> thrust f per thruster.
+
+    ``u_pts``/``f_pts``: (n, k) increasing breakpoints with u from -1 to 1 and f(0) = 0. The
+    default (``linear``) is [-1, 0, 1] -> [f_min, 0, f_max], identical to
+    ``vehicle.normalized_to_thrust``.
+    """
+
+    def __init__(self, u_pts, f_pts):
+        self.u_pts = [np.asarray(u, dtype=float) for u in u_pts]
+        self.f_pts = [np.asarray(f, dtype=float) for f in f_pts]
+        for u, f in zip(self.u_pts, self.f_pts):
+            if (u.shape != f.shape or u.size < 2 or np.any(np.diff(u) <= 0)
+                    or np.any(np.diff(f) <= 0) or abs(u[0] + 1) > 1e-9 or abs(u[-1] - 1) > 1e-9
+                    or abs(np.interp(0.0, u, f)) > 1e-9 * max(1.0, np.abs(f).max())):
+                raise ValueError('thrust curve: u from -1 to 1 and thrust strictly increasing, '
+                                 'f(0) = 0')
+        self.f_min = np.array([f[0] for f in self.f_pts])
+        self.f_max = np.array([f[-1] for f in self.f_pts])
+        self.is_linear = all(u.size == 3 and abs(u[1]) < 1e-12 for u in self.u_pts)
+
+    @classmethod
+    def linear(cls, f_min, f_max):
+        return cls([[-1.0, 0.0, 1.0]] * len(f_min),
+                   [[lo, 0.0, hi] for lo, hi in zip(f_min, f_max)])
+
+    def to_thrust(self, u) -> np.ndarray:
+        u = np.clip(np.asarray(u, dtype=float), -1.0, 1.0)
+        if self.is_linear:
+            return np.where(u >= 0.0, u * self.f_max, -u * self.f_min)
+        return np.array([np.interp(x, up, fp) for x, up, fp in zip(u, self.u_pts, self.f_pts)])
+
+    def to_normalized(self, f) -> np.ndarray:
+        f = np.asarray(f, dtype=float)
+        if self.is_linear:
+            return np.clip(np.where(f >= 0.0, f / self.f_max, -f / self.f_min), -1.0, 1.0)
+        return np.array([np.interp(x, fp, up) for x, up, fp in zip(f, self.u_pts, self.f_pts)])
+
+
+class VehicleCurve:
+    """Thrust curve of the vehicle description's 6-DOF thruster model (deadband, then
+    a u' + (1 - a) u'|u'|): any object with ``thrust_curve(u, f_max, f_min)`` and
+    ``thrust_curve_inverse(f, f_max, f_min)`` (``vehicle.six_dof``)."""
+
+    is_linear = False
+
+    def __init__(self, model, f_min, f_max):
+        self.model = model
+        self.f_min = np.asarray(f_min, dtype=float)
+        self.f_max = np.asarray(f_max, dtype=float)
+
+    def to_thrust(self, u) -> np.ndarray:
+        return np.asarray(self.model.thrust_curve(u, self.f_max, self.f_min), dtype=float)
+
+    def to_normalized(self, f) -> np.ndarray:
+        return np.clip(self.model.thrust_curve_inverse(f, self.f_max, self.f_min), -1.0, 1.0)
+
+
+def make_thrust_curve(kind: str, vehicle, path: Optional[str] = None):
+    """'linear': through each thruster's forward / reverse limit (vehicle.normalized_to_thrust);
+    'vehicle': the per-thruster ``thrust_curve`` tables of the vehicle file if it has any, else
+    the 6-DOF thruster model of the vehicle description (``vehicle.six_dof``) if it has one, else
+    linear."""
+    if kind == 'linear':
+        return ThrustCurve.linear(vehicle.f_min, vehicle.f_max)
+    if kind != 'vehicle':
+        raise ValueError(f'unknown thrust curve "{kind}"')
+    tab = load_thrust_curves(path, vehicle.f_min, vehicle.f_max)
+    if not tab.is_linear:
+        return tab
+    model = getattr(vehicle, 'six_dof', None)
+    if model is not None and hasattr(model, 'thrust_curve') and \
+            hasattr(model, 'thrust_curve_inverse'):
+        return VehicleCurve(model, vehicle.f_min, vehicle.f_max)
+    return tab
+
+
+def load_thrust_curves(path: Optional[str], f_min, f_max) -> ThrustCurve:
+    """Thrust curves from the vehicle file, read defensively.
+
+    A thruster entry may carry ``thrust_curve: {u: [...], thrust_n: [...]}`` (increasing, u from
+    -1 to 1, thrust 0 at u = 0). A thruster without one (or a file without any) uses the linear
+    map through its forward / reverse limit. The end points of a curve must equal the thruster's
+    limits (``max_forward_n`` / ``-max_reverse_n``), else ValueError.
+    """
+    lin = ThrustCurve.linear(f_min, f_max)
+    if not path:
+        return lin
+    import yaml
+    with open(path) as fh:
+        d = yaml.safe_load(fh) or {}
+    th = d.get('thrusters') or []
+    if not any(isinstance(t, dict) and t.get('thrust_curve') for t in th):
+        return lin
+    us, fs = [], []
+    for i, t in enumerate(th):
+        tc = t.get('thrust_curve') if isinstance(t, dict) else None
+        if tc:
+            u, f = list(map(float, tc['u'])), list(map(float, tc['thrust_n']))
+            if abs(f[0] - f_min[i]) > 1e-6 or abs(f[-1] - f_max[i]) > 1e-6:
+                raise ValueError(f'thrust curve of thruster {i + 1}: end points must be the '
+                                 f'limits {f_min[i]} / {f_max[i]} N')
+        else:
+            u, f = [-1.0, 0.0, 1.0], [f_min[i], 0.0, f_max[i]]
+        us.append(u)
+        fs.append(f)
+    return ThrustCurve(us, fs)
 
 
 class Allocator:
-    """Strategy interface: wrench (4) -> thrust (n) within [f_min, f_max]."""
+    """Strategy interface: wrench (m) -> thrust (n) within [f_min, f_max]."""
 
-    def __init__(self, B, f_min, f_max):
+    def __init__(self, B, f_min, f_max, priority=None, weights=None, curve=None):
         self.B = np.asarray(B, dtype=float)
-        self.f_min = np.asarray(f_min, dtype=float).reshape(self.B.shape[1])
-        self.f_max = np.asarray(f_max, dtype=float).reshape(self.B.shape[1])
+        m, n = self.B.shape
+        self.f_min = np.asarray(f_min, dtype=float).reshape(n)
+        self.f_max = np.asarray(f_max, dtype=float).reshape(n)
         if np.any(self.f_max <= 0) or np.any(self.f_min >= 0):
             raise ValueError('thruster limits must satisfy f_min < 0 < f_max')
+        self.priority = np.ones(m, dtype=int) if priority is None else \
+            np.asarray(priority, dtype=int).reshape(m)
+        self.weights = np.ones(m) if weights is None else \
+            np.asarray(weights, dtype=float).reshape(m)
+        if np.any(self.priority < 1) or np.any(~(self.weights > 0)):
+            raise ValueError('priorities must be >= 1 and weights > 0')
+        self.levels = [np.flatnonzero(self.priority == p) for p in np.unique(self.priority)]
+        # scalar priority-weighted norm: level k (0 = first) scaled by LEVEL_GAIN^(L-1-k)
+        scale = np.empty(m)
+        for k, idx in enumerate(self.levels):
+            scale[idx] = LEVEL_GAIN ** (len(self.levels) - 1 - k)
+        self.norm_weights = self.weights * scale
+        self.curve = curve if curve is not None else ThrustCurve.linear(self.f_min, self.f_max)
+        self.B_pinv = np.linalg.pinv(self.B)
 
     @property
     def n(self) -> int:
@@ -44,33 +209,34 @@ class Allocator:
         return self.B @ np.asarray(f, dtype=float)
 
     def normalize(self, f) -> np.ndarray:
-        """Thrust -> normalized command u in [-1, 1] (asymmetric; as vehicle.thrust_to_normalized)."""
-        f = np.asarray(f, dtype=float)
-        return np.clip(np.where(f >= 0.0, f / self.f_max, -f / self.f_min), -1.0, 1.0)
+        """Thrust -> normalized command u in [-1, 1] (forward/reverse limit or thrust curve)."""
+        return self.curve.to_normalized(f)
 
     def denormalize(self, u) -> np.ndarray:
-        """Normalized command -> thrust (as vehicle.normalized_to_thrust)."""
-        u = np.asarray(u, dtype=float)
-        return np.where(u >= 0.0, u * self.f_max, -u * self.f_min)
+        """Normalized command -> thrust (inverse of normalize)."""
+        return self.curve.to_thrust(u)
+
+    def level_errors(self, tau, f) -> np.ndarray:
+        """||W_k (B_k f - tau_k)|| for each priority level k (first level first)."""
+        e = self.weights * (self.B @ np.asarray(f, dtype=float) - np.asarray(tau, dtype=float))
+        return np.array([np.linalg.norm(e[idx]) for idx in self.levels])
+
+    def weighted_error(self, tau, f) -> float:
+        """The allocator's scalar priority-weighted wrench error norm ||diag(w_j s_j) (B f - tau)||,
+        s_j = LEVEL_GAIN^(levels after the DOF's level)."""
+        return float(np.linalg.norm(self.norm_weights * (self.B @ np.asarray(f, dtype=float)
+                                                        - np.asarray(tau, dtype=float))))
 
 
 def common_scale(f, f_min, f_max) -> float:
     """Largest s in (0, 1] with f_min <= s f <= f_max (direction-keeping saturation)."""
     f = np.asarray(f, dtype=float)
-    s = 1.0
-    for fi, lo, hi in zip(f, f_min, f_max):
-        if fi > hi:
-            s = min(s, hi / fi)
-        elif fi < lo:
-            s = min(s, lo / fi)
-    return s
+    with np.errstate(divide='ignore', invalid='ignore'):
+        r = np.where(f > f_max, f_max / f, np.where(f < f_min, f_min / f, 1.0))
+    return float(min(1.0, r.min()))
 
 
 class PseudoInverseAllocator(Allocator):
-    def __init__(self, B, f_min, f_max):
-        super().__init__(B, f_min, f_max)
-        self.B_pinv = np.linalg.pinv(self.B)
-
     def allocate(self, tau) -> AllocationResult:
         tau = np.asarray(tau, dtype=float).reshape(self.B.shape[0])
         f0 = self.B_pinv @ tau                       # f = B^+ tau
@@ -80,12 +246,222 @@ class PseudoInverseAllocator(Allocator):
                                 tau_achieved=self.B @ f)
 
 
-ALLOCATORS = {'pseudo-inverse': PseudoInverseAllocator}
+def _hierarchical_map(Bf, rows_w):
+    """Linear map K (nF x m) of the hierarchical least-squares solution on free variables:
+    x = K r solves level by level min ||W_k (B_k x - r_k)|| then min ||x||, no bounds.
+    ``rows_w``: list of (row indices, weights) per level."""
+    m, nF = Bf.shape
+    K = np.zeros((nF, m))
+    P = np.eye(nF)
+    for ix, w in rows_w:
+        M = w[:, None] * Bf[ix]                        # W_k B_k
+        Mp = np.linalg.pinv(M @ P, rcond=1e-10)
+        # x <- x + Mp (W_k r_k - M x)
+        Sel = np.zeros((len(ix), m))
+        Sel[np.arange(len(ix)), ix] = w
+        K = K + Mp @ (Sel - M @ K)
+        P = P - Mp @ (M @ P)
+    K = K - P @ K                                      # min-norm in the remaining null space
+    return K
 
 
-def make_allocator(name: str, B, f_min, f_max) -> Allocator:
+def _blocks(B, tol=1e-12):
+    """Independent sub-problems: connected components of the DOF-thruster incidence of B
+    (e.g. heave on the vertical thrusters, surge/sway/yaw on the horizontal ones)."""
+    m, n = B.shape
+    nz = np.abs(B) > tol * np.abs(B).max()
+    col_block = -np.ones(n, dtype=int)
+    blocks = []
+    for j0 in range(n):
+        if col_block[j0] >= 0:
+            continue
+        cols, rows, todo = {j0}, set(), [j0]
+        while todo:
+            j = todo.pop()
+            for i in np.flatnonzero(nz[:, j]):
+                if i not in rows:
+                    rows.add(i)
+                    for j2 in np.flatnonzero(nz[i]):
+                        if j2 not in cols:
+                            cols.add(j2)
+                            todo.append(j2)
+        for j in cols:
+            col_block[j] = len(blocks)
+        blocks.append((np.array(sorted(rows), dtype=int), np.array(sorted(cols), dtype=int)))
+    return blocks
+
+
+class _EnumBlock:
+    """One independent block: all 3^nb active-set candidates, precomputed as affine maps."""
+
+    def __init__(self, B, f_min, f_max, weights, priority, rows, cols):
+        self.rows, self.cols = rows, cols
+        Bb = B[np.ix_(rows, cols)]
+        lo, hi = f_min[cols], f_max[cols]
+        w = weights[rows]
+        pr = priority[rows]
+        m, n = Bb.shape
+        lv = [np.flatnonzero(pr == p) for p in np.unique(pr)]
+        rows_w = [(ix, w[ix]) for ix in lv]
+        G, h = [], []
+        for states in itertools.product((0, -1, 1), repeat=n):
+            s = np.array(states)
+            free = s == 0
+            c = np.where(s < 0, lo, np.where(s > 0, hi, 0.0))
+            Gs = np.zeros((n, m))
+            if free.any():
+                Gs[free] = _hierarchical_map(Bb[:, free], rows_w)
+            G.append(Gs)                                   # f = c + E K (tau - B c)
+            h.append(c - Gs @ (Bb @ c))
+        G, h = np.array(G), np.array(h)                    # (S, n, m), (S, n)
+        self.S, self.n, self.m = G.shape
+        self.G2 = G.reshape(-1, m)
+        self.h = h
+        EG = np.einsum('ij,sjk->sik', Bb, G) - np.eye(m)    # B f - tau = EG tau + Eh
+        self.EG2 = EG.reshape(-1, m)
+        self.Eh = h @ Bb.T
+        self.lvl_masks = [np.isin(np.arange(m), ix) for ix in lv]
+        self.w2 = w ** 2
+        span = np.maximum(hi, -lo)
+        self.lo, self.hi = lo - 1e-9 * span, hi + 1e-9 * span
+        self.f_lo, self.f_hi = lo, hi
+        self.wscale = float(np.abs(w[:, None] * Bb).sum(axis=1).max() * span.max())
+        self.w = w
+
+    def solve(self, tau_b) -> np.ndarray:
+        F = (self.G2 @ tau_b).reshape(self.S, self.n) + self.h        # every candidate
+        ok = np.flatnonzero(((F >= self.lo) & (F <= self.hi)).all(axis=1))
+        E = (self.EG2 @ tau_b).reshape(self.S, self.m)[ok] + self.Eh[ok]
+        E2 = E * E * self.w2
+        tol = 1e-10 * (self.wscale + float(np.abs(self.w * tau_b).max()))
+        for mask in self.lvl_masks:                                    # lexicographic
+            if ok.size == 1:
+                break
+            c = np.sqrt(E2[:, mask].sum(axis=1))
+            keep = c <= c.min() + tol
+            ok, E2 = ok[keep], E2[keep]
+        if ok.size > 1:
+            Fk = F[ok]
+            k = ok[np.argmin((Fk * Fk).sum(axis=1))]                   # minimum norm
+        else:
+            k = ok[0]
+        return np.clip(F[k], self.f_lo, self.f_hi)
+
+
+class BoundedLsqAllocator(Allocator):
+    """Exact lexicographic bounded weighted least squares (see module docstring).
+
+    B is split into independent blocks (connected DOF-thruster components: here heave on
+    thrusters 5-6 and surge/sway/yaw on 1-4, 9 + 81 candidates instead of 729); each block is
+    solved by exact candidate enumeration. The blocks share no DOF and no thruster, so the
+    per-block lexicographic optima form the joint one.
+    """
+
+    def __init__(self, B, f_min, f_max, priority=None, weights=None, curve=None):
+        super().__init__(B, f_min, f_max, priority, weights, curve)
+        self.blocks = []
+        for rows, cols in _blocks(self.B):
+            if len(cols) > 9:
+                raise ValueError('bounded-lsq enumerates 3^n active sets: at most 9 thrusters '
+                                 'per independent block')
+            if len(rows) == 0:
+                continue                                   # thrusters that act on no DOF: 0
+            self.blocks.append(_EnumBlock(self.B, self.f_min, self.f_max, self.weights,
+                                          self.priority, rows, cols))
+
+    def allocate(self, tau) -> AllocationResult:
+        tau = np.asarray(tau, dtype=float).reshape(self.B.shape[0])
+        f0 = self.B_pinv @ tau
+        if np.all(f0 <= self.f_max) and np.all(f0 >= self.f_min):       # fast path: exact
+            return AllocationResult(f=f0, f_unsaturated=f0, scale=1.0, saturated=False,
+                                    tau_achieved=self.B @ f0)
+        f = np.zeros(self.n)
+        for b in self.blocks:
+            fb = f0[b.cols]
+            if np.all(fb <= b.f_hi) and np.all(fb >= b.f_lo):
+                f[b.cols] = fb                             # this block is feasible as it is
+            else:
+                f[b.cols] = b.solve(tau[b.rows])
+        return AllocationResult(f=f, f_unsaturated=f0, scale=1.0, saturated=True,
+                                tau_achieved=self.B @ f)
+
+
+ALLOCATORS = {'pseudo-inverse': PseudoInverseAllocator, 'bounded-lsq': BoundedLsqAllocator}
+
+
+def make_allocator(name: str, B, f_min, f_max, priority=None, weights=None,
+                   curve=None) -> Allocator:
     try:
         cls = ALLOCATORS[name]
     except KeyError:
         raise ValueError(f'unknown allocator "{name}", known: {sorted(ALLOCATORS)}') from None
-    return cls(B, f_min, f_max)
+    return cls(B, f_min, f_max, priority=priority, weights=weights, curve=curve)
+
+
+def validate_wrench(tau, max_wrench) -> Optional[str]:
+    """None if the wrench may be allocated, else the reason it is rejected."""
+    tau = np.asarray(tau, dtype=float)
+    if not np.all(np.isfinite(tau)):
+        return f'non-finite wrench {tau}'
+    mw = np.asarray(max_wrench, dtype=float)
+    if np.any(np.abs(tau) > mw):
+        return f'wrench {np.array2string(tau, precision=1)} exceeds max_wrench {mw}'
+    return None
+
+
+class AllocationPipeline:
+    """The allocator node's wrench path without ROS (the node only does I/O).
+
+    ``step(t, tau)`` -> (u, tau_achieved, reason): reason is None, or why the output is zero
+    (invalid wrench, thrusters disabled). ``zero(t)`` outputs zero and resets the slew state
+    (DP disabled, watchdog, disabled gate).
+    """
+
+    def __init__(self, alloc: Allocator, slew_rate: float = 1.5,
+                 max_wrench: Sequence[float] = (2000.0, 2000.0, 2000.0, 1000.0),
+                 lag_time_constant_s: float = 0.0):
+        self.alloc = alloc
+        self.slew = RateLimiter(slew_rate, alloc.n)
+        self.max_wrench = np.asarray(max_wrench, dtype=float)
+        self.thrusters_enabled = True
+        self.last: Optional[AllocationResult] = None
+        #: first-order thruster lag in the achieved-wrench model (0 = thrust follows at once)
+        self.lag_time_constant_s = float(lag_time_constant_s)
+        self._f_lag = np.zeros(alloc.n)
+        self._t_lag: Optional[float] = None
+
+    def zero(self, t: Optional[float] = None):
+        self.slew.reset(t)
+        u = np.zeros(self.alloc.n)
+        return u, self.achieved(u, t)
+
+    def achieved(self, u, t: Optional[float] = None) -> np.ndarray:
+        """B f of the thrust the thrusters deliver for the commands u: the commanded thrust, or,
+        with a lag time constant T, the exact zero-order-hold response of
+        T f_dot = f_cmd - f on message stamps (the 6-DOF plant's thruster model)."""
+        f_cmd = self.alloc.denormalize(u)
+        T = self.lag_time_constant_s
+        if T <= 0.0 or t is None:
+            self._f_lag, self._t_lag = f_cmd, t
+            return self.alloc.achieved(f_cmd)
+        if self._t_lag is None or t <= self._t_lag:
+            dt = 0.0 if self._t_lag is not None else None
+        else:
+            dt = t - self._t_lag
+        if dt is None:
+            self._f_lag = np.zeros_like(f_cmd)
+        elif dt > 0.0:
+            a = math.exp(-dt / T)
+            self._f_lag = f_cmd + (self._f_lag - f_cmd) * a
+        self._t_lag = t if self._t_lag is None or t > self._t_lag else self._t_lag
+        return self.alloc.achieved(self._f_lag)
+
+    def step(self, t: float, tau):
+        if not self.thrusters_enabled:
+            return (*self.zero(), 'thrusters disabled')
+        reason = validate_wrench(tau, self.max_wrench)
+        if reason is not None:
+            return (*self.zero(), reason)
+        self.last = self.alloc.allocate(tau)
+        u = self.slew.update(t, self.alloc.normalize(self.last.f))
+        return u, self.achieved(u, t), None

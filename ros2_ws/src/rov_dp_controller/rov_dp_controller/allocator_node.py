@@ -1,19 +1,29 @@
 """Thrust allocator node (ROS I/O only; the equations live in allocation.py and slew.py).
 
-dp/wrench -> validate -> pseudo-inverse allocation with direction-keeping saturation ->
-normalize to [-1, 1] -> Appendix A slew limiter on the wrench STAMP time -> thrusters/command and
+dp/wrench -> validate (NaN / inf / beyond max_wrench -> zero, reason logged) -> allocation
+strategy (`allocator`: 'bounded-lsq' exact prioritized bounded least squares, or 'pseudo-inverse'
+with direction-keeping saturation) -> normalize to [-1, 1] (forward / reverse limit or thrust
+curve) -> Appendix A slew limiter on the wrench STAMP time -> thrusters/command and
 thrusters/achieved_wrench (B times the thrust of the slewed commands), both stamped with the wrench
-stamp. A 100 Hz watchdog timer on the node clock publishes zeros stamped now() whenever DP is
-disabled, no wrench was ever received, or the last one is older than watchdog_timeout_s; this is
-also the lockstep ack while the controller is idle.
+stamp: every wrench gives exactly one command with its stamp (the lockstep ack). A watchdog timer
+(`output_rate`) on the node clock publishes zeros stamped now() whenever DP is disabled, no wrench
+was ever received, or the last one is older than watchdog_timeout_s; this is also the lockstep ack
+while the controller is idle. The equations are in allocation.AllocationPipeline.
+
+Thruster gate: service `thrusters/enable` (std_srvs/SetBool); while disabled every command is zero
+(wrenches are still acked, with zeros) and the slew state is reset; the state is published latched
+on `thrusters/enabled` (std_msgs/Bool). `thrusters_enabled_at_start` (true in the sim suite) sets
+the state at start. A bridge to real thrusters must honour `thrusters/enabled` too (and zero its
+outputs when it is false or unknown).
 """
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
+from std_srvs.srv import SetBool
 
-from rov_dp_controller.allocation import make_allocator
-from rov_dp_controller.slew import RateLimiter
+from rov_dp_controller.allocation import ALLOCATORS, AllocationPipeline, make_allocator, \
+    make_thrust_curve
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
@@ -24,7 +34,22 @@ def _specs():
     return [
         Param('vehicle_file', '', "vehicle description YAML ('' = rov_msgs_py default)",
               read_only=True),
-        Param('allocator', 'pseudo-inverse', 'allocation strategy', choices=('pseudo-inverse',),
+        Param('allocator', 'bounded-lsq', 'allocation strategy: bounded-lsq = exact prioritized '
+              'bounded least squares within each thruster\'s limits; pseudo-inverse = min-norm '
+              'with one common scale on saturation', choices=tuple(ALLOCATORS), read_only=True),
+        Param('dof_priority', [2, 2, 1, 1], 'bounded-lsq priority level of [X, Y, Z, N] '
+              '(1 = met first; the next level only within what keeps the previous ones)',
+              length=4, lo=1, hi=4, read_only=True),
+        Param('dof_weights', [1.0, 1.0, 1.0, 1.0], 'bounded-lsq error weights of [X, Y, Z, N] '
+              'inside a priority level', length=4, lo=1e-6, hi=1e6, read_only=True),
+        Param('thrust_curve', 'linear', "normalized command <-> thrust: linear through each "
+              "thruster's forward / reverse limit, or vehicle (the vehicle file's thrust curve "
+              "tables, else its 6-DOF thruster model)", choices=('linear', 'vehicle'),
+              read_only=True),
+        Param('thrusters_enabled_at_start', True, 'state of the thrusters/enable gate at start '
+              '(false: zero thrust until thrusters/enable true)', read_only=True),
+        Param('thruster_lag_model', False, 'model the first-order thruster lag of the vehicle '
+              "file's six_dof section in the achieved wrench (true on the 6-DOF plant)",
               read_only=True),
         Param('slew_rate', 1.5, 'slew limit on the normalized command (1/s), Appendix A',
               lo=0.01, hi=1000.0),
@@ -43,9 +68,21 @@ class AllocatorNode(LeanNode):
         self.params = ParamSet(self, _specs(), on_change=self._on_param)
         path = self.params['vehicle_file'] or DEFAULT_VEHICLE_FILE
         self.vehicle = load_vehicle(path)
+        curve = make_thrust_curve(self.params['thrust_curve'], self.vehicle, path)
         self.alloc = make_allocator(self.params['allocator'], self.vehicle.B,
-                                    self.vehicle.f_min, self.vehicle.f_max)
-        self.slew = RateLimiter(self.params['slew_rate'], self.alloc.n)
+                                    self.vehicle.f_min, self.vehicle.f_max,
+                                    priority=self.params['dof_priority'],
+                                    weights=self.params['dof_weights'], curve=curve)
+        lag = 0.0
+        if self.params['thruster_lag_model']:
+            if self.vehicle.six_dof is None:
+                self.get_logger().error('thruster_lag_model: the vehicle file has no six_dof '
+                                        'section; achieved wrench without lag')
+            else:
+                lag = self.vehicle.six_dof.thruster_time_constant_s
+        self.pipe = AllocationPipeline(self.alloc, self.params['slew_rate'],
+                                       self.params['max_wrench'], lag_time_constant_s=lag)
+        self.pipe.thrusters_enabled = bool(self.params['thrusters_enabled_at_start'])
         self.dp_enabled = False
         self.last_wrench_rx_ns = None
         self.active = False             # True while wrenches drive the thrusters
@@ -56,28 +93,47 @@ class AllocatorNode(LeanNode):
                                              c.QOS_COMMAND)
         self.create_subscription(WrenchStamped, c.TOPIC_WRENCH, self._on_wrench, c.QOS_COMMAND)
         self.create_subscription(Bool, c.TOPIC_DP_ENABLED, self._on_enabled, c.QOS_LATCHED)
+        self.pub_gate = self.create_publisher(Bool, c.TOPIC_THRUSTERS_ENABLED, c.QOS_LATCHED)
+        self.create_service(SetBool, c.SRV_THRUSTERS_ENABLE, self._on_gate)
         self.create_timer(1.0 / self.params['output_rate'], self._on_timer)
+        self.pub_gate.publish(Bool(data=self.pipe.thrusters_enabled))
         self.get_logger().info(f'allocator ready: {self.vehicle.name} ({path}), '
-                               f'{self.alloc.n} thrusters')
+                               f'{self.alloc.n} thrusters, {self.params["allocator"]}, '
+                               f'thrusters {"enabled" if self.pipe.thrusters_enabled else "DISABLED"}')
 
     def _on_param(self, name, value):
         if name == 'slew_rate':
-            self.slew.rate = float(value)
+            self.pipe.slew.rate = float(value)
+        elif name == 'max_wrench':
+            self.pipe.max_wrench = np.asarray(value, dtype=float)
+
+    def _on_gate(self, req, res):
+        on = bool(req.data)
+        if on != self.pipe.thrusters_enabled:
+            self.get_logger().warn(f'thrusters {"enabled" if on else "DISABLED: zero thrust"} '
+                                   '(thrusters/enable)')
+        self.pipe.thrusters_enabled = on
+        if not on:
+            self._publish_zero(self.get_clock().now().to_msg())
+        self.pub_gate.publish(Bool(data=on))
+        res.success = True
+        res.message = 'thrusters enabled' if on else 'thrusters disabled: zero thrust'
+        return res
 
     # ------------------------------------------------------------------ outputs
     def _publish(self, stamp, u):
         u = np.asarray(u, dtype=float)
         cmd = cv.thruster_command_to_msg(0.0, u)
         cmd.header.stamp = stamp
-        tau = self.alloc.achieved(self.alloc.denormalize(u))
+        tau = self.pipe.achieved(u, cv.stamp_to_time(stamp))
         ach = cv.wrench_to_msg(0.0, tau)
         ach.header.stamp = stamp
         self.pub_cmd.publish(cmd)
         self.pub_ach.publish(ach)
 
     def _publish_zero(self, stamp):
-        self.slew.reset()
-        self._publish(stamp, np.zeros(self.alloc.n))
+        u, _ = self.pipe.zero()
+        self._publish(stamp, u)
 
     # ------------------------------------------------------------------ inputs
     def _on_enabled(self, msg):
@@ -95,27 +151,25 @@ class AllocatorNode(LeanNode):
         if not self.dp_enabled:
             self._publish_zero(stamp)          # ack, but no thrust while DP is off
             return
-        reason = None
         try:
             t, tau = cv.wrench_from_msg(msg)
-            mw = np.asarray(self.params['max_wrench'])
-            if np.any(np.abs(tau) > mw):
-                reason = f'wrench {np.array2string(tau, precision=1)} exceeds max_wrench {mw}'
         except cv.MessageError as e:
-            reason = str(e)
-        if reason is not None:
+            t, tau, reason = None, None, str(e)
+        else:
+            u, _, reason = self.pipe.step(t, tau)
+        if reason is not None and self.pipe.thrusters_enabled:
             if not self._bad_logged:
                 self.get_logger().error(f'bad wrench -> zero thrust: {reason}')
                 self._bad_logged = True
+            self._publish_zero(stamp)
+            return
+        if reason is not None:                 # gate closed: zero ack, no thrust
             self._publish_zero(stamp)
             return
         self._bad_logged = False
         if not self.active:
             self.get_logger().info('wrench commands active')
             self.active = True
-        res = self.alloc.allocate(tau)
-        u = self.alloc.normalize(res.f)
-        u = self.slew.update(t, u)
         self._publish(stamp, u)
 
     def _on_timer(self):

@@ -17,13 +17,18 @@ from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from rov_dp_controller.laws import law_names, law_params, make_law
-from rov_dp_controller.laws.adaptive_backstepping import default_gamma
+from rov_dp_controller.laws.adaptive_backstepping import (DISCRETIZATIONS, PSI_EPS_DEFAULT,
+                                                           PSI_HI_DEFAULT, PSI_LO_DEFAULT,
+                                                           default_gamma)
 from rov_dp_controller.reference_model import ReferenceModel
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
 
-GAIN_KEYS = ('K1', 'K2', 'gamma', 'psi_hat_initial', 'K_I')
+GAIN_KEYS = ('K1', 'K2', 'gamma', 'psi_hat_initial', 'K_I', 'discretization', 'projection',
+             'psi_lo', 'psi_hi', 'psi_eps', 'anti_windup', 'Kp', 'Kd', 'bias_time_constant',
+             'smc_boundary', 'smc_gain_rate', 'smc_gain_max')
+ACHIEVED_MAX_AGE_S = 0.1     # an achieved wrench older than this is not used for anti-windup
 MAX_DT = 0.5          # a gap longer than this restarts the step instead of integrating it
 
 
@@ -41,6 +46,29 @@ def _specs():
         Param('psi_hat_initial', [0.0] * c.N_PSI, 'initial Psi_hat (eq. 28 order)',
               length=c.N_PSI),
         Param('K_I', [50.0, 50.0, 20.0, 50.0], 'integral gains (eq. 44, integral-backstepping)',
+              length=4, lo=0.0),
+        Param('discretization', 'implicit', 'update of eq. 16 per control step: implicit '
+              '(stiff loop solved over the step, new estimate applied at once) or euler',
+              choices=DISCRETIZATIONS),
+        Param('projection', True, 'smooth projection of Psi_hat into [psi_lo, psi_hi]'),
+        Param('psi_lo', list(PSI_LO_DEFAULT), 'lower bounds of Psi_hat (eq. 28 order)',
+              length=c.N_PSI),
+        Param('psi_hi', list(PSI_HI_DEFAULT), 'upper bounds of Psi_hat (eq. 28 order)',
+              length=c.N_PSI),
+        Param('psi_eps', list(PSI_EPS_DEFAULT), 'projection boundary layer widths',
+              length=c.N_PSI, lo=1e-6),
+        Param('anti_windup', True, 'no adaptation toward a wrench the allocator did not deliver '
+              '(thrusters/achieved_wrench)'),
+        Param('Kp', [30.0, 30.0, 40.0, 10.0], 'pd-bias proportional gains (eq. 45)', length=4,
+              lo=0.0),
+        Param('Kd', [0.2, 0.2, 0.1, 0.2], 'pd-bias derivative gains (eq. 45)', length=4, lo=0.0),
+        Param('bias_time_constant', [100.0, 100.0, 100.0, 100.0],
+              'pd-bias bias observer time constants (s)', length=4, lo=0.1),
+        Param('smc_boundary', [0.05, 0.05, 0.05, 0.05], 'sliding-mode boundary layer (m/s, rad/s)',
+              length=4, lo=1e-4),
+        Param('smc_gain_rate', [2000.0, 2000.0, 2000.0, 200.0],
+              'sliding-mode switching gain adaptation rate', length=4, lo=0.0),
+        Param('smc_gain_max', [300.0, 300.0, 300.0, 50.0], 'sliding-mode switching gain bound',
               length=4, lo=0.0),
         Param('ref_omega', [0.2, 0.2, 0.2, 0.5], 'reference model natural frequencies (eq. 43)',
               length=4, lo=1e-3, hi=100.0),
@@ -77,6 +105,7 @@ class ControllerNode(LeanNode):
         self.achieved_wrench = None       # (t, tau) from the allocator, for anti-windup later
         self.last_ref = None
         self.last_tau = np.zeros(4)
+        self.last_cmd = None              # (t, law output) of the last step
         self._bad_odom_logged = False
         self._auto_done = False
 
@@ -229,12 +258,18 @@ class ControllerNode(LeanNode):
                 dt = 0.0
         self.t_prev = t
         ref = self.ref_model.step(self.eta_r, dt)
+        if hasattr(self.law, 'set_achieved'):
+            aw = self.achieved_wrench
+            ok = aw is not None and self.last_cmd is not None and \
+                abs(aw[0] - self.last_cmd[0]) <= ACHIEVED_MAX_AGE_S
+            self.law.set_achieved(self.last_cmd[1] if ok else None, aw[1] if ok else None)
         tau = self.law.compute(eta, nu, ref, dt)
         if not np.all(np.isfinite(tau)):
             self.get_logger().error('law produced a non-finite wrench: no output, law reset')
             self.law.reset()
             return
         mw = np.asarray(self.params['max_wrench'])
+        self.last_cmd = (t, np.array(tau))               # before the clip: anti-windup input
         tau = np.clip(tau, -mw, mw)
         self.last_ref, self.last_tau = ref, tau
         out = cv.wrench_to_msg(t, tau)
@@ -252,6 +287,7 @@ class ControllerNode(LeanNode):
         if self.params['reset_estimates_on_enable']:
             self.law.reset()
         self.t_prev = None
+        self.last_cmd = None
         self.enabled = True
         self._set_mode('dp')
         self._publish_enabled()
@@ -339,6 +375,12 @@ class ControllerNode(LeanNode):
             r = self.last_ref[0]
             v.update(reference_n=float(r[0]), reference_e=float(r[1]), reference_d=float(r[2]),
                      reference_yaw_deg=math.degrees(cv.wrap_angle(r[3])))
+            w = self.last_tau
+            v.update(wrench_x=float(w[0]), wrench_y=float(w[1]), wrench_z=float(w[2]),
+                     wrench_n=float(w[3]))
+            aw = getattr(self.law, 'aw_active', None)
+            if aw is not None:
+                v['anti_windup_dofs'] = int(sum(1 << i for i, a in enumerate(aw) if a))
         if self.odom is not None:
             eta = self.odom[1]
             v.update(estimate_n=float(eta[0]), estimate_e=float(eta[1]),

@@ -8,6 +8,7 @@ Metrics are computed on ground truth against the setpoint the controller reports
 ``metrics_from_s`` (DP engage + 20 s) to the end of the run.
 """
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
 
@@ -48,6 +49,7 @@ class Scenario:
     engage_at_s: float = 5.0
     events: List[Event] = field(default_factory=list)
     params: Dict[str, Dict[str, object]] = field(default_factory=dict)   # node -> overrides
+    checkpoints_s: List[float] = field(default_factory=list)   # report the N-E error here
 
     @property
     def metrics_from_s(self) -> float:
@@ -80,7 +82,104 @@ def _paper_4_1() -> Scenario:
         params={'dp_controller': g})
 
 
-SCENARIOS = {s.name: s for s in (_station_keeping(), _paper_4_1())}
+def _config_path(name: str) -> str:
+    src = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config', name)
+    if os.path.exists(src):
+        return src
+    try:                                   # colcon install: share/rov_dp_controller/config
+        from rov_msgs_py.node_utils import find_config
+        return find_config('rov_dp_controller', name)
+    except Exception:                      # noqa: BLE001 - fall back to the source path
+        return src
+
+
+def pe_paper_4_2(t: float) -> float:
+    """Sec. 4.2 PE reference in North: two square pulses of 8 m, periods 40 s and 20 s."""
+    return 8.0 * ((t % 40.0) < 20.0) + 8.0 * ((t % 20.0) < 10.0)
+
+
+def pe_field(t: float) -> float:
+    """Sec. 4.4.6 field PE reference in North: two square pulses of amplitude 8 m and bias -4 m,
+    period 20 s / width 10 s and period 10 s / width 5 s."""
+    return (-4.0 + 8.0 * ((t % 20.0) < 10.0)) + (-4.0 + 8.0 * ((t % 10.0) < 5.0))
+
+
+def _pe_events(fn, t0, t1, step, base):
+    ev = []
+    t = t0
+    while t < t1 - 1e-9:
+        ev.append(Event(round(t, 6), 'setpoint', (base[0] + fn(t - t0), base[1], base[2], base[3])))
+        t += step
+    return ev
+
+
+def _paper_4_2_pe() -> Scenario:
+    g = dict(GAINS['paper-4.2'])
+    big = [1.0e6, 1.0e6, 1.0e6, 1.0e6]
+    g.update(ref_omega=[1.0] * 4, ref_zeta=[1.0] * 4, setpoint=[0.0, 0.0, 5.0, 0.0],
+             max_wrench=list(big))
+    veh = _config_path('argus_mini_unconstrained.yaml')
+    return Scenario(
+        name='paper-4.2-pe',
+        description='Sec. 4.2: PE reference in North (square pulses 8 m, periods 40/20 s), '
+                    'reference omega 1, 4.2 gains, full state feedback, no noise, control plant '
+                    'model with unconstrained actuators (as the paper), 900 s.',
+        duration_s=900.0, noise='none', feedback='truth', engage_at_s=0.05,
+        events=_pe_events(pe_paper_4_2, 1.0, 900.0, 10.0, (0.0, 0.0, 5.0, 0.0)),
+        params={'dp_controller': g,
+                'sim': {'vehicle_file': veh},
+                'thrust_allocator': {'vehicle_file': veh, 'slew_rate': 1000.0,
+                                     'max_wrench': list(big)}})
+
+
+def _field_1() -> Scenario:
+    s = _station_keeping()
+    s.name = 'field-1'
+    s.description = 'Field trial Scenario 1 (Table 2): ' + s.description
+    return s
+
+
+FIELD_2_SP1 = (6.5, 9.8, 13.2, 49.3)
+FIELD_2_SP2 = (5.5, 9.0, 13.4, 44.7)
+
+
+def _field_2() -> Scenario:
+    return Scenario(
+        name='field-2',
+        description='Field trial Scenario 2 (Sec. 4.4.4): start near [6.5, 9.8, 13.2, 49.3 deg], '
+                    'setpoint there at 10 s, then [5.5, 9.0, 13.4, 44.7 deg] at 100 s; field '
+                    'noise, EKF, field gains, 200 s.',
+        duration_s=200.0,
+        events=[Event(10.0, 'setpoint', FIELD_2_SP1), Event(100.0, 'setpoint', FIELD_2_SP2)],
+        params={'dp_controller': dict(GAINS['field']),
+                'sim': {'initial_pose': [6.3, 9.6, 13.0, 47.0]}})
+
+
+def _field_3_pe() -> Scenario:
+    return Scenario(
+        name='field-3-pe',
+        description='Field trial Sec. 4.4.6: field PE reference in North (pulses 8 m, bias -4 m, '
+                    '20/10 s and 10/5 s) with field noise, EKF, field gains, 300 s.',
+        duration_s=300.0,
+        events=_pe_events(pe_field, 20.0, 300.0, 5.0, (0.0, 0.0, 5.0, 0.0)),
+        params={'dp_controller': dict(GAINS['field'], setpoint=[0.0, 0.0, 5.0, 0.0])})
+
+
+def _saturation() -> Scenario:
+    return Scenario(
+        name='saturation',
+        description='Station keeping; the current rises to [150, 150, 0, 0] N at 60 s for 30 s '
+                    '(beyond what the thrusters deliver), then back to [50, 50]; field noise, '
+                    'EKF, field gains, 180 s. Checkpoint: N-E error 30 s after the drop.',
+        duration_s=180.0,
+        events=[Event(60.0, 'current', (150.0, 150.0, 0.0, 0.0)),
+                Event(90.0, 'current', (50.0, 50.0, 0.0, 0.0))],
+        params={'dp_controller': dict(GAINS['field'])},
+        checkpoints_s=[90.0, 120.0])
+
+
+SCENARIOS = {s.name: s for s in (_station_keeping(), _paper_4_1(), _paper_4_2_pe(), _field_1(),
+                                 _field_2(), _field_3_pe(), _saturation())}
 
 
 def get_scenario(name: str) -> Scenario:
@@ -106,6 +205,46 @@ class Recorder:
         self.cmd_t: List[float] = []
         self.cmd_sat: List[bool] = []
         self.cmd_absmax: List[float] = []
+        self.ref_t: List[float] = []         # samples of the error against the reference model
+        self.ref_err: List[np.ndarray] = []
+        self.psi_min = None
+        self.psi_max = None
+        self.psi_n = 0
+
+    def add_reference_error(self, t: float, eta, eta_d):
+        """One sample of eta - eta_d (reference-model output, heading wrapped)."""
+        e = np.asarray(eta, dtype=float) - np.asarray(eta_d, dtype=float)
+        e[3] = float(_wrap(e[3]))
+        self.ref_t.append(float(t))
+        self.ref_err.append(e)
+
+    def add_estimates(self, psi):
+        p = np.asarray(psi, dtype=float)
+        self.psi_min = p.copy() if self.psi_min is None else np.minimum(self.psi_min, p)
+        self.psi_max = p.copy() if self.psi_max is None else np.maximum(self.psi_max, p)
+        self.psi_n += 1
+
+    def reference_metrics(self) -> dict:
+        """l2 = sqrt(int e^2 dt) and iae = int |e| dt per DOF [N, E, D, psi(rad)] over the run
+        (rectangle rule on the samples; the sample spacing is the dt)."""
+        if len(self.ref_t) < 2:
+            return dict(l2=None, iae=None, ref_samples=len(self.ref_t))
+        t = np.asarray(self.ref_t)
+        e = np.asarray(self.ref_err)
+        dt = np.diff(t, append=t[-1] + (t[-1] - t[-2]))
+        dt = np.clip(dt, 0.0, 1.0)
+        return dict(l2=[float(x) for x in np.sqrt(np.sum(e ** 2 * dt[:, None], axis=0))],
+                    iae=[float(x) for x in np.sum(np.abs(e) * dt[:, None], axis=0)],
+                    ref_samples=int(len(t)))
+
+    def ne_error_at(self, t_check: float):
+        if not self.t:
+            return None
+        t = np.asarray(self.t)
+        i = int(np.argmin(np.abs(t - t_check)))
+        if abs(t[i] - t_check) > 1.0:
+            return None
+        return float(math.hypot(self.eta[i][0] - self.sp[i][0], self.eta[i][1] - self.sp[i][1]))
 
     def add_truth(self, t: float, eta, setpoint):
         """setpoint: [N, E, D, psi(rad)] active in DP, or None when DP is off."""
@@ -143,4 +282,5 @@ class Recorder:
                                              if np.any(csel) else 0.0)
         out['thrust_absmax'] = (float(np.max(np.asarray(self.cmd_absmax)[csel]))
                                 if np.any(csel) else 0.0)
+        out.update(self.reference_metrics())
         return out

@@ -6,6 +6,7 @@ setpoints on `dp/setpoint` (geometry_msgs/PoseStamped), current changes through 
 `set_parameters` service (what `ros2 param set` calls). Time is sim time: actions fire on the
 ground-truth stamps.
 """
+import collections
 import math
 import time
 
@@ -69,6 +70,7 @@ class OperatorNode(LeanNode):
         self._wall_first = None
         self._next_trace = 0.0
         self.trace = []                 # 10 Hz rows of TRACE_COLUMNS
+        self._truth_by_t = collections.OrderedDict()   # recent truth poses by stamp (s, 1e-6)
 
         self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, self._on_truth, c.QOS_ODOM)
         self.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, self._on_state, c.QOS_LATCHED)
@@ -91,11 +93,20 @@ class OperatorNode(LeanNode):
 
     # ---------------------------------------------------------------- callbacks
     def _on_state(self, msg):
-        self.dp_state = cv.dp_state_from_msg(msg)
+        self.dp_state = st = cv.dp_state_from_msg(msg)
+        # error against the reference-model output, paired with the truth of the same stamp
+        if st.get('mode') == 'dp' and 'reference_n' in st and isinstance(st.get('time'), float):
+            eta = self._truth_by_t.get(round(st['time'], 6))
+            if eta is not None:
+                ref = [st['reference_n'], st['reference_e'], st['reference_d'],
+                       math.radians(st['reference_yaw_deg'])]
+                self.recorder.add_reference_error(st['time'], eta, ref)
 
     def _on_estimates(self, msg):
         try:
             self.psi_hat = [v for v in cv.estimates_from_msg(msg).values()]
+            if self.dp_state.get('mode') == 'dp':
+                self.recorder.add_estimates(self.psi_hat)
         except cv.MessageError as e:
             self.get_logger().warn(f'estimates: {e}')
 
@@ -127,12 +138,22 @@ class OperatorNode(LeanNode):
             self._t_first = t
             self._wall_first = time.monotonic()
         self.sim_time = t
+        self._truth_by_t[round(t, 6)] = np.array(eta, dtype=float)
+        while len(self._truth_by_t) > 200:
+            self._truth_by_t.popitem(last=False)
         sp = self._active_setpoint()
         self.recorder.add_truth(t, eta, sp)
         if t + 1e-9 >= self._next_trace:
             self._next_trace = t + 0.1 - 1e-6
             spv = sp if sp is not None else [float('nan')] * 4
-            self.trace.append([t, *eta, *spv, *_nu])
+            st = self.dp_state
+            nan = float('nan')
+            ref = [st.get('reference_n', nan), st.get('reference_e', nan),
+                   st.get('reference_d', nan),
+                   math.radians(st['reference_yaw_deg']) if 'reference_yaw_deg' in st else nan]
+            w = [st.get(k, nan) for k in ('wrench_x', 'wrench_y', 'wrench_z', 'wrench_n')]
+            ps = list(self.psi_hat) if self.psi_hat is not None else [nan] * c.N_PSI
+            self.trace.append([t, *eta, *spv, *_nu, *ref, *w, *ps])
         self._run_events(t)
         if t + 1e-9 >= self._next_status:
             self._next_status = math.floor(t / self.params['status_period_s'] + 1e-9 + 1) * \
@@ -192,7 +213,8 @@ class OperatorNode(LeanNode):
 
     # ---------------------------------------------------------------- report
     TRACE_COLUMNS = ('t', 'n', 'e', 'd', 'psi', 'sp_n', 'sp_e', 'sp_d', 'sp_psi',
-                     'u', 'v', 'w', 'r')
+                     'u', 'v', 'w', 'r', 'ref_n', 'ref_e', 'ref_d', 'ref_psi',
+                     'tau_x', 'tau_y', 'tau_z', 'tau_n') + tuple(f'psi_{x}' for x in c.PSI_LABELS)
 
     def write_trace(self, path: str):
         with open(path, 'w') as f:
@@ -213,6 +235,13 @@ class OperatorNode(LeanNode):
         r.update(self.recorder.report(self.scenario.metrics_from_s))
         r['psi_hat'] = None if self.psi_hat is None else [float(v) for v in self.psi_hat]
         r['psi_labels'] = list(c.PSI_LABELS)
+        rec = self.recorder
+        r['psi_hat_history'] = dict(
+            samples_1hz=len(self.psi_hat_history), messages=rec.psi_n,
+            min=None if rec.psi_min is None else [float(v) for v in rec.psi_min],
+            max=None if rec.psi_max is None else [float(v) for v in rec.psi_max],
+            note='full history at 10 Hz in the --trace CSV (psi_* columns)')
+        r['checkpoints'] = {f'{tc:g}': rec.ne_error_at(tc) for tc in self.scenario.checkpoints_s}
         if extra:
             r.update(extra)
         return r

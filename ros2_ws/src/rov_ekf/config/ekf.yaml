@@ -9,6 +9,22 @@
     gate_dvl: 16.266                  # chi2.ppf(0.999, 3)
     gate_depth: 10.828                # chi2.ppf(0.999, 1)
     gate_compass: 10.828              # chi2.ppf(0.999, 1)
+    process_model: kinematic         # kinematic | model-aided (needs thrusters/achieved_wrench)
+    extra_states: none                # none | ned_velocity_bias (kinematic) | current_force (model-aided)
+    # per sensor (robot_localization style): enabled, fuse mask, sigma override (all 0 = message covariance)
+    usbl.enabled: true
+    usbl.fuse: [true, true, true]     # N E D
+    usbl.sigma: [0.0, 0.0, 0.0]
+    usbl.delay_compensation: true     # false: late fixes applied at their arrival time
+    dvl.enabled: true
+    dvl.fuse: [true, true, true]      # u v w
+    dvl.sigma: [0.0, 0.0, 0.0]
+    depth.enabled: true
+    depth.fuse: [true]
+    depth.sigma: [0.0]
+    compass.enabled: true
+    compass.fuse: [true]
+    compass.sigma: [0.0]
     buffer_s: 3.0                     # replay buffer for late / out-of-order measurements (s)
     init_velocity_sigma: 0.5          # initial velocity sigma (m/s)
     water_density: 1025.0             # kg/m^3 (contract.SEAWATER_DENSITY); fresh water 997

@@ -21,6 +21,25 @@ Measurements (each with its own time stamp, in any arrival order):
 * ``update_depth(t, d, var)``   - D
 * ``update_heading(t, psi, var)`` - psi, residual wrapped to (-pi, pi]
 
+Selectable extensions (constructor arguments):
+
+* ``process_model='model-aided'``: the body velocities follow the vehicle model (paper eq. 2)
+  ``M nu_dot = tau + J(psi)^T tau_c - D_l nu - D_n |nu| nu - g`` driven by the achieved wrench
+  (``add_input(t, tau4)``, zero-order hold, time-averaged over each integration step, kept in a
+  stamped buffer so that a replay uses the inputs of its time). The damping is integrated with
+  an exponential (exact for the linearized damping, stable for any step); the white
+  acceleration noise then only covers the model error.
+* ``extra_states='current_force'`` (model-aided): 2 more states ``[X_N, X_E]``, the NED current
+  force (N), a random walk (``current_force_sigma`` N/sqrt(s)).
+* ``extra_states='ned_velocity_bias'`` (kinematic): 2 more states ``[b_N, b_E]``, a NED velocity
+  added to ``J(psi) nu`` in the position kinematics (a current seen by a water-track velocity, or
+  a slowly varying DVL bias), a random walk (``bias_sigma`` m/s/sqrt(s)).
+
+Per-sensor configuration (:meth:`DpEkf.configure_sensor`): enabled, which fields to fuse (mask
+over the sensor's components), a noise override (sigma per component; None = the message
+covariance), the NIS gate. Measurements that are non-finite, have a bad covariance or are
+physically absurd (:data:`LIMITS`) are rejected with a reason before they touch the filter.
+
 Every measurement and the posterior after it are kept in a time-ordered buffer (``buffer_s``).
 A measurement newer than the filter time is fused after a prediction to its stamp; an older one
 (late / out of order) rolls the filter back to the snapshot before its stamp and re-filters every
@@ -50,17 +69,45 @@ _DIM = {USBL: 3, DVL: 3, DEPTH: 1, HEADING: 1}
 
 N_STATES = 8
 IX_N, IX_E, IX_D, IX_PSI, IX_U, IX_V, IX_W, IX_R = range(N_STATES)
+IX_X1, IX_X2 = 8, 9                 # the optional extra states
 STATE_LABELS = ('N', 'E', 'D', 'psi', 'u', 'v', 'w', 'r')
+
+KINEMATIC = 'kinematic'
+MODEL_AIDED = 'model-aided'
+PROCESS_MODELS = (KINEMATIC, MODEL_AIDED)
+EXTRA_NONE = 'none'
+EXTRA_BIAS = 'ned_velocity_bias'
+EXTRA_CURRENT = 'current_force'
+EXTRA_STATES = (EXTRA_NONE, EXTRA_BIAS, EXTRA_CURRENT)
+EXTRA_LABELS = {EXTRA_NONE: (), EXTRA_BIAS: ('b_N', 'b_E'), EXTRA_CURRENT: ('X_N', 'X_E')}
+
+#: sensor fields (for the fuse masks)
+FIELDS = {USBL: ('N', 'E', 'D'), DVL: ('u', 'v', 'w'), DEPTH: ('D',), HEADING: ('psi',)}
+
+#: plausibility limits: |value| above these is "absurd" (rejected with a reason)
+LIMITS = {USBL: 1.0e4, DVL: 10.0, DEPTH: 1.2e4, HEADING: 1.0e3}
+#: a variance above this is absurd too (a sensor that says "I know nothing")
+MAX_VARIANCE = 1.0e6
 
 #: two stamps closer than this are the same stamp (duplicate detection), seconds
 STAMP_TOL = 1e-7
 
-_H = {
-    USBL: np.eye(N_STATES)[[IX_N, IX_E, IX_D]],
-    DVL: np.eye(N_STATES)[[IX_U, IX_V, IX_W]],
-    DEPTH: np.eye(N_STATES)[[IX_D]],
-    HEADING: np.eye(N_STATES)[[IX_PSI]],
-}
+_ROWS = {USBL: (IX_N, IX_E, IX_D), DVL: (IX_U, IX_V, IX_W), DEPTH: (IX_D,), HEADING: (IX_PSI,)}
+_H = {k: np.eye(N_STATES)[list(v)] for k, v in _ROWS.items()}
+
+
+@dataclass
+class SensorConfig:
+    """Per-sensor fusion settings (robot_localization style)."""
+    enabled: bool = True
+    fuse: Tuple[bool, ...] = ()          # per component; () = all
+    sigma: Optional[Tuple[float, ...]] = None   # override per component; None = message cov
+    gate: float = math.inf               # NIS threshold for the full dimension
+
+    def mask(self, sensor) -> np.ndarray:
+        m = _DIM[sensor]
+        f = tuple(self.fuse) if self.fuse else (True,) * m
+        return np.array([bool(v) for v in f], dtype=bool)
 
 
 def wrap(a: float) -> float:
@@ -128,6 +175,104 @@ def transition(x: np.ndarray, dt: float, q_acc: np.ndarray, q_yaw: float):
     return xn, F, Q
 
 
+def _wna_q(Q, ip, iv, q, dt):
+    dt2, dt3 = dt * dt, dt * dt * dt
+    Q[ip, ip] += q * dt3 / 3.0
+    Q[ip, iv] += q * dt2 / 2.0
+    Q[iv, ip] += q * dt2 / 2.0
+    Q[iv, iv] += q * dt
+
+
+class VehicleModel:
+    """The diagonal 4-DOF model of a rov_msgs_py.vehicle.Vehicle (only M, D_l, D_n, g are used)."""
+
+    def __init__(self, M, D_l, D_n, g):
+        self.M = np.asarray(M, dtype=float).reshape(4)
+        self.D_l = np.asarray(D_l, dtype=float).reshape(4)
+        self.D_n = np.asarray(D_n, dtype=float).reshape(4)
+        self.g = np.asarray(g, dtype=float).reshape(4)
+        if np.any(self.M <= 0) or np.any(self.D_l < 0) or np.any(self.D_n < 0) or \
+                not all(np.all(np.isfinite(a)) for a in (self.M, self.D_l, self.D_n, self.g)):
+            raise ValueError('vehicle model: M > 0, D_l >= 0, D_n >= 0, all finite')
+
+    @classmethod
+    def from_vehicle(cls, v):
+        return cls(v.M, v.D_l, v.D_n, v.g)
+
+
+def general_step(x, dt, q_acc, q_yaw, extra=EXTRA_NONE, q_extra=0.0, model=None, tau=None):
+    """One step of any configuration: -> (x_new, F, Q). Pure function.
+
+    kinematic (model None): the exact constant-velocity step of :func:`transition` (+ the NED
+    velocity bias b added to the position rate when ``extra == 'ned_velocity_bias'``).
+    model-aided: nu_new = nu + phi * a with a the model acceleration at the step start,
+    phi = (1 - exp(-lam dt)) / lam and lam = (D_l + 2 D_n |nu|) / M; the position / heading step
+    uses the mean of the old and new velocity in the closed form of :func:`transition`.
+    """
+    n = x.shape[0]
+    if model is None:
+        xk, Fk, Qk = transition(x[:N_STATES], dt, q_acc, q_yaw)
+        if n == N_STATES:
+            return xk, Fk, Qk
+        xn = np.array(x, dtype=float, copy=True)
+        xn[:N_STATES] = xk
+        F = np.eye(n)
+        F[:N_STATES, :N_STATES] = Fk
+        Q = np.zeros((n, n))
+        Q[:N_STATES, :N_STATES] = Qk
+        if extra == EXTRA_BIAS:
+            xn[IX_N] += x[IX_X1] * dt
+            xn[IX_E] += x[IX_X2] * dt
+            F[IX_N, IX_X1] = F[IX_E, IX_X2] = dt
+            _wna_q(Q, IX_N, IX_X1, q_extra, dt)
+            _wna_q(Q, IX_E, IX_X2, q_extra, dt)
+        else:
+            Q[IX_X1, IX_X1] = Q[IX_X2, IX_X2] = q_extra * dt
+        return xn, F, Q
+
+    # ---- model-aided
+    psi = x[IX_PSI]
+    nu = x[IX_U:IX_R + 1]
+    tau = np.zeros(4) if tau is None else tau
+    c, s_ = math.cos(psi), math.sin(psi)
+    has_c = extra == EXTRA_CURRENT
+    XN, XE = (x[IX_X1], x[IX_X2]) if has_c else (0.0, 0.0)
+    tc_body = np.array([c * XN + s_ * XE, -s_ * XN + c * XE, 0.0, 0.0])
+    anu = np.abs(nu)
+    acc = (tau + tc_body - model.D_l * nu - model.D_n * anu * nu - model.g) / model.M
+    lam = (model.D_l + 2.0 * model.D_n * anu) / model.M
+    e = np.exp(-lam * dt)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        phi = np.where(lam * dt > 1e-9, (1.0 - e) / lam, dt)
+    nu_new = nu + phi * acc
+    # d nu_new / d x
+    Jn = np.zeros((4, n))
+    Jn[:, IX_U:IX_R + 1] = np.diag(e)
+    if has_c:
+        Jn[0, IX_PSI] = phi[0] * (-s_ * XN + c * XE) / model.M[0]
+        Jn[1, IX_PSI] = phi[1] * (-c * XN - s_ * XE) / model.M[1]
+        Jn[0, IX_X1], Jn[0, IX_X2] = phi[0] * c / model.M[0], phi[0] * s_ / model.M[0]
+        Jn[1, IX_X1], Jn[1, IX_X2] = -phi[1] * s_ / model.M[1], phi[1] * c / model.M[1]
+    xm = np.array(x[:N_STATES], dtype=float, copy=True)
+    xm[IX_U:IX_R + 1] = 0.5 * (nu + nu_new)
+    xk, Fk, Qk = transition(xm, dt, q_acc, q_yaw)
+    G = np.zeros((N_STATES, n))                    # d xm / d x
+    G[:, :N_STATES] = np.eye(N_STATES)
+    G[IX_U:IX_R + 1, :] = 0.5 * (np.eye(n)[IX_U:IX_R + 1] + Jn)
+    F = np.eye(n)
+    F[:N_STATES, :] = Fk @ G
+    F[IX_U:IX_R + 1, :] = Jn
+    xn = np.array(x, dtype=float, copy=True)
+    xn[:N_STATES] = xk
+    xn[IX_U:IX_R + 1] = nu_new
+    # model error: white acceleration noise (continuous WNA discretization, mid-step heading)
+    Q = np.zeros((n, n))
+    Q[:N_STATES, :N_STATES] = Qk
+    if n > N_STATES:
+        Q[IX_X1, IX_X1] = Q[IX_X2, IX_X2] = q_extra * dt
+    return xn, F, Q
+
+
 @dataclass
 class UpdateResult:
     """Outcome of one measurement: truthy when fused. ``reason`` is human-readable."""
@@ -167,6 +312,7 @@ class _Entry:
     nis: Optional[float] = None
     x: Optional[np.ndarray] = None       # posterior after this measurement
     P: Optional[np.ndarray] = None
+    rows: Tuple[int, ...] = ()           # fused components (indices into the sensor's fields)
 
     @property
     def key(self):
@@ -179,17 +325,52 @@ class DpEkf(ExtendedKalmanFilter):
     Parameters: ``accel_sigma`` [3] (m/s^2/sqrt(Hz), body x y z), ``yaw_accel_sigma``
     (rad/s^2/sqrt(Hz)), ``gates`` {sensor: NIS threshold, <= 0 or inf disables},
     ``buffer_s`` (replay horizon), ``init_vel_sigma`` (m/s), ``init_yaw_rate_sigma`` (rad/s),
-    ``max_step_s`` (longest single integration step).
+    ``max_step_s`` (longest single integration step), ``process_model`` (kinematic |
+    model-aided), ``vehicle`` (a rov_msgs_py Vehicle or :class:`VehicleModel`; model-aided),
+    ``extra_states`` (none | ned_velocity_bias | current_force), ``extra_sigma`` (random-walk
+    density of the extra states: m/s/sqrt(s) or N/sqrt(s)), ``init_extra_sigma``.
     """
 
     def __init__(self, accel_sigma=(0.05, 0.05, 0.05), yaw_accel_sigma=0.02,
                  gates: Optional[Dict[str, float]] = None, buffer_s: float = 3.0,
                  init_vel_sigma: float = 0.5, init_yaw_rate_sigma: float = 0.1,
-                 max_step_s: float = 0.1):
-        super().__init__(dim_x=N_STATES, dim_z=1)
-        self.x = np.zeros(N_STATES)
-        self.P = np.eye(N_STATES)
+                 max_step_s: float = 0.1, process_model: str = KINEMATIC, vehicle=None,
+                 extra_states: str = EXTRA_NONE, extra_sigma: Optional[float] = None,
+                 init_extra_sigma: Optional[float] = None):
+        if process_model not in PROCESS_MODELS:
+            raise ValueError(f'process_model must be one of {list(PROCESS_MODELS)}, '
+                             f'got "{process_model}"')
+        if extra_states not in EXTRA_STATES:
+            raise ValueError(f'extra_states must be one of {list(EXTRA_STATES)}, '
+                             f'got "{extra_states}"')
+        if extra_states == EXTRA_CURRENT and process_model != MODEL_AIDED:
+            raise ValueError('extra_states "current_force" needs process_model "model-aided"')
+        if extra_states == EXTRA_BIAS and process_model != KINEMATIC:
+            raise ValueError('extra_states "ned_velocity_bias" needs process_model "kinematic"')
+        self.process_model = process_model
+        self.extra_states = extra_states
+        self.model = None
+        if process_model == MODEL_AIDED:
+            if vehicle is None:
+                raise ValueError('process_model "model-aided" needs a vehicle')
+            self.model = vehicle if isinstance(vehicle, VehicleModel) else \
+                VehicleModel.from_vehicle(vehicle)
+        self.n = N_STATES + (0 if extra_states == EXTRA_NONE else 2)
+        self.labels = STATE_LABELS + EXTRA_LABELS[extra_states]
+        super().__init__(dim_x=self.n, dim_z=1)
+        self.x = np.zeros(self.n)
+        self.P = np.eye(self.n)
         self.set_process_noise(accel_sigma, yaw_accel_sigma)
+        if extra_sigma is None:
+            extra_sigma = 0.002 if extra_states == EXTRA_BIAS else 0.5
+        if init_extra_sigma is None:
+            init_extra_sigma = 0.2 if extra_states == EXTRA_BIAS else 100.0
+        if not (math.isfinite(extra_sigma) and extra_sigma >= 0 and
+                math.isfinite(init_extra_sigma) and init_extra_sigma > 0):
+            raise ValueError('extra_sigma must be >= 0 and init_extra_sigma > 0, finite')
+        self._q_extra = float(extra_sigma) ** 2
+        self.init_extra_sigma = float(init_extra_sigma)
+        self.sensor_cfg: Dict[str, SensorConfig] = {s: SensorConfig() for s in SENSORS}
         self.gates = {s: default_gate(_DIM[s]) for s in SENSORS}
         if gates:
             for s, g in gates.items():
@@ -198,6 +379,9 @@ class DpEkf(ExtendedKalmanFilter):
         self.init_vel_sigma = float(init_vel_sigma)
         self.init_yaw_rate_sigma = float(init_yaw_rate_sigma)
         self.max_step_s = float(max_step_s)
+        if not (self.max_step_s > 0 and math.isfinite(self.max_step_s)):
+            raise ValueError('max_step_s must be > 0')
+        self._Hs = {s: np.eye(self.n)[list(_ROWS[s])] for s in SENSORS}
         self.reset()
 
     # ------------------------------------------------------------------------------------
@@ -220,18 +404,121 @@ class DpEkf(ExtendedKalmanFilter):
             raise ValueError('gate threshold is NaN')
         self.gates[sensor] = math.inf if th <= 0.0 else th
 
+    def configure_sensor(self, sensor: str, enabled: Optional[bool] = None, fuse=None,
+                         sigma=None, gate: Optional[float] = None, use_message_covariance=None):
+        """Per-sensor settings. ``fuse``: bools per component (at least one true); ``sigma``:
+        per-component override (> 0) used instead of the message covariance, or
+        ``use_message_covariance=True`` to go back to it; ``gate``: NIS threshold (<= 0
+        disables). A fuse mask that changes the fused dimension resets the gate to the 99.9 %
+        chi-square value of the new dimension unless ``gate`` is given."""
+        if sensor not in _DIM:
+            raise ValueError(f'unknown sensor "{sensor}"')
+        cfg = self.sensor_cfg[sensor]
+        m = _DIM[sensor]
+        if fuse is not None:
+            f = tuple(bool(v) for v in fuse)
+            if len(f) != m or not any(f):
+                raise ValueError(f'{sensor}: fuse needs {m} booleans, at least one true')
+            old = int(cfg.mask(sensor).sum())
+            cfg.fuse = f
+            if gate is None and sum(f) != old:
+                self.gates[sensor] = default_gate(sum(f))
+        if sigma is not None:
+            sg = np.asarray(sigma, dtype=float).reshape(-1)
+            if sg.size != m or not np.all(np.isfinite(sg)) or np.any(sg <= 0):
+                raise ValueError(f'{sensor}: sigma needs {m} finite values > 0')
+            cfg.sigma = tuple(float(v) for v in sg)
+        if use_message_covariance:
+            cfg.sigma = None
+        if enabled is not None:
+            cfg.enabled = bool(enabled)
+        if gate is not None:
+            self.set_gate(sensor, gate)
+
     def reset(self):
         """Back to uninitialized: buffers, pending init data and statistics are cleared."""
         self.initialized = False
         self.t = None                    # filter time (stamp of the newest fused measurement)
-        self.x = np.zeros(N_STATES)
-        self.P = np.eye(N_STATES)
+        self.x = np.zeros(self.n)
+        self.P = np.eye(self.n)
         self._entries: List[_Entry] = []
         self._base = None                # (key, x, P): state before the oldest buffered entry
         self._init_meas: Dict[str, Tuple[float, np.ndarray, np.ndarray]] = {}
         self._init_keys = set()
         self.stats: Dict[str, SensorStats] = {s: SensorStats() for s in SENSORS}
         self.n_replays = 0
+        self.n_input_replays = 0
+        self._in_t: List[float] = []     # achieved-wrench inputs (model-aided), stamp order
+        self._in_u: List[np.ndarray] = []
+        self.last_input_t: Optional[float] = None
+
+    # ------------------------------------------------------------------------------------
+    # inputs (model-aided)
+    # ------------------------------------------------------------------------------------
+    def add_input(self, t: float, tau4) -> UpdateResult:
+        """The achieved body wrench [X, Y, Z, N] from stamp t on (zero-order hold). A stamp
+        older than the filter time re-filters from it. Ignored (but accepted) when kinematic."""
+        try:
+            t = float(t)
+            u = np.array(tau4, dtype=float).reshape(-1)
+        except (TypeError, ValueError) as e:
+            return UpdateResult(False, f'malformed input: {e}', 'input', float('nan'))
+        if u.size != 4 or not math.isfinite(t) or not np.all(np.isfinite(u)):
+            return UpdateResult(False, 'non-finite or malformed wrench', 'input', t)
+        if np.any(np.abs(u) > 1.0e5):
+            return UpdateResult(False, 'absurd wrench (> 1e5 N)', 'input', t)
+        self.last_input_t = t if self.last_input_t is None else max(self.last_input_t, t)
+        if self.model is None:
+            return UpdateResult(True, 'ignored (kinematic)', 'input', t)
+        i = bisect.bisect_left(self._in_t, t)
+        if i < len(self._in_t) and abs(self._in_t[i] - t) <= STAMP_TOL:
+            self._in_u[i] = u                           # newest value for a stamp wins
+        else:
+            self._in_t.insert(i, t)
+            self._in_u.insert(i, u)
+        if self.initialized and t < self.t - STAMP_TOL:
+            keys = [b.t for b in self._entries]
+            j = bisect.bisect_right(keys, t)
+            if j < len(self._entries):
+                self._replay_from(j)
+                self.n_input_replays += 1
+        self._prune_inputs()
+        return UpdateResult(True, 'accepted', 'input', t)
+
+    def _input_mean(self, t0: float, t1: float) -> Optional[np.ndarray]:
+        """Time-weighted mean of the held input over [t0, t1] (None: no input yet)."""
+        ts = self._in_t
+        if not ts:
+            return None
+        j = bisect.bisect_right(ts, t0 + STAMP_TOL) - 1
+        if j < 0:
+            j = 0                                        # before the first input: use it
+        if j + 1 >= len(ts) or ts[j + 1] >= t1 - STAMP_TOL or t1 <= t0:
+            return self._in_u[j]
+        acc = np.zeros(4)
+        a = t0
+        while j < len(ts):
+            b = ts[j + 1] if j + 1 < len(ts) else t1
+            b = min(b, t1)
+            if b > a:
+                acc += self._in_u[j] * (b - a)
+                a = b
+            if a >= t1 - 1e-15:
+                break
+            j += 1
+        return acc / (t1 - t0)
+
+    def _prune_inputs(self):
+        if not self._in_t:
+            return
+        if self.initialized:
+            t_keep = self._base[0][0] - self.max_step_s
+        else:
+            t_keep = self._in_t[-1] - self.buffer_s
+        j = bisect.bisect_right(self._in_t, t_keep) - 1
+        if j > 0:
+            del self._in_t[:j]
+            del self._in_u[:j]
 
     # ------------------------------------------------------------------------------------
     # prediction
@@ -239,12 +526,18 @@ class DpEkf(ExtendedKalmanFilter):
     def predict_x(self, u=0):            # filterpy hook: the nonlinear state propagation
         self.x = self._x_next
 
-    def _propagate(self, x, P, dt):
-        """Pure propagation (x, P) over dt >= 0 in steps <= max_step_s."""
+    def _step(self, x, t0, h):
+        tau = self._input_mean(t0, t0 + h) if self.model is not None else None
+        return general_step(x, h, self._q_acc, self._q_yaw, self.extra_states, self._q_extra,
+                            self.model, tau)
+
+    def _propagate(self, x, P, dt, t0=None):
+        """Pure propagation (x, P) over dt >= 0 from time t0 in steps <= max_step_s."""
+        t0 = self.t if t0 is None else t0
         n = max(1, int(math.ceil(dt / self.max_step_s - 1e-9)))
         h = dt / n
-        for _ in range(n):
-            x, F, Q = transition(x, h, self._q_acc, self._q_yaw)
+        for k in range(n):
+            x, F, Q = self._step(x, t0 + k * h, h)
             P = np.dot(F, P).dot(F.T) + Q
         return x, P
 
@@ -254,8 +547,9 @@ class DpEkf(ExtendedKalmanFilter):
         if dt > 0.0:
             n = max(1, int(math.ceil(dt / self.max_step_s - 1e-9)))
             h = dt / n
-            for _ in range(n):
-                self._x_next, self.F, self.Q = transition(self.x, h, self._q_acc, self._q_yaw)
+            t0 = self.t
+            for k in range(n):
+                self._x_next, self.F, self.Q = self._step(self.x, t0 + k * h, h)
                 self.predict()           # x = x_next; P = F P F' + Q
         self.t = t
 
@@ -271,6 +565,33 @@ class DpEkf(ExtendedKalmanFilter):
         if not math.isfinite(dt) or dt <= 0.0:
             return self.x.copy(), self.P.copy()
         return self._propagate(self.x.copy(), self.P.copy(), dt)
+
+    # ------------------------------------------------------------------------------------
+    # covariance health
+    # ------------------------------------------------------------------------------------
+    def covariance_health(self, P=None) -> Dict[str, float]:
+        """trace, max sigma (position / heading / velocity), min eigenvalue, asymmetry and
+        a verdict ``ok`` (finite, symmetric, positive definite)."""
+        P = self.P if P is None else P
+        finite = bool(np.all(np.isfinite(P)))
+        out = {'finite': finite, 'trace': float('nan'), 'min_eig': float('nan'),
+               'asym': float('nan'), 'sigma_h_m': float('nan'), 'sigma_d_m': float('nan'),
+               'sigma_psi_deg': float('nan'), 'sigma_vel_mps': float('nan'),
+               'cond': float('nan'), 'ok': False}
+        if not finite:
+            return out
+        d = np.diag(P)
+        ev = np.linalg.eigvalsh(0.5 * (P + P.T))
+        out.update(trace=float(np.trace(P)), min_eig=float(ev[0]),
+                   asym=float(np.max(np.abs(P - P.T))),
+                   sigma_h_m=float(math.sqrt(max(d[IX_N], 0.0) + max(d[IX_E], 0.0))),
+                   sigma_d_m=float(math.sqrt(max(d[IX_D], 0.0))),
+                   sigma_psi_deg=float(math.degrees(math.sqrt(max(d[IX_PSI], 0.0)))),
+                   sigma_vel_mps=float(math.sqrt(max(np.max(d[IX_U:IX_W + 1]), 0.0))),
+                   cond=float(ev[-1] / ev[0]) if ev[0] > 0 else float('inf'))
+        out['ok'] = bool(ev[0] > 0.0 and out['asym'] <= 1e-9 * max(1.0, out['trace'])
+                         and np.all(d > 0.0))
+        return out
 
     # ------------------------------------------------------------------------------------
     # measurement entry points
@@ -321,9 +642,18 @@ class DpEkf(ExtendedKalmanFilter):
             return f'non-finite measurement {np.array2string(z, precision=3)}'
         if not np.all(np.isfinite(R)):
             return 'non-finite covariance'
+        cfg = self.sensor_cfg[sensor]
+        if cfg.sigma is not None:                 # noise override instead of the message's
+            R = np.diag(np.asarray(cfg.sigma, dtype=float) ** 2)
         R = 0.5 * (R + R.T)
         if np.min(np.linalg.eigvalsh(R)) <= 0.0:
             return 'covariance is not positive definite'
+        if np.max(np.diag(R)) > MAX_VARIANCE:
+            return f'absurd covariance (variance {np.max(np.diag(R)):.3g} > {MAX_VARIANCE:g})'
+        lim = LIMITS[sensor]
+        if np.max(np.abs(z)) > lim:
+            return (f'absurd measurement {np.array2string(z, precision=3)} '
+                    f'(|value| > {lim:g})')
         if sensor == HEADING:
             z[0] = wrap(z[0])
         return t, z, R
@@ -334,22 +664,29 @@ class DpEkf(ExtendedKalmanFilter):
         if isinstance(v, str):
             return self._reject(st, sensor, t, v, 'invalid')
         t, z, R = v
+        if not self.sensor_cfg[sensor].enabled:
+            st.last_reason = f'{sensor} disabled by configuration'
+            return UpdateResult(False, st.last_reason, sensor, t)
         st.last_t = t if st.last_t is None else max(st.last_t, t)
         if not self.initialized:
             return self._try_initialize(sensor, t, z, R)
 
-        e = _Entry(sensor, t, z, R)
+        mask = self.sensor_cfg[sensor].mask(sensor)
+        rows = tuple(int(i) for i in np.flatnonzero(mask))
+        e = _Entry(sensor, t, z[mask], R[np.ix_(mask, mask)], rows=rows)
         key = e.key
         if key <= self._base[0]:
             return self._reject(st, sensor, t, f'stamp {t:.3f} is older than the buffer '
                                 f'(starts at {self._base[0][0]:.3f})', 'too_old')
-        if key in self._init_keys or any(
-                b.sensor == sensor and abs(b.t - t) <= STAMP_TOL for b in self._entries):
+        ents = self._entries
+        late = bool(ents) and key < ents[-1].key
+        if key in self._init_keys or self._is_duplicate(sensor, t, late):
             return self._reject(st, sensor, t, f'duplicate {sensor} at {t:.3f}: ignored',
                                 'duplicate')
-        keys = [b.key for b in self._entries]
-        i = bisect.bisect_right(keys, key)
-        late = i < len(self._entries)
+        if late:
+            i = bisect.bisect_right([b.key for b in ents], key)
+        else:
+            i = len(ents)
         if not late:
             self._predict(t)
             self._fuse(e)
@@ -367,6 +704,15 @@ class DpEkf(ExtendedKalmanFilter):
         st.last_reason = r.reason
         return r
 
+    def _is_duplicate(self, sensor, t, late) -> bool:
+        """Same sensor, same stamp already buffered (scans back only as far as needed)."""
+        for b in reversed(self._entries):
+            if b.t < t - STAMP_TOL:          # stamp order: nothing older can match
+                return False
+            if b.sensor == sensor and abs(b.t - t) <= STAMP_TOL:
+                return True
+        return False
+
     def _gate_reason(self, e: _Entry) -> str:
         return f'gate: NIS {e.nis:.2f} > {self.gates[e.sensor]:.2f}'
 
@@ -382,7 +728,7 @@ class DpEkf(ExtendedKalmanFilter):
         """Gate and fuse entry e at the current filter time; store the posterior in it."""
         if e.status:
             self._count(e, -1)                    # replay: undo the previous decision
-        H = _H[e.sensor]
+        H = self._Hs[e.sensor][list(e.rows)]
         hx = H @ self.x
         y = e.z - hx
         if e.sensor == HEADING:
@@ -425,6 +771,7 @@ class DpEkf(ExtendedKalmanFilter):
             e = self._entries.pop(0)
             self._base = (e.key, e.x, e.P)
         self._init_keys = {k for k in self._init_keys if k[0] >= horizon}
+        self._prune_inputs()
 
     def _try_initialize(self, sensor, t, z, R) -> UpdateResult:
         st = self.stats[sensor]
@@ -444,8 +791,8 @@ class DpEkf(ExtendedKalmanFilter):
         tu, pu, Ru = self._init_meas[USBL]
         th, ph, Rh = self._init_meas[HEADING]
         t0 = max(tu, th)
-        x = np.zeros(N_STATES)
-        P = np.zeros((N_STATES, N_STATES))
+        x = np.zeros(self.n)
+        P = np.zeros((self.n, self.n))
         x[0:3] = pu
         P[0:3, 0:3] = Ru
         used = [(USBL, tu), (HEADING, th)]
@@ -463,6 +810,8 @@ class DpEkf(ExtendedKalmanFilter):
         for i in (IX_U, IX_V, IX_W):
             P[i, i] = self.init_vel_sigma ** 2
         P[IX_R, IX_R] = self.init_yaw_rate_sigma ** 2
+        for i in range(N_STATES, self.n):
+            P[i, i] = self.init_extra_sigma ** 2
         self.x, self.P, self.t = x, P, t0
         self._base = ((t0, -1), x.copy(), P.copy())
         self._entries = []

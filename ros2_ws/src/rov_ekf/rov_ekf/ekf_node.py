@@ -5,12 +5,20 @@ dropped with a throttled log line and counted), feeds the filter, and publishes
 ``odometry/filtered`` from a timer at ``publish_rate_hz`` on the node clock (sim time under
 lockstep: with /clock at 100 Hz the timer fires on every clock tick and the message is stamped
 ``now()`` = the last /clock). Nothing is published before the filter is initialized (first USBL
-fix and first compass heading). Diagnostics at 1 Hz on /diagnostics; ``ekf/reset`` service.
+fix and first compass heading). Diagnostics at 1 Hz on /diagnostics (per-sensor rate, age,
+rejections, covariance health); ``ekf/reset`` service.
+
+``process_model: model-aided`` also uses ``thrusters/achieved_wrench`` (the filter input) and the
+vehicle file (M, D_l, D_n, g). Per sensor (``usbl.*``, ``dvl.*``, ``depth.*``, ``compass.*``):
+``enabled``, ``fuse`` (which components), ``sigma`` (noise override; all zeros = use the message
+covariance) and the gate ``gate_<sensor>`` (NIS threshold). ``usbl.delay_compensation: false``
+applies a late USBL fix at its arrival time instead of re-filtering from its stamp.
 """
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
+from geometry_msgs.msg import (PoseWithCovarianceStamped, TwistWithCovarianceStamped,
+                               WrenchStamped)
 from nav_msgs.msg import Odometry
 from rclpy._rclpy_pybind11 import RCLError
 from sensor_msgs.msg import FluidPressure, Imu
@@ -20,7 +28,9 @@ from rov_msgs_py import contract as c
 from rov_msgs_py import convert
 from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
 
-from rov_ekf.ekf import DEPTH, DVL, HEADING, SENSORS, USBL, DpEkf, default_gate
+from rov_ekf.ekf import (DEPTH, DVL, EXTRA_BIAS, EXTRA_CURRENT, EXTRA_NONE, EXTRA_STATES,
+                         HEADING, KINEMATIC, MODEL_AIDED, PROCESS_MODELS, SENSORS, USBL, DpEkf,
+                         default_gate)
 
 #: std_srvs/Trigger: reset the filter (re-initializes on the next USBL + compass).
 
@@ -32,6 +42,25 @@ _TOPICS = {
     HEADING: (c.TOPIC_COMPASS, Imu),
 }
 _GATE_PARAM = {USBL: 'gate_usbl', DVL: 'gate_dvl', DEPTH: 'gate_depth', HEADING: 'gate_compass'}
+#: parameter prefix of each sensor
+_PREFIX = {USBL: 'usbl', DVL: 'dvl', DEPTH: 'depth', HEADING: 'compass'}
+_FIELDS = {USBL: 'N E D', DVL: 'u v w', DEPTH: 'D', HEADING: 'psi'}
+_DIMS = {USBL: 3, DVL: 3, DEPTH: 1, HEADING: 1}
+
+
+def _sensor_specs():
+    out = []
+    for s in SENSORS:
+        p, m = _PREFIX[s], _DIMS[s]
+        out += [Param(f'{p}.enabled', True, f'fuse {s} at all'),
+                Param(f'{p}.fuse', [True] * m, f'which {s} components to fuse ({_FIELDS[s]})',
+                      length=m),
+                Param(f'{p}.sigma', [0.0] * m, f'{s} noise sigma override per component '
+                      f'({_FIELDS[s]}); all 0 = use the message covariance', length=m,
+                      lo=0.0, hi=1.0e3)]
+    out.append(Param('usbl.delay_compensation', True, 'true: a late USBL fix is fused at its '
+                     'stamp (re-filtering the buffer); false: at its arrival time'))
+    return out
 
 SPECS = [
     Param('publish_rate_hz', 100.0, 'rate of odometry/filtered (timer on the node clock; period '
@@ -48,6 +77,20 @@ SPECS = [
           '0 disables', lo=0.0, hi=1.0e6),
     Param('gate_compass', default_gate(1), 'chi-square gate on the heading NIS (1 dof; 99.9 %); '
           '0 disables', lo=0.0, hi=1.0e6),
+    Param('process_model', KINEMATIC, 'kinematic (constant velocity, white acceleration) or '
+          'model-aided (vehicle model driven by thrusters/achieved_wrench); read at start-up',
+          choices=PROCESS_MODELS, read_only=True),
+    Param('extra_states', EXTRA_NONE, 'none, ned_velocity_bias (kinematic) or current_force '
+          '(model-aided): 2 extra NED states; read at start-up', choices=EXTRA_STATES,
+          read_only=True),
+    Param('extra_states_sigma', 0.0, 'random-walk density of the extra states (m/s/sqrt(s) or '
+          'N/sqrt(s)); 0 = the filter default', lo=0.0, hi=1.0e3, read_only=True),
+    Param('vehicle_file', '', 'vehicle description for model-aided ("" = the rov_msgs_py '
+          'default argus_mini.yaml)', read_only=True),
+    Param('input_timeout_s', 1.0, 'model-aided: no achieved wrench for this long -> '
+          'diagnostics WARN', lo=0.01, hi=3600.0),
+    Param('max_sigma_h_m', 5.0, 'horizontal position sigma above this -> diagnostics WARN',
+          lo=0.01, hi=1.0e4),
     Param('buffer_s', 3.0, 'measurement / snapshot buffer for late (out-of-order) data (s)',
           lo=0.1, hi=60.0),
     Param('init_velocity_sigma', 0.5, 'initial velocity standard deviation (m/s)',
@@ -60,7 +103,7 @@ SPECS = [
           'keeps being published with growing covariance)', lo=0.1, hi=3600.0),
     Param('max_future_s', 0.5, 'sensor stamps further than this ahead of the node clock are '
           'dropped (0 disables the check)', lo=0.0, hi=3600.0),
-]
+] + _sensor_specs()
 
 
 def _period_s(rate_hz: float) -> float:
@@ -78,11 +121,37 @@ class EkfNode(LeanNode):
         super().__init__(c.NODE_EKF, **kwargs)
         self.params = ParamSet(self, SPECS, on_change=self._on_param)
         p = self.params
-        self.ekf = DpEkf(accel_sigma=p['accel_noise_sigma'],
-                         yaw_accel_sigma=p['yaw_accel_noise_sigma'],
-                         gates={s: p[_GATE_PARAM[s]] for s in SENSORS},
-                         buffer_s=p['buffer_s'], init_vel_sigma=p['init_velocity_sigma'])
+        vehicle = None
+        extra = p['extra_states']
+        if p['process_model'] == MODEL_AIDED:
+            from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
+            vehicle = load_vehicle(p['vehicle_file'] or DEFAULT_VEHICLE_FILE)
+        kw = {}
+        if p['extra_states_sigma'] > 0.0:
+            kw['extra_sigma'] = p['extra_states_sigma']
+        try:
+            self.ekf = DpEkf(accel_sigma=p['accel_noise_sigma'],
+                             yaw_accel_sigma=p['yaw_accel_noise_sigma'],
+                             gates={s: p[_GATE_PARAM[s]] for s in SENSORS},
+                             buffer_s=p['buffer_s'], init_vel_sigma=p['init_velocity_sigma'],
+                             process_model=p['process_model'], vehicle=vehicle,
+                             extra_states=extra, **kw)
+        except ValueError as e:
+            self.get_logger().error(f'bad filter configuration ({e}); using extra_states none')
+            self.ekf = DpEkf(accel_sigma=p['accel_noise_sigma'],
+                             yaw_accel_sigma=p['yaw_accel_noise_sigma'],
+                             gates={s: p[_GATE_PARAM[s]] for s in SENSORS},
+                             buffer_s=p['buffer_s'], init_vel_sigma=p['init_velocity_sigma'],
+                             process_model=p['process_model'], vehicle=vehicle)
+        for s in SENSORS:
+            self._configure_sensor(s)
         self.msg_errors = {s: 0 for s in SENSORS}        # conversion failures (MessageError)
+        self.rx_count = {s: 0 for s in SENSORS}
+        self._rate_mark = (None, {s: 0 for s in SENSORS})
+        self.rate_hz = {s: 0.0 for s in SENSORS}
+        self.n_inputs = 0
+        self.input_errors = 0
+        self.last_input_rx = None
         self.future_drops = {s: 0 for s in SENSORS}
         self.last_rx = {s: None for s in SENSORS}        # node time (s) of the last message
         self.n_published = 0
@@ -95,16 +164,43 @@ class EkfNode(LeanNode):
             self.create_subscription(_TOPICS[s][1], _TOPICS[s][0],
                                      lambda m, s=s: self._on_sensor(s, m), c.QOS_SENSOR)
             for s in SENSORS]
+        self.sub_wrench = self.create_subscription(WrenchStamped, c.TOPIC_ACHIEVED_WRENCH,
+                                                   self._on_wrench, c.QOS_COMMAND)
         self.srv_reset = self.create_service(Trigger, c.SRV_EKF_RESET, self._on_reset)
         self.timer = self.create_timer(_period_s(p['publish_rate_hz']), self._on_timer)
         self.diag_timer = self.create_timer(1.0, self._on_diagnostics)
         self.get_logger().info(
-            f'ekf up: {p["publish_rate_hz"]:.0f} Hz output, buffer {p["buffer_s"]:.1f} s, '
-            f'waiting for USBL + compass to initialize')
+            f'ekf up: {p["process_model"]} ({self.ekf.n} states), {p["publish_rate_hz"]:.0f} Hz '
+            f'output, buffer {p["buffer_s"]:.1f} s, waiting for USBL + compass to initialize')
 
     # ------------------------------------------------------------------------------------
+    def _configure_sensor(self, s, override=None):
+        """Apply the <sensor>.* parameters (override: {name: new value} being set)."""
+        pre = _PREFIX[s]
+
+        def get(k):
+            n = f'{pre}.{k}'
+            return override[n] if override and n in override else self.params[n]
+        sig = [float(v) for v in get('sigma')]
+        if any(v > 0.0 for v in sig) and not all(v > 0.0 for v in sig):
+            raise ValueError(f'{pre}.sigma: all components > 0 (override) or all 0 (message)')
+        fuse = [bool(v) for v in get('fuse')]
+        if not any(fuse):
+            raise ValueError(f'{pre}.fuse: at least one component must be fused')
+        gate_name = _GATE_PARAM[s]
+        gate = override[gate_name] if override and gate_name in override else \
+            self.params[gate_name]
+        self.ekf.configure_sensor(s, enabled=get('enabled'), fuse=fuse,
+                                  sigma=sig if all(v > 0.0 for v in sig) else None,
+                                  use_message_covariance=not all(v > 0.0 for v in sig),
+                                  gate=gate)
+
     def _on_param(self, name, value):
-        if name in ('accel_noise_sigma', 'yaw_accel_noise_sigma'):
+        pre = name.split('.')[0] if '.' in name else None
+        if pre in _PREFIX.values() and name != 'usbl.delay_compensation':
+            s = next(k for k, v in _PREFIX.items() if v == pre)
+            self._configure_sensor(s, override={name: value})
+        elif name in ('accel_noise_sigma', 'yaw_accel_noise_sigma'):
             acc = value if name == 'accel_noise_sigma' else self.params['accel_noise_sigma']
             yaw = value if name == 'yaw_accel_noise_sigma' else \
                 self.params['yaw_accel_noise_sigma']
@@ -140,6 +236,9 @@ class EkfNode(LeanNode):
             self.get_logger().warn(f'dropped {sensor} message: {e}', throttle_duration_sec=2.0)
             return
         now = self._now_s()
+        self.rx_count[sensor] += 1
+        if sensor == USBL and not self.params['usbl.delay_compensation'] and now > 0.0:
+            t = max(t, now)                       # applied at arrival: ignore the stamp
         lim = self.params['max_future_s']
         if lim > 0.0 and now > 0.0 and t > now + lim:
             self.future_drops[sensor] += 1
@@ -158,6 +257,22 @@ class EkfNode(LeanNode):
                 f'psi {math.degrees(x[3]):.1f} deg')
         elif not res.ok and 'duplicate' not in res.reason and 'not initialized' not in res.reason:
             self.get_logger().warn(f'{sensor} at {t:.3f} rejected: {res.reason}',
+                                   throttle_duration_sec=2.0)
+
+    def _on_wrench(self, msg):
+        self.last_input_rx = self._now_s()
+        try:
+            t, tau = convert.wrench_from_msg(msg)
+        except convert.MessageError as e:
+            self.input_errors += 1
+            self.get_logger().warn(f'dropped achieved wrench: {e}', throttle_duration_sec=2.0)
+            return
+        r = self.ekf.add_input(t, tau)
+        if r.ok:
+            self.n_inputs += 1
+        else:
+            self.input_errors += 1
+            self.get_logger().warn(f'achieved wrench rejected: {r.reason}',
                                    throttle_duration_sec=2.0)
 
     def _on_timer(self):
@@ -194,19 +309,43 @@ class EkfNode(LeanNode):
                        value=f'{self.ekf.t if self.ekf.t is not None else -1.0:.3f}'),
               KeyValue(key='published', value=str(self.n_published)),
               KeyValue(key='replays', value=str(self.ekf.n_replays))]
+        t_mark, n_mark = self._rate_mark
+        if t_mark is not None and now > t_mark:
+            self.rate_hz = {s: (self.rx_count[s] - n_mark[s]) / (now - t_mark) for s in SENSORS}
+        self._rate_mark = (now, dict(self.rx_count))
+        kv += [KeyValue(key='process_model', value=self.ekf.process_model),
+               KeyValue(key='states', value=' '.join(self.ekf.labels))]
         for s in SENSORS:
             stt = self.ekf.stats[s]
             rx = self.last_rx[s]
             age = now - rx if rx is not None else float('inf')
-            kv += [KeyValue(key=f'{s}_accepted', value=str(stt.accepted)),
+            kv += [KeyValue(key=f'{s}_rate_hz', value=f'{self.rate_hz[s]:.2f}'),
+                   KeyValue(key=f'{s}_invalid', value=str(stt.invalid)),KeyValue(key=f'{s}_accepted', value=str(stt.accepted)),
                    KeyValue(key=f'{s}_rejected', value=str(stt.rejected + self.msg_errors[s]
                                                            + self.future_drops[s])),
                    KeyValue(key=f'{s}_gated', value=str(stt.gated)),
                    KeyValue(key=f'{s}_bad_messages', value=str(self.msg_errors[s])),
                    KeyValue(key=f'{s}_age_s', value=f'{age:.3f}'),
                    KeyValue(key=f'{s}_last_reason', value=stt.last_reason)]
+        health = self.ekf.covariance_health() if self.ekf.initialized else None
+        if health is not None:
+            kv += [KeyValue(key='cov_trace', value=f'{health["trace"]:.6g}'),
+                   KeyValue(key='cov_min_eig', value=f'{health["min_eig"]:.3g}'),
+                   KeyValue(key='cov_positive_definite', value=str(health['ok'])),
+                   KeyValue(key='sigma_h_m', value=f'{health["sigma_h_m"]:.4f}'),
+                   KeyValue(key='sigma_d_m', value=f'{health["sigma_d_m"]:.4f}'),
+                   KeyValue(key='sigma_psi_deg', value=f'{health["sigma_psi_deg"]:.3f}'),
+                   KeyValue(key='sigma_vel_mps', value=f'{health["sigma_vel_mps"]:.4f}')]
+        if self.ekf.model is not None:
+            iage = now - self.last_input_rx if self.last_input_rx is not None else float('inf')
+            kv += [KeyValue(key='inputs', value=str(self.n_inputs)),
+                   KeyValue(key='input_errors', value=str(self.input_errors)),
+                   KeyValue(key='input_age_s', value=f'{iage:.3f}')]
         if not self.ekf.initialized:
             level, msg = DiagnosticStatus.WARN, 'not initialized: waiting for USBL and compass'
+        elif not health['ok']:
+            level, msg = DiagnosticStatus.ERROR, ('covariance unhealthy (not finite / symmetric '
+                                                  '/ positive definite): call ekf/reset')
         else:
             usbl_age = self.ekf.t - (self.ekf.stats[USBL].last_t or self.ekf.t)
             rx = self.last_rx[USBL]
@@ -215,6 +354,14 @@ class EkfNode(LeanNode):
             if usbl_age > self.params['stale_timeout_s']:
                 level = DiagnosticStatus.WARN
                 msg = f'no USBL fix for {usbl_age:.1f} s: dead reckoning'
+            elif health['sigma_h_m'] > self.params['max_sigma_h_m']:
+                level = DiagnosticStatus.WARN
+                msg = f'horizontal sigma {health["sigma_h_m"]:.2f} m is large'
+            elif self.ekf.model is not None and (
+                    self.last_input_rx is None or
+                    now - self.last_input_rx > self.params['input_timeout_s']):
+                level = DiagnosticStatus.WARN
+                msg = 'model-aided without an achieved wrench: the model sees zero thrust'
         st.level = level                 # DiagnosticStatus constants are 1-byte bytes
         st.message = msg
         st.values = kv

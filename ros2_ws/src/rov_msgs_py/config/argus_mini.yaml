@@ -20,3 +20,22 @@ thrusters:
   - {name: thruster_6, position: [0.0, 0.0, 0.0], azimuth_deg: 0.0, elevation_deg: -90.0, max_forward_n: 117.0, max_reverse_n: 95.0}
 # Normalized command u in [-1, 1] -> thrust: f = u * max_forward (u >= 0), u * max_reverse (u < 0)
 slew_rate_per_s: 1.5      # Appendix A rate slew limiter on the normalized command
+# 6-DOF description (the `6dof` plant of the simulator; issue 4). DOF order [u, v, w, p, q, r].
+# Consistent with the 4-DOF model above: M_RB + M_A, D_l, D_n in [u, v, w, r] equal the 4-DOF
+# values (the yaw inertia about the CO is 13 kg m^2), and B - W = 98.1 N is the 4-DOF restoring
+# force. CG 3 cm below the CB (at the CO): K_phi = M_theta = z_g W = 26.5 N m/rad, natural periods
+# 2 pi sqrt(M_ii / K) = 4.1 s (roll) and 4.9 s (pitch).
+six_dof:
+  mass: 90.0                         # m (kg); W = m g = 882.9 N
+  inertia_cg: [8.0, 11.0, 13.0]      # I_x, I_y, I_z about the CG (kg m^2), principal axes
+  r_g: [0.0, 0.0, 0.03]              # centre of gravity (m, body FRD)
+  r_b: [0.0, 0.0, 0.0]               # centre of buoyancy
+  buoyancy_n: 981.0                  # B (N): 98.1 N net buoyancy
+  added_mass: [54.0, 72.0, 360.0, 3.0, 5.0, 5.2]
+  linear_damping: [250.0, 200.0, 175.0, 6.0, 6.0, 15.0]
+  quadratic_damping: [350.0, 350.0, 400.0, 6.0, 6.0, 75.0]
+  tether_point: [-0.25, 0.0, -0.15]  # where the tether pulls (m, body)
+  thrusters:                         # dynamics of every thruster (limits above)
+    time_constant_s: 0.12            # first-order lag of the thrust
+    deadband: 0.03                   # |u| below: no thrust
+    curve_linear: 0.85               # f / f_lim = a u' + (1 - a) u' |u'|, u' = (|u| - db) / (1 - db)

@@ -74,6 +74,7 @@ TOPIC_SETPOINT = 'dp/setpoint'
 TOPIC_DP_ENABLED = 'dp/enabled'
 TOPIC_DP_STATE = 'dp/state'
 TOPIC_DP_ESTIMATES = 'dp/estimates'
+TOPIC_THRUSTERS_ENABLED = 'thrusters/enabled'   # std_msgs/Bool, LATCHED: the allocator's gate
 TOPIC_CLOCK = '/clock'
 TOPIC_DIAGNOSTICS = '/diagnostics'
 
@@ -83,6 +84,7 @@ TOPIC_DIAGNOSTICS = '/diagnostics'
 SRV_DP_ENABLE = 'dp/enable'      # std_srvs/SetBool: true latches the current estimate as setpoint
 SRV_DP_HOLD = 'dp/hold'          # std_srvs/Trigger: hold the current estimate
 SRV_EKF_RESET = 'ekf/reset'      # std_srvs/Trigger: re-initialise the EKF from the next fixes
+SRV_THRUSTERS_ENABLE = 'thrusters/enable'  # std_srvs/SetBool: allocator gate; false -> zero thrust
 
 # --------------------------------------------------------------------------------------------
 # Thrusters

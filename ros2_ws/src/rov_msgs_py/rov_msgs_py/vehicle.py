@@ -7,7 +7,8 @@ thruster's position r and unit direction d: force row = d, yaw row = (r x d)_z.
 """
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 import yaml
@@ -30,6 +31,7 @@ class Vehicle:
     f_max: np.ndarray         # (6,) forward limit (N), > 0
     f_min: np.ndarray         # (6,) reverse limit (N), < 0
     slew_rate: float
+    six_dof: Optional['SixDof'] = None     # the 6-DOF description (issue 4); None in old files
 
     @property
     def M(self) -> np.ndarray:
@@ -61,6 +63,94 @@ class Vehicle:
         return np.where(f >= 0.0, f / self.f_max, -f / self.f_min)
 
 
+@dataclass
+class SixDof:
+    """The 6-DOF description of the vehicle (Fossen 2011): DOF order [u, v, w, p, q, r],
+    body frame FRD, moments about the centre of origin (CO).
+
+    ``M_RB`` is built from the mass, the inertia about the CG and r_g (parallel-axis theorem);
+    the restoring forces come from W = m g, the buoyancy and r_g, r_b.
+    """
+    mass: float
+    inertia_cg: np.ndarray      # (3, 3) about the CG
+    r_g: np.ndarray             # (3,) CG in the body frame (m)
+    r_b: np.ndarray             # (3,) CB
+    buoyancy_n: float           # B (N)
+    added_mass: np.ndarray      # (6,) diagonal M_A
+    D_l: np.ndarray             # (6,)
+    D_n: np.ndarray             # (6,)
+    thruster_time_constant_s: float = 0.1
+    thruster_deadband: float = 0.0        # |u| below -> no thrust (normalized)
+    thrust_curve_linear: float = 1.0      # f/f_lim = a u' + (1 - a) u'|u'|, u' past the deadband
+    tether_point: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    gravity: float = 9.81
+
+    @property
+    def weight_n(self) -> float:
+        return self.mass * self.gravity
+
+    @property
+    def M_RB(self) -> np.ndarray:
+        m, rg = self.mass, self.r_g
+        S = skew(rg)
+        M = np.zeros((6, 6))
+        M[:3, :3] = m * np.eye(3)
+        M[:3, 3:] = -m * S
+        M[3:, :3] = m * S
+        M[3:, 3:] = self.inertia_cg - m * S @ S
+        return M
+
+    @property
+    def M_A(self) -> np.ndarray:
+        return np.diag(self.added_mass)
+
+    @property
+    def M(self) -> np.ndarray:
+        return self.M_RB + self.M_A
+
+    @property
+    def restoring_stiffness(self) -> np.ndarray:
+        """Small-angle roll and pitch restoring coefficients [K_phi, M_theta] (N m / rad):
+        z_g W - z_b B (the metacentric heights times the weight for a submerged body)."""
+        W, B = self.weight_n, self.buoyancy_n
+        k = self.r_g[2] * W - self.r_b[2] * B
+        return np.array([k, k])
+
+    @property
+    def natural_periods_s(self) -> np.ndarray:
+        """Undamped roll and pitch natural periods 2 pi sqrt(M_ii / K_ii) (s)."""
+        M = self.M
+        k = self.restoring_stiffness
+        return 2.0 * math.pi * np.sqrt(np.array([M[3, 3], M[4, 4]]) / k)
+
+    def thrust_curve(self, u, f_max, f_min) -> np.ndarray:
+        """Normalized command (clipped to [-1, 1]) -> steady-state thrust (N): deadband, then
+        the curve a u' + (1 - a) u'|u'| to the forward / reverse limit."""
+        u = np.clip(np.asarray(u, dtype=float), -1.0, 1.0)
+        db = self.thruster_deadband
+        a = np.maximum(np.abs(u) - db, 0.0) / (1.0 - db)
+        c = self.thrust_curve_linear * a + (1.0 - self.thrust_curve_linear) * a * a
+        return np.where(u >= 0.0, c * f_max, c * f_min)
+
+    def thrust_curve_inverse(self, f, f_max, f_min) -> np.ndarray:
+        """Thrust (N) -> the normalized command that produces it (inverse of thrust_curve)."""
+        f = np.asarray(f, dtype=float)
+        c = np.clip(np.where(f >= 0.0, f / f_max, f / f_min), 0.0, 1.0)
+        lin = self.thrust_curve_linear
+        if lin >= 1.0:
+            a = c
+        else:
+            q = 1.0 - lin
+            a = (-lin + np.sqrt(lin * lin + 4.0 * q * c)) / (2.0 * q)
+        u = a * (1.0 - self.thruster_deadband) + np.where(a > 0, self.thruster_deadband, 0.0)
+        return np.where(f >= 0.0, u, -u)
+
+
+def skew(a) -> np.ndarray:
+    """S(a) with S(a) b = a x b."""
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
 def _vec(d, key, n):
     v = np.asarray(d[key], dtype=float)
     if v.shape != (n,) or not np.all(np.isfinite(v)):
@@ -88,12 +178,42 @@ def load_vehicle(path: str = DEFAULT_VEHICLE_FILE) -> Vehicle:
                 g=_vec(d, 'restoring', 4), thruster_names=tuple(names),
                 positions=np.array(pos), directions=np.array(dirs),
                 f_max=np.array(fmax), f_min=np.array(fmin),
-                slew_rate=float(d.get('slew_rate_per_s', 1.5)))
+                slew_rate=float(d.get('slew_rate_per_s', 1.5)),
+                six_dof=_six_dof(d['six_dof']) if 'six_dof' in d else None)
     if np.any(v.M <= 0) or np.any(v.D_l < 0) or np.any(v.D_n < 0):
         raise ValueError('vehicle file: masses must be positive and damping non-negative')
     if np.any(v.f_max <= 0) or np.any(v.f_min >= 0):
         raise ValueError('vehicle file: thruster limits must be > 0 forward and < 0 reverse')
     return v
+
+
+def _six_dof(d) -> SixDof:
+    inertia = np.asarray(d['inertia_cg'], dtype=float)
+    if inertia.shape == (3,):
+        inertia = np.diag(inertia)
+    if inertia.shape != (3, 3) or not np.allclose(inertia, inertia.T) or \
+            np.any(np.linalg.eigvalsh(inertia) <= 0):
+        raise ValueError('vehicle file: six_dof.inertia_cg must be 3 or 3x3 symmetric positive')
+    th = d.get('thrusters', {})
+    sd = SixDof(mass=float(d['mass']), inertia_cg=inertia,
+                r_g=_vec(d, 'r_g', 3), r_b=_vec(d, 'r_b', 3),
+                buoyancy_n=float(d['buoyancy_n']),
+                added_mass=_vec(d, 'added_mass', 6), D_l=_vec(d, 'linear_damping', 6),
+                D_n=_vec(d, 'quadratic_damping', 6),
+                thruster_time_constant_s=float(th.get('time_constant_s', 0.1)),
+                thruster_deadband=float(th.get('deadband', 0.0)),
+                thrust_curve_linear=float(th.get('curve_linear', 1.0)),
+                tether_point=np.asarray(d.get('tether_point', [0.0, 0.0, 0.0]), dtype=float),
+                gravity=float(d.get('gravity', 9.81)))
+    if sd.mass <= 0 or np.any(sd.added_mass < 0) or np.any(sd.D_l < 0) or np.any(sd.D_n < 0):
+        raise ValueError('vehicle file: six_dof mass positive, added mass and damping >= 0')
+    if not (0.0 <= sd.thruster_deadband < 0.5 and 0.0 <= sd.thrust_curve_linear <= 1.0
+            and sd.thruster_time_constant_s >= 0.0):
+        raise ValueError('vehicle file: six_dof.thrusters deadband in [0, 0.5), curve_linear '
+                         'in [0, 1], time_constant_s >= 0')
+    if np.any(sd.restoring_stiffness <= 0):
+        raise ValueError('vehicle file: CG must lie below CB (z_g W - z_b B > 0)')
+    return sd
 
 
 def appendix_a_B() -> np.ndarray:

@@ -18,6 +18,8 @@ import math
 
 import numpy as np
 
+from rov_sim._jit import njit
+
 
 def wrap_angle(a: float) -> float:
     """Wrap a scalar angle to (-pi, pi]."""
@@ -60,6 +62,51 @@ def steady_state_speed(D_l, D_n, tau):
         lin = a / D_l
     v = np.where(D_n > 0.0, quad, lin)
     return np.sign(tau) * v
+
+
+@njit
+def _d4(x, tau, tc, M, Dl, Dn, g, out):
+    c, s = math.cos(x[3]), math.sin(x[3])
+    u, v = x[4], x[5]
+    out[0] = c * u - s * v
+    out[1] = s * u + c * v
+    out[2] = x[6]
+    out[3] = x[7]
+    tcb0 = c * tc[0] + s * tc[1]
+    tcb1 = -s * tc[0] + c * tc[1]
+    tcb = (tcb0, tcb1, tc[2], tc[3])
+    for i in range(4):
+        n = x[4 + i]
+        out[4 + i] = (tau[i] + tcb[i] - Dl[i] * n - Dn[i] * abs(n) * n - g[i]) / M[i]
+
+
+@njit
+def _step4(x, dt, tau, tc, M, Dl, Dn, g, work):
+    """One RK4 step of the paper model in place (x = [eta, nu]), then the heading wrap and the
+    free surface."""
+    k1, k2, k3, k4, xt = work[0], work[1], work[2], work[3], work[4]
+    _d4(x, tau, tc, M, Dl, Dn, g, k1)
+    for i in range(8):
+        xt[i] = x[i] + 0.5 * dt * k1[i]
+    _d4(xt, tau, tc, M, Dl, Dn, g, k2)
+    for i in range(8):
+        xt[i] = x[i] + 0.5 * dt * k2[i]
+    _d4(xt, tau, tc, M, Dl, Dn, g, k3)
+    for i in range(8):
+        xt[i] = x[i] + dt * k3[i]
+    _d4(xt, tau, tc, M, Dl, Dn, g, k4)
+    for i in range(8):
+        x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    a = x[3]
+    if a > math.pi or a <= -math.pi:
+        a = a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
+        if a <= -math.pi:
+            a = math.pi
+        x[3] = a
+    if x[2] < 0.0:                    # free surface: a buoyant vehicle stops at D = 0
+        x[2] = 0.0
+        if x[6] < 0.0:
+            x[6] = 0.0
 
 
 class Plant(abc.ABC):
@@ -123,11 +170,12 @@ class Paper4DofPlant(Plant):
         if not (np.all(np.isfinite(eta0)) and np.all(np.isfinite(nu0))):
             raise ValueError('eta0 and nu0 must be finite')
         eta0[3] = wrap_angle(eta0[3])
-        self._eta = eta0
-        self._nu = nu0
+        self._x = np.concatenate([eta0, nu0])
+        self._work = np.zeros((5, 8))
+        self._u_key = None
         self._thrust = np.zeros(self._B.shape[1])
         self._tau = np.zeros(4)
-        self._nu_dot = self._accel(self._eta, self._nu, self._tau)
+        self._nu_dot_valid = False
 
     # -- model ------------------------------------------------------------------------------
     def set_current(self, tau_c_ned) -> None:
@@ -165,34 +213,39 @@ class Paper4DofPlant(Plant):
         dt = float(dt)
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f'dt must be positive and finite, got {dt}')
-        f = self.thruster_forces(u6)
-        tau = self._B @ f
-        x = np.concatenate([self._eta, self._nu])
-        k1 = self.derivative(x, tau)
-        k2 = self.derivative(x + 0.5 * dt * k1, tau)
-        k3 = self.derivative(x + 0.5 * dt * k2, tau)
-        k4 = self.derivative(x + dt * k3, tau)
-        x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        x[3] = wrap_angle(x[3])
-        if x[2] < 0.0:                    # free surface: a buoyant vehicle stops at D = 0
-            x[2] = 0.0
-            x[6] = max(x[6], 0.0)
-        self._eta, self._nu = x[:4].copy(), x[4:].copy()
+        key = u6.tobytes() if type(u6) is np.ndarray and u6.dtype == np.float64 else None
+        if key is None or key != self._u_key:      # same command as the last step: reuse
+            f = self.thruster_forces(u6)
+            tau = self._B @ f
+            self._u_key = key
+        else:
+            f, tau = self._thrust, self._tau
+        x = self._x
+        _step4(x, dt, tau, self._tau_c, self._M, self._Dl, self._Dn, self._g, self._work)
         self._thrust, self._tau = f, tau
-        self._nu_dot = self._accel(self._eta, self._nu, tau)
+        self._nu_dot_valid = False
 
     # -- state ------------------------------------------------------------------------------
     @property
+    def _eta(self) -> np.ndarray:
+        return self._x[:4]
+
+    @property
+    def _nu(self) -> np.ndarray:
+        return self._x[4:]
+
+    @property
     def eta(self) -> np.ndarray:
-        return self._eta.copy()
+        return self._x[:4].copy()
 
     @property
     def nu(self) -> np.ndarray:
-        return self._nu.copy()
+        return self._x[4:].copy()
 
     @property
     def nu_dot(self) -> np.ndarray:
-        return self._nu_dot.copy()
+        """Body acceleration at the end of the last step (computed on demand)."""
+        return self._accel(self._x[:4], self._x[4:], self._tau)
 
     @property
     def thrust(self) -> np.ndarray:

@@ -1,4 +1,11 @@
-"""The simulator node: ROS I/O over dynamics.py (plant) and sensors.py (sensor models).
+"""The simulator node: ROS I/O over dynamics.py / plant6dof.py (plants) and sensors/ (sensor
+models).
+
+Plants (``plant`` parameter): ``paper4dof`` (default, the paper's model, a constant current
+force ``current_force_ned``) or ``6dof`` (Fossen 6-DOF with thruster dynamics; the current is a
+NED velocity: the equivalent of ``current_force_ned`` when ``current_from_force``, else
+``current_velocity_ned``, plus a Gauss-Markov variation; optional tether force). Sensor messages
+are stamped at their measurement time; with latency they are published at a later frame.
 
 Lockstep protocol (docs/architecture.md): at frame k, t_k = k * dt in integer nanoseconds, the
 node publishes ground truth and the due sensors stamped t_k, then ``/clock = t_k``. With
@@ -28,7 +35,10 @@ from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, find_config, spin_
 from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 
 from rov_sim.dynamics import Paper4DofPlant
+from rov_sim.plant6dof import SixDofPlant
 from rov_sim.sensors import PROFILES, SensorSuite
+
+PLANTS = ('paper4dof', '6dof')
 
 NS = 1_000_000_000
 #: wall timer of the pacing / timeout logic: fine when pacing (speed > 0); when running as fast as
@@ -64,6 +74,8 @@ SPECS = [
           lo=0.001, hi=60.0),
     Param('speed', 1.0, 'sim seconds per wall second (0 = as fast as the graph allows)',
           lo=0.0, hi=1000.0),
+    Param('plant', 'paper4dof', 'plant model: paper4dof (paper eqs. 1-2) | 6dof (Fossen, '
+          'thruster dynamics, current velocity)', choices=PLANTS, read_only=True),
     Param('noise', 'field', 'sensor noise profile', choices=PROFILES, read_only=True),
     Param('seed', 1, 'random seed of the sensor noise', lo=0, hi=2**31 - 1, read_only=True),
     Param('initial_pose', [0.0, 0.0, 5.0, 0.0], 'initial pose [N, E, D (m), yaw_deg]',
@@ -71,6 +83,26 @@ SPECS = [
     Param('current_force_ned', [50.0, 50.0, 0.0, 0.0],
           'constant current force in NED [X_N, X_E, Z, N] (N, N m); settable at run time',
           length=4, lo=-1000.0, hi=1000.0),
+    Param('current_from_force', True,
+          '6dof: current velocity = the one that loads the vehicle like current_force_ned '
+          '(so force events work on both plants); false = current_velocity_ned', read_only=True),
+    Param('current_velocity_ned', [0.15, 0.15, 0.0],
+          '6dof: mean NED current velocity (m/s) when current_from_force is false',
+          length=3, lo=-5.0, hi=5.0),
+    Param('current_gm_sigma', 0.02, '6dof: std of the Gauss-Markov current variation (m/s, '
+          'horizontal)', lo=0.0, hi=2.0, read_only=True),
+    Param('current_gm_tau_s', 300.0, '6dof: correlation time of the current variation (s)',
+          lo=1.0, hi=1.0e6, read_only=True),
+    Param('tether_force_ned', [0.0, 0.0, 0.0], '6dof: mean tether force in NED (N) at the '
+          "vehicle file's tether point", length=3, lo=-1000.0, hi=1000.0),
+    Param('tether_gm_sigma_n', 0.0, '6dof: std of the Gauss-Markov tether force variation (N, '
+          'horizontal)', lo=0.0, hi=500.0, read_only=True),
+    Param('tether_gm_tau_s', 120.0, '6dof: correlation time of the tether force variation (s)',
+          lo=1.0, hi=1.0e6, read_only=True),
+    Param('thruster_dynamics', True, '6dof: thruster lag, deadband and thrust curve of the '
+          'vehicle file (false = ideal linear thrusters)', read_only=True),
+    Param('usbl_transceiver_ned', [0.0, 0.0, 0.0], 'topside USBL transceiver position (m, NED); '
+          'the USBL noise grows with the slant range to it', length=3, read_only=True),
     Param('vehicle_file', '', 'vehicle description YAML ("" = rov_msgs_py argus_mini.yaml)',
           read_only=True),
     Param('command_timeout_s', 0.5, 'sim seconds after which a thruster command is stale (zero)',
@@ -115,8 +147,20 @@ class SimNode(LeanNode):
         self.vehicle = load_vehicle(self.vehicle_path)
         pose = p['initial_pose']
         eta0 = [pose[0], pose[1], pose[2], math.radians(pose[3])]
-        self.plant = Paper4DofPlant(self.vehicle, p['current_force_ned'], eta0)
-        self.sensors = SensorSuite(p['noise'], p['seed'])
+        self.plant_name = p['plant']
+        if self.plant_name == '6dof':
+            cur = (p['current_velocity_ned'] if not p['current_from_force'] else [0.0, 0.0, 0.0])
+            self.plant = SixDofPlant(
+                self.vehicle, current_ned=cur, eta0=eta0, current_sigma=p['current_gm_sigma'],
+                current_tau_s=p['current_gm_tau_s'], tether_ned=p['tether_force_ned'],
+                tether_sigma=p['tether_gm_sigma_n'], tether_tau_s=p['tether_gm_tau_s'],
+                seed=p['seed'], thruster_dynamics=p['thruster_dynamics'])
+            if p['current_from_force']:
+                self.plant.set_current(p['current_force_ned'])
+        else:
+            self.plant = Paper4DofPlant(self.vehicle, p['current_force_ned'], eta0)
+        self.sensors = SensorSuite(p['noise'], p['seed'],
+                                   usbl_transceiver_ned=p['usbl_transceiver_ned'])
 
         # counters / state (read by tests and diagnostics)
         self.k = 0                      # frame index; t_k = k * dt_ns
@@ -151,11 +195,16 @@ class SimNode(LeanNode):
         self.timer = None
         self._make_timer()
 
-        tc = self.plant.tau_c_ned
+        if self.plant_name == '6dof':
+            vc = self.plant.current_velocity_ned
+            cur = f'current velocity NED [{vc[0]:.3f}, {vc[1]:.3f}, {vc[2]:.3f}] m/s'
+        else:
+            tc = self.plant.tau_c_ned
+            cur = f'current NED [{tc[0]:.1f}, {tc[1]:.1f}, {tc[2]:.1f}, {tc[3]:.1f}]'
         self.get_logger().info(
-            f'sim: vehicle "{self.vehicle.name}" ({self.vehicle_path}), noise profile '
-            f'"{p["noise"]}", seed {p["seed"]}, current NED [{tc[0]:.1f}, {tc[1]:.1f}, '
-            f'{tc[2]:.1f}, {tc[3]:.1f}], dt {p["dt"]} s, lockstep {p["lockstep"]}, '
+            f'sim: plant {self.plant_name}, vehicle "{self.vehicle.name}" ({self.vehicle_path}), '
+            f'noise profile "{p["noise"]}", seed {p["seed"]}, {cur}, dt {p["dt"]} s, lockstep '
+            f'{p["lockstep"]}, '
             f'speed {p["speed"]}, initial pose {pose}')
 
     # ------------------------------------------------------------------------------------------
@@ -193,8 +242,17 @@ class SimNode(LeanNode):
 
     def _on_param(self, name, value):
         if name == 'current_force_ned':
+            if self.plant_name == '6dof' and not self.params['current_from_force']:
+                return
             self.plant.set_current(value)
             self.get_logger().info(f'current force NED set to {list(value)}')
+        elif name == 'current_velocity_ned':
+            if self.plant_name == '6dof' and not self.params['current_from_force']:
+                self.plant.set_current_velocity(value)
+                self.get_logger().info(f'current velocity NED set to {list(value)} m/s')
+        elif name == 'tether_force_ned':
+            if self.plant_name == '6dof':
+                self.plant.set_tether(value)
         elif name in ('speed',):
             self._reanchor(time.monotonic_ns())
             self._make_timer()
@@ -311,6 +369,12 @@ class SimNode(LeanNode):
         stamp = convert.ns_to_stamp(t_ns)
         gt = convert.odometry_to_msg(t_ns / NS, self.plant.eta, self.plant.nu)
         gt.header.stamp = stamp
+        if self.plant_name == '6dof':       # full attitude and the roll / pitch rates
+            q = self.plant.quaternion
+            o = gt.pose.pose.orientation
+            o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+            nu6 = self.plant.nu6
+            gt.twist.twist.angular.x, gt.twist.twist.angular.y = float(nu6[3]), float(nu6[4])
         self.pub_gt.publish(gt)
         self._publish_sensors()
         if self.pub_clock is not None:
@@ -321,10 +385,12 @@ class SimNode(LeanNode):
 
     def _publish_sensors(self):
         t_ns = self.sim_time_ns
-        t = t_ns / NS
-        stamp = convert.ns_to_stamp(t_ns)
+        if t_ns < self.sensors.next_event_ns:
+            return
         eta, nu = self.plant.eta, self.plant.nu
         for m in self.sensors.sample(t_ns, eta, nu):
+            t = m.t_ns / NS                  # stamped at the measurement time (latency)
+            stamp = convert.ns_to_stamp(m.t_ns)
             if m.name == 'usbl':
                 msg = convert.usbl_to_msg(t, m.value, m.sigma[0], m.sigma[2])
                 pub = self.pub_usbl

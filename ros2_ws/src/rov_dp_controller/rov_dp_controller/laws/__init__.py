@@ -5,18 +5,28 @@ from rov_dp_controller.laws.adaptive_backstepping import (AdaptiveBacksteppingLa
                                                            DisturbanceAdaptiveLaw, phi_matrix)
 from rov_dp_controller.laws.base import DpLaw, backstepping_signals
 from rov_dp_controller.laws.integral_backstepping import IntegralBacksteppingLaw
+from rov_dp_controller.laws.pd_bias import PdBiasLaw
+from rov_dp_controller.laws.sliding_mode import SlidingModeLaw
 
 LAWS = {
     AdaptiveBacksteppingLaw.name: AdaptiveBacksteppingLaw,
     DisturbanceAdaptiveLaw.name: DisturbanceAdaptiveLaw,
     IntegralBacksteppingLaw.name: IntegralBacksteppingLaw,
+    PdBiasLaw.name: PdBiasLaw,
+    SlidingModeLaw.name: SlidingModeLaw,
 }
+
+_ADAPTIVE_KEYS = ('K1', 'K2', 'gamma', 'psi_hat_initial', 'discretization', 'projection',
+                  'psi_lo', 'psi_hi', 'psi_eps', 'anti_windup')
 
 #: parameter keys each law takes from the controller's parameter set
 _KEYS = {
-    AdaptiveBacksteppingLaw.name: ('K1', 'K2', 'gamma', 'psi_hat_initial'),
-    DisturbanceAdaptiveLaw.name: ('K1', 'K2', 'gamma', 'psi_hat_initial'),
+    AdaptiveBacksteppingLaw.name: _ADAPTIVE_KEYS,
+    DisturbanceAdaptiveLaw.name: _ADAPTIVE_KEYS,
     IntegralBacksteppingLaw.name: ('K1', 'K2', 'K_I', 'psi_hat_initial'),
+    PdBiasLaw.name: ('Kp', 'Kd', 'bias_time_constant'),
+    SlidingModeLaw.name: ('K1', 'K2', 'smc_boundary', 'smc_gain_rate', 'smc_gain_max',
+                          'psi_hat_initial'),
 }
 
 
@@ -37,5 +47,5 @@ def make_law(name: str, params: Optional[dict] = None) -> DpLaw:
 
 
 __all__ = ['DpLaw', 'AdaptiveBacksteppingLaw', 'DisturbanceAdaptiveLaw',
-           'IntegralBacksteppingLaw', 'phi_matrix', 'backstepping_signals', 'make_law',
+           'IntegralBacksteppingLaw', 'PdBiasLaw', 'SlidingModeLaw', 'phi_matrix', 'backstepping_signals', 'make_law',
            'law_names', 'LAWS']

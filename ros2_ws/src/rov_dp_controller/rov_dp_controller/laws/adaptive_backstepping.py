@@ -6,9 +6,37 @@
 
 with e1, nu_v, e2_bar from laws.base.backstepping_signals (eqs. 11, 13, 14, 17).
 
-Discretization of eq. 16: forward Euler over the step dt in :meth:`_integrate` (tau at t_k uses
-Psi_hat(t_k); the update to t_{k+1} uses Phi(t_k), e2_bar(t_k)). Subclasses may override
-``_integrate`` (e.g. with a projection operator or a higher-order rule).
+Discretization of eq. 16 (``discretization``)
+---------------------------------------------
+The adaptation and the velocity error form a lightly damped oscillator: linearised per DOF,
+M e2_ddot + K2 e2_dot + (Phi^T Gamma Phi) e2 = 0, i.e. omega^2 = Phi^T Gamma Phi / M and a damping
+ratio K2 / (2 M omega) of about 0.01 with the Sec. 4.2 gains (Gamma 1000, M 144, K2 30). A plain
+forward-Euler update whose new estimate first acts one sample later (``'euler'``) adds the phase
+lag of that sample, a negative damping of about omega dt / 2, which is larger than 0.01 at 50 or
+100 Hz: the estimates wander (measured: m11 ~ 2000-3000 instead of 144 at 50 Hz).
+
+``'implicit'`` (default) integrates the same continuous law over the sample [t_k, t_k+1) with the
+velocity error's response to the estimate change inside the step re-evaluated implicitly
+(implicit midpoint of the stiff loop): over the step e2_bar moves by (dt / M_hat) Phi^T dPsi, so
+with e2_m = e2_bar + (dt / 2) M_hat^-1 Phi^T dPsi and dPsi = -dt Gamma Phi e2_m::
+
+    e2_m  = (I_4 + dt^2 / 2 * M_hat^-1 Phi^T Gamma Phi)^-1 e2_bar     (4x4 solve, push-through)
+    dPsi  = -dt Gamma Phi e2_m
+
+and the NEW estimate is applied in tau at t_k (semi-implicit / symplectic Euler: no sample of
+delay). M_hat = the current mass estimates floored at the lower projection bounds (at least 1).
+As dt -> 0 the update tends to eq. 16 (the same law, the same equilibria and the same Lyapunov
+function); the normalization only acts where omega dt is not small. ``'euler'`` is kept for
+comparison.
+
+Robust additions (issue 3, the paper's future work), both switchable:
+- ``projection``: the smooth projection of rov_dp_controller.projection on the update, box bounds
+  ``psi_lo`` / ``psi_hi`` with boundary layer ``psi_eps`` (masses and damping positive, bounded
+  current). It keeps V_dot <= -e1^T K1 e1 - e2^T K2 e2 (Krstic et al. 1995, Lemma E.1).
+- ``anti_windup``: given the wrench the allocator actually delivered (:meth:`set_achieved`), a
+  DOF whose command was not delivered (|commanded - achieved| > tol) does not adapt in the
+  direction that would push its command further into the undelivered direction (conditional
+  integration, per DOF of e2_bar).
 
 Pure module: numpy only.
 """
@@ -17,9 +45,18 @@ import math
 import numpy as np
 
 from rov_dp_controller.laws.base import N_PSI, DpLaw, backstepping_signals, diag4
+from rov_dp_controller.projection import clamp_to_layer, project
 
 #: indices (0-based) of the disturbance parameters g_z, tau_cN, tau_cE in Psi
 DISTURBANCE_INDICES = (12, 13, 14)
+
+#: default physical bounds of Psi (eq. 28 order): masses and damping positive, bounded current
+PSI_LO_DEFAULT = [2.0, 2.0, 2.0, 0.2, 1.0, 1.0, 1.0, 0.1, 1.0, 1.0, 1.0, 0.1, -500.0, -300.0,
+                  -300.0]
+PSI_HI_DEFAULT = [2000.0, 2000.0, 3000.0, 200.0, 3000.0, 3000.0, 3000.0, 300.0, 5000.0, 5000.0,
+                  5000.0, 500.0, 500.0, 300.0, 300.0]
+PSI_EPS_DEFAULT = [1.0, 1.0, 1.0, 0.1, 0.5, 0.5, 0.5, 0.05, 0.5, 0.5, 0.5, 0.05, 5.0, 5.0, 5.0]
+DISCRETIZATIONS = ('implicit', 'euler')
 
 
 def phi_matrix(nu, nu_v_dot, psi: float) -> np.ndarray:
@@ -44,6 +81,16 @@ def default_gamma() -> np.ndarray:
     return g
 
 
+def anti_windup_mask(e2_bar, tau_cmd, tau_ach, tol_abs=2.0, tol_rel=0.02) -> np.ndarray:
+    """Per DOF: True where adaptation must stop, i.e. the command was not delivered
+    (|cmd - ach| > tol_abs + tol_rel |cmd|) and e2_bar < 0 drives Phi^T Psi_hat further toward the
+    undelivered excess (sign(cmd - ach)); -Gamma Phi e2 raises the command in DOF j when e2_j < 0."""
+    e2 = np.asarray(e2_bar, dtype=float)
+    d = np.asarray(tau_cmd, dtype=float) - np.asarray(tau_ach, dtype=float)
+    short = np.abs(d) > tol_abs + tol_rel * np.abs(np.asarray(tau_cmd, dtype=float))
+    return short & (e2 * d < 0.0)
+
+
 class AdaptiveBacksteppingLaw(DpLaw):
     """Theorem 1. Gains: K1, K2 (4 diagonal or 4x4), gamma (15 diagonal or 15x15),
     psi_hat_initial (15). Defaults: the paper's field-trial gains."""
@@ -51,13 +98,24 @@ class AdaptiveBacksteppingLaw(DpLaw):
     name = 'adaptive-backstepping'
 
     def __init__(self, K1=(0.5, 0.5, 0.5, 10.0), K2=(30.0, 30.0, 30.0, 0.5), gamma=None,
-                 psi_hat_initial=None):
+                 psi_hat_initial=None, discretization='implicit', projection=True,
+                 psi_lo=None, psi_hi=None, psi_eps=None, anti_windup=True):
         self.K1 = diag4(K1, 'K1')
         self.K2 = diag4(K2, 'K2')
         self.Gamma = self._gamma_matrix(default_gamma() if gamma is None else gamma)
         self.Psi_hat_0 = (np.zeros(N_PSI) if psi_hat_initial is None
                           else np.asarray(psi_hat_initial, dtype=float).reshape(N_PSI).copy())
-        self.Psi_hat = self.Psi_hat_0.copy()
+        self.discretization = discretization
+        if discretization not in DISCRETIZATIONS:
+            raise ValueError(f'discretization must be one of {DISCRETIZATIONS}')
+        self.projection = bool(projection)
+        self.psi_lo = np.asarray(PSI_LO_DEFAULT if psi_lo is None else psi_lo, dtype=float)
+        self.psi_hi = np.asarray(PSI_HI_DEFAULT if psi_hi is None else psi_hi, dtype=float)
+        self.psi_eps = np.asarray(PSI_EPS_DEFAULT if psi_eps is None else psi_eps, dtype=float)
+        self.anti_windup = bool(anti_windup)
+        self._achieved = None       # (tau commanded, tau achieved) of the previous step
+        self.reset()
+        self.aw_active = np.zeros(4, dtype=bool)
         self.last = None          # BacksteppingSignals of the last compute (diagnostics)
         self.last_Phi = None
 
@@ -77,28 +135,71 @@ class AdaptiveBacksteppingLaw(DpLaw):
             self.Gamma = self._gamma_matrix(params['gamma'])
         if 'psi_hat_initial' in params:
             self.Psi_hat_0 = np.asarray(params['psi_hat_initial'], dtype=float).reshape(N_PSI)
+        for k in ('psi_lo', 'psi_hi', 'psi_eps'):
+            if k in params:
+                setattr(self, k, np.asarray(params[k], dtype=float).reshape(N_PSI))
+        for k in ('projection', 'anti_windup'):
+            if k in params:
+                setattr(self, k, bool(params[k]))
+        if 'discretization' in params:
+            if params['discretization'] not in DISCRETIZATIONS:
+                raise ValueError(f'discretization must be one of {DISCRETIZATIONS}')
+            self.discretization = params['discretization']
 
     def reset(self):
         self.Psi_hat = self.Psi_hat_0.copy()
+        self._achieved = None
         self.last = None
 
     @property
     def estimates(self) -> np.ndarray:
         return self.Psi_hat.copy()
 
+    def set_achieved(self, tau_cmd, tau_ach):
+        """The previous command and what the allocator delivered of it (anti-windup input)."""
+        if tau_cmd is None or tau_ach is None:
+            self._achieved = None
+        else:
+            self._achieved = (np.asarray(tau_cmd, dtype=float), np.asarray(tau_ach, dtype=float))
+
+    def _e2_for_adaptation(self, e2):
+        self.aw_active = np.zeros(4, dtype=bool)
+        if self.anti_windup and self._achieved is not None:
+            self.aw_active = anti_windup_mask(e2, *self._achieved)
+            if np.any(self.aw_active):
+                e2 = np.where(self.aw_active, 0.0, e2)
+        return e2
+
     def compute(self, eta, nu, ref, dt: float) -> np.ndarray:
         sig = backstepping_signals(eta, nu, ref, self.K1)
         Phi = phi_matrix(nu, sig.nu_v_dot, float(eta[3]))
-        tau = -self.K2 @ sig.e2_bar - sig.e1 + Phi.T @ self.Psi_hat      # eq. 15
-        Psi_hat_dot = -self.Gamma @ Phi @ sig.e2_bar                      # eq. 16
-        if dt > 0.0:
-            self._integrate(Psi_hat_dot, dt)
+        if self.discretization == 'euler':
+            tau = -self.K2 @ sig.e2_bar - sig.e1 + Phi.T @ self.Psi_hat      # eq. 15
+            if dt > 0.0:
+                e2 = self._e2_for_adaptation(sig.e2_bar)
+                self._integrate(-self.Gamma @ Phi @ e2, dt)                  # eq. 16
+        else:
+            if dt > 0.0:
+                e2 = self._e2_for_adaptation(sig.e2_bar)
+                m_hat = np.maximum(self.Psi_hat[0:4], np.maximum(self.psi_lo[0:4], 1.0))
+                A = np.eye(4) + 0.5 * dt * dt * (Phi.T @ self.Gamma @ Phi) / m_hat[:, None]
+                e2_m = np.linalg.solve(A, e2)
+                self._integrate(-self.Gamma @ Phi @ e2_m, dt)                # eq. 16
+            tau = -self.K2 @ sig.e2_bar - sig.e1 + Phi.T @ self.Psi_hat      # eq. 15
         self.last, self.last_Phi = sig, Phi
         return tau
 
     def _integrate(self, Psi_hat_dot: np.ndarray, dt: float):
-        """Forward Euler step of eq. 16 (replaceable)."""
-        self.Psi_hat = self.Psi_hat + dt * Psi_hat_dot
+        """One step of eq. 16, through the projection when enabled."""
+        if self.projection:
+            Psi_hat_dot = project(self.Psi_hat, Psi_hat_dot, self.psi_lo, self.psi_hi,
+                                  self.psi_eps)
+            self.Psi_hat = clamp_to_layer(self.Psi_hat + dt * Psi_hat_dot, self.psi_lo,
+                                          self.psi_hi, self.psi_eps)
+            # an estimate that starts outside (Psi_hat = 0 below a mass bound) is moved to
+            # the layer edge lo - eps at the first step and may then only move inward
+        else:
+            self.Psi_hat = self.Psi_hat + dt * Psi_hat_dot
 
 
 class DisturbanceAdaptiveLaw(AdaptiveBacksteppingLaw):

@@ -1,0 +1,41 @@
+# The Argus Mini control plant model with UNCONSTRAINED actuators: the paper simulated Sec. 4.1-4.3
+# on the control plant model (no thruster limits). Used by the paper-4.2-pe scenario, whose
+# 8-16 m steps at omega = 1 need several kN. Same geometry and hydrodynamics as argus_mini.yaml.
+name: argus_mini
+# 4-DOF control plant model [surge u, sway v, heave w, yaw r] (paper eqs. 1-2)
+rigid_body_mass: [90.0, 90.0, 90.0, 13.0]        # M_RB diagonal (kg, kg m^2)
+added_mass: [54.0, 72.0, 360.0, 5.2]             # M_A diagonal
+linear_damping: [250.0, 200.0, 175.0, 15.0]      # D_l diagonal
+quadratic_damping: [350.0, 350.0, 400.0, 75.0]   # D_n(nu) = diag(k |nu|)
+restoring: [0.0, 0.0, 98.1, 0.0]                 # g: net buoyancy 98.1 N (positively buoyant)
+# Thrusters: position (m) and unit direction in the body frame; forward/reverse thrust limits (N).
+# Positions and directions reproduce the Appendix A allocation matrix exactly (alpha = 35 deg);
+# the yaw lever arms are the b1..b4 of Appendix A.
+thrusters:
+  - {name: thruster_1, position: [0.202, -0.216, 0.0], azimuth_deg: 35.0, elevation_deg: 0.0, max_forward_n: 100000.0, max_reverse_n: 100000.0}
+  - {name: thruster_2, position: [-0.202, 0.216, 0.0], azimuth_deg: -35.0, elevation_deg: 0.0, max_forward_n: 100000.0, max_reverse_n: 100000.0}
+  - {name: thruster_3, position: [0.195, -0.265, 0.0], azimuth_deg: -35.0, elevation_deg: 0.0, max_forward_n: 100000.0, max_reverse_n: 100000.0}
+  - {name: thruster_4, position: [-0.195, 0.265, 0.0], azimuth_deg: 35.0, elevation_deg: 0.0, max_forward_n: 100000.0, max_reverse_n: 100000.0}
+  - {name: thruster_5, position: [0.0, 0.0, 0.0], azimuth_deg: 0.0, elevation_deg: -90.0, max_forward_n: 100000.0, max_reverse_n: 100000.0}
+  - {name: thruster_6, position: [0.0, 0.0, 0.0], azimuth_deg: 0.0, elevation_deg: -90.0, max_forward_n: 100000.0, max_reverse_n: 100000.0}
+# Normalized command u in [-1, 1] -> thrust: f = u * max_forward (u >= 0), u * max_reverse (u < 0)
+slew_rate_per_s: 1000.0   # no slew limit
+# 6-DOF description (the `6dof` plant of the simulator; issue 4). DOF order [u, v, w, p, q, r].
+# Consistent with the 4-DOF model above: M_RB + M_A, D_l, D_n in [u, v, w, r] equal the 4-DOF
+# values (the yaw inertia about the CO is 13 kg m^2), and B - W = 98.1 N is the 4-DOF restoring
+# force. CG 3 cm below the CB (at the CO): K_phi = M_theta = z_g W = 26.5 N m/rad, natural periods
+# 2 pi sqrt(M_ii / K) = 4.1 s (roll) and 4.9 s (pitch).
+six_dof:
+  mass: 90.0                         # m (kg); W = m g = 882.9 N
+  inertia_cg: [8.0, 11.0, 13.0]      # I_x, I_y, I_z about the CG (kg m^2), principal axes
+  r_g: [0.0, 0.0, 0.03]              # centre of gravity (m, body FRD)
+  r_b: [0.0, 0.0, 0.0]               # centre of buoyancy
+  buoyancy_n: 981.0                  # B (N): 98.1 N net buoyancy
+  added_mass: [54.0, 72.0, 360.0, 3.0, 5.0, 5.2]
+  linear_damping: [250.0, 200.0, 175.0, 6.0, 6.0, 15.0]
+  quadratic_damping: [350.0, 350.0, 400.0, 6.0, 6.0, 75.0]
+  tether_point: [-0.25, 0.0, -0.15]  # where the tether pulls (m, body)
+  thrusters:                         # dynamics of every thruster (limits above)
+    time_constant_s: 0.12            # first-order lag of the thrust
+    deadband: 0.03                   # |u| below: no thrust
+    curve_linear: 0.85               # f / f_lim = a u' + (1 - a) u' |u'|, u' = (|u| - db) / (1 - db)

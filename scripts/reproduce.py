@@ -1,0 +1,343 @@
+#!/usr/bin/env python3
+"""Reproduce the paper's simulations and field comparisons through the ROS graph.
+
+Each run is `scripts/launch.py --speed 0 --quiet --report R --trace T` in its own subprocess
+(own ROS_DOMAIN_ID), on simulated time in lockstep. Results (JSON reports and CSV traces) go to
+--out (default docs/results/runs), tables and figures to docs/results/.
+"""
+import argparse
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RESULTS = os.path.join(ROOT, 'docs', 'results')
+CFG = os.path.join(ROOT, 'ros2_ws', 'src', 'rov_dp_controller', 'config')
+CONTROLLERS = ('adaptive-backstepping', 'disturbance-adaptive', 'integral-backstepping',
+               'pd-bias', 'sliding-mode')
+PAPER_GAIN_FILES = {'disturbance-adaptive': 'gains_paper_4_3_1.yaml',
+                    'integral-backstepping': 'gains_paper_4_3_2.yaml'}
+TRUE_NORTH = {'m11': 144.0, 'X_u': 250.0, 'X_|u|u': 350.0, 'tau_cN': 50.0}
+NORTH_IDX = {'m11': 0, 'X_u': 4, 'X_|u|u': 8, 'tau_cN': 13}
+LABELS = ('m11', 'm22', 'm33', 'm44', 'X_u', 'Y_v', 'Z_w', 'N_r', 'X_|u|u', 'Y_|v|v', 'Z_|w|w',
+          'N_|r|r', 'g_z', 'tau_cN', 'tau_cE')
+
+
+def _param_file(params: dict) -> str:
+    import yaml
+    f = tempfile.NamedTemporaryFile('w', prefix='repro_', suffix='.yaml', delete=False)
+    yaml.safe_dump({'/**/dp_controller': {'ros__parameters': params}}, f)
+    f.close()
+    return f.name
+
+
+def runs():
+    """(run id, scenario, controller, extra --params files, duration)."""
+    out = []
+    for ctl in CONTROLLERS:
+        files = [os.path.join(CFG, PAPER_GAIN_FILES[ctl])] if ctl in PAPER_GAIN_FILES else []
+        out.append((f'paper-4.1_{ctl}', 'paper-4.1', ctl, files, 300.0))
+    out.append(('paper-4.2-pe_adaptive-backstepping', 'paper-4.2-pe', 'adaptive-backstepping',
+                [], 900.0))
+    for ctl in CONTROLLERS:
+        files = [os.path.join(CFG, PAPER_GAIN_FILES[ctl])] if ctl in PAPER_GAIN_FILES else []
+        # disturbance-adaptive needs the nominal model of 4.3.1; keep the field K1/K2/Gamma mask
+        if ctl == 'disturbance-adaptive':
+            files = [_param_file({'controller': ctl, 'psi_hat_initial': [
+                144.0, 162.0, 450.0, 18.2, 250.0, 200.0, 175.0, 15.0, 350.0, 350.0, 400.0, 75.0,
+                0.0, 0.0, 0.0]})]
+        elif ctl == 'integral-backstepping':
+            files = []
+        out.append((f'field-1_{ctl}', 'field-1', ctl, files, 300.0))
+    out.append(('field-2_adaptive-backstepping', 'field-2', 'adaptive-backstepping', [], 200.0))
+    out.append(('field-3-pe_projection', 'field-3-pe', 'adaptive-backstepping',
+                [_param_file({'projection': True})], 300.0))
+    out.append(('field-3-pe_no-projection', 'field-3-pe', 'adaptive-backstepping',
+                [_param_file({'projection': False})], 300.0))
+    out.append(('saturation_anti-windup', 'saturation', 'adaptive-backstepping',
+                [_param_file({'anti_windup': True})], 180.0))
+    out.append(('saturation_no-anti-windup', 'saturation', 'adaptive-backstepping',
+                [_param_file({'anti_windup': False, 'projection': False})], 180.0))
+    return out
+
+
+def execute(todo, outdir, jobs):
+    os.makedirs(outdir, exist_ok=True)
+    pending = list(todo)
+    active = []
+    t0 = time.monotonic()
+    done = 0
+    dom = 100
+    while pending or active:
+        while pending and len(active) < jobs:
+            rid, sc, ctl, files, dur = pending.pop(0)
+            dom += 1
+            cmd = [sys.executable, os.path.join(ROOT, 'scripts', 'launch.py'), '--scenario', sc,
+                   '--controller', ctl, '--speed', '0', '--duration', str(dur), '--quiet',
+                   '--domain-id', str(dom), '--report', os.path.join(outdir, rid + '.json'),
+                   '--trace', os.path.join(outdir, rid + '.csv')]
+            for f in files:
+                cmd += ['--params', f]
+            log = open(os.path.join(outdir, rid + '.log'), 'w')
+            active.append((rid, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT),
+                           time.monotonic()))
+            print(f'[reproduce] start {rid} ({dur:g} s sim)', flush=True)
+        time.sleep(1.0)
+        for item in list(active):
+            rid, p, ts = item
+            if p.poll() is not None:
+                active.remove(item)
+                done += 1
+                print(f'[reproduce] {done}/{len(todo)} {rid}: exit {p.returncode}, '
+                      f'{time.monotonic() - ts:.0f} s wall (total {time.monotonic() - t0:.0f} s)',
+                      flush=True)
+
+
+def load(outdir, rid):
+    path = os.path.join(outdir, rid + '.json')
+    if not os.path.exists(path):
+        return None, None
+    with open(path) as f:
+        rep = json.load(f)
+    tr = None
+    cpath = os.path.join(outdir, rid + '.csv')
+    if os.path.exists(cpath):
+        with open(cpath) as f:
+            rows = list(csv.reader(f))
+        head = rows[0]
+        data = np.array([[float(x) for x in r] for r in rows[1:]]) if len(rows) > 1 else None
+        tr = None if data is None else {h: data[:, i] for i, h in enumerate(head)}
+    return rep, tr
+
+
+def fmt(x, n=3):
+    return '-' if x is None else f'{x:.{n}f}'
+
+
+def write_tables(outdir):
+    lines = ['# Table 1: paper-4.1 (full state feedback, no noise), error against the reference',
+             '', 'Generated by `./scripts/reproduce`. l2 = sqrt(int e^2 dt), IAE = int |e| dt over '
+             'the 300 s run (m, rad), e = eta - eta_d (reference-model output).', '',
+             '| controller | l2 N | l2 E | l2 D | l2 psi | IAE N | IAE E | IAE D | IAE psi | '
+             'IAE N+E+D |', '|---|---|---|---|---|---|---|---|---|---|']
+    sums = {}
+    for ctl in CONTROLLERS:
+        rep, _ = load(outdir, f'paper-4.1_{ctl}')
+        if not rep or rep.get('l2') is None:
+            lines.append(f'| {ctl} | (no result) |||||||||')
+            continue
+        s = sum(rep['iae'][:3])
+        sums[ctl] = s
+        lines.append(f'| {ctl} | ' + ' | '.join(fmt(x) for x in rep['l2']) + ' | ' +
+                     ' | '.join(fmt(x) for x in rep['iae']) + f' | {s:.3f} |')
+    if {'adaptive-backstepping', 'disturbance-adaptive', 'integral-backstepping'} <= set(sums):
+        a = sums['adaptive-backstepping']
+        ok = a < sums['disturbance-adaptive'] and a < sums['integral-backstepping']
+        lines += ['', f'Paper ordering (proposed < disturbance-only and < integral augmentation, '
+                  f'sum of IAE over N, E, D): **{"holds" if ok else "does NOT hold"}** '
+                  f'({a:.3f} vs {sums["disturbance-adaptive"]:.3f} and '
+                  f'{sums["integral-backstepping"]:.3f}).']
+    with open(os.path.join(RESULTS, 'table1.md'), 'w') as f:
+        f.write('\n'.join(lines) + '\n')
+
+    lines = ['# Table 2: field-1 station keeping (field noise, EKF, same seed)', '',
+             'Mean and standard deviation of the N-E distance to the target from engage + 20 s to '
+             '300 s (ground truth). Paper (field): proposed 0.114 / 0.07 m, PD 0.38 / 0.23 m.', '',
+             '| controller | mean (m) | std (m) | max (m) | thrust saturation fraction |',
+             '|---|---|---|---|---|']
+    means = {}
+    for ctl in CONTROLLERS:
+        rep, _ = load(outdir, f'field-1_{ctl}')
+        if not rep:
+            lines.append(f'| {ctl} | (no result) | | | |')
+            continue
+        means[ctl] = rep['ne_mean_m']
+        lines.append(f"| {ctl} | {fmt(rep['ne_mean_m'])} | {fmt(rep['ne_std_m'])} | "
+                     f"{fmt(rep['ne_max_m'])} | {fmt(rep['thrust_saturation_fraction'])} |")
+    if 'adaptive-backstepping' in means and 'pd-bias' in means:
+        a, p = means['adaptive-backstepping'], means['pd-bias']
+        lines += ['', f'adaptive-backstepping {a:.3f} m (target <= 0.06 m: '
+                  f'{"met" if a <= 0.06 else "MISSED"}); ratio to pd-bias {a / p:.3f} '
+                  f'(target <= 1/3: {"met" if a <= p / 3 else "MISSED"}).']
+    with open(os.path.join(RESULTS, 'table2.md'), 'w') as f:
+        f.write('\n'.join(lines) + '\n')
+
+    lines = ['# Parameter estimation (PE) results', '']
+    rep, tr = load(outdir, 'paper-4.2-pe_adaptive-backstepping')
+    lines += ['## paper-4.2-pe (900 s, 50 Hz control, implicit discretization of eq. 16)', '',
+              '| parameter | truth | final estimate | error % | within 2 % |', '|---|---|---|---|---|']
+    if rep and rep.get('psi_hat'):
+        for k, v in TRUE_NORTH.items():
+            e = rep['psi_hat'][NORTH_IDX[k]]
+            err = 100.0 * (e - v) / v
+            lines.append(f'| {k} | {v:g} | {e:.1f} | {err:+.1f} | {"yes" if abs(err) <= 2 else "NO"} |')
+    lines += ['', '## field-3-pe: field PE signal with noise, with and without projection', '',
+              '| run | final m11 | final X_u | final X_|u|u | final tau_cN | min mass estimate | '
+              'min damping estimate | mass/damping out of bounds | IAE N+E+D |',
+              '|---|---|---|---|---|---|---|---|---|']
+    iaes = {}
+    for rid in ('field-3-pe_projection', 'field-3-pe_no-projection'):
+        rep, _ = load(outdir, rid)
+        if not rep or not rep.get('psi_hat'):
+            lines.append(f'| {rid} | (no result) ||||||||')
+            continue
+        h = rep['psi_hat_history']
+        mn = h['min']
+        mx = h['max']
+        from_lo = [2.0, 2.0, 2.0, 0.2, 1.0, 1.0, 1.0, 0.1, 1.0, 1.0, 1.0, 0.1]
+        eps = [1.0, 1.0, 1.0, 0.1, 0.5, 0.5, 0.5, 0.05, 0.5, 0.5, 0.5, 0.05]
+        # psi_hat_initial = 0 lies below the mass bounds: count only estimates below zero
+        out = any(mn[i] < min(0.0, from_lo[i] - eps[i]) - 1e-9 for i in range(12))
+        iaes[rid] = sum(rep['iae'][:3]) if rep.get('iae') else None
+        p = rep['psi_hat']
+        lines.append(f'| {rid} | {p[0]:.1f} | {p[4]:.1f} | {p[8]:.1f} | {p[13]:.1f} | '
+                     f'{min(mn[0:4]):.2f} | {min(mn[4:12]):.2f} | {"YES" if out else "no"} | '
+                     f'{fmt(iaes[rid])} |')
+    if all(iaes.get(k) for k in ('field-3-pe_projection', 'field-3-pe_no-projection')):
+        r = iaes['field-3-pe_projection'] / iaes['field-3-pe_no-projection']
+        lines += ['', f'Tracking (IAE N+E+D) with projection / without: {r:.3f} '
+                  f'(target within 10 %: {"met" if abs(r - 1) <= 0.10 else "MISSED"}).']
+    lines += ['', '## saturation: current [150, 150] N from 60 to 90 s', '',
+              '| run | N-E error at 90 s | N-E error at 120 s (30 s after the drop) | '
+              'max |Psi_hat| current | min mass estimate |', '|---|---|---|---|---|']
+    for rid in ('saturation_anti-windup', 'saturation_no-anti-windup'):
+        rep, _ = load(outdir, rid)
+        if not rep:
+            lines.append(f'| {rid} | (no result) ||||')
+            continue
+        h = rep['psi_hat_history']
+        cp = rep.get('checkpoints', {})
+        cur = max(abs(h['max'][13]), abs(h['min'][13]), abs(h['max'][14]), abs(h['min'][14]))
+        lines.append(f"| {rid} | {fmt(cp.get('90'))} | {fmt(cp.get('120'))} | {cur:.1f} | "
+                     f"{min(h['min'][0:4]):.1f} |")
+    with open(os.path.join(RESULTS, 'pe.md'), 'w') as f:
+        f.write('\n'.join(lines) + '\n')
+
+
+def figures(outdir):
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    dofs = ('n', 'e', 'd', 'psi')
+    # positions vs references and forces, paper-4.1 adaptive
+    rep, tr = load(outdir, 'paper-4.1_adaptive-backstepping')
+    if tr is not None:
+        fig, ax = plt.subplots(4, 2, figsize=(11, 9), sharex=True)
+        for i, k in enumerate(dofs):
+            ax[i, 0].plot(tr['t'], tr[k], label='truth')
+            ax[i, 0].plot(tr['t'], tr['ref_' + k], '--', label='reference')
+            ax[i, 0].set_ylabel(k)
+            ax[i, 1].plot(tr['t'], tr['tau_' + 'xyzn'[i]])
+            ax[i, 1].set_ylabel('tau_' + 'XYZN'[i])
+        ax[0, 0].legend()
+        ax[0, 0].set_title('paper-4.1 adaptive-backstepping: positions')
+        ax[0, 1].set_title('control forces (N, Nm)')
+        fig.tight_layout()
+        fig.savefig(os.path.join(RESULTS, 'paper41_positions_forces.png'), dpi=80)
+        plt.close(fig)
+    # error comparison
+    fig, ax = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    for ctl in CONTROLLERS:
+        rep, tr = load(outdir, f'paper-4.1_{ctl}')
+        if tr is None:
+            continue
+        for i, k in enumerate(dofs[:3]):
+            ax[i].plot(tr['t'], tr[k] - tr['ref_' + k], label=ctl)
+            ax[i].set_ylabel(f'{k} - {k}_d (m)')
+    ax[0].legend(fontsize=7)
+    ax[0].set_title('paper-4.1: error against the reference')
+    fig.tight_layout()
+    fig.savefig(os.path.join(RESULTS, 'paper41_error_comparison.png'), dpi=80)
+    plt.close(fig)
+    # parameter estimates
+    rep, tr = load(outdir, 'paper-4.2-pe_adaptive-backstepping')
+    if tr is not None:
+        fig, ax = plt.subplots(5, 1, figsize=(10, 10), sharex=True)
+        ax[0].plot(tr['t'], tr['n'], label='N')
+        ax[0].plot(tr['t'], tr['ref_n'], '--', label='N_d')
+        ax[0].legend()
+        for j, k in enumerate(TRUE_NORTH):
+            ax[j + 1].plot(tr['t'], tr['psi_' + k])
+            ax[j + 1].axhline(TRUE_NORTH[k], color='k', ls=':')
+            ax[j + 1].set_ylabel(k)
+        ax[0].set_title('paper-4.2-pe: North estimates vs truth')
+        fig.tight_layout()
+        fig.savefig(os.path.join(RESULTS, 'pe_estimates.png'), dpi=80)
+        plt.close(fig)
+    fig, ax = plt.subplots(4, 1, figsize=(10, 8), sharex=True)
+    for rid in ('field-3-pe_projection', 'field-3-pe_no-projection'):
+        rep, tr = load(outdir, rid)
+        if tr is None:
+            continue
+        for j, k in enumerate(TRUE_NORTH):
+            ax[j].plot(tr['t'], tr['psi_' + k], label=rid)
+            ax[j].set_ylabel(k)
+    ax[0].legend(fontsize=7)
+    ax[0].set_title('field-3-pe: estimates with / without projection')
+    fig.tight_layout()
+    fig.savefig(os.path.join(RESULTS, 'field3_projection.png'), dpi=80)
+    plt.close(fig)
+    # footprints
+    fig, axs = plt.subplots(1, len(CONTROLLERS), figsize=(4 * len(CONTROLLERS), 4))
+    for a, ctl in zip(axs, CONTROLLERS):
+        rep, tr = load(outdir, f'field-1_{ctl}')
+        if tr is None:
+            continue
+        sel = tr['t'] >= tr['metrics_from_s'][0]
+        a.plot(tr['e'][sel] - tr['sp_e'][sel], tr['n'][sel] - tr['sp_n'][sel], '.', ms=1)
+        for r in (0.1, 0.2, 0.5):
+            th = np.linspace(0, 2 * math.pi, 200)
+            a.plot(r * np.sin(th), r * np.cos(th), 'k:', lw=0.8)
+        a.plot(0, 0, 'r+')
+        a.set_aspect('equal')
+        a.set_xlim(-0.6, 0.6)
+        a.set_ylim(-0.6, 0.6)
+        a.set_title(f'{ctl}\nmean {fmt(rep["ne_mean_m"])} m', fontsize=9)
+        a.set_xlabel('E error (m)')
+    axs[0].set_ylabel('N error (m)')
+    fig.tight_layout()
+    fig.savefig(os.path.join(RESULTS, 'field1_footprints.png'), dpi=80)
+    plt.close(fig)
+    # saturation
+    fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    for rid in ('saturation_anti-windup', 'saturation_no-anti-windup'):
+        rep, tr = load(outdir, rid)
+        if tr is None:
+            continue
+        ax[0].plot(tr['t'], np.hypot(tr['n'] - tr['sp_n'], tr['e'] - tr['sp_e']), label=rid)
+        ax[1].plot(tr['t'], tr['psi_tau_cN'], label=rid + ' tau_cN')
+    ax[0].set_ylabel('N-E error (m)')
+    ax[1].set_ylabel('tau_cN estimate (N)')
+    ax[0].legend(fontsize=7)
+    ax[0].set_title('saturation: current 150/150 N from 60 to 90 s')
+    fig.tight_layout()
+    fig.savefig(os.path.join(RESULTS, 'saturation.png'), dpi=80)
+    plt.close(fig)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--jobs', type=int, default=2, help='parallel runs (default 2)')
+    ap.add_argument('--only', nargs='*', default=None, help='run ids (prefix match)')
+    ap.add_argument('--out', default=os.path.join(RESULTS, 'runs'))
+    ap.add_argument('--tables-only', action='store_true', help='no runs: tables and figures')
+    a = ap.parse_args()
+    todo = runs()
+    if a.only:
+        todo = [r for r in todo if any(r[0].startswith(p) for p in a.only)]
+    if not a.tables_only:
+        execute(todo, a.out, max(1, a.jobs))
+    write_tables(a.out)
+    figures(a.out)
+    print(f'[reproduce] wrote {RESULTS}/table1.md, table2.md, pe.md and figures', flush=True)
+
+
+if __name__ == '__main__':
+    main()
