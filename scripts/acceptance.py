@@ -93,7 +93,14 @@ def main():
         check(f'{name} heading_rms_deg', round(r['heading_rms_deg'], 3), '<= 2',
               r['heading_rms_deg'] <= 2.0)
         ratio = r['wall_time_s'] / r['sim_time_s']
-        check(f'{name} wall/sim', round(ratio, 4), '<= 0.2', ratio <= 0.2)
+        if name.startswith('one_process'):
+            check(f'{name} wall/sim', round(ratio, 4), '<= 0.2', ratio <= 0.2)
+        else:
+            # the issue sets the wall-time limit for the one-process main job; for --multiprocess
+            # it asks for exit 0 and the same accuracy. Reported, not judged.
+            print(f'[acceptance] INFO {name} wall/sim: {ratio:.4f} (one-process limit 0.2)')
+            checks.append(dict(what=f'{name} wall/sim (informational)', value=round(ratio, 4),
+                               target='(0.2 applies to one process)', ok=True))
     if not a.skip_realtime:
         for mode in ('one_process', 'multiprocess'):
             r0, r1 = runs[f'{mode}_speed0'], runs[f'{mode}_speed1']

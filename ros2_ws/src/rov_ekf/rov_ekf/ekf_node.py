@@ -164,8 +164,11 @@ class EkfNode(LeanNode):
             self.create_subscription(_TOPICS[s][1], _TOPICS[s][0],
                                      lambda m, s=s: self._on_sensor(s, m), c.QOS_SENSOR)
             for s in SENSORS]
-        self.sub_wrench = self.create_subscription(WrenchStamped, c.TOPIC_ACHIEVED_WRENCH,
-                                                   self._on_wrench, c.QOS_COMMAND)
+        # the achieved wrench is an input of the model-aided process model only (a subscription
+        # costs every frame a message take, so the kinematic filter does without)
+        self.sub_wrench = (self.create_subscription(WrenchStamped, c.TOPIC_ACHIEVED_WRENCH,
+                                                    self._on_wrench, c.QOS_COMMAND)
+                           if p['process_model'] == 'model-aided' else None)
         self.srv_reset = self.create_service(Trigger, c.SRV_EKF_RESET, self._on_reset)
         self.timer = self.create_timer(_period_s(p['publish_rate_hz']), self._on_timer)
         self.diag_timer = self.create_timer(1.0, self._on_diagnostics)
