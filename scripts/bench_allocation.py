@@ -211,7 +211,8 @@ picked among its 3^n precomputed active-set candidates (affine maps of tau), in 
 product. Output path (`AllocationPipeline`): validate (NaN / inf / beyond `max_wrench` -> zero,
 reason logged) -> allocate -> normalize (forward / reverse limit, or the `thrust_curve`) ->
 1.5 /s slew limiter on the wrench stamps (reset on DP disable, watchdog and gate) -> achieved
-wrench of the slewed command.
+wrench of the slewed command (with `thruster_lag_model` on, as the launcher sets for the 6-DOF
+plant, through the vehicle file's first-order thruster lag on the stamps).
 
 Thruster gate: `thrusters/enable` (std_srvs/SetBool) on the allocator; while false every
 command is zero (each wrench is still acked with a zero command of its stamp, so lockstep holds);

@@ -35,7 +35,7 @@ for _p in sorted(os.listdir(SRC)):
 
 from scipy.stats import chi2  # noqa: E402
 
-from rov_ekf.ekf import (DEPTH, DVL, EXTRA_BIAS, EXTRA_CURRENT, EXTRA_NONE, HEADING,  # noqa
+from rov_ekf.ekf import (DEPTH, DVL, EXTRA_CURRENT, EXTRA_NONE, HEADING,  # noqa
                          KINEMATIC, MODEL_AIDED, USBL, DpEkf, wrap)
 from rov_msgs_py.vehicle import load_vehicle  # noqa: E402
 from rov_sim.dynamics import Paper4DofPlant  # noqa: E402

@@ -101,7 +101,7 @@ def readme_with(text: str) -> str:
     with open(README) as f:
         r = f.read()
     i, j = r.index(BEGIN), r.index(END)
-    body = text.split('\n', 2)[2]          # drop the doc title
+    body = text.split('\n', 2)[2].replace('\n## ', '\n#### ')   # no title; nested headings
     block = (BEGIN + '\n<details><summary>Every topic, service and parameter of every node '
              '(click to open)</summary>\n\n' + body.strip() + '\n\n</details>\n')
     return r[:i] + block + r[j:]

@@ -190,7 +190,6 @@ def write_tables(outdir):
             continue
         h = rep['psi_hat_history']
         mn = h['min']
-        mx = h['max']
         from_lo = [2.0, 2.0, 2.0, 0.2, 1.0, 1.0, 1.0, 0.1, 1.0, 1.0, 1.0, 0.1]
         eps = [1.0, 1.0, 1.0, 0.1, 0.5, 0.5, 0.5, 0.05, 0.5, 0.5, 0.5, 0.05]
         # psi_hat_initial = 0 lies below the mass bounds: count only estimates below zero

@@ -16,20 +16,14 @@ so the reference always takes the shortest turn; the reference yaw state itself 
 
 Pure module: numpy / scipy only.
 """
-import math
 
 import numpy as np
+
+from rov_msgs_py.angles import wrap_angle as _wrap
 from scipy.linalg import expm
 
 N_DOF = 4
 YAW = 3
-
-
-def _wrap(a: float) -> float:
-    w = math.fmod(a + math.pi, 2.0 * math.pi)
-    if w <= 0.0:
-        w += 2.0 * math.pi
-    return w - math.pi
 
 
 def continuous_matrices(omega: float, zeta: float):

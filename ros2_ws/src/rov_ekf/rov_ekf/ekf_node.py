@@ -28,7 +28,7 @@ from rov_msgs_py import contract as c
 from rov_msgs_py import convert
 from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
 
-from rov_ekf.ekf import (DEPTH, DVL, EXTRA_BIAS, EXTRA_CURRENT, EXTRA_NONE, EXTRA_STATES,
+from rov_ekf.ekf import (DEPTH, DVL, EXTRA_NONE, EXTRA_STATES,
                          HEADING, KINEMATIC, MODEL_AIDED, PROCESS_MODELS, SENSORS, USBL, DpEkf,
                          default_gate)
 

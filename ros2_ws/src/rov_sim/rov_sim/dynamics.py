@@ -18,19 +18,9 @@ import math
 
 import numpy as np
 
+from rov_msgs_py.angles import wrap_angle
+
 from rov_sim._jit import njit
-
-
-def wrap_angle(a: float) -> float:
-    """Wrap a scalar angle to (-pi, pi]."""
-    a = float(a)
-    if -math.pi < a <= math.pi:
-        return a
-    w = math.fmod(a + math.pi, 2.0 * math.pi)
-    if w < 0.0:
-        w += 2.0 * math.pi
-    w -= math.pi
-    return math.pi if w == -math.pi else w
 
 
 def rot_z(psi: float) -> np.ndarray:

@@ -11,15 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rov_msgs_py.angles import wrap_angle as wrap  # noqa: F401  (re-exported)
+
 N_PSI = 15
-
-
-def wrap(a: float) -> float:
-    """Wrap to (-pi, pi]."""
-    w = math.fmod(a + math.pi, 2.0 * math.pi)
-    if w <= 0.0:
-        w += 2.0 * math.pi
-    return w - math.pi
 
 
 def J(psi: float) -> np.ndarray:

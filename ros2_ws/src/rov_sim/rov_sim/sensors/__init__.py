@@ -27,7 +27,7 @@ from typing import Dict, List
 import numpy as np
 
 from rov_sim.sensors.base import NONE_SIGMA, NS_PER_S, Measurement, SensorSpec
-from rov_sim.sensors.sensor_compass import CompassModel, wrap as _wrap
+from rov_sim.sensors.sensor_compass import CompassModel
 from rov_sim.sensors.sensor_depth import DepthModel
 from rov_sim.sensors.sensor_dvl import DvlModel
 from rov_sim.sensors.sensor_usbl import UsblModel

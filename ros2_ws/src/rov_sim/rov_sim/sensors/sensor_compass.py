@@ -4,18 +4,9 @@ import math
 
 import numpy as np
 
+from rov_msgs_py.angles import wrap_angle as wrap  # noqa: F401
+
 from rov_sim.sensors.base import SensorModel
-
-
-def wrap(a: float) -> float:
-    a = float(a)
-    if -math.pi < a <= math.pi:
-        return a
-    w = math.fmod(a + math.pi, 2.0 * math.pi)
-    if w < 0.0:
-        w += 2.0 * math.pi
-    w -= math.pi
-    return math.pi if w == -math.pi else w
 
 
 class CompassModel(SensorModel):
