@@ -35,7 +35,9 @@ for _p in sorted(os.listdir(SRC)):
 
 from scipy.stats import chi2  # noqa: E402
 
-from rov_ekf.ekf import (DEPTH, DVL, EXTRA_CURRENT, EXTRA_NONE, HEADING,  # noqa
+from rov_ekf.ekf import (DEFAULT_ACCEL_SIGMA, DEFAULT_ACCEL_SIGMA_AIDED,  # noqa
+                         DEFAULT_AIDED_RAMP_S, DEFAULT_YAW_ACCEL_SIGMA,  # noqa
+                         DEPTH, DVL, EXTRA_CURRENT, EXTRA_NONE, HEADING,  # noqa
                          KINEMATIC, MODEL_AIDED, USBL, DpEkf, wrap)
 from rov_msgs_py.vehicle import load_vehicle  # noqa: E402
 from rov_sim.dynamics import Paper4DofPlant  # noqa: E402
@@ -49,13 +51,33 @@ SIG_HDG = math.radians(0.5)
 EVAL_EVERY = 50                         # frames (0.5 s)
 DELAY_S = 1.0
 DROPOUT = (60.0, 80.0)
-RECOVERY = (82.0, 100.0)
+#: recovery after the dropout: the run-averaged horizontal RMS error AND the mean horizontal
+#: sigma must come back to within RECOVERY_TOL of the nominal run at the same time (same truth,
+#: same noise), averaged over RECOVERY_SMOOTH_S, and stay there to the end of the run; the
+#: target is RECOVERY_WITHIN_S after the last dropped DVL sample. Physics of the window: the
+#: first DVL ping restores the velocity at once, but the nominal horizontal sigma (~0.028 m per
+#: axis) is the average of ~(0.15 / 0.028)^2 = 30 USBL fixes; from the end-of-dropout sigma
+#: (~0.13 m per axis) it takes ~30 / 1.2^2 = 21 fixes to get within 20 % of it, i.e. ~21 s at
+#: 1 Hz. The target is that averaging time, 30 s (the runs are 140 s so 50 s follow the dropout).
+RECOVERY_TOL = 0.20
+RECOVERY_SMOOTH_S = 2.5
+RECOVERY_WITHIN_S = 30.0
+#: "near a +-180 crossing": within this many seconds of a sign flip of the true heading
+CROSSING_NEAR_S = 2.0
 
+
+#: kinematic process noise = the defaults of rov_ekf (DpEkf, ekf_node SPECS, config/ekf.yaml);
+#: derived from the truth in docs/results/ekf.md ("Process noise")
+ACCEL_SIGMA = DEFAULT_ACCEL_SIGMA
+YAW_ACCEL_SIGMA = DEFAULT_YAW_ACCEL_SIGMA
+ACCEL_SIGMA_AIDED = DEFAULT_ACCEL_SIGMA_AIDED
+AIDED_RAMP_S = DEFAULT_AIDED_RAMP_S
 
 #: filter configurations (the tuned values; see docs/results/ekf.md for how)
 CONFIGS = {
     KINEMATIC: dict(process_model=KINEMATIC, extra_states=EXTRA_NONE,
-                    accel_sigma=(0.035, 0.035, 0.035), yaw_accel_sigma=0.012),
+                    accel_sigma=ACCEL_SIGMA, yaw_accel_sigma=YAW_ACCEL_SIGMA,
+                    accel_sigma_aided=ACCEL_SIGMA_AIDED, aided_ramp_s=AIDED_RAMP_S),
     MODEL_AIDED: dict(process_model=MODEL_AIDED, extra_states=EXTRA_CURRENT,
                       accel_sigma=(0.0005, 0.0005, 0.0005), yaw_accel_sigma=0.0001,
                       extra_sigma=0.005, init_extra_sigma=100.0, max_step_s=0.1),
@@ -244,12 +266,33 @@ def one_seed(args):
     seed, duration, settle, models, model_error = args
     t0 = time.monotonic()
     sim = simulate(seed, duration, model_error)
-    out = {'seed': seed, 'acc_rms': sim['acc_rms'], 'acc_max': sim['acc_max'], 'res': {}}
+    out = {'seed': seed, 'acc_rms': sim['acc_rms'], 'acc_max': sim['acc_max'], 'res': {},
+           'dv2': velocity_increments(sim, settle)}
     for m in models:
         vs = VARIANTS if m == models[0] else ('nominal',)
         for v in vs:
             out['res'][(m, v)] = run_filter(sim, v, m, seed, settle)
     out['wall'] = time.monotonic() - t0
+    return out
+
+
+#: horizons (s) of the equivalent white-acceleration density of the truth
+Q_HORIZONS = (0.5, 1.0, 2.0, 5.0, 10.0, 20.0)
+
+
+def velocity_increments(sim, settle):
+    """Sum of squared truth velocity increments over each horizon T and their count (u v w r),
+    from `settle` on: the equivalent white-noise density at T is sqrt(E[dv_T^2] / T), the
+    process noise that makes a white-acceleration model's velocity spread match the truth's
+    over T."""
+    t = np.array([x[0] for x in sim['truth']])
+    V = np.array([x[1][4:8] for x in sim['truth']])
+    V = V[t >= settle]
+    out = []
+    for T in Q_HORIZONS:
+        k = int(round(T / (EVAL_EVERY * DT)))
+        d = V[k:] - V[:-k]
+        out.append(((d ** 2).sum(axis=0).tolist(), int(d.shape[0])))
     return out
 
 
@@ -286,6 +329,13 @@ def summarize(results, m, v, settle, N):
     return d
 
 
+def window_per_state(d, w):
+    t = d['t']
+    s = (t >= w[0]) & (t < w[1])
+    A, n = d['A'], d['n_states']
+    return np.mean((A[:, s, 2:2 + n] / A[:, s, 2 + n:2 + 2 * n]) ** 2, axis=(0, 1)).tolist()
+
+
 def window(d, w):
     t = d['t']
     s = (t >= w[0]) & (t < w[1])
@@ -297,18 +347,73 @@ def window(d, w):
                 sigma_h_end_m=float(sh[:, -1].mean()), nees_avg=float(d['nees_t'][s].mean()))
 
 
-def heading_jump(d):
-    """Largest change of the heading-estimate error between two 0.5 s samples (deg), and the
-    number of +-180 crossings of the true heading."""
+def recovery(drop, nom):
+    """Time (s after the dropout end) from which the dropout run's error and sigma stay within
+    RECOVERY_TOL of the nominal run's (run-averaged, smoothed over RECOVERY_SMOOTH_S)."""
+    n = drop['n_states']
+    t = drop['t']
+    out = {}
+    for key, d in (('drop', drop), ('nom', nom)):
+        A = d['A']
+        e2 = np.mean(A[:, :, 2] ** 2 + A[:, :, 3] ** 2, axis=0)
+        s = np.mean(np.sqrt(A[:, :, 2 + n] ** 2 + A[:, :, 3 + n] ** 2), axis=0)
+        out[key] = (e2, s)
+    k = max(1, int(round(RECOVERY_SMOOTH_S / (EVAL_EVERY * DT))))
+    ker = np.ones(k) / k
+    sm = lambda v: np.convolve(v, ker, mode='full')[:len(v)]   # trailing average
+    re = np.sqrt(sm(out['drop'][0]) / sm(out['nom'][0]))
+    rs = sm(out['drop'][1]) / sm(out['nom'][1])
+    after = np.flatnonzero(t >= DROPOUT[1])
+
+    def settle_time(ok):
+        for j in after:
+            if np.all(ok[j:]):
+                return float(t[j] - DROPOUT[1])
+        return float('inf')
+    t_e = settle_time(re <= 1.0 + RECOVERY_TOL)
+    t_s = settle_time(rs <= 1.0 + RECOVERY_TOL)
+    t_rec = max(t_e, t_s)
+    w = (t >= DROPOUT[1] + RECOVERY_WITHIN_S)
+    return dict(recovery_time_s=t_rec, recovery_time_err_s=t_e, recovery_time_sigma_s=t_s,
+                rmse_after=float(np.sqrt(out['drop'][0][w].mean())),
+                rmse_after_nom=float(np.sqrt(out['nom'][0][w].mean())),
+                sigma_after=float(out['drop'][1][w].mean()),
+                sigma_after_nom=float(out['nom'][1][w].mean()),
+                err_ratio_peak=float(np.max(re[after])), window=[DROPOUT[1] + RECOVERY_WITHIN_S,
+                                                               float(t[-1])])
+
+
+def heading_check(d):
+    """Heading through +-180 deg: the step of the wrapped estimate minus the step of the wrapped
+    truth between consecutive outputs (0.5 s), wrap(d est) - wrap(d truth): a filter that lost the
+    wrap somewhere (residual or state not wrapped) jumps by tens to ~360 deg; a good one only
+    shows the change of its own error. Near (within CROSSING_NEAR_S of a true +-180 crossing)
+    vs elsewhere, plus the heading error RMS / max near the crossings vs overall."""
     A = d['A']
     n = d['n_states']
+    t = d['t']
+    est, tru = A[:, :, 2 + 2 * n], A[:, :, 2 + 2 * n + 1]
+    wr = np.vectorize(wrap)
+    step = wr(np.diff(est, axis=1)) - wr(np.diff(tru, axis=1))        # runs x (T-1)
     epsi = A[:, :, 2 + 3]
-    jump = np.max(np.abs(np.diff(epsi, axis=1)))
-    tp = A[:, :, 2 + 2 * n + 1]
-    cross = int(np.sum(np.abs(np.diff(tp, axis=1)) > math.pi))
-    est = A[:, :, 2 + 2 * n]
-    dest = np.abs([[wrap(b - a) for a, b in zip(r[:-1], r[1:])] for r in est])
-    return math.degrees(float(jump)), cross, math.degrees(float(np.max(dest)))
+    cross = np.abs(np.diff(tru, axis=1)) > math.pi                       # runs x (T-1)
+    near = np.zeros_like(epsi, dtype=bool)
+    kk = int(round(CROSSING_NEAR_S / (EVAL_EVERY * DT)))
+    for i, j in zip(*np.nonzero(cross)):
+        near[i, max(0, j - kk + 1):j + kk + 2] = True
+    near_step = near[:, :-1] & near[:, 1:]
+    sel = t >= 0.0
+    in_range = bool(np.all((est > -math.pi - 1e-12) & (est <= math.pi + 1e-12)))
+    return dict(
+        crossings=int(cross.sum()), estimate_in_range=in_range,
+        step_max_deg=math.degrees(float(np.max(np.abs(step)))),
+        step_max_near_deg=math.degrees(float(np.max(np.abs(step[near_step])))),
+        step_max_elsewhere_deg=math.degrees(float(np.max(np.abs(step[~near_step])))),
+        step_rms_deg=math.degrees(float(np.sqrt(np.mean(step ** 2)))),
+        err_rms_near_deg=math.degrees(float(np.sqrt(np.mean(epsi[near] ** 2)))),
+        err_max_near_deg=math.degrees(float(np.max(np.abs(epsi[near])))),
+        err_rms_deg=math.degrees(float(np.sqrt(np.mean(epsi[:, sel] ** 2)))),
+        err_max_deg=math.degrees(float(np.max(np.abs(epsi[:, sel])))))
 
 
 def plots(nom, drop, model, settle):
@@ -364,7 +469,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--runs', type=int, default=50)
     ap.add_argument('--json', default=os.path.join(OUT, 'ekf.json'))
-    ap.add_argument('--duration', type=float, default=120.0)
+    ap.add_argument('--duration', type=float, default=140.0)
     ap.add_argument('--settle', type=float, default=20.0, help='evaluate from this time (s)')
     ap.add_argument('--model', choices=(KINEMATIC, MODEL_AIDED), default=KINEMATIC,
                     help='the filter all figures are measured on')
@@ -397,10 +502,14 @@ def main():
     w_before = window(nom, (DROPOUT[0] - 20, DROPOUT[0]))
     w_drop_nom = window(nom, DROPOUT)
     w_drop = window(drop, DROPOUT)
-    w_rec = window(drop, RECOVERY)
-    w_rec_nom = window(nom, RECOVERY)
-    jump, crossings, est_jump = heading_jump(nom)
+    rec = recovery(drop, nom)
+    hd = heading_check(nom)
     acc_rms = np.mean([r['acc_rms'] for r in results], axis=0)
+    q_eq = []
+    for j, T in enumerate(Q_HORIZONS):
+        s2 = np.sum([r['dv2'][j][0] for r in results], axis=0)
+        cnt = sum(r['dv2'][j][1] for r in results)
+        q_eq.append(np.sqrt(s2 / cnt / T).tolist())
     acc_max = np.max([r['acc_max'] for r in results], axis=0)
     rep = dict(
         model=m, runs=N, duration_s=a.duration, settle_s=a.settle, model_error=a.model_error,
@@ -432,12 +541,29 @@ def main():
         dropout_sigma_h_end_m=w_drop['sigma_h_end_m'],
         dropout_sigma_h_nominal_m=w_drop_nom['sigma_h_end_m'],
         dropout_nees_avg=w_drop['nees_avg'],
-        dropout_recovery_rmse_h_m=w_rec['rmse_h_m'],
-        dropout_recovery_rmse_h_nominal_m=w_rec_nom['rmse_h_m'],
-        dropout_recovery_sigma_h_m=w_rec['sigma_h_end_m'],
-        heading_crossings_pm180=crossings, heading_error_max_change_deg=jump,
-        heading_estimate_max_step_deg=est_jump,
+        dropout_nees_per_state=window_per_state(drop, DROPOUT),
+        dropout_recovery_def=dict(tol=RECOVERY_TOL, smooth_s=RECOVERY_SMOOTH_S,
+                                  within_s=RECOVERY_WITHIN_S),
+        dropout_recovery_time_s=rec['recovery_time_s'],
+        dropout_recovery_time_error_s=rec['recovery_time_err_s'],
+        dropout_recovery_time_sigma_s=rec['recovery_time_sigma_s'],
+        dropout_recovery_err_ratio_peak=rec['err_ratio_peak'],
+        dropout_recovery_window_s=rec['window'],
+        dropout_recovery_rmse_h_m=rec['rmse_after'],
+        dropout_recovery_rmse_h_nominal_m=rec['rmse_after_nom'],
+        dropout_recovery_sigma_h_m=rec['sigma_after'],
+        dropout_recovery_sigma_h_nominal_m=rec['sigma_after_nom'],
+        heading_crossings_pm180=hd['crossings'],
+        heading_estimate_in_range=hd['estimate_in_range'],
+        heading_step_max_deg=hd['step_max_deg'],
+        heading_step_max_near_crossing_deg=hd['step_max_near_deg'],
+        heading_step_max_elsewhere_deg=hd['step_max_elsewhere_deg'],
+        heading_step_rms_deg=hd['step_rms_deg'],
+        heading_err_rms_near_crossing_deg=hd['err_rms_near_deg'],
+        heading_err_max_near_crossing_deg=hd['err_max_near_deg'],
+        heading_err_rms_deg=hd['err_rms_deg'], heading_err_max_deg=hd['err_max_deg'],
         truth_accel_rms=acc_rms.tolist(), truth_accel_max=acc_max.tolist(),
+        truth_white_equiv_horizons_s=list(Q_HORIZONS), truth_white_equiv_sigma=q_eq,
         config={k: (list(v) if isinstance(v, tuple) else v) for k, v in CONFIGS[m].items()},
         wall_s=None)
     if len(models) > 1:
@@ -477,10 +603,15 @@ def check(r):
                                               and r['dropout_sigma_h_end_m'] >
                                               1.2 * r['dropout_sigma_h_nominal_m']),
         'DVL dropout: NEES stays in the band': dlo <= r['dropout_nees_avg'] <= dhi,
-        'DVL dropout: recovers': r['dropout_recovery_rmse_h_m'] <=
-            1.15 * r['dropout_recovery_rmse_h_nominal_m'],
+        f'DVL dropout: recovers (error and sigma within {RECOVERY_TOL:.0%} of nominal '
+        f'<= {RECOVERY_WITHIN_S:.0f} s after)':
+            r['dropout_recovery_time_s'] <= RECOVERY_WITHIN_S,
+        # a wrap bug steps by tens to ~360 deg; no jump = the steps near the crossings are no
+        # larger than elsewhere (the error's own noise) and the error there is not larger
         'heading through +-180 without a jump': r['heading_crossings_pm180'] > 0 and
-            r['heading_error_max_change_deg'] < 2.0,
+            r['heading_estimate_in_range'] and
+            r['heading_step_max_near_crossing_deg'] <= r['heading_step_max_elsewhere_deg'] and
+            r['heading_err_rms_near_crossing_deg'] <= 1.5 * r['heading_err_rms_deg'],
     }
 
 
@@ -500,10 +631,21 @@ def print_report(r):
     print(f'  dropout: RMSE_h during {r["dropout_rmse_h_during_m"]:.3f} m (nominal '
           f'{r["dropout_rmse_h_during_nominal_m"]:.3f}), sigma_h end {r["dropout_sigma_h_end_m"]:.3f}'
           f' m (nominal {r["dropout_sigma_h_nominal_m"]:.3f}), NEES {r["dropout_nees_avg"]:.2f}, '
-          f'recovery RMSE_h {r["dropout_recovery_rmse_h_m"]:.3f} m (nominal '
-          f'{r["dropout_recovery_rmse_h_nominal_m"]:.3f})')
-    print(f'  heading: {r["heading_crossings_pm180"]} crossings of +-180, max error change '
-          f'{r["heading_error_max_change_deg"]:.2f} deg')
+          f'recovered {r["dropout_recovery_time_s"]:.1f} s after (error '
+          f'{r["dropout_recovery_time_error_s"]:.1f}, sigma {r["dropout_recovery_time_sigma_s"]:.1f}; '
+          f'target <= {RECOVERY_WITHIN_S:.0f}), RMSE_h {r["dropout_recovery_window_s"][0]:.0f}-{r["dropout_recovery_window_s"][1]:.0f}'
+          f' s {r["dropout_recovery_rmse_h_m"]:.3f} m (nominal '
+          f'{r["dropout_recovery_rmse_h_nominal_m"]:.3f}), sigma_h {r["dropout_recovery_sigma_h_m"]:.3f}'
+          f' (nominal {r["dropout_recovery_sigma_h_nominal_m"]:.3f})')
+    print('  dropout NEES per state ' + ' '.join(f'{l}:{v:.2f}' for l, v in
+                                                 zip(r['labels'], r['dropout_nees_per_state'])))
+    print(f'  heading: {r["heading_crossings_pm180"]} crossings of +-180, estimate in (-pi, pi] '
+          f'{r["heading_estimate_in_range"]}; max step wrap(d est) - wrap(d truth) '
+          f'{r["heading_step_max_deg"]:.2f} deg (near crossings '
+          f'{r["heading_step_max_near_crossing_deg"]:.2f}, elsewhere '
+          f'{r["heading_step_max_elsewhere_deg"]:.2f}, rms {r["heading_step_rms_deg"]:.2f}); error rms '
+          f'{r["heading_err_rms_near_crossing_deg"]:.2f} near / {r["heading_err_rms_deg"]:.2f} deg all, '
+          f'max {r["heading_err_max_near_crossing_deg"]:.2f} near / {r["heading_err_max_deg"]:.2f}')
     if 'compare' in r:
         c = r['compare']
         print(f'  compare {c["model"]} ({c["n_states"]} states): NEES {c["nees_avg"]:.2f} band '
@@ -552,15 +694,53 @@ def write_md(r, a):
         f'nominal; sigma_h at the end {r["dropout_sigma_h_end_m"]:.3f} m vs '
         f'{r["dropout_sigma_h_nominal_m"]:.3f} | grows | {ck[k[5]]} |',
         f'| dropout NEES | {r["dropout_nees_avg"]:.2f} (window average) | in band | {ck[k[6]]} |',
-        f'| dropout recovery ({RECOVERY[0]:.0f}-{RECOVERY[1]:.0f} s) | RMSE_h {r["dropout_recovery_rmse_h_m"]:.3f} m vs '
-        f'{r["dropout_recovery_rmse_h_nominal_m"]:.3f} nominal | recovers | {ck[k[7]]} |',
-        f'| heading through +-180 | {r["heading_crossings_pm180"]} crossings, max change of '
-        f'the heading error between samples {r["heading_error_max_change_deg"]:.2f} deg | no jump '
-        f'| {ck[k[8]]} |',
+        f'| dropout recovery | error and sigma back within {RECOVERY_TOL:.0%} of the nominal run '
+        f'(same truth and noise; run-averaged, {RECOVERY_SMOOTH_S:g} s trailing mean) and staying '
+        f'there: {r["dropout_recovery_time_s"]:.1f} s after the dropout (error '
+        f'{r["dropout_recovery_time_error_s"]:.1f} s, sigma {r["dropout_recovery_time_sigma_s"]:.1f} s); then '
+        f'({r["dropout_recovery_window_s"][0]:.0f}-{r["dropout_recovery_window_s"][1]:.0f} s) RMSE_h '
+        f'{r["dropout_recovery_rmse_h_m"]:.3f} m vs {r["dropout_recovery_rmse_h_nominal_m"]:.3f}, sigma_h '
+        f'{r["dropout_recovery_sigma_h_m"]:.3f} vs {r["dropout_recovery_sigma_h_nominal_m"]:.3f} nominal '
+        f'| <= {RECOVERY_WITHIN_S:.0f} s (the ~30-fix USBL averaging time of the nominal filter) | {ck[k[7]]} |',
+        f'| heading through +-180 | {r["heading_crossings_pm180"]} crossings; largest step of the '
+        f'wrapped estimate minus the wrapped truth step between 0.5 s outputs '
+        f'{r["heading_step_max_deg"]:.2f} deg (within {CROSSING_NEAR_S:g} s of a crossing '
+        f'{r["heading_step_max_near_crossing_deg"]:.2f}, elsewhere '
+        f'{r["heading_step_max_elsewhere_deg"]:.2f}; a wrap bug gives tens to ~360); heading error '
+        f'RMS {r["heading_err_rms_near_crossing_deg"]:.2f} deg near the crossings vs '
+        f'{r["heading_err_rms_deg"]:.2f} overall (max {r["heading_err_max_near_crossing_deg"]:.2f} vs '
+        f'{r["heading_err_max_deg"]:.2f}); estimate always in (-180, 180]: '
+        f'{r["heading_estimate_in_range"]} | no jump: steps near the crossings no larger than '
+        f'elsewhere, error near them <= 1.5 x overall | {ck[k[8]]} |',
         '| NaN / absurd measurements | unit tests `tests/unit/test_ekf_extended.py` | rejected '
         'with a reason, state unchanged | see tests |', '',
         'NEES per state (mean of e_i^2 / P_ii, 1 = consistent): ' +
         ', '.join(f'{l} {v:.2f}' for l, v in zip(r['labels'], r['nees_per_state'])) + '.', '',
+        'Dropout-window NEES per state: ' + ', '.join(
+            f'{l} {v:.2f}' for l, v in zip(r['labels'], r['dropout_nees_per_state'])) + '.', '',
+        '## Process noise', '',
+        'White-acceleration density of the truth that reproduces its velocity spread over a '
+        'horizon T, sqrt(E[(nu(t+T) - nu(t))^2] / T), over all runs [u v w (m/s^2/sqrt(Hz)), r '
+        '(rad/s^2/sqrt(Hz))]:', '',
+        '| T (s) | u | v | w | r |', '|---|---|---|---|---|'] + [
+        f'| {T:g} | ' + ' | '.join(f'{v:.4f}' for v in q) + ' |'
+        for T, q in zip(r['truth_white_equiv_horizons_s'], r['truth_white_equiv_sigma'])] + [
+        '',
+        'The truth acceleration is not white: it is correlated over seconds (rate-limited '
+        'reference legs), so the equivalent density grows from ~0.015 m/s^2/sqrt(Hz) at 0.5 s to '
+        '~0.04 at 5-10 s. A single white density per axis cannot fit both regimes: with the DVL '
+        'present the body-velocity NEES stayed ~0.6 for any density in 0.025-0.04 (0.68 at 0.025, '
+        '0.59 at 0.04; 50 runs with 0.04: u 0.56, v 0.58, average NEES 6.89, just below the band), '
+        'while lower densities make the dropout overconfident (0.02: dropout-window NEES ~15; '
+        '0.035: ~9.4, 10-seed sweeps). So the body x, y density depends on the time since the '
+        'last fused DVL sample: accel_sigma_aided = 0.015 (the 0.5 s value: the horizon between '
+        'DVL pings) ramping over aided_ramp_s = 2 s to accel_sigma = 0.04 (the 5-10 s horizon a '
+        'dropout integrates over). z = 0.05, NOT the 0.006 this truth suggests (its w is nearly '
+        'still; 0.006 gives a w NEES ~1 here): in the live suite (scripts/launch.py, station '
+        'keeping) the heave motion is larger and 0.006 made the filter gate every depth sample and '
+        'the DP loop diverge (ne_mean 32 m), so z keeps the robust 0.05 and its NEES here is ~0.5 '
+        '(conservative). yaw = 0.016 (the 0.5-1 s horizon of the 10 Hz compass).',
+        '',
         'Truth body accelerations, RMS over the runs [u v w r]: ' +
         ', '.join(f'{v:.3f}' for v in r['truth_accel_rms']) + '; max ' +
         ', '.join(f'{v:.3f}' for v in r['truth_accel_max']) + ' (m/s^2, rad/s^2).', '',

@@ -256,3 +256,51 @@ def test_extended_heading_wrap_model_aided():
     psis = [eta[3] for _, eta, _ in truth]
     assert np.any(np.abs(np.diff(psis)) > math.pi)       # the truth did cross +-180
     assert np.max(np.abs(errs[10:])) < math.radians(2.0)
+
+
+def test_process_noise_defaults_in_sync():
+    """The tuned process noise (docs/results/ekf.md) is the default of DpEkf, of the node's
+    config/ekf.yaml and of the Monte Carlo (which measures it)."""
+    import os
+    import yaml
+    from rov_ekf import ekf as ekf_mod
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    with open(os.path.join(root, 'ros2_ws', 'src', 'rov_ekf', 'config', 'ekf.yaml')) as f:
+        p = yaml.safe_load(f)['/**/ekf']['ros__parameters']
+    assert tuple(p['accel_noise_sigma']) == pytest.approx(ekf_mod.DEFAULT_ACCEL_SIGMA)
+    assert p['yaw_accel_noise_sigma'] == pytest.approx(ekf_mod.DEFAULT_YAW_ACCEL_SIGMA)
+    e = DpEkf()
+    assert np.sqrt(e._q_acc) == pytest.approx(ekf_mod.DEFAULT_ACCEL_SIGMA)
+    assert math.sqrt(e._q_yaw) == pytest.approx(ekf_mod.DEFAULT_YAW_ACCEL_SIGMA)
+    with open(os.path.join(root, 'scripts', 'ekf_montecarlo.py')) as f:
+        src = f.read()
+    assert 'accel_sigma=ACCEL_SIGMA, yaw_accel_sigma=YAW_ACCEL_SIGMA' in src
+    assert 'ACCEL_SIGMA = DEFAULT_ACCEL_SIGMA' in src
+
+
+def test_aided_process_noise_ramps_after_the_last_dvl_and_replays():
+    """The body acceleration density is accel_sigma_aided right after a fused DVL sample and
+    ramps to accel_sigma over aided_ramp_s; late (re-filtered) data give the same result."""
+    e = DpEkf(accel_sigma=(0.04, 0.04, 0.006), accel_sigma_aided=(0.015, 0.015, 0.006),
+              aided_ramp_s=2.0)
+    assert np.sqrt(e._q_acc_at(0.0)) == pytest.approx([0.04, 0.04, 0.006])   # no DVL yet
+    e._last_dvl_t = 10.0
+    assert np.sqrt(e._q_acc_at(10.0)) == pytest.approx([0.015, 0.015, 0.006])
+    assert np.sqrt(e._q_acc_at(11.0)) == pytest.approx([0.0275, 0.0275, 0.006])
+    assert np.sqrt(e._q_acc_at(15.0)) == pytest.approx([0.04, 0.04, 0.006])
+    off = DpEkf(accel_sigma=(0.01,) * 3, accel_sigma_aided=(0.05,) * 3)    # capped: off
+    off._last_dvl_t = 0.0
+    assert np.sqrt(off._q_acc_at(0.0)) == pytest.approx([0.01] * 3)
+    # in order vs. with late DVL samples (re-filtered): same estimate
+    truth = Truth()
+    meas = make_measurements(truth, 12.0, seed=3)
+    a, b = DpEkf(), DpEkf()
+    for m in meas:
+        feed(a, m)
+    late = [i for i, m in enumerate(meas) if m[1] == DVL and 6.0 < m[0] < 7.0]
+    order = [i for i, m in enumerate(meas) if i not in late and m[0] <= 7.5] + late + \
+        [i for i, m in enumerate(meas) if i not in late and m[0] > 7.5]
+    for i in order:
+        feed(b, meas[i])
+    assert b.n_replays > 0
+    assert np.allclose(a.x, b.x, atol=1e-9) and np.allclose(a.P, b.P, atol=1e-12)

@@ -3,8 +3,10 @@
 /**/ekf:
   ros__parameters:
     publish_rate_hz: 50.0             # output timer; period exactly 1/rate = the sim frame_period_s
-    accel_noise_sigma: [0.05, 0.05, 0.05]   # white body acceleration density x y z (m/s^2/sqrt(Hz))
-    yaw_accel_noise_sigma: 0.02       # white yaw acceleration density (rad/s^2/sqrt(Hz))
+    accel_noise_sigma: [0.04, 0.04, 0.05]  # white body acceleration density x y z (m/s^2/sqrt(Hz)); docs/results/ekf.md
+    accel_noise_sigma_aided: [0.015, 0.015, 0.05]  # right after a fused DVL sample; ramps to accel_noise_sigma
+    aided_ramp_s: 2.0                 # ... over this time after the last DVL sample (s)
+    yaw_accel_noise_sigma: 0.016      # white yaw acceleration density (rad/s^2/sqrt(Hz)); = rov_ekf.ekf.DEFAULT_*
     gate_usbl: 16.266                 # chi2.ppf(0.999, 3); 0 disables the gate
     gate_dvl: 16.266                  # chi2.ppf(0.999, 3)
     gate_depth: 10.828                # chi2.ppf(0.999, 1)

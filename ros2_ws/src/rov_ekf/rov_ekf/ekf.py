@@ -14,6 +14,14 @@ and F is the exact Jacobian of that map. Q is the continuous white-noise-acceler
 discretisation, with the body-frame noise rotated by the mid-step heading. Steps longer than
 ``max_step_s`` are split.
 
+The vehicle's acceleration is not white but correlated over seconds, so the white density that
+matches it depends on the horizon (docs/results/ekf.md, "Process noise"): small over the 0.2 s
+between DVL pings, ~3x larger over the seconds of a DVL dropout. The body acceleration density
+therefore depends on the time T since the last fused DVL sample: ``accel_sigma_aided`` at T = 0,
+ramping linearly to ``accel_sigma`` at T = ``aided_ramp_s`` (a piecewise approximation of the
+growth of a coloured acceleration's velocity variance). T is a function of the buffered
+measurements, so a replay reproduces it; ``accel_sigma_aided >= accel_sigma`` switches it off.
+
 Measurements (each with its own time stamp, in any arrival order):
 
 * ``update_usbl(t, pos3, R3)``  - N, E, D in map_ned (D weighted by its given variance)
@@ -64,6 +72,12 @@ DVL = 'dvl'
 DEPTH = 'depth'
 HEADING = 'heading'
 SENSORS = (USBL, DEPTH, HEADING, DVL)
+#: gate lock-out recovery: after this many consecutive gated measurements of one sensor the
+#: filter, not the sensor, is taken to be wrong (e.g. an unmodelled manoeuvre or start-up
+#: transient drove it off): the next one is fused with the measured states' covariance widened
+#: by the innovation, so the estimate cannot stay locked out while the sensor disagrees with it.
+#: Independent outliers (5 % USBL multipath) practically never come three in a row.
+GATE_LOCKOUT_COUNT = {USBL: 3, DEPTH: 10, HEADING: 10, DVL: 10}
 _RANK = {s: i for i, s in enumerate(SENSORS)}
 _DIM = {USBL: 3, DVL: 3, DEPTH: 1, HEADING: 1}
 
@@ -80,6 +94,18 @@ EXTRA_BIAS = 'ned_velocity_bias'
 EXTRA_CURRENT = 'current_force'
 EXTRA_STATES = (EXTRA_NONE, EXTRA_BIAS, EXTRA_CURRENT)
 EXTRA_LABELS = {EXTRA_NONE: (), EXTRA_BIAS: ('b_N', 'b_E'), EXTRA_CURRENT: ('X_N', 'X_E')}
+
+#: default kinematic process noise (white acceleration densities, body x y z in m/s^2/sqrt(Hz),
+#: yaw in rad/s^2/sqrt(Hz)), from the truth's velocity increments over the horizons that matter
+#: (docs/results/ekf.md, "Process noise"; z stays 0.05 for the live heave motion); config/ekf.yaml
+#: and ekf_node SPECS use the same values
+DEFAULT_ACCEL_SIGMA = (0.04, 0.04, 0.05)
+DEFAULT_YAW_ACCEL_SIGMA = 0.016
+#: the body acceleration density while the velocity is observed by the DVL (the truth's
+#: 0.5 s-horizon value), and the time over which it ramps up to DEFAULT_ACCEL_SIGMA after the
+#: last fused DVL sample (see DpEkf)
+DEFAULT_ACCEL_SIGMA_AIDED = (0.015, 0.015, 0.05)
+DEFAULT_AIDED_RAMP_S = 2.0
 
 #: sensor fields (for the fuse masks)
 FIELDS = {USBL: ('N', 'E', 'D'), DVL: ('u', 'v', 'w'), DEPTH: ('D',), HEADING: ('psi',)}
@@ -297,6 +323,7 @@ class SensorStats:
     invalid: int = 0         # NaN / inf / bad covariance
     too_old: int = 0         # older than the buffer / before initialization
     duplicate: int = 0       # same sensor, same stamp: ignored (not counted as rejected)
+    lockout_recoveries: int = 0   # fused after GATE_LOCKOUT_COUNT consecutive gated ones
     waiting: int = 0         # arrived before initialization
     last_t: Optional[float] = None       # stamp of the newest measurement seen
     last_reason: str = ''
@@ -313,6 +340,7 @@ class _Entry:
     x: Optional[np.ndarray] = None       # posterior after this measurement
     P: Optional[np.ndarray] = None
     rows: Tuple[int, ...] = ()           # fused components (indices into the sensor's fields)
+    recovered: bool = False              # fused by the gate lock-out recovery
 
     @property
     def key(self):
@@ -331,7 +359,9 @@ class DpEkf(ExtendedKalmanFilter):
     density of the extra states: m/s/sqrt(s) or N/sqrt(s)), ``init_extra_sigma``.
     """
 
-    def __init__(self, accel_sigma=(0.05, 0.05, 0.05), yaw_accel_sigma=0.02,
+    def __init__(self, accel_sigma=DEFAULT_ACCEL_SIGMA, yaw_accel_sigma=DEFAULT_YAW_ACCEL_SIGMA,
+                 accel_sigma_aided=DEFAULT_ACCEL_SIGMA_AIDED,
+                 aided_ramp_s: float = DEFAULT_AIDED_RAMP_S,
                  gates: Optional[Dict[str, float]] = None, buffer_s: float = 3.0,
                  init_vel_sigma: float = 0.5, init_yaw_rate_sigma: float = 0.1,
                  max_step_s: float = 0.1, process_model: str = KINEMATIC, vehicle=None,
@@ -360,7 +390,7 @@ class DpEkf(ExtendedKalmanFilter):
         super().__init__(dim_x=self.n, dim_z=1)
         self.x = np.zeros(self.n)
         self.P = np.eye(self.n)
-        self.set_process_noise(accel_sigma, yaw_accel_sigma)
+        self.set_process_noise(accel_sigma, yaw_accel_sigma, accel_sigma_aided, aided_ramp_s)
         if extra_sigma is None:
             extra_sigma = 0.002 if extra_states == EXTRA_BIAS else 0.5
         if init_extra_sigma is None:
@@ -387,14 +417,45 @@ class DpEkf(ExtendedKalmanFilter):
     # ------------------------------------------------------------------------------------
     # configuration
     # ------------------------------------------------------------------------------------
-    def set_process_noise(self, accel_sigma, yaw_accel_sigma):
+    def set_process_noise(self, accel_sigma, yaw_accel_sigma, accel_sigma_aided=None,
+                          aided_ramp_s=None):
+        """accel_sigma: body x y z density without DVL (m/s^2/sqrt(Hz)); accel_sigma_aided:
+        the density right after a fused DVL sample (capped at accel_sigma; None keeps the
+        current value); aided_ramp_s: ramp from one to the other (None keeps it)."""
         a = np.asarray(accel_sigma, dtype=float).reshape(-1)
         if a.size != 3 or not np.all(np.isfinite(a)) or np.any(a < 0):
             raise ValueError(f'accel_sigma must be 3 finite values >= 0, got {accel_sigma}')
         if not math.isfinite(yaw_accel_sigma) or yaw_accel_sigma < 0:
             raise ValueError(f'yaw_accel_sigma must be finite and >= 0, got {yaw_accel_sigma}')
+        if accel_sigma_aided is None:
+            aa = getattr(self, '_sig_aided_set', a)
+        else:
+            aa = np.asarray(accel_sigma_aided, dtype=float).reshape(-1)
+            if aa.size != 3 or not np.all(np.isfinite(aa)) or np.any(aa < 0):
+                raise ValueError(f'accel_sigma_aided must be 3 finite values >= 0, '
+                                 f'got {accel_sigma_aided}')
+        ramp = getattr(self, 'aided_ramp_s', DEFAULT_AIDED_RAMP_S) if aided_ramp_s is None \
+            else float(aided_ramp_s)
+        if not math.isfinite(ramp) or ramp < 0:
+            raise ValueError(f'aided_ramp_s must be finite and >= 0, got {aided_ramp_s}')
         self._q_acc = a ** 2
         self._q_yaw = float(yaw_accel_sigma) ** 2
+        self._sig_acc = a
+        self._sig_aided_set = aa
+        self._sig_aided = np.minimum(aa, a)
+        self.aided_ramp_s = ramp
+
+    def _q_acc_at(self, t0: float) -> np.ndarray:
+        """Body acceleration density (variance) for a step starting at t0."""
+        ld = self._last_dvl_t
+        if ld is None or np.array_equal(self._sig_aided, self._sig_acc):
+            return self._q_acc
+        T = t0 - ld
+        f = 1.0 if self.aided_ramp_s <= 0.0 else min(1.0, max(0.0, T / self.aided_ramp_s))
+        if self.aided_ramp_s <= 0.0 and T <= 0.0:
+            f = 0.0
+        s_ = self._sig_aided + f * (self._sig_acc - self._sig_aided)
+        return s_ * s_
 
     def set_gate(self, sensor: str, threshold: float):
         if sensor not in _DIM:
@@ -443,9 +504,12 @@ class DpEkf(ExtendedKalmanFilter):
         self.P = np.eye(self.n)
         self._entries: List[_Entry] = []
         self._base = None                # (key, x, P): state before the oldest buffered entry
+        self._last_dvl_t: Optional[float] = None       # stamp of the last fused DVL sample
+        self._base_last_dvl_t: Optional[float] = None  # ... at the buffer base
         self._init_meas: Dict[str, Tuple[float, np.ndarray, np.ndarray]] = {}
         self._init_keys = set()
         self.stats: Dict[str, SensorStats] = {s: SensorStats() for s in SENSORS}
+        self._gated_run: Dict[str, int] = {s: 0 for s in SENSORS}   # consecutive gated
         self.n_replays = 0
         self.n_input_replays = 0
         self._in_t: List[float] = []     # achieved-wrench inputs (model-aided), stamp order
@@ -528,8 +592,8 @@ class DpEkf(ExtendedKalmanFilter):
 
     def _step(self, x, t0, h):
         tau = self._input_mean(t0, t0 + h) if self.model is not None else None
-        return general_step(x, h, self._q_acc, self._q_yaw, self.extra_states, self._q_extra,
-                            self.model, tau)
+        return general_step(x, h, self._q_acc_at(t0), self._q_yaw, self.extra_states,
+                            self._q_extra, self.model, tau)
 
     def _propagate(self, x, P, dt, t0=None):
         """Pure propagation (x, P) over dt >= 0 from time t0 in steps <= max_step_s."""
@@ -742,15 +806,26 @@ class DpEkf(ExtendedKalmanFilter):
         except np.linalg.LinAlgError:
             nis = math.inf
         e.nis = nis
-        if not nis <= self.gates[e.sensor]:
+        lockout = (not nis <= self.gates[e.sensor] and
+                   self._gated_run[e.sensor] >= GATE_LOCKOUT_COUNT.get(e.sensor, 10**9))
+        if not nis <= self.gates[e.sensor] and not lockout:
             e.status = 'gated'
+            self._gated_run[e.sensor] += 1
         else:
+            if lockout:                            # widen the measured states, then fuse
+                Hy = H.T @ (y * y)
+                self.P = self.P + np.diag(Hy)
+                e.recovered = True
+                self.stats[e.sensor].lockout_recoveries += 1
             e.status = 'accepted'
+            self._gated_run[e.sensor] = 0
             self.update(e.z, HJacobian=lambda _x, H=H: H, Hx=lambda x, H=H: H @ x, R=e.R,
                         residual=residual)
             self.x[IX_PSI] = wrap(self.x[IX_PSI])
             self.P = 0.5 * (self.P + self.P.T)
         self._count(e, +1)
+        if e.sensor == DVL and e.status == 'accepted':
+            self._last_dvl_t = e.t
         e.x, e.P = self.x.copy(), self.P.copy()
 
     def _replay_from(self, i: int):
@@ -761,6 +836,24 @@ class DpEkf(ExtendedKalmanFilter):
             prev = self._entries[i - 1]
             t0, x, P = prev.t, prev.x, prev.P
         self.x, self.P, self.t = x.copy(), P.copy(), t0
+        for s_ in SENSORS:                        # consecutive gated runs up to the replay point
+            run = 0
+            for b in reversed(self._entries[:i]):
+                if b.sensor != s_:
+                    continue
+                if b.status != 'gated':
+                    break
+                run += 1
+            self._gated_run[s_] = run
+        for b in self._entries[i:]:               # their recoveries are re-decided now
+            if b.recovered:
+                self.stats[b.sensor].lockout_recoveries -= 1
+                b.recovered = False
+        self._last_dvl_t = self._base_last_dvl_t
+        for b in reversed(self._entries[:i]):
+            if b.sensor == DVL and b.status == 'accepted':
+                self._last_dvl_t = b.t
+                break
         for e in self._entries[i:]:
             self._predict(e.t)
             self._fuse(e)
@@ -770,6 +863,8 @@ class DpEkf(ExtendedKalmanFilter):
         while len(self._entries) > 1 and self._entries[0].t < horizon:
             e = self._entries.pop(0)
             self._base = (e.key, e.x, e.P)
+            if e.sensor == DVL and e.status == 'accepted':
+                self._base_last_dvl_t = e.t
         self._init_keys = {k for k in self._init_keys if k[0] >= horizon}
         self._prune_inputs()
 
@@ -836,7 +931,8 @@ class DpEkf(ExtendedKalmanFilter):
     def counters(self) -> Dict[str, Dict[str, int]]:
         return {s: {'accepted': v.accepted, 'rejected': v.rejected, 'gated': v.gated,
                     'invalid': v.invalid, 'too_old': v.too_old, 'duplicate': v.duplicate,
-                    'waiting': v.waiting} for s, v in self.stats.items()}
+                    'waiting': v.waiting, 'lockout_recoveries': v.lockout_recoveries}
+                for s, v in self.stats.items()}
 
 
 def _heading_residual(a, b):

@@ -30,7 +30,8 @@ from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
 
 from rov_ekf.ekf import (DEPTH, DVL, EXTRA_NONE, EXTRA_STATES,
                          HEADING, KINEMATIC, MODEL_AIDED, PROCESS_MODELS, SENSORS, USBL, DpEkf,
-                         default_gate)
+                         DEFAULT_ACCEL_SIGMA, DEFAULT_ACCEL_SIGMA_AIDED, DEFAULT_AIDED_RAMP_S,
+                         DEFAULT_YAW_ACCEL_SIGMA, default_gate)
 
 #: std_srvs/Trigger: reset the filter (re-initializes on the next USBL + compass).
 
@@ -65,10 +66,18 @@ def _sensor_specs():
 SPECS = [
     Param('publish_rate_hz', 100.0, 'rate of odometry/filtered (timer on the node clock; period '
           'exactly 1/rate so that it fires on every /clock tick: 1 / the sim frame_period_s)', lo=1.0, hi=1000.0),
-    Param('accel_noise_sigma', [0.05, 0.05, 0.05], 'process noise: white body acceleration '
-          'density per axis x y z (m/s^2/sqrt(Hz))', length=3, lo=0.0, hi=100.0),
-    Param('yaw_accel_noise_sigma', 0.02, 'process noise: white yaw acceleration density '
-          '(rad/s^2/sqrt(Hz))', lo=0.0, hi=100.0),
+    Param('accel_noise_sigma', list(DEFAULT_ACCEL_SIGMA), 'process noise: white body '
+          'acceleration density per axis x y z (m/s^2/sqrt(Hz); tuned in docs/results/ekf.md)',
+          length=3, lo=0.0, hi=100.0),
+    Param('accel_noise_sigma_aided', list(DEFAULT_ACCEL_SIGMA_AIDED), 'process noise right after '
+          'a fused DVL sample (x y z, m/s^2/sqrt(Hz)), ramping to accel_noise_sigma over '
+          'aided_ramp_s; capped at accel_noise_sigma (>= it: off)', length=3, lo=0.0, hi=100.0),
+    Param('aided_ramp_s', DEFAULT_AIDED_RAMP_S, 'time after the last fused DVL sample over which '
+          'the process noise ramps from accel_noise_sigma_aided to accel_noise_sigma (s)',
+          lo=0.0, hi=600.0),
+    Param('yaw_accel_noise_sigma', DEFAULT_YAW_ACCEL_SIGMA, 'process noise: white yaw '
+          'acceleration density (rad/s^2/sqrt(Hz); tuned in docs/results/ekf.md)',
+          lo=0.0, hi=100.0),
     Param('gate_usbl', default_gate(3), 'chi-square gate on the USBL NIS (3 dof; 99.9 %); '
           '0 disables', lo=0.0, hi=1.0e6),
     Param('gate_dvl', default_gate(3), 'chi-square gate on the DVL NIS (3 dof; 99.9 %); '
@@ -132,6 +141,8 @@ class EkfNode(LeanNode):
         try:
             self.ekf = DpEkf(accel_sigma=p['accel_noise_sigma'],
                              yaw_accel_sigma=p['yaw_accel_noise_sigma'],
+                             accel_sigma_aided=p['accel_noise_sigma_aided'],
+                             aided_ramp_s=p['aided_ramp_s'],
                              gates={s: p[_GATE_PARAM[s]] for s in SENSORS},
                              buffer_s=p['buffer_s'], init_vel_sigma=p['init_velocity_sigma'],
                              process_model=p['process_model'], vehicle=vehicle,
@@ -140,6 +151,8 @@ class EkfNode(LeanNode):
             self.get_logger().error(f'bad filter configuration ({e}); using extra_states none')
             self.ekf = DpEkf(accel_sigma=p['accel_noise_sigma'],
                              yaw_accel_sigma=p['yaw_accel_noise_sigma'],
+                             accel_sigma_aided=p['accel_noise_sigma_aided'],
+                             aided_ramp_s=p['aided_ramp_s'],
                              gates={s: p[_GATE_PARAM[s]] for s in SENSORS},
                              buffer_s=p['buffer_s'], init_vel_sigma=p['init_velocity_sigma'],
                              process_model=p['process_model'], vehicle=vehicle)
@@ -203,11 +216,13 @@ class EkfNode(LeanNode):
         if pre in _PREFIX.values() and name != 'usbl.delay_compensation':
             s = next(k for k, v in _PREFIX.items() if v == pre)
             self._configure_sensor(s, override={name: value})
-        elif name in ('accel_noise_sigma', 'yaw_accel_noise_sigma'):
-            acc = value if name == 'accel_noise_sigma' else self.params['accel_noise_sigma']
-            yaw = value if name == 'yaw_accel_noise_sigma' else \
-                self.params['yaw_accel_noise_sigma']
-            self.ekf.set_process_noise(acc, yaw)
+        elif name in ('accel_noise_sigma', 'yaw_accel_noise_sigma', 'accel_noise_sigma_aided',
+                      'aided_ramp_s'):
+            cur = {k: (value if k == name else self.params[k])
+                   for k in ('accel_noise_sigma', 'yaw_accel_noise_sigma',
+                             'accel_noise_sigma_aided', 'aided_ramp_s')}
+            self.ekf.set_process_noise(cur['accel_noise_sigma'], cur['yaw_accel_noise_sigma'],
+                                       cur['accel_noise_sigma_aided'], cur['aided_ramp_s'])
         elif name in _GATE_PARAM.values():
             sensor = next(s for s, n in _GATE_PARAM.items() if n == name)
             self.ekf.set_gate(sensor, value)
