@@ -1,0 +1,109 @@
+"""Blue Robotics Bar30 (TE MS5837-30BA): raw D1/D2 + PROM C1..C6 -> pressure, temperature, depth.
+
+First- and second-order compensation per the MS5837-30BA datasheet (integer arithmetic, floor
+division by powers of two; pressure resolution 0.1 mbar). depth = (P_Pa - 101300)/(rho*g).
+"""
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+from rov_bridge import ParseError
+
+__all__ = ['ParseError', 'G', 'RHO_FRESH', 'RHO_SALT', 'P_ATM_PA', 'Bar30Reading', 'compensate',
+           'depth_m', 'crc4']
+
+G = 9.80665
+RHO_FRESH = 997.0
+RHO_SALT = 1029.0
+P_ATM_PA = 101300.0
+
+
+@dataclass(frozen=True)
+class Bar30Reading:
+    pressure_mbar: float
+    temperature_c: float
+
+    @property
+    def pressure_pa(self) -> float:
+        return self.pressure_mbar * 100.0
+
+    def depth_m(self, rho: float = RHO_FRESH) -> float:
+        return depth_m(self.pressure_pa, rho)
+
+
+def _tdiv(a: int, b: int) -> int:
+    """Division by a power of two as an arithmetic right shift (floor), which reproduces the
+    datasheet's worked example (TEMP = 1981 for dT = -5962)."""
+    return a // b
+
+
+def _check_int(v, name, bits):
+    if isinstance(v, bool) or not isinstance(v, int):
+        if isinstance(v, float) and math.isfinite(v) and v == int(v):
+            v = int(v)
+        else:
+            raise ParseError('%s must be an integer, got %r' % (name, v))
+    if not 0 <= v < (1 << bits):
+        raise ParseError('%s = %d out of range for %d bits' % (name, v, bits))
+    return v
+
+
+def crc4(prom: Sequence[int]) -> int:
+    """MS5837 PROM CRC-4 (datasheet). ``prom`` is the 7 words C0..C6; the CRC is C0 >> 12."""
+    n = [int(w) for w in prom] + [0]
+    if len(n) != 8:
+        raise ValueError('need 7 PROM words C0..C6')
+    n[0] &= 0x0FFF
+    rem = 0
+    for cnt in range(16):
+        rem ^= (n[cnt >> 1] & 0x00FF) if cnt & 1 else (n[cnt >> 1] >> 8)
+        for _ in range(8):
+            rem = ((rem << 1) ^ 0x3000) if rem & 0x8000 else (rem << 1)
+            rem &= 0xFFFF
+    return (rem >> 12) & 0xF
+
+
+def compensate(d1: int, d2: int, prom: Sequence[int], second_order: bool = True) -> Bar30Reading:
+    """``prom`` is C1..C6 (6 values) or C0..C6 (7 values, C0 carries the CRC and is checked)."""
+    prom = list(prom)
+    if len(prom) == 7:
+        words = [_check_int(w, 'C%d' % i, 16) for i, w in enumerate(prom)]
+        if crc4(words) != words[0] >> 12:
+            raise ParseError('PROM CRC-4 mismatch: C0 says %d, computed %d'
+                             % (words[0] >> 12, crc4(words)))
+        c = words
+    elif len(prom) == 6:
+        c = [0] + [_check_int(w, 'C%d' % (i + 1), 16) for i, w in enumerate(prom)]
+    else:
+        raise ParseError('PROM must be C1..C6 (6 values) or C0..C6 (7), got %d' % len(prom))
+    d1 = _check_int(d1, 'D1', 24)
+    d2 = _check_int(d2, 'D2', 24)
+    if d1 == 0 or d2 == 0:
+        raise ParseError('D1/D2 is 0: conversion not finished or ADC read too early')
+    dT = d2 - c[5] * 256
+    temp = 2000 + _tdiv(dT * c[6], 1 << 23)
+    off = c[2] * (1 << 16) + _tdiv(c[4] * dT, 1 << 7)
+    sens = c[1] * (1 << 15) + _tdiv(c[3] * dT, 1 << 8)
+    if second_order:
+        if temp < 2000:
+            ti = _tdiv(3 * dT * dT, 1 << 33)
+            offi = _tdiv(3 * (temp - 2000) ** 2, 2)
+            sensi = _tdiv(5 * (temp - 2000) ** 2, 8)
+            if temp < -1500:
+                offi += 7 * (temp + 1500) ** 2
+                sensi += 4 * (temp + 1500) ** 2
+        else:
+            ti = _tdiv(2 * dT * dT, 1 << 37)
+            offi = _tdiv((temp - 2000) ** 2, 16)
+            sensi = 0
+        off -= offi
+        sens -= sensi
+        temp -= ti
+    p = _tdiv(_tdiv(d1 * sens, 1 << 21) - off, 1 << 13)      # 0.1 mbar
+    return Bar30Reading(pressure_mbar=p / 10.0, temperature_c=temp / 100.0)
+
+
+def depth_m(pressure_pa: float, rho: float = RHO_FRESH) -> float:
+    if not (math.isfinite(pressure_pa) and math.isfinite(rho)) or rho <= 0:
+        raise ValueError('pressure and density must be finite, density > 0')
+    return (pressure_pa - P_ATM_PA) / (rho * G)

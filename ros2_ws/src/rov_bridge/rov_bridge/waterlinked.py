@@ -1,0 +1,216 @@
+"""Water Linked DVL A50/A125 (protocol 2.x): JSON reports over TCP and the serial wrz/wrp forms.
+
+JSON (TCP 16171, one object per line): ``type: "velocity"`` and ``type: "position_local"``.
+Serial: ``wrz,vx,vy,vz,valid,altitude,fom,cov(9 ';'-separated),tov,tot,time,status*cc`` and
+``wrp,ts,x,y,z,pos_std,roll,pitch,yaw,status*cc``; cc = CRC-8 (poly 0x07, init 0, no reflection,
+no final XOR) over everything before ``*``, two lowercase hex digits.
+Every parser raises :class:`ParseError` with a reason.
+"""
+import json
+import math
+from dataclasses import dataclass
+from typing import Optional, Tuple
+
+import numpy as np
+
+from rov_bridge import ParseError
+
+__all__ = ['ParseError', 'crc8', 'with_crc', 'VelocityReport', 'PositionReport', 'parse_json',
+           'parse_serial', 'parse_wrz', 'parse_wrp', 'COMMAND_GET_CONFIG',
+           'COMMAND_RESET_DEAD_RECKONING']
+
+COMMAND_GET_CONFIG = '{"command": "get_config"}\n'
+COMMAND_RESET_DEAD_RECKONING = '{"command": "reset_dead_reckoning"}\n'
+
+
+def crc8(data: bytes, poly: int = 0x07, init: int = 0x00) -> int:
+    c = init
+    for b in data:
+        c ^= b
+        for _ in range(8):
+            c = ((c << 1) ^ poly) & 0xFF if c & 0x80 else (c << 1) & 0xFF
+    return c
+
+
+def with_crc(body: str) -> str:
+    return '%s*%02x' % (body, crc8(body.encode('ascii')))
+
+
+@dataclass(frozen=True)
+class VelocityReport:
+    vx: float                       # m/s, DVL mounted frame
+    vy: float
+    vz: float
+    valid: bool
+    altitude: float                 # m
+    fom: float                      # figure of merit, m/s
+    covariance: np.ndarray          # 3x3
+    time_of_validity: Optional[int]       # Unix us
+    time_of_transmission: Optional[int]   # Unix us
+    time_ms: float                  # ms since the previous report
+    status: int                     # 0 = ok
+    transducers: Tuple[dict, ...] = ()
+    format: Optional[str] = None
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return np.array([self.vx, self.vy, self.vz])
+
+
+@dataclass(frozen=True)
+class PositionReport:
+    ts: float                       # s
+    x: float                        # NED, m
+    y: float
+    z: float
+    std: float                      # m
+    roll: float                     # deg
+    pitch: float
+    yaw: float
+    status: int
+
+
+def _num(v, name):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ParseError('field %s is not numeric: %r' % (name, v))
+    v = float(v)
+    if not math.isfinite(v):
+        raise ParseError('field %s is not finite: %r' % (name, v))
+    return v
+
+
+def _txt(text, name):
+    if text == '':
+        raise ParseError('field %s is empty' % name)
+    try:
+        v = float(text)
+    except ValueError:
+        raise ParseError('field %s is not numeric: %r' % (name, text)) from None
+    if not math.isfinite(v):
+        raise ParseError('field %s is not finite: %r' % (name, text))
+    return v
+
+
+def _int(v, name):
+    f = _num(v, name) if not isinstance(v, str) else _txt(v, name)
+    if f != int(f):
+        raise ParseError('field %s is not an integer: %r' % (name, v))
+    return int(f)
+
+
+def _cov(values, name='covariance'):
+    a = np.asarray(values, dtype=float) if _is_grid(values) else None
+    if a is None or a.size != 9:
+        raise ParseError('%s must have 9 values (3x3), got %r' % (name, values))
+    a = a.reshape(3, 3)
+    if not np.all(np.isfinite(a)):
+        raise ParseError('%s has non-finite entries' % name)
+    return a
+
+
+def _is_grid(values):
+    try:
+        flat = np.asarray(values, dtype=float).ravel()
+        return flat.size == 9
+    except (TypeError, ValueError):
+        return False
+
+
+def _need(obj, keys, what):
+    missing = [k for k in keys if k not in obj]
+    if missing:
+        raise ParseError('%s report is missing %s' % (what, ', '.join(missing)))
+
+
+def parse_json(line):
+    """Parse one JSON line into a VelocityReport or PositionReport (other types: ParseError)."""
+    if isinstance(line, (bytes, bytearray)):
+        line = bytes(line).decode('utf-8', errors='replace')
+    try:
+        obj = json.loads(line, parse_constant=lambda c: float('nan'))
+    except json.JSONDecodeError as e:
+        raise ParseError('invalid or truncated JSON: %s' % e) from None
+    if not isinstance(obj, dict):
+        raise ParseError('JSON report is not an object')
+    typ = obj.get('type')
+    if typ == 'velocity':
+        _need(obj, ('vx', 'vy', 'vz', 'fom', 'altitude', 'velocity_valid', 'status', 'time',
+                    'covariance'), 'velocity')
+        if not isinstance(obj['velocity_valid'], bool):
+            raise ParseError('velocity_valid is not a boolean: %r' % obj['velocity_valid'])
+        tr = obj.get('transducers', [])
+        if not isinstance(tr, list):
+            raise ParseError('transducers is not a list')
+        tov = obj.get('time_of_validity')
+        tot = obj.get('time_of_transmission')
+        return VelocityReport(
+            vx=_num(obj['vx'], 'vx'), vy=_num(obj['vy'], 'vy'), vz=_num(obj['vz'], 'vz'),
+            valid=obj['velocity_valid'], altitude=_num(obj['altitude'], 'altitude'),
+            fom=_num(obj['fom'], 'fom'), covariance=_cov(obj['covariance']),
+            time_of_validity=None if tov is None else _int(tov, 'time_of_validity'),
+            time_of_transmission=None if tot is None else _int(tot, 'time_of_transmission'),
+            time_ms=_num(obj['time'], 'time'), status=_int(obj['status'], 'status'),
+            transducers=tuple(tr), format=obj.get('format'))
+    if typ == 'position_local':
+        _need(obj, ('ts', 'x', 'y', 'z', 'std', 'roll', 'pitch', 'yaw', 'status'),
+              'position_local')
+        return PositionReport(*(_num(obj[k], k) for k in
+                                ('ts', 'x', 'y', 'z', 'std', 'roll', 'pitch', 'yaw')),
+                              status=_int(obj['status'], 'status'))
+    raise ParseError('unsupported report type %r' % (typ,))
+
+
+def _split_serial(line, prefix, count):
+    if isinstance(line, (bytes, bytearray)):
+        try:
+            line = bytes(line).decode('ascii')
+        except UnicodeDecodeError:
+            raise ParseError('non-ASCII bytes in serial report') from None
+    s = line.strip('\r\n ')
+    if '*' not in s:
+        raise ParseError("missing checksum ('*cc'): truncated report?")
+    body, _, cs = s.rpartition('*')
+    if len(cs) != 2 or any(ch not in '0123456789abcdef' for ch in cs):
+        raise ParseError('malformed checksum %r (need two lowercase hex digits)' % cs)
+    want = crc8(body.encode('ascii'))
+    if int(cs, 16) != want:
+        raise ParseError('bad checksum: report says %s, computed %02x' % (cs, want))
+    parts = body.split(',')
+    if parts[0] != prefix:
+        raise ParseError('expected a %s report, got %r' % (prefix, parts[0]))
+    if len(parts) - 1 != count:
+        raise ParseError('%s: wrong field count %d (expected %d)' % (prefix, len(parts) - 1, count))
+    return parts[1:]
+
+
+def parse_wrz(line) -> VelocityReport:
+    f = _split_serial(line, 'wrz', 11)
+    if f[3] not in ('y', 'n'):
+        raise ParseError("wrz: valid must be 'y' or 'n', got %r" % f[3])
+    cov = f[6].split(';')
+    if len(cov) != 9:
+        raise ParseError('wrz: covariance must have 9 values, got %d' % len(cov))
+    cov = np.array([_txt(c, 'covariance[%d]' % i) for i, c in enumerate(cov)]).reshape(3, 3)
+    return VelocityReport(
+        vx=_txt(f[0], 'vx'), vy=_txt(f[1], 'vy'), vz=_txt(f[2], 'vz'), valid=(f[3] == 'y'),
+        altitude=_txt(f[4], 'altitude'), fom=_txt(f[5], 'fom'), covariance=cov,
+        time_of_validity=_int(f[7], 'time_of_validity'),
+        time_of_transmission=_int(f[8], 'time_of_transmission'),
+        time_ms=_txt(f[9], 'time'), status=_int(f[10], 'status'))
+
+
+def parse_wrp(line) -> PositionReport:
+    f = _split_serial(line, 'wrp', 9)
+    names = ('ts', 'x', 'y', 'z', 'std', 'roll', 'pitch', 'yaw')
+    return PositionReport(*(_txt(v, n) for v, n in zip(f[:8], names)),
+                          status=_int(f[8], 'status'))
+
+
+def parse_serial(line):
+    s = line.decode('ascii', errors='replace') if isinstance(line, (bytes, bytearray)) else line
+    s = s.lstrip()
+    if s.startswith('wrz,'):
+        return parse_wrz(line)
+    if s.startswith('wrp,'):
+        return parse_wrp(line)
+    raise ParseError('unsupported serial report %r' % s[:10])
