@@ -66,6 +66,8 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from scipy.stats import chi2
 
+from rov_msgs_py.angles import wrap_angle as wrap
+
 # sensor ids (also the tie-break rank for equal stamps: position first, then velocity, ...)
 USBL = 'usbl'
 DVL = 'dvl'
@@ -134,14 +136,6 @@ class SensorConfig:
         m = _DIM[sensor]
         f = tuple(self.fuse) if self.fuse else (True,) * m
         return np.array([bool(v) for v in f], dtype=bool)
-
-
-def wrap(a: float) -> float:
-    """Wrap an angle to (-pi, pi]."""
-    w = math.fmod(a + math.pi, 2.0 * math.pi)
-    if w <= 0.0:
-        w += 2.0 * math.pi
-    return w - math.pi
 
 
 def default_gate(dim: int, prob: float = 0.999) -> float:

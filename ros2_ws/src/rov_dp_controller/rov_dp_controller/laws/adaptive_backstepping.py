@@ -91,6 +91,30 @@ def anti_windup_mask(e2_bar, tau_cmd, tau_ach, tol_abs=2.0, tol_rel=0.02) -> np.
     return short & (e2 * d < 0.0)
 
 
+
+class FixedModelFeedforward:
+    """A fixed nominal-model feedforward Phi^T Psi_0 (eq. 28 with Psi_0 = psi_hat_initial, no
+    adaptation), shared by the non-adaptive laws; zeros (the default) = no model."""
+
+    Psi_0 = np.zeros(N_PSI)
+
+    def _set_psi_0(self, psi_hat_initial):
+        self.Psi_0 = (np.zeros(N_PSI) if psi_hat_initial is None
+                      else np.asarray(psi_hat_initial, dtype=float).reshape(N_PSI).copy())
+
+    def _configure_psi_0(self, params: dict):
+        if 'psi_hat_initial' in params:
+            self._set_psi_0(params['psi_hat_initial'])
+
+    @property
+    def estimates(self) -> np.ndarray:
+        return self.Psi_0.copy()
+
+    def _feedforward(self, nu, nu_v_dot, psi: float) -> np.ndarray:
+        if not np.any(self.Psi_0):
+            return np.zeros(4)
+        return phi_matrix(nu, nu_v_dot, float(psi)).T @ self.Psi_0
+
 class AdaptiveBacksteppingLaw(DpLaw):
     """Theorem 1. Gains: K1, K2 (4 diagonal or 4x4), gamma (15 diagonal or 15x15),
     psi_hat_initial (15). Defaults: the paper's field-trial gains."""

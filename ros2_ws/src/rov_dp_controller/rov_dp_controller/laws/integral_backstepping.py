@@ -10,11 +10,11 @@ Pure module: numpy only.
 """
 import numpy as np
 
-from rov_dp_controller.laws.adaptive_backstepping import phi_matrix
-from rov_dp_controller.laws.base import N_PSI, DpLaw, backstepping_signals, diag4
+from rov_dp_controller.laws.adaptive_backstepping import FixedModelFeedforward
+from rov_dp_controller.laws.base import DpLaw, backstepping_signals, diag4
 
 
-class IntegralBacksteppingLaw(DpLaw):
+class IntegralBacksteppingLaw(FixedModelFeedforward, DpLaw):
     name = 'integral-backstepping'
 
     def __init__(self, K1=(5.0, 5.0, 5.0, 1.0), K2=(30.0, 30.0, 30.0, 30.0),
@@ -22,8 +22,7 @@ class IntegralBacksteppingLaw(DpLaw):
         self.K1 = diag4(K1, 'K1')
         self.K2 = diag4(K2, 'K2')
         self.K_I = diag4(K_I, 'K_I')
-        self.Psi_0 = (np.zeros(N_PSI) if psi_hat_initial is None
-                      else np.asarray(psi_hat_initial, dtype=float).reshape(N_PSI).copy())
+        self._set_psi_0(psi_hat_initial)
         self.z = np.zeros(4)          # int e1
         self.last = None
 
@@ -31,22 +30,16 @@ class IntegralBacksteppingLaw(DpLaw):
         for key in ('K1', 'K2', 'K_I'):
             if key in params:
                 setattr(self, key, diag4(params[key], key))
-        if 'psi_hat_initial' in params:
-            self.Psi_0 = np.asarray(params['psi_hat_initial'], dtype=float).reshape(N_PSI)
+        self._configure_psi_0(params)
 
     def reset(self):
         self.z = np.zeros(4)
         self.last = None
 
-    @property
-    def estimates(self) -> np.ndarray:
-        return self.Psi_0.copy()
-
     def compute(self, eta, nu, ref, dt: float) -> np.ndarray:
         sig = backstepping_signals(eta, nu, ref, self.K1)
         tau = -self.K2 @ sig.e2_bar - sig.e1 - self.K_I @ self.z          # eq. 44
-        if np.any(self.Psi_0):
-            tau = tau + phi_matrix(nu, sig.nu_v_dot, float(eta[3])).T @ self.Psi_0
+        tau = tau + self._feedforward(nu, sig.nu_v_dot, eta[3])
         if dt > 0.0:
             self._integrate(sig.e1, dt)
         self.last = sig

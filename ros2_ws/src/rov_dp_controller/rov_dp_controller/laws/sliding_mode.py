@@ -18,11 +18,11 @@ sat() is the boundary-layer saturation (no chattering). Pure module: numpy only.
 """
 import numpy as np
 
-from rov_dp_controller.laws.adaptive_backstepping import phi_matrix
-from rov_dp_controller.laws.base import N_PSI, DpLaw, backstepping_signals, diag4
+from rov_dp_controller.laws.adaptive_backstepping import FixedModelFeedforward
+from rov_dp_controller.laws.base import DpLaw, backstepping_signals, diag4
 
 
-class SlidingModeLaw(DpLaw):
+class SlidingModeLaw(FixedModelFeedforward, DpLaw):
     name = 'sliding-mode'
 
     def __init__(self, K1=(0.5, 0.5, 0.5, 1.0), K2=(30.0, 30.0, 30.0, 5.0),
@@ -35,8 +35,7 @@ class SlidingModeLaw(DpLaw):
         self.gamma_k = np.asarray(smc_gain_rate, dtype=float).reshape(4)
         self.k_max = np.asarray(smc_gain_max, dtype=float).reshape(4)
         self.sigma = float(smc_leak)
-        self.Psi_0 = (np.zeros(N_PSI) if psi_hat_initial is None
-                      else np.asarray(psi_hat_initial, dtype=float).reshape(N_PSI).copy())
+        self._set_psi_0(psi_hat_initial)
         self.K_hat = np.zeros(4)
         self.last = None
 
@@ -48,24 +47,18 @@ class SlidingModeLaw(DpLaw):
                         ('smc_gain_max', 'k_max')):
             if k in params:
                 setattr(self, attr, np.asarray(params[k], dtype=float).reshape(4))
-        if 'psi_hat_initial' in params:
-            self.Psi_0 = np.asarray(params['psi_hat_initial'], dtype=float).reshape(N_PSI)
+        self._configure_psi_0(params)
 
     def reset(self):
         self.K_hat = np.zeros(4)
         self.last = None
-
-    @property
-    def estimates(self) -> np.ndarray:
-        return self.Psi_0.copy()
 
     def compute(self, eta, nu, ref, dt: float) -> np.ndarray:
         sig = backstepping_signals(eta, nu, ref, self.K1)
         s = sig.e2_bar
         sat = np.clip(s / np.maximum(self.phi, 1e-9), -1.0, 1.0)
         tau = -self.K2 @ s - self.K_hat * sat
-        if np.any(self.Psi_0):
-            tau = tau + phi_matrix(nu, sig.nu_v_dot, float(eta[3])).T @ self.Psi_0
+        tau = tau + self._feedforward(nu, sig.nu_v_dot, eta[3])
         if dt > 0.0:
             outside = np.abs(s) > self.phi
             kd = np.where(outside, self.gamma_k * np.abs(s), -self.sigma * self.K_hat)
