@@ -19,12 +19,12 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT = os.path.join(ROOT, 'docs', 'results')
 
 
-def run(name, args, duration, seed):
-    rep = os.path.join(OUT, f'acceptance_{name}.json')
-    trace = os.path.join(OUT, f'acceptance_{name}_trace.csv')
+def run(name, args, duration, seed, prefix='acceptance'):
+    rep = os.path.join(OUT, f'{prefix}_{name}.json')
+    trace = os.path.join(OUT, f'{prefix}_{name}_trace.csv')
     cmd = [sys.executable, os.path.join(ROOT, 'scripts', 'launch.py'), '--duration', str(duration),
            '--seed', str(seed), '--report', rep, '--trace', trace, '--quiet'] + args
-    print(f'[acceptance] {name}: {" ".join(cmd[2:])}', flush=True)
+    print(f'[{prefix}] {name}: {" ".join(cmd[2:])}', flush=True)
     t0 = time.monotonic()
     p = subprocess.run(cmd, cwd=ROOT)
     wall = time.monotonic() - t0
@@ -32,7 +32,7 @@ def run(name, args, duration, seed):
         r = json.load(f)
     r['exit_code'] = p.returncode
     r['process_wall_s'] = wall
-    print(f'[acceptance] {name}: exit {p.returncode}, ne_mean {r["ne_mean_m"]:.4f} m, '
+    print(f'[{prefix}] {name}: exit {p.returncode}, ne_mean {r["ne_mean_m"]:.4f} m, '
           f'heading_rms {r["heading_rms_deg"]:.3f} deg, sim {r["sim_time_s"]:.1f} s in '
           f'{r["wall_time_s"]:.1f} s wall', flush=True)
     return r

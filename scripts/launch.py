@@ -51,6 +51,12 @@ def parse_args(argv=None):
     ap.add_argument('--trace', default=None, help='write a 10 Hz CSV trace (truth, setpoint)')
     ap.add_argument('--params', action='append', default=[],
                     help='extra ROS 2 parameter YAML file(s), applied last')
+    ap.add_argument('--vehicle', default='sim', choices=['sim', 'bridge'],
+                    help='sim (default) or bridge: a physical ROV through rov_bridge in place of '
+                         'the sim node, on system time (README "Connecting a real ROV")')
+    ap.add_argument('--bridge-config', default=None,
+                    help='bridge parameter YAML (with --vehicle bridge), e.g. '
+                         'ros2_ws/src/rov_bridge/config/bridge.yaml')
     ap.add_argument('--namespace', default=c.DEFAULT_NAMESPACE)
     ap.add_argument('--quiet', action='store_true', help='no status lines')
     a = ap.parse_args(argv)
@@ -60,6 +66,8 @@ def parse_args(argv=None):
         ap.error('--duration must be >= 0')
     if a.domain_id is not None and not 0 <= a.domain_id <= 232:
         ap.error('--domain-id must be in 0..232')
+    if (a.vehicle == 'bridge') != (a.bridge_config is not None):
+        ap.error('--vehicle bridge and --bridge-config FILE go together')
     return a
 
 
@@ -80,6 +88,9 @@ def _release(s, operator, stop, timeout_s=60.0) -> bool:
 
 def main(argv=None):
     a = parse_args(argv)
+    if a.vehicle == 'bridge':       # the real vehicle: no sim, no scenario, system time
+        from rov_bridge import launch_bridge
+        return launch_bridge.run(a)
     scenario = mission.get_scenario(a.scenario)
     if a.domain_id is not None:
         os.environ['ROS_DOMAIN_ID'] = str(a.domain_id)
@@ -101,10 +112,13 @@ def main(argv=None):
                                         extra={c.NODE_SIM: dict(
                                             {'paused': True},
                                             **({'plant': a.plant} if a.plant else {})),
-                                            # the 6-DOF plant has thruster lag: so does the
-                                            # allocator's achieved-wrench model
-                                            c.NODE_ALLOCATOR: {'thruster_lag_model':
-                                                               a.plant == '6dof'}})
+                                            # the 6-DOF plant has thruster lag, deadband and
+                                            # a thrust curve: so has the allocator's model
+                                            c.NODE_ALLOCATOR: (
+                                                {'thruster_lag_model': True,
+                                                 'thrust_curve': 'vehicle'}
+                                                if a.plant == '6dof' else
+                                                {'thruster_lag_model': False})})
 
     import rclpy
     from rclpy.executors import ExternalShutdownException

@@ -25,12 +25,33 @@ D1, D2 = 4958179, 6815414
 
 
 def test_bar30_datasheet_example():
+    # The datasheet's integer conversion gives TEMP = 1981 (19.81 C) and P = 39998 (3999.8
+    # mbar) exactly; the resolution is 0.01 C / 0.1 mbar, so a tolerance of 0.02 C (the
+    # earlier test) would have let an off-by-one-count error (1982: truncation instead of the
+    # floor) pass. The results are compared exactly (up to the float division by 100 / 10).
     r1 = bar30.compensate(D1, D2, C, second_order=False)
-    assert r1.pressure_mbar == pytest.approx(3999.8, abs=0.1)
-    assert r1.temperature_c == pytest.approx(19.81, abs=0.011)
+    assert r1.pressure_mbar == pytest.approx(3999.8, abs=1e-9)
+    assert r1.temperature_c == pytest.approx(19.81, abs=1e-9)
     r2 = bar30.compensate(D1, D2, C)
-    assert r2.pressure_mbar == pytest.approx(3999.8, abs=0.2)
-    assert r2.temperature_c == pytest.approx(19.81, abs=0.02)
+    # second order at 19.81 C (< 20 C): Ti = 3 dT^2 / 2^33 = 0, OFFi = 3 (TEMP-2000)^2 / 2 =
+    # 541, SENSi = 5 (TEMP-2000)^2 / 8 = 225: the pressure stays at 39998 after the floor
+    assert r2.temperature_c == pytest.approx(19.81, abs=1e-9)
+    assert r2.pressure_mbar == pytest.approx(3999.8, abs=1e-9)
+
+
+def test_bar30_second_order_by_hand_integer():
+    dT = D2 - C[4] * 256
+    assert dT == -5962
+    temp = 2000 + (dT * C[5]) // 2 ** 23
+    assert temp == 1981
+    off = C[1] * 2 ** 16 + (C[3] * dT) // 2 ** 7
+    sens = C[0] * 2 ** 15 + (C[2] * dT) // 2 ** 8
+    ti, offi, sensi = (3 * dT * dT) // 2 ** 33, (3 * (temp - 2000) ** 2) // 2, \
+        (5 * (temp - 2000) ** 2) // 8
+    assert (ti, offi, sensi) == (0, 541, 225)
+    p2 = ((D1 * (sens - sensi)) // 2 ** 21 - (off - offi)) // 2 ** 13
+    r2 = bar30.compensate(D1, D2, C)
+    assert r2.pressure_mbar == p2 / 10.0 and r2.temperature_c == (temp - ti) / 100.0
 
 
 def test_bar30_first_order_by_hand():

@@ -40,7 +40,7 @@ def test_consistent_with_the_4dof_description(vehicle):
     np.testing.assert_allclose(M, M.T)
     assert np.all(np.linalg.eigvalsh(M) > 0)
     T = sd.natural_periods_s
-    assert np.all((3.0 <= T) & (T <= 6.0)), T
+    assert np.all((1.5 <= T) & (T <= 6.0)), T      # roll 2.0 s, pitch 2.3 s (vehicle file)
 
 
 def test_second_vehicle_file():
@@ -127,7 +127,14 @@ def _period_and_decay(sig, dt):
 
 @pytest.mark.parametrize('dof', [3, 4])       # roll, pitch
 def test_roll_pitch_natural_period(vehicle, dof):
+    # the vehicle file's roll / pitch damping (zeta ~ 0.5) leaves too few swings to time: the
+    # period is a property of M and the restoring coefficient, so time it on a copy with a tenth
+    # of the roll / pitch damping
     v0 = neutral(vehicle)
+    sd0 = v0.six_dof
+    scale = np.array([1, 1, 1, 0.1, 0.1, 1.0])
+    v0 = dataclasses.replace(v0, six_dof=dataclasses.replace(sd0, D_l=sd0.D_l * scale,
+                                                             D_n=sd0.D_n * scale))
     sd = v0.six_dof
     eta0 = np.zeros(6)
     eta0[2] = 20.0
@@ -152,7 +159,7 @@ def test_roll_pitch_natural_period(vehicle, dof):
     assert np.mean(periods[:4]) == pytest.approx(T_pred, rel=0.02)
     # and the undamped period of the vehicle description (M_ii / K) is within 5 %
     assert np.mean(periods[:4]) == pytest.approx(sd.natural_periods_s[dof - 3], rel=0.05)
-    assert 3.0 < T_pred < 6.0
+    assert 1.5 < T_pred < 6.0
     assert all(a2 < a1 for a1, a2 in zip(amps, amps[1:]))       # decays
     assert amps[-1] < 0.5 * amps[0]
 
@@ -262,3 +269,36 @@ def test_4dof_and_6dof_agree_for_slow_motions(vehicle, tau):
         assert err <= 0.02 * span, (j, err, span)
         assert np.sqrt(np.mean((n6[:, j] - n4[:, j]) ** 2)) <= 0.02 * vspan, j
         assert abs(n6[-1, j] - n4[-1, j]) <= 0.02 * vspan, j
+
+
+def _dp_offline(vehicle, T=120.0, dt=0.02):
+    """The default DP law (field-trial gains) on this plant with truth feedback, bounded-lsq
+    allocation through the vehicle's thrust curve, the 50 N current: no ROS."""
+    from rov_dp_controller.allocation import make_allocator, make_thrust_curve
+    from rov_dp_controller.laws import make_law
+    law = make_law('adaptive-backstepping', {})
+    alloc = make_allocator('bounded-lsq', vehicle.B, vehicle.f_min, vehicle.f_max,
+                           curve=make_thrust_curve('vehicle', vehicle))
+    p = SixDofPlant(vehicle)
+    p.set_current([50.0, 50.0, 0.0, 0.0])
+    sp = np.array([0.0, 0.0, 5.0, 0.0])
+    ref = (sp, np.zeros(4), np.zeros(4))
+    ne, tilt = [], []
+    for k in range(int(T / dt)):
+        tau = law.compute(p.eta, p.nu, ref, dt if k else 0.0)
+        u = alloc.normalize(alloc.allocate(tau).f)
+        for _ in range(int(round(dt / 0.01))):
+            p.step(0.01, u)
+        ne.append(math.hypot(*(p.eta[:2] - sp[:2])))
+        tilt.append(max(abs(p.eta6[3]), abs(p.eta6[4])))
+    return np.array(ne), np.degrees(np.array(tilt))
+
+
+def test_default_dp_law_holds_the_6dof_vehicle(vehicle):
+    # regression: with 3 cm of metacentric height the Munk moments capsized the vehicle within
+    # 10 s of engaging DP (docs in the vehicle file); now it stays upright and holds
+    ne, tilt = _dp_offline(vehicle)
+    assert np.max(tilt) < 15.0, np.max(tilt)       # 10.4 deg in the engage transient
+    assert np.max(tilt[-1500:]) < 2.0, np.max(tilt[-1500:])
+    assert np.mean(ne[-1500:]) < 0.05, np.mean(ne[-1500:])      # the last 30 s
+    assert np.mean(ne) < 0.15, np.mean(ne)

@@ -3,11 +3,24 @@
 <package format="3">
   <name>rov_bridge</name>
   <version>0.1.0</version>
-  <description>Pure protocol modules (NMEA, Water Linked DVL, IMC, PWM, Bar30) for a bridge to a physical Argus-style ROV.</description>
+  <description>Bridge node to a physical Argus-style ROV (in place of the sim node) and its pure protocol modules (NMEA, Water Linked DVL, IMC, PWM, Bar30).</description>
   <maintainer email="dev@rov-dp.example">ROV DP developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rov_msgs_py</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-serial</exec_depend>
+  <exec_depend>python3-nmea2</exec_depend>
+  <exec_depend>python3-crcmod</exec_depend>
+  <!-- fake_rov (bench rehearsal, tests) runs the simulator's plant and sensor models -->
+  <exec_depend>rov_sim</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

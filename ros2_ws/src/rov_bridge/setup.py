@@ -18,10 +18,15 @@ setup(
     zip_safe=True,
     maintainer='ROV DP developers',
     maintainer_email='dev@rov-dp.example',
-    description='Pure protocol modules (NMEA, Water Linked DVL, IMC, PWM, Bar30) for a bridge '
-                'to a physical Argus-style ROV.',
+    description='Bridge node to a physical Argus-style ROV (in place of the sim node) and its '
+                'pure protocol modules (NMEA, Water Linked DVL, IMC, PWM, Bar30).',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'bridge_node = rov_bridge.bridge_node:main',
+            'bridge_replay = rov_bridge.replay:main',
+            'bridgectl = rov_bridge.bridgectl:main',
+            'fake_rov = rov_bridge.fake_rov:main',
+        ],
     },
 )

@@ -2,6 +2,12 @@
 
 First- and second-order compensation per the MS5837-30BA datasheet (integer arithmetic, floor
 division by powers of two; pressure resolution 0.1 mbar). depth = (P_Pa - 101300)/(rho*g).
+
+Wire format (ours: the sensor sits on the vehicle's I2C bus, so a companion computer forwards
+its raw conversions to the topside): ``$PBAR30,<D1>,<D2>*hh`` with the NMEA XOR checksum, one
+line per conversion; the PROM words C0..C6 (read once at power-up, CRC-4 in C0) are in the
+bridge configuration (``depth.bar30_prom``). :func:`raw_for_pressure` inverts the conversion
+for fake devices and tests.
 """
 import math
 from dataclasses import dataclass
@@ -10,7 +16,7 @@ from typing import Sequence
 from rov_bridge import ParseError
 
 __all__ = ['ParseError', 'G', 'RHO_FRESH', 'RHO_SALT', 'P_ATM_PA', 'Bar30Reading', 'compensate',
-           'depth_m', 'crc4']
+           'depth_m', 'crc4', 'parse_sentence', 'sentence', 'raw_for_pressure']
 
 G = 9.80665
 RHO_FRESH = 997.0
@@ -107,3 +113,40 @@ def depth_m(pressure_pa: float, rho: float = RHO_FRESH) -> float:
     if not (math.isfinite(pressure_pa) and math.isfinite(rho)) or rho <= 0:
         raise ValueError('pressure and density must be finite, density > 0')
     return (pressure_pa - P_ATM_PA) / (rho * G)
+
+
+def parse_sentence(line, require_checksum: bool = True):
+    """``$PBAR30,D1,D2*hh`` -> (D1, D2) as integers (checksum, field count, range checked)."""
+    from rov_bridge import nmea
+    sent = nmea.split_sentence(line, require_checksum)
+    if sent.type != 'PBAR30':
+        raise ParseError('expected a PBAR30 sentence, got %s' % sent.address)
+    if len(sent.fields) != 2:
+        raise ParseError('PBAR30: wrong field count %d (expected 2)' % len(sent.fields))
+    out = []
+    for name, f in zip(('D1', 'D2'), sent.fields):
+        if not f.isdigit():
+            raise ParseError('PBAR30: %s is not a non-negative integer: %r' % (name, f))
+        out.append(_check_int(int(f), name, 24))
+    return out[0], out[1]
+
+
+def sentence(d1: int, d2: int) -> str:
+    from rov_bridge import nmea
+    return nmea.with_checksum('PBAR30,%d,%d' % (int(d1), int(d2)))
+
+
+def raw_for_pressure(pressure_mbar: float, prom: Sequence[int], d2: int = 6815414,
+                     second_order: bool = True) -> int:
+    """The D1 whose conversion (with ``d2`` and the PROM) is closest to ``pressure_mbar``
+    (bisection: the pressure grows monotonically with D1)."""
+    lo, hi = 1, (1 << 24) - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if compensate(mid, d2, prom, second_order).pressure_mbar < pressure_mbar:
+            lo = mid
+        else:
+            hi = mid
+    plo = compensate(lo, d2, prom, second_order).pressure_mbar
+    phi = compensate(hi, d2, prom, second_order).pressure_mbar
+    return lo if abs(plo - pressure_mbar) <= abs(phi - pressure_mbar) else hi

@@ -4,11 +4,18 @@ Frame: 20-byte header ``<HHHdHBHB`` (sync 0xFE54, message id, payload size, time
 src u16, src_ent u8, dst u16, dst_ent u8), payload, CRC-16/ARC (poly 0x8005 reflected = 0xA001,
 init 0) over header + payload, little-endian. A frame whose sync reads 0x54FE was written
 big-endian; :func:`decode` accepts both.
+
+The CRC is crcmod's predefined ``crc-16`` (= CRC-16/ARC, check value 0xBB3D). The framing is
+written here by hand: the IMC libraries on the package index (pyimclsts, imcpy) generate their
+message classes from the IMC XML at install time or need a C++ build, which is a lot of weight
+for one 5-byte message; the header layout is 8 lines of ``struct``.
 """
 import math
 import struct
 from dataclasses import dataclass
 from typing import Tuple
+
+import crcmod.predefined
 
 from rov_bridge import ParseError
 
@@ -32,12 +39,12 @@ ID_ESTIMATED_STATE = 350
 ID_USBL_FIX = 892
 
 
+_crc16_arc = crcmod.predefined.mkPredefinedCrcFun('crc-16')     # CRC-16/ARC
+
+
 def crc16_arc(data: bytes, crc: int = 0) -> int:
-    for b in data:
-        crc ^= b
-        for _ in range(8):
-            crc = (crc >> 1) ^ 0xA001 if crc & 1 else crc >> 1
-    return crc
+    """CRC-16/ARC of ``data`` (``crc``: running value of the bytes before, for chunked data)."""
+    return _crc16_arc(bytes(data), crc)
 
 
 @dataclass(frozen=True)

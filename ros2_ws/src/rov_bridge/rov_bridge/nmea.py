@@ -7,10 +7,20 @@ as two hex digits. Parsers: Kongsberg HiPAP/HPR ``$PSIMSSB`` (USBL), ``--HDT`` (
 
 Every parser raises :class:`ParseError` (a ``ValueError``) with a reason on a bad checksum, a
 truncated sentence, the wrong field count, or non-numeric / NaN / infinite numeric fields.
+
+Division of labour with pynmea2: :func:`split_sentence` has pynmea2 match the sentence grammar
+and verify the checksum (``pynmea2.NMEASentence.parse(..., check=True)``). The per-sentence field
+checks stay here because pynmea2 is lenient by design: it accepts missing and extra fields
+(``HDT`` with one field parses), returns blank numbers as ``None`` and ``nan`` as a number, and
+treats ``$PSIMSSB`` as a generic proprietary sentence whose fields it does not know. A bridge
+that steers thrusters from these values must refuse all of that, with a reason. The Bar30 raw
+sentence ``$PBAR30`` (our own format, see bar30.py) goes through the same framing.
 """
 import math
 from dataclasses import dataclass
 from typing import List, Optional, Tuple
+
+import pynmea2
 
 from rov_bridge import ParseError
 
@@ -67,16 +77,24 @@ def split_sentence(line, require_checksum: bool = True) -> Sentence:
             given = int(cs, 16)
         except ValueError:
             raise ParseError('checksum %r is not hexadecimal' % cs) from None
-        want = checksum(body)
-        if given != want:
-            raise ParseError('bad checksum: sentence says %02X, computed %02X' % (given, want))
         present = True
     else:
         if require_checksum:
             raise ParseError("missing checksum ('*hh'): truncated sentence?")
-        body, present = s[1:], False
+        body, present, given = s[1:], False, None
     if any(ord(ch) < 0x20 or ord(ch) > 0x7E for ch in body):
         raise ParseError('control or non-printable character in sentence')
+    try:       # (a body without any field is left to the field-count checks below)
+        if ',' in body:
+            pynmea2.NMEASentence.parse('$' + body + ('*%02X' % given if present else ''),
+                                       check=require_checksum)
+    except pynmea2.ChecksumError:
+        raise ParseError('bad checksum: sentence says %02X, computed %02X'
+                         % (given, checksum(body))) from None
+    except pynmea2.SentenceTypeError:
+        pass            # framing and checksum are fine; the type is checked by the caller
+    except pynmea2.ParseError as e:
+        raise ParseError('malformed sentence (pynmea2: %s)' % (e.args[0][0],)) from None
     parts = body.split(',')
     addr = parts[0]
     if not addr or not addr.isalnum():

@@ -3,7 +3,9 @@
 JSON (TCP 16171, one object per line): ``type: "velocity"`` and ``type: "position_local"``.
 Serial: ``wrz,vx,vy,vz,valid,altitude,fom,cov(9 ';'-separated),tov,tot,time,status*cc`` and
 ``wrp,ts,x,y,z,pos_std,roll,pitch,yaw,status*cc``; cc = CRC-8 (poly 0x07, init 0, no reflection,
-no final XOR) over everything before ``*``, two lowercase hex digits.
+no final XOR) over everything before ``*``, two lowercase hex digits; computed with crcmod's
+predefined ``crc-8`` (CRC-8/SMBUS, check value 0xF4). The field parsing is hand-written: no
+library on the package index parses the Water Linked protocol.
 Every parser raises :class:`ParseError` with a reason.
 """
 import json
@@ -11,6 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
+import crcmod
+import crcmod.predefined
 import numpy as np
 
 from rov_bridge import ParseError
@@ -23,13 +27,14 @@ COMMAND_GET_CONFIG = '{"command": "get_config"}\n'
 COMMAND_RESET_DEAD_RECKONING = '{"command": "reset_dead_reckoning"}\n'
 
 
+_crc8_smbus = crcmod.predefined.mkPredefinedCrcFun('crc-8')     # poly 0x07, init 0
+
+
 def crc8(data: bytes, poly: int = 0x07, init: int = 0x00) -> int:
-    c = init
-    for b in data:
-        c ^= b
-        for _ in range(8):
-            c = ((c << 1) ^ poly) & 0xFF if c & 0x80 else (c << 1) & 0xFF
-    return c
+    """CRC-8, MSB first, no reflection, no final XOR (Water Linked: poly 0x07, init 0)."""
+    if poly == 0x07 and init == 0:
+        return _crc8_smbus(bytes(data))
+    return crcmod.mkCrcFun(0x100 | poly, initCrc=init, rev=False, xorOut=0)(bytes(data))
 
 
 def with_crc(body: str) -> str:

@@ -27,7 +27,8 @@ from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
 
 GAIN_KEYS = ('K1', 'K2', 'gamma', 'psi_hat_initial', 'K_I', 'discretization', 'projection',
              'psi_lo', 'psi_hi', 'psi_eps', 'anti_windup', 'Kp', 'Kd', 'bias_time_constant',
-             'smc_boundary', 'smc_gain_rate', 'smc_gain_max')
+             'smc_boundary', 'smc_gain_rate', 'smc_gain_max', 'composite_gain',
+             'composite_filter_s')
 ACHIEVED_MAX_AGE_S = 0.1     # an achieved wrench older than this is not used for anti-windup
 MAX_DT = 0.5          # a gap longer than this restarts the step instead of integrating it
 
@@ -59,6 +60,11 @@ def _specs():
               length=c.N_PSI, lo=1e-6),
         Param('anti_windup', True, 'no adaptation toward a wrench the allocator did not deliver '
               '(thrusters/achieved_wrench)'),
+        Param('composite_gain', 0.0, 'composite adaptation: weight kappa of the prediction-'
+              'error term added to eq. 16 (0 = the paper\'s gradient law; see laws/'
+              'adaptive_backstepping.py)', lo=0.0, hi=1.0e3),
+        Param('composite_filter_s', 0.5, 'composite adaptation: time constant of the regressor / '
+              'wrench filter (s)', lo=0.0, hi=100.0),
         Param('Kp', [30.0, 30.0, 40.0, 10.0], 'pd-bias proportional gains (eq. 45)', length=4,
               lo=0.0),
         Param('Kd', [0.2, 0.2, 0.1, 0.2], 'pd-bias derivative gains (eq. 45)', length=4, lo=0.0),

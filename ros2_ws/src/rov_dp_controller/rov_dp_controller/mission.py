@@ -116,14 +116,17 @@ def _pe_events(fn, t0, t1, step, base):
 def _paper_4_2_pe() -> Scenario:
     g = dict(GAINS['paper-4.2'])
     big = [1.0e6, 1.0e6, 1.0e6, 1.0e6]
+    # composite adaptation (laws/adaptive_backstepping.py): the gradient law alone needs ~800 s
+    # to get within 2-6 %; scripts/reproduce also runs it with composite_gain 0
     g.update(ref_omega=[1.0] * 4, ref_zeta=[1.0] * 4, setpoint=[0.0, 0.0, 5.0, 0.0],
-             max_wrench=list(big))
+             max_wrench=list(big), composite_gain=5.0)
     veh = _config_path('argus_mini_unconstrained.yaml')
     return Scenario(
         name='paper-4.2-pe',
         description='Sec. 4.2: PE reference in North (square pulses 8 m, periods 40/20 s), '
-                    'reference omega 1, 4.2 gains, full state feedback, no noise, control plant '
-                    'model with unconstrained actuators (as the paper), 900 s.',
+                    'reference omega 1, 4.2 gains plus composite adaptation (gain 5), full state '
+                    'feedback, no noise, control plant model with unconstrained actuators (as the '
+                    'paper), 900 s.',
         duration_s=900.0, noise='none', feedback='truth', engage_at_s=0.05,
         events=_pe_events(pe_paper_4_2, 1.0, 900.0, 10.0, (0.0, 0.0, 5.0, 0.0)),
         params={'dp_controller': g,

@@ -153,7 +153,11 @@ class OperatorNode(LeanNode):
                    math.radians(st['reference_yaw_deg']) if 'reference_yaw_deg' in st else nan]
             w = [st.get(k, nan) for k in ('wrench_x', 'wrench_y', 'wrench_z', 'wrench_n')]
             ps = list(self.psi_hat) if self.psi_hat is not None else [nan] * c.N_PSI
-            self.trace.append([t, *eta, *spv, *_nu, *ref, *w, *ps])
+            # the controller's feedback (EKF estimate, or truth with truth feedback)
+            est = [st.get('estimate_n', nan), st.get('estimate_e', nan),
+                   st.get('estimate_d', nan),
+                   math.radians(st['estimate_yaw_deg']) if 'estimate_yaw_deg' in st else nan]
+            self.trace.append([t, *eta, *spv, *_nu, *ref, *w, *ps, *est])
         self._run_events(t)
         if t + 1e-9 >= self._next_status:
             self._next_status = math.floor(t / self.params['status_period_s'] + 1e-9 + 1) * \
@@ -214,7 +218,8 @@ class OperatorNode(LeanNode):
     # ---------------------------------------------------------------- report
     TRACE_COLUMNS = ('t', 'n', 'e', 'd', 'psi', 'sp_n', 'sp_e', 'sp_d', 'sp_psi',
                      'u', 'v', 'w', 'r', 'ref_n', 'ref_e', 'ref_d', 'ref_psi',
-                     'tau_x', 'tau_y', 'tau_z', 'tau_n') + tuple(f'psi_{x}' for x in c.PSI_LABELS)
+                     'tau_x', 'tau_y', 'tau_z', 'tau_n') + tuple(f'psi_{x}' for x in c.PSI_LABELS) + \
+        ('est_n', 'est_e', 'est_d', 'est_psi')
 
     def write_trace(self, path: str):
         with open(path, 'w') as f:

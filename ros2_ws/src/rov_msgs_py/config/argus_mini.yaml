@@ -23,17 +23,25 @@ slew_rate_per_s: 1.5      # Appendix A rate slew limiter on the normalized comma
 # 6-DOF description (the `6dof` plant of the simulator; issue 4). DOF order [u, v, w, p, q, r].
 # Consistent with the 4-DOF model above: M_RB + M_A, D_l, D_n in [u, v, w, r] equal the 4-DOF
 # values (the yaw inertia about the CO is 13 kg m^2), and B - W = 98.1 N is the 4-DOF restoring
-# force. CG 3 cm below the CB (at the CO): K_phi = M_theta = z_g W = 26.5 N m/rad, natural periods
-# 2 pi sqrt(M_ii / K) = 4.1 s (roll) and 4.9 s (pitch).
+# force. CG 15 cm below the CB (at the CO): K_phi = M_theta = z_g W = 132.4 N m/rad, natural periods
+# 2 pi sqrt(M_ii / K) = 2.0 s (roll) and 2.3 s (pitch), with the added inertia.
+# Why 15 cm (an observation ROV with its foam on top; the paper gives no roll/pitch data): with a
+# current through the relative velocity, the Munk moments (Z_wdot - Y_vdot) v_r w_r and
+# (Z_wdot - X_udot) u_r w_r couple heave velocity into roll and pitch (about 50 N m per m/s of
+# heave at the 0.18 m/s of the 50 N current), and a tilted vehicle turns vertical thrust into
+# horizontal force. Measured offline (law + this plant, truth feedback, field gains, 200 s from
+# rest): with 3 cm and 6 N m s of roll/pitch damping the vehicle capsized within 10 s of engaging
+# DP; mean N-E error 0.103 m with 10 cm, 0.066 m with 15 cm / 40-60 N m s, 0.054 m with 20 cm
+# (the 4-DOF plant: 0.029 m). scripts/bench_sim.py and tests/unit/test_sim_plant6dof.py use it.
 six_dof:
   mass: 90.0                         # m (kg); W = m g = 882.9 N
   inertia_cg: [8.0, 11.0, 13.0]      # I_x, I_y, I_z about the CG (kg m^2), principal axes
-  r_g: [0.0, 0.0, 0.03]              # centre of gravity (m, body FRD)
+  r_g: [0.0, 0.0, 0.15]              # centre of gravity (m, body FRD)
   r_b: [0.0, 0.0, 0.0]               # centre of buoyancy
   buoyancy_n: 981.0                  # B (N): 98.1 N net buoyancy
   added_mass: [54.0, 72.0, 360.0, 3.0, 5.0, 5.2]
-  linear_damping: [250.0, 200.0, 175.0, 6.0, 6.0, 15.0]
-  quadratic_damping: [350.0, 350.0, 400.0, 6.0, 6.0, 75.0]
+  linear_damping: [250.0, 200.0, 175.0, 40.0, 40.0, 15.0]
+  quadratic_damping: [350.0, 350.0, 400.0, 40.0, 40.0, 75.0]
   tether_point: [-0.25, 0.0, -0.15]  # where the tether pulls (m, body)
   thrusters:                         # dynamics of every thruster (limits above)
     time_constant_s: 0.12            # first-order lag of the thrust

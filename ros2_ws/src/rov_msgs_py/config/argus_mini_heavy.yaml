@@ -17,11 +17,11 @@ slew_rate_per_s: 1.5
 six_dof:
   mass: 110.0
   inertia_cg: [[10.0, 0.0, 0.2], [0.0, 13.5, 0.0], [0.2, 0.0, 16.0]]
-  r_g: [0.0, 0.0, 0.05]
+  r_g: [0.0, 0.0, 0.10]
   r_b: [0.0, 0.0, 0.0]
   buoyancy_n: 1089.0
   added_mass: [66.0, 88.0, 420.0, 4.0, 6.0, 6.4]
-  linear_damping: [290.0, 240.0, 210.0, 8.0, 8.0, 18.0]
-  quadratic_damping: [400.0, 400.0, 460.0, 8.0, 8.0, 85.0]
+  linear_damping: [290.0, 240.0, 210.0, 24.0, 24.0, 18.0]
+  quadratic_damping: [400.0, 400.0, 460.0, 24.0, 24.0, 85.0]
   tether_point: [-0.25, 0.0, -0.15]
   thrusters: {time_constant_s: 0.15, deadband: 0.04, curve_linear: 0.8}

@@ -59,20 +59,25 @@ def _deriv(x, tau, vc, fext, Minv, MRB, MA, Dl, Dn, W, Bf, rg, rb, rt, out):
     ur, vr, wr = u - cu, v - cv, w - cw
     nu = (u, v, w, p, q, r)
     nur = (ur, vr, wr, p, q, r)
-    # momenta
-    m = np.empty(12)
-    for i in range(6):
-        s1 = 0.0
-        s2 = 0.0
-        for j in range(6):
-            s1 += MRB[i, j] * nu[j]
-            s2 += MA[i, j] * nur[j]
-        m[i] = s1
-        m[6 + i] = s2
-    rhs = np.empty(6)
+    # momenta p_RB = M_RB nu (a, b) and p_A = M_A nu_r (c, d), scalars (no allocation)
+    a0 = a1 = a2 = b0 = b1 = b2 = 0.0
+    c0 = c1 = c2 = d0 = d1 = d2 = 0.0
+    for j in range(6):
+        nj = nu[j]
+        rj = nur[j]
+        a0 += MRB[0, j] * nj
+        a1 += MRB[1, j] * nj
+        a2 += MRB[2, j] * nj
+        b0 += MRB[3, j] * nj
+        b1 += MRB[4, j] * nj
+        b2 += MRB[5, j] * nj
+        c0 += MA[0, j] * rj
+        c1 += MA[1, j] * rj
+        c2 += MA[2, j] * rj
+        d0 += MA[3, j] * rj
+        d1 += MA[4, j] * rj
+        d2 += MA[5, j] * rj
     # C_RB(nu) nu = [w x p1 ; v x p1 + w x p2], C_A(nu_r) nu_r likewise with nu_r
-    a0, a1, a2, b0, b1, b2 = m[0], m[1], m[2], m[3], m[4], m[5]
-    c0, c1, c2, d0, d1, d2 = m[6], m[7], m[8], m[9], m[10], m[11]
     cx = (q * a2 - r * a1) + (q * c2 - r * c1)
     cy = (r * a0 - p * a2) + (r * c0 - p * c2)
     cz = (p * a1 - q * a0) + (p * c1 - q * c0)
@@ -101,19 +106,21 @@ def _deriv(x, tau, vc, fext, Minv, MRB, MA, Dl, Dn, W, Bf, rg, rb, rt, out):
     tk = rt[1] * fz - rt[2] * fy
     tm = rt[2] * fx - rt[0] * fz
     tn = rt[0] * fy - rt[1] * fx
-    rhs[0] = tau[0] + fx - cx - (Dl[0] + Dn[0] * abs(ur)) * ur - g0
-    rhs[1] = tau[1] + fy - cy - (Dl[1] + Dn[1] * abs(vr)) * vr - g1
-    rhs[2] = tau[2] + fz - cz - (Dl[2] + Dn[2] * abs(wr)) * wr - g2
-    rhs[3] = tau[3] + tk - ck - (Dl[3] + Dn[3] * abs(p)) * p - g3
-    rhs[4] = tau[4] + tm - cm - (Dl[4] + Dn[4] * abs(q)) * q - g4
-    rhs[5] = tau[5] + tn - cn - (Dl[5] + Dn[5] * abs(r)) * r - g5
+    r0 = tau[0] + fx - cx - (Dl[0] + Dn[0] * abs(ur)) * ur - g0
+    r1 = tau[1] + fy - cy - (Dl[1] + Dn[1] * abs(vr)) * vr - g1
+    r2 = tau[2] + fz - cz - (Dl[2] + Dn[2] * abs(wr)) * wr - g2
+    r3 = tau[3] + tk - ck - (Dl[3] + Dn[3] * abs(p)) * p - g3
+    r4 = tau[4] + tm - cm - (Dl[4] + Dn[4] * abs(q)) * q - g4
+    r5 = tau[5] + tn - cn - (Dl[5] + Dn[5] * abs(r)) * r - g5
+    r0 += MA[0, 0] * ncx + MA[0, 1] * ncy + MA[0, 2] * ncz
+    r1 += MA[1, 0] * ncx + MA[1, 1] * ncy + MA[1, 2] * ncz
+    r2 += MA[2, 0] * ncx + MA[2, 1] * ncy + MA[2, 2] * ncz
+    r3 += MA[3, 0] * ncx + MA[3, 1] * ncy + MA[3, 2] * ncz
+    r4 += MA[4, 0] * ncx + MA[4, 1] * ncy + MA[4, 2] * ncz
+    r5 += MA[5, 0] * ncx + MA[5, 1] * ncy + MA[5, 2] * ncz
     for i in range(6):
-        rhs[i] += MA[i, 0] * ncx + MA[i, 1] * ncy + MA[i, 2] * ncz
-    for i in range(6):
-        s = 0.0
-        for j in range(6):
-            s += Minv[i, j] * rhs[j]
-        out[6 + i] = s
+        out[6 + i] = (Minv[i, 0] * r0 + Minv[i, 1] * r1 + Minv[i, 2] * r2 +
+                      Minv[i, 3] * r3 + Minv[i, 4] * r4 + Minv[i, 5] * r5)
 
 
 # packed parameter layout of _step (par): fmax 0:6, fmin 6:12, db 12, lin 13, lag 14, W 15,

@@ -17,7 +17,8 @@ LAWS = {
 }
 
 _ADAPTIVE_KEYS = ('K1', 'K2', 'gamma', 'psi_hat_initial', 'discretization', 'projection',
-                  'psi_lo', 'psi_hi', 'psi_eps', 'anti_windup')
+                  'psi_lo', 'psi_hi', 'psi_eps', 'anti_windup', 'composite_gain',
+                  'composite_filter_s')
 
 #: parameter keys each law takes from the controller's parameter set
 _KEYS = {

@@ -38,6 +38,27 @@ Robust additions (issue 3, the paper's future work), both switchable:
   direction that would push its command further into the undelivered direction (conditional
   integration, per DOF of e2_bar).
 
+Faster convergence: composite adaptation (``composite_gain`` kappa > 0; 0 = the paper's law)
+-------------------------------------------------------------------------------------------
+The gradient law 16 learns only from the tracking error, so with good tracking it learns slowly
+(Sec. 4.2: about 800 s to reach 2-6 %). The composite law of Slotine & Li (1989, "Composite
+adaptive control of robot manipulators", Automatica 25(4)) adds the prediction error of the same
+model (eq. 2 written linear in Psi, tau = W(nu, nu_dot, psi)^T Psi) to the update::
+
+    Psi_hat_dot = -Gamma (Phi e2_bar + kappa W_f eps / m^2),   eps = W_f^T Psi_hat - tau_f,
+    m^2 = 1 + tr(W_f^T Gamma W_f)                               (normalized)
+
+With V3 of Theorem 1 the extra term adds -kappa |W_f^T Psi_tilde|^2 / m^2 <= 0 to V3_dot, so the
+stability argument is unchanged; under PE the estimate error now decays through W_f W_f^T
+directly. Discrete form used here: over each control interval the model is integrated exactly
+for the zero-order-held wrench the allocator delivered (``set_achieved``), M (nu_k - nu_k-1) =
+dt tau_k-1 - dt (damping, g, current at the interval mean), so W_k has (nu_k - nu_k-1) / dt in
+the mass rows and interval means elsewhere (no differentiation of noisy signals beyond one
+difference); W and tau pass through the same first-order filter (``composite_filter_s``), which
+keeps eps exact since the model is linear in Psi; and the step is implicit,
+(I + dt kappa W_f^T Gamma W_f / m^2) eps_m = eps, so any kappa is stable at any rate. Without an
+achieved wrench for the interval the composite step is skipped.
+
 Pure module: numpy only.
 """
 import math
@@ -123,7 +144,8 @@ class AdaptiveBacksteppingLaw(DpLaw):
 
     def __init__(self, K1=(0.5, 0.5, 0.5, 10.0), K2=(30.0, 30.0, 30.0, 0.5), gamma=None,
                  psi_hat_initial=None, discretization='implicit', projection=True,
-                 psi_lo=None, psi_hi=None, psi_eps=None, anti_windup=True):
+                 psi_lo=None, psi_hi=None, psi_eps=None, anti_windup=True,
+                 composite_gain=0.0, composite_filter_s=0.5):
         self.K1 = diag4(K1, 'K1')
         self.K2 = diag4(K2, 'K2')
         self.Gamma = self._gamma_matrix(default_gamma() if gamma is None else gamma)
@@ -137,6 +159,9 @@ class AdaptiveBacksteppingLaw(DpLaw):
         self.psi_hi = np.asarray(PSI_HI_DEFAULT if psi_hi is None else psi_hi, dtype=float)
         self.psi_eps = np.asarray(PSI_EPS_DEFAULT if psi_eps is None else psi_eps, dtype=float)
         self.anti_windup = bool(anti_windup)
+        self.composite_gain = float(composite_gain)
+        self.composite_filter_s = float(composite_filter_s)
+        self._check_composite()
         self._achieved = None       # (tau commanded, tau achieved) of the previous step
         self.reset()
         self.aw_active = np.zeros(4, dtype=bool)
@@ -165,15 +190,29 @@ class AdaptiveBacksteppingLaw(DpLaw):
         for k in ('projection', 'anti_windup'):
             if k in params:
                 setattr(self, k, bool(params[k]))
+        for k in ('composite_gain', 'composite_filter_s'):
+            if k in params:
+                setattr(self, k, float(params[k]))
+        self._check_composite()
         if 'discretization' in params:
             if params['discretization'] not in DISCRETIZATIONS:
                 raise ValueError(f'discretization must be one of {DISCRETIZATIONS}')
             self.discretization = params['discretization']
 
+    def _check_composite(self):
+        if not (self.composite_gain >= 0.0 and math.isfinite(self.composite_gain)):
+            raise ValueError('composite_gain must be >= 0')
+        if not (self.composite_filter_s >= 0.0 and math.isfinite(self.composite_filter_s)):
+            raise ValueError('composite_filter_s must be >= 0')
+
     def reset(self):
         self.Psi_hat = self.Psi_hat_0.copy()
         self._achieved = None
         self.last = None
+        self._comp_prev = None       # (nu, psi) of the previous step
+        self._Wf = np.zeros((N_PSI, 4))
+        self._tau_f = np.zeros(4)
+        self.prediction_error = None
 
     @property
     def estimates(self) -> np.ndarray:
@@ -194,7 +233,31 @@ class AdaptiveBacksteppingLaw(DpLaw):
                 e2 = np.where(self.aw_active, 0.0, e2)
         return e2
 
+    def _composite_step(self, nu, psi: float, dt: float):
+        """The prediction-error term of the composite update (see the module docstring)."""
+        prev, self._comp_prev = self._comp_prev, (np.array(nu, dtype=float), float(psi))
+        if prev is None or self._achieved is None or dt <= 0.0:
+            return
+        nu0, psi0 = prev
+        nu1 = self._comp_prev[0]
+        W = 0.5 * (phi_matrix(nu0, np.zeros(4), psi0) + phi_matrix(nu1, np.zeros(4), psi))
+        W[0:4, :] = np.diag((nu1 - nu0) / dt)
+        tau = self._achieved[1]
+        a = math.exp(-dt / self.composite_filter_s) if self.composite_filter_s > 0.0 else 0.0
+        self._Wf = a * self._Wf + (1.0 - a) * W
+        self._tau_f = a * self._tau_f + (1.0 - a) * tau
+        Wf, G = self._Wf, self.Gamma
+        WGW = Wf.T @ G @ Wf
+        m2 = 1.0 + float(np.trace(WGW))
+        eps = Wf.T @ self.Psi_hat - self._tau_f
+        self.prediction_error = eps
+        k = self.composite_gain
+        eps_m = np.linalg.solve(np.eye(4) + dt * k * WGW / m2, eps)
+        self._integrate(-k * (G @ (Wf @ eps_m)) / m2, dt)
+
     def compute(self, eta, nu, ref, dt: float) -> np.ndarray:
+        if self.composite_gain > 0.0:
+            self._composite_step(nu, float(eta[3]), dt)
         sig = backstepping_signals(eta, nu, ref, self.K1)
         Phi = phi_matrix(nu, sig.nu_v_dot, float(eta[3]))
         if self.discretization == 'euler':

@@ -1,0 +1,235 @@
+"""The suite on a real vehicle: the bridge node in place of the sim (``scripts/run --vehicle
+bridge --bridge-config FILE``, and the graph tests).
+
+What differs from the simulated suite, and why:
+
+* **System time.** There is no /clock: every node gets ``use_sim_time: false`` (the generated
+  override file), the bridge stamps sensor data on arrival, and the nodes' timers run on the
+  wall clock. The sim's frame-ack lockstep does not exist on hardware: the EKF publishes at its
+  rate, the controller runs on each estimate, the allocator on each wrench, the bridge writes
+  each command as it comes.
+* **Thrusters start disarmed.** The allocator starts with ``thrusters_enabled_at_start: false``
+  and the bridge arms only on a ``thrusters/enabled`` false -> true edge, i.e. when the operator
+  calls ``thrusters/enable`` (``python -m rov_bridge.bridgectl arm``).
+* **No scenario, no ground truth.** Nothing is engaged automatically (no DP at t = 5 s, no
+  current events: the sea is not a parameter); the launcher prints one status line per second
+  from ``dp/state`` and the bridge's diagnostics; DP is engaged with ``rovctl dp on``.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from typing import Dict, List, Optional
+
+from rov_msgs_py import contract as c
+
+NODE_BRIDGE = 'bridge'
+#: (node name, module, class): the suite's nodes with the bridge in place of the sim
+NODES = [
+    (c.NODE_ALLOCATOR, 'rov_dp_controller.allocator_node', 'AllocatorNode'),
+    (c.NODE_CONTROLLER, 'rov_dp_controller.controller_node', 'ControllerNode'),
+    (c.NODE_EKF, 'rov_ekf.ekf_node', 'EkfNode'),
+    (NODE_BRIDGE, 'rov_bridge.bridge_node', 'BridgeNode'),
+]
+
+
+def overrides(extra: Optional[Dict[str, dict]] = None) -> dict:
+    """Per-node parameter overrides of a bridge run."""
+    per_node = {c.NODE_ALLOCATOR: {'thrusters_enabled_at_start': False}}
+    for name, p in (extra or {}).items():
+        per_node.setdefault(name, {}).update(p)
+    return per_node
+
+
+def param_files(bridge_config: str, override_file: str, extra=()) -> List[str]:
+    from rov_dp_controller import suite
+    return suite.config_files() + [override_file, os.path.abspath(bridge_config)] + list(extra)
+
+
+class BridgeSuite:
+    """allocator, dp_controller, ekf and bridge on one executor, on system time. Like
+    rov_dp_controller.suite.InProcessSuite, it calls ``rclpy.init`` and ``close()`` shuts it
+    down; ``skip_nodes`` leaves nodes out (tests start them elsewhere)."""
+
+    def __init__(self, bridge_config: str, namespace: str = c.DEFAULT_NAMESPACE,
+                 per_node: Optional[dict] = None, extra_param_files=(), skip_nodes=(),
+                 lean_executor: bool = True):
+        import rclpy
+        from rclpy.signals import SignalHandlerOptions
+
+        from rov_dp_controller import suite
+        from rov_msgs_py.executor import make_executor
+        self._override = suite.write_override_file(per_node if per_node is not None
+                                                   else overrides(), use_sim_time=False)
+        self.param_files = param_files(bridge_config, self._override, extra_param_files)
+        self.namespace = namespace
+        rclpy.init(args=suite.ros_args(namespace, self.param_files),
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.nodes = {}
+        try:
+            for name, module, cls in NODES:
+                if name not in skip_nodes:
+                    self.nodes[name] = suite.make_node(module, cls)
+        except Exception:
+            self.close()
+            raise
+        self.executor = make_executor(lean_executor)
+        for n in self.nodes.values():
+            self.executor.add_node(n)
+
+    def add_node(self, node):
+        self.executor.add_node(node)
+
+    def spin_for(self, seconds: float):
+        t_end = time.monotonic() + seconds
+        while time.monotonic() < t_end:
+            self.executor.spin_once(timeout_sec=min(0.05, max(0.0, t_end - time.monotonic())))
+
+    def spin_until(self, pred, wall_timeout_s: float = 30.0) -> bool:
+        t_end = time.monotonic() + wall_timeout_s
+        while time.monotonic() < t_end:
+            if pred():
+                return True
+            self.executor.spin_once(timeout_sec=0.02)
+        return pred()
+
+    def destroy(self, name: str):
+        """Stop one node abruptly (no on_shutdown): what a crash looks like to the others."""
+        n = self.nodes.pop(name)
+        self.executor.remove_node(n)
+        n.destroy_node()
+
+    def close(self):
+        import rclpy
+
+        from rov_msgs_py.node_utils import shutdown_nodes
+        if rclpy.ok():
+            shutdown_nodes(list(self.nodes.values()))
+        self.nodes = {}
+        if rclpy.ok():
+            rclpy.shutdown()
+        if os.path.exists(self._override):
+            os.unlink(self._override)
+
+
+class Monitor:
+    """Operator-side view of a bridge run: dp/state and the bridge's diagnostics."""
+
+    def __init__(self, executor):
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+        from rclpy.node import Node
+
+        from rov_msgs_py import convert as cv
+        self.node = Node('bridge_monitor', start_parameter_services=False)
+        self.dp_state = {}
+        self.bridge = {}
+        self.node.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE,
+                                      lambda m: setattr(self, 'dp_state',
+                                                        cv.dp_state_from_msg(m)),
+                                      c.QOS_LATCHED)
+        self.node.create_subscription(DiagnosticArray, c.TOPIC_DIAGNOSTICS, self._on_diag,
+                                      c.QOS_DIAGNOSTICS)
+        executor.add_node(self.node)
+
+    def _on_diag(self, arr):
+        for s in arr.status:
+            if s.name.startswith('bridge/'):
+                self.bridge[s.name[len('bridge/'):]] = dict(
+                    level=int.from_bytes(s.level, 'little') if isinstance(s.level, bytes)
+                    else int(s.level), message=s.message,
+                    values={kv.key: kv.value for kv in s.values})
+
+    def line(self) -> str:
+        from rov_dp_controller.operator_node import status_line
+        st = dict(self.dp_state)
+        head = status_line(st) if st else 'dp/state: none yet'
+        parts = []
+        for k in ('dvl', 'usbl', 'heading', 'depth', 'thrusters'):
+            b = self.bridge.get(k)
+            parts.append(f'{k}={b["message"] if b else "?"}')
+        return head + ' | ' + ' '.join(parts)
+
+
+def run(a) -> int:
+    """Body of ``scripts/launch.py --vehicle bridge`` (``a``: its parsed arguments)."""
+    cfg = a.bridge_config
+    if not cfg or not os.path.exists(cfg):
+        print(f'bridge config not found: {cfg}', file=sys.stderr)
+        return 2
+    extra = [os.path.abspath(p) for p in a.params]
+    for f in extra:
+        if not os.path.exists(f):
+            print(f'parameter file not found: {f}', file=sys.stderr)
+            return 2
+    if a.domain_id is not None:
+        os.environ['ROS_DOMAIN_ID'] = str(a.domain_id)
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    stop = {'signal': None}
+
+    def _on_signal(signum, _frame):
+        stop['signal'] = signum
+    signal.signal(signal.SIGTERM, _on_signal)
+    signal.signal(signal.SIGINT, _on_signal)
+    s = BridgeSuite(cfg, namespace=a.namespace, extra_param_files=extra,
+                    skip_nodes=[n for n, _, _ in NODES] if a.multiprocess else ())
+    mon = Monitor(s.executor)
+    children = []
+    code = 0
+    t0 = time.monotonic()
+    try:
+        if a.multiprocess:
+            from rov_dp_controller import suite
+            src = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+            env = dict(os.environ)
+            env['PYTHONPATH'] = os.pathsep.join(
+                [os.path.join(src, p) for p in sorted(os.listdir(src))] +
+                ([env['PYTHONPATH']] if env.get('PYTHONPATH') else []))
+            for name, module, _cls in NODES:
+                cmd = [sys.executable, '-c', f'from {module} import main; main()'] + \
+                    suite.ros_args(a.namespace, s.param_files)
+                children.append((name, subprocess.Popen(cmd, env=env)))
+        print(f'[launch] vehicle bridge ({os.path.abspath(cfg)}), '
+              f'{"multi" if a.multiprocess else "one"}-process, system time, thrusters '
+              f'DISARMED until thrusters/enable, ROS_DOMAIN_ID='
+              f'{os.environ.get("ROS_DOMAIN_ID", "0")}, ns {a.namespace}', flush=True)
+        next_line = t0 + 1.0
+        while rclpy.ok() and stop['signal'] is None:
+            s.executor.spin_once(timeout_sec=0.05)
+            now = time.monotonic()
+            if now >= next_line:
+                next_line += 1.0
+                if not a.quiet:
+                    print(mon.line(), flush=True)
+            if a.duration > 0 and now - t0 >= a.duration:
+                break
+            for name, p in children:
+                if p.poll() is not None:
+                    print(f'[launch] node {name} exited with code {p.returncode}', flush=True)
+                    stop['signal'] = 'child'
+        if stop['signal'] == 'child':
+            code = 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if a.report:
+            with open(a.report, 'w') as f:
+                json.dump(dict(vehicle='bridge', bridge_config=os.path.abspath(cfg),
+                               wall_time_s=time.monotonic() - t0, dp_state=mon.dp_state,
+                               bridge=mon.bridge), f, indent=2)
+        for name, p in children:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + 5.0
+        for name, p in children:
+            try:
+                p.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+        mon.node.destroy_node()
+        s.close()
+    return code

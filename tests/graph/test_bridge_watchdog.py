@@ -1,0 +1,177 @@
+"""The bridge's thruster watchdog: zero reaches every thruster within 0.5 s, each time.
+
+"Reaches every thruster" is measured at the device end of the thruster link (the pty master
+the fake ROV reads): the time from the event until the last value decoded for each of the six
+thrusters is 0 and stays 0 (rov_bridge.testing.zero_time). Cases:
+
+a. the command stream stops (the publisher goes quiet; three times in a row);
+b. the controller, or the allocator itself, is destroyed (no on_shutdown: a crash) while DP
+   is holding the fake ROV against the current;
+c. the link drops (the pty pair is closed: a USB adapter pulled out) and comes back behind the
+   same device path. Nothing can reach the thrusters while the link is down (the ESCs' own
+   signal-loss failsafe acts then); the bridge's guarantee is that the first bytes on the
+   re-opened link are zeros for every thruster, written within 0.5 s of the link being back
+   (thrusters.reconnect_max_s 0.25 s bounds the retry gap), before any command;
+d. shutdown (on_shutdown) writes zeros.
+"""
+import time
+
+import numpy as np
+import pytest
+
+from rov_bridge import bridgectl
+from rov_bridge.testing import Bench, zero_time
+from rov_dp_controller import rovctl
+from rov_msgs_py import contract as c
+
+LIMIT_S = 0.5
+U = np.array([0.2, -0.3, 0.1, 0.4, -0.5, 0.25])
+
+
+def _stream(b, seconds, u=U, rate=50.0):
+    """Publish commands at `rate` for `seconds` while reading the pty; time of the last one."""
+    t_end = time.monotonic() + seconds
+    t_last = None
+    next_pub = time.monotonic()
+    while time.monotonic() < t_end:
+        now = time.monotonic()
+        if now >= next_pub:
+            b.probe.publish_cmd(u)
+            t_last = time.monotonic()
+            next_pub += 1.0 / rate
+        b.spin_reading(0.004)
+    return t_last
+
+
+@pytest.fixture
+def bench(tmp_path):
+    b = Bench(tmp_path, nodes='bridge', plant=False)
+    try:
+        assert b.spin_reading(5.0, until=lambda: b.bridge.thruster_link.up)
+        b.probe.publish_gate(False)
+        b.spin_reading(0.2)
+        b.probe.publish_gate(True)
+        assert b.spin_reading(2.0, until=lambda: b.bridge.guard.armed)
+        yield b
+    finally:
+        b.close()
+
+
+def _assert_nonzero_flowing(frames, since):
+    got = [v for t, k, v, _ in frames if t >= since]
+    assert any(v != 0.0 for v in got), 'no non-zero command reached the pty'
+
+
+def test_a_command_stream_stops(bench):
+    b = bench
+    latencies = []
+    for _ in range(3):
+        t0 = time.monotonic()
+        t_stop = _stream(b, 1.0)
+        _assert_nonzero_flowing(b.frames, t0)
+        b.spin_reading(1.0)
+        tz = zero_time(b.frames, t_stop)
+        assert tz is not None, 'zero never reached every thruster'
+        latencies.append(tz - t_stop)
+    print('watchdog (a) command stream stopped: zero after ' +
+          ', '.join(f'{x:.3f}' for x in latencies) + ' s')
+    assert max(latencies) < LIMIT_S
+    assert min(latencies) > 0.3       # not before the 0.4 s timeout (no false trips)
+    assert b.bridge.guard.watchdog_trips == 3
+
+
+def test_c_link_drops_and_comes_back_zero_first(bench):
+    b = bench
+    t0 = time.monotonic()
+    _stream(b, 0.8)
+    _assert_nonzero_flowing(b.frames, t0)
+    t_drop = time.monotonic()
+    b.thr.drop()
+    # the bridge notices the hang-up at once (read EIO) and stops writing
+    detected = None
+    t_end = time.monotonic() + 2.0
+    while time.monotonic() < t_end and detected is None:
+        b.probe.publish_cmd(U)
+        b.spin_reading(0.01)
+        if not b.bridge.thruster_link.up and not b.bridge.guard.link_up:
+            detected = time.monotonic() - t_drop
+    assert detected is not None and detected < LIMIT_S, detected
+    _stream(b, 0.6)                                 # commands keep coming while it is down
+    n_before = len(b.frames)
+    from rov_bridge.output import make_decoder
+    b._decoder = make_decoder('imc')               # a new device: a fresh byte stream
+    b.thr.restore()
+    t_back = time.monotonic()
+    _stream(b, 1.0)                                 # commands still coming
+    new = b.frames[n_before:]
+    assert len(new) >= 12, 'nothing written on the re-opened link'
+    first = new[:c.N_THRUSTERS]
+    assert sorted(k for _, k, _, _ in first) == list(range(c.N_THRUSTERS))
+    assert all(v == 0.0 for _, _, v, _ in first), first
+    t_zero = first[-1][0]
+    assert any(v != 0.0 for _, _, v, _ in new), 'commands did not resume after the zeros'
+    print(f'watchdog (c) link drop: detected after {detected:.3f} s; zeros on the re-opened '
+          f'link {t_zero - t_back:.3f} s after it came back, before any command')
+    assert t_zero - t_back < LIMIT_S
+    assert b.bridge.thruster_link.reconnects >= 1
+
+
+def test_d_shutdown_writes_zero(bench):
+    b = bench
+    t0 = time.monotonic()
+    _stream(b, 0.5)
+    _assert_nonzero_flowing(b.frames, t0)
+    t_close = time.monotonic()
+    b.bridge.on_shutdown()
+    b.spin_reading(0.3)
+    tz = zero_time(b.frames, t_close)
+    assert tz is not None and tz - t_close < LIMIT_S
+    print(f'watchdog (d) shutdown: zero after {tz - t_close:.3f} s')
+
+
+@pytest.mark.parametrize('victim', [c.NODE_CONTROLLER, c.NODE_ALLOCATOR])
+def test_b_controller_or_allocator_killed(tmp_path, victim):
+    b = Bench(tmp_path, nodes='all', plant=True)
+    try:
+        pr = b.probe
+        assert b.spin_until(lambda: len(pr.odom) > 10, 20.0), 'the EKF never initialized'
+        ok, msg = bridgectl.arm(pr.node, b.executor)
+        assert ok, msg
+        ok, msg = rovctl.dp_enable(pr.node, b.executor, True)
+        assert ok, msg
+        b.spin_for(3.0)
+        recent = [v for t, k, v, _ in b.world.received if t > time.monotonic() - 0.5]
+        assert recent and any(v != 0.0 for v in recent), 'DP is not commanding thrust'
+        t_kill = time.monotonic()
+        b.suite.destroy(victim)
+        b.spin_for(1.5)
+        tz = zero_time(b.world.received, t_kill)
+        assert tz is not None, 'zero never reached every thruster'
+        print(f'watchdog (b) {victim} destroyed: zero after {tz - t_kill:.3f} s')
+        assert tz - t_kill < LIMIT_S
+    finally:
+        b.close()
+
+
+def test_a_pwm_output_carries_the_commands_and_the_watchdog(tmp_path):
+    """The second output option: $PROVPWM microseconds lines (1500 + 400 u)."""
+    b = Bench(tmp_path, nodes='bridge', plant=False, protocol='pwm')
+    try:
+        assert b.spin_reading(5.0, until=lambda: b.bridge.thruster_link.up)
+        b.probe.publish_gate(False)
+        b.spin_reading(0.2)
+        b.probe.publish_gate(True)
+        assert b.spin_reading(2.0, until=lambda: b.bridge.guard.armed)
+        t0 = time.monotonic()
+        t_stop = _stream(b, 0.8)
+        got = {}
+        for t, k, v, _ in b.frames:
+            if t0 <= t <= t_stop:
+                got[k] = v
+        np.testing.assert_allclose([got[k] for k in range(c.N_THRUSTERS)], U)
+        b.spin_reading(1.0)
+        tz = zero_time(b.frames, t_stop)
+        assert tz is not None and tz - t_stop < LIMIT_S
+        print(f'watchdog (a, pwm) command stream stopped: zero after {tz - t_stop:.3f} s')
+    finally:
+        b.close()

@@ -1,0 +1,151 @@
+"""rov_bridge.inputs: raw lines -> measurements in the contract's frames (pure decoders),
+on the genuine samples of docs/device-protocols.md and on corrupted variants."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from rov_bridge import ParseError, bar30, nmea
+from rov_bridge import waterlinked as wl
+from rov_bridge.frames import DepthCorrection, DvlMounting, HeadingCorrection, UsblFrame
+from rov_bridge.inputs import (DepthDecoder, DvlDecoder, HeadingDecoder, Rejected, UsblDecoder,
+                               address_of, resolve_time_of_day)
+from rov_msgs_py import convert as cv
+
+WRZ = 'wrz,0.120,-0.400,2.000,y,1.30,1.855,1e-07;0;1.4;0;1.2;0;0.2;0;1e+09,7,14,123.00,1*50'
+WRP = 'wrp,49056.809,0.41,0.15,1.23,0.4,53.9,13.0,19.3,0*de'
+PSIMSSB_1 = '$PSIMSSB,180554.432,M44,A,,C,N,M,-61.300,39.017,34.026,0.072,T,0.050576,*47'
+PSIMSSB_2 = '$PSIMSSB,083733.036,M17,A,NRy,C,N,F,0.000,0.000,0.000,20.000,T,0.003731,*08'
+
+
+def velocity_json(**over):
+    d = dict(type='velocity', time=100.0, vx=0.1, vy=-0.2, vz=0.05, fom=0.002,
+             covariance=[[1e-4, 0, 0], [0, 1e-4, 0], [0, 0, 1e-4]], altitude=3.2,
+             transducers=[], velocity_valid=True, status=0, time_of_validity=1700000000123456,
+             time_of_transmission=1700000000125000, format='json_v3.1')
+    d.update(over)
+    return json.dumps(d)
+
+
+def test_address_of():
+    assert address_of('$HEHDT,4.0,T*2B') == 'HDT'
+    assert address_of(b'$PSIMSSB,1,2*00') == 'PSIMSSB'
+    assert address_of('{"type": "velocity"}') == '{'
+    assert address_of(WRZ) == 'wrz'
+    assert address_of('garbage') == '' and address_of('') == ''
+
+
+def test_dvl_json_velocity_mounted_and_device_time():
+    dec = DvlDecoder('json', DvlMounting([0, 0, 90], [0, 0, 0]))
+    m = dec.decode(velocity_json())
+    np.testing.assert_allclose(m.value, [0.2, 0.1, 0.05], atol=1e-12)   # x_dvl = body y
+    np.testing.assert_allclose(np.diag(m.cov), [1e-4] * 3)
+    assert m.device_time == pytest.approx(1700000000.123456)
+    assert dec.claims(velocity_json()) and not dec.claims(WRZ)
+
+
+@pytest.mark.parametrize('over,reason', [
+    (dict(velocity_valid=False), 'bottom lock'), (dict(status=3), 'status 3'),
+    (dict(covariance=[[4.0, 0, 0], [0, 1, 0], [0, 0, 1]]), 'covariance too large'),
+])
+def test_dvl_rejections(over, reason):
+    with pytest.raises(Rejected, match=reason):
+        DvlDecoder('json').decode(velocity_json(**over))
+
+
+@pytest.mark.parametrize('line', [velocity_json()[:-5], '{"type": "velocity"}',
+                                  velocity_json(vx=float('nan')), 'not json'])
+def test_dvl_malformed(line):
+    with pytest.raises(ParseError):
+        DvlDecoder('json').decode(line)
+
+
+def test_dvl_serial_genuine_samples():
+    dec = DvlDecoder('serial')
+    with pytest.raises(Rejected, match='status 1'):          # genuine wrz: status 1
+        dec.decode(WRZ)
+    assert dec.decode(WRP) is None and dec.dead_reckoning.yaw == 19.3
+    ok = wl.with_crc(WRZ.rsplit('*', 1)[0].rsplit(',', 1)[0].replace('1e+09', '1e-05') + ',0')
+    with pytest.raises(Rejected, match='covariance'):        # 1.2 (m/s)^2 on vy: too large
+        dec.decode(ok)
+    good = wl.with_crc('wrz,0.120,-0.400,0.020,y,1.30,0.002,1e-05;0;0;0;1e-05;0;0;0;1e-05,'
+                       '7,14,123.00,0')
+    m = dec.decode(good)
+    np.testing.assert_allclose(m.value, [0.12, -0.4, 0.02])
+    np.testing.assert_allclose(np.diag(m.cov), [0.005 ** 2] * 3)   # min_sigma floor
+
+
+def test_usbl_genuine_sample_in_the_transceiver_frame():
+    dec = UsblDecoder(UsblFrame([1.0, 2.0, 0.0]))
+    m = dec.decode(PSIMSSB_1)
+    np.testing.assert_allclose(m.value, [1.0 - 61.3, 2.0 + 39.017, 34.026])
+    assert m.sigma == pytest.approx((0.072, 0.3))
+    assert m.device_time == pytest.approx(18 * 3600 + 5 * 60 + 54.432)
+    with pytest.raises(Rejected, match='error code NRy'):
+        dec.decode(PSIMSSB_2)
+    with pytest.raises(Rejected, match='transponder M44'):
+        UsblDecoder(transponder='B01').decode(PSIMSSB_1)
+    body = PSIMSSB_1[1:].rsplit('*', 1)[0]
+    with pytest.raises(Rejected, match='predicted'):
+        dec.decode(nmea.with_checksum(body.replace(',C,N,M,', ',C,N,P,')))
+    with pytest.raises(Rejected, match='coordinate system'):
+        dec.decode(nmea.with_checksum(body.replace(',C,N,M,', ',P,N,M,')))
+    with pytest.raises(Rejected, match='status V'):
+        dec.decode(nmea.with_checksum(body.replace(',M44,A,', ',M44,V,')))
+    with pytest.raises(ParseError, match='bad checksum'):
+        dec.decode(PSIMSSB_1[:-1] + '8')
+
+
+def test_heading_decoder_samples():
+    dec = HeadingDecoder(HeadingCorrection(declination_deg=-3.0))
+    assert math.degrees(dec.decode('$HEHDT,4.0,T*2B').value[0]) == pytest.approx(4.0)
+    # genuine HDG carries a variation (1.3 E): it wins over the configured declination
+    assert math.degrees(dec.decode('$SDHDG,229.8,,,1.3,E*36').value[0]) == \
+        pytest.approx(231.1 - 360.0)
+    assert math.degrees(dec.decode(nmea.with_checksum('HCHDG,10.0,,,,')).value[0]) == \
+        pytest.approx(7.0)
+    assert dec.decode('$INMTW,17.9,C*1B') is None and dec.water_temperature_c == 17.9
+    with pytest.raises(ParseError, match='bad checksum'):
+        dec.decode('$HCHDT,295.5,T*2B')
+
+
+def test_depth_decoder_formats():
+    corr = DepthCorrection(1025.0, 101325.0, 101300.0, sensor_z_m=0.1)
+    d = DepthDecoder('dpt', corr).decode(nmea.with_checksum('SDDPT,5.1,'))
+    assert cv.pressure_to_depth(d.value[0]) == pytest.approx(5.0)
+    p_pa = 101300.0 + 1025.0 * 9.80665 * 5.1
+    x = DepthDecoder('xdr', corr).decode(nmea.with_checksum('YXXDR,P,%.7f,B,PRESS' % (p_pa / 1e5)))
+    assert cv.pressure_to_depth(x.value[0]) == pytest.approx(5.0, abs=1e-6)
+    prom = [34982, 36352, 20328, 22354, 26646, 26146]
+    d1 = bar30.raw_for_pressure(p_pa / 100.0, prom)
+    b = DepthDecoder('bar30', corr, bar30_prom=prom).decode(bar30.sentence(d1, 6815414))
+    assert cv.pressure_to_depth(b.value[0]) == pytest.approx(5.0, abs=0.002)   # 0.1 mbar
+    with pytest.raises(ParseError, match='not finite'):
+        DepthDecoder('dpt', corr).decode(nmea.with_checksum('SDDPT,nan,'))
+    with pytest.raises(Rejected, match='outside'):
+        DepthDecoder('dpt', corr).decode(nmea.with_checksum('SDDPT,5000,'))
+    with pytest.raises(ParseError, match='PROM'):
+        DepthDecoder('bar30', corr, bar30_prom=prom[:4])
+
+
+def test_pbar30_sentence():
+    assert bar30.parse_sentence(bar30.sentence(4958179, 6815414)) == (4958179, 6815414)
+    with pytest.raises(ParseError, match='field count'):
+        bar30.parse_sentence(nmea.with_checksum('PBAR30,1'))
+    with pytest.raises(ParseError, match='integer'):
+        bar30.parse_sentence(nmea.with_checksum('PBAR30,1.5,2'))
+    with pytest.raises(ParseError, match='out of range'):
+        bar30.parse_sentence(nmea.with_checksum('PBAR30,%d,2' % (1 << 24)))
+    with pytest.raises(ParseError, match='bad checksum'):
+        bar30.parse_sentence(bar30.sentence(4958179, 6815414)[:-1] + '0')
+    assert bar30.compensate(bar30.raw_for_pressure(3999.8, [34982, 36352, 20328, 22354, 26646,
+                                                           26146]), 6815414,
+                            [34982, 36352, 20328, 22354, 26646, 26146]).pressure_mbar == 3999.8
+
+
+def test_time_of_day_resolution_across_midnight():
+    day = 1700000000 - 1700000000 % 86400
+    assert resolve_time_of_day(3600.0, day + 3601.0) == day + 3600.0
+    assert resolve_time_of_day(86399.5, day + 0.5) == day - 0.5        # fix before midnight
+    assert resolve_time_of_day(0.5, day + 86399.0) == day + 86400.5
