@@ -177,15 +177,7 @@ def main(argv=None):
                   f'{rep["wall_time_s"]:.1f} s wall', flush=True)
         if a.trace:
             operator.write_trace(a.trace)
-        for name, p in children:
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        deadline = time.monotonic() + 5.0
-        for name, p in children:
-            try:
-                p.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                p.kill()
+        suite.stop_children(children)
         s.close()
     return exit_code
 

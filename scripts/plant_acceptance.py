@@ -19,7 +19,7 @@ sys.path.insert(0, os.path.join(ROOT, 'scripts'))
 
 from acceptance import OUT, footprint_png, run  # noqa: E402
 
-TARGETS = {'6dof_field': 0.10, '6dof_harsh': 0.30}
+TARGETS = {'6dof_field': 0.10, '6dof_harsh': 0.30, '6dof_harsh_ekf-dvl-bias': 0.30}
 
 
 def error_png(traces, path):
@@ -57,11 +57,16 @@ def main():
     a = ap.parse_args()
     os.makedirs(OUT, exist_ok=True)
     runs = {}
+    preset = os.path.join(ROOT, 'ros2_ws', 'src', 'rov_ekf', 'config', 'ekf_dvl_bias.yaml')
     for plant in ('6dof', 'paper4dof'):
         for noise in ('field', 'harsh'):
             name = f'{plant}_{noise}'
             runs[name] = run(name, ['--speed', '0', '--plant', plant, '--noise', noise],
                              a.duration, a.seed, prefix='plant')
+        # harsh sensors with the EKF preset for a wandering DVL bias (not the default)
+        name = f'{plant}_harsh_ekf-dvl-bias'
+        runs[name] = run(name, ['--speed', '0', '--plant', plant, '--noise', 'harsh',
+                                '--params', preset], a.duration, a.seed, prefix='plant')
     checks = []
 
     def check(what, value, target, ok):
@@ -83,7 +88,7 @@ def main():
         for k in ('rt_factor_6dof', 'rt_factor_paper4dof'):
             check(k, bench[k], '>= 2000', bench[k] >= 2000.0)
     traces = [(n, os.path.join(OUT, f'plant_{n}_trace.csv')) for n in runs]
-    footprint_png(traces[:2], os.path.join(OUT, 'plant_footprint.png'))
+    footprint_png(traces[:3], os.path.join(OUT, 'plant_footprint.png'))
     error_png(traces, os.path.join(OUT, 'plant_error.png'))
     with open(os.path.join(OUT, 'plant.json'), 'w') as f:
         json.dump(dict(runs=runs, bench=bench, checks=checks), f, indent=2)
@@ -91,7 +96,9 @@ def main():
         f.write('# Plant and sensors: measured figures\n\n'
                 f'Written by `scripts/plant_acceptance.py`: {a.duration:g} sim-s of station '
                 f'keeping, seed {a.seed}, default gains (field trial) and the default EKF, '
-                'DP engaged at 5 s, metrics from 25 s.\n\n'
+                'DP engaged at 5 s, metrics from 25 s. `_ekf-dvl-bias`: the same with '
+                '`--params ros2_ws/src/rov_ekf/config/ekf_dvl_bias.yaml` (EKF with NED '
+                'velocity-bias states).\n\n'
                 '| run | exit | ne_mean_m | ne_std_m | ne_max_m | down_rms_m | heading_rms_deg '
                 '| wall s |\n|---|---|---|---|---|---|---|---|\n')
         for n, r in runs.items():

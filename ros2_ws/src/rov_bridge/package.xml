@@ -21,6 +21,7 @@
   <exec_depend>python3-crcmod</exec_depend>
   <!-- fake_rov (bench rehearsal, tests) runs the simulator's plant and sensor models -->
   <exec_depend>rov_sim</exec_depend>
+  <exec_depend>rov_dp_controller</exec_depend>  <!-- launch_bridge: the suite's other nodes -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -23,6 +23,7 @@ import sys
 import time
 from typing import Dict, List, Optional
 
+from rov_dp_controller.suite import SuiteBase, stop_children
 from rov_msgs_py import contract as c
 
 NODE_BRIDGE = 'bridge'
@@ -48,10 +49,12 @@ def param_files(bridge_config: str, override_file: str, extra=()) -> List[str]:
     return suite.config_files() + [override_file, os.path.abspath(bridge_config)] + list(extra)
 
 
-class BridgeSuite:
+class BridgeSuite(SuiteBase):
     """allocator, dp_controller, ekf and bridge on one executor, on system time. Like
     rov_dp_controller.suite.InProcessSuite, it calls ``rclpy.init`` and ``close()`` shuts it
     down; ``skip_nodes`` leaves nodes out (tests start them elsewhere)."""
+
+    spin_step_s = 0.02
 
     def __init__(self, bridge_config: str, namespace: str = c.DEFAULT_NAMESPACE,
                  per_node: Optional[dict] = None, extra_param_files=(), skip_nodes=(),
@@ -79,39 +82,16 @@ class BridgeSuite:
         for n in self.nodes.values():
             self.executor.add_node(n)
 
-    def add_node(self, node):
-        self.executor.add_node(node)
-
     def spin_for(self, seconds: float):
         t_end = time.monotonic() + seconds
         while time.monotonic() < t_end:
             self.executor.spin_once(timeout_sec=min(0.05, max(0.0, t_end - time.monotonic())))
-
-    def spin_until(self, pred, wall_timeout_s: float = 30.0) -> bool:
-        t_end = time.monotonic() + wall_timeout_s
-        while time.monotonic() < t_end:
-            if pred():
-                return True
-            self.executor.spin_once(timeout_sec=0.02)
-        return pred()
 
     def destroy(self, name: str):
         """Stop one node abruptly (no on_shutdown): what a crash looks like to the others."""
         n = self.nodes.pop(name)
         self.executor.remove_node(n)
         n.destroy_node()
-
-    def close(self):
-        import rclpy
-
-        from rov_msgs_py.node_utils import shutdown_nodes
-        if rclpy.ok():
-            shutdown_nodes(list(self.nodes.values()))
-        self.nodes = {}
-        if rclpy.ok():
-            rclpy.shutdown()
-        if os.path.exists(self._override):
-            os.unlink(self._override)
 
 
 class Monitor:
@@ -221,15 +201,7 @@ def run(a) -> int:
                 json.dump(dict(vehicle='bridge', bridge_config=os.path.abspath(cfg),
                                wall_time_s=time.monotonic() - t0, dp_state=mon.dp_state,
                                bridge=mon.bridge), f, indent=2)
-        for name, p in children:
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        deadline = time.monotonic() + 5.0
-        for name, p in children:
-            try:
-                p.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop_children(children)
         mon.node.destroy_node()
         s.close()
     return code

@@ -6,6 +6,8 @@ the source tree) plus one generated override file per run, exactly what `ros2 ru
 """
 import importlib
 import os
+import signal
+import subprocess
 import tempfile
 import time
 from typing import Dict, List, Optional
@@ -69,7 +71,52 @@ def make_node(module: str, cls: str, **kwargs):
     return getattr(importlib.import_module(module), cls)(**kwargs)
 
 
-class InProcessSuite:
+class SuiteBase:
+    """What every in-process suite shares (this module's InProcessSuite, rov_bridge's
+    BridgeSuite): ``nodes`` on one ``executor``, spinning until a condition, and the shutdown
+    that removes the generated override file."""
+
+    spin_step_s = 0.05
+    _override = None
+
+    def add_node(self, node):
+        self.executor.add_node(node)
+
+    def spin_until(self, pred, wall_timeout_s: float = 60.0) -> bool:
+        t_end = time.monotonic() + wall_timeout_s
+        while time.monotonic() < t_end:
+            if pred():
+                return True
+            self.executor.spin_once(timeout_sec=self.spin_step_s)
+        return pred()
+
+    def close(self):
+        import rclpy
+
+        from rov_msgs_py.node_utils import shutdown_nodes
+        if rclpy.ok():
+            shutdown_nodes(list(self.nodes.values()))
+        self.nodes = {}
+        if rclpy.ok():
+            rclpy.shutdown()
+        if self._override and os.path.exists(self._override):
+            os.unlink(self._override)
+
+
+def stop_children(children, grace_s: float = 5.0):
+    """SIGINT every (name, Popen) still running, wait up to grace_s in all, then kill."""
+    for _name, p in children:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + grace_s
+    for _name, p in children:
+        try:
+            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
+class InProcessSuite(SuiteBase):
     """All nodes (plus optionally the operator) on one single-threaded executor
     (`rov_msgs_py.executor.LeanExecutor` unless ``lean_executor=False``).
 
@@ -114,25 +161,6 @@ class InProcessSuite:
         n = self.nodes.get(c.NODE_SIM) or next(iter(self.nodes.values()))
         return n.get_clock().now().nanoseconds * 1e-9
 
-    def spin_until(self, pred, wall_timeout_s: float = 60.0) -> bool:
-        t_end = time.monotonic() + wall_timeout_s
-        while time.monotonic() < t_end:
-            if pred():
-                return True
-            self.executor.spin_once(timeout_sec=0.05)
-        return pred()
-
     def spin_until_sim_time(self, t: float, wall_timeout_s: float = 120.0) -> bool:
         return self.spin_until(lambda: self.sim_time() >= t - 1e-9, wall_timeout_s)
 
-    def close(self):
-        import rclpy
-
-        from rov_msgs_py.node_utils import shutdown_nodes
-        if rclpy.ok():
-            shutdown_nodes(list(self.nodes.values()))
-        self.nodes = {}
-        if rclpy.ok():
-            rclpy.shutdown()
-        if os.path.exists(self._override):
-            os.unlink(self._override)
