@@ -64,7 +64,8 @@ def test_tcp_lines_reconnect_after_the_peer_drops_and_after_a_restart():
         # the server is gone: the link keeps retrying (connections that were still in the
         # listen backlog may come up and fail once more first)
         t_end = time.monotonic() + 3.0
-        while time.monotonic() < t_end and 'cannot open' not in link.last_error:
+        while time.monotonic() < t_end and not (link.state == 'down' and
+                                                'cannot open' in link.last_error):
             link.poll()
             time.sleep(0.01)
         assert link.state == 'down' and 'cannot open' in link.last_error

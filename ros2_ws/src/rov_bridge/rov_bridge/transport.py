@@ -263,6 +263,11 @@ class Link:
         kind, target, port = self.spec
         if kind == 'tcp':
             s = socket.create_connection((target, port), timeout=self.connect_timeout_s)
+            if s.getsockname() == s.getpeername():
+                # TCP self-connect: retrying a local port with no listener can pick that port
+                # as the source and "connect" to itself (simultaneous open); not a device
+                s.close()
+                raise ConnectionRefusedError('self-connect (no listener on the port)')
             s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             s.setblocking(False)
             return s
