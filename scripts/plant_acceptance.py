@@ -97,8 +97,8 @@ def main():
                 f'Written by `scripts/plant_acceptance.py`: {a.duration:g} sim-s of station '
                 f'keeping, seed {a.seed}, default gains (field trial) and the default EKF, '
                 'DP engaged at 5 s, metrics from 25 s. `_ekf-dvl-bias`: the same with '
-                '`--params ros2_ws/src/rov_ekf/config/ekf_dvl_bias.yaml` (EKF with NED '
-                'velocity-bias states).\n\n'
+                '`--params ros2_ws/src/rov_ekf/config/ekf_dvl_bias.yaml` (EKF with the '
+                'body-frame DVL bias states).\n\n'
                 '| run | exit | ne_mean_m | ne_std_m | ne_max_m | down_rms_m | heading_rms_deg '
                 '| wall s |\n|---|---|---|---|---|---|---|---|\n')
         for n, r in runs.items():

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from rov_ekf.ekf import (DEPTH, DVL, EXTRA_BIAS, EXTRA_CURRENT, HEADING, KINEMATIC, MODEL_AIDED,
+from rov_ekf.ekf import (DEPTH, DVL, EXTRA_BIAS, EXTRA_CURRENT, EXTRA_DVL_BIAS, HEADING, KINEMATIC, MODEL_AIDED,
                          USBL, DpEkf, VehicleModel, general_step, wrap)
 from rov_msgs_py.vehicle import load_vehicle
 
@@ -170,6 +170,43 @@ def test_ned_velocity_bias_converges():
         if k % 10 == 0:
             ekf.update_heading(t, x[3] + rng.normal(0, SIG_HDG), SIG_HDG ** 2)
     assert np.allclose(ekf.x[8:10], drift, atol=0.015), ekf.x[8:10]
+
+
+@pytest.mark.parametrize('psi', [0.0, 2.0])
+def test_dvl_body_bias_converges_and_position_stays_unbiased(psi):
+    """The DVL reads u + b_u, v + b_v (a body-frame bias); the vehicle holds position at heading
+    psi. With the dvl_bias states the filter learns b and its position has no drift; without
+    them the position estimate lags the USBL by the bias times the filter's time constant."""
+    truth = Truth(v_ned=(0.0, 0.0), w=0.0, r=0.0)
+    b = np.array([0.03, -0.02])
+    errs = {}
+    for extra in (EXTRA_DVL_BIAS, 'none'):
+        rng = np.random.default_rng(3)
+        ekf = DpEkf(extra_states=extra)
+        e = []
+        for k in range(12001):
+            t = k * 0.01
+            x = truth.state(t)
+            x[3] = psi
+            if k % 100 == 0:
+                ekf.update_usbl(t, x[:3] + rng.normal(0, [0.15, 0.15, 0.3]),
+                                np.diag([0.0225, 0.0225, 0.09]))
+            if k % 20 == 0:
+                v = x[4:7].copy()
+                v[:2] += b
+                ekf.update_dvl(t, v + rng.normal(0, SIG_DVL, 3), np.eye(3) * SIG_DVL ** 2)
+            if k % 10 == 0:
+                ekf.update_heading(t, x[3] + rng.normal(0, SIG_HDG), SIG_HDG ** 2)
+            if k % 100 == 50 and t > 60.0 and ekf.initialized:
+                xe, _ = ekf.predict_to(t)
+                e.append(xe[:2] - x[:2])
+        errs[extra] = np.abs(np.mean(e, axis=0))
+        if extra == EXTRA_DVL_BIAS:
+            assert ekf.labels[8:] == ('b_u', 'b_v')
+            assert np.allclose(ekf.x[8:10], b, atol=0.006), ekf.x[8:10]
+            assert np.allclose(ekf.x[4:6], 0.0, atol=0.006), ekf.x[4:6]
+    assert np.all(errs[EXTRA_DVL_BIAS] < 0.03), errs
+    assert np.max(errs['none']) > 2 * np.max(errs[EXTRA_DVL_BIAS]), errs
 
 
 def test_fuse_mask_sigma_override_and_disable():

@@ -39,6 +39,10 @@ Selectable extensions (constructor arguments):
   acceleration noise then only covers the model error.
 * ``extra_states='current_force'`` (model-aided): 2 more states ``[X_N, X_E]``, the NED current
   force (N), a random walk (``current_force_sigma`` N/sqrt(s)).
+* ``extra_states='dvl_bias'`` (either process model): 2 more states ``[b_u, b_v]``, the DVL's
+  horizontal velocity bias in the body frame (random walk, default density 5e-4 m/s/sqrt(s),
+  initial sigma 0.02 m/s): the DVL measures ``[u + b_u, v + b_v, w]``; observable through the
+  USBL, and it stays a body-frame bias while the vehicle turns.
 * ``extra_states='ned_velocity_bias'`` (kinematic): 2 more states ``[b_N, b_E]``, a NED velocity
   added to ``J(psi) nu`` in the position kinematics (a current seen by a water-track velocity, or
   a slowly varying DVL bias), a random walk (``bias_sigma`` m/s/sqrt(s)).
@@ -94,8 +98,10 @@ PROCESS_MODELS = (KINEMATIC, MODEL_AIDED)
 EXTRA_NONE = 'none'
 EXTRA_BIAS = 'ned_velocity_bias'
 EXTRA_CURRENT = 'current_force'
-EXTRA_STATES = (EXTRA_NONE, EXTRA_BIAS, EXTRA_CURRENT)
-EXTRA_LABELS = {EXTRA_NONE: (), EXTRA_BIAS: ('b_N', 'b_E'), EXTRA_CURRENT: ('X_N', 'X_E')}
+EXTRA_DVL_BIAS = 'dvl_bias'
+EXTRA_STATES = (EXTRA_NONE, EXTRA_BIAS, EXTRA_CURRENT, EXTRA_DVL_BIAS)
+EXTRA_LABELS = {EXTRA_NONE: (), EXTRA_BIAS: ('b_N', 'b_E'), EXTRA_CURRENT: ('X_N', 'X_E'),
+                EXTRA_DVL_BIAS: ('b_u', 'b_v')}
 
 #: default kinematic process noise (white acceleration densities, body x y z in m/s^2/sqrt(Hz),
 #: yaw in rad/s^2/sqrt(Hz)), from the truth's velocity increments over the horizons that matter
@@ -386,9 +392,9 @@ class DpEkf(ExtendedKalmanFilter):
         self.P = np.eye(self.n)
         self.set_process_noise(accel_sigma, yaw_accel_sigma, accel_sigma_aided, aided_ramp_s)
         if extra_sigma is None:
-            extra_sigma = 0.002 if extra_states == EXTRA_BIAS else 0.5
+            extra_sigma = {EXTRA_BIAS: 0.002, EXTRA_DVL_BIAS: 0.0005}.get(extra_states, 0.5)
         if init_extra_sigma is None:
-            init_extra_sigma = 0.2 if extra_states == EXTRA_BIAS else 100.0
+            init_extra_sigma = {EXTRA_BIAS: 0.2, EXTRA_DVL_BIAS: 0.02}.get(extra_states, 100.0)
         if not (math.isfinite(extra_sigma) and extra_sigma >= 0 and
                 math.isfinite(init_extra_sigma) and init_extra_sigma > 0):
             raise ValueError('extra_sigma must be >= 0 and init_extra_sigma > 0, finite')
@@ -406,6 +412,8 @@ class DpEkf(ExtendedKalmanFilter):
         if not (self.max_step_s > 0 and math.isfinite(self.max_step_s)):
             raise ValueError('max_step_s must be > 0')
         self._Hs = {s: np.eye(self.n)[list(_ROWS[s])] for s in SENSORS}
+        if extra_states == EXTRA_DVL_BIAS:          # the DVL measures nu + [b_u, b_v, 0]
+            self._Hs[DVL][0, IX_X1] = self._Hs[DVL][1, IX_X2] = 1.0
         self.reset()
 
     # ------------------------------------------------------------------------------------

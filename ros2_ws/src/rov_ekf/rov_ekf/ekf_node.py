@@ -89,7 +89,7 @@ SPECS = [
     Param('process_model', KINEMATIC, 'kinematic (constant velocity, white acceleration) or '
           'model-aided (vehicle model driven by thrusters/achieved_wrench); read at start-up',
           choices=PROCESS_MODELS, read_only=True),
-    Param('extra_states', EXTRA_NONE, 'none, ned_velocity_bias (kinematic) or current_force '
+    Param('extra_states', EXTRA_NONE, 'none, dvl_bias (body-frame DVL bias b_u b_v), ned_velocity_bias (kinematic) or current_force '
           '(model-aided): 2 extra NED states; read at start-up', choices=EXTRA_STATES,
           read_only=True),
     Param('extra_states_sigma', 0.0, 'random-walk density of the extra states (m/s/sqrt(s) or '
