@@ -31,10 +31,9 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import FluidPressure, Imu, JointState
+from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Bool
 
 from rov_bridge import ParseError
@@ -48,7 +47,8 @@ from rov_bridge.safety import ARMED, Backoff, ThrusterGuard
 from rov_bridge.transport import Link, parse_transport
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
-from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
+from rov_msgs_py.node_utils import (LeanNode, Param, ParamSet, create_sensor_publishers,
+                                   spin_node)
 
 NODE_BRIDGE = 'bridge'
 NS = 1_000_000_000
@@ -306,12 +306,8 @@ class BridgeNode(LeanNode):
                 self.get_logger().error(f'record_file: {e}; not recording')
 
         # -------------------------------------------------------------- ROS I/O
-        self.pub_dvl = self.create_publisher(TwistWithCovarianceStamped, c.TOPIC_DVL,
-                                             c.QOS_SENSOR)
-        self.pub_usbl = self.create_publisher(PoseWithCovarianceStamped, c.TOPIC_USBL,
-                                              c.QOS_SENSOR)
-        self.pub_pressure = self.create_publisher(FluidPressure, c.TOPIC_PRESSURE, c.QOS_SENSOR)
-        self.pub_compass = self.create_publisher(Imu, c.TOPIC_COMPASS, c.QOS_SENSOR)
+        self.pub_dvl, self.pub_usbl, self.pub_pressure, self.pub_compass = \
+            create_sensor_publishers(self)
         self.pub_diag = self.create_publisher(DiagnosticArray, c.TOPIC_DIAGNOSTICS,
                                               c.QOS_DIAGNOSTICS)
         self.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND)

@@ -274,3 +274,16 @@ class LeanNode(_Node):
         kwargs.setdefault('event_callbacks',
                           SubscriptionEventCallbacks(use_default_callbacks=False))
         return super().create_subscription(*args, **kwargs)
+
+
+def create_sensor_publishers(node):
+    """The contract's four sensor topics, as the simulator and the hardware bridge publish them:
+    -> (dvl, usbl, pressure, compass) publishers (types, names and QoS of rov_msgs_py.contract)."""
+    from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
+    from sensor_msgs.msg import FluidPressure, Imu
+
+    from rov_msgs_py import contract as c
+    return (node.create_publisher(TwistWithCovarianceStamped, c.TOPIC_DVL, c.QOS_SENSOR),
+            node.create_publisher(PoseWithCovarianceStamped, c.TOPIC_USBL, c.QOS_SENSOR),
+            node.create_publisher(FluidPressure, c.TOPIC_PRESSURE, c.QOS_SENSOR),
+            node.create_publisher(Imu, c.TOPIC_COMPASS, c.QOS_SENSOR))

@@ -23,15 +23,15 @@ import math
 import time
 
 import numpy as np
-from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import FluidPressure, Imu, JointState
+from sensor_msgs.msg import JointState
 
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert
-from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, find_config, spin_node
+from rov_msgs_py.node_utils import (LeanNode, Param, ParamSet, create_sensor_publishers,
+                                   find_config, spin_node)
 from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 
 from rov_sim.dynamics import Paper4DofPlant
@@ -181,12 +181,8 @@ class SimNode(LeanNode):
         self._anchor_sim_ns = 0
 
         self.pub_gt = self.create_publisher(Odometry, c.TOPIC_GROUND_TRUTH, c.QOS_ODOM)
-        self.pub_dvl = self.create_publisher(TwistWithCovarianceStamped, c.TOPIC_DVL,
-                                             c.QOS_SENSOR)
-        self.pub_usbl = self.create_publisher(PoseWithCovarianceStamped, c.TOPIC_USBL,
-                                              c.QOS_SENSOR)
-        self.pub_pressure = self.create_publisher(FluidPressure, c.TOPIC_PRESSURE, c.QOS_SENSOR)
-        self.pub_compass = self.create_publisher(Imu, c.TOPIC_COMPASS, c.QOS_SENSOR)
+        self.pub_dvl, self.pub_usbl, self.pub_pressure, self.pub_compass = \
+            create_sensor_publishers(self)
         self.pub_clock = (self.create_publisher(ClockMsg, c.TOPIC_CLOCK, c.QOS_CLOCK)
                           if p['publish_clock'] else None)
         self.sub_cmd = self.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd,
