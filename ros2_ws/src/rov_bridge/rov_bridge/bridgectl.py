@@ -8,7 +8,6 @@ With a full ROS 2 install the same is ``ros2 service call /rov/thrusters/enable
 std_srvs/srv/SetBool "{data: true}"`` and ``ros2 topic echo /diagnostics``.
 """
 import argparse
-import os
 import sys
 import time
 
@@ -62,23 +61,14 @@ def read_status(node, executor, timeout: float = 5.0):
 
 
 def main(argv=None):
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
+    from rov_msgs_py.node_utils import cli_session
     ap = argparse.ArgumentParser(prog='bridgectl', description=__doc__.split('\n\n')[0])
     ap.add_argument('--ns', default=c.DEFAULT_NAMESPACE)
     ap.add_argument('--domain-id', type=int, default=None)
     ap.add_argument('--timeout', type=float, default=5.0)
     ap.add_argument('cmd', choices=['arm', 'disarm', 'status'])
     a = ap.parse_args(argv)
-    if a.domain_id is not None:
-        os.environ['ROS_DOMAIN_ID'] = str(a.domain_id)
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    rclpy.init(args=['--ros-args', '-r', f'__ns:={a.ns}'])
-    node = Node(f'bridgectl_{os.getpid()}')
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
-    try:
+    with cli_session('bridgectl', a.ns, a.domain_id) as (node, ex):
         if a.cmd == 'status':
             box = read_status(node, ex, a.timeout)
             for name in sorted(box):
@@ -93,10 +83,6 @@ def main(argv=None):
                        lambda n, e, t: set_gate(n, e, False, t))(node, ex, a.timeout)
             print(msg)
         return 0 if ok else 1
-    finally:
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
 
 
 if __name__ == '__main__':

@@ -63,24 +63,13 @@ class BridgeSuite(SuiteBase):
         from rclpy.signals import SignalHandlerOptions
 
         from rov_dp_controller import suite
-        from rov_msgs_py.executor import make_executor
         self._override = suite.write_override_file(per_node if per_node is not None
                                                    else overrides(), use_sim_time=False)
         self.param_files = param_files(bridge_config, self._override, extra_param_files)
         self.namespace = namespace
         rclpy.init(args=suite.ros_args(namespace, self.param_files),
                    signal_handler_options=SignalHandlerOptions.NO)
-        self.nodes = {}
-        try:
-            for name, module, cls in NODES:
-                if name not in skip_nodes:
-                    self.nodes[name] = suite.make_node(module, cls)
-        except Exception:
-            self.close()
-            raise
-        self.executor = make_executor(lean_executor)
-        for n in self.nodes.values():
-            self.executor.add_node(n)
+        self._build(NODES, skip_nodes, lean_executor)
 
     def spin_for(self, seconds: float):
         t_end = time.monotonic() + seconds

@@ -16,13 +16,13 @@ treats ``$PSIMSSB`` as a generic proprietary sentence whose fields it does not k
 that steers thrusters from these values must refuse all of that, with a reason. The Bar30 raw
 sentence ``$PBAR30`` (our own format, see bar30.py) goes through the same framing.
 """
-import math
 from dataclasses import dataclass
 from typing import List, Optional, Tuple
 
 import pynmea2
 
 from rov_bridge import ParseError
+from rov_bridge import parse_float as _float
 
 __all__ = ['ParseError', 'checksum', 'with_checksum', 'split_sentence', 'Sentence', 'parse',
            'UsblFix', 'parse_psimssb', 'TrueHeading', 'parse_hdt', 'MagneticHeading', 'parse_hdg',
@@ -117,18 +117,6 @@ def _expect(sent: Sentence, typ: str, counts) -> None:
                          % (typ, n, ' or '.join(str(c) for c in sorted(counts))))
 
 
-def _float(text: str, name: str, blank_ok: bool = False) -> Optional[float]:
-    if text == '':
-        if blank_ok:
-            return None
-        raise ParseError('field %s is empty' % name)
-    try:
-        v = float(text)
-    except ValueError:
-        raise ParseError('field %s is not numeric: %r' % (name, text)) from None
-    if not math.isfinite(v):
-        raise ParseError('field %s is not finite: %r' % (name, text))
-    return v
 
 
 def _choice(text: str, name: str, allowed: str, blank_ok: bool = False) -> Optional[str]:

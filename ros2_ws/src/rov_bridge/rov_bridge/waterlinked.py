@@ -18,6 +18,7 @@ import crcmod.predefined
 import numpy as np
 
 from rov_bridge import ParseError
+from rov_bridge import parse_float
 
 __all__ = ['ParseError', 'crc8', 'with_crc', 'VelocityReport', 'PositionReport', 'parse_json',
            'parse_serial', 'parse_wrz', 'parse_wrp', 'COMMAND_GET_CONFIG',
@@ -84,20 +85,10 @@ def _num(v, name):
     return v
 
 
-def _txt(text, name):
-    if text == '':
-        raise ParseError('field %s is empty' % name)
-    try:
-        v = float(text)
-    except ValueError:
-        raise ParseError('field %s is not numeric: %r' % (name, text)) from None
-    if not math.isfinite(v):
-        raise ParseError('field %s is not finite: %r' % (name, text))
-    return v
 
 
 def _int(v, name):
-    f = _num(v, name) if not isinstance(v, str) else _txt(v, name)
+    f = _num(v, name) if not isinstance(v, str) else parse_float(v, name)
     if f != int(f):
         raise ParseError('field %s is not an integer: %r' % (name, v))
     return int(f)
@@ -195,19 +186,19 @@ def parse_wrz(line) -> VelocityReport:
     cov = f[6].split(';')
     if len(cov) != 9:
         raise ParseError('wrz: covariance must have 9 values, got %d' % len(cov))
-    cov = np.array([_txt(c, 'covariance[%d]' % i) for i, c in enumerate(cov)]).reshape(3, 3)
+    cov = np.array([parse_float(c, 'covariance[%d]' % i) for i, c in enumerate(cov)]).reshape(3, 3)
     return VelocityReport(
-        vx=_txt(f[0], 'vx'), vy=_txt(f[1], 'vy'), vz=_txt(f[2], 'vz'), valid=(f[3] == 'y'),
-        altitude=_txt(f[4], 'altitude'), fom=_txt(f[5], 'fom'), covariance=cov,
+        vx=parse_float(f[0], 'vx'), vy=parse_float(f[1], 'vy'), vz=parse_float(f[2], 'vz'), valid=(f[3] == 'y'),
+        altitude=parse_float(f[4], 'altitude'), fom=parse_float(f[5], 'fom'), covariance=cov,
         time_of_validity=_int(f[7], 'time_of_validity'),
         time_of_transmission=_int(f[8], 'time_of_transmission'),
-        time_ms=_txt(f[9], 'time'), status=_int(f[10], 'status'))
+        time_ms=parse_float(f[9], 'time'), status=_int(f[10], 'status'))
 
 
 def parse_wrp(line) -> PositionReport:
     f = _split_serial(line, 'wrp', 9)
     names = ('ts', 'x', 'y', 'z', 'std', 'roll', 'pitch', 'yaw')
-    return PositionReport(*(_txt(v, n) for v, n in zip(f[:8], names)),
+    return PositionReport(*(parse_float(v, n) for v, n in zip(f[:8], names)),
                           status=_int(f[8], 'status'))
 
 

@@ -11,7 +11,6 @@ Only standard interfaces are used, so the same actions work from a full ROS 2 in
 them in-process.
 """
 import argparse
-import os
 import sys
 import time
 
@@ -87,8 +86,9 @@ def read_state(node, executor, timeout=5.0):
 
 def main(argv=None):
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.node import Node
+    from rclpy.executors import ExternalShutdownException
+
+    from rov_msgs_py.node_utils import cli_session
 
     from rov_dp_controller.operator_node import status_line
 
@@ -106,46 +106,36 @@ def main(argv=None):
     sp.add_parser('status', help='print the DP state once')
     sp.add_parser('watch', help='print the DP state continuously')
     a = ap.parse_args(argv)
-    if a.domain_id is not None:
-        os.environ['ROS_DOMAIN_ID'] = str(a.domain_id)
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-
-    rclpy.init(args=['--ros-args', '-r', f'__ns:={a.ns}'])
-    node = Node(f'rovctl_{os.getpid()}')
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
     code = 0
-    try:
-        if a.cmd == 'dp':
-            ok, msg = dp_enable(node, ex, a.state == 'on', a.timeout)
-        elif a.cmd == 'hold':
-            ok, msg = dp_hold(node, ex, a.timeout)
-        elif a.cmd == 'setpoint':
-            ok, msg = set_setpoint(node, ex, a.n, a.e, a.d, a.yaw_deg, a.timeout)
-        elif a.cmd == 'status':
-            st = read_state(node, ex, a.timeout)
-            ok, msg = (st is not None), (status_line(st) if st else
-                                         f'no dp/state within {a.timeout:.1f} s')
-        else:
-            last = [0.0]
+    with cli_session('rovctl', a.ns, a.domain_id) as (node, ex):
+        try:
+            if a.cmd == 'dp':
+                ok, msg = dp_enable(node, ex, a.state == 'on', a.timeout)
+            elif a.cmd == 'hold':
+                ok, msg = dp_hold(node, ex, a.timeout)
+            elif a.cmd == 'setpoint':
+                ok, msg = set_setpoint(node, ex, a.n, a.e, a.d, a.yaw_deg, a.timeout)
+            elif a.cmd == 'status':
+                st = read_state(node, ex, a.timeout)
+                ok, msg = (st is not None), (status_line(st) if st else
+                                             f'no dp/state within {a.timeout:.1f} s')
+            else:
+                last = [0.0]
 
-            def show(m):
-                if time.monotonic() - last[0] >= 1.0:
-                    last[0] = time.monotonic()
-                    print(status_line(cv.dp_state_from_msg(m)), flush=True)
-            node.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, show, c.QOS_LATCHED)
-            while rclpy.ok():
-                ex.spin_once(timeout_sec=0.1)
-            ok, msg = True, ''
-        if msg:
-            print(msg, flush=True)
-        code = 0 if ok else 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = 0
-    finally:
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+                def show(m):
+                    if time.monotonic() - last[0] >= 1.0:
+                        last[0] = time.monotonic()
+                        print(status_line(cv.dp_state_from_msg(m)), flush=True)
+                node.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, show,
+                                         c.QOS_LATCHED)
+                while rclpy.ok():
+                    ex.spin_once(timeout_sec=0.1)
+                ok, msg = True, ''
+            if msg:
+                print(msg, flush=True)
+            code = 0 if ok else 1
+        except (KeyboardInterrupt, ExternalShutdownException):
+            code = 0
     return code
 
 

@@ -79,6 +79,24 @@ class SuiteBase:
     spin_step_s = 0.05
     _override = None
 
+    def _build(self, specs, skip_nodes=(), lean_executor: bool = True, first=()):
+        """Create the nodes (``first``: (name, factory) pairs, then the (name, module, class)
+        specs not in skip_nodes) and one executor for all; on a failure close what exists."""
+        self.nodes = {}
+        try:
+            for name, factory in first:
+                self.nodes[name] = factory()
+            for name, module, cls in specs:
+                if name not in skip_nodes:
+                    self.nodes[name] = make_node(module, cls)
+        except Exception:
+            self.close()
+            raise
+        from rov_msgs_py.executor import make_executor
+        self.executor = make_executor(lean_executor)
+        for n in self.nodes.values():
+            self.executor.add_node(n)
+
     def add_node(self, node):
         self.executor.add_node(node)
 
@@ -139,23 +157,10 @@ class InProcessSuite(SuiteBase):
         # signals are the caller's business (launch.py sets flags and stops cleanly)
         rclpy.init(args=ros_args(namespace, self.param_files),
                    signal_handler_options=SignalHandlerOptions.NO)
-        self.nodes = {}
-        self.operator = None
-        try:
-            if with_operator:
-                self.operator = OperatorNode(scenario, duration_s=duration_s,
-                                             print_status=print_status)
-                self.nodes[c.NODE_OPERATOR] = self.operator
-            for name, module, cls in NODES:
-                if name not in skip_nodes:
-                    self.nodes[name] = make_node(module, cls)
-        except Exception:
-            self.close()
-            raise
-        from rov_msgs_py.executor import make_executor
-        self.executor = make_executor(lean_executor)
-        for n in self.nodes.values():
-            self.executor.add_node(n)
+        first = [(c.NODE_OPERATOR, lambda: OperatorNode(scenario, duration_s=duration_s,
+                                                        print_status=print_status))]
+        self._build(NODES, skip_nodes, lean_executor, first=first if with_operator else ())
+        self.operator = self.nodes.get(c.NODE_OPERATOR)
 
     def sim_time(self) -> float:
         n = self.nodes.get(c.NODE_SIM) or next(iter(self.nodes.values()))

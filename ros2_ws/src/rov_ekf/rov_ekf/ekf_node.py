@@ -135,27 +135,21 @@ class EkfNode(LeanNode):
         if p['process_model'] == MODEL_AIDED:
             from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
             vehicle = load_vehicle(p['vehicle_file'] or DEFAULT_VEHICLE_FILE)
+        base = dict(accel_sigma=p['accel_noise_sigma'],
+                    yaw_accel_sigma=p['yaw_accel_noise_sigma'],
+                    accel_sigma_aided=p['accel_noise_sigma_aided'],
+                    aided_ramp_s=p['aided_ramp_s'],
+                    gates={s: p[_GATE_PARAM[s]] for s in SENSORS},
+                    buffer_s=p['buffer_s'], init_vel_sigma=p['init_velocity_sigma'],
+                    process_model=p['process_model'], vehicle=vehicle)
         kw = {}
         if p['extra_states_sigma'] > 0.0:
             kw['extra_sigma'] = p['extra_states_sigma']
         try:
-            self.ekf = DpEkf(accel_sigma=p['accel_noise_sigma'],
-                             yaw_accel_sigma=p['yaw_accel_noise_sigma'],
-                             accel_sigma_aided=p['accel_noise_sigma_aided'],
-                             aided_ramp_s=p['aided_ramp_s'],
-                             gates={s: p[_GATE_PARAM[s]] for s in SENSORS},
-                             buffer_s=p['buffer_s'], init_vel_sigma=p['init_velocity_sigma'],
-                             process_model=p['process_model'], vehicle=vehicle,
-                             extra_states=extra, **kw)
+            self.ekf = DpEkf(**base, extra_states=extra, **kw)
         except ValueError as e:
             self.get_logger().error(f'bad filter configuration ({e}); using extra_states none')
-            self.ekf = DpEkf(accel_sigma=p['accel_noise_sigma'],
-                             yaw_accel_sigma=p['yaw_accel_noise_sigma'],
-                             accel_sigma_aided=p['accel_noise_sigma_aided'],
-                             aided_ramp_s=p['aided_ramp_s'],
-                             gates={s: p[_GATE_PARAM[s]] for s in SENSORS},
-                             buffer_s=p['buffer_s'], init_vel_sigma=p['init_velocity_sigma'],
-                             process_model=p['process_model'], vehicle=vehicle)
+            self.ekf = DpEkf(**base)
         for s in SENSORS:
             self._configure_sensor(s)
         self.msg_errors = {s: 0 for s in SENSORS}        # conversion failures (MessageError)

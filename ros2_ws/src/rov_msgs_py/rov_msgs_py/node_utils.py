@@ -14,6 +14,7 @@ scalars, read_only where asked), checks each value set at run time (also through
 ``<node>/set_parameters``, i.e. ``ros2 param set``), and rejects a bad value with a reason while
 the old value stays. ``on_change(name, value)`` may raise ValueError to reject as well.
 """
+import contextlib
 import math
 import os
 from dataclasses import dataclass
@@ -287,3 +288,27 @@ def create_sensor_publishers(node):
             node.create_publisher(PoseWithCovarianceStamped, c.TOPIC_USBL, c.QOS_SENSOR),
             node.create_publisher(FluidPressure, c.TOPIC_PRESSURE, c.QOS_SENSOR),
             node.create_publisher(Imu, c.TOPIC_COMPASS, c.QOS_SENSOR))
+
+
+@contextlib.contextmanager
+def cli_session(prefix: str, namespace: str, domain_id: Optional[int] = None):
+    """An operator command-line tool's ROS session (rovctl, bridgectl): ROS_DOMAIN_ID (if
+    given), localhost discovery unless set, rclpy.init with the namespace remap, one node
+    ``<prefix>_<pid>`` on a single-threaded executor -> (node, executor); torn down on exit."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+
+    if domain_id is not None:
+        os.environ['ROS_DOMAIN_ID'] = str(domain_id)
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    rclpy.init(args=['--ros-args', '-r', f'__ns:={namespace}'])
+    node = Node(f'{prefix}_{os.getpid()}')
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    try:
+        yield node, ex
+    finally:
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
