@@ -102,3 +102,14 @@ def test_vehicle_file_matches_appendix_a():
                                               400, 75, 98.1, 50, 50])
     np.testing.assert_allclose(v.normalized_to_thrust([1, -1, 0.5, -0.5, 0, 0]),
                                [117, -95, 58.5, -47.5, 0, 0])
+
+
+def test_dvl_full_covariance_round_trip():
+    R = np.array([[1e-4, 2e-5, 0.0], [2e-5, 2e-4, 1e-5], [0.0, 1e-5, 3e-4]])
+    m = cv.dvl_to_msg(1.5, [0.1, -0.2, 0.03], 0.0, cov3=R)
+    t, v, R2 = cv.dvl_from_msg(m)
+    assert t == pytest.approx(1.5)
+    np.testing.assert_allclose(v, [0.1, -0.2, 0.03])
+    np.testing.assert_array_equal(R2, R)
+    full = np.asarray(m.twist.covariance).reshape(6, 6)
+    assert np.all(np.diag(full)[3:] == cv.UNMEASURED_VARIANCE)

@@ -33,7 +33,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import FluidPressure, JointState
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
 from rov_bridge import ParseError
@@ -413,11 +413,7 @@ class BridgeNode(LeanNode):
             ns = self._stamp_ns(name, t, now_m, now_ns,
                                 m.device_time if self.params['dvl.stamp_source'] == 'device'
                                 else None)
-            msg = cv.dvl_to_msg(0.0, m.value, 0.0)
-            cov = np.zeros((6, 6))
-            cov[:3, :3] = m.cov
-            cov[3:, 3:] = np.eye(3) * cv.UNMEASURED_VARIANCE
-            msg.twist.covariance = cov.flatten().tolist()
+            msg = cv.dvl_to_msg(0.0, m.value, 0.0, cov3=m.cov)
             pub = self.pub_dvl
         elif name == 'usbl':
             m = dec.decode(line, self._heading_now(now_m))
@@ -440,10 +436,8 @@ class BridgeNode(LeanNode):
         else:
             m = dec.decode(line)
             ns = self._stamp_ns(name, t, now_m, now_ns)
-            msg = FluidPressure()
-            msg.header.frame_id = c.BODY_FRAME
-            msg.fluid_pressure = float(m.value[0])
-            msg.variance = self.depth_correction.depth_variance_to_pressure(m.sigma[0])
+            msg = cv.fluid_pressure_to_msg(
+                0.0, m.value[0], self.depth_correction.depth_variance_to_pressure(m.sigma[0]))
             pub = self.pub_pressure
         msg.header.stamp = cv.ns_to_stamp(ns)
         pub.publish(msg)

@@ -201,16 +201,23 @@ def thruster_command_from_msg(m: JointState):
 # ------------------------------------------------------------------------------------------
 # sensors
 # ------------------------------------------------------------------------------------------
-def dvl_to_msg(t: float, v3, sigma: float) -> TwistWithCovarianceStamped:
-    """DVL bottom-track velocity [u, v, w] in the body frame, isotropic sigma (m/s)."""
+def dvl_to_msg(t: float, v3, sigma: float, cov3=None) -> TwistWithCovarianceStamped:
+    """DVL bottom-track velocity [u, v, w] in the body frame, isotropic sigma (m/s), or the
+    full 3x3 velocity covariance ``cov3`` when given (a DVL that reports one)."""
     m = TwistWithCovarianceStamped()
     m.header.stamp = time_to_stamp(t)
     m.header.frame_id = c.BODY_FRAME
     lin = m.twist.twist.linear
     lin.x, lin.y, lin.z = float(v3[0]), float(v3[1]), float(v3[2])
-    s2 = max(float(sigma) ** 2, 1e-12)
-    m.twist.covariance = _cov6([s2, s2, s2, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE,
-                                UNMEASURED_VARIANCE])
+    if cov3 is None:
+        s2 = max(float(sigma) ** 2, 1e-12)
+        m.twist.covariance = _cov6([s2, s2, s2, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE,
+                                    UNMEASURED_VARIANCE])
+    else:
+        cov = np.zeros((6, 6))
+        cov[:3, :3] = np.asarray(cov3, dtype=float).reshape(3, 3)
+        cov[3:, 3:] = np.eye(3) * UNMEASURED_VARIANCE
+        m.twist.covariance = cov.flatten().tolist()
     return m
 
 
@@ -261,11 +268,17 @@ def pressure_to_msg(t: float, depth: float, sigma_depth: float,
                     rho: float = c.SEAWATER_DENSITY,
                     p_atm: float = c.ATMOSPHERIC_PRESSURE_PA) -> FluidPressure:
     """Absolute pressure (Pa) at `depth` (m); variance from the depth sigma."""
+    return fluid_pressure_to_msg(t, depth_to_pressure(depth, rho, p_atm),
+                                 (sigma_depth * rho * c.GRAVITY) ** 2)
+
+
+def fluid_pressure_to_msg(t: float, pressure_pa: float, variance_pa2: float) -> FluidPressure:
+    """A measured absolute pressure (Pa) and its variance (Pa^2), in the body frame."""
     m = FluidPressure()
     m.header.stamp = time_to_stamp(t)
     m.header.frame_id = c.BODY_FRAME
-    m.fluid_pressure = float(depth_to_pressure(depth, rho, p_atm))
-    m.variance = float((sigma_depth * rho * c.GRAVITY) ** 2)
+    m.fluid_pressure = float(pressure_pa)
+    m.variance = float(variance_pa2)
     return m
 
 
