@@ -7,7 +7,9 @@ estimator is not in the loop, so every filter variant sees the same truth) throu
 pseudo-inverse allocation. Schedule: station keeping, then a manoeuvre (a 6 m box with 0.25 m/s
 legs and a heading turn through +-180 deg), then station keeping again. Sensors (own seeded
 generator with the rov_sim `field` figures): USBL 1 Hz sigma 0.15 m (0.30 m vertical), DVL 5 Hz
-0.01 m/s, depth 10 Hz 0.02 m, compass 10 Hz 0.5 deg. The achieved wrench (B f of the applied
+0.01 m/s plus the `field` profile's DVL bias (a random walk of rov_sim FIELD_SPECS['dvl'].bias_rw
+on u, v and w, from an initial value drawn with --dvl-bias-sigma0, default the profile's: none),
+depth 10 Hz 0.02 m, compass 10 Hz 0.5 deg. The achieved wrench (B f of the applied
 thrust) is the model-aided filter's input at 100 Hz.
 
 Variants per run, same truth and noise: nominal; 5 % USBL outliers of 3-10 m; USBL delayed 1 s
@@ -15,6 +17,8 @@ Variants per run, same truth and noise: nominal; 5 % USBL outliers of 3-10 m; US
 dropout. NEES is evaluated every 0.5 s after `--settle` seconds on the full filter state.
 
     .venv/bin/python scripts/ekf_montecarlo.py --runs 50 --json docs/results/ekf.json
+    .venv/bin/python scripts/ekf_montecarlo.py --runs 50 --dvl-bias-sigma0 0.003 --no-md \
+        --json docs/results/ekf_bias0.json        # a DVL with an initial bias as well
 
 Writes FILE, docs/results/ekf.md and PNGs (docs/results/ekf_*.png).
 """
@@ -37,10 +41,11 @@ from scipy.stats import chi2  # noqa: E402
 
 from rov_ekf.ekf import (DEFAULT_ACCEL_SIGMA, DEFAULT_ACCEL_SIGMA_AIDED,  # noqa
                          DEFAULT_AIDED_RAMP_S, DEFAULT_YAW_ACCEL_SIGMA,  # noqa
-                         DEPTH, DVL, EXTRA_CURRENT, EXTRA_NONE, HEADING,  # noqa
-                         KINEMATIC, MODEL_AIDED, USBL, DpEkf, wrap)
+                         DEPTH, DVL, EXTRA_CURRENT, EXTRA_DVL_BIAS, EXTRA_NONE,  # noqa
+                         HEADING, KINEMATIC, MODEL_AIDED, USBL, DpEkf, wrap)
 from rov_msgs_py.vehicle import load_vehicle  # noqa: E402
 from rov_sim.dynamics import Paper4DofPlant  # noqa: E402
+from rov_sim.sensors import FIELD_SPECS  # noqa: E402
 
 OUT = os.path.join(ROOT, 'docs', 'results')
 DT = 0.01
@@ -49,6 +54,10 @@ SIG_DVL = 0.01
 SIG_DEPTH = 0.02
 SIG_HDG = math.radians(0.5)
 EVAL_EVERY = 50                         # frames (0.5 s)
+#: the truth's DVL bias: the sim's `field` profile (random walk per component, m/s/sqrt(s);
+#: initial sigma per component, m/s)
+DVL_BIAS_RW = np.asarray(FIELD_SPECS['dvl'].bias_rw or (0.0,) * 3, dtype=float)
+DVL_BIAS_SIGMA0 = np.asarray(FIELD_SPECS['dvl'].bias_sigma0 or (0.0,) * 3, dtype=float)
 DELAY_S = 1.0
 DROPOUT = (60.0, 80.0)
 #: recovery after the dropout: the run-averaged horizontal RMS error AND the mean horizontal
@@ -73,11 +82,14 @@ YAW_ACCEL_SIGMA = DEFAULT_YAW_ACCEL_SIGMA
 ACCEL_SIGMA_AIDED = DEFAULT_ACCEL_SIGMA_AIDED
 AIDED_RAMP_S = DEFAULT_AIDED_RAMP_S
 
-#: filter configurations (the tuned values; see docs/results/ekf.md for how)
+#: filter configurations (the tuned values; see docs/results/ekf.md for how). `kinematic` is the
+#: EKF node's default (config/ekf.yaml): the kinematic model with the DVL bias states.
+KINEMATIC_NO_BIAS = 'kinematic-no-dvl-bias'
+_KIN = dict(process_model=KINEMATIC, accel_sigma=ACCEL_SIGMA, yaw_accel_sigma=YAW_ACCEL_SIGMA,
+            accel_sigma_aided=ACCEL_SIGMA_AIDED, aided_ramp_s=AIDED_RAMP_S)
 CONFIGS = {
-    KINEMATIC: dict(process_model=KINEMATIC, extra_states=EXTRA_NONE,
-                    accel_sigma=ACCEL_SIGMA, yaw_accel_sigma=YAW_ACCEL_SIGMA,
-                    accel_sigma_aided=ACCEL_SIGMA_AIDED, aided_ramp_s=AIDED_RAMP_S),
+    KINEMATIC: dict(_KIN, extra_states=EXTRA_DVL_BIAS),
+    KINEMATIC_NO_BIAS: dict(_KIN, extra_states=EXTRA_NONE),
     MODEL_AIDED: dict(process_model=MODEL_AIDED, extra_states=EXTRA_CURRENT,
                       accel_sigma=(0.0005, 0.0005, 0.0005), yaw_accel_sigma=0.0001,
                       extra_sigma=0.005, init_extra_sigma=100.0, max_step_s=0.1),
@@ -126,8 +138,13 @@ class Reference:
         self.psi = wrap(self.psi + self.r * dt)
 
 
-def simulate(seed, duration, model_error):
+def simulate(seed, duration, model_error, dvl_bias_sigma0=None):
+    """One truth run. The truth vector (every 0.5 s): eta (4), nu (4), the NED current force
+    (2), the DVL bias on u and v (2)."""
     rng = np.random.default_rng([seed, 7])
+    brng = np.random.default_rng([seed, 11])
+    s0 = DVL_BIAS_SIGMA0 if dvl_bias_sigma0 is None else np.full(3, float(dvl_bias_sigma0))
+    bias = s0 * brng.standard_normal(3)
     veh = load_vehicle()
     if model_error > 0:                         # the truth differs from the filter's file
         for k in ('M_RB', 'M_A', 'D_l', 'D_n'):
@@ -155,7 +172,9 @@ def simulate(seed, duration, model_error):
             z = eta[:3] + srng[USBL].standard_normal(3) * SIG_USBL
             meas.append((t, USBL, z, np.diag(np.square(SIG_USBL))))
         if k % 20 == 0:
-            meas.append((t, DVL, nu[:3] + srng[DVL].standard_normal(3) * SIG_DVL,
+            if k > 0:
+                bias = bias + DVL_BIAS_RW * math.sqrt(20 * DT) * brng.standard_normal(3)
+            meas.append((t, DVL, nu[:3] + bias + srng[DVL].standard_normal(3) * SIG_DVL,
                          np.eye(3) * SIG_DVL ** 2))
         if k % 10 == 0:
             meas.append((t, DEPTH, np.array([eta[2] + srng[DEPTH].standard_normal() * SIG_DEPTH]),
@@ -164,7 +183,7 @@ def simulate(seed, duration, model_error):
                          np.array([wrap(eta[3] + srng[HEADING].standard_normal() * SIG_HDG)]),
                          np.array([[SIG_HDG ** 2]])))
         if k % EVAL_EVERY == 0:
-            truth.append((t, np.concatenate([eta, nu, tau_c])))
+            truth.append((t, np.concatenate([eta, nu, tau_c, bias[:2]])))
         if k == n:
             break
         # controller on the truth
@@ -219,12 +238,13 @@ def events_for(sim, variant, seed, with_inputs=True):
 
 def run_filter(sim, variant, model, seed, settle):
     cfg = dict(CONFIGS[model])
-    if model == MODEL_AIDED:
+    aided = cfg['process_model'] == MODEL_AIDED
+    if aided:
         cfg['vehicle'] = load_vehicle()
     ekf = DpEkf(**cfg)
     feed = {USBL: ekf.update_usbl, DVL: ekf.update_dvl, DEPTH: ekf.update_depth,
             HEADING: ekf.update_heading}
-    ev = events_for(sim, variant, seed, with_inputs=model == MODEL_AIDED)
+    ev = events_for(sim, variant, seed, with_inputs=aided)
     i = 0
     rows = []
     n_out = n_out_rej = 0
@@ -246,6 +266,8 @@ def run_filter(sim, variant, model, seed, settle):
         xt_full[:8] = xt[:8]
         if ekf.extra_states == EXTRA_CURRENT:
             xt_full[8:10] = xt[8:10]
+        elif ekf.extra_states == EXTRA_DVL_BIAS:
+            xt_full[8:10] = xt[10:12]
         e = x - xt_full
         e[3] = wrap(e[3])
         try:
@@ -263,9 +285,9 @@ VARIANTS = ('nominal', 'outliers', 'delay', 'delay_nocomp', 'dropout')
 
 
 def one_seed(args):
-    seed, duration, settle, models, model_error = args
+    seed, duration, settle, models, model_error, dvl_bias_sigma0 = args
     t0 = time.monotonic()
-    sim = simulate(seed, duration, model_error)
+    sim = simulate(seed, duration, model_error, dvl_bias_sigma0)
     out = {'seed': seed, 'acc_rms': sim['acc_rms'], 'acc_max': sim['acc_max'], 'res': {},
            'dv2': velocity_increments(sim, settle)}
     for m in models:
@@ -471,21 +493,26 @@ def main():
     ap.add_argument('--json', default=os.path.join(OUT, 'ekf.json'))
     ap.add_argument('--duration', type=float, default=140.0)
     ap.add_argument('--settle', type=float, default=20.0, help='evaluate from this time (s)')
-    ap.add_argument('--model', choices=(KINEMATIC, MODEL_AIDED), default=KINEMATIC,
-                    help='the filter all figures are measured on')
+    ap.add_argument('--model', choices=tuple(CONFIGS), default=KINEMATIC,
+                    help='the filter all figures are measured on (kinematic = the node default, '
+                    'with the DVL bias states)')
     ap.add_argument('--compare', action='store_true', default=True,
-                    help='also run the other process model (nominal + dropout)')
+                    help='also run the other filter configurations (nominal only)')
     ap.add_argument('--no-compare', dest='compare', action='store_false')
     ap.add_argument('--model-error', type=float, default=0.0,
                     help='relative 1-sigma error of M, D_l, D_n of the truth vs the file')
+    ap.add_argument('--dvl-bias-sigma0', type=float, default=None,
+                    help='initial DVL bias sigma of the truth (m/s; default: the field '
+                    'profile\'s)')
     ap.add_argument('--jobs', type=int, default=max(1, os.cpu_count() or 1))
-    ap.add_argument('--no-md', action='store_true', help='do not write docs/results/ekf.md')
+    ap.add_argument('--no-md', action='store_true',
+                    help='do not write docs/results/ekf.md or its PNGs')
     a = ap.parse_args()
     os.makedirs(OUT, exist_ok=True)
-    models = [a.model] + ([m for m in (KINEMATIC, MODEL_AIDED) if m != a.model]
-                          if a.compare else [])
+    models = [a.model] + ([m for m in CONFIGS if m != a.model] if a.compare else [])
     t0 = time.monotonic()
-    jobs = [(s, a.duration, a.settle, models, a.model_error) for s in range(a.runs)]
+    jobs = [(s, a.duration, a.settle, models, a.model_error, a.dvl_bias_sigma0)
+            for s in range(a.runs)]
     results = []
     with mp.Pool(a.jobs) as pool:
         for r in pool.imap(one_seed, jobs):
@@ -513,6 +540,9 @@ def main():
     acc_max = np.max([r['acc_max'] for r in results], axis=0)
     rep = dict(
         model=m, runs=N, duration_s=a.duration, settle_s=a.settle, model_error=a.model_error,
+        truth_dvl_bias_rw=DVL_BIAS_RW.tolist(),
+        truth_dvl_bias_sigma0=(DVL_BIAS_SIGMA0.tolist() if a.dvl_bias_sigma0 is None
+                               else [a.dvl_bias_sigma0] * 3),
         n_states=nom['n_states'], labels=list(results[0]['res'][(m, 'nominal')]['labels']),
         nees_avg=nom['nees_avg'], nees_band=nom['nees_band'],
         nees_frac_in_band=nom['nees_frac_in_band'], nees_per_state=nom['nees_per_state'],
@@ -566,17 +596,18 @@ def main():
         truth_white_equiv_horizons_s=list(Q_HORIZONS), truth_white_equiv_sigma=q_eq,
         config={k: (list(v) if isinstance(v, tuple) else v) for k, v in CONFIGS[m].items()},
         wall_s=None)
-    if len(models) > 1:
-        o = models[1]
+    rep['compare'] = []
+    for o in models[1:]:
         on = summarize(results, o, 'nominal', a.settle, N)
-        rep['compare'] = dict(
+        rep['compare'].append(dict(
             model=o, n_states=on['n_states'], nees_avg=on['nees_avg'], nees_band=on['nees_band'],
             nees_frac_in_band=on['nees_frac_in_band'], nees_per_state=on['nees_per_state'],
-            rmse_h_m=on['rmse_h_m'],
+            rmse_h_m=on['rmse_h_m'], labels=list(results[0]['res'][(o, 'nominal')]['labels']),
             config={k: (list(v) if isinstance(v, tuple) else v)
-                    for k, v in CONFIGS[o].items()})
+                    for k, v in CONFIGS[o].items()}))
     rep['wall_s'] = time.monotonic() - t0
-    plots(nom, drop, m, a.settle)
+    if not a.no_md:
+        plots(nom, drop, m, a.settle)
     checks = check(rep)
     rep['checks'] = checks
     with open(a.json, 'w') as f:
@@ -646,20 +677,50 @@ def print_report(r):
           f'{r["heading_step_max_elsewhere_deg"]:.2f}, rms {r["heading_step_rms_deg"]:.2f}); error rms '
           f'{r["heading_err_rms_near_crossing_deg"]:.2f} near / {r["heading_err_rms_deg"]:.2f} deg all, '
           f'max {r["heading_err_max_near_crossing_deg"]:.2f} near / {r["heading_err_max_deg"]:.2f}')
-    if 'compare' in r:
-        c = r['compare']
+    for c in r.get('compare', []):
         print(f'  compare {c["model"]} ({c["n_states"]} states): NEES {c["nees_avg"]:.2f} band '
-              f'[{c["nees_band"][0]:.2f}, {c["nees_band"][1]:.2f}], RMSE_h {c["rmse_h_m"]:.3f} m, '
-              '')
-        print('    NEES per state ' + ' '.join(f'{v:.2f}' for v in c['nees_per_state']))
+              f'[{c["nees_band"][0]:.2f}, {c["nees_band"][1]:.2f}], RMSE_h {c["rmse_h_m"]:.3f} m')
+        print('    NEES per state ' + ' '.join(f'{l}:{v:.2f}' for l, v in
+                                             zip(c['labels'], c['nees_per_state'])))
     print('  truth accel rms ' + ' '.join(f'{v:.3f}' for v in r['truth_accel_rms']) +
           '  max ' + ' '.join(f'{v:.3f}' for v in r['truth_accel_max']))
     for k, ok in r['checks'].items():
         print(f'  [{"PASS" if ok else "FAIL"}] {k}')
 
 
+def dvl_bias_section(r):
+    """The DVL bias states: why they are the default, and the same Monte Carlo with an initial
+    DVL bias (docs/results/ekf_bias0.json, when it has been run)."""
+    lines = [
+        '## DVL bias states (the default filter)', '',
+        'The `field` DVL (rov_sim) has a bias that walks at '
+        f'{r["truth_dvl_bias_rw"][0]:g} m/s/sqrt(s); the truth above has it. The default filter '
+        '(`extra_states: dvl_bias`, rov_ekf.ekf.DEFAULT_DVL_BIAS_RW / DEFAULT_DVL_BIAS_SIGMA0: '
+        'that random walk as the bias stability, 3 mm/s initial sigma, a calibrated DVL\'s '
+        'residual bias and ~1 deg misalignment at 0.2 m/s) carries the horizontal bias as two '
+        'body-frame states; `kinematic-no-dvl-bias` in the comparisons is the same filter '
+        'without them. Over 140 s the bias stays small, so both have about the same RMSE, but the '
+        'filter without the states is overconfident in N and E (per-state NEES above); over a '
+        '300 s station keeping the unmodelled bias makes the estimate lag the USBL (closed loop: '
+        'docs/results/table2.md and plant.md).', '']
+    path = os.path.join(OUT, 'ekf_bias0.json')
+    if not os.path.exists(path):
+        return lines
+    with open(path) as f:
+        b = json.load(f)
+    rows = [('default (`kinematic`, DVL bias states)', b)] + [
+        (f'`{c["model"]}`', c) for c in b.get('compare', [])]
+    lines += [
+        f'The same {b["runs"]} runs with an initial DVL bias of sigma '
+        f'{b["truth_dvl_bias_sigma0"][0]:g} m/s per component as well (`--dvl-bias-sigma0 '
+        f'{b["truth_dvl_bias_sigma0"][0]:g}`, docs/results/ekf_bias0.json):', '',
+        '| filter | states | average NEES | 95 % band | RMSE_h (m) |', '|---|---|---|---|---|']
+    lines += [f'| {name} | {d["n_states"]} | {d["nees_avg"]:.2f} | [{d["nees_band"][0]:.2f}, '
+              f'{d["nees_band"][1]:.2f}] | {d["rmse_h_m"]:.3f} |' for name, d in rows]
+    return lines + ['']
+
+
 def write_md(r, a):
-    c = r.get('compare')
     lines = [
         '# EKF Monte Carlo (issue 5)', '',
         f'Generated by `scripts/ekf_montecarlo.py --runs {r["runs"]} --json {os.path.relpath(a.json, ROOT)}` '
@@ -667,7 +728,10 @@ def write_md(r, a):
         f'{r["settle_s"]:.0f} s; wall {r["wall_s"]:.0f} s). Truth: `Paper4DofPlant` of the vehicle '
         'file with a random 20-60 N current, PD(+I) on the true state, station keeping then a 6 m '
         'box with heading turns through +-180 deg, then station keeping. Sensors: USBL 1 Hz 0.15 m '
-        '(0.30 m vertical), DVL 5 Hz 0.01 m/s, depth 10 Hz 0.02 m, compass 10 Hz 0.5 deg. '
+        '(0.30 m vertical), DVL 5 Hz 0.01 m/s plus a bias (random walk '
+        f'{r["truth_dvl_bias_rw"][0]:g} m/s/sqrt(s) per component, the sim\'s field profile; '
+        f'initial sigma {r["truth_dvl_bias_sigma0"][0]:g} m/s), depth 10 Hz 0.02 m, compass '
+        '10 Hz 0.5 deg. '
         f'Truth model error vs the vehicle file: {r["model_error"]:.0%}.', '',
         f'Filter measured: **{r["model"]}**, {r["n_states"]} states {r["labels"]}, '
         f'config `{r["config"]}`.', '',
@@ -745,14 +809,16 @@ def write_md(r, a):
         ', '.join(f'{v:.3f}' for v in r['truth_accel_rms']) + '; max ' +
         ', '.join(f'{v:.3f}' for v in r['truth_accel_max']) + ' (m/s^2, rad/s^2).', '',
     ]
-    if c:
+    for c in r.get('compare', []):
         ok = c['nees_band'][0] <= c['nees_avg'] <= c['nees_band'][1]
         lines += [
             f'Comparison, **{c["model"]}** ({c["n_states"]} states, config `{c["config"]}`): '
             f'average NEES {c["nees_avg"]:.2f} in [{c["nees_band"][0]:.2f}, '
             f'{c["nees_band"][1]:.2f}]: {"in band" if ok else "OUT of band"}; RMSE_h '
             f'{c["rmse_h_m"]:.3f} m. NEES per state: ' +
-            ', '.join(f'{v:.2f}' for v in c['nees_per_state']) + '.', '']
+            ', '.join(f'{l} {v:.2f}' for l, v in zip(c['labels'], c['nees_per_state'])) + '.',
+            '']
+    lines += dvl_bias_section(r)
     lines += ['Plots: `ekf_errors.png` (error and 3-sigma of every state, run 0), '
               '`ekf_dropout_nees.png` (RMS error, sigma and average NEES over time, nominal and '
               'dropout).', '']

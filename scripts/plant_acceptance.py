@@ -63,7 +63,7 @@ def main():
             name = f'{plant}_{noise}'
             runs[name] = run(name, ['--speed', '0', '--plant', plant, '--noise', noise],
                              a.duration, a.seed, prefix='plant')
-        # harsh sensors with the EKF preset for a wandering DVL bias (not the default)
+        # harsh sensors with the EKF preset for a fast-wandering DVL bias (harsh DVL figures)
         name = f'{plant}_harsh_ekf-dvl-bias'
         runs[name] = run(name, ['--speed', '0', '--plant', plant, '--noise', 'harsh',
                                 '--params', preset], a.duration, a.seed, prefix='plant')
@@ -97,8 +97,9 @@ def main():
                 f'Written by `scripts/plant_acceptance.py`: {a.duration:g} sim-s of station '
                 f'keeping, seed {a.seed}, default gains (field trial) and the default EKF, '
                 'DP engaged at 5 s, metrics from 25 s. `_ekf-dvl-bias`: the same with '
-                '`--params ros2_ws/src/rov_ekf/config/ekf_dvl_bias.yaml` (EKF with the '
-                'body-frame DVL bias states).\n\n'
+                '`--params ros2_ws/src/rov_ekf/config/ekf_dvl_bias.yaml` (the default '
+                'filter\'s DVL bias states with the harsh DVL\'s bias random walk, 1e-3 '
+                'm/s/sqrt(s), instead of the field DVL\'s 2e-4).\n\n'
                 '| run | exit | ne_mean_m | ne_std_m | ne_max_m | down_rms_m | heading_rms_deg '
                 '| wall s |\n|---|---|---|---|---|---|---|---|\n')
         for n, r in runs.items():

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from rov_ekf.ekf import (DEPTH, DVL, EXTRA_BIAS, EXTRA_CURRENT, EXTRA_DVL_BIAS, HEADING, KINEMATIC, MODEL_AIDED,
-                         USBL, DpEkf, VehicleModel, general_step, wrap)
+                         DEFAULT_DVL_BIAS_SIGMA0, USBL, DpEkf, VehicleModel, general_step, wrap)
 from rov_msgs_py.vehicle import load_vehicle
 
 from test_ekf import SIG_DVL, SIG_HDG, SIG_USBL_H, Truth, error, feed, make_measurements, run
@@ -176,9 +176,10 @@ def test_ned_velocity_bias_converges():
 def test_dvl_body_bias_converges_and_position_stays_unbiased(psi):
     """The DVL reads u + b_u, v + b_v (a body-frame bias); the vehicle holds position at heading
     psi. With the dvl_bias states the filter learns b and its position has no drift; without
-    them the position estimate lags the USBL by the bias times the filter's time constant."""
+    them the position estimate lags the USBL by the bias times the filter's time constant. The
+    bias is twice the default prior sigma (DEFAULT_DVL_BIAS_SIGMA0 = 3 mm/s) on u."""
     truth = Truth(v_ned=(0.0, 0.0), w=0.0, r=0.0)
-    b = np.array([0.03, -0.02])
+    b = np.array([2.0, -1.5]) * DEFAULT_DVL_BIAS_SIGMA0
     errs = {}
     for extra in (EXTRA_DVL_BIAS, 'none'):
         rng = np.random.default_rng(3)
@@ -203,8 +204,9 @@ def test_dvl_body_bias_converges_and_position_stays_unbiased(psi):
         errs[extra] = np.abs(np.mean(e, axis=0))
         if extra == EXTRA_DVL_BIAS:
             assert ekf.labels[8:] == ('b_u', 'b_v')
-            assert np.allclose(ekf.x[8:10], b, atol=0.006), ekf.x[8:10]
+            assert np.allclose(ekf.x[8:10], b, atol=0.002), (ekf.x[8:10], b)
             assert np.allclose(ekf.x[4:6], 0.0, atol=0.006), ekf.x[4:6]
+    print('mean position error after 60 s (m):', errs)
     assert np.all(errs[EXTRA_DVL_BIAS] < 0.03), errs
     assert np.max(errs['none']) > 2 * np.max(errs[EXTRA_DVL_BIAS]), errs
 

@@ -1,7 +1,7 @@
 """Gate lock-out recovery: a filter that was driven off cannot stay locked out by its own gate."""
 import numpy as np
 
-from rov_ekf.ekf import GATE_LOCKOUT_COUNT, USBL, DpEkf
+from rov_ekf.ekf import DVL, EXTRA_DVL_BIAS, GATE_LOCKOUT_COUNT, USBL, DpEkf
 
 
 def _init(ekf):
@@ -48,3 +48,45 @@ def test_isolated_outliers_do_not_trigger_recovery():
     assert c['lockout_recoveries'] == 0 and c['gated'] == 15
     x, _ = ekf.predict_to(50.0)
     assert abs(x[0]) < 0.1
+
+
+def test_recovery_with_late_fixes_counts_past_the_buffer():
+    """The live USBL arrives ~0.5 s late, so every fix is re-filtered from the buffer; the run of
+    gated fixes must be counted across entries already pruned from the 3 s buffer (a 1 s fix
+    period leaves fewer than GATE_LOCKOUT_COUNT fixes in it). Before that, a filter whose position
+    had been driven off (a saturating current step) rejected the USBL for good."""
+    ekf = DpEkf(buffer_s=1.5)
+    R = _init(ekf)
+    n = GATE_LOCKOUT_COUNT[USBL]
+    results = []
+    for k in range(n + 3):                      # the vehicle really is 3 m north now
+        t = 20.0 + k
+        for j in range(1, 6):                   # DVL at 5 Hz up to t + 0.4, then the late fix
+            ekf.update_dvl(t - 0.6 + 0.2 * j, np.zeros(3), np.eye(3) * 1e-4)
+        results.append(ekf.update_usbl(t, np.array([3.0, 0.0, 5.0]), R))
+    assert [r.ok for r in results[:n]] == [False] * n, [r.reason for r in results]
+    assert results[n].ok, results[n].reason
+    assert ekf.counters()[USBL]['lockout_recoveries'] == 1
+    x, _ = ekf.predict_to(20.0 + n + 2)
+    assert abs(x[0] - 3.0) < 0.3
+
+
+def test_dvl_recovery_does_not_move_the_bias_states():
+    """A sudden velocity change that locks the DVL out is a velocity error: the recovery widens
+    the velocity, not the DVL bias states (which would absorb the change and take minutes of
+    their slow random walk to unlearn it)."""
+    ekf = DpEkf(extra_states=EXTRA_DVL_BIAS)
+    R = _init(ekf)
+    n = GATE_LOCKOUT_COUNT[DVL]
+    v = np.array([0.4, 0.0, 0.0])               # pushed north at 0.4 m/s from t = 20
+    res = []
+    for k in range(1, 51):                      # 10 s of DVL at 5 Hz, USBL at 1 Hz
+        t = 20.0 + 0.2 * k
+        res.append(ekf.update_dvl(t, v, np.eye(3) * 1e-4))
+        if k % 5 == 0:
+            ekf.update_usbl(t, np.array([0.4 * (t - 20.0), 0.0, 5.0]), R)
+    assert not all(r.ok for r in res[:n])      # the step was gated first ...
+    assert ekf.counters()[DVL]['lockout_recoveries'] >= 1   # ... then recovered
+    x, _ = ekf.predict_to(30.0)
+    assert abs(x[4] - 0.4) < 0.02, x[4]
+    assert np.all(np.abs(x[8:10]) < 0.01), x[8:10]

@@ -12,7 +12,9 @@
     gate_depth: 10.828                # chi2.ppf(0.999, 1)
     gate_compass: 10.828              # chi2.ppf(0.999, 1)
     process_model: kinematic         # kinematic | model-aided (needs thrusters/achieved_wrench)
-    extra_states: none                # none | ned_velocity_bias (kinematic) | current_force (model-aided)
+    extra_states: dvl_bias            # dvl_bias (the DVL's body-frame bias b_u b_v) | none | ned_velocity_bias (kinematic) | current_force (model-aided)
+    extra_states_sigma: 0.0           # random walk of the extra states; 0 = filter default (dvl_bias: 2e-4 m/s/sqrt(s), the DVL's bias stability)
+    extra_states_init_sigma: 0.0      # their initial sigma; 0 = filter default (dvl_bias: 0.003 m/s); docs/results/ekf.md
     # per sensor (robot_localization style): enabled, fuse mask, sigma override (all 0 = message covariance)
     usbl.enabled: true
     usbl.fuse: [true, true, true]     # N E D

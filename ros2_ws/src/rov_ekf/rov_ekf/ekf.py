@@ -40,9 +40,12 @@ Selectable extensions (constructor arguments):
 * ``extra_states='current_force'`` (model-aided): 2 more states ``[X_N, X_E]``, the NED current
   force (N), a random walk (``current_force_sigma`` N/sqrt(s)).
 * ``extra_states='dvl_bias'`` (either process model): 2 more states ``[b_u, b_v]``, the DVL's
-  horizontal velocity bias in the body frame (random walk, default density 5e-4 m/s/sqrt(s),
-  initial sigma 0.02 m/s): the DVL measures ``[u + b_u, v + b_v, w]``; observable through the
-  USBL, and it stays a body-frame bias while the vehicle turns.
+  horizontal velocity bias in the body frame (random walk, default density
+  :data:`DEFAULT_DVL_BIAS_RW` = 2e-4 m/s/sqrt(s), the DVL's bias stability, and initial sigma
+  :data:`DEFAULT_DVL_BIAS_SIGMA0` = 3 mm/s, a calibrated DVL's residual bias): the DVL measures
+  ``[u + b_u, v + b_v, w]``; observable through the USBL, and it stays a body-frame bias while
+  the vehicle turns. The EKF node's default (config/ekf.yaml); a DVL that drifts more needs its
+  own figures (config/ekf_dvl_bias.yaml, the sim's harsh profile).
 * ``extra_states='ned_velocity_bias'`` (kinematic): 2 more states ``[b_N, b_E]``, a NED velocity
   added to ``J(psi) nu`` in the position kinematics (a current seen by a water-track velocity, or
   a slowly varying DVL bias), a random walk (``bias_sigma`` m/s/sqrt(s)).
@@ -99,6 +102,10 @@ EXTRA_NONE = 'none'
 EXTRA_BIAS = 'ned_velocity_bias'
 EXTRA_CURRENT = 'current_force'
 EXTRA_DVL_BIAS = 'dvl_bias'
+#: dvl_bias defaults: bias random walk (m/s/sqrt(s)) and initial sigma (m/s); how they were
+#: chosen and what they give: docs/results/ekf.md ("DVL bias states")
+DEFAULT_DVL_BIAS_RW = 2e-4
+DEFAULT_DVL_BIAS_SIGMA0 = 0.003
 EXTRA_STATES = (EXTRA_NONE, EXTRA_BIAS, EXTRA_CURRENT, EXTRA_DVL_BIAS)
 EXTRA_LABELS = {EXTRA_NONE: (), EXTRA_BIAS: ('b_N', 'b_E'), EXTRA_CURRENT: ('X_N', 'X_E'),
                 EXTRA_DVL_BIAS: ('b_u', 'b_v')}
@@ -355,8 +362,9 @@ class DpEkf(ExtendedKalmanFilter):
     ``buffer_s`` (replay horizon), ``init_vel_sigma`` (m/s), ``init_yaw_rate_sigma`` (rad/s),
     ``max_step_s`` (longest single integration step), ``process_model`` (kinematic |
     model-aided), ``vehicle`` (a rov_msgs_py Vehicle or :class:`VehicleModel`; model-aided),
-    ``extra_states`` (none | ned_velocity_bias | current_force), ``extra_sigma`` (random-walk
-    density of the extra states: m/s/sqrt(s) or N/sqrt(s)), ``init_extra_sigma``.
+    ``extra_states`` (none | ned_velocity_bias | current_force | dvl_bias), ``extra_sigma``
+    (random-walk density of the extra states: m/s/sqrt(s) or N/sqrt(s)), ``init_extra_sigma``
+    (their initial standard deviation; None = the per-kind default).
     """
 
     def __init__(self, accel_sigma=DEFAULT_ACCEL_SIGMA, yaw_accel_sigma=DEFAULT_YAW_ACCEL_SIGMA,
@@ -392,9 +400,11 @@ class DpEkf(ExtendedKalmanFilter):
         self.P = np.eye(self.n)
         self.set_process_noise(accel_sigma, yaw_accel_sigma, accel_sigma_aided, aided_ramp_s)
         if extra_sigma is None:
-            extra_sigma = {EXTRA_BIAS: 0.002, EXTRA_DVL_BIAS: 0.0005}.get(extra_states, 0.5)
+            extra_sigma = {EXTRA_BIAS: 0.002,
+                           EXTRA_DVL_BIAS: DEFAULT_DVL_BIAS_RW}.get(extra_states, 0.5)
         if init_extra_sigma is None:
-            init_extra_sigma = {EXTRA_BIAS: 0.2, EXTRA_DVL_BIAS: 0.02}.get(extra_states, 100.0)
+            init_extra_sigma = {EXTRA_BIAS: 0.2,
+                                EXTRA_DVL_BIAS: DEFAULT_DVL_BIAS_SIGMA0}.get(extra_states, 100.0)
         if not (math.isfinite(extra_sigma) and extra_sigma >= 0 and
                 math.isfinite(init_extra_sigma) and init_extra_sigma > 0):
             raise ValueError('extra_sigma must be >= 0 and init_extra_sigma > 0, finite')
@@ -512,6 +522,8 @@ class DpEkf(ExtendedKalmanFilter):
         self._init_keys = set()
         self.stats: Dict[str, SensorStats] = {s: SensorStats() for s in SENSORS}
         self._gated_run: Dict[str, int] = {s: 0 for s in SENSORS}   # consecutive gated
+        # ... of the entries already pruned from the buffer, per sensor, ending at the base
+        self._base_gated_run: Dict[str, int] = {s: 0 for s in SENSORS}
         self.n_replays = 0
         self.n_input_replays = 0
         self._in_t: List[float] = []     # achieved-wrench inputs (model-aided), stamp order
@@ -815,7 +827,11 @@ class DpEkf(ExtendedKalmanFilter):
             self._gated_run[e.sensor] += 1
         else:
             if lockout:                            # widen the measured states, then fuse
+                # only the vehicle states: a DVL locked out by a sudden velocity change must
+                # not make its slow bias states absorb that change (their random walk would
+                # then take minutes to unlearn it)
                 Hy = H.T @ (y * y)
+                Hy[N_STATES:] = 0.0
                 self.P = self.P + np.diag(Hy)
                 e.recovered = True
                 self.stats[e.sensor].lockout_recoveries += 1
@@ -846,6 +862,8 @@ class DpEkf(ExtendedKalmanFilter):
                 if b.status != 'gated':
                     break
                 run += 1
+            else:                                 # gated back to the buffer base: go on there
+                run += self._base_gated_run[s_]
             self._gated_run[s_] = run
         for b in self._entries[i:]:               # their recoveries are re-decided now
             if b.recovered:
@@ -867,6 +885,10 @@ class DpEkf(ExtendedKalmanFilter):
             self._base = (e.key, e.x, e.P)
             if e.sensor == DVL and e.status == 'accepted':
                 self._base_last_dvl_t = e.t
+            if e.status == 'gated':
+                self._base_gated_run[e.sensor] += 1
+            elif e.status == 'accepted':
+                self._base_gated_run[e.sensor] = 0
         self._init_keys = {k for k in self._init_keys if k[0] >= horizon}
         self._prune_inputs()
 
@@ -912,6 +934,7 @@ class DpEkf(ExtendedKalmanFilter):
         self.x, self.P, self.t = x, P, t0
         self._base = ((t0, -1), x.copy(), P.copy())
         self._entries = []
+        self._base_gated_run = {s: 0 for s in SENSORS}
         self._init_keys = {(ts, _RANK[s]) for s, ts in used}
         for s, _ in used:
             self.stats[s].accepted += 1

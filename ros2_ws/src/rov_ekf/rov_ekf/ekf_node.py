@@ -28,7 +28,7 @@ from rov_msgs_py import contract as c
 from rov_msgs_py import convert
 from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
 
-from rov_ekf.ekf import (DEPTH, DVL, EXTRA_NONE, EXTRA_STATES,
+from rov_ekf.ekf import (DEPTH, DVL, EXTRA_DVL_BIAS, EXTRA_STATES,
                          HEADING, KINEMATIC, MODEL_AIDED, PROCESS_MODELS, SENSORS, USBL, DpEkf,
                          DEFAULT_ACCEL_SIGMA, DEFAULT_ACCEL_SIGMA_AIDED, DEFAULT_AIDED_RAMP_S,
                          DEFAULT_YAW_ACCEL_SIGMA, default_gate)
@@ -89,11 +89,14 @@ SPECS = [
     Param('process_model', KINEMATIC, 'kinematic (constant velocity, white acceleration) or '
           'model-aided (vehicle model driven by thrusters/achieved_wrench); read at start-up',
           choices=PROCESS_MODELS, read_only=True),
-    Param('extra_states', EXTRA_NONE, 'none, dvl_bias (body-frame DVL bias b_u b_v), ned_velocity_bias (kinematic) or current_force '
-          '(model-aided): 2 extra NED states; read at start-up', choices=EXTRA_STATES,
+    Param('extra_states', EXTRA_DVL_BIAS, 'dvl_bias (2 states: the DVL\'s body-frame bias b_u '
+          'b_v), none, ned_velocity_bias (kinematic: 2 NED velocity-bias states) or current_force '
+          '(model-aided: 2 NED current-force states); read at start-up', choices=EXTRA_STATES,
           read_only=True),
     Param('extra_states_sigma', 0.0, 'random-walk density of the extra states (m/s/sqrt(s) or '
           'N/sqrt(s)); 0 = the filter default', lo=0.0, hi=1.0e3, read_only=True),
+    Param('extra_states_init_sigma', 0.0, 'initial standard deviation of the extra states (m/s '
+          'or N); 0 = the filter default', lo=0.0, hi=1.0e4, read_only=True),
     Param('vehicle_file', '', 'vehicle description for model-aided ("" = the rov_msgs_py '
           'default argus_mini.yaml)', read_only=True),
     Param('input_timeout_s', 1.0, 'model-aided: no achieved wrench for this long -> '
@@ -145,6 +148,8 @@ class EkfNode(LeanNode):
         kw = {}
         if p['extra_states_sigma'] > 0.0:
             kw['extra_sigma'] = p['extra_states_sigma']
+        if p['extra_states_init_sigma'] > 0.0:
+            kw['init_extra_sigma'] = p['extra_states_init_sigma']
         try:
             self.ekf = DpEkf(**base, extra_states=extra, **kw)
         except ValueError as e:
@@ -291,7 +296,9 @@ class EkfNode(LeanNode):
         now = self.get_clock().now()
         ns = now.nanoseconds
         if self._last_now_ns is not None and ns < self._last_now_ns - 1_000_000_000:
-            self.get_logger().warn('clock jumped back by more than 1 s: resetting the filter')
+            self.get_logger().warn(f'clock jumped back by more than 1 s '
+                                   f'({self._last_now_ns * 1e-9:.3f} -> {ns * 1e-9:.3f} s): '
+                                   'resetting the filter')
             self.ekf.reset()
         self._last_now_ns = ns
         if not self.ekf.initialized:
