@@ -42,6 +42,38 @@ def _param_file(params: dict) -> str:
     return f.name
 
 
+#: field-1 integral-backstepping variant: K_I at this fraction of the Routh-Hurwitz limit
+ROUTH_FRACTION = 0.2
+
+
+def routh_ki(fraction=ROUTH_FRACTION):
+    """K_I per DOF for eq. 44 with the field gains (config/controller.yaml): the station-keeping
+    error dynamics linearized with the Appendix A mass m and linear damping d, for w = int e1,
+    m w''' + (d + K2) w'' + (K1 K2 + 1) w' + K_I w = 0, are stable iff
+    K_I < (d + K2)(K1 K2 + 1) / m (Routh-Hurwitz); this returns `fraction` of that limit."""
+    import yaml
+    with open(os.path.join(CFG, 'controller.yaml')) as f:
+        p = yaml.safe_load(f)['/**/dp_controller']['ros__parameters']
+    m, d = NOMINAL_PSI[0:4], NOMINAL_PSI[4:8]
+    return [round(fraction * (d[i] + p['K2'][i]) * (p['K1'][i] * p['K2'][i] + 1.0) / m[i], 3)
+            for i in range(4)]
+
+
+#: field-1 variants: two fairer set-ups and two that locate the disturbance-adaptive failure
+#: (run id, controller, dp_controller parameters or 'routh', what)
+FIELD1_VARIANTS = (
+    ('field-1-zero-prior_disturbance-adaptive', 'disturbance-adaptive', {},
+     'from the same zero prior as the proposed law (no model feedforward)'),
+    ('field-1-routh_integral-backstepping', 'integral-backstepping', 'routh',
+     f'K_I at {ROUTH_FRACTION:g} of the Routh-Hurwitz limit for the field gains'),
+    ('field-1-nominal-mass_disturbance-adaptive', 'disturbance-adaptive',
+     {'psi_hat_initial': NOMINAL_PSI[:4] + [0.0] * 11}, 'nominal masses only as the prior'),
+    ('field-1-nominal-damping_disturbance-adaptive', 'disturbance-adaptive',
+     {'psi_hat_initial': [0.0] * 4 + NOMINAL_PSI[4:12] + [0.0] * 3},
+     'nominal damping only as the prior'),
+)
+
+
 def runs():
     """(run id, scenario, controller, extra --params files, duration)."""
     out = []
@@ -67,6 +99,10 @@ def runs():
         elif ctl == 'integral-backstepping':
             files = []
         out.append((f'field-1_{ctl}', 'field-1', ctl, files, 300.0))
+    for rid, ctl, params, _ in FIELD1_VARIANTS:
+        files = ([_param_file({'K_I': routh_ki()} if params == 'routh' else params)]
+                 if params else [])
+        out.append((rid, 'field-1', ctl, files, 300.0))
     out.append(('field-2_adaptive-backstepping', 'field-2', 'adaptive-backstepping', [], 200.0))
     out.append(('field-3-pe_projection', 'field-3-pe', 'adaptive-backstepping',
                 [_param_file({'projection': True})], 300.0))
@@ -193,6 +229,28 @@ def write_tables(outdir):
         lines += ['', f'adaptive-backstepping {a:.3f} m (target <= 0.06 m: '
                   f'{"met" if a <= 0.06 else "MISSED"}); ratio to pd-bias {a / p:.3f} '
                   f'(target <= 1/3: {"met" if a <= p / 3 else "MISSED"}).']
+    lines += ['', '## Variants', '',
+              'The table above runs every law with the field-trial gains; disturbance-adaptive '
+              'starts from the nominal model (Sec. 4.3.1) and integral-backstepping uses Sec. '
+              '4.3.2\'s K_I. With the field K1/K2 that K_I fails Routh-Hurwitz in every DOF '
+              f'(see `routh_ki` in scripts/reproduce.py; K_I used below: {routh_ki()}), and the '
+              'nominal model as feedforward, fed with the EKF estimates, is too much for the soft '
+              'field gains: the damping part (cancelling the physical damping with the estimated '
+              'velocity) loses N-E, the mass part loses the heading. The same seed:',
+              '', '| run | set-up | mean (m) | std (m) | max (m) | heading RMS (deg) | thrust '
+              'saturation fraction |', '|---|---|---|---|---|---|---|']
+    for rid, ctl, _, what in FIELD1_VARIANTS:
+        rep, _ = load(outdir, rid)
+        if not rep:
+            lines.append(f'| {rid} | {what} | (no result) | | | | |')
+            continue
+        lines.append(f"| {rid} | {what} | {fmt(rep['ne_mean_m'])} | {fmt(rep['ne_std_m'])} | "
+                     f"{fmt(rep['ne_max_m'])} | {fmt(rep['heading_rms_deg'], 1)} | "
+                     f"{fmt(rep['thrust_saturation_fraction'])} |")
+    lines += ['', 'From a zero prior, station keeping gives the parameter estimates no excitation, so '
+              'the proposed law and the disturbance-only law nearly coincide here; the proposed '
+              'law\'s advantage is in the manoeuvres (table1.md) and in learning the model '
+              '(pe.md).']
     with open(os.path.join(RESULTS, 'table2.md'), 'w') as f:
         f.write('\n'.join(lines) + '\n')
 
