@@ -10,9 +10,9 @@ EKF, controller and allocator run in this process on system time (no /clock, no 
 mountings are deliberately non-trivial (rov_bridge.testing.MOUNTING), so DP only holds if the
 bridge applies them all.
 
-Bound: the measured N-E error over the 30 s after a 20 s settling is 0.083 m mean (0.12 m max)
-with the default EKF (0.12 / 0.25 m with the ned_velocity_bias states; the simulated suite gives
-0.049 m in lockstep). The asserted 0.25 m mean /
+Bound: the measured N-E error over the 30 s after a 20 s settling is 0.097 m mean (0.15 m max)
+with the default EKF (dvl_bias states; 0.083 / 0.12 m with the former 8-state default, 0.12 /
+0.25 m with the ned_velocity_bias states; the simulated suite gives 0.049 m in lockstep). The asserted 0.25 m mean /
 0.6 m max leave 2x margin for a loaded 2-core machine (real time: a stall of the executor delays
 commands) and stay inside the 0.3 m the issue suggests. About 55 s of wall time.
 """
