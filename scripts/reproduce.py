@@ -20,6 +20,9 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RESULTS = os.path.join(ROOT, 'docs', 'results')
 CFG = os.path.join(ROOT, 'ros2_ws', 'src', 'rov_dp_controller', 'config')
+SRC = os.path.join(ROOT, 'ros2_ws', 'src')
+for _p in sorted(os.listdir(SRC)):
+    sys.path.insert(0, os.path.join(SRC, _p))
 CONTROLLERS = ('adaptive-backstepping', 'disturbance-adaptive', 'integral-backstepping',
                'pd-bias', 'sliding-mode')
 PAPER_GAIN_FILES = {'disturbance-adaptive': 'gains_paper_4_3_1.yaml',
@@ -47,16 +50,16 @@ ROUTH_FRACTION = 0.2
 
 
 def routh_ki(fraction=ROUTH_FRACTION):
-    """K_I per DOF for eq. 44 with the field gains (config/controller.yaml): the station-keeping
-    error dynamics linearized with the Appendix A mass m and linear damping d, for w = int e1,
-    m w''' + (d + K2) w'' + (K1 K2 + 1) w' + K_I w = 0, are stable iff
-    K_I < (d + K2)(K1 K2 + 1) / m (Routh-Hurwitz); this returns `fraction` of that limit."""
+    """K_I per DOF for eq. 44 with the field gains (config/controller.yaml) and the Appendix A
+    mass and linear damping: `fraction` of the Routh-Hurwitz limit
+    (rov_dp_controller.laws.integral_backstepping.routh_hurwitz_ki_limit)."""
     import yaml
+
+    from rov_dp_controller.laws.integral_backstepping import routh_hurwitz_ki_limit
     with open(os.path.join(CFG, 'controller.yaml')) as f:
         p = yaml.safe_load(f)['/**/dp_controller']['ros__parameters']
-    m, d = NOMINAL_PSI[0:4], NOMINAL_PSI[4:8]
-    return [round(fraction * (d[i] + p['K2'][i]) * (p['K1'][i] * p['K2'][i] + 1.0) / m[i], 3)
-            for i in range(4)]
+    lim = routh_hurwitz_ki_limit(NOMINAL_PSI[0:4], NOMINAL_PSI[4:8], p['K1'], p['K2'])
+    return [round(fraction * float(v), 3) for v in lim]
 
 
 #: field-1 variants: two fairer set-ups and two that locate the disturbance-adaptive failure

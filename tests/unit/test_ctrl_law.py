@@ -144,3 +144,19 @@ def test_closed_loop_converges(name):
         assert est[12] == pytest.approx(98.1, rel=0.2)
         assert est[13] == pytest.approx(50.0, rel=0.2)
         assert est[14] == pytest.approx(50.0, rel=0.2)
+
+
+def test_routh_hurwitz_ki_limit_hand_computed_and_at_the_stability_boundary():
+    from rov_dp_controller.laws.integral_backstepping import routh_hurwitz_ki_limit
+    m, d = [144.0, 162.0, 450.0, 18.2], [250.0, 200.0, 175.0, 15.0]
+    K1, K2 = [0.5, 0.5, 0.5, 10.0], [30.0, 30.0, 30.0, 0.5]
+    lim = routh_hurwitz_ki_limit(m, d, K1, K2)
+    # North by hand: (250 + 30)(0.5 * 30 + 1) / 144 = 4480 / 144; yaw: 15.5 * 6 / 18.2
+    assert lim[0] == pytest.approx(4480.0 / 144.0)
+    assert lim[3] == pytest.approx(93.0 / 18.2)
+    for i in range(4):                   # the cubic's roots cross the imaginary axis there
+        for f, stable in ((0.9, True), (1.1, False)):
+            roots = np.roots([m[i], d[i] + K2[i], K1[i] * K2[i] + 1.0, f * lim[i]])
+            assert (np.max(roots.real) < 0.0) == stable, (i, f, roots)
+    # Sec. 4.3.2's K_I = diag(50, 50, 20, 50) is beyond the limit with the field gains
+    assert np.all(np.array([50.0, 50.0, 20.0, 50.0]) > lim)
