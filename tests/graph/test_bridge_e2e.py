@@ -21,9 +21,7 @@ import math
 import numpy as np
 import pytest
 
-from rov_bridge import bridgectl
 from rov_bridge.testing import Bench, decoded_sets
-from rov_dp_controller import rovctl
 from rov_msgs_py import contract as c
 
 SETTLE_S = 20.0
@@ -44,11 +42,7 @@ def run(tmp_path_factory):
     b = Bench(tmp_path_factory.mktemp('bridge_e2e'))
     try:
         pr = b.probe
-        assert b.spin_until(lambda: len(pr.odom) > 10, 20.0), 'the EKF never initialized'
-        ok, msg = bridgectl.arm(pr.node, b.executor)
-        assert ok, msg
-        ok, msg = rovctl.dp_enable(pr.node, b.executor, True)
-        assert ok, msg
+        b.arm_and_engage()
         import time
         t_enable = time.time()
         b.spin_for(SETTLE_S + MEASURE_S)

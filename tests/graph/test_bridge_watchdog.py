@@ -19,9 +19,7 @@ import time
 import numpy as np
 import pytest
 
-from rov_bridge import bridgectl
 from rov_bridge.testing import Bench, zero_time
-from rov_dp_controller import rovctl
 from rov_msgs_py import contract as c
 
 LIMIT_S = 0.5
@@ -133,12 +131,7 @@ def test_d_shutdown_writes_zero(bench):
 def test_b_controller_or_allocator_killed(tmp_path, victim):
     b = Bench(tmp_path, nodes='all', plant=True)
     try:
-        pr = b.probe
-        assert b.spin_until(lambda: len(pr.odom) > 10, 20.0), 'the EKF never initialized'
-        ok, msg = bridgectl.arm(pr.node, b.executor)
-        assert ok, msg
-        ok, msg = rovctl.dp_enable(pr.node, b.executor, True)
-        assert ok, msg
+        b.arm_and_engage()
         b.spin_for(3.0)
         recent = [v for t, k, v, _ in b.world.received if t > time.monotonic() - 0.5]
         assert recent and any(v != 0.0 for v in recent), 'DP is not commanding thrust'

@@ -178,6 +178,19 @@ class Bench:
     def spin_until(self, pred, timeout=30.0):
         return self.suite.spin_until(pred, timeout)
 
+    def arm_and_engage(self, init_timeout_s: float = 20.0):
+        """Wait for the EKF's odometry, arm the thrusters (bridgectl) and engage DP (rovctl),
+        as an operator would; asserts each step."""
+        from rov_bridge import bridgectl
+        from rov_dp_controller import rovctl
+        pr = self.probe
+        assert self.spin_until(lambda: len(pr.odom) > 10, init_timeout_s), \
+            'the EKF never initialized'
+        ok, msg = bridgectl.arm(pr.node, self.executor)
+        assert ok, msg
+        ok, msg = rovctl.dp_enable(pr.node, self.executor, True)
+        assert ok, msg
+
     def read_thrusters(self):
         """Without a world: read the thruster pty (call from the spin loop)."""
         data = self.thr.read(0.0)
