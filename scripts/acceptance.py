@@ -6,22 +6,25 @@ field noise and the EKF in the loop: one process and multiprocess, each at --spe
 possible) and --speed 1 (real time), same seed. Prints every figure, checks it against its
 target, writes docs/results/acceptance.json + .md and a DP footprint PNG.
 
-    .venv/bin/python scripts/acceptance.py [--duration 120] [--skip-realtime]
+    .venv/bin/python scripts/acceptance.py [--duration 120] [--seed 1] [--skip-realtime] [--out DIR]
 """
-import argparse
 import json
 import os
 import subprocess
 import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-OUT = os.path.join(ROOT, 'docs', 'results')
+import cli_common as cli
+
+ROOT = cli.ROOT
+OUT = cli.RESULTS
 
 
-def run(name, args, duration, seed, prefix='acceptance'):
-    rep = os.path.join(OUT, f'{prefix}_{name}.json')
-    trace = os.path.join(OUT, f'{prefix}_{name}_trace.csv')
+def run(name, args, duration, seed, prefix='acceptance', out=OUT):
+    """One `scripts/launch.py` run of `duration` sim-s (station keeping unless `args` say
+    otherwise), its report and trace in `out`; -> the report plus exit code and wall time."""
+    rep = os.path.join(out, f'{prefix}_{name}.json')
+    trace = os.path.join(out, f'{prefix}_{name}_trace.csv')
     cmd = [sys.executable, os.path.join(ROOT, 'scripts', 'launch.py'), '--duration', str(duration),
            '--seed', str(seed), '--report', rep, '--trace', trace, '--quiet'] + args
     print(f'[{prefix}] {name}: {" ".join(cmd[2:])}', flush=True)
@@ -66,20 +69,30 @@ def footprint_png(traces, path):
     print(f'[acceptance] wrote {path}')
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--duration', type=float, default=120.0)
-    ap.add_argument('--seed', type=int, default=1)
+def parse_args(argv=None):
+    ap = cli.parser(__doc__)
+    cli.add_duration(ap, 120.0, help='sim-seconds of each run')
+    cli.add_seed(ap, 1, help='noise seed')
     ap.add_argument('--skip-realtime', action='store_true', help='skip the --speed 1 runs')
-    a = ap.parse_args()
-    os.makedirs(OUT, exist_ok=True)
-    runs = {'one_process_speed0': run('one_process_speed0', ['--speed', '0'], a.duration, a.seed),
+    cli.add_out(ap, OUT, help='directory of the reports, traces, acceptance.json/.md and the PNG')
+    a = ap.parse_args(argv)
+    cli.check_duration(ap, a, allow_zero=False)
+    return a
+
+
+def main(argv=None) -> int:
+    a = parse_args(argv)
+    out = a.out
+    os.makedirs(out, exist_ok=True)
+    runs = {'one_process_speed0': run('one_process_speed0', ['--speed', '0'], a.duration, a.seed,
+                                      out=out),
             'multiprocess_speed0': run('multiprocess_speed0', ['--speed', '0', '--multiprocess'],
-                                       a.duration, a.seed)}
+                                       a.duration, a.seed, out=out)}
     if not a.skip_realtime:
-        runs['one_process_speed1'] = run('one_process_speed1', ['--speed', '1'], a.duration, a.seed)
+        runs['one_process_speed1'] = run('one_process_speed1', ['--speed', '1'], a.duration, a.seed,
+                                         out=out)
         runs['multiprocess_speed1'] = run('multiprocess_speed1', ['--speed', '1', '--multiprocess'],
-                                          a.duration, a.seed)
+                                          a.duration, a.seed, out=out)
     checks = []
 
     def check(what, value, target, ok):
@@ -107,12 +120,12 @@ def main():
             rel = abs(r1['ne_mean_m'] - r0['ne_mean_m']) / r0['ne_mean_m']
             check(f'{mode} ne_mean speed 1 vs 0 relative difference', round(rel, 4), '<= 0.05',
                   rel <= 0.05)
-    footprint_png([(n, os.path.join(OUT, f'acceptance_{n}_trace.csv'))
+    footprint_png([(n, os.path.join(out, f'acceptance_{n}_trace.csv'))
                    for n in ('one_process_speed0', 'multiprocess_speed0')],
-                  os.path.join(OUT, 'acceptance_footprint.png'))
-    with open(os.path.join(OUT, 'acceptance.json'), 'w') as f:
+                  os.path.join(out, 'acceptance_footprint.png'))
+    with open(os.path.join(out, 'acceptance.json'), 'w') as f:
         json.dump(dict(runs=runs, checks=checks), f, indent=2)
-    with open(os.path.join(OUT, 'acceptance.md'), 'w') as f:
+    with open(os.path.join(out, 'acceptance.md'), 'w') as f:
         f.write('# End-to-end DP loop: measured figures\n\n'
                 f'Written by `scripts/acceptance.py` ({a.duration:g} sim-s, seed {a.seed}, '
                 'field noise, EKF in the loop, field-trial gains).\n\n'

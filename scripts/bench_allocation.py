@@ -19,27 +19,25 @@ Measures, with the allocator configured as in rov_dp_controller/config/allocator
    (also per set and the 99th percentile).
 
     .venv/bin/python scripts/bench_allocation.py [--json FILE] [--md docs/results/allocation.md]
+                                                 [-n N] [--seed N]
 """
-import argparse
 import json
 import os
 import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+import cli_common as cli
+import numpy as np
+import yaml
+from scipy.optimize import lsq_linear
+
+from rov_dp_controller.allocation import (AllocationPipeline, make_allocator)
+from rov_msgs_py.vehicle import load_vehicle
+
+ROOT = cli.ROOT
 SRC = os.path.join(ROOT, 'ros2_ws', 'src')
-for _p in sorted(os.listdir(SRC)):
-    sys.path.insert(0, os.path.join(SRC, _p))
-
-import numpy as np  # noqa: E402
-import yaml  # noqa: E402
-from scipy.optimize import lsq_linear  # noqa: E402
-
-from rov_dp_controller.allocation import (AllocationPipeline, make_allocator)  # noqa: E402
-from rov_msgs_py.vehicle import load_vehicle  # noqa: E402
-
 CONFIG = os.path.join(SRC, 'rov_dp_controller', 'config', 'allocator.yaml')
-MD = os.path.join(ROOT, 'docs', 'results', 'allocation.md')
+MD = os.path.join(cli.RESULTS, 'allocation.md')
 
 
 def _config():
@@ -222,13 +220,23 @@ open (`thrusters_enabled_at_start: true`). A bridge to real thrusters must honou
 '''
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    ap.add_argument('--json', help='write the figures to this JSON file')
-    ap.add_argument('--md', default=MD, help='markdown results file ("" = none)')
-    ap.add_argument('-n', type=int, default=10_000)
-    a = ap.parse_args()
-    r = run(a.n)
+def parse_args(argv=None):
+    ap = cli.parser(__doc__)
+    cli.add_json(ap, help='write the figures to this JSON file')
+    ap.add_argument('--md', metavar='FILE', default=MD,
+                    help='markdown results file ("" = none)')
+    ap.add_argument('-n', metavar='N', type=int, default=10_000,
+                    help='random wrenches per set, feasible and infeasible (default 10000)')
+    cli.add_seed(ap, 7, help='seed of the random wrenches')
+    a = ap.parse_args(argv)
+    if a.n < 1:
+        ap.error('-n must be >= 1')
+    return a
+
+
+def main(argv=None) -> int:
+    a = parse_args(argv)
+    r = run(a.n, a.seed)
     print(json.dumps(r, indent=2))
     if a.json:
         with open(a.json, 'w') as f:

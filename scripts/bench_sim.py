@@ -4,41 +4,45 @@
 fixed non-zero thruster command, no ROS. Prints and writes the real-time factors (sim seconds per
 wall second).
 
-    scripts/bench_sim.py [--json FILE] [--seconds SIM_S] [--noise field|harsh|none] [--md FILE]
+    scripts/bench_sim.py [--json FILE] [--duration SIM_S] [--noise field|harsh|none] [--seed N]
+                         [--md FILE]
 """
-import argparse
 import json
 import os
 import platform
 import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-for _p in ('rov_msgs_py', 'rov_sim'):
-    sys.path.insert(0, os.path.join(ROOT, 'ros2_ws', 'src', _p))
+import cli_common as cli
+import numpy as np
 
-import numpy as np  # noqa: E402
+from rov_msgs_py.vehicle import load_vehicle
+from rov_sim._jit import HAVE_NUMBA
+from rov_sim.dynamics import Paper4DofPlant
+from rov_sim.plant6dof import SixDofPlant
+from rov_sim.plants import PAPER4DOF, SIXDOF
+from rov_sim.sensors import SensorSuite
 
-from rov_msgs_py.vehicle import load_vehicle  # noqa: E402
-from rov_sim._jit import HAVE_NUMBA  # noqa: E402
-from rov_sim.dynamics import Paper4DofPlant  # noqa: E402
-from rov_sim.plant6dof import SixDofPlant  # noqa: E402
-from rov_sim.sensors import SensorSuite  # noqa: E402
+ROOT = cli.ROOT
+#: the plants measured, in the order of the results page
+BENCH_PLANTS = (SIXDOF, PAPER4DOF)
 
 DT_NS = 10_000_000
 
 
-def make(plant, vehicle):
-    if plant == '6dof':
-        p = SixDofPlant(vehicle, current_ned=[0.16, 0.19, 0.0], current_sigma=0.02, seed=1)
-    else:
+def make(plant, vehicle, seed=1):
+    if plant == SIXDOF:
+        p = SixDofPlant(vehicle, current_ned=[0.16, 0.19, 0.0], current_sigma=0.02, seed=seed)
+    elif plant == PAPER4DOF:
         p = Paper4DofPlant(vehicle, tau_c_ned=[50.0, 50.0, 0.0, 0.0])
+    else:
+        raise ValueError(f'unknown plant "{plant}"')
     return p
 
 
-def run(plant, vehicle, sim_s, noise):
-    p = make(plant, vehicle)
-    s = SensorSuite(noise, 1)
+def run(plant, vehicle, sim_s, noise, seed=1):
+    p = make(plant, vehicle, seed)
+    s = SensorSuite(noise, seed)
     u = np.array([0.3, 0.3, 0.3, 0.3, 0.45, 0.45])
     n = int(round(sim_s * 1e9 / DT_NS))
     # warm-up (JIT compilation / caches), not timed
@@ -57,25 +61,34 @@ def run(plant, vehicle, sim_s, noise):
     return sim_s / wall, wall, msgs
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    ap.add_argument('--json', default=None, help='write {"rt_factor_6dof", "rt_factor_paper4dof"}')
-    ap.add_argument('--seconds', type=float, default=1800.0, help='sim seconds per plant')
-    ap.add_argument('--noise', default='field', choices=['none', 'field', 'harsh'])
-    ap.add_argument('--repeats', type=int, default=3, help='best of N')
-    ap.add_argument('--md', default=os.path.join(ROOT, 'docs', 'results', 'sim.md'),
+def parse_args(argv=None):
+    ap = cli.parser(__doc__)
+    cli.add_json(ap, help='write {' + ', '.join(f'"rt_factor_{p}"' for p in BENCH_PLANTS) + '}')
+    cli.add_duration(ap, 1800.0, help='sim seconds per plant', aliases=('--seconds',))
+    cli.add_noise(ap, 'field')
+    cli.add_seed(ap, 1, help='seed of the sensor noise and the 6-DOF current')
+    ap.add_argument('--repeats', metavar='N', type=int, default=3, help='best of N')
+    ap.add_argument('--md', metavar='FILE', default=os.path.join(cli.RESULTS, 'sim.md'),
                     help='write the results page here ("" = do not)')
     a = ap.parse_args(argv)
+    cli.check_duration(ap, a, allow_zero=False)
+    if a.repeats < 1:
+        ap.error('--repeats must be >= 1')
+    return a
+
+
+def main(argv=None) -> int:
+    a = parse_args(argv)
     vehicle = load_vehicle()
     res = {}
     detail = {}
-    for plant in ('6dof', 'paper4dof'):
-        runs = [run(plant, vehicle, a.seconds, a.noise) for _ in range(a.repeats)]
+    for plant in BENCH_PLANTS:
+        runs = [run(plant, vehicle, a.duration, a.noise, a.seed) for _ in range(a.repeats)]
         best = max(runs, key=lambda r: r[0])
         res[f'rt_factor_{plant}'] = round(best[0], 1)
         detail[plant] = dict(all=[round(r[0], 1) for r in runs], wall_s=round(best[1], 3),
                              messages=best[2])
-        print(f'{plant:10s}: {best[0]:8.0f}x real time ({a.seconds:g} sim s in {best[1]:.3f} s '
+        print(f'{plant:10s}: {best[0]:8.0f}x real time ({a.duration:g} sim s in {best[1]:.3f} s '
               f'wall, {best[2]} sensor messages; runs {detail[plant]["all"]})')
     if a.json:
         with open(a.json, 'w') as f:
@@ -87,7 +100,7 @@ def main(argv=None):
 
 Headless, no ROS: plant plus all four sensor models (`{a.noise}` profile) stepped at 100 Hz
 (dt = 0.01 s, RK4) exactly as the sim node steps them, a constant thruster command,
-{a.seconds:g} sim s per plant, best of {a.repeats}. Target: >= 2000x real time.
+{a.duration:g} sim s per plant, best of {a.repeats}. Target: >= 2000x real time.
 
 | plant | real-time factor | runs |
 |---|---|---|

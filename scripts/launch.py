@@ -18,43 +18,44 @@ import subprocess
 import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SRC = os.path.join(ROOT, 'ros2_ws', 'src')
-for _p in sorted(os.listdir(SRC)):
-    if os.path.isdir(os.path.join(SRC, _p)) and os.path.join(SRC, _p) not in sys.path:
-        sys.path.insert(0, os.path.join(SRC, _p))
+import cli_common as cli
 
-from rov_dp_controller import mission, suite  # noqa: E402
-from rov_msgs_py import contract as c  # noqa: E402
+from rov_bringup import mission, suite
+from rov_msgs_py import contract as c
+
+
+def _length(scenario) -> str:
+    d = mission.run_duration(scenario)
+    return f'{d:g} s' if d > 0 else 'until Ctrl-C'
+
 
 def parse_args(argv=None):
-    ap = argparse.ArgumentParser(
-        prog='scripts/run', description=__doc__.split('\n\n')[0],
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog='scenarios: ' + ', '.join(f'{k} ({v.description})' for k, v in
+    ap = cli.parser(
+        __doc__, prog='scripts/run', formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog='scenarios: ' + ', '.join(f'{k} [{_length(v)}] ({v.description})' for k, v in
                                          mission.SCENARIOS.items()))
-    ap.add_argument('--duration', type=float, default=0.0,
-                    help='stop after S sim-seconds (default: until Ctrl-C)')
-    ap.add_argument('--speed', type=float, default=1.0,
+    cli.add_duration(ap, None, help='stop after S sim-seconds (default: the scenario\'s length, '
+                     'in [] below; station-keeping runs until Ctrl-C; 0 = until Ctrl-C)')
+    ap.add_argument('--speed', metavar='X', type=float, default=1.0,
                     help='sim time X times real time; 0 = as fast as possible (default 1)')
     ap.add_argument('--multiprocess', action='store_true', help='one process per node (DDS)')
-    ap.add_argument('--domain-id', type=int, default=None,
+    ap.add_argument('--domain-id', metavar='N', type=int, default=None,
                     help='ROS_DOMAIN_ID for this run (default: from the environment, else 0)')
-    ap.add_argument('--controller', default=None, help='controller law (dp_controller parameter)')
-    ap.add_argument('--scenario', default='station-keeping', choices=sorted(mission.SCENARIOS))
-    ap.add_argument('--plant', default=None, choices=['paper4dof', '6dof'],
-                    help='simulator plant (default: paper4dof)')
-    ap.add_argument('--noise', default=None, choices=['none', 'field', 'harsh'],
-                    help='sensor noise profile (default: the scenario\'s)')
-    ap.add_argument('--seed', type=int, default=1, help='noise seed')
-    ap.add_argument('--report', default=None, help='write the JSON report here')
-    ap.add_argument('--trace', default=None, help='write a 10 Hz CSV trace (truth, setpoint)')
-    ap.add_argument('--params', action='append', default=[],
+    cli.add_controller(ap, help='controller law (dp_controller parameter; default its '
+                       'config/controller.yaml)')
+    ap.add_argument('--scenario', default='station-keeping', choices=cli.scenarios())
+    cli.add_plant(ap, help='simulator plant (default: the sim\'s, paper4dof)')
+    cli.add_noise(ap, None, help='sensor noise profile (default: the scenario\'s)')
+    cli.add_seed(ap, 1, help='noise seed')
+    ap.add_argument('--report', metavar='FILE', default=None, help='write the JSON report here')
+    ap.add_argument('--trace', metavar='FILE', default=None,
+                    help='write a 10 Hz CSV trace (truth, setpoint)')
+    ap.add_argument('--params', metavar='FILE', action='append', default=[],
                     help='extra ROS 2 parameter YAML file(s), applied last')
     ap.add_argument('--vehicle', default='sim', choices=['sim', 'bridge'],
                     help='sim (default) or bridge: a physical ROV through rov_bridge in place of '
                          'the sim node, on system time (README "Connecting a real ROV")')
-    ap.add_argument('--bridge-config', default=None,
+    ap.add_argument('--bridge-config', metavar='FILE', default=None,
                     help='bridge parameter YAML (with --vehicle bridge), e.g. '
                          'ros2_ws/src/rov_bridge/config/bridge.yaml')
     ap.add_argument('--namespace', default=c.DEFAULT_NAMESPACE)
@@ -62,8 +63,7 @@ def parse_args(argv=None):
     a = ap.parse_args(argv)
     if a.speed < 0:
         ap.error('--speed must be >= 0')
-    if a.duration < 0:
-        ap.error('--duration must be >= 0')
+    cli.check_duration(ap, a)
     if a.domain_id is not None and not 0 <= a.domain_id <= 232:
         ap.error('--domain-id must be in 0..232')
     if (a.vehicle == 'bridge') != (a.bridge_config is not None):
@@ -86,12 +86,14 @@ def _release(s, operator, stop, timeout_s=60.0) -> bool:
     return all(r.successful for r in fut.result().results)
 
 
-def main(argv=None):
+def main(argv=None) -> int:
     a = parse_args(argv)
     if a.vehicle == 'bridge':       # the real vehicle: no sim, no scenario, system time
-        from rov_bridge import launch_bridge
+        from rov_bringup import launch_bridge
+        a.duration = a.duration or 0.0          # wall seconds; default until Ctrl-C
         return launch_bridge.run(a)
     scenario = mission.get_scenario(a.scenario)
+    duration = mission.run_duration(scenario, a.duration)     # 0 = until Ctrl-C
     if a.domain_id is not None:
         os.environ['ROS_DOMAIN_ID'] = str(a.domain_id)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -130,7 +132,7 @@ def main(argv=None):
     signal.signal(signal.SIGTERM, _on_signal)
     signal.signal(signal.SIGINT, _on_signal)
 
-    s = suite.InProcessSuite(scenario, per_node, namespace=a.namespace, duration_s=a.duration,
+    s = suite.InProcessSuite(scenario, per_node, namespace=a.namespace, duration_s=duration,
                              print_status=not a.quiet, extra_param_files=extra,
                              skip_nodes=[n for n, _, _ in suite.NODES] if a.multiprocess else ())
     operator = s.operator
@@ -138,19 +140,17 @@ def main(argv=None):
     exit_code = 0
     try:
         if a.multiprocess:
-            env = dict(os.environ)
-            env['PYTHONPATH'] = os.pathsep.join(
-                [os.path.join(SRC, p) for p in sorted(os.listdir(SRC))] +
-                ([env['PYTHONPATH']] if env.get('PYTHONPATH') else []))
             for name, module, _cls in suite.NODES:
                 cmd = [sys.executable, '-c', f'from {module} import main; main()'] + \
                     suite.ros_args(a.namespace, s.param_files)
-                children.append((name, subprocess.Popen(cmd, env=env)))
+                children.append((name, subprocess.Popen(cmd)))
         if not _release(s, operator, stop):
             print('[launch] the graph did not come up within 60 s', file=sys.stderr, flush=True)
             exit_code = 1
             stop['signal'] = 'startup'
-        print(f'[launch] scenario {scenario.name}, {"multi" if a.multiprocess else "one"}-process,'
+        print(f'[launch] scenario {scenario.name} '
+              f'({f"{duration:g} sim-s" if duration > 0 else "until Ctrl-C"}), '
+              f'{"multi" if a.multiprocess else "one"}-process,'
               f' speed {a.speed:g}, noise {a.noise or scenario.noise}, '
               f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, ns {a.namespace}',
               flush=True)
@@ -169,7 +169,7 @@ def main(argv=None):
             ctl = operator.dp_state.get('controller') or a.controller or 'unknown'
             rep = operator.report(ctl, extra=dict(
                 noise=a.noise or scenario.noise, seed=a.seed, speed=a.speed,
-                multiprocess=bool(a.multiprocess), duration_requested_s=a.duration))
+                multiprocess=bool(a.multiprocess), duration_requested_s=duration))
             with open(a.report, 'w') as f:
                 json.dump(rep, f, indent=2)
             print(f'[launch] report written to {a.report}: ne_mean_m={rep["ne_mean_m"]} '

@@ -7,17 +7,19 @@ in the 50 N-equivalent current (plus its Gauss-Markov variation), EKF in the loo
 profiles for reference; then the headless simulator speed (`scripts/bench_sim.py`). Prints every
 figure with its target, writes docs/results/plant.json + .md and footprint / error PNGs.
 
-    .venv/bin/python scripts/plant_acceptance.py [--duration 300] [--seed 1] [--no-bench]
+    .venv/bin/python scripts/plant_acceptance.py [--duration 300] [--seed 1] [--no-bench] \
+        [--out DIR]
 """
-import argparse
 import json
 import os
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, 'scripts'))
+import cli_common as cli
+from acceptance import OUT, footprint_png, run
 
-from acceptance import OUT, footprint_png, run  # noqa: E402
+from rov_sim.plants import PAPER4DOF, SIXDOF
+
+ROOT = cli.ROOT
 
 TARGETS = {'6dof_field': 0.10, '6dof_harsh': 0.30, '6dof_harsh_ekf-dvl-bias': 0.30}
 
@@ -49,24 +51,33 @@ def error_png(traces, path):
     print(f'[plant] wrote {path}')
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--duration', type=float, default=300.0)
-    ap.add_argument('--seed', type=int, default=1)
+def parse_args(argv=None):
+    ap = cli.parser(__doc__)
+    cli.add_duration(ap, 300.0, help='sim-seconds of each run')
+    cli.add_seed(ap, 1, help='noise seed')
     ap.add_argument('--no-bench', action='store_true', help='skip scripts/bench_sim.py')
-    a = ap.parse_args()
-    os.makedirs(OUT, exist_ok=True)
+    cli.add_out(ap, OUT, help='directory of the reports, traces, plant.json/.md, sim_bench.json '
+                'and the PNGs')
+    a = ap.parse_args(argv)
+    cli.check_duration(ap, a, allow_zero=False)
+    return a
+
+
+def main(argv=None) -> int:
+    a = parse_args(argv)
+    out = a.out
+    os.makedirs(out, exist_ok=True)
     runs = {}
     preset = os.path.join(ROOT, 'ros2_ws', 'src', 'rov_ekf', 'config', 'ekf_dvl_bias.yaml')
-    for plant in ('6dof', 'paper4dof'):
+    for plant in (SIXDOF, PAPER4DOF):
         for noise in ('field', 'harsh'):
             name = f'{plant}_{noise}'
             runs[name] = run(name, ['--speed', '0', '--plant', plant, '--noise', noise],
-                             a.duration, a.seed, prefix='plant')
+                             a.duration, a.seed, prefix='plant', out=out)
         # harsh sensors with the EKF preset for a fast-wandering DVL bias (harsh DVL figures)
         name = f'{plant}_harsh_ekf-dvl-bias'
         runs[name] = run(name, ['--speed', '0', '--plant', plant, '--noise', 'harsh',
-                                '--params', preset], a.duration, a.seed, prefix='plant')
+                                '--params', preset], a.duration, a.seed, prefix='plant', out=out)
     checks = []
 
     def check(what, value, target, ok):
@@ -80,19 +91,19 @@ def main():
     bench = None
     if not a.no_bench:
         import subprocess
-        bj = os.path.join(OUT, 'sim_bench.json')
+        bj = os.path.join(out, 'sim_bench.json')
         subprocess.run([sys.executable, os.path.join(ROOT, 'scripts', 'bench_sim.py'),
-                        '--json', bj], cwd=ROOT, check=True)
+                        '--json', bj, '--md', os.path.join(out, 'sim.md')], cwd=ROOT, check=True)
         with open(bj) as f:
             bench = json.load(f)
         for k in ('rt_factor_6dof', 'rt_factor_paper4dof'):
             check(k, bench[k], '>= 2000', bench[k] >= 2000.0)
-    traces = [(n, os.path.join(OUT, f'plant_{n}_trace.csv')) for n in runs]
-    footprint_png(traces[:3], os.path.join(OUT, 'plant_footprint.png'))
-    error_png(traces, os.path.join(OUT, 'plant_error.png'))
-    with open(os.path.join(OUT, 'plant.json'), 'w') as f:
+    traces = [(n, os.path.join(out, f'plant_{n}_trace.csv')) for n in runs]
+    footprint_png(traces[:3], os.path.join(out, 'plant_footprint.png'))
+    error_png(traces, os.path.join(out, 'plant_error.png'))
+    with open(os.path.join(out, 'plant.json'), 'w') as f:
         json.dump(dict(runs=runs, bench=bench, checks=checks), f, indent=2)
-    with open(os.path.join(OUT, 'plant.md'), 'w') as f:
+    with open(os.path.join(out, 'plant.md'), 'w') as f:
         f.write('# Plant and sensors: measured figures\n\n'
                 f'Written by `scripts/plant_acceptance.py`: {a.duration:g} sim-s of station '
                 f'keeping, seed {a.seed}, default gains (field trial) and the default EKF, '

@@ -5,7 +5,6 @@ Each run is `scripts/launch.py --speed 0 --quiet --report R --trace T` in its ow
 (own ROS_DOMAIN_ID), on simulated time in lockstep. Results (JSON reports and CSV traces) go to
 --out (default docs/results/runs), tables and figures to docs/results/.
 """
-import argparse
 import csv
 import json
 import math
@@ -15,16 +14,16 @@ import sys
 import tempfile
 import time
 
+import cli_common as cli
 import numpy as np
+
+from rov_dp_controller.laws import law_names
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RESULTS = os.path.join(ROOT, 'docs', 'results')
 CFG = os.path.join(ROOT, 'ros2_ws', 'src', 'rov_dp_controller', 'config')
 SRC = os.path.join(ROOT, 'ros2_ws', 'src')
-for _p in sorted(os.listdir(SRC)):
-    sys.path.insert(0, os.path.join(SRC, _p))
-CONTROLLERS = ('adaptive-backstepping', 'disturbance-adaptive', 'integral-backstepping',
-               'pd-bias', 'sliding-mode')
+CONTROLLERS = law_names()
 PAPER_GAIN_FILES = {'disturbance-adaptive': 'gains_paper_4_3_1.yaml',
                     'integral-backstepping': 'gains_paper_4_3_2.yaml'}
 TRUE_NORTH = {'m11': 144.0, 'X_u': 250.0, 'X_|u|u': 350.0, 'tau_cN': 50.0}
@@ -423,13 +422,20 @@ def figures(outdir):
     plt.close(fig)
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--jobs', type=int, default=2, help='parallel runs (default 2)')
-    ap.add_argument('--only', nargs='*', default=None, help='run ids (prefix match)')
-    ap.add_argument('--out', default=os.path.join(RESULTS, 'runs'))
+def parse_args(argv=None):
+    ap = cli.parser(__doc__)
+    cli.add_jobs(ap, 2)
+    ap.add_argument('--only', metavar='NAME', nargs='*', default=None,
+                    help='run ids (prefix match)')
+    cli.add_out(ap, os.path.join(RESULTS, 'runs'),
+                help='directory of the runs\' reports, traces and logs (tables and figures go '
+                'to docs/results)')
     ap.add_argument('--tables-only', action='store_true', help='no runs: tables and figures')
-    a = ap.parse_args()
+    return ap.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    a = parse_args(argv)
     todo = runs()
     if a.only:
         todo = [r for r in todo if any(r[0].startswith(p) for p in a.only)]
@@ -438,7 +444,8 @@ def main():
     write_tables(a.out)
     figures(a.out)
     print(f'[reproduce] wrote {RESULTS}/table1.md, table2.md, pe.md and figures', flush=True)
+    return 0
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -1,13 +1,13 @@
 """End to end through the hardware bridge, no hardware: the suite holds DP on a fake ROV.
 
 The world is the simulator's plant and sensor models (rov_sim, `field` noise, 50/50 N current)
-advanced in real time on a thread (rov_bridge.fake_rov.FakeRov). It speaks the device
+advanced in real time on a thread (rov_bringup.fake_rov.FakeRov). It speaks the device
 protocols on real transports: Water Linked DVL JSON on a loopback TCP server, Kongsberg
 $PSIMSSB USBL fixes as UDP datagrams, magnetic heading (HDG) and XDR pressure multiplexed on a
 pty "serial" line, and it reads IMC SetThrusterActuation frames from the pty the bridge writes
 to, decodes them and applies them to the plant through the vehicle's thrust mapping. The bridge,
 EKF, controller and allocator run in this process on system time (no /clock, no lockstep). The
-mountings are deliberately non-trivial (rov_bridge.testing.MOUNTING), so DP only holds if the
+mountings are deliberately non-trivial (tests/graph/conftest.py MOUNTING), so DP only holds if the
 bridge applies them all.
 
 Bound: the measured N-E error over the 30 s after a 20 s settling is 0.097 m mean (0.15 m max)
@@ -21,7 +21,6 @@ import math
 import numpy as np
 import pytest
 
-from rov_bridge.testing import Bench, decoded_sets
 from rov_msgs_py import contract as c
 
 SETTLE_S = 20.0
@@ -38,8 +37,8 @@ FRAMES = {c.TOPIC_DVL: c.BODY_FRAME, c.TOPIC_USBL: c.WORLD_FRAME,
 
 
 @pytest.fixture(scope='module')
-def run(tmp_path_factory):
-    b = Bench(tmp_path_factory.mktemp('bridge_e2e'))
+def run(tmp_path_factory, bench_kit):
+    b = bench_kit.Bench(tmp_path_factory.mktemp('bridge_e2e'))
     try:
         pr = b.probe
         b.arm_and_engage()
@@ -73,7 +72,7 @@ def test_dp_holds_through_the_bridge(run):
 
 def test_imc_bytes_on_the_pty_decode_to_the_commanded_efforts(run):
     b, _, _ = run
-    sets = decoded_sets(b.world.received)
+    sets = b.decoded_sets(b.world.received)
     cmds = {s: u for _, s, u in b.probe.cmds}
     matched = 0
     for ts, vals in sets.items():
@@ -109,9 +108,9 @@ def test_sensor_topics_types_and_frames_are_the_sims(run):
 def test_diagnostics_report_every_input_fresh_and_armed(run):
     b, _, _ = run
     d = b.probe.diag
-    assert set(d) == {'bridge/dvl', 'bridge/usbl', 'bridge/heading', 'bridge/depth',
+    assert set(d) == {'bridge/dvl', 'bridge/usbl', 'bridge/compass', 'bridge/depth',
                       'bridge/thrusters'}
-    for name in ('dvl', 'usbl', 'heading', 'depth'):
+    for name in ('dvl', 'usbl', 'compass', 'depth'):
         msg, vals = d[f'bridge/{name}']
         assert msg == 'ok', (name, msg, vals)
         assert vals['stale'] == 'False' and int(vals['published']) > 0

@@ -16,8 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
-from rov_bridge.launch_bridge import NODES, BridgeSuite
-from rov_bridge.testing import Probe
+from rov_bringup.launch_bridge import NODES, BridgeSuite
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 
@@ -34,23 +33,20 @@ def _free_udp_port():
 
 
 @pytest.fixture
-def replayed(tmp_path):
+def replayed(tmp_path, bench_kit):
     udp = f'udp://127.0.0.1:{_free_udp_port()}'
     dvl_path = str(tmp_path / 'dvl_serial')
     cfg = tmp_path / 'bridge_replay.yaml'
     cfg.write_text(yaml.safe_dump({'/**/bridge': {'ros__parameters': {
         'dvl': {'transport': dvl_path, 'format': 'serial'},
-        'usbl': {'transport': udp}, 'heading': {'transport': udp},
+        'usbl': {'transport': udp}, 'compass': {'transport': udp},
         'depth': {'transport': udp, 'format': 'dpt'},
         'reconnect_min_s': 0.05, 'reconnect_max_s': 0.1, 'record_file': str(tmp_path / 'rec.log'),
     }}}))
     s = BridgeSuite(str(cfg), skip_nodes=[n for n, _, _ in NODES if n != 'bridge'])
-    probe = Probe(s.executor)
-    env = dict(os.environ)
-    src = os.path.join(ROOT, 'ros2_ws', 'src')
-    env['PYTHONPATH'] = os.pathsep.join([os.path.join(src, p) for p in sorted(os.listdir(src))])
+    probe = bench_kit.Probe(s.executor)
     p = subprocess.Popen([sys.executable, '-m', 'rov_bridge.replay', LOG, '--config', str(cfg),
-                          '--speed', '2', '--delay', '1.0'], env=env,
+                          '--speed', '2', '--delay', '1.0'],
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         s.spin_until(lambda: p.poll() is not None, 30.0)
@@ -69,7 +65,7 @@ def test_replay_publishes_the_documented_values_and_counts_the_bad(replayed):
     s, probe, out, tmp_path = replayed
     assert '14 lines sent' in out, out
     sen = probe.sensors
-    # heading: HEHDT 4.0, GPHDT 274.07, SDHDG 229.8 magnetic + 1.3 E variation; the HCHDT with
+    # compass: HEHDT 4.0, GPHDT 274.07, SDHDG 229.8 magnetic + 1.3 E variation; the HCHDT with
     # the circulated wrong checksum is rejected
     psi = [cv.compass_from_msg(m)[1] for m in sen[c.TOPIC_COMPASS]]
     np.testing.assert_allclose(np.degrees(psi), [4.0, 274.07 - 360.0, 231.1 - 360.0], atol=1e-9)
@@ -90,8 +86,8 @@ def test_replay_publishes_the_documented_values_and_counts_the_bad(replayed):
     st = {x.name: {kv.key: kv.value for kv in x.values} for x in s.nodes['bridge']
           .diagnostic_statuses()}
     counts = {k: (st[f'bridge/{k}']['parse_errors'], st[f'bridge/{k}']['rejected'])
-              for k in ('dvl', 'usbl', 'heading', 'depth')}
-    assert counts == {'dvl': ('1', '1'), 'usbl': ('0', '1'), 'heading': ('1', '0'),
+              for k in ('dvl', 'usbl', 'compass', 'depth')}
+    assert counts == {'dvl': ('1', '1'), 'usbl': ('0', '1'), 'compass': ('1', '0'),
                       'depth': ('1', '0')}, counts
     assert 'truncated' in st['bridge/dvl']['last_error'] or \
         'checksum' in st['bridge/dvl']['last_error']

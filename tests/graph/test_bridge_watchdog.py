@@ -2,7 +2,7 @@
 
 "Reaches every thruster" is measured at the device end of the thruster link (the pty master
 the fake ROV reads): the time from the event until the last value decoded for each of the six
-thrusters is 0 and stays 0 (rov_bridge.testing.zero_time). Cases:
+thrusters is 0 and stays 0 (tests/graph/conftest.py zero_time). Cases:
 
 a. the command stream stops (the publisher goes quiet; three times in a row);
 b. the controller, or the allocator itself, is destroyed (no on_shutdown: a crash) while DP
@@ -19,7 +19,6 @@ import time
 import numpy as np
 import pytest
 
-from rov_bridge.testing import Bench, zero_time
 from rov_msgs_py import contract as c
 
 LIMIT_S = 0.5
@@ -42,8 +41,8 @@ def _stream(b, seconds, u=U, rate=50.0):
 
 
 @pytest.fixture
-def bench(tmp_path):
-    b = Bench(tmp_path, nodes='bridge', plant=False)
+def bench(tmp_path, bench_kit):
+    b = bench_kit.Bench(tmp_path, nodes='bridge', plant=False)
     try:
         assert b.spin_reading(5.0, until=lambda: b.bridge.thruster_link.up)
         b.probe.publish_gate(False)
@@ -68,7 +67,7 @@ def test_a_command_stream_stops(bench):
         t_stop = _stream(b, 1.0)
         _assert_nonzero_flowing(b.frames, t0)
         b.spin_reading(1.0)
-        tz = zero_time(b.frames, t_stop)
+        tz = b.zero_time(b.frames, t_stop)
         assert tz is not None, 'zero never reached every thruster'
         latencies.append(tz - t_stop)
     print('watchdog (a) command stream stopped: zero after ' +
@@ -122,14 +121,14 @@ def test_d_shutdown_writes_zero(bench):
     t_close = time.monotonic()
     b.bridge.on_shutdown()
     b.spin_reading(0.3)
-    tz = zero_time(b.frames, t_close)
+    tz = b.zero_time(b.frames, t_close)
     assert tz is not None and tz - t_close < LIMIT_S
     print(f'watchdog (d) shutdown: zero after {tz - t_close:.3f} s')
 
 
 @pytest.mark.parametrize('victim', [c.NODE_CONTROLLER, c.NODE_ALLOCATOR])
-def test_b_controller_or_allocator_killed(tmp_path, victim):
-    b = Bench(tmp_path, nodes='all', plant=True)
+def test_b_controller_or_allocator_killed(tmp_path, victim, bench_kit):
+    b = bench_kit.Bench(tmp_path, nodes='all', plant=True)
     try:
         b.arm_and_engage()
         b.spin_for(3.0)
@@ -138,7 +137,7 @@ def test_b_controller_or_allocator_killed(tmp_path, victim):
         t_kill = time.monotonic()
         b.suite.destroy(victim)
         b.spin_for(1.5)
-        tz = zero_time(b.world.received, t_kill)
+        tz = b.zero_time(b.world.received, t_kill)
         assert tz is not None, 'zero never reached every thruster'
         print(f'watchdog (b) {victim} destroyed: zero after {tz - t_kill:.3f} s')
         assert tz - t_kill < LIMIT_S
@@ -146,9 +145,9 @@ def test_b_controller_or_allocator_killed(tmp_path, victim):
         b.close()
 
 
-def test_a_pwm_output_carries_the_commands_and_the_watchdog(tmp_path):
+def test_a_pwm_output_carries_the_commands_and_the_watchdog(tmp_path, bench_kit):
     """The second output option: $PROVPWM microseconds lines (1500 + 400 u)."""
-    b = Bench(tmp_path, nodes='bridge', plant=False, protocol='pwm')
+    b = bench_kit.Bench(tmp_path, nodes='bridge', plant=False, protocol='pwm')
     try:
         assert b.spin_reading(5.0, until=lambda: b.bridge.thruster_link.up)
         b.probe.publish_gate(False)
@@ -163,7 +162,7 @@ def test_a_pwm_output_carries_the_commands_and_the_watchdog(tmp_path):
                 got[k] = v
         np.testing.assert_allclose([got[k] for k in range(c.N_THRUSTERS)], U)
         b.spin_reading(1.0)
-        tz = zero_time(b.frames, t_stop)
+        tz = b.zero_time(b.frames, t_stop)
         assert tz is not None and tz - t_stop < LIMIT_S
         print(f'watchdog (a, pwm) command stream stopped: zero after {tz - t_stop:.3f} s')
     finally:

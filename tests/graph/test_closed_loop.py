@@ -14,9 +14,10 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, DurabilityPolicy
 from sensor_msgs.msg import JointState
 from nav_msgs.msg import Odometry
 
-from rov_dp_controller import mission, rovctl, suite
+from rov_bringup import mission, rovctl, suite
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
+from rov_msgs_py.kinematics import wrap_angle_array
 
 
 class Probe:
@@ -60,7 +61,7 @@ def test_setpoint_change_converges_and_dp_off_zeroes_thrust(graph):
     assert s.spin_until_sim_time(110.0, wall_timeout_s=240)
     t, eta, nu, _ = probe.truth[-1]
     dist = math.dist(eta[:3], [2.0, -1.0, 6.0])
-    dyaw = math.degrees(abs(cv.wrap_angle(eta[3] - math.radians(45.0))))
+    dyaw = math.degrees(abs(wrap_angle_array(eta[3] - math.radians(45.0))))
     assert dist < 0.2, f'position error {dist:.3f} m'
     assert dyaw < 2.0, f'heading error {dyaw:.2f} deg'
     assert np.max(np.abs(probe.cmds[-1][1])) > 0.01      # really holding against the current

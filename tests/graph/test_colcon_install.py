@@ -13,7 +13,9 @@ import pytest
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 COLCON = os.path.join(os.path.dirname(sys.executable), 'colcon')
 ENTRY_POINTS = {'rov_sim': ['sim_node'], 'rov_ekf': ['ekf_node'],
-                'rov_dp_controller': ['controller_node', 'allocator_node', 'operator_node']}
+                'rov_dp_controller': ['controller_node', 'allocator_node'],
+                'rov_bridge': ['bridge_node', 'bridge_replay'],
+                'rov_bringup': ['operator_node', 'rovctl', 'bridgectl', 'fake_rov']}
 
 
 @pytest.fixture(scope='module')
@@ -22,7 +24,7 @@ def install(tmp_path_factory):
         pytest.fail('colcon is not installed in this environment (requirements.txt pins it)')
     ws = tmp_path_factory.mktemp('ws')
     shutil.copytree(os.path.join(ROOT, 'ros2_ws', 'src'), ws / 'src',
-                    ignore=shutil.ignore_patterns('__pycache__'))
+                    ignore=shutil.ignore_patterns('__pycache__', '*.egg-info', 'build'))
     p = subprocess.run([COLCON, 'build', '--base-paths', 'src'], cwd=ws, capture_output=True,
                        text=True, timeout=300)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
@@ -30,11 +32,13 @@ def install(tmp_path_factory):
 
 
 def test_packages_install_entry_points_and_config(install):
-    for pkg in ('rov_msgs_py', 'rov_sim', 'rov_ekf', 'rov_dp_controller'):
+    for pkg in ('rov_msgs_py', 'rov_sim', 'rov_ekf', 'rov_dp_controller', 'rov_bridge',
+                'rov_bringup'):
         assert (install / pkg / 'share' / 'ament_index' / 'resource_index' / 'packages' /
                 pkg).exists()
         assert (install / pkg / 'share' / pkg / 'package.xml').exists()
-        assert glob.glob(str(install / pkg / 'share' / pkg / 'config' / '*.yaml')), pkg
+        if pkg != 'rov_bringup':                        # the one package without a config/
+            assert glob.glob(str(install / pkg / 'share' / pkg / 'config' / '*.yaml')), pkg
         for ep in ENTRY_POINTS.get(pkg, []):
             assert (install / pkg / 'lib' / pkg / ep).exists(), (pkg, ep)
 

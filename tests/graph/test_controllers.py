@@ -7,12 +7,12 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
-from rov_dp_controller import mission, suite
+from rov_bringup import mission, suite
+from rov_dp_controller.laws import law_names
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 
-CONTROLLERS = ('adaptive-backstepping', 'disturbance-adaptive', 'integral-backstepping',
-               'pd-bias', 'sliding-mode')
+CONTROLLERS = law_names()
 #: N-E and depth error bounds after 55 s of DP against the 50/50 N current with the field gains.
 #: The integral law integrates the 98 N buoyancy and the current slowly (K_I), and pd-bias is the
 #: vehicle's soft PD whose bias estimate has a 100 s time constant (the paper: "the Down degree

@@ -18,7 +18,8 @@ from std_srvs.srv import Trigger
 
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert
-from rov_ekf.ekf_node import EkfNode, _period_s
+from rov_msgs_py.kinematics import wrap_angle_array
+from rov_ekf.ekf_node import EkfNode, timer_period_s
 
 STEP_NS = 10_000_000                 # 100 Hz /clock
 T0_TICK = 100                        # first /clock at 1.0 s
@@ -34,7 +35,7 @@ def _spin_until(ex, cond, timeout):
 
 def test_period_is_exact():
     for rate in (100.0, 50.0, 1000.0, 1.0, 300.0):
-        assert int(_period_s(rate) * 1e9) == int(round(1e9 / rate))
+        assert int(timer_period_s(rate) * 1e9) == int(round(1e9 / rate))
 
 
 @pytest.fixture
@@ -81,7 +82,7 @@ def test_odometry_on_every_clock_tick(graph):
         t = k * STEP_NS * 1e-9
         tr = t - T0_TICK * 0.01
         pos = np.array([3.0 + v_ned[0] * tr, -2.0 + v_ned[1] * tr, 6.0])
-        psi = convert.wrap_angle(math.radians(178.0) + 0.05 * tr)      # crosses +-180 deg
+        psi = wrap_angle_array(math.radians(178.0) + 0.05 * tr)      # crosses +-180 deg
         cpsi, spsi = math.cos(psi), math.sin(psi)
         body = [cpsi * v_ned[0] + spsi * v_ned[1], -spsi * v_ned[0] + cpsi * v_ned[1], 0.0]
         if k in nan_ticks:           # bad messages: NaN USBL and NaN DVL, broken quaternion
@@ -126,14 +127,14 @@ def test_odometry_on_every_clock_tick(graph):
     _, eta, nu, P8 = convert.odometry_from_msg(odoms[-1])
     tr = (T0_TICK + N_TICKS - 1 - T0_TICK) * 0.01
     assert math.hypot(eta[0] - (3.0 + v_ned[0] * tr), eta[1] - (-2.0 + v_ned[1] * tr)) < 0.5
-    assert abs(convert.wrap_angle(eta[3] - (math.radians(178.0) + 0.05 * tr))) < math.radians(3)
+    assert abs(wrap_angle_array(eta[3] - (math.radians(178.0) + 0.05 * tr))) < math.radians(3)
     # bad messages were dropped and counted, not fused
     assert ekf.msg_errors['usbl'] == 2 and ekf.msg_errors['dvl'] == 2
-    assert ekf.msg_errors['heading'] == 2
+    assert ekf.msg_errors['compass'] == 2
     # diagnostics at 1 Hz of simulated time
     assert len(diags) >= 3
     kv = {v.key: v.value for v in diags[-1].status[0].values}
-    for key in ('usbl_accepted', 'usbl_rejected', 'dvl_age_s', 'heading_accepted',
+    for key in ('usbl_accepted', 'usbl_rejected', 'dvl_age_s', 'compass_accepted',
                 'depth_rejected'):
         assert key in kv
     assert int(kv['usbl_rejected']) == 2 and int(kv['usbl_accepted']) >= 3

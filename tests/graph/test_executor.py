@@ -1,5 +1,5 @@
 """LeanExecutor (rov_msgs_py.executor) runs the graph exactly like rclpy's SingleThreadedExecutor."""
-from rov_dp_controller import mission, suite
+from rov_bringup import mission, suite
 
 
 def _run(lean: bool, t_end: float = 12.0):

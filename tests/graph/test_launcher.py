@@ -62,3 +62,43 @@ def test_bad_arguments_exit_with_usage():
     p = subprocess.run([sys.executable, LAUNCH, '--scenario', 'nope'], capture_output=True,
                        text=True, timeout=60)
     assert p.returncode == 2
+
+
+#: each scenario's own length (sim-s; docs/results: table1 and pe for the paper runs, table2 /
+#: reproduce for the field ones); station-keeping: until Ctrl-C (0)
+SCENARIO_LENGTH_S = {'station-keeping': 0.0, 'paper-4.1': 300.0, 'paper-4.2-pe': 900.0,
+                     'field-1': 300.0, 'field-2': 200.0, 'field-3-pe': 300.0, 'saturation': 180.0}
+
+
+def test_default_duration_is_the_scenarios():
+    from rov_bringup import mission
+    assert {k: mission.run_duration(s) for k, s in mission.SCENARIOS.items()} == \
+        SCENARIO_LENGTH_S
+    sc = mission.get_scenario('paper-4.1')
+    assert mission.run_duration(sc, 12.5) == 12.5         # --duration S overrides
+    assert mission.run_duration(sc, 0.0) == 0.0           # --duration 0: until Ctrl-C
+    p = subprocess.run([sys.executable, LAUNCH, '--help'], capture_output=True, text=True,
+                       timeout=60)
+    assert p.returncode == 0 and 'paper-4.1 [300 s]' in p.stdout
+    assert 'station-keeping [until Ctrl-C]' in p.stdout
+
+
+def test_scenario_ends_by_itself(tmp_path):
+    """No --duration: the run stops at the scenario's end (here paper-4.1 shortened to 6 s in the
+    launcher's process) and exits 0 with the report."""
+    rep = tmp_path / 'r.json'
+    domain = 120 + os.getpid() % 30
+    code = ('import runpy, sys\n'
+            'from rov_bringup import mission\n'
+            'mission.get_scenario("paper-4.1").duration_s = 6.0\n'
+            f'sys.argv = ["launch.py", "--scenario", "paper-4.1", "--speed", "0", "--quiet", '
+            f'"--domain-id", "{domain}", "--report", {str(rep)!r}]\n'
+            'runpy.run_path("launch.py", run_name="__main__")\n')
+    # cwd scripts/: the launcher's sibling modules import as they do for `python scripts/x.py`
+    p = subprocess.run([sys.executable, '-c', code], cwd=os.path.dirname(LAUNCH),
+                       capture_output=True, text=True, timeout=120, env=_env(domain))
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    r = json.loads(rep.read_text())
+    assert r['scenario'] == 'paper-4.1' and r['duration_requested_s'] == 6.0
+    assert 6.0 - 1e-6 <= r['sim_time_s'] < 7.0
+    assert 'paper-4.1 (6 sim-s)' in p.stdout

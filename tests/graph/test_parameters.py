@@ -1,14 +1,19 @@
-"""Run-time parameter validation through the remote SetParameters service (what `ros2 param set`
-calls): a bad value is rejected with a reason and the old value stays; a good one applies."""
+"""Run-time parameter validation through the remote SetParameters / SetParametersAtomically
+services (what `ros2 param set` calls): a bad value is rejected with a reason, logged, and the
+old value stays with its effect; a good one applies. Cross-parameter checks (psi_lo < psi_hi,
+workspace_min < workspace_max) see the staged full set."""
 import re
 
+import numpy as np
 import pytest
-from rcl_interfaces.srv import GetParameters, SetParameters
+from rcl_interfaces.msg import Log
+from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from rov_dp_controller import mission, suite
-from rov_dp_controller.rovctl import _call
+from rov_bringup import mission, suite
+from rov_bringup.rovctl import call_service
 from rov_msgs_py import contract as c
 
 
@@ -18,6 +23,9 @@ def graph():
     s = suite.InProcessSuite(sc, suite.scenario_overrides(sc, noise='none', speed=0.0),
                              with_operator=False)
     probe = Node('param_probe')
+    probe.rosout = []              # every /rosout record, to check the rejection log lines
+    probe.create_subscription(Log, '/rosout', probe.rosout.append,
+                              QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
     s.executor.add_node(probe)
     yield s, probe
     probe.destroy_node()
@@ -27,7 +35,7 @@ def graph():
 def _set(s, probe, node, name, value):
     cli = probe.create_client(SetParameters, f'{node}/set_parameters')
     try:
-        res, err = _call(probe, s.executor, cli, SetParameters.Request(
+        res, err = call_service(probe, s.executor, cli, SetParameters.Request(
             parameters=[Parameter(name, value=value).to_parameter_msg()]), 10.0)
     finally:
         probe.destroy_client(cli)
@@ -38,7 +46,8 @@ def _set(s, probe, node, name, value):
 def _get(s, probe, node, name):
     cli = probe.create_client(GetParameters, f'{node}/get_parameters')
     try:
-        res, err = _call(probe, s.executor, cli, GetParameters.Request(names=[name]), 10.0)
+        res, err = call_service(probe, s.executor, cli, GetParameters.Request(names=[name]),
+                                10.0)
     finally:
         probe.destroy_client(cli)
     assert err is None, err
@@ -56,7 +65,9 @@ BAD = [
     (c.NODE_ALLOCATOR, 'slew_rate', -1.5, 'out of range|below'),
     (c.NODE_ALLOCATOR, 'watchdog_timeout_s', 1e9, 'out of range|above'),
     (c.NODE_EKF, 'publish_rate_hz', 0.0, 'out of range|below'),
-    (c.NODE_EKF, 'gate_usbl', -4.0, 'out of range|below'),
+    (c.NODE_EKF, 'usbl.gate', -4.0, 'out of range|below'),
+    (c.NODE_EKF, 'dvl.sigma', [0.1, 0.0, 0.1], 'all components'),
+    (c.NODE_EKF, 'compass.fuse', [False], 'at least one'),
     (c.NODE_SIM, 'dt', 0.02, 'read-only'),
     (c.NODE_SIM, 'current_force_ned', [1.0, 2.0], 'needs 4 values'),
     (c.NODE_SIM, 'speed', -1.0, 'out of range|below'),
@@ -81,3 +92,155 @@ def test_good_values_apply(graph):
     assert _set(s, probe, c.NODE_SIM, 'current_force_ned', [20.0, -10.0, 0.0, 0.0]).successful
     assert list(s.nodes[c.NODE_SIM].plant.tau_c_ned) == [20.0, -10.0, 0.0, 0.0]
     assert _set(s, probe, c.NODE_ALLOCATOR, 'slew_rate', 1.0).successful
+
+
+def _set_atomically(s, probe, node, values: dict):
+    cli = probe.create_client(SetParametersAtomically, f'{node}/set_parameters_atomically')
+    try:
+        res, err = call_service(probe, s.executor, cli, SetParametersAtomically.Request(
+            parameters=[Parameter(n, value=v).to_parameter_msg() for n, v in values.items()]),
+            10.0)
+    finally:
+        probe.destroy_client(cli)
+    assert err is None, err
+    return res.result
+
+
+def _warned(s, probe, node, text, since, timeout=5.0) -> bool:
+    """A WARN record of `node` containing `text` on /rosout after record number `since`."""
+    def found():
+        return any(m.level == Log.WARN and m.name.endswith(f'.{node}') and text in m.msg
+                   for m in probe.rosout[since:])
+    return s.spin_until(found, timeout)
+
+
+def test_atomic_set_rejected_second_leaves_first_value_and_effect(graph):
+    """The first parameter alone is fine; the second is rejected (ParamSet validation, not a
+    descriptor range): nothing is applied, neither the first value nor its effect."""
+    s, probe = graph
+    ctrl = s.nodes[c.NODE_CONTROLLER]
+    sp_before = list(_get(s, probe, c.NODE_CONTROLLER, 'setpoint'))
+    eta_r_before = None if ctrl.eta_r is None else ctrl.eta_r.copy()
+    ws_max_before = list(_get(s, probe, c.NODE_CONTROLLER, 'workspace_max'))
+    new_sp = [3.0, -4.0, 7.0, 45.0]
+    assert new_sp != sp_before
+    r = _set_atomically(s, probe, c.NODE_CONTROLLER,
+                        {'setpoint': new_sp, 'workspace_max': [-60.0, 50.0, 100.0]})
+    assert not r.successful and 'workspace_min must be below workspace_max' in r.reason, r.reason
+    assert list(_get(s, probe, c.NODE_CONTROLLER, 'setpoint')) == sp_before
+    assert list(_get(s, probe, c.NODE_CONTROLLER, 'workspace_max')) == ws_max_before
+    assert ctrl.params['setpoint'] == sp_before                       # ParamSet's copy
+    if eta_r_before is None:
+        assert ctrl.eta_r is None
+    else:
+        assert np.array_equal(ctrl.eta_r, eta_r_before)              # the effect: the target
+
+    # the EKF: a valid gate, then a sigma override with a zero component (all or none)
+    ekf = s.nodes[c.NODE_EKF]
+    gate_before = ekf.ekf.gates['usbl']
+    param_before = _get(s, probe, c.NODE_EKF, 'usbl.gate')
+    r = _set_atomically(s, probe, c.NODE_EKF, {'usbl.gate': 5.0, 'dvl.sigma': [0.1, 0.0, 0.1]})
+    assert not r.successful and 'dvl.sigma' in r.reason, r.reason
+    assert _get(s, probe, c.NODE_EKF, 'usbl.gate') == param_before
+    assert ekf.ekf.gates['usbl'] == gate_before != 5.0                 # the effect: the gate
+
+    # the same pair, both valid, applies both
+    r = _set_atomically(s, probe, c.NODE_EKF, {'usbl.gate': 5.0, 'dvl.sigma': [0.1, 0.1, 0.1]})
+    assert r.successful, r.reason
+    assert ekf.ekf.gates['usbl'] == 5.0 and ekf.ekf.sensor_cfg['dvl'].sigma == (0.1, 0.1, 0.1)
+    assert _set_atomically(s, probe, c.NODE_EKF, {'usbl.gate': param_before,
+                                                  'dvl.sigma': [0.0, 0.0, 0.0]}).successful
+    assert ekf.ekf.gates['usbl'] == gate_before and ekf.ekf.sensor_cfg['dvl'].sigma is None
+
+
+def test_atomic_set_is_checked_as_a_whole(graph):
+    """A setpoint outside the current workspace is accepted together with the workspace that
+    contains it (the cross check sees the staged full set), and applied."""
+    s, probe = graph
+    ctrl = s.nodes[c.NODE_CONTROLLER]
+    ws_max = list(_get(s, probe, c.NODE_CONTROLLER, 'workspace_max'))
+    far = [ws_max[0] + 10.0, 0.0, 5.0, 0.0]
+    r = _set(s, probe, c.NODE_CONTROLLER, 'setpoint', far)
+    assert not r.successful and 'outside the workspace' in r.reason, r.reason
+    wider = [ws_max[0] + 20.0] + ws_max[1:]
+    r = _set_atomically(s, probe, c.NODE_CONTROLLER, {'setpoint': far, 'workspace_max': wider})
+    assert r.successful, r.reason
+    assert ctrl.eta_r[0] == far[0] and ctrl.params['workspace_max'] == wider
+    # the workspace cannot shrink away from the active setpoint
+    r = _set(s, probe, c.NODE_CONTROLLER, 'workspace_max', ws_max)
+    assert not r.successful and 'outside the workspace' in r.reason, r.reason
+    back = [0.0, 0.0, 5.0, 0.0]
+    assert _set_atomically(s, probe, c.NODE_CONTROLLER,
+                           {'setpoint': back, 'workspace_max': ws_max}).successful
+    assert ctrl.params['workspace_max'] == ws_max and ctrl.eta_r[0] == 0.0
+
+
+def test_psi_bounds_cross_check_rejects_with_reason_and_logs(graph):
+    s, probe = graph
+    law = s.nodes[c.NODE_CONTROLLER].law
+    lo = list(_get(s, probe, c.NODE_CONTROLLER, 'psi_lo'))
+    hi = list(_get(s, probe, c.NODE_CONTROLLER, 'psi_hi'))
+    assert np.array_equal(law.psi_lo, lo) and np.array_equal(law.psi_hi, hi)
+
+    bad_lo = list(lo)
+    bad_lo[0] = hi[0] + 1.0                          # psi_lo above psi_hi
+    mark = len(probe.rosout)
+    r = _set(s, probe, c.NODE_CONTROLLER, 'psi_lo', bad_lo)
+    assert not r.successful
+    assert 'psi_lo must be below psi_hi' in r.reason and 'index [0]' in r.reason, r.reason
+    assert _warned(s, probe, c.NODE_CONTROLLER, f'rejected parameter: {r.reason}', mark)
+
+    bad_hi = list(hi)
+    bad_hi[3] = lo[3] - 0.1                          # psi_hi below psi_lo
+    mark = len(probe.rosout)
+    r = _set(s, probe, c.NODE_CONTROLLER, 'psi_hi', bad_hi)
+    assert not r.successful
+    assert 'psi_lo must be below psi_hi' in r.reason and 'index [3]' in r.reason, r.reason
+    assert _warned(s, probe, c.NODE_CONTROLLER, f'rejected parameter: {r.reason}', mark)
+
+    bad_eq = list(hi)
+    bad_eq[14] = lo[14]                              # equal bounds: no room for the estimate
+    assert not _set(s, probe, c.NODE_CONTROLLER, 'psi_hi', bad_eq).successful
+
+    assert list(_get(s, probe, c.NODE_CONTROLLER, 'psi_lo')) == lo
+    assert list(_get(s, probe, c.NODE_CONTROLLER, 'psi_hi')) == hi
+    assert np.array_equal(law.psi_lo, lo) and np.array_equal(law.psi_hi, hi)   # no effect
+
+    # a consistent change applies to the law
+    wider = list(hi)
+    wider[0] = hi[0] + 500.0
+    assert _set(s, probe, c.NODE_CONTROLLER, 'psi_hi', wider).successful
+    assert law.psi_hi[0] == wider[0]
+    assert _set(s, probe, c.NODE_CONTROLLER, 'psi_hi', hi).successful
+    assert np.array_equal(law.psi_hi, hi)
+
+
+def test_descriptor_rejections_are_logged_too(graph):
+    """rclpy rejects read-only, wrongly typed and out-of-range values from the descriptors before
+    ParamSet's validation runs; those rejections are logged with the returned reason as well."""
+    s, probe = graph
+    for node, name, value, why in ((c.NODE_EKF, 'publish_rate_hz', 0.0, 'out of range'),
+                                   (c.NODE_SIM, 'dt', 0.0123, 'read-only'),
+                                   (c.NODE_ALLOCATOR, 'slew_rate', 'fast', 'type')):
+        mark = len(probe.rosout)
+        r = _set(s, probe, node, name, value)
+        assert not r.successful and why in r.reason, r.reason
+        assert _warned(s, probe, node, f'rejected parameter: {r.reason}', mark), (node, name)
+
+
+def test_inconsistent_configured_bounds_fall_back_to_the_defaults(graph):
+    """At start-up a configured psi_lo above psi_hi is refused as a pair: both defaults."""
+    from rov_dp_controller.controller_node import ControllerNode
+    from rov_dp_controller.laws.adaptive_backstepping import PSI_HI_DEFAULT, PSI_LO_DEFAULT
+    bad_lo = list(PSI_LO_DEFAULT)
+    bad_lo[2] = PSI_HI_DEFAULT[2] + 1.0
+    # its own namespace and no global arguments: no clash with the suite's controller
+    n = ControllerNode(namespace='/startup_check', use_global_arguments=False,
+                       start_parameter_services=False,
+                       parameter_overrides=[Parameter('psi_lo', value=bad_lo)])
+    try:
+        assert n.params['psi_lo'] == list(PSI_LO_DEFAULT)
+        assert n.params['psi_hi'] == list(PSI_HI_DEFAULT)
+        assert np.array_equal(n.law.psi_lo, PSI_LO_DEFAULT)
+    finally:
+        n.destroy_node()

@@ -9,7 +9,7 @@ import pytest
 from rov_bridge import ParseError, bar30, nmea
 from rov_bridge import waterlinked as wl
 from rov_bridge.frames import DepthCorrection, DvlMounting, HeadingCorrection, UsblFrame
-from rov_bridge.inputs import (DepthDecoder, DvlDecoder, HeadingDecoder, Rejected, UsblDecoder,
+from rov_bridge.inputs import (CompassDecoder, DepthDecoder, DvlDecoder, Rejected, UsblDecoder,
                                address_of, resolve_time_of_day)
 from rov_msgs_py import convert as cv
 
@@ -97,8 +97,8 @@ def test_usbl_genuine_sample_in_the_transceiver_frame():
         dec.decode(PSIMSSB_1[:-1] + '8')
 
 
-def test_heading_decoder_samples():
-    dec = HeadingDecoder(HeadingCorrection(declination_deg=-3.0))
+def test_compass_decoder_samples():
+    dec = CompassDecoder(HeadingCorrection(declination_deg=-3.0))
     assert math.degrees(dec.decode('$HEHDT,4.0,T*2B').value[0]) == pytest.approx(4.0)
     # genuine HDG carries a variation (1.3 E): it wins over the configured declination
     assert math.degrees(dec.decode('$SDHDG,229.8,,,1.3,E*36').value[0]) == \

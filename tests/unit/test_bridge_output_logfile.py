@@ -69,15 +69,15 @@ def test_log_records_round_trip_text_and_binary():
     line = format_record(2.0, 'usbl', b)
     assert line == '2.000000 usbl hex:54fe000a\n'
     assert parse_record(line).payload == b
-    assert parse_record(format_record(0, 'heading', 'hex:abc')).payload == b'hex:abc'
+    assert parse_record(format_record(0, 'compass', 'hex:abc')).payload == b'hex:abc'
     with pytest.raises(ValueError):
         format_record(0, 'two words', b'x')
 
 
 def test_read_log_errors_have_line_numbers():
-    good = ['# rov_bridge log v1', '', '0.1 dvl {"a": 1}', '0.2 heading $HEHDT,4.0,T*2B']
+    good = ['# rov_bridge log v1', '', '0.1 dvl {"a": 1}', '0.2 compass $HEHDT,4.0,T*2B']
     recs = list(read_log(good))
-    assert [r.channel for r in recs] == ['dvl', 'heading'] and recs[1].t == 0.2
+    assert [r.channel for r in recs] == ['dvl', 'compass'] and recs[1].t == 0.2
     for bad, reason in ((['x dvl a'], 'line 1: time'), (['0.5 dvl a', '0.4 dvl b'],
                                                          'line 2: time goes backwards'),
                         (['nan dvl a'], 'finite'), (['1.0'], 'need'),
@@ -97,5 +97,5 @@ def test_log_writer_and_the_sample_log_parses():
     here = os.path.dirname(os.path.abspath(__file__))
     with open(os.path.join(here, '..', 'data', 'bridge_sample.log')) as f:
         sample = list(read_log(f))
-    assert len(sample) == 14 and {r.channel for r in sample} == {'dvl', 'usbl', 'heading',
+    assert len(sample) == 14 and {r.channel for r in sample} == {'dvl', 'usbl', 'compass',
                                                                   'depth'}

@@ -13,9 +13,11 @@ def test_pwm_mapping_clip_nan():
     assert pwm.to_pwm_us(1.0) == 1900 and pwm.to_pwm_us(-1.0) == 1100
     assert pwm.to_pwm_us(0.25) == 1600
     assert pwm.to_pwm_us(5.0) == 1900 and pwm.to_pwm_us(-5.0) == 1100
-    assert pwm.to_pwm_us(float('nan')) == 1500
-    assert pwm.to_pwm_us(float('inf')) == 1900
-    np.testing.assert_array_equal(pwm.to_pwm_us([0.5, np.nan, -0.5, 2.0]), [1700, 1500, 1300, 1900])
+    np.testing.assert_array_equal(pwm.to_pwm_us([0.5, -0.5, 2.0]), [1700, 1300, 1900])
+    # non-finite commands are an error, not a silent stop (the encoder zeroes them first)
+    for bad in (float('nan'), float('inf'), -float('inf'), [0.5, np.nan], 'x', None):
+        with pytest.raises(ParseError):
+            pwm.to_pwm_us(bad)
     assert pwm.from_pwm_us(1700) == pytest.approx(0.5)
 
 
@@ -95,10 +97,11 @@ def test_bar30_bad_inputs(d1, d2, prom, reason):
 
 
 def test_bar30_prom_crc4():
-    words = [0x0123] + C
+    # C0 bits 11..5 = 0x1A: the 30BA26 version code (an unknown code needs an explicit model)
+    words = [0x0343] + C
     crc = bar30.crc4(words)
-    ok = [(crc << 12) | 0x0123] + C
+    ok = [(crc << 12) | 0x0343] + C
     assert bar30.compensate(D1, D2, ok).pressure_mbar == bar30.compensate(D1, D2, C).pressure_mbar
     with pytest.raises(ParseError, match='CRC-4'):
-        bar30.compensate(D1, D2, [(((crc + 1) & 0xF) << 12) | 0x0123] + C)
+        bar30.compensate(D1, D2, [(((crc + 1) & 0xF) << 12) | 0x0343] + C)
     assert not math.isnan(crc)

@@ -4,7 +4,7 @@ import time
 
 import pytest
 
-from rov_bridge.fake_rov import PtyPort, TcpLineServer, UdpLineSender
+from rov_bridge.endpoints import PtyPort, TcpLineServer, UdpLineSender
 from rov_bridge.safety import Backoff
 from rov_bridge.transport import LineSplitter, Link, parse_transport
 

@@ -6,6 +6,7 @@ import pytest
 
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
+from rov_msgs_py.kinematics import wrap_angle_array
 from rov_msgs_py.vehicle import appendix_a_B, load_vehicle
 
 
@@ -27,7 +28,7 @@ def test_stamp_exact_in_nanoseconds():
 @pytest.mark.parametrize('psi', [0.0, 1.0, -2.5, math.pi, -math.pi + 1e-6, 3.1])
 def test_yaw_quaternion_round_trip(psi):
     q = cv.yaw_to_quaternion(psi)
-    assert abs(cv.wrap_angle(cv.quaternion_to_yaw(*q) - psi)) < 1e-12
+    assert abs(wrap_angle_array(cv.quaternion_to_yaw(*q) - psi)) < 1e-12
 
 
 def test_odometry_round_trip_with_covariance():

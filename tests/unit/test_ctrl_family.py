@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from rov_dp_controller.laws import AdaptiveBacksteppingLaw, PdBiasLaw, SlidingModeLaw, make_law
+from rov_dp_controller.laws import (AdaptiveBacksteppingLaw, PdBiasLaw, SlidingModeLaw, law_names,
+                                   make_law)
 from rov_dp_controller.laws.adaptive_backstepping import anti_windup_mask, phi_matrix
 from rov_dp_controller.projection import project
 
@@ -106,8 +107,7 @@ def test_anti_windup_mask_and_effect():
 
 
 def test_every_law_selectable_and_finite():
-    for name in ('adaptive-backstepping', 'disturbance-adaptive', 'integral-backstepping',
-                 'pd-bias', 'sliding-mode'):
+    for name in law_names():
         law = make_law(name, {})
         tau = law.compute([1.0, -1.0, 5.5, 0.3], [0.1, 0.0, 0.0, 0.01],
                           (np.array([0, 0, 5.0, 0]), np.zeros(4), np.zeros(4)), 0.02)

@@ -6,8 +6,9 @@ import pytest
 
 from rov_dp_controller.laws import (AdaptiveBacksteppingLaw, DisturbanceAdaptiveLaw,
                                     IntegralBacksteppingLaw, make_law, phi_matrix)
-from rov_dp_controller.laws.base import J, backstepping_signals
+from rov_dp_controller.laws.base import backstepping_signals
 from rov_dp_controller.reference_model import ReferenceModel
+from rov_msgs_py.kinematics import J
 from rov_msgs_py.vehicle import load_vehicle
 
 VEH = load_vehicle()

@@ -4,87 +4,16 @@ import math
 import numpy as np
 import pytest
 
-from rov_ekf.ekf import (DEPTH, DVL, HEADING, USBL, DpEkf, default_gate, transition, wrap)
+from rov_ekf.ekf import (COMPASS, DEPTH, DVL, USBL, DpEkf, default_gate, transition, wrap)
 
-SIG_USBL_H, SIG_USBL_V = 0.15, 0.30
-SIG_DVL = 0.01
-SIG_DEPTH = 0.02
-SIG_HDG = math.radians(0.5)
-DT = 0.01
-
-
-# ------------------------------------------------------------------------------------------
-# tiny kinematic truth: constant NED current drift + slow yaw (+ slow sink)
-# ------------------------------------------------------------------------------------------
-class Truth:
-    def __init__(self, p0=(2.0, -1.0, 5.0), psi0=math.radians(170.0), v_ned=(0.10, -0.06),
-                 w=0.01, r=0.02):
-        self.p0, self.psi0, self.v_ned, self.w, self.r = np.array(p0), psi0, np.array(v_ned), w, r
-
-    def state(self, t):
-        psi = self.psi0 + self.r * t
-        c, s = math.cos(psi), math.sin(psi)
-        u = c * self.v_ned[0] + s * self.v_ned[1]       # R^T(psi) v_ned
-        v = -s * self.v_ned[0] + c * self.v_ned[1]
-        return np.array([self.p0[0] + self.v_ned[0] * t, self.p0[1] + self.v_ned[1] * t,
-                         self.p0[2] + self.w * t, wrap(psi), u, v, self.w, self.r])
-
-
-def make_measurements(truth, t_end, seed=1):
-    """Time-ordered list of (t, sensor, z, R), stamps on the 10 ms grid (integer ticks)."""
-    rng = np.random.default_rng(seed)
-    out = []
-    n = int(round(t_end / DT))
-    for k in range(n + 1):
-        t = k * DT
-        x = truth.state(t)
-        if k % 100 == 0:
-            z = x[0:3] + rng.normal(0, [SIG_USBL_H, SIG_USBL_H, SIG_USBL_V])
-            out.append((t, USBL, z, np.diag([SIG_USBL_H ** 2, SIG_USBL_H ** 2,
-                                             SIG_USBL_V ** 2])))
-        if k % 20 == 0:
-            out.append((t, DVL, x[4:7] + rng.normal(0, SIG_DVL, 3), np.eye(3) * SIG_DVL ** 2))
-        if k % 10 == 0:
-            out.append((t, DEPTH, x[2] + rng.normal(0, SIG_DEPTH), SIG_DEPTH ** 2))
-            out.append((t, HEADING, wrap(x[3] + rng.normal(0, SIG_HDG)), SIG_HDG ** 2))
-    return out
-
-
-def feed(ekf, m):
-    t, s, z, R = m
-    return {USBL: ekf.update_usbl, DVL: ekf.update_dvl, DEPTH: ekf.update_depth,
-            HEADING: ekf.update_heading}[s](t, z, R)
-
-
-def error(x, truth_x):
-    e = x - truth_x
-    e[3] = wrap(e[3])
-    return e
-
-
-def run(meas, ekf=None, truth=None, eval_from=30.0):
-    """Feed measurements, evaluate at every 10 ms tick through predict_to."""
-    ekf = ekf or DpEkf()
-    log = []
-    i = 0
-    t_end = meas[-1][0]
-    n = int(round(t_end / DT))
-    for k in range(n + 1):
-        t = k * DT
-        while i < len(meas) and meas[i][0] <= t + 1e-12:
-            feed(ekf, meas[i])
-            i += 1
-        if ekf.initialized and truth is not None:
-            x, P = ekf.predict_to(t)
-            log.append((t, error(x, truth.state(t)), P, x))
-    return ekf, log
+# the truth, the synthetic measurements and the feed / run helpers: fixture ekf_kit (conftest)
 
 
 @pytest.fixture(scope='module')
-def nominal():
-    truth = Truth()
-    meas = make_measurements(truth, 60.0)
-    ekf, log = run(meas, truth=truth)
+def nominal(ekf_kit):
+    truth = ekf_kit.Truth()
+    meas = ekf_kit.make_measurements(truth, 60.0)
+    ekf, log = ekf_kit.run(meas, truth=truth)
     return truth, meas, ekf, log
 
 
@@ -142,10 +71,10 @@ def test_initialization_needs_usbl_and_compass_and_uses_depth():
     r = ekf.update_heading(0.2, 0.5, 1e-4)
     assert not r and 'duplicate' in r.reason
     ekf.reset()
-    assert not ekf.initialized and ekf.stats[HEADING].accepted == 0
+    assert not ekf.initialized and ekf.stats[COMPASS].accepted == 0
 
 
-def test_convergence_rmse(nominal):
+def test_convergence_rmse(nominal, ekf_kit):
     truth, meas, ekf, log = nominal
     e = np.array([row[1] for row in log if row[0] >= 30.0])
     rmse_h = math.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2))
@@ -157,8 +86,8 @@ def test_convergence_rmse(nominal):
     assert rmse_h < 0.08
     assert rmse_d < 0.02
     assert rmse_psi < 0.5
-    assert rmse_uv < math.sqrt(2.0) * SIG_DVL           # better than one raw DVL sample
-    for s in (USBL, DVL, DEPTH, HEADING):
+    assert rmse_uv < math.sqrt(2.0) * ekf_kit.SIG_DVL     # better than one raw DVL sample
+    for s in (USBL, DVL, DEPTH, COMPASS):
         assert ekf.stats[s].gated <= 2, (s, ekf.stats[s])      # 99.9 % gate: nearly all pass
         assert ekf.stats[s].accepted > 50
 
@@ -192,9 +121,9 @@ def test_heading_residual_wrapped():
     assert abs(wrap(ekf.x[3] - math.pi)) < math.radians(0.2)
 
 
-def test_late_usbl_is_refiltered_and_equals_in_order_processing():
-    truth = Truth()
-    meas = make_measurements(truth, 25.0, seed=3)
+def test_late_usbl_is_refiltered_and_equals_in_order_processing(ekf_kit):
+    truth = ekf_kit.Truth()
+    meas = ekf_kit.make_measurements(truth, 25.0, seed=3)
     late_i = next(i for i, m in enumerate(meas) if m[1] == USBL and abs(m[0] - 20.0) < 1e-9)
     late = meas[late_i]
     # delivered 1 s late: after everything stamped <= 21.0
@@ -204,9 +133,9 @@ def test_late_usbl_is_refiltered_and_equals_in_order_processing():
 
     a = DpEkf()
     for m in meas:
-        feed(a, m)
+        ekf_kit.feed(a, m)
     b = DpEkf()
-    results = [feed(b, m) for m in delayed]
+    results = [ekf_kit.feed(b, m) for m in delayed]
     r_late = results[j]
     assert r_late.ok and 're-filtered' in r_late.reason
     assert b.n_replays >= 1
@@ -220,42 +149,42 @@ def test_late_usbl_is_refiltered_and_equals_in_order_processing():
     # (the stamp-0 batch is kept: which sensors initialize the filter depends on arrival)
     shuffled = sorted(meas, key=lambda m: (m[0], 0 if m[0] == 0.0 else -len(m[1])))
     for m in shuffled:
-        feed(c, m)
+        ekf_kit.feed(c, m)
     assert np.abs(c.x - a.x).max() < 1e-9
 
 
-def test_older_than_buffer_rejected_and_duplicate_ignored():
-    truth = Truth()
-    meas = make_measurements(truth, 10.0)
+def test_older_than_buffer_rejected_and_duplicate_ignored(ekf_kit):
+    truth = ekf_kit.Truth()
+    meas = ekf_kit.make_measurements(truth, 10.0)
     ekf = DpEkf(buffer_s=3.0)
     for m in meas:
-        feed(ekf, m)
+        ekf_kit.feed(ekf, m)
     x, P = ekf.x.copy(), ekf.P.copy()
     r = ekf.update_usbl(5.0, truth.state(5.0)[:3], np.eye(3) * 0.02)
     assert not r and 'older than the buffer' in r.reason
     assert ekf.stats[USBL].too_old == 1 and ekf.stats[USBL].rejected == 1
     last_usbl = [m for m in meas if m[1] == USBL][-1]
-    r = feed(ekf, last_usbl)
+    r = ekf_kit.feed(ekf, last_usbl)
     assert not r and 'duplicate' in r.reason and ekf.stats[USBL].duplicate == 1
     assert np.array_equal(ekf.x, x) and np.array_equal(ekf.P, P)
 
 
-def test_outlier_rejected_by_gate_and_counted():
-    truth = Truth()
-    meas = make_measurements(truth, 50.0, seed=5)
+def test_outlier_rejected_by_gate_and_counted(ekf_kit):
+    truth = ekf_kit.Truth()
+    meas = ekf_kit.make_measurements(truth, 50.0, seed=5)
     k = next(i for i, m in enumerate(meas) if m[1] == USBL and abs(m[0] - 40.0) < 1e-9)
     t, s, z, R = meas[k]
     meas[k] = (t, s, z + np.array([20.0, 0.0, 0.0]), R)
     ekf = DpEkf()
-    res = [feed(ekf, m) for m in meas]
+    res = [ekf_kit.feed(ekf, m) for m in meas]
     assert not res[k].ok and res[k].reason.startswith('gate')
     assert res[k].nis > 1000.0
     assert ekf.stats[USBL].gated == 1 and ekf.stats[USBL].rejected == 1
-    e = error(ekf.x, truth.state(ekf.t))
+    e = ekf_kit.error(ekf.x, truth.state(ekf.t))
     assert math.hypot(e[0], e[1]) < 0.2
     # gate disabled: the same outlier is fused
     ekf2 = DpEkf(gates={USBL: 0.0})
-    res2 = [feed(ekf2, m) for m in meas]
+    res2 = [ekf_kit.feed(ekf2, m) for m in meas]
     assert res2[k].ok
 
 
@@ -270,11 +199,11 @@ def test_outlier_rejected_by_gate_and_counted():
     lambda e: e.update_heading(5.0, 0.1, -1e-4),
     lambda e: e.update_dvl(5.0, [0, 0], np.eye(3)),
 ])
-def test_nan_rejected_state_unchanged(call):
-    truth = Truth()
+def test_nan_rejected_state_unchanged(call, ekf_kit):
+    truth = ekf_kit.Truth()
     ekf = DpEkf()
-    for m in make_measurements(truth, 4.0):
-        feed(ekf, m)
+    for m in ekf_kit.make_measurements(truth, 4.0):
+        ekf_kit.feed(ekf, m)
     x, P, t = ekf.x.copy(), ekf.P.copy(), ekf.t
     counts = ekf.counters()
     r = call(ekf)
@@ -289,13 +218,13 @@ def test_nan_rejected_state_unchanged(call):
         sum(v['accepted'] for v in counts.values())
 
 
-def test_predict_to_does_not_touch_the_filter():
-    truth = Truth()
-    meas = make_measurements(truth, 12.0, seed=7)
+def test_predict_to_does_not_touch_the_filter(ekf_kit):
+    truth = ekf_kit.Truth()
+    meas = ekf_kit.make_measurements(truth, 12.0, seed=7)
     a, b = DpEkf(), DpEkf()
     for m in meas:
-        feed(a, m)
-        feed(b, m)
+        ekf_kit.feed(a, m)
+        ekf_kit.feed(b, m)
         xb, Pb = b.x.copy(), b.P.copy()
         if not b.initialized:
             continue

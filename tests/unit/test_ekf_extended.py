@@ -6,11 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from rov_ekf.ekf import (DEPTH, DVL, EXTRA_BIAS, EXTRA_CURRENT, EXTRA_DVL_BIAS, HEADING, KINEMATIC, MODEL_AIDED,
-                         DEFAULT_DVL_BIAS_SIGMA0, USBL, DpEkf, VehicleModel, general_step, wrap)
+from rov_ekf.ekf import (COMPASS, DEFAULT_DVL_BIAS_SIGMA0, DEPTH, DVL, EXTRA_BIAS, EXTRA_CURRENT,
+                         EXTRA_DVL_BIAS, KINEMATIC, MODEL_AIDED, USBL, DpEkf, VehicleModel,
+                         general_step, wrap)
 from rov_msgs_py.vehicle import load_vehicle
 
-from test_ekf import SIG_DVL, SIG_HDG, SIG_USBL_H, Truth, error, feed, make_measurements, run
+# Truth, make_measurements, feed, run and the noise levels: fixture ekf_kit (conftest)
 
 
 def _num_jac(f, x, eps=1e-6):
@@ -46,7 +47,7 @@ def test_bias_step_jacobian():
     assert np.abs(F - Fn).max() < 1e-8
 
 
-def _plant_run(t_end=60.0, seed=3):
+def _plant_run(ekf_kit, t_end=60.0, seed=3):
     from rov_sim.dynamics import Paper4DofPlant
     veh = load_vehicle()
     plant = Paper4DofPlant(veh, tau_c_ned=(40.0, -30.0, 0.0, 0.0),
@@ -64,7 +65,8 @@ def _plant_run(t_end=60.0, seed=3):
             meas.append((t, DVL, nu[:3] + rng.normal(0, 0.01, 3), np.eye(3) * 1e-4))
         if k % 10 == 0:
             meas.append((t, DEPTH, eta[2] + rng.normal(0, 0.02), 0.02 ** 2))
-            meas.append((t, HEADING, wrap(eta[3] + rng.normal(0, SIG_HDG)), SIG_HDG ** 2))
+            meas.append((t, COMPASS, wrap(eta[3] + rng.normal(0, ekf_kit.SIG_HDG)),
+                         ekf_kit.SIG_HDG ** 2))
         truth.append((t, eta, nu))
         tau = np.array([20.0 * math.sin(0.1 * t), 10.0, 98.1 - 200.0 * (5.0 - eta[2]) * 0 +
                         300.0 * (eta[2] - 5.0) * -1.0, 5.0 * math.sin(0.05 * t)])
@@ -73,8 +75,8 @@ def _plant_run(t_end=60.0, seed=3):
     return meas, inputs, truth, plant
 
 
-def test_model_aided_estimates_current_force_and_survives_dvl_dropout():
-    meas, inputs, truth, plant = _plant_run(70.0)
+def test_model_aided_estimates_current_force_and_survives_dvl_dropout(ekf_kit):
+    meas, inputs, truth, plant = _plant_run(ekf_kit, 70.0)
     cfg = dict(accel_sigma=(0.002,) * 3, yaw_accel_sigma=0.0005, extra_sigma=0.01)
     ma = DpEkf(process_model=MODEL_AIDED, vehicle=load_vehicle(), extra_states=EXTRA_CURRENT,
                **cfg)
@@ -87,8 +89,8 @@ def test_model_aided_estimates_current_force_and_survives_dvl_dropout():
             ma.add_input(*pl)
             kin.add_input(*pl)                       # ignored by the kinematic filter
         else:
-            feed(ma, pl)
-            feed(kin, pl)
+            ekf_kit.feed(ma, pl)
+            ekf_kit.feed(kin, pl)
     assert np.allclose(ma.x[8:10], [40.0, -30.0], atol=8.0), ma.x[8:10]
     eta, nu = truth[-1][1], truth[-1][2]
     assert math.hypot(*(ma.x[:2] - eta[:2])) < 0.3
@@ -109,8 +111,8 @@ def test_model_aided_needs_vehicle_and_bad_combinations():
         DpEkf(process_model='psychic')
 
 
-def test_late_input_refilters_like_in_order():
-    meas, inputs, _, _ = _plant_run(12.0)
+def test_late_input_refilters_like_in_order(ekf_kit):
+    meas, inputs, _, _ = _plant_run(ekf_kit, 12.0)
     mk = lambda: DpEkf(process_model=MODEL_AIDED, vehicle=load_vehicle(),  # noqa: E731
                        extra_states=EXTRA_CURRENT)
     a, b = mk(), mk()
@@ -125,8 +127,8 @@ def test_late_input_refilters_like_in_order():
             else:
                 b.add_input(*pl)
         else:
-            feed(a, pl)
-            feed(b, pl)
+            ekf_kit.feed(a, pl)
+            ekf_kit.feed(b, pl)
             if pl[0] >= 5.6 and late:
                 for x in late:
                     b.add_input(*x)
@@ -135,25 +137,30 @@ def test_late_input_refilters_like_in_order():
     assert np.abs(a.x - b.x).max() < 1e-9 and np.abs(a.P - b.P).max() < 1e-12
 
 
-def test_usbl_one_second_late_equals_in_order():
-    truth = Truth()
-    meas = make_measurements(truth, 30.0, seed=4)
+def test_usbl_one_second_late_equals_in_order(ekf_kit):
+    truth = ekf_kit.Truth()
+    meas = ekf_kit.make_measurements(truth, 30.0, seed=4)
     a = DpEkf()
     for m in meas:
-        feed(a, m)
+        ekf_kit.feed(a, m)
     b = DpEkf()
     delayed = sorted([(m[0] + (1.0 if m[1] == USBL and m[0] > 0 else 0.0), i, m)
                       for i, m in enumerate(meas)], key=lambda e: (e[0], e[1]))
-    res = [feed(b, m) for _, _, m in delayed]
-    assert any('late' in r.reason for r in res)
-    b_last = [r for r in res][-1]
-    assert b_last is not None
+    res = [ekf_kit.feed(b, m) for _, _, m in delayed]
+    # every USBL fix after the first arrived 1 s late: each one is re-filtered from its stamp
+    # (none dropped as too old), the last message of all is such a fix and it is fused, and the
+    # late filter fused exactly the fixes the in-order one did
+    late = [r for (_, _, m), r in zip(delayed, res, strict=True) if m[1] == USBL and m[0] > 0]
+    assert len(late) == 30 and all('re-filtered' in r.reason for r in late), late
+    assert res[-1].sensor == USBL and res[-1].ok, res[-1]
+    assert b.stats[USBL].accepted == a.stats[USBL].accepted
+    assert b.stats[USBL].gated == a.stats[USBL].gated
     assert np.abs(a.x - b.x).max() < 1e-9
 
 
-def test_ned_velocity_bias_converges():
+def test_ned_velocity_bias_converges(ekf_kit):
     """The truth drifts in NED with a velocity the DVL does not see (water-track style)."""
-    truth = Truth(v_ned=(0.0, 0.0), w=0.0, r=0.0)
+    truth = ekf_kit.Truth(v_ned=(0.0, 0.0), w=0.0, r=0.0)
     rng = np.random.default_rng(2)
     drift = np.array([0.05, -0.03])
     ekf = DpEkf(extra_states=EXTRA_BIAS, extra_sigma=1e-3)
@@ -166,19 +173,20 @@ def test_ned_velocity_bias_converges():
             ekf.update_usbl(t, pos + rng.normal(0, [0.15, 0.15, 0.3]),
                             np.diag([0.0225, 0.0225, 0.09]))
         if k % 20 == 0:
-            ekf.update_dvl(t, x[4:7] + rng.normal(0, SIG_DVL, 3), np.eye(3) * SIG_DVL ** 2)
+            ekf.update_dvl(t, x[4:7] + rng.normal(0, ekf_kit.SIG_DVL, 3),
+                           np.eye(3) * ekf_kit.SIG_DVL ** 2)
         if k % 10 == 0:
-            ekf.update_heading(t, x[3] + rng.normal(0, SIG_HDG), SIG_HDG ** 2)
+            ekf.update_heading(t, x[3] + rng.normal(0, ekf_kit.SIG_HDG), ekf_kit.SIG_HDG ** 2)
     assert np.allclose(ekf.x[8:10], drift, atol=0.015), ekf.x[8:10]
 
 
 @pytest.mark.parametrize('psi', [0.0, 2.0])
-def test_dvl_body_bias_converges_and_position_stays_unbiased(psi):
+def test_dvl_body_bias_converges_and_position_stays_unbiased(ekf_kit, psi):
     """The DVL reads u + b_u, v + b_v (a body-frame bias); the vehicle holds position at heading
     psi. With the dvl_bias states the filter learns b and its position has no drift; without
     them the position estimate lags the USBL by the bias times the filter's time constant. The
     bias is twice the default prior sigma (DEFAULT_DVL_BIAS_SIGMA0 = 3 mm/s) on u."""
-    truth = Truth(v_ned=(0.0, 0.0), w=0.0, r=0.0)
+    truth = ekf_kit.Truth(v_ned=(0.0, 0.0), w=0.0, r=0.0)
     b = np.array([2.0, -1.5]) * DEFAULT_DVL_BIAS_SIGMA0
     errs = {}
     for extra in (EXTRA_DVL_BIAS, 'none'):
@@ -195,9 +203,10 @@ def test_dvl_body_bias_converges_and_position_stays_unbiased(psi):
             if k % 20 == 0:
                 v = x[4:7].copy()
                 v[:2] += b
-                ekf.update_dvl(t, v + rng.normal(0, SIG_DVL, 3), np.eye(3) * SIG_DVL ** 2)
+                ekf.update_dvl(t, v + rng.normal(0, ekf_kit.SIG_DVL, 3),
+                               np.eye(3) * ekf_kit.SIG_DVL ** 2)
             if k % 10 == 0:
-                ekf.update_heading(t, x[3] + rng.normal(0, SIG_HDG), SIG_HDG ** 2)
+                ekf.update_heading(t, x[3] + rng.normal(0, ekf_kit.SIG_HDG), ekf_kit.SIG_HDG ** 2)
             if k % 100 == 50 and t > 60.0 and ekf.initialized:
                 xe, _ = ekf.predict_to(t)
                 e.append(xe[:2] - x[:2])
@@ -211,15 +220,15 @@ def test_dvl_body_bias_converges_and_position_stays_unbiased(psi):
     assert np.max(errs['none']) > 2 * np.max(errs[EXTRA_DVL_BIAS]), errs
 
 
-def test_fuse_mask_sigma_override_and_disable():
-    truth = Truth()
-    meas = make_measurements(truth, 20.0)
+def test_fuse_mask_sigma_override_and_disable(ekf_kit):
+    truth = ekf_kit.Truth()
+    meas = ekf_kit.make_measurements(truth, 20.0)
     ekf = DpEkf()
     ekf.configure_sensor(USBL, fuse=(True, True, False))
     assert ekf.gates[USBL] == pytest.approx(13.816, abs=1e-3)     # chi2(0.999, 2)
     ekf.configure_sensor(DVL, sigma=(0.05, 0.05, 0.05))
     for m in meas:
-        feed(ekf, m)
+        ekf_kit.feed(ekf, m)
     P0 = ekf.P.copy()
     x0 = ekf.x.copy()
     # a USBL with a wrong depth: D is not fused
@@ -246,10 +255,10 @@ def test_fuse_mask_sigma_override_and_disable():
     (lambda e: e.update_usbl(5.0, [0, 0, 5], np.eye(3) * 1e9), 'absurd covariance'),
     (lambda e: e.update_heading(5.0, 1e9, 1e-4), 'absurd'),
 ])
-def test_absurd_rejected_with_reason_state_unchanged(call, why):
+def test_absurd_rejected_with_reason_state_unchanged(ekf_kit, call, why):
     ekf = DpEkf()
-    for m in make_measurements(Truth(), 4.0):
-        feed(ekf, m)
+    for m in ekf_kit.make_measurements(ekf_kit.Truth(), 4.0):
+        ekf_kit.feed(ekf, m)
     x, P = ekf.x.copy(), ekf.P.copy()
     r = call(ekf)
     assert not r.ok and why in r.reason, r.reason
@@ -265,9 +274,9 @@ def test_absurd_or_nan_input_rejected():
     assert ekf.add_input(1.0, [1, 2, 3, 4]).ok
 
 
-def test_covariance_health():
-    truth = Truth()
-    ekf, _ = run(make_measurements(truth, 10.0), truth=truth)
+def test_covariance_health(ekf_kit):
+    truth = ekf_kit.Truth()
+    ekf, _ = ekf_kit.run(ekf_kit.make_measurements(truth, 10.0), truth=truth)
     h = ekf.covariance_health()
     assert h['ok'] and h['finite'] and h['min_eig'] > 0 and h['sigma_h_m'] < 0.3
     bad = ekf.P.copy()
@@ -277,9 +286,9 @@ def test_covariance_health():
     assert not ekf.covariance_health(bad)['finite']
 
 
-def test_extended_heading_wrap_model_aided():
+def test_extended_heading_wrap_model_aided(ekf_kit):
     """A yawing model-aided filter through +-180: no jump in the estimate error."""
-    meas, inputs, truth, _ = _plant_run(40.0)
+    meas, inputs, truth, _ = _plant_run(ekf_kit, 40.0)
     ekf = DpEkf(process_model=MODEL_AIDED, vehicle=load_vehicle(), extra_states=EXTRA_CURRENT)
     ev = [(m[0], 0, m) for m in meas] + [(t, 1, (t, tau)) for t, tau in inputs]
     ev.sort(key=lambda e: (e[0], e[1]))
@@ -289,8 +298,8 @@ def test_extended_heading_wrap_model_aided():
         if kind:
             ekf.add_input(*pl)
         else:
-            feed(ekf, pl)
-            if ekf.initialized and pl[1] == HEADING:
+            ekf_kit.feed(ekf, pl)
+            if ekf.initialized and pl[1] == COMPASS:
                 errs.append(wrap(ekf.x[3] - tr[round(pl[0], 2)][0][3]))
     psis = [eta[3] for _, eta, _ in truth]
     assert np.any(np.abs(np.diff(psis)) > math.pi)       # the truth did cross +-180
@@ -299,7 +308,7 @@ def test_extended_heading_wrap_model_aided():
 
 def test_process_noise_defaults_in_sync():
     """The tuned process noise (docs/results/ekf.md) is the default of DpEkf, of the node's
-    config/ekf.yaml and of the Monte Carlo (which measures it)."""
+    config/ekf.yaml (and of the Monte Carlo, which measures it: tests/unit/test_montecarlo.py)."""
     import os
     import yaml
     from rov_ekf import ekf as ekf_mod
@@ -311,13 +320,9 @@ def test_process_noise_defaults_in_sync():
     e = DpEkf()
     assert np.sqrt(e._q_acc) == pytest.approx(ekf_mod.DEFAULT_ACCEL_SIGMA)
     assert math.sqrt(e._q_yaw) == pytest.approx(ekf_mod.DEFAULT_YAW_ACCEL_SIGMA)
-    with open(os.path.join(root, 'scripts', 'ekf_montecarlo.py')) as f:
-        src = f.read()
-    assert 'accel_sigma=ACCEL_SIGMA, yaw_accel_sigma=YAW_ACCEL_SIGMA' in src
-    assert 'ACCEL_SIGMA = DEFAULT_ACCEL_SIGMA' in src
 
 
-def test_aided_process_noise_ramps_after_the_last_dvl_and_replays():
+def test_aided_process_noise_ramps_after_the_last_dvl_and_replays(ekf_kit):
     """The body acceleration density is accel_sigma_aided right after a fused DVL sample and
     ramps to accel_sigma over aided_ramp_s; late (re-filtered) data give the same result."""
     e = DpEkf(accel_sigma=(0.04, 0.04, 0.006), accel_sigma_aided=(0.015, 0.015, 0.006),
@@ -331,15 +336,15 @@ def test_aided_process_noise_ramps_after_the_last_dvl_and_replays():
     off._last_dvl_t = 0.0
     assert np.sqrt(off._q_acc_at(0.0)) == pytest.approx([0.01] * 3)
     # in order vs. with late DVL samples (re-filtered): same estimate
-    truth = Truth()
-    meas = make_measurements(truth, 12.0, seed=3)
+    truth = ekf_kit.Truth()
+    meas = ekf_kit.make_measurements(truth, 12.0, seed=3)
     a, b = DpEkf(), DpEkf()
     for m in meas:
-        feed(a, m)
+        ekf_kit.feed(a, m)
     late = [i for i, m in enumerate(meas) if m[1] == DVL and 6.0 < m[0] < 7.0]
     order = [i for i, m in enumerate(meas) if i not in late and m[0] <= 7.5] + late + \
         [i for i, m in enumerate(meas) if i not in late and m[0] > 7.5]
     for i in order:
-        feed(b, meas[i])
+        ekf_kit.feed(b, meas[i])
     assert b.n_replays > 0
     assert np.allclose(a.x, b.x, atol=1e-9) and np.allclose(a.P, b.P, atol=1e-12)

@@ -6,7 +6,9 @@ from rov_ekf.ekf import DVL, EXTRA_DVL_BIAS, GATE_LOCKOUT_COUNT, USBL, DpEkf
 
 def _init(ekf):
     R = np.diag([0.15 ** 2, 0.15 ** 2, 0.3 ** 2])
-    assert ekf.update_heading(0.0, 0.0, np.radians(0.5) ** 2) is not None
+    # a compass heading alone does not initialize the filter: it is kept for the first fix
+    r = ekf.update_heading(0.0, 0.0, np.radians(0.5) ** 2)
+    assert not r.ok and 'waiting for usbl' in r.reason and not ekf.initialized, r
     ekf.update_usbl(0.0, np.array([0.0, 0.0, 5.0]), R)
     ekf.update_depth(0.0, 5.0, 0.02 ** 2)
     assert ekf.initialized

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from rov_dp_controller import mission
+from rov_bringup import mission
 
 
 def test_metrics_against_hand_values():

@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from rov_msgs_py.kinematics import J4, wrap_angle
 from rov_msgs_py.vehicle import load_vehicle
-from rov_sim.dynamics import Paper4DofPlant, Plant, J4, steady_state_speed, wrap_angle
+from rov_sim.dynamics import Paper4DofPlant, Plant, steady_state_speed
 
 
 @pytest.fixture(scope='module')

@@ -10,8 +10,6 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rov_msgs_py</exec_depend>
   <exec_depend>std_msgs</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
@@ -19,9 +17,6 @@
   <exec_depend>python3-serial</exec_depend>
   <exec_depend>python3-nmea2</exec_depend>
   <exec_depend>python3-crcmod</exec_depend>
-  <!-- fake_rov (bench rehearsal, tests) runs the simulator's plant and sensor models -->
-  <exec_depend>rov_sim</exec_depend>
-  <exec_depend>rov_dp_controller</exec_depend>  <!-- launch_bridge: the suite's other nodes -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -1,30 +1,4 @@
-import os
-from glob import glob
+# ament_python package: the metadata, data files and entry points are in setup.cfg.
+from setuptools import setup
 
-from setuptools import find_packages, setup
-
-package_name = 'rov_dp_controller'
-
-setup(
-    name=package_name,
-    version='0.1.0',
-    packages=find_packages(exclude=['test']),
-    data_files=[
-        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
-        (os.path.join('share', package_name, 'config'), glob('config/*.yaml')),
-    ],
-    install_requires=['setuptools'],
-    zip_safe=True,
-    maintainer='ROV DP developers',
-    maintainer_email='dev@rov-dp.example',
-    description='Robust adaptive backstepping DP controller (Ohrem et al. 2022) and thrust allocation with slew limiting.',
-    license='Apache-2.0',
-    entry_points={
-        'console_scripts': [
-            'controller_node = rov_dp_controller.controller_node:main',
-            'allocator_node = rov_dp_controller.allocator_node:main',
-            'operator_node = rov_dp_controller.operator_node:main'
-        ],
-    },
-)
+setup()

@@ -3,21 +3,21 @@
 <package format="3">
   <name>rov_msgs_py</name>
   <version>0.1.0</version>
-  <description>Interface contract of the ROV DP suite: topic/service names, QoS, frames and numpy<->message conversions (common_interfaces only).</description>
+  <description>Interface contract of the ROV DP suite: topic/service names, QoS, frames and numpy/message conversions (common_interfaces only).</description>
   <maintainer email="dev@rov-dp.example">ROV DP developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

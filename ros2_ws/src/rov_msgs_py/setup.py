@@ -1,28 +1,4 @@
-import os
-from glob import glob
+# ament_python package: the metadata, data files and entry points are in setup.cfg.
+from setuptools import setup
 
-from setuptools import find_packages, setup
-
-package_name = 'rov_msgs_py'
-
-setup(
-    name=package_name,
-    version='0.1.0',
-    packages=find_packages(exclude=['test']),
-    data_files=[
-        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
-        (os.path.join('share', package_name, 'config'), glob('config/*.yaml')),
-    ],
-    install_requires=['setuptools'],
-    zip_safe=True,
-    maintainer='ROV DP developers',
-    maintainer_email='dev@rov-dp.example',
-    description='Interface contract of the ROV DP suite: topic/service names, QoS, frames and numpy<->message conversions (common_interfaces only).',
-    license='Apache-2.0',
-    entry_points={
-        'console_scripts': [
-            
-        ],
-    },
-)
+setup()

@@ -53,8 +53,8 @@
       sigma_v: 0.3
       require_checksum: true
       stale_s: 3.0
-    # ---- heading: NMEA HDT (true) or HDG (magnetic) ----------------------------------------
-    heading:
+    # ---- compass: NMEA HDT (true) or HDG (magnetic) heading ---------------------------------
+    compass:
       transport: /dev/serial/by-id/usb-Prolific_PL2303_COMPASS-if00-port0
       baud: 4800
       declination_deg: 2.5          # east positive; used for HDG without a variation field

@@ -1,7 +1,7 @@
 # The bridge against the fake ROV on this machine (bench rehearsal without hardware):
-#     .venv/bin/python -m rov_bridge.fake_rov          # terminal 1 (PYTHONPATH: ros2_ws/src/*)
+#     .venv/lib/rov_bringup/fake_rov          # terminal 1 (after any scripts/ command made .venv)
 #     ./scripts/run --vehicle bridge --bridge-config ros2_ws/src/rov_bridge/config/bridge_fake.yaml
-#     .venv/bin/python -m rov_bridge.bridgectl arm; ./scripts/rovctl dp on
+#     .venv/bin/python -m rov_bringup.bridgectl arm; ./scripts/rovctl dp on
 /**/bridge:
   ros__parameters:
     thrusters:
@@ -13,7 +13,7 @@
     usbl:
       transport: udp://127.0.0.1:10110
       latency_s: 0.5                # the simulated HiPAP's latency (field profile)
-    heading:
+    compass:
       transport: udp://127.0.0.1:10110
     depth:
       transport: udp://127.0.0.1:10110

@@ -1,10 +1,14 @@
-"""rov_bridge: pure protocol modules (stdlib + numpy, no ROS) for a physical Argus-style ROV.
+"""rov_bridge: the hardware bridge of a physical Argus-style ROV (docs/bridge.md).
 
-Modules: nmea (XOR-checksummed NMEA 0183 incl. Kongsberg $PSIMSSB), waterlinked (DVL A50 JSON and
-serial wrz/wrp), imc (LSTS IMC framing, SetThrusterActuation), pwm (Basic ESC microseconds),
-bar30 (MS5837-30BA compensation and depth).
+``bridge_node`` is the ROS node (it takes the sim node's place). Every other module is ROS-free
+(stdlib, numpy and the protocol libraries): the protocols nmea (XOR-checksummed NMEA 0183 incl.
+Kongsberg $PSIMSSB), waterlinked (DVL A50 JSON and serial wrz/wrp), imc (LSTS IMC framing,
+SetThrusterActuation), pwm (Basic ESC microseconds) and bar30 (MS5837-30BA compensation and
+depth); frames (mountings), inputs (decoders), output (thruster encoders), safety (arming,
+watchdog), transport (links), endpoints (device ends), logfile and replay (record / replay).
 """
 import math
+import re
 from typing import Optional
 
 
@@ -12,9 +16,16 @@ class ParseError(ValueError):
     """A device message could not be parsed; the message says why."""
 
 
+#: a plain decimal number in ASCII (what the devices send): no blanks, no '_' digit separators,
+#: no non-ASCII digits - all of which Python's float() would take
+_DECIMAL = re.compile(r'[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?')
+
+
 def parse_float(text: str, name: str, blank_ok: bool = False) -> Optional[float]:
     """A numeric text field: finite float, None for an empty field when ``blank_ok``; anything
-    else raises ParseError naming the field."""
+    else (also a non-str) raises ParseError naming the field."""
+    if not isinstance(text, str):
+        raise ParseError('field %s is not text: %r' % (name, text))
     if text == '':
         if blank_ok:
             return None
@@ -22,7 +33,9 @@ def parse_float(text: str, name: str, blank_ok: bool = False) -> Optional[float]
     try:
         v = float(text)
     except ValueError:
-        raise ParseError('field %s is not numeric: %r' % (name, text)) from None
+        raise ParseError('field %s is not numeric: %r' % (name, text[:40])) from None
     if not math.isfinite(v):
-        raise ParseError('field %s is not finite: %r' % (name, text))
+        raise ParseError('field %s is not finite: %r' % (name, text[:40]))
+    if not _DECIMAL.fullmatch(text):
+        raise ParseError('field %s is not a plain decimal number: %r' % (name, text[:40]))
     return v

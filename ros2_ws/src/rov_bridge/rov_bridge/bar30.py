@@ -8,15 +8,26 @@ its raw conversions to the topside): ``$PBAR30,<D1>,<D2>*hh`` with the NMEA XOR 
 line per conversion; the PROM words C0..C6 (read once at power-up, CRC-4 in C0) are in the
 bridge configuration (``depth.bar30_prom``). :func:`raw_for_pressure` inverts the conversion
 for fake devices and tests.
+
+MS5837 variants: the -02BA (Bar02) has its own formulas (OFF = C2 2^17 + C4 dT/2^6, SENS = C1 2^16
++ C3 dT/2^7, P = (D1 SENS/2^21 - OFF)/2^15 in 0.01 mbar; second order only below 20 C) and
+reading its PROM as a 30BA's gives a pressure 20 times too high. PROM word C0 carries the CRC-4
+(bits 15..12) and the product version (bits 11..5): 0x1A = 30BA26, 0x00 = 02BA01, 0x15 = 02BA21
+(the codes of TE's datasheets, as Blue Robotics' ms5837 libraries read them). So with C0..C6 the
+model is read from the PROM (an unknown version code is a ParseError unless ``model`` is given;
+a ``model`` that contradicts the code is a ParseError). With C1..C6 only, the PROM cannot tell
+the variants apart: the model is then ``model``, default '30BA' (this module's sensor) - pass
+``model='02BA'`` (or the 7 words) for a Bar02.
 """
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Optional, Sequence
 
 from rov_bridge import ParseError
 
 __all__ = ['ParseError', 'G', 'RHO_FRESH', 'RHO_SALT', 'P_ATM_PA', 'Bar30Reading', 'compensate',
-           'depth_m', 'crc4', 'parse_sentence', 'sentence', 'raw_for_pressure']
+           'depth_m', 'crc4', 'MODELS', 'PROM_VERSIONS', 'prom_model', 'parse_sentence',
+           'sentence', 'raw_for_pressure']
 
 G = 9.80665
 RHO_FRESH = 997.0
@@ -54,11 +65,21 @@ def _check_int(v, name, bits):
     return v
 
 
+def _words(prom, first: int):
+    """PROM words (16-bit integers) from a sequence; ParseError for anything else."""
+    if isinstance(prom, (str, bytes, bytearray)) or not hasattr(prom, '__len__'):
+        raise ParseError('PROM must be a sequence of integers, got %s' % type(prom).__name__)
+    return [_check_int(w, 'C%d' % (i + first), 16) for i, w in enumerate(prom)]
+
+
 def crc4(prom: Sequence[int]) -> int:
     """MS5837 PROM CRC-4 (datasheet). ``prom`` is the 7 words C0..C6; the CRC is C0 >> 12."""
-    n = [int(w) for w in prom] + [0]
+    if not isinstance(prom, (str, bytes, bytearray)) and hasattr(prom, '__len__') and \
+            len(prom) != 7:
+        raise ParseError('need 7 PROM words C0..C6, got %d' % len(prom))
+    n = _words(prom, 0) + [0]
     if len(n) != 8:
-        raise ValueError('need 7 PROM words C0..C6')
+        raise ParseError('need 7 PROM words C0..C6')
     n[0] &= 0x0FFF
     rem = 0
     for cnt in range(16):
@@ -69,23 +90,53 @@ def crc4(prom: Sequence[int]) -> int:
     return (rem >> 12) & 0xF
 
 
-def compensate(d1: int, d2: int, prom: Sequence[int], second_order: bool = True) -> Bar30Reading:
-    """``prom`` is C1..C6 (6 values) or C0..C6 (7 values, C0 carries the CRC and is checked)."""
-    prom = list(prom)
+MODELS = ('30BA', '02BA')
+#: PROM C0 version code (bits 11..5) -> model
+PROM_VERSIONS = {0x1A: '30BA', 0x00: '02BA', 0x15: '02BA'}
+
+
+def prom_model(prom: Sequence[int]) -> Optional[str]:
+    """The model ('30BA' / '02BA') a 7-word PROM C0..C6 names in C0, None for an unknown
+    version code (the CRC-4 is not checked here)."""
+    words = _words(prom, 0)
+    if len(words) != 7:
+        raise ParseError('need 7 PROM words C0..C6 to read the model, got %d' % len(words))
+    return PROM_VERSIONS.get((words[0] >> 5) & 0x7F)
+
+
+def compensate(d1: int, d2: int, prom: Sequence[int], second_order: bool = True,
+               model: Optional[str] = None) -> Bar30Reading:
+    """``prom`` is C1..C6 (6 values) or C0..C6 (7 values, C0 carries the CRC, checked, and the
+    model). ``model``: '30BA' or '02BA'; None: from C0 (7 words) or '30BA' (6 words)."""
+    if model is not None and model not in MODELS:
+        raise ParseError('MS5837 model must be one of %s, got %r' % (list(MODELS), model))
+    if isinstance(prom, (str, bytes, bytearray)) or not hasattr(prom, '__len__'):
+        raise ParseError('PROM must be a sequence of integers, got %s' % type(prom).__name__)
     if len(prom) == 7:
-        words = [_check_int(w, 'C%d' % i, 16) for i, w in enumerate(prom)]
+        words = _words(prom, 0)
         if crc4(words) != words[0] >> 12:
             raise ParseError('PROM CRC-4 mismatch: C0 says %d, computed %d'
                              % (words[0] >> 12, crc4(words)))
+        named = prom_model(words)
+        if named is None and model is None:
+            raise ParseError('PROM C0 version code 0x%02X is not a known MS5837 (30BA26 0x1A, '
+                             '02BA01 0x00, 02BA21 0x15): give the model explicitly'
+                             % ((words[0] >> 5) & 0x7F))
+        if named is not None and model is not None and named != model:
+            raise ParseError('PROM C0 names an MS5837-%s, the configured model is %s'
+                             % (named, model))
+        model = model or named
         c = words
     elif len(prom) == 6:
-        c = [0] + [_check_int(w, 'C%d' % (i + 1), 16) for i, w in enumerate(prom)]
+        c = [0] + _words(prom, 1)
     else:
         raise ParseError('PROM must be C1..C6 (6 values) or C0..C6 (7), got %d' % len(prom))
     d1 = _check_int(d1, 'D1', 24)
     d2 = _check_int(d2, 'D2', 24)
     if d1 == 0 or d2 == 0:
         raise ParseError('D1/D2 is 0: conversion not finished or ADC read too early')
+    if model == '02BA':
+        return _compensate_02ba(d1, d2, c, second_order)
     dT = d2 - c[5] * 256
     temp = 2000 + _tdiv(dT * c[6], 1 << 23)
     off = c[2] * (1 << 16) + _tdiv(c[4] * dT, 1 << 7)
@@ -109,6 +160,20 @@ def compensate(d1: int, d2: int, prom: Sequence[int], second_order: bool = True)
     return Bar30Reading(pressure_mbar=p / 10.0, temperature_c=temp / 100.0)
 
 
+def _compensate_02ba(d1: int, d2: int, c, second_order: bool) -> Bar30Reading:
+    """MS5837-02BA (datasheet): pressure resolution 0.01 mbar; second order below 20 C only."""
+    dT = d2 - c[5] * 256
+    temp = 2000 + _tdiv(dT * c[6], 1 << 23)
+    off = c[2] * (1 << 17) + _tdiv(c[4] * dT, 1 << 6)
+    sens = c[1] * (1 << 16) + _tdiv(c[3] * dT, 1 << 7)
+    if second_order and temp < 2000:
+        off -= _tdiv(31 * (temp - 2000) ** 2, 8)
+        sens -= _tdiv(63 * (temp - 2000) ** 2, 32)
+        temp -= _tdiv(11 * dT * dT, 1 << 35)
+    p = _tdiv(_tdiv(d1 * sens, 1 << 21) - off, 1 << 15)      # 0.01 mbar
+    return Bar30Reading(pressure_mbar=p / 100.0, temperature_c=temp / 100.0)
+
+
 def depth_m(pressure_pa: float, rho: float = RHO_FRESH) -> float:
     if not (math.isfinite(pressure_pa) and math.isfinite(rho)) or rho <= 0:
         raise ValueError('pressure and density must be finite, density > 0')
@@ -125,8 +190,10 @@ def parse_sentence(line, require_checksum: bool = True):
         raise ParseError('PBAR30: wrong field count %d (expected 2)' % len(sent.fields))
     out = []
     for name, f in zip(('D1', 'D2'), sent.fields):
-        if not f.isdigit():
+        if not (f.isdigit() and f.isascii()):
             raise ParseError('PBAR30: %s is not a non-negative integer: %r' % (name, f))
+        if len(f.lstrip('0')) > 8:      # (also keeps int() off huge digit strings)
+            raise ParseError('PBAR30: %s = %.12s... out of range for 24 bits' % (name, f))
         out.append(_check_int(int(f), name, 24))
     return out[0], out[1]
 
@@ -137,16 +204,16 @@ def sentence(d1: int, d2: int) -> str:
 
 
 def raw_for_pressure(pressure_mbar: float, prom: Sequence[int], d2: int = 6815414,
-                     second_order: bool = True) -> int:
+                     second_order: bool = True, model: Optional[str] = None) -> int:
     """The D1 whose conversion (with ``d2`` and the PROM) is closest to ``pressure_mbar``
     (bisection: the pressure grows monotonically with D1)."""
     lo, hi = 1, (1 << 24) - 1
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        if compensate(mid, d2, prom, second_order).pressure_mbar < pressure_mbar:
+        if compensate(mid, d2, prom, second_order, model).pressure_mbar < pressure_mbar:
             lo = mid
         else:
             hi = mid
-    plo = compensate(lo, d2, prom, second_order).pressure_mbar
-    phi = compensate(hi, d2, prom, second_order).pressure_mbar
+    plo = compensate(lo, d2, prom, second_order, model).pressure_mbar
+    phi = compensate(hi, d2, prom, second_order, model).pressure_mbar
     return lo if abs(plo - pressure_mbar) <= abs(phi - pressure_mbar) else hi

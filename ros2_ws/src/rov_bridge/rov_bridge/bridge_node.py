@@ -39,16 +39,17 @@ from std_msgs.msg import Bool
 from rov_bridge import ParseError
 from rov_bridge.frames import (XY_AXES, DepthCorrection, DvlMounting, HeadingCorrection,
                                UsblFrame, YawRateEstimator)
-from rov_bridge.inputs import (DEPTH_FORMATS, DVL_FORMATS, INPUTS, DepthDecoder, DvlDecoder,
-                               HeadingDecoder, Rejected, UsblDecoder, resolve_time_of_day)
+from rov_bridge.inputs import (DEPTH_FORMATS, DVL_FORMATS, INPUTS, CompassDecoder,
+                               DepthDecoder, DvlDecoder, Rejected, UsblDecoder,
+                               resolve_time_of_day)
 from rov_bridge.logfile import LogWriter
 from rov_bridge.output import PROTOCOLS, ThrusterEncoder
 from rov_bridge.safety import ARMED, Backoff, ThrusterGuard
 from rov_bridge.transport import Link, parse_transport
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
-from rov_msgs_py.node_utils import (LeanNode, Param, ParamSet, create_sensor_publishers,
-                                   spin_node)
+from rov_msgs_py.node_utils import (CrossCheck, LeanNode, Param, ParamSet,
+                                   create_sensor_publishers, spin_node)
 
 NODE_BRIDGE = 'bridge'
 NS = 1_000_000_000
@@ -63,7 +64,8 @@ def _transport_check(v):
     return None
 
 
-def _specs():
+def param_specs():
+    """The bridge's parameters (docs/bridge.md lists them; the packaged configs use them)."""
     P = Param
     out = [
         P('watchdog_timeout_s', 0.4, 'commands older than this (steady clock) -> zero thrust; zero '
@@ -102,7 +104,7 @@ def _specs():
         P('diagnostics_rate_hz', 1.0, '/diagnostics rate (steady clock)', lo=0.1, hi=10.0,
           read_only=True),
     ]
-    stale = {'dvl': 1.0, 'usbl': 3.0, 'heading': 1.0, 'depth': 1.0}
+    stale = {'dvl': 1.0, 'usbl': 3.0, 'compass': 1.0, 'depth': 1.0}
     for name in INPUTS:
         out += [
             P(f'{name}.transport', '', f'{name} link: tcp://HOST:PORT, udp://HOST:PORT, a serial '
@@ -153,13 +155,13 @@ def _specs():
         P('usbl.sigma_v', 0.3, 'vertical sigma (m)', lo=0.001, hi=100.0, read_only=True),
         P('usbl.require_checksum', True, "reject $PSIMSSB without '*hh' (the checksum is "
           'optional in the Kongsberg format)', read_only=True),
-        P('heading.declination_deg', 0.0, 'magnetic declination (deg, east positive) for HDG',
+        P('compass.declination_deg', 0.0, 'magnetic declination (deg, east positive) for HDG',
           lo=-180.0, hi=180.0, read_only=True),
-        P('heading.use_sentence_variation', True, "HDG: use the sentence's variation field when "
+        P('compass.use_sentence_variation', True, "HDG: use the sentence's variation field when "
           'present (else always declination_deg)', read_only=True),
-        P('heading.mount_yaw_deg', 0.0, 'compass forward axis yaw from the body x axis (deg)',
+        P('compass.mount_yaw_deg', 0.0, 'compass forward axis yaw from the body x axis (deg)',
           lo=-360.0, hi=360.0, read_only=True),
-        P('heading.sigma_deg', 0.5, 'heading sigma (deg)', lo=0.01, hi=45.0, read_only=True),
+        P('compass.sigma_deg', 0.5, 'heading sigma (deg)', lo=0.01, hi=45.0, read_only=True),
         P('depth.format', 'dpt', 'dpt (NMEA depth) | xdr (NMEA pressure) | bar30 ($PBAR30 raw)',
           choices=DEPTH_FORMATS, read_only=True),
         P('depth.xdr_name', '', "XDR transducer name of the pressure ('' = the first P)",
@@ -194,6 +196,17 @@ def _specs():
     return out
 
 
+def _dvl_sigma_check(v):
+    if v['dvl.min_sigma'] >= v['dvl.max_sigma']:
+        return (f"dvl.min_sigma {v['dvl.min_sigma']} must be below dvl.max_sigma "
+                f"{v['dvl.max_sigma']} (every report would be rejected)")
+    return None
+
+
+#: checks over several parameters (all read-only: applied to the configured values at start-up)
+CROSS_CHECKS = [CrossCheck(('dvl.min_sigma', 'dvl.max_sigma'), _dvl_sigma_check)]
+
+
 class InputStats:
     def __init__(self):
         self.received = 0
@@ -212,7 +225,7 @@ class BridgeNode(LeanNode):
         overrides = list(kwargs.pop('parameter_overrides', None) or [])
         overrides.append(Parameter('use_sim_time', value=False))     # hardware: system time
         super().__init__(NODE_BRIDGE, parameter_overrides=overrides, **kwargs)
-        self.params = p = ParamSet(self, _specs())
+        self.params = p = ParamSet(self, param_specs(), cross_checks=CROSS_CHECKS)
         self._t0 = time.monotonic()
         self.stats = {name: InputStats() for name in INPUTS}
         self.yaw_rate = YawRateEstimator()
@@ -232,9 +245,9 @@ class BridgeNode(LeanNode):
                 p['usbl.depth_relative'], p['usbl.transponder_xyz_m']), p['usbl.transponder'],
                 p['usbl.accept_filters'], p['usbl.sigma_h'], p['usbl.min_sigma_h'],
                 p['usbl.sigma_v'], p['usbl.require_checksum']),
-            'heading': lambda: HeadingDecoder(HeadingCorrection(
-                p['heading.declination_deg'], p['heading.use_sentence_variation'],
-                p['heading.mount_yaw_deg']), p['heading.sigma_deg']),
+            'compass': lambda: CompassDecoder(HeadingCorrection(
+                p['compass.declination_deg'], p['compass.use_sentence_variation'],
+                p['compass.mount_yaw_deg']), p['compass.sigma_deg']),
             'depth': lambda: DepthDecoder(p['depth.format'], corr_depth, p['depth.sigma_m'],
                                           p['depth.xdr_name'], p['depth.bar30_prom']),
         }
@@ -423,7 +436,7 @@ class BridgeNode(LeanNode):
             ns = self._stamp_ns(name, t, now_m, now_ns, dev)
             msg = cv.usbl_to_msg(0.0, m.value, m.sigma[0], m.sigma[1])
             pub = self.pub_usbl
-        elif name == 'heading':
+        elif name == 'compass':
             m = dec.decode(line)
             if m is None:
                 return

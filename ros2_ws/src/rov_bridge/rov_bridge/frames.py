@@ -1,5 +1,6 @@
-"""Sensor mounting and frames (pure: numpy only). Applied once, in the bridge, so that every
-message leaves the bridge in the contract's frames (``base_link_frd`` body, ``map_ned`` world).
+"""Sensor mounting and frames (pure: numpy, rotations and angle wrap from rov_msgs_py.kinematics).
+Applied once, in the bridge, so that every message leaves the bridge in the contract's frames
+(``base_link_frd`` body, ``map_ned`` world).
 
 Conventions (docs/bridge.md has the drawings):
 
@@ -30,37 +31,18 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-__all__ = ['rot_x', 'rot_y', 'rot_z', 'rot_rpy', 'DvlMounting', 'UsblFrame', 'HeadingCorrection',
-           'DepthCorrection', 'YawRateEstimator', 'wrap_pi', 'XY_AXES']
+from rov_msgs_py.kinematics import rot_x, rot_y, rot_z, wrap_angle_array
+
+__all__ = ['rot_rpy', 'DvlMounting', 'UsblFrame', 'HeadingCorrection', 'DepthCorrection',
+           'YawRateEstimator', 'XY_AXES']
 
 XY_AXES = ('north_east', 'east_north')
 
 
-def wrap_pi(a: float) -> float:
-    """Wrap to (-pi, pi]."""
-    w = math.fmod(a + math.pi, 2.0 * math.pi)
-    if w <= 0.0:
-        w += 2.0 * math.pi
-    return w - math.pi
-
-
-def rot_x(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def rot_y(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def rot_z(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def rot_rpy(roll_deg: float, pitch_deg: float, yaw_deg: float) -> np.ndarray:
-    """Sensor -> body rotation from roll, pitch, yaw (degrees, ZYX)."""
+    """Sensor -> body rotation from roll, pitch, yaw (degrees, ZYX): the product of the
+    elementary rotations of rov_msgs_py.kinematics (kept as a product, not the closed-form
+    ``kinematics.Rzyx``, so the mounting matrices stay bit-identical)."""
     return (rot_z(math.radians(yaw_deg)) @ rot_y(math.radians(pitch_deg)) @
             rot_x(math.radians(roll_deg)))
 
@@ -150,7 +132,7 @@ class HeadingCorrection:
         self.mount_yaw_deg = float(mount_yaw_deg)
 
     def from_true(self, heading_deg: float) -> float:
-        return wrap_pi(math.radians(float(heading_deg) - self.mount_yaw_deg))
+        return wrap_angle_array(math.radians(float(heading_deg) - self.mount_yaw_deg))
 
     def from_magnetic(self, magnetic_deg: float, deviation_deg: Optional[float] = None,
                       variation_deg: Optional[float] = None) -> float:
@@ -215,7 +197,7 @@ class YawRateEstimator:
             if dt > self.max_gap or dt <= 0.0:
                 self.rate = 0.0 if dt > self.max_gap else self.rate
             else:
-                raw = wrap_pi(psi - self._psi) / dt
+                raw = wrap_angle_array(psi - self._psi) / dt
                 a = dt / (self.tau + dt)
                 self.rate += a * (raw - self.rate)
         if self._t is None or t > self._t:

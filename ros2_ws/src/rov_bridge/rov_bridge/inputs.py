@@ -15,7 +15,8 @@ dvl          Water Linked JSON ``velocity`` (TCP) or      body velocity [u, v, w
              None)
 usbl         ``$PSIMSSB`` (Cartesian)                     CO position [N, E, D] in map_ned,
                                                           ``sigma`` (horizontal, vertical)
-heading      ``$--HDT`` true / ``$--HDG`` magnetic        [psi] (rad, NED), ``sigma`` (rad)
+compass      ``$--HDT`` true / ``$--HDG`` magnetic        heading [psi] (rad, NED), ``sigma``
+                                                          (rad)
 depth        ``$--DPT`` / ``$--XDR`` (P) / ``$PBAR30``    [absolute pressure to publish (Pa)],
                                                           ``sigma`` (m of depth)
 ===========  ===========================================  ==========================================
@@ -29,11 +30,11 @@ import numpy as np
 from rov_bridge import ParseError, bar30, nmea, waterlinked
 from rov_bridge.frames import DepthCorrection, DvlMounting, HeadingCorrection, UsblFrame
 
-__all__ = ['Rejected', 'Measurement', 'DvlDecoder', 'UsblDecoder', 'HeadingDecoder',
+__all__ = ['Rejected', 'Measurement', 'DvlDecoder', 'UsblDecoder', 'CompassDecoder',
            'DepthDecoder', 'address_of', 'resolve_time_of_day', 'DVL_FORMATS', 'DEPTH_FORMATS',
            'INPUTS']
 
-INPUTS = ('dvl', 'usbl', 'heading', 'depth')
+INPUTS = ('dvl', 'usbl', 'compass', 'depth')
 DVL_FORMATS = ('json', 'serial')
 DEPTH_FORMATS = ('dpt', 'xdr', 'bar30')
 
@@ -56,6 +57,8 @@ def address_of(line) -> str:
     line ('wrz'), '{' for JSON; '' when nothing recognisable (no parsing, no validation)."""
     if isinstance(line, (bytes, bytearray)):
         line = bytes(line[:32]).decode('ascii', errors='replace')
+    if not isinstance(line, str):
+        return ''
     s = line.lstrip()
     if s.startswith('{'):
         return '{'
@@ -99,6 +102,8 @@ class DvlDecoder:
         if isinstance(rep, waterlinked.PositionReport):
             self.dead_reckoning = rep
             return None
+        if isinstance(rep, waterlinked.WaterVelocityReport):
+            raise Rejected('DVL water-tracking velocity (relative to the water, not the bottom)')
         if not rep.valid:
             raise Rejected('DVL velocity not valid (no bottom lock)')
         if rep.status != 0:
@@ -157,7 +162,7 @@ class UsblDecoder:
                            device_time=f.time_s)
 
 
-class HeadingDecoder:
+class CompassDecoder:
     def __init__(self, correction: Optional[HeadingCorrection] = None, sigma_deg: float = 0.5,
                  accept: Sequence[str] = ('HDT', 'HDG'), require_checksum: bool = True):
         self.correction = correction or HeadingCorrection()
@@ -182,7 +187,7 @@ class HeadingDecoder:
             return None
         else:
             raise ParseError('not a heading sentence: %r' % a)
-        return Measurement('heading', np.array([psi]), sigma=(self.sigma,))
+        return Measurement('compass', np.array([psi]), sigma=(self.sigma,))
 
 
 class DepthDecoder:

@@ -5,7 +5,7 @@
     <t_s> <channel> <payload>
 
 * ``t_s``: seconds (decimal) from the start of the recording, non-decreasing.
-* ``channel``: the input it arrived on: ``dvl``, ``usbl``, ``heading`` or ``depth`` (for a link
+* ``channel``: the input it arrived on: ``dvl``, ``usbl``, ``compass`` or ``depth`` (for a link
   shared by several inputs, the first of them in that order).
 * ``payload``: the raw line as received without its line ending, or ``hex:<hex digits>`` when
   it is not printable ASCII (binary frames, line noise).
@@ -22,7 +22,7 @@ __all__ = ['HEADER', 'CHANNELS', 'Record', 'format_record', 'parse_record', 'rea
            'LogWriter']
 
 HEADER = '# rov_bridge log v1'
-CHANNELS = ('dvl', 'usbl', 'heading', 'depth')
+CHANNELS = ('dvl', 'usbl', 'compass', 'depth')
 
 
 @dataclass(frozen=True)
@@ -50,6 +50,8 @@ def format_record(t: float, channel: str, payload: Union[bytes, str]) -> str:
 
 
 def parse_record(line: str, lineno: int = 0) -> Record:
+    if not isinstance(line, str):
+        raise ParseError('log line %d: not text (%s)' % (lineno, type(line).__name__))
     parts = line.rstrip('\r\n').split(' ', 2)
     if len(parts) < 2:
         raise ParseError('log line %d: need "<t_s> <channel> <payload>"' % lineno)

@@ -6,7 +6,9 @@ as two hex digits. Parsers: Kongsberg HiPAP/HPR ``$PSIMSSB`` (USBL), ``--HDT`` (
 ``--XDR`` (transducer measurements; pressure), ``--MTW`` (water temperature).
 
 Every parser raises :class:`ParseError` (a ``ValueError``) with a reason on a bad checksum, a
-truncated sentence, the wrong field count, or non-numeric / NaN / infinite numeric fields.
+truncated sentence, the wrong field count, or non-numeric / NaN / infinite numeric fields, and
+nothing but ParseError whatever it is given (numbers: plain decimal ASCII only, see
+:func:`rov_bridge.parse_float`).
 
 Division of labour with pynmea2: :func:`split_sentence` has pynmea2 match the sentence grammar
 and verify the checksum (``pynmea2.NMEASentence.parse(..., check=True)``). The per-sentence field
@@ -73,10 +75,9 @@ def split_sentence(line, require_checksum: bool = True) -> Sentence:
         body, _, cs = s[1:].rpartition('*')
         if len(cs) != 2:
             raise ParseError('truncated or malformed checksum %r (need two hex digits)' % cs)
-        try:
-            given = int(cs, 16)
-        except ValueError:
-            raise ParseError('checksum %r is not hexadecimal' % cs) from None
+        if any(ch not in '0123456789abcdefABCDEF' for ch in cs):
+            raise ParseError('checksum %r is not hexadecimal' % cs)
+        given = int(cs, 16)
         present = True
     else:
         if require_checksum:
@@ -84,6 +85,9 @@ def split_sentence(line, require_checksum: bool = True) -> Sentence:
         body, present, given = s[1:], False, None
     if any(ord(ch) < 0x20 or ord(ch) > 0x7E for ch in body):
         raise ParseError('control or non-printable character in sentence')
+    if present and given != checksum(body):      # (pynmea2 below is not asked without fields)
+        raise ParseError('bad checksum: sentence says %02X, computed %02X'
+                         % (given, checksum(body)))
     try:       # (a body without any field is left to the field-count checks below)
         if ',' in body:
             pynmea2.NMEASentence.parse('$' + body + ('*%02X' % given if present else ''),
@@ -94,7 +98,8 @@ def split_sentence(line, require_checksum: bool = True) -> Sentence:
     except pynmea2.SentenceTypeError:
         pass            # framing and checksum are fine; the type is checked by the caller
     except pynmea2.ParseError as e:
-        raise ParseError('malformed sentence (pynmea2: %s)' % (e.args[0][0],)) from None
+        why = e.args[0][0] if e.args and isinstance(e.args[0], tuple) and e.args[0] else e
+        raise ParseError('malformed sentence (pynmea2: %s)' % (why,)) from None
     parts = body.split(',')
     addr = parts[0]
     if not addr or not addr.isalnum():
@@ -232,6 +237,8 @@ def _signed(val: str, hemi: str, name: str) -> Optional[float]:
         return None
     if d is None:
         raise ParseError('HDG: %s value given without E/W' % name)
+    if not abs(v) <= 180.0:         # an angle east or west (1e308 would make the heading NaN)
+        raise ParseError('HDG: %s %r out of [-180, 180] degrees' % (name, v))
     return v if d == 'E' else -v
 
 
@@ -271,7 +278,7 @@ def parse_dpt(line, require_checksum: bool = True) -> Depth:
 @dataclass(frozen=True)
 class XdrMeasurement:
     type: str           # 'P' pressure, 'C' temperature, ...
-    value: float
+    value: Optional[float]      # None: the transducer's value field is blank (no reading)
     units: str          # for pressure: 'B' bar, 'P' pascal
     name: str
 
@@ -280,6 +287,10 @@ _PRESSURE_SCALE = {'B': 1e5, 'P': 1.0}
 
 
 def parse_xdr(line, require_checksum: bool = True) -> List[XdrMeasurement]:
+    """Every transducer quadruple (type, value, units, name). A blank value is a transducer
+    without a reading: its measurement has ``value=None`` (devices such as a B&G Zeus send
+    ``C,,C,AIRTEMP`` next to real readings); an all-blank quadruple is skipped. Neither is
+    fatal for the rest of the sentence."""
     sent = split_sentence(line, require_checksum)
     if sent.type != 'XDR':
         raise ParseError('expected a XDR sentence, got %s' % sent.address)
@@ -289,9 +300,12 @@ def parse_xdr(line, require_checksum: bool = True) -> List[XdrMeasurement]:
     out = []
     for i in range(0, len(f), 4):
         typ, val, units, name = f[i:i + 4]
+        if not (typ or val or units or name):
+            continue            # an empty quadruple: nothing there
         if not typ:
             raise ParseError('XDR: transducer type of group %d is empty' % (i // 4))
-        m = XdrMeasurement(typ, _float(val, 'XDR value %d' % (i // 4)), units, name)
+        m = XdrMeasurement(typ, _float(val, 'XDR value %d' % (i // 4), blank_ok=True), units,
+                           name)
         if typ == 'P' and units not in _PRESSURE_SCALE:
             raise ParseError('XDR: pressure units must be B or P, got %r' % units)
         out.append(m)
@@ -299,9 +313,10 @@ def parse_xdr(line, require_checksum: bool = True) -> List[XdrMeasurement]:
 
 
 def xdr_pressure_pa(line, name: Optional[str] = None, require_checksum: bool = True) -> float:
-    """The first pressure (type P) in an XDR sentence (optionally with transducer ``name``), Pa."""
+    """The first pressure (type P) with a reading in an XDR sentence (optionally with transducer
+    ``name``), Pa. Blank transducers are skipped; none with a reading is a ParseError."""
     for m in parse_xdr(line, require_checksum):
-        if m.type == 'P' and (name is None or m.name == name):
+        if m.type == 'P' and m.value is not None and (name is None or m.name == name):
             return m.value * _PRESSURE_SCALE[m.units]
     raise ParseError('XDR: no pressure measurement%s' % ('' if name is None else ' named %r' % name))
 

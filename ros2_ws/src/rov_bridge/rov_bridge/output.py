@@ -66,14 +66,20 @@ def parse_pwm_line(line) -> List[int]:
         raise ParseError('expected a %s sentence, got %s' % (PWM_ADDRESS, sent.address))
     out = []
     for f in sent.fields:
-        if not f.isdigit():
-            raise ParseError('%s: %r is not a pulse width' % (PWM_ADDRESS, f))
+        if not f.isdigit() or len(f) > 6:       # (and no int() of a huge digit string)
+            raise ParseError('%s: %.12r is not a pulse width' % (PWM_ADDRESS, f))
         v = int(f)
         if not pwm.PWM_MIN_US <= v <= pwm.PWM_MAX_US:
             raise ParseError('%s: %d us outside [%d, %d]' % (PWM_ADDRESS, v, pwm.PWM_MIN_US,
                                                              pwm.PWM_MAX_US))
         out.append(v)
     return out
+
+
+def _bytes(data) -> bytes:
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        raise ParseError('link data must be bytes, got %s' % type(data).__name__)
+    return bytes(data)
 
 
 class ImcDecoder:
@@ -84,7 +90,7 @@ class ImcDecoder:
         self.errors = 0
 
     def feed(self, data: bytes) -> List[Tuple[int, float, float]]:
-        msgs, self._buf = imc.decode_stream(self._buf + bytes(data))
+        msgs, self._buf = imc.decode_stream(self._buf + _bytes(data))
         out = []
         for m in msgs:
             try:
@@ -104,7 +110,7 @@ class PwmDecoder:
         self.errors = 0
 
     def feed(self, data: bytes) -> List[Tuple[int, float, float]]:
-        self._buf += bytes(data)
+        self._buf += _bytes(data)
         out = []
         while b'\n' in self._buf:
             line, self._buf = self._buf.split(b'\n', 1)

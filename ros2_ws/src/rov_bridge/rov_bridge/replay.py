@@ -17,19 +17,21 @@ import threading
 import time
 from typing import Dict, Iterable, List
 
-from rov_bridge.fake_rov import PtyPort, TcpLineServer, UdpLineSender
+from rov_bridge.endpoints import PtyPort, TcpLineServer, UdpLineSender
 from rov_bridge.logfile import Record, read_log
 from rov_bridge.transport import parse_transport
 
-__all__ = ['load_bridge_transports', 'open_sinks', 'Replayer', 'main']
+__all__ = ['flatten_params', 'load_bridge_transports', 'open_sinks', 'Replayer', 'main']
 
 
-def _flatten(d, prefix=''):
+def flatten_params(d, prefix=''):
+    """A nested ``ros__parameters`` dict -> {dotted name: value} (``{'dvl': {'baud': 9600}}``
+    -> ``{'dvl.baud': 9600}``), as ROS 2 names the parameters of a YAML file."""
     out = {}
     for k, v in d.items():
         key = f'{prefix}.{k}' if prefix else str(k)
         if isinstance(v, dict):
-            out.update(_flatten(v, key))
+            out.update(flatten_params(v, key))
         else:
             out[key] = v
     return out
@@ -43,9 +45,9 @@ def load_bridge_transports(path: str) -> Dict[str, str]:
     params = {}
     for key, sec in doc.items():
         if str(key).rstrip('/').endswith('bridge') and isinstance(sec, dict):
-            params.update(_flatten(sec.get('ros__parameters', {}) or {}))
+            params.update(flatten_params(sec.get('ros__parameters', {}) or {}))
     return {name: str(params.get(f'{name}.transport', '') or '')
-            for name in ('dvl', 'usbl', 'heading', 'depth')}
+            for name in ('dvl', 'usbl', 'compass', 'depth')}
 
 
 def open_sinks(transports: Dict[str, str], channels: Iterable[str]):

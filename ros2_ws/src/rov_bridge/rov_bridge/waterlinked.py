@@ -6,7 +6,12 @@ Serial: ``wrz,vx,vy,vz,valid,altitude,fom,cov(9 ';'-separated),tov,tot,time,stat
 no final XOR) over everything before ``*``, two lowercase hex digits; computed with crcmod's
 predefined ``crc-8`` (CRC-8/SMBUS, check value 0xF4). The field parsing is hand-written: no
 library on the package index parses the Water Linked protocol.
-Every parser raises :class:`ParseError` with a reason.
+Every parser raises :class:`ParseError` with a reason, and nothing else whatever it is given
+(malformed, deeply nested or huge-number JSON included).
+
+Water tracking (json_v3.2+): a ``type: "velocity_water"`` report (same fields as ``velocity``)
+decodes to a :class:`WaterVelocityReport`, the velocity relative to the water, not the bottom;
+the DVL input rejects it (it is no ground velocity).
 """
 import json
 import math
@@ -20,7 +25,8 @@ import numpy as np
 from rov_bridge import ParseError
 from rov_bridge import parse_float
 
-__all__ = ['ParseError', 'crc8', 'with_crc', 'VelocityReport', 'PositionReport', 'parse_json',
+__all__ = ['ParseError', 'crc8', 'with_crc', 'VelocityReport', 'WaterVelocityReport',
+           'PositionReport', 'parse_json',
            'parse_serial', 'parse_wrz', 'parse_wrp', 'COMMAND_GET_CONFIG',
            'COMMAND_RESET_DEAD_RECKONING']
 
@@ -64,6 +70,11 @@ class VelocityReport:
 
 
 @dataclass(frozen=True)
+class WaterVelocityReport(VelocityReport):
+    """``type: "velocity_water"``: velocity relative to the water mass (water tracking)."""
+
+
+@dataclass(frozen=True)
 class PositionReport:
     ts: float                       # s
     x: float                        # NED, m
@@ -78,38 +89,39 @@ class PositionReport:
 
 def _num(v, name):
     if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ParseError('field %s is not numeric: %r' % (name, v))
-    v = float(v)
-    if not math.isfinite(v):
-        raise ParseError('field %s is not finite: %r' % (name, v))
-    return v
+        raise ParseError('field %s is not numeric: %.40r' % (name, v))
+    try:
+        f = float(v)
+    except OverflowError:
+        f = math.inf
+    if not math.isfinite(f):
+        raise ParseError('field %s is not finite: %.40r' % (name, v))
+    return f
 
 
 
 
 def _int(v, name):
     f = _num(v, name) if not isinstance(v, str) else parse_float(v, name)
+    if isinstance(v, int):
+        return int(v)           # exact (a float would round Unix microseconds beyond 2^53)
     if f != int(f):
         raise ParseError('field %s is not an integer: %r' % (name, v))
     return int(f)
 
 
 def _cov(values, name='covariance'):
-    a = np.asarray(values, dtype=float) if _is_grid(values) else None
-    if a is None or a.size != 9:
-        raise ParseError('%s must have 9 values (3x3), got %r' % (name, values))
-    a = a.reshape(3, 3)
-    if not np.all(np.isfinite(a)):
-        raise ParseError('%s has non-finite entries' % name)
-    return a
-
-
-def _is_grid(values):
-    try:
-        flat = np.asarray(values, dtype=float).ravel()
-        return flat.size == 9
-    except (TypeError, ValueError):
-        return False
+    """3x3 nested lists (or 9 flat values) of JSON numbers -> 3x3 array."""
+    seq = (list, tuple)
+    if isinstance(values, seq) and len(values) == 3 and \
+            all(isinstance(r, seq) and len(r) == 3 for r in values):
+        flat = [x for r in values for x in r]
+    elif isinstance(values, seq) and len(values) == 9:
+        flat = list(values)
+    else:
+        raise ParseError('%s must have 9 values (3x3), got %.60r' % (name, values))
+    return np.array([_num(x, '%s[%d][%d]' % (name, k // 3, k % 3))
+                     for k, x in enumerate(flat)]).reshape(3, 3)
 
 
 def _need(obj, keys, what):
@@ -122,14 +134,20 @@ def parse_json(line):
     """Parse one JSON line into a VelocityReport or PositionReport (other types: ParseError)."""
     if isinstance(line, (bytes, bytearray)):
         line = bytes(line).decode('utf-8', errors='replace')
+    if not isinstance(line, str):
+        raise ParseError('JSON report must be str or bytes, got %s' % type(line).__name__)
     try:
         obj = json.loads(line, parse_constant=lambda c: float('nan'))
     except json.JSONDecodeError as e:
         raise ParseError('invalid or truncated JSON: %s' % e) from None
+    except RecursionError:
+        raise ParseError('JSON nested too deeply') from None
+    except ValueError as e:     # e.g. an integer literal beyond Python's int-string limit
+        raise ParseError('invalid JSON: %s' % e) from None
     if not isinstance(obj, dict):
         raise ParseError('JSON report is not an object')
     typ = obj.get('type')
-    if typ == 'velocity':
+    if typ in ('velocity', 'velocity_water'):
         _need(obj, ('vx', 'vy', 'vz', 'fom', 'altitude', 'velocity_valid', 'status', 'time',
                     'covariance'), 'velocity')
         if not isinstance(obj['velocity_valid'], bool):
@@ -139,14 +157,18 @@ def parse_json(line):
             raise ParseError('transducers is not a list')
         tov = obj.get('time_of_validity')
         tot = obj.get('time_of_transmission')
-        return VelocityReport(
+        fmt = obj.get('format')
+        if fmt is not None and not isinstance(fmt, str):
+            raise ParseError('format is not a string: %.40r' % (fmt,))
+        cls = VelocityReport if typ == 'velocity' else WaterVelocityReport
+        return cls(
             vx=_num(obj['vx'], 'vx'), vy=_num(obj['vy'], 'vy'), vz=_num(obj['vz'], 'vz'),
             valid=obj['velocity_valid'], altitude=_num(obj['altitude'], 'altitude'),
             fom=_num(obj['fom'], 'fom'), covariance=_cov(obj['covariance']),
             time_of_validity=None if tov is None else _int(tov, 'time_of_validity'),
             time_of_transmission=None if tot is None else _int(tot, 'time_of_transmission'),
             time_ms=_num(obj['time'], 'time'), status=_int(obj['status'], 'status'),
-            transducers=tuple(tr), format=obj.get('format'))
+            transducers=tuple(tr), format=fmt)
     if typ == 'position_local':
         _need(obj, ('ts', 'x', 'y', 'z', 'std', 'roll', 'pitch', 'yaw', 'status'),
               'position_local')
@@ -162,6 +184,10 @@ def _split_serial(line, prefix, count):
             line = bytes(line).decode('ascii')
         except UnicodeDecodeError:
             raise ParseError('non-ASCII bytes in serial report') from None
+    if not isinstance(line, str):
+        raise ParseError('serial report must be str or bytes, got %s' % type(line).__name__)
+    if not line.isascii():
+        raise ParseError('non-ASCII characters in serial report')
     s = line.strip('\r\n ')
     if '*' not in s:
         raise ParseError("missing checksum ('*cc'): truncated report?")
@@ -204,6 +230,8 @@ def parse_wrp(line) -> PositionReport:
 
 def parse_serial(line):
     s = line.decode('ascii', errors='replace') if isinstance(line, (bytes, bytearray)) else line
+    if not isinstance(s, str):
+        raise ParseError('serial report must be str or bytes, got %s' % type(line).__name__)
     s = s.lstrip()
     if s.startswith('wrz,'):
         return parse_wrz(line)

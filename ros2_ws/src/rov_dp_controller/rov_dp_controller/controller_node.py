@@ -23,7 +23,8 @@ from rov_dp_controller.laws.adaptive_backstepping import (DISCRETIZATIONS, PSI_E
 from rov_dp_controller.reference_model import ReferenceModel
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
-from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
+from rov_msgs_py.kinematics import wrap_angle_array
+from rov_msgs_py.node_utils import CrossCheck, LeanNode, Param, ParamSet, spin_node
 
 GAIN_KEYS = ('K1', 'K2', 'gamma', 'psi_hat_initial', 'K_I', 'discretization', 'projection',
              'psi_lo', 'psi_hi', 'psi_eps', 'anti_windup', 'Kp', 'Kd', 'bias_time_constant',
@@ -97,6 +98,18 @@ def _specs():
     ]
 
 
+def _below(lo_name: str, hi_name: str):
+    """CrossCheck function: values[lo_name] < values[hi_name] elementwise."""
+    def check(values):
+        lo, hi = np.asarray(values[lo_name]), np.asarray(values[hi_name])
+        bad = [int(i) for i in np.flatnonzero(~(lo < hi))]
+        if bad:
+            return (f'{lo_name} must be below {hi_name} elementwise; not at index '
+                    f'{bad}: {lo[bad].tolist()} >= {hi[bad].tolist()}')
+        return None
+    return check
+
+
 class ControllerNode(LeanNode):
     def __init__(self, **kwargs):
         super().__init__(c.NODE_CONTROLLER, **kwargs)
@@ -115,7 +128,13 @@ class ControllerNode(LeanNode):
         self._bad_odom_logged = False
         self._auto_done = False
 
-        self.params = ParamSet(self, _specs(), on_change=self._on_param)
+        self.params = ParamSet(self, _specs(), on_change=self._on_param, cross_checks=[
+            CrossCheck(('psi_lo', 'psi_hi'), _below('psi_lo', 'psi_hi')),
+            CrossCheck(('workspace_min', 'workspace_max'),
+                       _below('workspace_min', 'workspace_max')),
+            # the configured setpoint is checked below (rejected: no target until one is set)
+            CrossCheck(('setpoint', 'workspace_min', 'workspace_max'), self._check_setpoint,
+                       at_start=False)])
         p = self.params
         self.ref_model = ReferenceModel(p['ref_omega'], p['ref_zeta'])
         self.law = make_law(p['controller'], self._gain_dict())
@@ -147,8 +166,27 @@ class ControllerNode(LeanNode):
     def _gain_dict(self) -> dict:
         return {k: self.params[k] for k in GAIN_KEYS}
 
+    def _check_setpoint(self, values):
+        """CrossCheck: a new setpoint must lie in the (new) workspace; a new workspace must
+        contain the active setpoint."""
+        if self._internal_set:
+            return None                   # a latched setpoint, validated when it was latched
+        eta_r = self.eta_r
+        if values['setpoint'] != self.params['setpoint'] or eta_r is None:
+            try:
+                eta_r = self._param_setpoint(values['setpoint'])
+            except ValueError as e:
+                return str(e)
+        try:
+            self._validate_setpoint(eta_r, values['workspace_min'], values['workspace_max'])
+        except ValueError as e:
+            return str(e)
+        return None
+
     def _on_param(self, name, value):
-        """Called by ParamSet for a validated value; raising ValueError rejects it."""
+        """Applies a value ParamSet accepted (after the whole set succeeded; every new value of
+        the set is in self.params already). Nothing here may fail: the checks are in the Param
+        specs and the cross checks."""
         if name == 'setpoint':
             if self._internal_set:
                 return
@@ -164,14 +202,7 @@ class ControllerNode(LeanNode):
             self.t_prev = None
             self.get_logger().info(f'controller switched to {value} (states reset)')
         elif name in ('ref_omega', 'ref_zeta'):
-            om = value if name == 'ref_omega' else self.params['ref_omega']
-            ze = value if name == 'ref_zeta' else self.params['ref_zeta']
-            self.ref_model.set_params(om, ze)
-        elif name in ('workspace_min', 'workspace_max'):
-            lo = np.asarray(value if name == 'workspace_min' else self.params['workspace_min'])
-            hi = np.asarray(value if name == 'workspace_max' else self.params['workspace_max'])
-            if np.any(lo >= hi):
-                raise ValueError('workspace_min must be below workspace_max')
+            self.ref_model.set_params(self.params['ref_omega'], self.params['ref_zeta'])
 
     @staticmethod
     def _param_setpoint(value):
@@ -180,17 +211,18 @@ class ControllerNode(LeanNode):
         except cv.MessageError as e:
             raise ValueError(str(e)) from None
 
-    def _validate_setpoint(self, eta_r) -> np.ndarray:
+    def _validate_setpoint(self, eta_r, ws_min=None, ws_max=None) -> np.ndarray:
+        """eta_r checked against the workspace (default: the current one), yaw wrapped."""
         eta_r = np.asarray(eta_r, dtype=float)
         if eta_r.shape != (4,) or not np.all(np.isfinite(eta_r)):
             raise ValueError(f'setpoint is not 4 finite values: {eta_r}')
-        lo = np.asarray(self.params['workspace_min'])
-        hi = np.asarray(self.params['workspace_max'])
+        lo = np.asarray(self.params['workspace_min'] if ws_min is None else ws_min)
+        hi = np.asarray(self.params['workspace_max'] if ws_max is None else ws_max)
         if np.any(eta_r[:3] < lo) or np.any(eta_r[:3] > hi):
             raise ValueError(f'setpoint {self._fmt(eta_r)} is outside the workspace '
                              f'{lo.tolist()} .. {hi.tolist()}')
         out = eta_r.copy()
-        out[3] = cv.wrap_angle(out[3])
+        out[3] = wrap_angle_array(out[3])
         return out
 
     def _set_setpoint_param(self, eta_r):
@@ -302,7 +334,7 @@ class ControllerNode(LeanNode):
     def _clamp_ws(self, eta):
         out = np.array(eta, dtype=float)
         out[:3] = np.clip(out[:3], self.params['workspace_min'], self.params['workspace_max'])
-        out[3] = cv.wrap_angle(out[3])
+        out[3] = wrap_angle_array(out[3])
         return out
 
     def _disengage(self):
@@ -380,7 +412,7 @@ class ControllerNode(LeanNode):
         if self.enabled and self.last_ref is not None:
             r = self.last_ref[0]
             v.update(reference_n=float(r[0]), reference_e=float(r[1]), reference_d=float(r[2]),
-                     reference_yaw_deg=math.degrees(cv.wrap_angle(r[3])))
+                     reference_yaw_deg=math.degrees(wrap_angle_array(r[3])))
             w = self.last_tau
             v.update(wrench_x=float(w[0]), wrench_y=float(w[1]), wrench_z=float(w[2]),
                      wrench_n=float(w[3]))
@@ -394,7 +426,7 @@ class ControllerNode(LeanNode):
             if self.eta_r is not None:
                 e = eta - self.eta_r
                 v.update(error_n=float(e[0]), error_e=float(e[1]), error_d=float(e[2]),
-                         error_yaw_deg=math.degrees(cv.wrap_angle(e[3])),
+                         error_yaw_deg=math.degrees(wrap_angle_array(e[3])),
                          error_ne=float(math.hypot(e[0], e[1])))
         level = {'off': DiagnosticStatus.OK, 'dp': DiagnosticStatus.OK,
                  'stale': DiagnosticStatus.ERROR}[self.mode]

@@ -18,9 +18,9 @@ Pure module: numpy / scipy only.
 """
 
 import numpy as np
-
-from rov_msgs_py.angles import wrap_angle as _wrap
 from scipy.linalg import expm
+
+from rov_msgs_py.kinematics import wrap_angle as _wrap
 
 N_DOF = 4
 YAW = 3

@@ -7,28 +7,28 @@
     accel_noise_sigma_aided: [0.015, 0.015, 0.05]  # right after a fused DVL sample; ramps to accel_noise_sigma
     aided_ramp_s: 2.0                 # ... over this time after the last DVL sample (s)
     yaw_accel_noise_sigma: 0.016      # white yaw acceleration density (rad/s^2/sqrt(Hz)); = rov_ekf.ekf.DEFAULT_*
-    gate_usbl: 16.266                 # chi2.ppf(0.999, 3); 0 disables the gate
-    gate_dvl: 16.266                  # chi2.ppf(0.999, 3)
-    gate_depth: 10.828                # chi2.ppf(0.999, 1)
-    gate_compass: 10.828              # chi2.ppf(0.999, 1)
     process_model: kinematic         # kinematic | model-aided (needs thrusters/achieved_wrench)
     extra_states: dvl_bias            # dvl_bias (the DVL's body-frame bias b_u b_v) | none | ned_velocity_bias (kinematic) | current_force (model-aided)
     extra_states_sigma: 0.0           # random walk of the extra states; 0 = filter default (dvl_bias: 2e-4 m/s/sqrt(s), the DVL's bias stability)
     extra_states_init_sigma: 0.0      # their initial sigma; 0 = filter default (dvl_bias: 0.003 m/s); docs/results/ekf.md
-    # per sensor (robot_localization style): enabled, fuse mask, sigma override (all 0 = message covariance)
+    # per sensor (robot_localization style): enabled, fuse mask, sigma override (all 0 = message covariance), NIS gate
     usbl.enabled: true
     usbl.fuse: [true, true, true]     # N E D
     usbl.sigma: [0.0, 0.0, 0.0]
+    usbl.gate: 16.266                 # chi-square NIS gate, chi2.ppf(0.999, 3); 0 disables it
     usbl.delay_compensation: true     # false: late fixes applied at their arrival time
     dvl.enabled: true
     dvl.fuse: [true, true, true]      # u v w
     dvl.sigma: [0.0, 0.0, 0.0]
+    dvl.gate: 16.266                  # chi2.ppf(0.999, 3)
     depth.enabled: true
     depth.fuse: [true]
     depth.sigma: [0.0]
+    depth.gate: 10.828                # chi2.ppf(0.999, 1)
     compass.enabled: true
     compass.fuse: [true]
     compass.sigma: [0.0]
+    compass.gate: 10.828              # chi2.ppf(0.999, 1)
     buffer_s: 3.0                     # replay buffer for late / out-of-order measurements (s)
     init_velocity_sigma: 0.5          # initial velocity sigma (m/s)
     water_density: 1025.0             # kg/m^3 (contract.SEAWATER_DENSITY); fresh water 997

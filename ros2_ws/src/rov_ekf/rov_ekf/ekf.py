@@ -27,7 +27,7 @@ Measurements (each with its own time stamp, in any arrival order):
 * ``update_usbl(t, pos3, R3)``  - N, E, D in map_ned (D weighted by its given variance)
 * ``update_dvl(t, v3, R3)``     - u, v, w in the body frame
 * ``update_depth(t, d, var)``   - D
-* ``update_heading(t, psi, var)`` - psi, residual wrapped to (-pi, pi]
+* ``update_heading(t, psi, var)`` - psi (sensor ``compass``), residual wrapped to (-pi, pi]
 
 Selectable extensions (constructor arguments):
 
@@ -73,22 +73,22 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from scipy.stats import chi2
 
-from rov_msgs_py.angles import wrap_angle as wrap
+from rov_msgs_py.kinematics import wrap_angle as wrap
 
 # sensor ids (also the tie-break rank for equal stamps: position first, then velocity, ...)
 USBL = 'usbl'
 DVL = 'dvl'
 DEPTH = 'depth'
-HEADING = 'heading'
-SENSORS = (USBL, DEPTH, HEADING, DVL)
+COMPASS = 'compass'     # measures the heading psi
+SENSORS = (USBL, DEPTH, COMPASS, DVL)
 #: gate lock-out recovery: after this many consecutive gated measurements of one sensor the
 #: filter, not the sensor, is taken to be wrong (e.g. an unmodelled manoeuvre or start-up
 #: transient drove it off): the next one is fused with the measured states' covariance widened
 #: by the innovation, so the estimate cannot stay locked out while the sensor disagrees with it.
 #: Independent outliers (5 % USBL multipath) practically never come three in a row.
-GATE_LOCKOUT_COUNT = {USBL: 3, DEPTH: 10, HEADING: 10, DVL: 10}
+GATE_LOCKOUT_COUNT = {USBL: 3, DEPTH: 10, COMPASS: 10, DVL: 10}
 _RANK = {s: i for i, s in enumerate(SENSORS)}
-_DIM = {USBL: 3, DVL: 3, DEPTH: 1, HEADING: 1}
+_DIM = {USBL: 3, DVL: 3, DEPTH: 1, COMPASS: 1}
 
 N_STATES = 8
 IX_N, IX_E, IX_D, IX_PSI, IX_U, IX_V, IX_W, IX_R = range(N_STATES)
@@ -123,17 +123,17 @@ DEFAULT_ACCEL_SIGMA_AIDED = (0.015, 0.015, 0.05)
 DEFAULT_AIDED_RAMP_S = 2.0
 
 #: sensor fields (for the fuse masks)
-FIELDS = {USBL: ('N', 'E', 'D'), DVL: ('u', 'v', 'w'), DEPTH: ('D',), HEADING: ('psi',)}
+FIELDS = {USBL: ('N', 'E', 'D'), DVL: ('u', 'v', 'w'), DEPTH: ('D',), COMPASS: ('psi',)}
 
 #: plausibility limits: |value| above these is "absurd" (rejected with a reason)
-LIMITS = {USBL: 1.0e4, DVL: 10.0, DEPTH: 1.2e4, HEADING: 1.0e3}
+LIMITS = {USBL: 1.0e4, DVL: 10.0, DEPTH: 1.2e4, COMPASS: 1.0e3}
 #: a variance above this is absurd too (a sensor that says "I know nothing")
 MAX_VARIANCE = 1.0e6
 
 #: two stamps closer than this are the same stamp (duplicate detection), seconds
 STAMP_TOL = 1e-7
 
-_ROWS = {USBL: (IX_N, IX_E, IX_D), DVL: (IX_U, IX_V, IX_W), DEPTH: (IX_D,), HEADING: (IX_PSI,)}
+_ROWS = {USBL: (IX_N, IX_E, IX_D), DVL: (IX_U, IX_V, IX_W), DEPTH: (IX_D,), COMPASS: (IX_PSI,)}
 _H = {k: np.eye(N_STATES)[list(v)] for k, v in _ROWS.items()}
 
 
@@ -684,7 +684,7 @@ class DpEkf(ExtendedKalmanFilter):
         return self._add(DEPTH, t, [d], [[var]] if np.ndim(var) == 0 else var)
 
     def update_heading(self, t: float, psi: float, var: float) -> UpdateResult:
-        return self._add(HEADING, t, [psi], [[var]] if np.ndim(var) == 0 else var)
+        return self._add(COMPASS, t, [psi], [[var]] if np.ndim(var) == 0 else var)
 
     # ------------------------------------------------------------------------------------
     # internals
@@ -732,7 +732,7 @@ class DpEkf(ExtendedKalmanFilter):
         if np.max(np.abs(z)) > lim:
             return (f'absurd measurement {np.array2string(z, precision=3)} '
                     f'(|value| > {lim:g})')
-        if sensor == HEADING:
+        if sensor == COMPASS:
             z[0] = wrap(z[0])
         return t, z, R
 
@@ -809,7 +809,7 @@ class DpEkf(ExtendedKalmanFilter):
         H = self._Hs[e.sensor][list(e.rows)]
         hx = H @ self.x
         y = e.z - hx
-        if e.sensor == HEADING:
+        if e.sensor == COMPASS:
             y[0] = wrap(y[0])
             residual = _heading_residual
         else:
@@ -903,18 +903,18 @@ class DpEkf(ExtendedKalmanFilter):
                                 'duplicate')
         if old is None or t >= old[0]:
             self._init_meas[sensor] = (t, z, R)
-        if USBL not in self._init_meas or HEADING not in self._init_meas:
-            missing = [s for s in (USBL, HEADING) if s not in self._init_meas]
+        if USBL not in self._init_meas or COMPASS not in self._init_meas:
+            missing = [s for s in (USBL, COMPASS) if s not in self._init_meas]
             return self._reject(st, sensor, t, 'not initialized: waiting for ' +
                                 ' and '.join(missing), 'waiting')
         tu, pu, Ru = self._init_meas[USBL]
-        th, ph, Rh = self._init_meas[HEADING]
+        th, ph, Rh = self._init_meas[COMPASS]
         t0 = max(tu, th)
         x = np.zeros(self.n)
         P = np.zeros((self.n, self.n))
         x[0:3] = pu
         P[0:3, 0:3] = Ru
-        used = [(USBL, tu), (HEADING, th)]
+        used = [(USBL, tu), (COMPASS, th)]
         if DEPTH in self._init_meas:
             td, pd, Rd = self._init_meas[DEPTH]
             if Rd[0, 0] < Ru[2, 2]:

@@ -3,16 +3,19 @@
 Subscribes the four sensor topics, converts them with rov_msgs_py.convert (bad messages are
 dropped with a throttled log line and counted), feeds the filter, and publishes
 ``odometry/filtered`` from a timer at ``publish_rate_hz`` on the node clock (sim time under
-lockstep: with /clock at 100 Hz the timer fires on every clock tick and the message is stamped
-``now()`` = the last /clock). Nothing is published before the filter is initialized (first USBL
-fix and first compass heading). Diagnostics at 1 Hz on /diagnostics (per-sensor rate, age,
-rejections, covariance health); ``ekf/reset`` service.
+lockstep: /clock ticks once per sim frame, ``frame_period_s`` 0.02 s = 50 Hz, and with
+``publish_rate_hz`` 50 (config/ekf.yaml) the timer fires on every clock tick and the message is
+stamped ``now()`` = the last /clock). Nothing is published before the filter is initialized
+(first USBL fix and first compass heading). Diagnostics at 1 Hz on /diagnostics (per-sensor
+rate, age, rejections, covariance health: keys ``<sensor>_...``); ``ekf/reset`` service.
 
 ``process_model: model-aided`` also uses ``thrusters/achieved_wrench`` (the filter input) and the
-vehicle file (M, D_l, D_n, g). Per sensor (``usbl.*``, ``dvl.*``, ``depth.*``, ``compass.*``):
-``enabled``, ``fuse`` (which components), ``sigma`` (noise override; all zeros = use the message
-covariance) and the gate ``gate_<sensor>`` (NIS threshold). ``usbl.delay_compensation: false``
-applies a late USBL fix at its arrival time instead of re-filtering from its stamp.
+vehicle file (M, D_l, D_n, g). Per sensor (``usbl.*``, ``dvl.*``, ``depth.*``, ``compass.*``;
+the sensor names of rov_ekf.ekf, also the prefixes of the diagnostics keys): ``enabled``,
+``fuse`` (which components; at least one), ``sigma`` (noise override per component: all > 0, or
+all zeros = use the message covariance) and ``gate`` (chi-square NIS threshold).
+``usbl.delay_compensation: false`` applies a late USBL fix at its arrival time instead of
+re-filtering from its stamp.
 """
 import math
 
@@ -28,37 +31,56 @@ from rov_msgs_py import contract as c
 from rov_msgs_py import convert
 from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
 
-from rov_ekf.ekf import (DEPTH, DVL, EXTRA_DVL_BIAS, EXTRA_STATES,
-                         HEADING, KINEMATIC, MODEL_AIDED, PROCESS_MODELS, SENSORS, USBL, DpEkf,
+from rov_ekf.ekf import (COMPASS, DEPTH, DVL, EXTRA_DVL_BIAS, EXTRA_STATES,
+                         KINEMATIC, MODEL_AIDED, PROCESS_MODELS, SENSORS, USBL, DpEkf,
                          DEFAULT_ACCEL_SIGMA, DEFAULT_ACCEL_SIGMA_AIDED, DEFAULT_AIDED_RAMP_S,
                          DEFAULT_YAW_ACCEL_SIGMA, default_gate)
 
 #: std_srvs/Trigger: reset the filter (re-initializes on the next USBL + compass).
 
-#: sensor id -> (topic, message type, parameter suffix)
+#: sensor id (= parameter prefix) -> (topic, message type)
 _TOPICS = {
     DVL: (c.TOPIC_DVL, TwistWithCovarianceStamped),
     USBL: (c.TOPIC_USBL, PoseWithCovarianceStamped),
     DEPTH: (c.TOPIC_PRESSURE, FluidPressure),
-    HEADING: (c.TOPIC_COMPASS, Imu),
+    COMPASS: (c.TOPIC_COMPASS, Imu),
 }
-_GATE_PARAM = {USBL: 'gate_usbl', DVL: 'gate_dvl', DEPTH: 'gate_depth', HEADING: 'gate_compass'}
-#: parameter prefix of each sensor
-_PREFIX = {USBL: 'usbl', DVL: 'dvl', DEPTH: 'depth', HEADING: 'compass'}
-_FIELDS = {USBL: 'N E D', DVL: 'u v w', DEPTH: 'D', HEADING: 'psi'}
-_DIMS = {USBL: 3, DVL: 3, DEPTH: 1, HEADING: 1}
+_FIELDS = {USBL: 'N E D', DVL: 'u v w', DEPTH: 'D', COMPASS: 'psi'}
+_DIMS = {USBL: 3, DVL: 3, DEPTH: 1, COMPASS: 1}
+_GATE_TEXT = {USBL: 'the USBL NIS (3 dof; 99.9 %)', DVL: 'the DVL NIS (3 dof; 99.9 %)',
+              DEPTH: 'the depth NIS (1 dof; 99.9 %)', COMPASS: 'the compass (heading) NIS '
+              '(1 dof; 99.9 %)'}
+
+
+def _fuse_check(name):
+    def check(v):
+        if not any(bool(x) for x in v):
+            return f'{name}: at least one component must be fused'
+        return None
+    return check
+
+
+def _sigma_check(name):
+    def check(v):
+        sig = [float(x) for x in v]
+        if any(x > 0.0 for x in sig) and not all(x > 0.0 for x in sig):
+            return f'{name}: all components > 0 (override) or all 0 (message covariance)'
+        return None
+    return check
 
 
 def _sensor_specs():
     out = []
     for s in SENSORS:
-        p, m = _PREFIX[s], _DIMS[s]
-        out += [Param(f'{p}.enabled', True, f'fuse {s} at all'),
-                Param(f'{p}.fuse', [True] * m, f'which {s} components to fuse ({_FIELDS[s]})',
-                      length=m),
-                Param(f'{p}.sigma', [0.0] * m, f'{s} noise sigma override per component '
+        m = _DIMS[s]
+        out += [Param(f'{s}.enabled', True, f'fuse {s} at all'),
+                Param(f'{s}.fuse', [True] * m, f'which {s} components to fuse ({_FIELDS[s]})',
+                      length=m, validator=_fuse_check(f'{s}.fuse')),
+                Param(f'{s}.sigma', [0.0] * m, f'{s} noise sigma override per component '
                       f'({_FIELDS[s]}); all 0 = use the message covariance', length=m,
-                      lo=0.0, hi=1.0e3)]
+                      lo=0.0, hi=1.0e3, validator=_sigma_check(f'{s}.sigma')),
+                Param(f'{s}.gate', default_gate(m), f'chi-square gate on {_GATE_TEXT[s]}; '
+                      '0 disables', lo=0.0, hi=1.0e6)]
     out.append(Param('usbl.delay_compensation', True, 'true: a late USBL fix is fused at its '
                      'stamp (re-filtering the buffer); false: at its arrival time'))
     return out
@@ -78,14 +100,6 @@ SPECS = [
     Param('yaw_accel_noise_sigma', DEFAULT_YAW_ACCEL_SIGMA, 'process noise: white yaw '
           'acceleration density (rad/s^2/sqrt(Hz); tuned in docs/results/ekf.md)',
           lo=0.0, hi=100.0),
-    Param('gate_usbl', default_gate(3), 'chi-square gate on the USBL NIS (3 dof; 99.9 %); '
-          '0 disables', lo=0.0, hi=1.0e6),
-    Param('gate_dvl', default_gate(3), 'chi-square gate on the DVL NIS (3 dof; 99.9 %); '
-          '0 disables', lo=0.0, hi=1.0e6),
-    Param('gate_depth', default_gate(1), 'chi-square gate on the depth NIS (1 dof; 99.9 %); '
-          '0 disables', lo=0.0, hi=1.0e6),
-    Param('gate_compass', default_gate(1), 'chi-square gate on the heading NIS (1 dof; 99.9 %); '
-          '0 disables', lo=0.0, hi=1.0e6),
     Param('process_model', KINEMATIC, 'kinematic (constant velocity, white acceleration) or '
           'model-aided (vehicle model driven by thrusters/achieved_wrench); read at start-up',
           choices=PROCESS_MODELS, read_only=True),
@@ -118,7 +132,7 @@ SPECS = [
 ] + _sensor_specs()
 
 
-def _period_s(rate_hz: float) -> float:
+def timer_period_s(rate_hz: float) -> float:
     """A period in float seconds whose int(period * 1e9) is exactly round(1e9 / rate)."""
     ns = int(round(1e9 / rate_hz))
     p = ns / 1e9
@@ -142,7 +156,7 @@ class EkfNode(LeanNode):
                     yaw_accel_sigma=p['yaw_accel_noise_sigma'],
                     accel_sigma_aided=p['accel_noise_sigma_aided'],
                     aided_ramp_s=p['aided_ramp_s'],
-                    gates={s: p[_GATE_PARAM[s]] for s in SENSORS},
+                    gates={s: p[f'{s}.gate'] for s in SENSORS},
                     buffer_s=p['buffer_s'], init_vel_sigma=p['init_velocity_sigma'],
                     process_model=p['process_model'], vehicle=vehicle)
         kw = {}
@@ -182,56 +196,43 @@ class EkfNode(LeanNode):
                                                     self._on_wrench, c.QOS_COMMAND)
                            if p['process_model'] == 'model-aided' else None)
         self.srv_reset = self.create_service(Trigger, c.SRV_EKF_RESET, self._on_reset)
-        self.timer = self.create_timer(_period_s(p['publish_rate_hz']), self._on_timer)
+        self.timer = self.create_timer(timer_period_s(p['publish_rate_hz']), self._on_timer)
         self.diag_timer = self.create_timer(1.0, self._on_diagnostics)
         self.get_logger().info(
             f'ekf up: {p["process_model"]} ({self.ekf.n} states), {p["publish_rate_hz"]:.0f} Hz '
             f'output, buffer {p["buffer_s"]:.1f} s, waiting for USBL + compass to initialize')
 
     # ------------------------------------------------------------------------------------
-    def _configure_sensor(self, s, override=None):
-        """Apply the <sensor>.* parameters (override: {name: new value} being set)."""
-        pre = _PREFIX[s]
-
-        def get(k):
-            n = f'{pre}.{k}'
-            return override[n] if override and n in override else self.params[n]
-        sig = [float(v) for v in get('sigma')]
-        if any(v > 0.0 for v in sig) and not all(v > 0.0 for v in sig):
-            raise ValueError(f'{pre}.sigma: all components > 0 (override) or all 0 (message)')
-        fuse = [bool(v) for v in get('fuse')]
-        if not any(fuse):
-            raise ValueError(f'{pre}.fuse: at least one component must be fused')
-        gate_name = _GATE_PARAM[s]
-        gate = override[gate_name] if override and gate_name in override else \
-            self.params[gate_name]
-        self.ekf.configure_sensor(s, enabled=get('enabled'), fuse=fuse,
-                                  sigma=sig if all(v > 0.0 for v in sig) else None,
-                                  use_message_covariance=not all(v > 0.0 for v in sig),
-                                  gate=gate)
+    def _configure_sensor(self, s):
+        """Apply the <sensor>.enabled / fuse / sigma / gate parameters (validated by their
+        Param checks)."""
+        p = self.params
+        sig = [float(v) for v in p[f'{s}.sigma']]
+        override = all(v > 0.0 for v in sig)
+        self.ekf.configure_sensor(s, enabled=p[f'{s}.enabled'],
+                                  fuse=[bool(v) for v in p[f'{s}.fuse']],
+                                  sigma=sig if override else None,
+                                  use_message_covariance=not override, gate=p[f'{s}.gate'])
 
     def _on_param(self, name, value):
-        pre = name.split('.')[0] if '.' in name else None
-        if pre in _PREFIX.values() and name != 'usbl.delay_compensation':
-            s = next(k for k, v in _PREFIX.items() if v == pre)
-            self._configure_sensor(s, override={name: value})
+        """Applies a value ParamSet accepted (after the whole set succeeded)."""
+        pre, _, key = name.partition('.')
+        if pre in SENSORS and key == 'gate':
+            self.ekf.set_gate(pre, value)
+        elif pre in SENSORS and key in ('enabled', 'fuse', 'sigma'):
+            self._configure_sensor(pre)
         elif name in ('accel_noise_sigma', 'yaw_accel_noise_sigma', 'accel_noise_sigma_aided',
                       'aided_ramp_s'):
-            cur = {k: (value if k == name else self.params[k])
-                   for k in ('accel_noise_sigma', 'yaw_accel_noise_sigma',
-                             'accel_noise_sigma_aided', 'aided_ramp_s')}
-            self.ekf.set_process_noise(cur['accel_noise_sigma'], cur['yaw_accel_noise_sigma'],
-                                       cur['accel_noise_sigma_aided'], cur['aided_ramp_s'])
-        elif name in _GATE_PARAM.values():
-            sensor = next(s for s, n in _GATE_PARAM.items() if n == name)
-            self.ekf.set_gate(sensor, value)
+            p = self.params
+            self.ekf.set_process_noise(p['accel_noise_sigma'], p['yaw_accel_noise_sigma'],
+                                       p['accel_noise_sigma_aided'], p['aided_ramp_s'])
         elif name == 'buffer_s':
             self.ekf.buffer_s = float(value)
         elif name == 'init_velocity_sigma':
             self.ekf.init_vel_sigma = float(value)
         elif name == 'publish_rate_hz':
             self.destroy_timer(self.timer)
-            self.timer = self.create_timer(_period_s(value), self._on_timer)
+            self.timer = self.create_timer(timer_period_s(value), self._on_timer)
 
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -265,7 +266,7 @@ class EkfNode(LeanNode):
             return
         was_init = self.ekf.initialized
         fn = {DVL: self.ekf.update_dvl, USBL: self.ekf.update_usbl,
-              DEPTH: self.ekf.update_depth, HEADING: self.ekf.update_heading}[sensor]
+              DEPTH: self.ekf.update_depth, COMPASS: self.ekf.update_heading}[sensor]
         res = fn(t, z, R)
         if not was_init and self.ekf.initialized:
             x = self.ekf.x

@@ -39,8 +39,6 @@ Services: ``dp/enable`` (std_srvs/SetBool), ``dp/hold`` (std_srvs/Trigger),
 ``ekf/reset`` (std_srvs/Trigger). Diagnostics: ``/diagnostics`` (diagnostic_msgs/DiagnosticArray,
 QOS_DIAGNOSTICS).
 """
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
-
 # --------------------------------------------------------------------------------------------
 # Namespace, node names
 # --------------------------------------------------------------------------------------------
@@ -114,30 +112,36 @@ GRAVITY = 9.80665
 # --------------------------------------------------------------------------------------------
 # QoS profiles
 # --------------------------------------------------------------------------------------------
-#: Sensor streams: best effort, small queue (accepts reliable and best-effort publishers,
-#: like rclpy's qos_profile_sensor_data but a queue deep enough for bursts of stamped data).
-QOS_SENSOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
-                        reliability=ReliabilityPolicy.BEST_EFFORT,
-                        durability=DurabilityPolicy.VOLATILE)
-#: Odometry (estimate, ground truth): reliable, volatile.
-QOS_ODOM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
-#: Commands (wrench, thruster commands, setpoints): reliable, volatile, so that
-#: `ros2 topic pub` with its defaults can drive them.
-QOS_COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
-#: Latched state (DP mode, state, estimates): reliable, transient local, depth 1; a late
-#: subscriber gets the last value at once.
-QOS_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: /clock as rclpy's time source subscribes to it.
-QOS_CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                       reliability=ReliabilityPolicy.BEST_EFFORT,
-                       durability=DurabilityPolicy.VOLATILE)
-#: /diagnostics: reliable, volatile (as diagnostic_updater publishes).
-QOS_DIAGNOSTICS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.VOLATILE)
+#: The profiles as (history depth, reliability, durability). The QoSProfile objects
+#: (``QOS_SENSOR`` ...) are built from rclpy on first use (module ``__getattr__``), so the pure
+#: modules that only need the names and sizes here (the laws' N_PSI) do not import rclpy.
+QOS_SPECS = {
+    #: Sensor streams: best effort, small queue (accepts reliable and best-effort publishers,
+    #: like rclpy's qos_profile_sensor_data but a queue deep enough for bursts of stamped data).
+    'QOS_SENSOR': (20, 'BEST_EFFORT', 'VOLATILE'),
+    #: Odometry (estimate, ground truth): reliable, volatile.
+    'QOS_ODOM': (20, 'RELIABLE', 'VOLATILE'),
+    #: Commands (wrench, thruster commands, setpoints): reliable, volatile, so that
+    #: `ros2 topic pub` with its defaults can drive them.
+    'QOS_COMMAND': (20, 'RELIABLE', 'VOLATILE'),
+    #: Latched state (DP mode, state, estimates): reliable, transient local, depth 1; a late
+    #: subscriber gets the last value at once.
+    'QOS_LATCHED': (1, 'RELIABLE', 'TRANSIENT_LOCAL'),
+    #: /clock as rclpy's time source subscribes to it.
+    'QOS_CLOCK': (1, 'BEST_EFFORT', 'VOLATILE'),
+    #: /diagnostics: reliable, volatile (as diagnostic_updater publishes).
+    'QOS_DIAGNOSTICS': (10, 'RELIABLE', 'VOLATILE'),
+}
+
+
+def __getattr__(name):
+    """``QOS_*``: the rclpy QoSProfile of QOS_SPECS, built once."""
+    if name not in QOS_SPECS:
+        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    depth, rel, dur = QOS_SPECS[name]
+    q = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                   reliability=getattr(ReliabilityPolicy, rel),
+                   durability=getattr(DurabilityPolicy, dur))
+    globals()[name] = q
+    return q

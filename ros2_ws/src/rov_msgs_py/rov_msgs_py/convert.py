@@ -51,15 +51,8 @@ def stamp_to_ns(stamp: Time) -> int:
 
 
 # ------------------------------------------------------------------------------------------
-# angles
+# angles (wrapping: rov_msgs_py.kinematics)
 # ------------------------------------------------------------------------------------------
-def wrap_angle(a):
-    """Wrap to (-pi, pi] (works on scalars and arrays)."""
-    w = np.mod(np.asarray(a, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
-    w = np.where(w == -math.pi, math.pi, w)
-    return float(w) if np.ndim(w) == 0 else w
-
-
 def yaw_to_quaternion(psi: float):
     """(x, y, z, w) of a rotation by psi about the down axis (NED heading, roll = pitch = 0)."""
     return (0.0, 0.0, math.sin(psi / 2.0), math.cos(psi / 2.0))

@@ -6,13 +6,31 @@ Usage in a node::
         Param('rate_hz', 100.0, 'output rate', lo=1.0, hi=1000.0),
         Param('gains', [1.0, 2.0], 'diagonal gains', length=2, lo=0.0),
         Param('mode', 'field', 'noise profile', choices=('none', 'field')),
+        Param('depth_min', 0.0, 'shallowest depth (m)', lo=0.0),
+        Param('depth_max', 100.0, 'deepest depth (m)', lo=0.0),
     ]
-    self.params = ParamSet(self, SPECS, on_change=self._apply)
+    CHECKS = [CrossCheck(('depth_min', 'depth_max'), lambda v: None if v['depth_min'] <
+                         v['depth_max'] else 'depth_min must be below depth_max')]
+    self.params = ParamSet(self, SPECS, on_change=self._apply, cross_checks=CHECKS)
 
 ``ParamSet`` declares every parameter with a ParameterDescriptor (description, range for
-scalars, read_only where asked), checks each value set at run time (also through
-``<node>/set_parameters``, i.e. ``ros2 param set``), and rejects a bad value with a reason while
-the old value stays. ``on_change(name, value)`` may raise ValueError to reject as well.
+scalars, read_only where asked) and validates every set at run time (``set_parameters``,
+``set_parameters_atomically``, and the ``<node>/set_parameters*`` services, i.e.
+``ros2 param set``) in two phases:
+
+1. *Validate* (rclpy's on-set callback): each value against its ``Param`` (type, length, range,
+   choices, ``validator``), then every ``CrossCheck`` that names a parameter being set, on the
+   staged full set (the current values with the new ones). Nothing changes in this phase: a
+   rejection (also one of rclpy's own descriptor checks: read-only, type, range) is logged as
+   a warning with its reason and returned in the SetParametersResult, and all the old values
+   stay, with their effects.
+2. *Apply* (rclpy's post-set callback, only after the whole set succeeded): the values are
+   stored, then ``on_change(name, value)`` runs for each of them, with every new value of the
+   set already readable through ``params[name]``. ``on_change`` must not fail: anything that
+   can fail belongs in a ``validator`` or a ``CrossCheck``.
+
+At start-up a configured value that fails its check falls back to the default, and the
+parameters of a failing ``CrossCheck`` fall back to their defaults (an error is logged).
 """
 import contextlib
 import math
@@ -111,17 +129,49 @@ class Param:
         return desc
 
 
+@dataclass
+class CrossCheck:
+    """A check over several parameters of one ParamSet.
+
+    ``check(values)`` gets the staged full set (name -> value: the current values with the ones
+    being set) and returns None if it is consistent, else the reason. It runs when any of
+    ``names`` is being set, and once at start-up on the configured values, where a failure
+    logs an error and ``names`` fall back to their defaults (``at_start=False``: not checked at
+    start-up, the node deals with the configured values itself)."""
+    names: Sequence[str]
+    check: Callable[[dict], Optional[str]]
+    at_start: bool = True
+
+
+def _plain(v):
+    """A parameter value as ParamSet stores it (arrays as lists)."""
+    if isinstance(v, (list, tuple)) or hasattr(v, 'tolist'):
+        return list(v)
+    return v
+
+
 class ParamSet:
-    """Declares, validates and exposes a node's parameters (see module docstring)."""
+    """Declares, validates and exposes a node's parameters (see module docstring).
+
+    ``on_change(name, value)`` applies a value after the set succeeded (must not fail);
+    ``cross_checks``: CrossCheck list, validated with the per-parameter checks."""
 
     def __init__(self, node, specs: Sequence[Param],
-                 on_change: Optional[Callable[[str, Any], None]] = None):
+                 on_change: Optional[Callable[[str, Any], None]] = None,
+                 cross_checks: Sequence[CrossCheck] = ()):
         self._node = node
         self._specs = {s.name: s for s in specs}
         self._on_change = on_change
+        self._cross = list(cross_checks)
+        for cc in self._cross:
+            unknown = [n for n in cc.names if n not in self._specs]
+            if unknown:
+                raise ValueError(f'CrossCheck names undeclared parameters {unknown}')
         self._values = {}
+        defaults = {}
         for s in specs:
             default = list(s.default) if isinstance(s.default, tuple) else s.default
+            defaults[s.name] = default
             try:
                 p = node.declare_parameter(s.name, default, s.descriptor())
             except (InvalidParameterValueException, InvalidParameterTypeException) as e:
@@ -134,39 +184,111 @@ class ParamSet:
             if reason:
                 node.get_logger().error(f'parameter {reason}; using default {default}')
                 v = default
-            self._values[s.name] = list(v) if isinstance(v, (list, tuple)) else v
-        node.add_on_set_parameters_callback(self._on_set)
+            self._values[s.name] = _plain(v)
+        for cc in self._cross:
+            if not cc.at_start:
+                continue
+            if cc.check(dict(defaults)) is not None:
+                raise ValueError(f'the defaults of {list(cc.names)} fail their own check')
+            reason = cc.check(dict(self._values))
+            if reason:
+                node.get_logger().error(f'parameters {list(cc.names)}: {reason}; using the '
+                                        'defaults ' + ', '.join(f'{n}={defaults[n]}'
+                                                                for n in cc.names))
+                for n in cc.names:
+                    self._values[n] = _plain(defaults[n])
+        node.add_pre_set_parameters_callback(self._log_descriptor_rejection)
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._apply)
 
     def __getitem__(self, name):
         return self._values[name]
 
-    def _on_set(self, params):
-        staged = {}
+    @property
+    def specs(self) -> tuple:
+        """The Param specs, in declaration order."""
+        return tuple(self._specs.values())
+
+    def _reject(self, reason: str) -> SetParametersResult:
+        self._node.get_logger().warn(f'rejected parameter: {reason}')
+        return SetParametersResult(successful=False, reason=reason)
+
+    def _log_descriptor_rejection(self, params):
+        """Pre-set callback. rclpy checks each value against its descriptor (read-only, type,
+        range) before the on-set callback runs and returns a rejection without any log line:
+        log that rejection here (with rclpy's reason). The list passes unchanged."""
+        node = self._node
+        for p in params:
+            if not node.has_parameter(p.name):
+                continue
+            d = node.describe_parameter(p.name)
+            reason = None
+            if d.read_only:
+                reason = f'Trying to set a read-only parameter: {p.name}.'
+            elif not d.dynamic_typing and p.type_ == Parameter.Type.NOT_SET:
+                reason = 'Static parameter cannot be undeclared'
+            elif not d.dynamic_typing and p.type_.value != d.type:
+                reason = (f"Wrong parameter type, expected '{Parameter.Type(d.type)}' "
+                          f"got '{p.type_}'")
+            else:
+                rng = None
+                if p.type_ == Parameter.Type.DOUBLE and d.floating_point_range:
+                    rng = d.floating_point_range[0]
+                elif p.type_ == Parameter.Type.INTEGER and d.integer_range:
+                    rng = d.integer_range[0]
+                if rng is not None:
+                    lo = min(rng.from_value, rng.to_value)
+                    hi = max(rng.from_value, rng.to_value)
+                    v = p.value
+                    edge = (math.isclose(v, lo, rel_tol=node.PARAM_REL_TOL) or
+                            math.isclose(v, hi, rel_tol=node.PARAM_REL_TOL))
+                    if not edge and not lo < v < hi:
+                        reason = (f'Parameter {p.name} out of range Min: {lo}, Max: {hi}, '
+                                  f'value: {v}')
+            if reason:
+                self._reject(reason)
+                break                    # rclpy stops at the first rejection as well
+        return list(params)
+
+    def _validate(self, params) -> SetParametersResult:
+        """On-set callback: per-parameter checks, then the cross checks on the staged full set.
+        Changes nothing (see the module docstring)."""
+        staged = dict(self._values)
+        changed = set()
         for p in params:
             spec = self._specs.get(p.name)
             if spec is None:
                 continue        # use_sim_time and other ROS-owned parameters
-            v = p.value
-            if isinstance(v, (list, tuple)) or hasattr(v, 'tolist'):
-                v = list(v)
-            reason = spec.check(v)
-            if spec.read_only:
-                reason = f'{p.name} is read-only at run time'
+            v = _plain(p.value)
+            reason = (f'{p.name} is read-only at run time' if spec.read_only
+                      else spec.check(v))
             if reason:
-                self._node.get_logger().warn(f'rejected parameter: {reason}')
-                return SetParametersResult(successful=False, reason=reason)
+                return self._reject(reason)
             staged[p.name] = v
-        old = dict(self._values)
-        for name, v in staged.items():
-            self._values[name] = v
-            if self._on_change is not None:
-                try:
-                    self._on_change(name, v)
-                except ValueError as e:
-                    self._values = old
-                    self._node.get_logger().warn(f'rejected parameter {name}: {e}')
-                    return SetParametersResult(successful=False, reason=str(e))
+            changed.add(p.name)
+        for cc in self._cross:
+            if changed.intersection(cc.names):
+                reason = cc.check(dict(staged))
+                if reason:
+                    return self._reject(reason)
         return SetParametersResult(successful=True)
+
+    def _apply(self, params):
+        """Post-set callback (the whole set succeeded): store every value, then on_change."""
+        changed = []
+        for p in params:
+            if p.name in self._specs:
+                self._values[p.name] = _plain(p.value)
+                changed.append(p.name)
+        if self._on_change is None:
+            return
+        for name in changed:
+            try:
+                self._on_change(name, self._values[name])
+            except Exception as e:  # noqa: BLE001  (a validation gap: the value is stored)
+                self._node.get_logger().error(
+                    f'parameter {name}: applying {self._values[name]} failed after it was '
+                    f'accepted ({type(e).__name__}: {e}); validate it in a check instead')
 
     def set_quietly(self, name: str, value):
         """Set a parameter from inside the node (e.g. the latched setpoint) through ROS."""
@@ -174,7 +296,17 @@ class ParamSet:
 
 
 def find_config(package: str, filename: str) -> str:
-    """Path of a config file: the installed share directory first (colcon), then the source tree."""
+    """Path of a config file of ``package``.
+
+    Run from the source tree (``scripts/``, the tests, the editable install of the bootstrap),
+    the source tree's ``<package>/config`` is used, so an edited YAML takes effect at once; an
+    installed package (colcon) finds its share directory through the ament index."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    pkg_root = os.path.dirname(here)                       # ros2_ws/src/rov_msgs_py, if source
+    if os.path.exists(os.path.join(pkg_root, 'package.xml')):
+        p = os.path.join(os.path.dirname(pkg_root), package, 'config', filename)
+        if os.path.exists(p):
+            return p
     try:
         from ament_index_python.packages import get_package_share_directory
         p = os.path.join(get_package_share_directory(package), 'config', filename)
@@ -182,11 +314,6 @@ def find_config(package: str, filename: str) -> str:
             return p
     except Exception:        # noqa: BLE001  (not installed / AMENT_PREFIX_PATH unset)
         pass
-    here = os.path.dirname(os.path.abspath(__file__))
-    src = os.path.dirname(os.path.dirname(here))           # ros2_ws/src
-    p = os.path.join(src, package, 'config', filename)
-    if os.path.exists(p):
-        return p
     raise FileNotFoundError(f'config {filename} of package {package} not found')
 
 

@@ -13,6 +13,8 @@ from typing import Optional
 import numpy as np
 import yaml
 
+from rov_msgs_py.kinematics import skew
+
 DEFAULT_VEHICLE_FILE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                                     'config', 'argus_mini.yaml')
 
@@ -144,11 +146,6 @@ class SixDof:
             a = (-lin + np.sqrt(lin * lin + 4.0 * q * c)) / (2.0 * q)
         u = a * (1.0 - self.thruster_deadband) + np.where(a > 0, self.thruster_deadband, 0.0)
         return np.where(f >= 0.0, u, -u)
-
-
-def skew(a) -> np.ndarray:
-    """S(a) with S(a) b = a x b."""
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
 def _vec(d, key, n):

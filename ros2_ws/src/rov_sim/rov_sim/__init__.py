@@ -1,1 +1,2 @@
-"""Simulated Argus Mini-like ROV: plant (dynamics.py), sensors (sensors.py), ROS node (sim_node.py)."""
+"""Simulated Argus Mini-like ROV: plants (dynamics.py, plant6dof.py; names in plants.py), sensors
+(sensors/), ROS node (sim_node.py)."""

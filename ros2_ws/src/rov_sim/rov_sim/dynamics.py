@@ -18,21 +18,8 @@ import math
 
 import numpy as np
 
-from rov_msgs_py.angles import wrap_angle
-
+from rov_msgs_py.kinematics import J4, wrap_angle
 from rov_sim._jit import njit
-
-
-def rot_z(psi: float) -> np.ndarray:
-    c, s = math.cos(psi), math.sin(psi)
-    return np.array([[c, -s], [s, c]])
-
-
-def J4(psi: float) -> np.ndarray:
-    """4x4 kinematic transform body -> NED for [u, v, w, r] -> [N_dot, E_dot, D_dot, psi_dot]."""
-    J = np.eye(4)
-    J[:2, :2] = rot_z(psi)
-    return J
 
 
 def steady_state_speed(D_l, D_n, tau):
@@ -56,7 +43,7 @@ def steady_state_speed(D_l, D_n, tau):
 
 @njit
 def _d4(x, tau, tc, M, Dl, Dn, g, out):
-    c, s = math.cos(x[3]), math.sin(x[3])
+    c, s = math.cos(x[3]), math.sin(x[3])      # J4 and J4^T (rov_msgs_py.kinematics), inlined
     u, v = x[4], x[5]
     out[0] = c * u - s * v
     out[1] = s * u + c * v

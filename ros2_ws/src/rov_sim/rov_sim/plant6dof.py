@@ -22,8 +22,9 @@ import math
 
 import numpy as np
 
+from rov_msgs_py.kinematics import Smtrx, wrap_angle
 from rov_sim._jit import njit
-from rov_sim.dynamics import Plant, steady_state_speed, wrap_angle
+from rov_sim.dynamics import Plant, steady_state_speed
 
 NOISE_BLOCK = 4096
 
@@ -35,7 +36,7 @@ def _deriv(x, tau, vc, fext, Minv, MRB, MA, Dl, Dn, W, Bf, rg, rb, rt, out):
     ct, st = math.cos(th), math.sin(th)
     cp, sp = math.cos(psi), math.sin(psi)
     u, v, w, p, q, r = x[6], x[7], x[8], x[9], x[10], x[11]
-    # rotation body -> NED (ZYX)
+    # rotation body -> NED (ZYX): rov_msgs_py.kinematics.Rzyx / Tzyx, inlined for numba
     R00 = cp * ct
     R01 = -sp * cf + cp * st * sf
     R02 = sp * sf + cp * cf * st
@@ -436,17 +437,13 @@ class SixDofPlant(Plant):
         return float(zw * (1.0 - math.cos(x[3]) * math.cos(x[4])) - (self._W - self._Bf) * x[2])
 
 
-def _S(a):
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-
-
 def coriolis(M, nu6) -> np.ndarray:
     """Skew-symmetric C(nu) of a symmetric 6x6 M (Sagatun & Fossen 1991)."""
     nu6 = np.asarray(nu6, dtype=float)
     p1 = M[:3, :3] @ nu6[:3] + M[:3, 3:] @ nu6[3:]
     p2 = M[3:, :3] @ nu6[:3] + M[3:, 3:] @ nu6[3:]
     C = np.zeros((6, 6))
-    C[:3, 3:] = -_S(p1)
-    C[3:, :3] = -_S(p1)
-    C[3:, 3:] = -_S(p2)
+    C[:3, 3:] = -Smtrx(p1)
+    C[3:, :3] = -Smtrx(p1)
+    C[3:, 3:] = -Smtrx(p2)
     return C

@@ -36,9 +36,8 @@ from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 
 from rov_sim.dynamics import Paper4DofPlant
 from rov_sim.plant6dof import SixDofPlant
+from rov_sim.plants import PLANTS  # noqa: F401 - the registry, re-exported here
 from rov_sim.sensors import PROFILES, SensorSuite
-
-PLANTS = ('paper4dof', '6dof')
 
 NS = 1_000_000_000
 #: wall timer of the pacing / timeout logic: fine when pacing (speed > 0); when running as fast as

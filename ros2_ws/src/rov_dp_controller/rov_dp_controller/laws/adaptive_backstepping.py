@@ -59,14 +59,16 @@ keeps eps exact since the model is linear in Psi; and the step is implicit,
 (I + dt kappa W_f^T Gamma W_f / m^2) eps_m = eps, so any kappa is stable at any rate. Without an
 achieved wrench for the interval the composite step is skipped.
 
-Pure module: numpy only.
+Pure module: numpy and rov_msgs_py (contract, kinematics) only.
 """
 import math
 
 import numpy as np
 
-from rov_dp_controller.laws.base import N_PSI, DpLaw, backstepping_signals, diag4
+from rov_dp_controller.laws.base import DpLaw, backstepping_signals, diag4
 from rov_dp_controller.projection import clamp_to_layer, project
+from rov_msgs_py.contract import N_PSI
+from rov_msgs_py.kinematics import rot_z
 
 #: indices (0-based) of the disturbance parameters g_z, tau_cN, tau_cE in Psi
 DISTURBANCE_INDICES = (12, 13, 14)
@@ -89,9 +91,8 @@ def phi_matrix(nu, nu_v_dot, psi: float) -> np.ndarray:
     Phi[4:8, :] = np.diag(nu)                         # X_u..N_r
     Phi[8:12, :] = np.diag(np.abs(nu) * nu)           # X_|u|u..N_|r|r
     Phi[12, 2] = 1.0                                  # g_z
-    c, s = math.cos(psi), math.sin(psi)
-    Phi[13, 0], Phi[13, 1] = -c, s                    # tau_cN: -J^T tau_c, u and v columns
-    Phi[14, 0], Phi[14, 1] = -s, -c                   # tau_cE
+    # rows tau_cN, tau_cE of -J^T(psi) tau_c, u and v columns: -R_z(psi) on the N-E block
+    Phi[13:15, 0:2] = -rot_z(psi)[:2, :2]
     return Phi
 
 

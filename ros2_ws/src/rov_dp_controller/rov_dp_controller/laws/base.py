@@ -3,26 +3,17 @@
 Conventions: eta = [N, E, D, psi] (NED), nu = [u, v, w, r] (BODY), tau = [X, Y, Z, N] (BODY);
 ref = (eta_d, eta_d_dot, eta_d_ddot) from the reference model, in NED.
 
-Pure module: numpy only.
+J(psi) (paper eq. 1) and the heading wrap come from rov_msgs_py.kinematics, the size of Psi
+from the contract. Pure module: numpy and rov_msgs_py only.
 """
-import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
 
-from rov_msgs_py.angles import wrap_angle as wrap  # noqa: F401  (re-exported)
-
-N_PSI = 15
-
-
-def J(psi: float) -> np.ndarray:
-    """J(psi) = blockdiag(R_z(psi), 1) (paper eq. 1)."""
-    c, s = math.cos(psi), math.sin(psi)
-    return np.array([[c, -s, 0.0, 0.0],
-                     [s, c, 0.0, 0.0],
-                     [0.0, 0.0, 1.0, 0.0],
-                     [0.0, 0.0, 0.0, 1.0]])
+from rov_msgs_py.contract import N_PSI
+from rov_msgs_py.kinematics import J
+from rov_msgs_py.kinematics import wrap_angle as wrap
 
 
 def S(r: float) -> np.ndarray:

@@ -11,11 +11,14 @@ controller with time constants T_b (100 s, Appendix B)::
 
 so b_hat is the NED force the PD needs in steady state (the current and the net buoyancy), learned
 with a 100 s time constant; discretized exactly for the held e (forward Euler is exact for a pure
-integrator with e held over the sample). Pure module: numpy only.
+integrator with e held over the sample). Pure module: numpy and rov_msgs_py only.
 """
 import numpy as np
 
-from rov_dp_controller.laws.base import N_PSI, DpLaw, J, diag4, wrap
+from rov_dp_controller.laws.base import DpLaw, diag4
+from rov_msgs_py.contract import N_PSI
+from rov_msgs_py.kinematics import J
+from rov_msgs_py.kinematics import wrap_angle as wrap
 
 
 class PdBiasLaw(DpLaw):

@@ -4,8 +4,7 @@ import math
 
 import numpy as np
 
-from rov_msgs_py.angles import wrap_angle as wrap  # noqa: F401
-
+from rov_msgs_py.kinematics import wrap_angle as wrap
 from rov_sim.sensors.base import SensorModel
 
 

@@ -23,7 +23,9 @@ from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 
 
-def _call(node, executor, client, request, timeout):
+def call_service(node, executor, client, request, timeout):
+    """Call ``client`` (of ``node``) with ``request``, spinning ``executor`` until the answer or
+    ``timeout`` s (wall) -> (response, None) or (None, the reason)."""
     t_end = time.monotonic() + timeout
     while not client.service_is_ready():
         if time.monotonic() > t_end:
@@ -40,7 +42,7 @@ def _call(node, executor, client, request, timeout):
 def dp_enable(node, executor, on: bool, timeout=5.0):
     cli = node.create_client(SetBool, c.SRV_DP_ENABLE)
     try:
-        res, err = _call(node, executor, cli, SetBool.Request(data=bool(on)), timeout)
+        res, err = call_service(node, executor, cli, SetBool.Request(data=bool(on)), timeout)
     finally:
         node.destroy_client(cli)
     return (False, err) if err else (res.success, res.message)
@@ -49,7 +51,7 @@ def dp_enable(node, executor, on: bool, timeout=5.0):
 def dp_hold(node, executor, timeout=5.0):
     cli = node.create_client(Trigger, c.SRV_DP_HOLD)
     try:
-        res, err = _call(node, executor, cli, Trigger.Request(), timeout)
+        res, err = call_service(node, executor, cli, Trigger.Request(), timeout)
     finally:
         node.destroy_client(cli)
     return (False, err) if err else (res.success, res.message)
@@ -61,7 +63,7 @@ def set_setpoint(node, executor, n, e, d, yaw_deg, timeout=5.0):
         Parameter('setpoint', value=[float(n), float(e), float(d), float(yaw_deg)])
         .to_parameter_msg()])
     try:
-        res, err = _call(node, executor, cli, req, timeout)
+        res, err = call_service(node, executor, cli, req, timeout)
     finally:
         node.destroy_client(cli)
     if err:
@@ -90,7 +92,7 @@ def main(argv=None):
 
     from rov_msgs_py.node_utils import cli_session
 
-    from rov_dp_controller.operator_node import status_line
+    from rov_bringup.operator_node import status_line
 
     ap = argparse.ArgumentParser(prog='rovctl', description=__doc__.split('\n\n')[0])
     ap.add_argument('--ns', default=c.DEFAULT_NAMESPACE, help='namespace (default /rov)')

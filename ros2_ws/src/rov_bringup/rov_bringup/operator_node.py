@@ -20,7 +20,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
-from rov_dp_controller import mission
+from rov_bringup import mission
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 from rov_msgs_py.node_utils import LeanNode, Param, ParamSet

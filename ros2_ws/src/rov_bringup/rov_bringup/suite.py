@@ -14,7 +14,7 @@ from typing import Dict, List, Optional
 
 import yaml
 
-from rov_dp_controller import mission
+from rov_bringup import mission
 from rov_msgs_py import contract as c
 from rov_msgs_py.node_utils import find_config
 
@@ -72,7 +72,7 @@ def make_node(module: str, cls: str, **kwargs):
 
 
 class SuiteBase:
-    """What every in-process suite shares (this module's InProcessSuite, rov_bridge's
+    """What every in-process suite shares (this module's InProcessSuite, launch_bridge's
     BridgeSuite): ``nodes`` on one ``executor``, spinning until a condition, and the shutdown
     that removes the generated override file."""
 
@@ -150,7 +150,7 @@ class InProcessSuite(SuiteBase):
                  lean_executor: bool = True):
         import rclpy
 
-        from rov_dp_controller.operator_node import OperatorNode
+        from rov_bringup.operator_node import OperatorNode
         self._override = write_override_file(per_node)
         self.param_files = config_files() + [self._override] + list(extra_param_files or [])
         from rclpy.signals import SignalHandlerOptions

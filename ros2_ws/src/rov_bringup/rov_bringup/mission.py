@@ -14,6 +14,9 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from rov_msgs_py.kinematics import ssa
+
+
 # --------------------------------------------------------------------------------------------
 # gain sets of the paper (Appendix B), as controller parameter overrides
 # --------------------------------------------------------------------------------------------
@@ -43,7 +46,7 @@ class Event:
 class Scenario:
     name: str
     description: str
-    duration_s: float
+    duration_s: Optional[float]            # sim-seconds a run lasts; None = until stopped
     noise: str = 'field'
     feedback: str = 'ekf'                  # 'ekf' (odometry/filtered) or 'truth'
     engage_at_s: float = 5.0
@@ -65,7 +68,7 @@ def _station_keeping() -> Scenario:
         name='station-keeping',
         description='Station keeping in a 50/50 N current: DP engaged at t = 5 s at the current '
                     'position estimate (bumpless), field noise, EKF in the loop, field-trial gains.',
-        duration_s=300.0,
+        duration_s=None,
         params={'dp_controller': dict(GAINS['field'])})
 
 
@@ -139,6 +142,7 @@ def _field_1() -> Scenario:
     s = _station_keeping()
     s.name = 'field-1'
     s.description = 'Field trial Scenario 1 (Table 2): ' + s.description
+    s.duration_s = 300.0
     return s
 
 
@@ -191,13 +195,17 @@ def get_scenario(name: str) -> Scenario:
     return SCENARIOS[name]
 
 
+def run_duration(scenario: Scenario, duration_s: Optional[float] = None) -> float:
+    """Sim-seconds a run of `scenario` lasts: `duration_s` when given (0 = until stopped), else
+    the scenario's own length (station-keeping: until stopped, 0)."""
+    if duration_s is not None:
+        return float(duration_s)
+    return float(scenario.duration_s or 0.0)
+
+
 # --------------------------------------------------------------------------------------------
 # metrics
 # --------------------------------------------------------------------------------------------
-def _wrap(a):
-    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
-
-
 class Recorder:
     """Collects ground truth, the active setpoint and thruster commands; computes the report."""
 
@@ -217,7 +225,7 @@ class Recorder:
     def add_reference_error(self, t: float, eta, eta_d):
         """One sample of eta - eta_d (reference-model output, heading wrapped)."""
         e = np.asarray(eta, dtype=float) - np.asarray(eta_d, dtype=float)
-        e[3] = float(_wrap(e[3]))
+        e[3] = ssa(e[3])
         self.ref_t.append(float(t))
         self.ref_err.append(e)
 
@@ -275,7 +283,7 @@ class Recorder:
             sp = np.asarray(self.sp)[sel]
             ne = np.hypot(eta[:, 0] - sp[:, 0], eta[:, 1] - sp[:, 1])
             dd = eta[:, 2] - sp[:, 2]
-            dpsi = np.degrees(_wrap(eta[:, 3] - sp[:, 3]))
+            dpsi = np.degrees(ssa(eta[:, 3] - sp[:, 3]))
             out.update(ne_mean_m=float(np.mean(ne)), ne_std_m=float(np.std(ne)),
                        ne_max_m=float(np.max(ne)), down_rms_m=float(np.sqrt(np.mean(dd ** 2))),
                        heading_rms_deg=float(np.sqrt(np.mean(dpsi ** 2))))

@@ -10,7 +10,7 @@ What differs from the simulated suite, and why:
   each command as it comes.
 * **Thrusters start disarmed.** The allocator starts with ``thrusters_enabled_at_start: false``
   and the bridge arms only on a ``thrusters/enabled`` false -> true edge, i.e. when the operator
-  calls ``thrusters/enable`` (``python -m rov_bridge.bridgectl arm``).
+  calls ``thrusters/enable`` (``python -m rov_bringup.bridgectl arm``).
 * **No scenario, no ground truth.** Nothing is engaged automatically (no DP at t = 5 s, no
   current events: the sea is not a parameter); the launcher prints one status line per second
   from ``dp/state`` and the bridge's diagnostics; DP is engaged with ``rovctl dp on``.
@@ -23,7 +23,7 @@ import sys
 import time
 from typing import Dict, List, Optional
 
-from rov_dp_controller.suite import SuiteBase, stop_children
+from rov_bringup.suite import SuiteBase, stop_children
 from rov_msgs_py import contract as c
 
 NODE_BRIDGE = 'bridge'
@@ -45,13 +45,13 @@ def overrides(extra: Optional[Dict[str, dict]] = None) -> dict:
 
 
 def param_files(bridge_config: str, override_file: str, extra=()) -> List[str]:
-    from rov_dp_controller import suite
+    from rov_bringup import suite
     return suite.config_files() + [override_file, os.path.abspath(bridge_config)] + list(extra)
 
 
 class BridgeSuite(SuiteBase):
     """allocator, dp_controller, ekf and bridge on one executor, on system time. Like
-    rov_dp_controller.suite.InProcessSuite, it calls ``rclpy.init`` and ``close()`` shuts it
+    rov_bringup.suite.InProcessSuite, it calls ``rclpy.init`` and ``close()`` shuts it
     down; ``skip_nodes`` leaves nodes out (tests start them elsewhere)."""
 
     spin_step_s = 0.02
@@ -62,7 +62,7 @@ class BridgeSuite(SuiteBase):
         import rclpy
         from rclpy.signals import SignalHandlerOptions
 
-        from rov_dp_controller import suite
+        from rov_bringup import suite
         self._override = suite.write_override_file(per_node if per_node is not None
                                                    else overrides(), use_sim_time=False)
         self.param_files = param_files(bridge_config, self._override, extra_param_files)
@@ -111,11 +111,11 @@ class Monitor:
                     values={kv.key: kv.value for kv in s.values})
 
     def line(self) -> str:
-        from rov_dp_controller.operator_node import status_line
+        from rov_bringup.operator_node import status_line
         st = dict(self.dp_state)
         head = status_line(st) if st else 'dp/state: none yet'
         parts = []
-        for k in ('dvl', 'usbl', 'heading', 'depth', 'thrusters'):
+        for k in ('dvl', 'usbl', 'compass', 'depth', 'thrusters'):
             b = self.bridge.get(k)
             parts.append(f'{k}={b["message"] if b else "?"}')
         return head + ' | ' + ' '.join(parts)
@@ -152,16 +152,11 @@ def run(a) -> int:
     t0 = time.monotonic()
     try:
         if a.multiprocess:
-            from rov_dp_controller import suite
-            src = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-            env = dict(os.environ)
-            env['PYTHONPATH'] = os.pathsep.join(
-                [os.path.join(src, p) for p in sorted(os.listdir(src))] +
-                ([env['PYTHONPATH']] if env.get('PYTHONPATH') else []))
+            from rov_bringup import suite
             for name, module, _cls in NODES:
                 cmd = [sys.executable, '-c', f'from {module} import main; main()'] + \
                     suite.ros_args(a.namespace, s.param_files)
-                children.append((name, subprocess.Popen(cmd, env=env)))
+                children.append((name, subprocess.Popen(cmd)))
         print(f'[launch] vehicle bridge ({os.path.abspath(cfg)}), '
               f'{"multi" if a.multiprocess else "one"}-process, system time, thrusters '
               f'DISARMED until thrusters/enable, ROS_DOMAIN_ID='

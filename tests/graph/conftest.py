@@ -1,4 +1,6 @@
-"""A bench without hardware, for the graph tests and for rehearsals: fake devices on loopback
+"""Shared helpers of the graph tests.
+
+The bridge bench (fixture ``bench_kit``): a bench without hardware, for the graph tests and for rehearsals: fake devices on loopback
 (DVL JSON on TCP, USBL on UDP, heading + depth multiplexed on a pty "serial" line, thrusters on
 a pty behind a stable symlink), the FakeRov world behind them, and the bridge suite (all nodes,
 or the bridge alone) on one executor, plus a probe node that records what the tests check.
@@ -15,14 +17,14 @@ import time
 from typing import List, Optional, Tuple
 
 import numpy as np
+import pytest
 import yaml
 
 from rov_bridge.frames import DepthCorrection, DvlMounting, HeadingCorrection, UsblFrame
-from rov_bridge.fake_rov import FakeRov, PtyPort, TcpLineServer, UdpLineSender
-from rov_bridge.launch_bridge import NODES, BridgeSuite, overrides
+from rov_bridge.endpoints import PtyPort, TcpLineServer, UdpLineSender
+from rov_bringup.fake_rov import FakeRov
+from rov_bringup.launch_bridge import NODES, BridgeSuite, overrides
 from rov_msgs_py import contract as c
-
-__all__ = ['MOUNTING', 'Bench', 'Probe', 'zero_time', 'decoded_sets']
 
 MOUNTING = dict(
     dvl_rpy=[0.0, 0.0, 45.0], dvl_xyz=[-0.10, 0.05, 0.15],
@@ -128,7 +130,7 @@ class Bench:
                      'transceiver_ned': m['transceiver_ned'],
                      'transceiver_yaw_deg': m['transceiver_yaw'], 'xy_axes': m['xy_axes'],
                      'transponder_xyz_m': m['transponder_xyz'], 'transponder': 'B01'},
-            'heading': {'transport': self.nmea_pty.path, 'baud': 115200,
+            'compass': {'transport': self.nmea_pty.path, 'baud': 115200,
                         'declination_deg': m['declination'], 'mount_yaw_deg': m['compass_yaw']},
             'depth': {'transport': self.nmea_pty.path, 'baud': 115200, 'format': 'xdr',
                       'sensor_z_m': m['depth_z']},
@@ -152,12 +154,12 @@ class Bench:
         self.world = None
         if plant:
             self.world = FakeRov(
-                {'dvl': self.dvl, 'usbl': self.udp, 'heading': self.nmea_pty,
+                {'dvl': self.dvl, 'usbl': self.udp, 'compass': self.nmea_pty,
                  'depth': self.nmea_pty}, self.thr, protocol=protocol, noise=noise, seed=seed,
                 dvl_mounting=DvlMounting(m['dvl_rpy'], m['dvl_xyz']),
                 usbl_frame=UsblFrame(m['transceiver_ned'], m['transceiver_yaw'], m['xy_axes'],
                                      False, m['transponder_xyz']),
-                heading_format='hdg', heading=HeadingCorrection(m['declination'], True,
+                compass_format='hdg', compass=HeadingCorrection(m['declination'], True,
                                                                 m['compass_yaw']),
                 depth_format='xdr', depth=DepthCorrection(m['water_density'],
                                                           c.ATMOSPHERIC_PRESSURE_PA,
@@ -181,8 +183,8 @@ class Bench:
     def arm_and_engage(self, init_timeout_s: float = 20.0):
         """Wait for the EKF's odometry, arm the thrusters (bridgectl) and engage DP (rovctl),
         as an operator would; asserts each step."""
-        from rov_bridge import bridgectl
-        from rov_dp_controller import rovctl
+        from rov_bringup import bridgectl
+        from rov_bringup import rovctl
         pr = self.probe
         assert self.spin_until(lambda: len(pr.odom) > 10, init_timeout_s), \
             'the EKF never initialized'
@@ -245,3 +247,20 @@ def decoded_sets(frames, n: int = 6):
     for _t, k, v, ts in frames:
         sets.setdefault(ts, [math.nan] * n)[k] = v
     return {ts: vals for ts, vals in sets.items() if not any(math.isnan(x) for x in vals)}
+
+
+Bench.zero_time = staticmethod(zero_time)
+Bench.decoded_sets = staticmethod(decoded_sets)
+
+
+class BenchKit:
+    """What the bridge tests use from here (the ``bench_kit`` fixture)."""
+
+    MOUNTING = MOUNTING
+    Probe = Probe
+    Bench = Bench
+
+
+@pytest.fixture(scope='session')
+def bench_kit():
+    return BenchKit

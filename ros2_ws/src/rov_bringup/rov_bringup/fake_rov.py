@@ -1,188 +1,34 @@
-"""Fake devices and a fake ROV, for tests and bench rehearsals without hardware (no ROS).
-
-Device ends of the bridge's links:
-
-* :class:`TcpLineServer` - a TCP server that sends lines to its clients (the Water Linked DVL).
-* :class:`UdpLineSender` - sends lines as UDP datagrams (NMEA broadcast).
-* :class:`PtyPort` - a pseudo-terminal pair: the bridge opens the slave path like a serial
-  device (optionally through a stable symlink, as ``/dev/serial/by-id/...``), the fake device
-  holds the master. :meth:`PtyPort.drop` closes it (the USB adapter pulled out),
-  :meth:`PtyPort.restore` makes a new pair behind the same symlink (plugged back in).
+"""A fake Argus-style ROV for bench rehearsals of the bridge and for tests, without hardware
+(no ROS): ``ros2 run rov_bringup fake_rov`` / ``python -m rov_bringup.fake_rov --help``.
 
 :class:`FakeRov` is "the world": the simulator's plant and sensor models (rov_sim) advanced in
 real time on a thread; the sensors are encoded in the device protocols (inverse mountings of
-frames.py), and the thruster frames the bridge writes are decoded and applied to the plant
-through the vehicle's thrust mapping (the one the allocator normalizes with).
-
-    .venv/bin/python -m rov_bridge.fake_rov --help     # serve a fake ROV for a bridge config
+rov_bridge.frames), served on the device ends of rov_bridge.endpoints, and the thruster frames
+the bridge writes are decoded and applied to the plant through the vehicle's thrust mapping (the
+one the allocator normalizes with). It lives here, not in rov_bridge, so that the bridge that
+runs on a vehicle does not depend on the simulator.
 """
 import argparse
 import json
 import math
-import os
-import select
-import socket
 import threading
 import time
-import tty
-from typing import Dict, List, Optional
+from typing import Dict, Optional
 
 import numpy as np
 
 from rov_bridge import bar30, nmea, waterlinked
+from rov_bridge.endpoints import PtyPort, TcpLineServer, UdpLineSender
 from rov_bridge.frames import DepthCorrection, DvlMounting, HeadingCorrection, UsblFrame
 from rov_bridge.output import make_decoder
+from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
+from rov_sim.dynamics import Paper4DofPlant
+from rov_sim.sensors import SensorSuite
 
-__all__ = ['TcpLineServer', 'UdpLineSender', 'PtyPort', 'FakeRov', 'dvl_json_report',
+__all__ = ['FakeRov', 'dvl_json_report',
            'psimssb', 'hhmmss']
 
 
-class TcpLineServer:
-    """Accepts any number of clients on (host, port) and sends each line to all of them."""
-
-    def __init__(self, host: str = '127.0.0.1', port: int = 0):
-        self._srv = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        self._srv.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self._srv.bind((host, port))
-        self._srv.listen(4)
-        self._srv.settimeout(0.1)
-        self.host, self.port = self._srv.getsockname()[:2]
-        self.clients: List[socket.socket] = []
-        self.accepted = 0
-        self._lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._accept, daemon=True, name='fake-tcp')
-        self._thread.start()
-
-    @property
-    def url(self) -> str:
-        return 'tcp://%s:%d' % (self.host, self.port)
-
-    def _accept(self):
-        while not self._stop.is_set():
-            try:
-                c, _ = self._srv.accept()
-            except (socket.timeout, OSError):
-                continue
-            c.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            with self._lock:
-                self.clients.append(c)
-                self.accepted += 1
-
-    def send_line(self, line: str) -> int:
-        data = (line.rstrip('\r\n') + '\r\n').encode()
-        with self._lock:
-            alive = []
-            for c in self.clients:
-                try:
-                    c.sendall(data)
-                    alive.append(c)
-                except OSError:
-                    c.close()
-            self.clients = alive
-            return len(alive)
-
-    def drop_clients(self):
-        with self._lock:
-            for c in self.clients:
-                try:
-                    c.shutdown(socket.SHUT_RDWR)
-                except OSError:
-                    pass
-                c.close()
-            self.clients = []
-
-    def close(self):
-        self._stop.set()
-        self.drop_clients()
-        self._srv.close()
-        self._thread.join(1.0)
-
-
-class UdpLineSender:
-    def __init__(self, host: str, port: int):
-        self.addr = (host, int(port))
-        self._s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-
-    def send_line(self, line: str) -> int:
-        self._s.sendto((line.rstrip('\r\n') + '\r\n').encode(), self.addr)
-        return 1
-
-    def close(self):
-        self._s.close()
-
-
-class PtyPort:
-    """A pty pair; the bridge opens :attr:`path` (the symlink if one was asked for)."""
-
-    def __init__(self, link_path: Optional[str] = None):
-        self.link_path = link_path
-        self.master = self.slave = None
-        self._open()
-
-    def _open(self):
-        self.master, self.slave = os.openpty()
-        tty.setraw(self.master)
-        tty.setraw(self.slave)
-        self.slave_path = os.ttyname(self.slave)
-        if self.link_path:
-            tmp = self.link_path + '.tmp%d' % os.getpid()
-            if os.path.lexists(tmp):
-                os.unlink(tmp)
-            os.symlink(self.slave_path, tmp)
-            os.replace(tmp, self.link_path)          # atomic re-point
-
-    @property
-    def path(self) -> str:
-        return self.link_path or self.slave_path
-
-    @property
-    def is_open(self) -> bool:
-        return self.master is not None
-
-    def read(self, timeout: float = 0.0) -> bytes:
-        if self.master is None:
-            if timeout > 0:
-                time.sleep(timeout)
-            return b''
-        try:
-            r, _, _ = select.select([self.master], [], [], max(0.0, timeout))
-            if not r:
-                return b''
-            return os.read(self.master, 65536)
-        except OSError:
-            return b''
-
-    def send_line(self, line: str) -> int:
-        if self.master is None:
-            return 0
-        try:
-            os.write(self.master, (line.rstrip('\r\n') + '\r\n').encode())
-            return 1
-        except OSError:
-            return 0
-
-    def drop(self):
-        """Close both ends (the device disappears; the symlink dangles)."""
-        for fd in (self.master, self.slave):
-            if fd is not None:
-                try:
-                    os.close(fd)
-                except OSError:
-                    pass
-        self.master = self.slave = None
-
-    def restore(self):
-        if self.master is None:
-            self._open()
-
-    def close(self):
-        self.drop()
-        if self.link_path and os.path.islink(self.link_path):
-            os.unlink(self.link_path)
-
-
-# ---------------------------------------------------------------------------- encodings
 def hhmmss(unix_t: float) -> str:
     tod = unix_t % 86400.0
     h, rem = divmod(tod, 3600.0)
@@ -222,7 +68,7 @@ def psimssb(unix_t: float, x: float, y: float, depth: float, accuracy: float,
 class FakeRov:
     """The simulated vehicle behind fake devices (see the module docstring).
 
-    ``outputs`` maps each input name ('dvl', 'usbl', 'heading', 'depth') to a line sink
+    ``outputs`` maps each input name ('dvl', 'usbl', 'compass', 'depth') to a line sink
     (TcpLineServer / UdpLineSender / PtyPort); ``thruster_port`` is the PtyPort the bridge
     writes to. The mounting / frame objects must be the ones the bridge is configured with.
     """
@@ -231,13 +77,10 @@ class FakeRov:
                  ids=(0, 1, 2, 3, 4, 5), noise: str = 'field', seed: int = 1,
                  eta0=(0.0, 0.0, 5.0, 0.0), current_force_ned=(50.0, 50.0, 0.0, 0.0),
                  dvl_format: str = 'json', dvl_mounting: Optional[DvlMounting] = None,
-                 usbl_frame: Optional[UsblFrame] = None, heading_format: str = 'hdt',
-                 heading: Optional[HeadingCorrection] = None, depth_format: str = 'dpt',
+                 usbl_frame: Optional[UsblFrame] = None, compass_format: str = 'hdt',
+                 compass: Optional[HeadingCorrection] = None, depth_format: str = 'dpt',
                  depth: Optional[DepthCorrection] = None, bar30_prom=None, dt: float = 0.01,
                  vehicle_file: Optional[str] = None):
-        from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
-        from rov_sim.dynamics import Paper4DofPlant
-        from rov_sim.sensors import SensorSuite
         self.vehicle = load_vehicle(vehicle_file or DEFAULT_VEHICLE_FILE)
         self.plant = Paper4DofPlant(self.vehicle, current_force_ned,
                                     [eta0[0], eta0[1], eta0[2], math.radians(eta0[3])])
@@ -251,8 +94,8 @@ class FakeRov:
         self.dvl_format = dvl_format
         self.dvl_mounting = dvl_mounting or DvlMounting()
         self.usbl_frame = usbl_frame or UsblFrame()
-        self.heading_format = heading_format
-        self.heading = heading or HeadingCorrection()
+        self.compass_format = compass_format
+        self.compass = compass or HeadingCorrection()
         self.depth_format = depth_format
         self.depth = depth or DepthCorrection()
         self.prom = list(bar30_prom or [34982, 36352, 20328, 22354, 26646, 26146])
@@ -260,7 +103,7 @@ class FakeRov:
         self.u = np.zeros(6)
         self.received = []       # (monotonic, thruster index, value, header timestamp)
         self.truth = []          # (unix time, eta[4], u[6]) at 10 Hz
-        self.sent = {k: 0 for k in ('dvl', 'usbl', 'heading', 'depth')}
+        self.sent = {k: 0 for k in ('dvl', 'usbl', 'compass', 'depth')}
         self.lag_resets = 0
         self.steps = 0
         self._last_dvl_t = None
@@ -323,7 +166,7 @@ class FakeRov:
     # ------------------------------------------------------------------ encodings
     def _emit(self, m, unix_t):
         eta, nu = self.plant.eta, self.plant.nu
-        sink = self.outputs.get('heading' if m.name == 'compass' else m.name)
+        sink = self.outputs.get(m.name)
         if sink is None:
             return
         if m.name == 'dvl':
@@ -337,11 +180,11 @@ class FakeRov:
             x, y, d = self.usbl_frame.from_ned(m.value, eta[3])
             line = psimssb(unix_t, x, y, d, float(m.sigma[0]))
         elif m.name == 'compass':
-            if self.heading_format == 'hdt':
-                h = (math.degrees(float(m.value[0])) + self.heading.mount_yaw_deg) % 360.0
+            if self.compass_format == 'hdt':
+                h = (math.degrees(float(m.value[0])) + self.compass.mount_yaw_deg) % 360.0
                 line = nmea.with_checksum('HEHDT,%.2f,T' % h)
             else:
-                h = self.heading.to_magnetic_deg(float(m.value[0]))
+                h = self.compass.to_magnetic_deg(float(m.value[0]))
                 line = nmea.with_checksum('HCHDG,%.2f,,,,' % h)
         else:
             d_co = float(m.value[0])
@@ -353,9 +196,8 @@ class FakeRov:
                     line = nmea.with_checksum('YXXDR,P,%.6f,B,PRESS' % (p / 1e5))
                 else:
                     line = bar30.sentence(bar30.raw_for_pressure(p / 100.0, self.prom), 6815414)
-        key = 'heading' if m.name == 'compass' else m.name
         if sink.send_line(line):
-            self.sent[key] += 1
+            self.sent[m.name] += 1
 
     # ------------------------------------------------------------------ results
     def commands_since(self, t_mono: float):
@@ -364,7 +206,7 @@ class FakeRov:
 
 def main(argv=None):       # pragma: no cover - bench tool
     ap = argparse.ArgumentParser(prog='fake_rov', description='A simulated ROV behind fake '
-                                 'devices: DVL JSON on TCP, NMEA (USBL, heading, depth) on UDP, '
+                                 'devices: DVL JSON on TCP, NMEA (USBL, compass, depth) on UDP, '
                                  'thrusters on a pty. Point a bridge config at it '
                                  '(ros2_ws/src/rov_bridge/config/bridge_fake.yaml).')
     ap.add_argument('--dvl-port', type=int, default=16171)
@@ -384,7 +226,7 @@ def main(argv=None):       # pragma: no cover - bench tool
     dvl = TcpLineServer('127.0.0.1', a.dvl_port)
     udp = UdpLineSender(host, int(port))
     pty_port = PtyPort(a.thruster_link)
-    rov = FakeRov({'dvl': dvl, 'usbl': udp, 'heading': udp, 'depth': udp}, pty_port,
+    rov = FakeRov({'dvl': dvl, 'usbl': udp, 'compass': udp, 'depth': udp}, pty_port,
                   protocol=a.protocol, noise=a.noise, seed=a.seed).start()
     print(f'fake ROV: DVL {dvl.url}, NMEA -> udp://{a.nmea_udp}, thrusters on {pty_port.path} '
           f'({a.protocol}); Ctrl-C to stop', flush=True)

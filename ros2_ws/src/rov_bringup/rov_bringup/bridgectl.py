@@ -1,8 +1,8 @@
 """bridgectl: arm / disarm the thrusters and read the bridge's state (standard interfaces only).
 
-    python -m rov_bridge.bridgectl arm       thrusters/enable false, then true (the edge arms)
-    python -m rov_bridge.bridgectl disarm    thrusters/enable false: zero thrust
-    python -m rov_bridge.bridgectl status    the bridge's /diagnostics once (inputs, thrusters)
+    python -m rov_bringup.bridgectl arm       thrusters/enable false, then true (the edge arms)
+    python -m rov_bringup.bridgectl disarm    thrusters/enable false: zero thrust
+    python -m rov_bringup.bridgectl status    the bridge's /diagnostics once (inputs, thrusters)
 
 With a full ROS 2 install the same is ``ros2 service call /rov/thrusters/enable
 std_srvs/srv/SetBool "{data: true}"`` and ``ros2 topic echo /diagnostics``.
