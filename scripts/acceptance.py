@@ -8,6 +8,7 @@ target, writes docs/results/acceptance.json + .md and a DP footprint PNG.
 
     .venv/bin/python scripts/acceptance.py [--duration 120] [--seed 1] [--skip-realtime] [--out DIR]
 """
+
 import json
 import os
 import subprocess
@@ -25,8 +26,19 @@ def run(name, args, duration, seed, prefix='acceptance', out=OUT):
     otherwise), its report and trace in `out`; -> the report plus exit code and wall time."""
     rep = os.path.join(out, f'{prefix}_{name}.json')
     trace = os.path.join(out, f'{prefix}_{name}_trace.csv')
-    cmd = [sys.executable, os.path.join(ROOT, 'scripts', 'launch.py'), '--duration', str(duration),
-           '--seed', str(seed), '--report', rep, '--trace', trace, '--quiet'] + args
+    cmd = [
+        sys.executable,
+        os.path.join(ROOT, 'scripts', 'launch.py'),
+        '--duration',
+        str(duration),
+        '--seed',
+        str(seed),
+        '--report',
+        rep,
+        '--trace',
+        trace,
+        '--quiet',
+    ] + args
     print(f'[{prefix}] {name}: {" ".join(cmd[2:])}', flush=True)
     t0 = time.monotonic()
     p = subprocess.run(cmd, cwd=ROOT)
@@ -35,17 +47,22 @@ def run(name, args, duration, seed, prefix='acceptance', out=OUT):
         r = json.load(f)
     r['exit_code'] = p.returncode
     r['process_wall_s'] = wall
-    print(f'[{prefix}] {name}: exit {p.returncode}, ne_mean {r["ne_mean_m"]:.4f} m, '
-          f'heading_rms {r["heading_rms_deg"]:.3f} deg, sim {r["sim_time_s"]:.1f} s in '
-          f'{r["wall_time_s"]:.1f} s wall', flush=True)
+    print(
+        f'[{prefix}] {name}: exit {p.returncode}, ne_mean {r["ne_mean_m"]:.4f} m, '
+        f'heading_rms {r["heading_rms_deg"]:.3f} deg, sim {r["sim_time_s"]:.1f} s in '
+        f'{r["wall_time_s"]:.1f} s wall',
+        flush=True,
+    )
     return r
 
 
 def footprint_png(traces, path):
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     import numpy as np
+
     fig, axes = plt.subplots(1, len(traces), figsize=(5 * len(traces), 5), squeeze=False)
     for ax, (name, csv) in zip(axes[0], traces):
         d = np.genfromtxt(csv, delimiter=',', names=True)
@@ -84,15 +101,21 @@ def main(argv=None) -> int:
     a = parse_args(argv)
     out = a.out
     os.makedirs(out, exist_ok=True)
-    runs = {'one_process_speed0': run('one_process_speed0', ['--speed', '0'], a.duration, a.seed,
-                                      out=out),
-            'multiprocess_speed0': run('multiprocess_speed0', ['--speed', '0', '--multiprocess'],
-                                       a.duration, a.seed, out=out)}
+    runs = {
+        'one_process_speed0': run(
+            'one_process_speed0', ['--speed', '0'], a.duration, a.seed, out=out
+        ),
+        'multiprocess_speed0': run(
+            'multiprocess_speed0', ['--speed', '0', '--multiprocess'], a.duration, a.seed, out=out
+        ),
+    }
     if not a.skip_realtime:
-        runs['one_process_speed1'] = run('one_process_speed1', ['--speed', '1'], a.duration, a.seed,
-                                         out=out)
-        runs['multiprocess_speed1'] = run('multiprocess_speed1', ['--speed', '1', '--multiprocess'],
-                                          a.duration, a.seed, out=out)
+        runs['one_process_speed1'] = run(
+            'one_process_speed1', ['--speed', '1'], a.duration, a.seed, out=out
+        )
+        runs['multiprocess_speed1'] = run(
+            'multiprocess_speed1', ['--speed', '1', '--multiprocess'], a.duration, a.seed, out=out
+        )
     checks = []
 
     def check(what, value, target, ok):
@@ -103,8 +126,12 @@ def main(argv=None) -> int:
         r = runs[name]
         check(f'{name} exit code', r['exit_code'], 0, r['exit_code'] == 0)
         check(f'{name} ne_mean_m', round(r['ne_mean_m'], 4), '<= 0.114', r['ne_mean_m'] <= 0.114)
-        check(f'{name} heading_rms_deg', round(r['heading_rms_deg'], 3), '<= 2',
-              r['heading_rms_deg'] <= 2.0)
+        check(
+            f'{name} heading_rms_deg',
+            round(r['heading_rms_deg'], 3),
+            '<= 2',
+            r['heading_rms_deg'] <= 2.0,
+        )
         ratio = r['wall_time_s'] / r['sim_time_s']
         if name.startswith('one_process'):
             check(f'{name} wall/sim', round(ratio, 4), '<= 0.2', ratio <= 0.2)
@@ -112,34 +139,54 @@ def main(argv=None) -> int:
             # the issue sets the wall-time limit for the one-process main job; for --multiprocess
             # it asks for exit 0 and the same accuracy. Reported, not judged.
             print(f'[acceptance] INFO {name} wall/sim: {ratio:.4f} (one-process limit 0.2)')
-            checks.append(dict(what=f'{name} wall/sim (informational)', value=round(ratio, 4),
-                               target='(0.2 applies to one process)', ok=True))
+            checks.append(
+                dict(
+                    what=f'{name} wall/sim (informational)',
+                    value=round(ratio, 4),
+                    target='(0.2 applies to one process)',
+                    ok=True,
+                )
+            )
     if not a.skip_realtime:
         for mode in ('one_process', 'multiprocess'):
             r0, r1 = runs[f'{mode}_speed0'], runs[f'{mode}_speed1']
             rel = abs(r1['ne_mean_m'] - r0['ne_mean_m']) / r0['ne_mean_m']
-            check(f'{mode} ne_mean speed 1 vs 0 relative difference', round(rel, 4), '<= 0.05',
-                  rel <= 0.05)
-    footprint_png([(n, os.path.join(out, f'acceptance_{n}_trace.csv'))
-                   for n in ('one_process_speed0', 'multiprocess_speed0')],
-                  os.path.join(out, 'acceptance_footprint.png'))
+            check(
+                f'{mode} ne_mean speed 1 vs 0 relative difference',
+                round(rel, 4),
+                '<= 0.05',
+                rel <= 0.05,
+            )
+    footprint_png(
+        [
+            (n, os.path.join(out, f'acceptance_{n}_trace.csv'))
+            for n in ('one_process_speed0', 'multiprocess_speed0')
+        ],
+        os.path.join(out, 'acceptance_footprint.png'),
+    )
     with open(os.path.join(out, 'acceptance.json'), 'w') as f:
         json.dump(dict(runs=runs, checks=checks), f, indent=2)
     with open(os.path.join(out, 'acceptance.md'), 'w') as f:
-        f.write('# End-to-end DP loop: measured figures\n\n'
-                f'Written by `scripts/acceptance.py` ({a.duration:g} sim-s, seed {a.seed}, '
-                'field noise, EKF in the loop, field-trial gains).\n\n'
-                '| run | exit | ne_mean_m | ne_std_m | ne_max_m | down_rms_m | heading_rms_deg '
-                '| sim s | wall s | wall/sim |\n|---|---|---|---|---|---|---|---|---|---|\n')
+        f.write(
+            '# End-to-end DP loop: measured figures\n\n'
+            f'Written by `scripts/acceptance.py` ({a.duration:g} sim-s, seed {a.seed}, '
+            'field noise, EKF in the loop, field-trial gains).\n\n'
+            '| run | exit | ne_mean_m | ne_std_m | ne_max_m | down_rms_m | heading_rms_deg '
+            '| sim s | wall s | wall/sim |\n|---|---|---|---|---|---|---|---|---|---|\n'
+        )
         for n, r in runs.items():
-            f.write(f'| {n} | {r["exit_code"]} | {r["ne_mean_m"]:.4f} | {r["ne_std_m"]:.4f} | '
-                    f'{r["ne_max_m"]:.4f} | {r["down_rms_m"]:.4f} | {r["heading_rms_deg"]:.3f} | '
-                    f'{r["sim_time_s"]:.1f} | {r["wall_time_s"]:.1f} | '
-                    f'{r["wall_time_s"] / r["sim_time_s"]:.3f} |\n')
+            f.write(
+                f'| {n} | {r["exit_code"]} | {r["ne_mean_m"]:.4f} | {r["ne_std_m"]:.4f} | '
+                f'{r["ne_max_m"]:.4f} | {r["down_rms_m"]:.4f} | {r["heading_rms_deg"]:.3f} | '
+                f'{r["sim_time_s"]:.1f} | {r["wall_time_s"]:.1f} | '
+                f'{r["wall_time_s"] / r["sim_time_s"]:.3f} |\n'
+            )
         f.write('\n| check | value | target | result |\n|---|---|---|---|\n')
         for ch in checks:
-            f.write(f'| {ch["what"]} | {ch["value"]} | {ch["target"]} | '
-                    f'{"pass" if ch["ok"] else "FAIL"} |\n')
+            f.write(
+                f'| {ch["what"]} | {ch["value"]} | {ch["target"]} | '
+                f'{"pass" if ch["ok"] else "FAIL"} |\n'
+            )
         f.write('\n![DP footprint](acceptance_footprint.png)\n')
     return 0 if all(ch['ok'] for ch in checks) else 1
 

@@ -21,6 +21,7 @@ Measures, with the allocator configured as in rov_dp_controller/config/allocator
     .venv/bin/python scripts/bench_allocation.py [--json FILE] [--md docs/results/allocation.md]
                                                  [-n N] [--seed N]
 """
+
 import json
 import os
 import sys
@@ -31,7 +32,7 @@ import numpy as np
 import yaml
 from scipy.optimize import lsq_linear
 
-from rov_dp_controller.allocation import (AllocationPipeline, make_allocator)
+from rov_dp_controller.allocation import AllocationPipeline, make_allocator
 from rov_msgs_py.vehicle import load_vehicle
 
 ROOT = cli.ROOT
@@ -58,8 +59,13 @@ def run(n=10_000, seed=7):
     blsq = make_allocator('bounded-lsq', B, lo, hi, **kw)
     pinv = make_allocator('pseudo-inverse', B, lo, hi, **kw)
     rng = np.random.default_rng(seed)
-    out = {'vehicle': veh.name, 'dof_priority': list(p['dof_priority']),
-           'dof_weights': list(p['dof_weights']), 'n_feasible': n, 'n_infeasible': n}
+    out = {
+        'vehicle': veh.name,
+        'dof_priority': list(p['dof_priority']),
+        'dof_weights': list(p['dof_weights']),
+        'n_feasible': n,
+        'n_infeasible': n,
+    }
 
     # 1. feasible
     feas = [B @ (rng.uniform(lo, hi) * rng.uniform(0.0, 1.0)) for _ in range(n)]
@@ -74,7 +80,7 @@ def run(n=10_000, seed=7):
     # 2. infeasible
     w = np.asarray(p['dof_weights'], dtype=float)
     lvl1 = np.flatnonzero(np.asarray(p['dof_priority']) == min(p['dof_priority']))
-    span = np.abs(B).sum(axis=1) * np.maximum(hi, -lo).max()       # rough per-DOF reach
+    span = np.abs(B).sum(axis=1) * np.maximum(hi, -lo).max()  # rough per-DOF reach
     infe = []
     while len(infe) < n:
         if rng.uniform() < 0.5:
@@ -112,13 +118,14 @@ def run(n=10_000, seed=7):
 
     # 3. slew on the output of the node's path
     rates = {}
-    tau_step = np.array([400.0, 0.0, 200.0, 0.0])           # saturating: targets |u| = 1
+    tau_step = np.array([400.0, 0.0, 200.0, 0.0])  # saturating: targets |u| = 1
     for hz in (10, 50, 200):
-        pipe = AllocationPipeline(make_allocator('bounded-lsq', B, lo, hi, **kw),
-                                  float(p['slew_rate']), p['max_wrench'])
+        pipe = AllocationPipeline(
+            make_allocator('bounded-lsq', B, lo, hi, **kw), float(p['slew_rate']), p['max_wrench']
+        )
         dt = 1.0 / hz
         ts, us = [], []
-        for k in range(int(round(1.0 / dt)) + 1):            # 1 s of commands
+        for k in range(int(round(1.0 / dt)) + 1):  # 1 s of commands
             t = 1000.0 + k * dt
             u, _, reason = pipe.step(t, tau_step)
             assert reason is None
@@ -127,7 +134,7 @@ def run(n=10_000, seed=7):
         ts, us = np.array(ts), np.array(us)
         target = pipe.alloc.normalize(pipe.alloc.allocate(tau_step).f)
         j = int(np.argmax(np.abs(target)))
-        ramp = np.abs(us[:, j]) < abs(target[j]) - 1e-12      # still slewing
+        ramp = np.abs(us[:, j]) < abs(target[j]) - 1e-12  # still slewing
         kk = np.flatnonzero(ramp)
         k1 = kk[-1]
         rates[str(hz)] = float(abs(us[k1, j] - us[0, j]) / (ts[k1] - ts[0]))
@@ -135,8 +142,9 @@ def run(n=10_000, seed=7):
     out['slew_rate_configured_per_s'] = float(p['slew_rate'])
     out['slew_rate_measured_per_s'] = {k: v for k, v in rates.items() if '_' not in k}
     out['slew_rate_max_step_per_s'] = {k.split('_')[0]: v for k, v in rates.items() if '_' in k}
-    out['slew_within_1pct'] = bool(all(abs(v / p['slew_rate'] - 1.0) <= 0.01
-                                       for k, v in rates.items()))
+    out['slew_within_1pct'] = bool(
+        all(abs(v / p['slew_rate'] - 1.0) <= 0.01 for k, v in rates.items())
+    )
 
     # 4. timing
     def times(alloc, taus, reps=1):
@@ -147,7 +155,8 @@ def run(n=10_000, seed=7):
                 alloc.allocate(tau)
                 ts.append(time.perf_counter() - t0)
         return np.array(ts) * 1e6
-    for a in (blsq, pinv):                                  # warm up
+
+    for a in (blsq, pinv):  # warm up
         times(a, feas[:200] + infe[:200])
     tf, ti = times(blsq, feas), times(blsq, infe)
     out['alloc_median_us'] = float(np.median(np.concatenate([tf, ti])))
@@ -155,12 +164,17 @@ def run(n=10_000, seed=7):
     out['alloc_median_us_infeasible'] = float(np.median(ti))
     out['alloc_p99_us_infeasible'] = float(np.percentile(ti, 99))
     out['pinv_median_us'] = float(np.median(times(pinv, feas + infe)))
-    out['scipy_lsq_linear_median_us'] = float(np.median(
-        [_t(lambda tau=tau: _lsq(B, tau, lo, hi)) for tau in infe[:500]]))
-    out['pass'] = bool(out['feasible_max_rel_err'] <= 1e-6 and out['infeasible_never_worse']
-                       and out['infeasible_mean_improvement'] >= 0.30
-                       and out['priority_met'] == out['priority_feasible_alone']
-                       and out['slew_within_1pct'] and out['alloc_median_us'] <= 200.0)
+    out['scipy_lsq_linear_median_us'] = float(
+        np.median([_t(lambda tau=tau: _lsq(B, tau, lo, hi)) for tau in infe[:500]])
+    )
+    out['pass'] = bool(
+        out['feasible_max_rel_err'] <= 1e-6
+        and out['infeasible_never_worse']
+        and out['infeasible_mean_improvement'] >= 0.30
+        and out['priority_met'] == out['priority_feasible_alone']
+        and out['slew_within_1pct']
+        and out['alloc_median_us'] <= 200.0
+    )
     return out
 
 
@@ -174,7 +188,7 @@ def markdown(r) -> str:
     sl = r['slew_rate_measured_per_s']
     mx = r['slew_rate_max_step_per_s']
     ok = lambda b: 'yes' if b else '**NO**'  # noqa: E731
-    return f'''# Thrust allocation: measured (issue 7)
+    return f"""# Thrust allocation: measured (issue 7)
 
 Written by `scripts/bench_allocation.py` (vehicle `{r['vehicle']}`, allocator `bounded-lsq`,
 `dof_priority` {r['dof_priority']} for [X, Y, Z, N] (1 = first: depth and heading, then
@@ -217,16 +231,20 @@ command is zero (each wrench is still acked with a zero command of its stamp, so
 the state is latched on `thrusters/enabled` (std_msgs/Bool). The sim suite starts with the gate
 open (`thrusters_enabled_at_start: true`). A bridge to real thrusters must honour
 `thrusters/enabled` as well: zero output while it is false or has not been received.
-'''
+"""
 
 
 def parse_args(argv=None):
     ap = cli.parser(__doc__)
     cli.add_json(ap, help='write the figures to this JSON file')
-    ap.add_argument('--md', metavar='FILE', default=MD,
-                    help='markdown results file ("" = none)')
-    ap.add_argument('-n', metavar='N', type=int, default=10_000,
-                    help='random wrenches per set, feasible and infeasible (default 10000)')
+    ap.add_argument('--md', metavar='FILE', default=MD, help='markdown results file ("" = none)')
+    ap.add_argument(
+        '-n',
+        metavar='N',
+        type=int,
+        default=10_000,
+        help='random wrenches per set, feasible and infeasible (default 10000)',
+    )
     cli.add_seed(ap, 7, help='seed of the random wrenches')
     a = ap.parse_args(argv)
     if a.n < 1:

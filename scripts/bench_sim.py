@@ -7,6 +7,7 @@ wall second).
     scripts/bench_sim.py [--json FILE] [--duration SIM_S] [--noise field|harsh|none] [--seed N]
                          [--md FILE]
 """
+
 import json
 import os
 import platform
@@ -46,12 +47,12 @@ def run(plant, vehicle, sim_s, noise, seed=1):
     u = np.array([0.3, 0.3, 0.3, 0.3, 0.45, 0.45])
     n = int(round(sim_s * 1e9 / DT_NS))
     # warm-up (JIT compilation / caches), not timed
-    for k in range(200):
+    for _ in range(200):
         p.step(0.01, u)
     t_ns = 0
     msgs = 0
     t0 = time.perf_counter()
-    for k in range(n):
+    for _ in range(n):
         p.step(0.01, u)
         t_ns += DT_NS
         if t_ns >= s.next_event_ns:
@@ -68,8 +69,12 @@ def parse_args(argv=None):
     cli.add_noise(ap, 'field')
     cli.add_seed(ap, 1, help='seed of the sensor noise and the 6-DOF current')
     ap.add_argument('--repeats', metavar='N', type=int, default=3, help='best of N')
-    ap.add_argument('--md', metavar='FILE', default=os.path.join(cli.RESULTS, 'sim.md'),
-                    help='write the results page here ("" = do not)')
+    ap.add_argument(
+        '--md',
+        metavar='FILE',
+        default=os.path.join(cli.RESULTS, 'sim.md'),
+        help='write the results page here ("" = do not)',
+    )
     a = ap.parse_args(argv)
     cli.check_duration(ap, a, allow_zero=False)
     if a.repeats < 1:
@@ -86,10 +91,13 @@ def main(argv=None) -> int:
         runs = [run(plant, vehicle, a.duration, a.noise, a.seed) for _ in range(a.repeats)]
         best = max(runs, key=lambda r: r[0])
         res[f'rt_factor_{plant}'] = round(best[0], 1)
-        detail[plant] = dict(all=[round(r[0], 1) for r in runs], wall_s=round(best[1], 3),
-                             messages=best[2])
-        print(f'{plant:10s}: {best[0]:8.0f}x real time ({a.duration:g} sim s in {best[1]:.3f} s '
-              f'wall, {best[2]} sensor messages; runs {detail[plant]["all"]})')
+        detail[plant] = dict(
+            all=[round(r[0], 1) for r in runs], wall_s=round(best[1], 3), messages=best[2]
+        )
+        print(
+            f'{plant:10s}: {best[0]:8.0f}x real time ({a.duration:g} sim s in {best[1]:.3f} s '
+            f'wall, {best[2]} sensor messages; runs {detail[plant]["all"]})'
+        )
     if a.json:
         with open(a.json, 'w') as f:
             json.dump(res, f, indent=1)

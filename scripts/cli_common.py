@@ -13,6 +13,7 @@ Every script has ``parse_args(argv=None)`` (its parser, built there, plus the ch
   from rov_dp_controller.laws.law_names(), rov_sim.sensors.PROFILES, rov_sim.plants.PLANTS and
   rov_bringup.mission.SCENARIOS.
 """
+
 import argparse
 import os
 
@@ -28,21 +29,25 @@ def parser(doc: str, **kwargs) -> argparse.ArgumentParser:
 
 def controllers():
     from rov_dp_controller.laws import law_names
+
     return tuple(law_names())
 
 
 def noise_profiles():
     from rov_sim.sensors import PROFILES
+
     return tuple(PROFILES)
 
 
 def plants():
     from rov_sim.plants import PLANTS
+
     return tuple(PLANTS)
 
 
 def scenarios():
     from rov_bringup.mission import SCENARIOS
+
     return tuple(sorted(SCENARIOS))
 
 
@@ -51,39 +56,66 @@ def add_json(ap, default=None, help='write the results to this JSON file'):
 
 
 def add_out(ap, default, help='directory of the result files'):
-    ap.add_argument('--out', metavar='DIR', default=default,
-                    help=f'{help} (default {os.path.relpath(default, ROOT)})')
+    ap.add_argument(
+        '--out',
+        metavar='DIR',
+        default=default,
+        help=f'{help} (default {os.path.relpath(default, ROOT)})',
+    )
 
 
 def add_jobs(ap, default, help='parallel runs'):
-    ap.add_argument('--jobs', metavar='N', type=int, default=default,
-                    help=f'{help} (default {default})')
+    ap.add_argument(
+        '--jobs', metavar='N', type=int, default=default, help=f'{help} (default {default})'
+    )
 
 
 def add_seed(ap, default, help='random seed'):
-    ap.add_argument('--seed', metavar='N', type=int, default=default,
-                    help=f'{help} (default {default})')
+    ap.add_argument(
+        '--seed', metavar='N', type=int, default=default, help=f'{help} (default {default})'
+    )
 
 
 def add_duration(ap, default, help='simulated seconds', aliases=()):
-    ap.add_argument('--duration', *aliases, metavar='S', type=float, default=default,
-                    help=help if default is None else f'{help} (default {default:g})')
+    ap.add_argument(
+        '--duration',
+        *aliases,
+        metavar='S',
+        type=float,
+        default=default,
+        help=help if default is None else f'{help} (default {default:g})',
+    )
 
 
 def add_noise(ap, default, help='sensor noise profile'):
-    ap.add_argument('--noise', metavar='PROFILE', default=default, choices=noise_profiles(),
-                    help=f'{help}: {" | ".join(noise_profiles())}' +
-                    ('' if default is None else f' (default {default})'))
+    ap.add_argument(
+        '--noise',
+        metavar='PROFILE',
+        default=default,
+        choices=noise_profiles(),
+        help=f'{help}: {" | ".join(noise_profiles())}'
+        + ('' if default is None else f' (default {default})'),
+    )
 
 
 def add_plant(ap, default=None, help='simulator plant'):
-    ap.add_argument('--plant', metavar='NAME', default=default, choices=plants(),
-                    help=f'{help}: {" | ".join(plants())}')
+    ap.add_argument(
+        '--plant',
+        metavar='NAME',
+        default=default,
+        choices=plants(),
+        help=f'{help}: {" | ".join(plants())}',
+    )
 
 
 def add_controller(ap, default=None, help='controller law'):
-    ap.add_argument('--controller', metavar='NAME', default=default, choices=controllers(),
-                    help=f'{help}: {" | ".join(controllers())}')
+    ap.add_argument(
+        '--controller',
+        metavar='NAME',
+        default=default,
+        choices=controllers(),
+        help=f'{help}: {" | ".join(controllers())}',
+    )
 
 
 def check_jobs(ap, a):

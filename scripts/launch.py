@@ -10,6 +10,7 @@ loopback (``--domain-id`` isolates the run). Ctrl-C and SIGTERM shut everything 
 Everything runs on simulated time published by the sim in lockstep with the graph (see
 docs/architecture.md), so ``--speed 0`` (as fast as possible) and ``--speed 1`` give the same run.
 """
+
 import argparse
 import json
 import os
@@ -31,33 +32,65 @@ def _length(scenario) -> str:
 
 def parse_args(argv=None):
     ap = cli.parser(
-        __doc__, prog='scripts/run', formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog='scenarios: ' + ', '.join(f'{k} [{_length(v)}] ({v.description})' for k, v in
-                                         mission.SCENARIOS.items()))
-    cli.add_duration(ap, None, help='stop after S sim-seconds (default: the scenario\'s length, '
-                     'in [] below; station-keeping runs until Ctrl-C; 0 = until Ctrl-C)')
-    ap.add_argument('--speed', metavar='X', type=float, default=1.0,
-                    help='sim time X times real time; 0 = as fast as possible (default 1)')
+        __doc__,
+        prog='scripts/run',
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog='scenarios: '
+        + ', '.join(f'{k} [{_length(v)}] ({v.description})' for k, v in mission.SCENARIOS.items()),
+    )
+    cli.add_duration(
+        ap,
+        None,
+        help="stop after S sim-seconds (default: the scenario's length, "
+        'in [] below; station-keeping runs until Ctrl-C; 0 = until Ctrl-C)',
+    )
+    ap.add_argument(
+        '--speed',
+        metavar='X',
+        type=float,
+        default=1.0,
+        help='sim time X times real time; 0 = as fast as possible (default 1)',
+    )
     ap.add_argument('--multiprocess', action='store_true', help='one process per node (DDS)')
-    ap.add_argument('--domain-id', metavar='N', type=int, default=None,
-                    help='ROS_DOMAIN_ID for this run (default: from the environment, else 0)')
-    cli.add_controller(ap, help='controller law (dp_controller parameter; default its '
-                       'config/controller.yaml)')
+    ap.add_argument(
+        '--domain-id',
+        metavar='N',
+        type=int,
+        default=None,
+        help='ROS_DOMAIN_ID for this run (default: from the environment, else 0)',
+    )
+    cli.add_controller(
+        ap, help='controller law (dp_controller parameter; default its config/controller.yaml)'
+    )
     ap.add_argument('--scenario', default='station-keeping', choices=cli.scenarios())
-    cli.add_plant(ap, help='simulator plant (default: the sim\'s, paper4dof)')
-    cli.add_noise(ap, None, help='sensor noise profile (default: the scenario\'s)')
+    cli.add_plant(ap, help="simulator plant (default: the sim's, paper4dof)")
+    cli.add_noise(ap, None, help="sensor noise profile (default: the scenario's)")
     cli.add_seed(ap, 1, help='noise seed')
     ap.add_argument('--report', metavar='FILE', default=None, help='write the JSON report here')
-    ap.add_argument('--trace', metavar='FILE', default=None,
-                    help='write a 10 Hz CSV trace (truth, setpoint)')
-    ap.add_argument('--params', metavar='FILE', action='append', default=[],
-                    help='extra ROS 2 parameter YAML file(s), applied last')
-    ap.add_argument('--vehicle', default='sim', choices=['sim', 'bridge'],
-                    help='sim (default) or bridge: a physical ROV through rov_bridge in place of '
-                         'the sim node, on system time (README "Connecting a real ROV")')
-    ap.add_argument('--bridge-config', metavar='FILE', default=None,
-                    help='bridge parameter YAML (with --vehicle bridge), e.g. '
-                         'ros2_ws/src/rov_bridge/config/bridge.yaml')
+    ap.add_argument(
+        '--trace', metavar='FILE', default=None, help='write a 10 Hz CSV trace (truth, setpoint)'
+    )
+    ap.add_argument(
+        '--params',
+        metavar='FILE',
+        action='append',
+        default=[],
+        help='extra ROS 2 parameter YAML file(s), applied last',
+    )
+    ap.add_argument(
+        '--vehicle',
+        default='sim',
+        choices=['sim', 'bridge'],
+        help='sim (default) or bridge: a physical ROV through rov_bridge in place of '
+        'the sim node, on system time (README "Connecting a real ROV")',
+    )
+    ap.add_argument(
+        '--bridge-config',
+        metavar='FILE',
+        default=None,
+        help='bridge parameter YAML (with --vehicle bridge), e.g. '
+        'ros2_ws/src/rov_bridge/config/bridge.yaml',
+    )
     ap.add_argument('--namespace', default=c.DEFAULT_NAMESPACE)
     ap.add_argument('--quiet', action='store_true', help='no status lines')
     a = ap.parse_args(argv)
@@ -88,12 +121,13 @@ def _release(s, operator, stop, timeout_s=60.0) -> bool:
 
 def main(argv=None) -> int:
     a = parse_args(argv)
-    if a.vehicle == 'bridge':       # the real vehicle: no sim, no scenario, system time
+    if a.vehicle == 'bridge':  # the real vehicle: no sim, no scenario, system time
         from rov_bringup import launch_bridge
-        a.duration = a.duration or 0.0          # wall seconds; default until Ctrl-C
+
+        a.duration = a.duration or 0.0  # wall seconds; default until Ctrl-C
         return launch_bridge.run(a)
     scenario = mission.get_scenario(a.scenario)
-    duration = mission.run_duration(scenario, a.duration)     # 0 = until Ctrl-C
+    duration = mission.run_duration(scenario, a.duration)  # 0 = until Ctrl-C
     if a.domain_id is not None:
         os.environ['ROS_DOMAIN_ID'] = str(a.domain_id)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -109,18 +143,23 @@ def main(argv=None) -> int:
             return 2
     # the sim starts paused and is released once the operator has discovered the services it
     # needs, so that the scenario's actions happen at their sim times in one process or many
-    per_node = suite.scenario_overrides(scenario, noise=a.noise, seed=a.seed, speed=a.speed,
-                                        controller=a.controller,
-                                        extra={c.NODE_SIM: dict(
-                                            {'paused': True},
-                                            **({'plant': a.plant} if a.plant else {})),
-                                            # the 6-DOF plant has thruster lag, deadband and
-                                            # a thrust curve: so has the allocator's model
-                                            c.NODE_ALLOCATOR: (
-                                                {'thruster_lag_model': True,
-                                                 'thrust_curve': 'vehicle'}
-                                                if a.plant == '6dof' else
-                                                {'thruster_lag_model': False})})
+    per_node = suite.scenario_overrides(
+        scenario,
+        noise=a.noise,
+        seed=a.seed,
+        speed=a.speed,
+        controller=a.controller,
+        extra={
+            c.NODE_SIM: dict({'paused': True}, **({'plant': a.plant} if a.plant else {})),
+            # the 6-DOF plant has thruster lag, deadband and
+            # a thrust curve: so has the allocator's model
+            c.NODE_ALLOCATOR: (
+                {'thruster_lag_model': True, 'thrust_curve': 'vehicle'}
+                if a.plant == '6dof'
+                else {'thruster_lag_model': False}
+            ),
+        },
+    )
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -129,31 +168,41 @@ def main(argv=None) -> int:
 
     def _on_signal(signum, _frame):
         stop['signal'] = signum
+
     signal.signal(signal.SIGTERM, _on_signal)
     signal.signal(signal.SIGINT, _on_signal)
 
-    s = suite.InProcessSuite(scenario, per_node, namespace=a.namespace, duration_s=duration,
-                             print_status=not a.quiet, extra_param_files=extra,
-                             skip_nodes=[n for n, _, _ in suite.NODES] if a.multiprocess else ())
+    s = suite.InProcessSuite(
+        scenario,
+        per_node,
+        namespace=a.namespace,
+        duration_s=duration,
+        print_status=not a.quiet,
+        extra_param_files=extra,
+        skip_nodes=[n for n, _, _ in suite.NODES] if a.multiprocess else (),
+    )
     operator = s.operator
     children = []
     exit_code = 0
     try:
         if a.multiprocess:
             for name, module, _cls in suite.NODES:
-                cmd = [sys.executable, '-c', f'from {module} import main; main()'] + \
-                    suite.ros_args(a.namespace, s.param_files)
+                cmd = [sys.executable, '-c', f'from {module} import main; main()'] + suite.ros_args(
+                    a.namespace, s.param_files
+                )
                 children.append((name, subprocess.Popen(cmd)))
         if not _release(s, operator, stop):
             print('[launch] the graph did not come up within 60 s', file=sys.stderr, flush=True)
             exit_code = 1
             stop['signal'] = 'startup'
-        print(f'[launch] scenario {scenario.name} '
-              f'({f"{duration:g} sim-s" if duration > 0 else "until Ctrl-C"}), '
-              f'{"multi" if a.multiprocess else "one"}-process,'
-              f' speed {a.speed:g}, noise {a.noise or scenario.noise}, '
-              f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, ns {a.namespace}',
-              flush=True)
+        print(
+            f'[launch] scenario {scenario.name} '
+            f'({f"{duration:g} sim-s" if duration > 0 else "until Ctrl-C"}), '
+            f'{"multi" if a.multiprocess else "one"}-process,'
+            f' speed {a.speed:g}, noise {a.noise or scenario.noise}, '
+            f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, ns {a.namespace}',
+            flush=True,
+        )
         while rclpy.ok() and not operator.done and stop['signal'] is None:
             s.executor.spin_once(timeout_sec=0.05)
             for name, p in children:
@@ -167,14 +216,24 @@ def main(argv=None) -> int:
     finally:
         if a.report:
             ctl = operator.dp_state.get('controller') or a.controller or 'unknown'
-            rep = operator.report(ctl, extra=dict(
-                noise=a.noise or scenario.noise, seed=a.seed, speed=a.speed,
-                multiprocess=bool(a.multiprocess), duration_requested_s=duration))
+            rep = operator.report(
+                ctl,
+                extra=dict(
+                    noise=a.noise or scenario.noise,
+                    seed=a.seed,
+                    speed=a.speed,
+                    multiprocess=bool(a.multiprocess),
+                    duration_requested_s=duration,
+                ),
+            )
             with open(a.report, 'w') as f:
                 json.dump(rep, f, indent=2)
-            print(f'[launch] report written to {a.report}: ne_mean_m={rep["ne_mean_m"]} '
-                  f'heading_rms_deg={rep["heading_rms_deg"]} sim {rep["sim_time_s"]:.1f} s in '
-                  f'{rep["wall_time_s"]:.1f} s wall', flush=True)
+            print(
+                f'[launch] report written to {a.report}: ne_mean_m={rep["ne_mean_m"]} '
+                f'heading_rms_deg={rep["heading_rms_deg"]} sim {rep["sim_time_s"]:.1f} s in '
+                f'{rep["wall_time_s"]:.1f} s wall',
+                flush=True,
+            )
         if a.trace:
             operator.write_trace(a.trace)
         suite.stop_children(children)

@@ -10,6 +10,7 @@ figure with its target, writes docs/results/plant.json + .md and footprint / err
     .venv/bin/python scripts/plant_acceptance.py [--duration 300] [--seed 1] [--no-bench] \
         [--out DIR]
 """
+
 import json
 import os
 import sys
@@ -26,17 +27,20 @@ TARGETS = {'6dof_field': 0.10, '6dof_harsh': 0.30, '6dof_harsh_ekf-dvl-bias': 0.
 
 def error_png(traces, path):
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     import numpy as np
+
     fig, ax = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     for name, csv in traces:
         d = np.genfromtxt(csv, delimiter=',', names=True)
         ne = np.hypot(d['n'] - d['sp_n'], d['e'] - d['sp_e'])
         ax[0].plot(d['t'], ne, lw=0.8, label=name)
         if 'est_n' in d.dtype.names:
-            ax[1].plot(d['t'], np.hypot(d['est_n'] - d['n'], d['est_e'] - d['e']), lw=0.8,
-                       label=name)
+            ax[1].plot(
+                d['t'], np.hypot(d['est_n'] - d['n'], d['est_e'] - d['e']), lw=0.8, label=name
+            )
     ax[0].axvline(d['metrics_from_s'][0], color='k', lw=0.6, ls=':')
     ax[0].set_ylabel('N-E distance to setpoint (m)')
     ax[1].set_ylabel('EKF N-E error (m)')
@@ -56,8 +60,11 @@ def parse_args(argv=None):
     cli.add_duration(ap, 300.0, help='sim-seconds of each run')
     cli.add_seed(ap, 1, help='noise seed')
     ap.add_argument('--no-bench', action='store_true', help='skip scripts/bench_sim.py')
-    cli.add_out(ap, OUT, help='directory of the reports, traces, plant.json/.md, sim_bench.json '
-                'and the PNGs')
+    cli.add_out(
+        ap,
+        OUT,
+        help='directory of the reports, traces, plant.json/.md, sim_bench.json and the PNGs',
+    )
     a = ap.parse_args(argv)
     cli.check_duration(ap, a, allow_zero=False)
     return a
@@ -72,12 +79,24 @@ def main(argv=None) -> int:
     for plant in (SIXDOF, PAPER4DOF):
         for noise in ('field', 'harsh'):
             name = f'{plant}_{noise}'
-            runs[name] = run(name, ['--speed', '0', '--plant', plant, '--noise', noise],
-                             a.duration, a.seed, prefix='plant', out=out)
+            runs[name] = run(
+                name,
+                ['--speed', '0', '--plant', plant, '--noise', noise],
+                a.duration,
+                a.seed,
+                prefix='plant',
+                out=out,
+            )
         # harsh sensors with the EKF preset for a fast-wandering DVL bias (harsh DVL figures)
         name = f'{plant}_harsh_ekf-dvl-bias'
-        runs[name] = run(name, ['--speed', '0', '--plant', plant, '--noise', 'harsh',
-                                '--params', preset], a.duration, a.seed, prefix='plant', out=out)
+        runs[name] = run(
+            name,
+            ['--speed', '0', '--plant', plant, '--noise', 'harsh', '--params', preset],
+            a.duration,
+            a.seed,
+            prefix='plant',
+            out=out,
+        )
     checks = []
 
     def check(what, value, target, ok):
@@ -91,9 +110,20 @@ def main(argv=None) -> int:
     bench = None
     if not a.no_bench:
         import subprocess
+
         bj = os.path.join(out, 'sim_bench.json')
-        subprocess.run([sys.executable, os.path.join(ROOT, 'scripts', 'bench_sim.py'),
-                        '--json', bj, '--md', os.path.join(out, 'sim.md')], cwd=ROOT, check=True)
+        subprocess.run(
+            [
+                sys.executable,
+                os.path.join(ROOT, 'scripts', 'bench_sim.py'),
+                '--json',
+                bj,
+                '--md',
+                os.path.join(out, 'sim.md'),
+            ],
+            cwd=ROOT,
+            check=True,
+        )
         with open(bj) as f:
             bench = json.load(f)
         for k in ('rt_factor_6dof', 'rt_factor_paper4dof'):
@@ -104,23 +134,29 @@ def main(argv=None) -> int:
     with open(os.path.join(out, 'plant.json'), 'w') as f:
         json.dump(dict(runs=runs, bench=bench, checks=checks), f, indent=2)
     with open(os.path.join(out, 'plant.md'), 'w') as f:
-        f.write('# Plant and sensors: measured figures\n\n'
-                f'Written by `scripts/plant_acceptance.py`: {a.duration:g} sim-s of station '
-                f'keeping, seed {a.seed}, default gains (field trial) and the default EKF, '
-                'DP engaged at 5 s, metrics from 25 s. `_ekf-dvl-bias`: the same with '
-                '`--params ros2_ws/src/rov_ekf/config/ekf_dvl_bias.yaml` (the default '
-                'filter\'s DVL bias states with the harsh DVL\'s bias random walk, 1e-3 '
-                'm/s/sqrt(s), instead of the field DVL\'s 2e-4).\n\n'
-                '| run | exit | ne_mean_m | ne_std_m | ne_max_m | down_rms_m | heading_rms_deg '
-                '| wall s |\n|---|---|---|---|---|---|---|---|\n')
+        f.write(
+            '# Plant and sensors: measured figures\n\n'
+            f'Written by `scripts/plant_acceptance.py`: {a.duration:g} sim-s of station '
+            f'keeping, seed {a.seed}, default gains (field trial) and the default EKF, '
+            'DP engaged at 5 s, metrics from 25 s. `_ekf-dvl-bias`: the same with '
+            '`--params ros2_ws/src/rov_ekf/config/ekf_dvl_bias.yaml` (the default '
+            "filter's DVL bias states with the harsh DVL's bias random walk, 1e-3 "
+            "m/s/sqrt(s), instead of the field DVL's 2e-4).\n\n"
+            '| run | exit | ne_mean_m | ne_std_m | ne_max_m | down_rms_m | heading_rms_deg '
+            '| wall s |\n|---|---|---|---|---|---|---|---|\n'
+        )
         for n, r in runs.items():
-            f.write(f'| {n} | {r["exit_code"]} | {r["ne_mean_m"]:.4f} | {r["ne_std_m"]:.4f} | '
-                    f'{r["ne_max_m"]:.4f} | {r["down_rms_m"]:.4f} | {r["heading_rms_deg"]:.2f} | '
-                    f'{r["wall_time_s"]:.1f} |\n')
+            f.write(
+                f'| {n} | {r["exit_code"]} | {r["ne_mean_m"]:.4f} | {r["ne_std_m"]:.4f} | '
+                f'{r["ne_max_m"]:.4f} | {r["down_rms_m"]:.4f} | {r["heading_rms_deg"]:.2f} | '
+                f'{r["wall_time_s"]:.1f} |\n'
+            )
         f.write('\n| check | value | target | result |\n|---|---|---|---|\n')
         for ch in checks:
-            f.write(f'| {ch["what"]} | {ch["value"]} | {ch["target"]} | '
-                    f'{"pass" if ch["ok"] else "FAIL"} |\n')
+            f.write(
+                f'| {ch["what"]} | {ch["value"]} | {ch["target"]} | '
+                f'{"pass" if ch["ok"] else "FAIL"} |\n'
+            )
         f.write('\n![footprints](plant_footprint.png)\n\n![errors](plant_error.png)\n')
     return 0 if all(ch['ok'] for ch in checks) else 1
 

@@ -5,6 +5,7 @@ Each run is `scripts/launch.py --speed 0 --quiet --report R --trace T` in its ow
 (own ROS_DOMAIN_ID), on simulated time in lockstep. Results (JSON reports and CSV traces) go to
 --out (default docs/results/runs), tables and figures to docs/results/.
 """
+
 import csv
 import json
 import math
@@ -24,20 +25,53 @@ RESULTS = os.path.join(ROOT, 'docs', 'results')
 CFG = os.path.join(ROOT, 'ros2_ws', 'src', 'rov_dp_controller', 'config')
 SRC = os.path.join(ROOT, 'ros2_ws', 'src')
 CONTROLLERS = law_names()
-PAPER_GAIN_FILES = {'disturbance-adaptive': 'gains_paper_4_3_1.yaml',
-                    'integral-backstepping': 'gains_paper_4_3_2.yaml'}
+PAPER_GAIN_FILES = {
+    'disturbance-adaptive': 'gains_paper_4_3_1.yaml',
+    'integral-backstepping': 'gains_paper_4_3_2.yaml',
+}
 TRUE_NORTH = {'m11': 144.0, 'X_u': 250.0, 'X_|u|u': 350.0, 'tau_cN': 50.0}
 NORTH_IDX = {'m11': 0, 'X_u': 4, 'X_|u|u': 8, 'tau_cN': 13}
 #: the Appendix A model with g_z and the current unknown: the prior of the "-nominal" runs
-NOMINAL_PSI = [144.0, 162.0, 450.0, 18.2, 250.0, 200.0, 175.0, 15.0, 350.0, 350.0, 400.0, 75.0,
-               0.0, 0.0, 0.0]
+NOMINAL_PSI = [
+    144.0,
+    162.0,
+    450.0,
+    18.2,
+    250.0,
+    200.0,
+    175.0,
+    15.0,
+    350.0,
+    350.0,
+    400.0,
+    75.0,
+    0.0,
+    0.0,
+    0.0,
+]
 SEC43 = ('adaptive-backstepping', 'disturbance-adaptive', 'integral-backstepping')
-LABELS = ('m11', 'm22', 'm33', 'm44', 'X_u', 'Y_v', 'Z_w', 'N_r', 'X_|u|u', 'Y_|v|v', 'Z_|w|w',
-          'N_|r|r', 'g_z', 'tau_cN', 'tau_cE')
+LABELS = (
+    'm11',
+    'm22',
+    'm33',
+    'm44',
+    'X_u',
+    'Y_v',
+    'Z_w',
+    'N_r',
+    'X_|u|u',
+    'Y_|v|v',
+    'Z_|w|w',
+    'N_|r|r',
+    'g_z',
+    'tau_cN',
+    'tau_cE',
+)
 
 
 def _param_file(params: dict) -> str:
     import yaml
+
     f = tempfile.NamedTemporaryFile('w', prefix='repro_', suffix='.yaml', delete=False)
     yaml.safe_dump({'/**/dp_controller': {'ros__parameters': params}}, f)
     f.close()
@@ -55,6 +89,7 @@ def routh_ki(fraction=ROUTH_FRACTION):
     import yaml
 
     from rov_dp_controller.laws.integral_backstepping import routh_hurwitz_ki_limit
+
     with open(os.path.join(CFG, 'controller.yaml')) as f:
         p = yaml.safe_load(f)['/**/dp_controller']['ros__parameters']
     lim = routh_hurwitz_ki_limit(NOMINAL_PSI[0:4], NOMINAL_PSI[4:8], p['K1'], p['K2'])
@@ -64,15 +99,30 @@ def routh_ki(fraction=ROUTH_FRACTION):
 #: field-1 variants: two fairer set-ups and two that locate the disturbance-adaptive failure
 #: (run id, controller, dp_controller parameters or 'routh', what)
 FIELD1_VARIANTS = (
-    ('field-1-zero-prior_disturbance-adaptive', 'disturbance-adaptive', {},
-     'from the same zero prior as the proposed law (no model feedforward)'),
-    ('field-1-routh_integral-backstepping', 'integral-backstepping', 'routh',
-     f'K_I at {ROUTH_FRACTION:g} of the Routh-Hurwitz limit for the field gains'),
-    ('field-1-nominal-mass_disturbance-adaptive', 'disturbance-adaptive',
-     {'psi_hat_initial': NOMINAL_PSI[:4] + [0.0] * 11}, 'nominal masses only as the prior'),
-    ('field-1-nominal-damping_disturbance-adaptive', 'disturbance-adaptive',
-     {'psi_hat_initial': [0.0] * 4 + NOMINAL_PSI[4:12] + [0.0] * 3},
-     'nominal damping only as the prior'),
+    (
+        'field-1-zero-prior_disturbance-adaptive',
+        'disturbance-adaptive',
+        {},
+        'from the same zero prior as the proposed law (no model feedforward)',
+    ),
+    (
+        'field-1-routh_integral-backstepping',
+        'integral-backstepping',
+        'routh',
+        f'K_I at {ROUTH_FRACTION:g} of the Routh-Hurwitz limit for the field gains',
+    ),
+    (
+        'field-1-nominal-mass_disturbance-adaptive',
+        'disturbance-adaptive',
+        {'psi_hat_initial': NOMINAL_PSI[:4] + [0.0] * 11},
+        'nominal masses only as the prior',
+    ),
+    (
+        'field-1-nominal-damping_disturbance-adaptive',
+        'disturbance-adaptive',
+        {'psi_hat_initial': [0.0] * 4 + NOMINAL_PSI[4:12] + [0.0] * 3},
+        'nominal damping only as the prior',
+    ),
 )
 
 
@@ -88,11 +138,19 @@ def runs():
     for ctl in SEC43:
         files = [os.path.join(CFG, PAPER_GAIN_FILES[ctl])] if ctl in PAPER_GAIN_FILES else []
         out.append((f'paper-4.1-nominal_{ctl}', 'paper-4.1', ctl, files + [nominal], 300.0))
-    out.append(('paper-4.2-pe_adaptive-backstepping', 'paper-4.2-pe', 'adaptive-backstepping',
-                [], 900.0))
+    out.append(
+        ('paper-4.2-pe_adaptive-backstepping', 'paper-4.2-pe', 'adaptive-backstepping', [], 900.0)
+    )
     # the paper's gradient law alone (no composite term), for comparison
-    out.append(('paper-4.2-pe-gradient_adaptive-backstepping', 'paper-4.2-pe',
-                'adaptive-backstepping', [_param_file({'composite_gain': 0.0})], 900.0))
+    out.append(
+        (
+            'paper-4.2-pe-gradient_adaptive-backstepping',
+            'paper-4.2-pe',
+            'adaptive-backstepping',
+            [_param_file({'composite_gain': 0.0})],
+            900.0,
+        )
+    )
     for ctl in CONTROLLERS:
         files = [os.path.join(CFG, PAPER_GAIN_FILES[ctl])] if ctl in PAPER_GAIN_FILES else []
         # disturbance-adaptive needs the nominal model of 4.3.1; keep the field K1/K2/Gamma mask
@@ -102,18 +160,47 @@ def runs():
             files = []
         out.append((f'field-1_{ctl}', 'field-1', ctl, files, 300.0))
     for rid, ctl, params, _ in FIELD1_VARIANTS:
-        files = ([_param_file({'K_I': routh_ki()} if params == 'routh' else params)]
-                 if params else [])
+        files = (
+            [_param_file({'K_I': routh_ki()} if params == 'routh' else params)] if params else []
+        )
         out.append((rid, 'field-1', ctl, files, 300.0))
     out.append(('field-2_adaptive-backstepping', 'field-2', 'adaptive-backstepping', [], 200.0))
-    out.append(('field-3-pe_projection', 'field-3-pe', 'adaptive-backstepping',
-                [_param_file({'projection': True})], 300.0))
-    out.append(('field-3-pe_no-projection', 'field-3-pe', 'adaptive-backstepping',
-                [_param_file({'projection': False})], 300.0))
-    out.append(('saturation_anti-windup', 'saturation', 'adaptive-backstepping',
-                [_param_file({'anti_windup': True})], 180.0))
-    out.append(('saturation_no-anti-windup', 'saturation', 'adaptive-backstepping',
-                [_param_file({'anti_windup': False, 'projection': False})], 180.0))
+    out.append(
+        (
+            'field-3-pe_projection',
+            'field-3-pe',
+            'adaptive-backstepping',
+            [_param_file({'projection': True})],
+            300.0,
+        )
+    )
+    out.append(
+        (
+            'field-3-pe_no-projection',
+            'field-3-pe',
+            'adaptive-backstepping',
+            [_param_file({'projection': False})],
+            300.0,
+        )
+    )
+    out.append(
+        (
+            'saturation_anti-windup',
+            'saturation',
+            'adaptive-backstepping',
+            [_param_file({'anti_windup': True})],
+            180.0,
+        )
+    )
+    out.append(
+        (
+            'saturation_no-anti-windup',
+            'saturation',
+            'adaptive-backstepping',
+            [_param_file({'anti_windup': False, 'projection': False})],
+            180.0,
+        )
+    )
     return out
 
 
@@ -128,15 +215,31 @@ def execute(todo, outdir, jobs):
         while pending and len(active) < jobs:
             rid, sc, ctl, files, dur = pending.pop(0)
             dom += 1
-            cmd = [sys.executable, os.path.join(ROOT, 'scripts', 'launch.py'), '--scenario', sc,
-                   '--controller', ctl, '--speed', '0', '--duration', str(dur), '--quiet',
-                   '--domain-id', str(dom), '--report', os.path.join(outdir, rid + '.json'),
-                   '--trace', os.path.join(outdir, rid + '.csv')]
+            cmd = [
+                sys.executable,
+                os.path.join(ROOT, 'scripts', 'launch.py'),
+                '--scenario',
+                sc,
+                '--controller',
+                ctl,
+                '--speed',
+                '0',
+                '--duration',
+                str(dur),
+                '--quiet',
+                '--domain-id',
+                str(dom),
+                '--report',
+                os.path.join(outdir, rid + '.json'),
+                '--trace',
+                os.path.join(outdir, rid + '.csv'),
+            ]
             for f in files:
                 cmd += ['--params', f]
             log = open(os.path.join(outdir, rid + '.log'), 'w')
-            active.append((rid, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT),
-                           time.monotonic()))
+            active.append(
+                (rid, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), time.monotonic())
+            )
             print(f'[reproduce] start {rid} ({dur:g} s sim)', flush=True)
         time.sleep(1.0)
         for item in list(active):
@@ -144,9 +247,11 @@ def execute(todo, outdir, jobs):
             if p.poll() is not None:
                 active.remove(item)
                 done += 1
-                print(f'[reproduce] {done}/{len(todo)} {rid}: exit {p.returncode}, '
-                      f'{time.monotonic() - ts:.0f} s wall (total {time.monotonic() - t0:.0f} s)',
-                      flush=True)
+                print(
+                    f'[reproduce] {done}/{len(todo)} {rid}: exit {p.returncode}, '
+                    f'{time.monotonic() - ts:.0f} s wall (total {time.monotonic() - t0:.0f} s)',
+                    flush=True,
+                )
 
 
 def load(outdir, rid):
@@ -176,47 +281,76 @@ def fmt(x, n=3):
 
 
 def write_tables(outdir):
-    lines = ['# Table 1: paper-4.1 (full state feedback, no noise), error against the reference',
-             '', 'Generated by `./scripts/reproduce`. l2 = sqrt(int e^2 dt), IAE = int |e| dt over '
-             'the 300 s run (m, rad), e = eta - eta_d (reference-model output).', '']
+    lines = [
+        '# Table 1: paper-4.1 (full state feedback, no noise), error against the reference',
+        '',
+        'Generated by `./scripts/reproduce`. l2 = sqrt(int e^2 dt), IAE = int |e| dt over '
+        'the 300 s run (m, rad), e = eta - eta_d (reference-model output).',
+        '',
+    ]
     for prefix, title in (
-            ('paper-4.1', 'Same prior for every law: Psi_hat(0) = 0 (nothing known about the '
-                          'vehicle; the paper\'s "arbitrary initial conditions")'),
-            ('paper-4.1-nominal', 'Same prior for the three Sec. 4.3 laws: the nominal Appendix A '
-                                  'model (here exactly the plant), g_z and the current unknown')):
-        lines += [f'## {title}', '',
-                  '| controller | l2 N | l2 E | l2 D | l2 psi | IAE N | IAE E | IAE D | IAE psi | '
-                  'IAE N+E+D |', '|---|---|---|---|---|---|---|---|---|---|']
+        (
+            'paper-4.1',
+            'Same prior for every law: Psi_hat(0) = 0 (nothing known about the '
+            'vehicle; the paper\'s "arbitrary initial conditions")',
+        ),
+        (
+            'paper-4.1-nominal',
+            'Same prior for the three Sec. 4.3 laws: the nominal Appendix A '
+            'model (here exactly the plant), g_z and the current unknown',
+        ),
+    ):
+        lines += [
+            f'## {title}',
+            '',
+            '| controller | l2 N | l2 E | l2 D | l2 psi | IAE N | IAE E | IAE D | IAE psi | '
+            'IAE N+E+D |',
+            '|---|---|---|---|---|---|---|---|---|---|',
+        ]
         sums = {}
-        for ctl in (CONTROLLERS if prefix == 'paper-4.1' else SEC43):
+        for ctl in CONTROLLERS if prefix == 'paper-4.1' else SEC43:
             rep, _ = load(outdir, f'{prefix}_{ctl}')
             if not rep or rep.get('l2') is None:
                 lines.append(f'| {ctl} | (no result) |||||||||')
                 continue
             sm = sum(rep['iae'][:3])
             sums[ctl] = sm
-            lines.append(f'| {ctl} | ' + ' | '.join(fmt(x) for x in rep['l2']) + ' | ' +
-                         ' | '.join(fmt(x) for x in rep['iae']) + f' | {sm:.3f} |')
+            lines.append(
+                f'| {ctl} | '
+                + ' | '.join(fmt(x) for x in rep['l2'])
+                + ' | '
+                + ' | '.join(fmt(x) for x in rep['iae'])
+                + f' | {sm:.3f} |'
+            )
         if set(SEC43) <= set(sums):
             a = sums['adaptive-backstepping']
             ok = a < sums['disturbance-adaptive'] and a < sums['integral-backstepping']
-            lines += ['', f'Paper ordering (proposed < disturbance-only and < integral '
-                      f'augmentation, sum of IAE over N, E, D): **{"holds" if ok else "does NOT hold"}'
-                      f'** ({a:.3f} vs {sums["disturbance-adaptive"]:.3f} and '
-                      f'{sums["integral-backstepping"]:.3f}).']
+            lines += [
+                '',
+                f'Paper ordering (proposed < disturbance-only and < integral '
+                f'augmentation, sum of IAE over N, E, D): **{"holds" if ok else "does NOT hold"}'
+                f'** ({a:.3f} vs {sums["disturbance-adaptive"]:.3f} and '
+                f'{sums["integral-backstepping"]:.3f}).',
+            ]
         lines.append('')
-    lines += ['With the exact model as prior, parameter adaptation has nothing to learn in this '
-              'scenario (the paper: "the effects of the parameter adaptation are close to '
-              'negligible"), so the proposed law and the disturbance-only law are expected to tie; '
-              'with no prior, only the proposed law learns the mass and damping it needs.']
+    lines += [
+        'With the exact model as prior, parameter adaptation has nothing to learn in this '
+        'scenario (the paper: "the effects of the parameter adaptation are close to '
+        'negligible"), so the proposed law and the disturbance-only law are expected to tie; '
+        'with no prior, only the proposed law learns the mass and damping it needs.'
+    ]
     with open(os.path.join(RESULTS, 'table1.md'), 'w') as f:
         f.write('\n'.join(lines) + '\n')
 
-    lines = ['# Table 2: field-1 station keeping (field noise, EKF, same seed)', '',
-             'Mean and standard deviation of the N-E distance to the target from engage + 20 s to '
-             '300 s (ground truth). Paper (field): proposed 0.114 / 0.07 m, PD 0.38 / 0.23 m.', '',
-             '| controller | mean (m) | std (m) | max (m) | thrust saturation fraction |',
-             '|---|---|---|---|---|']
+    lines = [
+        '# Table 2: field-1 station keeping (field noise, EKF, same seed)',
+        '',
+        'Mean and standard deviation of the N-E distance to the target from engage + 20 s to '
+        '300 s (ground truth). Paper (field): proposed 0.114 / 0.07 m, PD 0.38 / 0.23 m.',
+        '',
+        '| controller | mean (m) | std (m) | max (m) | thrust saturation fraction |',
+        '|---|---|---|---|---|',
+    ]
     means = {}
     for ctl in CONTROLLERS:
         rep, _ = load(outdir, f'field-1_{ctl}')
@@ -224,61 +358,94 @@ def write_tables(outdir):
             lines.append(f'| {ctl} | (no result) | | | |')
             continue
         means[ctl] = rep['ne_mean_m']
-        lines.append(f"| {ctl} | {fmt(rep['ne_mean_m'])} | {fmt(rep['ne_std_m'])} | "
-                     f"{fmt(rep['ne_max_m'])} | {fmt(rep['thrust_saturation_fraction'])} |")
+        lines.append(
+            f'| {ctl} | {fmt(rep["ne_mean_m"])} | {fmt(rep["ne_std_m"])} | '
+            f'{fmt(rep["ne_max_m"])} | {fmt(rep["thrust_saturation_fraction"])} |'
+        )
     if 'adaptive-backstepping' in means and 'pd-bias' in means:
         a, p = means['adaptive-backstepping'], means['pd-bias']
-        lines += ['', f'adaptive-backstepping {a:.3f} m (target <= 0.06 m: '
-                  f'{"met" if a <= 0.06 else "MISSED"}); ratio to pd-bias {a / p:.3f} '
-                  f'(target <= 1/3: {"met" if a <= p / 3 else "MISSED"}).']
-    lines += ['', '## Variants', '',
-              'The table above runs every law with the field-trial gains; disturbance-adaptive '
-              'starts from the nominal model (Sec. 4.3.1) and integral-backstepping uses Sec. '
-              '4.3.2\'s K_I. With the field K1/K2 that K_I fails Routh-Hurwitz in every DOF '
-              f'(see `routh_ki` in scripts/reproduce.py; K_I used below: {routh_ki()}), and the '
-              'nominal model as feedforward, fed with the EKF estimates, is too much for the soft '
-              'field gains: the damping part (cancelling the physical damping with the estimated '
-              'velocity) loses N-E, the mass part loses the heading. The same seed:',
-              '', '| run | set-up | mean (m) | std (m) | max (m) | heading RMS (deg) | thrust '
-              'saturation fraction |', '|---|---|---|---|---|---|---|']
-    for rid, ctl, _, what in FIELD1_VARIANTS:
+        lines += [
+            '',
+            f'adaptive-backstepping {a:.3f} m (target <= 0.06 m: '
+            f'{"met" if a <= 0.06 else "MISSED"}); ratio to pd-bias {a / p:.3f} '
+            f'(target <= 1/3: {"met" if a <= p / 3 else "MISSED"}).',
+        ]
+    lines += [
+        '',
+        '## Variants',
+        '',
+        'The table above runs every law with the field-trial gains; disturbance-adaptive '
+        'starts from the nominal model (Sec. 4.3.1) and integral-backstepping uses Sec. '
+        "4.3.2's K_I. With the field K1/K2 that K_I fails Routh-Hurwitz in every DOF "
+        f'(see `routh_ki` in scripts/reproduce.py; K_I used below: {routh_ki()}), and the '
+        'nominal model as feedforward, fed with the EKF estimates, is too much for the soft '
+        'field gains: the damping part (cancelling the physical damping with the estimated '
+        'velocity) loses N-E, the mass part loses the heading. The same seed:',
+        '',
+        '| run | set-up | mean (m) | std (m) | max (m) | heading RMS (deg) | thrust '
+        'saturation fraction |',
+        '|---|---|---|---|---|---|---|',
+    ]
+    for rid, _ctl, _, what in FIELD1_VARIANTS:
         rep, _ = load(outdir, rid)
         if not rep:
             lines.append(f'| {rid} | {what} | (no result) | | | | |')
             continue
-        lines.append(f"| {rid} | {what} | {fmt(rep['ne_mean_m'])} | {fmt(rep['ne_std_m'])} | "
-                     f"{fmt(rep['ne_max_m'])} | {fmt(rep['heading_rms_deg'], 1)} | "
-                     f"{fmt(rep['thrust_saturation_fraction'])} |")
-    lines += ['', 'From a zero prior, station keeping gives the parameter estimates no excitation, so '
-              'the proposed law and the disturbance-only law nearly coincide here; the proposed '
-              'law\'s advantage is in the manoeuvres (table1.md) and in learning the model '
-              '(pe.md).']
+        lines.append(
+            f'| {rid} | {what} | {fmt(rep["ne_mean_m"])} | {fmt(rep["ne_std_m"])} | '
+            f'{fmt(rep["ne_max_m"])} | {fmt(rep["heading_rms_deg"], 1)} | '
+            f'{fmt(rep["thrust_saturation_fraction"])} |'
+        )
+    lines += [
+        '',
+        'From a zero prior, station keeping gives the parameter estimates no excitation, so '
+        'the proposed law and the disturbance-only law nearly coincide here; the proposed '
+        "law's advantage is in the manoeuvres (table1.md) and in learning the model "
+        '(pe.md).',
+    ]
     with open(os.path.join(RESULTS, 'table2.md'), 'w') as f:
         f.write('\n'.join(lines) + '\n')
 
     lines = ['# Parameter estimation (PE) results', '']
-    for rid, title in (('paper-4.2-pe_adaptive-backstepping', 'the scenario default: eq. 16 plus '
-                        'the composite prediction-error term (composite_gain 5)'),
-                       ('paper-4.2-pe-gradient_adaptive-backstepping', "the paper's gradient "
-                        'law 16 alone (composite_gain 0)')):
+    for rid, title in (
+        (
+            'paper-4.2-pe_adaptive-backstepping',
+            'the scenario default: eq. 16 plus '
+            'the composite prediction-error term (composite_gain 5)',
+        ),
+        (
+            'paper-4.2-pe-gradient_adaptive-backstepping',
+            "the paper's gradient law 16 alone (composite_gain 0)",
+        ),
+    ):
         rep, tr = load(outdir, rid)
-        lines += [f'## paper-4.2-pe, {title}', '', '900 s, 50 Hz control (the field-1 rate), '
-                  'implicit discretization of eq. 16; `psi_hat` at the end of the run.', '',
-                  '| parameter | truth | final estimate | error % | within 2 % |',
-                  '|---|---|---|---|---|']
+        lines += [
+            f'## paper-4.2-pe, {title}',
+            '',
+            '900 s, 50 Hz control (the field-1 rate), '
+            'implicit discretization of eq. 16; `psi_hat` at the end of the run.',
+            '',
+            '| parameter | truth | final estimate | error % | within 2 % |',
+            '|---|---|---|---|---|',
+        ]
         if rep and rep.get('psi_hat'):
             for k, v in TRUE_NORTH.items():
                 e = rep['psi_hat'][NORTH_IDX[k]]
                 err = 100.0 * (e - v) / v
-                lines.append(f'| {k} | {v:g} | {e:.1f} | {err:+.1f} | '
-                             f'{"yes" if abs(err) <= 2 else "NO"} |')
+                lines.append(
+                    f'| {k} | {v:g} | {e:.1f} | {err:+.1f} | {"yes" if abs(err) <= 2 else "NO"} |'
+                )
         else:
             lines.append('| (no result) | | | | |')
         lines.append('')
-    lines += ['', '## field-3-pe: field PE signal with noise, with and without projection', '',
-              '| run | final m11 | final X_u | final X_|u|u | final tau_cN | min mass estimate | '
-              'min damping estimate | mass/damping out of bounds | IAE N+E+D |',
-              '|---|---|---|---|---|---|---|---|---|']
+    lines += [
+        '',
+        '## field-3-pe: field PE signal with noise, with and without projection',
+        '',
+        '| run | final m11 | final X_u | final X_|u|u | final tau_cN | min mass estimate | '
+        'min damping estimate | mass/damping out of bounds | IAE N+E+D |',
+        '|---|---|---|---|---|---|---|---|---|',
+    ]
     iaes = {}
     for rid in ('field-3-pe_projection', 'field-3-pe_no-projection'):
         rep, _ = load(outdir, rid)
@@ -293,16 +460,26 @@ def write_tables(outdir):
         out = any(mn[i] < min(0.0, from_lo[i] - eps[i]) - 1e-9 for i in range(12))
         iaes[rid] = sum(rep['iae'][:3]) if rep.get('iae') else None
         p = rep['psi_hat']
-        lines.append(f'| {rid} | {p[0]:.1f} | {p[4]:.1f} | {p[8]:.1f} | {p[13]:.1f} | '
-                     f'{min(mn[0:4]):.2f} | {min(mn[4:12]):.2f} | {"YES" if out else "no"} | '
-                     f'{fmt(iaes[rid])} |')
+        lines.append(
+            f'| {rid} | {p[0]:.1f} | {p[4]:.1f} | {p[8]:.1f} | {p[13]:.1f} | '
+            f'{min(mn[0:4]):.2f} | {min(mn[4:12]):.2f} | {"YES" if out else "no"} | '
+            f'{fmt(iaes[rid])} |'
+        )
     if all(iaes.get(k) for k in ('field-3-pe_projection', 'field-3-pe_no-projection')):
         r = iaes['field-3-pe_projection'] / iaes['field-3-pe_no-projection']
-        lines += ['', f'Tracking (IAE N+E+D) with projection / without: {r:.3f} '
-                  f'(target within 10 %: {"met" if abs(r - 1) <= 0.10 else "MISSED"}).']
-    lines += ['', '## saturation: current [150, 150] N from 60 to 90 s', '',
-              '| run | N-E error at 90 s | N-E error at 120 s (30 s after the drop) | '
-              'max |Psi_hat| current | min mass estimate |', '|---|---|---|---|---|']
+        lines += [
+            '',
+            f'Tracking (IAE N+E+D) with projection / without: {r:.3f} '
+            f'(target within 10 %: {"met" if abs(r - 1) <= 0.10 else "MISSED"}).',
+        ]
+    lines += [
+        '',
+        '## saturation: current [150, 150] N from 60 to 90 s',
+        '',
+        '| run | N-E error at 90 s | N-E error at 120 s (30 s after the drop) | '
+        'max |Psi_hat| current | min mass estimate |',
+        '|---|---|---|---|---|',
+    ]
     for rid in ('saturation_anti-windup', 'saturation_no-anti-windup'):
         rep, _ = load(outdir, rid)
         if not rep:
@@ -311,16 +488,20 @@ def write_tables(outdir):
         h = rep['psi_hat_history']
         cp = rep.get('checkpoints', {})
         cur = max(abs(h['max'][13]), abs(h['min'][13]), abs(h['max'][14]), abs(h['min'][14]))
-        lines.append(f"| {rid} | {fmt(cp.get('90'))} | {fmt(cp.get('120'))} | {cur:.1f} | "
-                     f"{min(h['min'][0:4]):.1f} |")
+        lines.append(
+            f'| {rid} | {fmt(cp.get("90"))} | {fmt(cp.get("120"))} | {cur:.1f} | '
+            f'{min(h["min"][0:4]):.1f} |'
+        )
     with open(os.path.join(RESULTS, 'pe.md'), 'w') as f:
         f.write('\n'.join(lines) + '\n')
 
 
 def figures(outdir):
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
     dofs = ('n', 'e', 'd', 'psi')
     # positions vs references and forces, paper-4.1 adaptive
     rep, tr = load(outdir, 'paper-4.1_adaptive-backstepping')
@@ -363,7 +544,9 @@ def figures(outdir):
         for j, k in enumerate(TRUE_NORTH):
             ax[j + 1].plot(tr['t'], tr[_psi_col(tr, k)], label='composite (scenario default)')
             if trg is not None:
-                ax[j + 1].plot(trg['t'], trg[_psi_col(trg, k)], lw=0.8, label='gradient law 16 alone')
+                ax[j + 1].plot(
+                    trg['t'], trg[_psi_col(trg, k)], lw=0.8, label='gradient law 16 alone'
+                )
             ax[j + 1].axhline(TRUE_NORTH[k], color='k', ls=':')
             ax[j + 1].set_ylabel(k)
         ax[1].legend(fontsize=8)
@@ -425,11 +608,15 @@ def figures(outdir):
 def parse_args(argv=None):
     ap = cli.parser(__doc__)
     cli.add_jobs(ap, 2)
-    ap.add_argument('--only', metavar='NAME', nargs='*', default=None,
-                    help='run ids (prefix match)')
-    cli.add_out(ap, os.path.join(RESULTS, 'runs'),
-                help='directory of the runs\' reports, traces and logs (tables and figures go '
-                'to docs/results)')
+    ap.add_argument(
+        '--only', metavar='NAME', nargs='*', default=None, help='run ids (prefix match)'
+    )
+    cli.add_out(
+        ap,
+        os.path.join(RESULTS, 'runs'),
+        help="directory of the runs' reports, traces and logs (tables and figures go "
+        'to docs/results)',
+    )
     ap.add_argument('--tables-only', action='store_true', help='no runs: tables and figures')
     return ap.parse_args(argv)
 

@@ -1,5 +1,6 @@
 """Test setup shared by every test: isolate DDS traffic. The packages are imported as installed
 (the bootstrap installs ros2_ws/src/* into .venv in editable mode)."""
+
 import os
 
 # Each test session gets its own DDS domain on loopback so parallel runs never cross-talk.

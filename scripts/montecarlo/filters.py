@@ -6,15 +6,29 @@ are compared on the nominal variant only. Variants (:data:`VARIANTS`), same trut
 nominal; 5 % USBL outliers of 3-10 m; USBL delayed 1 s (re-filtered at its stamp); USBL delayed
 1 s, applied at arrival (no compensation); a 20 s DVL dropout.
 """
+
 import math
 import time
 
 import numpy as np
 
-from rov_ekf.ekf import (COMPASS, DEFAULT_ACCEL_SIGMA, DEFAULT_ACCEL_SIGMA_AIDED,
-                         DEFAULT_AIDED_RAMP_S, DEFAULT_YAW_ACCEL_SIGMA, DEPTH, DVL,
-                         EXTRA_CURRENT, EXTRA_DVL_BIAS, EXTRA_NONE, KINEMATIC, MODEL_AIDED, USBL,
-                         DpEkf, wrap)
+from rov_ekf.ekf import (
+    COMPASS,
+    DEFAULT_ACCEL_SIGMA,
+    DEFAULT_ACCEL_SIGMA_AIDED,
+    DEFAULT_AIDED_RAMP_S,
+    DEFAULT_YAW_ACCEL_SIGMA,
+    DEPTH,
+    DVL,
+    EXTRA_CURRENT,
+    EXTRA_DVL_BIAS,
+    EXTRA_NONE,
+    KINEMATIC,
+    MODEL_AIDED,
+    USBL,
+    DpEkf,
+    wrap,
+)
 from rov_msgs_py.vehicle import load_vehicle
 
 from . import truth
@@ -29,14 +43,25 @@ AIDED_RAMP_S = DEFAULT_AIDED_RAMP_S
 #: filter configurations (the tuned values; see docs/results/ekf.md for how). `kinematic` is the
 #: EKF node's default (config/ekf.yaml): the kinematic model with the DVL bias states.
 KINEMATIC_NO_BIAS = 'kinematic-no-dvl-bias'
-_KIN = dict(process_model=KINEMATIC, accel_sigma=ACCEL_SIGMA, yaw_accel_sigma=YAW_ACCEL_SIGMA,
-            accel_sigma_aided=ACCEL_SIGMA_AIDED, aided_ramp_s=AIDED_RAMP_S)
+_KIN = dict(
+    process_model=KINEMATIC,
+    accel_sigma=ACCEL_SIGMA,
+    yaw_accel_sigma=YAW_ACCEL_SIGMA,
+    accel_sigma_aided=ACCEL_SIGMA_AIDED,
+    aided_ramp_s=AIDED_RAMP_S,
+)
 CONFIGS = {
     KINEMATIC: dict(_KIN, extra_states=EXTRA_DVL_BIAS),
     KINEMATIC_NO_BIAS: dict(_KIN, extra_states=EXTRA_NONE),
-    MODEL_AIDED: dict(process_model=MODEL_AIDED, extra_states=EXTRA_CURRENT,
-                      accel_sigma=(0.0005, 0.0005, 0.0005), yaw_accel_sigma=0.0001,
-                      extra_sigma=0.005, init_extra_sigma=100.0, max_step_s=0.1),
+    MODEL_AIDED: dict(
+        process_model=MODEL_AIDED,
+        extra_states=EXTRA_CURRENT,
+        accel_sigma=(0.0005, 0.0005, 0.0005),
+        yaw_accel_sigma=0.0001,
+        extra_sigma=0.005,
+        init_extra_sigma=100.0,
+        max_step_s=0.1,
+    ),
 }
 
 VARIANTS = ('nominal', 'outliers', 'delay', 'delay_nocomp', 'dropout')
@@ -55,7 +80,7 @@ def events_for(sim, variant, seed, with_inputs=True):
     """-> sorted list of (arrival_t, order, kind, payload)."""
     rng = np.random.default_rng([seed, 99])
     ev = []
-    for (t, s, z, R) in sim['meas']:
+    for t, s, z, R in sim['meas']:
         if variant == 'dropout' and s == DVL and DROPOUT[0] <= t < DROPOUT[1]:
             continue
         arr, stamp = t, t
@@ -69,7 +94,7 @@ def events_for(sim, variant, seed, with_inputs=True):
                 arr = t + DELAY_S
                 stamp = t if variant == 'delay' else arr
         ev.append((arr, 0, 'meas', (stamp, s, z, R)))
-    for (t, tau) in (sim['inputs'] if with_inputs else ()):
+    for t, tau in sim['inputs'] if with_inputs else ():
         ev.append((t, 1, 'input', (t, tau)))
     ev.sort(key=lambda e: (e[0], e[1]))
     return ev
@@ -83,13 +108,17 @@ def run_filter(sim, variant, model, seed, settle):
     if aided:
         cfg['vehicle'] = load_vehicle()
     ekf = DpEkf(**cfg)
-    feed = {USBL: ekf.update_usbl, DVL: ekf.update_dvl, DEPTH: ekf.update_depth,
-            COMPASS: ekf.update_heading}
+    feed = {
+        USBL: ekf.update_usbl,
+        DVL: ekf.update_dvl,
+        DEPTH: ekf.update_depth,
+        COMPASS: ekf.update_heading,
+    }
     ev = events_for(sim, variant, seed, with_inputs=aided)
     i = 0
     rows = []
     n_out = n_out_rej = 0
-    for (te, xt) in sim['truth']:
+    for te, xt in sim['truth']:
         while i < len(ev) and ev[i][0] <= te + 1e-9 and not (ev[i][0] > te - 1e-9 and ev[i][1]):
             _, _, kind, pl = ev[i]
             if kind == 'input':
@@ -117,8 +146,15 @@ def run_filter(sim, variant, model, seed, settle):
             nees = float('inf')
         rows.append([te, nees] + e.tolist() + np.sqrt(np.diag(P)).tolist() + [x[3], xt[3]])
     cnt = ekf.counters()
-    return dict(rows=np.array(rows), n=ekf.n, labels=ekf.labels, counters=cnt,
-                outliers=n_out, outliers_rejected=n_out_rej, replays=ekf.n_replays)
+    return dict(
+        rows=np.array(rows),
+        n=ekf.n,
+        labels=ekf.labels,
+        counters=cnt,
+        outliers=n_out,
+        outliers_rejected=n_out_rej,
+        replays=ekf.n_replays,
+    )
 
 
 def run_seed(args):
@@ -127,8 +163,13 @@ def run_seed(args):
     seed, duration, settle, models, model_error, dvl_bias_sigma0 = args
     t0 = time.monotonic()
     sim = truth.simulate(seed, duration, model_error, dvl_bias_sigma0)
-    out = {'seed': seed, 'acc_rms': sim['acc_rms'], 'acc_max': sim['acc_max'], 'res': {},
-           'dv2': truth.velocity_increments(sim, settle)}
+    out = {
+        'seed': seed,
+        'acc_rms': sim['acc_rms'],
+        'acc_max': sim['acc_max'],
+        'res': {},
+        'dv2': truth.velocity_increments(sim, settle),
+    }
     for m in models:
         vs = VARIANTS if m == models[0] else ('nominal',)
         for v in vs:

@@ -6,6 +6,7 @@ through the pseudo-inverse allocation, and the sensor samples of the sim's `fiel
 The sensor figures (rates, white noise, the DVL bias walk) are read from
 ``rov_sim.sensors.FIELD_SPECS``; :data:`SENSORS` is what the truth samples with.
 """
+
 import math
 from dataclasses import dataclass
 from typing import Dict, Tuple
@@ -33,6 +34,7 @@ USBL_NOMINAL_RANGE_M = 5.0
 class SensorFigure:
     """One sensor of the truth: its EKF channel, sample period in truth frames, white-noise
     sigma per component (unit of the measurement), and the sim's name of it."""
+
     channel: str
     every: int
     sigma: Tuple[float, ...]
@@ -47,8 +49,10 @@ class SensorFigure:
 def _every(spec: SensorSpec) -> int:
     k, rest = divmod(int(spec.period_ns), DT_NS)
     if rest or k <= 0:
-        raise ValueError(f'{spec.name}: period {spec.period_ns} ns is not a whole number of '
-                         f'truth steps ({DT_NS} ns)')
+        raise ValueError(
+            f'{spec.name}: period {spec.period_ns} ns is not a whole number of '
+            f'truth steps ({DT_NS} ns)'
+        )
     return k
 
 
@@ -75,12 +79,13 @@ SENSORS = field_sensors()
 
 def _isotropic(f: SensorFigure) -> float:
     if len(set(f.sigma)) != 1:
-        raise ValueError(f'{f.sim_name}: the truth draws one sigma for all components, got '
-                         f'{f.sigma}')
+        raise ValueError(
+            f'{f.sim_name}: the truth draws one sigma for all components, got {f.sigma}'
+        )
     return f.sigma[0]
 
 
-SIG_USBL = SENSORS[USBL].sigma                      # (N, E, D)
+SIG_USBL = SENSORS[USBL].sigma  # (N, E, D)
 SIG_DVL = _isotropic(SENSORS[DVL])
 SIG_DEPTH = _isotropic(SENSORS[DEPTH])
 SIG_HDG = _isotropic(SENSORS[COMPASS])
@@ -102,8 +107,13 @@ def schedule(duration, psi0):
     """Waypoints (t_start, N, E, D, psi): station, box manoeuvre with a turn through 180."""
     p = math.pi
     wps = [(0.0, 0.0, 0.0, 5.0, psi0)]
-    box = [(3.0, 0.0, psi0), (3.0, 3.0, wrap(psi0 + p / 2)), (-3.0, 3.0, wrap(psi0 + p)),
-           (-3.0, -3.0, wrap(psi0 + 1.5 * p)), (0.0, 0.0, psi0)]
+    box = [
+        (3.0, 0.0, psi0),
+        (3.0, 3.0, wrap(psi0 + p / 2)),
+        (-3.0, 3.0, wrap(psi0 + p)),
+        (-3.0, -3.0, wrap(psi0 + 1.5 * p)),
+        (0.0, 0.0, psi0),
+    ]
     t = 30.0
     for n, e, ps in box:
         wps.append((t, n, e, 5.0 + (0.5 if len(wps) % 2 else 0.0), ps))
@@ -128,7 +138,7 @@ class Reference:
         dist = np.linalg.norm(d)
         vmax = 0.25
         v_des = d / dist * min(vmax, dist / 2.0) if dist > 1e-6 else np.zeros(3)
-        dv = np.clip(v_des - self.v, -0.05 * dt, 0.05 * dt)      # 0.05 m/s^2 accel limit
+        dv = np.clip(v_des - self.v, -0.05 * dt, 0.05 * dt)  # 0.05 m/s^2 accel limit
         self.v = self.v + dv
         self.p = self.p + self.v * dt
         de = wrap(wp[4] - self.psi)
@@ -174,18 +184,18 @@ def simulate(seed, duration, model_error, dvl_bias_sigma0=None):
     s0 = DVL_BIAS_SIGMA0 if dvl_bias_sigma0 is None else np.full(3, float(dvl_bias_sigma0))
     bias = s0 * brng.standard_normal(3)
     veh = load_vehicle()
-    if model_error > 0:                         # the truth differs from the filter's file
+    if model_error > 0:  # the truth differs from the filter's file
         for k in ('M_RB', 'M_A', 'D_l', 'D_n'):
             setattr(veh, k, getattr(veh, k) * (1.0 + model_error * rng.standard_normal(4)))
     tc_mag, tc_dir = rng.uniform(20.0, 60.0), rng.uniform(-math.pi, math.pi)
     tau_c = (tc_mag * math.cos(tc_dir), tc_mag * math.sin(tc_dir))
     psi0 = wrap(math.radians(160.0) + rng.uniform(-0.3, 0.3))
-    plant = Paper4DofPlant(veh, tau_c_ned=(tau_c[0], tau_c[1], 0.0, 0.0),
-                           eta0=(0.0, 0.0, 5.0, psi0))
+    plant = Paper4DofPlant(
+        veh, tau_c_ned=(tau_c[0], tau_c[1], 0.0, 0.0), eta0=(0.0, 0.0, 5.0, psi0)
+    )
     pid = TruthPid(veh)
     ref = Reference(schedule(duration, psi0))
-    srng = {s: np.random.default_rng([seed, i])
-            for i, s in enumerate((USBL, DVL, DEPTH, COMPASS))}
+    srng = {s: np.random.default_rng([seed, i]) for i, s in enumerate((USBL, DVL, DEPTH, COMPASS))}
     every = {s: f.every for s, f in SENSORS.items()}
     n = int(round(duration / DT))
     meas, inputs, truth = [], [], []
@@ -199,15 +209,32 @@ def simulate(seed, duration, model_error, dvl_bias_sigma0=None):
         if k % every[DVL] == 0:
             if k > 0:
                 bias = bias + DVL_BIAS_RW * math.sqrt(every[DVL] * DT) * brng.standard_normal(3)
-            meas.append((t, DVL, nu[:3] + bias + srng[DVL].standard_normal(3) * SIG_DVL,
-                         np.eye(3) * SIG_DVL ** 2))
+            meas.append(
+                (
+                    t,
+                    DVL,
+                    nu[:3] + bias + srng[DVL].standard_normal(3) * SIG_DVL,
+                    np.eye(3) * SIG_DVL**2,
+                )
+            )
         if k % every[DEPTH] == 0:
-            meas.append((t, DEPTH, np.array([eta[2] + srng[DEPTH].standard_normal() * SIG_DEPTH]),
-                         np.array([[SIG_DEPTH ** 2]])))
+            meas.append(
+                (
+                    t,
+                    DEPTH,
+                    np.array([eta[2] + srng[DEPTH].standard_normal() * SIG_DEPTH]),
+                    np.array([[SIG_DEPTH**2]]),
+                )
+            )
         if k % every[COMPASS] == 0:
-            meas.append((t, COMPASS,
-                         np.array([wrap(eta[3] + srng[COMPASS].standard_normal() * SIG_HDG)]),
-                         np.array([[SIG_HDG ** 2]])))
+            meas.append(
+                (
+                    t,
+                    COMPASS,
+                    np.array([wrap(eta[3] + srng[COMPASS].standard_normal() * SIG_HDG)]),
+                    np.array([[SIG_HDG**2]]),
+                )
+            )
         if k % EVAL_EVERY == 0:
             truth.append((t, np.concatenate([eta, nu, tau_c, bias[:2]])))
         if k == n:
@@ -217,9 +244,14 @@ def simulate(seed, duration, model_error, dvl_bias_sigma0=None):
         inputs.append((t, plant.tau))
         acc.append(plant.nu_dot)
     acc = np.array(acc)
-    return dict(meas=meas, inputs=inputs, truth=truth, tau_c=tau_c,
-                acc_rms=np.sqrt(np.mean(acc ** 2, axis=0)).tolist(),
-                acc_max=np.max(np.abs(acc), axis=0).tolist())
+    return dict(
+        meas=meas,
+        inputs=inputs,
+        truth=truth,
+        tau_c=tau_c,
+        acc_rms=np.sqrt(np.mean(acc**2, axis=0)).tolist(),
+        acc_max=np.max(np.abs(acc), axis=0).tolist(),
+    )
 
 
 def velocity_increments(sim, settle):
@@ -234,12 +266,14 @@ def velocity_increments(sim, settle):
     for T in Q_HORIZONS:
         k = int(round(T / (EVAL_EVERY * DT)))
         d = V[k:] - V[:-k]
-        out.append(((d ** 2).sum(axis=0).tolist(), int(d.shape[0])))
+        out.append(((d**2).sum(axis=0).tolist(), int(d.shape[0])))
     return out
 
 
 def sensors_section():
     """The truth's sensor figures for the report (rates in Hz, sigma in the measurement's unit;
     the DVL bias figures are the run's, in the report's ``truth`` section)."""
-    return {f.sim_name: dict(channel=ch, rate_hz=f.rate_hz, sigma=list(f.sigma), unit=f.unit)
-            for ch, f in SENSORS.items()}
+    return {
+        f.sim_name: dict(channel=ch, rate_hz=f.rate_hz, sigma=list(f.sigma), unit=f.unit)
+        for ch, f in SENSORS.items()
+    }

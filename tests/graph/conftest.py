@@ -1,9 +1,10 @@
 """Shared helpers of the graph tests.
 
-The bridge bench (fixture ``bench_kit``): a bench without hardware, for the graph tests and for rehearsals: fake devices on loopback
-(DVL JSON on TCP, USBL on UDP, heading + depth multiplexed on a pty "serial" line, thrusters on
-a pty behind a stable symlink), the FakeRov world behind them, and the bridge suite (all nodes,
-or the bridge alone) on one executor, plus a probe node that records what the tests check.
+The bridge bench (fixture ``bench_kit``): a bench without hardware, for the graph tests and for
+rehearsals: fake devices on loopback (DVL JSON on TCP, USBL on UDP, compass + depth multiplexed
+on a pty "serial" line, thrusters on a pty behind a stable symlink), the FakeRov world behind
+them, and the bridge suite (all nodes, or the bridge alone) on one executor, plus a probe node
+that records what the tests check.
 
 The bridge configuration deliberately uses non-trivial mountings (DVL rotated 45 deg and off the
 CO, USBL transceiver off the origin and rotated, transponder and depth sensor off the CO,
@@ -11,6 +12,7 @@ magnetic heading with a declination, a compass yaw offset, XDR pressure with a s
 pressure that is not the contract atmosphere): the fake devices encode with the inverse
 transforms, so DP only holds if the bridge applies every one of them.
 """
+
 import math
 import os
 import time
@@ -20,17 +22,25 @@ import numpy as np
 import pytest
 import yaml
 
-from rov_bridge.frames import DepthCorrection, DvlMounting, HeadingCorrection, UsblFrame
 from rov_bridge.endpoints import PtyPort, TcpLineServer, UdpLineSender
+from rov_bridge.frames import DepthCorrection, DvlMounting, HeadingCorrection, UsblFrame
 from rov_bringup.fake_rov import FakeRov
 from rov_bringup.launch_bridge import NODES, BridgeSuite, overrides
 from rov_msgs_py import contract as c
 
 MOUNTING = dict(
-    dvl_rpy=[0.0, 0.0, 45.0], dvl_xyz=[-0.10, 0.05, 0.15],
-    transceiver_ned=[3.0, -2.0, 1.0], transceiver_yaw=30.0, xy_axes='east_north',
-    transponder_xyz=[0.0, 0.0, -0.20], declination=2.5, compass_yaw=1.0,
-    depth_z=0.10, surface_pa=101300.0, water_density=c.SEAWATER_DENSITY)
+    dvl_rpy=[0.0, 0.0, 45.0],
+    dvl_xyz=[-0.10, 0.05, 0.15],
+    transceiver_ned=[3.0, -2.0, 1.0],
+    transceiver_yaw=30.0,
+    xy_axes='east_north',
+    transponder_xyz=[0.0, 0.0, -0.20],
+    declination=2.5,
+    compass_yaw=1.0,
+    depth_z=0.10,
+    surface_pa=101300.0,
+    water_density=c.SEAWATER_DENSITY,
+)
 
 
 class Probe:
@@ -46,33 +56,49 @@ class Probe:
         from std_msgs.msg import Bool
 
         from rov_msgs_py import convert as cv
+
         self.cv = cv
         self.node = Node(name, namespace=c.DEFAULT_NAMESPACE, start_parameter_services=False)
-        self.cmds: List[Tuple[float, float, np.ndarray]] = []     # (monotonic, stamp s, u)
-        self.sensors = {t: [] for t in (c.TOPIC_DVL, c.TOPIC_USBL, c.TOPIC_PRESSURE,
-                                        c.TOPIC_COMPASS)}
+        self.cmds: List[Tuple[float, float, np.ndarray]] = []  # (monotonic, stamp s, u)
+        self.sensors = {
+            t: [] for t in (c.TOPIC_DVL, c.TOPIC_USBL, c.TOPIC_PRESSURE, c.TOPIC_COMPASS)
+        }
         self.diag = {}
         self.odom = []
         self.dp_state = {}
         n = self.node
         from rclpy.qos import QoSProfile
+
         # a deep queue: the tests compare every command with what reached the pty, and on a
         # loaded machine this node may fall more than QOS_COMMAND's 20 messages behind
-        deep = QoSProfile(depth=5000, reliability=c.QOS_COMMAND.reliability,
-                          durability=c.QOS_COMMAND.durability)
+        deep = QoSProfile(
+            depth=5000, reliability=c.QOS_COMMAND.reliability, durability=c.QOS_COMMAND.durability
+        )
         n.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, deep)
-        for topic, typ in ((c.TOPIC_DVL, TwistWithCovarianceStamped),
-                           (c.TOPIC_USBL, PoseWithCovarianceStamped),
-                           (c.TOPIC_PRESSURE, FluidPressure), (c.TOPIC_COMPASS, Imu)):
-            n.create_subscription(typ, topic, lambda m, t=topic: self.sensors[t].append(m),
-                                  c.QOS_SENSOR)
-        n.create_subscription(DiagnosticArray, c.TOPIC_DIAGNOSTICS, self._on_diag,
-                              c.QOS_DIAGNOSTICS)
-        n.create_subscription(Odometry, c.TOPIC_ODOM_FILTERED,
-                              lambda m: self.odom.append(cv.odometry_from_msg(m)), c.QOS_ODOM)
-        n.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE,
-                              lambda m: setattr(self, 'dp_state', cv.dp_state_from_msg(m)),
-                              c.QOS_LATCHED)
+        for topic, typ in (
+            (c.TOPIC_DVL, TwistWithCovarianceStamped),
+            (c.TOPIC_USBL, PoseWithCovarianceStamped),
+            (c.TOPIC_PRESSURE, FluidPressure),
+            (c.TOPIC_COMPASS, Imu),
+        ):
+            n.create_subscription(
+                typ, topic, lambda m, t=topic: self.sensors[t].append(m), c.QOS_SENSOR
+            )
+        n.create_subscription(
+            DiagnosticArray, c.TOPIC_DIAGNOSTICS, self._on_diag, c.QOS_DIAGNOSTICS
+        )
+        n.create_subscription(
+            Odometry,
+            c.TOPIC_ODOM_FILTERED,
+            lambda m: self.odom.append(cv.odometry_from_msg(m)),
+            c.QOS_ODOM,
+        )
+        n.create_subscription(
+            DiagnosticStatus,
+            c.TOPIC_DP_STATE,
+            lambda m: setattr(self, 'dp_state', cv.dp_state_from_msg(m)),
+            c.QOS_LATCHED,
+        )
         self.pub_cmd = n.create_publisher(JointState, c.TOPIC_THRUSTER_CMD, c.QOS_COMMAND)
         self.pub_gate = None
         self._Bool = Bool
@@ -93,8 +119,9 @@ class Probe:
     def publish_gate(self, on: bool):
         """Stand-in for the allocator's latched thrusters/enabled (bridge-only benches)."""
         if self.pub_gate is None:
-            self.pub_gate = self.node.create_publisher(self._Bool, c.TOPIC_THRUSTERS_ENABLED,
-                                                       c.QOS_LATCHED)
+            self.pub_gate = self.node.create_publisher(
+                self._Bool, c.TOPIC_THRUSTERS_ENABLED, c.QOS_LATCHED
+            )
         self.pub_gate.publish(self._Bool(data=bool(on)))
 
     def publish_cmd(self, u):
@@ -114,9 +141,17 @@ class Bench:
     (the probe then plays the allocator). ``plant=False`` leaves the world out (the pty ends
     are still read by :meth:`read_thrusters`)."""
 
-    def __init__(self, tmpdir: str, nodes: str = 'all', plant: bool = True, protocol='imc',
-                 noise: str = 'field', seed: int = 2, bridge_params: Optional[dict] = None,
-                 per_node: Optional[dict] = None):
+    def __init__(
+        self,
+        tmpdir: str,
+        nodes: str = 'all',
+        plant: bool = True,
+        protocol='imc',
+        noise: str = 'field',
+        seed: int = 2,
+        bridge_params: Optional[dict] = None,
+        per_node: Optional[dict] = None,
+    ):
         m = MOUNTING
         self.tmpdir = str(tmpdir)
         self.dvl = TcpLineServer()
@@ -124,17 +159,36 @@ class Bench:
         self.thr = PtyPort(os.path.join(self.tmpdir, 'thrusters_serial'))
         params = {
             'thrusters': {'transport': self.thr.path, 'protocol': protocol},
-            'dvl': {'transport': self.dvl.url, 'format': 'json', 'stamp_source': 'device',
-                    'mount_rpy_deg': m['dvl_rpy'], 'mount_xyz_m': m['dvl_xyz']},
-            'usbl': {'transport': 'udp://127.0.0.1:0', 'stamp_source': 'device',
-                     'transceiver_ned': m['transceiver_ned'],
-                     'transceiver_yaw_deg': m['transceiver_yaw'], 'xy_axes': m['xy_axes'],
-                     'transponder_xyz_m': m['transponder_xyz'], 'transponder': 'B01'},
-            'compass': {'transport': self.nmea_pty.path, 'baud': 115200,
-                        'declination_deg': m['declination'], 'mount_yaw_deg': m['compass_yaw']},
-            'depth': {'transport': self.nmea_pty.path, 'baud': 115200, 'format': 'xdr',
-                      'sensor_z_m': m['depth_z']},
-            'surface_pressure_pa': m['surface_pa'], 'water_density': m['water_density'],
+            'dvl': {
+                'transport': self.dvl.url,
+                'format': 'json',
+                'stamp_source': 'device',
+                'mount_rpy_deg': m['dvl_rpy'],
+                'mount_xyz_m': m['dvl_xyz'],
+            },
+            'usbl': {
+                'transport': 'udp://127.0.0.1:0',
+                'stamp_source': 'device',
+                'transceiver_ned': m['transceiver_ned'],
+                'transceiver_yaw_deg': m['transceiver_yaw'],
+                'xy_axes': m['xy_axes'],
+                'transponder_xyz_m': m['transponder_xyz'],
+                'transponder': 'B01',
+            },
+            'compass': {
+                'transport': self.nmea_pty.path,
+                'baud': 115200,
+                'declination_deg': m['declination'],
+                'mount_yaw_deg': m['compass_yaw'],
+            },
+            'depth': {
+                'transport': self.nmea_pty.path,
+                'baud': 115200,
+                'format': 'xdr',
+                'sensor_z_m': m['depth_z'],
+            },
+            'surface_pressure_pa': m['surface_pa'],
+            'water_density': m['water_density'],
         }
         for k, v in (bridge_params or {}).items():
             if isinstance(v, dict):
@@ -154,20 +208,36 @@ class Bench:
         self.world = None
         if plant:
             self.world = FakeRov(
-                {'dvl': self.dvl, 'usbl': self.udp, 'compass': self.nmea_pty,
-                 'depth': self.nmea_pty}, self.thr, protocol=protocol, noise=noise, seed=seed,
+                {
+                    'dvl': self.dvl,
+                    'usbl': self.udp,
+                    'compass': self.nmea_pty,
+                    'depth': self.nmea_pty,
+                },
+                self.thr,
+                protocol=protocol,
+                noise=noise,
+                seed=seed,
                 dvl_mounting=DvlMounting(m['dvl_rpy'], m['dvl_xyz']),
-                usbl_frame=UsblFrame(m['transceiver_ned'], m['transceiver_yaw'], m['xy_axes'],
-                                     False, m['transponder_xyz']),
-                compass_format='hdg', compass=HeadingCorrection(m['declination'], True,
-                                                                m['compass_yaw']),
-                depth_format='xdr', depth=DepthCorrection(m['water_density'],
-                                                          c.ATMOSPHERIC_PRESSURE_PA,
-                                                          m['surface_pa'], m['depth_z']))
+                usbl_frame=UsblFrame(
+                    m['transceiver_ned'],
+                    m['transceiver_yaw'],
+                    m['xy_axes'],
+                    False,
+                    m['transponder_xyz'],
+                ),
+                compass_format='hdg',
+                compass=HeadingCorrection(m['declination'], True, m['compass_yaw']),
+                depth_format='xdr',
+                depth=DepthCorrection(
+                    m['water_density'], c.ATMOSPHERIC_PRESSURE_PA, m['surface_pa'], m['depth_z']
+                ),
+            )
             self.world.start()
         from rov_bridge.output import make_decoder
+
         self._decoder = make_decoder(protocol)
-        self.frames: List[Tuple[float, int, float, float]] = []    # when the world is off
+        self.frames: List[Tuple[float, int, float, float]] = []  # when the world is off
 
     # ---------------------------------------------------------------- helpers
     @property
@@ -183,11 +253,12 @@ class Bench:
     def arm_and_engage(self, init_timeout_s: float = 20.0):
         """Wait for the EKF's odometry, arm the thrusters (bridgectl) and engage DP (rovctl),
         as an operator would; asserts each step."""
-        from rov_bringup import bridgectl
-        from rov_bringup import rovctl
+        from rov_bringup import bridgectl, rovctl
+
         pr = self.probe
-        assert self.spin_until(lambda: len(pr.odom) > 10, init_timeout_s), \
+        assert self.spin_until(lambda: len(pr.odom) > 10, init_timeout_s), (
             'the EKF never initialized'
+        )
         ok, msg = bridgectl.arm(pr.node, self.executor)
         assert ok, msg
         ok, msg = rovctl.dp_enable(pr.node, self.executor, True)

@@ -1,5 +1,6 @@
 """Graph test of the thrust allocator alone (issue 7): the thrusters/enable gate, its latched
 state, the lockstep ack (one command per wrench, same stamp) and the bounded-lsq strategy."""
+
 import time
 
 import numpy as np
@@ -40,8 +41,9 @@ class H:
         self.pub_dp = n.create_publisher(Bool, c.TOPIC_DP_ENABLED, c.QOS_LATCHED)
         self.cmds, self.gate, self.ach = [], [], []
         n.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, self.cmds.append, c.QOS_COMMAND)
-        n.create_subscription(WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self.ach.append,
-                              c.QOS_COMMAND)
+        n.create_subscription(
+            WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self.ach.append, c.QOS_COMMAND
+        )
         n.create_subscription(Bool, c.TOPIC_THRUSTERS_ENABLED, self.gate.append, c.QOS_LATCHED)
         self.cli = n.create_client(SetBool, c.SRV_THRUSTERS_ENABLE)
         self.ex = SingleThreadedExecutor()
@@ -49,9 +51,11 @@ class H:
         self.ex.add_node(self.node)
         self.k = 0
         deadline = time.monotonic() + 5.0
-        while time.monotonic() < deadline and (self.pub_w.get_subscription_count() < 1 or
-                                               not self.cli.service_is_ready() or
-                                               not self.gate):
+        while time.monotonic() < deadline and (
+            self.pub_w.get_subscription_count() < 1
+            or not self.cli.service_is_ready()
+            or not self.gate
+        ):
             self.ex.spin_once(timeout_sec=0.01)
         self.pub_dp.publish(Bool(data=True))
         self.spin(0.1)
@@ -106,7 +110,7 @@ def test_gate_service_latched_state_and_lockstep(h):
     tau = [150.0, -60.0, 80.0, 20.0]
     for _ in range(20):
         got = h.wrench(tau)
-        assert len(got) == 1                                 # one command per wrench
+        assert len(got) == 1  # one command per wrench
     assert np.any(np.abs(got[0].effort) > 0)
     res = h.call(False)
     assert res.success and h.gate[-1].data is False
@@ -116,7 +120,7 @@ def test_gate_service_latched_state_and_lockstep(h):
     ach = [a for a in h.ach if cv.stamp_to_ns(a.header.stamp) == h.k * DT_NS]
     assert ach and np.allclose(cv.wrench_from_msg(ach[-1])[1], 0.0)
     assert h.call(True).success and h.gate[-1].data is True
-    got = h.wrench(tau)                                      # slew restarts from zero
+    got = h.wrench(tau)  # slew restarts from zero
     assert len(got) == 1 and np.all(np.array(got[0].effort) == 0.0)
     got = h.wrench(tau)
     assert 0 < np.max(np.abs(got[0].effort)) <= 0.015 + 1e-9
@@ -136,7 +140,7 @@ def test_gate_closed_at_start():
 def test_saturating_wrench_keeps_priority_dofs(h):
     """Heave and yaw (priority 1) are achieved exactly under a surge demand beyond the limits."""
     tau = np.array([900.0, 0.0, 100.0, 30.0])
-    for _ in range(150):                                     # > 1/1.5 s: slew settles
+    for _ in range(150):  # > 1/1.5 s: slew settles
         h.wrench(tau)
     a = [m for m in h.ach if cv.stamp_to_ns(m.header.stamp) == h.k * DT_NS][-1]
     got = cv.wrench_from_msg(a)[1]

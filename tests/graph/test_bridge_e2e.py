@@ -12,10 +12,12 @@ bridge applies them all.
 
 Bound: the measured N-E error over the 30 s after a 20 s settling is 0.097 m mean (0.15 m max)
 with the default EKF (dvl_bias states; 0.083 / 0.12 m with the former 8-state default, 0.12 /
-0.25 m with the ned_velocity_bias states; the simulated suite gives 0.049 m in lockstep). The asserted 0.25 m mean /
-0.6 m max leave 2x margin for a loaded 2-core machine (real time: a stall of the executor delays
-commands) and stay inside the 0.3 m the issue suggests. About 55 s of wall time.
+0.25 m with the ned_velocity_bias states; the simulated suite gives 0.049 m in lockstep). The
+asserted 0.25 m mean / 0.6 m max leave 2x margin for a loaded 2-core machine (real time: a stall
+of the executor delays commands) and stay inside the 0.3 m the issue suggests. About 55 s of
+wall time.
 """
+
 import math
 
 import numpy as np
@@ -28,12 +30,18 @@ MEASURE_S = 30.0
 NE_MEAN_BOUND_M = 0.25
 NE_MAX_BOUND_M = 0.6
 
-SENSOR_TYPES = {c.TOPIC_DVL: 'geometry_msgs/msg/TwistWithCovarianceStamped',
-                c.TOPIC_USBL: 'geometry_msgs/msg/PoseWithCovarianceStamped',
-                c.TOPIC_PRESSURE: 'sensor_msgs/msg/FluidPressure',
-                c.TOPIC_COMPASS: 'sensor_msgs/msg/Imu'}
-FRAMES = {c.TOPIC_DVL: c.BODY_FRAME, c.TOPIC_USBL: c.WORLD_FRAME,
-          c.TOPIC_PRESSURE: c.BODY_FRAME, c.TOPIC_COMPASS: c.BODY_FRAME}
+SENSOR_TYPES = {
+    c.TOPIC_DVL: 'geometry_msgs/msg/TwistWithCovarianceStamped',
+    c.TOPIC_USBL: 'geometry_msgs/msg/PoseWithCovarianceStamped',
+    c.TOPIC_PRESSURE: 'sensor_msgs/msg/FluidPressure',
+    c.TOPIC_COMPASS: 'sensor_msgs/msg/Imu',
+}
+FRAMES = {
+    c.TOPIC_DVL: c.BODY_FRAME,
+    c.TOPIC_USBL: c.WORLD_FRAME,
+    c.TOPIC_PRESSURE: c.BODY_FRAME,
+    c.TOPIC_COMPASS: c.BODY_FRAME,
+}
 
 
 @pytest.fixture(scope='module')
@@ -43,11 +51,16 @@ def run(tmp_path_factory, bench_kit):
         pr = b.probe
         b.arm_and_engage()
         import time
+
         t_enable = time.time()
         b.spin_for(SETTLE_S + MEASURE_S)
-        pub_info = {t: [(i.node_name, i.topic_type) for i in
-                        pr.node.get_publishers_info_by_topic(f'{c.DEFAULT_NAMESPACE}/{t}')]
-                    for t in SENSOR_TYPES}
+        pub_info = {
+            t: [
+                (i.node_name, i.topic_type)
+                for i in pr.node.get_publishers_info_by_topic(f'{c.DEFAULT_NAMESPACE}/{t}')
+            ]
+            for t in SENSOR_TYPES
+        }
         yield b, t_enable, pub_info
     finally:
         b.close()
@@ -61,9 +74,11 @@ def test_dp_holds_through_the_bridge(run):
     rows = [(t, eta) for t, eta, _u in b.world.truth if t >= t_enable + SETTLE_S]
     assert len(rows) > 0.8 * MEASURE_S * 10, len(rows)
     ne = np.array([math.hypot(eta[0] - sp[0], eta[1] - sp[1]) for _, eta in rows])
-    print(f'DP through the bridge: N-E error mean {ne.mean():.4f} m, std {ne.std():.4f} m, '
-          f'max {ne.max():.4f} m over {len(ne)} samples; world lag resets '
-          f'{b.world.lag_resets}')
+    print(
+        f'DP through the bridge: N-E error mean {ne.mean():.4f} m, std {ne.std():.4f} m, '
+        f'max {ne.max():.4f} m over {len(ne)} samples; world lag resets '
+        f'{b.world.lag_resets}'
+    )
     assert ne.mean() < NE_MEAN_BOUND_M
     assert ne.max() < NE_MAX_BOUND_M
     # really holding against the 50/50 N current (not drifting with it at zero thrust)
@@ -108,8 +123,13 @@ def test_sensor_topics_types_and_frames_are_the_sims(run):
 def test_diagnostics_report_every_input_fresh_and_armed(run):
     b, _, _ = run
     d = b.probe.diag
-    assert set(d) == {'bridge/dvl', 'bridge/usbl', 'bridge/compass', 'bridge/depth',
-                      'bridge/thrusters'}
+    assert set(d) == {
+        'bridge/dvl',
+        'bridge/usbl',
+        'bridge/compass',
+        'bridge/depth',
+        'bridge/thrusters',
+    }
     for name in ('dvl', 'usbl', 'compass', 'depth'):
         msg, vals = d[f'bridge/{name}']
         assert msg == 'ok', (name, msg, vals)

@@ -6,6 +6,7 @@ rov_bridge.replay` serves it on the transports of the bridge config (the DVL on 
 at the configured serial path, NMEA on the configured UDP port); the bridge node publishes the
 valid ones with the documented values and counts the others, and keeps running.
 """
+
 import math
 import os
 import socket
@@ -37,17 +38,42 @@ def replayed(tmp_path, bench_kit):
     udp = f'udp://127.0.0.1:{_free_udp_port()}'
     dvl_path = str(tmp_path / 'dvl_serial')
     cfg = tmp_path / 'bridge_replay.yaml'
-    cfg.write_text(yaml.safe_dump({'/**/bridge': {'ros__parameters': {
-        'dvl': {'transport': dvl_path, 'format': 'serial'},
-        'usbl': {'transport': udp}, 'compass': {'transport': udp},
-        'depth': {'transport': udp, 'format': 'dpt'},
-        'reconnect_min_s': 0.05, 'reconnect_max_s': 0.1, 'record_file': str(tmp_path / 'rec.log'),
-    }}}))
+    cfg.write_text(
+        yaml.safe_dump(
+            {
+                '/**/bridge': {
+                    'ros__parameters': {
+                        'dvl': {'transport': dvl_path, 'format': 'serial'},
+                        'usbl': {'transport': udp},
+                        'compass': {'transport': udp},
+                        'depth': {'transport': udp, 'format': 'dpt'},
+                        'reconnect_min_s': 0.05,
+                        'reconnect_max_s': 0.1,
+                        'record_file': str(tmp_path / 'rec.log'),
+                    }
+                }
+            }
+        )
+    )
     s = BridgeSuite(str(cfg), skip_nodes=[n for n, _, _ in NODES if n != 'bridge'])
     probe = bench_kit.Probe(s.executor)
-    p = subprocess.Popen([sys.executable, '-m', 'rov_bridge.replay', LOG, '--config', str(cfg),
-                          '--speed', '2', '--delay', '1.0'],
-                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            '-m',
+            'rov_bridge.replay',
+            LOG,
+            '--config',
+            str(cfg),
+            '--speed',
+            '2',
+            '--delay',
+            '1.0',
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         s.spin_until(lambda: p.poll() is not None, 30.0)
         s.spin_for(0.5)
@@ -76,27 +102,38 @@ def test_replay_publishes_the_documented_values_and_counts_the_bad(replayed):
     assert len(sen[c.TOPIC_DVL]) == 1
     _, v, R = cv.dvl_from_msg(sen[c.TOPIC_DVL][0])
     np.testing.assert_allclose(v, [0.12, -0.4, 0.02])
-    np.testing.assert_allclose(np.diag(R), [0.005 ** 2, 0.005 ** 2, 0.005 ** 2])  # min_sigma
+    np.testing.assert_allclose(np.diag(R), [0.005**2, 0.005**2, 0.005**2])  # min_sigma
     # USBL: the M44 fix (x north, y east, depth), sigma = its expected accuracy 0.072 m; the
     # M17 fix carries error code NRy -> rejected
     assert len(sen[c.TOPIC_USBL]) == 1
     _, pos, R = cv.usbl_from_msg(sen[c.TOPIC_USBL][0])
     np.testing.assert_allclose(pos, [-61.3, 39.017, 34.026])
     assert math.sqrt(R[0, 0]) == pytest.approx(0.072)
-    st = {x.name: {kv.key: kv.value for kv in x.values} for x in s.nodes['bridge']
-          .diagnostic_statuses()}
-    counts = {k: (st[f'bridge/{k}']['parse_errors'], st[f'bridge/{k}']['rejected'])
-              for k in ('dvl', 'usbl', 'compass', 'depth')}
-    assert counts == {'dvl': ('1', '1'), 'usbl': ('0', '1'), 'compass': ('1', '0'),
-                      'depth': ('1', '0')}, counts
-    assert 'truncated' in st['bridge/dvl']['last_error'] or \
-        'checksum' in st['bridge/dvl']['last_error']
+    st = {
+        x.name: {kv.key: kv.value for kv in x.values}
+        for x in s.nodes['bridge'].diagnostic_statuses()
+    }
+    counts = {
+        k: (st[f'bridge/{k}']['parse_errors'], st[f'bridge/{k}']['rejected'])
+        for k in ('dvl', 'usbl', 'compass', 'depth')
+    }
+    assert counts == {
+        'dvl': ('1', '1'),
+        'usbl': ('0', '1'),
+        'compass': ('1', '0'),
+        'depth': ('1', '0'),
+    }, counts
+    assert (
+        'truncated' in st['bridge/dvl']['last_error']
+        or 'checksum' in st['bridge/dvl']['last_error']
+    )
 
 
 def test_the_bridge_records_what_it_received(replayed):
     s, _, _, tmp_path = replayed
-    s.nodes['bridge']._on_diagnostics()                  # flush
+    s.nodes['bridge']._on_diagnostics()  # flush
     from rov_bridge.logfile import read_log
+
     with open(tmp_path / 'rec.log') as f:
         recs = list(read_log(f))
     with open(LOG) as f:
@@ -104,7 +141,9 @@ def test_the_bridge_records_what_it_received(replayed):
     # every line came back, in order per channel (the NMEA inputs share one UDP link: they
     # are recorded under its first input, usbl)
     assert len(recs) == len(orig)
-    assert [r.payload for r in recs if r.channel == 'dvl'] == \
-        [r.payload for r in orig if r.channel == 'dvl']
-    assert sorted(r.payload for r in recs if r.channel == 'usbl') == \
-        sorted(r.payload for r in orig if r.channel != 'dvl')
+    assert [r.payload for r in recs if r.channel == 'dvl'] == [
+        r.payload for r in orig if r.channel == 'dvl'
+    ]
+    assert sorted(r.payload for r in recs if r.channel == 'usbl') == sorted(
+        r.payload for r in orig if r.channel != 'dvl'
+    )

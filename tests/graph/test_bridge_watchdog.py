@@ -14,6 +14,7 @@ c. the link drops (the pty pair is closed: a USB adapter pulled out) and comes b
    (thrusters.reconnect_max_s 0.25 s bounds the retry gap), before any command;
 d. shutdown (on_shutdown) writes zeros.
 """
+
 import time
 
 import numpy as np
@@ -70,10 +71,13 @@ def test_a_command_stream_stops(bench):
         tz = b.zero_time(b.frames, t_stop)
         assert tz is not None, 'zero never reached every thruster'
         latencies.append(tz - t_stop)
-    print('watchdog (a) command stream stopped: zero after ' +
-          ', '.join(f'{x:.3f}' for x in latencies) + ' s')
+    print(
+        'watchdog (a) command stream stopped: zero after '
+        + ', '.join(f'{x:.3f}' for x in latencies)
+        + ' s'
+    )
     assert max(latencies) < LIMIT_S
-    assert min(latencies) > 0.3       # not before the 0.4 s timeout (no false trips)
+    assert min(latencies) > 0.3  # not before the 0.4 s timeout (no false trips)
     assert b.bridge.guard.watchdog_trips == 3
 
 
@@ -93,22 +97,25 @@ def test_c_link_drops_and_comes_back_zero_first(bench):
         if not b.bridge.thruster_link.up and not b.bridge.guard.link_up:
             detected = time.monotonic() - t_drop
     assert detected is not None and detected < LIMIT_S, detected
-    _stream(b, 0.6)                                 # commands keep coming while it is down
+    _stream(b, 0.6)  # commands keep coming while it is down
     n_before = len(b.frames)
     from rov_bridge.output import make_decoder
-    b._decoder = make_decoder('imc')               # a new device: a fresh byte stream
+
+    b._decoder = make_decoder('imc')  # a new device: a fresh byte stream
     b.thr.restore()
     t_back = time.monotonic()
-    _stream(b, 1.0)                                 # commands still coming
+    _stream(b, 1.0)  # commands still coming
     new = b.frames[n_before:]
     assert len(new) >= 12, 'nothing written on the re-opened link'
-    first = new[:c.N_THRUSTERS]
+    first = new[: c.N_THRUSTERS]
     assert sorted(k for _, k, _, _ in first) == list(range(c.N_THRUSTERS))
     assert all(v == 0.0 for _, _, v, _ in first), first
     t_zero = first[-1][0]
     assert any(v != 0.0 for _, _, v, _ in new), 'commands did not resume after the zeros'
-    print(f'watchdog (c) link drop: detected after {detected:.3f} s; zeros on the re-opened '
-          f'link {t_zero - t_back:.3f} s after it came back, before any command')
+    print(
+        f'watchdog (c) link drop: detected after {detected:.3f} s; zeros on the re-opened '
+        f'link {t_zero - t_back:.3f} s after it came back, before any command'
+    )
     assert t_zero - t_back < LIMIT_S
     assert b.bridge.thruster_link.reconnects >= 1
 

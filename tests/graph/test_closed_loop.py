@@ -4,15 +4,16 @@ sim -> ekf -> dp_controller -> thrust_allocator -> sim, plus the operator node t
 t = 5 s. Driven with the operator CLI's functions (the same standard service/parameter calls a
 full ROS 2 install makes).
 """
+
 import math
 
 import numpy as np
 import pytest
+from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Log
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, DurabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from nav_msgs.msg import Odometry
 
 from rov_bringup import mission, rovctl, suite
 from rov_msgs_py import contract as c
@@ -28,16 +29,28 @@ class Probe:
         self.truth = []
         self.cmds = []
         self.logs = []
-        self.node.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH,
-                                      lambda m: self.truth.append(cv.odometry_from_msg(m)),
-                                      c.QOS_ODOM)
-        self.node.create_subscription(JointState, c.TOPIC_THRUSTER_CMD,
-                                      lambda m: self.cmds.append(
-                                          cv.thruster_command_from_msg(m)), c.QOS_COMMAND)
         self.node.create_subscription(
-            Log, '/rosout', lambda m: self.logs.append(m.msg),
-            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE))
+            Odometry,
+            c.TOPIC_GROUND_TRUTH,
+            lambda m: self.truth.append(cv.odometry_from_msg(m)),
+            c.QOS_ODOM,
+        )
+        self.node.create_subscription(
+            JointState,
+            c.TOPIC_THRUSTER_CMD,
+            lambda m: self.cmds.append(cv.thruster_command_from_msg(m)),
+            c.QOS_COMMAND,
+        )
+        self.node.create_subscription(
+            Log,
+            '/rosout',
+            lambda m: self.logs.append(m.msg),
+            QoSProfile(
+                depth=1000,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.VOLATILE,
+            ),
+        )
         s.executor.add_node(self.node)
 
 
@@ -64,7 +77,7 @@ def test_setpoint_change_converges_and_dp_off_zeroes_thrust(graph):
     dyaw = math.degrees(abs(wrap_angle_array(eta[3] - math.radians(45.0))))
     assert dist < 0.2, f'position error {dist:.3f} m'
     assert dyaw < 2.0, f'heading error {dyaw:.2f} deg'
-    assert np.max(np.abs(probe.cmds[-1][1])) > 0.01      # really holding against the current
+    assert np.max(np.abs(probe.cmds[-1][1])) > 0.01  # really holding against the current
     ok, msg = rovctl.dp_enable(probe.node, s.executor, False)
     assert ok, msg
     t_off = s.sim_time()
@@ -93,19 +106,26 @@ def test_bad_setpoints_rejected_no_crash_no_thrust_jump(graph):
     s, probe = graph
     assert s.spin_until_sim_time(10.0, wall_timeout_s=60)
     sp_before = (s.operator.dp_state['setpoint_n'], s.operator.dp_state['setpoint_e'])
-    pub = probe.node.create_publisher(type(cv.setpoint_to_msg(0, [0, 0, 0, 0])),
-                                      c.TOPIC_SETPOINT, c.QOS_COMMAND)
-    for bad in ([float('nan'), 0, 5, 0], [1e9, 0, 5, 0], [0, 0, -30, 0],
-                [float('inf'), 1, 1, 0]):
+    pub = probe.node.create_publisher(
+        type(cv.setpoint_to_msg(0, [0, 0, 0, 0])), c.TOPIC_SETPOINT, c.QOS_COMMAND
+    )
+    for bad in ([float('nan'), 0, 5, 0], [1e9, 0, 5, 0], [0, 0, -30, 0], [float('inf'), 1, 1, 0]):
         pub.publish(cv.setpoint_to_msg(s.sim_time(), bad))
         s.spin_until_sim_time(s.sim_time() + 0.2)
     m = cv.setpoint_to_msg(s.sim_time(), [1, 1, 5, 0])
-    m.pose.orientation.w = 0.0                              # zero quaternion
+    m.pose.orientation.w = 0.0  # zero quaternion
     pub.publish(m)
-    for vals in ([0.0, 0.0, -5.0, 0.0], [float('nan'), 0.0, 5.0, 0.0], [1.0, 2.0, 3.0],
-                 [1e6, 0.0, 5.0, 0.0]):
-        ok, reason = rovctl.set_setpoint(probe.node, s.executor, *vals) if len(vals) == 4 else \
-            (False, 'length')
+    for vals in (
+        [0.0, 0.0, -5.0, 0.0],
+        [float('nan'), 0.0, 5.0, 0.0],
+        [1.0, 2.0, 3.0],
+        [1e6, 0.0, 5.0, 0.0],
+    ):
+        ok, reason = (
+            rovctl.set_setpoint(probe.node, s.executor, *vals)
+            if len(vals) == 4
+            else (False, 'length')
+        )
         assert not ok, vals
         assert reason
     n_before = len(probe.cmds)
@@ -114,8 +134,8 @@ def test_bad_setpoints_rejected_no_crash_no_thrust_jump(graph):
     assert st['mode'] == 'dp'
     assert (st['setpoint_n'], st['setpoint_e']) == pytest.approx(sp_before)
     # the thrust path stayed smooth: no step larger than the slew limit allows
-    u = np.array([x[1] for x in probe.cmds[n_before - 1:]])
-    tt = np.array([x[0] for x in probe.cmds[n_before - 1:]])
+    u = np.array([x[1] for x in probe.cmds[n_before - 1 :]])
+    tt = np.array([x[0] for x in probe.cmds[n_before - 1 :]])
     du = np.abs(np.diff(u, axis=0)).max(axis=1)
     dt = np.maximum(np.diff(tt), 1e-3)
     assert np.all(du <= 1.5 * dt + 1e-6)
@@ -129,6 +149,7 @@ def test_nan_sensor_messages_rejected_vehicle_keeps_station(graph):
     assert s.spin_until_sim_time(30.0, wall_timeout_s=90)
     from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
     from sensor_msgs.msg import FluidPressure, Imu
+
     nan = float('nan')
     pubs = {
         'dvl': probe.node.create_publisher(TwistWithCovarianceStamped, c.TOPIC_DVL, c.QOS_SENSOR),
@@ -138,7 +159,7 @@ def test_nan_sensor_messages_rejected_vehicle_keeps_station(graph):
     }
     n_before = len(probe.cmds)
     t0 = s.sim_time()
-    for k in range(10):
+    for _ in range(10):
         t = s.sim_time()
         pubs['dvl'].publish(cv.dvl_to_msg(t, [nan, 0.0, 0.0], 0.01))
         pubs['usbl'].publish(cv.usbl_to_msg(t, [nan, nan, 5.0], 0.15, 0.3))
@@ -153,8 +174,8 @@ def test_nan_sensor_messages_rejected_vehicle_keeps_station(graph):
     st = s.operator.dp_state
     assert st['mode'] == 'dp'
     assert st['error_ne'] < 0.3
-    u = np.array([x[1] for x in probe.cmds[n_before - 1:]])
-    tt = np.array([x[0] for x in probe.cmds[n_before - 1:]])
+    u = np.array([x[1] for x in probe.cmds[n_before - 1 :]])
+    tt = np.array([x[0] for x in probe.cmds[n_before - 1 :]])
     assert np.all(np.isfinite(u))
     du = np.abs(np.diff(u, axis=0)).max(axis=1)
     assert np.all(du <= 1.5 * np.maximum(np.diff(tt), 1e-3) + 1e-6)

@@ -3,6 +3,7 @@
 A test node plays simulator + EKF: it publishes /clock and odometry/filtered each 10 ms frame and
 waits for the lockstep ack (a thrusters/command stamped >= t_k), as in docs/architecture.md.
 """
+
 import math
 import time
 
@@ -38,15 +39,14 @@ class Harness:
         n = self.node
         self.pub_clock = n.create_publisher(Clock, c.TOPIC_CLOCK, c.QOS_CLOCK)
         self.pub_odom = n.create_publisher(Odometry, c.TOPIC_ODOM_FILTERED, c.QOS_ODOM)
-        self.pub_sp = n.create_publisher(type(cv.setpoint_to_msg(0.0, [0, 0, 0, 0])),
-                                         c.TOPIC_SETPOINT, c.QOS_COMMAND)
+        self.pub_sp = n.create_publisher(
+            type(cv.setpoint_to_msg(0.0, [0, 0, 0, 0])), c.TOPIC_SETPOINT, c.QOS_COMMAND
+        )
         self.wrenches, self.cmds, self.enabled, self.states = [], [], [], []
-        n.create_subscription(WrenchStamped, c.TOPIC_WRENCH, self.wrenches.append,
-                              c.QOS_COMMAND)
+        n.create_subscription(WrenchStamped, c.TOPIC_WRENCH, self.wrenches.append, c.QOS_COMMAND)
         n.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, self.cmds.append, c.QOS_COMMAND)
         n.create_subscription(Bool, c.TOPIC_DP_ENABLED, self.enabled.append, c.QOS_LATCHED)
-        n.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, self.states.append,
-                              c.QOS_LATCHED)
+        n.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, self.states.append, c.QOS_LATCHED)
         self.cli_enable = n.create_client(SetBool, c.SRV_DP_ENABLE)
         self.cli_hold = n.create_client(Trigger, c.SRV_DP_HOLD)
         self.ex = SingleThreadedExecutor()
@@ -57,10 +57,12 @@ class Harness:
         self.nu = np.zeros(4)
         # wait for discovery (in-process, fast)
         deadline = time.monotonic() + 5.0
-        while time.monotonic() < deadline and (self.pub_odom.get_subscription_count() < 1 or
-                                               self.pub_clock.get_subscription_count() < 3 or
-                                               not self.cli_enable.service_is_ready() or
-                                               not self.enabled):
+        while time.monotonic() < deadline and (
+            self.pub_odom.get_subscription_count() < 1
+            or self.pub_clock.get_subscription_count() < 3
+            or not self.cli_enable.service_is_ready()
+            or not self.enabled
+        ):
             self.ex.spin_once(timeout_sec=0.01)
 
     def spin(self, seconds=0.05):
@@ -182,8 +184,7 @@ def test_setpoint_validation(h):
         r = h.ctrl.set_parameters([Parameter('setpoint', value=v)])[0]
         assert not r.successful and r.reason
     np.testing.assert_array_equal(h.ctrl.eta_r, old)
-    assert list(h.ctrl.get_parameter('setpoint').value) == pytest.approx(
-        cv.setpoint_to_param(old))
+    assert list(h.ctrl.get_parameter('setpoint').value) == pytest.approx(cv.setpoint_to_param(old))
     # valid parameter -> new target
     r = h.ctrl.set_parameters([Parameter('setpoint', value=[3.0, 4.0, 6.0, 90.0])])[0]
     assert r.successful
@@ -192,8 +193,9 @@ def test_setpoint_validation(h):
     h.pub_sp.publish(cv.setpoint_to_msg(0.0, [-2.0, 1.0, 8.0, math.radians(-45)]))
     h.frames(5)
     np.testing.assert_allclose(h.ctrl.eta_r, [-2.0, 1.0, 8.0, math.radians(-45)], atol=1e-9)
-    np.testing.assert_allclose(list(h.ctrl.get_parameter('setpoint').value),
-                               [-2.0, 1.0, 8.0, -45.0], atol=1e-9)
+    np.testing.assert_allclose(
+        list(h.ctrl.get_parameter('setpoint').value), [-2.0, 1.0, 8.0, -45.0], atol=1e-9
+    )
     # hold: setpoint := current estimate
     res = h.call(h.cli_hold, Trigger.Request())
     assert res.success
@@ -230,7 +232,7 @@ def test_watchdog_and_stale(h):
     later = [m for m in h.cmds[n0:]]
     nonzero = [cv.stamp_to_ns(m.header.stamp) for m in later if np.any(_u(m) != 0.0)]
     zero = [cv.stamp_to_ns(m.header.stamp) for m in later if np.all(_u(m) == 0.0)]
-    assert not nonzero                      # the watchdog does not repeat the last command
+    assert not nonzero  # the watchdog does not repeat the last command
     assert zero and min(zero) >= t_last + 500_000_000 - DT_NS
     assert max(zero) == h.k * DT_NS
     assert h.ctrl.mode == 'stale'

@@ -1,6 +1,7 @@
 """Graph test of the EKF node: in-process SingleThreadedExecutor, a driver publishes /clock at
 100 Hz plus synthetic sensor messages; odometry/filtered must come on every clock tick once
 initialized, stamped with the tick, with a finite covariance; NaN messages must not hurt."""
+
 import math
 import time
 
@@ -16,14 +17,14 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu
 from std_srvs.srv import Trigger
 
+from rov_ekf.ekf_node import EkfNode, timer_period_s
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert
 from rov_msgs_py.kinematics import wrap_angle_array
-from rov_ekf.ekf_node import EkfNode, timer_period_s
 
-STEP_NS = 10_000_000                 # 100 Hz /clock
-T0_TICK = 100                        # first /clock at 1.0 s
-N_TICKS = 400                        # 4 s of simulated time
+STEP_NS = 10_000_000  # 100 Hz /clock
+T0_TICK = 100  # first /clock at 1.0 s
+N_TICKS = 400  # 4 s of simulated time
 
 
 def _spin_until(ex, cond, timeout):
@@ -41,8 +42,9 @@ def test_period_is_exact():
 @pytest.fixture
 def graph():
     rclpy.init()
-    ekf = EkfNode(namespace=c.DEFAULT_NAMESPACE,
-                  parameter_overrides=[Parameter('use_sim_time', value=True)])
+    ekf = EkfNode(
+        namespace=c.DEFAULT_NAMESPACE, parameter_overrides=[Parameter('use_sim_time', value=True)]
+    )
     drv = rclpy.create_node('ekf_test_driver', namespace=c.DEFAULT_NAMESPACE)
     ex = SingleThreadedExecutor()
     ex.add_node(ekf)
@@ -69,9 +71,15 @@ def test_odometry_on_every_clock_tick(graph):
     drv.create_subscription(Odometry, c.TOPIC_ODOM_FILTERED, odoms.append, c.QOS_ODOM)
     drv.create_subscription(DiagnosticArray, c.TOPIC_DIAGNOSTICS, diags.append, 10)
 
-    assert _spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs.values())
-                       and pub_clock.get_subscription_count() >= 1
-                       and ekf.pub_odom.get_subscription_count() >= 1, 5.0), 'discovery'
+    assert _spin_until(
+        ex,
+        lambda: (
+            all(p.get_subscription_count() >= 1 for p in pubs.values())
+            and pub_clock.get_subscription_count() >= 1
+            and ekf.pub_odom.get_subscription_count() >= 1
+        ),
+        5.0,
+    ), 'discovery'
 
     rng = np.random.default_rng(0)
     v_ned = np.array([0.05, 0.02])
@@ -82,10 +90,10 @@ def test_odometry_on_every_clock_tick(graph):
         t = k * STEP_NS * 1e-9
         tr = t - T0_TICK * 0.01
         pos = np.array([3.0 + v_ned[0] * tr, -2.0 + v_ned[1] * tr, 6.0])
-        psi = wrap_angle_array(math.radians(178.0) + 0.05 * tr)      # crosses +-180 deg
+        psi = wrap_angle_array(math.radians(178.0) + 0.05 * tr)  # crosses +-180 deg
         cpsi, spsi = math.cos(psi), math.sin(psi)
         body = [cpsi * v_ned[0] + spsi * v_ned[1], -spsi * v_ned[0] + cpsi * v_ned[1], 0.0]
-        if k in nan_ticks:           # bad messages: NaN USBL and NaN DVL, broken quaternion
+        if k in nan_ticks:  # bad messages: NaN USBL and NaN DVL, broken quaternion
             pubs['usbl'].publish(convert.usbl_to_msg(t, [float('nan'), 0.0, 0.0], 0.15, 0.3))
             pubs['dvl'].publish(convert.dvl_to_msg(t, [0.0, float('nan'), 0.0], 0.01))
             bad = convert.compass_to_msg(t, 0.0, 0.01)
@@ -94,13 +102,14 @@ def test_odometry_on_every_clock_tick(graph):
         if k % 100 == 0:
             pubs['usbl'].publish(convert.usbl_to_msg(t, pos + rng.normal(0, 0.15, 3), 0.15, 0.3))
         if k % 20 == 0:
-            pubs['dvl'].publish(convert.dvl_to_msg(t, np.array(body) + rng.normal(0, 0.01, 3),
-                                                   0.01))
+            pubs['dvl'].publish(
+                convert.dvl_to_msg(t, np.array(body) + rng.normal(0, 0.01, 3), 0.01)
+            )
         if k % 10 == 0:
-            pubs['pressure'].publish(convert.pressure_to_msg(t, pos[2] + rng.normal(0, 0.02),
-                                                             0.02))
-            pubs['compass'].publish(convert.compass_to_msg(
-                t, psi + rng.normal(0, math.radians(0.5)), math.radians(0.5)))
+            pubs['pressure'].publish(convert.pressure_to_msg(t, pos[2] + rng.normal(0, 0.02), 0.02))
+            pubs['compass'].publish(
+                convert.compass_to_msg(t, psi + rng.normal(0, math.radians(0.5)), math.radians(0.5))
+            )
         pub_clock.publish(Clock(clock=convert.ns_to_stamp(k * STEP_NS)))
         want = k * STEP_NS
         if first_odom_tick is None:
@@ -109,9 +118,10 @@ def test_odometry_on_every_clock_tick(graph):
             if odoms:
                 first_odom_tick = k
         else:
-            assert _spin_until(ex, lambda: convert.stamp_to_ns(odoms[-1].header.stamp) >= want,
-                               1.0), f'no odometry for tick {k}'
-    _spin_until(ex, lambda: False, 0.05)                   # drain
+            assert _spin_until(
+                ex, lambda want=want: convert.stamp_to_ns(odoms[-1].header.stamp) >= want, 1.0
+            ), f'no odometry for tick {k}'
+    _spin_until(ex, lambda: False, 0.05)  # drain
     wall = time.monotonic() - wall0
 
     assert first_odom_tick is not None and first_odom_tick <= T0_TICK + 1, first_odom_tick
@@ -134,8 +144,13 @@ def test_odometry_on_every_clock_tick(graph):
     # diagnostics at 1 Hz of simulated time
     assert len(diags) >= 3
     kv = {v.key: v.value for v in diags[-1].status[0].values}
-    for key in ('usbl_accepted', 'usbl_rejected', 'dvl_age_s', 'compass_accepted',
-                'depth_rejected'):
+    for key in (
+        'usbl_accepted',
+        'usbl_rejected',
+        'dvl_age_s',
+        'compass_accepted',
+        'depth_rejected',
+    ):
         assert key in kv
     assert int(kv['usbl_rejected']) == 2 and int(kv['usbl_accepted']) >= 3
     print(f'\n{len(odoms)} odometry messages for {N_TICKS} ticks in {wall:.2f} s wall')

@@ -1,11 +1,14 @@
-"""LeanExecutor (rov_msgs_py.executor) runs the graph exactly like rclpy's SingleThreadedExecutor."""
+"""LeanExecutor (rov_msgs_py.executor) runs the graph exactly like rclpy's
+SingleThreadedExecutor."""
+
 from rov_bringup import mission, suite
 
 
 def _run(lean: bool, t_end: float = 12.0):
     sc = mission.get_scenario('station-keeping')
-    s = suite.InProcessSuite(sc, suite.scenario_overrides(sc, noise='field', seed=5, speed=0.0),
-                             lean_executor=lean)
+    s = suite.InProcessSuite(
+        sc, suite.scenario_overrides(sc, noise='field', seed=5, speed=0.0), lean_executor=lean
+    )
     try:
         assert type(s.executor).__name__ == ('LeanExecutor' if lean else 'SingleThreadedExecutor')
         assert s.spin_until_sim_time(t_end, wall_timeout_s=120)

@@ -1,4 +1,5 @@
 """The launcher as a user runs it: one process and many, report contract, clean signals."""
+
 import json
 import os
 import signal
@@ -10,9 +11,20 @@ import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 LAUNCH = os.path.join(ROOT, 'scripts', 'launch.py')
-REPORT_KEYS = {'controller', 'scenario', 'sim_time_s', 'wall_time_s', 'metrics_from_s',
-               'ne_mean_m', 'ne_std_m', 'ne_max_m', 'down_rms_m', 'heading_rms_deg', 'psi_hat',
-               'thrust_saturation_fraction'}
+REPORT_KEYS = {
+    'controller',
+    'scenario',
+    'sim_time_s',
+    'wall_time_s',
+    'metrics_from_s',
+    'ne_mean_m',
+    'ne_std_m',
+    'ne_max_m',
+    'down_rms_m',
+    'heading_rms_deg',
+    'psi_hat',
+    'thrust_saturation_fraction',
+}
 
 
 def _env(domain):
@@ -25,8 +37,18 @@ def _env(domain):
 def test_run_writes_report(tmp_path, multiprocess):
     rep = tmp_path / 'r.json'
     domain = 150 + (os.getpid() + int(multiprocess)) % 50
-    cmd = [sys.executable, LAUNCH, '--duration', '30', '--speed', '0', '--report', str(rep),
-           '--domain-id', str(domain)] + (['--multiprocess'] if multiprocess else [])
+    cmd = [
+        sys.executable,
+        LAUNCH,
+        '--duration',
+        '30',
+        '--speed',
+        '0',
+        '--report',
+        str(rep),
+        '--domain-id',
+        str(domain),
+    ] + (['--multiprocess'] if multiprocess else [])
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=240, env=_env(domain))
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     # one status line per sim second
@@ -43,10 +65,23 @@ def test_run_writes_report(tmp_path, multiprocess):
 def test_sigterm_stops_cleanly(tmp_path):
     rep = tmp_path / 'r.json'
     domain = 200 + os.getpid() % 30
-    p = subprocess.Popen([sys.executable, LAUNCH, '--speed', '0', '--report', str(rep),
-                          '--domain-id', str(domain), '--quiet'],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env=_env(domain))
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            LAUNCH,
+            '--speed',
+            '0',
+            '--report',
+            str(rep),
+            '--domain-id',
+            str(domain),
+            '--quiet',
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=_env(domain),
+    )
     time.sleep(6.0)
     p.send_signal(signal.SIGTERM)
     out, err = p.communicate(timeout=30)
@@ -56,29 +91,39 @@ def test_sigterm_stops_cleanly(tmp_path):
 
 
 def test_bad_arguments_exit_with_usage():
-    p = subprocess.run([sys.executable, LAUNCH, '--speed', '-2'], capture_output=True,
-                       text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, LAUNCH, '--speed', '-2'], capture_output=True, text=True, timeout=60
+    )
     assert p.returncode == 2 and 'speed' in p.stderr
-    p = subprocess.run([sys.executable, LAUNCH, '--scenario', 'nope'], capture_output=True,
-                       text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, LAUNCH, '--scenario', 'nope'], capture_output=True, text=True, timeout=60
+    )
     assert p.returncode == 2
 
 
 #: each scenario's own length (sim-s; docs/results: table1 and pe for the paper runs, table2 /
 #: reproduce for the field ones); station-keeping: until Ctrl-C (0)
-SCENARIO_LENGTH_S = {'station-keeping': 0.0, 'paper-4.1': 300.0, 'paper-4.2-pe': 900.0,
-                     'field-1': 300.0, 'field-2': 200.0, 'field-3-pe': 300.0, 'saturation': 180.0}
+SCENARIO_LENGTH_S = {
+    'station-keeping': 0.0,
+    'paper-4.1': 300.0,
+    'paper-4.2-pe': 900.0,
+    'field-1': 300.0,
+    'field-2': 200.0,
+    'field-3-pe': 300.0,
+    'saturation': 180.0,
+}
 
 
 def test_default_duration_is_the_scenarios():
     from rov_bringup import mission
-    assert {k: mission.run_duration(s) for k, s in mission.SCENARIOS.items()} == \
-        SCENARIO_LENGTH_S
+
+    assert {k: mission.run_duration(s) for k, s in mission.SCENARIOS.items()} == SCENARIO_LENGTH_S
     sc = mission.get_scenario('paper-4.1')
-    assert mission.run_duration(sc, 12.5) == 12.5         # --duration S overrides
-    assert mission.run_duration(sc, 0.0) == 0.0           # --duration 0: until Ctrl-C
-    p = subprocess.run([sys.executable, LAUNCH, '--help'], capture_output=True, text=True,
-                       timeout=60)
+    assert mission.run_duration(sc, 12.5) == 12.5  # --duration S overrides
+    assert mission.run_duration(sc, 0.0) == 0.0  # --duration 0: until Ctrl-C
+    p = subprocess.run(
+        [sys.executable, LAUNCH, '--help'], capture_output=True, text=True, timeout=60
+    )
     assert p.returncode == 0 and 'paper-4.1 [300 s]' in p.stdout
     assert 'station-keeping [until Ctrl-C]' in p.stdout
 
@@ -88,15 +133,23 @@ def test_scenario_ends_by_itself(tmp_path):
     launcher's process) and exits 0 with the report."""
     rep = tmp_path / 'r.json'
     domain = 120 + os.getpid() % 30
-    code = ('import runpy, sys\n'
-            'from rov_bringup import mission\n'
-            'mission.get_scenario("paper-4.1").duration_s = 6.0\n'
-            f'sys.argv = ["launch.py", "--scenario", "paper-4.1", "--speed", "0", "--quiet", '
-            f'"--domain-id", "{domain}", "--report", {str(rep)!r}]\n'
-            'runpy.run_path("launch.py", run_name="__main__")\n')
+    code = (
+        'import runpy, sys\n'
+        'from rov_bringup import mission\n'
+        'mission.get_scenario("paper-4.1").duration_s = 6.0\n'
+        f'sys.argv = ["launch.py", "--scenario", "paper-4.1", "--speed", "0", "--quiet", '
+        f'"--domain-id", "{domain}", "--report", {str(rep)!r}]\n'
+        'runpy.run_path("launch.py", run_name="__main__")\n'
+    )
     # cwd scripts/: the launcher's sibling modules import as they do for `python scripts/x.py`
-    p = subprocess.run([sys.executable, '-c', code], cwd=os.path.dirname(LAUNCH),
-                       capture_output=True, text=True, timeout=120, env=_env(domain))
+    p = subprocess.run(
+        [sys.executable, '-c', code],
+        cwd=os.path.dirname(LAUNCH),
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=_env(domain),
+    )
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     r = json.loads(rep.read_text())
     assert r['scenario'] == 'paper-4.1' and r['duration_requested_s'] == 6.0

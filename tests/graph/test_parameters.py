@@ -2,6 +2,7 @@
 services (what `ros2 param set` calls): a bad value is rejected with a reason, logged, and the
 old value stays with its effect; a good one applies. Cross-parameter checks (psi_lo < psi_hi,
 workspace_min < workspace_max) see the staged full set."""
+
 import re
 
 import numpy as np
@@ -20,12 +21,17 @@ from rov_msgs_py import contract as c
 @pytest.fixture(scope='module')
 def graph():
     sc = mission.get_scenario('station-keeping')
-    s = suite.InProcessSuite(sc, suite.scenario_overrides(sc, noise='none', speed=0.0),
-                             with_operator=False)
+    s = suite.InProcessSuite(
+        sc, suite.scenario_overrides(sc, noise='none', speed=0.0), with_operator=False
+    )
     probe = Node('param_probe')
-    probe.rosout = []              # every /rosout record, to check the rejection log lines
-    probe.create_subscription(Log, '/rosout', probe.rosout.append,
-                              QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    probe.rosout = []  # every /rosout record, to check the rejection log lines
+    probe.create_subscription(
+        Log,
+        '/rosout',
+        probe.rosout.append,
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+    )
     s.executor.add_node(probe)
     yield s, probe
     probe.destroy_node()
@@ -35,8 +41,13 @@ def graph():
 def _set(s, probe, node, name, value):
     cli = probe.create_client(SetParameters, f'{node}/set_parameters')
     try:
-        res, err = call_service(probe, s.executor, cli, SetParameters.Request(
-            parameters=[Parameter(name, value=value).to_parameter_msg()]), 10.0)
+        res, err = call_service(
+            probe,
+            s.executor,
+            cli,
+            SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()]),
+            10.0,
+        )
     finally:
         probe.destroy_client(cli)
     assert err is None, err
@@ -46,13 +57,13 @@ def _set(s, probe, node, name, value):
 def _get(s, probe, node, name):
     cli = probe.create_client(GetParameters, f'{node}/get_parameters')
     try:
-        res, err = call_service(probe, s.executor, cli, GetParameters.Request(names=[name]),
-                                10.0)
+        res, err = call_service(probe, s.executor, cli, GetParameters.Request(names=[name]), 10.0)
     finally:
         probe.destroy_client(cli)
     assert err is None, err
     return Parameter.from_parameter_msg(
-        type('P', (), {'name': name, 'value': res.values[0]})()).value
+        type('P', (), {'name': name, 'value': res.values[0]})()
+    ).value
 
 
 BAD = [
@@ -82,7 +93,11 @@ def test_bad_value_rejected_with_reason_old_kept(graph, node, name, value, why):
     assert not r.successful
     assert r.reason and re.search(why, r.reason), r.reason
     after = _get(s, probe, node, name)
-    assert (list(after) == list(before)) if isinstance(before, (list, tuple)) or hasattr(before, 'tolist') else after == before
+    assert (
+        (list(after) == list(before))
+        if isinstance(before, (list, tuple)) or hasattr(before, 'tolist')
+        else after == before
+    )
 
 
 def test_good_values_apply(graph):
@@ -97,9 +112,15 @@ def test_good_values_apply(graph):
 def _set_atomically(s, probe, node, values: dict):
     cli = probe.create_client(SetParametersAtomically, f'{node}/set_parameters_atomically')
     try:
-        res, err = call_service(probe, s.executor, cli, SetParametersAtomically.Request(
-            parameters=[Parameter(n, value=v).to_parameter_msg() for n, v in values.items()]),
-            10.0)
+        res, err = call_service(
+            probe,
+            s.executor,
+            cli,
+            SetParametersAtomically.Request(
+                parameters=[Parameter(n, value=v).to_parameter_msg() for n, v in values.items()]
+            ),
+            10.0,
+        )
     finally:
         probe.destroy_client(cli)
     assert err is None, err
@@ -108,9 +129,13 @@ def _set_atomically(s, probe, node, values: dict):
 
 def _warned(s, probe, node, text, since, timeout=5.0) -> bool:
     """A WARN record of `node` containing `text` on /rosout after record number `since`."""
+
     def found():
-        return any(m.level == Log.WARN and m.name.endswith(f'.{node}') and text in m.msg
-                   for m in probe.rosout[since:])
+        return any(
+            m.level == Log.WARN and m.name.endswith(f'.{node}') and text in m.msg
+            for m in probe.rosout[since:]
+        )
+
     return s.spin_until(found, timeout)
 
 
@@ -124,16 +149,17 @@ def test_atomic_set_rejected_second_leaves_first_value_and_effect(graph):
     ws_max_before = list(_get(s, probe, c.NODE_CONTROLLER, 'workspace_max'))
     new_sp = [3.0, -4.0, 7.0, 45.0]
     assert new_sp != sp_before
-    r = _set_atomically(s, probe, c.NODE_CONTROLLER,
-                        {'setpoint': new_sp, 'workspace_max': [-60.0, 50.0, 100.0]})
+    r = _set_atomically(
+        s, probe, c.NODE_CONTROLLER, {'setpoint': new_sp, 'workspace_max': [-60.0, 50.0, 100.0]}
+    )
     assert not r.successful and 'workspace_min must be below workspace_max' in r.reason, r.reason
     assert list(_get(s, probe, c.NODE_CONTROLLER, 'setpoint')) == sp_before
     assert list(_get(s, probe, c.NODE_CONTROLLER, 'workspace_max')) == ws_max_before
-    assert ctrl.params['setpoint'] == sp_before                       # ParamSet's copy
+    assert ctrl.params['setpoint'] == sp_before  # ParamSet's copy
     if eta_r_before is None:
         assert ctrl.eta_r is None
     else:
-        assert np.array_equal(ctrl.eta_r, eta_r_before)              # the effect: the target
+        assert np.array_equal(ctrl.eta_r, eta_r_before)  # the effect: the target
 
     # the EKF: a valid gate, then a sigma override with a zero component (all or none)
     ekf = s.nodes[c.NODE_EKF]
@@ -142,14 +168,15 @@ def test_atomic_set_rejected_second_leaves_first_value_and_effect(graph):
     r = _set_atomically(s, probe, c.NODE_EKF, {'usbl.gate': 5.0, 'dvl.sigma': [0.1, 0.0, 0.1]})
     assert not r.successful and 'dvl.sigma' in r.reason, r.reason
     assert _get(s, probe, c.NODE_EKF, 'usbl.gate') == param_before
-    assert ekf.ekf.gates['usbl'] == gate_before != 5.0                 # the effect: the gate
+    assert ekf.ekf.gates['usbl'] == gate_before != 5.0  # the effect: the gate
 
     # the same pair, both valid, applies both
     r = _set_atomically(s, probe, c.NODE_EKF, {'usbl.gate': 5.0, 'dvl.sigma': [0.1, 0.1, 0.1]})
     assert r.successful, r.reason
     assert ekf.ekf.gates['usbl'] == 5.0 and ekf.ekf.sensor_cfg['dvl'].sigma == (0.1, 0.1, 0.1)
-    assert _set_atomically(s, probe, c.NODE_EKF, {'usbl.gate': param_before,
-                                                  'dvl.sigma': [0.0, 0.0, 0.0]}).successful
+    assert _set_atomically(
+        s, probe, c.NODE_EKF, {'usbl.gate': param_before, 'dvl.sigma': [0.0, 0.0, 0.0]}
+    ).successful
     assert ekf.ekf.gates['usbl'] == gate_before and ekf.ekf.sensor_cfg['dvl'].sigma is None
 
 
@@ -170,8 +197,9 @@ def test_atomic_set_is_checked_as_a_whole(graph):
     r = _set(s, probe, c.NODE_CONTROLLER, 'workspace_max', ws_max)
     assert not r.successful and 'outside the workspace' in r.reason, r.reason
     back = [0.0, 0.0, 5.0, 0.0]
-    assert _set_atomically(s, probe, c.NODE_CONTROLLER,
-                           {'setpoint': back, 'workspace_max': ws_max}).successful
+    assert _set_atomically(
+        s, probe, c.NODE_CONTROLLER, {'setpoint': back, 'workspace_max': ws_max}
+    ).successful
     assert ctrl.params['workspace_max'] == ws_max and ctrl.eta_r[0] == 0.0
 
 
@@ -183,7 +211,7 @@ def test_psi_bounds_cross_check_rejects_with_reason_and_logs(graph):
     assert np.array_equal(law.psi_lo, lo) and np.array_equal(law.psi_hi, hi)
 
     bad_lo = list(lo)
-    bad_lo[0] = hi[0] + 1.0                          # psi_lo above psi_hi
+    bad_lo[0] = hi[0] + 1.0  # psi_lo above psi_hi
     mark = len(probe.rosout)
     r = _set(s, probe, c.NODE_CONTROLLER, 'psi_lo', bad_lo)
     assert not r.successful
@@ -191,7 +219,7 @@ def test_psi_bounds_cross_check_rejects_with_reason_and_logs(graph):
     assert _warned(s, probe, c.NODE_CONTROLLER, f'rejected parameter: {r.reason}', mark)
 
     bad_hi = list(hi)
-    bad_hi[3] = lo[3] - 0.1                          # psi_hi below psi_lo
+    bad_hi[3] = lo[3] - 0.1  # psi_hi below psi_lo
     mark = len(probe.rosout)
     r = _set(s, probe, c.NODE_CONTROLLER, 'psi_hi', bad_hi)
     assert not r.successful
@@ -199,12 +227,12 @@ def test_psi_bounds_cross_check_rejects_with_reason_and_logs(graph):
     assert _warned(s, probe, c.NODE_CONTROLLER, f'rejected parameter: {r.reason}', mark)
 
     bad_eq = list(hi)
-    bad_eq[14] = lo[14]                              # equal bounds: no room for the estimate
+    bad_eq[14] = lo[14]  # equal bounds: no room for the estimate
     assert not _set(s, probe, c.NODE_CONTROLLER, 'psi_hi', bad_eq).successful
 
     assert list(_get(s, probe, c.NODE_CONTROLLER, 'psi_lo')) == lo
     assert list(_get(s, probe, c.NODE_CONTROLLER, 'psi_hi')) == hi
-    assert np.array_equal(law.psi_lo, lo) and np.array_equal(law.psi_hi, hi)   # no effect
+    assert np.array_equal(law.psi_lo, lo) and np.array_equal(law.psi_hi, hi)  # no effect
 
     # a consistent change applies to the law
     wider = list(hi)
@@ -219,9 +247,11 @@ def test_descriptor_rejections_are_logged_too(graph):
     """rclpy rejects read-only, wrongly typed and out-of-range values from the descriptors before
     ParamSet's validation runs; those rejections are logged with the returned reason as well."""
     s, probe = graph
-    for node, name, value, why in ((c.NODE_EKF, 'publish_rate_hz', 0.0, 'out of range'),
-                                   (c.NODE_SIM, 'dt', 0.0123, 'read-only'),
-                                   (c.NODE_ALLOCATOR, 'slew_rate', 'fast', 'type')):
+    for node, name, value, why in (
+        (c.NODE_EKF, 'publish_rate_hz', 0.0, 'out of range'),
+        (c.NODE_SIM, 'dt', 0.0123, 'read-only'),
+        (c.NODE_ALLOCATOR, 'slew_rate', 'fast', 'type'),
+    ):
         mark = len(probe.rosout)
         r = _set(s, probe, node, name, value)
         assert not r.successful and why in r.reason, r.reason
@@ -232,12 +262,16 @@ def test_inconsistent_configured_bounds_fall_back_to_the_defaults(graph):
     """At start-up a configured psi_lo above psi_hi is refused as a pair: both defaults."""
     from rov_dp_controller.controller_node import ControllerNode
     from rov_dp_controller.laws.adaptive_backstepping import PSI_HI_DEFAULT, PSI_LO_DEFAULT
+
     bad_lo = list(PSI_LO_DEFAULT)
     bad_lo[2] = PSI_HI_DEFAULT[2] + 1.0
     # its own namespace and no global arguments: no clash with the suite's controller
-    n = ControllerNode(namespace='/startup_check', use_global_arguments=False,
-                       start_parameter_services=False,
-                       parameter_overrides=[Parameter('psi_lo', value=bad_lo)])
+    n = ControllerNode(
+        namespace='/startup_check',
+        use_global_arguments=False,
+        start_parameter_services=False,
+        parameter_overrides=[Parameter('psi_lo', value=bad_lo)],
+    )
     try:
         assert n.params['psi_lo'] == list(PSI_LO_DEFAULT)
         assert n.params['psi_hi'] == list(PSI_HI_DEFAULT)

@@ -1,5 +1,6 @@
 """The simulator node in a real in-process ROS graph: lockstep /clock, sensor rates, drift,
 command validation, timeouts, pacing, parameters."""
+
 import time
 
 import numpy as np
@@ -17,8 +18,8 @@ from rov_msgs_py import contract as c
 from rov_msgs_py import convert
 from rov_sim.sim_node import SimNode
 
-DT_NS = 10_000_000          # RK4 step
-FRAME_NS = 20_000_000       # lockstep frame = /clock step (sim.yaml frame_period_s)
+DT_NS = 10_000_000  # RK4 step
+FRAME_NS = 20_000_000  # lockstep frame = /clock step (sim.yaml frame_period_s)
 
 
 @pytest.fixture(scope='module')
@@ -33,8 +34,12 @@ class GraphPeer(Node):
     """Acts as the rest of the graph: acks each /clock with a thruster command stamped at it."""
 
     def __init__(self, context, ack=True, u=None):
-        super().__init__('sim_tester', namespace=c.DEFAULT_NAMESPACE, context=context,
-                         parameter_overrides=[Parameter('use_sim_time', value=True)])
+        super().__init__(
+            'sim_tester',
+            namespace=c.DEFAULT_NAMESPACE,
+            context=context,
+            parameter_overrides=[Parameter('use_sim_time', value=True)],
+        )
         self.ack = ack
         self.u = np.zeros(6) if u is None else np.asarray(u, dtype=float)
         self.clock_ns = []
@@ -43,13 +48,18 @@ class GraphPeer(Node):
         self.pub = self.create_publisher(JointState, c.TOPIC_THRUSTER_CMD, c.QOS_COMMAND)
         self.create_subscription(ClockMsg, c.TOPIC_CLOCK, self._on_clock, c.QOS_CLOCK)
         self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, self._on_gt, c.QOS_ODOM)
-        for key, typ, topic in (('dvl', TwistWithCovarianceStamped, c.TOPIC_DVL),
-                                ('usbl', PoseWithCovarianceStamped, c.TOPIC_USBL),
-                                ('pressure', FluidPressure, c.TOPIC_PRESSURE),
-                                ('compass', Imu, c.TOPIC_COMPASS)):
-            self.create_subscription(typ, topic,
-                                     lambda m, k=key: self.stamps[k].append(
-                                         convert.stamp_to_ns(m.header.stamp)), c.QOS_SENSOR)
+        for key, typ, topic in (
+            ('dvl', TwistWithCovarianceStamped, c.TOPIC_DVL),
+            ('usbl', PoseWithCovarianceStamped, c.TOPIC_USBL),
+            ('pressure', FluidPressure, c.TOPIC_PRESSURE),
+            ('compass', Imu, c.TOPIC_COMPASS),
+        ):
+            self.create_subscription(
+                typ,
+                topic,
+                lambda m, k=key: self.stamps[k].append(convert.stamp_to_ns(m.header.stamp)),
+                c.QOS_SENSOR,
+            )
 
     def _on_clock(self, m):
         ns = convert.stamp_to_ns(m.clock)
@@ -65,18 +75,20 @@ class GraphPeer(Node):
     def send(self, ns, u, names=None):
         msg = convert.thruster_command_to_msg(0.0, u)
         msg.header.stamp = convert.ns_to_stamp(ns)
-        msg.effort = [float(x) for x in u]          # may be malformed on purpose
+        msg.effort = [float(x) for x in u]  # may be malformed on purpose
         if names is not None:
             msg.name = names
         self.pub.publish(msg)
 
 
 def make_sim(context, **params):
-    p = dict(speed=0.0, noise='none', wait_for_graph_s=2.0, lockstep_timeout_s=1.0,
-             wait_for_nodes=[''])
+    p = dict(
+        speed=0.0, noise='none', wait_for_graph_s=2.0, lockstep_timeout_s=1.0, wait_for_nodes=['']
+    )
     p.update(params)
-    overrides = [Parameter('use_sim_time', value=True)] + [Parameter(k, value=v)
-                                                            for k, v in p.items()]
+    overrides = [Parameter('use_sim_time', value=True)] + [
+        Parameter(k, value=v) for k, v in p.items()
+    ]
     return SimNode(context=context, parameter_overrides=overrides)
 
 
@@ -112,13 +124,13 @@ def graph(ctx):
 def test_lockstep_clock_sensors_and_drift(graph):
     ex, sim, tester = graph()
     assert spin_until(ex, lambda: sim.sim_time_ns >= 3_000_000_000, 15.0), sim.sim_time_ns
-    spin_until(ex, lambda: False, 0.05)          # drain in-flight messages
+    spin_until(ex, lambda: False, 0.05)  # drain in-flight messages
     clocks = np.array(tester.clock_ns)
     assert clocks[0] == 0
-    np.testing.assert_array_equal(np.diff(clocks), FRAME_NS)     # exact, integer ns
+    np.testing.assert_array_equal(np.diff(clocks), FRAME_NS)  # exact, integer ns
     assert sim.timeouts == 0
     # per simulated second: 1 USBL, 5 DVL, 10 depth, 10 compass, 50 ground truth (frames)
-    window = lambda k: [s for s in tester.stamps[k] if s < 3_000_000_000]   # noqa: E731
+    window = lambda k: [s for s in tester.stamps[k] if s < 3_000_000_000]  # noqa: E731
     assert len(window('usbl')) == 3
     assert len(window('dvl')) == 15
     assert len(window('pressure')) == 30
@@ -145,25 +157,26 @@ def test_malformed_commands_rejected(graph):
     assert spin_until(ex, lambda: sim.frames == 2, 2.0)
     assert sim.accepted_commands == 1
     t1 = sim.sim_time_ns
-    tester.send(t1, [float('nan')] * 6)                    # NaN
-    tester.send(t1, [0.0] * 5)                             # wrong length
-    tester.send(t1, [2.0] * 6)                             # out of [-1, 1]
-    tester.send(t1, [0.0] * 6, names=['a', 'b', 'c', 'd', 'e', 'f'])   # wrong names
+    tester.send(t1, [float('nan')] * 6)  # NaN
+    tester.send(t1, [0.0] * 5)  # wrong length
+    tester.send(t1, [2.0] * 6)  # out of [-1, 1]
+    tester.send(t1, [0.0] * 6, names=['a', 'b', 'c', 'd', 'e', 'f'])  # wrong names
     assert spin_until(ex, lambda: sim.rejected_commands == 4, 2.0)
     spin_until(ex, lambda: False, 0.1)
-    assert sim.frames == 2 and sim.sim_time_ns == t1       # no ack from a bad command
-    np.testing.assert_array_equal(sim._cmd_u, good)          # last good command kept
+    assert sim.frames == 2 and sim.sim_time_ns == t1  # no ack from a bad command
+    np.testing.assert_array_equal(sim._cmd_u, good)  # last good command kept
     tester.send(t1, good)
     assert spin_until(ex, lambda: sim.frames == 3, 2.0)
     np.testing.assert_allclose(sim.plant.thrust, sim.vehicle.normalized_to_thrust(good))
 
 
 def test_lockstep_timeout_and_stale_command(graph):
-    ex, sim, tester = graph(tester_kw=dict(ack=False), wait_for_graph_s=0.0,
-                            lockstep_timeout_s=0.02)
+    ex, sim, tester = graph(
+        tester_kw=dict(ack=False), wait_for_graph_s=0.0, lockstep_timeout_s=0.02
+    )
     assert spin_until(ex, lambda: sim.timeouts >= 10, 5.0)
     assert sim.frames >= 10
-    assert sim.stale_steps == sim.steps                     # no command ever: zero thrust
+    assert sim.stale_steps == sim.steps  # no command ever: zero thrust
     np.testing.assert_allclose(sim.plant.thrust, 0.0)
 
 

@@ -4,6 +4,7 @@
 (test_ekf.py, test_ekf_extended.py): noise levels, :class:`EkfKit.Truth`,
 ``make_measurements``, ``feed``, ``error`` and ``run``.
 """
+
 import math
 
 import numpy as np
@@ -32,10 +33,20 @@ class EkfKit:
         def state(self, t):
             psi = self.psi0 + self.r * t
             c, s = math.cos(psi), math.sin(psi)
-            u = c * self.v_ned[0] + s * self.v_ned[1]       # R^T(psi) v_ned
+            u = c * self.v_ned[0] + s * self.v_ned[1]  # R^T(psi) v_ned
             v = -s * self.v_ned[0] + c * self.v_ned[1]
-            return np.array([self.p0[0] + self.v_ned[0] * t, self.p0[1] + self.v_ned[1] * t,
-                             self.p0[2] + self.w * t, wrap(psi), u, v, self.w, self.r])
+            return np.array(
+                [
+                    self.p0[0] + self.v_ned[0] * t,
+                    self.p0[1] + self.v_ned[1] * t,
+                    self.p0[2] + self.w * t,
+                    wrap(psi),
+                    u,
+                    v,
+                    self.w,
+                    self.r,
+                ]
+            )
 
     @classmethod
     def make_measurements(cls, truth, t_end, seed=1):
@@ -48,22 +59,27 @@ class EkfKit:
             x = truth.state(t)
             if k % 100 == 0:
                 z = x[0:3] + rng.normal(0, [cls.SIG_USBL_H, cls.SIG_USBL_H, cls.SIG_USBL_V])
-                out.append((t, USBL, z, np.diag([cls.SIG_USBL_H ** 2, cls.SIG_USBL_H ** 2,
-                                                 cls.SIG_USBL_V ** 2])))
+                out.append(
+                    (t, USBL, z, np.diag([cls.SIG_USBL_H**2, cls.SIG_USBL_H**2, cls.SIG_USBL_V**2]))
+                )
             if k % 20 == 0:
-                out.append((t, DVL, x[4:7] + rng.normal(0, cls.SIG_DVL, 3),
-                            np.eye(3) * cls.SIG_DVL ** 2))
+                out.append(
+                    (t, DVL, x[4:7] + rng.normal(0, cls.SIG_DVL, 3), np.eye(3) * cls.SIG_DVL**2)
+                )
             if k % 10 == 0:
-                out.append((t, DEPTH, x[2] + rng.normal(0, cls.SIG_DEPTH), cls.SIG_DEPTH ** 2))
-                out.append((t, COMPASS, wrap(x[3] + rng.normal(0, cls.SIG_HDG)),
-                            cls.SIG_HDG ** 2))
+                out.append((t, DEPTH, x[2] + rng.normal(0, cls.SIG_DEPTH), cls.SIG_DEPTH**2))
+                out.append((t, COMPASS, wrap(x[3] + rng.normal(0, cls.SIG_HDG)), cls.SIG_HDG**2))
         return out
 
     @staticmethod
     def feed(ekf, m):
         t, s, z, R = m
-        return {USBL: ekf.update_usbl, DVL: ekf.update_dvl, DEPTH: ekf.update_depth,
-                COMPASS: ekf.update_heading}[s](t, z, R)
+        return {
+            USBL: ekf.update_usbl,
+            DVL: ekf.update_dvl,
+            DEPTH: ekf.update_depth,
+            COMPASS: ekf.update_heading,
+        }[s](t, z, R)
 
     @staticmethod
     def error(x, truth_x):

@@ -1,4 +1,5 @@
 """Unit tests of thrust allocation and the Appendix A slew limiter."""
+
 import numpy as np
 import pytest
 
@@ -55,8 +56,9 @@ def test_normalization_asymmetric(alloc):
     np.testing.assert_allclose(u, [1.0, -1.0, 0.5, -0.5, 0.0, 10.0 / 117.0])
     np.testing.assert_allclose(u, VEH.thrust_to_normalized(f))
     np.testing.assert_allclose(alloc.denormalize(u), f)
-    assert isinstance(make_allocator('pseudo-inverse', VEH.B, VEH.f_min, VEH.f_max),
-                      PseudoInverseAllocator)
+    assert isinstance(
+        make_allocator('pseudo-inverse', VEH.B, VEH.f_min, VEH.f_max), PseudoInverseAllocator
+    )
 
 
 @pytest.mark.parametrize('hz', [10.0, 50.0, 200.0])
@@ -83,10 +85,10 @@ def test_slew_reset_and_out_of_order():
     sl.update(0.0, np.ones(6))
     y = sl.update(0.1, np.ones(6))
     np.testing.assert_allclose(y, 0.15)
-    np.testing.assert_allclose(sl.update(0.1, np.ones(6)), 0.15)     # duplicate: hold
-    np.testing.assert_allclose(sl.update(0.05, np.ones(6)), 0.15)    # out of order: hold
+    np.testing.assert_allclose(sl.update(0.1, np.ones(6)), 0.15)  # duplicate: hold
+    np.testing.assert_allclose(sl.update(0.05, np.ones(6)), 0.15)  # out of order: hold
     np.testing.assert_allclose(sl.update(0.2, np.ones(6)), 0.30)
     sl.reset()
     np.testing.assert_allclose(sl.y, 0.0)
-    np.testing.assert_allclose(sl.update(5.0, np.ones(6)), 0.0)      # first after reset: hold
+    np.testing.assert_allclose(sl.update(5.0, np.ones(6)), 0.0)  # first after reset: hold
     np.testing.assert_allclose(sl.update(5.1, np.ones(6)), 0.15)

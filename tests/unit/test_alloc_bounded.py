@@ -1,19 +1,27 @@
 """Unit tests of the bounded (prioritized) least-squares allocator, thrust curves and the
 allocation pipeline (issue 7). Timing is measured by scripts/bench_allocation.py, not here."""
+
 import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
 
-from rov_dp_controller.allocation import (AllocationPipeline, BoundedLsqAllocator,
-                                          PseudoInverseAllocator, ThrustCurve, VehicleCurve,
-                                          load_thrust_curves, make_allocator, make_thrust_curve)
+from rov_dp_controller.allocation import (
+    AllocationPipeline,
+    BoundedLsqAllocator,
+    PseudoInverseAllocator,
+    ThrustCurve,
+    VehicleCurve,
+    load_thrust_curves,
+    make_allocator,
+    make_thrust_curve,
+)
 from rov_msgs_py.vehicle import load_vehicle
 
 VEH = load_vehicle()
 B, LO, HI = VEH.B, VEH.f_min, VEH.f_max
 PRIO = [2, 2, 1, 1]
-L1 = [2, 3]          # Z, N
-L2 = [0, 1]          # X, Y
+L1 = [2, 3]  # Z, N
+L2 = [0, 1]  # X, Y
 
 
 @pytest.fixture(scope='module')
@@ -84,10 +92,12 @@ def test_limits_always_respected_asymmetric(blsq):
         f = blsq.allocate(tau).f
         assert np.all(f <= HI + 1e-12) and np.all(f >= LO - 1e-12)
     # pure heave beyond the limits: 2 x 117 down, 2 x 95 up
-    np.testing.assert_allclose(blsq.allocate([0, 0, 1000.0, 0]).tau_achieved, [0, 0, 234, 0],
-                               atol=1e-9)
-    np.testing.assert_allclose(blsq.allocate([0, 0, -1000.0, 0]).tau_achieved, [0, 0, -190, 0],
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        blsq.allocate([0, 0, 1000.0, 0]).tau_achieved, [0, 0, 234, 0], atol=1e-9
+    )
+    np.testing.assert_allclose(
+        blsq.allocate([0, 0, -1000.0, 0]).tau_achieved, [0, 0, -190, 0], atol=1e-9
+    )
 
 
 def test_priority_level_is_optimal_and_met_when_feasible_alone(blsq):
@@ -135,7 +145,7 @@ def test_null_space_min_norm_regularisation(blsq):
     null-space perturbations that stay within the bounds never reduce ||f||."""
     rng = np.random.default_rng(6)
     _, _, vt = np.linalg.svd(B)
-    N = vt[4:].T                                     # (6, 2) null space of B
+    N = vt[4:].T  # (6, 2) null space of B
     for tau in _infeasible(rng, 50):
         f = blsq.allocate(tau).f
         for _ in range(50):
@@ -161,17 +171,22 @@ def test_linear_curve_matches_vehicle():
 
 def test_table_thrust_curve(tmp_path):
     import yaml
+
     from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE
+
     d = yaml.safe_load(open(DEFAULT_VEHICLE_FILE))
-    d['thrusters'][0]['thrust_curve'] = {'u': [-1, -0.5, 0, 0.5, 1],
-                                         'thrust_n': [-95, -30, 0, 40, 117]}
+    d['thrusters'][0]['thrust_curve'] = {
+        'u': [-1, -0.5, 0, 0.5, 1],
+        'thrust_n': [-95, -30, 0, 40, 117],
+    }
     p = tmp_path / 'v.yaml'
     p.write_text(yaml.safe_dump(d))
     c = load_thrust_curves(str(p), LO, HI)
     assert not c.is_linear
     np.testing.assert_allclose(c.to_thrust([0.5, 0.5, 0, 0, 0, 0])[:2], [40.0, 58.5])
-    np.testing.assert_allclose(c.to_normalized([40.0, 58.5, 0, 0, 0, -95])[[0, 1, 5]],
-                               [0.5, 0.5, -1.0])
+    np.testing.assert_allclose(
+        c.to_normalized([40.0, 58.5, 0, 0, 0, -95])[[0, 1, 5]], [0.5, 0.5, -1.0]
+    )
     u = np.linspace(-1, 1, 6)
     np.testing.assert_allclose(c.to_normalized(c.to_thrust(u)), u, atol=1e-12)
     d['thrusters'][0]['thrust_curve']['thrust_n'][-1] = 100
@@ -206,8 +221,11 @@ def test_pipeline_slew_on_output(hz):
 
 
 def test_pipeline_safety_and_gate():
-    pipe = AllocationPipeline(make_allocator('bounded-lsq', B, LO, HI, priority=PRIO), 1.5,
-                              [2000.0, 2000.0, 2000.0, 1000.0])
+    pipe = AllocationPipeline(
+        make_allocator('bounded-lsq', B, LO, HI, priority=PRIO),
+        1.5,
+        [2000.0, 2000.0, 2000.0, 1000.0],
+    )
     pipe.step(0.0, [100.0, 0, 0, 0])
     u, _, r = pipe.step(0.1, [100.0, 0, 0, 0])
     assert r is None and np.any(u != 0)
@@ -219,7 +237,7 @@ def test_pipeline_safety_and_gate():
     u, _, r = pipe.step(0.3, [100.0, 0, 0, 0])
     assert r == 'thrusters disabled' and np.all(u == 0)
     pipe.thrusters_enabled = True
-    pipe.step(0.4, [100.0, 0, 0, 0])                     # first after reset: holds zero
+    pipe.step(0.4, [100.0, 0, 0, 0])  # first after reset: holds zero
     u, _, _ = pipe.step(0.5, [100.0, 0, 0, 0])
     assert np.max(np.abs(u)) == pytest.approx(0.15)
 
@@ -231,6 +249,7 @@ def test_achieved_wrench_follows_the_thruster_lag():
 
     from rov_dp_controller.allocation import AllocationPipeline, make_allocator
     from rov_msgs_py.vehicle import load_vehicle
+
     v = load_vehicle()
     alloc = make_allocator('pseudo-inverse', v.B, v.f_min, v.f_max)
     tau = np.array([40.0, 0.0, 0.0, 0.0])

@@ -1,4 +1,5 @@
 """docs/bridge.md lists every bridge parameter; the packaged configs are valid parameter sets."""
+
 import os
 
 import pytest

@@ -1,5 +1,6 @@
 """rov_bridge.frames: mounting rotations, DVL lever arm, USBL transceiver frame, heading and
 depth corrections; each against a hand computation and its inverse."""
+
 import math
 
 import numpy as np
@@ -32,8 +33,9 @@ def test_dvl_yawed_45_deg_and_lever_arm_by_hand():
     Cb = m.cov_to_body(C)
     np.testing.assert_allclose(Cb, m.R @ C @ m.R.T)
     assert np.trace(Cb) == pytest.approx(np.trace(C))
-    assert fr.DvlMounting(lever_arm=False, xyz_m=[1, 1, 1]).to_body([1, 2, 3], 5.0) \
-        == pytest.approx([1, 2, 3])
+    assert fr.DvlMounting(lever_arm=False, xyz_m=[1, 1, 1]).to_body(
+        [1, 2, 3], 5.0
+    ) == pytest.approx([1, 2, 3])
     with pytest.raises(ValueError):
         fr.DvlMounting([0, 0], [0, 0, 0])
     with pytest.raises(ValueError):
@@ -77,6 +79,7 @@ def test_heading_true_magnetic_declination_mount():
 def test_depth_correction_matches_the_ekf_inversion():
     from rov_msgs_py import contract as c
     from rov_msgs_py import convert as cv
+
     d = fr.DepthCorrection(1025.0, c.ATMOSPHERIC_PRESSURE_PA, 101300.0, sensor_z_m=0.1)
     # a DPT of 5.1 m at a sensor 0.1 m below the CO: the EKF must get the CO at 5.0 m
     assert cv.pressure_to_depth(d.from_depth(5.1)) == pytest.approx(5.0)
@@ -98,4 +101,4 @@ def test_yaw_rate_estimator():
     e2.update(0.0, math.pi - 0.01)
     assert e2.update(0.1, -math.pi + 0.01) == pytest.approx(0.2, rel=1e-3)
     assert e2.value(0.5) == pytest.approx(0.2, rel=1e-3)
-    assert e2.value(5.0) == 0.0                 # stale heading: no rate
+    assert e2.value(5.0) == 0.0  # stale heading: no rate

@@ -1,10 +1,10 @@
 """rov_bridge.imc: CRC-16/ARC, framing round trip, SetThrusterActuation and the notes' vector."""
+
 import struct
 
 import pytest
 
-from rov_bridge import ParseError
-from rov_bridge import imc
+from rov_bridge import ParseError, imc
 
 VECTOR = bytes.fromhex('54fe2d01050000000040fc54d9410100ffffffff020000803e37e3')
 
@@ -20,13 +20,22 @@ def test_vector_decodes_to_thruster_2_quarter():
     assert imc.crc16_arc(VECTOR[:-2]) == struct.unpack('<H', VECTOR[-2:])[0]
     tid, value, msg = imc.decode_set_thruster_actuation(VECTOR)
     assert tid == 2 and value == 0.25
-    assert (msg.timestamp, msg.src, msg.src_ent, msg.dst, msg.dst_ent) == \
-        (1.7e9, 1, 255, 0xFFFF, 255)
+    assert (msg.timestamp, msg.src, msg.src_ent, msg.dst, msg.dst_ent) == (
+        1.7e9,
+        1,
+        255,
+        0xFFFF,
+        255,
+    )
 
 
 def test_vector_reencodes_bit_exact():
-    assert imc.encode_set_thruster_actuation(2, 0.25, timestamp=1.7e9, src=1, src_ent=255,
-                                             dst=0xFFFF, dst_ent=255) == VECTOR
+    assert (
+        imc.encode_set_thruster_actuation(
+            2, 0.25, timestamp=1.7e9, src=1, src_ent=255, dst=0xFFFF, dst_ent=255
+        )
+        == VECTOR
+    )
 
 
 @pytest.mark.parametrize('tid,val', [(0, 0.0), (5, -1.0), (255, 1.0), (7, 0.3333)])
@@ -48,8 +57,9 @@ def test_encode_clips_and_rejects_nan():
 
 
 def test_big_endian_frame_accepted():
-    body = struct.pack('>HHHdHBHB', 0xFE54, 301, 5, 1.7e9, 1, 255, 0xFFFF, 255) + \
-        struct.pack('>Bf', 2, 0.25)
+    body = struct.pack('>HHHdHBHB', 0xFE54, 301, 5, 1.7e9, 1, 255, 0xFFFF, 255) + struct.pack(
+        '>Bf', 2, 0.25
+    )
     frame = body + struct.pack('>H', imc.crc16_arc(body))
     msg = imc.decode(frame)
     assert msg.msg_id == 301 and msg.timestamp == 1.7e9
@@ -79,7 +89,9 @@ def test_wrong_payload_size_and_nan_value_rejected():
     with pytest.raises(ParseError, match='not finite'):
         imc.decode_set_thruster_actuation(nan)
     with pytest.raises(ParseError, match='outside'):
-        imc.decode_set_thruster_actuation(imc.encode(imc.ImcMessage(301, struct.pack('<Bf', 1, 2.0))))
+        imc.decode_set_thruster_actuation(
+            imc.encode(imc.ImcMessage(301, struct.pack('<Bf', 1, 2.0)))
+        )
     with pytest.raises(ParseError, match='not a SetThrusterActuation'):
         imc.decode_set_thruster_actuation(imc.encode(imc.ImcMessage(350, b'')))
 

@@ -1,5 +1,6 @@
 """rov_bridge.inputs: raw lines -> measurements in the contract's frames (pure decoders),
 on the genuine samples of docs/device-protocols.md and on corrupted variants."""
+
 import json
 import math
 
@@ -9,8 +10,15 @@ import pytest
 from rov_bridge import ParseError, bar30, nmea
 from rov_bridge import waterlinked as wl
 from rov_bridge.frames import DepthCorrection, DvlMounting, HeadingCorrection, UsblFrame
-from rov_bridge.inputs import (CompassDecoder, DepthDecoder, DvlDecoder, Rejected, UsblDecoder,
-                               address_of, resolve_time_of_day)
+from rov_bridge.inputs import (
+    CompassDecoder,
+    DepthDecoder,
+    DvlDecoder,
+    Rejected,
+    UsblDecoder,
+    address_of,
+    resolve_time_of_day,
+)
 from rov_msgs_py import convert as cv
 
 WRZ = 'wrz,0.120,-0.400,2.000,y,1.30,1.855,1e-07;0;1.4;0;1.2;0;0.2;0;1e+09,7,14,123.00,1*50'
@@ -20,10 +28,22 @@ PSIMSSB_2 = '$PSIMSSB,083733.036,M17,A,NRy,C,N,F,0.000,0.000,0.000,20.000,T,0.00
 
 
 def velocity_json(**over):
-    d = dict(type='velocity', time=100.0, vx=0.1, vy=-0.2, vz=0.05, fom=0.002,
-             covariance=[[1e-4, 0, 0], [0, 1e-4, 0], [0, 0, 1e-4]], altitude=3.2,
-             transducers=[], velocity_valid=True, status=0, time_of_validity=1700000000123456,
-             time_of_transmission=1700000000125000, format='json_v3.1')
+    d = dict(
+        type='velocity',
+        time=100.0,
+        vx=0.1,
+        vy=-0.2,
+        vz=0.05,
+        fom=0.002,
+        covariance=[[1e-4, 0, 0], [0, 1e-4, 0], [0, 0, 1e-4]],
+        altitude=3.2,
+        transducers=[],
+        velocity_valid=True,
+        status=0,
+        time_of_validity=1700000000123456,
+        time_of_transmission=1700000000125000,
+        format='json_v3.1',
+    )
     d.update(over)
     return json.dumps(d)
 
@@ -39,23 +59,29 @@ def test_address_of():
 def test_dvl_json_velocity_mounted_and_device_time():
     dec = DvlDecoder('json', DvlMounting([0, 0, 90], [0, 0, 0]))
     m = dec.decode(velocity_json())
-    np.testing.assert_allclose(m.value, [0.2, 0.1, 0.05], atol=1e-12)   # x_dvl = body y
+    np.testing.assert_allclose(m.value, [0.2, 0.1, 0.05], atol=1e-12)  # x_dvl = body y
     np.testing.assert_allclose(np.diag(m.cov), [1e-4] * 3)
     assert m.device_time == pytest.approx(1700000000.123456)
     assert dec.claims(velocity_json()) and not dec.claims(WRZ)
 
 
-@pytest.mark.parametrize('over,reason', [
-    (dict(velocity_valid=False), 'bottom lock'), (dict(status=3), 'status 3'),
-    (dict(covariance=[[4.0, 0, 0], [0, 1, 0], [0, 0, 1]]), 'covariance too large'),
-])
+@pytest.mark.parametrize(
+    'over,reason',
+    [
+        (dict(velocity_valid=False), 'bottom lock'),
+        (dict(status=3), 'status 3'),
+        (dict(covariance=[[4.0, 0, 0], [0, 1, 0], [0, 0, 1]]), 'covariance too large'),
+    ],
+)
 def test_dvl_rejections(over, reason):
     with pytest.raises(Rejected, match=reason):
         DvlDecoder('json').decode(velocity_json(**over))
 
 
-@pytest.mark.parametrize('line', [velocity_json()[:-5], '{"type": "velocity"}',
-                                  velocity_json(vx=float('nan')), 'not json'])
+@pytest.mark.parametrize(
+    'line',
+    [velocity_json()[:-5], '{"type": "velocity"}', velocity_json(vx=float('nan')), 'not json'],
+)
 def test_dvl_malformed(line):
     with pytest.raises(ParseError):
         DvlDecoder('json').decode(line)
@@ -63,17 +89,18 @@ def test_dvl_malformed(line):
 
 def test_dvl_serial_genuine_samples():
     dec = DvlDecoder('serial')
-    with pytest.raises(Rejected, match='status 1'):          # genuine wrz: status 1
+    with pytest.raises(Rejected, match='status 1'):  # genuine wrz: status 1
         dec.decode(WRZ)
     assert dec.decode(WRP) is None and dec.dead_reckoning.yaw == 19.3
     ok = wl.with_crc(WRZ.rsplit('*', 1)[0].rsplit(',', 1)[0].replace('1e+09', '1e-05') + ',0')
-    with pytest.raises(Rejected, match='covariance'):        # 1.2 (m/s)^2 on vy: too large
+    with pytest.raises(Rejected, match='covariance'):  # 1.2 (m/s)^2 on vy: too large
         dec.decode(ok)
-    good = wl.with_crc('wrz,0.120,-0.400,0.020,y,1.30,0.002,1e-05;0;0;0;1e-05;0;0;0;1e-05,'
-                       '7,14,123.00,0')
+    good = wl.with_crc(
+        'wrz,0.120,-0.400,0.020,y,1.30,0.002,1e-05;0;0;0;1e-05;0;0;0;1e-05,7,14,123.00,0'
+    )
     m = dec.decode(good)
     np.testing.assert_allclose(m.value, [0.12, -0.4, 0.02])
-    np.testing.assert_allclose(np.diag(m.cov), [0.005 ** 2] * 3)   # min_sigma floor
+    np.testing.assert_allclose(np.diag(m.cov), [0.005**2] * 3)  # min_sigma floor
 
 
 def test_usbl_genuine_sample_in_the_transceiver_frame():
@@ -101,10 +128,12 @@ def test_compass_decoder_samples():
     dec = CompassDecoder(HeadingCorrection(declination_deg=-3.0))
     assert math.degrees(dec.decode('$HEHDT,4.0,T*2B').value[0]) == pytest.approx(4.0)
     # genuine HDG carries a variation (1.3 E): it wins over the configured declination
-    assert math.degrees(dec.decode('$SDHDG,229.8,,,1.3,E*36').value[0]) == \
-        pytest.approx(231.1 - 360.0)
-    assert math.degrees(dec.decode(nmea.with_checksum('HCHDG,10.0,,,,')).value[0]) == \
-        pytest.approx(7.0)
+    assert math.degrees(dec.decode('$SDHDG,229.8,,,1.3,E*36').value[0]) == pytest.approx(
+        231.1 - 360.0
+    )
+    assert math.degrees(dec.decode(nmea.with_checksum('HCHDG,10.0,,,,')).value[0]) == pytest.approx(
+        7.0
+    )
     assert dec.decode('$INMTW,17.9,C*1B') is None and dec.water_temperature_c == 17.9
     with pytest.raises(ParseError, match='bad checksum'):
         dec.decode('$HCHDT,295.5,T*2B')
@@ -120,7 +149,7 @@ def test_depth_decoder_formats():
     prom = [34982, 36352, 20328, 22354, 26646, 26146]
     d1 = bar30.raw_for_pressure(p_pa / 100.0, prom)
     b = DepthDecoder('bar30', corr, bar30_prom=prom).decode(bar30.sentence(d1, 6815414))
-    assert cv.pressure_to_depth(b.value[0]) == pytest.approx(5.0, abs=0.002)   # 0.1 mbar
+    assert cv.pressure_to_depth(b.value[0]) == pytest.approx(5.0, abs=0.002)  # 0.1 mbar
     with pytest.raises(ParseError, match='not finite'):
         DepthDecoder('dpt', corr).decode(nmea.with_checksum('SDDPT,nan,'))
     with pytest.raises(Rejected, match='outside'):
@@ -139,13 +168,18 @@ def test_pbar30_sentence():
         bar30.parse_sentence(nmea.with_checksum('PBAR30,%d,2' % (1 << 24)))
     with pytest.raises(ParseError, match='bad checksum'):
         bar30.parse_sentence(bar30.sentence(4958179, 6815414)[:-1] + '0')
-    assert bar30.compensate(bar30.raw_for_pressure(3999.8, [34982, 36352, 20328, 22354, 26646,
-                                                           26146]), 6815414,
-                            [34982, 36352, 20328, 22354, 26646, 26146]).pressure_mbar == 3999.8
+    assert (
+        bar30.compensate(
+            bar30.raw_for_pressure(3999.8, [34982, 36352, 20328, 22354, 26646, 26146]),
+            6815414,
+            [34982, 36352, 20328, 22354, 26646, 26146],
+        ).pressure_mbar
+        == 3999.8
+    )
 
 
 def test_time_of_day_resolution_across_midnight():
     day = 1700000000 - 1700000000 % 86400
     assert resolve_time_of_day(3600.0, day + 3601.0) == day + 3600.0
-    assert resolve_time_of_day(86399.5, day + 0.5) == day - 0.5        # fix before midnight
+    assert resolve_time_of_day(86399.5, day + 0.5) == day - 0.5  # fix before midnight
     assert resolve_time_of_day(0.5, day + 86399.0) == day + 86400.5

@@ -1,11 +1,12 @@
-"""rov_bridge.nmea: genuine samples from docs/device-protocols.md decode; corrupted ones are rejected."""
+"""rov_bridge.nmea: genuine samples (../shared/docs/device-protocols.md) decode; corrupted ones
+are rejected."""
+
 import math
 from functools import reduce
 
 import pytest
 
-from rov_bridge import ParseError
-from rov_bridge import nmea
+from rov_bridge import ParseError, nmea
 
 PSIMSSB_1 = '$PSIMSSB,180554.432,M44,A,,C,N,M,-61.300,39.017,34.026,0.072,T,0.050576,*47'
 PSIMSSB_2 = '$PSIMSSB,083733.036,M17,A,NRy,C,N,F,0.000,0.000,0.000,20.000,T,0.003731,*08'
@@ -107,7 +108,7 @@ def test_bad_checksum_rejected(s):
 @pytest.mark.parametrize('s', GENUINE)
 def test_corrupted_body_rejected_by_checksum(s):
     i = s.index(',') + 1
-    bad = s[:i] + ('9' if s[i] != '9' else '8') + s[i + 1:]
+    bad = s[:i] + ('9' if s[i] != '9' else '8') + s[i + 1 :]
     with pytest.raises(ParseError, match='bad checksum'):
         nmea.parse(bad)
 
@@ -119,39 +120,58 @@ def test_truncated_rejected(s, cut):
         nmea.parse(s[:-cut])
 
 
-@pytest.mark.parametrize('body,reason', [
-    ('HEHDT,4.0', 'field count'),
-    ('HEHDT,4.0,T,1', 'field count'),
-    ('SDHDG,229.8,,,1.3', 'field count'),
-    ('PSIMSSB,180554.432,M44,A,,C,N,M,-61.300,39.017,34.026,0.072,T,0.050576', 'field count'),
-    ('PSIMSSB,180554.432,M44,A,,C,N,M,-61.300,39.017,34.026,0.072,T,0.05,,', 'field count'),
-    ('SDDPT', 'field count'),
-    ('YXXDR,P,1.0,B', 'field count'),
-    ('INMTW,17.9', 'field count'),
-])
+@pytest.mark.parametrize(
+    'body,reason',
+    [
+        ('HEHDT,4.0', 'field count'),
+        ('HEHDT,4.0,T,1', 'field count'),
+        ('SDHDG,229.8,,,1.3', 'field count'),
+        ('PSIMSSB,180554.432,M44,A,,C,N,M,-61.300,39.017,34.026,0.072,T,0.050576', 'field count'),
+        ('PSIMSSB,180554.432,M44,A,,C,N,M,-61.300,39.017,34.026,0.072,T,0.05,,', 'field count'),
+        ('SDDPT', 'field count'),
+        ('YXXDR,P,1.0,B', 'field count'),
+        ('INMTW,17.9', 'field count'),
+    ],
+)
 def test_wrong_field_count_rejected(body, reason):
     with pytest.raises(ParseError, match=reason):
         nmea.parse(nmea.with_checksum(body))
 
 
-@pytest.mark.parametrize('body', [
-    'HEHDT,nan,T', 'HEHDT,NaN,T', 'HEHDT,inf,T', 'HEHDT,abc,T', 'HEHDT,,T',
-    'SDHDG,nan,,,1.3,E', 'SDHDG,229.8,,,nan,E',
-    'PSIMSSB,180554.432,M44,A,,C,N,M,nan,39.017,34.026,0.072,T,0.050576,',
-    'PSIMSSB,180554.432,M44,A,,C,N,M,-61.3,39.017,x,0.072,T,0.050576,',
-    'PSIMSSB,180554.432,M44,A,,C,N,M,-61.3,,34.0,0.072,T,0.050576,',
-    'SDDPT,nan,0.0', 'YXXDR,P,NaN,B,PRESS', 'INMTW,nan,C',
-])
+@pytest.mark.parametrize(
+    'body',
+    [
+        'HEHDT,nan,T',
+        'HEHDT,NaN,T',
+        'HEHDT,inf,T',
+        'HEHDT,abc,T',
+        'HEHDT,,T',
+        'SDHDG,nan,,,1.3,E',
+        'SDHDG,229.8,,,nan,E',
+        'PSIMSSB,180554.432,M44,A,,C,N,M,nan,39.017,34.026,0.072,T,0.050576,',
+        'PSIMSSB,180554.432,M44,A,,C,N,M,-61.3,39.017,x,0.072,T,0.050576,',
+        'PSIMSSB,180554.432,M44,A,,C,N,M,-61.3,,34.0,0.072,T,0.050576,',
+        'SDDPT,nan,0.0',
+        'YXXDR,P,NaN,B,PRESS',
+        'INMTW,nan,C',
+    ],
+)
 def test_nan_and_non_numeric_fields_rejected(body):
     with pytest.raises(ParseError, match='not numeric|not finite|empty'):
         nmea.parse(nmea.with_checksum(body))
 
 
-@pytest.mark.parametrize('line,reason', [
-    ('', 'empty'), ('HEHDT,4.0,T*2B', "start"), ('$HEHDT,4.0,T*2', 'checksum'),
-    ('$HEHDT,4.0,T*ZZ', 'hexadecimal'), ('$HEHDT,4.0,T', 'missing checksum'),
-    (b'$HE\xffHDT,4.0,T*2B', 'non-ASCII'),
-])
+@pytest.mark.parametrize(
+    'line,reason',
+    [
+        ('', 'empty'),
+        ('HEHDT,4.0,T*2B', 'start'),
+        ('$HEHDT,4.0,T*2', 'checksum'),
+        ('$HEHDT,4.0,T*ZZ', 'hexadecimal'),
+        ('$HEHDT,4.0,T', 'missing checksum'),
+        (b'$HE\xffHDT,4.0,T*2B', 'non-ASCII'),
+    ],
+)
 def test_framing_errors_have_reasons(line, reason):
     with pytest.raises(ParseError, match=reason):
         nmea.parse(line)

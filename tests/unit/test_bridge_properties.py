@@ -3,6 +3,7 @@ only their documented error, ParseError (the input decoders also Rejected, their
 verdict on a well-formed but unusable message); what they return is finite; and the encoders'
 output decodes back to what was encoded (IMC in both byte orders, PWM, NMEA checksums), also
 after a corrupted frame in an IMC stream."""
+
 import json
 import math
 import struct
@@ -17,17 +18,48 @@ from rov_bridge.inputs import DepthDecoder, DvlDecoder, Rejected, UsblDecoder
 
 CompassDecoder = inputs.CompassDecoder
 
-SETTINGS = settings(max_examples=200, deadline=None,
-                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+SETTINGS = settings(
+    max_examples=200,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
 
 # -- inputs -----------------------------------------------------------------------------------
 NMEA_TYPES = ('PSIMSSB', 'HDT', 'HDG', 'DPT', 'XDR', 'MTW', 'PBAR30', 'PROVPWM')
 FIELD_ALPHABET = '0123456789.-+eE,*$!ABCDEFGHIJKLMNOPQRSTUVWXYZnaifty _\t\r\n\x00\x7f\u00e9\u0663'
 field = st.one_of(
     st.text(alphabet='0123456789.-+eE', max_size=12),
-    st.sampled_from(['', 'nan', 'NaN', 'inf', '-inf', '1e999', '1_0', ' 1', '\u0661', '9' * 5000,
-                     'A', 'V', 'T', 'C', 'N', 'E', 'W', 'P', 'B', 'M', 'F', 'H', 'U', 'R', 'D']),
-    st.text(alphabet=FIELD_ALPHABET, max_size=8))
+    st.sampled_from(
+        [
+            '',
+            'nan',
+            'NaN',
+            'inf',
+            '-inf',
+            '1e999',
+            '1_0',
+            ' 1',
+            '\u0661',
+            '9' * 5000,
+            'A',
+            'V',
+            'T',
+            'C',
+            'N',
+            'E',
+            'W',
+            'P',
+            'B',
+            'M',
+            'F',
+            'H',
+            'U',
+            'R',
+            'D',
+        ]
+    ),
+    st.text(alphabet=FIELD_ALPHABET, max_size=8),
+)
 
 
 @st.composite
@@ -42,27 +74,44 @@ def nmea_like(draw):
         good = nmea.checksum(body)
     except UnicodeEncodeError:
         good = 0
-    tail = ['*%02X' % good, '*%02X' % (good ^ 0x5A), '',
-            '*' + draw(st.text(max_size=3))][mode]
+    tail = ['*%02X' % good, '*%02X' % (good ^ 0x5A), '', '*' + draw(st.text(max_size=3))][mode]
     return draw(st.sampled_from(['$', '!', ''])) + body + tail + draw(st.sampled_from(['', '\r\n']))
 
 
 json_values = st.recursive(
-    st.one_of(st.none(), st.booleans(), st.integers(),
-              st.builds(lambda k: k * 10 ** 400, st.sampled_from([-1, 1])),   # beyond float
-              st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=10)),
+    st.one_of(
+        st.none(),
+        st.booleans(),
+        st.integers(),
+        st.builds(lambda k: k * 10**400, st.sampled_from([-1, 1])),  # beyond float
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.text(max_size=10),
+    ),
     lambda ch: st.lists(ch, max_size=10) | st.dictionaries(st.text(max_size=8), ch, max_size=6),
-    max_leaves=30)
+    max_leaves=30,
+)
 
-VELOCITY = json.loads('{"time": 106.39, "vx": -3.7e-05, "vy": 5.7e-05, "vz": 2.5e-05, '
-                      '"fom": 0.00016, "covariance": [[1e-8, 0, 0], [0, 1e-8, 0], [0, 0, 1e-8]], '
-                      '"altitude": 0.49, "transducers": [], "velocity_valid": true, "status": 0, '
-                      '"format": "json_v3.3", "type": "velocity", '
-                      '"time_of_validity": 1638191471563017, '
-                      '"time_of_transmission": 1638191471752336}')
-POSITION = {'ts': 49056.809, 'x': 12.4, 'y': 64.6, 'z': 1.77, 'std': 0.002, 'roll': 0.6,
-            'pitch': 0.6, 'yaw': 0.6, 'type': 'position_local', 'status': 0,
-            'format': 'json_v3.3'}
+VELOCITY = json.loads(
+    '{"time": 106.39, "vx": -3.7e-05, "vy": 5.7e-05, "vz": 2.5e-05, '
+    '"fom": 0.00016, "covariance": [[1e-8, 0, 0], [0, 1e-8, 0], [0, 0, 1e-8]], '
+    '"altitude": 0.49, "transducers": [], "velocity_valid": true, "status": 0, '
+    '"format": "json_v3.3", "type": "velocity", '
+    '"time_of_validity": 1638191471563017, '
+    '"time_of_transmission": 1638191471752336}'
+)
+POSITION = {
+    'ts': 49056.809,
+    'x': 12.4,
+    'y': 64.6,
+    'z': 1.77,
+    'std': 0.002,
+    'roll': 0.6,
+    'pitch': 0.6,
+    'yaw': 0.6,
+    'type': 'position_local',
+    'status': 0,
+    'format': 'json_v3.3',
+}
 
 
 @st.composite
@@ -81,8 +130,13 @@ def dvl_json_like(draw):
 def wl_serial_like(draw):
     prefix = draw(st.sampled_from(['wrz', 'wrp', 'wrx', 'wru', 'wrs']))
     n = draw(st.integers(0, 13))
-    fields = draw(st.lists(st.one_of(field, st.just('1;2;3;4;5;6;7;8;9'), st.sampled_from('yn')),
-                           min_size=n, max_size=n))
+    fields = draw(
+        st.lists(
+            st.one_of(field, st.just('1;2;3;4;5;6;7;8;9'), st.sampled_from('yn')),
+            min_size=n,
+            max_size=n,
+        )
+    )
     body = ','.join([prefix] + fields)
     try:
         good = waterlinked.crc8(body.encode('ascii'))
@@ -99,10 +153,20 @@ def _long_int_json():
     return '{"vx": ' + '1' * 5000 + '}'
 
 
-any_text = st.one_of(st.text(max_size=120), nmea_like(), dvl_json_like(), wl_serial_like(),
-                     st.builds(_deep_json), st.builds(_long_int_json))
-any_input = st.one_of(any_text, any_text.map(lambda s: s.encode('utf-8', 'surrogatepass')),
-                      st.binary(max_size=120), json_values)
+any_text = st.one_of(
+    st.text(max_size=120),
+    nmea_like(),
+    dvl_json_like(),
+    wl_serial_like(),
+    st.builds(_deep_json),
+    st.builds(_long_int_json),
+)
+any_input = st.one_of(
+    any_text,
+    any_text.map(lambda s: s.encode('utf-8', 'surrogatepass')),
+    st.binary(max_size=120),
+    json_values,
+)
 
 
 def only_parse_error(fn, *args, allowed=(ParseError,), **kw):
@@ -124,17 +188,30 @@ def _finite(obj):
     if isinstance(obj, (list, tuple)):
         return all(_finite(x) for x in obj)
     if isinstance(obj, dict):
-        return True            # DVL 'transducers' entries are passed through as received
+        return True  # DVL 'transducers' entries are passed through as received
     if hasattr(obj, '__dataclass_fields__'):
         return all(_finite(getattr(obj, f)) for f in obj.__dataclass_fields__)
     return True
 
 
-TEXT_PARSERS = [nmea.split_sentence, nmea.parse, nmea.parse_psimssb, nmea.parse_hdt,
-                nmea.parse_hdg, nmea.parse_dpt, nmea.parse_xdr, nmea.xdr_pressure_pa,
-                nmea.parse_mtw, bar30.parse_sentence, output.parse_pwm_line,
-                waterlinked.parse_json, waterlinked.parse_serial, waterlinked.parse_wrz,
-                waterlinked.parse_wrp, logfile.parse_record]
+TEXT_PARSERS = [
+    nmea.split_sentence,
+    nmea.parse,
+    nmea.parse_psimssb,
+    nmea.parse_hdt,
+    nmea.parse_hdg,
+    nmea.parse_dpt,
+    nmea.parse_xdr,
+    nmea.xdr_pressure_pa,
+    nmea.parse_mtw,
+    bar30.parse_sentence,
+    output.parse_pwm_line,
+    waterlinked.parse_json,
+    waterlinked.parse_serial,
+    waterlinked.parse_wrz,
+    waterlinked.parse_wrp,
+    logfile.parse_record,
+]
 BYTE_PARSERS = [imc.decode, imc.decode_stream, imc.decode_set_thruster_actuation]
 
 
@@ -155,7 +232,7 @@ def _takes_require_checksum(f):
 @example(data='$PBAR30,' + '9' * 5000 + ',1', require=False)
 @example(data='$PROVPWM,' + '9' * 5000, require=False)
 @example(data=5, require=True)
-@example(data=10 ** 12, require=True)
+@example(data=10**12, require=True)
 @example(data=None, require=True)
 def test_parsers_raise_only_parse_error(data, require):
     for parser in TEXT_PARSERS + BYTE_PARSERS:
@@ -164,9 +241,8 @@ def test_parsers_raise_only_parse_error(data, require):
             out = parser(data, **kw)
         except ParseError:
             continue
-        except Exception as e:      # noqa: BLE001 - the point of the test
-            raise AssertionError('%s raised %s: %s' % (_name(parser), type(e).__name__, e)) \
-                from e
+        except Exception as e:  # noqa: BLE001 - the point of the test
+            raise AssertionError('%s raised %s: %s' % (_name(parser), type(e).__name__, e)) from e
         assert _finite(out), (_name(parser), out)
 
 
@@ -178,24 +254,46 @@ def test_xdr_pressure_by_name_raises_only_parse_error(data, name):
 
 
 @SETTINGS
-@given(lines=st.lists(st.one_of(st.text(max_size=60), st.just('1.0 dvl hex:zz'),
-                                st.just('-1 dvl x'), st.just('nan depth x')), max_size=6))
+@given(
+    lines=st.lists(
+        st.one_of(
+            st.text(max_size=60),
+            st.just('1.0 dvl hex:zz'),
+            st.just('-1 dvl x'),
+            st.just('nan depth x'),
+        ),
+        max_size=6,
+    )
+)
 def test_read_log_raises_only_parse_error(lines):
     only_parse_error(lambda: list(logfile.read_log(lines)))
 
 
-number = st.one_of(st.integers(min_value=-(10 ** 30), max_value=10 ** 30),
-                   st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=4),
-                   st.none(), st.booleans())
+number = st.one_of(
+    st.integers(min_value=-(10**30), max_value=10**30),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=4),
+    st.none(),
+    st.booleans(),
+)
 
 
 @SETTINGS
-@given(d1=number, d2=number, prom=st.one_of(
-    st.lists(st.one_of(st.integers(-5, 70000), number), min_size=5, max_size=8),
-    st.text(max_size=8), st.none(), number),
-    second=st.booleans(), model=st.sampled_from([None, '30BA', '02BA', 'x', 5]))
-@example(d1=4958179, d2=6815414, prom=[34982, 36352, 20328, 22354, 26646, 26146], second=True,
-         model=None)
+@given(
+    d1=number,
+    d2=number,
+    prom=st.one_of(
+        st.lists(st.one_of(st.integers(-5, 70000), number), min_size=5, max_size=8),
+        st.text(max_size=8),
+        st.none(),
+        number,
+    ),
+    second=st.booleans(),
+    model=st.sampled_from([None, '30BA', '02BA', 'x', 5]),
+)
+@example(
+    d1=4958179, d2=6815414, prom=[34982, 36352, 20328, 22354, 26646, 26146], second=True, model=None
+)
 def test_bar30_raises_only_parse_error(d1, d2, prom, second, model):
     out = only_parse_error(bar30.compensate, d1, d2, prom, second, model)
     assert _finite(out)
@@ -207,7 +305,7 @@ def test_bar30_raises_only_parse_error(d1, d2, prom, second, model):
 @given(u=st.one_of(number, st.lists(number, max_size=6), st.just([[1.0, float('nan')]])))
 @example(u=float('nan'))
 @example(u=float('inf'))
-@example(u=10 ** 400)
+@example(u=10**400)
 def test_pwm_raises_only_parse_error(u):
     for fn in (pwm.to_pwm_us, pwm.from_pwm_us):
         try:
@@ -230,15 +328,20 @@ def test_pwm_non_finite_is_an_error():
 
 
 DECODERS = [
-    lambda: DvlDecoder('json'), lambda: DvlDecoder('serial'), lambda: UsblDecoder(),
-    lambda: UsblDecoder(require_checksum=False), lambda: CompassDecoder(),
-    lambda: DepthDecoder('dpt'), lambda: DepthDecoder('xdr'), lambda: DepthDecoder('bar30',
-        bar30_prom=[34982, 36352, 20328, 22354, 26646, 26146])]
+    lambda: DvlDecoder('json'),
+    lambda: DvlDecoder('serial'),
+    lambda: UsblDecoder(),
+    lambda: UsblDecoder(require_checksum=False),
+    lambda: CompassDecoder(),
+    lambda: DepthDecoder('dpt'),
+    lambda: DepthDecoder('xdr'),
+    lambda: DepthDecoder('bar30', bar30_prom=[34982, 36352, 20328, 22354, 26646, 26146]),
+]
 
 
 @SETTINGS
 @given(data=any_input)
-@example(data=nmea.with_checksum('HCHDG,10,1e308,E,1e308,E'))      # was a NaN heading
+@example(data=nmea.with_checksum('HCHDG,10,1e308,E,1e308,E'))  # was a NaN heading
 @example(data='{"type": "velocity_water"}')
 def test_input_decoders_raise_only_parse_error_or_rejected(data):
     for make in DECODERS:
@@ -248,9 +351,10 @@ def test_input_decoders_raise_only_parse_error_or_rejected(data):
             out = dec.decode(data)
         except (ParseError, Rejected):
             continue
-        except Exception as e:      # noqa: BLE001 - the point of the test
-            raise AssertionError('%s.decode raised %s: %s' % (type(dec).__name__,
-                                                            type(e).__name__, e)) from e
+        except Exception as e:  # noqa: BLE001 - the point of the test
+            raise AssertionError(
+                '%s.decode raised %s: %s' % (type(dec).__name__, type(e).__name__, e)
+            ) from e
         if out is not None:
             assert np.all(np.isfinite(out.value)), out
             assert out.cov is None or np.all(np.isfinite(out.cov)), out
@@ -274,17 +378,33 @@ f32_values = st.floats(-1.0, 1.0, width=32)
 
 
 @SETTINGS
-@given(tid=u8, value=f32_values, ts=timestamps, src=u16, src_ent=u8, dst=u16, dst_ent=u8,
-       big=st.booleans())
-def test_imc_set_thruster_actuation_round_trip_both_byte_orders(tid, value, ts, src, src_ent, dst,
-                                                                dst_ent, big):
-    frame = imc.encode_set_thruster_actuation(tid, value, big_endian=big, timestamp=ts, src=src,
-                                              src_ent=src_ent, dst=dst, dst_ent=dst_ent)
+@given(
+    tid=u8,
+    value=f32_values,
+    ts=timestamps,
+    src=u16,
+    src_ent=u8,
+    dst=u16,
+    dst_ent=u8,
+    big=st.booleans(),
+)
+def test_imc_set_thruster_actuation_round_trip_both_byte_orders(
+    tid, value, ts, src, src_ent, dst, dst_ent, big
+):
+    frame = imc.encode_set_thruster_actuation(
+        tid, value, big_endian=big, timestamp=ts, src=src, src_ent=src_ent, dst=dst, dst_ent=dst_ent
+    )
     assert frame[:2] == (b'\xfe\x54' if big else b'\x54\xfe')
     t, v, msg = imc.decode_set_thruster_actuation(frame)
     assert (t, v) == (tid, value)
-    assert (msg.timestamp, msg.src, msg.src_ent, msg.dst, msg.dst_ent, msg.big_endian) == \
-        (ts, src, src_ent, dst, dst_ent, big)
+    assert (msg.timestamp, msg.src, msg.src_ent, msg.dst, msg.dst_ent, msg.big_endian) == (
+        ts,
+        src,
+        src_ent,
+        dst,
+        dst_ent,
+        big,
+    )
     assert imc.encode(msg) == frame
 
 
@@ -301,22 +421,29 @@ def test_imc_byte_order_is_not_mixed_up(value):
     """A big-endian frame's payload read little-endian would be garbage; it must not be."""
     be = imc.encode_set_thruster_actuation(3, value, big_endian=True)
     le = imc.encode_set_thruster_actuation(3, value)
-    assert imc.decode_set_thruster_actuation(be)[1] == imc.decode_set_thruster_actuation(le)[1] \
+    assert (
+        imc.decode_set_thruster_actuation(be)[1]
+        == imc.decode_set_thruster_actuation(le)[1]
         == value
+    )
 
 
 frames = st.lists(st.tuples(u8, f32_values, st.booleans()), min_size=1, max_size=6)
 
 
 @SETTINGS
-@given(good=frames, bad=st.tuples(u8, f32_values, st.booleans()),
-       corrupt=st.sampled_from(['size', 'crc', 'payload', 'sync', 'cut']), data=st.data())
+@given(
+    good=frames,
+    bad=st.tuples(u8, f32_values, st.booleans()),
+    corrupt=st.sampled_from(['size', 'crc', 'payload', 'sync', 'cut']),
+    data=st.data(),
+)
 def test_imc_stream_resynchronises_after_a_corrupt_frame(good, bad, corrupt, data):
     """A corrupted frame followed by good frames yields every good frame (the stream decoder
     skips to the next sync word instead of trusting the corrupt frame's size field)."""
     frame = bytearray(imc.encode_set_thruster_actuation(bad[0], bad[1], big_endian=bad[2]))
     big = bad[2]
-    if corrupt == 'size':            # bytes 4..5: payload size
+    if corrupt == 'size':  # bytes 4..5: payload size
         size = data.draw(st.integers(0, 0xFFFF).filter(lambda s: s != 5))
         frame[4:6] = struct.pack('>H' if big else '<H', size)
     elif corrupt == 'crc':
@@ -327,7 +454,7 @@ def test_imc_stream_resynchronises_after_a_corrupt_frame(good, bad, corrupt, dat
     elif corrupt == 'sync':
         frame[1] ^= data.draw(st.integers(1, 255))
     else:
-        frame = frame[:data.draw(st.integers(0, len(frame) - 1))]
+        frame = frame[: data.draw(st.integers(0, len(frame) - 1))]
     goods = [imc.encode_set_thruster_actuation(t, v, big_endian=b) for t, v, b in good]
     stream = data.draw(st.binary(max_size=8)) + bytes(frame) + b''.join(goods)
     msgs, tail = imc.decode_stream(stream)
@@ -339,7 +466,7 @@ def test_imc_stream_resynchronises_after_a_corrupt_frame(good, bad, corrupt, dat
     out = []
     cut = data.draw(st.integers(1, 30))
     for k in range(0, len(stream), cut):
-        out += dec.feed(stream[k:k + cut])
+        out += dec.feed(stream[k : k + cut])
     assert [(t, v) for t, v, _ in out] == [(t, v) for t, v, _ in good]
 
 
@@ -368,13 +495,18 @@ def test_pwm_round_trip(u):
     assert output.parse_pwm_line(line.decode('ascii')) == [int(x) for x in us]
 
 
-printable_field = st.text(alphabet=st.characters(min_codepoint=0x20, max_codepoint=0x7E,
-                                                 exclude_characters='$!*,'), max_size=10)
+printable_field = st.text(
+    alphabet=st.characters(min_codepoint=0x20, max_codepoint=0x7E, exclude_characters='$!*,'),
+    max_size=10,
+)
 
 
 @SETTINGS
-@given(addr=st.sampled_from(['GPHDT', 'IIXDR', 'PSIMSSB', 'SDDPT']),
-       fields=st.lists(printable_field, max_size=14), flip=st.integers(1, 255))
+@given(
+    addr=st.sampled_from(['GPHDT', 'IIXDR', 'PSIMSSB', 'SDDPT']),
+    fields=st.lists(printable_field, max_size=14),
+    flip=st.integers(1, 255),
+)
 def test_nmea_checksum_round_trip(addr, fields, flip):
     body = ','.join([addr] + fields)
     line = nmea.with_checksum(body)
@@ -396,8 +528,12 @@ def test_nmea_hdt_round_trip(heading, talker):
 
 
 @SETTINGS
-@given(body=st.text(alphabet=st.characters(min_codepoint=0x20, max_codepoint=0x7E,
-                                           exclude_characters='*'), max_size=40))
+@given(
+    body=st.text(
+        alphabet=st.characters(min_codepoint=0x20, max_codepoint=0x7E, exclude_characters='*'),
+        max_size=40,
+    )
+)
 def test_waterlinked_crc_round_trip(body):
     line = waterlinked.with_crc(body)
     assert line[-3] == '*' and int(line[-2:], 16) == waterlinked.crc8(body.encode('ascii'))
@@ -423,32 +559,34 @@ def test_xdr_blank_transducers_are_skipped_not_fatal(vals):
 
 
 # -- the malformed inputs measured on main (each raised something other than ParseError) --------
-HUGE = 10 ** 400
+HUGE = 10**400
 MEASURED = [
-    (waterlinked.parse_serial, 'wrz,\u00e9*00'),                      # UnicodeEncodeError
-    (waterlinked.parse_serial, None),                                # AttributeError
-    (waterlinked.parse_json, '[' * 100000),                          # RecursionError
-    (waterlinked.parse_json, '{"vx": ' + '1' * 5000 + '}'),          # ValueError (int digits)
-    (waterlinked.parse_json, 5),                                     # TypeError
-    (waterlinked.parse_json, json.dumps(dict(POSITION, ts=HUGE))),   # OverflowError
+    (waterlinked.parse_serial, 'wrz,\u00e9*00'),  # UnicodeEncodeError
+    (waterlinked.parse_serial, None),  # AttributeError
+    (waterlinked.parse_json, '[' * 100000),  # RecursionError
+    (waterlinked.parse_json, '{"vx": ' + '1' * 5000 + '}'),  # ValueError (int digits)
+    (waterlinked.parse_json, 5),  # TypeError
+    (waterlinked.parse_json, json.dumps(dict(POSITION, ts=HUGE))),  # OverflowError
     (waterlinked.parse_json, json.dumps(dict(VELOCITY, covariance=[HUGE] + [0] * 8))),
-    (imc.decode, 'abc'),                                             # TypeError
-    (imc.decode, None),                                              # TypeError
-    (imc.decode_stream, -1),                                         # ValueError
+    (imc.decode, 'abc'),  # TypeError
+    (imc.decode, None),  # TypeError
+    (imc.decode_stream, -1),  # ValueError
     (bar30.parse_sentence, nmea.with_checksum('PBAR30,' + '9' * 5000 + ',1')),
     (output.parse_pwm_line, nmea.with_checksum('PROVPWM,' + '9' * 5000)),
-    (bar30.crc4, [1, 2, 3]),                                         # ValueError
-    (bar30.crc4, None),                                              # TypeError
-    (pwm.to_pwm_us, 'x'),                                            # ValueError
-    (pwm.to_pwm_us, HUGE),                                           # OverflowError
-    (pwm.to_pwm_us, float('nan')),                                   # was 1500, silently
-    (logfile.parse_record, b'1.0 dvl x'),                            # TypeError
-    (output.ImcDecoder().feed, 'abc'),                               # TypeError
-    (output.PwmDecoder().feed, 'abc'),                               # TypeError
-    (lambda x: DvlDecoder('serial').decode(x), None),                # AttributeError
-    (lambda x: CompassDecoder().decode(x), None),                    # AttributeError
-    (lambda x: CompassDecoder().decode(x),                           # a NaN heading
-     nmea.with_checksum('HCHDG,10,1e308,E,1e308,E')),
+    (bar30.crc4, [1, 2, 3]),  # ValueError
+    (bar30.crc4, None),  # TypeError
+    (pwm.to_pwm_us, 'x'),  # ValueError
+    (pwm.to_pwm_us, HUGE),  # OverflowError
+    (pwm.to_pwm_us, float('nan')),  # was 1500, silently
+    (logfile.parse_record, b'1.0 dvl x'),  # TypeError
+    (output.ImcDecoder().feed, 'abc'),  # TypeError
+    (output.PwmDecoder().feed, 'abc'),  # TypeError
+    (lambda x: DvlDecoder('serial').decode(x), None),  # AttributeError
+    (lambda x: CompassDecoder().decode(x), None),  # AttributeError
+    (
+        lambda x: CompassDecoder().decode(x),  # a NaN heading
+        nmea.with_checksum('HCHDG,10,1e308,E,1e308,E'),
+    ),
 ]
 
 

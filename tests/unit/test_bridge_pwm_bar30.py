@@ -1,11 +1,11 @@
 """rov_bridge.pwm and rov_bridge.bar30."""
+
 import math
 
 import numpy as np
 import pytest
 
-from rov_bridge import ParseError
-from rov_bridge import bar30, pwm
+from rov_bridge import ParseError, bar30, pwm
 
 
 def test_pwm_mapping_clip_nan():
@@ -44,31 +44,34 @@ def test_bar30_datasheet_example():
 def test_bar30_second_order_by_hand_integer():
     dT = D2 - C[4] * 256
     assert dT == -5962
-    temp = 2000 + (dT * C[5]) // 2 ** 23
+    temp = 2000 + (dT * C[5]) // 2**23
     assert temp == 1981
-    off = C[1] * 2 ** 16 + (C[3] * dT) // 2 ** 7
-    sens = C[0] * 2 ** 15 + (C[2] * dT) // 2 ** 8
-    ti, offi, sensi = (3 * dT * dT) // 2 ** 33, (3 * (temp - 2000) ** 2) // 2, \
-        (5 * (temp - 2000) ** 2) // 8
+    off = C[1] * 2**16 + (C[3] * dT) // 2**7
+    sens = C[0] * 2**15 + (C[2] * dT) // 2**8
+    ti, offi, sensi = (
+        (3 * dT * dT) // 2**33,
+        (3 * (temp - 2000) ** 2) // 2,
+        (5 * (temp - 2000) ** 2) // 8,
+    )
     assert (ti, offi, sensi) == (0, 541, 225)
-    p2 = ((D1 * (sens - sensi)) // 2 ** 21 - (off - offi)) // 2 ** 13
+    p2 = ((D1 * (sens - sensi)) // 2**21 - (off - offi)) // 2**13
     r2 = bar30.compensate(D1, D2, C)
     assert r2.pressure_mbar == p2 / 10.0 and r2.temperature_c == (temp - ti) / 100.0
 
 
 def test_bar30_first_order_by_hand():
     dT = D2 - C[4] * 256
-    temp = 2000 + dT * C[5] / 2 ** 23
-    off = C[1] * 2 ** 16 + C[3] * dT / 2 ** 7
-    sens = C[0] * 2 ** 15 + C[2] * dT / 2 ** 8
-    p = (D1 * sens / 2 ** 21 - off) / 2 ** 13 / 10.0
+    temp = 2000 + dT * C[5] / 2**23
+    off = C[1] * 2**16 + C[3] * dT / 2**7
+    sens = C[0] * 2**15 + C[2] * dT / 2**8
+    p = (D1 * sens / 2**21 - off) / 2**13 / 10.0
     r = bar30.compensate(D1, D2, C, second_order=False)
     assert r.pressure_mbar == pytest.approx(p, abs=0.11)
     assert r.temperature_c == pytest.approx(temp / 100.0, abs=0.011)
 
 
 def test_bar30_second_order_cold_branch_lowers_pressure():
-    d2_cold = D2 - 400000           # well below 20 C
+    d2_cold = D2 - 400000  # well below 20 C
     r1 = bar30.compensate(D1, d2_cold, C, second_order=False)
     r2 = bar30.compensate(D1, d2_cold, C)
     assert r2.temperature_c < 20.0
@@ -85,12 +88,18 @@ def test_depth_formula():
         bar30.depth_m(float('nan'))
 
 
-@pytest.mark.parametrize('d1,d2,prom,reason', [
-    (0, D2, C, 'conversion'), (D1, 0, C, 'conversion'),
-    (1 << 24, D2, C, 'out of range'), (D1, D2, C[:5], 'PROM'),
-    (D1, D2, C[:5] + [70000], 'out of range'), (float('nan'), D2, C, 'integer'),
-    (D1, D2, C[:5] + ['x'], 'integer'),
-])
+@pytest.mark.parametrize(
+    'd1,d2,prom,reason',
+    [
+        (0, D2, C, 'conversion'),
+        (D1, 0, C, 'conversion'),
+        (1 << 24, D2, C, 'out of range'),
+        (D1, D2, C[:5], 'PROM'),
+        (D1, D2, C[:5] + [70000], 'out of range'),
+        (float('nan'), D2, C, 'integer'),
+        (D1, D2, C[:5] + ['x'], 'integer'),
+    ],
+)
 def test_bar30_bad_inputs(d1, d2, prom, reason):
     with pytest.raises(ParseError, match=reason):
         bar30.compensate(d1, d2, prom)

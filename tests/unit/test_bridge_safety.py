@@ -1,10 +1,10 @@
 """rov_bridge.safety: arming only through the explicit enable, fresh commands, the watchdog,
 link loss, and the reconnect backoff (time passed in)."""
+
 import numpy as np
 import pytest
 
-from rov_bridge.safety import (ARMED, DISARMED, LINK_DOWN, WAITING, WATCHDOG, Backoff,
-                               ThrusterGuard)
+from rov_bridge.safety import ARMED, DISARMED, LINK_DOWN, WAITING, WATCHDOG, Backoff, ThrusterGuard
 
 U = [0.1, -0.2, 0.3, -0.4, 0.5, -0.6]
 
@@ -77,7 +77,7 @@ def test_link_loss_zero_then_fresh_command_needed():
     g.on_link(False, 2.1)
     assert g.output(2.1)[1] == LINK_DOWN
     g.on_link(True, 2.3)
-    assert g.output(2.31)[1] == WAITING        # the old command is not replayed
+    assert g.output(2.31)[1] == WAITING  # the old command is not replayed
     g.on_command(U, 2.35)
     assert g.output(2.36)[1] == ARMED
     # disarm_on_link_loss: a re-arm through the gate is needed
@@ -87,7 +87,7 @@ def test_link_loss_zero_then_fresh_command_needed():
     h.on_command(U, 2.3)
     assert h.output(2.3)[1] == DISARMED
     h.on_gate(True, 2.4)
-    assert not h.armed                           # needs off -> on
+    assert not h.armed  # needs off -> on
     h.on_gate(False, 2.5)
     h.on_gate(True, 2.6)
     h.on_command(U, 2.7)

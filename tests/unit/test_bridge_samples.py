@@ -13,6 +13,7 @@ A sample names its parser as ``<module>.<function>``; ``wl`` is the samples' nam
 Sample texts that are not a line of the protocol (``prom=... d1= d2= order=``, ``u=``, ``us=``,
 IMC hex) are turned into the call's arguments by ARGUMENTS.
 """
+
 import ast
 import math
 import os
@@ -30,23 +31,40 @@ SAMPLES = os.path.join(os.path.dirname(ROOT), 'shared', 'protocol-samples')
 #: the samples' ``parser=`` -> our function. Every name exists in our modules except the module
 #: alias ``wl`` (= rov_bridge.waterlinked).
 PARSERS = {
-    'nmea.parse_psimssb': nmea.parse_psimssb, 'nmea.parse_hdt': nmea.parse_hdt,
-    'nmea.parse_hdg': nmea.parse_hdg, 'nmea.parse_dpt': nmea.parse_dpt,
-    'nmea.parse_xdr': nmea.parse_xdr, 'nmea.xdr_pressure_pa': nmea.xdr_pressure_pa,
+    'nmea.parse_psimssb': nmea.parse_psimssb,
+    'nmea.parse_hdt': nmea.parse_hdt,
+    'nmea.parse_hdg': nmea.parse_hdg,
+    'nmea.parse_dpt': nmea.parse_dpt,
+    'nmea.parse_xdr': nmea.parse_xdr,
+    'nmea.xdr_pressure_pa': nmea.xdr_pressure_pa,
     'nmea.parse_mtw': nmea.parse_mtw,
-    'wl.parse_json': waterlinked.parse_json,           # alias: wl = waterlinked
-    'wl.parse_serial': waterlinked.parse_serial,       # alias: wl = waterlinked
+    'wl.parse_json': waterlinked.parse_json,  # alias: wl = waterlinked
+    'wl.parse_serial': waterlinked.parse_serial,  # alias: wl = waterlinked
     'imc.decode_set_thruster_actuation': imc.decode_set_thruster_actuation,
     'imc.decode_stream': imc.decode_stream,
-    'bar30.compensate': bar30.compensate, 'bar30.crc4': bar30.crc4,
-    'pwm.to_pwm_us': pwm.to_pwm_us, 'pwm.from_pwm_us': pwm.from_pwm_us,
+    'bar30.compensate': bar30.compensate,
+    'bar30.crc4': bar30.crc4,
+    'pwm.to_pwm_us': pwm.to_pwm_us,
+    'pwm.from_pwm_us': pwm.from_pwm_us,
 }
-CLASSES = ('valid', 'derived', 'source-error', 'no-checksum', 'no-data', 'unsupported', 'legacy',
-           'wrong-sensor')
+CLASSES = (
+    'valid',
+    'derived',
+    'source-error',
+    'no-checksum',
+    'no-data',
+    'unsupported',
+    'legacy',
+    'wrong-sensor',
+)
 #: the measurement a no-data sample leaves blank: None there is the only acceptable decode
-BLANK_FIELD = {'nmea.parse_hdt': 'heading_deg', 'nmea.parse_hdg': 'magnetic_deg',
-               'nmea.parse_dpt': 'depth_m', 'nmea.parse_mtw': 'celsius',
-               'nmea.xdr_pressure_pa': None}
+BLANK_FIELD = {
+    'nmea.parse_hdt': 'heading_deg',
+    'nmea.parse_hdg': 'magnetic_deg',
+    'nmea.parse_dpt': 'depth_m',
+    'nmea.parse_mtw': 'celsius',
+    'nmea.xdr_pressure_pa': None,
+}
 
 
 def _kv(text):
@@ -56,7 +74,7 @@ def _kv(text):
 def _bar30_args(text):
     kv = _kv(text)
     prom = [int(w) for w in kv['prom'].split(',')]
-    if 'd1' not in kv:                                  # bar30.crc4: prom=C0..C6
+    if 'd1' not in kv:  # bar30.crc4: prom=C0..C6
         return (prom,), {}
     return (int(kv['d1']), int(kv['d2']), prom), {'second_order': kv.get('order', '2') == '2'}
 
@@ -86,12 +104,12 @@ def load_samples():
         with open(os.path.join(SAMPLES, fn), encoding='utf-8') as f:
             for line in f.read().splitlines():
                 if line.startswith('## sample '):
-                    parts = [p.strip() for p in line[len('## sample '):].split('|')]
+                    parts = [p.strip() for p in line[len('## sample ') :].split('|')]
                     hdr = dict(p.split('=', 1) for p in parts[1:])
                     cur = {'file': fn, 'id': parts[0], 'hdr': hdr, 'expect': None, 'lines': []}
                     out.append(cur)
                 elif cur is not None and line.startswith('## expect:') and not cur['lines']:
-                    cur['expect'] = line[len('## expect:'):].strip()
+                    cur['expect'] = line[len('## expect:') :].strip()
                 elif cur is not None and not (line.startswith('#') and not cur['lines']):
                     cur['lines'].append(line)
     for s in out:
@@ -115,16 +133,17 @@ def parse_expect(text):
 
 
 ALL = load_samples() if os.path.isdir(SAMPLES) else []
-SKIP = pytest.mark.skipif(not os.path.isdir(SAMPLES),
-                          reason='no protocol samples at %s (the shared/ folder beside the '
-                                 'repository)' % SAMPLES)
+SKIP = pytest.mark.skipif(
+    not os.path.isdir(SAMPLES),
+    reason='no protocol samples at %s (the shared/ folder beside the repository)' % SAMPLES,
+)
 
 
 def call(sample):
     hdr = sample['hdr']
     name = hdr['parser']
     text = sample['text']
-    if hdr.get('strip_prefix') == '1':                   # "<logger timestamp> <sentence>"
+    if hdr.get('strip_prefix') == '1':  # "<logger timestamp> <sentence>"
         text = text.split(' ', 1)[1]
     args, kw = ARGUMENTS[name.split('.', 1)[0]](text, hdr)
     return PARSERS[name](*args, **kw)
@@ -197,7 +216,7 @@ def judge(sample):
         if cls in ('valid', 'derived'):
             return False, 'rejected: %s' % e
         return True, 'rejected: %s' % e
-    except Exception as e:          # noqa: BLE001 - anything else is a failure of the parser
+    except Exception as e:  # noqa: BLE001 - anything else is a failure of the parser
         return False, 'raised %s (not ParseError): %s' % (type(e).__name__, e)
     if cls in ('source-error', 'no-checksum'):
         return False, 'accepted: %r' % (result,)
@@ -229,15 +248,15 @@ def test_every_sample_is_recognised():
 def _params():
     if not ALL:
         return [pytest.param(None, marks=SKIP, id='no-samples')]
-    return [pytest.param(s, id='%s:%s:%s' % (s['hdr']['class'], s['file'][:-4], s['id']))
-            for s in ALL]
+    return [
+        pytest.param(s, id='%s:%s:%s' % (s['hdr']['class'], s['file'][:-4], s['id'])) for s in ALL
+    ]
 
 
 @pytest.mark.parametrize('sample', _params())
 def test_sample(sample):
     ok, why = judge(sample)
-    assert ok, '%s (%s, class %s): %s' % (sample['id'], sample['file'], sample['hdr']['class'],
-                                          why)
+    assert ok, '%s (%s, class %s): %s' % (sample['id'], sample['file'], sample['hdr']['class'], why)
 
 
 @SKIP
@@ -248,8 +267,10 @@ def test_pass_count_per_class(capsys):
         total[s['hdr']['class']] += 1
         passed[s['hdr']['class']] += judge(s)[0]
     with capsys.disabled():
-        print('\nprotocol samples passing per class: ' + ', '.join(
-            '%s %d/%d' % (c, passed[c], total[c]) for c in CLASSES if total[c]))
+        print(
+            '\nprotocol samples passing per class: '
+            + ', '.join('%s %d/%d' % (c, passed[c], total[c]) for c in CLASSES if total[c])
+        )
     assert passed == total
 
 
@@ -258,8 +279,8 @@ def test_water_tracking_sample_decodes_but_is_no_ground_velocity():
     """The derived json_v3.3 ``velocity_water`` report decodes (class derived), and the DVL input
     rejects it: a velocity relative to the water is no bottom-track velocity for the EKF."""
     from rov_bridge.inputs import DvlDecoder, Rejected
-    water = [s for s in ALL if s['hdr']['class'] == 'derived' and
-             '"velocity_water"' in s['text']]
+
+    water = [s for s in ALL if s['hdr']['class'] == 'derived' and '"velocity_water"' in s['text']]
     assert water
     for s in water:
         assert isinstance(call(s), waterlinked.WaterVelocityReport)

@@ -1,5 +1,6 @@
 """rov_bridge.transport on real loopback sockets and a pty pair (no ROS): lines arrive whole,
 links reconnect with backoff, the greeting (zeros) is the first thing written on every open."""
+
 import time
 
 import pytest
@@ -41,7 +42,7 @@ def test_line_splitter_partial_crlf_and_overlong():
     assert s.feed(b'$HEHDT,4.0') == []
     assert s.feed(b',T*2B\r\n$A\n\n') == [b'$HEHDT,4.0,T*2B', b'$A']
     assert s.feed(b'x' * 40) == [] and s.overflows == 1
-    assert s.feed(b'yyy\nok\n') == [b'ok']           # the rest of the long line is dropped
+    assert s.feed(b'yyy\nok\n') == [b'ok']  # the rest of the long line is dropped
 
 
 def test_tcp_lines_reconnect_after_the_peer_drops_and_after_a_restart():
@@ -64,8 +65,9 @@ def test_tcp_lines_reconnect_after_the_peer_drops_and_after_a_restart():
         # the server is gone: the link keeps retrying (connections that were still in the
         # listen backlog may come up and fail once more first)
         t_end = time.monotonic() + 3.0
-        while time.monotonic() < t_end and not (link.state == 'down' and
-                                                'cannot open' in link.last_error):
+        while time.monotonic() < t_end and not (
+            link.state == 'down' and 'cannot open' in link.last_error
+        ):
             link.poll()
             time.sleep(0.01)
         assert link.state == 'down' and 'cannot open' in link.last_error
@@ -97,7 +99,7 @@ def test_udp_datagram_with_several_lines():
         tx._s.sendto(b'$HEHDT,4.0,T*2B\r\n$INMTW,17.9,C*1B\r\n', tx.addr)
         got = lines(wait_events(link, lambda e: len(lines(e)) == 2))
         assert got == [b'$HEHDT,4.0,T*2B', b'$INMTW,17.9,C*1B']
-        assert link.write(b'x') is False        # a listener cannot write
+        assert link.write(b'x') is False  # a listener cannot write
         tx.close()
     finally:
         link.close()
@@ -105,11 +107,12 @@ def test_udp_datagram_with_several_lines():
 
 def test_serial_pty_greeting_first_write_hangup_and_replug(tmp_path):
     port = PtyPort(str(tmp_path / 'ttyFAKE'))
-    link = Link('thr', port.path, greeting=lambda: b'ZERO\n',
-                backoff=Backoff(0.02, 0.05, jitter=0.0)).start()
+    link = Link(
+        'thr', port.path, greeting=lambda: b'ZERO\n', backoff=Backoff(0.02, 0.05, jitter=0.0)
+    ).start()
     try:
         assert wait_events(link, lambda e: any(k == 'up' for k, _, _ in e))
-        assert port.read(1.0) == b'ZERO\n'           # before anything else
+        assert port.read(1.0) == b'ZERO\n'  # before anything else
         assert link.write(b'CMD\n')
         assert port.read(1.0) == b'CMD\n'
         port.send_line('$HEHDT,4.0,T*2B')
@@ -120,7 +123,7 @@ def test_serial_pty_greeting_first_write_hangup_and_replug(tmp_path):
         assert link.write(b'CMD\n') is False
         port.restore()
         assert wait_events(link, lambda e: any(k == 'up' for k, _, _ in e), 2.0)
-        assert port.read(1.0) == b'ZERO\n'           # zeros first on the re-opened device
+        assert port.read(1.0) == b'ZERO\n'  # zeros first on the re-opened device
         assert link.reconnects == 1
     finally:
         link.close()
@@ -149,11 +152,11 @@ def test_deadline_thread_writes_zeros_on_time_unless_moved(tmp_path):
         assert link.deadline_writes == 1
         link.set_deadline(time.monotonic() + 0.2)
         time.sleep(0.1)
-        link.set_deadline(time.monotonic() + 0.3)      # a fresh command moved it
+        link.set_deadline(time.monotonic() + 0.3)  # a fresh command moved it
         assert port.read(0.25) == b''
         assert port.read(0.3) == b'ZERO\n'
         link.set_deadline(time.monotonic() + 0.1)
-        link.set_deadline(None)                         # zeros were written: cleared
+        link.set_deadline(None)  # zeros were written: cleared
         assert port.read(0.3) == b'' and link.deadline_writes == 2
     finally:
         link.close()

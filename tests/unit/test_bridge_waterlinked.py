@@ -1,4 +1,5 @@
 """rov_bridge.waterlinked: DVL A50 JSON and serial wrz/wrp reports."""
+
 import json
 
 import numpy as np
@@ -29,7 +30,7 @@ def test_sample_checksums_recomputed(s):
 
 
 def test_crc8_check_value():
-    assert wl.crc8(b'123456789') == 0xF4 == crc8_ref(b'123456789')   # CRC-8/SMBUS check
+    assert wl.crc8(b'123456789') == 0xF4 == crc8_ref(b'123456789')  # CRC-8/SMBUS check
 
 
 def test_wrz_sample():
@@ -73,37 +74,83 @@ def test_serial_truncated(s, cut):
         wl.parse_serial(s[:-cut])
 
 
-@pytest.mark.parametrize('body,reason', [
-    ('wrp,49056.809,0.41,0.15,1.23,0.4,53.9,13.0,19.3', 'field count'),
-    ('wrp,49056.809,0.41,0.15,1.23,0.4,53.9,13.0,19.3,0,0', 'field count'),
-    ('wrz,0.120,-0.400,2.000,y,1.30,1.855,1e-07;0;1.4;0;1.2;0;0.2;0;1e+09,7,14,123.00',
-     'field count'),
-    ('wrz,0.120,-0.400,2.000,y,1.30,1.855,1e-07;0;1.4;0;1.2;0;0.2;0,7,14,123.00,1',
-     'covariance'),
-    ('wrz,nan,-0.400,2.000,y,1.30,1.855,1e-07;0;1.4;0;1.2;0;0.2;0;1e+09,7,14,123.00,1',
-     'not finite'),
-    ('wrz,0.1,-0.400,2.000,y,1.30,1.855,1e-07;0;nan;0;1.2;0;0.2;0;1e+09,7,14,123.00,1',
-     'not finite'),
-    ('wrz,0.1,-0.400,2.000,x,1.30,1.855,1e-07;0;1;0;1.2;0;0.2;0;1e+09,7,14,123.00,1',
-     "'y' or 'n'"),
-    ('wrp,49056.809,abc,0.15,1.23,0.4,53.9,13.0,19.3,0', 'not numeric'),
-    ('wrp,49056.809,0.41,0.15,NaN,0.4,53.9,13.0,19.3,0', 'not finite'),
-    ('wrp,49056.809,0.41,0.15,1.0,0.4,53.9,13.0,19.3,', 'empty'),
-])
+@pytest.mark.parametrize(
+    'body,reason',
+    [
+        ('wrp,49056.809,0.41,0.15,1.23,0.4,53.9,13.0,19.3', 'field count'),
+        ('wrp,49056.809,0.41,0.15,1.23,0.4,53.9,13.0,19.3,0,0', 'field count'),
+        (
+            'wrz,0.120,-0.400,2.000,y,1.30,1.855,1e-07;0;1.4;0;1.2;0;0.2;0;1e+09,7,14,123.00',
+            'field count',
+        ),
+        (
+            'wrz,0.120,-0.400,2.000,y,1.30,1.855,1e-07;0;1.4;0;1.2;0;0.2;0,7,14,123.00,1',
+            'covariance',
+        ),
+        (
+            'wrz,nan,-0.400,2.000,y,1.30,1.855,1e-07;0;1.4;0;1.2;0;0.2;0;1e+09,7,14,123.00,1',
+            'not finite',
+        ),
+        (
+            'wrz,0.1,-0.400,2.000,y,1.30,1.855,1e-07;0;nan;0;1.2;0;0.2;0;1e+09,7,14,123.00,1',
+            'not finite',
+        ),
+        (
+            'wrz,0.1,-0.400,2.000,x,1.30,1.855,1e-07;0;1;0;1.2;0;0.2;0;1e+09,7,14,123.00,1',
+            "'y' or 'n'",
+        ),
+        ('wrp,49056.809,abc,0.15,1.23,0.4,53.9,13.0,19.3,0', 'not numeric'),
+        ('wrp,49056.809,0.41,0.15,NaN,0.4,53.9,13.0,19.3,0', 'not finite'),
+        ('wrp,49056.809,0.41,0.15,1.0,0.4,53.9,13.0,19.3,', 'empty'),
+    ],
+)
 def test_serial_malformed_fields(body, reason):
     with pytest.raises(ParseError, match=reason):
         wl.parse_serial(wl.with_crc(body))
 
 
-VEL = {"time": 106.3, "vx": -3.1e-05, "vy": 0.0016, "vz": 0.00096, "fom": 0.0023,
-       "covariance": [[2.1e-06, -9.4e-08, -1.8e-08], [-9.4e-08, 2.4e-06, 1.5e-07],
-                      [-1.8e-08, 1.5e-07, 6.7e-08]],
-       "altitude": 0.77, "transducers": [{"id": 0, "velocity": 0.001, "distance": 0.83,
-                                          "rssi": -39.1, "nsd": -99.6, "beam_valid": True}],
-       "velocity_valid": True, "status": 0, "format": "json_v3.1", "type": "velocity",
-       "time_of_validity": 1638191471563017, "time_of_transmission": 1638191471752336}
-POS = {"ts": 49056.809, "x": 0.41, "y": 0.15, "z": 1.23, "std": 0.4, "roll": 53.9,
-       "pitch": 13.0, "yaw": 19.3, "type": "position_local", "status": 0, "format": "json_v3.1"}
+VEL = {
+    'time': 106.3,
+    'vx': -3.1e-05,
+    'vy': 0.0016,
+    'vz': 0.00096,
+    'fom': 0.0023,
+    'covariance': [
+        [2.1e-06, -9.4e-08, -1.8e-08],
+        [-9.4e-08, 2.4e-06, 1.5e-07],
+        [-1.8e-08, 1.5e-07, 6.7e-08],
+    ],
+    'altitude': 0.77,
+    'transducers': [
+        {
+            'id': 0,
+            'velocity': 0.001,
+            'distance': 0.83,
+            'rssi': -39.1,
+            'nsd': -99.6,
+            'beam_valid': True,
+        }
+    ],
+    'velocity_valid': True,
+    'status': 0,
+    'format': 'json_v3.1',
+    'type': 'velocity',
+    'time_of_validity': 1638191471563017,
+    'time_of_transmission': 1638191471752336,
+}
+POS = {
+    'ts': 49056.809,
+    'x': 0.41,
+    'y': 0.15,
+    'z': 1.23,
+    'std': 0.4,
+    'roll': 53.9,
+    'pitch': 13.0,
+    'yaw': 19.3,
+    'type': 'position_local',
+    'status': 0,
+    'format': 'json_v3.1',
+}
 
 
 def test_json_velocity_and_position():
@@ -115,14 +162,17 @@ def test_json_velocity_and_position():
     assert (p.x, p.y, p.z, p.yaw, p.status) == (0.41, 0.15, 1.23, 19.3, 0)
 
 
-@pytest.mark.parametrize('mutate,reason', [
-    (lambda d: d.pop('vx'), 'missing vx'),
-    (lambda d: d.update(vy='fast'), 'not numeric'),
-    (lambda d: d.update(vz=float('nan')), 'not finite'),
-    (lambda d: d.update(covariance=[[1, 0], [0, 1]]), 'covariance'),
-    (lambda d: d.update(velocity_valid='yes'), 'boolean'),
-    (lambda d: d.update(type='unknown'), 'unsupported'),
-])
+@pytest.mark.parametrize(
+    'mutate,reason',
+    [
+        (lambda d: d.pop('vx'), 'missing vx'),
+        (lambda d: d.update(vy='fast'), 'not numeric'),
+        (lambda d: d.update(vz=float('nan')), 'not finite'),
+        (lambda d: d.update(covariance=[[1, 0], [0, 1]]), 'covariance'),
+        (lambda d: d.update(velocity_valid='yes'), 'boolean'),
+        (lambda d: d.update(type='unknown'), 'unsupported'),
+    ],
+)
 def test_json_velocity_rejected(mutate, reason):
     d = json.loads(json.dumps(VEL))
     mutate(d)

@@ -1,4 +1,5 @@
 """The interface contract: conversions round-trip, bad messages are rejected with a reason."""
+
 import math
 
 import numpy as np
@@ -59,7 +60,7 @@ def test_thruster_command_validation():
     m = cv.thruster_command_to_msg(2.0, [0.1, -0.2, 0.3, -0.4, 0.5, -0.6])
     t, u = cv.thruster_command_from_msg(m)
     np.testing.assert_allclose(u, [0.1, -0.2, 0.3, -0.4, 0.5, -0.6])
-    m.name = list(reversed(m.name))       # names define the order
+    m.name = list(reversed(m.name))  # names define the order
     _, u2 = cv.thruster_command_from_msg(m)
     np.testing.assert_allclose(u2, u[::-1])
     for bad in ([0.0] * 5, [float('nan')] + [0.0] * 5, [1.5] + [0.0] * 5):
@@ -99,10 +100,12 @@ def test_estimates_and_state_labelled():
 def test_vehicle_file_matches_appendix_a():
     v = load_vehicle()
     np.testing.assert_allclose(v.B, appendix_a_B(), atol=1e-12)
-    np.testing.assert_allclose(v.psi_true(), [144, 162, 450, 18.2, 250, 200, 175, 15, 350, 350,
-                                              400, 75, 98.1, 50, 50])
-    np.testing.assert_allclose(v.normalized_to_thrust([1, -1, 0.5, -0.5, 0, 0]),
-                               [117, -95, 58.5, -47.5, 0, 0])
+    np.testing.assert_allclose(
+        v.psi_true(), [144, 162, 450, 18.2, 250, 200, 175, 15, 350, 350, 400, 75, 98.1, 50, 50]
+    )
+    np.testing.assert_allclose(
+        v.normalized_to_thrust([1, -1, 0.5, -0.5, 0, 0]), [117, -95, 58.5, -47.5, 0, 0]
+    )
 
 
 def test_dvl_full_covariance_round_trip():

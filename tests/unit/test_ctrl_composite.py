@@ -1,5 +1,6 @@
 """Composite adaptation (laws/adaptive_backstepping.py, composite_gain > 0): the prediction-error
 term against hand-computed values, a correct estimate is a fixed point, and convergence under PE."""
+
 import math
 
 import numpy as np
@@ -8,14 +9,38 @@ import pytest
 from rov_dp_controller.laws import make_law
 from rov_dp_controller.laws.adaptive_backstepping import phi_matrix
 
-TRUE = np.array([144.0, 162.0, 450.0, 18.2, 250.0, 200.0, 175.0, 15.0, 350.0, 350.0, 400.0,
-                 75.0, 98.1, 50.0, 50.0])
+TRUE = np.array(
+    [
+        144.0,
+        162.0,
+        450.0,
+        18.2,
+        250.0,
+        200.0,
+        175.0,
+        15.0,
+        350.0,
+        350.0,
+        400.0,
+        75.0,
+        98.1,
+        50.0,
+        50.0,
+    ]
+)
 HOLD = (np.array([0.0, 0.0, 5.0, 0.0]), np.zeros(4), np.zeros(4))
 
 
 def law(**kw):
-    p = dict(K1=[0.5] * 4, K2=[30.0] * 4, gamma=[10.0] * 15, projection=False,
-             anti_windup=False, composite_gain=2.0, composite_filter_s=0.0)
+    p = dict(
+        K1=[0.5] * 4,
+        K2=[30.0] * 4,
+        gamma=[10.0] * 15,
+        projection=False,
+        anti_windup=False,
+        composite_gain=2.0,
+        composite_filter_s=0.0,
+    )
     p.update(kw)
     return make_law('adaptive-backstepping', p)
 
@@ -52,8 +77,9 @@ def test_one_composite_step_by_hand():
     # then the implicit gradient step of eq. 16 on top (same as composite_gain 0 from psi_c)
     ref = (eta, np.zeros(4), np.zeros(4))
     L.compute(eta, nu1, ref, dt)
-    L0 = law(composite_gain=0.0, gamma=[10.0] * 15, K2=[0.0] * 4, K1=[0.0] * 4,
-             psi_hat_initial=psi_c)
+    L0 = law(
+        composite_gain=0.0, gamma=[10.0] * 15, K2=[0.0] * 4, K1=[0.0] * 4, psi_hat_initial=psi_c
+    )
     L0.compute(eta, nu1, ref, dt)
     np.testing.assert_allclose(L.estimates, L0.estimates, rtol=1e-12, atol=1e-12)
     assert not np.allclose(L.estimates, psi0)
@@ -79,8 +105,14 @@ def test_correct_estimate_is_a_fixed_point(filt):
     nu = np.zeros(4)
     tau_prev = np.zeros(4)
     for k in range(300):
-        tau = np.array([30 * math.sin(0.5 * k * dt), 20 * math.cos(0.3 * k * dt),
-                        98.1 + 10 * math.sin(0.7 * k * dt), 2 * math.sin(k * dt)])
+        tau = np.array(
+            [
+                30 * math.sin(0.5 * k * dt),
+                20 * math.cos(0.3 * k * dt),
+                98.1 + 10 * math.sin(0.7 * k * dt),
+                2 * math.sin(k * dt),
+            ]
+        )
         if k:
             L.set_achieved(tau_prev, tau_prev)
         L.compute(np.array([0.0, 0.0, 5.0, 0.0]), nu, HOLD, dt if k else 0.0)
@@ -88,7 +120,7 @@ def test_correct_estimate_is_a_fixed_point(filt):
         tau_prev = tau
     # Gamma = 0 so nothing may move; and with a Gamma the prediction error is tiny
     np.testing.assert_allclose(L.estimates, psi)
-    assert np.max(np.abs(L.prediction_error)) < 0.5          # N, interval-mean quadrature
+    assert np.max(np.abs(L.prediction_error)) < 0.5  # N, interval-mean quadrature
 
 
 def test_composite_learns_from_excitation_alone():
@@ -100,17 +132,28 @@ def test_composite_learns_from_excitation_alone():
     psi[13:] = 0.0
     start = psi * 0.5
     start[12:] = 0.0
-    L = law(psi_hat_initial=start, gamma=[1000.0] * 15, composite_gain=5.0,
-            composite_filter_s=0.5, K1=[0.0] * 4, K2=[0.0] * 4)
+    L = law(
+        psi_hat_initial=start,
+        gamma=[1000.0] * 15,
+        composite_gain=5.0,
+        composite_filter_s=0.5,
+        K1=[0.0] * 4,
+        K2=[0.0] * 4,
+    )
     nu = np.zeros(4)
     tau_prev = np.zeros(4)
     eps = []
     eta = np.array([0.0, 0.0, 5.0, 0.0])
     for k in range(int(200 / dt)):
         t = k * dt
-        tau = np.array([60 * math.sin(0.5 * t) + 30 * math.sin(1.7 * t),
-                        40 * math.cos(0.3 * t) + 20 * math.sin(2.1 * t),
-                        98.1 + 30 * math.sin(0.7 * t), 3 * math.sin(t) + 2 * math.sin(2.3 * t)])
+        tau = np.array(
+            [
+                60 * math.sin(0.5 * t) + 30 * math.sin(1.7 * t),
+                40 * math.cos(0.3 * t) + 20 * math.sin(2.1 * t),
+                98.1 + 30 * math.sin(0.7 * t),
+                3 * math.sin(t) + 2 * math.sin(2.3 * t),
+            ]
+        )
         if k:
             L.set_achieved(tau_prev, tau_prev)
         L.compute(eta, nu, (eta, nu.copy(), np.zeros(4)), dt if k else 0.0)
@@ -119,7 +162,7 @@ def test_composite_learns_from_excitation_alone():
         nu = _plant_4dof(psi, nu, tau, dt)
         tau_prev = tau
     eps = np.array(eps)
-    assert np.mean(eps[-1000:]) < 0.5 * np.mean(eps[:100])      # last 20 s vs the first 2 s
+    assert np.mean(eps[-1000:]) < 0.5 * np.mean(eps[:100])  # last 20 s vs the first 2 s
     err0 = np.abs(start[:13] - psi[:13]) / psi[:13]
     err = np.abs(L.estimates[:13] - psi[:13]) / psi[:13]
     assert np.mean(err) < 0.75 * np.mean(err0), err

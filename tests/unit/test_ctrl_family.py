@@ -1,12 +1,18 @@
 """Unit tests of the controller family, the implicit discretization of eq. 16, the projection and
 the anti-windup against hand-computed values."""
+
 import math
 
 import numpy as np
 import pytest
 
-from rov_dp_controller.laws import (AdaptiveBacksteppingLaw, PdBiasLaw, SlidingModeLaw, law_names,
-                                   make_law)
+from rov_dp_controller.laws import (
+    AdaptiveBacksteppingLaw,
+    PdBiasLaw,
+    SlidingModeLaw,
+    law_names,
+    make_law,
+)
 from rov_dp_controller.laws.adaptive_backstepping import anti_windup_mask, phi_matrix
 from rov_dp_controller.projection import project
 
@@ -17,21 +23,31 @@ def test_pd_bias_hand_computed():
     law = PdBiasLaw()
     eta = [1.0, 0.0, 2.0, math.radians(90.0)]
     nu = [0.1, 0.0, 0.0, 0.0]
-    tau = law.compute(eta, nu, (np.array([0.0, 0.0, 0.0, math.radians(90.0)]), np.zeros(4),
-                                np.zeros(4)), 0.5)
+    tau = law.compute(
+        eta, nu, (np.array([0.0, 0.0, 0.0, math.radians(90.0)]), np.zeros(4), np.zeros(4)), 0.5
+    )
     # Kp e = [30, 0, 80, 0] (NED); J^T(90 deg) [30, 0] = [0, -30]; -Kd nu = [-0.02, 0, 0, 0]
     np.testing.assert_allclose(tau, [-0.02, 30.0, -80.0, 0.0], atol=1e-12)
     # bias observer: b += dt Kp e / 100
     np.testing.assert_allclose(law.b_hat, [0.15, 0.0, 0.4, 0.0], atol=1e-12)
-    tau2 = law.compute(eta, [0, 0, 0, 0], (np.array([1.0, 0, 2.0, math.radians(90)]),
-                                          np.zeros(4), np.zeros(4)), 0.0)
+    tau2 = law.compute(
+        eta,
+        [0, 0, 0, 0],
+        (np.array([1.0, 0, 2.0, math.radians(90)]), np.zeros(4), np.zeros(4)),
+        0.0,
+    )
     # e = 0: tau = -J^T b_hat = [-(0*0.15), 0.15, -0.4, 0] (R^T(90) [0.15, 0] = [0, -0.15])
     np.testing.assert_allclose(tau2, [0.0, 0.15, -0.4, 0.0], atol=1e-12)
 
 
 def test_sliding_mode_hand_computed():
-    law = SlidingModeLaw(K1=[0.5] * 4, K2=[30.0] * 4, smc_boundary=[0.1] * 4,
-                         smc_gain_rate=[100.0] * 4, smc_gain_max=[300.0] * 4)
+    law = SlidingModeLaw(
+        K1=[0.5] * 4,
+        K2=[30.0] * 4,
+        smc_boundary=[0.1] * 4,
+        smc_gain_rate=[100.0] * 4,
+        smc_gain_max=[300.0] * 4,
+    )
     tau = law.compute([1.0, 0, 0, 0], np.zeros(4), REST, 0.1)
     # s = e2_bar = [0.5, 0, 0, 0]; K_hat = 0 at first: tau = -30 * 0.5 = -15 (no -e1 term)
     np.testing.assert_allclose(tau, [-15.0, 0, 0, 0], atol=1e-12)
@@ -49,9 +65,14 @@ def test_implicit_step_hand_computed_and_euler_limit():
     nu = np.array([0.3, 0.0, 0.0, 0.0])
     eta = np.array([0.2, 0.0, 0.0, 0.0])
     for disc in ('implicit', 'euler'):
-        law = AdaptiveBacksteppingLaw(K1=[0.5] * 4, K2=[30.0] * 4, gamma=gamma,
-                                      psi_hat_initial=np.r_[[100.0] * 4, np.zeros(11)],
-                                      discretization=disc, projection=False)
+        law = AdaptiveBacksteppingLaw(
+            K1=[0.5] * 4,
+            K2=[30.0] * 4,
+            gamma=gamma,
+            psi_hat_initial=np.r_[[100.0] * 4, np.zeros(11)],
+            discretization=disc,
+            projection=False,
+        )
         dt = 0.02
         law.compute(eta, nu, REST, dt)
         sig = law.last
@@ -66,42 +87,46 @@ def test_implicit_step_hand_computed_and_euler_limit():
             expect = law.Psi_hat_0 - dt * np.diag(gamma) @ Phi @ (e2 / np.r_[den, 1, 1, 1])
         np.testing.assert_allclose(law.Psi_hat, expect, rtol=1e-12, atol=1e-12)
     # the implicit tau uses the NEW estimate (no sample of delay)
-    np.testing.assert_allclose(law.compute(eta, nu, REST, 0.0),
-                               -30 * e2 - sig.e1 + Phi.T @ law.Psi_hat, atol=1e-9)
+    np.testing.assert_allclose(
+        law.compute(eta, nu, REST, 0.0), -30 * e2 - sig.e1 + Phi.T @ law.Psi_hat, atol=1e-9
+    )
 
 
 def test_projection_hand_values():
     lo, hi, eps = np.array([0.0]), np.array([10.0]), np.array([1.0])
-    assert project([5.0], [-3.0], lo, hi, eps)[0] == -3.0          # interior
-    assert project([-0.5], [-3.0], lo, hi, eps)[0] == pytest.approx(-1.5)   # half in the layer
-    assert project([-1.0], [-3.0], lo, hi, eps)[0] == 0.0           # at the edge: stop
-    assert project([-1.0], [2.0], lo, hi, eps)[0] == 2.0            # inward: free
+    assert project([5.0], [-3.0], lo, hi, eps)[0] == -3.0  # interior
+    assert project([-0.5], [-3.0], lo, hi, eps)[0] == pytest.approx(-1.5)  # half in the layer
+    assert project([-1.0], [-3.0], lo, hi, eps)[0] == 0.0  # at the edge: stop
+    assert project([-1.0], [2.0], lo, hi, eps)[0] == 2.0  # inward: free
     assert project([10.25], [4.0], lo, hi, eps)[0] == pytest.approx(3.0)
     assert project([5.0], [1.0], [-np.inf], [np.inf], eps)[0] == 1.0
 
 
 def test_projection_keeps_mass_positive():
     law = AdaptiveBacksteppingLaw(K1=[0.5] * 4, K2=[30.0] * 4, gamma=np.full(15, 1e4))
-    ref = (np.zeros(4), np.zeros(4), np.array([5.0, 0, 0, 0]))     # reference accelerating
+    ref = (np.zeros(4), np.zeros(4), np.array([5.0, 0, 0, 0]))  # reference accelerating
     for _ in range(500):
-        law.compute([0.0, 0, 0, 0], [0.5, 0, 0, 0], ref, 0.02)   # drives m11 negative
+        law.compute([0.0, 0, 0, 0], [0.5, 0, 0, 0], ref, 0.02)  # drives m11 negative
         assert np.all(law.Psi_hat[0:12] >= law.psi_lo[0:12] - law.psi_eps[0:12] - 1e-9)
-    law2 = AdaptiveBacksteppingLaw(K1=[0.5] * 4, K2=[30.0] * 4, gamma=np.full(15, 1e4),
-                                   projection=False)
+    law2 = AdaptiveBacksteppingLaw(
+        K1=[0.5] * 4, K2=[30.0] * 4, gamma=np.full(15, 1e4), projection=False
+    )
     law2.compute([0.0, 0, 0, 0], [0.5, 0, 0, 0], ref, 0.02)
     assert law2.Psi_hat[0] < 0.0
 
 
 def test_anti_windup_mask_and_effect():
     # X commanded 300, delivered 200; e2 < 0 would raise X further -> blocked; e2 > 0 allowed
-    m = anti_windup_mask([-0.1, -0.1, 0.1, 0.0], [300.0, 10.0, 300.0, 0.0],
-                         [200.0, 10.0, 200.0, 0.0])
+    m = anti_windup_mask(
+        [-0.1, -0.1, 0.1, 0.0], [300.0, 10.0, 300.0, 0.0], [200.0, 10.0, 200.0, 0.0]
+    )
     assert m.tolist() == [True, False, False, False]
-    law = AdaptiveBacksteppingLaw(K1=[0.5] * 4, K2=[30.0] * 4, gamma=np.full(15, 50.0),
-                                  projection=False)
+    law = AdaptiveBacksteppingLaw(
+        K1=[0.5] * 4, K2=[30.0] * 4, gamma=np.full(15, 50.0), projection=False
+    )
     p0 = law.Psi_hat.copy()
     law.set_achieved([-400.0, 0, 0, 0], [-200.0, 0, 0, 0])
-    law.compute([1.0, 0, 0, 0], np.zeros(4), REST, 0.02)    # e2 = +0.5 wants more negative X
+    law.compute([1.0, 0, 0, 0], np.zeros(4), REST, 0.02)  # e2 = +0.5 wants more negative X
     np.testing.assert_allclose(law.Psi_hat, p0)
     assert law.aw_active.tolist() == [True, False, False, False]
 
@@ -109,7 +134,11 @@ def test_anti_windup_mask_and_effect():
 def test_every_law_selectable_and_finite():
     for name in law_names():
         law = make_law(name, {})
-        tau = law.compute([1.0, -1.0, 5.5, 0.3], [0.1, 0.0, 0.0, 0.01],
-                          (np.array([0, 0, 5.0, 0]), np.zeros(4), np.zeros(4)), 0.02)
+        tau = law.compute(
+            [1.0, -1.0, 5.5, 0.3],
+            [0.1, 0.0, 0.0, 0.01],
+            (np.array([0, 0, 5.0, 0]), np.zeros(4), np.zeros(4)),
+            0.02,
+        )
         assert tau.shape == (4,) and np.all(np.isfinite(tau)), name
         assert law.estimates.shape == (15,)

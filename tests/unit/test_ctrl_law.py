@@ -1,11 +1,17 @@
 """Unit tests of the adaptive backstepping law (Ohrem et al. 2022, Theorem 1) on real numpy."""
+
 import math
 
 import numpy as np
 import pytest
 
-from rov_dp_controller.laws import (AdaptiveBacksteppingLaw, DisturbanceAdaptiveLaw,
-                                    IntegralBacksteppingLaw, make_law, phi_matrix)
+from rov_dp_controller.laws import (
+    AdaptiveBacksteppingLaw,
+    DisturbanceAdaptiveLaw,
+    IntegralBacksteppingLaw,
+    make_law,
+    phi_matrix,
+)
 from rov_dp_controller.laws.base import backstepping_signals
 from rov_dp_controller.reference_model import ReferenceModel
 from rov_msgs_py.kinematics import J
@@ -17,8 +23,7 @@ TAU_C = np.array([50.0, 50.0, 0.0, 0.0])
 
 def model_rhs(nu_dot, nu, psi, tau_c=TAU_C):
     """M nu_dot + D_l nu + D_n(nu) nu + g - J^T tau_c (eq. 28 right-hand side)."""
-    return (VEH.M * nu_dot + VEH.D_l * nu + VEH.D_n * np.abs(nu) * nu + VEH.g
-            - J(psi).T @ tau_c)
+    return VEH.M * nu_dot + VEH.D_l * nu + VEH.D_n * np.abs(nu) * nu + VEH.g - J(psi).T @ tau_c
 
 
 def test_phi_times_true_psi_equals_model():
@@ -50,16 +55,19 @@ def test_hand_computed_tau():
     ref = (np.array([0.0, 0.0, 0.0, math.radians(80)]), np.zeros(4), np.zeros(4))
     law = AdaptiveBacksteppingLaw(K1=K1, K2=K2, psi_hat_initial=np.zeros(15))
     tau = law.compute(eta, nu, ref, 0.0)
-    e1 = np.array([2.0, 0.0, 0.0, math.radians(10)])      # R^T(90deg) [0, 2, 0] = [2, 0, 0]
+    e1 = np.array([2.0, 0.0, 0.0, math.radians(10)])  # R^T(90deg) [0, 2, 0] = [2, 0, 0]
     nu_v = -np.array(K1) * e1
     e2 = np.array(nu) - nu_v
     np.testing.assert_allclose(tau, -np.array(K2) * e2 - e1, atol=1e-12)
 
 
 def test_heading_error_wrapped():
-    sig = backstepping_signals([0, 0, 0, math.radians(179)], np.zeros(4),
-                               (np.array([0, 0, 0, math.radians(-179)]), np.zeros(4),
-                                np.zeros(4)), np.eye(4))
+    sig = backstepping_signals(
+        [0, 0, 0, math.radians(179)],
+        np.zeros(4),
+        (np.array([0, 0, 0, math.radians(-179)]), np.zeros(4), np.zeros(4)),
+        np.eye(4),
+    )
     assert sig.e1[3] == pytest.approx(math.radians(-2))
 
 
@@ -73,22 +81,27 @@ def test_true_psi_zero_error_gives_feedforward():
         eta_d_dot = rng.normal(size=4)
         eta_d_dot[3] = r
         eta_d_ddot = rng.normal(size=4)
-        nu = J(psi).T @ eta_d_dot          # moving exactly with the reference
-        law = AdaptiveBacksteppingLaw(K1=[5, 5, 5, 1], K2=[30] * 4, gamma=np.full(15, 50.0),
-                                      psi_hat_initial=psi_true)
+        nu = J(psi).T @ eta_d_dot  # moving exactly with the reference
+        law = AdaptiveBacksteppingLaw(
+            K1=[5, 5, 5, 1], K2=[30] * 4, gamma=np.full(15, 50.0), psi_hat_initial=psi_true
+        )
         tau = law.compute(eta_d, nu, (eta_d, eta_d_dot, eta_d_ddot), 0.01)
         sig = law.last
         np.testing.assert_allclose(sig.e1, 0, atol=1e-12)
         np.testing.assert_allclose(sig.e2_bar, 0, atol=1e-12)
-        nu_dot = J(psi).T @ eta_d_ddot - np.array([[0, -r, 0, 0], [r, 0, 0, 0], [0, 0, 0, 0],
-                                                   [0, 0, 0, 0]]) @ nu
+        nu_dot = (
+            J(psi).T @ eta_d_ddot
+            - np.array([[0, -r, 0, 0], [r, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]]) @ nu
+        )
         np.testing.assert_allclose(tau, model_rhs(nu_dot, nu, psi), atol=1e-9)
-        np.testing.assert_allclose(law.estimates, psi_true, atol=1e-12)   # Psi_hat_dot = 0
+        np.testing.assert_allclose(law.estimates, psi_true, atol=1e-12)  # Psi_hat_dot = 0
 
 
 def test_make_law_and_disturbance_gamma():
-    law = make_law('disturbance-adaptive', {'K1': [5, 5, 5, 1], 'K2': [30] * 4,
-                                            'gamma': [50.0] * 15, 'unused': 1})
+    law = make_law(
+        'disturbance-adaptive',
+        {'K1': [5, 5, 5, 1], 'K2': [30] * 4, 'gamma': [50.0] * 15, 'unused': 1},
+    )
     assert isinstance(law, DisturbanceAdaptiveLaw)
     d = np.diag(law.Gamma)
     np.testing.assert_array_equal(d[:12], 0.0)
@@ -112,16 +125,18 @@ def simulate(law, eta0, eta_r_fn, T, omega=(0.2, 0.2, 0.2, 0.5), dt=0.01, sub=10
         r = ref.step(eta_r_fn(t), dt if k else 0.0)
         tau = law.compute(eta, nu, r, dt)
         for _ in range(sub):
-            nu_dot = (tau + J(eta[3]).T @ TAU_C - VEH.D_l * nu - VEH.D_n * np.abs(nu) * nu
-                      - VEH.g) / VEH.M
+            nu_dot = (
+                tau + J(eta[3]).T @ TAU_C - VEH.D_l * nu - VEH.D_n * np.abs(nu) * nu - VEH.g
+            ) / VEH.M
             eta = eta + h * (J(eta[3]) @ nu)
             nu = nu + h * nu_dot
         log.append((t, eta.copy(), r[0].copy()))
     return eta, nu, log
 
 
-@pytest.mark.parametrize('name', ['adaptive-backstepping', 'disturbance-adaptive',
-                                  'integral-backstepping'])
+@pytest.mark.parametrize(
+    'name', ['adaptive-backstepping', 'disturbance-adaptive', 'integral-backstepping']
+)
 def test_closed_loop_converges(name):
     params = {'K1': [5, 5, 5, 1], 'K2': [30] * 4, 'gamma': [50.0] * 15, 'K_I': [50, 50, 20, 50]}
     if name == 'disturbance-adaptive':
@@ -133,8 +148,9 @@ def test_closed_loop_converges(name):
         params['psi_hat_initial'] = p0
     law = make_law(name, params)
     target = np.array([5.0, 5.0, 10.0, math.pi / 2])
-    eta, nu, log = simulate(law, [0, 0, 5, 0], lambda t: target if t >= 5 else
-                            np.array([0, 0, 5, 0]), T=90.0)
+    eta, nu, log = simulate(
+        law, [0, 0, 5, 0], lambda t: target if t >= 5 else np.array([0, 0, 5, 0]), T=90.0
+    )
     err = eta - target
     assert np.all(np.abs(err[:3]) < 0.05), err
     assert abs(err[3]) < math.radians(1.0)
@@ -149,13 +165,14 @@ def test_closed_loop_converges(name):
 
 def test_routh_hurwitz_ki_limit_hand_computed_and_at_the_stability_boundary():
     from rov_dp_controller.laws.integral_backstepping import routh_hurwitz_ki_limit
+
     m, d = [144.0, 162.0, 450.0, 18.2], [250.0, 200.0, 175.0, 15.0]
     K1, K2 = [0.5, 0.5, 0.5, 10.0], [30.0, 30.0, 30.0, 0.5]
     lim = routh_hurwitz_ki_limit(m, d, K1, K2)
     # North by hand: (250 + 30)(0.5 * 30 + 1) / 144 = 4480 / 144; yaw: 15.5 * 6 / 18.2
     assert lim[0] == pytest.approx(4480.0 / 144.0)
     assert lim[3] == pytest.approx(93.0 / 18.2)
-    for i in range(4):                   # the cubic's roots cross the imaginary axis there
+    for i in range(4):  # the cubic's roots cross the imaginary axis there
         for f, stable in ((0.9, True), (1.1, False)):
             roots = np.roots([m[i], d[i] + K2[i], K1[i] * K2[i] + 1.0, f * lim[i]])
             assert (np.max(roots.real) < 0.0) == stable, (i, f, roots)

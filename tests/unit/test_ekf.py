@@ -1,10 +1,11 @@
 """Unit tests of the pure EKF (rov_ekf.ekf.DpEkf): convergence, wrap, late data, gate, NaN, NEES."""
+
 import math
 
 import numpy as np
 import pytest
 
-from rov_ekf.ekf import (COMPASS, DEPTH, DVL, USBL, DpEkf, default_gate, transition, wrap)
+from rov_ekf.ekf import COMPASS, DEPTH, DVL, USBL, DpEkf, default_gate, transition, wrap
 
 # the truth, the synthetic measurements and the feed / run helpers: fixture ekf_kit (conftest)
 
@@ -33,11 +34,23 @@ def test_transition_jacobian_and_exactness():
             Fn[:, j] = df / 2e-6
         assert np.abs(F - Fn).max() < 1e-8
         assert np.allclose(Q, Q.T) and np.min(np.linalg.eigvalsh(Q)) > -1e-15
+
     # constant nu over 0.1 s against a fine midpoint integration
     def f(y):
         p = y[3]
-        return np.array([math.cos(p) * y[4] - math.sin(p) * y[5],
-                         math.sin(p) * y[4] + math.cos(p) * y[5], y[6], y[7], 0, 0, 0, 0])
+        return np.array(
+            [
+                math.cos(p) * y[4] - math.sin(p) * y[5],
+                math.sin(p) * y[4] + math.cos(p) * y[5],
+                y[6],
+                y[7],
+                0,
+                0,
+                0,
+                0,
+            ]
+        )
+
     y = x.copy()
     h = 1e-4
     for _ in range(1000):
@@ -58,15 +71,15 @@ def test_initialization_needs_usbl_and_compass_and_uses_depth():
     ekf = DpEkf()
     r = ekf.update_dvl(0.0, [0, 0, 0], np.eye(3) * 1e-4)
     assert not r and 'not initialized' in r.reason
-    assert not ekf.update_depth(0.0, 7.0, 0.02 ** 2)
+    assert not ekf.update_depth(0.0, 7.0, 0.02**2)
     assert not ekf.update_usbl(0.1, [1.0, 2.0, 9.0], np.diag([0.02, 0.02, 0.09]))
     assert not ekf.initialized and ekf.predict_to(1.0) == (None, None)
     r = ekf.update_heading(0.2, 0.5, 1e-4)
     assert r and ekf.initialized and 'initialized' in r.reason
     assert ekf.t == pytest.approx(0.2)
-    assert ekf.x[:4] == pytest.approx([1.0, 2.0, 7.0, 0.5])          # D from depth
+    assert ekf.x[:4] == pytest.approx([1.0, 2.0, 7.0, 0.5])  # D from depth
     assert np.allclose(ekf.x[4:], 0.0)
-    assert np.diag(ekf.P) == pytest.approx([0.02, 0.02, 0.02 ** 2, 1e-4, 0.25, 0.25, 0.25, 0.01])
+    assert np.diag(ekf.P) == pytest.approx([0.02, 0.02, 0.02**2, 1e-4, 0.25, 0.25, 0.25, 0.01])
     # the compass used for init is a duplicate if it is sent again
     r = ekf.update_heading(0.2, 0.5, 1e-4)
     assert not r and 'duplicate' in r.reason
@@ -81,14 +94,16 @@ def test_convergence_rmse(nominal, ekf_kit):
     rmse_d = math.sqrt(np.mean(e[:, 2] ** 2))
     rmse_psi = math.degrees(math.sqrt(np.mean(e[:, 3] ** 2)))
     rmse_uv = math.sqrt(np.mean(e[:, 4] ** 2 + e[:, 5] ** 2))
-    print(f'\nRMSE after 30 s: horizontal {rmse_h:.4f} m, depth {rmse_d:.4f} m, '
-          f'heading {rmse_psi:.3f} deg, u/v {rmse_uv:.4f} m/s')
+    print(
+        f'\nRMSE after 30 s: horizontal {rmse_h:.4f} m, depth {rmse_d:.4f} m, '
+        f'heading {rmse_psi:.3f} deg, u/v {rmse_uv:.4f} m/s'
+    )
     assert rmse_h < 0.08
     assert rmse_d < 0.02
     assert rmse_psi < 0.5
-    assert rmse_uv < math.sqrt(2.0) * ekf_kit.SIG_DVL     # better than one raw DVL sample
+    assert rmse_uv < math.sqrt(2.0) * ekf_kit.SIG_DVL  # better than one raw DVL sample
     for s in (USBL, DVL, DEPTH, COMPASS):
-        assert ekf.stats[s].gated <= 2, (s, ekf.stats[s])      # 99.9 % gate: nearly all pass
+        assert ekf.stats[s].gated <= 2, (s, ekf.stats[s])  # 99.9 % gate: nearly all pass
         assert ekf.stats[s].accepted > 50
 
 
@@ -127,7 +142,7 @@ def test_late_usbl_is_refiltered_and_equals_in_order_processing(ekf_kit):
     late_i = next(i for i, m in enumerate(meas) if m[1] == USBL and abs(m[0] - 20.0) < 1e-9)
     late = meas[late_i]
     # delivered 1 s late: after everything stamped <= 21.0
-    delayed = meas[:late_i] + meas[late_i + 1:]
+    delayed = meas[:late_i] + meas[late_i + 1 :]
     j = next(i for i, m in enumerate(delayed) if m[0] > 21.0 + 1e-9)
     delayed = delayed[:j] + [late] + delayed[j:]
 
@@ -188,17 +203,20 @@ def test_outlier_rejected_by_gate_and_counted(ekf_kit):
     assert res2[k].ok
 
 
-@pytest.mark.parametrize('call', [
-    lambda e: e.update_usbl(5.0, [float('nan'), 0, 0], np.eye(3) * 0.02),
-    lambda e: e.update_usbl(5.0, [0, 0, 0], np.diag([0.02, float('inf'), 0.02])),
-    lambda e: e.update_dvl(5.0, [0, float('inf'), 0], np.eye(3) * 1e-4),
-    lambda e: e.update_depth(5.0, float('nan'), 0.01),
-    lambda e: e.update_depth(5.0, 5.0, float('nan')),
-    lambda e: e.update_heading(5.0, float('nan'), 1e-4),
-    lambda e: e.update_heading(float('nan'), 0.1, 1e-4),
-    lambda e: e.update_heading(5.0, 0.1, -1e-4),
-    lambda e: e.update_dvl(5.0, [0, 0], np.eye(3)),
-])
+@pytest.mark.parametrize(
+    'call',
+    [
+        lambda e: e.update_usbl(5.0, [float('nan'), 0, 0], np.eye(3) * 0.02),
+        lambda e: e.update_usbl(5.0, [0, 0, 0], np.diag([0.02, float('inf'), 0.02])),
+        lambda e: e.update_dvl(5.0, [0, float('inf'), 0], np.eye(3) * 1e-4),
+        lambda e: e.update_depth(5.0, float('nan'), 0.01),
+        lambda e: e.update_depth(5.0, 5.0, float('nan')),
+        lambda e: e.update_heading(5.0, float('nan'), 1e-4),
+        lambda e: e.update_heading(float('nan'), 0.1, 1e-4),
+        lambda e: e.update_heading(5.0, 0.1, -1e-4),
+        lambda e: e.update_dvl(5.0, [0, 0], np.eye(3)),
+    ],
+)
 def test_nan_rejected_state_unchanged(call, ekf_kit):
     truth = ekf_kit.Truth()
     ekf = DpEkf()
@@ -208,14 +226,16 @@ def test_nan_rejected_state_unchanged(call, ekf_kit):
     counts = ekf.counters()
     r = call(ekf)
     assert not r.ok and r.reason
-    assert ('non-finite' in r.reason or 'positive definite' in r.reason
-            or 'expected' in r.reason), r.reason
-    ok, reason = r                                         # tuple-style unpacking works
+    assert 'non-finite' in r.reason or 'positive definite' in r.reason or 'expected' in r.reason, (
+        r.reason
+    )
+    ok, reason = r  # tuple-style unpacking works
     assert ok is False and reason == r.reason
     assert np.array_equal(ekf.x, x) and np.array_equal(ekf.P, P) and ekf.t == t
     assert sum(v['invalid'] for v in ekf.counters().values()) == 1
-    assert sum(v['accepted'] for v in ekf.counters().values()) == \
-        sum(v['accepted'] for v in counts.values())
+    assert sum(v['accepted'] for v in ekf.counters().values()) == sum(
+        v['accepted'] for v in counts.values()
+    )
 
 
 def test_predict_to_does_not_touch_the_filter(ekf_kit):
@@ -229,7 +249,7 @@ def test_predict_to_does_not_touch_the_filter(ekf_kit):
         if not b.initialized:
             continue
         x1, P1 = b.predict_to(m[0] + 0.05)
-        x1[:] = 99.0                       # returned arrays are copies
+        x1[:] = 99.0  # returned arrays are copies
         assert np.array_equal(b.x, xb) and np.array_equal(b.P, Pb)
     assert np.array_equal(a.x, b.x) and np.array_equal(a.P, b.P)
     # covariance grows without position fixes

@@ -1,14 +1,27 @@
 """Unit tests of the issue-5 extensions of rov_ekf.ekf.DpEkf: model-aided process model with a
 current-force state, NED velocity bias, per-sensor configuration, absurd measurements, late
 inputs, 1 s delayed USBL and covariance health."""
+
 import math
 
 import numpy as np
 import pytest
 
-from rov_ekf.ekf import (COMPASS, DEFAULT_DVL_BIAS_SIGMA0, DEPTH, DVL, EXTRA_BIAS, EXTRA_CURRENT,
-                         EXTRA_DVL_BIAS, KINEMATIC, MODEL_AIDED, USBL, DpEkf, VehicleModel,
-                         general_step, wrap)
+from rov_ekf.ekf import (
+    COMPASS,
+    DEFAULT_DVL_BIAS_SIGMA0,
+    DEPTH,
+    DVL,
+    EXTRA_BIAS,
+    EXTRA_CURRENT,
+    EXTRA_DVL_BIAS,
+    MODEL_AIDED,
+    USBL,
+    DpEkf,
+    VehicleModel,
+    general_step,
+    wrap,
+)
 from rov_msgs_py.vehicle import load_vehicle
 
 # Truth, make_measurements, feed, run and the noise levels: fixture ekf_kit (conftest)
@@ -33,8 +46,12 @@ def test_model_aided_step_jacobian():
     tau = np.array([30.0, -10.0, 98.0, 2.0])
     for dt in (0.01, 0.1):
         _, F, Q = general_step(x, dt, np.ones(3) * 0.01, 0.01, EXTRA_CURRENT, 1.0, veh, tau)
-        Fn = _num_jac(lambda y: general_step(y, dt, np.ones(3) * 0.01, 0.01, EXTRA_CURRENT,
-                                             1.0, veh, tau)[0], x)
+        Fn = _num_jac(
+            lambda y, dt=dt: general_step(
+                y, dt, np.ones(3) * 0.01, 0.01, EXTRA_CURRENT, 1.0, veh, tau
+            )[0],
+            x,
+        )
         # |nu| is not differentiable in the exponential rate: allow the small phi' term
         assert np.abs(F - Fn).max() < 2e-3 * dt / 0.01
         assert np.allclose(Q, Q.T) and np.min(np.linalg.eigvalsh(Q)) > -1e-15
@@ -49,9 +66,11 @@ def test_bias_step_jacobian():
 
 def _plant_run(ekf_kit, t_end=60.0, seed=3):
     from rov_sim.dynamics import Paper4DofPlant
+
     veh = load_vehicle()
-    plant = Paper4DofPlant(veh, tau_c_ned=(40.0, -30.0, 0.0, 0.0),
-                           eta0=(0.0, 0.0, 5.0, math.radians(175)))
+    plant = Paper4DofPlant(
+        veh, tau_c_ned=(40.0, -30.0, 0.0, 0.0), eta0=(0.0, 0.0, 5.0, math.radians(175))
+    )
     rng = np.random.default_rng(seed)
     B = np.linalg.pinv(veh.B)
     meas, inputs, truth = [], [], []
@@ -59,17 +78,30 @@ def _plant_run(ekf_kit, t_end=60.0, seed=3):
         t = k * 0.01
         eta, nu = plant.eta, plant.nu
         if k % 100 == 0:
-            meas.append((t, USBL, eta[:3] + rng.normal(0, [0.15, 0.15, 0.3]),
-                         np.diag([0.15 ** 2, 0.15 ** 2, 0.09])))
+            meas.append(
+                (
+                    t,
+                    USBL,
+                    eta[:3] + rng.normal(0, [0.15, 0.15, 0.3]),
+                    np.diag([0.15**2, 0.15**2, 0.09]),
+                )
+            )
         if k % 20 == 0:
             meas.append((t, DVL, nu[:3] + rng.normal(0, 0.01, 3), np.eye(3) * 1e-4))
         if k % 10 == 0:
-            meas.append((t, DEPTH, eta[2] + rng.normal(0, 0.02), 0.02 ** 2))
-            meas.append((t, COMPASS, wrap(eta[3] + rng.normal(0, ekf_kit.SIG_HDG)),
-                         ekf_kit.SIG_HDG ** 2))
+            meas.append((t, DEPTH, eta[2] + rng.normal(0, 0.02), 0.02**2))
+            meas.append(
+                (t, COMPASS, wrap(eta[3] + rng.normal(0, ekf_kit.SIG_HDG)), ekf_kit.SIG_HDG**2)
+            )
         truth.append((t, eta, nu))
-        tau = np.array([20.0 * math.sin(0.1 * t), 10.0, 98.1 - 200.0 * (5.0 - eta[2]) * 0 +
-                        300.0 * (eta[2] - 5.0) * -1.0, 5.0 * math.sin(0.05 * t)])
+        tau = np.array(
+            [
+                20.0 * math.sin(0.1 * t),
+                10.0,
+                98.1 - 200.0 * (5.0 - eta[2]) * 0 + 300.0 * (eta[2] - 5.0) * -1.0,
+                5.0 * math.sin(0.05 * t),
+            ]
+        )
         plant.step(0.01, np.clip(veh.thrust_to_normalized(B @ tau), -1, 1))
         inputs.append((t, plant.tau))
     return meas, inputs, truth, plant
@@ -78,8 +110,7 @@ def _plant_run(ekf_kit, t_end=60.0, seed=3):
 def test_model_aided_estimates_current_force_and_survives_dvl_dropout(ekf_kit):
     meas, inputs, truth, plant = _plant_run(ekf_kit, 70.0)
     cfg = dict(accel_sigma=(0.002,) * 3, yaw_accel_sigma=0.0005, extra_sigma=0.01)
-    ma = DpEkf(process_model=MODEL_AIDED, vehicle=load_vehicle(), extra_states=EXTRA_CURRENT,
-               **cfg)
+    ma = DpEkf(process_model=MODEL_AIDED, vehicle=load_vehicle(), extra_states=EXTRA_CURRENT, **cfg)
     kin = DpEkf()
     ev = [(m[0], 0, m) for m in meas if not (DVL == m[1] and 40.0 <= m[0] < 60.0)]
     ev += [(t, 1, (t, tau)) for t, tau in inputs]
@@ -87,12 +118,12 @@ def test_model_aided_estimates_current_force_and_survives_dvl_dropout(ekf_kit):
     for _, kind, pl in ev:
         if kind:
             ma.add_input(*pl)
-            kin.add_input(*pl)                       # ignored by the kinematic filter
+            kin.add_input(*pl)  # ignored by the kinematic filter
         else:
             ekf_kit.feed(ma, pl)
             ekf_kit.feed(kin, pl)
     assert np.allclose(ma.x[8:10], [40.0, -30.0], atol=8.0), ma.x[8:10]
-    eta, nu = truth[-1][1], truth[-1][2]
+    eta = truth[-1][1]
     assert math.hypot(*(ma.x[:2] - eta[:2])) < 0.3
     # during the dropout the model carries the velocity: better than dead reckoning on a
     # constant-velocity model (compare at 59.9 s)
@@ -113,8 +144,10 @@ def test_model_aided_needs_vehicle_and_bad_combinations():
 
 def test_late_input_refilters_like_in_order(ekf_kit):
     meas, inputs, _, _ = _plant_run(ekf_kit, 12.0)
-    mk = lambda: DpEkf(process_model=MODEL_AIDED, vehicle=load_vehicle(),  # noqa: E731
-                       extra_states=EXTRA_CURRENT)
+
+    def mk():
+        return DpEkf(process_model=MODEL_AIDED, vehicle=load_vehicle(), extra_states=EXTRA_CURRENT)
+
     a, b = mk(), mk()
     ev = [(m[0], 0, m) for m in meas] + [(t, 1, (t, tau)) for t, tau in inputs]
     ev.sort(key=lambda e: (e[0], e[1]))
@@ -123,7 +156,7 @@ def test_late_input_refilters_like_in_order(ekf_kit):
         if kind:
             a.add_input(*pl)
             if 5.0 <= pl[0] < 5.3:
-                late.append(pl)                      # b gets these 0.3 s late
+                late.append(pl)  # b gets these 0.3 s late
             else:
                 b.add_input(*pl)
         else:
@@ -144,8 +177,10 @@ def test_usbl_one_second_late_equals_in_order(ekf_kit):
     for m in meas:
         ekf_kit.feed(a, m)
     b = DpEkf()
-    delayed = sorted([(m[0] + (1.0 if m[1] == USBL and m[0] > 0 else 0.0), i, m)
-                      for i, m in enumerate(meas)], key=lambda e: (e[0], e[1]))
+    delayed = sorted(
+        [(m[0] + (1.0 if m[1] == USBL and m[0] > 0 else 0.0), i, m) for i, m in enumerate(meas)],
+        key=lambda e: (e[0], e[1]),
+    )
     res = [ekf_kit.feed(b, m) for _, _, m in delayed]
     # every USBL fix after the first arrived 1 s late: each one is re-filtered from its stamp
     # (none dropped as too old), the last message of all is such a fix and it is fused, and the
@@ -170,13 +205,15 @@ def test_ned_velocity_bias_converges(ekf_kit):
         pos = x[:3].copy()
         pos[:2] += drift * t
         if k % 100 == 0:
-            ekf.update_usbl(t, pos + rng.normal(0, [0.15, 0.15, 0.3]),
-                            np.diag([0.0225, 0.0225, 0.09]))
+            ekf.update_usbl(
+                t, pos + rng.normal(0, [0.15, 0.15, 0.3]), np.diag([0.0225, 0.0225, 0.09])
+            )
         if k % 20 == 0:
-            ekf.update_dvl(t, x[4:7] + rng.normal(0, ekf_kit.SIG_DVL, 3),
-                           np.eye(3) * ekf_kit.SIG_DVL ** 2)
+            ekf.update_dvl(
+                t, x[4:7] + rng.normal(0, ekf_kit.SIG_DVL, 3), np.eye(3) * ekf_kit.SIG_DVL**2
+            )
         if k % 10 == 0:
-            ekf.update_heading(t, x[3] + rng.normal(0, ekf_kit.SIG_HDG), ekf_kit.SIG_HDG ** 2)
+            ekf.update_heading(t, x[3] + rng.normal(0, ekf_kit.SIG_HDG), ekf_kit.SIG_HDG**2)
     assert np.allclose(ekf.x[8:10], drift, atol=0.015), ekf.x[8:10]
 
 
@@ -198,15 +235,17 @@ def test_dvl_body_bias_converges_and_position_stays_unbiased(ekf_kit, psi):
             x = truth.state(t)
             x[3] = psi
             if k % 100 == 0:
-                ekf.update_usbl(t, x[:3] + rng.normal(0, [0.15, 0.15, 0.3]),
-                                np.diag([0.0225, 0.0225, 0.09]))
+                ekf.update_usbl(
+                    t, x[:3] + rng.normal(0, [0.15, 0.15, 0.3]), np.diag([0.0225, 0.0225, 0.09])
+                )
             if k % 20 == 0:
                 v = x[4:7].copy()
                 v[:2] += b
-                ekf.update_dvl(t, v + rng.normal(0, ekf_kit.SIG_DVL, 3),
-                               np.eye(3) * ekf_kit.SIG_DVL ** 2)
+                ekf.update_dvl(
+                    t, v + rng.normal(0, ekf_kit.SIG_DVL, 3), np.eye(3) * ekf_kit.SIG_DVL**2
+                )
             if k % 10 == 0:
-                ekf.update_heading(t, x[3] + rng.normal(0, ekf_kit.SIG_HDG), ekf_kit.SIG_HDG ** 2)
+                ekf.update_heading(t, x[3] + rng.normal(0, ekf_kit.SIG_HDG), ekf_kit.SIG_HDG**2)
             if k % 100 == 50 and t > 60.0 and ekf.initialized:
                 xe, _ = ekf.predict_to(t)
                 e.append(xe[:2] - x[:2])
@@ -225,7 +264,7 @@ def test_fuse_mask_sigma_override_and_disable(ekf_kit):
     meas = ekf_kit.make_measurements(truth, 20.0)
     ekf = DpEkf()
     ekf.configure_sensor(USBL, fuse=(True, True, False))
-    assert ekf.gates[USBL] == pytest.approx(13.816, abs=1e-3)     # chi2(0.999, 2)
+    assert ekf.gates[USBL] == pytest.approx(13.816, abs=1e-3)  # chi2(0.999, 2)
     ekf.configure_sensor(DVL, sigma=(0.05, 0.05, 0.05))
     for m in meas:
         ekf_kit.feed(ekf, m)
@@ -248,13 +287,16 @@ def test_fuse_mask_sigma_override_and_disable(ekf_kit):
     del P0
 
 
-@pytest.mark.parametrize('call,why', [
-    (lambda e: e.update_usbl(5.0, [1e6, 0, 5], np.eye(3) * 0.02), 'absurd'),
-    (lambda e: e.update_dvl(5.0, [50.0, 0, 0], np.eye(3) * 1e-4), 'absurd'),
-    (lambda e: e.update_depth(5.0, -2e4, 0.01), 'absurd'),
-    (lambda e: e.update_usbl(5.0, [0, 0, 5], np.eye(3) * 1e9), 'absurd covariance'),
-    (lambda e: e.update_heading(5.0, 1e9, 1e-4), 'absurd'),
-])
+@pytest.mark.parametrize(
+    'call,why',
+    [
+        (lambda e: e.update_usbl(5.0, [1e6, 0, 5], np.eye(3) * 0.02), 'absurd'),
+        (lambda e: e.update_dvl(5.0, [50.0, 0, 0], np.eye(3) * 1e-4), 'absurd'),
+        (lambda e: e.update_depth(5.0, -2e4, 0.01), 'absurd'),
+        (lambda e: e.update_usbl(5.0, [0, 0, 5], np.eye(3) * 1e9), 'absurd covariance'),
+        (lambda e: e.update_heading(5.0, 1e9, 1e-4), 'absurd'),
+    ],
+)
 def test_absurd_rejected_with_reason_state_unchanged(ekf_kit, call, why):
     ekf = DpEkf()
     for m in ekf_kit.make_measurements(ekf_kit.Truth(), 4.0):
@@ -302,7 +344,7 @@ def test_extended_heading_wrap_model_aided(ekf_kit):
             if ekf.initialized and pl[1] == COMPASS:
                 errs.append(wrap(ekf.x[3] - tr[round(pl[0], 2)][0][3]))
     psis = [eta[3] for _, eta, _ in truth]
-    assert np.any(np.abs(np.diff(psis)) > math.pi)       # the truth did cross +-180
+    assert np.any(np.abs(np.diff(psis)) > math.pi)  # the truth did cross +-180
     assert np.max(np.abs(errs[10:])) < math.radians(2.0)
 
 
@@ -310,8 +352,11 @@ def test_process_noise_defaults_in_sync():
     """The tuned process noise (docs/results/ekf.md) is the default of DpEkf, of the node's
     config/ekf.yaml (and of the Monte Carlo, which measures it: tests/unit/test_montecarlo.py)."""
     import os
+
     import yaml
+
     from rov_ekf import ekf as ekf_mod
+
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     with open(os.path.join(root, 'ros2_ws', 'src', 'rov_ekf', 'config', 'ekf.yaml')) as f:
         p = yaml.safe_load(f)['/**/ekf']['ros__parameters']
@@ -325,14 +370,15 @@ def test_process_noise_defaults_in_sync():
 def test_aided_process_noise_ramps_after_the_last_dvl_and_replays(ekf_kit):
     """The body acceleration density is accel_sigma_aided right after a fused DVL sample and
     ramps to accel_sigma over aided_ramp_s; late (re-filtered) data give the same result."""
-    e = DpEkf(accel_sigma=(0.04, 0.04, 0.006), accel_sigma_aided=(0.015, 0.015, 0.006),
-              aided_ramp_s=2.0)
-    assert np.sqrt(e._q_acc_at(0.0)) == pytest.approx([0.04, 0.04, 0.006])   # no DVL yet
+    e = DpEkf(
+        accel_sigma=(0.04, 0.04, 0.006), accel_sigma_aided=(0.015, 0.015, 0.006), aided_ramp_s=2.0
+    )
+    assert np.sqrt(e._q_acc_at(0.0)) == pytest.approx([0.04, 0.04, 0.006])  # no DVL yet
     e._last_dvl_t = 10.0
     assert np.sqrt(e._q_acc_at(10.0)) == pytest.approx([0.015, 0.015, 0.006])
     assert np.sqrt(e._q_acc_at(11.0)) == pytest.approx([0.0275, 0.0275, 0.006])
     assert np.sqrt(e._q_acc_at(15.0)) == pytest.approx([0.04, 0.04, 0.006])
-    off = DpEkf(accel_sigma=(0.01,) * 3, accel_sigma_aided=(0.05,) * 3)    # capped: off
+    off = DpEkf(accel_sigma=(0.01,) * 3, accel_sigma_aided=(0.05,) * 3)  # capped: off
     off._last_dvl_t = 0.0
     assert np.sqrt(off._q_acc_at(0.0)) == pytest.approx([0.01] * 3)
     # in order vs. with late DVL samples (re-filtered): same estimate
@@ -342,8 +388,11 @@ def test_aided_process_noise_ramps_after_the_last_dvl_and_replays(ekf_kit):
     for m in meas:
         ekf_kit.feed(a, m)
     late = [i for i, m in enumerate(meas) if m[1] == DVL and 6.0 < m[0] < 7.0]
-    order = [i for i, m in enumerate(meas) if i not in late and m[0] <= 7.5] + late + \
-        [i for i, m in enumerate(meas) if i not in late and m[0] > 7.5]
+    order = (
+        [i for i, m in enumerate(meas) if i not in late and m[0] <= 7.5]
+        + late
+        + [i for i, m in enumerate(meas) if i not in late and m[0] > 7.5]
+    )
     for i in order:
         ekf_kit.feed(b, meas[i])
     assert b.n_replays > 0

@@ -1,23 +1,24 @@
 """Gate lock-out recovery: a filter that was driven off cannot stay locked out by its own gate."""
+
 import numpy as np
 
 from rov_ekf.ekf import DVL, EXTRA_DVL_BIAS, GATE_LOCKOUT_COUNT, USBL, DpEkf
 
 
 def _init(ekf):
-    R = np.diag([0.15 ** 2, 0.15 ** 2, 0.3 ** 2])
+    R = np.diag([0.15**2, 0.15**2, 0.3**2])
     # a compass heading alone does not initialize the filter: it is kept for the first fix
     r = ekf.update_heading(0.0, 0.0, np.radians(0.5) ** 2)
     assert not r.ok and 'waiting for usbl' in r.reason and not ekf.initialized, r
     ekf.update_usbl(0.0, np.array([0.0, 0.0, 5.0]), R)
-    ekf.update_depth(0.0, 5.0, 0.02 ** 2)
+    ekf.update_depth(0.0, 5.0, 0.02**2)
     assert ekf.initialized
-    for k in range(1, 20):                      # settle at rest
+    for k in range(1, 20):  # settle at rest
         t = float(k)
         ekf.update_dvl(t - 0.5, np.zeros(3), np.eye(3) * 1e-4)
         ekf.update_usbl(t, np.array([0.0, 0.0, 5.0]), R)
         ekf.update_heading(t, 0.0, np.radians(0.5) ** 2)
-        ekf.update_depth(t, 5.0, 0.02 ** 2)
+        ekf.update_depth(t, 5.0, 0.02**2)
     return R
 
 
@@ -26,13 +27,13 @@ def test_consecutive_gated_fixes_end_in_a_recovery():
     R = _init(ekf)
     n = GATE_LOCKOUT_COUNT[USBL]
     results = []
-    for k in range(n + 3):                      # the vehicle really is 3 m north now
+    for k in range(n + 3):  # the vehicle really is 3 m north now
         t = 20.0 + k
         ekf.update_dvl(t - 0.5, np.zeros(3), np.eye(3) * 1e-4)
         results.append(ekf.update_usbl(t, np.array([3.0, 0.0, 5.0]), R))
     assert [r.ok for r in results[:n]] == [False] * n
     assert all('gate' in r.reason for r in results[:n])
-    assert results[n].ok                          # the recovery fuses it
+    assert results[n].ok  # the recovery fuses it
     c = ekf.counters()[USBL]
     assert c['lockout_recoveries'] == 1 and c['gated'] == n
     x, _ = ekf.predict_to(20.0 + n + 2)
@@ -42,7 +43,7 @@ def test_consecutive_gated_fixes_end_in_a_recovery():
 def test_isolated_outliers_do_not_trigger_recovery():
     ekf = DpEkf()
     R = _init(ekf)
-    for k in range(30):                           # every other fix is a 5 m outlier
+    for k in range(30):  # every other fix is a 5 m outlier
         t = 20.0 + k
         z = np.array([5.0, 0.0, 5.0]) if k % 2 else np.array([0.0, 0.0, 5.0])
         ekf.update_usbl(t, z, R)
@@ -61,9 +62,9 @@ def test_recovery_with_late_fixes_counts_past_the_buffer():
     R = _init(ekf)
     n = GATE_LOCKOUT_COUNT[USBL]
     results = []
-    for k in range(n + 3):                      # the vehicle really is 3 m north now
+    for k in range(n + 3):  # the vehicle really is 3 m north now
         t = 20.0 + k
-        for j in range(1, 6):                   # DVL at 5 Hz up to t + 0.4, then the late fix
+        for j in range(1, 6):  # DVL at 5 Hz up to t + 0.4, then the late fix
             ekf.update_dvl(t - 0.6 + 0.2 * j, np.zeros(3), np.eye(3) * 1e-4)
         results.append(ekf.update_usbl(t, np.array([3.0, 0.0, 5.0]), R))
     assert [r.ok for r in results[:n]] == [False] * n, [r.reason for r in results]
@@ -80,15 +81,15 @@ def test_dvl_recovery_does_not_move_the_bias_states():
     ekf = DpEkf(extra_states=EXTRA_DVL_BIAS)
     R = _init(ekf)
     n = GATE_LOCKOUT_COUNT[DVL]
-    v = np.array([0.4, 0.0, 0.0])               # pushed north at 0.4 m/s from t = 20
+    v = np.array([0.4, 0.0, 0.0])  # pushed north at 0.4 m/s from t = 20
     res = []
-    for k in range(1, 51):                      # 10 s of DVL at 5 Hz, USBL at 1 Hz
+    for k in range(1, 51):  # 10 s of DVL at 5 Hz, USBL at 1 Hz
         t = 20.0 + 0.2 * k
         res.append(ekf.update_dvl(t, v, np.eye(3) * 1e-4))
         if k % 5 == 0:
             ekf.update_usbl(t, np.array([0.4 * (t - 20.0), 0.0, 5.0]), R)
-    assert not all(r.ok for r in res[:n])      # the step was gated first ...
-    assert ekf.counters()[DVL]['lockout_recoveries'] >= 1   # ... then recovered
+    assert not all(r.ok for r in res[:n])  # the step was gated first ...
+    assert ekf.counters()[DVL]['lockout_recoveries'] >= 1  # ... then recovered
     x, _ = ekf.predict_to(30.0)
     assert abs(x[4] - 0.4) < 0.02, x[4]
     assert np.all(np.abs(x[8:10]) < 0.01), x[8:10]

@@ -1,4 +1,5 @@
 """rov_msgs_py.kinematics: angle wraps (ranges, end points, exactness), rotations, J4, J6, S."""
+
 import math
 
 import numpy as np
@@ -8,8 +9,12 @@ from rov_msgs_py import kinematics as kin
 
 PI = math.pi
 RNG = np.random.default_rng(12)
-ANGLES = np.concatenate([RNG.uniform(-50.0, 50.0, 2000), [0.0, -0.0, PI, -PI, 2 * PI, -2 * PI,
-                                                          3 * PI, -3 * PI, 1e-300, -1e-300]])
+ANGLES = np.concatenate(
+    [
+        RNG.uniform(-50.0, 50.0, 2000),
+        [0.0, -0.0, PI, -PI, 2 * PI, -2 * PI, 3 * PI, -3 * PI, 1e-300, -1e-300],
+    ]
+)
 
 
 def _reference_fmod_wrap(a: float) -> float:
@@ -30,7 +35,7 @@ def test_wrap_angle_boundaries():
     assert kin.wrap_angle(-3 * PI) == pytest.approx(PI)
     assert kin.wrap_angle(2 * PI) == pytest.approx(0.0, abs=1e-15)
     assert kin.wrap_angle(math.nextafter(-PI, 0.0)) == math.nextafter(-PI, 0.0)
-    just_above = kin.wrap_angle(math.nextafter(PI, 4.0))     # a + pi rounds to 2 pi here
+    just_above = kin.wrap_angle(math.nextafter(PI, 4.0))  # a + pi rounds to 2 pi here
     assert -PI < just_above <= PI and abs(abs(just_above) - PI) < 1e-15
     assert kin.wrap_angle(1.5 * PI) == pytest.approx(-0.5 * PI)
     assert kin.wrap_angle(-7.0) == pytest.approx(-7.0 + 2 * PI)
@@ -40,7 +45,7 @@ def test_wrap_angle_boundaries():
 def test_wrap_angle_in_range_is_exact_and_idempotent():
     inside = RNG.uniform(-PI, PI, 5000)
     for a in inside:
-        assert kin.wrap_angle(a) == a               # exact, not merely close
+        assert kin.wrap_angle(a) == a  # exact, not merely close
     for a in ANGLES:
         w = kin.wrap_angle(a)
         assert -PI < w <= PI
@@ -74,8 +79,9 @@ def test_wrap_angle_array_equals_the_fmod_form_bit_for_bit():
 
 def test_wrap_angle_agrees_with_array_wrap_outside_the_range():
     out = ANGLES[np.abs(ANGLES) > PI + 1e-9]
-    assert np.allclose([kin.wrap_angle(a) for a in out], kin.wrap_angle_array(out),
-                       rtol=0.0, atol=1e-12)
+    assert np.allclose(
+        [kin.wrap_angle(a) for a in out], kin.wrap_angle_array(out), rtol=0.0, atol=1e-12
+    )
 
 
 def test_ssa_is_half_open_below():
@@ -108,7 +114,7 @@ def test_elementary_rotation_axes_and_sense():
     a = 0.4
     for rot, axis in ((kin.rot_x, 0), (kin.rot_y, 1), (kin.rot_z, 2)):
         e = np.eye(3)[axis]
-        np.testing.assert_allclose(rot(a) @ e, e)                   # the axis is fixed
+        np.testing.assert_allclose(rot(a) @ e, e)  # the axis is fixed
         np.testing.assert_allclose(rot(a) @ rot(-a), np.eye(3), atol=1e-15)
         np.testing.assert_allclose(rot(a) @ rot(0.3), rot(a + 0.3), atol=1e-15)
     # NED heading: psi = +90 deg turns the body x axis (forward) to east
@@ -122,8 +128,7 @@ def test_elementary_rotation_axes_and_sense():
 def test_rzyx_is_the_composition_of_elementary_rotations():
     for phi, th, psi in RNG.uniform(-PI, PI, (100, 3)):
         R = kin.Rzyx(phi, th, psi)
-        np.testing.assert_allclose(R, kin.rot_z(psi) @ kin.rot_y(th) @ kin.rot_x(phi),
-                                   atol=1e-15)
+        np.testing.assert_allclose(R, kin.rot_z(psi) @ kin.rot_y(th) @ kin.rot_x(phi), atol=1e-15)
         np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-14)
         assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-13)
     np.testing.assert_array_equal(kin.Rzyx(0.0, 0.0, 0.7), kin.rot_z(0.7))
@@ -156,6 +161,7 @@ def test_j6_is_blockdiag_and_matches_the_6dof_plant_kinematics():
     # the plant kernel inlines the same kinematics: eta_dot = J6 nu (no current)
     from rov_msgs_py.vehicle import load_vehicle
     from rov_sim.plant6dof import SixDofPlant
+
     plant = SixDofPlant(load_vehicle())
     nu = np.array([0.3, -0.1, 0.05, 0.02, -0.03, 0.1])
     x = np.concatenate([[1.0, 2.0, 5.0, phi, th, psi], nu])
@@ -183,8 +189,9 @@ def test_smtrx_is_the_cross_product():
         np.testing.assert_array_equal(S.T, -S)
         np.testing.assert_allclose(S @ a, np.zeros(3), atol=1e-14)
     assert kin.skew is kin.Smtrx
-    np.testing.assert_array_equal(kin.Smtrx([1.0, 2.0, 3.0]),
-                                  [[0.0, -3.0, 2.0], [3.0, 0.0, -1.0], [-2.0, 1.0, 0.0]])
+    np.testing.assert_array_equal(
+        kin.Smtrx([1.0, 2.0, 3.0]), [[0.0, -3.0, 2.0], [3.0, 0.0, -1.0], [-2.0, 1.0, 0.0]]
+    )
 
 
 def test_callers_use_the_module():
@@ -197,6 +204,7 @@ def test_callers_use_the_module():
     from rov_ekf import ekf
     from rov_msgs_py import contract, convert, vehicle
     from rov_sim import dynamics, plant6dof
+
     with pytest.raises(ImportError):
         importlib.import_module('rov_msgs_py.angles')
     assert not hasattr(convert, 'wrap_angle')

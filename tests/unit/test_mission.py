@@ -1,4 +1,5 @@
 """Scenario schedules and station-keeping metrics."""
+
 import math
 
 import numpy as np
@@ -15,7 +16,7 @@ def test_metrics_against_hand_values():
         off = 0.3 if k % 2 else 0.1
         r.add_truth(t, sp + [off, 0.0, 0.02, math.radians(1.0)], sp)
         r.add_command(t, [0.2, 1.0 if k % 4 == 0 else 0.1, 0, 0, 0, 0])
-    r.add_truth(10.0, sp, None)        # DP off: not recorded
+    r.add_truth(10.0, sp, None)  # DP off: not recorded
     rep = r.report(metrics_from_s=0.0)
     assert rep['ne_mean_m'] == pytest.approx(0.2)
     assert rep['ne_std_m'] == pytest.approx(0.1)

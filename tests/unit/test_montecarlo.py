@@ -1,6 +1,7 @@
 """The EKF Monte Carlo (scripts/ekf_montecarlo.py over scripts/montecarlo/): its truth takes the
 sensor figures from rov_sim's `field` profile, and docs/results/ekf.md is the rendering of the
 committed report docs/results/ekf.json (with ekf_bias0.json)."""
+
 import importlib
 import importlib.machinery
 import importlib.util
@@ -24,8 +25,9 @@ def montecarlo_module(name):
     """Import scripts/montecarlo/<name> (the package scripts/ekf_montecarlo.py imports as a
     sibling) without touching sys.path."""
     if 'montecarlo' not in sys.modules:
-        spec = importlib.machinery.PathFinder.find_spec('montecarlo',
-                                                        [os.path.join(ROOT, 'scripts')])
+        spec = importlib.machinery.PathFinder.find_spec(
+            'montecarlo', [os.path.join(ROOT, 'scripts')]
+        )
         mod = importlib.util.module_from_spec(spec)
         sys.modules['montecarlo'] = mod
         spec.loader.exec_module(mod)
@@ -45,8 +47,12 @@ def test_truth_sensor_figures_are_the_field_profile():
     assert truth.SIG_DVL == 0.01 and truth.SIG_DEPTH == 0.02
     assert truth.SIG_HDG == math.radians(0.5) == FIELD_SPECS['compass'].sigma[0]
     assert tuple(truth.DVL_BIAS_RW) == FIELD_SPECS['dvl'].bias_rw
-    bigger = dict(FIELD_SPECS, usbl=FIELD_SPECS['usbl'].__class__(
-        'usbl', NS_PER_S // 2, (0.3, 0.3, 0.6), extra={'range_coeff': 0.0}))
+    bigger = dict(
+        FIELD_SPECS,
+        usbl=FIELD_SPECS['usbl'].__class__(
+            'usbl', NS_PER_S // 2, (0.3, 0.3, 0.6), extra={'range_coeff': 0.0}
+        ),
+    )
     g = truth.field_sensors(bigger)
     assert g[USBL].every == 50 and g[USBL].sigma == (0.3, 0.3, 0.6)
 
@@ -67,10 +73,23 @@ def test_committed_report_renders_the_committed_markdown():
     metrics, report = montecarlo_module('metrics'), montecarlo_module('report')
     with open(os.path.join(RESULTS, 'ekf.json')) as f:
         r = json.load(f)
-    assert list(r) == ['run', 'sensors', 'truth', 'filter', 'nominal', 'outliers', 'delay',
-                       'delay_uncompensated', 'dropout', 'heading', 'compare', 'checks']
+    assert list(r) == [
+        'run',
+        'sensors',
+        'truth',
+        'filter',
+        'nominal',
+        'outliers',
+        'delay',
+        'delay_uncompensated',
+        'dropout',
+        'heading',
+        'compare',
+        'checks',
+    ]
     assert metrics.checks(r) == r['checks']
     with open(os.path.join(RESULTS, 'ekf.md')) as f:
         md = f.read()
-    assert report.markdown(r, 'docs/results/ekf.json', RESULTS) == md, \
+    assert report.markdown(r, 'docs/results/ekf.json', RESULTS) == md, (
         'docs/results/ekf.md is stale: rerun scripts/ekf_montecarlo.py (README command)'
+    )

@@ -61,8 +61,11 @@ def imported_modules(path: str):
                 found.add(node.module.split('.')[0])
         elif isinstance(node, ast.Constant) and isinstance(node.value, str):
             head, _, rest = node.value.partition('.')
-            if head in PACKAGES and rest and os.path.exists(
-                    os.path.join(SRC, head, head, rest.replace('.', os.sep) + '.py')):
+            if (
+                head in PACKAGES
+                and rest
+                and os.path.exists(os.path.join(SRC, head, head, rest.replace('.', os.sep) + '.py'))
+            ):
                 found.add(head)
         for child in ast.iter_child_nodes(node):
             walk(child, parents + [node])
@@ -87,17 +90,25 @@ def declared_keys(pkg: str):
 
 
 def test_every_package_is_checked():
-    assert {'rov_msgs_py', 'rov_sim', 'rov_ekf', 'rov_dp_controller', 'rov_bridge',
-            'rov_bringup'} <= set(PACKAGES)
+    assert {
+        'rov_msgs_py',
+        'rov_sim',
+        'rov_ekf',
+        'rov_dp_controller',
+        'rov_bridge',
+        'rov_bringup',
+    } <= set(PACKAGES)
 
 
 def test_the_import_scan_sees_lazy_and_skips_optional_imports(tmp_path):
     f = tmp_path / 'm.py'
-    f.write_text('import os\n'
-                 'def f():\n    from rov_sim.dynamics import Plant\n'
-                 'try:\n    import numba\nexcept ImportError:\n    numba = None\n'
-                 'from . import sibling\n'
-                 "NODES = [('ekf', 'rov_ekf.ekf_node', 'EkfNode'), 'rov_ekf.not_a_module']\n")
+    f.write_text(
+        'import os\n'
+        'def f():\n    from rov_sim.dynamics import Plant\n'
+        'try:\n    import numba\nexcept ImportError:\n    numba = None\n'
+        'from . import sibling\n'
+        "NODES = [('ekf', 'rov_ekf.ekf_node', 'EkfNode'), 'rov_ekf.not_a_module']\n"
+    )
     assert imported_modules(str(f)) == {'os', 'rov_sim', 'rov_ekf'}
     f.write_text("x = 'rov_ekf.not_a_module'\n")
     assert imported_modules(str(f)) == set()
@@ -114,35 +125,58 @@ def test_the_bridge_depends_on_neither_the_simulator_nor_the_controller():
     assert not {'rov_sim', 'rov_dp_controller', 'rov_bringup'} & declared_keys('rov_bridge')
     assert not {'rov_sim', 'rov_dp_controller', 'rov_bringup'} & used_keys('rov_bridge')
     # and at run time: loading the bridge node and every bridge module pulls in neither
-    mods = [f'rov_bridge.{f[:-3]}' for f in os.listdir(os.path.join(SRC, 'rov_bridge', 'rov_bridge'))
-            if f.endswith('.py') and f != '__init__.py']
-    code = ('import importlib, sys\n'
-            f'for m in {mods!r}: importlib.import_module(m)\n'
-            "bad = sorted(m for m in sys.modules if m.split('.')[0] in "
-            "('rov_sim', 'rov_dp_controller', 'rov_bringup', 'rov_ekf'))\n"
-            'print(bad); sys.exit(1 if bad else 0)\n')
+    mods = [
+        f'rov_bridge.{f[:-3]}'
+        for f in os.listdir(os.path.join(SRC, 'rov_bridge', 'rov_bridge'))
+        if f.endswith('.py') and f != '__init__.py'
+    ]
+    code = (
+        'import importlib, sys\n'
+        f'for m in {mods!r}: importlib.import_module(m)\n'
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in "
+        "('rov_sim', 'rov_dp_controller', 'rov_bringup', 'rov_ekf'))\n"
+        'print(bad); sys.exit(1 if bad else 0)\n'
+    )
     r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
 
 
 #: the pure algorithm and protocol modules: numpy / scipy / filterpy (and the stdlib) only
 PURE_MODULES = [
-    'rov_msgs_py.kinematics', 'rov_msgs_py.vehicle', 'rov_msgs_py.contract',
-    'rov_sim.dynamics', 'rov_sim.plant6dof', 'rov_sim.sensors',
+    'rov_msgs_py.kinematics',
+    'rov_msgs_py.vehicle',
+    'rov_msgs_py.contract',
+    'rov_sim.dynamics',
+    'rov_sim.plant6dof',
+    'rov_sim.sensors',
     'rov_ekf.ekf',
-    'rov_dp_controller.laws', 'rov_dp_controller.allocation', 'rov_dp_controller.slew',
-    'rov_dp_controller.projection', 'rov_dp_controller.reference_model',
-    'rov_bridge.nmea', 'rov_bridge.waterlinked', 'rov_bridge.imc', 'rov_bridge.pwm',
-    'rov_bridge.bar30', 'rov_bridge.frames', 'rov_bridge.inputs', 'rov_bridge.output',
-    'rov_bridge.logfile', 'rov_bridge.safety', 'rov_bridge.transport', 'rov_bridge.endpoints',
+    'rov_dp_controller.laws',
+    'rov_dp_controller.allocation',
+    'rov_dp_controller.slew',
+    'rov_dp_controller.projection',
+    'rov_dp_controller.reference_model',
+    'rov_bridge.nmea',
+    'rov_bridge.waterlinked',
+    'rov_bridge.imc',
+    'rov_bridge.pwm',
+    'rov_bridge.bar30',
+    'rov_bridge.frames',
+    'rov_bridge.inputs',
+    'rov_bridge.output',
+    'rov_bridge.logfile',
+    'rov_bridge.safety',
+    'rov_bridge.transport',
+    'rov_bridge.endpoints',
 ]
 
 
 def test_pure_modules_import_no_ros():
-    code = ('import importlib, sys\n'
-            f'for m in {PURE_MODULES!r}: importlib.import_module(m)\n'
-            "ros = sorted(m for m in sys.modules if m.split('.')[0] in "
-            "('rclpy', 'std_msgs', 'geometry_msgs', 'nav_msgs', 'sensor_msgs', 'rcl_interfaces'))\n"
-            'print(ros); sys.exit(1 if ros else 0)\n')
+    code = (
+        'import importlib, sys\n'
+        f'for m in {PURE_MODULES!r}: importlib.import_module(m)\n'
+        "ros = sorted(m for m in sys.modules if m.split('.')[0] in "
+        "('rclpy', 'std_msgs', 'geometry_msgs', 'nav_msgs', 'sensor_msgs', 'rcl_interfaces'))\n"
+        'print(ros); sys.exit(1 if ros else 0)\n'
+    )
     r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, 'a pure module pulls in ROS: ' + r.stdout + r.stderr

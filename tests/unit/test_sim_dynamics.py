@@ -1,4 +1,5 @@
 """Paper 4-DOF plant (rov_sim.dynamics): steady state, energy, RK4 order, current, heading wrap."""
+
 import dataclasses
 import math
 
@@ -36,14 +37,14 @@ def test_steady_state_speed_solves_balance():
 def test_steady_state_under_constant_thrust(vehicle):
     # no current: the body DOFs are decoupled, each settles at D_l v + D_n |v| v = tau - g
     p = Paper4DofPlant(vehicle, tau_c_ned=[0, 0, 0, 0])
-    u = np.array([0.5, 0.5, 0.5, 0.5, 0.6, 0.6])   # surge plus a small yaw moment, heave down
-    for _ in range(6000):                            # 60 s at 0.01 s
+    u = np.array([0.5, 0.5, 0.5, 0.5, 0.6, 0.6])  # surge plus a small yaw moment, heave down
+    for _ in range(6000):  # 60 s at 0.01 s
         p.step(0.01, u)
     tau = p.tau
     assert tau[0] > 100.0
     expected = steady_state_speed(vehicle.D_l, vehicle.D_n, tau - vehicle.g)
     nu = p.nu
-    assert abs(nu[0] - expected[0]) <= 1e-3 * abs(expected[0])      # surge
+    assert abs(nu[0] - expected[0]) <= 1e-3 * abs(expected[0])  # surge
     np.testing.assert_allclose(nu, expected, rtol=1e-3, atol=1e-9)
     np.testing.assert_allclose(p.nu_dot, 0.0, atol=1e-6)
     np.testing.assert_allclose(p.thrust, vehicle.normalized_to_thrust(u))
@@ -72,8 +73,9 @@ def test_unforced_motion_loses_energy(vehicle):
 
 def _run(vehicle, dt, T=4.0):
     # velocities keep their sign (|v| v is not smooth at 0, which would lower the order)
-    p = Paper4DofPlant(vehicle, tau_c_ned=[0, 0, 0, 0], eta0=[0, 0, 5, 0.3],
-                       nu0=[0.8, 0.5, -0.3, 0.6])
+    p = Paper4DofPlant(
+        vehicle, tau_c_ned=[0, 0, 0, 0], eta0=[0, 0, 5, 0.3], nu0=[0.8, 0.5, -0.3, 0.6]
+    )
     u = np.zeros(6)
     for _ in range(int(round(T / dt))):
         p.step(dt, u)
@@ -108,8 +110,7 @@ def test_current_only_drift_direction(vehicle):
 
 
 def test_heading_wrap(vehicle):
-    p = Paper4DofPlant(vehicle, tau_c_ned=[0, 0, 0, 0], eta0=[0, 0, 5, 3.1],
-                       nu0=[0, 0, 0, 0.5])
+    p = Paper4DofPlant(vehicle, tau_c_ned=[0, 0, 0, 0], eta0=[0, 0, 5, 3.1], nu0=[0, 0, 0, 0.5])
     seen_neg = False
     for _ in range(200):
         p.step(0.01, np.zeros(6))
@@ -134,10 +135,10 @@ def test_set_current(vehicle):
 
 def test_free_surface_stops_a_buoyant_vehicle(vehicle):
     p = Paper4DofPlant(vehicle, tau_c_ned=[0, 0, 0, 0], eta0=[0, 0, 0.5, 0])
-    for _ in range(3000):                        # 30 s unpowered: rises, must stop at D = 0
+    for _ in range(3000):  # 30 s unpowered: rises, must stop at D = 0
         p.step(0.01, np.zeros(6))
     assert p.eta[2] == 0.0 and p.nu[2] == 0.0
-    u = np.array([0, 0, 0, 0, 1.0, 1.0])         # full down thrust leaves the surface again
+    u = np.array([0, 0, 0, 0, 1.0, 1.0])  # full down thrust leaves the surface again
     for _ in range(200):
         p.step(0.01, u)
     assert p.eta[2] > 0.0 and p.nu[2] > 0.0

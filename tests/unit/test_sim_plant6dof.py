@@ -1,6 +1,7 @@
 """6-DOF Fossen plant (rov_sim.plant6dof): energy, steady state, roll/pitch natural periods,
 skew-symmetric Coriolis, drift with the current, thruster dynamics, Gauss-Markov current, and the
 agreement with the paper's 4-DOF plant for slow motions."""
+
 import dataclasses
 import math
 
@@ -19,8 +20,9 @@ def vehicle():
 
 def neutral(v):
     """The same vehicle with B = W (no net heave force), restoring moments kept."""
-    return dataclasses.replace(v, six_dof=dataclasses.replace(v.six_dof,
-                                                              buoyancy_n=v.six_dof.weight_n))
+    return dataclasses.replace(
+        v, six_dof=dataclasses.replace(v.six_dof, buoyancy_n=v.six_dof.weight_n)
+    )
 
 
 def pure_wrench_command(v, tau4):
@@ -40,12 +42,14 @@ def test_consistent_with_the_4dof_description(vehicle):
     np.testing.assert_allclose(M, M.T)
     assert np.all(np.linalg.eigvalsh(M) > 0)
     T = sd.natural_periods_s
-    assert np.all((1.5 <= T) & (T <= 6.0)), T      # roll 2.0 s, pitch 2.3 s (vehicle file)
+    assert np.all((1.5 <= T) & (T <= 6.0)), T  # roll 2.0 s, pitch 2.3 s (vehicle file)
 
 
 def test_second_vehicle_file():
     import os
+
     from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE
+
     w = load_vehicle(os.path.join(os.path.dirname(DEFAULT_VEHICLE_FILE), 'argus_mini_heavy.yaml'))
     assert w.name == 'argus_mini_heavy' and w.six_dof is not None
     np.testing.assert_allclose(w.B, appendix_a_B(), atol=1e-12)
@@ -86,8 +90,19 @@ def test_kernel_matches_matrix_form(vehicle):
 
 
 def test_unforced_motion_loses_energy(vehicle):
-    p = SixDofPlant(vehicle, eta0=[0, 0, 50.0, 0.1, -0.1, 0.3, ][:6],
-                    nu0=[0.8, -0.5, 0.3, 0.4, -0.3, 0.5], thruster_dynamics=False)
+    p = SixDofPlant(
+        vehicle,
+        eta0=[
+            0,
+            0,
+            50.0,
+            0.1,
+            -0.1,
+            0.3,
+        ][:6],
+        nu0=[0.8, -0.5, 0.3, 0.4, -0.3, 0.5],
+        thruster_dynamics=False,
+    )
     e = [p.kinetic_energy() + p.potential_energy()]
     for _ in range(3000):
         p.step(0.01, np.zeros(6))
@@ -95,8 +110,12 @@ def test_unforced_motion_loses_energy(vehicle):
     e = np.array(e)
     # total energy (kinetic + restoring potential) never rises; Coriolis does no work
     assert np.all(np.diff(e) < 1e-9), np.max(np.diff(e))
-    ke0 = 0.5 * np.array([0.8, -0.5, 0.3, 0.4, -0.3, 0.5]) @ p.M @ \
-        np.array([0.8, -0.5, 0.3, 0.4, -0.3, 0.5])
+    ke0 = (
+        0.5
+        * np.array([0.8, -0.5, 0.3, 0.4, -0.3, 0.5])
+        @ p.M
+        @ np.array([0.8, -0.5, 0.3, 0.4, -0.3, 0.5])
+    )
     assert e[0] - e[-1] > 0.5 * ke0
 
 
@@ -105,7 +124,7 @@ def test_steady_state_speed_matches_balance(vehicle, dynamics):
     v0 = neutral(vehicle)
     p = SixDofPlant(v0, eta0=[0, 0, 20.0, 0.0], thruster_dynamics=dynamics)
     u = pure_wrench_command(v0, [80.0, 0.0, 0.0, 0.0])
-    if dynamics:      # the inverse thrust curve gives the same pure surge wrench
+    if dynamics:  # the inverse thrust curve gives the same pure surge wrench
         f = np.linalg.lstsq(v0.B, [80.0, 0.0, 0.0, 0.0], rcond=None)[0]
         u = v0.six_dof.thrust_curve_inverse(f, v0.f_max, v0.f_min)
     for _ in range(6000):
@@ -121,11 +140,11 @@ def test_steady_state_speed_matches_balance(vehicle, dynamics):
 def _period_and_decay(sig, dt):
     s = np.sign(sig)
     up = np.where((s[:-1] < 0) & (s[1:] >= 0))[0]
-    t = up * dt - sig[up] / (sig[up + 1] - sig[up]) * dt   # interpolated up-crossings
+    t = up * dt - sig[up] / (sig[up + 1] - sig[up]) * dt  # interpolated up-crossings
     return np.diff(t), [np.max(np.abs(sig[a:b])) for a, b in zip(up[:-1], up[1:])]
 
 
-@pytest.mark.parametrize('dof', [3, 4])       # roll, pitch
+@pytest.mark.parametrize('dof', [3, 4])  # roll, pitch
 def test_roll_pitch_natural_period(vehicle, dof):
     # the vehicle file's roll / pitch damping (zeta ~ 0.5) leaves too few swings to time: the
     # period is a property of M and the restoring coefficient, so time it on a copy with a tenth
@@ -133,8 +152,9 @@ def test_roll_pitch_natural_period(vehicle, dof):
     v0 = neutral(vehicle)
     sd0 = v0.six_dof
     scale = np.array([1, 1, 1, 0.1, 0.1, 1.0])
-    v0 = dataclasses.replace(v0, six_dof=dataclasses.replace(sd0, D_l=sd0.D_l * scale,
-                                                             D_n=sd0.D_n * scale))
+    v0 = dataclasses.replace(
+        v0, six_dof=dataclasses.replace(sd0, D_l=sd0.D_l * scale, D_n=sd0.D_n * scale)
+    )
     sd = v0.six_dof
     eta0 = np.zeros(6)
     eta0[2] = 20.0
@@ -160,7 +180,7 @@ def test_roll_pitch_natural_period(vehicle, dof):
     # and the undamped period of the vehicle description (M_ii / K) is within 5 %
     assert np.mean(periods[:4]) == pytest.approx(sd.natural_periods_s[dof - 3], rel=0.05)
     assert 1.5 < T_pred < 6.0
-    assert all(a2 < a1 for a1, a2 in zip(amps, amps[1:]))       # decays
+    assert all(a2 < a1 for a1, a2 in zip(amps, amps[1:]))  # decays
     assert amps[-1] < 0.5 * amps[0]
 
 
@@ -169,7 +189,7 @@ def test_unforced_vehicle_drifts_with_the_current(vehicle, psi):
     v0 = neutral(vehicle)
     vc = np.array([0.2, -0.1, 0.0])
     p = SixDofPlant(v0, current_ned=vc, eta0=[0, 0, 20.0, psi])
-    for _ in range(12000):                    # 120 s
+    for _ in range(12000):  # 120 s
         p.step(0.01, np.zeros(6))
     x = p.derivative(np.concatenate([p.eta6, p.nu6]))
     np.testing.assert_allclose(x[:3], vc, atol=2e-3)
@@ -178,14 +198,16 @@ def test_unforced_vehicle_drifts_with_the_current(vehicle, psi):
 
 def test_current_gauss_markov_seeded(vehicle):
     def run(seed):
-        p = SixDofPlant(vehicle, current_ned=[0.1, 0.1, 0.0], current_sigma=0.05,
-                        current_tau_s=20.0, seed=seed)
+        p = SixDofPlant(
+            vehicle, current_ned=[0.1, 0.1, 0.0], current_sigma=0.05, current_tau_s=20.0, seed=seed
+        )
         vs = []
         for _ in range(60000):
             p.step(0.01, np.zeros(6))
             if _ % 100 == 0:
                 vs.append(p.current_velocity_ned)
         return np.array(vs)
+
     a, b, c = run(1), run(1), run(2)
     np.testing.assert_array_equal(a, b)
     assert not np.allclose(a, c)
@@ -220,11 +242,12 @@ def test_thruster_dynamics(vehicle):
         p.step(0.01, u)
     np.testing.assert_allclose(p.thrust, f_ss, rtol=1e-9)
     assert p.thrust[0] == pytest.approx(117.0) and p.thrust[1] == pytest.approx(-95.0)
-    assert p.thrust[2] == 0.0 and p.thrust[5] == 0.0          # deadband, non-finite
-    assert 0.0 < p.thrust[3] < 0.5 * 117.0                   # curve below linear at mid range
+    assert p.thrust[2] == 0.0 and p.thrust[5] == 0.0  # deadband, non-finite
+    assert 0.0 < p.thrust[3] < 0.5 * 117.0  # curve below linear at mid range
     f = np.linspace(-95, 117, 23)
-    np.testing.assert_allclose(sd.thrust_curve(sd.thrust_curve_inverse(f, 117, -95), 117, -95),
-                               f, atol=1e-9)
+    np.testing.assert_allclose(
+        sd.thrust_curve(sd.thrust_curve_inverse(f, 117, -95), 117, -95), f, atol=1e-9
+    )
 
 
 def _agreement_run(vehicle, u, T=60.0, psi0=0.3):
@@ -241,10 +264,15 @@ def _agreement_run(vehicle, u, T=60.0, psi0=0.3):
     return [np.array(a) for a in (e4, e6, n4, n6)]
 
 
-@pytest.mark.parametrize('tau', [[30.0, 0.0, 98.1, 0.0],       # slow surge at constant depth
-                                 [0.0, -15.0, 98.1, 0.0],      # slow sway
-                                 [0.0, 0.0, 98.1 + 10.0, 0.0],  # slow descent
-                                 [10.0, 0.0, 98.1, 0.3]])      # slow turn
+@pytest.mark.parametrize(
+    'tau',
+    [
+        [30.0, 0.0, 98.1, 0.0],  # slow surge at constant depth
+        [0.0, -15.0, 98.1, 0.0],  # slow sway
+        [0.0, 0.0, 98.1 + 10.0, 0.0],  # slow descent
+        [10.0, 0.0, 98.1, 0.3],
+    ],
+)  # slow turn
 def test_4dof_and_6dof_agree_for_slow_motions(vehicle, tau):
     # the paper's assumptions: small roll / pitch, slow speeds. The 6-DOF model has everything
     # else (Coriolis, Munk moments, restoring moments, the CG offset) and must agree within 2 %
@@ -276,9 +304,15 @@ def _dp_offline(vehicle, T=120.0, dt=0.02):
     allocation through the vehicle's thrust curve, the 50 N current: no ROS."""
     from rov_dp_controller.allocation import make_allocator, make_thrust_curve
     from rov_dp_controller.laws import make_law
+
     law = make_law('adaptive-backstepping', {})
-    alloc = make_allocator('bounded-lsq', vehicle.B, vehicle.f_min, vehicle.f_max,
-                           curve=make_thrust_curve('vehicle', vehicle))
+    alloc = make_allocator(
+        'bounded-lsq',
+        vehicle.B,
+        vehicle.f_min,
+        vehicle.f_max,
+        curve=make_thrust_curve('vehicle', vehicle),
+    )
     p = SixDofPlant(vehicle)
     p.set_current([50.0, 50.0, 0.0, 0.0])
     sp = np.array([0.0, 0.0, 5.0, 0.0])
@@ -298,7 +332,7 @@ def test_default_dp_law_holds_the_6dof_vehicle(vehicle):
     # regression: with 3 cm of metacentric height the Munk moments capsized the vehicle within
     # 10 s of engaging DP (docs in the vehicle file); now it stays upright and holds
     ne, tilt = _dp_offline(vehicle)
-    assert np.max(tilt) < 15.0, np.max(tilt)       # 10.4 deg in the engage transient
+    assert np.max(tilt) < 15.0, np.max(tilt)  # 10.4 deg in the engage transient
     assert np.max(tilt[-1500:]) < 2.0, np.max(tilt[-1500:])
-    assert np.mean(ne[-1500:]) < 0.05, np.mean(ne[-1500:])      # the last 30 s
+    assert np.mean(ne[-1500:]) < 0.05, np.mean(ne[-1500:])  # the last 30 s
     assert np.mean(ne) < 0.15, np.mean(ne)

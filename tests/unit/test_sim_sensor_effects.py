@@ -1,6 +1,7 @@
 """Sensor effects of the field / harsh profiles: latency (stamped at measurement, delivered late),
 DVL dropouts, USBL multipath outliers and slant-range noise, compass bias, depth offset,
 determinism."""
+
 import math
 
 import numpy as np
@@ -31,7 +32,7 @@ def test_usbl_latency(profile):
     assert len(ms) >= 50
     assert np.all(lat >= spec.latency_s - 1e-9)
     assert np.all(lat <= spec.latency_s + spec.latency_jitter_s + 0.01 + 1e-9)
-    assert all(m.t_ns % 1_000_000_000 == 0 for _, m in ms)      # stamped at measurement time
+    assert all(m.t_ns % 1_000_000_000 == 0 for _, m in ms)  # stamped at measurement time
 
 
 def test_dvl_dropouts_harsh():
@@ -40,7 +41,7 @@ def test_dvl_dropouts_harsh():
     st = s.stats()['dvl']
     assert st['dropped'] > 0 and len(ms) == st['fired'] - st['dropped']
     gaps = np.diff([m.t_ns for m in ms]) / 1e9
-    assert np.max(gaps) >= 2.0                 # loss of bottom lock for seconds
+    assert np.max(gaps) >= 2.0  # loss of bottom lock for seconds
     assert np.median(gaps) == pytest.approx(0.2)
 
 

@@ -1,4 +1,5 @@
 """Sensor models (rov_sim.sensors): rates, noise levels, seeded determinism, the `none` profile."""
+
 import math
 
 import numpy as np
@@ -48,14 +49,26 @@ def test_coarse_step_still_fires_once_per_period():
 def test_noise_std_field():
     # the white noise of the field profile (biases, dropouts and outliers off: tested below)
     import dataclasses
+
     from rov_sim.sensors import FIELD_SPECS
-    specs = {n: dataclasses.replace(sp, outlier_prob=0.0, bias_rw=(), dropout_every_s=0.0,
-                                    extra={k: v for k, v in sp.extra.items()
-                                           if k == 'range_coeff'})
-             for n, sp in FIELD_SPECS.items()}
+
+    specs = {
+        n: dataclasses.replace(
+            sp,
+            outlier_prob=0.0,
+            bias_rw=(),
+            dropout_every_s=0.0,
+            extra={k: v for k, v in sp.extra.items() if k == 'range_coeff'},
+        )
+        for n, sp in FIELD_SPECS.items()
+    }
     ms = _run(SensorSuite('field', 7, specs=specs), seconds=1000.0, dt_ns=100_000_000)
-    expected = {'usbl': [0.15, 0.15, 0.30], 'dvl': [0.01] * 3, 'depth': [0.02],
-                'compass': [math.radians(0.5)]}
+    expected = {
+        'usbl': [0.15, 0.15, 0.30],
+        'dvl': [0.01] * 3,
+        'depth': [0.02],
+        'compass': [math.radians(0.5)],
+    }
     truth = {'usbl': ETA[:3], 'dvl': NU[:3], 'depth': ETA[2:3], 'compass': ETA[3:4]}
     for name, sig in expected.items():
         vals = np.array([m.value for m in ms if m.name == name])
@@ -65,7 +78,7 @@ def test_noise_std_field():
         np.testing.assert_allclose(std, sig, rtol=0.10)
         assert np.all(np.abs(err.mean(axis=0)) < 4 * np.array(sig) / math.sqrt(len(vals)))
         reported = [m for m in ms if m.name == name][0].sigma
-        np.testing.assert_allclose(reported, sig, rtol=0.01)     # USBL: grows with range
+        np.testing.assert_allclose(reported, sig, rtol=0.01)  # USBL: grows with range
 
 
 def test_seeded_determinism_and_independence():
@@ -93,7 +106,7 @@ def test_compass_wrapped():
     ms = [m for m in _run(SensorSuite('field', 5), seconds=100, eta=eta) if m.name == 'compass']
     vals = np.array([m.value[0] for m in ms])
     assert np.all(vals <= math.pi) and np.all(vals > -math.pi)
-    assert np.any(vals < 0)          # some samples wrapped across +-pi
+    assert np.any(vals < 0)  # some samples wrapped across +-pi
 
 
 def test_bad_profile():

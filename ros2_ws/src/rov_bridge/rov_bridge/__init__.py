@@ -7,6 +7,7 @@ SetThrusterActuation), pwm (Basic ESC microseconds) and bar30 (MS5837-30BA compe
 depth); frames (mountings), inputs (decoders), output (thruster encoders), safety (arming,
 watchdog), transport (links), endpoints (device ends), logfile and replay (record / replay).
 """
+
 import math
 import re
 from typing import Optional

@@ -19,15 +19,30 @@ a ``model`` that contradicts the code is a ParseError). With C1..C6 only, the PR
 the variants apart: the model is then ``model``, default '30BA' (this module's sensor) - pass
 ``model='02BA'`` (or the 7 words) for a Bar02.
 """
+
 import math
 from dataclasses import dataclass
 from typing import Optional, Sequence
 
 from rov_bridge import ParseError
 
-__all__ = ['ParseError', 'G', 'RHO_FRESH', 'RHO_SALT', 'P_ATM_PA', 'Bar30Reading', 'compensate',
-           'depth_m', 'crc4', 'MODELS', 'PROM_VERSIONS', 'prom_model', 'parse_sentence',
-           'sentence', 'raw_for_pressure']
+__all__ = [
+    'ParseError',
+    'G',
+    'RHO_FRESH',
+    'RHO_SALT',
+    'P_ATM_PA',
+    'Bar30Reading',
+    'compensate',
+    'depth_m',
+    'crc4',
+    'MODELS',
+    'PROM_VERSIONS',
+    'prom_model',
+    'parse_sentence',
+    'sentence',
+    'raw_for_pressure',
+]
 
 G = 9.80665
 RHO_FRESH = 997.0
@@ -74,8 +89,11 @@ def _words(prom, first: int):
 
 def crc4(prom: Sequence[int]) -> int:
     """MS5837 PROM CRC-4 (datasheet). ``prom`` is the 7 words C0..C6; the CRC is C0 >> 12."""
-    if not isinstance(prom, (str, bytes, bytearray)) and hasattr(prom, '__len__') and \
-            len(prom) != 7:
+    if (
+        not isinstance(prom, (str, bytes, bytearray))
+        and hasattr(prom, '__len__')
+        and len(prom) != 7
+    ):
         raise ParseError('need 7 PROM words C0..C6, got %d' % len(prom))
     n = _words(prom, 0) + [0]
     if len(n) != 8:
@@ -104,8 +122,9 @@ def prom_model(prom: Sequence[int]) -> Optional[str]:
     return PROM_VERSIONS.get((words[0] >> 5) & 0x7F)
 
 
-def compensate(d1: int, d2: int, prom: Sequence[int], second_order: bool = True,
-               model: Optional[str] = None) -> Bar30Reading:
+def compensate(
+    d1: int, d2: int, prom: Sequence[int], second_order: bool = True, model: Optional[str] = None
+) -> Bar30Reading:
     """``prom`` is C1..C6 (6 values) or C0..C6 (7 values, C0 carries the CRC, checked, and the
     model). ``model``: '30BA' or '02BA'; None: from C0 (7 words) or '30BA' (6 words)."""
     if model is not None and model not in MODELS:
@@ -115,16 +134,19 @@ def compensate(d1: int, d2: int, prom: Sequence[int], second_order: bool = True,
     if len(prom) == 7:
         words = _words(prom, 0)
         if crc4(words) != words[0] >> 12:
-            raise ParseError('PROM CRC-4 mismatch: C0 says %d, computed %d'
-                             % (words[0] >> 12, crc4(words)))
+            raise ParseError(
+                'PROM CRC-4 mismatch: C0 says %d, computed %d' % (words[0] >> 12, crc4(words))
+            )
         named = prom_model(words)
         if named is None and model is None:
-            raise ParseError('PROM C0 version code 0x%02X is not a known MS5837 (30BA26 0x1A, '
-                             '02BA01 0x00, 02BA21 0x15): give the model explicitly'
-                             % ((words[0] >> 5) & 0x7F))
+            raise ParseError(
+                'PROM C0 version code 0x%02X is not a known MS5837 (30BA26 0x1A, '
+                '02BA01 0x00, 02BA21 0x15): give the model explicitly' % ((words[0] >> 5) & 0x7F)
+            )
         if named is not None and model is not None and named != model:
-            raise ParseError('PROM C0 names an MS5837-%s, the configured model is %s'
-                             % (named, model))
+            raise ParseError(
+                'PROM C0 names an MS5837-%s, the configured model is %s' % (named, model)
+            )
         model = model or named
         c = words
     elif len(prom) == 6:
@@ -156,7 +178,7 @@ def compensate(d1: int, d2: int, prom: Sequence[int], second_order: bool = True,
         off -= offi
         sens -= sensi
         temp -= ti
-    p = _tdiv(_tdiv(d1 * sens, 1 << 21) - off, 1 << 13)      # 0.1 mbar
+    p = _tdiv(_tdiv(d1 * sens, 1 << 21) - off, 1 << 13)  # 0.1 mbar
     return Bar30Reading(pressure_mbar=p / 10.0, temperature_c=temp / 100.0)
 
 
@@ -170,7 +192,7 @@ def _compensate_02ba(d1: int, d2: int, c, second_order: bool) -> Bar30Reading:
         off -= _tdiv(31 * (temp - 2000) ** 2, 8)
         sens -= _tdiv(63 * (temp - 2000) ** 2, 32)
         temp -= _tdiv(11 * dT * dT, 1 << 35)
-    p = _tdiv(_tdiv(d1 * sens, 1 << 21) - off, 1 << 15)      # 0.01 mbar
+    p = _tdiv(_tdiv(d1 * sens, 1 << 21) - off, 1 << 15)  # 0.01 mbar
     return Bar30Reading(pressure_mbar=p / 100.0, temperature_c=temp / 100.0)
 
 
@@ -183,6 +205,7 @@ def depth_m(pressure_pa: float, rho: float = RHO_FRESH) -> float:
 def parse_sentence(line, require_checksum: bool = True):
     """``$PBAR30,D1,D2*hh`` -> (D1, D2) as integers (checksum, field count, range checked)."""
     from rov_bridge import nmea
+
     sent = nmea.split_sentence(line, require_checksum)
     if sent.type != 'PBAR30':
         raise ParseError('expected a PBAR30 sentence, got %s' % sent.address)
@@ -192,7 +215,7 @@ def parse_sentence(line, require_checksum: bool = True):
     for name, f in zip(('D1', 'D2'), sent.fields):
         if not (f.isdigit() and f.isascii()):
             raise ParseError('PBAR30: %s is not a non-negative integer: %r' % (name, f))
-        if len(f.lstrip('0')) > 8:      # (also keeps int() off huge digit strings)
+        if len(f.lstrip('0')) > 8:  # (also keeps int() off huge digit strings)
             raise ParseError('PBAR30: %s = %.12s... out of range for 24 bits' % (name, f))
         out.append(_check_int(int(f), name, 24))
     return out[0], out[1]
@@ -200,11 +223,17 @@ def parse_sentence(line, require_checksum: bool = True):
 
 def sentence(d1: int, d2: int) -> str:
     from rov_bridge import nmea
+
     return nmea.with_checksum('PBAR30,%d,%d' % (int(d1), int(d2)))
 
 
-def raw_for_pressure(pressure_mbar: float, prom: Sequence[int], d2: int = 6815414,
-                     second_order: bool = True, model: Optional[str] = None) -> int:
+def raw_for_pressure(
+    pressure_mbar: float,
+    prom: Sequence[int],
+    d2: int = 6815414,
+    second_order: bool = True,
+    model: Optional[str] = None,
+) -> int:
     """The D1 whose conversion (with ``d2`` and the PROM) is closest to ``pressure_mbar``
     (bisection: the pressure grows monotonically with D1)."""
     lo, hi = 1, (1 << 24) - 1

@@ -7,6 +7,7 @@
   holds the master. :meth:`PtyPort.drop` closes it (the USB adapter pulled out),
   :meth:`PtyPort.restore` makes a new pair behind the same symlink (plugged back in).
 """
+
 import os
 import select
 import socket
@@ -111,7 +112,7 @@ class PtyPort:
             if os.path.lexists(tmp):
                 os.unlink(tmp)
             os.symlink(self.slave_path, tmp)
-            os.replace(tmp, self.link_path)          # atomic re-point
+            os.replace(tmp, self.link_path)  # atomic re-point
 
     @property
     def path(self) -> str:

@@ -26,6 +26,7 @@ Conventions (docs/bridge.md has the drawings):
   reading is shifted by (contract p_atm - surface pressure measured on the bench) and by
   ``- rho g z_s`` for a sensor ``z_s`` metres below the CO (roll = pitch = 0).
 """
+
 import math
 from typing import Optional, Sequence
 
@@ -33,8 +34,15 @@ import numpy as np
 
 from rov_msgs_py.kinematics import rot_x, rot_y, rot_z, wrap_angle_array
 
-__all__ = ['rot_rpy', 'DvlMounting', 'UsblFrame', 'HeadingCorrection', 'DepthCorrection',
-           'YawRateEstimator', 'XY_AXES']
+__all__ = [
+    'rot_rpy',
+    'DvlMounting',
+    'UsblFrame',
+    'HeadingCorrection',
+    'DepthCorrection',
+    'YawRateEstimator',
+    'XY_AXES',
+]
 
 XY_AXES = ('north_east', 'east_north')
 
@@ -43,8 +51,11 @@ def rot_rpy(roll_deg: float, pitch_deg: float, yaw_deg: float) -> np.ndarray:
     """Sensor -> body rotation from roll, pitch, yaw (degrees, ZYX): the product of the
     elementary rotations of rov_msgs_py.kinematics (kept as a product, not the closed-form
     ``kinematics.Rzyx``, so the mounting matrices stay bit-identical)."""
-    return (rot_z(math.radians(yaw_deg)) @ rot_y(math.radians(pitch_deg)) @
-            rot_x(math.radians(roll_deg)))
+    return (
+        rot_z(math.radians(yaw_deg))
+        @ rot_y(math.radians(pitch_deg))
+        @ rot_x(math.radians(roll_deg))
+    )
 
 
 def _vec3(v, name) -> np.ndarray:
@@ -57,8 +68,12 @@ def _vec3(v, name) -> np.ndarray:
 class DvlMounting:
     """DVL frame -> body frame, with the lever-arm correction."""
 
-    def __init__(self, rpy_deg: Sequence[float] = (0.0, 0.0, 0.0),
-                 xyz_m: Sequence[float] = (0.0, 0.0, 0.0), lever_arm: bool = True):
+    def __init__(
+        self,
+        rpy_deg: Sequence[float] = (0.0, 0.0, 0.0),
+        xyz_m: Sequence[float] = (0.0, 0.0, 0.0),
+        lever_arm: bool = True,
+    ):
         self.R = rot_rpy(*_vec3(rpy_deg, 'DVL mounting rpy'))
         self.r = _vec3(xyz_m, 'DVL position')
         self.lever_arm = bool(lever_arm)
@@ -84,10 +99,14 @@ class DvlMounting:
 class UsblFrame:
     """USBL transceiver frame -> ``map_ned`` position of the vehicle's CO."""
 
-    def __init__(self, transceiver_ned: Sequence[float] = (0.0, 0.0, 0.0),
-                 transceiver_yaw_deg: float = 0.0, xy_axes: str = 'north_east',
-                 depth_relative: bool = False,
-                 transponder_xyz_m: Sequence[float] = (0.0, 0.0, 0.0)):
+    def __init__(
+        self,
+        transceiver_ned: Sequence[float] = (0.0, 0.0, 0.0),
+        transceiver_yaw_deg: float = 0.0,
+        xy_axes: str = 'north_east',
+        depth_relative: bool = False,
+        transponder_xyz_m: Sequence[float] = (0.0, 0.0, 0.0),
+    ):
         if xy_axes not in XY_AXES:
             raise ValueError('xy_axes must be one of %s, got %r' % (list(XY_AXES), xy_axes))
         self.origin = _vec3(transceiver_ned, 'USBL transceiver position')
@@ -122,8 +141,12 @@ class UsblFrame:
 class HeadingCorrection:
     """Compass reading (deg) -> body heading psi (rad, NED, wrapped to (-pi, pi])."""
 
-    def __init__(self, declination_deg: float = 0.0, use_sentence_variation: bool = True,
-                 mount_yaw_deg: float = 0.0):
+    def __init__(
+        self,
+        declination_deg: float = 0.0,
+        use_sentence_variation: bool = True,
+        mount_yaw_deg: float = 0.0,
+    ):
         for v, n in ((declination_deg, 'declination'), (mount_yaw_deg, 'mount yaw')):
             if not math.isfinite(float(v)):
                 raise ValueError('%s must be finite' % n)
@@ -134,10 +157,17 @@ class HeadingCorrection:
     def from_true(self, heading_deg: float) -> float:
         return wrap_angle_array(math.radians(float(heading_deg) - self.mount_yaw_deg))
 
-    def from_magnetic(self, magnetic_deg: float, deviation_deg: Optional[float] = None,
-                      variation_deg: Optional[float] = None) -> float:
-        var = variation_deg if (variation_deg is not None and self.use_sentence_variation) \
+    def from_magnetic(
+        self,
+        magnetic_deg: float,
+        deviation_deg: Optional[float] = None,
+        variation_deg: Optional[float] = None,
+    ) -> float:
+        var = (
+            variation_deg
+            if (variation_deg is not None and self.use_sentence_variation)
             else self.declination_deg
+        )
         return self.from_true(float(magnetic_deg) + (deviation_deg or 0.0) + var)
 
     def to_magnetic_deg(self, psi: float) -> float:
@@ -148,9 +178,14 @@ class HeadingCorrection:
 class DepthCorrection:
     """Depth or pressure readings -> the absolute pressure (Pa) to publish on sensors/pressure."""
 
-    def __init__(self, water_density: float = 1025.0, atmospheric_pressure_pa: float = 101325.0,
-                 surface_pressure_pa: float = 101325.0, sensor_z_m: float = 0.0,
-                 gravity: float = 9.80665):
+    def __init__(
+        self,
+        water_density: float = 1025.0,
+        atmospheric_pressure_pa: float = 101325.0,
+        surface_pressure_pa: float = 101325.0,
+        sensor_z_m: float = 0.0,
+        gravity: float = 9.80665,
+    ):
         vals = (water_density, atmospheric_pressure_pa, surface_pressure_pa, sensor_z_m)
         if not all(math.isfinite(float(v)) for v in vals) or water_density <= 0:
             raise ValueError('depth correction: finite values, water density > 0')

@@ -19,6 +19,7 @@ written here by hand: the IMC libraries on the package index (pyimclsts, imcpy) 
 message classes from the IMC XML at install time or need a C++ build, which is a lot of weight
 for one 5-byte message; the header layout is 8 lines of ``struct``.
 """
+
 import math
 import struct
 from dataclasses import dataclass
@@ -28,14 +29,29 @@ import crcmod.predefined
 
 from rov_bridge import ParseError
 
-__all__ = ['ParseError', 'SYNC', 'HEADER', 'HEADER_SIZE', 'ID_SET_THRUSTER_ACTUATION',
-           'ID_ESTIMATED_STATE', 'ID_DEPTH', 'ID_EULER_ANGLES', 'ID_GROUND_VELOCITY',
-           'ID_USBL_FIX', 'crc16_arc', 'ImcMessage', 'encode', 'decode', 'decode_stream',
-           'encode_set_thruster_actuation', 'decode_set_thruster_actuation']
+__all__ = [
+    'ParseError',
+    'SYNC',
+    'HEADER',
+    'HEADER_SIZE',
+    'ID_SET_THRUSTER_ACTUATION',
+    'ID_ESTIMATED_STATE',
+    'ID_DEPTH',
+    'ID_EULER_ANGLES',
+    'ID_GROUND_VELOCITY',
+    'ID_USBL_FIX',
+    'crc16_arc',
+    'ImcMessage',
+    'encode',
+    'decode',
+    'decode_stream',
+    'encode_set_thruster_actuation',
+    'decode_set_thruster_actuation',
+]
 
 SYNC = 0xFE54
 HEADER = '<HHHdHBHB'
-HEADER_SIZE = struct.calcsize(HEADER)      # 20
+HEADER_SIZE = struct.calcsize(HEADER)  # 20
 CRC_SIZE = 2
 BROADCAST_SYS = 0xFFFF
 BROADCAST_ENT = 0xFF
@@ -48,7 +64,7 @@ ID_ESTIMATED_STATE = 350
 ID_USBL_FIX = 892
 
 
-_crc16_arc = crcmod.predefined.mkPredefinedCrcFun('crc-16')     # CRC-16/ARC
+_crc16_arc = crcmod.predefined.mkPredefinedCrcFun('crc-16')  # CRC-16/ARC
 
 
 def crc16_arc(data: bytes, crc: int = 0) -> int:
@@ -65,7 +81,7 @@ class ImcMessage:
     src_ent: int = BROADCAST_ENT
     dst: int = BROADCAST_SYS
     dst_ent: int = BROADCAST_ENT
-    big_endian: bool = False        # byte order of the frame (header, payload and CRC)
+    big_endian: bool = False  # byte order of the frame (header, payload and CRC)
 
     @property
     def byte_order(self) -> str:
@@ -82,8 +98,17 @@ def encode(msg: ImcMessage) -> bytes:
         raise ValueError('IMC timestamp must be finite')
     end = msg.byte_order
     try:
-        hdr = struct.pack(end + HEADER[1:], SYNC, msg.msg_id, len(msg.payload), msg.timestamp,
-                          msg.src, msg.src_ent, msg.dst, msg.dst_ent)
+        hdr = struct.pack(
+            end + HEADER[1:],
+            SYNC,
+            msg.msg_id,
+            len(msg.payload),
+            msg.timestamp,
+            msg.src,
+            msg.src_ent,
+            msg.dst,
+            msg.dst_ent,
+        )
     except struct.error as e:
         raise ValueError('IMC header field out of range: %s' % e) from None
     body = hdr + bytes(msg.payload)
@@ -107,8 +132,9 @@ def _decode_one(data: bytes, pos: int = 0) -> Tuple[ImcMessage, int]:
     when more bytes are needed, ParseError when it is not a frame."""
     avail = len(data) - pos
     if avail < HEADER_SIZE + CRC_SIZE:
-        raise _Truncated('truncated IMC frame: %d bytes, header+CRC need %d'
-                         % (avail, HEADER_SIZE + CRC_SIZE))
+        raise _Truncated(
+            'truncated IMC frame: %d bytes, header+CRC need %d' % (avail, HEADER_SIZE + CRC_SIZE)
+        )
     (sync,) = struct.unpack_from('<H', data, pos)
     if sync == SYNC:
         end = '<'
@@ -116,20 +142,29 @@ def _decode_one(data: bytes, pos: int = 0) -> Tuple[ImcMessage, int]:
         end = '>'
     else:
         raise ParseError('bad IMC sync 0x%04X (expected 0xFE54)' % sync)
-    _, mid, size, ts, src, src_ent, dst, dst_ent = struct.unpack_from(end + HEADER[1:], data,
-                                                                      pos)
+    _, mid, size, ts, src, src_ent, dst, dst_ent = struct.unpack_from(end + HEADER[1:], data, pos)
     total = HEADER_SIZE + size + CRC_SIZE
     if avail < total:
-        raise _Truncated('truncated IMC frame: header says %d payload bytes, frame needs %d, '
-                         'got %d' % (size, total, avail))
+        raise _Truncated(
+            'truncated IMC frame: header says %d payload bytes, frame needs %d, '
+            'got %d' % (size, total, avail)
+        )
     (crc,) = struct.unpack_from(end + 'H', data, pos + HEADER_SIZE + size)
-    want = crc16_arc(data[pos:pos + HEADER_SIZE + size])
+    want = crc16_arc(data[pos : pos + HEADER_SIZE + size])
     if crc != want:
         raise ParseError('bad IMC CRC: frame says 0x%04X, computed 0x%04X' % (crc, want))
     if not math.isfinite(ts):
         raise ParseError('IMC timestamp is not finite')
-    return ImcMessage(mid, bytes(data[pos + HEADER_SIZE:pos + HEADER_SIZE + size]), ts, src,
-                      src_ent, dst, dst_ent, end == '>'), total
+    return ImcMessage(
+        mid,
+        bytes(data[pos + HEADER_SIZE : pos + HEADER_SIZE + size]),
+        ts,
+        src,
+        src_ent,
+        dst,
+        dst_ent,
+        end == '>',
+    ), total
 
 
 def decode(data: bytes) -> ImcMessage:
@@ -169,11 +204,11 @@ def decode_stream(buf: bytes):
     the decoder resynchronises on the next sync word instead of waiting for the promised bytes."""
     buf = _bytes(buf, 'IMC stream')
     out, i = [], 0
-    good = -1           # a complete CRC-valid frame found ahead (cached: the scan is linear)
+    good = -1  # a complete CRC-valid frame found ahead (cached: the scan is linear)
     while True:
         j = _next_sync(buf, i)
         if j < 0:
-            return out, buf[max(i, len(buf) - 1):] if buf[-1:] in (b'\x54', b'\xfe') else b''
+            return out, buf[max(i, len(buf) - 1) :] if buf[-1:] in (b'\x54', b'\xfe') else b''
         try:
             msg, n = _decode_one(buf, j)
         except _Truncated:
@@ -190,8 +225,9 @@ def decode_stream(buf: bytes):
         i = j + n
 
 
-def encode_set_thruster_actuation(thruster_id: int, value: float, big_endian: bool = False,
-                                  **header) -> bytes:
+def encode_set_thruster_actuation(
+    thruster_id: int, value: float, big_endian: bool = False, **header
+) -> bytes:
     """One SetThrusterActuation frame; ``big_endian`` selects the byte order of the whole frame
     (default little-endian); ``header``: timestamp, src, src_ent, dst, dst_ent."""
     if not 0 <= int(thruster_id) <= 255:
@@ -201,9 +237,14 @@ def encode_set_thruster_actuation(thruster_id: int, value: float, big_endian: bo
         raise ValueError('thruster actuation must be finite, got %r' % value)
     value = min(1.0, max(-1.0, value))
     end = '>' if big_endian else '<'
-    return encode(ImcMessage(ID_SET_THRUSTER_ACTUATION,
-                             struct.pack(end + 'Bf', int(thruster_id), value),
-                             big_endian=bool(big_endian), **header))
+    return encode(
+        ImcMessage(
+            ID_SET_THRUSTER_ACTUATION,
+            struct.pack(end + 'Bf', int(thruster_id), value),
+            big_endian=bool(big_endian),
+            **header,
+        )
+    )
 
 
 def decode_set_thruster_actuation(data) -> Tuple[int, float, ImcMessage]:
@@ -211,12 +252,19 @@ def decode_set_thruster_actuation(data) -> Tuple[int, float, ImcMessage]:
     payload is read in the frame's byte order."""
     msg = data if isinstance(data, ImcMessage) else decode(data)
     if msg.msg_id != ID_SET_THRUSTER_ACTUATION:
-        raise ParseError('not a SetThrusterActuation (id %d, expected %d)'
-                         % (msg.msg_id, ID_SET_THRUSTER_ACTUATION))
+        raise ParseError(
+            'not a SetThrusterActuation (id %d, expected %d)'
+            % (msg.msg_id, ID_SET_THRUSTER_ACTUATION)
+        )
     if not isinstance(msg.payload, (bytes, bytearray)) or len(msg.payload) != 5:
-        raise ParseError('SetThrusterActuation payload must be 5 bytes, got %r'
-                         % (len(msg.payload) if isinstance(msg.payload, (bytes, bytearray))
-                            else type(msg.payload).__name__))
+        raise ParseError(
+            'SetThrusterActuation payload must be 5 bytes, got %r'
+            % (
+                len(msg.payload)
+                if isinstance(msg.payload, (bytes, bytearray))
+                else type(msg.payload).__name__
+            )
+        )
     tid, value = struct.unpack(msg.byte_order + 'Bf', msg.payload)
     if not math.isfinite(value):
         raise ParseError('SetThrusterActuation value is not finite')

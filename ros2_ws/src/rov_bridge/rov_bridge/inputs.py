@@ -21,6 +21,7 @@ depth        ``$--DPT`` / ``$--XDR`` (P) / ``$PBAR30``    [absolute pressure to 
                                                           ``sigma`` (m of depth)
 ===========  ===========================================  ==========================================
 """
+
 import math
 from dataclasses import dataclass
 from typing import Optional, Sequence, Tuple
@@ -30,9 +31,19 @@ import numpy as np
 from rov_bridge import ParseError, bar30, nmea, waterlinked
 from rov_bridge.frames import DepthCorrection, DvlMounting, HeadingCorrection, UsblFrame
 
-__all__ = ['Rejected', 'Measurement', 'DvlDecoder', 'UsblDecoder', 'CompassDecoder',
-           'DepthDecoder', 'address_of', 'resolve_time_of_day', 'DVL_FORMATS', 'DEPTH_FORMATS',
-           'INPUTS']
+__all__ = [
+    'Rejected',
+    'Measurement',
+    'DvlDecoder',
+    'UsblDecoder',
+    'CompassDecoder',
+    'DepthDecoder',
+    'address_of',
+    'resolve_time_of_day',
+    'DVL_FORMATS',
+    'DEPTH_FORMATS',
+    'INPUTS',
+]
 
 INPUTS = ('dvl', 'usbl', 'compass', 'depth')
 DVL_FORMATS = ('json', 'serial')
@@ -47,9 +58,9 @@ class Rejected(ValueError):
 class Measurement:
     input: str
     value: np.ndarray
-    cov: Optional[np.ndarray] = None            # dvl: 3x3 (m/s)^2
+    cov: Optional[np.ndarray] = None  # dvl: 3x3 (m/s)^2
     sigma: Tuple[float, ...] = ()
-    device_time: Optional[float] = None         # Unix s (dvl), or seconds of the UTC day (usbl)
+    device_time: Optional[float] = None  # Unix s (dvl), or seconds of the UTC day (usbl)
 
 
 def address_of(line) -> str:
@@ -82,23 +93,27 @@ def resolve_time_of_day(tod_s: float, now_unix: float) -> float:
 
 
 class DvlDecoder:
-    def __init__(self, fmt: str = 'json', mounting: Optional[DvlMounting] = None,
-                 min_sigma: float = 0.005, max_sigma: float = 1.0):
+    def __init__(
+        self,
+        fmt: str = 'json',
+        mounting: Optional[DvlMounting] = None,
+        min_sigma: float = 0.005,
+        max_sigma: float = 1.0,
+    ):
         if fmt not in DVL_FORMATS:
             raise ValueError('dvl format must be one of %s, got %r' % (list(DVL_FORMATS), fmt))
         self.fmt = fmt
         self.mounting = mounting or DvlMounting()
         self.min_sigma = float(min_sigma)
         self.max_sigma = float(max_sigma)
-        self.dead_reckoning = None      # last position_local / wrp report
+        self.dead_reckoning = None  # last position_local / wrp report
 
     def claims(self, line) -> bool:
         a = address_of(line)
         return a == '{' if self.fmt == 'json' else a in ('wrz', 'wrp')
 
     def decode(self, line, yaw_rate: float = 0.0) -> Optional[Measurement]:
-        rep = waterlinked.parse_json(line) if self.fmt == 'json' else \
-            waterlinked.parse_serial(line)
+        rep = waterlinked.parse_json(line) if self.fmt == 'json' else waterlinked.parse_serial(line)
         if isinstance(rep, waterlinked.PositionReport):
             self.dead_reckoning = rep
             return None
@@ -111,20 +126,30 @@ class DvlDecoder:
         v = self.mounting.to_body(rep.velocity, yaw_rate)
         C = self.mounting.cov_to_body(rep.covariance)
         C = 0.5 * (C + C.T)
-        var = np.clip(np.diag(C), self.min_sigma ** 2, None)
-        if np.max(var) > self.max_sigma ** 2:
-            raise Rejected('DVL covariance too large (sigma %.3f m/s > %.3f)'
-                           % (math.sqrt(float(np.max(var))), self.max_sigma))
+        var = np.clip(np.diag(C), self.min_sigma**2, None)
+        if np.max(var) > self.max_sigma**2:
+            raise Rejected(
+                'DVL covariance too large (sigma %.3f m/s > %.3f)'
+                % (math.sqrt(float(np.max(var))), self.max_sigma)
+            )
         C[np.diag_indices(3)] = var
         tov = rep.time_of_validity
-        return Measurement('dvl', v, cov=C,
-                           device_time=None if tov is None or tov <= 0 else tov * 1e-6)
+        return Measurement(
+            'dvl', v, cov=C, device_time=None if tov is None or tov <= 0 else tov * 1e-6
+        )
 
 
 class UsblDecoder:
-    def __init__(self, frame: Optional[UsblFrame] = None, transponder: str = '',
-                 accept_filters: str = 'MF', sigma_h: float = 0.15, min_sigma_h: float = 0.05,
-                 sigma_v: float = 0.3, require_checksum: bool = True):
+    def __init__(
+        self,
+        frame: Optional[UsblFrame] = None,
+        transponder: str = '',
+        accept_filters: str = 'MF',
+        sigma_h: float = 0.15,
+        min_sigma_h: float = 0.05,
+        sigma_v: float = 0.3,
+        require_checksum: bool = True,
+    ):
         self.frame = frame or UsblFrame()
         self.transponder = transponder.strip()
         self.accept_filters = accept_filters
@@ -139,32 +164,47 @@ class UsblDecoder:
     def decode(self, line, psi: Optional[float] = None) -> Measurement:
         f = nmea.parse_psimssb(line, self.require_checksum)
         if not f.valid:
-            raise Rejected('USBL fix status V (invalid)%s'
-                           % (' error %s' % f.error_code if f.error_code else ''))
+            raise Rejected(
+                'USBL fix status V (invalid)%s'
+                % (' error %s' % f.error_code if f.error_code else '')
+            )
         if f.error_code:
             raise Rejected('USBL error code %s' % f.error_code)
         if self.transponder and f.transponder != self.transponder:
-            raise Rejected('USBL fix of transponder %s (configured %s)'
-                           % (f.transponder, self.transponder))
+            raise Rejected(
+                'USBL fix of transponder %s (configured %s)' % (f.transponder, self.transponder)
+            )
         if f.coord_system != 'C':
-            raise Rejected('USBL coordinate system %s (only C, Cartesian, is supported)'
-                           % f.coord_system)
+            raise Rejected(
+                'USBL coordinate system %s (only C, Cartesian, is supported)' % f.coord_system
+            )
         if f.orientation not in ('N', 'H'):
-            raise Rejected('USBL orientation %s (N north-up, or H with the transceiver yaw)'
-                           % f.orientation)
+            raise Rejected(
+                'USBL orientation %s (N north-up, or H with the transceiver yaw)' % f.orientation
+            )
         if f.filter not in self.accept_filters:
-            raise Rejected('USBL %s fix (accepted: %s)'
-                           % ({'M': 'measured', 'F': 'filtered', 'P': 'predicted'}[f.filter],
-                              self.accept_filters))
+            raise Rejected(
+                'USBL %s fix (accepted: %s)'
+                % (
+                    {'M': 'measured', 'F': 'filtered', 'P': 'predicted'}[f.filter],
+                    self.accept_filters,
+                )
+            )
         p = self.frame.to_ned(f.x, f.y, f.depth, psi)
         sh = f.accuracy if (f.accuracy is not None and f.accuracy > 0) else self.sigma_h
-        return Measurement('usbl', p, sigma=(max(sh, self.min_sigma_h), self.sigma_v),
-                           device_time=f.time_s)
+        return Measurement(
+            'usbl', p, sigma=(max(sh, self.min_sigma_h), self.sigma_v), device_time=f.time_s
+        )
 
 
 class CompassDecoder:
-    def __init__(self, correction: Optional[HeadingCorrection] = None, sigma_deg: float = 0.5,
-                 accept: Sequence[str] = ('HDT', 'HDG'), require_checksum: bool = True):
+    def __init__(
+        self,
+        correction: Optional[HeadingCorrection] = None,
+        sigma_deg: float = 0.5,
+        accept: Sequence[str] = ('HDT', 'HDG'),
+        require_checksum: bool = True,
+    ):
         self.correction = correction or HeadingCorrection()
         self.sigma = math.radians(float(sigma_deg))
         self.accept = tuple(accept)
@@ -177,8 +217,7 @@ class CompassDecoder:
     def decode(self, line) -> Optional[Measurement]:
         a = address_of(line)
         if a == 'HDT':
-            psi = self.correction.from_true(nmea.parse_hdt(line, self.require_checksum)
-                                            .heading_deg)
+            psi = self.correction.from_true(nmea.parse_hdt(line, self.require_checksum).heading_deg)
         elif a == 'HDG':
             h = nmea.parse_hdg(line, self.require_checksum)
             psi = self.correction.from_magnetic(h.magnetic_deg, h.deviation_deg, h.variation_deg)
@@ -191,12 +230,18 @@ class CompassDecoder:
 
 
 class DepthDecoder:
-    def __init__(self, fmt: str = 'dpt', correction: Optional[DepthCorrection] = None,
-                 sigma_m: float = 0.02, xdr_name: str = '', bar30_prom: Sequence[int] = (),
-                 require_checksum: bool = True, max_depth_m: float = 1000.0):
+    def __init__(
+        self,
+        fmt: str = 'dpt',
+        correction: Optional[DepthCorrection] = None,
+        sigma_m: float = 0.02,
+        xdr_name: str = '',
+        bar30_prom: Sequence[int] = (),
+        require_checksum: bool = True,
+        max_depth_m: float = 1000.0,
+    ):
         if fmt not in DEPTH_FORMATS:
-            raise ValueError('depth format must be one of %s, got %r'
-                             % (list(DEPTH_FORMATS), fmt))
+            raise ValueError('depth format must be one of %s, got %r' % (list(DEPTH_FORMATS), fmt))
         self.fmt = fmt
         self.correction = correction or DepthCorrection()
         self.sigma_m = float(sigma_m)
@@ -205,7 +250,7 @@ class DepthDecoder:
         self.require_checksum = bool(require_checksum)
         self.max_depth_m = float(max_depth_m)
         self.temperature_c = None
-        if fmt == 'bar30':        # check the PROM once (length, range, CRC-4)
+        if fmt == 'bar30':  # check the PROM once (length, range, CRC-4)
             bar30.compensate(4958179, 6815414, self.prom)
 
     def claims(self, line) -> bool:

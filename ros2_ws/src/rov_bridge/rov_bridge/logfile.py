@@ -12,14 +12,14 @@
 
 Lines starting with ``#`` and blank lines are comments. Pure module.
 """
+
 import math
 from dataclasses import dataclass
 from typing import Iterable, Iterator, List, TextIO, Union
 
 from rov_bridge import ParseError
 
-__all__ = ['HEADER', 'CHANNELS', 'Record', 'format_record', 'parse_record', 'read_log',
-           'LogWriter']
+__all__ = ['HEADER', 'CHANNELS', 'Record', 'format_record', 'parse_record', 'read_log', 'LogWriter']
 
 HEADER = '# rov_bridge log v1'
 CHANNELS = ('dvl', 'usbl', 'compass', 'depth')
@@ -29,7 +29,7 @@ CHANNELS = ('dvl', 'usbl', 'compass', 'depth')
 class Record:
     t: float
     channel: str
-    payload: bytes          # without the line ending
+    payload: bytes  # without the line ending
 
 
 def _printable(b: bytes) -> bool:
@@ -41,11 +41,14 @@ def format_record(t: float, channel: str, payload: Union[bytes, str]) -> str:
         payload = payload.encode('utf-8', errors='replace')
     payload = bytes(payload)
     if _printable(payload.rstrip(b'\r\n')):
-        payload = payload.rstrip(b'\r\n')           # a text line with its line ending
+        payload = payload.rstrip(b'\r\n')  # a text line with its line ending
     if not channel or any(ch.isspace() for ch in channel):
         raise ValueError('channel name must be one word, got %r' % channel)
-    text = payload.decode('ascii') if _printable(payload) and not payload.startswith(b'hex:') \
+    text = (
+        payload.decode('ascii')
+        if _printable(payload) and not payload.startswith(b'hex:')
         else 'hex:' + payload.hex()
+    )
     return '%.6f %s %s\n' % (float(t), channel, text)
 
 
@@ -81,8 +84,7 @@ def read_log(lines: Iterable[str]) -> Iterator[Record]:
             continue
         r = parse_record(line, i)
         if r.t < last:
-            raise ParseError('log line %d: time goes backwards (%.6f after %.6f)'
-                             % (i, r.t, last))
+            raise ParseError('log line %d: time goes backwards (%.6f after %.6f)' % (i, r.t, last))
         last = r.t
         yield r
 
@@ -104,5 +106,5 @@ class LogWriter:
         self.stream.write(format_record(self._last, channel, payload))
         self.count += 1
 
-    def lines(self) -> List[str]:    # pragma: no cover - convenience for StringIO streams
+    def lines(self) -> List[str]:  # pragma: no cover - convenience for StringIO streams
         return self.stream.getvalue().splitlines()

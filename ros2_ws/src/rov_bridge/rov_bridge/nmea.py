@@ -18,6 +18,7 @@ treats ``$PSIMSSB`` as a generic proprietary sentence whose fields it does not k
 that steers thrusters from these values must refuse all of that, with a reason. The Bar30 raw
 sentence ``$PBAR30`` (our own format, see bar30.py) goes through the same framing.
 """
+
 from dataclasses import dataclass
 from typing import List, Optional, Tuple
 
@@ -26,10 +27,27 @@ import pynmea2
 from rov_bridge import ParseError
 from rov_bridge import parse_float as _float
 
-__all__ = ['ParseError', 'checksum', 'with_checksum', 'split_sentence', 'Sentence', 'parse',
-           'UsblFix', 'parse_psimssb', 'TrueHeading', 'parse_hdt', 'MagneticHeading', 'parse_hdg',
-           'Depth', 'parse_dpt', 'XdrMeasurement', 'parse_xdr', 'xdr_pressure_pa',
-           'WaterTemperature', 'parse_mtw']
+__all__ = [
+    'ParseError',
+    'checksum',
+    'with_checksum',
+    'split_sentence',
+    'Sentence',
+    'parse',
+    'UsblFix',
+    'parse_psimssb',
+    'TrueHeading',
+    'parse_hdt',
+    'MagneticHeading',
+    'parse_hdg',
+    'Depth',
+    'parse_dpt',
+    'XdrMeasurement',
+    'parse_xdr',
+    'xdr_pressure_pa',
+    'WaterTemperature',
+    'parse_mtw',
+]
 
 
 def checksum(body: str) -> int:
@@ -47,8 +65,8 @@ def with_checksum(body: str, start: str = '$') -> str:
 
 @dataclass(frozen=True)
 class Sentence:
-    talker: str          # e.g. 'HE' ('' for proprietary sentences such as PSIMSSB)
-    type: str            # e.g. 'HDT', or the whole address for proprietary ones ('PSIMSSB')
+    talker: str  # e.g. 'HE' ('' for proprietary sentences such as PSIMSSB)
+    type: str  # e.g. 'HDT', or the whole address for proprietary ones ('PSIMSSB')
     fields: Tuple[str, ...]
     checksum_present: bool
 
@@ -85,18 +103,21 @@ def split_sentence(line, require_checksum: bool = True) -> Sentence:
         body, present, given = s[1:], False, None
     if any(ord(ch) < 0x20 or ord(ch) > 0x7E for ch in body):
         raise ParseError('control or non-printable character in sentence')
-    if present and given != checksum(body):      # (pynmea2 below is not asked without fields)
-        raise ParseError('bad checksum: sentence says %02X, computed %02X'
-                         % (given, checksum(body)))
-    try:       # (a body without any field is left to the field-count checks below)
+    if present and given != checksum(body):  # (pynmea2 below is not asked without fields)
+        raise ParseError(
+            'bad checksum: sentence says %02X, computed %02X' % (given, checksum(body))
+        )
+    try:  # (a body without any field is left to the field-count checks below)
         if ',' in body:
-            pynmea2.NMEASentence.parse('$' + body + ('*%02X' % given if present else ''),
-                                       check=require_checksum)
+            pynmea2.NMEASentence.parse(
+                '$' + body + ('*%02X' % given if present else ''), check=require_checksum
+            )
     except pynmea2.ChecksumError:
-        raise ParseError('bad checksum: sentence says %02X, computed %02X'
-                         % (given, checksum(body))) from None
+        raise ParseError(
+            'bad checksum: sentence says %02X, computed %02X' % (given, checksum(body))
+        ) from None
     except pynmea2.SentenceTypeError:
-        pass            # framing and checksum are fine; the type is checked by the caller
+        pass  # framing and checksum are fine; the type is checked by the caller
     except pynmea2.ParseError as e:
         why = e.args[0][0] if e.args and isinstance(e.args[0], tuple) and e.args[0] else e
         raise ParseError('malformed sentence (pynmea2: %s)' % (why,)) from None
@@ -118,10 +139,10 @@ def _expect(sent: Sentence, typ: str, counts) -> None:
         raise ParseError('expected a %s sentence, got %s' % (typ, sent.address))
     n = len(sent.fields)
     if n not in counts:
-        raise ParseError('%s: wrong field count %d (expected %s)'
-                         % (typ, n, ' or '.join(str(c) for c in sorted(counts))))
-
-
+        raise ParseError(
+            '%s: wrong field count %d (expected %s)'
+            % (typ, n, ' or '.join(str(c) for c in sorted(counts)))
+        )
 
 
 def _choice(text: str, name: str, allowed: str, blank_ok: bool = False) -> Optional[str]:
@@ -148,18 +169,18 @@ def _hhmmss(text: str) -> float:
 # ---------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class UsblFix:
-    time_s: float                 # seconds since midnight (UTC)
-    transponder: str              # e.g. 'M44', 'B01'
-    valid: bool                   # status A (True) / V (False)
-    error_code: str               # '' or three characters
-    coord_system: str             # C Cartesian, P polar, U UTM, R radians (lat/lon)
-    orientation: str              # H vessel heading, N north, E east
-    filter: str                   # M measured, F filtered, P predicted
-    x: float                      # Cartesian + N: metres (north for orientation N)
+    time_s: float  # seconds since midnight (UTC)
+    transponder: str  # e.g. 'M44', 'B01'
+    valid: bool  # status A (True) / V (False)
+    error_code: str  # '' or three characters
+    coord_system: str  # C Cartesian, P polar, U UTM, R radians (lat/lon)
+    orientation: str  # H vessel heading, N north, E east
+    filter: str  # M measured, F filtered, P predicted
+    x: float  # Cartesian + N: metres (north for orientation N)
     y: float
-    depth: float                  # metres
-    accuracy: Optional[float]     # expected accuracy (m)
-    info_flag: Optional[str]      # N/C/I/D/T/V
+    depth: float  # metres
+    accuracy: Optional[float]  # expected accuracy (m)
+    info_flag: Optional[str]  # N/C/I/D/T/V
     info1: Optional[float]
     info2: Optional[float]
 
@@ -181,15 +202,21 @@ def parse_psimssb(line, require_checksum: bool = True) -> UsblFix:
     if not f[1]:
         raise ParseError('PSIMSSB: transponder code is empty')
     fix = UsblFix(
-        time_s=_hhmmss(f[0]), transponder=f[1], valid=(status == 'A'), error_code=err,
+        time_s=_hhmmss(f[0]),
+        transponder=f[1],
+        valid=(status == 'A'),
+        error_code=err,
         coord_system=_choice(f[4], 'coordinate system', 'CPUR'),
         orientation=_choice(f[5], 'orientation', 'HNE'),
         filter=_choice(f[6], 'filter', 'MFP'),
-        x=_float(f[7], 'X'), y=_float(f[8], 'Y'), depth=_float(f[9], 'depth'),
+        x=_float(f[7], 'X'),
+        y=_float(f[8], 'Y'),
+        depth=_float(f[9], 'depth'),
         accuracy=_float(f[10], 'accuracy', blank_ok=True),
         info_flag=_choice(f[11], 'additional-info flag', 'NCIDTV', blank_ok=True),
         info1=_float(f[12], 'additional value 1', blank_ok=True),
-        info2=_float(f[13], 'additional value 2', blank_ok=True))
+        info2=_float(f[13], 'additional value 2', blank_ok=True),
+    )
     return fix
 
 
@@ -217,8 +244,8 @@ def parse_hdt(line, require_checksum: bool = True) -> TrueHeading:
 class MagneticHeading:
     talker: str
     magnetic_deg: float
-    deviation_deg: Optional[float]   # signed: east positive, west negative; None if blank
-    variation_deg: Optional[float]   # signed: east positive, west negative; None if blank
+    deviation_deg: Optional[float]  # signed: east positive, west negative; None if blank
+    variation_deg: Optional[float]  # signed: east positive, west negative; None if blank
 
     @property
     def true_deg(self) -> Optional[float]:
@@ -237,7 +264,7 @@ def _signed(val: str, hemi: str, name: str) -> Optional[float]:
         return None
     if d is None:
         raise ParseError('HDG: %s value given without E/W' % name)
-    if not abs(v) <= 180.0:         # an angle east or west (1e308 would make the heading NaN)
+    if not abs(v) <= 180.0:  # an angle east or west (1e308 would make the heading NaN)
         raise ParseError('HDG: %s %r out of [-180, 180] degrees' % (name, v))
     return v if d == 'E' else -v
 
@@ -249,8 +276,9 @@ def parse_hdg(line, require_checksum: bool = True) -> MagneticHeading:
     h = _float(f[0], 'heading')
     if not 0.0 <= h <= 360.0:
         raise ParseError('HDG: heading %r out of [0, 360]' % h)
-    return MagneticHeading(sent.talker, h % 360.0, _signed(f[1], f[2], 'deviation'),
-                           _signed(f[3], f[4], 'variation'))
+    return MagneticHeading(
+        sent.talker, h % 360.0, _signed(f[1], f[2], 'deviation'), _signed(f[3], f[4], 'variation')
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -259,8 +287,8 @@ def parse_hdg(line, require_checksum: bool = True) -> MagneticHeading:
 @dataclass(frozen=True)
 class Depth:
     talker: str
-    depth_m: float                  # below transducer
-    offset_m: Optional[float]       # + distance transducer->waterline, - transducer->keel
+    depth_m: float  # below transducer
+    offset_m: Optional[float]  # + distance transducer->waterline, - transducer->keel
     max_range_m: Optional[float]
 
 
@@ -271,15 +299,19 @@ def parse_dpt(line, require_checksum: bool = True) -> Depth:
     d = _float(f[0], 'depth')
     if d < 0.0:
         raise ParseError('DPT: negative depth %r' % d)
-    return Depth(sent.talker, d, _float(f[1], 'offset', blank_ok=True),
-                 _float(f[2], 'max range', blank_ok=True) if len(f) == 3 else None)
+    return Depth(
+        sent.talker,
+        d,
+        _float(f[1], 'offset', blank_ok=True),
+        _float(f[2], 'max range', blank_ok=True) if len(f) == 3 else None,
+    )
 
 
 @dataclass(frozen=True)
 class XdrMeasurement:
-    type: str           # 'P' pressure, 'C' temperature, ...
-    value: Optional[float]      # None: the transducer's value field is blank (no reading)
-    units: str          # for pressure: 'B' bar, 'P' pascal
+    type: str  # 'P' pressure, 'C' temperature, ...
+    value: Optional[float]  # None: the transducer's value field is blank (no reading)
+    units: str  # for pressure: 'B' bar, 'P' pascal
     name: str
 
 
@@ -299,13 +331,12 @@ def parse_xdr(line, require_checksum: bool = True) -> List[XdrMeasurement]:
         raise ParseError('XDR: wrong field count %d (expected a multiple of 4)' % len(f))
     out = []
     for i in range(0, len(f), 4):
-        typ, val, units, name = f[i:i + 4]
+        typ, val, units, name = f[i : i + 4]
         if not (typ or val or units or name):
-            continue            # an empty quadruple: nothing there
+            continue  # an empty quadruple: nothing there
         if not typ:
             raise ParseError('XDR: transducer type of group %d is empty' % (i // 4))
-        m = XdrMeasurement(typ, _float(val, 'XDR value %d' % (i // 4), blank_ok=True), units,
-                           name)
+        m = XdrMeasurement(typ, _float(val, 'XDR value %d' % (i // 4), blank_ok=True), units, name)
         if typ == 'P' and units not in _PRESSURE_SCALE:
             raise ParseError('XDR: pressure units must be B or P, got %r' % units)
         out.append(m)
@@ -318,7 +349,9 @@ def xdr_pressure_pa(line, name: Optional[str] = None, require_checksum: bool = T
     for m in parse_xdr(line, require_checksum):
         if m.type == 'P' and m.value is not None and (name is None or m.name == name):
             return m.value * _PRESSURE_SCALE[m.units]
-    raise ParseError('XDR: no pressure measurement%s' % ('' if name is None else ' named %r' % name))
+    raise ParseError(
+        'XDR: no pressure measurement%s' % ('' if name is None else ' named %r' % name)
+    )
 
 
 @dataclass(frozen=True)
@@ -335,8 +368,14 @@ def parse_mtw(line, require_checksum: bool = True) -> WaterTemperature:
     return WaterTemperature(sent.talker, _float(sent.fields[0], 'temperature'))
 
 
-_PARSERS = {'PSIMSSB': parse_psimssb, 'HDT': parse_hdt, 'HDG': parse_hdg, 'DPT': parse_dpt,
-            'XDR': parse_xdr, 'MTW': parse_mtw}
+_PARSERS = {
+    'PSIMSSB': parse_psimssb,
+    'HDT': parse_hdt,
+    'HDG': parse_hdg,
+    'DPT': parse_dpt,
+    'XDR': parse_xdr,
+    'MTW': parse_mtw,
+}
 
 
 def parse(line, require_checksum: bool = True):

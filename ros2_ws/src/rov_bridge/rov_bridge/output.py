@@ -12,6 +12,7 @@
 applied before encoding, so the allocator's u stays the thrust direction of the vehicle file.
 The decoders are for fake devices, tests and bench tools.
 """
+
 import math
 from typing import List, Optional, Sequence, Tuple
 
@@ -19,25 +20,43 @@ import numpy as np
 
 from rov_bridge import ParseError, imc, nmea, pwm
 
-__all__ = ['PROTOCOLS', 'ThrusterEncoder', 'ImcDecoder', 'PwmDecoder', 'parse_pwm_line',
-           'make_decoder']
+__all__ = [
+    'PROTOCOLS',
+    'ThrusterEncoder',
+    'ImcDecoder',
+    'PwmDecoder',
+    'parse_pwm_line',
+    'make_decoder',
+]
 
 PROTOCOLS = ('imc', 'pwm')
 PWM_ADDRESS = 'PROVPWM'
 
 
 class ThrusterEncoder:
-    def __init__(self, protocol: str = 'imc', n: int = 6, ids: Optional[Sequence[int]] = None,
-                 direction: Optional[Sequence[float]] = None, src: int = 0, src_ent: int = 0xFF,
-                 dst: int = 0xFFFF, dst_ent: int = 0xFF):
+    def __init__(
+        self,
+        protocol: str = 'imc',
+        n: int = 6,
+        ids: Optional[Sequence[int]] = None,
+        direction: Optional[Sequence[float]] = None,
+        src: int = 0,
+        src_ent: int = 0xFF,
+        dst: int = 0xFFFF,
+        dst_ent: int = 0xFF,
+    ):
         if protocol not in PROTOCOLS:
-            raise ValueError('thruster protocol must be one of %s, got %r'
-                             % (list(PROTOCOLS), protocol))
+            raise ValueError(
+                'thruster protocol must be one of %s, got %r' % (list(PROTOCOLS), protocol)
+            )
         self.protocol = protocol
         self.n = int(n)
         self.ids = list(range(self.n)) if ids is None else [int(i) for i in ids]
-        if len(self.ids) != self.n or len(set(self.ids)) != self.n or \
-                not all(0 <= i <= 255 for i in self.ids):
+        if (
+            len(self.ids) != self.n
+            or len(set(self.ids)) != self.n
+            or not all(0 <= i <= 255 for i in self.ids)
+        ):
             raise ValueError('thruster ids must be %d distinct values in 0..255' % self.n)
         d = np.ones(self.n) if direction is None else np.asarray(direction, dtype=float)
         if d.shape != (self.n,) or not np.all(np.isin(d, (-1.0, 1.0))):
@@ -52,12 +71,14 @@ class ThrusterEncoder:
         u = np.where(np.isfinite(u), np.clip(u, -1.0, 1.0), 0.0) * self.direction
         if self.protocol == 'imc':
             ts = float(timestamp) if math.isfinite(float(timestamp)) else 0.0
-            return b''.join(imc.encode_set_thruster_actuation(i, float(v), timestamp=ts,
-                                                              **self.header)
-                            for i, v in zip(self.ids, u))
+            return b''.join(
+                imc.encode_set_thruster_actuation(i, float(v), timestamp=ts, **self.header)
+                for i, v in zip(self.ids, u)
+            )
         us = pwm.to_pwm_us(u)
-        return (nmea.with_checksum(PWM_ADDRESS + ',' + ','.join(str(int(x)) for x in us))
-                + '\r\n').encode('ascii')
+        return (
+            nmea.with_checksum(PWM_ADDRESS + ',' + ','.join(str(int(x)) for x in us)) + '\r\n'
+        ).encode('ascii')
 
 
 def parse_pwm_line(line) -> List[int]:
@@ -66,12 +87,13 @@ def parse_pwm_line(line) -> List[int]:
         raise ParseError('expected a %s sentence, got %s' % (PWM_ADDRESS, sent.address))
     out = []
     for f in sent.fields:
-        if not f.isdigit() or len(f) > 6:       # (and no int() of a huge digit string)
+        if not f.isdigit() or len(f) > 6:  # (and no int() of a huge digit string)
             raise ParseError('%s: %.12r is not a pulse width' % (PWM_ADDRESS, f))
         v = int(f)
         if not pwm.PWM_MIN_US <= v <= pwm.PWM_MAX_US:
-            raise ParseError('%s: %d us outside [%d, %d]' % (PWM_ADDRESS, v, pwm.PWM_MIN_US,
-                                                             pwm.PWM_MAX_US))
+            raise ParseError(
+                '%s: %d us outside [%d, %d]' % (PWM_ADDRESS, v, pwm.PWM_MIN_US, pwm.PWM_MAX_US)
+            )
         out.append(v)
     return out
 

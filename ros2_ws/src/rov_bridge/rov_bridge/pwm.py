@@ -4,6 +4,7 @@ Non-finite or non-numeric input (NaN, +-inf, text, None) raises :class:`~rov_bri
 in both directions: a NaN command is a fault upstream, and mapping it silently to stop (1500)
 hid it. The thruster encoder (output.py) zeroes non-finite commands itself before encoding.
 """
+
 import numpy as np
 
 from rov_bridge import ParseError
@@ -13,8 +14,15 @@ PWM_MIN_US = 1100
 PWM_MAX_US = 1900
 PWM_GAIN_US = 400
 
-__all__ = ['ParseError', 'PWM_STOP_US', 'PWM_MIN_US', 'PWM_MAX_US', 'PWM_GAIN_US', 'to_pwm_us',
-           'from_pwm_us']
+__all__ = [
+    'ParseError',
+    'PWM_STOP_US',
+    'PWM_MIN_US',
+    'PWM_MAX_US',
+    'PWM_GAIN_US',
+    'to_pwm_us',
+    'from_pwm_us',
+]
 
 
 def _finite_array(x, what: str) -> np.ndarray:
@@ -33,7 +41,7 @@ def to_pwm_us(u):
     """Normalised command(s) u in [-1, 1] -> integer microseconds (clipped to [1100, 1900]).
     Scalars give an int, arrays an int array. Non-finite input raises ParseError."""
     a = _finite_array(u, 'thruster command')
-    us = PWM_STOP_US + PWM_GAIN_US * np.clip(a, -1.0, 1.0)     # = clip to [1100, 1900] us
+    us = PWM_STOP_US + PWM_GAIN_US * np.clip(a, -1.0, 1.0)  # = clip to [1100, 1900] us
     us = np.rint(us).astype(int)
     return int(us) if us.ndim == 0 else us
 

@@ -10,6 +10,7 @@ a ``tcp://`` port (the bridge connects to it as to the DVL), UDP datagrams to a 
 and for a serial device path a pty whose slave is symlinked at that path (only where no real
 device exists). Timing: the recorded times divided by ``--speed`` (0 = as fast as possible).
 """
+
 import argparse
 import os
 import sys
@@ -40,14 +41,17 @@ def flatten_params(d, prefix=''):
 def load_bridge_transports(path: str) -> Dict[str, str]:
     """input name -> transport string from a bridge parameter YAML (``/**/bridge`` section)."""
     import yaml
+
     with open(path) as f:
         doc = yaml.safe_load(f) or {}
     params = {}
     for key, sec in doc.items():
         if str(key).rstrip('/').endswith('bridge') and isinstance(sec, dict):
             params.update(flatten_params(sec.get('ros__parameters', {}) or {}))
-    return {name: str(params.get(f'{name}.transport', '') or '')
-            for name in ('dvl', 'usbl', 'compass', 'depth')}
+    return {
+        name: str(params.get(f'{name}.transport', '') or '')
+        for name in ('dvl', 'usbl', 'compass', 'depth')
+    }
 
 
 def open_sinks(transports: Dict[str, str], channels: Iterable[str]):
@@ -67,8 +71,10 @@ def open_sinks(transports: Dict[str, str], channels: Iterable[str]):
             elif spec.kind == 'serial':
                 path = spec.target
                 if os.path.exists(path) and not os.path.islink(path):
-                    raise ValueError(f'{path} is a real device: replay onto a pty needs a '
-                                     'path that does not exist (or a symlink)')
+                    raise ValueError(
+                        f'{path} is a real device: replay onto a pty needs a '
+                        'path that does not exist (or a symlink)'
+                    )
                 by_transport[tr] = PtyPort(path)
             else:
                 raise ValueError(f'channel {ch!r}: transport {tr!r} cannot be replayed')
@@ -126,11 +132,19 @@ def main(argv=None) -> int:
     ap.add_argument('--config', required=True, help='the bridge parameter YAML to feed')
     ap.add_argument('--speed', type=float, default=1.0, help='x real time; 0 = no waiting')
     ap.add_argument('--loop', type=int, default=1, help='play the log this many times')
-    ap.add_argument('--wait', type=float, default=10.0,
-                    help='seconds to wait for the bridge to connect to the TCP ports')
-    ap.add_argument('--delay', type=float, default=1.0,
-                    help='seconds between opening the device ends and the first record (time '
-                         'for the bridge to open a pty)')
+    ap.add_argument(
+        '--wait',
+        type=float,
+        default=10.0,
+        help='seconds to wait for the bridge to connect to the TCP ports',
+    )
+    ap.add_argument(
+        '--delay',
+        type=float,
+        default=1.0,
+        help='seconds between opening the device ends and the first record (time '
+        'for the bridge to open a pty)',
+    )
     a = ap.parse_args(argv)
     if a.speed < 0:
         ap.error('--speed must be >= 0')
@@ -141,15 +155,14 @@ def main(argv=None) -> int:
     try:
         for ch in channels:
             s = sinks[ch]
-            where = getattr(s, 'url', None) or getattr(s, 'path', None) or \
-                'udp://%s:%d' % s.addr
+            where = getattr(s, 'url', None) or getattr(s, 'path', None) or 'udp://%s:%d' % s.addr
             print(f'[replay] {ch}: {where}', flush=True)
         if not _wait_for_tcp_clients(ends, a.wait):
             print('[replay] warning: no bridge connected to the TCP port(s) yet', flush=True)
         time.sleep(max(0.0, a.delay))
         rp = Replayer(records, sinks, a.speed)
         n = rp.run(a.loop)
-        time.sleep(0.2)        # let the last lines drain
+        time.sleep(0.2)  # let the last lines drain
         print(f'[replay] {n} lines sent ({len(records)} records x {a.loop})', flush=True)
     except KeyboardInterrupt:
         pass

@@ -19,6 +19,7 @@ writes to the thrusters:
   With ``disarm_on_link_loss`` the guard also disarms (re-arm through the gate).
 * **Shutdown** is the node's business: it writes :meth:`zeros` synchronously on its way out.
 """
+
 import math
 import random
 from typing import Optional, Sequence, Tuple
@@ -35,18 +36,23 @@ LINK_DOWN = 'link down'
 
 
 class ThrusterGuard:
-    def __init__(self, n: int = 6, timeout_s: float = 0.4, arm_requires_edge: bool = True,
-                 disarm_on_link_loss: bool = False):
+    def __init__(
+        self,
+        n: int = 6,
+        timeout_s: float = 0.4,
+        arm_requires_edge: bool = True,
+        disarm_on_link_loss: bool = False,
+    ):
         if not (timeout_s > 0 and math.isfinite(timeout_s)):
             raise ValueError('watchdog timeout must be positive')
         self.n = int(n)
         self.timeout_s = float(timeout_s)
         self.arm_requires_edge = bool(arm_requires_edge)
         self.disarm_on_link_loss = bool(disarm_on_link_loss)
-        self.gate: Optional[bool] = None       # last thrusters/enabled seen (None = unknown)
+        self.gate: Optional[bool] = None  # last thrusters/enabled seen (None = unknown)
         self.armed = False
-        self._seen_off = False                  # a false (or nothing) seen: the next true arms
-        self._fresh_after = math.inf            # commands received after this are usable
+        self._seen_off = False  # a false (or nothing) seen: the next true arms
+        self._fresh_after = math.inf  # commands received after this are usable
         self.link_up = True
         self.last_cmd_t: Optional[float] = None
         self.last_u = np.zeros(self.n)
@@ -70,8 +76,10 @@ class ThrusterGuard:
         if self.armed:
             return ''
         if self.arm_requires_edge and not self._seen_off:
-            self.arm_refused_reason = ('thrusters/enabled was already true when the bridge '
-                                       'started: switch thrusters/enable off and on to arm')
+            self.arm_refused_reason = (
+                'thrusters/enabled was already true when the bridge '
+                'started: switch thrusters/enable off and on to arm'
+            )
             return self.arm_refused_reason if first else ''
         self.armed = True
         self.arm_refused_reason = ''
@@ -99,7 +107,7 @@ class ThrusterGuard:
             return 'thruster link up: zero written first; commands pass after the next one'
         if self.disarm_on_link_loss and self.armed:
             self.armed = False
-            self._seen_off = False        # needs gate off -> on again
+            self._seen_off = False  # needs gate off -> on again
             return 'thruster link DOWN: disarmed (disarm_on_link_loss), re-arm through the gate'
         return 'thruster link DOWN'
 
@@ -127,12 +135,22 @@ class Backoff:
     """Reconnect delays: ``initial`` doubling (``factor``) up to ``maximum``, with +-``jitter``
     (fraction) so that several links do not retry in step; :meth:`reset` after a success."""
 
-    def __init__(self, initial: float = 0.1, maximum: float = 2.0, factor: float = 2.0,
-                 jitter: float = 0.1, seed: Optional[int] = None):
+    def __init__(
+        self,
+        initial: float = 0.1,
+        maximum: float = 2.0,
+        factor: float = 2.0,
+        jitter: float = 0.1,
+        seed: Optional[int] = None,
+    ):
         if not (0 < initial <= maximum) or factor < 1.0 or not 0.0 <= jitter < 1.0:
             raise ValueError('backoff: 0 < initial <= maximum, factor >= 1, 0 <= jitter < 1')
-        self.initial, self.maximum, self.factor, self.jitter = (float(initial), float(maximum),
-                                                                float(factor), float(jitter))
+        self.initial, self.maximum, self.factor, self.jitter = (
+            float(initial),
+            float(maximum),
+            float(factor),
+            float(jitter),
+        )
         self._rng = random.Random(seed)
         self._next = self.initial
         self.attempts = 0

@@ -25,6 +25,7 @@ thruster link uses it to send zeros first thing after a link loss.
 writes the greeting (zeros) itself when the deadline passes without being moved, so zero
 reaches the thrusters on time even when the node's executor is stalled.
 """
+
 import errno
 import queue
 import select
@@ -64,7 +65,7 @@ def parse_transport(text: str) -> TransportSpec:
         return TransportSpec(('none', '', 0))
     for scheme in ('tcp', 'udp'):
         if t.startswith(scheme + '://'):
-            rest = t[len(scheme) + 3:]
+            rest = t[len(scheme) + 3 :]
             host, sep, port = rest.rpartition(':')
             if not sep or not port.isdigit() or not 0 <= int(port) <= 65535:
                 raise ValueError('transport %r: need %s://HOST:PORT' % (text, scheme))
@@ -72,10 +73,11 @@ def parse_transport(text: str) -> TransportSpec:
                 raise ValueError('transport %r: TCP needs a host and a port > 0' % text)
             return TransportSpec((scheme, host or '0.0.0.0', int(port)))
     if t.startswith('serial://'):
-        t = t[len('serial://'):]
+        t = t[len('serial://') :]
     if '://' not in t and not t.startswith('/'):
-        raise ValueError('transport %r: expected tcp://, udp://, a device path or a pyserial '
-                         'URL' % text)
+        raise ValueError(
+            'transport %r: expected tcp://, udp://, a device path or a pyserial URL' % text
+        )
     return TransportSpec(('serial', t, 0))
 
 
@@ -96,7 +98,7 @@ class LineSplitter:
             if i < 0:
                 break
             line = bytes(self._buf[:i]).rstrip(b'\r')
-            del self._buf[:i + 1]
+            del self._buf[: i + 1]
             if self._discarding:
                 self._discarding = False
                 continue
@@ -116,10 +118,18 @@ class LineSplitter:
 class Link:
     """One transport with its reader thread (see the module docstring)."""
 
-    def __init__(self, name: str, transport: str, baud: int = 115200, lines: bool = True,
-                 greeting: Optional[Callable[[], bytes]] = None, idle_timeout_s: float = 0.0,
-                 backoff: Optional[Backoff] = None, write_timeout_s: float = 0.05,
-                 connect_timeout_s: float = 2.0):
+    def __init__(
+        self,
+        name: str,
+        transport: str,
+        baud: int = 115200,
+        lines: bool = True,
+        greeting: Optional[Callable[[], bytes]] = None,
+        idle_timeout_s: float = 0.0,
+        backoff: Optional[Backoff] = None,
+        write_timeout_s: float = 0.05,
+        connect_timeout_s: float = 2.0,
+    ):
         self.name = name
         self.transport = transport
         self.spec = parse_transport(transport)
@@ -132,14 +142,14 @@ class Link:
         self.connect_timeout_s = float(connect_timeout_s)
         self.state = 'closed' if self.spec.kind == 'none' else 'connecting'
         self.last_error = ''
-        self.reconnects = 0           # successful opens after the first
+        self.reconnects = 0  # successful opens after the first
         self.opens = 0
         self.bytes_in = 0
         self.lines_in = 0
         self.bytes_out = 0
         self.write_errors = 0
-        self.last_rx = None           # monotonic time of the last byte
-        self.bound_port = None        # UDP: the port actually bound
+        self.last_rx = None  # monotonic time of the last byte
+        self.bound_port = None  # UDP: the port actually bound
         self._splitter = LineSplitter()
         self._q: 'queue.SimpleQueue[Tuple[str, object, float]]' = queue.SimpleQueue()
         self._lock = threading.Lock()
@@ -151,7 +161,7 @@ class Link:
         self._wd_cond = threading.Condition()
         self._deadline = None
         self._wd_thread = None
-        self.deadline_writes = 0      # zeros written by the deadline thread
+        self.deadline_writes = 0  # zeros written by the deadline thread
 
     # ---------------------------------------------------------------- lifecycle
     @property
@@ -164,8 +174,9 @@ class Link:
 
     def start(self) -> 'Link':
         if self.enabled and self._thread is None:
-            self._thread = threading.Thread(target=self._run, name='rov_bridge-' + self.name,
-                                            daemon=True)
+            self._thread = threading.Thread(
+                target=self._run, name='rov_bridge-' + self.name, daemon=True
+            )
             self._thread.start()
             if self.spec.kind == 'udp':
                 self._bound.wait(2.0)
@@ -177,8 +188,9 @@ class Link:
         with self._wd_cond:
             self._deadline = t_deadline
             if self._wd_thread is None and t_deadline is not None:
-                self._wd_thread = threading.Thread(target=self._deadline_run, daemon=True,
-                                                   name='rov_bridge-wd-' + self.name)
+                self._wd_thread = threading.Thread(
+                    target=self._deadline_run, daemon=True, name='rov_bridge-wd-' + self.name
+                )
                 self._wd_thread.start()
             self._wd_cond.notify()
 
@@ -226,7 +238,7 @@ class Link:
             try:
                 self._raw_write(data)
                 return True
-            except Exception as e:   # noqa: BLE001 - any failure of the OS or pyserial
+            except Exception as e:  # noqa: BLE001 - any failure of the OS or pyserial
                 self.write_errors += 1
                 self._fail('write failed: %s' % e)
                 return False
@@ -255,7 +267,7 @@ class Link:
         if c is not None:
             try:
                 c.close()
-            except Exception:   # noqa: BLE001
+            except Exception:  # noqa: BLE001
                 pass
 
     # ---------------------------------------------------------------- reader thread
@@ -280,11 +292,13 @@ class Link:
             self._bound.set()
             return s
         import serial
-        p = serial.serial_for_url(target, baudrate=self.baud, timeout=READ_TIMEOUT_S,
-                                  write_timeout=self.write_timeout_s)
+
+        p = serial.serial_for_url(
+            target, baudrate=self.baud, timeout=READ_TIMEOUT_S, write_timeout=self.write_timeout_s
+        )
         try:
             p.reset_input_buffer()
-        except Exception:   # noqa: BLE001 - not every URL handler supports it
+        except Exception:  # noqa: BLE001 - not every URL handler supports it
             pass
         return p
 
@@ -311,7 +325,7 @@ class Link:
         while not self._stop.is_set():
             try:
                 conn = self._open()
-            except Exception as e:   # noqa: BLE001
+            except Exception as e:  # noqa: BLE001
                 reason = 'cannot open %s: %s' % (self.transport, e)
                 if first or self.state != 'down' or reason != self.last_error:
                     self._push('down', reason)
@@ -325,7 +339,7 @@ class Link:
                 if self._stop.is_set():
                     try:
                         conn.close()
-                    except Exception:   # noqa: BLE001
+                    except Exception:  # noqa: BLE001
                         pass
                     break
                 self._conn = conn
@@ -335,7 +349,7 @@ class Link:
                 if self.greeting is not None:
                     try:
                         self._raw_write(self.greeting())
-                    except Exception as e:   # noqa: BLE001
+                    except Exception as e:  # noqa: BLE001
                         greeting_error = 'write failed: %s' % e
                 if greeting_error is None:
                     self.state = 'up'
@@ -367,7 +381,7 @@ class Link:
                 return self._broken
             try:
                 data = self._read(conn)
-            except Exception as e:   # noqa: BLE001
+            except Exception as e:  # noqa: BLE001
                 if self._stop.is_set():
                     return 'closed'
                 if self._broken:
@@ -385,8 +399,11 @@ class Link:
                         self._push('line', line, now)
                 else:
                     self._push('data', data, now)
-            elif (self.spec.kind == 'tcp' and self.idle_timeout_s > 0 and
-                  now - self.last_rx > self.idle_timeout_s):
+            elif (
+                self.spec.kind == 'tcp'
+                and self.idle_timeout_s > 0
+                and now - self.last_rx > self.idle_timeout_s
+            ):
                 return 'no data for %.1f s (idle timeout)' % self.idle_timeout_s
         return 'closed'
 

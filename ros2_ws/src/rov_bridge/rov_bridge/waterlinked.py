@@ -13,6 +13,7 @@ Water tracking (json_v3.2+): a ``type: "velocity_water"`` report (same fields as
 decodes to a :class:`WaterVelocityReport`, the velocity relative to the water, not the bottom;
 the DVL input rejects it (it is no ground velocity).
 """
+
 import json
 import math
 from dataclasses import dataclass
@@ -22,19 +23,28 @@ import crcmod
 import crcmod.predefined
 import numpy as np
 
-from rov_bridge import ParseError
-from rov_bridge import parse_float
+from rov_bridge import ParseError, parse_float
 
-__all__ = ['ParseError', 'crc8', 'with_crc', 'VelocityReport', 'WaterVelocityReport',
-           'PositionReport', 'parse_json',
-           'parse_serial', 'parse_wrz', 'parse_wrp', 'COMMAND_GET_CONFIG',
-           'COMMAND_RESET_DEAD_RECKONING']
+__all__ = [
+    'ParseError',
+    'crc8',
+    'with_crc',
+    'VelocityReport',
+    'WaterVelocityReport',
+    'PositionReport',
+    'parse_json',
+    'parse_serial',
+    'parse_wrz',
+    'parse_wrp',
+    'COMMAND_GET_CONFIG',
+    'COMMAND_RESET_DEAD_RECKONING',
+]
 
 COMMAND_GET_CONFIG = '{"command": "get_config"}\n'
 COMMAND_RESET_DEAD_RECKONING = '{"command": "reset_dead_reckoning"}\n'
 
 
-_crc8_smbus = crcmod.predefined.mkPredefinedCrcFun('crc-8')     # poly 0x07, init 0
+_crc8_smbus = crcmod.predefined.mkPredefinedCrcFun('crc-8')  # poly 0x07, init 0
 
 
 def crc8(data: bytes, poly: int = 0x07, init: int = 0x00) -> int:
@@ -50,17 +60,17 @@ def with_crc(body: str) -> str:
 
 @dataclass(frozen=True)
 class VelocityReport:
-    vx: float                       # m/s, DVL mounted frame
+    vx: float  # m/s, DVL mounted frame
     vy: float
     vz: float
     valid: bool
-    altitude: float                 # m
-    fom: float                      # figure of merit, m/s
-    covariance: np.ndarray          # 3x3
-    time_of_validity: Optional[int]       # Unix us
-    time_of_transmission: Optional[int]   # Unix us
-    time_ms: float                  # ms since the previous report
-    status: int                     # 0 = ok
+    altitude: float  # m
+    fom: float  # figure of merit, m/s
+    covariance: np.ndarray  # 3x3
+    time_of_validity: Optional[int]  # Unix us
+    time_of_transmission: Optional[int]  # Unix us
+    time_ms: float  # ms since the previous report
+    status: int  # 0 = ok
     transducers: Tuple[dict, ...] = ()
     format: Optional[str] = None
 
@@ -76,12 +86,12 @@ class WaterVelocityReport(VelocityReport):
 
 @dataclass(frozen=True)
 class PositionReport:
-    ts: float                       # s
-    x: float                        # NED, m
+    ts: float  # s
+    x: float  # NED, m
     y: float
     z: float
-    std: float                      # m
-    roll: float                     # deg
+    std: float  # m
+    roll: float  # deg
     pitch: float
     yaw: float
     status: int
@@ -99,12 +109,10 @@ def _num(v, name):
     return f
 
 
-
-
 def _int(v, name):
     f = _num(v, name) if not isinstance(v, str) else parse_float(v, name)
     if isinstance(v, int):
-        return int(v)           # exact (a float would round Unix microseconds beyond 2^53)
+        return int(v)  # exact (a float would round Unix microseconds beyond 2^53)
     if f != int(f):
         raise ParseError('field %s is not an integer: %r' % (name, v))
     return int(f)
@@ -113,15 +121,19 @@ def _int(v, name):
 def _cov(values, name='covariance'):
     """3x3 nested lists (or 9 flat values) of JSON numbers -> 3x3 array."""
     seq = (list, tuple)
-    if isinstance(values, seq) and len(values) == 3 and \
-            all(isinstance(r, seq) and len(r) == 3 for r in values):
+    if (
+        isinstance(values, seq)
+        and len(values) == 3
+        and all(isinstance(r, seq) and len(r) == 3 for r in values)
+    ):
         flat = [x for r in values for x in r]
     elif isinstance(values, seq) and len(values) == 9:
         flat = list(values)
     else:
         raise ParseError('%s must have 9 values (3x3), got %.60r' % (name, values))
-    return np.array([_num(x, '%s[%d][%d]' % (name, k // 3, k % 3))
-                     for k, x in enumerate(flat)]).reshape(3, 3)
+    return np.array(
+        [_num(x, '%s[%d][%d]' % (name, k // 3, k % 3)) for k, x in enumerate(flat)]
+    ).reshape(3, 3)
 
 
 def _need(obj, keys, what):
@@ -142,14 +154,17 @@ def parse_json(line):
         raise ParseError('invalid or truncated JSON: %s' % e) from None
     except RecursionError:
         raise ParseError('JSON nested too deeply') from None
-    except ValueError as e:     # e.g. an integer literal beyond Python's int-string limit
+    except ValueError as e:  # e.g. an integer literal beyond Python's int-string limit
         raise ParseError('invalid JSON: %s' % e) from None
     if not isinstance(obj, dict):
         raise ParseError('JSON report is not an object')
     typ = obj.get('type')
     if typ in ('velocity', 'velocity_water'):
-        _need(obj, ('vx', 'vy', 'vz', 'fom', 'altitude', 'velocity_valid', 'status', 'time',
-                    'covariance'), 'velocity')
+        _need(
+            obj,
+            ('vx', 'vy', 'vz', 'fom', 'altitude', 'velocity_valid', 'status', 'time', 'covariance'),
+            'velocity',
+        )
         if not isinstance(obj['velocity_valid'], bool):
             raise ParseError('velocity_valid is not a boolean: %r' % obj['velocity_valid'])
         tr = obj.get('transducers', [])
@@ -162,19 +177,26 @@ def parse_json(line):
             raise ParseError('format is not a string: %.40r' % (fmt,))
         cls = VelocityReport if typ == 'velocity' else WaterVelocityReport
         return cls(
-            vx=_num(obj['vx'], 'vx'), vy=_num(obj['vy'], 'vy'), vz=_num(obj['vz'], 'vz'),
-            valid=obj['velocity_valid'], altitude=_num(obj['altitude'], 'altitude'),
-            fom=_num(obj['fom'], 'fom'), covariance=_cov(obj['covariance']),
+            vx=_num(obj['vx'], 'vx'),
+            vy=_num(obj['vy'], 'vy'),
+            vz=_num(obj['vz'], 'vz'),
+            valid=obj['velocity_valid'],
+            altitude=_num(obj['altitude'], 'altitude'),
+            fom=_num(obj['fom'], 'fom'),
+            covariance=_cov(obj['covariance']),
             time_of_validity=None if tov is None else _int(tov, 'time_of_validity'),
             time_of_transmission=None if tot is None else _int(tot, 'time_of_transmission'),
-            time_ms=_num(obj['time'], 'time'), status=_int(obj['status'], 'status'),
-            transducers=tuple(tr), format=fmt)
+            time_ms=_num(obj['time'], 'time'),
+            status=_int(obj['status'], 'status'),
+            transducers=tuple(tr),
+            format=fmt,
+        )
     if typ == 'position_local':
-        _need(obj, ('ts', 'x', 'y', 'z', 'std', 'roll', 'pitch', 'yaw', 'status'),
-              'position_local')
-        return PositionReport(*(_num(obj[k], k) for k in
-                                ('ts', 'x', 'y', 'z', 'std', 'roll', 'pitch', 'yaw')),
-                              status=_int(obj['status'], 'status'))
+        _need(obj, ('ts', 'x', 'y', 'z', 'std', 'roll', 'pitch', 'yaw', 'status'), 'position_local')
+        return PositionReport(
+            *(_num(obj[k], k) for k in ('ts', 'x', 'y', 'z', 'std', 'roll', 'pitch', 'yaw')),
+            status=_int(obj['status'], 'status'),
+        )
     raise ParseError('unsupported report type %r' % (typ,))
 
 
@@ -214,18 +236,26 @@ def parse_wrz(line) -> VelocityReport:
         raise ParseError('wrz: covariance must have 9 values, got %d' % len(cov))
     cov = np.array([parse_float(c, 'covariance[%d]' % i) for i, c in enumerate(cov)]).reshape(3, 3)
     return VelocityReport(
-        vx=parse_float(f[0], 'vx'), vy=parse_float(f[1], 'vy'), vz=parse_float(f[2], 'vz'), valid=(f[3] == 'y'),
-        altitude=parse_float(f[4], 'altitude'), fom=parse_float(f[5], 'fom'), covariance=cov,
+        vx=parse_float(f[0], 'vx'),
+        vy=parse_float(f[1], 'vy'),
+        vz=parse_float(f[2], 'vz'),
+        valid=(f[3] == 'y'),
+        altitude=parse_float(f[4], 'altitude'),
+        fom=parse_float(f[5], 'fom'),
+        covariance=cov,
         time_of_validity=_int(f[7], 'time_of_validity'),
         time_of_transmission=_int(f[8], 'time_of_transmission'),
-        time_ms=parse_float(f[9], 'time'), status=_int(f[10], 'status'))
+        time_ms=parse_float(f[9], 'time'),
+        status=_int(f[10], 'status'),
+    )
 
 
 def parse_wrp(line) -> PositionReport:
     f = _split_serial(line, 'wrp', 9)
     names = ('ts', 'x', 'y', 'z', 'std', 'roll', 'pitch', 'yaw')
-    return PositionReport(*(parse_float(v, n) for v, n in zip(f[:8], names)),
-                          status=_int(f[8], 'status'))
+    return PositionReport(
+        *(parse_float(v, n) for v, n in zip(f[:8], names)), status=_int(f[8], 'status')
+    )
 
 
 def parse_serial(line):

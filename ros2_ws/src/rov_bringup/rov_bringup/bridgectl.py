@@ -7,6 +7,7 @@
 With a full ROS 2 install the same is ``ros2 service call /rov/thrusters/enable
 std_srvs/srv/SetBool "{data: true}"`` and ``ros2 topic echo /diagnostics``.
 """
+
 import argparse
 import sys
 import time
@@ -16,6 +17,7 @@ from rov_msgs_py import contract as c
 
 def set_gate(node, executor, on: bool, timeout: float = 5.0):
     from std_srvs.srv import SetBool
+
     cli = node.create_client(SetBool, c.SRV_THRUSTERS_ENABLE)
     try:
         t_end = time.monotonic() + timeout
@@ -44,12 +46,14 @@ def arm(node, executor, timeout: float = 5.0):
 
 def read_status(node, executor, timeout: float = 5.0):
     from diagnostic_msgs.msg import DiagnosticArray
+
     box = {}
 
     def cb(arr):
         for s in arr.status:
             if s.name.startswith('bridge/'):
                 box[s.name] = s
+
     sub = node.create_subscription(DiagnosticArray, c.TOPIC_DIAGNOSTICS, cb, c.QOS_DIAGNOSTICS)
     t_end = time.monotonic() + timeout
     try:
@@ -62,6 +66,7 @@ def read_status(node, executor, timeout: float = 5.0):
 
 def main(argv=None):
     from rov_msgs_py.node_utils import cli_session
+
     ap = argparse.ArgumentParser(prog='bridgectl', description=__doc__.split('\n\n')[0])
     ap.add_argument('--ns', default=c.DEFAULT_NAMESPACE)
     ap.add_argument('--domain-id', type=int, default=None)
@@ -79,8 +84,9 @@ def main(argv=None):
             if not ok:
                 print(f'no bridge diagnostics within {a.timeout:.1f} s')
         else:
-            ok, msg = (arm if a.cmd == 'arm' else
-                       lambda n, e, t: set_gate(n, e, False, t))(node, ex, a.timeout)
+            ok, msg = (arm if a.cmd == 'arm' else lambda n, e, t: set_gate(n, e, False, t))(
+                node, ex, a.timeout
+            )
             print(msg)
         return 0 if ok else 1
 

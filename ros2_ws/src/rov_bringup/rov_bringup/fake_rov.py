@@ -8,6 +8,7 @@ the bridge writes are decoded and applied to the plant through the vehicle's thr
 one the allocator normalizes with). It lives here, not in rov_bridge, so that the bridge that
 runs on a vehicle does not depend on the simulator.
 """
+
 import argparse
 import json
 import math
@@ -25,8 +26,7 @@ from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 from rov_sim.dynamics import Paper4DofPlant
 from rov_sim.sensors import SensorSuite
 
-__all__ = ['FakeRov', 'dvl_json_report',
-           'psimssb', 'hhmmss']
+__all__ = ['FakeRov', 'dvl_json_report', 'psimssb', 'hhmmss']
 
 
 def hhmmss(unix_t: float) -> str:
@@ -36,33 +36,48 @@ def hhmmss(unix_t: float) -> str:
     return '%02d%02d%06.3f' % (h, m, s)
 
 
-def dvl_json_report(v_dvl, sigma: float, unix_t: float, dt_ms: float, valid: bool = True,
-                    altitude: float = 10.0) -> str:
+def dvl_json_report(
+    v_dvl, sigma: float, unix_t: float, dt_ms: float, valid: bool = True, altitude: float = 10.0
+) -> str:
     var = float(sigma) ** 2
     us = int(unix_t * 1e6)
-    return json.dumps({
-        'type': 'velocity', 'time': round(float(dt_ms), 3),
-        'vx': round(float(v_dvl[0]), 6), 'vy': round(float(v_dvl[1]), 6),
-        'vz': round(float(v_dvl[2]), 6), 'fom': round(float(sigma), 6),
-        'covariance': [[var, 0.0, 0.0], [0.0, var, 0.0], [0.0, 0.0, var]],
-        'altitude': altitude, 'transducers': [], 'velocity_valid': bool(valid),
-        'status': 0, 'time_of_validity': us, 'time_of_transmission': us + 2000,
-        'format': 'json_v3.1'})
+    return json.dumps(
+        {
+            'type': 'velocity',
+            'time': round(float(dt_ms), 3),
+            'vx': round(float(v_dvl[0]), 6),
+            'vy': round(float(v_dvl[1]), 6),
+            'vz': round(float(v_dvl[2]), 6),
+            'fom': round(float(sigma), 6),
+            'covariance': [[var, 0.0, 0.0], [0.0, var, 0.0], [0.0, 0.0, var]],
+            'altitude': altitude,
+            'transducers': [],
+            'velocity_valid': bool(valid),
+            'status': 0,
+            'time_of_validity': us,
+            'time_of_transmission': us + 2000,
+            'format': 'json_v3.1',
+        }
+    )
 
 
 def dvl_wrz(v_dvl, sigma: float, unix_t: float, dt_ms: float, valid: bool = True) -> str:
     var = float(sigma) ** 2
     cov = ';'.join('%.6g' % x for x in (var, 0, 0, 0, var, 0, 0, 0, var))
     us = int(unix_t * 1e6)
-    return waterlinked.with_crc('wrz,%.5f,%.5f,%.5f,%s,10.00,%.5f,%s,%d,%d,%.2f,0'
-                                % (v_dvl[0], v_dvl[1], v_dvl[2], 'y' if valid else 'n',
-                                   sigma, cov, us, us + 2000, dt_ms))
+    return waterlinked.with_crc(
+        'wrz,%.5f,%.5f,%.5f,%s,10.00,%.5f,%s,%d,%d,%.2f,0'
+        % (v_dvl[0], v_dvl[1], v_dvl[2], 'y' if valid else 'n', sigma, cov, us, us + 2000, dt_ms)
+    )
 
 
-def psimssb(unix_t: float, x: float, y: float, depth: float, accuracy: float,
-            transponder: str = 'B01') -> str:
-    return nmea.with_checksum('PSIMSSB,%s,%s,A,,C,N,M,%.3f,%.3f,%.3f,%.3f,N,,'
-                              % (hhmmss(unix_t), transponder, x, y, depth, accuracy))
+def psimssb(
+    unix_t: float, x: float, y: float, depth: float, accuracy: float, transponder: str = 'B01'
+) -> str:
+    return nmea.with_checksum(
+        'PSIMSSB,%s,%s,A,,C,N,M,%.3f,%.3f,%.3f,%.3f,N,,'
+        % (hhmmss(unix_t), transponder, x, y, depth, accuracy)
+    )
 
 
 class FakeRov:
@@ -73,24 +88,41 @@ class FakeRov:
     writes to. The mounting / frame objects must be the ones the bridge is configured with.
     """
 
-    def __init__(self, outputs: Dict[str, object], thruster_port: PtyPort, protocol: str = 'imc',
-                 ids=(0, 1, 2, 3, 4, 5), noise: str = 'field', seed: int = 1,
-                 eta0=(0.0, 0.0, 5.0, 0.0), current_force_ned=(50.0, 50.0, 0.0, 0.0),
-                 dvl_format: str = 'json', dvl_mounting: Optional[DvlMounting] = None,
-                 usbl_frame: Optional[UsblFrame] = None, compass_format: str = 'hdt',
-                 compass: Optional[HeadingCorrection] = None, depth_format: str = 'dpt',
-                 depth: Optional[DepthCorrection] = None, bar30_prom=None, dt: float = 0.01,
-                 vehicle_file: Optional[str] = None):
+    def __init__(
+        self,
+        outputs: Dict[str, object],
+        thruster_port: PtyPort,
+        protocol: str = 'imc',
+        ids=(0, 1, 2, 3, 4, 5),
+        noise: str = 'field',
+        seed: int = 1,
+        eta0=(0.0, 0.0, 5.0, 0.0),
+        current_force_ned=(50.0, 50.0, 0.0, 0.0),
+        dvl_format: str = 'json',
+        dvl_mounting: Optional[DvlMounting] = None,
+        usbl_frame: Optional[UsblFrame] = None,
+        compass_format: str = 'hdt',
+        compass: Optional[HeadingCorrection] = None,
+        depth_format: str = 'dpt',
+        depth: Optional[DepthCorrection] = None,
+        bar30_prom=None,
+        dt: float = 0.01,
+        vehicle_file: Optional[str] = None,
+    ):
         self.vehicle = load_vehicle(vehicle_file or DEFAULT_VEHICLE_FILE)
-        self.plant = Paper4DofPlant(self.vehicle, current_force_ned,
-                                    [eta0[0], eta0[1], eta0[2], math.radians(eta0[3])])
+        self.plant = Paper4DofPlant(
+            self.vehicle, current_force_ned, [eta0[0], eta0[1], eta0[2], math.radians(eta0[3])]
+        )
         self.sensors = SensorSuite(noise, seed)
         self.outputs = outputs
         self.port = thruster_port
         self.protocol = protocol
         self.decoder = make_decoder(protocol)
-        self.index_of = {int(i): k for k, i in enumerate(ids)} if protocol == 'imc' else \
-            {k: k for k in range(6)}
+        self.index_of = (
+            {int(i): k for k, i in enumerate(ids)}
+            if protocol == 'imc'
+            else {k: k for k in range(6)}
+        )
         self.dvl_format = dvl_format
         self.dvl_mounting = dvl_mounting or DvlMounting()
         self.usbl_frame = usbl_frame or UsblFrame()
@@ -101,8 +133,8 @@ class FakeRov:
         self.prom = list(bar30_prom or [34982, 36352, 20328, 22354, 26646, 26146])
         self.dt_ns = int(round(dt * 1e9))
         self.u = np.zeros(6)
-        self.received = []       # (monotonic, thruster index, value, header timestamp)
-        self.truth = []          # (unix time, eta[4], u[6]) at 10 Hz
+        self.received = []  # (monotonic, thruster index, value, header timestamp)
+        self.truth = []  # (unix time, eta[4], u[6]) at 10 Hz
         self.sent = {k: 0 for k in ('dvl', 'usbl', 'compass', 'depth')}
         self.lag_resets = 0
         self.steps = 0
@@ -111,7 +143,7 @@ class FakeRov:
         self._thread = None
         self.unix0 = None
         self.mono0 = None
-        self.hold = False         # True: do not read the thruster port (tests)
+        self.hold = False  # True: do not read the thruster port (tests)
 
     # ------------------------------------------------------------------ run
     def start(self) -> 'FakeRov':
@@ -144,7 +176,7 @@ class FakeRov:
         while not self._stop.is_set():
             t_next = anchor_m + (k + 1 - anchor_k) * self.dt_ns * 1e-9
             now = time.monotonic()
-            if now - t_next > 0.25:                 # starved (loaded machine): no burst
+            if now - t_next > 0.25:  # starved (loaded machine): no burst
                 anchor_m, anchor_k = now, k + 1
                 self.lag_resets += 1
                 t_next = now
@@ -174,8 +206,11 @@ class FakeRov:
             sigma = float(np.max(m.sigma))
             dt_ms = 200.0 if self._last_dvl_t is None else (unix_t - self._last_dvl_t) * 1e3
             self._last_dvl_t = unix_t
-            line = dvl_json_report(v, sigma, unix_t, dt_ms) if self.dvl_format == 'json' else \
-                dvl_wrz(v, sigma, unix_t, dt_ms)
+            line = (
+                dvl_json_report(v, sigma, unix_t, dt_ms)
+                if self.dvl_format == 'json'
+                else dvl_wrz(v, sigma, unix_t, dt_ms)
+            )
         elif m.name == 'usbl':
             x, y, d = self.usbl_frame.from_ned(m.value, eta[3])
             line = psimssb(unix_t, x, y, d, float(m.sigma[0]))
@@ -204,15 +239,21 @@ class FakeRov:
         return [r for r in list(self.received) if r[0] >= t_mono]
 
 
-def main(argv=None):       # pragma: no cover - bench tool
-    ap = argparse.ArgumentParser(prog='fake_rov', description='A simulated ROV behind fake '
-                                 'devices: DVL JSON on TCP, NMEA (USBL, compass, depth) on UDP, '
-                                 'thrusters on a pty. Point a bridge config at it '
-                                 '(ros2_ws/src/rov_bridge/config/bridge_fake.yaml).')
+def main(argv=None):  # pragma: no cover - bench tool
+    ap = argparse.ArgumentParser(
+        prog='fake_rov',
+        description='A simulated ROV behind fake '
+        'devices: DVL JSON on TCP, NMEA (USBL, compass, depth) on UDP, '
+        'thrusters on a pty. Point a bridge config at it '
+        '(ros2_ws/src/rov_bridge/config/bridge_fake.yaml).',
+    )
     ap.add_argument('--dvl-port', type=int, default=16171)
     ap.add_argument('--nmea-udp', default='127.0.0.1:10110', help='HOST:PORT the bridge listens on')
-    ap.add_argument('--thruster-link', default='/tmp/rov_bridge_thrusters',
-                    help='symlink to the pty slave the bridge opens')
+    ap.add_argument(
+        '--thruster-link',
+        default='/tmp/rov_bridge_thrusters',
+        help='symlink to the pty slave the bridge opens',
+    )
     ap.add_argument('--protocol', choices=['imc', 'pwm'], default='imc')
     ap.add_argument('--noise', choices=['none', 'field', 'harsh'], default='field')
     ap.add_argument('--seed', type=int, default=1)
@@ -221,21 +262,33 @@ def main(argv=None):       # pragma: no cover - bench tool
 
     def _term(_signum, _frame):
         raise KeyboardInterrupt
+
     signal.signal(signal.SIGTERM, _term)
     host, port = a.nmea_udp.rsplit(':', 1)
     dvl = TcpLineServer('127.0.0.1', a.dvl_port)
     udp = UdpLineSender(host, int(port))
     pty_port = PtyPort(a.thruster_link)
-    rov = FakeRov({'dvl': dvl, 'usbl': udp, 'compass': udp, 'depth': udp}, pty_port,
-                  protocol=a.protocol, noise=a.noise, seed=a.seed).start()
-    print(f'fake ROV: DVL {dvl.url}, NMEA -> udp://{a.nmea_udp}, thrusters on {pty_port.path} '
-          f'({a.protocol}); Ctrl-C to stop', flush=True)
+    rov = FakeRov(
+        {'dvl': dvl, 'usbl': udp, 'compass': udp, 'depth': udp},
+        pty_port,
+        protocol=a.protocol,
+        noise=a.noise,
+        seed=a.seed,
+    ).start()
+    print(
+        f'fake ROV: DVL {dvl.url}, NMEA -> udp://{a.nmea_udp}, thrusters on {pty_port.path} '
+        f'({a.protocol}); Ctrl-C to stop',
+        flush=True,
+    )
     try:
         while True:
             time.sleep(1.0)
             eta = rov.plant.eta
-            print(f'truth N {eta[0]:7.2f} E {eta[1]:7.2f} D {eta[2]:6.2f} '
-                  f'yaw {math.degrees(eta[3]):6.1f} u {np.round(rov.u, 2)}', flush=True)
+            print(
+                f'truth N {eta[0]:7.2f} E {eta[1]:7.2f} D {eta[2]:6.2f} '
+                f'yaw {math.degrees(eta[3]):6.1f} u {np.round(rov.u, 2)}',
+                flush=True,
+            )
     except KeyboardInterrupt:
         pass
     finally:
@@ -245,5 +298,5 @@ def main(argv=None):       # pragma: no cover - bench tool
         pty_port.close()
 
 
-if __name__ == '__main__':      # pragma: no cover
+if __name__ == '__main__':  # pragma: no cover
     main()

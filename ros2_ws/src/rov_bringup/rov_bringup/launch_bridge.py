@@ -15,6 +15,7 @@ What differs from the simulated suite, and why:
   current events: the sea is not a parameter); the launcher prints one status line per second
   from ``dp/state`` and the bridge's diagnostics; DP is engaged with ``rovctl dp on``.
 """
+
 import json
 import os
 import signal
@@ -46,6 +47,7 @@ def overrides(extra: Optional[Dict[str, dict]] = None) -> dict:
 
 def param_files(bridge_config: str, override_file: str, extra=()) -> List[str]:
     from rov_bringup import suite
+
     return suite.config_files() + [override_file, os.path.abspath(bridge_config)] + list(extra)
 
 
@@ -56,19 +58,29 @@ class BridgeSuite(SuiteBase):
 
     spin_step_s = 0.02
 
-    def __init__(self, bridge_config: str, namespace: str = c.DEFAULT_NAMESPACE,
-                 per_node: Optional[dict] = None, extra_param_files=(), skip_nodes=(),
-                 lean_executor: bool = True):
+    def __init__(
+        self,
+        bridge_config: str,
+        namespace: str = c.DEFAULT_NAMESPACE,
+        per_node: Optional[dict] = None,
+        extra_param_files=(),
+        skip_nodes=(),
+        lean_executor: bool = True,
+    ):
         import rclpy
         from rclpy.signals import SignalHandlerOptions
 
         from rov_bringup import suite
-        self._override = suite.write_override_file(per_node if per_node is not None
-                                                   else overrides(), use_sim_time=False)
+
+        self._override = suite.write_override_file(
+            per_node if per_node is not None else overrides(), use_sim_time=False
+        )
         self.param_files = param_files(bridge_config, self._override, extra_param_files)
         self.namespace = namespace
-        rclpy.init(args=suite.ros_args(namespace, self.param_files),
-                   signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(
+            args=suite.ros_args(namespace, self.param_files),
+            signal_handler_options=SignalHandlerOptions.NO,
+        )
         self._build(NODES, skip_nodes, lean_executor)
 
     def spin_for(self, seconds: float):
@@ -91,27 +103,35 @@ class Monitor:
         from rclpy.node import Node
 
         from rov_msgs_py import convert as cv
+
         self.node = Node('bridge_monitor', start_parameter_services=False)
         self.dp_state = {}
         self.bridge = {}
-        self.node.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE,
-                                      lambda m: setattr(self, 'dp_state',
-                                                        cv.dp_state_from_msg(m)),
-                                      c.QOS_LATCHED)
-        self.node.create_subscription(DiagnosticArray, c.TOPIC_DIAGNOSTICS, self._on_diag,
-                                      c.QOS_DIAGNOSTICS)
+        self.node.create_subscription(
+            DiagnosticStatus,
+            c.TOPIC_DP_STATE,
+            lambda m: setattr(self, 'dp_state', cv.dp_state_from_msg(m)),
+            c.QOS_LATCHED,
+        )
+        self.node.create_subscription(
+            DiagnosticArray, c.TOPIC_DIAGNOSTICS, self._on_diag, c.QOS_DIAGNOSTICS
+        )
         executor.add_node(self.node)
 
     def _on_diag(self, arr):
         for s in arr.status:
             if s.name.startswith('bridge/'):
-                self.bridge[s.name[len('bridge/'):]] = dict(
-                    level=int.from_bytes(s.level, 'little') if isinstance(s.level, bytes)
-                    else int(s.level), message=s.message,
-                    values={kv.key: kv.value for kv in s.values})
+                self.bridge[s.name[len('bridge/') :]] = dict(
+                    level=int.from_bytes(s.level, 'little')
+                    if isinstance(s.level, bytes)
+                    else int(s.level),
+                    message=s.message,
+                    values={kv.key: kv.value for kv in s.values},
+                )
 
     def line(self) -> str:
         from rov_bringup.operator_node import status_line
+
         st = dict(self.dp_state)
         head = status_line(st) if st else 'dp/state: none yet'
         parts = []
@@ -142,10 +162,15 @@ def run(a) -> int:
 
     def _on_signal(signum, _frame):
         stop['signal'] = signum
+
     signal.signal(signal.SIGTERM, _on_signal)
     signal.signal(signal.SIGINT, _on_signal)
-    s = BridgeSuite(cfg, namespace=a.namespace, extra_param_files=extra,
-                    skip_nodes=[n for n, _, _ in NODES] if a.multiprocess else ())
+    s = BridgeSuite(
+        cfg,
+        namespace=a.namespace,
+        extra_param_files=extra,
+        skip_nodes=[n for n, _, _ in NODES] if a.multiprocess else (),
+    )
     mon = Monitor(s.executor)
     children = []
     code = 0
@@ -153,14 +178,19 @@ def run(a) -> int:
     try:
         if a.multiprocess:
             from rov_bringup import suite
+
             for name, module, _cls in NODES:
-                cmd = [sys.executable, '-c', f'from {module} import main; main()'] + \
-                    suite.ros_args(a.namespace, s.param_files)
+                cmd = [sys.executable, '-c', f'from {module} import main; main()'] + suite.ros_args(
+                    a.namespace, s.param_files
+                )
                 children.append((name, subprocess.Popen(cmd)))
-        print(f'[launch] vehicle bridge ({os.path.abspath(cfg)}), '
-              f'{"multi" if a.multiprocess else "one"}-process, system time, thrusters '
-              f'DISARMED until thrusters/enable, ROS_DOMAIN_ID='
-              f'{os.environ.get("ROS_DOMAIN_ID", "0")}, ns {a.namespace}', flush=True)
+        print(
+            f'[launch] vehicle bridge ({os.path.abspath(cfg)}), '
+            f'{"multi" if a.multiprocess else "one"}-process, system time, thrusters '
+            f'DISARMED until thrusters/enable, ROS_DOMAIN_ID='
+            f'{os.environ.get("ROS_DOMAIN_ID", "0")}, ns {a.namespace}',
+            flush=True,
+        )
         next_line = t0 + 1.0
         while rclpy.ok() and stop['signal'] is None:
             s.executor.spin_once(timeout_sec=0.05)
@@ -182,9 +212,17 @@ def run(a) -> int:
     finally:
         if a.report:
             with open(a.report, 'w') as f:
-                json.dump(dict(vehicle='bridge', bridge_config=os.path.abspath(cfg),
-                               wall_time_s=time.monotonic() - t0, dp_state=mon.dp_state,
-                               bridge=mon.bridge), f, indent=2)
+                json.dump(
+                    dict(
+                        vehicle='bridge',
+                        bridge_config=os.path.abspath(cfg),
+                        wall_time_s=time.monotonic() - t0,
+                        dp_state=mon.dp_state,
+                        bridge=mon.bridge,
+                    ),
+                    f,
+                    indent=2,
+                )
         stop_children(children)
         mon.node.destroy_node()
         s.close()

@@ -7,6 +7,7 @@ dp/setpoint topic, the sim's parameters), exactly as a user with `ros2 service c
 Metrics are computed on ground truth against the setpoint the controller reports as active, from
 ``metrics_from_s`` (DP engage + 20 s) to the end of the run.
 """
+
 import math
 import os
 from dataclasses import dataclass, field
@@ -22,14 +23,17 @@ from rov_msgs_py.kinematics import ssa
 # --------------------------------------------------------------------------------------------
 def _gamma(overrides: Dict[int, float], base: float = 50.0) -> List[float]:
     g = [base] * 15
-    for i1, v in overrides.items():       # 1-based as printed in the paper
+    for i1, v in overrides.items():  # 1-based as printed in the paper
         g[i1 - 1] = v
     return g
 
 
 GAINS = {
-    'field': dict(K1=[0.5, 0.5, 0.5, 10.0], K2=[30.0, 30.0, 30.0, 0.5],
-                  gamma=_gamma({4: 0.5, 8: 0.5, 12: 0.5})),
+    'field': dict(
+        K1=[0.5, 0.5, 0.5, 10.0],
+        K2=[30.0, 30.0, 30.0, 0.5],
+        gamma=_gamma({4: 0.5, 8: 0.5, 12: 0.5}),
+    ),
     'paper-4.1': dict(K1=[5.0, 5.0, 5.0, 1.0], K2=[30.0] * 4, gamma=_gamma({})),
     'paper-4.2': dict(K1=[0.5] * 4, K2=[30.0] * 4, gamma=_gamma({1: 1000.0, 5: 1000.0, 9: 300.0})),
 }
@@ -37,8 +41,8 @@ GAINS = {
 
 @dataclass
 class Event:
-    t: float                 # sim time (s)
-    kind: str                # 'enable' | 'disable' | 'setpoint' | 'current'
+    t: float  # sim time (s)
+    kind: str  # 'enable' | 'disable' | 'setpoint' | 'current'
     value: Optional[Tuple[float, ...]] = None
 
 
@@ -46,13 +50,13 @@ class Event:
 class Scenario:
     name: str
     description: str
-    duration_s: Optional[float]            # sim-seconds a run lasts; None = until stopped
+    duration_s: Optional[float]  # sim-seconds a run lasts; None = until stopped
     noise: str = 'field'
-    feedback: str = 'ekf'                  # 'ekf' (odometry/filtered) or 'truth'
+    feedback: str = 'ekf'  # 'ekf' (odometry/filtered) or 'truth'
     engage_at_s: float = 5.0
     events: List[Event] = field(default_factory=list)
-    params: Dict[str, Dict[str, object]] = field(default_factory=dict)   # node -> overrides
-    checkpoints_s: List[float] = field(default_factory=list)   # report the N-E error here
+    params: Dict[str, Dict[str, object]] = field(default_factory=dict)  # node -> overrides
+    checkpoints_s: List[float] = field(default_factory=list)  # report the N-E error here
 
     @property
     def metrics_from_s(self) -> float:
@@ -67,9 +71,10 @@ def _station_keeping() -> Scenario:
     return Scenario(
         name='station-keeping',
         description='Station keeping in a 50/50 N current: DP engaged at t = 5 s at the current '
-                    'position estimate (bumpless), field noise, EKF in the loop, field-trial gains.',
+        'position estimate (bumpless), field noise, EKF in the loop, field-trial gains.',
         duration_s=None,
-        params={'dp_controller': dict(GAINS['field'])})
+        params={'dp_controller': dict(GAINS['field'])},
+    )
 
 
 def _paper_4_1() -> Scenario:
@@ -78,21 +83,28 @@ def _paper_4_1() -> Scenario:
     return Scenario(
         name='paper-4.1',
         description='Sec. 4.1: hold [0, 0, 5, 0] for 50 s, move 5 m N, 5 m E, 5 m down and to '
-                    '90 deg, hold 100 s, return; full state feedback, no noise, 4.1 gains.',
-        duration_s=300.0, noise='none', feedback='truth', engage_at_s=0.05,
-        events=[Event(50.0, 'setpoint', (5.0, 5.0, 10.0, 90.0)),
-                Event(150.0, 'setpoint', (0.0, 0.0, 5.0, 0.0))],
-        params={'dp_controller': g})
+        '90 deg, hold 100 s, return; full state feedback, no noise, 4.1 gains.',
+        duration_s=300.0,
+        noise='none',
+        feedback='truth',
+        engage_at_s=0.05,
+        events=[
+            Event(50.0, 'setpoint', (5.0, 5.0, 10.0, 90.0)),
+            Event(150.0, 'setpoint', (0.0, 0.0, 5.0, 0.0)),
+        ],
+        params={'dp_controller': g},
+    )
 
 
 def _config_path(name: str) -> str:
     src = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config', name)
     if os.path.exists(src):
         return src
-    try:                                   # colcon install: share/rov_dp_controller/config
+    try:  # colcon install: share/rov_dp_controller/config
         from rov_msgs_py.node_utils import find_config
+
         return find_config('rov_dp_controller', name)
-    except Exception:                      # noqa: BLE001 - fall back to the source path
+    except Exception:  # noqa: BLE001 - fall back to the source path
         return src
 
 
@@ -121,21 +133,31 @@ def _paper_4_2_pe() -> Scenario:
     big = [1.0e6, 1.0e6, 1.0e6, 1.0e6]
     # composite adaptation (laws/adaptive_backstepping.py): the gradient law alone needs ~800 s
     # to get within 2-6 %; scripts/reproduce also runs it with composite_gain 0
-    g.update(ref_omega=[1.0] * 4, ref_zeta=[1.0] * 4, setpoint=[0.0, 0.0, 5.0, 0.0],
-             max_wrench=list(big), composite_gain=5.0)
+    g.update(
+        ref_omega=[1.0] * 4,
+        ref_zeta=[1.0] * 4,
+        setpoint=[0.0, 0.0, 5.0, 0.0],
+        max_wrench=list(big),
+        composite_gain=5.0,
+    )
     veh = _config_path('argus_mini_unconstrained.yaml')
     return Scenario(
         name='paper-4.2-pe',
         description='Sec. 4.2: PE reference in North (square pulses 8 m, periods 40/20 s), '
-                    'reference omega 1, 4.2 gains plus composite adaptation (gain 5), full state '
-                    'feedback, no noise, control plant model with unconstrained actuators (as the '
-                    'paper), 900 s.',
-        duration_s=900.0, noise='none', feedback='truth', engage_at_s=0.05,
+        'reference omega 1, 4.2 gains plus composite adaptation (gain 5), full state '
+        'feedback, no noise, control plant model with unconstrained actuators (as the '
+        'paper), 900 s.',
+        duration_s=900.0,
+        noise='none',
+        feedback='truth',
+        engage_at_s=0.05,
         events=_pe_events(pe_paper_4_2, 1.0, 900.0, 10.0, (0.0, 0.0, 5.0, 0.0)),
-        params={'dp_controller': g,
-                'sim': {'vehicle_file': veh},
-                'thrust_allocator': {'vehicle_file': veh, 'slew_rate': 1000.0,
-                                     'max_wrench': list(big)}})
+        params={
+            'dp_controller': g,
+            'sim': {'vehicle_file': veh},
+            'thrust_allocator': {'vehicle_file': veh, 'slew_rate': 1000.0, 'max_wrench': list(big)},
+        },
+    )
 
 
 def _field_1() -> Scenario:
@@ -154,39 +176,56 @@ def _field_2() -> Scenario:
     return Scenario(
         name='field-2',
         description='Field trial Scenario 2 (Sec. 4.4.4): start near [6.5, 9.8, 13.2, 49.3 deg], '
-                    'setpoint there at 10 s, then [5.5, 9.0, 13.4, 44.7 deg] at 100 s; field '
-                    'noise, EKF, field gains, 200 s.',
+        'setpoint there at 10 s, then [5.5, 9.0, 13.4, 44.7 deg] at 100 s; field '
+        'noise, EKF, field gains, 200 s.',
         duration_s=200.0,
         events=[Event(10.0, 'setpoint', FIELD_2_SP1), Event(100.0, 'setpoint', FIELD_2_SP2)],
-        params={'dp_controller': dict(GAINS['field']),
-                'sim': {'initial_pose': [6.3, 9.6, 13.0, 47.0]}})
+        params={
+            'dp_controller': dict(GAINS['field']),
+            'sim': {'initial_pose': [6.3, 9.6, 13.0, 47.0]},
+        },
+    )
 
 
 def _field_3_pe() -> Scenario:
     return Scenario(
         name='field-3-pe',
         description='Field trial Sec. 4.4.6: field PE reference in North (pulses 8 m, bias -4 m, '
-                    '20/10 s and 10/5 s) with field noise, EKF, field gains, 300 s.',
+        '20/10 s and 10/5 s) with field noise, EKF, field gains, 300 s.',
         duration_s=300.0,
         events=_pe_events(pe_field, 20.0, 300.0, 5.0, (0.0, 0.0, 5.0, 0.0)),
-        params={'dp_controller': dict(GAINS['field'], setpoint=[0.0, 0.0, 5.0, 0.0])})
+        params={'dp_controller': dict(GAINS['field'], setpoint=[0.0, 0.0, 5.0, 0.0])},
+    )
 
 
 def _saturation() -> Scenario:
     return Scenario(
         name='saturation',
         description='Station keeping; the current rises to [150, 150, 0, 0] N at 60 s for 30 s '
-                    '(beyond what the thrusters deliver), then back to [50, 50]; field noise, '
-                    'EKF, field gains, 180 s. Checkpoint: N-E error 30 s after the drop.',
+        '(beyond what the thrusters deliver), then back to [50, 50]; field noise, '
+        'EKF, field gains, 180 s. Checkpoint: N-E error 30 s after the drop.',
         duration_s=180.0,
-        events=[Event(60.0, 'current', (150.0, 150.0, 0.0, 0.0)),
-                Event(90.0, 'current', (50.0, 50.0, 0.0, 0.0))],
+        events=[
+            Event(60.0, 'current', (150.0, 150.0, 0.0, 0.0)),
+            Event(90.0, 'current', (50.0, 50.0, 0.0, 0.0)),
+        ],
         params={'dp_controller': dict(GAINS['field'])},
-        checkpoints_s=[90.0, 120.0])
+        checkpoints_s=[90.0, 120.0],
+    )
 
 
-SCENARIOS = {s.name: s for s in (_station_keeping(), _paper_4_1(), _paper_4_2_pe(), _field_1(),
-                                 _field_2(), _field_3_pe(), _saturation())}
+SCENARIOS = {
+    s.name: s
+    for s in (
+        _station_keeping(),
+        _paper_4_1(),
+        _paper_4_2_pe(),
+        _field_1(),
+        _field_2(),
+        _field_3_pe(),
+        _saturation(),
+    )
+}
 
 
 def get_scenario(name: str) -> Scenario:
@@ -216,7 +255,7 @@ class Recorder:
         self.cmd_t: List[float] = []
         self.cmd_sat: List[bool] = []
         self.cmd_absmax: List[float] = []
-        self.ref_t: List[float] = []         # samples of the error against the reference model
+        self.ref_t: List[float] = []  # samples of the error against the reference model
         self.ref_err: List[np.ndarray] = []
         self.psi_min = None
         self.psi_max = None
@@ -244,9 +283,11 @@ class Recorder:
         e = np.asarray(self.ref_err)
         dt = np.diff(t, append=t[-1] + (t[-1] - t[-2]))
         dt = np.clip(dt, 0.0, 1.0)
-        return dict(l2=[float(x) for x in np.sqrt(np.sum(e ** 2 * dt[:, None], axis=0))],
-                    iae=[float(x) for x in np.sum(np.abs(e) * dt[:, None], axis=0)],
-                    ref_samples=int(len(t)))
+        return dict(
+            l2=[float(x) for x in np.sqrt(np.sum(e**2 * dt[:, None], axis=0))],
+            iae=[float(x) for x in np.sum(np.abs(e) * dt[:, None], axis=0)],
+            ref_samples=int(len(t)),
+        )
 
     def ne_error_at(self, t_check: float):
         if not self.t:
@@ -276,22 +317,29 @@ class Recorder:
         sel = t >= metrics_from_s
         out = dict(metrics_from_s=float(metrics_from_s), samples=int(np.sum(sel)))
         if not np.any(sel):
-            out.update(ne_mean_m=None, ne_std_m=None, ne_max_m=None, down_rms_m=None,
-                       heading_rms_deg=None)
+            out.update(
+                ne_mean_m=None, ne_std_m=None, ne_max_m=None, down_rms_m=None, heading_rms_deg=None
+            )
         else:
             eta = np.asarray(self.eta)[sel]
             sp = np.asarray(self.sp)[sel]
             ne = np.hypot(eta[:, 0] - sp[:, 0], eta[:, 1] - sp[:, 1])
             dd = eta[:, 2] - sp[:, 2]
             dpsi = np.degrees(ssa(eta[:, 3] - sp[:, 3]))
-            out.update(ne_mean_m=float(np.mean(ne)), ne_std_m=float(np.std(ne)),
-                       ne_max_m=float(np.max(ne)), down_rms_m=float(np.sqrt(np.mean(dd ** 2))),
-                       heading_rms_deg=float(np.sqrt(np.mean(dpsi ** 2))))
+            out.update(
+                ne_mean_m=float(np.mean(ne)),
+                ne_std_m=float(np.std(ne)),
+                ne_max_m=float(np.max(ne)),
+                down_rms_m=float(np.sqrt(np.mean(dd**2))),
+                heading_rms_deg=float(np.sqrt(np.mean(dpsi**2))),
+            )
         ct = np.asarray(self.cmd_t)
         csel = ct >= metrics_from_s
-        out['thrust_saturation_fraction'] = (float(np.mean(np.asarray(self.cmd_sat)[csel]))
-                                             if np.any(csel) else 0.0)
-        out['thrust_absmax'] = (float(np.max(np.asarray(self.cmd_absmax)[csel]))
-                                if np.any(csel) else 0.0)
+        out['thrust_saturation_fraction'] = (
+            float(np.mean(np.asarray(self.cmd_sat)[csel])) if np.any(csel) else 0.0
+        )
+        out['thrust_absmax'] = (
+            float(np.max(np.asarray(self.cmd_absmax)[csel])) if np.any(csel) else 0.0
+        )
         out.update(self.reference_metrics())
         return out

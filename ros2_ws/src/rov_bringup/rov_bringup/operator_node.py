@@ -6,6 +6,7 @@ setpoints on `dp/setpoint` (geometry_msgs/PoseStamped), current changes through 
 `set_parameters` service (what `ros2 param set` calls). Time is sim time: actions fire on the
 ground-truth stamps.
 """
+
 import collections
 import math
 import time
@@ -28,29 +29,43 @@ from rov_msgs_py.node_utils import LeanNode, Param, ParamSet
 
 def status_line(st: dict) -> str:
     """One operator line from a dp/state dict (also used by rovctl)."""
+
     def g(k, fmt='{:7.2f}'):
         v = st.get(k)
         return fmt.format(v) if isinstance(v, float) else '   -   '
-    return (f"t={g('time', '{:8.1f}')}s mode={st.get('mode', '?'):<6} "
-            f"est=[{g('estimate_n')} {g('estimate_e')} {g('estimate_d')} "
-            f"{g('estimate_yaw_deg', '{:6.1f}')}] "
-            f"sp=[{g('setpoint_n')} {g('setpoint_e')} {g('setpoint_d')} "
-            f"{g('setpoint_yaw_deg', '{:6.1f}')}] "
-            f"err_ne={g('error_ne', '{:.3f}')}m err_d={g('error_d', '{:+.3f}')}m "
-            f"err_yaw={g('error_yaw_deg', '{:+.2f}')}deg")
+
+    return (
+        f't={g("time", "{:8.1f}")}s mode={st.get("mode", "?"):<6} '
+        f'est=[{g("estimate_n")} {g("estimate_e")} {g("estimate_d")} '
+        f'{g("estimate_yaw_deg", "{:6.1f}")}] '
+        f'sp=[{g("setpoint_n")} {g("setpoint_e")} {g("setpoint_d")} '
+        f'{g("setpoint_yaw_deg", "{:6.1f}")}] '
+        f'err_ne={g("error_ne", "{:.3f}")}m err_d={g("error_d", "{:+.3f}")}m '
+        f'err_yaw={g("error_yaw_deg", "{:+.2f}")}deg'
+    )
 
 
 class OperatorNode(LeanNode):
-    def __init__(self, scenario: mission.Scenario, duration_s: float = 0.0,
-                 print_status: bool = True, **kwargs):
+    def __init__(
+        self,
+        scenario: mission.Scenario,
+        duration_s: float = 0.0,
+        print_status: bool = True,
+        **kwargs,
+    ):
         # a tool node: no parameter services (each service costs the in-process executor time)
         kwargs.setdefault('start_parameter_services', False)
         # it works on message stamps, so it needs no /clock subscription of its own
         kwargs.setdefault('parameter_overrides', [Parameter('use_sim_time', value=False)])
         super().__init__(c.NODE_OPERATOR, **kwargs)
-        self.params = ParamSet(self, [
-            Param('status_period_s', 1.0, 'sim seconds between status lines', lo=0.05, hi=3600.0),
-        ])
+        self.params = ParamSet(
+            self,
+            [
+                Param(
+                    'status_period_s', 1.0, 'sim seconds between status lines', lo=0.05, hi=3600.0
+                ),
+            ],
+        )
         self.scenario = scenario
         self.duration_s = float(duration_s)
         self.print_status = print_status
@@ -60,22 +75,23 @@ class OperatorNode(LeanNode):
         self.sim_time = 0.0
         self.dp_state = {}
         self.psi_hat = None
-        self.psi_hat_history = []       # (t, 15 values) at 1 Hz
+        self.psi_hat_history = []  # (t, 15 values) at 1 Hz
         self.lines = []
         self._next_status = 0.0
-        self._pending = None            # in-flight service future
+        self._pending = None  # in-flight service future
         self._retry_at = -1.0
         self._wall_start = time.monotonic()
         self._t_first = None
         self._wall_first = None
         self._next_trace = 0.0
-        self.trace = []                 # 10 Hz rows of TRACE_COLUMNS
-        self._truth_by_t = collections.OrderedDict()   # recent truth poses by stamp (s, 1e-6)
+        self.trace = []  # 10 Hz rows of TRACE_COLUMNS
+        self._truth_by_t = collections.OrderedDict()  # recent truth poses by stamp (s, 1e-6)
 
         self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, self._on_truth, c.QOS_ODOM)
         self.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, self._on_state, c.QOS_LATCHED)
-        self.create_subscription(Float64MultiArray, c.TOPIC_DP_ESTIMATES, self._on_estimates,
-                                 c.QOS_LATCHED)
+        self.create_subscription(
+            Float64MultiArray, c.TOPIC_DP_ESTIMATES, self._on_estimates, c.QOS_LATCHED
+        )
         self.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND)
         self.sp_pub = self.create_publisher(PoseStamped, c.TOPIC_SETPOINT, c.QOS_COMMAND)
         self.enable_cli = self.create_client(SetBool, c.SRV_DP_ENABLE)
@@ -98,8 +114,12 @@ class OperatorNode(LeanNode):
         if st.get('mode') == 'dp' and 'reference_n' in st and isinstance(st.get('time'), float):
             eta = self._truth_by_t.get(round(st['time'], 6))
             if eta is not None:
-                ref = [st['reference_n'], st['reference_e'], st['reference_d'],
-                       math.radians(st['reference_yaw_deg'])]
+                ref = [
+                    st['reference_n'],
+                    st['reference_e'],
+                    st['reference_d'],
+                    math.radians(st['reference_yaw_deg']),
+                ]
                 self.recorder.add_reference_error(st['time'], eta, ref)
 
     def _on_estimates(self, msg):
@@ -123,8 +143,15 @@ class OperatorNode(LeanNode):
         if st.get('mode') != 'dp':
             return None
         try:
-            return np.array([st['setpoint_n'], st['setpoint_e'], st['setpoint_d'],
-                             math.radians(st['setpoint_yaw_deg'])], dtype=float)
+            return np.array(
+                [
+                    st['setpoint_n'],
+                    st['setpoint_e'],
+                    st['setpoint_d'],
+                    math.radians(st['setpoint_yaw_deg']),
+                ],
+                dtype=float,
+            )
         except (KeyError, TypeError):
             return None
 
@@ -148,27 +175,39 @@ class OperatorNode(LeanNode):
             spv = sp if sp is not None else [float('nan')] * 4
             st = self.dp_state
             nan = float('nan')
-            ref = [st.get('reference_n', nan), st.get('reference_e', nan),
-                   st.get('reference_d', nan),
-                   math.radians(st['reference_yaw_deg']) if 'reference_yaw_deg' in st else nan]
+            ref = [
+                st.get('reference_n', nan),
+                st.get('reference_e', nan),
+                st.get('reference_d', nan),
+                math.radians(st['reference_yaw_deg']) if 'reference_yaw_deg' in st else nan,
+            ]
             w = [st.get(k, nan) for k in ('wrench_x', 'wrench_y', 'wrench_z', 'wrench_n')]
             ps = list(self.psi_hat) if self.psi_hat is not None else [nan] * c.N_PSI
             # the controller's feedback (EKF estimate, or truth with truth feedback)
-            est = [st.get('estimate_n', nan), st.get('estimate_e', nan),
-                   st.get('estimate_d', nan),
-                   math.radians(st['estimate_yaw_deg']) if 'estimate_yaw_deg' in st else nan]
+            est = [
+                st.get('estimate_n', nan),
+                st.get('estimate_e', nan),
+                st.get('estimate_d', nan),
+                math.radians(st['estimate_yaw_deg']) if 'estimate_yaw_deg' in st else nan,
+            ]
             self.trace.append([t, *eta, *spv, *_nu, *ref, *w, *ps, *est])
         self._run_events(t)
         if t + 1e-9 >= self._next_status:
-            self._next_status = math.floor(t / self.params['status_period_s'] + 1e-9 + 1) * \
-                self.params['status_period_s']
+            self._next_status = (
+                math.floor(t / self.params['status_period_s'] + 1e-9 + 1)
+                * self.params['status_period_s']
+            )
             if self.psi_hat is not None:
                 self.psi_hat_history.append([t] + list(self.psi_hat))
             st = dict(self.dp_state)
             st['time'] = t
             if st.get('mode') != 'dp':
-                st.update(estimate_n=float(eta[0]), estimate_e=float(eta[1]),
-                          estimate_d=float(eta[2]), estimate_yaw_deg=math.degrees(eta[3]))
+                st.update(
+                    estimate_n=float(eta[0]),
+                    estimate_e=float(eta[1]),
+                    estimate_d=float(eta[2]),
+                    estimate_yaw_deg=math.degrees(eta[3]),
+                )
             line = status_line(st)
             self.lines.append(line)
             if self.print_status:
@@ -208,25 +247,52 @@ class OperatorNode(LeanNode):
             if not self.sim_param_cli.service_is_ready():
                 return
             self.get_logger().info(f'[{t:.2f} s] current {list(ev.value)} N')
-            req = SetParameters.Request(parameters=[
-                Parameter('current_force_ned', value=[float(x) for x in ev.value]).to_parameter_msg()])
+            req = SetParameters.Request(
+                parameters=[
+                    Parameter(
+                        'current_force_ned', value=[float(x) for x in ev.value]
+                    ).to_parameter_msg()
+                ]
+            )
             self._pending = self.sim_param_cli.call_async(req)
         else:
             self.get_logger().error(f'unknown scenario event {ev.kind}')
             self.events.pop(0)
 
     # ---------------------------------------------------------------- report
-    TRACE_COLUMNS = ('t', 'n', 'e', 'd', 'psi', 'sp_n', 'sp_e', 'sp_d', 'sp_psi',
-                     'u', 'v', 'w', 'r', 'ref_n', 'ref_e', 'ref_d', 'ref_psi',
-                     'tau_x', 'tau_y', 'tau_z', 'tau_n') + tuple(f'psi_{x}' for x in c.PSI_LABELS) + \
-        ('est_n', 'est_e', 'est_d', 'est_psi')
+    TRACE_COLUMNS = (
+        (
+            't',
+            'n',
+            'e',
+            'd',
+            'psi',
+            'sp_n',
+            'sp_e',
+            'sp_d',
+            'sp_psi',
+            'u',
+            'v',
+            'w',
+            'r',
+            'ref_n',
+            'ref_e',
+            'ref_d',
+            'ref_psi',
+            'tau_x',
+            'tau_y',
+            'tau_z',
+            'tau_n',
+        )
+        + tuple(f'psi_{x}' for x in c.PSI_LABELS)
+        + ('est_n', 'est_e', 'est_d', 'est_psi')
+    )
 
     def write_trace(self, path: str):
         with open(path, 'w') as f:
             f.write(','.join(self.TRACE_COLUMNS + ('metrics_from_s',)) + '\n')
             for row in self.trace:
-                f.write(','.join(f'{x:.6g}' for x in row) +
-                        f',{self.scenario.metrics_from_s:g}\n')
+                f.write(','.join(f'{x:.6g}' for x in row) + f',{self.scenario.metrics_from_s:g}\n')
 
     def report(self, controller: str, extra: dict = None) -> dict:
         now = time.monotonic()
@@ -234,18 +300,25 @@ class OperatorNode(LeanNode):
         w0 = self._wall_first or now
         # wall_time_s: wall seconds while the simulation ran (first to last ground truth);
         # startup_wall_s: process start (imports, node construction, discovery) until then
-        r = dict(controller=controller, scenario=self.scenario.name,
-                 sim_time_s=float(self.sim_time - t0), sim_end_s=float(self.sim_time),
-                 wall_time_s=float(now - w0), startup_wall_s=float(w0 - self._wall_start))
+        r = dict(
+            controller=controller,
+            scenario=self.scenario.name,
+            sim_time_s=float(self.sim_time - t0),
+            sim_end_s=float(self.sim_time),
+            wall_time_s=float(now - w0),
+            startup_wall_s=float(w0 - self._wall_start),
+        )
         r.update(self.recorder.report(self.scenario.metrics_from_s))
         r['psi_hat'] = None if self.psi_hat is None else [float(v) for v in self.psi_hat]
         r['psi_labels'] = list(c.PSI_LABELS)
         rec = self.recorder
         r['psi_hat_history'] = dict(
-            samples_1hz=len(self.psi_hat_history), messages=rec.psi_n,
+            samples_1hz=len(self.psi_hat_history),
+            messages=rec.psi_n,
             min=None if rec.psi_min is None else [float(v) for v in rec.psi_min],
             max=None if rec.psi_max is None else [float(v) for v in rec.psi_max],
-            note='full history at 10 Hz in the --trace CSV (psi_* columns)')
+            note='full history at 10 Hz in the --trace CSV (psi_* columns)',
+        )
         r['checkpoints'] = {f'{tc:g}': rec.ne_error_at(tc) for tc in self.scenario.checkpoints_s}
         if extra:
             r.update(extra)

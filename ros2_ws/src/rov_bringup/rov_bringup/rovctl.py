@@ -10,6 +10,7 @@ Only standard interfaces are used, so the same actions work from a full ROS 2 in
 `ros2` tools (see the README). The functions below take a node and an executor so tests can call
 them in-process.
 """
+
 import argparse
 import sys
 import time
@@ -59,9 +60,13 @@ def dp_hold(node, executor, timeout=5.0):
 
 def set_setpoint(node, executor, n, e, d, yaw_deg, timeout=5.0):
     cli = node.create_client(SetParameters, f'{c.NODE_CONTROLLER}/set_parameters')
-    req = SetParameters.Request(parameters=[
-        Parameter('setpoint', value=[float(n), float(e), float(d), float(yaw_deg)])
-        .to_parameter_msg()])
+    req = SetParameters.Request(
+        parameters=[
+            Parameter(
+                'setpoint', value=[float(n), float(e), float(d), float(yaw_deg)]
+            ).to_parameter_msg()
+        ]
+    )
     try:
         res, err = call_service(node, executor, cli, req, timeout)
     finally:
@@ -74,9 +79,12 @@ def set_setpoint(node, executor, n, e, d, yaw_deg, timeout=5.0):
 
 def read_state(node, executor, timeout=5.0):
     box = {}
-    sub = node.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE,
-                                   lambda m: box.setdefault('s', cv.dp_state_from_msg(m)),
-                                   c.QOS_LATCHED)
+    sub = node.create_subscription(
+        DiagnosticStatus,
+        c.TOPIC_DP_STATE,
+        lambda m: box.setdefault('s', cv.dp_state_from_msg(m)),
+        c.QOS_LATCHED,
+    )
     t_end = time.monotonic() + timeout
     try:
         while 's' not in box and time.monotonic() < t_end:
@@ -90,9 +98,8 @@ def main(argv=None):
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    from rov_msgs_py.node_utils import cli_session
-
     from rov_bringup.operator_node import status_line
+    from rov_msgs_py.node_utils import cli_session
 
     ap = argparse.ArgumentParser(prog='rovctl', description=__doc__.split('\n\n')[0])
     ap.add_argument('--ns', default=c.DEFAULT_NAMESPACE, help='namespace (default /rov)')
@@ -119,8 +126,10 @@ def main(argv=None):
                 ok, msg = set_setpoint(node, ex, a.n, a.e, a.d, a.yaw_deg, a.timeout)
             elif a.cmd == 'status':
                 st = read_state(node, ex, a.timeout)
-                ok, msg = (st is not None), (status_line(st) if st else
-                                             f'no dp/state within {a.timeout:.1f} s')
+                ok, msg = (
+                    (st is not None),
+                    (status_line(st) if st else f'no dp/state within {a.timeout:.1f} s'),
+                )
             else:
                 last = [0.0]
 
@@ -128,8 +137,8 @@ def main(argv=None):
                     if time.monotonic() - last[0] >= 1.0:
                         last[0] = time.monotonic()
                         print(status_line(cv.dp_state_from_msg(m)), flush=True)
-                node.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, show,
-                                         c.QOS_LATCHED)
+
+                node.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, show, c.QOS_LATCHED)
                 while rclpy.ok():
                     ex.spin_once(timeout_sec=0.1)
                 ok, msg = True, ''

@@ -4,6 +4,7 @@ The parameter files are the packages' own YAML files (found in the install share
 the source tree) plus one generated override file per run, exactly what `ros2 run ... --ros-args
 --params-file` would receive on a full install.
 """
+
 import importlib
 import os
 import signal
@@ -28,14 +29,22 @@ NODES = [
 
 
 def config_files() -> List[str]:
-    return [find_config('rov_sim', 'sim.yaml'), find_config('rov_ekf', 'ekf.yaml'),
-            find_config('rov_dp_controller', 'controller.yaml'),
-            find_config('rov_dp_controller', 'allocator.yaml')]
+    return [
+        find_config('rov_sim', 'sim.yaml'),
+        find_config('rov_ekf', 'ekf.yaml'),
+        find_config('rov_dp_controller', 'controller.yaml'),
+        find_config('rov_dp_controller', 'allocator.yaml'),
+    ]
 
 
-def scenario_overrides(scenario: mission.Scenario, noise: Optional[str] = None, seed: int = 1,
-                       speed: float = 1.0, controller: Optional[str] = None,
-                       extra: Optional[Dict[str, dict]] = None) -> dict:
+def scenario_overrides(
+    scenario: mission.Scenario,
+    noise: Optional[str] = None,
+    seed: int = 1,
+    speed: float = 1.0,
+    controller: Optional[str] = None,
+    extra: Optional[Dict[str, dict]] = None,
+) -> dict:
     """Per-node parameter overrides of a run (node name -> {param: value})."""
     per_node = {name: dict(p) for name, p in scenario.params.items()}
     sim = per_node.setdefault(c.NODE_SIM, {})
@@ -43,8 +52,9 @@ def scenario_overrides(scenario: mission.Scenario, noise: Optional[str] = None, 
     ctl = per_node.setdefault(c.NODE_CONTROLLER, {})
     if controller:
         ctl['controller'] = controller
-    ctl['odometry_topic'] = (c.TOPIC_GROUND_TRUTH if scenario.feedback == 'truth'
-                             else c.TOPIC_ODOM_FILTERED)
+    ctl['odometry_topic'] = (
+        c.TOPIC_GROUND_TRUTH if scenario.feedback == 'truth' else c.TOPIC_ODOM_FILTERED
+    )
     for name, p in (extra or {}).items():
         per_node.setdefault(name, {}).update(p)
     return per_node
@@ -93,6 +103,7 @@ class SuiteBase:
             self.close()
             raise
         from rov_msgs_py.executor import make_executor
+
         self.executor = make_executor(lean_executor)
         for n in self.nodes.values():
             self.executor.add_node(n)
@@ -112,6 +123,7 @@ class SuiteBase:
         import rclpy
 
         from rov_msgs_py.node_utils import shutdown_nodes
+
         if rclpy.ok():
             shutdown_nodes(list(self.nodes.values()))
         self.nodes = {}
@@ -143,22 +155,37 @@ class InProcessSuite(SuiteBase):
     ``close()`` shuts it down.
     """
 
-    def __init__(self, scenario: mission.Scenario, per_node: dict,
-                 namespace: str = c.DEFAULT_NAMESPACE, duration_s: float = 0.0,
-                 with_operator: bool = True, print_status: bool = False,
-                 extra_param_files: Optional[List[str]] = None, skip_nodes=(),
-                 lean_executor: bool = True):
+    def __init__(
+        self,
+        scenario: mission.Scenario,
+        per_node: dict,
+        namespace: str = c.DEFAULT_NAMESPACE,
+        duration_s: float = 0.0,
+        with_operator: bool = True,
+        print_status: bool = False,
+        extra_param_files: Optional[List[str]] = None,
+        skip_nodes=(),
+        lean_executor: bool = True,
+    ):
         import rclpy
 
         from rov_bringup.operator_node import OperatorNode
+
         self._override = write_override_file(per_node)
         self.param_files = config_files() + [self._override] + list(extra_param_files or [])
         from rclpy.signals import SignalHandlerOptions
+
         # signals are the caller's business (launch.py sets flags and stops cleanly)
-        rclpy.init(args=ros_args(namespace, self.param_files),
-                   signal_handler_options=SignalHandlerOptions.NO)
-        first = [(c.NODE_OPERATOR, lambda: OperatorNode(scenario, duration_s=duration_s,
-                                                        print_status=print_status))]
+        rclpy.init(
+            args=ros_args(namespace, self.param_files),
+            signal_handler_options=SignalHandlerOptions.NO,
+        )
+        first = [
+            (
+                c.NODE_OPERATOR,
+                lambda: OperatorNode(scenario, duration_s=duration_s, print_status=print_status),
+            )
+        ]
         self._build(NODES, skip_nodes, lean_executor, first=first if with_operator else ())
         self.operator = self.nodes.get(c.NODE_OPERATOR)
 
@@ -168,4 +195,3 @@ class InProcessSuite(SuiteBase):
 
     def spin_until_sim_time(self, t: float, wall_timeout_s: float = 120.0) -> bool:
         return self.spin_until(lambda: self.sim_time() >= t - 1e-9, wall_timeout_s)
-

@@ -39,6 +39,7 @@ and reset the slew state.
 
 Pure module: numpy and PyYAML only.
 """
+
 import itertools
 import math
 from dataclasses import dataclass
@@ -56,10 +57,10 @@ LEVEL_GAIN = 1.0e3
 
 @dataclass
 class AllocationResult:
-    f: np.ndarray             # (n,) thrust after saturation (N)
+    f: np.ndarray  # (n,) thrust after saturation (N)
     f_unsaturated: np.ndarray  # (n,) pinv(B) tau
-    scale: float              # common scale factor in (0, 1] (1 for bounded-lsq)
-    saturated: bool           # the unconstrained solution was outside the limits
+    scale: float  # common scale factor in (0, 1] (1 for bounded-lsq)
+    saturated: bool  # the unconstrained solution was outside the limits
     tau_achieved: np.ndarray  # (m,) B f
 
 
@@ -75,19 +76,25 @@ class ThrustCurve:
         self.u_pts = [np.asarray(u, dtype=float) for u in u_pts]
         self.f_pts = [np.asarray(f, dtype=float) for f in f_pts]
         for u, f in zip(self.u_pts, self.f_pts):
-            if (u.shape != f.shape or u.size < 2 or np.any(np.diff(u) <= 0)
-                    or np.any(np.diff(f) <= 0) or abs(u[0] + 1) > 1e-9 or abs(u[-1] - 1) > 1e-9
-                    or abs(np.interp(0.0, u, f)) > 1e-9 * max(1.0, np.abs(f).max())):
-                raise ValueError('thrust curve: u from -1 to 1 and thrust strictly increasing, '
-                                 'f(0) = 0')
+            if (
+                u.shape != f.shape
+                or u.size < 2
+                or np.any(np.diff(u) <= 0)
+                or np.any(np.diff(f) <= 0)
+                or abs(u[0] + 1) > 1e-9
+                or abs(u[-1] - 1) > 1e-9
+                or abs(np.interp(0.0, u, f)) > 1e-9 * max(1.0, np.abs(f).max())
+            ):
+                raise ValueError(
+                    'thrust curve: u from -1 to 1 and thrust strictly increasing, f(0) = 0'
+                )
         self.f_min = np.array([f[0] for f in self.f_pts])
         self.f_max = np.array([f[-1] for f in self.f_pts])
         self.is_linear = all(u.size == 3 and abs(u[1]) < 1e-12 for u in self.u_pts)
 
     @classmethod
     def linear(cls, f_min, f_max):
-        return cls([[-1.0, 0.0, 1.0]] * len(f_min),
-                   [[lo, 0.0, hi] for lo, hi in zip(f_min, f_max)])
+        return cls([[-1.0, 0.0, 1.0]] * len(f_min), [[lo, 0.0, hi] for lo, hi in zip(f_min, f_max)])
 
     def to_thrust(self, u) -> np.ndarray:
         u = np.clip(np.asarray(u, dtype=float), -1.0, 1.0)
@@ -134,8 +141,11 @@ def make_thrust_curve(kind: str, vehicle, path: Optional[str] = None):
     if not tab.is_linear:
         return tab
     model = getattr(vehicle, 'six_dof', None)
-    if model is not None and hasattr(model, 'thrust_curve') and \
-            hasattr(model, 'thrust_curve_inverse'):
+    if (
+        model is not None
+        and hasattr(model, 'thrust_curve')
+        and hasattr(model, 'thrust_curve_inverse')
+    ):
         return VehicleCurve(model, vehicle.f_min, vehicle.f_max)
     return tab
 
@@ -152,6 +162,7 @@ def load_thrust_curves(path: Optional[str], f_min, f_max) -> ThrustCurve:
     if not path:
         return lin
     import yaml
+
     with open(path) as fh:
         d = yaml.safe_load(fh) or {}
     th = d.get('thrusters') or []
@@ -163,8 +174,10 @@ def load_thrust_curves(path: Optional[str], f_min, f_max) -> ThrustCurve:
         if tc:
             u, f = list(map(float, tc['u'])), list(map(float, tc['thrust_n']))
             if abs(f[0] - f_min[i]) > 1e-6 or abs(f[-1] - f_max[i]) > 1e-6:
-                raise ValueError(f'thrust curve of thruster {i + 1}: end points must be the '
-                                 f'limits {f_min[i]} / {f_max[i]} N')
+                raise ValueError(
+                    f'thrust curve of thruster {i + 1}: end points must be the '
+                    f'limits {f_min[i]} / {f_max[i]} N'
+                )
         else:
             u, f = [-1.0, 0.0, 1.0], [f_min[i], 0.0, f_max[i]]
         us.append(u)
@@ -182,10 +195,14 @@ class Allocator:
         self.f_max = np.asarray(f_max, dtype=float).reshape(n)
         if np.any(self.f_max <= 0) or np.any(self.f_min >= 0):
             raise ValueError('thruster limits must satisfy f_min < 0 < f_max')
-        self.priority = np.ones(m, dtype=int) if priority is None else \
-            np.asarray(priority, dtype=int).reshape(m)
-        self.weights = np.ones(m) if weights is None else \
-            np.asarray(weights, dtype=float).reshape(m)
+        self.priority = (
+            np.ones(m, dtype=int)
+            if priority is None
+            else np.asarray(priority, dtype=int).reshape(m)
+        )
+        self.weights = (
+            np.ones(m) if weights is None else np.asarray(weights, dtype=float).reshape(m)
+        )
         if np.any(self.priority < 1) or np.any(~(self.weights > 0)):
             raise ValueError('priorities must be >= 1 and weights > 0')
         self.levels = [np.flatnonzero(self.priority == p) for p in np.unique(self.priority)]
@@ -224,8 +241,12 @@ class Allocator:
     def weighted_error(self, tau, f) -> float:
         """The allocator's scalar priority-weighted wrench error norm ||diag(w_j s_j) (B f - tau)||,
         s_j = LEVEL_GAIN^(levels after the DOF's level)."""
-        return float(np.linalg.norm(self.norm_weights * (self.B @ np.asarray(f, dtype=float)
-                                                        - np.asarray(tau, dtype=float))))
+        return float(
+            np.linalg.norm(
+                self.norm_weights
+                * (self.B @ np.asarray(f, dtype=float) - np.asarray(tau, dtype=float))
+            )
+        )
 
 
 def common_scale(f, f_min, f_max) -> float:
@@ -239,11 +260,12 @@ def common_scale(f, f_min, f_max) -> float:
 class PseudoInverseAllocator(Allocator):
     def allocate(self, tau) -> AllocationResult:
         tau = np.asarray(tau, dtype=float).reshape(self.B.shape[0])
-        f0 = self.B_pinv @ tau                       # f = B^+ tau
+        f0 = self.B_pinv @ tau  # f = B^+ tau
         s = common_scale(f0, self.f_min, self.f_max)
         f = f0 * s
-        return AllocationResult(f=f, f_unsaturated=f0, scale=s, saturated=s < 1.0,
-                                tau_achieved=self.B @ f)
+        return AllocationResult(
+            f=f, f_unsaturated=f0, scale=s, saturated=s < 1.0, tau_achieved=self.B @ f
+        )
 
 
 def _hierarchical_map(Bf, rows_w):
@@ -254,14 +276,14 @@ def _hierarchical_map(Bf, rows_w):
     K = np.zeros((nF, m))
     P = np.eye(nF)
     for ix, w in rows_w:
-        M = w[:, None] * Bf[ix]                        # W_k B_k
+        M = w[:, None] * Bf[ix]  # W_k B_k
         Mp = np.linalg.pinv(M @ P, rcond=1e-10)
         # x <- x + Mp (W_k r_k - M x)
         Sel = np.zeros((len(ix), m))
         Sel[np.arange(len(ix)), ix] = w
         K = K + Mp @ (Sel - M @ K)
         P = P - Mp @ (M @ P)
-    K = K - P @ K                                      # min-norm in the remaining null space
+    K = K - P @ K  # min-norm in the remaining null space
     return K
 
 
@@ -311,17 +333,17 @@ class _EnumBlock:
             Gs = np.zeros((n, m))
             if free.any():
                 Gs[free] = _hierarchical_map(Bb[:, free], rows_w)
-            G.append(Gs)                                   # f = c + E K (tau - B c)
+            G.append(Gs)  # f = c + E K (tau - B c)
             h.append(c - Gs @ (Bb @ c))
-        G, h = np.array(G), np.array(h)                    # (S, n, m), (S, n)
+        G, h = np.array(G), np.array(h)  # (S, n, m), (S, n)
         self.S, self.n, self.m = G.shape
         self.G2 = G.reshape(-1, m)
         self.h = h
-        EG = np.einsum('ij,sjk->sik', Bb, G) - np.eye(m)    # B f - tau = EG tau + Eh
+        EG = np.einsum('ij,sjk->sik', Bb, G) - np.eye(m)  # B f - tau = EG tau + Eh
         self.EG2 = EG.reshape(-1, m)
         self.Eh = h @ Bb.T
         self.lvl_masks = [np.isin(np.arange(m), ix) for ix in lv]
-        self.w2 = w ** 2
+        self.w2 = w**2
         span = np.maximum(hi, -lo)
         self.lo, self.hi = lo - 1e-9 * span, hi + 1e-9 * span
         self.f_lo, self.f_hi = lo, hi
@@ -329,12 +351,12 @@ class _EnumBlock:
         self.w = w
 
     def solve(self, tau_b) -> np.ndarray:
-        F = (self.G2 @ tau_b).reshape(self.S, self.n) + self.h        # every candidate
+        F = (self.G2 @ tau_b).reshape(self.S, self.n) + self.h  # every candidate
         ok = np.flatnonzero(((F >= self.lo) & (F <= self.hi)).all(axis=1))
         E = (self.EG2 @ tau_b).reshape(self.S, self.m)[ok] + self.Eh[ok]
         E2 = E * E * self.w2
         tol = 1e-10 * (self.wscale + float(np.abs(self.w * tau_b).max()))
-        for mask in self.lvl_masks:                                    # lexicographic
+        for mask in self.lvl_masks:  # lexicographic
             if ok.size == 1:
                 break
             c = np.sqrt(E2[:, mask].sum(axis=1))
@@ -342,7 +364,7 @@ class _EnumBlock:
             ok, E2 = ok[keep], E2[keep]
         if ok.size > 1:
             Fk = F[ok]
-            k = ok[np.argmin((Fk * Fk).sum(axis=1))]                   # minimum norm
+            k = ok[np.argmin((Fk * Fk).sum(axis=1))]  # minimum norm
         else:
             k = ok[0]
         return np.clip(F[k], self.f_lo, self.f_hi)
@@ -362,35 +384,41 @@ class BoundedLsqAllocator(Allocator):
         self.blocks = []
         for rows, cols in _blocks(self.B):
             if len(cols) > 9:
-                raise ValueError('bounded-lsq enumerates 3^n active sets: at most 9 thrusters '
-                                 'per independent block')
+                raise ValueError(
+                    'bounded-lsq enumerates 3^n active sets: at most 9 thrusters '
+                    'per independent block'
+                )
             if len(rows) == 0:
-                continue                                   # thrusters that act on no DOF: 0
-            self.blocks.append(_EnumBlock(self.B, self.f_min, self.f_max, self.weights,
-                                          self.priority, rows, cols))
+                continue  # thrusters that act on no DOF: 0
+            self.blocks.append(
+                _EnumBlock(self.B, self.f_min, self.f_max, self.weights, self.priority, rows, cols)
+            )
 
     def allocate(self, tau) -> AllocationResult:
         tau = np.asarray(tau, dtype=float).reshape(self.B.shape[0])
         f0 = self.B_pinv @ tau
-        if np.all(f0 <= self.f_max) and np.all(f0 >= self.f_min):       # fast path: exact
-            return AllocationResult(f=f0, f_unsaturated=f0, scale=1.0, saturated=False,
-                                    tau_achieved=self.B @ f0)
+        if np.all(f0 <= self.f_max) and np.all(f0 >= self.f_min):  # fast path: exact
+            return AllocationResult(
+                f=f0, f_unsaturated=f0, scale=1.0, saturated=False, tau_achieved=self.B @ f0
+            )
         f = np.zeros(self.n)
         for b in self.blocks:
             fb = f0[b.cols]
             if np.all(fb <= b.f_hi) and np.all(fb >= b.f_lo):
-                f[b.cols] = fb                             # this block is feasible as it is
+                f[b.cols] = fb  # this block is feasible as it is
             else:
                 f[b.cols] = b.solve(tau[b.rows])
-        return AllocationResult(f=f, f_unsaturated=f0, scale=1.0, saturated=True,
-                                tau_achieved=self.B @ f)
+        return AllocationResult(
+            f=f, f_unsaturated=f0, scale=1.0, saturated=True, tau_achieved=self.B @ f
+        )
 
 
 ALLOCATORS = {'pseudo-inverse': PseudoInverseAllocator, 'bounded-lsq': BoundedLsqAllocator}
 
 
-def make_allocator(name: str, B, f_min, f_max, priority=None, weights=None,
-                   curve=None) -> Allocator:
+def make_allocator(
+    name: str, B, f_min, f_max, priority=None, weights=None, curve=None
+) -> Allocator:
     try:
         cls = ALLOCATORS[name]
     except KeyError:
@@ -417,9 +445,13 @@ class AllocationPipeline:
     (DP disabled, watchdog, disabled gate).
     """
 
-    def __init__(self, alloc: Allocator, slew_rate: float = 1.5,
-                 max_wrench: Sequence[float] = (2000.0, 2000.0, 2000.0, 1000.0),
-                 lag_time_constant_s: float = 0.0):
+    def __init__(
+        self,
+        alloc: Allocator,
+        slew_rate: float = 1.5,
+        max_wrench: Sequence[float] = (2000.0, 2000.0, 2000.0, 1000.0),
+        lag_time_constant_s: float = 0.0,
+    ):
         self.alloc = alloc
         self.slew = RateLimiter(slew_rate, alloc.n)
         self.max_wrench = np.asarray(max_wrench, dtype=float)

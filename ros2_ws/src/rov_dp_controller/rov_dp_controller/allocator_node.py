@@ -16,14 +16,19 @@ on `thrusters/enabled` (std_msgs/Bool). `thrusters_enabled_at_start` (true in th
 the state at start. A bridge to real thrusters must honour `thrusters/enabled` too (and zero its
 outputs when it is false or unknown).
 """
+
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
-from rov_dp_controller.allocation import ALLOCATORS, AllocationPipeline, make_allocator, \
-    make_thrust_curve
+from rov_dp_controller.allocation import (
+    ALLOCATORS,
+    AllocationPipeline,
+    make_allocator,
+    make_thrust_curve,
+)
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
@@ -32,33 +37,88 @@ from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 
 def _specs():
     return [
-        Param('vehicle_file', '', "vehicle description YAML ('' = rov_msgs_py default)",
-              read_only=True),
-        Param('allocator', 'bounded-lsq', 'allocation strategy: bounded-lsq = exact prioritized '
-              'bounded least squares within each thruster\'s limits; pseudo-inverse = min-norm '
-              'with one common scale on saturation', choices=tuple(ALLOCATORS), read_only=True),
-        Param('dof_priority', [2, 2, 1, 1], 'bounded-lsq priority level of [X, Y, Z, N] '
-              '(1 = met first; the next level only within what keeps the previous ones)',
-              length=4, lo=1, hi=4, read_only=True),
-        Param('dof_weights', [1.0, 1.0, 1.0, 1.0], 'bounded-lsq error weights of [X, Y, Z, N] '
-              'inside a priority level', length=4, lo=1e-6, hi=1e6, read_only=True),
-        Param('thrust_curve', 'linear', "normalized command <-> thrust: linear through each "
-              "thruster's forward / reverse limit, or vehicle (the vehicle file's thrust curve "
-              "tables, else its 6-DOF thruster model)", choices=('linear', 'vehicle'),
-              read_only=True),
-        Param('thrusters_enabled_at_start', True, 'state of the thrusters/enable gate at start '
-              '(false: zero thrust until thrusters/enable true)', read_only=True),
-        Param('thruster_lag_model', False, 'model the first-order thruster lag of the vehicle '
-              "file's six_dof section in the achieved wrench (true on the 6-DOF plant)",
-              read_only=True),
-        Param('slew_rate', 1.5, 'slew limit on the normalized command (1/s), Appendix A',
-              lo=0.01, hi=1000.0),
-        Param('watchdog_timeout_s', 0.5, 'no wrench for this long -> zero thrust',
-              lo=0.01, hi=10.0),
-        Param('max_wrench', [2000.0, 2000.0, 2000.0, 1000.0],
-              'a wrench with any |component| above this is absurd -> zero', length=4, lo=0.0),
-        Param('output_rate', 100.0, 'idle / watchdog timer rate (Hz)', lo=1.0, hi=1000.0,
-              read_only=True),
+        Param(
+            'vehicle_file',
+            '',
+            "vehicle description YAML ('' = rov_msgs_py default)",
+            read_only=True,
+        ),
+        Param(
+            'allocator',
+            'bounded-lsq',
+            'allocation strategy: bounded-lsq = exact prioritized '
+            "bounded least squares within each thruster's limits; pseudo-inverse = min-norm "
+            'with one common scale on saturation',
+            choices=tuple(ALLOCATORS),
+            read_only=True,
+        ),
+        Param(
+            'dof_priority',
+            [2, 2, 1, 1],
+            'bounded-lsq priority level of [X, Y, Z, N] '
+            '(1 = met first; the next level only within what keeps the previous ones)',
+            length=4,
+            lo=1,
+            hi=4,
+            read_only=True,
+        ),
+        Param(
+            'dof_weights',
+            [1.0, 1.0, 1.0, 1.0],
+            'bounded-lsq error weights of [X, Y, Z, N] inside a priority level',
+            length=4,
+            lo=1e-6,
+            hi=1e6,
+            read_only=True,
+        ),
+        Param(
+            'thrust_curve',
+            'linear',
+            'normalized command <-> thrust: linear through each '
+            "thruster's forward / reverse limit, or vehicle (the vehicle file's thrust curve "
+            'tables, else its 6-DOF thruster model)',
+            choices=('linear', 'vehicle'),
+            read_only=True,
+        ),
+        Param(
+            'thrusters_enabled_at_start',
+            True,
+            'state of the thrusters/enable gate at start '
+            '(false: zero thrust until thrusters/enable true)',
+            read_only=True,
+        ),
+        Param(
+            'thruster_lag_model',
+            False,
+            'model the first-order thruster lag of the vehicle '
+            "file's six_dof section in the achieved wrench (true on the 6-DOF plant)",
+            read_only=True,
+        ),
+        Param(
+            'slew_rate',
+            1.5,
+            'slew limit on the normalized command (1/s), Appendix A',
+            lo=0.01,
+            hi=1000.0,
+        ),
+        Param(
+            'watchdog_timeout_s', 0.5, 'no wrench for this long -> zero thrust', lo=0.01, hi=10.0
+        ),
+        Param(
+            'max_wrench',
+            [2000.0, 2000.0, 2000.0, 1000.0],
+            'a wrench with any |component| above this is absurd -> zero',
+            length=4,
+            lo=0.0,
+        ),
+        Param(
+            'output_rate',
+            100.0,
+            'idle / watchdog timer rate (Hz)',
+            lo=1.0,
+            hi=1000.0,
+            read_only=True,
+        ),
     ]
 
 
@@ -69,37 +129,46 @@ class AllocatorNode(LeanNode):
         path = self.params['vehicle_file'] or DEFAULT_VEHICLE_FILE
         self.vehicle = load_vehicle(path)
         curve = make_thrust_curve(self.params['thrust_curve'], self.vehicle, path)
-        self.alloc = make_allocator(self.params['allocator'], self.vehicle.B,
-                                    self.vehicle.f_min, self.vehicle.f_max,
-                                    priority=self.params['dof_priority'],
-                                    weights=self.params['dof_weights'], curve=curve)
+        self.alloc = make_allocator(
+            self.params['allocator'],
+            self.vehicle.B,
+            self.vehicle.f_min,
+            self.vehicle.f_max,
+            priority=self.params['dof_priority'],
+            weights=self.params['dof_weights'],
+            curve=curve,
+        )
         lag = 0.0
         if self.params['thruster_lag_model']:
             if self.vehicle.six_dof is None:
-                self.get_logger().error('thruster_lag_model: the vehicle file has no six_dof '
-                                        'section; achieved wrench without lag')
+                self.get_logger().error(
+                    'thruster_lag_model: the vehicle file has no six_dof '
+                    'section; achieved wrench without lag'
+                )
             else:
                 lag = self.vehicle.six_dof.thruster_time_constant_s
-        self.pipe = AllocationPipeline(self.alloc, self.params['slew_rate'],
-                                       self.params['max_wrench'], lag_time_constant_s=lag)
+        self.pipe = AllocationPipeline(
+            self.alloc, self.params['slew_rate'], self.params['max_wrench'], lag_time_constant_s=lag
+        )
         self.pipe.thrusters_enabled = bool(self.params['thrusters_enabled_at_start'])
         self.dp_enabled = False
         self.last_wrench_rx_ns = None
-        self.active = False             # True while wrenches drive the thrusters
+        self.active = False  # True while wrenches drive the thrusters
         self._bad_logged = False
 
         self.pub_cmd = self.create_publisher(JointState, c.TOPIC_THRUSTER_CMD, c.QOS_COMMAND)
-        self.pub_ach = self.create_publisher(WrenchStamped, c.TOPIC_ACHIEVED_WRENCH,
-                                             c.QOS_COMMAND)
+        self.pub_ach = self.create_publisher(WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, c.QOS_COMMAND)
         self.create_subscription(WrenchStamped, c.TOPIC_WRENCH, self._on_wrench, c.QOS_COMMAND)
         self.create_subscription(Bool, c.TOPIC_DP_ENABLED, self._on_enabled, c.QOS_LATCHED)
         self.pub_gate = self.create_publisher(Bool, c.TOPIC_THRUSTERS_ENABLED, c.QOS_LATCHED)
         self.create_service(SetBool, c.SRV_THRUSTERS_ENABLE, self._on_gate)
         self.create_timer(1.0 / self.params['output_rate'], self._on_timer)
         self.pub_gate.publish(Bool(data=self.pipe.thrusters_enabled))
-        self.get_logger().info(f'allocator ready: {self.vehicle.name} ({path}), '
-                               f'{self.alloc.n} thrusters, {self.params["allocator"]}, '
-                               f'thrusters {"enabled" if self.pipe.thrusters_enabled else "DISABLED"}')
+        self.get_logger().info(
+            f'allocator ready: {self.vehicle.name} ({path}), '
+            f'{self.alloc.n} thrusters, {self.params["allocator"]}, '
+            f'thrusters {"enabled" if self.pipe.thrusters_enabled else "DISABLED"}'
+        )
 
     def _on_param(self, name, value):
         if name == 'slew_rate':
@@ -110,8 +179,9 @@ class AllocatorNode(LeanNode):
     def _on_gate(self, req, res):
         on = bool(req.data)
         if on != self.pipe.thrusters_enabled:
-            self.get_logger().warn(f'thrusters {"enabled" if on else "DISABLED: zero thrust"} '
-                                   '(thrusters/enable)')
+            self.get_logger().warn(
+                f'thrusters {"enabled" if on else "DISABLED: zero thrust"} (thrusters/enable)'
+            )
         self.pipe.thrusters_enabled = on
         if not on:
             self._publish_zero(self.get_clock().now().to_msg())
@@ -149,7 +219,7 @@ class AllocatorNode(LeanNode):
         stamp = msg.header.stamp
         self.last_wrench_rx_ns = self.get_clock().now().nanoseconds
         if not self.dp_enabled:
-            self._publish_zero(stamp)          # ack, but no thrust while DP is off
+            self._publish_zero(stamp)  # ack, but no thrust while DP is off
             return
         try:
             t, tau = cv.wrench_from_msg(msg)
@@ -163,7 +233,7 @@ class AllocatorNode(LeanNode):
                 self._bad_logged = True
             self._publish_zero(stamp)
             return
-        if reason is not None:                 # gate closed: zero ack, no thrust
+        if reason is not None:  # gate closed: zero ack, no thrust
             self._publish_zero(stamp)
             return
         self._bad_logged = False
@@ -174,9 +244,11 @@ class AllocatorNode(LeanNode):
 
     def _on_timer(self):
         now = self.get_clock().now()
-        fresh = (self.last_wrench_rx_ns is not None and
-                 (now.nanoseconds - self.last_wrench_rx_ns) * 1e-9
-                 <= self.params['watchdog_timeout_s'])
+        fresh = (
+            self.last_wrench_rx_ns is not None
+            and (now.nanoseconds - self.last_wrench_rx_ns) * 1e-9
+            <= self.params['watchdog_timeout_s']
+        )
         if self.dp_enabled and fresh:
             return
         if self.active:

@@ -6,6 +6,7 @@ that are non-finite, outside the workspace or carry a bad quaternion are rejecte
 when odometry is older than odom_timeout_s (node time) the mode becomes 'stale' and no wrench is
 published, so the allocator watchdog zeroes thrust.
 """
+
 import math
 
 import numpy as np
@@ -17,96 +18,200 @@ from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from rov_dp_controller.laws import law_names, law_params, make_law
-from rov_dp_controller.laws.adaptive_backstepping import (DISCRETIZATIONS, PSI_EPS_DEFAULT,
-                                                           PSI_HI_DEFAULT, PSI_LO_DEFAULT,
-                                                           default_gamma)
+from rov_dp_controller.laws.adaptive_backstepping import (
+    DISCRETIZATIONS,
+    PSI_EPS_DEFAULT,
+    PSI_HI_DEFAULT,
+    PSI_LO_DEFAULT,
+    default_gamma,
+)
 from rov_dp_controller.reference_model import ReferenceModel
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 from rov_msgs_py.kinematics import wrap_angle_array
 from rov_msgs_py.node_utils import CrossCheck, LeanNode, Param, ParamSet, spin_node
 
-GAIN_KEYS = ('K1', 'K2', 'gamma', 'psi_hat_initial', 'K_I', 'discretization', 'projection',
-             'psi_lo', 'psi_hi', 'psi_eps', 'anti_windup', 'Kp', 'Kd', 'bias_time_constant',
-             'smc_boundary', 'smc_gain_rate', 'smc_gain_max', 'composite_gain',
-             'composite_filter_s')
-ACHIEVED_MAX_AGE_S = 0.1     # an achieved wrench older than this is not used for anti-windup
-MAX_DT = 0.5          # a gap longer than this restarts the step instead of integrating it
+GAIN_KEYS = (
+    'K1',
+    'K2',
+    'gamma',
+    'psi_hat_initial',
+    'K_I',
+    'discretization',
+    'projection',
+    'psi_lo',
+    'psi_hi',
+    'psi_eps',
+    'anti_windup',
+    'Kp',
+    'Kd',
+    'bias_time_constant',
+    'smc_boundary',
+    'smc_gain_rate',
+    'smc_gain_max',
+    'composite_gain',
+    'composite_filter_s',
+)
+ACHIEVED_MAX_AGE_S = 0.1  # an achieved wrench older than this is not used for anti-windup
+MAX_DT = 0.5  # a gap longer than this restarts the step instead of integrating it
 
 
 def _specs():
     return [
-        Param('odometry_topic', c.TOPIC_ODOM_FILTERED,
-              'odometry input (odometry/filtered, or ground_truth/odometry for full state '
-              'feedback)', choices=(c.TOPIC_ODOM_FILTERED, c.TOPIC_GROUND_TRUTH),
-              read_only=True),
+        Param(
+            'odometry_topic',
+            c.TOPIC_ODOM_FILTERED,
+            'odometry input (odometry/filtered, or ground_truth/odometry for full state feedback)',
+            choices=(c.TOPIC_ODOM_FILTERED, c.TOPIC_GROUND_TRUTH),
+            read_only=True,
+        ),
         Param('controller', 'adaptive-backstepping', 'DP law', choices=law_names()),
         Param('K1', [0.5, 0.5, 0.5, 10.0], 'K1 diagonal (eq. 13)', length=4, lo=0.0),
         Param('K2', [30.0, 30.0, 30.0, 0.5], 'K2 diagonal (eq. 15)', length=4, lo=0.0),
-        Param('gamma', [float(x) for x in default_gamma()], 'Gamma diagonal (eq. 16)',
-              length=c.N_PSI, lo=0.0),
-        Param('psi_hat_initial', [0.0] * c.N_PSI, 'initial Psi_hat (eq. 28 order)',
-              length=c.N_PSI),
-        Param('K_I', [50.0, 50.0, 20.0, 50.0], 'integral gains (eq. 44, integral-backstepping)',
-              length=4, lo=0.0),
-        Param('discretization', 'implicit', 'update of eq. 16 per control step: implicit '
-              '(stiff loop solved over the step, new estimate applied at once) or euler',
-              choices=DISCRETIZATIONS),
+        Param(
+            'gamma',
+            [float(x) for x in default_gamma()],
+            'Gamma diagonal (eq. 16)',
+            length=c.N_PSI,
+            lo=0.0,
+        ),
+        Param('psi_hat_initial', [0.0] * c.N_PSI, 'initial Psi_hat (eq. 28 order)', length=c.N_PSI),
+        Param(
+            'K_I',
+            [50.0, 50.0, 20.0, 50.0],
+            'integral gains (eq. 44, integral-backstepping)',
+            length=4,
+            lo=0.0,
+        ),
+        Param(
+            'discretization',
+            'implicit',
+            'update of eq. 16 per control step: implicit '
+            '(stiff loop solved over the step, new estimate applied at once) or euler',
+            choices=DISCRETIZATIONS,
+        ),
         Param('projection', True, 'smooth projection of Psi_hat into [psi_lo, psi_hi]'),
-        Param('psi_lo', list(PSI_LO_DEFAULT), 'lower bounds of Psi_hat (eq. 28 order)',
-              length=c.N_PSI),
-        Param('psi_hi', list(PSI_HI_DEFAULT), 'upper bounds of Psi_hat (eq. 28 order)',
-              length=c.N_PSI),
-        Param('psi_eps', list(PSI_EPS_DEFAULT), 'projection boundary layer widths',
-              length=c.N_PSI, lo=1e-6),
-        Param('anti_windup', True, 'no adaptation toward a wrench the allocator did not deliver '
-              '(thrusters/achieved_wrench)'),
-        Param('composite_gain', 0.0, 'composite adaptation: weight kappa of the prediction-'
-              'error term added to eq. 16 (0 = the paper\'s gradient law; see laws/'
-              'adaptive_backstepping.py)', lo=0.0, hi=1.0e3),
-        Param('composite_filter_s', 0.5, 'composite adaptation: time constant of the regressor / '
-              'wrench filter (s)', lo=0.0, hi=100.0),
-        Param('Kp', [30.0, 30.0, 40.0, 10.0], 'pd-bias proportional gains (eq. 45)', length=4,
-              lo=0.0),
+        Param(
+            'psi_lo', list(PSI_LO_DEFAULT), 'lower bounds of Psi_hat (eq. 28 order)', length=c.N_PSI
+        ),
+        Param(
+            'psi_hi', list(PSI_HI_DEFAULT), 'upper bounds of Psi_hat (eq. 28 order)', length=c.N_PSI
+        ),
+        Param(
+            'psi_eps',
+            list(PSI_EPS_DEFAULT),
+            'projection boundary layer widths',
+            length=c.N_PSI,
+            lo=1e-6,
+        ),
+        Param(
+            'anti_windup',
+            True,
+            'no adaptation toward a wrench the allocator did not deliver '
+            '(thrusters/achieved_wrench)',
+        ),
+        Param(
+            'composite_gain',
+            0.0,
+            'composite adaptation: weight kappa of the prediction-'
+            "error term added to eq. 16 (0 = the paper's gradient law; see laws/"
+            'adaptive_backstepping.py)',
+            lo=0.0,
+            hi=1.0e3,
+        ),
+        Param(
+            'composite_filter_s',
+            0.5,
+            'composite adaptation: time constant of the regressor / wrench filter (s)',
+            lo=0.0,
+            hi=100.0,
+        ),
+        Param(
+            'Kp', [30.0, 30.0, 40.0, 10.0], 'pd-bias proportional gains (eq. 45)', length=4, lo=0.0
+        ),
         Param('Kd', [0.2, 0.2, 0.1, 0.2], 'pd-bias derivative gains (eq. 45)', length=4, lo=0.0),
-        Param('bias_time_constant', [100.0, 100.0, 100.0, 100.0],
-              'pd-bias bias observer time constants (s)', length=4, lo=0.1),
-        Param('smc_boundary', [0.05, 0.05, 0.05, 0.05], 'sliding-mode boundary layer (m/s, rad/s)',
-              length=4, lo=1e-4),
-        Param('smc_gain_rate', [2000.0, 2000.0, 2000.0, 200.0],
-              'sliding-mode switching gain adaptation rate', length=4, lo=0.0),
-        Param('smc_gain_max', [300.0, 300.0, 300.0, 50.0], 'sliding-mode switching gain bound',
-              length=4, lo=0.0),
-        Param('ref_omega', [0.2, 0.2, 0.2, 0.5], 'reference model natural frequencies (eq. 43)',
-              length=4, lo=1e-3, hi=100.0),
-        Param('ref_zeta', [1.0, 1.0, 1.0, 1.0], 'reference model damping ratios (eq. 43)',
-              length=4, lo=1e-3, hi=100.0),
-        Param('workspace_min', [-50.0, -50.0, 0.0], 'setpoint bounds min [N, E, D] (m)',
-              length=3),
-        Param('workspace_max', [50.0, 50.0, 100.0], 'setpoint bounds max [N, E, D] (m)',
-              length=3),
-        Param('odom_timeout_s', 0.5, 'odometry older than this (node time) -> stale',
-              lo=0.01, hi=10.0),
-        Param('max_wrench', [800.0, 800.0, 400.0, 200.0], 'clip of the law output [X,Y,Z,N]',
-              length=4, lo=0.0),
+        Param(
+            'bias_time_constant',
+            [100.0, 100.0, 100.0, 100.0],
+            'pd-bias bias observer time constants (s)',
+            length=4,
+            lo=0.1,
+        ),
+        Param(
+            'smc_boundary',
+            [0.05, 0.05, 0.05, 0.05],
+            'sliding-mode boundary layer (m/s, rad/s)',
+            length=4,
+            lo=1e-4,
+        ),
+        Param(
+            'smc_gain_rate',
+            [2000.0, 2000.0, 2000.0, 200.0],
+            'sliding-mode switching gain adaptation rate',
+            length=4,
+            lo=0.0,
+        ),
+        Param(
+            'smc_gain_max',
+            [300.0, 300.0, 300.0, 50.0],
+            'sliding-mode switching gain bound',
+            length=4,
+            lo=0.0,
+        ),
+        Param(
+            'ref_omega',
+            [0.2, 0.2, 0.2, 0.5],
+            'reference model natural frequencies (eq. 43)',
+            length=4,
+            lo=1e-3,
+            hi=100.0,
+        ),
+        Param(
+            'ref_zeta',
+            [1.0, 1.0, 1.0, 1.0],
+            'reference model damping ratios (eq. 43)',
+            length=4,
+            lo=1e-3,
+            hi=100.0,
+        ),
+        Param('workspace_min', [-50.0, -50.0, 0.0], 'setpoint bounds min [N, E, D] (m)', length=3),
+        Param('workspace_max', [50.0, 50.0, 100.0], 'setpoint bounds max [N, E, D] (m)', length=3),
+        Param(
+            'odom_timeout_s', 0.5, 'odometry older than this (node time) -> stale', lo=0.01, hi=10.0
+        ),
+        Param(
+            'max_wrench',
+            [800.0, 800.0, 400.0, 200.0],
+            'clip of the law output [X,Y,Z,N]',
+            length=4,
+            lo=0.0,
+        ),
         Param('setpoint', [0.0, 0.0, 5.0, 0.0], 'DP target [N, E, D, yaw_deg]', length=4),
-        Param('auto_enable', False,
-              'engage DP on the first odometry with the setpoint parameter as target'),
+        Param(
+            'auto_enable',
+            False,
+            'engage DP on the first odometry with the setpoint parameter as target',
+        ),
         Param('reset_estimates_on_enable', True, 'Psi_hat := psi_hat_initial on each enable'),
-        Param('state_rate_hz', 10.0, 'dp/state and dp/estimates rate (message time)',
-              lo=0.1, hi=100.0),
+        Param(
+            'state_rate_hz', 10.0, 'dp/state and dp/estimates rate (message time)', lo=0.1, hi=100.0
+        ),
     ]
 
 
 def _below(lo_name: str, hi_name: str):
     """CrossCheck function: values[lo_name] < values[hi_name] elementwise."""
+
     def check(values):
         lo, hi = np.asarray(values[lo_name]), np.asarray(values[hi_name])
         bad = [int(i) for i in np.flatnonzero(~(lo < hi))]
         if bad:
-            return (f'{lo_name} must be below {hi_name} elementwise; not at index '
-                    f'{bad}: {lo[bad].tolist()} >= {hi[bad].tolist()}')
+            return (
+                f'{lo_name} must be below {hi_name} elementwise; not at index '
+                f'{bad}: {lo[bad].tolist()} >= {hi[bad].tolist()}'
+            )
         return None
+
     return check
 
 
@@ -116,25 +221,35 @@ class ControllerNode(LeanNode):
         self._internal_set = False
         self.enabled = False
         self.mode = 'off'
-        self.eta_r = None                 # setpoint (rad)
-        self.odom = None                  # (t, eta, nu, stamp)
-        self.odom_rx_ns = None            # node-clock time of the last good odometry
-        self.t_prev = None                # stamp time of the last law step
+        self.eta_r = None  # setpoint (rad)
+        self.odom = None  # (t, eta, nu, stamp)
+        self.odom_rx_ns = None  # node-clock time of the last good odometry
+        self.t_prev = None  # stamp time of the last law step
         self.last_state_t = None
-        self.achieved_wrench = None       # (t, tau) from the allocator, for anti-windup later
+        self.achieved_wrench = None  # (t, tau) from the allocator, for anti-windup later
         self.last_ref = None
         self.last_tau = np.zeros(4)
-        self.last_cmd = None              # (t, law output) of the last step
+        self.last_cmd = None  # (t, law output) of the last step
         self._bad_odom_logged = False
         self._auto_done = False
 
-        self.params = ParamSet(self, _specs(), on_change=self._on_param, cross_checks=[
-            CrossCheck(('psi_lo', 'psi_hi'), _below('psi_lo', 'psi_hi')),
-            CrossCheck(('workspace_min', 'workspace_max'),
-                       _below('workspace_min', 'workspace_max')),
-            # the configured setpoint is checked below (rejected: no target until one is set)
-            CrossCheck(('setpoint', 'workspace_min', 'workspace_max'), self._check_setpoint,
-                       at_start=False)])
+        self.params = ParamSet(
+            self,
+            _specs(),
+            on_change=self._on_param,
+            cross_checks=[
+                CrossCheck(('psi_lo', 'psi_hi'), _below('psi_lo', 'psi_hi')),
+                CrossCheck(
+                    ('workspace_min', 'workspace_max'), _below('workspace_min', 'workspace_max')
+                ),
+                # the configured setpoint is checked below (rejected: no target until one is set)
+                CrossCheck(
+                    ('setpoint', 'workspace_min', 'workspace_max'),
+                    self._check_setpoint,
+                    at_start=False,
+                ),
+            ],
+        )
         p = self.params
         self.ref_model = ReferenceModel(p['ref_omega'], p['ref_zeta'])
         self.law = make_law(p['controller'], self._gain_dict())
@@ -146,21 +261,27 @@ class ControllerNode(LeanNode):
         self.pub_wrench = self.create_publisher(WrenchStamped, c.TOPIC_WRENCH, c.QOS_COMMAND)
         self.pub_enabled = self.create_publisher(Bool, c.TOPIC_DP_ENABLED, c.QOS_LATCHED)
         self.pub_state = self.create_publisher(DiagnosticStatus, c.TOPIC_DP_STATE, c.QOS_LATCHED)
-        self.pub_est = self.create_publisher(Float64MultiArray, c.TOPIC_DP_ESTIMATES,
-                                             c.QOS_LATCHED)
+        self.pub_est = self.create_publisher(Float64MultiArray, c.TOPIC_DP_ESTIMATES, c.QOS_LATCHED)
         self.create_subscription(Odometry, p['odometry_topic'], self._on_odom, c.QOS_ODOM)
         # user-facing input: keep rclpy's incompatible-QoS warning (see LeanNode)
-        self.create_subscription(PoseStamped, c.TOPIC_SETPOINT, self._on_setpoint_msg,
-                                 c.QOS_COMMAND, event_callbacks=SubscriptionEventCallbacks())
-        self.create_subscription(WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self._on_achieved,
-                                 c.QOS_COMMAND)
+        self.create_subscription(
+            PoseStamped,
+            c.TOPIC_SETPOINT,
+            self._on_setpoint_msg,
+            c.QOS_COMMAND,
+            event_callbacks=SubscriptionEventCallbacks(),
+        )
+        self.create_subscription(
+            WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self._on_achieved, c.QOS_COMMAND
+        )
         self.create_service(SetBool, c.SRV_DP_ENABLE, self._srv_enable)
         self.create_service(Trigger, c.SRV_DP_HOLD, self._srv_hold)
-        self.create_timer(0.1, self._check_stale)      # odometry watchdog (10 Hz)
+        self.create_timer(0.1, self._check_stale)  # odometry watchdog (10 Hz)
         self._publish_enabled()
         self._publish_state(force=True)
-        self.get_logger().info(f'{p["controller"]} controller ready, odometry from '
-                               f'{p["odometry_topic"]}')
+        self.get_logger().info(
+            f'{p["controller"]} controller ready, odometry from {p["odometry_topic"]}'
+        )
 
     # ------------------------------------------------------------------ parameters
     def _gain_dict(self) -> dict:
@@ -170,7 +291,7 @@ class ControllerNode(LeanNode):
         """CrossCheck: a new setpoint must lie in the (new) workspace; a new workspace must
         contain the active setpoint."""
         if self._internal_set:
-            return None                   # a latched setpoint, validated when it was latched
+            return None  # a latched setpoint, validated when it was latched
         eta_r = self.eta_r
         if values['setpoint'] != self.params['setpoint'] or eta_r is None:
             try:
@@ -219,8 +340,10 @@ class ControllerNode(LeanNode):
         lo = np.asarray(self.params['workspace_min'] if ws_min is None else ws_min)
         hi = np.asarray(self.params['workspace_max'] if ws_max is None else ws_max)
         if np.any(eta_r[:3] < lo) or np.any(eta_r[:3] > hi):
-            raise ValueError(f'setpoint {self._fmt(eta_r)} is outside the workspace '
-                             f'{lo.tolist()} .. {hi.tolist()}')
+            raise ValueError(
+                f'setpoint {self._fmt(eta_r)} is outside the workspace '
+                f'{lo.tolist()} .. {hi.tolist()}'
+            )
         out = eta_r.copy()
         out[3] = wrap_angle_array(out[3])
         return out
@@ -235,14 +358,13 @@ class ControllerNode(LeanNode):
 
     @staticmethod
     def _fmt(eta):
-        return (f'[{eta[0]:.2f}, {eta[1]:.2f}, {eta[2]:.2f}, '
-                f'{math.degrees(eta[3]):.1f} deg]')
+        return f'[{eta[0]:.2f}, {eta[1]:.2f}, {eta[2]:.2f}, {math.degrees(eta[3]):.1f} deg]'
 
     # ------------------------------------------------------------------ inputs
     def _on_setpoint_msg(self, msg):
         try:
             eta_r = self._validate_setpoint(cv.setpoint_from_msg(msg))
-        except ValueError as e:          # MessageError is a ValueError
+        except ValueError as e:  # MessageError is a ValueError
             self.get_logger().warn(f'setpoint rejected: {e}; keeping the old one')
             return
         self.eta_r = eta_r
@@ -273,8 +395,13 @@ class ControllerNode(LeanNode):
         self._bad_odom_logged = False
         self.odom = (t, eta, nu, msg.header.stamp)
         self.odom_rx_ns = self.get_clock().now().nanoseconds
-        if self.params['auto_enable'] and not self.enabled and self.mode == 'off' \
-                and self.eta_r is not None and not self._auto_done:
+        if (
+            self.params['auto_enable']
+            and not self.enabled
+            and self.mode == 'off'
+            and self.eta_r is not None
+            and not self._auto_done
+        ):
             self._auto_done = True
             self._engage(latch=False)
         if not self.enabled:
@@ -282,7 +409,7 @@ class ControllerNode(LeanNode):
             return
         if self.mode == 'stale':
             self.get_logger().info('odometry is back: DP resumes')
-            self.ref_model.reset(self.ref_model.eta_d)      # re-latch: no jump
+            self.ref_model.reset(self.ref_model.eta_d)  # re-latch: no jump
             self.t_prev = None
             self._set_mode('dp')
         if self.t_prev is None:
@@ -290,7 +417,7 @@ class ControllerNode(LeanNode):
         else:
             dt = t - self.t_prev
             if dt <= 0.0:
-                return                                      # duplicate / out of order
+                return  # duplicate / out of order
             if dt > MAX_DT:
                 self.get_logger().warn(f'odometry gap of {dt:.2f} s: restarting the step')
                 dt = 0.0
@@ -298,8 +425,11 @@ class ControllerNode(LeanNode):
         ref = self.ref_model.step(self.eta_r, dt)
         if hasattr(self.law, 'set_achieved'):
             aw = self.achieved_wrench
-            ok = aw is not None and self.last_cmd is not None and \
-                abs(aw[0] - self.last_cmd[0]) <= ACHIEVED_MAX_AGE_S
+            ok = (
+                aw is not None
+                and self.last_cmd is not None
+                and abs(aw[0] - self.last_cmd[0]) <= ACHIEVED_MAX_AGE_S
+            )
             self.law.set_achieved(self.last_cmd[1] if ok else None, aw[1] if ok else None)
         tau = self.law.compute(eta, nu, ref, dt)
         if not np.all(np.isfinite(tau)):
@@ -307,11 +437,11 @@ class ControllerNode(LeanNode):
             self.law.reset()
             return
         mw = np.asarray(self.params['max_wrench'])
-        self.last_cmd = (t, np.array(tau))               # before the clip: anti-windup input
+        self.last_cmd = (t, np.array(tau))  # before the clip: anti-windup input
         tau = np.clip(tau, -mw, mw)
         self.last_ref, self.last_tau = ref, tau
         out = cv.wrench_to_msg(t, tau)
-        out.header.stamp = msg.header.stamp                 # exact stamp for the lockstep ack
+        out.header.stamp = msg.header.stamp  # exact stamp for the lockstep ack
         self.pub_wrench.publish(out)
         self._publish_state(t=t)
 
@@ -386,8 +516,10 @@ class ControllerNode(LeanNode):
         if not self.enabled or self.mode != 'dp':
             return
         if not self._fresh_odom():
-            self.get_logger().warn(f'odometry older than {self.params["odom_timeout_s"]} s: '
-                                   'stale, wrench output stopped')
+            self.get_logger().warn(
+                f'odometry older than {self.params["odom_timeout_s"]} s: '
+                'stale, wrench output stopped'
+            )
             self._set_mode('stale', reason='odometry stale')
 
     # ------------------------------------------------------------------ outputs
@@ -398,38 +530,63 @@ class ControllerNode(LeanNode):
         if t is None:
             t = self.odom[0] if self.odom is not None else 0.0
         period = 1.0 / self.params['state_rate_hz']
-        if not force and self.last_state_t is not None and \
-                self.last_state_t <= t < self.last_state_t + period - 1e-9:
+        if (
+            not force
+            and self.last_state_t is not None
+            and self.last_state_t <= t < self.last_state_t + period - 1e-9
+        ):
             return
         self.last_state_t = t
         v = {'controller': self.params['controller'], 'time': float(t)}
         if reason:
             v['reason'] = reason
         if self.eta_r is not None:
-            v.update(setpoint_n=float(self.eta_r[0]), setpoint_e=float(self.eta_r[1]),
-                     setpoint_d=float(self.eta_r[2]),
-                     setpoint_yaw_deg=math.degrees(self.eta_r[3]))
+            v.update(
+                setpoint_n=float(self.eta_r[0]),
+                setpoint_e=float(self.eta_r[1]),
+                setpoint_d=float(self.eta_r[2]),
+                setpoint_yaw_deg=math.degrees(self.eta_r[3]),
+            )
         if self.enabled and self.last_ref is not None:
             r = self.last_ref[0]
-            v.update(reference_n=float(r[0]), reference_e=float(r[1]), reference_d=float(r[2]),
-                     reference_yaw_deg=math.degrees(wrap_angle_array(r[3])))
+            v.update(
+                reference_n=float(r[0]),
+                reference_e=float(r[1]),
+                reference_d=float(r[2]),
+                reference_yaw_deg=math.degrees(wrap_angle_array(r[3])),
+            )
             w = self.last_tau
-            v.update(wrench_x=float(w[0]), wrench_y=float(w[1]), wrench_z=float(w[2]),
-                     wrench_n=float(w[3]))
+            v.update(
+                wrench_x=float(w[0]),
+                wrench_y=float(w[1]),
+                wrench_z=float(w[2]),
+                wrench_n=float(w[3]),
+            )
             aw = getattr(self.law, 'aw_active', None)
             if aw is not None:
                 v['anti_windup_dofs'] = int(sum(1 << i for i, a in enumerate(aw) if a))
         if self.odom is not None:
             eta = self.odom[1]
-            v.update(estimate_n=float(eta[0]), estimate_e=float(eta[1]),
-                     estimate_d=float(eta[2]), estimate_yaw_deg=math.degrees(eta[3]))
+            v.update(
+                estimate_n=float(eta[0]),
+                estimate_e=float(eta[1]),
+                estimate_d=float(eta[2]),
+                estimate_yaw_deg=math.degrees(eta[3]),
+            )
             if self.eta_r is not None:
                 e = eta - self.eta_r
-                v.update(error_n=float(e[0]), error_e=float(e[1]), error_d=float(e[2]),
-                         error_yaw_deg=math.degrees(wrap_angle_array(e[3])),
-                         error_ne=float(math.hypot(e[0], e[1])))
-        level = {'off': DiagnosticStatus.OK, 'dp': DiagnosticStatus.OK,
-                 'stale': DiagnosticStatus.ERROR}[self.mode]
+                v.update(
+                    error_n=float(e[0]),
+                    error_e=float(e[1]),
+                    error_d=float(e[2]),
+                    error_yaw_deg=math.degrees(wrap_angle_array(e[3])),
+                    error_ne=float(math.hypot(e[0], e[1])),
+                )
+        level = {
+            'off': DiagnosticStatus.OK,
+            'dp': DiagnosticStatus.OK,
+            'stale': DiagnosticStatus.ERROR,
+        }[self.mode]
         level = level if isinstance(level, int) else level[0]
         self.pub_state.publish(cv.dp_state_to_msg(level, self.mode, v))
         self.pub_est.publish(cv.estimates_to_msg(self.law.estimates))

@@ -29,10 +29,10 @@ YAW = 3
 def continuous_matrices(omega: float, zeta: float):
     """(A 3x3, b 3) of eq. 43 in companion form for one DOF."""
     w, z = float(omega), float(zeta)
-    A = np.array([[0.0, 1.0, 0.0],
-                  [0.0, 0.0, 1.0],
-                  [-w ** 3, -(2.0 * z + 1.0) * w ** 2, -(2.0 * z + 1.0) * w]])   # eq. 43
-    b = np.array([0.0, 0.0, w ** 3])
+    A = np.array(
+        [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-(w**3), -(2.0 * z + 1.0) * w**2, -(2.0 * z + 1.0) * w]]
+    )  # eq. 43
+    b = np.array([0.0, 0.0, w**3])
     return A, b
 
 
@@ -51,7 +51,7 @@ class ReferenceModel:
 
     def __init__(self, omega=(0.2, 0.2, 0.2, 0.5), zeta=(1.0, 1.0, 1.0, 1.0)):
         self.set_params(omega, zeta)
-        self.x = np.zeros((N_DOF, 3))     # rows: DOF; cols: eta_d, eta_d_dot, eta_d_ddot
+        self.x = np.zeros((N_DOF, 3))  # rows: DOF; cols: eta_d, eta_d_dot, eta_d_ddot
 
     def set_params(self, omega, zeta):
         omega = np.asarray(omega, dtype=float).reshape(N_DOF)
@@ -63,7 +63,7 @@ class ReferenceModel:
         self._cache = {}
 
     def _discrete(self, dt: float):
-        key = int(round(dt * 1e9))            # cache per dt (integer nanoseconds)
+        key = int(round(dt * 1e9))  # cache per dt (integer nanoseconds)
         d = self._cache.get(key)
         if d is None:
             if len(self._cache) > 64:

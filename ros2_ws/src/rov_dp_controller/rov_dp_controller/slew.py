@@ -8,6 +8,7 @@ sample after construction / reset() only records its time and outputs the held v
 
 Pure module: numpy only.
 """
+
 from typing import Optional
 
 import numpy as np
@@ -34,8 +35,8 @@ class RateLimiter:
             return self.y.copy()
         dt = float(t) - self.t_prev
         if dt <= 0.0:
-            return self.y.copy()                       # duplicate / out-of-order: hold
+            return self.y.copy()  # duplicate / out-of-order: hold
         step = self.rate * dt
-        self.y = self.y + np.clip(u - self.y, -step, step)   # Appendix A slew limiter
+        self.y = self.y + np.clip(u - self.y, -step, step)  # Appendix A slew limiter
         self.t_prev = float(t)
         return self.y.copy()

@@ -62,6 +62,7 @@ buffered measurement in stamp order, so the result is the same as if all had arr
 Ties in the stamp are ordered by a fixed sensor rank, so the result does not depend on the
 arrival order. Each update returns an :class:`UpdateResult` (truthy if fused) with a reason.
 """
+
 from __future__ import annotations
 
 import bisect
@@ -79,7 +80,7 @@ from rov_msgs_py.kinematics import wrap_angle as wrap
 USBL = 'usbl'
 DVL = 'dvl'
 DEPTH = 'depth'
-COMPASS = 'compass'     # measures the heading psi
+COMPASS = 'compass'  # measures the heading psi
 SENSORS = (USBL, DEPTH, COMPASS, DVL)
 #: gate lock-out recovery: after this many consecutive gated measurements of one sensor the
 #: filter, not the sensor, is taken to be wrong (e.g. an unmodelled manoeuvre or start-up
@@ -92,7 +93,7 @@ _DIM = {USBL: 3, DVL: 3, DEPTH: 1, COMPASS: 1}
 
 N_STATES = 8
 IX_N, IX_E, IX_D, IX_PSI, IX_U, IX_V, IX_W, IX_R = range(N_STATES)
-IX_X1, IX_X2 = 8, 9                 # the optional extra states
+IX_X1, IX_X2 = 8, 9  # the optional extra states
 STATE_LABELS = ('N', 'E', 'D', 'psi', 'u', 'v', 'w', 'r')
 
 KINEMATIC = 'kinematic'
@@ -107,8 +108,12 @@ EXTRA_DVL_BIAS = 'dvl_bias'
 DEFAULT_DVL_BIAS_RW = 2e-4
 DEFAULT_DVL_BIAS_SIGMA0 = 0.003
 EXTRA_STATES = (EXTRA_NONE, EXTRA_BIAS, EXTRA_CURRENT, EXTRA_DVL_BIAS)
-EXTRA_LABELS = {EXTRA_NONE: (), EXTRA_BIAS: ('b_N', 'b_E'), EXTRA_CURRENT: ('X_N', 'X_E'),
-                EXTRA_DVL_BIAS: ('b_u', 'b_v')}
+EXTRA_LABELS = {
+    EXTRA_NONE: (),
+    EXTRA_BIAS: ('b_N', 'b_E'),
+    EXTRA_CURRENT: ('X_N', 'X_E'),
+    EXTRA_DVL_BIAS: ('b_u', 'b_v'),
+}
 
 #: default kinematic process noise (white acceleration densities, body x y z in m/s^2/sqrt(Hz),
 #: yaw in rad/s^2/sqrt(Hz)), from the truth's velocity increments over the horizons that matter
@@ -140,10 +145,11 @@ _H = {k: np.eye(N_STATES)[list(v)] for k, v in _ROWS.items()}
 @dataclass
 class SensorConfig:
     """Per-sensor fusion settings (robot_localization style)."""
+
     enabled: bool = True
-    fuse: Tuple[bool, ...] = ()          # per component; () = all
-    sigma: Optional[Tuple[float, ...]] = None   # override per component; None = message cov
-    gate: float = math.inf               # NIS threshold for the full dimension
+    fuse: Tuple[bool, ...] = ()  # per component; () = all
+    sigma: Optional[Tuple[float, ...]] = None  # override per component; None = message cov
+    gate: float = math.inf  # NIS threshold for the full dimension
 
     def mask(self, sensor) -> np.ndarray:
         m = _DIM[sensor]
@@ -173,7 +179,7 @@ def transition(x: np.ndarray, dt: float, q_acc: np.ndarray, q_yaw: float):
     pm = psi + half
     cm, sm = math.cos(pm), math.sin(pm)
     g = dt * sc
-    a_n = u * cm - v * sm           # R(pm) [u v], first row
+    a_n = u * cm - v * sm  # R(pm) [u v], first row
     a_e = u * sm + v * cm
     dn, de = g * a_n, g * a_e
 
@@ -224,8 +230,12 @@ class VehicleModel:
         self.D_l = np.asarray(D_l, dtype=float).reshape(4)
         self.D_n = np.asarray(D_n, dtype=float).reshape(4)
         self.g = np.asarray(g, dtype=float).reshape(4)
-        if np.any(self.M <= 0) or np.any(self.D_l < 0) or np.any(self.D_n < 0) or \
-                not all(np.all(np.isfinite(a)) for a in (self.M, self.D_l, self.D_n, self.g)):
+        if (
+            np.any(self.M <= 0)
+            or np.any(self.D_l < 0)
+            or np.any(self.D_n < 0)
+            or not all(np.all(np.isfinite(a)) for a in (self.M, self.D_l, self.D_n, self.g))
+        ):
             raise ValueError('vehicle model: M > 0, D_l >= 0, D_n >= 0, all finite')
 
     @classmethod
@@ -265,7 +275,7 @@ def general_step(x, dt, q_acc, q_yaw, extra=EXTRA_NONE, q_extra=0.0, model=None,
 
     # ---- model-aided
     psi = x[IX_PSI]
-    nu = x[IX_U:IX_R + 1]
+    nu = x[IX_U : IX_R + 1]
     tau = np.zeros(4) if tau is None else tau
     c, s_ = math.cos(psi), math.sin(psi)
     has_c = extra == EXTRA_CURRENT
@@ -280,24 +290,24 @@ def general_step(x, dt, q_acc, q_yaw, extra=EXTRA_NONE, q_extra=0.0, model=None,
     nu_new = nu + phi * acc
     # d nu_new / d x
     Jn = np.zeros((4, n))
-    Jn[:, IX_U:IX_R + 1] = np.diag(e)
+    Jn[:, IX_U : IX_R + 1] = np.diag(e)
     if has_c:
         Jn[0, IX_PSI] = phi[0] * (-s_ * XN + c * XE) / model.M[0]
         Jn[1, IX_PSI] = phi[1] * (-c * XN - s_ * XE) / model.M[1]
         Jn[0, IX_X1], Jn[0, IX_X2] = phi[0] * c / model.M[0], phi[0] * s_ / model.M[0]
         Jn[1, IX_X1], Jn[1, IX_X2] = -phi[1] * s_ / model.M[1], phi[1] * c / model.M[1]
     xm = np.array(x[:N_STATES], dtype=float, copy=True)
-    xm[IX_U:IX_R + 1] = 0.5 * (nu + nu_new)
+    xm[IX_U : IX_R + 1] = 0.5 * (nu + nu_new)
     xk, Fk, Qk = transition(xm, dt, q_acc, q_yaw)
-    G = np.zeros((N_STATES, n))                    # d xm / d x
+    G = np.zeros((N_STATES, n))  # d xm / d x
     G[:, :N_STATES] = np.eye(N_STATES)
-    G[IX_U:IX_R + 1, :] = 0.5 * (np.eye(n)[IX_U:IX_R + 1] + Jn)
+    G[IX_U : IX_R + 1, :] = 0.5 * (np.eye(n)[IX_U : IX_R + 1] + Jn)
     F = np.eye(n)
     F[:N_STATES, :] = Fk @ G
-    F[IX_U:IX_R + 1, :] = Jn
+    F[IX_U : IX_R + 1, :] = Jn
     xn = np.array(x, dtype=float, copy=True)
     xn[:N_STATES] = xk
-    xn[IX_U:IX_R + 1] = nu_new
+    xn[IX_U : IX_R + 1] = nu_new
     # model error: white acceleration noise (continuous WNA discretization, mid-step heading)
     Q = np.zeros((n, n))
     Q[:N_STATES, :N_STATES] = Qk
@@ -309,6 +319,7 @@ def general_step(x, dt, q_acc, q_yaw, extra=EXTRA_NONE, q_extra=0.0, model=None,
 @dataclass
 class UpdateResult:
     """Outcome of one measurement: truthy when fused. ``reason`` is human-readable."""
+
     ok: bool
     reason: str
     sensor: str = ''
@@ -318,21 +329,21 @@ class UpdateResult:
     def __bool__(self):
         return self.ok
 
-    def __iter__(self):          # allows `ok, reason = ekf.update_x(...)`
+    def __iter__(self):  # allows `ok, reason = ekf.update_x(...)`
         return iter((self.ok, self.reason))
 
 
 @dataclass
 class SensorStats:
-    accepted: int = 0        # fused (including the measurements used for initialization)
-    rejected: int = 0        # every rejection: gate + invalid + too old
-    gated: int = 0           # rejected by the chi-square gate
-    invalid: int = 0         # NaN / inf / bad covariance
-    too_old: int = 0         # older than the buffer / before initialization
-    duplicate: int = 0       # same sensor, same stamp: ignored (not counted as rejected)
-    lockout_recoveries: int = 0   # fused after GATE_LOCKOUT_COUNT consecutive gated ones
-    waiting: int = 0         # arrived before initialization
-    last_t: Optional[float] = None       # stamp of the newest measurement seen
+    accepted: int = 0  # fused (including the measurements used for initialization)
+    rejected: int = 0  # every rejection: gate + invalid + too old
+    gated: int = 0  # rejected by the chi-square gate
+    invalid: int = 0  # NaN / inf / bad covariance
+    too_old: int = 0  # older than the buffer / before initialization
+    duplicate: int = 0  # same sensor, same stamp: ignored (not counted as rejected)
+    lockout_recoveries: int = 0  # fused after GATE_LOCKOUT_COUNT consecutive gated ones
+    waiting: int = 0  # arrived before initialization
+    last_t: Optional[float] = None  # stamp of the newest measurement seen
     last_reason: str = ''
 
 
@@ -342,12 +353,12 @@ class _Entry:
     t: float
     z: np.ndarray
     R: np.ndarray
-    status: str = ''                     # 'accepted' | 'gated'
+    status: str = ''  # 'accepted' | 'gated'
     nis: Optional[float] = None
-    x: Optional[np.ndarray] = None       # posterior after this measurement
+    x: Optional[np.ndarray] = None  # posterior after this measurement
     P: Optional[np.ndarray] = None
-    rows: Tuple[int, ...] = ()           # fused components (indices into the sensor's fields)
-    recovered: bool = False              # fused by the gate lock-out recovery
+    rows: Tuple[int, ...] = ()  # fused components (indices into the sensor's fields)
+    recovered: bool = False  # fused by the gate lock-out recovery
 
     @property
     def key(self):
@@ -367,20 +378,31 @@ class DpEkf(ExtendedKalmanFilter):
     (their initial standard deviation; None = the per-kind default).
     """
 
-    def __init__(self, accel_sigma=DEFAULT_ACCEL_SIGMA, yaw_accel_sigma=DEFAULT_YAW_ACCEL_SIGMA,
-                 accel_sigma_aided=DEFAULT_ACCEL_SIGMA_AIDED,
-                 aided_ramp_s: float = DEFAULT_AIDED_RAMP_S,
-                 gates: Optional[Dict[str, float]] = None, buffer_s: float = 3.0,
-                 init_vel_sigma: float = 0.5, init_yaw_rate_sigma: float = 0.1,
-                 max_step_s: float = 0.1, process_model: str = KINEMATIC, vehicle=None,
-                 extra_states: str = EXTRA_NONE, extra_sigma: Optional[float] = None,
-                 init_extra_sigma: Optional[float] = None):
+    def __init__(
+        self,
+        accel_sigma=DEFAULT_ACCEL_SIGMA,
+        yaw_accel_sigma=DEFAULT_YAW_ACCEL_SIGMA,
+        accel_sigma_aided=DEFAULT_ACCEL_SIGMA_AIDED,
+        aided_ramp_s: float = DEFAULT_AIDED_RAMP_S,
+        gates: Optional[Dict[str, float]] = None,
+        buffer_s: float = 3.0,
+        init_vel_sigma: float = 0.5,
+        init_yaw_rate_sigma: float = 0.1,
+        max_step_s: float = 0.1,
+        process_model: str = KINEMATIC,
+        vehicle=None,
+        extra_states: str = EXTRA_NONE,
+        extra_sigma: Optional[float] = None,
+        init_extra_sigma: Optional[float] = None,
+    ):
         if process_model not in PROCESS_MODELS:
-            raise ValueError(f'process_model must be one of {list(PROCESS_MODELS)}, '
-                             f'got "{process_model}"')
+            raise ValueError(
+                f'process_model must be one of {list(PROCESS_MODELS)}, got "{process_model}"'
+            )
         if extra_states not in EXTRA_STATES:
-            raise ValueError(f'extra_states must be one of {list(EXTRA_STATES)}, '
-                             f'got "{extra_states}"')
+            raise ValueError(
+                f'extra_states must be one of {list(EXTRA_STATES)}, got "{extra_states}"'
+            )
         if extra_states == EXTRA_CURRENT and process_model != MODEL_AIDED:
             raise ValueError('extra_states "current_force" needs process_model "model-aided"')
         if extra_states == EXTRA_BIAS and process_model != KINEMATIC:
@@ -391,8 +413,9 @@ class DpEkf(ExtendedKalmanFilter):
         if process_model == MODEL_AIDED:
             if vehicle is None:
                 raise ValueError('process_model "model-aided" needs a vehicle')
-            self.model = vehicle if isinstance(vehicle, VehicleModel) else \
-                VehicleModel.from_vehicle(vehicle)
+            self.model = (
+                vehicle if isinstance(vehicle, VehicleModel) else VehicleModel.from_vehicle(vehicle)
+            )
         self.n = N_STATES + (0 if extra_states == EXTRA_NONE else 2)
         self.labels = STATE_LABELS + EXTRA_LABELS[extra_states]
         super().__init__(dim_x=self.n, dim_z=1)
@@ -400,13 +423,19 @@ class DpEkf(ExtendedKalmanFilter):
         self.P = np.eye(self.n)
         self.set_process_noise(accel_sigma, yaw_accel_sigma, accel_sigma_aided, aided_ramp_s)
         if extra_sigma is None:
-            extra_sigma = {EXTRA_BIAS: 0.002,
-                           EXTRA_DVL_BIAS: DEFAULT_DVL_BIAS_RW}.get(extra_states, 0.5)
+            extra_sigma = {EXTRA_BIAS: 0.002, EXTRA_DVL_BIAS: DEFAULT_DVL_BIAS_RW}.get(
+                extra_states, 0.5
+            )
         if init_extra_sigma is None:
-            init_extra_sigma = {EXTRA_BIAS: 0.2,
-                                EXTRA_DVL_BIAS: DEFAULT_DVL_BIAS_SIGMA0}.get(extra_states, 100.0)
-        if not (math.isfinite(extra_sigma) and extra_sigma >= 0 and
-                math.isfinite(init_extra_sigma) and init_extra_sigma > 0):
+            init_extra_sigma = {EXTRA_BIAS: 0.2, EXTRA_DVL_BIAS: DEFAULT_DVL_BIAS_SIGMA0}.get(
+                extra_states, 100.0
+            )
+        if not (
+            math.isfinite(extra_sigma)
+            and extra_sigma >= 0
+            and math.isfinite(init_extra_sigma)
+            and init_extra_sigma > 0
+        ):
             raise ValueError('extra_sigma must be >= 0 and init_extra_sigma > 0, finite')
         self._q_extra = float(extra_sigma) ** 2
         self.init_extra_sigma = float(init_extra_sigma)
@@ -422,15 +451,16 @@ class DpEkf(ExtendedKalmanFilter):
         if not (self.max_step_s > 0 and math.isfinite(self.max_step_s)):
             raise ValueError('max_step_s must be > 0')
         self._Hs = {s: np.eye(self.n)[list(_ROWS[s])] for s in SENSORS}
-        if extra_states == EXTRA_DVL_BIAS:          # the DVL measures nu + [b_u, b_v, 0]
+        if extra_states == EXTRA_DVL_BIAS:  # the DVL measures nu + [b_u, b_v, 0]
             self._Hs[DVL][0, IX_X1] = self._Hs[DVL][1, IX_X2] = 1.0
         self.reset()
 
     # ------------------------------------------------------------------------------------
     # configuration
     # ------------------------------------------------------------------------------------
-    def set_process_noise(self, accel_sigma, yaw_accel_sigma, accel_sigma_aided=None,
-                          aided_ramp_s=None):
+    def set_process_noise(
+        self, accel_sigma, yaw_accel_sigma, accel_sigma_aided=None, aided_ramp_s=None
+    ):
         """accel_sigma: body x y z density without DVL (m/s^2/sqrt(Hz)); accel_sigma_aided:
         the density right after a fused DVL sample (capped at accel_sigma; None keeps the
         current value); aided_ramp_s: ramp from one to the other (None keeps it)."""
@@ -444,13 +474,17 @@ class DpEkf(ExtendedKalmanFilter):
         else:
             aa = np.asarray(accel_sigma_aided, dtype=float).reshape(-1)
             if aa.size != 3 or not np.all(np.isfinite(aa)) or np.any(aa < 0):
-                raise ValueError(f'accel_sigma_aided must be 3 finite values >= 0, '
-                                 f'got {accel_sigma_aided}')
-        ramp = getattr(self, 'aided_ramp_s', DEFAULT_AIDED_RAMP_S) if aided_ramp_s is None \
+                raise ValueError(
+                    f'accel_sigma_aided must be 3 finite values >= 0, got {accel_sigma_aided}'
+                )
+        ramp = (
+            getattr(self, 'aided_ramp_s', DEFAULT_AIDED_RAMP_S)
+            if aided_ramp_s is None
             else float(aided_ramp_s)
+        )
         if not math.isfinite(ramp) or ramp < 0:
             raise ValueError(f'aided_ramp_s must be finite and >= 0, got {aided_ramp_s}')
-        self._q_acc = a ** 2
+        self._q_acc = a**2
         self._q_yaw = float(yaw_accel_sigma) ** 2
         self._sig_acc = a
         self._sig_aided_set = aa
@@ -477,8 +511,15 @@ class DpEkf(ExtendedKalmanFilter):
             raise ValueError('gate threshold is NaN')
         self.gates[sensor] = math.inf if th <= 0.0 else th
 
-    def configure_sensor(self, sensor: str, enabled: Optional[bool] = None, fuse=None,
-                         sigma=None, gate: Optional[float] = None, use_message_covariance=None):
+    def configure_sensor(
+        self,
+        sensor: str,
+        enabled: Optional[bool] = None,
+        fuse=None,
+        sigma=None,
+        gate: Optional[float] = None,
+        use_message_covariance=None,
+    ):
         """Per-sensor settings. ``fuse``: bools per component (at least one true); ``sigma``:
         per-component override (> 0) used instead of the message covariance, or
         ``use_message_covariance=True`` to go back to it; ``gate``: NIS threshold (<= 0
@@ -511,22 +552,22 @@ class DpEkf(ExtendedKalmanFilter):
     def reset(self):
         """Back to uninitialized: buffers, pending init data and statistics are cleared."""
         self.initialized = False
-        self.t = None                    # filter time (stamp of the newest fused measurement)
+        self.t = None  # filter time (stamp of the newest fused measurement)
         self.x = np.zeros(self.n)
         self.P = np.eye(self.n)
         self._entries: List[_Entry] = []
-        self._base = None                # (key, x, P): state before the oldest buffered entry
-        self._last_dvl_t: Optional[float] = None       # stamp of the last fused DVL sample
+        self._base = None  # (key, x, P): state before the oldest buffered entry
+        self._last_dvl_t: Optional[float] = None  # stamp of the last fused DVL sample
         self._base_last_dvl_t: Optional[float] = None  # ... at the buffer base
         self._init_meas: Dict[str, Tuple[float, np.ndarray, np.ndarray]] = {}
         self._init_keys = set()
         self.stats: Dict[str, SensorStats] = {s: SensorStats() for s in SENSORS}
-        self._gated_run: Dict[str, int] = {s: 0 for s in SENSORS}   # consecutive gated
+        self._gated_run: Dict[str, int] = {s: 0 for s in SENSORS}  # consecutive gated
         # ... of the entries already pruned from the buffer, per sensor, ending at the base
         self._base_gated_run: Dict[str, int] = {s: 0 for s in SENSORS}
         self.n_replays = 0
         self.n_input_replays = 0
-        self._in_t: List[float] = []     # achieved-wrench inputs (model-aided), stamp order
+        self._in_t: List[float] = []  # achieved-wrench inputs (model-aided), stamp order
         self._in_u: List[np.ndarray] = []
         self.last_input_t: Optional[float] = None
 
@@ -550,7 +591,7 @@ class DpEkf(ExtendedKalmanFilter):
             return UpdateResult(True, 'ignored (kinematic)', 'input', t)
         i = bisect.bisect_left(self._in_t, t)
         if i < len(self._in_t) and abs(self._in_t[i] - t) <= STAMP_TOL:
-            self._in_u[i] = u                           # newest value for a stamp wins
+            self._in_u[i] = u  # newest value for a stamp wins
         else:
             self._in_t.insert(i, t)
             self._in_u.insert(i, u)
@@ -570,7 +611,7 @@ class DpEkf(ExtendedKalmanFilter):
             return None
         j = bisect.bisect_right(ts, t0 + STAMP_TOL) - 1
         if j < 0:
-            j = 0                                        # before the first input: use it
+            j = 0  # before the first input: use it
         if j + 1 >= len(ts) or ts[j + 1] >= t1 - STAMP_TOL or t1 <= t0:
             return self._in_u[j]
         acc = np.zeros(4)
@@ -601,13 +642,14 @@ class DpEkf(ExtendedKalmanFilter):
     # ------------------------------------------------------------------------------------
     # prediction
     # ------------------------------------------------------------------------------------
-    def predict_x(self, u=0):            # filterpy hook: the nonlinear state propagation
+    def predict_x(self, u=0):  # filterpy hook: the nonlinear state propagation
         self.x = self._x_next
 
     def _step(self, x, t0, h):
         tau = self._input_mean(t0, t0 + h) if self.model is not None else None
-        return general_step(x, h, self._q_acc_at(t0), self._q_yaw, self.extra_states,
-                            self._q_extra, self.model, tau)
+        return general_step(
+            x, h, self._q_acc_at(t0), self._q_yaw, self.extra_states, self._q_extra, self.model, tau
+        )
 
     def _propagate(self, x, P, dt, t0=None):
         """Pure propagation (x, P) over dt >= 0 from time t0 in steps <= max_step_s."""
@@ -628,7 +670,7 @@ class DpEkf(ExtendedKalmanFilter):
             t0 = self.t
             for k in range(n):
                 self._x_next, self.F, self.Q = self._step(self.x, t0 + k * h, h)
-                self.predict()           # x = x_next; P = F P F' + Q
+                self.predict()  # x = x_next; P = F P F' + Q
         self.t = t
 
     def predict_to(self, t: float):
@@ -652,23 +694,35 @@ class DpEkf(ExtendedKalmanFilter):
         a verdict ``ok`` (finite, symmetric, positive definite)."""
         P = self.P if P is None else P
         finite = bool(np.all(np.isfinite(P)))
-        out = {'finite': finite, 'trace': float('nan'), 'min_eig': float('nan'),
-               'asym': float('nan'), 'sigma_h_m': float('nan'), 'sigma_d_m': float('nan'),
-               'sigma_psi_deg': float('nan'), 'sigma_vel_mps': float('nan'),
-               'cond': float('nan'), 'ok': False}
+        out = {
+            'finite': finite,
+            'trace': float('nan'),
+            'min_eig': float('nan'),
+            'asym': float('nan'),
+            'sigma_h_m': float('nan'),
+            'sigma_d_m': float('nan'),
+            'sigma_psi_deg': float('nan'),
+            'sigma_vel_mps': float('nan'),
+            'cond': float('nan'),
+            'ok': False,
+        }
         if not finite:
             return out
         d = np.diag(P)
         ev = np.linalg.eigvalsh(0.5 * (P + P.T))
-        out.update(trace=float(np.trace(P)), min_eig=float(ev[0]),
-                   asym=float(np.max(np.abs(P - P.T))),
-                   sigma_h_m=float(math.sqrt(max(d[IX_N], 0.0) + max(d[IX_E], 0.0))),
-                   sigma_d_m=float(math.sqrt(max(d[IX_D], 0.0))),
-                   sigma_psi_deg=float(math.degrees(math.sqrt(max(d[IX_PSI], 0.0)))),
-                   sigma_vel_mps=float(math.sqrt(max(np.max(d[IX_U:IX_W + 1]), 0.0))),
-                   cond=float(ev[-1] / ev[0]) if ev[0] > 0 else float('inf'))
-        out['ok'] = bool(ev[0] > 0.0 and out['asym'] <= 1e-9 * max(1.0, out['trace'])
-                         and np.all(d > 0.0))
+        out.update(
+            trace=float(np.trace(P)),
+            min_eig=float(ev[0]),
+            asym=float(np.max(np.abs(P - P.T))),
+            sigma_h_m=float(math.sqrt(max(d[IX_N], 0.0) + max(d[IX_E], 0.0))),
+            sigma_d_m=float(math.sqrt(max(d[IX_D], 0.0))),
+            sigma_psi_deg=float(math.degrees(math.sqrt(max(d[IX_PSI], 0.0)))),
+            sigma_vel_mps=float(math.sqrt(max(np.max(d[IX_U : IX_W + 1]), 0.0))),
+            cond=float(ev[-1] / ev[0]) if ev[0] > 0 else float('inf'),
+        )
+        out['ok'] = bool(
+            ev[0] > 0.0 and out['asym'] <= 1e-9 * max(1.0, out['trace']) and np.all(d > 0.0)
+        )
         return out
 
     # ------------------------------------------------------------------------------------
@@ -721,7 +775,7 @@ class DpEkf(ExtendedKalmanFilter):
         if not np.all(np.isfinite(R)):
             return 'non-finite covariance'
         cfg = self.sensor_cfg[sensor]
-        if cfg.sigma is not None:                 # noise override instead of the message's
+        if cfg.sigma is not None:  # noise override instead of the message's
             R = np.diag(np.asarray(cfg.sigma, dtype=float) ** 2)
         R = 0.5 * (R + R.T)
         if np.min(np.linalg.eigvalsh(R)) <= 0.0:
@@ -730,8 +784,7 @@ class DpEkf(ExtendedKalmanFilter):
             return f'absurd covariance (variance {np.max(np.diag(R)):.3g} > {MAX_VARIANCE:g})'
         lim = LIMITS[sensor]
         if np.max(np.abs(z)) > lim:
-            return (f'absurd measurement {np.array2string(z, precision=3)} '
-                    f'(|value| > {lim:g})')
+            return f'absurd measurement {np.array2string(z, precision=3)} (|value| > {lim:g})'
         if sensor == COMPASS:
             z[0] = wrap(z[0])
         return t, z, R
@@ -754,13 +807,19 @@ class DpEkf(ExtendedKalmanFilter):
         e = _Entry(sensor, t, z[mask], R[np.ix_(mask, mask)], rows=rows)
         key = e.key
         if key <= self._base[0]:
-            return self._reject(st, sensor, t, f'stamp {t:.3f} is older than the buffer '
-                                f'(starts at {self._base[0][0]:.3f})', 'too_old')
+            return self._reject(
+                st,
+                sensor,
+                t,
+                f'stamp {t:.3f} is older than the buffer (starts at {self._base[0][0]:.3f})',
+                'too_old',
+            )
         ents = self._entries
         late = bool(ents) and key < ents[-1].key
         if key in self._init_keys or self._is_duplicate(sensor, t, late):
-            return self._reject(st, sensor, t, f'duplicate {sensor} at {t:.3f}: ignored',
-                                'duplicate')
+            return self._reject(
+                st, sensor, t, f'duplicate {sensor} at {t:.3f}: ignored', 'duplicate'
+            )
         if late:
             i = bisect.bisect_right([b.key for b in ents], key)
         else:
@@ -769,14 +828,18 @@ class DpEkf(ExtendedKalmanFilter):
             self._predict(t)
             self._fuse(e)
             self._entries.append(e)
-        else:                                     # late: roll back and re-filter
+        else:  # late: roll back and re-filter
             self._entries.insert(i, e)
             self._replay_from(i)
             self.n_replays += 1
         self._prune()
-        r = UpdateResult(e.status == 'accepted',
-                         'accepted' if e.status == 'accepted' else self._gate_reason(e),
-                         sensor, t, e.nis)
+        r = UpdateResult(
+            e.status == 'accepted',
+            'accepted' if e.status == 'accepted' else self._gate_reason(e),
+            sensor,
+            t,
+            e.nis,
+        )
         if late:
             r.reason += ' (late: re-filtered)'
         st.last_reason = r.reason
@@ -785,7 +848,7 @@ class DpEkf(ExtendedKalmanFilter):
     def _is_duplicate(self, sensor, t, late) -> bool:
         """Same sensor, same stamp already buffered (scans back only as far as needed)."""
         for b in reversed(self._entries):
-            if b.t < t - STAMP_TOL:          # stamp order: nothing older can match
+            if b.t < t - STAMP_TOL:  # stamp order: nothing older can match
                 return False
             if b.sensor == sensor and abs(b.t - t) <= STAMP_TOL:
                 return True
@@ -805,7 +868,7 @@ class DpEkf(ExtendedKalmanFilter):
     def _fuse(self, e: _Entry):
         """Gate and fuse entry e at the current filter time; store the posterior in it."""
         if e.status:
-            self._count(e, -1)                    # replay: undo the previous decision
+            self._count(e, -1)  # replay: undo the previous decision
         H = self._Hs[e.sensor][list(e.rows)]
         hx = H @ self.x
         y = e.z - hx
@@ -820,13 +883,14 @@ class DpEkf(ExtendedKalmanFilter):
         except np.linalg.LinAlgError:
             nis = math.inf
         e.nis = nis
-        lockout = (not nis <= self.gates[e.sensor] and
-                   self._gated_run[e.sensor] >= GATE_LOCKOUT_COUNT.get(e.sensor, 10**9))
+        lockout = not nis <= self.gates[e.sensor] and self._gated_run[
+            e.sensor
+        ] >= GATE_LOCKOUT_COUNT.get(e.sensor, 10**9)
         if not nis <= self.gates[e.sensor] and not lockout:
             e.status = 'gated'
             self._gated_run[e.sensor] += 1
         else:
-            if lockout:                            # widen the measured states, then fuse
+            if lockout:  # widen the measured states, then fuse
                 # only the vehicle states: a DVL locked out by a sudden velocity change must
                 # not make its slow bias states absorb that change (their random walk would
                 # then take minutes to unlearn it)
@@ -837,8 +901,9 @@ class DpEkf(ExtendedKalmanFilter):
                 self.stats[e.sensor].lockout_recoveries += 1
             e.status = 'accepted'
             self._gated_run[e.sensor] = 0
-            self.update(e.z, HJacobian=lambda _x, H=H: H, Hx=lambda x, H=H: H @ x, R=e.R,
-                        residual=residual)
+            self.update(
+                e.z, HJacobian=lambda _x, H=H: H, Hx=lambda x, H=H: H @ x, R=e.R, residual=residual
+            )
             self.x[IX_PSI] = wrap(self.x[IX_PSI])
             self.P = 0.5 * (self.P + self.P.T)
         self._count(e, +1)
@@ -854,7 +919,7 @@ class DpEkf(ExtendedKalmanFilter):
             prev = self._entries[i - 1]
             t0, x, P = prev.t, prev.x, prev.P
         self.x, self.P, self.t = x.copy(), P.copy(), t0
-        for s_ in SENSORS:                        # consecutive gated runs up to the replay point
+        for s_ in SENSORS:  # consecutive gated runs up to the replay point
             run = 0
             for b in reversed(self._entries[:i]):
                 if b.sensor != s_:
@@ -862,10 +927,10 @@ class DpEkf(ExtendedKalmanFilter):
                 if b.status != 'gated':
                     break
                 run += 1
-            else:                                 # gated back to the buffer base: go on there
+            else:  # gated back to the buffer base: go on there
                 run += self._base_gated_run[s_]
             self._gated_run[s_] = run
-        for b in self._entries[i:]:               # their recoveries are re-decided now
+        for b in self._entries[i:]:  # their recoveries are re-decided now
             if b.recovered:
                 self.stats[b.sensor].lockout_recoveries -= 1
                 b.recovered = False
@@ -895,18 +960,21 @@ class DpEkf(ExtendedKalmanFilter):
     def _try_initialize(self, sensor, t, z, R) -> UpdateResult:
         st = self.stats[sensor]
         if sensor == DVL:
-            return self._reject(st, sensor, t, 'not initialized: waiting for USBL and compass',
-                                'waiting')
+            return self._reject(
+                st, sensor, t, 'not initialized: waiting for USBL and compass', 'waiting'
+            )
         old = self._init_meas.get(sensor)
         if old is not None and abs(old[0] - t) <= STAMP_TOL:
-            return self._reject(st, sensor, t, f'duplicate {sensor} at {t:.3f}: ignored',
-                                'duplicate')
+            return self._reject(
+                st, sensor, t, f'duplicate {sensor} at {t:.3f}: ignored', 'duplicate'
+            )
         if old is None or t >= old[0]:
             self._init_meas[sensor] = (t, z, R)
         if USBL not in self._init_meas or COMPASS not in self._init_meas:
             missing = [s for s in (USBL, COMPASS) if s not in self._init_meas]
-            return self._reject(st, sensor, t, 'not initialized: waiting for ' +
-                                ' and '.join(missing), 'waiting')
+            return self._reject(
+                st, sensor, t, 'not initialized: waiting for ' + ' and '.join(missing), 'waiting'
+            )
         tu, pu, Ru = self._init_meas[USBL]
         th, ph, Rh = self._init_meas[COMPASS]
         t0 = max(tu, th)
@@ -927,10 +995,10 @@ class DpEkf(ExtendedKalmanFilter):
         x[IX_PSI] = ph[0]
         P[IX_PSI, IX_PSI] = Rh[0, 0]
         for i in (IX_U, IX_V, IX_W):
-            P[i, i] = self.init_vel_sigma ** 2
-        P[IX_R, IX_R] = self.init_yaw_rate_sigma ** 2
+            P[i, i] = self.init_vel_sigma**2
+        P[IX_R, IX_R] = self.init_yaw_rate_sigma**2
         for i in range(N_STATES, self.n):
-            P[i, i] = self.init_extra_sigma ** 2
+            P[i, i] = self.init_extra_sigma**2
         self.x, self.P, self.t = x, P, t0
         self._base = ((t0, -1), x.copy(), P.copy())
         self._entries = []
@@ -954,10 +1022,19 @@ class DpEkf(ExtendedKalmanFilter):
         return self._base[0][0], self.t
 
     def counters(self) -> Dict[str, Dict[str, int]]:
-        return {s: {'accepted': v.accepted, 'rejected': v.rejected, 'gated': v.gated,
-                    'invalid': v.invalid, 'too_old': v.too_old, 'duplicate': v.duplicate,
-                    'waiting': v.waiting, 'lockout_recoveries': v.lockout_recoveries}
-                for s, v in self.stats.items()}
+        return {
+            s: {
+                'accepted': v.accepted,
+                'rejected': v.rejected,
+                'gated': v.gated,
+                'invalid': v.invalid,
+                'too_old': v.too_old,
+                'duplicate': v.duplicate,
+                'waiting': v.waiting,
+                'lockout_recoveries': v.lockout_recoveries,
+            }
+            for s, v in self.stats.items()
+        }
 
 
 def _heading_residual(a, b):

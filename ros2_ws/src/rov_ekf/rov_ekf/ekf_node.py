@@ -17,24 +17,37 @@ all zeros = use the message covariance) and ``gate`` (chi-square NIS threshold).
 ``usbl.delay_compensation: false`` applies a late USBL fix at its arrival time instead of
 re-filtering from its stamp.
 """
+
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import (PoseWithCovarianceStamped, TwistWithCovarianceStamped,
-                               WrenchStamped)
+from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy._rclpy_pybind11 import RCLError
 from sensor_msgs.msg import FluidPressure, Imu
 from std_srvs.srv import Trigger
 
+from rov_ekf.ekf import (
+    COMPASS,
+    DEFAULT_ACCEL_SIGMA,
+    DEFAULT_ACCEL_SIGMA_AIDED,
+    DEFAULT_AIDED_RAMP_S,
+    DEFAULT_YAW_ACCEL_SIGMA,
+    DEPTH,
+    DVL,
+    EXTRA_DVL_BIAS,
+    EXTRA_STATES,
+    KINEMATIC,
+    MODEL_AIDED,
+    PROCESS_MODELS,
+    SENSORS,
+    USBL,
+    DpEkf,
+    default_gate,
+)
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert
 from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
-
-from rov_ekf.ekf import (COMPASS, DEPTH, DVL, EXTRA_DVL_BIAS, EXTRA_STATES,
-                         KINEMATIC, MODEL_AIDED, PROCESS_MODELS, SENSORS, USBL, DpEkf,
-                         DEFAULT_ACCEL_SIGMA, DEFAULT_ACCEL_SIGMA_AIDED, DEFAULT_AIDED_RAMP_S,
-                         DEFAULT_YAW_ACCEL_SIGMA, default_gate)
 
 #: std_srvs/Trigger: reset the filter (re-initializes on the next USBL + compass).
 
@@ -47,9 +60,12 @@ _TOPICS = {
 }
 _FIELDS = {USBL: 'N E D', DVL: 'u v w', DEPTH: 'D', COMPASS: 'psi'}
 _DIMS = {USBL: 3, DVL: 3, DEPTH: 1, COMPASS: 1}
-_GATE_TEXT = {USBL: 'the USBL NIS (3 dof; 99.9 %)', DVL: 'the DVL NIS (3 dof; 99.9 %)',
-              DEPTH: 'the depth NIS (1 dof; 99.9 %)', COMPASS: 'the compass (heading) NIS '
-              '(1 dof; 99.9 %)'}
+_GATE_TEXT = {
+    USBL: 'the USBL NIS (3 dof; 99.9 %)',
+    DVL: 'the DVL NIS (3 dof; 99.9 %)',
+    DEPTH: 'the depth NIS (1 dof; 99.9 %)',
+    COMPASS: 'the compass (heading) NIS (1 dof; 99.9 %)',
+}
 
 
 def _fuse_check(name):
@@ -57,6 +73,7 @@ def _fuse_check(name):
         if not any(bool(x) for x in v):
             return f'{name}: at least one component must be fused'
         return None
+
     return check
 
 
@@ -66,6 +83,7 @@ def _sigma_check(name):
         if any(x > 0.0 for x in sig) and not all(x > 0.0 for x in sig):
             return f'{name}: all components > 0 (override) or all 0 (message covariance)'
         return None
+
     return check
 
 
@@ -73,62 +91,182 @@ def _sensor_specs():
     out = []
     for s in SENSORS:
         m = _DIMS[s]
-        out += [Param(f'{s}.enabled', True, f'fuse {s} at all'),
-                Param(f'{s}.fuse', [True] * m, f'which {s} components to fuse ({_FIELDS[s]})',
-                      length=m, validator=_fuse_check(f'{s}.fuse')),
-                Param(f'{s}.sigma', [0.0] * m, f'{s} noise sigma override per component '
-                      f'({_FIELDS[s]}); all 0 = use the message covariance', length=m,
-                      lo=0.0, hi=1.0e3, validator=_sigma_check(f'{s}.sigma')),
-                Param(f'{s}.gate', default_gate(m), f'chi-square gate on {_GATE_TEXT[s]}; '
-                      '0 disables', lo=0.0, hi=1.0e6)]
-    out.append(Param('usbl.delay_compensation', True, 'true: a late USBL fix is fused at its '
-                     'stamp (re-filtering the buffer); false: at its arrival time'))
+        out += [
+            Param(f'{s}.enabled', True, f'fuse {s} at all'),
+            Param(
+                f'{s}.fuse',
+                [True] * m,
+                f'which {s} components to fuse ({_FIELDS[s]})',
+                length=m,
+                validator=_fuse_check(f'{s}.fuse'),
+            ),
+            Param(
+                f'{s}.sigma',
+                [0.0] * m,
+                f'{s} noise sigma override per component '
+                f'({_FIELDS[s]}); all 0 = use the message covariance',
+                length=m,
+                lo=0.0,
+                hi=1.0e3,
+                validator=_sigma_check(f'{s}.sigma'),
+            ),
+            Param(
+                f'{s}.gate',
+                default_gate(m),
+                f'chi-square gate on {_GATE_TEXT[s]}; 0 disables',
+                lo=0.0,
+                hi=1.0e6,
+            ),
+        ]
+    out.append(
+        Param(
+            'usbl.delay_compensation',
+            True,
+            'true: a late USBL fix is fused at its '
+            'stamp (re-filtering the buffer); false: at its arrival time',
+        )
+    )
     return out
 
+
 SPECS = [
-    Param('publish_rate_hz', 100.0, 'rate of odometry/filtered (timer on the node clock; period '
-          'exactly 1/rate so that it fires on every /clock tick: 1 / the sim frame_period_s)', lo=1.0, hi=1000.0),
-    Param('accel_noise_sigma', list(DEFAULT_ACCEL_SIGMA), 'process noise: white body '
-          'acceleration density per axis x y z (m/s^2/sqrt(Hz); tuned in docs/results/ekf.md)',
-          length=3, lo=0.0, hi=100.0),
-    Param('accel_noise_sigma_aided', list(DEFAULT_ACCEL_SIGMA_AIDED), 'process noise right after '
-          'a fused DVL sample (x y z, m/s^2/sqrt(Hz)), ramping to accel_noise_sigma over '
-          'aided_ramp_s; capped at accel_noise_sigma (>= it: off)', length=3, lo=0.0, hi=100.0),
-    Param('aided_ramp_s', DEFAULT_AIDED_RAMP_S, 'time after the last fused DVL sample over which '
-          'the process noise ramps from accel_noise_sigma_aided to accel_noise_sigma (s)',
-          lo=0.0, hi=600.0),
-    Param('yaw_accel_noise_sigma', DEFAULT_YAW_ACCEL_SIGMA, 'process noise: white yaw '
-          'acceleration density (rad/s^2/sqrt(Hz); tuned in docs/results/ekf.md)',
-          lo=0.0, hi=100.0),
-    Param('process_model', KINEMATIC, 'kinematic (constant velocity, white acceleration) or '
-          'model-aided (vehicle model driven by thrusters/achieved_wrench); read at start-up',
-          choices=PROCESS_MODELS, read_only=True),
-    Param('extra_states', EXTRA_DVL_BIAS, 'dvl_bias (2 states: the DVL\'s body-frame bias b_u '
-          'b_v), none, ned_velocity_bias (kinematic: 2 NED velocity-bias states) or current_force '
-          '(model-aided: 2 NED current-force states); read at start-up', choices=EXTRA_STATES,
-          read_only=True),
-    Param('extra_states_sigma', 0.0, 'random-walk density of the extra states (m/s/sqrt(s) or '
-          'N/sqrt(s)); 0 = the filter default', lo=0.0, hi=1.0e3, read_only=True),
-    Param('extra_states_init_sigma', 0.0, 'initial standard deviation of the extra states (m/s '
-          'or N); 0 = the filter default', lo=0.0, hi=1.0e4, read_only=True),
-    Param('vehicle_file', '', 'vehicle description for model-aided ("" = the rov_msgs_py '
-          'default argus_mini.yaml)', read_only=True),
-    Param('input_timeout_s', 1.0, 'model-aided: no achieved wrench for this long -> '
-          'diagnostics WARN', lo=0.01, hi=3600.0),
-    Param('max_sigma_h_m', 5.0, 'horizontal position sigma above this -> diagnostics WARN',
-          lo=0.01, hi=1.0e4),
-    Param('buffer_s', 3.0, 'measurement / snapshot buffer for late (out-of-order) data (s)',
-          lo=0.1, hi=60.0),
-    Param('init_velocity_sigma', 0.5, 'initial velocity standard deviation (m/s)',
-          lo=1e-3, hi=10.0),
-    Param('water_density', c.SEAWATER_DENSITY, 'water density for pressure -> depth (kg/m^3)',
-          lo=900.0, hi=1100.0),
-    Param('atmospheric_pressure_pa', c.ATMOSPHERIC_PRESSURE_PA, 'surface pressure for '
-          'pressure -> depth (Pa)', lo=5.0e4, hi=2.0e5),
-    Param('stale_timeout_s', 5.0, 'no USBL fix for this long: diagnostics WARN (the estimate '
-          'keeps being published with growing covariance)', lo=0.1, hi=3600.0),
-    Param('max_future_s', 0.5, 'sensor stamps further than this ahead of the node clock are '
-          'dropped (0 disables the check)', lo=0.0, hi=3600.0),
+    Param(
+        'publish_rate_hz',
+        100.0,
+        'rate of odometry/filtered (timer on the node clock; period '
+        'exactly 1/rate so that it fires on every /clock tick: 1 / the sim frame_period_s)',
+        lo=1.0,
+        hi=1000.0,
+    ),
+    Param(
+        'accel_noise_sigma',
+        list(DEFAULT_ACCEL_SIGMA),
+        'process noise: white body '
+        'acceleration density per axis x y z (m/s^2/sqrt(Hz); tuned in docs/results/ekf.md)',
+        length=3,
+        lo=0.0,
+        hi=100.0,
+    ),
+    Param(
+        'accel_noise_sigma_aided',
+        list(DEFAULT_ACCEL_SIGMA_AIDED),
+        'process noise right after '
+        'a fused DVL sample (x y z, m/s^2/sqrt(Hz)), ramping to accel_noise_sigma over '
+        'aided_ramp_s; capped at accel_noise_sigma (>= it: off)',
+        length=3,
+        lo=0.0,
+        hi=100.0,
+    ),
+    Param(
+        'aided_ramp_s',
+        DEFAULT_AIDED_RAMP_S,
+        'time after the last fused DVL sample over which '
+        'the process noise ramps from accel_noise_sigma_aided to accel_noise_sigma (s)',
+        lo=0.0,
+        hi=600.0,
+    ),
+    Param(
+        'yaw_accel_noise_sigma',
+        DEFAULT_YAW_ACCEL_SIGMA,
+        'process noise: white yaw '
+        'acceleration density (rad/s^2/sqrt(Hz); tuned in docs/results/ekf.md)',
+        lo=0.0,
+        hi=100.0,
+    ),
+    Param(
+        'process_model',
+        KINEMATIC,
+        'kinematic (constant velocity, white acceleration) or '
+        'model-aided (vehicle model driven by thrusters/achieved_wrench); read at start-up',
+        choices=PROCESS_MODELS,
+        read_only=True,
+    ),
+    Param(
+        'extra_states',
+        EXTRA_DVL_BIAS,
+        "dvl_bias (2 states: the DVL's body-frame bias b_u "
+        'b_v), none, ned_velocity_bias (kinematic: 2 NED velocity-bias states) or current_force '
+        '(model-aided: 2 NED current-force states); read at start-up',
+        choices=EXTRA_STATES,
+        read_only=True,
+    ),
+    Param(
+        'extra_states_sigma',
+        0.0,
+        'random-walk density of the extra states (m/s/sqrt(s) or '
+        'N/sqrt(s)); 0 = the filter default',
+        lo=0.0,
+        hi=1.0e3,
+        read_only=True,
+    ),
+    Param(
+        'extra_states_init_sigma',
+        0.0,
+        'initial standard deviation of the extra states (m/s or N); 0 = the filter default',
+        lo=0.0,
+        hi=1.0e4,
+        read_only=True,
+    ),
+    Param(
+        'vehicle_file',
+        '',
+        'vehicle description for model-aided ("" = the rov_msgs_py default argus_mini.yaml)',
+        read_only=True,
+    ),
+    Param(
+        'input_timeout_s',
+        1.0,
+        'model-aided: no achieved wrench for this long -> diagnostics WARN',
+        lo=0.01,
+        hi=3600.0,
+    ),
+    Param(
+        'max_sigma_h_m',
+        5.0,
+        'horizontal position sigma above this -> diagnostics WARN',
+        lo=0.01,
+        hi=1.0e4,
+    ),
+    Param(
+        'buffer_s',
+        3.0,
+        'measurement / snapshot buffer for late (out-of-order) data (s)',
+        lo=0.1,
+        hi=60.0,
+    ),
+    Param(
+        'init_velocity_sigma', 0.5, 'initial velocity standard deviation (m/s)', lo=1e-3, hi=10.0
+    ),
+    Param(
+        'water_density',
+        c.SEAWATER_DENSITY,
+        'water density for pressure -> depth (kg/m^3)',
+        lo=900.0,
+        hi=1100.0,
+    ),
+    Param(
+        'atmospheric_pressure_pa',
+        c.ATMOSPHERIC_PRESSURE_PA,
+        'surface pressure for pressure -> depth (Pa)',
+        lo=5.0e4,
+        hi=2.0e5,
+    ),
+    Param(
+        'stale_timeout_s',
+        5.0,
+        'no USBL fix for this long: diagnostics WARN (the estimate '
+        'keeps being published with growing covariance)',
+        lo=0.1,
+        hi=3600.0,
+    ),
+    Param(
+        'max_future_s',
+        0.5,
+        'sensor stamps further than this ahead of the node clock are '
+        'dropped (0 disables the check)',
+        lo=0.0,
+        hi=3600.0,
+    ),
 ] + _sensor_specs()
 
 
@@ -142,7 +280,6 @@ def timer_period_s(rate_hz: float) -> float:
 
 
 class EkfNode(LeanNode):
-
     def __init__(self, **kwargs):
         super().__init__(c.NODE_EKF, **kwargs)
         self.params = ParamSet(self, SPECS, on_change=self._on_param)
@@ -151,14 +288,19 @@ class EkfNode(LeanNode):
         extra = p['extra_states']
         if p['process_model'] == MODEL_AIDED:
             from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
+
             vehicle = load_vehicle(p['vehicle_file'] or DEFAULT_VEHICLE_FILE)
-        base = dict(accel_sigma=p['accel_noise_sigma'],
-                    yaw_accel_sigma=p['yaw_accel_noise_sigma'],
-                    accel_sigma_aided=p['accel_noise_sigma_aided'],
-                    aided_ramp_s=p['aided_ramp_s'],
-                    gates={s: p[f'{s}.gate'] for s in SENSORS},
-                    buffer_s=p['buffer_s'], init_vel_sigma=p['init_velocity_sigma'],
-                    process_model=p['process_model'], vehicle=vehicle)
+        base = dict(
+            accel_sigma=p['accel_noise_sigma'],
+            yaw_accel_sigma=p['yaw_accel_noise_sigma'],
+            accel_sigma_aided=p['accel_noise_sigma_aided'],
+            aided_ramp_s=p['aided_ramp_s'],
+            gates={s: p[f'{s}.gate'] for s in SENSORS},
+            buffer_s=p['buffer_s'],
+            init_vel_sigma=p['init_velocity_sigma'],
+            process_model=p['process_model'],
+            vehicle=vehicle,
+        )
         kw = {}
         if p['extra_states_sigma'] > 0.0:
             kw['extra_sigma'] = p['extra_states_sigma']
@@ -171,7 +313,7 @@ class EkfNode(LeanNode):
             self.ekf = DpEkf(**base)
         for s in SENSORS:
             self._configure_sensor(s)
-        self.msg_errors = {s: 0 for s in SENSORS}        # conversion failures (MessageError)
+        self.msg_errors = {s: 0 for s in SENSORS}  # conversion failures (MessageError)
         self.rx_count = {s: 0 for s in SENSORS}
         self._rate_mark = (None, {s: 0 for s in SENSORS})
         self.rate_hz = {s: 0.0 for s in SENSORS}
@@ -179,28 +321,36 @@ class EkfNode(LeanNode):
         self.input_errors = 0
         self.last_input_rx = None
         self.future_drops = {s: 0 for s in SENSORS}
-        self.last_rx = {s: None for s in SENSORS}        # node time (s) of the last message
+        self.last_rx = {s: None for s in SENSORS}  # node time (s) of the last message
         self.n_published = 0
         self._last_now_ns = None
 
         self.pub_odom = self.create_publisher(Odometry, c.TOPIC_ODOM_FILTERED, c.QOS_ODOM)
-        self.pub_diag = self.create_publisher(DiagnosticArray, c.TOPIC_DIAGNOSTICS,
-                                               c.QOS_DIAGNOSTICS)
+        self.pub_diag = self.create_publisher(
+            DiagnosticArray, c.TOPIC_DIAGNOSTICS, c.QOS_DIAGNOSTICS
+        )
         self.subs = [
-            self.create_subscription(_TOPICS[s][1], _TOPICS[s][0],
-                                     lambda m, s=s: self._on_sensor(s, m), c.QOS_SENSOR)
-            for s in SENSORS]
+            self.create_subscription(
+                _TOPICS[s][1], _TOPICS[s][0], lambda m, s=s: self._on_sensor(s, m), c.QOS_SENSOR
+            )
+            for s in SENSORS
+        ]
         # the achieved wrench is an input of the model-aided process model only (a subscription
         # costs every frame a message take, so the kinematic filter does without)
-        self.sub_wrench = (self.create_subscription(WrenchStamped, c.TOPIC_ACHIEVED_WRENCH,
-                                                    self._on_wrench, c.QOS_COMMAND)
-                           if p['process_model'] == 'model-aided' else None)
+        self.sub_wrench = (
+            self.create_subscription(
+                WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self._on_wrench, c.QOS_COMMAND
+            )
+            if p['process_model'] == 'model-aided'
+            else None
+        )
         self.srv_reset = self.create_service(Trigger, c.SRV_EKF_RESET, self._on_reset)
         self.timer = self.create_timer(timer_period_s(p['publish_rate_hz']), self._on_timer)
         self.diag_timer = self.create_timer(1.0, self._on_diagnostics)
         self.get_logger().info(
             f'ekf up: {p["process_model"]} ({self.ekf.n} states), {p["publish_rate_hz"]:.0f} Hz '
-            f'output, buffer {p["buffer_s"]:.1f} s, waiting for USBL + compass to initialize')
+            f'output, buffer {p["buffer_s"]:.1f} s, waiting for USBL + compass to initialize'
+        )
 
     # ------------------------------------------------------------------------------------
     def _configure_sensor(self, s):
@@ -209,10 +359,14 @@ class EkfNode(LeanNode):
         p = self.params
         sig = [float(v) for v in p[f'{s}.sigma']]
         override = all(v > 0.0 for v in sig)
-        self.ekf.configure_sensor(s, enabled=p[f'{s}.enabled'],
-                                  fuse=[bool(v) for v in p[f'{s}.fuse']],
-                                  sigma=sig if override else None,
-                                  use_message_covariance=not override, gate=p[f'{s}.gate'])
+        self.ekf.configure_sensor(
+            s,
+            enabled=p[f'{s}.enabled'],
+            fuse=[bool(v) for v in p[f'{s}.fuse']],
+            sigma=sig if override else None,
+            use_message_covariance=not override,
+            gate=p[f'{s}.gate'],
+        )
 
     def _on_param(self, name, value):
         """Applies a value ParamSet accepted (after the whole set succeeded)."""
@@ -221,11 +375,19 @@ class EkfNode(LeanNode):
             self.ekf.set_gate(pre, value)
         elif pre in SENSORS and key in ('enabled', 'fuse', 'sigma'):
             self._configure_sensor(pre)
-        elif name in ('accel_noise_sigma', 'yaw_accel_noise_sigma', 'accel_noise_sigma_aided',
-                      'aided_ramp_s'):
+        elif name in (
+            'accel_noise_sigma',
+            'yaw_accel_noise_sigma',
+            'accel_noise_sigma_aided',
+            'aided_ramp_s',
+        ):
             p = self.params
-            self.ekf.set_process_noise(p['accel_noise_sigma'], p['yaw_accel_noise_sigma'],
-                                       p['accel_noise_sigma_aided'], p['aided_ramp_s'])
+            self.ekf.set_process_noise(
+                p['accel_noise_sigma'],
+                p['yaw_accel_noise_sigma'],
+                p['accel_noise_sigma_aided'],
+                p['aided_ramp_s'],
+            )
         elif name == 'buffer_s':
             self.ekf.buffer_s = float(value)
         elif name == 'init_velocity_sigma':
@@ -245,8 +407,11 @@ class EkfNode(LeanNode):
             elif sensor == USBL:
                 t, z, R = convert.usbl_from_msg(msg)
             elif sensor == DEPTH:
-                t, z, R = convert.pressure_from_msg(msg, rho=self.params['water_density'],
-                                                    p_atm=self.params['atmospheric_pressure_pa'])
+                t, z, R = convert.pressure_from_msg(
+                    msg,
+                    rho=self.params['water_density'],
+                    p_atm=self.params['atmospheric_pressure_pa'],
+                )
             else:
                 t, z, R = convert.compass_from_msg(msg)
         except convert.MessageError as e:
@@ -256,26 +421,33 @@ class EkfNode(LeanNode):
         now = self._now_s()
         self.rx_count[sensor] += 1
         if sensor == USBL and not self.params['usbl.delay_compensation'] and now > 0.0:
-            t = max(t, now)                       # applied at arrival: ignore the stamp
+            t = max(t, now)  # applied at arrival: ignore the stamp
         lim = self.params['max_future_s']
         if lim > 0.0 and now > 0.0 and t > now + lim:
             self.future_drops[sensor] += 1
-            self.get_logger().warn(f'dropped {sensor} message stamped {t:.3f} s, '
-                                   f'{t - now:.3f} s ahead of the clock',
-                                   throttle_duration_sec=2.0)
+            self.get_logger().warn(
+                f'dropped {sensor} message stamped {t:.3f} s, {t - now:.3f} s ahead of the clock',
+                throttle_duration_sec=2.0,
+            )
             return
         was_init = self.ekf.initialized
-        fn = {DVL: self.ekf.update_dvl, USBL: self.ekf.update_usbl,
-              DEPTH: self.ekf.update_depth, COMPASS: self.ekf.update_heading}[sensor]
+        fn = {
+            DVL: self.ekf.update_dvl,
+            USBL: self.ekf.update_usbl,
+            DEPTH: self.ekf.update_depth,
+            COMPASS: self.ekf.update_heading,
+        }[sensor]
         res = fn(t, z, R)
         if not was_init and self.ekf.initialized:
             x = self.ekf.x
             self.get_logger().info(
                 f'initialized at t={self.ekf.t:.3f}: N {x[0]:.2f} E {x[1]:.2f} D {x[2]:.2f} '
-                f'psi {math.degrees(x[3]):.1f} deg')
+                f'psi {math.degrees(x[3]):.1f} deg'
+            )
         elif not res.ok and 'duplicate' not in res.reason and 'not initialized' not in res.reason:
-            self.get_logger().warn(f'{sensor} at {t:.3f} rejected: {res.reason}',
-                                   throttle_duration_sec=2.0)
+            self.get_logger().warn(
+                f'{sensor} at {t:.3f} rejected: {res.reason}', throttle_duration_sec=2.0
+            )
 
     def _on_wrench(self, msg):
         self.last_input_rx = self._now_s()
@@ -290,16 +462,19 @@ class EkfNode(LeanNode):
             self.n_inputs += 1
         else:
             self.input_errors += 1
-            self.get_logger().warn(f'achieved wrench rejected: {r.reason}',
-                                   throttle_duration_sec=2.0)
+            self.get_logger().warn(
+                f'achieved wrench rejected: {r.reason}', throttle_duration_sec=2.0
+            )
 
     def _on_timer(self):
         now = self.get_clock().now()
         ns = now.nanoseconds
         if self._last_now_ns is not None and ns < self._last_now_ns - 1_000_000_000:
-            self.get_logger().warn(f'clock jumped back by more than 1 s '
-                                   f'({self._last_now_ns * 1e-9:.3f} -> {ns * 1e-9:.3f} s): '
-                                   'resetting the filter')
+            self.get_logger().warn(
+                f'clock jumped back by more than 1 s '
+                f'({self._last_now_ns * 1e-9:.3f} -> {ns * 1e-9:.3f} s): '
+                'resetting the filter'
+            )
             self.ekf.reset()
         self._last_now_ns = ns
         if not self.ekf.initialized:
@@ -324,48 +499,67 @@ class EkfNode(LeanNode):
         st.name = f'{self.get_namespace().rstrip("/")}/{c.NODE_EKF}'
         st.hardware_id = 'rov'
         level, msg = DiagnosticStatus.OK, 'ok'
-        kv = [KeyValue(key='initialized', value=str(self.ekf.initialized)),
-              KeyValue(key='filter_time',
-                       value=f'{self.ekf.t if self.ekf.t is not None else -1.0:.3f}'),
-              KeyValue(key='published', value=str(self.n_published)),
-              KeyValue(key='replays', value=str(self.ekf.n_replays))]
+        kv = [
+            KeyValue(key='initialized', value=str(self.ekf.initialized)),
+            KeyValue(
+                key='filter_time', value=f'{self.ekf.t if self.ekf.t is not None else -1.0:.3f}'
+            ),
+            KeyValue(key='published', value=str(self.n_published)),
+            KeyValue(key='replays', value=str(self.ekf.n_replays)),
+        ]
         t_mark, n_mark = self._rate_mark
         if t_mark is not None and now > t_mark:
             self.rate_hz = {s: (self.rx_count[s] - n_mark[s]) / (now - t_mark) for s in SENSORS}
         self._rate_mark = (now, dict(self.rx_count))
-        kv += [KeyValue(key='process_model', value=self.ekf.process_model),
-               KeyValue(key='states', value=' '.join(self.ekf.labels))]
+        kv += [
+            KeyValue(key='process_model', value=self.ekf.process_model),
+            KeyValue(key='states', value=' '.join(self.ekf.labels)),
+        ]
         for s in SENSORS:
             stt = self.ekf.stats[s]
             rx = self.last_rx[s]
             age = now - rx if rx is not None else float('inf')
-            kv += [KeyValue(key=f'{s}_rate_hz', value=f'{self.rate_hz[s]:.2f}'),
-                   KeyValue(key=f'{s}_invalid', value=str(stt.invalid)),KeyValue(key=f'{s}_accepted', value=str(stt.accepted)),
-                   KeyValue(key=f'{s}_rejected', value=str(stt.rejected + self.msg_errors[s]
-                                                           + self.future_drops[s])),
-                   KeyValue(key=f'{s}_gated', value=str(stt.gated)),
-                   KeyValue(key=f'{s}_bad_messages', value=str(self.msg_errors[s])),
-                   KeyValue(key=f'{s}_age_s', value=f'{age:.3f}'),
-                   KeyValue(key=f'{s}_last_reason', value=stt.last_reason)]
+            kv += [
+                KeyValue(key=f'{s}_rate_hz', value=f'{self.rate_hz[s]:.2f}'),
+                KeyValue(key=f'{s}_invalid', value=str(stt.invalid)),
+                KeyValue(key=f'{s}_accepted', value=str(stt.accepted)),
+                KeyValue(
+                    key=f'{s}_rejected',
+                    value=str(stt.rejected + self.msg_errors[s] + self.future_drops[s]),
+                ),
+                KeyValue(key=f'{s}_gated', value=str(stt.gated)),
+                KeyValue(key=f'{s}_bad_messages', value=str(self.msg_errors[s])),
+                KeyValue(key=f'{s}_age_s', value=f'{age:.3f}'),
+                KeyValue(key=f'{s}_last_reason', value=stt.last_reason),
+            ]
         health = self.ekf.covariance_health() if self.ekf.initialized else None
         if health is not None:
-            kv += [KeyValue(key='cov_trace', value=f'{health["trace"]:.6g}'),
-                   KeyValue(key='cov_min_eig', value=f'{health["min_eig"]:.3g}'),
-                   KeyValue(key='cov_positive_definite', value=str(health['ok'])),
-                   KeyValue(key='sigma_h_m', value=f'{health["sigma_h_m"]:.4f}'),
-                   KeyValue(key='sigma_d_m', value=f'{health["sigma_d_m"]:.4f}'),
-                   KeyValue(key='sigma_psi_deg', value=f'{health["sigma_psi_deg"]:.3f}'),
-                   KeyValue(key='sigma_vel_mps', value=f'{health["sigma_vel_mps"]:.4f}')]
+            kv += [
+                KeyValue(key='cov_trace', value=f'{health["trace"]:.6g}'),
+                KeyValue(key='cov_min_eig', value=f'{health["min_eig"]:.3g}'),
+                KeyValue(key='cov_positive_definite', value=str(health['ok'])),
+                KeyValue(key='sigma_h_m', value=f'{health["sigma_h_m"]:.4f}'),
+                KeyValue(key='sigma_d_m', value=f'{health["sigma_d_m"]:.4f}'),
+                KeyValue(key='sigma_psi_deg', value=f'{health["sigma_psi_deg"]:.3f}'),
+                KeyValue(key='sigma_vel_mps', value=f'{health["sigma_vel_mps"]:.4f}'),
+            ]
         if self.ekf.model is not None:
             iage = now - self.last_input_rx if self.last_input_rx is not None else float('inf')
-            kv += [KeyValue(key='inputs', value=str(self.n_inputs)),
-                   KeyValue(key='input_errors', value=str(self.input_errors)),
-                   KeyValue(key='input_age_s', value=f'{iage:.3f}')]
+            kv += [
+                KeyValue(key='inputs', value=str(self.n_inputs)),
+                KeyValue(key='input_errors', value=str(self.input_errors)),
+                KeyValue(key='input_age_s', value=f'{iage:.3f}'),
+            ]
         if not self.ekf.initialized:
             level, msg = DiagnosticStatus.WARN, 'not initialized: waiting for USBL and compass'
         elif not health['ok']:
-            level, msg = DiagnosticStatus.ERROR, ('covariance unhealthy (not finite / symmetric '
-                                                  '/ positive definite): call ekf/reset')
+            level, msg = (
+                DiagnosticStatus.ERROR,
+                (
+                    'covariance unhealthy (not finite / symmetric '
+                    '/ positive definite): call ekf/reset'
+                ),
+            )
         else:
             usbl_age = self.ekf.t - (self.ekf.stats[USBL].last_t or self.ekf.t)
             rx = self.last_rx[USBL]
@@ -378,11 +572,12 @@ class EkfNode(LeanNode):
                 level = DiagnosticStatus.WARN
                 msg = f'horizontal sigma {health["sigma_h_m"]:.2f} m is large'
             elif self.ekf.model is not None and (
-                    self.last_input_rx is None or
-                    now - self.last_input_rx > self.params['input_timeout_s']):
+                self.last_input_rx is None
+                or now - self.last_input_rx > self.params['input_timeout_s']
+            ):
                 level = DiagnosticStatus.WARN
                 msg = 'model-aided without an achieved wrench: the model sees zero thrust'
-        st.level = level                 # DiagnosticStatus constants are 1-byte bytes
+        st.level = level  # DiagnosticStatus constants are 1-byte bytes
         st.message = msg
         st.values = kv
         return st

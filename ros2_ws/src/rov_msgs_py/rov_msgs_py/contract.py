@@ -39,6 +39,7 @@ Services: ``dp/enable`` (std_srvs/SetBool), ``dp/hold`` (std_srvs/Trigger),
 ``ekf/reset`` (std_srvs/Trigger). Diagnostics: ``/diagnostics`` (diagnostic_msgs/DiagnosticArray,
 QOS_DIAGNOSTICS).
 """
+
 # --------------------------------------------------------------------------------------------
 # Namespace, node names
 # --------------------------------------------------------------------------------------------
@@ -72,16 +73,16 @@ TOPIC_SETPOINT = 'dp/setpoint'
 TOPIC_DP_ENABLED = 'dp/enabled'
 TOPIC_DP_STATE = 'dp/state'
 TOPIC_DP_ESTIMATES = 'dp/estimates'
-TOPIC_THRUSTERS_ENABLED = 'thrusters/enabled'   # std_msgs/Bool, LATCHED: the allocator's gate
+TOPIC_THRUSTERS_ENABLED = 'thrusters/enabled'  # std_msgs/Bool, LATCHED: the allocator's gate
 TOPIC_CLOCK = '/clock'
 TOPIC_DIAGNOSTICS = '/diagnostics'
 
 # --------------------------------------------------------------------------------------------
 # Services
 # --------------------------------------------------------------------------------------------
-SRV_DP_ENABLE = 'dp/enable'      # std_srvs/SetBool: true latches the current estimate as setpoint
-SRV_DP_HOLD = 'dp/hold'          # std_srvs/Trigger: hold the current estimate
-SRV_EKF_RESET = 'ekf/reset'      # std_srvs/Trigger: re-initialise the EKF from the next fixes
+SRV_DP_ENABLE = 'dp/enable'  # std_srvs/SetBool: true latches the current estimate as setpoint
+SRV_DP_HOLD = 'dp/hold'  # std_srvs/Trigger: hold the current estimate
+SRV_EKF_RESET = 'ekf/reset'  # std_srvs/Trigger: re-initialise the EKF from the next fixes
 SRV_THRUSTERS_ENABLE = 'thrusters/enable'  # std_srvs/SetBool: allocator gate; false -> zero thrust
 
 # --------------------------------------------------------------------------------------------
@@ -93,10 +94,23 @@ THRUSTER_NAMES = tuple(f'thruster_{i + 1}' for i in range(N_THRUSTERS))
 # --------------------------------------------------------------------------------------------
 # The adaptive parameter vector Psi (paper eq. 28 / Appendix B), in order
 # --------------------------------------------------------------------------------------------
-PSI_LABELS = ('m11', 'm22', 'm33', 'm44',
-              'X_u', 'Y_v', 'Z_w', 'N_r',
-              'X_uu', 'Y_vv', 'Z_ww', 'N_rr',
-              'g_z', 'tau_cN', 'tau_cE')
+PSI_LABELS = (
+    'm11',
+    'm22',
+    'm33',
+    'm44',
+    'X_u',
+    'Y_v',
+    'Z_w',
+    'N_r',
+    'X_uu',
+    'Y_vv',
+    'Z_ww',
+    'N_rr',
+    'g_z',
+    'tau_cN',
+    'tau_cE',
+)
 N_PSI = len(PSI_LABELS)
 
 # Controlled DOFs: the 4-DOF model [N, E, D, psi] / [u, v, w, r] / [X, Y, Z, N]
@@ -106,7 +120,7 @@ DOF_LABELS = ('N', 'E', 'D', 'psi')
 # Physical constants used by conversions (pressure <-> depth)
 # --------------------------------------------------------------------------------------------
 ATMOSPHERIC_PRESSURE_PA = 101325.0
-SEAWATER_DENSITY = 1025.0   # kg/m^3; fresh water 997
+SEAWATER_DENSITY = 1025.0  # kg/m^3; fresh water 997
 GRAVITY = 9.80665
 
 # --------------------------------------------------------------------------------------------
@@ -139,9 +153,13 @@ def __getattr__(name):
     if name not in QOS_SPECS:
         raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
     depth, rel, dur = QOS_SPECS[name]
-    q = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                   reliability=getattr(ReliabilityPolicy, rel),
-                   durability=getattr(DurabilityPolicy, dur))
+    q = QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=getattr(ReliabilityPolicy, rel),
+        durability=getattr(DurabilityPolicy, dur),
+    )
     globals()[name] = q
     return q

@@ -9,13 +9,18 @@ Conventions: eta = [N, E, D, psi] (m, rad, NED), nu = [u, v, w, r] (m/s, rad/s, 
 tau = [X, Y, Z, N] (N, N m, body frame). Times are float seconds in algorithm code and
 ``builtin_interfaces/Time`` in messages; :func:`time_to_stamp` is exact for integer nanoseconds.
 """
+
 import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import (PoseStamped, PoseWithCovarianceStamped,
-                               TwistWithCovarianceStamped, WrenchStamped)
+from geometry_msgs.msg import (
+    PoseStamped,
+    PoseWithCovarianceStamped,
+    TwistWithCovarianceStamped,
+    WrenchStamped,
+)
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import FluidPressure, Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
@@ -111,7 +116,7 @@ def odometry_to_msg(t: float, eta, nu, P8=None) -> Odometry:
         twist_cov = np.zeros((6, 6))
     else:
         P8 = np.asarray(P8, dtype=float)
-        idx = [0, 1, 2, 5]        # x y z yaw in the 6x6 [x y z roll pitch yaw]
+        idx = [0, 1, 2, 5]  # x y z yaw in the 6x6 [x y z roll pitch yaw]
         pose_cov = np.diag([0, 0, 0, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE, 0.0])
         twist_cov = np.diag([0, 0, 0, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE, 0.0])
         for i, a in enumerate(idx):
@@ -148,8 +153,11 @@ def wrench_to_msg(t: float, tau4) -> WrenchStamped:
     m = WrenchStamped()
     m.header.stamp = time_to_stamp(t)
     m.header.frame_id = c.BODY_FRAME
-    m.wrench.force.x, m.wrench.force.y, m.wrench.force.z = (float(tau4[0]), float(tau4[1]),
-                                                            float(tau4[2]))
+    m.wrench.force.x, m.wrench.force.y, m.wrench.force.z = (
+        float(tau4[0]),
+        float(tau4[1]),
+        float(tau4[2]),
+    )
     m.wrench.torque.z = float(tau4[3])
     return m
 
@@ -204,8 +212,9 @@ def dvl_to_msg(t: float, v3, sigma: float, cov3=None) -> TwistWithCovarianceStam
     lin.x, lin.y, lin.z = float(v3[0]), float(v3[1]), float(v3[2])
     if cov3 is None:
         s2 = max(float(sigma) ** 2, 1e-12)
-        m.twist.covariance = _cov6([s2, s2, s2, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE,
-                                    UNMEASURED_VARIANCE])
+        m.twist.covariance = _cov6(
+            [s2, s2, s2, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE]
+        )
     else:
         cov = np.zeros((6, 6))
         cov[:3, :3] = np.asarray(cov3, dtype=float).reshape(3, 3)
@@ -233,8 +242,9 @@ def usbl_to_msg(t: float, pos3, sigma_h: float, sigma_v: float) -> PoseWithCovar
     p.position.x, p.position.y, p.position.z = float(pos3[0]), float(pos3[1]), float(pos3[2])
     p.orientation.w = 1.0
     sh, sv = max(float(sigma_h) ** 2, 1e-12), max(float(sigma_v) ** 2, 1e-12)
-    m.pose.covariance = _cov6([sh, sh, sv, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE,
-                               UNMEASURED_VARIANCE])
+    m.pose.covariance = _cov6(
+        [sh, sh, sv, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE]
+    )
     return m
 
 
@@ -247,22 +257,29 @@ def usbl_from_msg(m: PoseWithCovarianceStamped):
     return stamp_to_time(m.header.stamp), pos, R
 
 
-def depth_to_pressure(depth: float, rho: float = c.SEAWATER_DENSITY,
-                      p_atm: float = c.ATMOSPHERIC_PRESSURE_PA) -> float:
+def depth_to_pressure(
+    depth: float, rho: float = c.SEAWATER_DENSITY, p_atm: float = c.ATMOSPHERIC_PRESSURE_PA
+) -> float:
     return p_atm + rho * c.GRAVITY * depth
 
 
-def pressure_to_depth(p: float, rho: float = c.SEAWATER_DENSITY,
-                      p_atm: float = c.ATMOSPHERIC_PRESSURE_PA) -> float:
+def pressure_to_depth(
+    p: float, rho: float = c.SEAWATER_DENSITY, p_atm: float = c.ATMOSPHERIC_PRESSURE_PA
+) -> float:
     return (p - p_atm) / (rho * c.GRAVITY)
 
 
-def pressure_to_msg(t: float, depth: float, sigma_depth: float,
-                    rho: float = c.SEAWATER_DENSITY,
-                    p_atm: float = c.ATMOSPHERIC_PRESSURE_PA) -> FluidPressure:
+def pressure_to_msg(
+    t: float,
+    depth: float,
+    sigma_depth: float,
+    rho: float = c.SEAWATER_DENSITY,
+    p_atm: float = c.ATMOSPHERIC_PRESSURE_PA,
+) -> FluidPressure:
     """Absolute pressure (Pa) at `depth` (m); variance from the depth sigma."""
-    return fluid_pressure_to_msg(t, depth_to_pressure(depth, rho, p_atm),
-                                 (sigma_depth * rho * c.GRAVITY) ** 2)
+    return fluid_pressure_to_msg(
+        t, depth_to_pressure(depth, rho, p_atm), (sigma_depth * rho * c.GRAVITY) ** 2
+    )
 
 
 def fluid_pressure_to_msg(t: float, pressure_pa: float, variance_pa2: float) -> FluidPressure:
@@ -275,8 +292,9 @@ def fluid_pressure_to_msg(t: float, pressure_pa: float, variance_pa2: float) -> 
     return m
 
 
-def pressure_from_msg(m: FluidPressure, rho: float = c.SEAWATER_DENSITY,
-                      p_atm: float = c.ATMOSPHERIC_PRESSURE_PA):
+def pressure_from_msg(
+    m: FluidPressure, rho: float = c.SEAWATER_DENSITY, p_atm: float = c.ATMOSPHERIC_PRESSURE_PA
+):
     """-> (t, depth (m), depth variance (m^2))."""
     p = _finite('pressure', [m.fluid_pressure, m.variance])
     if p[0] <= 0.0:
@@ -350,8 +368,7 @@ def setpoint_to_param(eta4) -> list:
 # ------------------------------------------------------------------------------------------
 def estimates_to_msg(psi_hat) -> Float64MultiArray:
     m = Float64MultiArray()
-    m.layout.dim = [MultiArrayDimension(label=','.join(c.PSI_LABELS), size=c.N_PSI,
-                                        stride=c.N_PSI)]
+    m.layout.dim = [MultiArrayDimension(label=','.join(c.PSI_LABELS), size=c.N_PSI, stride=c.N_PSI)]
     m.data = [float(x) for x in psi_hat]
     return m
 
@@ -366,12 +383,29 @@ def estimates_from_msg(m: Float64MultiArray) -> dict:
 # ------------------------------------------------------------------------------------------
 # DP state: DiagnosticStatus with labelled key/values (readable with `ros2 topic echo`)
 # ------------------------------------------------------------------------------------------
-DP_STATE_KEYS = ('mode', 'controller', 'time',
-                 'setpoint_n', 'setpoint_e', 'setpoint_d', 'setpoint_yaw_deg',
-                 'reference_n', 'reference_e', 'reference_d', 'reference_yaw_deg',
-                 'estimate_n', 'estimate_e', 'estimate_d', 'estimate_yaw_deg',
-                 'error_n', 'error_e', 'error_d', 'error_yaw_deg', 'error_ne',
-                 'reason')
+DP_STATE_KEYS = (
+    'mode',
+    'controller',
+    'time',
+    'setpoint_n',
+    'setpoint_e',
+    'setpoint_d',
+    'setpoint_yaw_deg',
+    'reference_n',
+    'reference_e',
+    'reference_d',
+    'reference_yaw_deg',
+    'estimate_n',
+    'estimate_e',
+    'estimate_d',
+    'estimate_yaw_deg',
+    'error_n',
+    'error_e',
+    'error_d',
+    'error_yaw_deg',
+    'error_ne',
+    'reason',
+)
 
 
 def dp_state_to_msg(level: int, mode: str, values: dict) -> DiagnosticStatus:

@@ -14,17 +14,37 @@ Measured on the 40 s station-keeping run: 8.7 s -> 5.4 s wall, bit-identical res
 If the installed rclpy lacks the private members this relies on, `make_executor()` falls back to
 the stock `SingleThreadedExecutor`.
 """
-from rclpy.executors import (ConditionReachedException, ExternalShutdownException,
-                             ShutdownException, SingleThreadedExecutor, TimeoutException,
-                             TimeoutObject)
+
+from rclpy.executors import (
+    ConditionReachedException,
+    ExternalShutdownException,
+    ShutdownException,
+    SingleThreadedExecutor,
+    TimeoutException,
+    TimeoutObject,
+)
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.timer import Timer
 from rclpy.utilities import timeout_sec_to_nsec
 from rclpy.waitable import NumberOfEntities
 
-_REQUIRED = ('_tasks', '_tasks_lock', '_make_handler', '_take_timer', '_take_subscription',
-             '_take_guard_condition', '_take_client', '_take_service', '_take_waitable',
-             '_guard', '_sigint_gc', '_is_shutdown', '_clock', '_context', 'can_execute')
+_REQUIRED = (
+    '_tasks',
+    '_tasks_lock',
+    '_make_handler',
+    '_take_timer',
+    '_take_subscription',
+    '_take_guard_condition',
+    '_take_client',
+    '_take_service',
+    '_take_waitable',
+    '_guard',
+    '_sigint_gc',
+    '_is_shutdown',
+    '_clock',
+    '_context',
+    'can_execute',
+)
 
 
 class LeanExecutor(SingleThreadedExecutor):
@@ -33,7 +53,8 @@ class LeanExecutor(SingleThreadedExecutor):
     def _wait_for_ready_callbacks(self, timeout_sec=None, nodes=None, condition=lambda: False):
         timeout_timer = None
         timeout_nsec = timeout_sec_to_nsec(
-            timeout_sec.timeout if isinstance(timeout_sec, TimeoutObject) else timeout_sec)
+            timeout_sec.timeout if isinstance(timeout_sec, TimeoutObject) else timeout_sec
+        )
         if timeout_nsec > 0:
             timeout_timer = Timer(None, None, timeout_nsec, self._clock, context=self._context)
         yielded_work = False
@@ -43,12 +64,17 @@ class LeanExecutor(SingleThreadedExecutor):
                 tasks = list(self._tasks)
             if tasks:
                 for task, entity, node in reversed(tasks):
-                    if (not task.executing() and not task.done() and
-                            (node is None or node in nodes_to_use)):
+                    if (
+                        not task.executing()
+                        and not task.done()
+                        and (node is None or node in nodes_to_use)
+                    ):
                         yielded_work = True
                         yield task, entity, node
                 with self._tasks_lock:
-                    self._tasks = [t for t in self._tasks if not t[0].done() and not t[0].cancelled()]
+                    self._tasks = [
+                        t for t in self._tasks if not t[0].done() and not t[0].cancelled()
+                    ]
             subs, timers, clients, services, guards, waitables = [], [], [], [], [], []
             ce = self.can_execute
             for node in nodes_to_use:
@@ -69,8 +95,15 @@ class LeanExecutor(SingleThreadedExecutor):
             ec = NumberOfEntities(len(subs), len(guards), len(timers), len(clients), len(services))
             for w in waitables:
                 ec += w.get_num_entities()
-            ws = _rclpy.WaitSet(ec.num_subscriptions, ec.num_guard_conditions, ec.num_timers,
-                                ec.num_clients, ec.num_services, ec.num_events, self._context.handle)
+            ws = _rclpy.WaitSet(
+                ec.num_subscriptions,
+                ec.num_guard_conditions,
+                ec.num_timers,
+                ec.num_clients,
+                ec.num_services,
+                ec.num_events,
+                self._context.handle,
+            )
             ws.clear_entities()
             for s in subs:
                 ws.add_subscription(s.handle)
@@ -106,8 +139,11 @@ class LeanExecutor(SingleThreadedExecutor):
             for node in nodes_to_use:
                 if timers_ready:
                     for tmr in node.timers:
-                        if tmr.handle.pointer in timers_ready and tmr.handle.is_timer_ready() \
-                                and tmr.callback_group.can_execute(tmr):
+                        if (
+                            tmr.handle.pointer in timers_ready
+                            and tmr.handle.is_timer_ready()
+                            and tmr.callback_group.can_execute(tmr)
+                        ):
                             yielded_work = True
                             yield self._make_handler(tmr, node, self._take_timer), tmr, node
                 if subs_ready:
@@ -126,10 +162,14 @@ class LeanExecutor(SingleThreadedExecutor):
                             yield self._make_handler(cl, node, self._take_client), cl, node
                 if services_ready:
                     for srv in node.services:
-                        if srv.handle.pointer in services_ready and srv.callback_group.can_execute(srv):
+                        if srv.handle.pointer in services_ready and srv.callback_group.can_execute(
+                            srv
+                        ):
                             yielded_work = True
                             yield self._make_handler(srv, node, self._take_service), srv, node
-            if timeout_nsec == 0 or (timeout_timer is not None and timeout_timer.handle.pointer in timers_ready):
+            if timeout_nsec == 0 or (
+                timeout_timer is not None and timeout_timer.handle.pointer in timers_ready
+            ):
                 raise TimeoutException()
         if self._is_shutdown:
             raise ShutdownException()

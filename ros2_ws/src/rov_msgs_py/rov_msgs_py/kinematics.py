@@ -28,12 +28,26 @@ The numba kernels of ``rov_sim`` inline the same rotation algebra in scalar form
 ``rov_sim.dynamics._d4`` and ``rov_sim.plant6dof._deriv``); this module is the reference for
 everything that is not jitted.
 """
+
 import math
 
 import numpy as np
 
-__all__ = ['wrap_angle', 'wrap_angle_array', 'ssa', 'rot_x', 'rot_y', 'rot_z', 'Rzyx', 'Tzyx',
-           'J6', 'J4', 'J', 'Smtrx', 'skew']
+__all__ = [
+    'wrap_angle',
+    'wrap_angle_array',
+    'ssa',
+    'rot_x',
+    'rot_y',
+    'rot_z',
+    'Rzyx',
+    'Tzyx',
+    'J6',
+    'J4',
+    'J',
+    'Smtrx',
+    'skew',
+]
 
 
 # ------------------------------------------------------------------------------------------
@@ -108,10 +122,13 @@ def Rzyx(phi: float, theta: float, psi: float) -> np.ndarray:
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
     cp, sp = math.cos(psi), math.sin(psi)
-    return np.array([
-        [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
-        [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
-        [-st, ct * sf, ct * cf]])
+    return np.array(
+        [
+            [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
+            [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
+            [-st, ct * sf, ct * cf],
+        ]
+    )
 
 
 def Tzyx(phi: float, theta: float) -> np.ndarray:
@@ -119,9 +136,7 @@ def Tzyx(phi: float, theta: float) -> np.ndarray:
     [phi_dot, theta_dot, psi_dot] (Fossen 2021, eq. 2.29). Singular at theta = +-pi/2."""
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
-    return np.array([[1.0, sf * st / ct, cf * st / ct],
-                     [0.0, cf, -sf],
-                     [0.0, sf / ct, cf / ct]])
+    return np.array([[1.0, sf * st / ct, cf * st / ct], [0.0, cf, -sf], [0.0, sf / ct, cf / ct]])
 
 
 def J6(phi: float, theta: float, psi: float) -> np.ndarray:
@@ -138,10 +153,9 @@ def J4(psi: float) -> np.ndarray:
     ``J(psi) = blockdiag(R_z(psi)[:2, :2], 1, 1)``: ``[N, E, D, psi]_dot = J4 [u, v, w, r]``
     (body FRD -> NED; D and psi pass through). Orthogonal: the inverse is ``J4(psi).T``."""
     c, s = math.cos(psi), math.sin(psi)
-    return np.array([[c, -s, 0.0, 0.0],
-                     [s, c, 0.0, 0.0],
-                     [0.0, 0.0, 1.0, 0.0],
-                     [0.0, 0.0, 0.0, 1.0]])
+    return np.array(
+        [[c, -s, 0.0, 0.0], [s, c, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+    )
 
 
 #: the paper's name for :func:`J4`

@@ -32,14 +32,19 @@ scalars, read_only where asked) and validates every set at run time (``set_param
 At start-up a configured value that fails its check falls back to the default, and the
 parameters of a failing ``CrossCheck`` fall back to their defaults (an error is logged).
 """
+
 import contextlib
 import math
 import os
 from dataclasses import dataclass
 from typing import Any, Callable, Optional, Sequence
 
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.parameter import Parameter
 
@@ -51,10 +56,10 @@ class Param:
     description: str
     lo: Optional[float] = None
     hi: Optional[float] = None
-    length: Optional[int] = None          # for arrays: required length (None = any >= 1)
+    length: Optional[int] = None  # for arrays: required length (None = any >= 1)
     choices: Optional[Sequence[str]] = None
     read_only: bool = False
-    validator: Optional[Callable[[Any], Optional[str]]] = None   # returns a reason or None
+    validator: Optional[Callable[[Any], Optional[str]]] = None  # returns a reason or None
 
     def check(self, value) -> Optional[str]:
         """None if the value is acceptable, else the reason."""
@@ -107,12 +112,15 @@ class Param:
         return None
 
     def descriptor(self) -> ParameterDescriptor:
-        desc = ParameterDescriptor(name=self.name, description=self.description,
-                                   read_only=self.read_only)
+        desc = ParameterDescriptor(
+            name=self.name, description=self.description, read_only=self.read_only
+        )
         rng = []
         if self.lo is not None or self.hi is not None:
-            rng.append(f'[{self.lo if self.lo is not None else "-inf"}, '
-                       f'{self.hi if self.hi is not None else "inf"}]')
+            rng.append(
+                f'[{self.lo if self.lo is not None else "-inf"}, '
+                f'{self.hi if self.hi is not None else "inf"}]'
+            )
         if self.length is not None:
             rng.append(f'{self.length} values')
         if self.choices is not None:
@@ -120,12 +128,18 @@ class Param:
         desc.additional_constraints = '; '.join(rng)
         d = self.default
         if isinstance(d, float) and self.lo is not None and self.hi is not None:
-            desc.floating_point_range = [FloatingPointRange(from_value=float(self.lo),
-                                                            to_value=float(self.hi), step=0.0)]
-        elif (isinstance(d, int) and not isinstance(d, bool) and self.lo is not None
-              and self.hi is not None):
-            desc.integer_range = [IntegerRange(from_value=int(self.lo), to_value=int(self.hi),
-                                               step=1)]
+            desc.floating_point_range = [
+                FloatingPointRange(from_value=float(self.lo), to_value=float(self.hi), step=0.0)
+            ]
+        elif (
+            isinstance(d, int)
+            and not isinstance(d, bool)
+            and self.lo is not None
+            and self.hi is not None
+        ):
+            desc.integer_range = [
+                IntegerRange(from_value=int(self.lo), to_value=int(self.hi), step=1)
+            ]
         return desc
 
 
@@ -138,6 +152,7 @@ class CrossCheck:
     ``names`` is being set, and once at start-up on the configured values, where a failure
     logs an error and ``names`` fall back to their defaults (``at_start=False``: not checked at
     start-up, the node deals with the configured values itself)."""
+
     names: Sequence[str]
     check: Callable[[dict], Optional[str]]
     at_start: bool = True
@@ -156,9 +171,13 @@ class ParamSet:
     ``on_change(name, value)`` applies a value after the set succeeded (must not fail);
     ``cross_checks``: CrossCheck list, validated with the per-parameter checks."""
 
-    def __init__(self, node, specs: Sequence[Param],
-                 on_change: Optional[Callable[[str, Any], None]] = None,
-                 cross_checks: Sequence[CrossCheck] = ()):
+    def __init__(
+        self,
+        node,
+        specs: Sequence[Param],
+        on_change: Optional[Callable[[str, Any], None]] = None,
+        cross_checks: Sequence[CrossCheck] = (),
+    ):
         self._node = node
         self._specs = {s.name: s for s in specs}
         self._on_change = on_change
@@ -177,7 +196,8 @@ class ParamSet:
             except (InvalidParameterValueException, InvalidParameterTypeException) as e:
                 node.get_logger().error(
                     f'parameter {s.name}: the configured value is invalid ({e}); '
-                    f'using the default {default}')
+                    f'using the default {default}'
+                )
                 p = node.declare_parameter(s.name, default, s.descriptor(), ignore_override=True)
             v = p.value
             reason = s.check(v)
@@ -192,9 +212,10 @@ class ParamSet:
                 raise ValueError(f'the defaults of {list(cc.names)} fail their own check')
             reason = cc.check(dict(self._values))
             if reason:
-                node.get_logger().error(f'parameters {list(cc.names)}: {reason}; using the '
-                                        'defaults ' + ', '.join(f'{n}={defaults[n]}'
-                                                                for n in cc.names))
+                node.get_logger().error(
+                    f'parameters {list(cc.names)}: {reason}; using the '
+                    'defaults ' + ', '.join(f'{n}={defaults[n]}' for n in cc.names)
+                )
                 for n in cc.names:
                     self._values[n] = _plain(defaults[n])
         node.add_pre_set_parameters_callback(self._log_descriptor_rejection)
@@ -228,8 +249,9 @@ class ParamSet:
             elif not d.dynamic_typing and p.type_ == Parameter.Type.NOT_SET:
                 reason = 'Static parameter cannot be undeclared'
             elif not d.dynamic_typing and p.type_.value != d.type:
-                reason = (f"Wrong parameter type, expected '{Parameter.Type(d.type)}' "
-                          f"got '{p.type_}'")
+                reason = (
+                    f"Wrong parameter type, expected '{Parameter.Type(d.type)}' got '{p.type_}'"
+                )
             else:
                 rng = None
                 if p.type_ == Parameter.Type.DOUBLE and d.floating_point_range:
@@ -240,14 +262,14 @@ class ParamSet:
                     lo = min(rng.from_value, rng.to_value)
                     hi = max(rng.from_value, rng.to_value)
                     v = p.value
-                    edge = (math.isclose(v, lo, rel_tol=node.PARAM_REL_TOL) or
-                            math.isclose(v, hi, rel_tol=node.PARAM_REL_TOL))
+                    edge = math.isclose(v, lo, rel_tol=node.PARAM_REL_TOL) or math.isclose(
+                        v, hi, rel_tol=node.PARAM_REL_TOL
+                    )
                     if not edge and not lo < v < hi:
-                        reason = (f'Parameter {p.name} out of range Min: {lo}, Max: {hi}, '
-                                  f'value: {v}')
+                        reason = f'Parameter {p.name} out of range Min: {lo}, Max: {hi}, value: {v}'
             if reason:
                 self._reject(reason)
-                break                    # rclpy stops at the first rejection as well
+                break  # rclpy stops at the first rejection as well
         return list(params)
 
     def _validate(self, params) -> SetParametersResult:
@@ -258,10 +280,9 @@ class ParamSet:
         for p in params:
             spec = self._specs.get(p.name)
             if spec is None:
-                continue        # use_sim_time and other ROS-owned parameters
+                continue  # use_sim_time and other ROS-owned parameters
             v = _plain(p.value)
-            reason = (f'{p.name} is read-only at run time' if spec.read_only
-                      else spec.check(v))
+            reason = f'{p.name} is read-only at run time' if spec.read_only else spec.check(v)
             if reason:
                 return self._reject(reason)
             staged[p.name] = v
@@ -288,7 +309,8 @@ class ParamSet:
             except Exception as e:  # noqa: BLE001  (a validation gap: the value is stored)
                 self._node.get_logger().error(
                     f'parameter {name}: applying {self._values[name]} failed after it was '
-                    f'accepted ({type(e).__name__}: {e}); validate it in a check instead')
+                    f'accepted ({type(e).__name__}: {e}); validate it in a check instead'
+                )
 
     def set_quietly(self, name: str, value):
         """Set a parameter from inside the node (e.g. the latched setpoint) through ROS."""
@@ -302,17 +324,18 @@ def find_config(package: str, filename: str) -> str:
     the source tree's ``<package>/config`` is used, so an edited YAML takes effect at once; an
     installed package (colcon) finds its share directory through the ament index."""
     here = os.path.dirname(os.path.abspath(__file__))
-    pkg_root = os.path.dirname(here)                       # ros2_ws/src/rov_msgs_py, if source
+    pkg_root = os.path.dirname(here)  # ros2_ws/src/rov_msgs_py, if source
     if os.path.exists(os.path.join(pkg_root, 'package.xml')):
         p = os.path.join(os.path.dirname(pkg_root), package, 'config', filename)
         if os.path.exists(p):
             return p
     try:
         from ament_index_python.packages import get_package_share_directory
+
         p = os.path.join(get_package_share_directory(package), 'config', filename)
         if os.path.exists(p):
             return p
-    except Exception:        # noqa: BLE001  (not installed / AMENT_PREFIX_PATH unset)
+    except Exception:  # noqa: BLE001  (not installed / AMENT_PREFIX_PATH unset)
         pass
     raise FileNotFoundError(f'config {filename} of package {package} not found')
 
@@ -322,10 +345,12 @@ def install_stop_handlers():
     publish on the way out (the allocator and the bridge send zero thrust). Returns the flag
     list (non-empty once a signal arrived)."""
     import signal
+
     stop = []
 
     def _handler(signum, _frame):
         stop.append(signum)
+
     signal.signal(signal.SIGINT, _handler)
     signal.signal(signal.SIGTERM, _handler)
     return stop
@@ -356,6 +381,7 @@ def spin_node(node_factory, args=None):
     from rclpy.signals import SignalHandlerOptions
 
     from rov_msgs_py.executor import make_executor
+
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = install_stop_handlers()
     node = None
@@ -370,6 +396,7 @@ def spin_node(node_factory, args=None):
     finally:
         if node is not None:
             import time
+
             node.get_logger().info(f'process CPU time {time.process_time():.2f} s')
             shutdown_nodes([node])
         if rclpy.ok():
@@ -379,7 +406,7 @@ def spin_node(node_factory, args=None):
 try:
     from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
     from rclpy.node import Node as _Node
-except ImportError:       # pragma: no cover
+except ImportError:  # pragma: no cover
     _Node = object
 
 
@@ -399,8 +426,9 @@ class LeanNode(_Node):
         return super().create_publisher(*args, **kwargs)
 
     def create_subscription(self, *args, **kwargs):
-        kwargs.setdefault('event_callbacks',
-                          SubscriptionEventCallbacks(use_default_callbacks=False))
+        kwargs.setdefault(
+            'event_callbacks', SubscriptionEventCallbacks(use_default_callbacks=False)
+        )
         return super().create_subscription(*args, **kwargs)
 
 
@@ -411,10 +439,13 @@ def create_sensor_publishers(node):
     from sensor_msgs.msg import FluidPressure, Imu
 
     from rov_msgs_py import contract as c
-    return (node.create_publisher(TwistWithCovarianceStamped, c.TOPIC_DVL, c.QOS_SENSOR),
-            node.create_publisher(PoseWithCovarianceStamped, c.TOPIC_USBL, c.QOS_SENSOR),
-            node.create_publisher(FluidPressure, c.TOPIC_PRESSURE, c.QOS_SENSOR),
-            node.create_publisher(Imu, c.TOPIC_COMPASS, c.QOS_SENSOR))
+
+    return (
+        node.create_publisher(TwistWithCovarianceStamped, c.TOPIC_DVL, c.QOS_SENSOR),
+        node.create_publisher(PoseWithCovarianceStamped, c.TOPIC_USBL, c.QOS_SENSOR),
+        node.create_publisher(FluidPressure, c.TOPIC_PRESSURE, c.QOS_SENSOR),
+        node.create_publisher(Imu, c.TOPIC_COMPASS, c.QOS_SENSOR),
+    )
 
 
 @contextlib.contextmanager

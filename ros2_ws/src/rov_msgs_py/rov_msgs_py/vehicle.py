@@ -5,6 +5,7 @@ eqs. 1-2, uses diagonal M = M_RB + M_A, D_l, D_n(nu) = diag(k_n |nu|) and consta
 thrust allocation matrix B (4 x 6, rows X, Y, Z, N of Appendix A) is computed from each
 thruster's position r and unit direction d: force row = d, yaw row = (r x d)_z.
 """
+
 import math
 import os
 from dataclasses import dataclass, field
@@ -15,25 +16,26 @@ import yaml
 
 from rov_msgs_py.kinematics import skew
 
-DEFAULT_VEHICLE_FILE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                    'config', 'argus_mini.yaml')
+DEFAULT_VEHICLE_FILE = os.path.join(
+    os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config', 'argus_mini.yaml'
+)
 
 
 @dataclass
 class Vehicle:
     name: str
-    M_RB: np.ndarray          # (4,) diagonal
-    M_A: np.ndarray           # (4,)
-    D_l: np.ndarray           # (4,)
-    D_n: np.ndarray           # (4,)  D_n(nu) = diag(D_n * |nu|)
-    g: np.ndarray             # (4,)
+    M_RB: np.ndarray  # (4,) diagonal
+    M_A: np.ndarray  # (4,)
+    D_l: np.ndarray  # (4,)
+    D_n: np.ndarray  # (4,)  D_n(nu) = diag(D_n * |nu|)
+    g: np.ndarray  # (4,)
     thruster_names: tuple
-    positions: np.ndarray     # (6, 3)
-    directions: np.ndarray    # (6, 3) unit vectors
-    f_max: np.ndarray         # (6,) forward limit (N), > 0
-    f_min: np.ndarray         # (6,) reverse limit (N), < 0
+    positions: np.ndarray  # (6, 3)
+    directions: np.ndarray  # (6, 3) unit vectors
+    f_max: np.ndarray  # (6,) forward limit (N), > 0
+    f_min: np.ndarray  # (6,) reverse limit (N), < 0
     slew_rate: float
-    six_dof: Optional['SixDof'] = None     # the 6-DOF description (issue 4); None in old files
+    six_dof: Optional['SixDof'] = None  # the 6-DOF description (issue 4); None in old files
 
     @property
     def M(self) -> np.ndarray:
@@ -73,17 +75,18 @@ class SixDof:
     ``M_RB`` is built from the mass, the inertia about the CG and r_g (parallel-axis theorem);
     the restoring forces come from W = m g, the buoyancy and r_g, r_b.
     """
+
     mass: float
-    inertia_cg: np.ndarray      # (3, 3) about the CG
-    r_g: np.ndarray             # (3,) CG in the body frame (m)
-    r_b: np.ndarray             # (3,) CB
-    buoyancy_n: float           # B (N)
-    added_mass: np.ndarray      # (6,) diagonal M_A
-    D_l: np.ndarray             # (6,)
-    D_n: np.ndarray             # (6,)
+    inertia_cg: np.ndarray  # (3, 3) about the CG
+    r_g: np.ndarray  # (3,) CG in the body frame (m)
+    r_b: np.ndarray  # (3,) CB
+    buoyancy_n: float  # B (N)
+    added_mass: np.ndarray  # (6,) diagonal M_A
+    D_l: np.ndarray  # (6,)
+    D_n: np.ndarray  # (6,)
     thruster_time_constant_s: float = 0.1
-    thruster_deadband: float = 0.0        # |u| below -> no thrust (normalized)
-    thrust_curve_linear: float = 1.0      # f/f_lim = a u' + (1 - a) u'|u'|, u' past the deadband
+    thruster_deadband: float = 0.0  # |u| below -> no thrust (normalized)
+    thrust_curve_linear: float = 1.0  # f/f_lim = a u' + (1 - a) u'|u'|, u' past the deadband
     tether_point: np.ndarray = field(default_factory=lambda: np.zeros(3))
     gravity: float = 9.81
 
@@ -169,14 +172,21 @@ def load_vehicle(path: str = DEFAULT_VEHICLE_FILE) -> Vehicle:
         fmax.append(float(t['max_forward_n']))
         fmin.append(-abs(float(t['max_reverse_n'])))
         names.append(str(t['name']))
-    v = Vehicle(name=str(d.get('name', os.path.basename(path))),
-                M_RB=_vec(d, 'rigid_body_mass', 4), M_A=_vec(d, 'added_mass', 4),
-                D_l=_vec(d, 'linear_damping', 4), D_n=_vec(d, 'quadratic_damping', 4),
-                g=_vec(d, 'restoring', 4), thruster_names=tuple(names),
-                positions=np.array(pos), directions=np.array(dirs),
-                f_max=np.array(fmax), f_min=np.array(fmin),
-                slew_rate=float(d.get('slew_rate_per_s', 1.5)),
-                six_dof=_six_dof(d['six_dof']) if 'six_dof' in d else None)
+    v = Vehicle(
+        name=str(d.get('name', os.path.basename(path))),
+        M_RB=_vec(d, 'rigid_body_mass', 4),
+        M_A=_vec(d, 'added_mass', 4),
+        D_l=_vec(d, 'linear_damping', 4),
+        D_n=_vec(d, 'quadratic_damping', 4),
+        g=_vec(d, 'restoring', 4),
+        thruster_names=tuple(names),
+        positions=np.array(pos),
+        directions=np.array(dirs),
+        f_max=np.array(fmax),
+        f_min=np.array(fmin),
+        slew_rate=float(d.get('slew_rate_per_s', 1.5)),
+        six_dof=_six_dof(d['six_dof']) if 'six_dof' in d else None,
+    )
     if np.any(v.M <= 0) or np.any(v.D_l < 0) or np.any(v.D_n < 0):
         raise ValueError('vehicle file: masses must be positive and damping non-negative')
     if np.any(v.f_max <= 0) or np.any(v.f_min >= 0):
@@ -188,26 +198,39 @@ def _six_dof(d) -> SixDof:
     inertia = np.asarray(d['inertia_cg'], dtype=float)
     if inertia.shape == (3,):
         inertia = np.diag(inertia)
-    if inertia.shape != (3, 3) or not np.allclose(inertia, inertia.T) or \
-            np.any(np.linalg.eigvalsh(inertia) <= 0):
+    if (
+        inertia.shape != (3, 3)
+        or not np.allclose(inertia, inertia.T)
+        or np.any(np.linalg.eigvalsh(inertia) <= 0)
+    ):
         raise ValueError('vehicle file: six_dof.inertia_cg must be 3 or 3x3 symmetric positive')
     th = d.get('thrusters', {})
-    sd = SixDof(mass=float(d['mass']), inertia_cg=inertia,
-                r_g=_vec(d, 'r_g', 3), r_b=_vec(d, 'r_b', 3),
-                buoyancy_n=float(d['buoyancy_n']),
-                added_mass=_vec(d, 'added_mass', 6), D_l=_vec(d, 'linear_damping', 6),
-                D_n=_vec(d, 'quadratic_damping', 6),
-                thruster_time_constant_s=float(th.get('time_constant_s', 0.1)),
-                thruster_deadband=float(th.get('deadband', 0.0)),
-                thrust_curve_linear=float(th.get('curve_linear', 1.0)),
-                tether_point=np.asarray(d.get('tether_point', [0.0, 0.0, 0.0]), dtype=float),
-                gravity=float(d.get('gravity', 9.81)))
+    sd = SixDof(
+        mass=float(d['mass']),
+        inertia_cg=inertia,
+        r_g=_vec(d, 'r_g', 3),
+        r_b=_vec(d, 'r_b', 3),
+        buoyancy_n=float(d['buoyancy_n']),
+        added_mass=_vec(d, 'added_mass', 6),
+        D_l=_vec(d, 'linear_damping', 6),
+        D_n=_vec(d, 'quadratic_damping', 6),
+        thruster_time_constant_s=float(th.get('time_constant_s', 0.1)),
+        thruster_deadband=float(th.get('deadband', 0.0)),
+        thrust_curve_linear=float(th.get('curve_linear', 1.0)),
+        tether_point=np.asarray(d.get('tether_point', [0.0, 0.0, 0.0]), dtype=float),
+        gravity=float(d.get('gravity', 9.81)),
+    )
     if sd.mass <= 0 or np.any(sd.added_mass < 0) or np.any(sd.D_l < 0) or np.any(sd.D_n < 0):
         raise ValueError('vehicle file: six_dof mass positive, added mass and damping >= 0')
-    if not (0.0 <= sd.thruster_deadband < 0.5 and 0.0 <= sd.thrust_curve_linear <= 1.0
-            and sd.thruster_time_constant_s >= 0.0):
-        raise ValueError('vehicle file: six_dof.thrusters deadband in [0, 0.5), curve_linear '
-                         'in [0, 1], time_constant_s >= 0')
+    if not (
+        0.0 <= sd.thruster_deadband < 0.5
+        and 0.0 <= sd.thrust_curve_linear <= 1.0
+        and sd.thruster_time_constant_s >= 0.0
+    ):
+        raise ValueError(
+            'vehicle file: six_dof.thrusters deadband in [0, 0.5), curve_linear '
+            'in [0, 1], time_constant_s >= 0'
+        )
     if np.any(sd.restoring_stiffness <= 0):
         raise ValueError('vehicle file: CG must lie below CB (z_g W - z_b B > 0)')
     return sd
@@ -216,9 +239,17 @@ def _six_dof(d) -> SixDof:
 def appendix_a_B() -> np.ndarray:
     """The printed Appendix A matrix, rows X, Y, Z, N (for tests against the vehicle file)."""
     c, s = math.cos(math.radians(35)), math.sin(math.radians(35))
-    b = [0.216 * c + 0.202 * s, -0.216 * c + 0.202 * s, 0.265 * c - 0.195 * s,
-         -0.265 * c - 0.195 * s]
-    return np.array([[c, c, c, c, 0, 0],
-                     [s, -s, -s, s, 0, 0],
-                     [0, 0, 0, 0, 1, 1],
-                     [b[0], b[1], b[2], b[3], 0, 0]])
+    b = [
+        0.216 * c + 0.202 * s,
+        -0.216 * c + 0.202 * s,
+        0.265 * c - 0.195 * s,
+        -0.265 * c - 0.195 * s,
+    ]
+    return np.array(
+        [
+            [c, c, c, c, 0, 0],
+            [s, -s, -s, s, 0, 0],
+            [0, 0, 0, 0, 1, 1],
+            [b[0], b[1], b[2], b[3], 0, 0],
+        ]
+    )

@@ -1,11 +1,13 @@
 """Optional JIT: numba's ``njit`` when numba is installed, otherwise plain Python (same results,
 slower). The kernels are written in scalar style so that both paths run the same code."""
+
 import os
 
 try:  # pragma: no cover - depends on the environment
     if os.environ.get('ROV_SIM_NO_JIT'):
         raise ImportError('disabled by ROV_SIM_NO_JIT')
     from numba import njit as _njit
+
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover
     _njit = None

@@ -13,6 +13,7 @@ All plants implement :class:`Plant` so that a 6-DOF plant (issue 4) can be swapp
 same API: ``step(dt, u6)`` with normalized thruster commands, and the properties ``eta``, ``nu``,
 ``nu_dot``, ``thrust``, ``tau`` in the 4-DOF conventions of the contract.
 """
+
 import abc
 import math
 
@@ -43,7 +44,7 @@ def steady_state_speed(D_l, D_n, tau):
 
 @njit
 def _d4(x, tau, tc, M, Dl, Dn, g, out):
-    c, s = math.cos(x[3]), math.sin(x[3])      # J4 and J4^T (rov_msgs_py.kinematics), inlined
+    c, s = math.cos(x[3]), math.sin(x[3])  # J4 and J4^T (rov_msgs_py.kinematics), inlined
     u, v = x[4], x[5]
     out[0] = c * u - s * v
     out[1] = s * u + c * v
@@ -80,7 +81,7 @@ def _step4(x, dt, tau, tc, M, Dl, Dn, g, work):
         if a <= -math.pi:
             a = math.pi
         x[3] = a
-    if x[2] < 0.0:                    # free surface: a buoyant vehicle stops at D = 0
+    if x[2] < 0.0:  # free surface: a buoyant vehicle stops at D = 0
         x[2] = 0.0
         if x[6] < 0.0:
             x[6] = 0.0
@@ -131,8 +132,13 @@ class Paper4DofPlant(Plant):
     holds it at D = 0 (heave velocity clipped to >= 0) instead, as a floating ROV would stop.
     """
 
-    def __init__(self, vehicle, tau_c_ned=(50.0, 50.0, 0.0, 0.0), eta0=(0.0, 0.0, 5.0, 0.0),
-                 nu0=(0.0, 0.0, 0.0, 0.0)):
+    def __init__(
+        self,
+        vehicle,
+        tau_c_ned=(50.0, 50.0, 0.0, 0.0),
+        eta0=(0.0, 0.0, 5.0, 0.0),
+        nu0=(0.0, 0.0, 0.0, 0.0),
+    ):
         self.vehicle = vehicle
         self._M = np.asarray(vehicle.M, dtype=float)
         self._Dl = np.asarray(vehicle.D_l, dtype=float)
@@ -191,7 +197,7 @@ class Paper4DofPlant(Plant):
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f'dt must be positive and finite, got {dt}')
         key = u6.tobytes() if type(u6) is np.ndarray and u6.dtype == np.float64 else None
-        if key is None or key != self._u_key:      # same command as the last step: reuse
+        if key is None or key != self._u_key:  # same command as the last step: reuse
             f = self.thruster_forces(u6)
             tau = self._B @ f
             self._u_key = key

@@ -18,6 +18,7 @@ Thrusters: normalized command u (clipped, non-finite -> 0) -> deadband -> curve
 discretization per step) -> tau = B6 f. A slowly varying tether force (NED, mean plus Gauss-Markov)
 pulls at the vehicle's tether point. RK4 at dt; the free surface stops a buoyant vehicle at D = 0.
 """
+
 import math
 
 import numpy as np
@@ -120,8 +121,14 @@ def _deriv(x, tau, vc, fext, Minv, MRB, MA, Dl, Dn, W, Bf, rg, rb, rt, out):
     r4 += MA[4, 0] * ncx + MA[4, 1] * ncy + MA[4, 2] * ncz
     r5 += MA[5, 0] * ncx + MA[5, 1] * ncy + MA[5, 2] * ncz
     for i in range(6):
-        out[6 + i] = (Minv[i, 0] * r0 + Minv[i, 1] * r1 + Minv[i, 2] * r2 +
-                      Minv[i, 3] * r3 + Minv[i, 4] * r4 + Minv[i, 5] * r5)
+        out[6 + i] = (
+            Minv[i, 0] * r0
+            + Minv[i, 1] * r1
+            + Minv[i, 2] * r2
+            + Minv[i, 3] * r3
+            + Minv[i, 4] * r4
+            + Minv[i, 5] * r5
+        )
 
 
 # packed parameter layout of _step (par): fmax 0:6, fmin 6:12, db 12, lin 13, lag 14, W 15,
@@ -191,7 +198,7 @@ def _step(x, thr, tau, ucmd, dt, par, mats, B6, ext, nz, idx, work):
             if a <= -math.pi:
                 a = math.pi
             x[i] = a
-    if x[2] < 0.0:          # free surface: a buoyant vehicle stops at D = 0
+    if x[2] < 0.0:  # free surface: a buoyant vehicle stops at D = 0
         x[2] = 0.0
         if x[8] < 0.0:
             x[8] = 0.0
@@ -214,9 +221,20 @@ class SixDofPlant(Plant):
     [u, v, w, r], [X, Y, Z, N]); ``eta6``, ``nu6``, ``tau6`` give the full state.
     """
 
-    def __init__(self, vehicle, current_ned=(0.0, 0.0, 0.0), eta0=(0.0, 0.0, 5.0, 0.0),
-                 nu0=None, current_sigma=0.0, current_tau_s=300.0, tether_ned=(0.0, 0.0, 0.0),
-                 tether_sigma=0.0, tether_tau_s=120.0, seed=1, thruster_dynamics=True):
+    def __init__(
+        self,
+        vehicle,
+        current_ned=(0.0, 0.0, 0.0),
+        eta0=(0.0, 0.0, 5.0, 0.0),
+        nu0=None,
+        current_sigma=0.0,
+        current_tau_s=300.0,
+        tether_ned=(0.0, 0.0, 0.0),
+        tether_sigma=0.0,
+        tether_tau_s=120.0,
+        seed=1,
+        thruster_dynamics=True,
+    ):
         if vehicle.six_dof is None:
             raise ValueError(f'vehicle "{vehicle.name}" has no six_dof section')
         sd = vehicle.six_dof
@@ -321,12 +339,13 @@ class SixDofPlant(Plant):
         self._lag_dt = dt
         self._par[14] = math.exp(-dt / self._T) if self._T > 0.0 else 0.0
         e = self._ext
-        for k, (sig, tau) in enumerate(((self.current_sigma, self.current_tau_s),
-                                        (self.tether_sigma, self.tether_tau_s))):
+        for k, (sig, tau) in enumerate(
+            ((self.current_sigma, self.current_tau_s), (self.tether_sigma, self.tether_tau_s))
+        ):
             a = math.exp(-dt / tau) if tau > 0.0 else 0.0
             b = sig * math.sqrt(1.0 - a * a)
             e[12 + 4 * k] = a
-            e[13 + 4 * k:15 + 4 * k] = b      # horizontal components only
+            e[13 + 4 * k : 15 + 4 * k] = b  # horizontal components only
             e[15 + 4 * k] = 0.0
 
     @property
@@ -353,17 +372,43 @@ class SixDofPlant(Plant):
         if self._idx >= NOISE_BLOCK:
             self._rng.standard_normal(out=self._nz)
             self._idx = 0
-        self._idx = _step(self._x, self._thr, self._tau6, u, self._lag_dt, self._par,
-                          self._mats, self._B6, self._ext, self._nz, self._idx, self._work)
+        self._idx = _step(
+            self._x,
+            self._thr,
+            self._tau6,
+            u,
+            self._lag_dt,
+            self._par,
+            self._mats,
+            self._B6,
+            self._ext,
+            self._nz,
+            self._idx,
+            self._work,
+        )
 
     def derivative(self, x, tau6=None) -> np.ndarray:
         """State derivative of x = [eta6, nu6] (12) under the body wrench tau6 (default: the
         current thruster wrench), with the current and tether acting now."""
         out = np.zeros(12)
         tau6 = self._tau6 if tau6 is None else np.asarray(tau6, dtype=float)
-        _deriv(np.asarray(x, dtype=float), tau6, self._vc, self._fext, self._Minv, self._MRB,
-               self._MA, self._Dl, self._Dn, self._W, self._Bf, self._rg, self._rb, self._rt,
-               out)
+        _deriv(
+            np.asarray(x, dtype=float),
+            tau6,
+            self._vc,
+            self._fext,
+            self._Minv,
+            self._MRB,
+            self._MA,
+            self._Dl,
+            self._Dn,
+            self._W,
+            self._Bf,
+            self._rg,
+            self._rb,
+            self._rt,
+            out,
+        )
         return out
 
     # -- state ------------------------------------------------------------------------------
@@ -414,8 +459,14 @@ class SixDofPlant(Plant):
         cr, sr = math.cos(phi / 2), math.sin(phi / 2)
         cp, sp = math.cos(th / 2), math.sin(th / 2)
         cy, sy = math.cos(psi / 2), math.sin(psi / 2)
-        return np.array([sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
-                         cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy])
+        return np.array(
+            [
+                sr * cp * cy - cr * sp * sy,
+                cr * sp * cy + sr * cp * sy,
+                cr * cp * sy - sr * sp * cy,
+                cr * cp * cy + sr * sp * sy,
+            ]
+        )
 
     @property
     def M(self) -> np.ndarray:

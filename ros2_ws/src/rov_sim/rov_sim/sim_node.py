@@ -19,6 +19,7 @@ immediate advance from inside the command callback when the ack arrives and paci
 callback blocks and there is no thread. A real-vehicle bridge replaces this node by publishing
 the same sensor topics.
 """
+
 import math
 import time
 
@@ -30,10 +31,15 @@ from sensor_msgs.msg import JointState
 
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert
-from rov_msgs_py.node_utils import (LeanNode, Param, ParamSet, create_sensor_publishers,
-                                   find_config, spin_node)
+from rov_msgs_py.node_utils import (
+    LeanNode,
+    Param,
+    ParamSet,
+    create_sensor_publishers,
+    find_config,
+    spin_node,
+)
 from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
-
 from rov_sim.dynamics import Paper4DofPlant
 from rov_sim.plant6dof import SixDofPlant
 from rov_sim.plants import PLANTS  # noqa: F401 - the registry, re-exported here
@@ -51,7 +57,7 @@ GRAPH_SETTLE_NS = 300_000_000
 #: instead of bursting to catch up
 PACING_MAX_LAG_NS = NS // 2
 #: most frames one timer tick may advance when not waiting for acks
-MAX_STEPS_PER_TICK = 20     # <= the sensor/odom queue depth
+MAX_STEPS_PER_TICK = 20  # <= the sensor/odom queue depth
 
 
 def _dt_check(v):
@@ -62,57 +68,167 @@ def _dt_check(v):
 
 
 SPECS = [
-    Param('dt', 0.01, 'RK4 integration step (s, sim time)', lo=0.001, hi=0.05,
-          read_only=True, validator=_dt_check),
-    Param('frame_period_s', 0.02,
-          'lockstep frame: /clock step and ack period (s, a whole multiple of dt); the other '
-          'nodes run their timers at this period', lo=0.001, hi=0.1, read_only=True,
-          validator=_dt_check),
+    Param(
+        'dt',
+        0.01,
+        'RK4 integration step (s, sim time)',
+        lo=0.001,
+        hi=0.05,
+        read_only=True,
+        validator=_dt_check,
+    ),
+    Param(
+        'frame_period_s',
+        0.02,
+        'lockstep frame: /clock step and ack period (s, a whole multiple of dt); the other '
+        'nodes run their timers at this period',
+        lo=0.001,
+        hi=0.1,
+        read_only=True,
+        validator=_dt_check,
+    ),
     Param('lockstep', True, 'advance only after a thruster command stamped >= the frame time'),
-    Param('lockstep_timeout_s', 0.25, 'wall seconds to wait for the ack before stepping anyway',
-          lo=0.001, hi=60.0),
-    Param('speed', 1.0, 'sim seconds per wall second (0 = as fast as the graph allows)',
-          lo=0.0, hi=1000.0),
-    Param('plant', 'paper4dof', 'plant model: paper4dof (paper eqs. 1-2) | 6dof (Fossen, '
-          'thruster dynamics, current velocity)', choices=PLANTS, read_only=True),
+    Param(
+        'lockstep_timeout_s',
+        0.25,
+        'wall seconds to wait for the ack before stepping anyway',
+        lo=0.001,
+        hi=60.0,
+    ),
+    Param(
+        'speed',
+        1.0,
+        'sim seconds per wall second (0 = as fast as the graph allows)',
+        lo=0.0,
+        hi=1000.0,
+    ),
+    Param(
+        'plant',
+        'paper4dof',
+        'plant model: paper4dof (paper eqs. 1-2) | 6dof (Fossen, '
+        'thruster dynamics, current velocity)',
+        choices=PLANTS,
+        read_only=True,
+    ),
     Param('noise', 'field', 'sensor noise profile', choices=PROFILES, read_only=True),
     Param('seed', 1, 'random seed of the sensor noise', lo=0, hi=2**31 - 1, read_only=True),
-    Param('initial_pose', [0.0, 0.0, 5.0, 0.0], 'initial pose [N, E, D (m), yaw_deg]',
-          length=4, read_only=True),
-    Param('current_force_ned', [50.0, 50.0, 0.0, 0.0],
-          'constant current force in NED [X_N, X_E, Z, N] (N, N m); settable at run time',
-          length=4, lo=-1000.0, hi=1000.0),
-    Param('current_from_force', True,
-          '6dof: current velocity = the one that loads the vehicle like current_force_ned '
-          '(so force events work on both plants); false = current_velocity_ned', read_only=True),
-    Param('current_velocity_ned', [0.15, 0.15, 0.0],
-          '6dof: mean NED current velocity (m/s) when current_from_force is false',
-          length=3, lo=-5.0, hi=5.0),
-    Param('current_gm_sigma', 0.02, '6dof: std of the Gauss-Markov current variation (m/s, '
-          'horizontal)', lo=0.0, hi=2.0, read_only=True),
-    Param('current_gm_tau_s', 300.0, '6dof: correlation time of the current variation (s)',
-          lo=1.0, hi=1.0e6, read_only=True),
-    Param('tether_force_ned', [0.0, 0.0, 0.0], '6dof: mean tether force in NED (N) at the '
-          "vehicle file's tether point", length=3, lo=-1000.0, hi=1000.0),
-    Param('tether_gm_sigma_n', 0.0, '6dof: std of the Gauss-Markov tether force variation (N, '
-          'horizontal)', lo=0.0, hi=500.0, read_only=True),
-    Param('tether_gm_tau_s', 120.0, '6dof: correlation time of the tether force variation (s)',
-          lo=1.0, hi=1.0e6, read_only=True),
-    Param('thruster_dynamics', True, '6dof: thruster lag, deadband and thrust curve of the '
-          'vehicle file (false = ideal linear thrusters)', read_only=True),
-    Param('usbl_transceiver_ned', [0.0, 0.0, 0.0], 'topside USBL transceiver position (m, NED); '
-          'the USBL noise grows with the slant range to it', length=3, read_only=True),
-    Param('vehicle_file', '', 'vehicle description YAML ("" = rov_msgs_py argus_mini.yaml)',
-          read_only=True),
-    Param('command_timeout_s', 0.5, 'sim seconds after which a thruster command is stale (zero)',
-          lo=0.0, hi=60.0),
-    Param('wait_for_graph_s', 10.0,
-          'wall seconds to wait for a thrusters/command publisher before the first frame',
-          lo=0.0, hi=600.0, read_only=True),
-    Param('wait_for_nodes', ['ekf', 'dp_controller', 'thrust_allocator'],
-          'nodes (in this namespace) that must be up before frame 0; [""] = none'),
-    Param('paused', False, 'hold the simulation (sim time stops; the launcher starts the run '
-          'paused and releases it once the operator is connected)'),
+    Param(
+        'initial_pose',
+        [0.0, 0.0, 5.0, 0.0],
+        'initial pose [N, E, D (m), yaw_deg]',
+        length=4,
+        read_only=True,
+    ),
+    Param(
+        'current_force_ned',
+        [50.0, 50.0, 0.0, 0.0],
+        'constant current force in NED [X_N, X_E, Z, N] (N, N m); settable at run time',
+        length=4,
+        lo=-1000.0,
+        hi=1000.0,
+    ),
+    Param(
+        'current_from_force',
+        True,
+        '6dof: current velocity = the one that loads the vehicle like current_force_ned '
+        '(so force events work on both plants); false = current_velocity_ned',
+        read_only=True,
+    ),
+    Param(
+        'current_velocity_ned',
+        [0.15, 0.15, 0.0],
+        '6dof: mean NED current velocity (m/s) when current_from_force is false',
+        length=3,
+        lo=-5.0,
+        hi=5.0,
+    ),
+    Param(
+        'current_gm_sigma',
+        0.02,
+        '6dof: std of the Gauss-Markov current variation (m/s, horizontal)',
+        lo=0.0,
+        hi=2.0,
+        read_only=True,
+    ),
+    Param(
+        'current_gm_tau_s',
+        300.0,
+        '6dof: correlation time of the current variation (s)',
+        lo=1.0,
+        hi=1.0e6,
+        read_only=True,
+    ),
+    Param(
+        'tether_force_ned',
+        [0.0, 0.0, 0.0],
+        "6dof: mean tether force in NED (N) at the vehicle file's tether point",
+        length=3,
+        lo=-1000.0,
+        hi=1000.0,
+    ),
+    Param(
+        'tether_gm_sigma_n',
+        0.0,
+        '6dof: std of the Gauss-Markov tether force variation (N, horizontal)',
+        lo=0.0,
+        hi=500.0,
+        read_only=True,
+    ),
+    Param(
+        'tether_gm_tau_s',
+        120.0,
+        '6dof: correlation time of the tether force variation (s)',
+        lo=1.0,
+        hi=1.0e6,
+        read_only=True,
+    ),
+    Param(
+        'thruster_dynamics',
+        True,
+        '6dof: thruster lag, deadband and thrust curve of the '
+        'vehicle file (false = ideal linear thrusters)',
+        read_only=True,
+    ),
+    Param(
+        'usbl_transceiver_ned',
+        [0.0, 0.0, 0.0],
+        'topside USBL transceiver position (m, NED); '
+        'the USBL noise grows with the slant range to it',
+        length=3,
+        read_only=True,
+    ),
+    Param(
+        'vehicle_file',
+        '',
+        'vehicle description YAML ("" = rov_msgs_py argus_mini.yaml)',
+        read_only=True,
+    ),
+    Param(
+        'command_timeout_s',
+        0.5,
+        'sim seconds after which a thruster command is stale (zero)',
+        lo=0.0,
+        hi=60.0,
+    ),
+    Param(
+        'wait_for_graph_s',
+        10.0,
+        'wall seconds to wait for a thrusters/command publisher before the first frame',
+        lo=0.0,
+        hi=600.0,
+        read_only=True,
+    ),
+    Param(
+        'wait_for_nodes',
+        ['ekf', 'dp_controller', 'thrust_allocator'],
+        'nodes (in this namespace) that must be up before frame 0; [""] = none',
+    ),
+    Param(
+        'paused',
+        False,
+        'hold the simulation (sim time stops; the launcher starts the run '
+        'paused and releases it once the operator is connected)',
+    ),
     Param('publish_clock', True, 'publish /clock (the sim owns time)', read_only=True),
 ]
 
@@ -137,8 +253,10 @@ class SimNode(LeanNode):
         self.dt_ns = int(round(p['dt'] * NS))
         frame_ns = int(round(p['frame_period_s'] * NS))
         if frame_ns < self.dt_ns or frame_ns % self.dt_ns:
-            self.get_logger().error(f'frame_period_s {p["frame_period_s"]} is not a whole multiple'
-                                    f' of dt {p["dt"]}; using dt')
+            self.get_logger().error(
+                f'frame_period_s {p["frame_period_s"]} is not a whole multiple'
+                f' of dt {p["dt"]}; using dt'
+            )
             frame_ns = self.dt_ns
         self.frame_ns = frame_ns
         self.substeps = frame_ns // self.dt_ns
@@ -148,29 +266,37 @@ class SimNode(LeanNode):
         eta0 = [pose[0], pose[1], pose[2], math.radians(pose[3])]
         self.plant_name = p['plant']
         if self.plant_name == '6dof':
-            cur = (p['current_velocity_ned'] if not p['current_from_force'] else [0.0, 0.0, 0.0])
+            cur = p['current_velocity_ned'] if not p['current_from_force'] else [0.0, 0.0, 0.0]
             self.plant = SixDofPlant(
-                self.vehicle, current_ned=cur, eta0=eta0, current_sigma=p['current_gm_sigma'],
-                current_tau_s=p['current_gm_tau_s'], tether_ned=p['tether_force_ned'],
-                tether_sigma=p['tether_gm_sigma_n'], tether_tau_s=p['tether_gm_tau_s'],
-                seed=p['seed'], thruster_dynamics=p['thruster_dynamics'])
+                self.vehicle,
+                current_ned=cur,
+                eta0=eta0,
+                current_sigma=p['current_gm_sigma'],
+                current_tau_s=p['current_gm_tau_s'],
+                tether_ned=p['tether_force_ned'],
+                tether_sigma=p['tether_gm_sigma_n'],
+                tether_tau_s=p['tether_gm_tau_s'],
+                seed=p['seed'],
+                thruster_dynamics=p['thruster_dynamics'],
+            )
             if p['current_from_force']:
                 self.plant.set_current(p['current_force_ned'])
         else:
             self.plant = Paper4DofPlant(self.vehicle, p['current_force_ned'], eta0)
-        self.sensors = SensorSuite(p['noise'], p['seed'],
-                                   usbl_transceiver_ned=p['usbl_transceiver_ned'])
+        self.sensors = SensorSuite(
+            p['noise'], p['seed'], usbl_transceiver_ned=p['usbl_transceiver_ned']
+        )
 
         # counters / state (read by tests and diagnostics)
-        self.k = 0                      # frame index; t_k = k * dt_ns
-        self.frames = 0                 # frames published
-        self.steps = 0                  # RK4 steps taken
-        self.timeouts = 0               # lockstep timeouts
+        self.k = 0  # frame index; t_k = k * dt_ns
+        self.frames = 0  # frames published
+        self.steps = 0  # RK4 steps taken
+        self.timeouts = 0  # lockstep timeouts
         self.rejected_commands = 0
         self.accepted_commands = 0
-        self.stale_steps = 0            # steps integrated with zero thrust (stale / no command)
-        self._cmd_u = None              # last good command
-        self._cmd_ns = None             # its age reference (stamp, or arrival if in the future)
+        self.stale_steps = 0  # steps integrated with zero thrust (stale / no command)
+        self._cmd_u = None  # last good command
+        self._cmd_ns = None  # its age reference (stamp, or arrival if in the future)
         self._acked = False
         self._started = False
         self._graph_ready_ns = None
@@ -180,12 +306,17 @@ class SimNode(LeanNode):
         self._anchor_sim_ns = 0
 
         self.pub_gt = self.create_publisher(Odometry, c.TOPIC_GROUND_TRUTH, c.QOS_ODOM)
-        self.pub_dvl, self.pub_usbl, self.pub_pressure, self.pub_compass = \
-            create_sensor_publishers(self)
-        self.pub_clock = (self.create_publisher(ClockMsg, c.TOPIC_CLOCK, c.QOS_CLOCK)
-                          if p['publish_clock'] else None)
-        self.sub_cmd = self.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd,
-                                                c.QOS_COMMAND)
+        self.pub_dvl, self.pub_usbl, self.pub_pressure, self.pub_compass = create_sensor_publishers(
+            self
+        )
+        self.pub_clock = (
+            self.create_publisher(ClockMsg, c.TOPIC_CLOCK, c.QOS_CLOCK)
+            if p['publish_clock']
+            else None
+        )
+        self.sub_cmd = self.create_subscription(
+            JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND
+        )
         self._wall_clock = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = None
         self._make_timer()
@@ -200,7 +331,8 @@ class SimNode(LeanNode):
             f'sim: plant {self.plant_name}, vehicle "{self.vehicle.name}" ({self.vehicle_path}), '
             f'noise profile "{p["noise"]}", seed {p["seed"]}, {cur}, dt {p["dt"]} s, lockstep '
             f'{p["lockstep"]}, '
-            f'speed {p["speed"]}, initial pose {pose}')
+            f'speed {p["speed"]}, initial pose {pose}'
+        )
 
     # ------------------------------------------------------------------------------------------
     @property
@@ -254,7 +386,7 @@ class SimNode(LeanNode):
         elif name == 'paused':
             self.get_logger().info('paused' if value else 'running')
             self._reanchor(time.monotonic_ns())
-            self._frame_wall_ns = time.monotonic_ns()   # no lockstep timeout for the pause
+            self._frame_wall_ns = time.monotonic_ns()  # no lockstep timeout for the pause
 
     # ------------------------------------------------------------------------------------------
     def _on_cmd(self, msg: JointState):
@@ -262,8 +394,10 @@ class SimNode(LeanNode):
             t, u = convert.thruster_command_from_msg(msg)
         except convert.MessageError as e:
             self.rejected_commands += 1
-            self.get_logger().warning(f'rejected thruster command ({e}); keeping the last good '
-                                      'one', throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'rejected thruster command ({e}); keeping the last good one',
+                throttle_duration_sec=1.0,
+            )
             return
         stamp_ns = convert.stamp_to_ns(msg.header.stamp)
         self.accepted_commands += 1
@@ -288,9 +422,10 @@ class SimNode(LeanNode):
             if missing:
                 self.get_logger().warning(
                     f'graph incomplete after {waited:.1f} s (missing: {", ".join(missing)}); '
-                    'starting anyway')
+                    'starting anyway'
+                )
             elif self._graph_ready_ns is None:
-                self._graph_ready_ns = now          # let endpoint matching settle
+                self._graph_ready_ns = now  # let endpoint matching settle
                 return
             elif now - self._graph_ready_ns < GRAPH_SETTLE_NS:
                 return
@@ -307,7 +442,9 @@ class SimNode(LeanNode):
                 self.get_logger().warning(
                     f'no {c.TOPIC_THRUSTER_CMD} stamped >= {self.sim_time_ns / NS:.3f} s within '
                     f'{self.params["lockstep_timeout_s"]} s wall; stepping anyway '
-                    f'({self.timeouts} timeouts)', throttle_duration_sec=2.0)
+                    f'({self.timeouts} timeouts)',
+                    throttle_duration_sec=2.0,
+                )
                 self._acked = True
             else:
                 return
@@ -325,7 +462,7 @@ class SimNode(LeanNode):
         allowed = self._anchor_sim_ns + speed * (now_ns - self._anchor_wall_ns)
         next_ns = self.sim_time_ns + self.frame_ns
         if allowed - next_ns > PACING_MAX_LAG_NS * max(speed, 1.0):
-            self._reanchor(now_ns - int(self.frame_ns / speed))   # graph stalled: no burst
+            self._reanchor(now_ns - int(self.frame_ns / speed))  # graph stalled: no burst
             return True
         return next_ns <= allowed
 
@@ -342,13 +479,12 @@ class SimNode(LeanNode):
             for i in range(self.substeps):
                 self._step()
                 if i < self.substeps - 1:
-                    self._publish_sensors()        # sensors due inside the frame, own stamps
+                    self._publish_sensors()  # sensors due inside the frame, own stamps
             self._publish_frame(now_ns)
 
     def _current_command(self) -> np.ndarray:
         t = self.sim_time_ns
-        if self._cmd_u is None or \
-                t - self._cmd_ns > self.params['command_timeout_s'] * NS:
+        if self._cmd_u is None or t - self._cmd_ns > self.params['command_timeout_s'] * NS:
             self.stale_steps += 1
             return np.zeros(c.N_THRUSTERS)
         return self._cmd_u
@@ -364,7 +500,7 @@ class SimNode(LeanNode):
         stamp = convert.ns_to_stamp(t_ns)
         gt = convert.odometry_to_msg(t_ns / NS, self.plant.eta, self.plant.nu)
         gt.header.stamp = stamp
-        if self.plant_name == '6dof':       # full attitude and the roll / pitch rates
+        if self.plant_name == '6dof':  # full attitude and the roll / pitch rates
             q = self.plant.quaternion
             o = gt.pose.pose.orientation
             o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
@@ -384,7 +520,7 @@ class SimNode(LeanNode):
             return
         eta, nu = self.plant.eta, self.plant.nu
         for m in self.sensors.sample(t_ns, eta, nu):
-            t = m.t_ns / NS                  # stamped at the measurement time (latency)
+            t = m.t_ns / NS  # stamped at the measurement time (latency)
             stamp = convert.ns_to_stamp(m.t_ns)
             if m.name == 'usbl':
                 msg = convert.usbl_to_msg(t, m.value, m.sigma[0], m.sigma[2])
@@ -401,11 +537,11 @@ class SimNode(LeanNode):
             msg.header.stamp = stamp
             pub.publish(msg)
 
-
     def on_shutdown(self):
         self.get_logger().info(
             f'sim: stopped at t = {self.sim_time_ns / NS:.2f} s after {self.steps} steps, '
-            f'{self.timeouts} lockstep timeouts, {self.rejected_commands} rejected commands')
+            f'{self.timeouts} lockstep timeouts, {self.rejected_commands} rejected commands'
+        )
 
 
 def main(args=None):

@@ -1,8 +1,12 @@
 """DP control laws, selectable by name: make_law(name, params)."""
+
 from typing import Optional
 
-from rov_dp_controller.laws.adaptive_backstepping import (AdaptiveBacksteppingLaw,
-                                                           DisturbanceAdaptiveLaw, phi_matrix)
+from rov_dp_controller.laws.adaptive_backstepping import (
+    AdaptiveBacksteppingLaw,
+    DisturbanceAdaptiveLaw,
+    phi_matrix,
+)
 from rov_dp_controller.laws.base import DpLaw, backstepping_signals
 from rov_dp_controller.laws.integral_backstepping import IntegralBacksteppingLaw
 from rov_dp_controller.laws.pd_bias import PdBiasLaw
@@ -16,9 +20,20 @@ LAWS = {
     SlidingModeLaw.name: SlidingModeLaw,
 }
 
-_ADAPTIVE_KEYS = ('K1', 'K2', 'gamma', 'psi_hat_initial', 'discretization', 'projection',
-                  'psi_lo', 'psi_hi', 'psi_eps', 'anti_windup', 'composite_gain',
-                  'composite_filter_s')
+_ADAPTIVE_KEYS = (
+    'K1',
+    'K2',
+    'gamma',
+    'psi_hat_initial',
+    'discretization',
+    'projection',
+    'psi_lo',
+    'psi_hi',
+    'psi_eps',
+    'anti_windup',
+    'composite_gain',
+    'composite_filter_s',
+)
 
 #: parameter keys each law takes from the controller's parameter set
 _KEYS = {
@@ -26,8 +41,14 @@ _KEYS = {
     DisturbanceAdaptiveLaw.name: _ADAPTIVE_KEYS,
     IntegralBacksteppingLaw.name: ('K1', 'K2', 'K_I', 'psi_hat_initial'),
     PdBiasLaw.name: ('Kp', 'Kd', 'bias_time_constant'),
-    SlidingModeLaw.name: ('K1', 'K2', 'smc_boundary', 'smc_gain_rate', 'smc_gain_max',
-                          'psi_hat_initial'),
+    SlidingModeLaw.name: (
+        'K1',
+        'K2',
+        'smc_boundary',
+        'smc_gain_rate',
+        'smc_gain_max',
+        'psi_hat_initial',
+    ),
 }
 
 
@@ -47,6 +68,16 @@ def make_law(name: str, params: Optional[dict] = None) -> DpLaw:
     return LAWS[name](**law_params(name, params or {}))
 
 
-__all__ = ['DpLaw', 'AdaptiveBacksteppingLaw', 'DisturbanceAdaptiveLaw',
-           'IntegralBacksteppingLaw', 'PdBiasLaw', 'SlidingModeLaw', 'phi_matrix', 'backstepping_signals', 'make_law',
-           'law_names', 'LAWS']
+__all__ = [
+    'DpLaw',
+    'AdaptiveBacksteppingLaw',
+    'DisturbanceAdaptiveLaw',
+    'IntegralBacksteppingLaw',
+    'PdBiasLaw',
+    'SlidingModeLaw',
+    'phi_matrix',
+    'backstepping_signals',
+    'make_law',
+    'law_names',
+    'LAWS',
+]

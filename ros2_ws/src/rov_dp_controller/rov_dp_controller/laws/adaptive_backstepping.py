@@ -61,6 +61,7 @@ achieved wrench for the interval the composite step is skipped.
 
 Pure module: numpy and rov_msgs_py (contract, kinematics) only.
 """
+
 import math
 
 import numpy as np
@@ -74,10 +75,40 @@ from rov_msgs_py.kinematics import rot_z
 DISTURBANCE_INDICES = (12, 13, 14)
 
 #: default physical bounds of Psi (eq. 28 order): masses and damping positive, bounded current
-PSI_LO_DEFAULT = [2.0, 2.0, 2.0, 0.2, 1.0, 1.0, 1.0, 0.1, 1.0, 1.0, 1.0, 0.1, -500.0, -300.0,
-                  -300.0]
-PSI_HI_DEFAULT = [2000.0, 2000.0, 3000.0, 200.0, 3000.0, 3000.0, 3000.0, 300.0, 5000.0, 5000.0,
-                  5000.0, 500.0, 500.0, 300.0, 300.0]
+PSI_LO_DEFAULT = [
+    2.0,
+    2.0,
+    2.0,
+    0.2,
+    1.0,
+    1.0,
+    1.0,
+    0.1,
+    1.0,
+    1.0,
+    1.0,
+    0.1,
+    -500.0,
+    -300.0,
+    -300.0,
+]
+PSI_HI_DEFAULT = [
+    2000.0,
+    2000.0,
+    3000.0,
+    200.0,
+    3000.0,
+    3000.0,
+    3000.0,
+    300.0,
+    5000.0,
+    5000.0,
+    5000.0,
+    500.0,
+    500.0,
+    300.0,
+    300.0,
+]
 PSI_EPS_DEFAULT = [1.0, 1.0, 1.0, 0.1, 0.5, 0.5, 0.5, 0.05, 0.5, 0.5, 0.5, 0.05, 5.0, 5.0, 5.0]
 DISCRETIZATIONS = ('implicit', 'euler')
 
@@ -87,10 +118,10 @@ def phi_matrix(nu, nu_v_dot, psi: float) -> np.ndarray:
     nu = np.asarray(nu, dtype=float)
     nu_v_dot = np.asarray(nu_v_dot, dtype=float)
     Phi = np.zeros((N_PSI, 4))
-    Phi[0:4, :] = np.diag(nu_v_dot)                   # m11..m44
-    Phi[4:8, :] = np.diag(nu)                         # X_u..N_r
-    Phi[8:12, :] = np.diag(np.abs(nu) * nu)           # X_|u|u..N_|r|r
-    Phi[12, 2] = 1.0                                  # g_z
+    Phi[0:4, :] = np.diag(nu_v_dot)  # m11..m44
+    Phi[4:8, :] = np.diag(nu)  # X_u..N_r
+    Phi[8:12, :] = np.diag(np.abs(nu) * nu)  # X_|u|u..N_|r|r
+    Phi[12, 2] = 1.0  # g_z
     # rows tau_cN, tau_cE of -J^T(psi) tau_c, u and v columns: -R_z(psi) on the N-E block
     Phi[13:15, 0:2] = -rot_z(psi)[:2, :2]
     return Phi
@@ -105,13 +136,13 @@ def default_gamma() -> np.ndarray:
 
 def anti_windup_mask(e2_bar, tau_cmd, tau_ach, tol_abs=2.0, tol_rel=0.02) -> np.ndarray:
     """Per DOF: True where adaptation must stop, i.e. the command was not delivered
-    (|cmd - ach| > tol_abs + tol_rel |cmd|) and e2_bar < 0 drives Phi^T Psi_hat further toward the
-    undelivered excess (sign(cmd - ach)); -Gamma Phi e2 raises the command in DOF j when e2_j < 0."""
+    (|cmd - ach| > tol_abs + tol_rel |cmd|) and e2_bar < 0 drives Phi^T Psi_hat further toward
+    the undelivered excess (sign(cmd - ach)); -Gamma Phi e2 raises the command in DOF j when
+    e2_j < 0."""
     e2 = np.asarray(e2_bar, dtype=float)
     d = np.asarray(tau_cmd, dtype=float) - np.asarray(tau_ach, dtype=float)
     short = np.abs(d) > tol_abs + tol_rel * np.abs(np.asarray(tau_cmd, dtype=float))
     return short & (e2 * d < 0.0)
-
 
 
 class FixedModelFeedforward:
@@ -121,8 +152,11 @@ class FixedModelFeedforward:
     Psi_0 = np.zeros(N_PSI)
 
     def _set_psi_0(self, psi_hat_initial):
-        self.Psi_0 = (np.zeros(N_PSI) if psi_hat_initial is None
-                      else np.asarray(psi_hat_initial, dtype=float).reshape(N_PSI).copy())
+        self.Psi_0 = (
+            np.zeros(N_PSI)
+            if psi_hat_initial is None
+            else np.asarray(psi_hat_initial, dtype=float).reshape(N_PSI).copy()
+        )
 
     def _configure_psi_0(self, params: dict):
         if 'psi_hat_initial' in params:
@@ -137,21 +171,36 @@ class FixedModelFeedforward:
             return np.zeros(4)
         return phi_matrix(nu, nu_v_dot, float(psi)).T @ self.Psi_0
 
+
 class AdaptiveBacksteppingLaw(DpLaw):
     """Theorem 1. Gains: K1, K2 (4 diagonal or 4x4), gamma (15 diagonal or 15x15),
     psi_hat_initial (15). Defaults: the paper's field-trial gains."""
 
     name = 'adaptive-backstepping'
 
-    def __init__(self, K1=(0.5, 0.5, 0.5, 10.0), K2=(30.0, 30.0, 30.0, 0.5), gamma=None,
-                 psi_hat_initial=None, discretization='implicit', projection=True,
-                 psi_lo=None, psi_hi=None, psi_eps=None, anti_windup=True,
-                 composite_gain=0.0, composite_filter_s=0.5):
+    def __init__(
+        self,
+        K1=(0.5, 0.5, 0.5, 10.0),
+        K2=(30.0, 30.0, 30.0, 0.5),
+        gamma=None,
+        psi_hat_initial=None,
+        discretization='implicit',
+        projection=True,
+        psi_lo=None,
+        psi_hi=None,
+        psi_eps=None,
+        anti_windup=True,
+        composite_gain=0.0,
+        composite_filter_s=0.5,
+    ):
         self.K1 = diag4(K1, 'K1')
         self.K2 = diag4(K2, 'K2')
         self.Gamma = self._gamma_matrix(default_gamma() if gamma is None else gamma)
-        self.Psi_hat_0 = (np.zeros(N_PSI) if psi_hat_initial is None
-                          else np.asarray(psi_hat_initial, dtype=float).reshape(N_PSI).copy())
+        self.Psi_hat_0 = (
+            np.zeros(N_PSI)
+            if psi_hat_initial is None
+            else np.asarray(psi_hat_initial, dtype=float).reshape(N_PSI).copy()
+        )
         self.discretization = discretization
         if discretization not in DISCRETIZATIONS:
             raise ValueError(f'discretization must be one of {DISCRETIZATIONS}')
@@ -163,10 +212,10 @@ class AdaptiveBacksteppingLaw(DpLaw):
         self.composite_gain = float(composite_gain)
         self.composite_filter_s = float(composite_filter_s)
         self._check_composite()
-        self._achieved = None       # (tau commanded, tau achieved) of the previous step
+        self._achieved = None  # (tau commanded, tau achieved) of the previous step
         self.reset()
         self.aw_active = np.zeros(4, dtype=bool)
-        self.last = None          # BacksteppingSignals of the last compute (diagnostics)
+        self.last = None  # BacksteppingSignals of the last compute (diagnostics)
         self.last_Phi = None
 
     def _gamma_matrix(self, gamma) -> np.ndarray:
@@ -210,7 +259,7 @@ class AdaptiveBacksteppingLaw(DpLaw):
         self.Psi_hat = self.Psi_hat_0.copy()
         self._achieved = None
         self.last = None
-        self._comp_prev = None       # (nu, psi) of the previous step
+        self._comp_prev = None  # (nu, psi) of the previous step
         self._Wf = np.zeros((N_PSI, 4))
         self._tau_f = np.zeros(4)
         self.prediction_error = None
@@ -262,28 +311,28 @@ class AdaptiveBacksteppingLaw(DpLaw):
         sig = backstepping_signals(eta, nu, ref, self.K1)
         Phi = phi_matrix(nu, sig.nu_v_dot, float(eta[3]))
         if self.discretization == 'euler':
-            tau = -self.K2 @ sig.e2_bar - sig.e1 + Phi.T @ self.Psi_hat      # eq. 15
+            tau = -self.K2 @ sig.e2_bar - sig.e1 + Phi.T @ self.Psi_hat  # eq. 15
             if dt > 0.0:
                 e2 = self._e2_for_adaptation(sig.e2_bar)
-                self._integrate(-self.Gamma @ Phi @ e2, dt)                  # eq. 16
+                self._integrate(-self.Gamma @ Phi @ e2, dt)  # eq. 16
         else:
             if dt > 0.0:
                 e2 = self._e2_for_adaptation(sig.e2_bar)
                 m_hat = np.maximum(self.Psi_hat[0:4], np.maximum(self.psi_lo[0:4], 1.0))
                 A = np.eye(4) + 0.5 * dt * dt * (Phi.T @ self.Gamma @ Phi) / m_hat[:, None]
                 e2_m = np.linalg.solve(A, e2)
-                self._integrate(-self.Gamma @ Phi @ e2_m, dt)                # eq. 16
-            tau = -self.K2 @ sig.e2_bar - sig.e1 + Phi.T @ self.Psi_hat      # eq. 15
+                self._integrate(-self.Gamma @ Phi @ e2_m, dt)  # eq. 16
+            tau = -self.K2 @ sig.e2_bar - sig.e1 + Phi.T @ self.Psi_hat  # eq. 15
         self.last, self.last_Phi = sig, Phi
         return tau
 
     def _integrate(self, Psi_hat_dot: np.ndarray, dt: float):
         """One step of eq. 16, through the projection when enabled."""
         if self.projection:
-            Psi_hat_dot = project(self.Psi_hat, Psi_hat_dot, self.psi_lo, self.psi_hi,
-                                  self.psi_eps)
-            self.Psi_hat = clamp_to_layer(self.Psi_hat + dt * Psi_hat_dot, self.psi_lo,
-                                          self.psi_hi, self.psi_eps)
+            Psi_hat_dot = project(self.Psi_hat, Psi_hat_dot, self.psi_lo, self.psi_hi, self.psi_eps)
+            self.Psi_hat = clamp_to_layer(
+                self.Psi_hat + dt * Psi_hat_dot, self.psi_lo, self.psi_hi, self.psi_eps
+            )
             # an estimate that starts outside (Psi_hat = 0 below a mass bound) is moved to
             # the layer edge lo - eps at the first step and may then only move inward
         else:

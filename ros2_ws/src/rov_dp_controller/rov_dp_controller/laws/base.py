@@ -6,6 +6,7 @@ ref = (eta_d, eta_d_dot, eta_d_ddot) from the reference model, in NED.
 J(psi) (paper eq. 1) and the heading wrap come from rov_msgs_py.kinematics, the size of Psi
 from the contract. Pure module: numpy and rov_msgs_py only.
 """
+
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -18,10 +19,9 @@ from rov_msgs_py.kinematics import wrap_angle as wrap
 
 def S(r: float) -> np.ndarray:
     """S(r) of eq. 9 on the N-E block, padded to 4x4 (zero row/column for D and psi)."""
-    return np.array([[0.0, -r, 0.0, 0.0],
-                     [r, 0.0, 0.0, 0.0],
-                     [0.0, 0.0, 0.0, 0.0],
-                     [0.0, 0.0, 0.0, 0.0]])
+    return np.array(
+        [[0.0, -r, 0.0, 0.0], [r, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]
+    )
 
 
 @dataclass
@@ -45,13 +45,13 @@ def backstepping_signals(eta, nu, ref, K1) -> BacksteppingSignals:
     Sr = S(r)
     d_eta = eta - eta_d
     d_eta[3] = wrap(d_eta[3])
-    e1 = JT @ d_eta                                   # eq. 11 (heading wrapped)
-    nu_d = JT @ eta_d_dot                             # reference velocity in BODY
+    e1 = JT @ d_eta  # eq. 11 (heading wrapped)
+    nu_d = JT @ eta_d_dot  # reference velocity in BODY
     nu_d_dot = JT @ eta_d_ddot - Sr @ (JT @ eta_d_dot)
-    e1_dot = (nu - nu_d) - Sr @ e1                    # eq. 17
-    nu_v = nu_d - K1 @ e1                             # eq. 13
-    nu_v_dot = nu_d_dot - K1 @ e1_dot                 # eq. 13, differentiated
-    e2_bar = nu - nu_v                                # eq. 14
+    e1_dot = (nu - nu_d) - Sr @ e1  # eq. 17
+    nu_v = nu_d - K1 @ e1  # eq. 13
+    nu_v_dot = nu_d_dot - K1 @ e1_dot  # eq. 13, differentiated
+    e2_bar = nu - nu_v  # eq. 14
     return BacksteppingSignals(e1, e1_dot, nu_d, nu_d_dot, nu_v, nu_v_dot, e2_bar)
 
 
@@ -72,14 +72,13 @@ class DpLaw(ABC):
     name = 'base'
 
     @abstractmethod
-    def compute(self, eta, nu, ref, dt: float) -> np.ndarray:
-        ...
+    def compute(self, eta, nu, ref, dt: float) -> np.ndarray: ...
 
     @abstractmethod
     def reset(self):
         """Reset the internal states (estimates, integrators) to their initial values."""
 
-    def configure(self, params: dict):
+    def configure(self, params: dict):  # noqa: B027 (an optional hook: the default keeps all)
         """Update gains at run time without resetting the states (keys the law knows)."""
 
     @property

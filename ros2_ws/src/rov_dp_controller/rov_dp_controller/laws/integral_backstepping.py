@@ -8,6 +8,7 @@ The integral is advanced by forward Euler in :meth:`_integrate`.
 
 Pure module: numpy only.
 """
+
 import numpy as np
 
 from rov_dp_controller.laws.adaptive_backstepping import FixedModelFeedforward
@@ -28,13 +29,18 @@ def routh_hurwitz_ki_limit(m, d, K1, K2) -> np.ndarray:
 class IntegralBacksteppingLaw(FixedModelFeedforward, DpLaw):
     name = 'integral-backstepping'
 
-    def __init__(self, K1=(5.0, 5.0, 5.0, 1.0), K2=(30.0, 30.0, 30.0, 30.0),
-                 K_I=(50.0, 50.0, 20.0, 50.0), psi_hat_initial=None):
+    def __init__(
+        self,
+        K1=(5.0, 5.0, 5.0, 1.0),
+        K2=(30.0, 30.0, 30.0, 30.0),
+        K_I=(50.0, 50.0, 20.0, 50.0),
+        psi_hat_initial=None,
+    ):
         self.K1 = diag4(K1, 'K1')
         self.K2 = diag4(K2, 'K2')
         self.K_I = diag4(K_I, 'K_I')
         self._set_psi_0(psi_hat_initial)
-        self.z = np.zeros(4)          # int e1
+        self.z = np.zeros(4)  # int e1
         self.last = None
 
     def configure(self, params: dict):
@@ -49,7 +55,7 @@ class IntegralBacksteppingLaw(FixedModelFeedforward, DpLaw):
 
     def compute(self, eta, nu, ref, dt: float) -> np.ndarray:
         sig = backstepping_signals(eta, nu, ref, self.K1)
-        tau = -self.K2 @ sig.e2_bar - sig.e1 - self.K_I @ self.z          # eq. 44
+        tau = -self.K2 @ sig.e2_bar - sig.e1 - self.K_I @ self.z  # eq. 44
         tau = tau + self._feedforward(nu, sig.nu_v_dot, eta[3])
         if dt > 0.0:
             self._integrate(sig.e1, dt)

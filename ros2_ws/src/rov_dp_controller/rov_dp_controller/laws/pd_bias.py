@@ -13,6 +13,7 @@ so b_hat is the NED force the PD needs in steady state (the current and the net 
 with a 100 s time constant; discretized exactly for the held e (forward Euler is exact for a pure
 integrator with e held over the sample). Pure module: numpy and rov_msgs_py only.
 """
+
 import numpy as np
 
 from rov_dp_controller.laws.base import DpLaw, diag4
@@ -24,8 +25,12 @@ from rov_msgs_py.kinematics import wrap_angle as wrap
 class PdBiasLaw(DpLaw):
     name = 'pd-bias'
 
-    def __init__(self, Kp=(30.0, 30.0, 40.0, 10.0), Kd=(0.2, 0.2, 0.1, 0.2),
-                 bias_time_constant=(100.0, 100.0, 100.0, 100.0)):
+    def __init__(
+        self,
+        Kp=(30.0, 30.0, 40.0, 10.0),
+        Kd=(0.2, 0.2, 0.1, 0.2),
+        bias_time_constant=(100.0, 100.0, 100.0, 100.0),
+    ):
         self.Kp = diag4(Kp, 'Kp')
         self.Kd = diag4(Kd, 'Kd')
         self.T_b = np.asarray(bias_time_constant, dtype=float).reshape(4)
@@ -57,7 +62,7 @@ class PdBiasLaw(DpLaw):
         e = eta - np.asarray(ref[0], dtype=float)
         e[3] = wrap(e[3])
         JT = J(float(eta[3])).T
-        tau = -JT @ (self.Kp @ e) - self.Kd @ nu - JT @ self.b_hat          # eq. 45
+        tau = -JT @ (self.Kp @ e) - self.Kd @ nu - JT @ self.b_hat  # eq. 45
         if dt > 0.0:
             self.b_hat = self.b_hat + dt * (self.Kp @ e) / self.T_b
         self.last_e = e

@@ -16,6 +16,7 @@ Psi_0 is a fixed nominal model (psi_hat_initial; zeros = no model); the switchin
 the surface is reached, so unknown bounded disturbances (the current) need no bound in advance.
 sat() is the boundary-layer saturation (no chattering). Pure module: numpy only.
 """
+
 import numpy as np
 
 from rov_dp_controller.laws.adaptive_backstepping import FixedModelFeedforward
@@ -25,10 +26,16 @@ from rov_dp_controller.laws.base import DpLaw, backstepping_signals, diag4
 class SlidingModeLaw(FixedModelFeedforward, DpLaw):
     name = 'sliding-mode'
 
-    def __init__(self, K1=(0.5, 0.5, 0.5, 1.0), K2=(30.0, 30.0, 30.0, 5.0),
-                 smc_boundary=(0.05, 0.05, 0.05, 0.05), smc_gain_rate=(2000.0, 2000.0, 2000.0,
-                                                                        200.0),
-                 smc_gain_max=(300.0, 300.0, 300.0, 50.0), smc_leak=0.0, psi_hat_initial=None):
+    def __init__(
+        self,
+        K1=(0.5, 0.5, 0.5, 1.0),
+        K2=(30.0, 30.0, 30.0, 5.0),
+        smc_boundary=(0.05, 0.05, 0.05, 0.05),
+        smc_gain_rate=(2000.0, 2000.0, 2000.0, 200.0),
+        smc_gain_max=(300.0, 300.0, 300.0, 50.0),
+        smc_leak=0.0,
+        psi_hat_initial=None,
+    ):
         self.K1 = diag4(K1, 'K1')
         self.K2 = diag4(K2, 'K2')
         self.phi = np.asarray(smc_boundary, dtype=float).reshape(4)
@@ -43,8 +50,11 @@ class SlidingModeLaw(FixedModelFeedforward, DpLaw):
         for k in ('K1', 'K2'):
             if k in params:
                 setattr(self, k, diag4(params[k], k))
-        for k, attr in (('smc_boundary', 'phi'), ('smc_gain_rate', 'gamma_k'),
-                        ('smc_gain_max', 'k_max')):
+        for k, attr in (
+            ('smc_boundary', 'phi'),
+            ('smc_gain_rate', 'gamma_k'),
+            ('smc_gain_max', 'k_max'),
+        ):
             if k in params:
                 setattr(self, attr, np.asarray(params[k], dtype=float).reshape(4))
         self._configure_psi_0(params)

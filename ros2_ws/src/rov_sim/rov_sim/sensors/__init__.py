@@ -20,6 +20,7 @@ slot ``t_ns // P_ns``. Each sensor draws from its own random stream (spawned fro
 stamped at the measurement time and returned by :meth:`SensorSuite.sample` at the first frame at
 or after ``t + latency``.
 """
+
 import bisect
 import math
 from typing import Dict, List
@@ -38,24 +39,53 @@ _D = math.radians
 
 #: the `field` profile (its rates are shared with `none`)
 FIELD_SPECS = {
-    'usbl': SensorSpec('usbl', NS_PER_S, (0.148, 0.148, 0.30), latency_s=0.5,
-                       outlier_prob=0.01, outlier_m=2.0, extra={'range_coeff': 0.005}),
-    'dvl': SensorSpec('dvl', NS_PER_S // 5, (0.01, 0.01, 0.01), bias_rw=(2e-4,) * 3,
-                      dropout_every_s=300.0, dropout_s=(1.0, 3.0)),
+    'usbl': SensorSpec(
+        'usbl',
+        NS_PER_S,
+        (0.148, 0.148, 0.30),
+        latency_s=0.5,
+        outlier_prob=0.01,
+        outlier_m=2.0,
+        extra={'range_coeff': 0.005},
+    ),
+    'dvl': SensorSpec(
+        'dvl',
+        NS_PER_S // 5,
+        (0.01, 0.01, 0.01),
+        bias_rw=(2e-4,) * 3,
+        dropout_every_s=300.0,
+        dropout_s=(1.0, 3.0),
+    ),
     'depth': SensorSpec('depth', NS_PER_S // 10, (0.02,), extra={'atm_offset_pa': 100.0}),
-    'compass': SensorSpec('compass', NS_PER_S // 10, (_D(0.5),),
-                          extra={'heading_bias_deg': 0.5}),
+    'compass': SensorSpec('compass', NS_PER_S // 10, (_D(0.5),), extra={'heading_bias_deg': 0.5}),
 }
 
 HARSH_SPECS = {
-    'usbl': SensorSpec('usbl', NS_PER_S, (0.30, 0.30, 0.60), latency_s=0.8, latency_jitter_s=0.2,
-                       outlier_prob=0.05, outlier_m=4.0, extra={'range_coeff': 0.01}),
-    'dvl': SensorSpec('dvl', NS_PER_S // 5, (0.02, 0.02, 0.02), bias_sigma0=(0.002,) * 3,
-                      bias_rw=(1e-3,) * 3, dropout_every_s=60.0, dropout_s=(2.0, 8.0)),
-    'depth': SensorSpec('depth', NS_PER_S // 10, (0.05,), bias_rw=(0.002,),
-                        extra={'atm_offset_pa': 1000.0}),
-    'compass': SensorSpec('compass', NS_PER_S // 10, (_D(1.5),), bias_rw=(_D(0.02),),
-                          extra={'heading_bias_deg': 2.0}),
+    'usbl': SensorSpec(
+        'usbl',
+        NS_PER_S,
+        (0.30, 0.30, 0.60),
+        latency_s=0.8,
+        latency_jitter_s=0.2,
+        outlier_prob=0.05,
+        outlier_m=4.0,
+        extra={'range_coeff': 0.01},
+    ),
+    'dvl': SensorSpec(
+        'dvl',
+        NS_PER_S // 5,
+        (0.02, 0.02, 0.02),
+        bias_sigma0=(0.002,) * 3,
+        bias_rw=(1e-3,) * 3,
+        dropout_every_s=60.0,
+        dropout_s=(2.0, 8.0),
+    ),
+    'depth': SensorSpec(
+        'depth', NS_PER_S // 10, (0.05,), bias_rw=(0.002,), extra={'atm_offset_pa': 1000.0}
+    ),
+    'compass': SensorSpec(
+        'compass', NS_PER_S // 10, (_D(1.5),), bias_rw=(_D(0.02),), extra={'heading_bias_deg': 2.0}
+    ),
 }
 
 _MODELS = {'usbl': UsblModel, 'dvl': DvlModel, 'depth': DepthModel, 'compass': CompassModel}
@@ -64,8 +94,13 @@ _MODELS = {'usbl': UsblModel, 'dvl': DvlModel, 'depth': DepthModel, 'compass': C
 class SensorSuite:
     """USBL, DVL, depth and compass with a noise profile and a seed."""
 
-    def __init__(self, profile: str = 'field', seed: int = 1, usbl_transceiver_ned=(0.0, 0.0, 0.0),
-                 specs: Dict[str, SensorSpec] = None):
+    def __init__(
+        self,
+        profile: str = 'field',
+        seed: int = 1,
+        usbl_transceiver_ned=(0.0, 0.0, 0.0),
+        specs: Dict[str, SensorSpec] = None,
+    ):
         if profile not in PROFILES:
             raise ValueError(f'sensor profile must be one of {list(PROFILES)}, got "{profile}"')
         self.profile = profile
@@ -82,10 +117,10 @@ class SensorSuite:
             else:
                 self.models[n] = _MODELS[n](self.specs[n], rng, noisy)
         self._order = [self.models[n] for n in SENSOR_NAMES]
-        self._pending = []            # (deliver_ns, seq, Measurement), sorted
+        self._pending = []  # (deliver_ns, seq, Measurement), sorted
         self._seq = 0
         self.counts = {n: 0 for n in SENSOR_NAMES}
-        self.next_event_ns = 0        # no sensor fires or delivers before this time
+        self.next_event_ns = 0  # no sensor fires or delivers before this time
 
     def true_sigma(self, name: str) -> np.ndarray:
         """The white noise actually added at the nominal range (zero for `none`)."""
@@ -116,8 +151,9 @@ class SensorSuite:
             if slot > m._last_slot:
                 m._last_slot = slot
                 if x is None:
-                    x = np.concatenate([np.asarray(eta, dtype=float)[:4],
-                                        np.asarray(nu, dtype=float)[:3]])
+                    x = np.concatenate(
+                        [np.asarray(eta, dtype=float)[:4], np.asarray(nu, dtype=float)[:3]]
+                    )
                 meas = m.fire(t_ns, x)
                 if meas is not None:
                     lat = m.latency_ns()
@@ -143,5 +179,7 @@ class SensorSuite:
         return len(self._pending)
 
     def stats(self) -> dict:
-        return {n: dict(fired=m.fired, delivered=self.counts[n], dropped=m.dropped,
-                        outliers=m.outliers) for n, m in self.models.items()}
+        return {
+            n: dict(fired=m.fired, delivered=self.counts[n], dropped=m.dropped, outliers=m.outliers)
+            for n, m in self.models.items()
+        }

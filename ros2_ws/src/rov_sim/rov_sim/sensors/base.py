@@ -1,5 +1,6 @@
 """Common machinery of the sensor models: timing, white noise, bias random walk, latency,
 dropouts, outliers; all seeded, all integer-nanosecond timing, noise drawn in blocks."""
+
 import math
 from dataclasses import dataclass, field
 from typing import Tuple
@@ -14,16 +15,16 @@ BLOCK = 512
 class SensorSpec:
     name: str
     period_ns: int
-    sigma: Tuple[float, ...]              # white noise, per measured component
-    bias_sigma0: Tuple[float, ...] = ()   # initial bias std per component (() = none)
-    bias_rw: Tuple[float, ...] = ()       # bias random walk (unit / sqrt(s))
-    latency_s: float = 0.0                # delivery delay after the measurement time
-    latency_jitter_s: float = 0.0         # + uniform [0, jitter)
-    dropout_every_s: float = 0.0          # mean time between dropouts (0 = never)
-    dropout_s: Tuple[float, float] = (0.0, 0.0)   # dropout duration, uniform [min, max]
-    outlier_prob: float = 0.0             # probability that a sample is an outlier
-    outlier_m: float = 0.0                # outlier magnitude (unit of the measurement)
-    extra: dict = field(default_factory=dict)     # model-specific settings
+    sigma: Tuple[float, ...]  # white noise, per measured component
+    bias_sigma0: Tuple[float, ...] = ()  # initial bias std per component (() = none)
+    bias_rw: Tuple[float, ...] = ()  # bias random walk (unit / sqrt(s))
+    latency_s: float = 0.0  # delivery delay after the measurement time
+    latency_jitter_s: float = 0.0  # + uniform [0, jitter)
+    dropout_every_s: float = 0.0  # mean time between dropouts (0 = never)
+    dropout_s: Tuple[float, float] = (0.0, 0.0)  # dropout duration, uniform [min, max]
+    outlier_prob: float = 0.0  # probability that a sample is an outlier
+    outlier_m: float = 0.0  # outlier magnitude (unit of the measurement)
+    extra: dict = field(default_factory=dict)  # model-specific settings
 
 
 @dataclass
@@ -31,6 +32,7 @@ class Measurement:
     """One sensor sample, stamped at its measurement time ``t_ns`` (delivered later when the
     sensor has latency): ``value`` (usbl [N,E,D], dvl [u,v,w], depth [D], compass [psi]) and the
     1-sigma per component that the message reports."""
+
     name: str
     t_ns: int
     value: np.ndarray
@@ -53,8 +55,7 @@ class SensorModel:
         self.bias = np.zeros(n)
         if noisy and spec.bias_sigma0:
             self.bias = np.asarray(spec.bias_sigma0, dtype=float) * rng.standard_normal(n)
-        self.bias_rw = (np.asarray(spec.bias_rw, dtype=float) if noisy and spec.bias_rw
-                        else None)
+        self.bias_rw = np.asarray(spec.bias_rw, dtype=float) if noisy and spec.bias_rw else None
         self._blk = rng.standard_normal((BLOCK, 2 * n + 4))
         self._i = 0
         self._last_slot = -1
@@ -99,7 +100,7 @@ class SensorModel:
         self.fired += 1
         if self.bias_rw is not None and self._last_t_ns is not None:
             dts = (t_ns - self._last_t_ns) / NS_PER_S
-            self.bias += self.bias_rw * math.sqrt(dts) * self._row()[:self.n]
+            self.bias += self.bias_rw * math.sqrt(dts) * self._row()[: self.n]
         self._last_t_ns = t_ns
         if t_ns >= self.next_drop_ns:
             lo, hi = self.spec.dropout_s
@@ -112,20 +113,18 @@ class SensorModel:
         sig = self.reported_sigma(truth)
         if self.noisy:
             r = self._row()
-            value = truth + self.bias + sig * r[self.n:2 * self.n]
+            value = truth + self.bias + sig * r[self.n : 2 * self.n]
         else:
             value = truth.copy()
             sig = np.full(self.n, NONE_SIGMA)
         outlier = False
-        if self.noisy and self.spec.outlier_prob > 0.0 and \
-                self._uniform() < self.spec.outlier_prob:
-            d = self._row()[:self.n]
+        if self.noisy and self.spec.outlier_prob > 0.0 and self._uniform() < self.spec.outlier_prob:
+            d = self._row()[: self.n]
             nd = float(np.sqrt(d @ d)) or 1.0
             value = value + self.spec.outlier_m * d / nd
             outlier = True
             self.outliers += 1
-        return Measurement(self.spec.name, int(t_ns), self.post(value), np.asarray(sig),
-                           outlier)
+        return Measurement(self.spec.name, int(t_ns), self.post(value), np.asarray(sig), outlier)
 
     def post(self, value):
         return value

@@ -1,5 +1,6 @@
 """Compass heading psi: white noise, a constant heading bias (installation / local magnetic
 deviation) plus a bias random walk; wrapped to (-pi, pi]."""
+
 import math
 
 import numpy as np

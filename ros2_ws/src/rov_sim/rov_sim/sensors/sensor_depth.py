@@ -1,6 +1,7 @@
 """Depth from pressure: the sensor measures absolute pressure p = p_atm_true + rho g D + noise;
 the true atmospheric pressure differs from the nominal one the receiver assumes by
 ``atm_offset_pa``, which shows as a constant depth offset atm_offset_pa / (rho g)."""
+
 import numpy as np
 
 from rov_msgs_py import contract as c

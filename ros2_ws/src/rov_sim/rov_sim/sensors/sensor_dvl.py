@@ -1,5 +1,6 @@
 """DVL bottom-track velocity [u, v, w] (body): white noise, bias random walk, loss of bottom
 lock (dropouts lasting seconds: no message)."""
+
 import numpy as np
 
 from rov_sim.sensors.base import SensorModel

@@ -1,6 +1,7 @@
 """USBL fix [N, E, D]: noise grows with the slant range to the topside transceiver
 (sigma = hypot(sigma0, k * range) per axis), latency (stamped at measurement time, delivered
 late), multipath outliers."""
+
 import math
 
 import numpy as np
