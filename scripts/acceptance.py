@@ -86,6 +86,21 @@ def footprint_png(traces, path):
     print(f'[acceptance] wrote {path}')
 
 
+def write_checks(f, checks):
+    """The checks table of a Markdown report (`checks`: dicts what, value, target, ok)."""
+    f.write('\n| check | value | target | result |\n|---|---|---|---|\n')
+    for ch in checks:
+        f.write(
+            f'| {ch["what"]} | {ch["value"]} | {ch["target"]} | '
+            f'{"pass" if ch["ok"] else "FAIL"} |\n'
+        )
+
+
+def exit_code(checks) -> int:
+    """0 if every check passed, else 1."""
+    return 0 if all(ch['ok'] for ch in checks) else 1
+
+
 def parse_args(argv=None):
     ap = cli.parser(__doc__)
     cli.add_duration(ap, 120.0, help='sim-seconds of each run')
@@ -181,14 +196,9 @@ def main(argv=None) -> int:
                 f'{r["sim_time_s"]:.1f} | {r["wall_time_s"]:.1f} | '
                 f'{r["wall_time_s"] / r["sim_time_s"]:.3f} |\n'
             )
-        f.write('\n| check | value | target | result |\n|---|---|---|---|\n')
-        for ch in checks:
-            f.write(
-                f'| {ch["what"]} | {ch["value"]} | {ch["target"]} | '
-                f'{"pass" if ch["ok"] else "FAIL"} |\n'
-            )
+        write_checks(f, checks)
         f.write('\n![DP footprint](acceptance_footprint.png)\n')
-    return 0 if all(ch['ok'] for ch in checks) else 1
+    return exit_code(checks)
 
 
 if __name__ == '__main__':

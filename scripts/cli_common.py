@@ -87,35 +87,28 @@ def add_duration(ap, default, help='simulated seconds', aliases=()):
     )
 
 
-def add_noise(ap, default, help='sensor noise profile'):
+def _add_choice(ap, option, metavar, names, default, help, show_default=False):
+    """An option naming one of `names`, which the help lists (and the default, if asked)."""
+    shown = f' (default {default})' if show_default and default is not None else ''
     ap.add_argument(
-        '--noise',
-        metavar='PROFILE',
+        option,
+        metavar=metavar,
         default=default,
-        choices=noise_profiles(),
-        help=f'{help}: {" | ".join(noise_profiles())}'
-        + ('' if default is None else f' (default {default})'),
+        choices=names,
+        help=f'{help}: {" | ".join(names)}{shown}',
     )
+
+
+def add_noise(ap, default, help='sensor noise profile'):
+    _add_choice(ap, '--noise', 'PROFILE', noise_profiles(), default, help, show_default=True)
 
 
 def add_plant(ap, default=None, help='simulator plant'):
-    ap.add_argument(
-        '--plant',
-        metavar='NAME',
-        default=default,
-        choices=plants(),
-        help=f'{help}: {" | ".join(plants())}',
-    )
+    _add_choice(ap, '--plant', 'NAME', plants(), default, help)
 
 
 def add_controller(ap, default=None, help='controller law'):
-    ap.add_argument(
-        '--controller',
-        metavar='NAME',
-        default=default,
-        choices=controllers(),
-        help=f'{help}: {" | ".join(controllers())}',
-    )
+    _add_choice(ap, '--controller', 'NAME', controllers(), default, help)
 
 
 def check_jobs(ap, a):

@@ -16,7 +16,7 @@ import os
 import sys
 
 import cli_common as cli
-from acceptance import OUT, footprint_png, run
+from acceptance import OUT, exit_code, footprint_png, run, write_checks
 
 from rov_sim.plants import PAPER4DOF, SIXDOF
 
@@ -151,14 +151,9 @@ def main(argv=None) -> int:
                 f'{r["ne_max_m"]:.4f} | {r["down_rms_m"]:.4f} | {r["heading_rms_deg"]:.2f} | '
                 f'{r["wall_time_s"]:.1f} |\n'
             )
-        f.write('\n| check | value | target | result |\n|---|---|---|---|\n')
-        for ch in checks:
-            f.write(
-                f'| {ch["what"]} | {ch["value"]} | {ch["target"]} | '
-                f'{"pass" if ch["ok"] else "FAIL"} |\n'
-            )
+        write_checks(f, checks)
         f.write('\n![footprints](plant_footprint.png)\n\n![errors](plant_error.png)\n')
-    return 0 if all(ch['ok'] for ch in checks) else 1
+    return exit_code(checks)
 
 
 if __name__ == '__main__':

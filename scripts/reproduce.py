@@ -18,6 +18,7 @@ import time
 import cli_common as cli
 import numpy as np
 
+from rov_bringup.mission import APPENDIX_A_PSI, NOMINAL_PSI
 from rov_dp_controller.laws import law_names
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -29,44 +30,9 @@ PAPER_GAIN_FILES = {
     'disturbance-adaptive': 'gains_paper_4_3_1.yaml',
     'integral-backstepping': 'gains_paper_4_3_2.yaml',
 }
-TRUE_NORTH = {'m11': 144.0, 'X_u': 250.0, 'X_|u|u': 350.0, 'tau_cN': 50.0}
 NORTH_IDX = {'m11': 0, 'X_u': 4, 'X_|u|u': 8, 'tau_cN': 13}
-#: the Appendix A model with g_z and the current unknown: the prior of the "-nominal" runs
-NOMINAL_PSI = [
-    144.0,
-    162.0,
-    450.0,
-    18.2,
-    250.0,
-    200.0,
-    175.0,
-    15.0,
-    350.0,
-    350.0,
-    400.0,
-    75.0,
-    0.0,
-    0.0,
-    0.0,
-]
+TRUE_NORTH = {k: APPENDIX_A_PSI[i] for k, i in NORTH_IDX.items()}
 SEC43 = ('adaptive-backstepping', 'disturbance-adaptive', 'integral-backstepping')
-LABELS = (
-    'm11',
-    'm22',
-    'm33',
-    'm44',
-    'X_u',
-    'Y_v',
-    'Z_w',
-    'N_r',
-    'X_|u|u',
-    'Y_|v|v',
-    'Z_|w|w',
-    'N_|r|r',
-    'g_z',
-    'tau_cN',
-    'tau_cE',
-)
 
 
 def _param_file(params: dict) -> str:

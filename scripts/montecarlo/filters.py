@@ -14,10 +14,7 @@ import numpy as np
 
 from rov_ekf.ekf import (
     COMPASS,
-    DEFAULT_ACCEL_SIGMA,
-    DEFAULT_ACCEL_SIGMA_AIDED,
-    DEFAULT_AIDED_RAMP_S,
-    DEFAULT_YAW_ACCEL_SIGMA,
+    DEFAULT_PROCESS_NOISE,
     DEPTH,
     DVL,
     EXTRA_CURRENT,
@@ -33,23 +30,12 @@ from rov_msgs_py.vehicle import load_vehicle
 
 from . import truth
 
-#: kinematic process noise = the defaults of rov_ekf (DpEkf, ekf_node SPECS, config/ekf.yaml);
-#: derived from the truth in docs/results/ekf.md ("Process noise")
-ACCEL_SIGMA = DEFAULT_ACCEL_SIGMA
-YAW_ACCEL_SIGMA = DEFAULT_YAW_ACCEL_SIGMA
-ACCEL_SIGMA_AIDED = DEFAULT_ACCEL_SIGMA_AIDED
-AIDED_RAMP_S = DEFAULT_AIDED_RAMP_S
-
 #: filter configurations (the tuned values; see docs/results/ekf.md for how). `kinematic` is the
 #: EKF node's default (config/ekf.yaml): the kinematic model with the DVL bias states.
 KINEMATIC_NO_BIAS = 'kinematic-no-dvl-bias'
-_KIN = dict(
-    process_model=KINEMATIC,
-    accel_sigma=ACCEL_SIGMA,
-    yaw_accel_sigma=YAW_ACCEL_SIGMA,
-    accel_sigma_aided=ACCEL_SIGMA_AIDED,
-    aided_ramp_s=AIDED_RAMP_S,
-)
+#: kinematic process noise = the defaults of rov_ekf (DpEkf, ekf_node SPECS, config/ekf.yaml);
+#: derived from the truth in docs/results/ekf.md ("Process noise")
+_KIN = dict(process_model=KINEMATIC, **DEFAULT_PROCESS_NOISE)
 CONFIGS = {
     KINEMATIC: dict(_KIN, extra_states=EXTRA_DVL_BIAS),
     KINEMATIC_NO_BIAS: dict(_KIN, extra_states=EXTRA_NONE),

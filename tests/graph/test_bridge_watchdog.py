@@ -41,32 +41,39 @@ def _stream(b, seconds, u=U, rate=50.0):
     return t_last
 
 
+def _arm(b):
+    """Bridge-only bench: wait for the thruster link, then arm with a thrusters/enabled edge."""
+    assert b.spin_reading(5.0, until=lambda: b.bridge.thruster_link.up)
+    b.probe.publish_gate(False)
+    b.spin_reading(0.2)
+    b.probe.publish_gate(True)
+    assert b.spin_reading(2.0, until=lambda: b.bridge.guard.armed)
+
+
 @pytest.fixture
 def bench(tmp_path, bench_kit):
     b = bench_kit.Bench(tmp_path, nodes='bridge', plant=False)
     try:
-        assert b.spin_reading(5.0, until=lambda: b.bridge.thruster_link.up)
-        b.probe.publish_gate(False)
-        b.spin_reading(0.2)
-        b.probe.publish_gate(True)
-        assert b.spin_reading(2.0, until=lambda: b.bridge.guard.armed)
+        _arm(b)
         yield b
     finally:
         b.close()
 
 
-def _assert_nonzero_flowing(frames, since):
-    got = [v for t, k, v, _ in frames if t >= since]
+def _stream_flowing(b, seconds):
+    """_stream, then assert that non-zero commands reached the pty; time of the last one."""
+    t0 = time.monotonic()
+    t_last = _stream(b, seconds)
+    got = [v for t, k, v, _ in b.frames if t >= t0]
     assert any(v != 0.0 for v in got), 'no non-zero command reached the pty'
+    return t_last
 
 
 def test_a_command_stream_stops(bench):
     b = bench
     latencies = []
     for _ in range(3):
-        t0 = time.monotonic()
-        t_stop = _stream(b, 1.0)
-        _assert_nonzero_flowing(b.frames, t0)
+        t_stop = _stream_flowing(b, 1.0)
         b.spin_reading(1.0)
         tz = b.zero_time(b.frames, t_stop)
         assert tz is not None, 'zero never reached every thruster'
@@ -83,9 +90,7 @@ def test_a_command_stream_stops(bench):
 
 def test_c_link_drops_and_comes_back_zero_first(bench):
     b = bench
-    t0 = time.monotonic()
-    _stream(b, 0.8)
-    _assert_nonzero_flowing(b.frames, t0)
+    _stream_flowing(b, 0.8)
     t_drop = time.monotonic()
     b.thr.drop()
     # the bridge notices the hang-up at once (read EIO) and stops writing
@@ -122,9 +127,7 @@ def test_c_link_drops_and_comes_back_zero_first(bench):
 
 def test_d_shutdown_writes_zero(bench):
     b = bench
-    t0 = time.monotonic()
-    _stream(b, 0.5)
-    _assert_nonzero_flowing(b.frames, t0)
+    _stream_flowing(b, 0.5)
     t_close = time.monotonic()
     b.bridge.on_shutdown()
     b.spin_reading(0.3)
@@ -156,11 +159,7 @@ def test_a_pwm_output_carries_the_commands_and_the_watchdog(tmp_path, bench_kit)
     """The second output option: $PROVPWM microseconds lines (1500 + 400 u)."""
     b = bench_kit.Bench(tmp_path, nodes='bridge', plant=False, protocol='pwm')
     try:
-        assert b.spin_reading(5.0, until=lambda: b.bridge.thruster_link.up)
-        b.probe.publish_gate(False)
-        b.spin_reading(0.2)
-        b.probe.publish_gate(True)
-        assert b.spin_reading(2.0, until=lambda: b.bridge.guard.armed)
+        _arm(b)
         t0 = time.monotonic()
         t_stop = _stream(b, 0.8)
         got = {}

@@ -44,14 +44,7 @@ def install(tmp_path_factory):
 
 
 def test_packages_install_entry_points_and_config(install):
-    for pkg in (
-        'rov_msgs_py',
-        'rov_sim',
-        'rov_ekf',
-        'rov_dp_controller',
-        'rov_bridge',
-        'rov_bringup',
-    ):
+    for pkg in ('rov_msgs_py', *ENTRY_POINTS):  # rov_msgs_py: the one without entry points
         assert (
             install / pkg / 'share' / 'ament_index' / 'resource_index' / 'packages' / pkg
         ).exists()

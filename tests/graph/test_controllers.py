@@ -33,27 +33,7 @@ def test_controller_closes_the_loop(controller):
     sc = mission.get_scenario('station-keeping')
     extra = {}
     if controller == 'disturbance-adaptive':
-        extra = {
-            c.NODE_CONTROLLER: {
-                'psi_hat_initial': [
-                    144.0,
-                    162.0,
-                    450.0,
-                    18.2,
-                    250.0,
-                    200.0,
-                    175.0,
-                    15.0,
-                    350.0,
-                    350.0,
-                    400.0,
-                    75.0,
-                    0.0,
-                    0.0,
-                    0.0,
-                ]
-            }
-        }
+        extra = {c.NODE_CONTROLLER: {'psi_hat_initial': list(mission.NOMINAL_PSI)}}
     if controller == 'integral-backstepping':
         # eq. 44 is the paper's Sec. 4.3.2 comparison law: it runs with its own gains (with the
         # field-trial yaw gain K2 = 0.5 its integral action winds the heading off)

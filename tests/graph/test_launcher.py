@@ -27,6 +27,12 @@ REPORT_KEYS = {
 }
 
 
+def _launch(rep, domain, *args):
+    """The launcher command line of a fast run (--speed 0) with its report and DDS domain."""
+    cmd = [sys.executable, LAUNCH, '--speed', '0', '--report', str(rep), '--domain-id', str(domain)]
+    return cmd + list(args)
+
+
 def _env(domain):
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(domain)
@@ -37,18 +43,7 @@ def _env(domain):
 def test_run_writes_report(tmp_path, multiprocess):
     rep = tmp_path / 'r.json'
     domain = 150 + (os.getpid() + int(multiprocess)) % 50
-    cmd = [
-        sys.executable,
-        LAUNCH,
-        '--duration',
-        '30',
-        '--speed',
-        '0',
-        '--report',
-        str(rep),
-        '--domain-id',
-        str(domain),
-    ] + (['--multiprocess'] if multiprocess else [])
+    cmd = _launch(rep, domain, '--duration', '30', *(['--multiprocess'] if multiprocess else []))
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=240, env=_env(domain))
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     # one status line per sim second
@@ -66,17 +61,7 @@ def test_sigterm_stops_cleanly(tmp_path):
     rep = tmp_path / 'r.json'
     domain = 200 + os.getpid() % 30
     p = subprocess.Popen(
-        [
-            sys.executable,
-            LAUNCH,
-            '--speed',
-            '0',
-            '--report',
-            str(rep),
-            '--domain-id',
-            str(domain),
-            '--quiet',
-        ],
+        _launch(rep, domain, '--quiet'),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

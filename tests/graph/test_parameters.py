@@ -38,29 +38,32 @@ def graph():
     s.close()
 
 
-def _set(s, probe, node, name, value):
-    cli = probe.create_client(SetParameters, f'{node}/set_parameters')
+def _call(s, probe, srv_type, service, request):
+    """One service call from the probe (a client of its own); -> the response."""
+    cli = probe.create_client(srv_type, service)
     try:
-        res, err = call_service(
-            probe,
-            s.executor,
-            cli,
-            SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()]),
-            10.0,
-        )
+        res, err = call_service(probe, s.executor, cli, request, 10.0)
     finally:
         probe.destroy_client(cli)
     assert err is None, err
-    return res.results[0]
+    return res
+
+
+def _set(s, probe, node, name, value):
+    msg = Parameter(name, value=value).to_parameter_msg()
+    req = SetParameters.Request(parameters=[msg])
+    return _call(s, probe, SetParameters, f'{node}/set_parameters', req).results[0]
+
+
+def _set_atomically(s, probe, node, values: dict):
+    msgs = [Parameter(n, value=v).to_parameter_msg() for n, v in values.items()]
+    req = SetParametersAtomically.Request(parameters=msgs)
+    return _call(s, probe, SetParametersAtomically, f'{node}/set_parameters_atomically', req).result
 
 
 def _get(s, probe, node, name):
-    cli = probe.create_client(GetParameters, f'{node}/get_parameters')
-    try:
-        res, err = call_service(probe, s.executor, cli, GetParameters.Request(names=[name]), 10.0)
-    finally:
-        probe.destroy_client(cli)
-    assert err is None, err
+    req = GetParameters.Request(names=[name])
+    res = _call(s, probe, GetParameters, f'{node}/get_parameters', req)
     return Parameter.from_parameter_msg(
         type('P', (), {'name': name, 'value': res.values[0]})()
     ).value
@@ -109,24 +112,6 @@ def test_good_values_apply(graph):
     assert _set(s, probe, c.NODE_ALLOCATOR, 'slew_rate', 1.0).successful
 
 
-def _set_atomically(s, probe, node, values: dict):
-    cli = probe.create_client(SetParametersAtomically, f'{node}/set_parameters_atomically')
-    try:
-        res, err = call_service(
-            probe,
-            s.executor,
-            cli,
-            SetParametersAtomically.Request(
-                parameters=[Parameter(n, value=v).to_parameter_msg() for n, v in values.items()]
-            ),
-            10.0,
-        )
-    finally:
-        probe.destroy_client(cli)
-    assert err is None, err
-    return res.result
-
-
 def _warned(s, probe, node, text, since, timeout=5.0) -> bool:
     """A WARN record of `node` containing `text` on /rosout after record number `since`."""
 
@@ -137,6 +122,15 @@ def _warned(s, probe, node, text, since, timeout=5.0) -> bool:
         )
 
     return s.spin_until(found, timeout)
+
+
+def _rejected(s, probe, node, name, value) -> str:
+    """Set `name` to `value`, which must be rejected and the rejection logged; -> the reason."""
+    mark = len(probe.rosout)
+    r = _set(s, probe, node, name, value)
+    assert not r.successful, (node, name)
+    assert _warned(s, probe, node, f'rejected parameter: {r.reason}', mark), (node, name)
+    return r.reason
 
 
 def test_atomic_set_rejected_second_leaves_first_value_and_effect(graph):
@@ -212,19 +206,13 @@ def test_psi_bounds_cross_check_rejects_with_reason_and_logs(graph):
 
     bad_lo = list(lo)
     bad_lo[0] = hi[0] + 1.0  # psi_lo above psi_hi
-    mark = len(probe.rosout)
-    r = _set(s, probe, c.NODE_CONTROLLER, 'psi_lo', bad_lo)
-    assert not r.successful
-    assert 'psi_lo must be below psi_hi' in r.reason and 'index [0]' in r.reason, r.reason
-    assert _warned(s, probe, c.NODE_CONTROLLER, f'rejected parameter: {r.reason}', mark)
+    why = _rejected(s, probe, c.NODE_CONTROLLER, 'psi_lo', bad_lo)
+    assert 'psi_lo must be below psi_hi' in why and 'index [0]' in why, why
 
     bad_hi = list(hi)
     bad_hi[3] = lo[3] - 0.1  # psi_hi below psi_lo
-    mark = len(probe.rosout)
-    r = _set(s, probe, c.NODE_CONTROLLER, 'psi_hi', bad_hi)
-    assert not r.successful
-    assert 'psi_lo must be below psi_hi' in r.reason and 'index [3]' in r.reason, r.reason
-    assert _warned(s, probe, c.NODE_CONTROLLER, f'rejected parameter: {r.reason}', mark)
+    why = _rejected(s, probe, c.NODE_CONTROLLER, 'psi_hi', bad_hi)
+    assert 'psi_lo must be below psi_hi' in why and 'index [3]' in why, why
 
     bad_eq = list(hi)
     bad_eq[14] = lo[14]  # equal bounds: no room for the estimate
@@ -252,10 +240,8 @@ def test_descriptor_rejections_are_logged_too(graph):
         (c.NODE_SIM, 'dt', 0.0123, 'read-only'),
         (c.NODE_ALLOCATOR, 'slew_rate', 'fast', 'type'),
     ):
-        mark = len(probe.rosout)
-        r = _set(s, probe, node, name, value)
-        assert not r.successful and why in r.reason, r.reason
-        assert _warned(s, probe, node, f'rejected parameter: {r.reason}', mark), (node, name)
+        reason = _rejected(s, probe, node, name, value)
+        assert why in reason, reason
 
 
 def test_inconsistent_configured_bounds_fall_back_to_the_defaults(graph):

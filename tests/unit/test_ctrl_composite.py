@@ -6,28 +6,11 @@ import math
 import numpy as np
 import pytest
 
+from rov_bringup.mission import APPENDIX_A_PSI
 from rov_dp_controller.laws import make_law
 from rov_dp_controller.laws.adaptive_backstepping import phi_matrix
 
-TRUE = np.array(
-    [
-        144.0,
-        162.0,
-        450.0,
-        18.2,
-        250.0,
-        200.0,
-        175.0,
-        15.0,
-        350.0,
-        350.0,
-        400.0,
-        75.0,
-        98.1,
-        50.0,
-        50.0,
-    ]
-)
+TRUE = np.array(APPENDIX_A_PSI)
 HOLD = (np.array([0.0, 0.0, 5.0, 0.0]), np.zeros(4), np.zeros(4))
 
 

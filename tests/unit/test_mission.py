@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from rov_bringup import mission
+from rov_msgs_py.vehicle import load_vehicle
 
 
 def test_metrics_against_hand_values():
@@ -35,3 +36,8 @@ def test_scenarios_well_formed():
         assert s.metrics_from_s == s.engage_at_s + 20.0
     with pytest.raises(KeyError):
         mission.get_scenario('nope')
+
+
+def test_appendix_a_psi_is_the_default_vehicle_and_the_nominal_prior_drops_g_and_current():
+    assert list(mission.APPENDIX_A_PSI) == load_vehicle().psi_true().tolist()
+    assert mission.NOMINAL_PSI == list(mission.APPENDIX_A_PSI[:12]) + [0.0, 0.0, 0.0]

@@ -38,6 +38,18 @@ GAINS = {
     'paper-4.2': dict(K1=[0.5] * 4, K2=[30.0] * 4, gamma=_gamma({1: 1000.0, 5: 1000.0, 9: 300.0})),
 }
 
+#: Psi (eq. 28 order, rov_msgs_py.contract.PSI_LABELS) of the Appendix A model in the 50/50 N
+#: current of the scenarios; the default vehicle file holds the same model (Vehicle.psi_true())
+# fmt: off
+APPENDIX_A_PSI = (144.0, 162.0, 450.0, 18.2,  # M = M_RB + M_A
+                  250.0, 200.0, 175.0, 15.0,  # D_l
+                  350.0, 350.0, 400.0, 75.0,  # D_n
+                  98.1, 50.0, 50.0)           # g_z, tau_cN, tau_cE
+# fmt: on
+#: the Appendix A model with g_z and the current unknown (zero): the nominal-model prior
+#: psi_hat_initial (scripts/reproduce.py's "-nominal" runs, Sec. 4.3.1 disturbance-adaptive)
+NOMINAL_PSI = list(APPENDIX_A_PSI[:12]) + [0.0] * 3
+
 
 @dataclass
 class Event:

@@ -36,90 +36,37 @@ from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 
 
 def _specs():
+    # fmt: off
     return [
-        Param(
-            'vehicle_file',
-            '',
-            "vehicle description YAML ('' = rov_msgs_py default)",
-            read_only=True,
-        ),
-        Param(
-            'allocator',
-            'bounded-lsq',
-            'allocation strategy: bounded-lsq = exact prioritized '
-            "bounded least squares within each thruster's limits; pseudo-inverse = min-norm "
-            'with one common scale on saturation',
-            choices=tuple(ALLOCATORS),
-            read_only=True,
-        ),
-        Param(
-            'dof_priority',
-            [2, 2, 1, 1],
-            'bounded-lsq priority level of [X, Y, Z, N] '
-            '(1 = met first; the next level only within what keeps the previous ones)',
-            length=4,
-            lo=1,
-            hi=4,
-            read_only=True,
-        ),
-        Param(
-            'dof_weights',
-            [1.0, 1.0, 1.0, 1.0],
-            'bounded-lsq error weights of [X, Y, Z, N] inside a priority level',
-            length=4,
-            lo=1e-6,
-            hi=1e6,
-            read_only=True,
-        ),
-        Param(
-            'thrust_curve',
-            'linear',
-            'normalized command <-> thrust: linear through each '
-            "thruster's forward / reverse limit, or vehicle (the vehicle file's thrust curve "
-            'tables, else its 6-DOF thruster model)',
-            choices=('linear', 'vehicle'),
-            read_only=True,
-        ),
-        Param(
-            'thrusters_enabled_at_start',
-            True,
-            'state of the thrusters/enable gate at start '
-            '(false: zero thrust until thrusters/enable true)',
-            read_only=True,
-        ),
-        Param(
-            'thruster_lag_model',
-            False,
-            'model the first-order thruster lag of the vehicle '
-            "file's six_dof section in the achieved wrench (true on the 6-DOF plant)",
-            read_only=True,
-        ),
-        Param(
-            'slew_rate',
-            1.5,
-            'slew limit on the normalized command (1/s), Appendix A',
-            lo=0.01,
-            hi=1000.0,
-        ),
-        Param(
-            'watchdog_timeout_s', 0.5, 'no wrench for this long -> zero thrust', lo=0.01, hi=10.0
-        ),
-        Param(
-            'max_wrench',
-            [2000.0, 2000.0, 2000.0, 1000.0],
-            'a wrench with any |component| above this is absurd -> zero',
-            length=4,
-            lo=0.0,
-        ),
-        Param(
-            'output_rate',
-            100.0,
-            'idle / watchdog timer rate (Hz)',
-            lo=1.0,
-            hi=1000.0,
-            read_only=True,
-        ),
+        Param('vehicle_file', '', "vehicle description YAML ('' = rov_msgs_py default)",
+              read_only=True),
+        Param('allocator', 'bounded-lsq', 'allocation strategy: bounded-lsq = exact prioritized '
+              'bounded least squares within each thruster\'s limits; pseudo-inverse = min-norm '
+              'with one common scale on saturation', choices=tuple(ALLOCATORS), read_only=True),
+        Param('dof_priority', [2, 2, 1, 1], 'bounded-lsq priority level of [X, Y, Z, N] '
+              '(1 = met first; the next level only within what keeps the previous ones)',
+              length=4, lo=1, hi=4, read_only=True),
+        Param('dof_weights', [1.0, 1.0, 1.0, 1.0], 'bounded-lsq error weights of [X, Y, Z, N] '
+              'inside a priority level', length=4, lo=1e-6, hi=1e6, read_only=True),
+        Param('thrust_curve', 'linear', "normalized command <-> thrust: linear through each "
+              "thruster's forward / reverse limit, or vehicle (the vehicle file's thrust curve "
+              "tables, else its 6-DOF thruster model)", choices=('linear', 'vehicle'),
+              read_only=True),
+        Param('thrusters_enabled_at_start', True, 'state of the thrusters/enable gate at start '
+              '(false: zero thrust until thrusters/enable true)', read_only=True),
+        Param('thruster_lag_model', False, 'model the first-order thruster lag of the vehicle '
+              "file's six_dof section in the achieved wrench (true on the 6-DOF plant)",
+              read_only=True),
+        Param('slew_rate', 1.5, 'slew limit on the normalized command (1/s), Appendix A',
+              lo=0.01, hi=1000.0),
+        Param('watchdog_timeout_s', 0.5, 'no wrench for this long -> zero thrust',
+              lo=0.01, hi=10.0),
+        Param('max_wrench', [2000.0, 2000.0, 2000.0, 1000.0],
+              'a wrench with any |component| above this is absurd -> zero', length=4, lo=0.0),
+        Param('output_rate', 100.0, 'idle / watchdog timer rate (Hz)', lo=1.0, hi=1000.0,
+              read_only=True),
     ]
+    # fmt: on
 
 
 class AllocatorNode(LeanNode):

@@ -17,7 +17,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from rov_dp_controller.laws import law_names, law_params, make_law
+from rov_dp_controller.laws import GAIN_KEYS, law_names, law_params, make_law
 from rov_dp_controller.laws.adaptive_backstepping import (
     DISCRETIZATIONS,
     PSI_EPS_DEFAULT,
@@ -31,172 +31,74 @@ from rov_msgs_py import convert as cv
 from rov_msgs_py.kinematics import wrap_angle_array
 from rov_msgs_py.node_utils import CrossCheck, LeanNode, Param, ParamSet, spin_node
 
-GAIN_KEYS = (
-    'K1',
-    'K2',
-    'gamma',
-    'psi_hat_initial',
-    'K_I',
-    'discretization',
-    'projection',
-    'psi_lo',
-    'psi_hi',
-    'psi_eps',
-    'anti_windup',
-    'Kp',
-    'Kd',
-    'bias_time_constant',
-    'smc_boundary',
-    'smc_gain_rate',
-    'smc_gain_max',
-    'composite_gain',
-    'composite_filter_s',
-)
 ACHIEVED_MAX_AGE_S = 0.1  # an achieved wrench older than this is not used for anti-windup
 MAX_DT = 0.5  # a gap longer than this restarts the step instead of integrating it
 
 
 def _specs():
+    # fmt: off
     return [
-        Param(
-            'odometry_topic',
-            c.TOPIC_ODOM_FILTERED,
-            'odometry input (odometry/filtered, or ground_truth/odometry for full state feedback)',
-            choices=(c.TOPIC_ODOM_FILTERED, c.TOPIC_GROUND_TRUTH),
-            read_only=True,
-        ),
+        Param('odometry_topic', c.TOPIC_ODOM_FILTERED,
+              'odometry input (odometry/filtered, or ground_truth/odometry for full state '
+              'feedback)', choices=(c.TOPIC_ODOM_FILTERED, c.TOPIC_GROUND_TRUTH),
+              read_only=True),
         Param('controller', 'adaptive-backstepping', 'DP law', choices=law_names()),
         Param('K1', [0.5, 0.5, 0.5, 10.0], 'K1 diagonal (eq. 13)', length=4, lo=0.0),
         Param('K2', [30.0, 30.0, 30.0, 0.5], 'K2 diagonal (eq. 15)', length=4, lo=0.0),
-        Param(
-            'gamma',
-            [float(x) for x in default_gamma()],
-            'Gamma diagonal (eq. 16)',
-            length=c.N_PSI,
-            lo=0.0,
-        ),
-        Param('psi_hat_initial', [0.0] * c.N_PSI, 'initial Psi_hat (eq. 28 order)', length=c.N_PSI),
-        Param(
-            'K_I',
-            [50.0, 50.0, 20.0, 50.0],
-            'integral gains (eq. 44, integral-backstepping)',
-            length=4,
-            lo=0.0,
-        ),
-        Param(
-            'discretization',
-            'implicit',
-            'update of eq. 16 per control step: implicit '
-            '(stiff loop solved over the step, new estimate applied at once) or euler',
-            choices=DISCRETIZATIONS,
-        ),
+        Param('gamma', [float(x) for x in default_gamma()], 'Gamma diagonal (eq. 16)',
+              length=c.N_PSI, lo=0.0),
+        Param('psi_hat_initial', [0.0] * c.N_PSI, 'initial Psi_hat (eq. 28 order)',
+              length=c.N_PSI),
+        Param('K_I', [50.0, 50.0, 20.0, 50.0], 'integral gains (eq. 44, integral-backstepping)',
+              length=4, lo=0.0),
+        Param('discretization', 'implicit', 'update of eq. 16 per control step: implicit '
+              '(stiff loop solved over the step, new estimate applied at once) or euler',
+              choices=DISCRETIZATIONS),
         Param('projection', True, 'smooth projection of Psi_hat into [psi_lo, psi_hi]'),
-        Param(
-            'psi_lo', list(PSI_LO_DEFAULT), 'lower bounds of Psi_hat (eq. 28 order)', length=c.N_PSI
-        ),
-        Param(
-            'psi_hi', list(PSI_HI_DEFAULT), 'upper bounds of Psi_hat (eq. 28 order)', length=c.N_PSI
-        ),
-        Param(
-            'psi_eps',
-            list(PSI_EPS_DEFAULT),
-            'projection boundary layer widths',
-            length=c.N_PSI,
-            lo=1e-6,
-        ),
-        Param(
-            'anti_windup',
-            True,
-            'no adaptation toward a wrench the allocator did not deliver '
-            '(thrusters/achieved_wrench)',
-        ),
-        Param(
-            'composite_gain',
-            0.0,
-            'composite adaptation: weight kappa of the prediction-'
-            "error term added to eq. 16 (0 = the paper's gradient law; see laws/"
-            'adaptive_backstepping.py)',
-            lo=0.0,
-            hi=1.0e3,
-        ),
-        Param(
-            'composite_filter_s',
-            0.5,
-            'composite adaptation: time constant of the regressor / wrench filter (s)',
-            lo=0.0,
-            hi=100.0,
-        ),
-        Param(
-            'Kp', [30.0, 30.0, 40.0, 10.0], 'pd-bias proportional gains (eq. 45)', length=4, lo=0.0
-        ),
+        Param('psi_lo', list(PSI_LO_DEFAULT), 'lower bounds of Psi_hat (eq. 28 order)',
+              length=c.N_PSI),
+        Param('psi_hi', list(PSI_HI_DEFAULT), 'upper bounds of Psi_hat (eq. 28 order)',
+              length=c.N_PSI),
+        Param('psi_eps', list(PSI_EPS_DEFAULT), 'projection boundary layer widths',
+              length=c.N_PSI, lo=1e-6),
+        Param('anti_windup', True, 'no adaptation toward a wrench the allocator did not deliver '
+              '(thrusters/achieved_wrench)'),
+        Param('composite_gain', 0.0, 'composite adaptation: weight kappa of the prediction-'
+              'error term added to eq. 16 (0 = the paper\'s gradient law; see laws/'
+              'adaptive_backstepping.py)', lo=0.0, hi=1.0e3),
+        Param('composite_filter_s', 0.5, 'composite adaptation: time constant of the regressor / '
+              'wrench filter (s)', lo=0.0, hi=100.0),
+        Param('Kp', [30.0, 30.0, 40.0, 10.0], 'pd-bias proportional gains (eq. 45)', length=4,
+              lo=0.0),
         Param('Kd', [0.2, 0.2, 0.1, 0.2], 'pd-bias derivative gains (eq. 45)', length=4, lo=0.0),
-        Param(
-            'bias_time_constant',
-            [100.0, 100.0, 100.0, 100.0],
-            'pd-bias bias observer time constants (s)',
-            length=4,
-            lo=0.1,
-        ),
-        Param(
-            'smc_boundary',
-            [0.05, 0.05, 0.05, 0.05],
-            'sliding-mode boundary layer (m/s, rad/s)',
-            length=4,
-            lo=1e-4,
-        ),
-        Param(
-            'smc_gain_rate',
-            [2000.0, 2000.0, 2000.0, 200.0],
-            'sliding-mode switching gain adaptation rate',
-            length=4,
-            lo=0.0,
-        ),
-        Param(
-            'smc_gain_max',
-            [300.0, 300.0, 300.0, 50.0],
-            'sliding-mode switching gain bound',
-            length=4,
-            lo=0.0,
-        ),
-        Param(
-            'ref_omega',
-            [0.2, 0.2, 0.2, 0.5],
-            'reference model natural frequencies (eq. 43)',
-            length=4,
-            lo=1e-3,
-            hi=100.0,
-        ),
-        Param(
-            'ref_zeta',
-            [1.0, 1.0, 1.0, 1.0],
-            'reference model damping ratios (eq. 43)',
-            length=4,
-            lo=1e-3,
-            hi=100.0,
-        ),
-        Param('workspace_min', [-50.0, -50.0, 0.0], 'setpoint bounds min [N, E, D] (m)', length=3),
-        Param('workspace_max', [50.0, 50.0, 100.0], 'setpoint bounds max [N, E, D] (m)', length=3),
-        Param(
-            'odom_timeout_s', 0.5, 'odometry older than this (node time) -> stale', lo=0.01, hi=10.0
-        ),
-        Param(
-            'max_wrench',
-            [800.0, 800.0, 400.0, 200.0],
-            'clip of the law output [X,Y,Z,N]',
-            length=4,
-            lo=0.0,
-        ),
+        Param('bias_time_constant', [100.0, 100.0, 100.0, 100.0],
+              'pd-bias bias observer time constants (s)', length=4, lo=0.1),
+        Param('smc_boundary', [0.05, 0.05, 0.05, 0.05], 'sliding-mode boundary layer (m/s, rad/s)',
+              length=4, lo=1e-4),
+        Param('smc_gain_rate', [2000.0, 2000.0, 2000.0, 200.0],
+              'sliding-mode switching gain adaptation rate', length=4, lo=0.0),
+        Param('smc_gain_max', [300.0, 300.0, 300.0, 50.0], 'sliding-mode switching gain bound',
+              length=4, lo=0.0),
+        Param('ref_omega', [0.2, 0.2, 0.2, 0.5], 'reference model natural frequencies (eq. 43)',
+              length=4, lo=1e-3, hi=100.0),
+        Param('ref_zeta', [1.0, 1.0, 1.0, 1.0], 'reference model damping ratios (eq. 43)',
+              length=4, lo=1e-3, hi=100.0),
+        Param('workspace_min', [-50.0, -50.0, 0.0], 'setpoint bounds min [N, E, D] (m)',
+              length=3),
+        Param('workspace_max', [50.0, 50.0, 100.0], 'setpoint bounds max [N, E, D] (m)',
+              length=3),
+        Param('odom_timeout_s', 0.5, 'odometry older than this (node time) -> stale',
+              lo=0.01, hi=10.0),
+        Param('max_wrench', [800.0, 800.0, 400.0, 200.0], 'clip of the law output [X,Y,Z,N]',
+              length=4, lo=0.0),
         Param('setpoint', [0.0, 0.0, 5.0, 0.0], 'DP target [N, E, D, yaw_deg]', length=4),
-        Param(
-            'auto_enable',
-            False,
-            'engage DP on the first odometry with the setpoint parameter as target',
-        ),
+        Param('auto_enable', False,
+              'engage DP on the first odometry with the setpoint parameter as target'),
         Param('reset_estimates_on_enable', True, 'Psi_hat := psi_hat_initial on each enable'),
-        Param(
-            'state_rate_hz', 10.0, 'dp/state and dp/estimates rate (message time)', lo=0.1, hi=100.0
-        ),
+        Param('state_rate_hz', 10.0, 'dp/state and dp/estimates rate (message time)',
+              lo=0.1, hi=100.0),
     ]
+    # fmt: on
 
 
 def _below(lo_name: str, hi_name: str):

@@ -126,6 +126,13 @@ DEFAULT_YAW_ACCEL_SIGMA = 0.016
 #: last fused DVL sample (see DpEkf)
 DEFAULT_ACCEL_SIGMA_AIDED = (0.015, 0.015, 0.05)
 DEFAULT_AIDED_RAMP_S = 2.0
+#: those defaults as DpEkf keyword arguments
+DEFAULT_PROCESS_NOISE = dict(
+    accel_sigma=DEFAULT_ACCEL_SIGMA,
+    yaw_accel_sigma=DEFAULT_YAW_ACCEL_SIGMA,
+    accel_sigma_aided=DEFAULT_ACCEL_SIGMA_AIDED,
+    aided_ramp_s=DEFAULT_AIDED_RAMP_S,
+)
 
 #: sensor fields (for the fuse masks)
 FIELDS = {USBL: ('N', 'E', 'D'), DVL: ('u', 'v', 'w'), DEPTH: ('D',), COMPASS: ('psi',)}

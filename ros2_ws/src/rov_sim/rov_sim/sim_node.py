@@ -67,170 +67,62 @@ def _dt_check(v):
     return None
 
 
+# fmt: off
 SPECS = [
-    Param(
-        'dt',
-        0.01,
-        'RK4 integration step (s, sim time)',
-        lo=0.001,
-        hi=0.05,
-        read_only=True,
-        validator=_dt_check,
-    ),
-    Param(
-        'frame_period_s',
-        0.02,
-        'lockstep frame: /clock step and ack period (s, a whole multiple of dt); the other '
-        'nodes run their timers at this period',
-        lo=0.001,
-        hi=0.1,
-        read_only=True,
-        validator=_dt_check,
-    ),
+    Param('dt', 0.01, 'RK4 integration step (s, sim time)', lo=0.001, hi=0.05,
+          read_only=True, validator=_dt_check),
+    Param('frame_period_s', 0.02,
+          'lockstep frame: /clock step and ack period (s, a whole multiple of dt); the other '
+          'nodes run their timers at this period', lo=0.001, hi=0.1, read_only=True,
+          validator=_dt_check),
     Param('lockstep', True, 'advance only after a thruster command stamped >= the frame time'),
-    Param(
-        'lockstep_timeout_s',
-        0.25,
-        'wall seconds to wait for the ack before stepping anyway',
-        lo=0.001,
-        hi=60.0,
-    ),
-    Param(
-        'speed',
-        1.0,
-        'sim seconds per wall second (0 = as fast as the graph allows)',
-        lo=0.0,
-        hi=1000.0,
-    ),
-    Param(
-        'plant',
-        'paper4dof',
-        'plant model: paper4dof (paper eqs. 1-2) | 6dof (Fossen, '
-        'thruster dynamics, current velocity)',
-        choices=PLANTS,
-        read_only=True,
-    ),
+    Param('lockstep_timeout_s', 0.25, 'wall seconds to wait for the ack before stepping anyway',
+          lo=0.001, hi=60.0),
+    Param('speed', 1.0, 'sim seconds per wall second (0 = as fast as the graph allows)',
+          lo=0.0, hi=1000.0),
+    Param('plant', 'paper4dof', 'plant model: paper4dof (paper eqs. 1-2) | 6dof (Fossen, '
+          'thruster dynamics, current velocity)', choices=PLANTS, read_only=True),
     Param('noise', 'field', 'sensor noise profile', choices=PROFILES, read_only=True),
     Param('seed', 1, 'random seed of the sensor noise', lo=0, hi=2**31 - 1, read_only=True),
-    Param(
-        'initial_pose',
-        [0.0, 0.0, 5.0, 0.0],
-        'initial pose [N, E, D (m), yaw_deg]',
-        length=4,
-        read_only=True,
-    ),
-    Param(
-        'current_force_ned',
-        [50.0, 50.0, 0.0, 0.0],
-        'constant current force in NED [X_N, X_E, Z, N] (N, N m); settable at run time',
-        length=4,
-        lo=-1000.0,
-        hi=1000.0,
-    ),
-    Param(
-        'current_from_force',
-        True,
-        '6dof: current velocity = the one that loads the vehicle like current_force_ned '
-        '(so force events work on both plants); false = current_velocity_ned',
-        read_only=True,
-    ),
-    Param(
-        'current_velocity_ned',
-        [0.15, 0.15, 0.0],
-        '6dof: mean NED current velocity (m/s) when current_from_force is false',
-        length=3,
-        lo=-5.0,
-        hi=5.0,
-    ),
-    Param(
-        'current_gm_sigma',
-        0.02,
-        '6dof: std of the Gauss-Markov current variation (m/s, horizontal)',
-        lo=0.0,
-        hi=2.0,
-        read_only=True,
-    ),
-    Param(
-        'current_gm_tau_s',
-        300.0,
-        '6dof: correlation time of the current variation (s)',
-        lo=1.0,
-        hi=1.0e6,
-        read_only=True,
-    ),
-    Param(
-        'tether_force_ned',
-        [0.0, 0.0, 0.0],
-        "6dof: mean tether force in NED (N) at the vehicle file's tether point",
-        length=3,
-        lo=-1000.0,
-        hi=1000.0,
-    ),
-    Param(
-        'tether_gm_sigma_n',
-        0.0,
-        '6dof: std of the Gauss-Markov tether force variation (N, horizontal)',
-        lo=0.0,
-        hi=500.0,
-        read_only=True,
-    ),
-    Param(
-        'tether_gm_tau_s',
-        120.0,
-        '6dof: correlation time of the tether force variation (s)',
-        lo=1.0,
-        hi=1.0e6,
-        read_only=True,
-    ),
-    Param(
-        'thruster_dynamics',
-        True,
-        '6dof: thruster lag, deadband and thrust curve of the '
-        'vehicle file (false = ideal linear thrusters)',
-        read_only=True,
-    ),
-    Param(
-        'usbl_transceiver_ned',
-        [0.0, 0.0, 0.0],
-        'topside USBL transceiver position (m, NED); '
-        'the USBL noise grows with the slant range to it',
-        length=3,
-        read_only=True,
-    ),
-    Param(
-        'vehicle_file',
-        '',
-        'vehicle description YAML ("" = rov_msgs_py argus_mini.yaml)',
-        read_only=True,
-    ),
-    Param(
-        'command_timeout_s',
-        0.5,
-        'sim seconds after which a thruster command is stale (zero)',
-        lo=0.0,
-        hi=60.0,
-    ),
-    Param(
-        'wait_for_graph_s',
-        10.0,
-        'wall seconds to wait for a thrusters/command publisher before the first frame',
-        lo=0.0,
-        hi=600.0,
-        read_only=True,
-    ),
-    Param(
-        'wait_for_nodes',
-        ['ekf', 'dp_controller', 'thrust_allocator'],
-        'nodes (in this namespace) that must be up before frame 0; [""] = none',
-    ),
-    Param(
-        'paused',
-        False,
-        'hold the simulation (sim time stops; the launcher starts the run '
-        'paused and releases it once the operator is connected)',
-    ),
+    Param('initial_pose', [0.0, 0.0, 5.0, 0.0], 'initial pose [N, E, D (m), yaw_deg]',
+          length=4, read_only=True),
+    Param('current_force_ned', [50.0, 50.0, 0.0, 0.0],
+          'constant current force in NED [X_N, X_E, Z, N] (N, N m); settable at run time',
+          length=4, lo=-1000.0, hi=1000.0),
+    Param('current_from_force', True,
+          '6dof: current velocity = the one that loads the vehicle like current_force_ned '
+          '(so force events work on both plants); false = current_velocity_ned', read_only=True),
+    Param('current_velocity_ned', [0.15, 0.15, 0.0],
+          '6dof: mean NED current velocity (m/s) when current_from_force is false',
+          length=3, lo=-5.0, hi=5.0),
+    Param('current_gm_sigma', 0.02, '6dof: std of the Gauss-Markov current variation (m/s, '
+          'horizontal)', lo=0.0, hi=2.0, read_only=True),
+    Param('current_gm_tau_s', 300.0, '6dof: correlation time of the current variation (s)',
+          lo=1.0, hi=1.0e6, read_only=True),
+    Param('tether_force_ned', [0.0, 0.0, 0.0], '6dof: mean tether force in NED (N) at the '
+          "vehicle file's tether point", length=3, lo=-1000.0, hi=1000.0),
+    Param('tether_gm_sigma_n', 0.0, '6dof: std of the Gauss-Markov tether force variation (N, '
+          'horizontal)', lo=0.0, hi=500.0, read_only=True),
+    Param('tether_gm_tau_s', 120.0, '6dof: correlation time of the tether force variation (s)',
+          lo=1.0, hi=1.0e6, read_only=True),
+    Param('thruster_dynamics', True, '6dof: thruster lag, deadband and thrust curve of the '
+          'vehicle file (false = ideal linear thrusters)', read_only=True),
+    Param('usbl_transceiver_ned', [0.0, 0.0, 0.0], 'topside USBL transceiver position (m, NED); '
+          'the USBL noise grows with the slant range to it', length=3, read_only=True),
+    Param('vehicle_file', '', 'vehicle description YAML ("" = rov_msgs_py argus_mini.yaml)',
+          read_only=True),
+    Param('command_timeout_s', 0.5, 'sim seconds after which a thruster command is stale (zero)',
+          lo=0.0, hi=60.0),
+    Param('wait_for_graph_s', 10.0,
+          'wall seconds to wait for a thrusters/command publisher before the first frame',
+          lo=0.0, hi=600.0, read_only=True),
+    Param('wait_for_nodes', ['ekf', 'dp_controller', 'thrust_allocator'],
+          'nodes (in this namespace) that must be up before frame 0; [""] = none'),
+    Param('paused', False, 'hold the simulation (sim time stops; the launcher starts the run '
+          'paused and releases it once the operator is connected)'),
     Param('publish_clock', True, 'publish /clock (the sim owns time)', read_only=True),
 ]
+# fmt: on
 
 
 def _vehicle_path(p: str) -> str:

@@ -20,20 +20,10 @@ LAWS = {
     SlidingModeLaw.name: SlidingModeLaw,
 }
 
-_ADAPTIVE_KEYS = (
-    'K1',
-    'K2',
-    'gamma',
-    'psi_hat_initial',
-    'discretization',
-    'projection',
-    'psi_lo',
-    'psi_hi',
-    'psi_eps',
-    'anti_windup',
-    'composite_gain',
-    'composite_filter_s',
-)
+# fmt: off
+_ADAPTIVE_KEYS = ('K1', 'K2', 'gamma', 'psi_hat_initial', 'discretization', 'projection',
+                  'psi_lo', 'psi_hi', 'psi_eps', 'anti_windup', 'composite_gain',
+                  'composite_filter_s')
 
 #: parameter keys each law takes from the controller's parameter set
 _KEYS = {
@@ -41,15 +31,13 @@ _KEYS = {
     DisturbanceAdaptiveLaw.name: _ADAPTIVE_KEYS,
     IntegralBacksteppingLaw.name: ('K1', 'K2', 'K_I', 'psi_hat_initial'),
     PdBiasLaw.name: ('Kp', 'Kd', 'bias_time_constant'),
-    SlidingModeLaw.name: (
-        'K1',
-        'K2',
-        'smc_boundary',
-        'smc_gain_rate',
-        'smc_gain_max',
-        'psi_hat_initial',
-    ),
+    SlidingModeLaw.name: ('K1', 'K2', 'smc_boundary', 'smc_gain_rate', 'smc_gain_max',
+                          'psi_hat_initial'),
 }
+# fmt: on
+
+#: every parameter key some law takes (the controller's gain parameters)
+GAIN_KEYS = tuple(dict.fromkeys(k for keys in _KEYS.values() for k in keys))
 
 
 def law_names():
@@ -80,4 +68,5 @@ __all__ = [
     'make_law',
     'law_names',
     'LAWS',
+    'GAIN_KEYS',
 ]

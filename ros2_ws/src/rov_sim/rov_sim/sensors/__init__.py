@@ -38,55 +38,28 @@ SENSOR_NAMES = ('usbl', 'dvl', 'depth', 'compass')
 _D = math.radians
 
 #: the `field` profile (its rates are shared with `none`)
+# fmt: off
 FIELD_SPECS = {
-    'usbl': SensorSpec(
-        'usbl',
-        NS_PER_S,
-        (0.148, 0.148, 0.30),
-        latency_s=0.5,
-        outlier_prob=0.01,
-        outlier_m=2.0,
-        extra={'range_coeff': 0.005},
-    ),
-    'dvl': SensorSpec(
-        'dvl',
-        NS_PER_S // 5,
-        (0.01, 0.01, 0.01),
-        bias_rw=(2e-4,) * 3,
-        dropout_every_s=300.0,
-        dropout_s=(1.0, 3.0),
-    ),
+    'usbl': SensorSpec('usbl', NS_PER_S, (0.148, 0.148, 0.30), latency_s=0.5,
+                       outlier_prob=0.01, outlier_m=2.0, extra={'range_coeff': 0.005}),
+    'dvl': SensorSpec('dvl', NS_PER_S // 5, (0.01, 0.01, 0.01), bias_rw=(2e-4,) * 3,
+                      dropout_every_s=300.0, dropout_s=(1.0, 3.0)),
     'depth': SensorSpec('depth', NS_PER_S // 10, (0.02,), extra={'atm_offset_pa': 100.0}),
-    'compass': SensorSpec('compass', NS_PER_S // 10, (_D(0.5),), extra={'heading_bias_deg': 0.5}),
+    'compass': SensorSpec('compass', NS_PER_S // 10, (_D(0.5),),
+                          extra={'heading_bias_deg': 0.5}),
 }
 
 HARSH_SPECS = {
-    'usbl': SensorSpec(
-        'usbl',
-        NS_PER_S,
-        (0.30, 0.30, 0.60),
-        latency_s=0.8,
-        latency_jitter_s=0.2,
-        outlier_prob=0.05,
-        outlier_m=4.0,
-        extra={'range_coeff': 0.01},
-    ),
-    'dvl': SensorSpec(
-        'dvl',
-        NS_PER_S // 5,
-        (0.02, 0.02, 0.02),
-        bias_sigma0=(0.002,) * 3,
-        bias_rw=(1e-3,) * 3,
-        dropout_every_s=60.0,
-        dropout_s=(2.0, 8.0),
-    ),
-    'depth': SensorSpec(
-        'depth', NS_PER_S // 10, (0.05,), bias_rw=(0.002,), extra={'atm_offset_pa': 1000.0}
-    ),
-    'compass': SensorSpec(
-        'compass', NS_PER_S // 10, (_D(1.5),), bias_rw=(_D(0.02),), extra={'heading_bias_deg': 2.0}
-    ),
+    'usbl': SensorSpec('usbl', NS_PER_S, (0.30, 0.30, 0.60), latency_s=0.8, latency_jitter_s=0.2,
+                       outlier_prob=0.05, outlier_m=4.0, extra={'range_coeff': 0.01}),
+    'dvl': SensorSpec('dvl', NS_PER_S // 5, (0.02, 0.02, 0.02), bias_sigma0=(0.002,) * 3,
+                      bias_rw=(1e-3,) * 3, dropout_every_s=60.0, dropout_s=(2.0, 8.0)),
+    'depth': SensorSpec('depth', NS_PER_S // 10, (0.05,), bias_rw=(0.002,),
+                        extra={'atm_offset_pa': 1000.0}),
+    'compass': SensorSpec('compass', NS_PER_S // 10, (_D(1.5),), bias_rw=(_D(0.02),),
+                          extra={'heading_bias_deg': 2.0}),
 }
+# fmt: on
 
 _MODELS = {'usbl': UsblModel, 'dvl': DvlModel, 'depth': DepthModel, 'compass': CompassModel}
 
