@@ -8,6 +8,13 @@
     K2: [30.0, 30.0, 30.0, 0.5]
     gamma: [50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0]
     psi_hat_initial: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    disturbance_model: extended            # paper (the 15 parameters of eq. 28) | extended (+ yaw moment, body-fixed force)
+    gamma_ext: [0.1, 10.0, 10.0]           # extended: adaptation gains of [tau_dN, b_X, b_Y]
+    ext_bound: [30.0, 200.0, 200.0]        # extended: projection bounds |Theta_i| (N m, N, N)
+    ext_eps: [0.5, 5.0, 5.0]               # extended: projection boundary layers
+    gz_prior_from_vehicle: true            # initial g_z := the nominal vehicle file's net buoyancy
+    vehicle_file: ''                       # '' = rov_msgs_py argus_mini.yaml (the nominal vehicle)
+    engage_brake_s: 2.0                    # engage on a moving vehicle: reference brakes (s); 0 = paper
     K_I: [50.0, 50.0, 20.0, 50.0]
     ref_omega: [0.2, 0.2, 0.2, 0.5]
     ref_zeta: [1.0, 1.0, 1.0, 1.0]

@@ -20,6 +20,11 @@ from std_srvs.srv import SetBool, Trigger
 from rov_dp_controller.laws import GAIN_KEYS, law_names, law_params, make_law
 from rov_dp_controller.laws.adaptive_backstepping import (
     DISCRETIZATIONS,
+    DISTURBANCE_MODELS,
+    EXT_BOUND_DEFAULT,
+    EXT_EPS_DEFAULT,
+    EXT_LABELS,
+    GAMMA_EXT_DEFAULT,
     PSI_EPS_DEFAULT,
     PSI_HI_DEFAULT,
     PSI_LO_DEFAULT,
@@ -28,8 +33,12 @@ from rov_dp_controller.laws.adaptive_backstepping import (
 from rov_dp_controller.reference_model import ReferenceModel
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
-from rov_msgs_py.kinematics import wrap_angle_array
+from rov_msgs_py.kinematics import J, wrap_angle_array
 from rov_msgs_py.node_utils import CrossCheck, LeanNode, Param, ParamSet, spin_node
+from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
+
+#: index of g_z in Psi (eq. 28 order)
+GZ_INDEX = 12
 
 ACHIEVED_MAX_AGE_S = 0.1  # an achieved wrench older than this is not used for anti-windup
 MAX_DT = 0.5  # a gap longer than this restarts the step instead of integrating it
@@ -68,6 +77,23 @@ def _specs():
               'adaptive_backstepping.py)', lo=0.0, hi=1.0e3),
         Param('composite_filter_s', 0.5, 'composite adaptation: time constant of the regressor / '
               'wrench filter (s)', lo=0.0, hi=100.0),
+        Param('disturbance_model', 'extended', 'adaptive laws: paper (the 15 parameters of eq. '
+              '28) or extended (plus a yaw moment and a body-fixed surge / sway force, see laws/'
+              'adaptive_backstepping.py)', choices=DISTURBANCE_MODELS),
+        Param('gamma_ext', list(GAMMA_EXT_DEFAULT), 'extended model: adaptation gains of '
+              f'{list(EXT_LABELS)}', length=3, lo=0.0, hi=1.0e4),
+        Param('ext_bound', list(EXT_BOUND_DEFAULT), 'extended model: projection bound |Theta_i| '
+              '(N m, N, N)', length=3, lo=1e-3, hi=1.0e4),
+        Param('ext_eps', list(EXT_EPS_DEFAULT), 'extended model: projection boundary layers',
+              length=3, lo=1e-6, hi=1.0e3),
+        Param('gz_prior_from_vehicle', True, "initial g_z estimate (and feedforward) := the "
+              "vehicle file's net buoyancy instead of psi_hat_initial's g_z entry"),
+        Param('vehicle_file', '', "vehicle description for gz_prior_from_vehicle ('' = "
+              'rov_msgs_py argus_mini.yaml, the nominal vehicle)', read_only=True),
+        Param('engage_brake_s', 2.0, 'engage on a moving vehicle: the reference starts at the '
+              'measured velocity and brakes with this time constant (s), the stop point is '
+              'latched; 0 = the paper (reference at rest at the latched position)',
+              lo=0.0, hi=60.0),
         Param('Kp', [30.0, 30.0, 40.0, 10.0], 'pd-bias proportional gains (eq. 45)', length=4,
               lo=0.0),
         Param('Kd', [0.2, 0.2, 0.1, 0.2], 'pd-bias derivative gains (eq. 45)', length=4, lo=0.0),
@@ -117,6 +143,13 @@ def _below(lo_name: str, hi_name: str):
     return check
 
 
+def _composite_paper_only(values):
+    """CrossCheck: the composite term is defined on the paper's regressor only."""
+    if values['composite_gain'] > 0.0 and values['disturbance_model'] != 'paper':
+        return 'composite_gain > 0 needs disturbance_model paper'
+    return None
+
+
 class ControllerNode(LeanNode):
     def __init__(self, **kwargs):
         super().__init__(c.NODE_CONTROLLER, **kwargs)
@@ -144,6 +177,7 @@ class ControllerNode(LeanNode):
                 CrossCheck(
                     ('workspace_min', 'workspace_max'), _below('workspace_min', 'workspace_max')
                 ),
+                CrossCheck(('composite_gain', 'disturbance_model'), _composite_paper_only),
                 # the configured setpoint is checked below (rejected: no target until one is set)
                 CrossCheck(
                     ('setpoint', 'workspace_min', 'workspace_max'),
@@ -153,6 +187,7 @@ class ControllerNode(LeanNode):
             ],
         )
         p = self.params
+        self.gz_vehicle = float(load_vehicle(p['vehicle_file'] or DEFAULT_VEHICLE_FILE).g[2])
         self.ref_model = ReferenceModel(p['ref_omega'], p['ref_zeta'])
         self.law = make_law(p['controller'], self._gain_dict())
         try:
@@ -187,7 +222,15 @@ class ControllerNode(LeanNode):
 
     # ------------------------------------------------------------------ parameters
     def _gain_dict(self) -> dict:
-        return {k: self.params[k] for k in GAIN_KEYS}
+        d = {k: self.params[k] for k in GAIN_KEYS}
+        d['psi_hat_initial'] = self._psi_hat_initial(d['psi_hat_initial'])
+        return d
+
+    def _psi_hat_initial(self, value):
+        v = [float(x) for x in value]
+        if self.params['gz_prior_from_vehicle']:
+            v[GZ_INDEX] = self.gz_vehicle
+        return v
 
     def _check_setpoint(self, values):
         """CrossCheck: a new setpoint must lie in the (new) workspace; a new workspace must
@@ -215,9 +258,15 @@ class ControllerNode(LeanNode):
                 return
             eta_r = self._validate_setpoint(self._param_setpoint(value))
             self.eta_r = eta_r
+            self.ref_model.end_braking()
             self.get_logger().info(f'new setpoint {self._fmt(eta_r)}')
             self._publish_state(force=True)
+        elif name == 'gz_prior_from_vehicle':
+            pi = self._psi_hat_initial(self.params['psi_hat_initial'])
+            self.law.configure(law_params(self.params['controller'], {'psi_hat_initial': pi}))
         elif name in GAIN_KEYS:
+            if name == 'psi_hat_initial':
+                value = self._psi_hat_initial(value)
             self.law.configure(law_params(self.params['controller'], {name: value}))
         elif name == 'controller':
             law = make_law(value, self._gain_dict())
@@ -270,6 +319,7 @@ class ControllerNode(LeanNode):
             self.get_logger().warn(f'setpoint rejected: {e}; keeping the old one')
             return
         self.eta_r = eta_r
+        self.ref_model.end_braking()
         self._set_setpoint_param(eta_r)
         self.get_logger().info(f'new setpoint {self._fmt(eta_r)}')
         self._publish_state(force=True)
@@ -349,11 +399,18 @@ class ControllerNode(LeanNode):
 
     # ------------------------------------------------------------------ mode
     def _engage(self, latch: bool):
-        t, eta, _, _ = self.odom
-        if latch:
-            self.eta_r = self._clamp_ws(eta)
+        t, eta, nu, _ = self.odom
+        T = self.params['engage_brake_s']
+        if latch and T > 0.0:
+            # the reference brakes the moving vehicle; its stop point is the setpoint
+            stop = self.ref_model.start_braking(eta, J(float(eta[3])) @ nu, T)
+            self.eta_r = self._clamp_ws(stop)
             self._set_setpoint_param(self.eta_r)
-        self.ref_model.reset(eta)
+        else:
+            if latch:
+                self.eta_r = self._clamp_ws(eta)
+                self._set_setpoint_param(self.eta_r)
+            self.ref_model.reset(eta)
         if self.params['reset_estimates_on_enable']:
             self.law.reset()
         self.t_prev = None
@@ -464,6 +521,9 @@ class ControllerNode(LeanNode):
                 wrench_z=float(w[2]),
                 wrench_n=float(w[3]),
             )
+            if getattr(self.law, 'extended', False):
+                for lab, x in zip(EXT_LABELS, self.law.extended_estimates):
+                    v[f'estimate_{lab}'] = float(x)
             aw = getattr(self.law, 'aw_active', None)
             if aw is not None:
                 v['anti_windup_dofs'] = int(sum(1 << i for i, a in enumerate(aw) if a))

@@ -14,6 +14,17 @@ Heading (index 3): the commanded yaw is unwrapped to lie within pi of the curren
 so the reference always takes the shortest turn; the reference yaw state itself is kept within
 (-pi, pi] by shifting it by whole turns (velocity and acceleration are unaffected).
 
+Braking engage (``start_braking``, beyond the paper): when DP engages on a vehicle that is still
+moving, the reference can start at the measured position AND velocity, v0 = J(psi) nu, and
+brake on a first-order velocity decay of time constant T::
+
+    eta_d(t) = eta_0 + v0 T (1 - exp(-t/T)),  eta_d_dot = v0 exp(-t/T),  eta_d_ddot = -eta_d_dot / T
+
+towards the stop point eta_0 + v0 T, which the controller latches as the setpoint. So the
+reference brakes the vehicle (the law's feedforward and small errors) instead of a step in the
+error doing it. After 5 T (or when a new setpoint is given) eq. 43 continues from the braking
+state, which is continuous (position, velocity and acceleration).
+
 Pure module: numpy / scipy only.
 """
 
@@ -52,6 +63,7 @@ class ReferenceModel:
     def __init__(self, omega=(0.2, 0.2, 0.2, 0.5), zeta=(1.0, 1.0, 1.0, 1.0)):
         self.set_params(omega, zeta)
         self.x = np.zeros((N_DOF, 3))  # rows: DOF; cols: eta_d, eta_d_dot, eta_d_ddot
+        self._brake = None  # [time constant, elapsed] while braking (start_braking)
 
     def set_params(self, omega, zeta):
         omega = np.asarray(omega, dtype=float).reshape(N_DOF)
@@ -77,9 +89,34 @@ class ReferenceModel:
         (unless given)."""
         eta = np.asarray(eta, dtype=float).reshape(N_DOF).copy()
         eta[YAW] = _wrap(eta[YAW])
+        self._brake = None
         self.x[:, 0] = eta
         self.x[:, 1] = 0.0 if eta_dot is None else np.asarray(eta_dot, dtype=float)
         self.x[:, 2] = 0.0 if eta_ddot is None else np.asarray(eta_ddot, dtype=float)
+
+    #: braking lasts this many time constants, then eq. 43 takes over
+    BRAKE_SPAN = 5.0
+
+    def start_braking(self, eta, eta_dot, time_constant_s: float) -> np.ndarray:
+        """Start at eta with velocity eta_dot (NED) and brake with the time constant T (module
+        docstring). -> the stop point eta + eta_dot T (yaw wrapped), the setpoint to latch."""
+        T = float(time_constant_s)
+        if not (T > 0.0 and np.isfinite(T)):
+            raise ValueError('braking time constant must be positive and finite')
+        v0 = np.asarray(eta_dot, dtype=float).reshape(N_DOF)
+        self.reset(eta, v0, -v0 / T)
+        self._brake = [T, 0.0]
+        stop = self.x[:, 0] + v0 * T
+        stop[YAW] = _wrap(stop[YAW])
+        return stop
+
+    @property
+    def braking(self) -> bool:
+        return self._brake is not None
+
+    def end_braking(self):
+        """Hand over to eq. 43 now (from the current, continuous state)."""
+        self._brake = None
 
     def unwrap_setpoint(self, eta_r) -> np.ndarray:
         """The setpoint with its yaw moved by whole turns to within pi of the reference yaw."""
@@ -90,7 +127,18 @@ class ReferenceModel:
     def step(self, eta_r, dt: float):
         """Advance by dt (s) with eta_r held constant over the step (ZOH); dt <= 0 only returns
         the current output. -> (eta_d, eta_d_dot, eta_d_ddot), each (4,) in NED."""
-        if dt > 0.0:
+        if dt > 0.0 and self._brake is not None:
+            T = self._brake[0]
+            a = np.exp(-dt / T)
+            v = self.x[:, 1].copy()
+            self.x[:, 0] += v * T * (1.0 - a)
+            self.x[:, 1] = v * a
+            self.x[:, 2] = -self.x[:, 1] / T
+            self.x[YAW, 0] = _wrap(self.x[YAW, 0])
+            self._brake[1] += dt
+            if self._brake[1] >= self.BRAKE_SPAN * T - 1e-9:
+                self._brake = None
+        elif dt > 0.0:
             r = self.unwrap_setpoint(eta_r)
             for i, (Ad, bd) in enumerate(self._discrete(dt)):
                 self.x[i] = Ad @ self.x[i] + bd * r[i]

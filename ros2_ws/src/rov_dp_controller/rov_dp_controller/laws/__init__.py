@@ -23,7 +23,8 @@ LAWS = {
 # fmt: off
 _ADAPTIVE_KEYS = ('K1', 'K2', 'gamma', 'psi_hat_initial', 'discretization', 'projection',
                   'psi_lo', 'psi_hi', 'psi_eps', 'anti_windup', 'composite_gain',
-                  'composite_filter_s')
+                  'composite_filter_s', 'disturbance_model', 'gamma_ext', 'ext_bound',
+                  'ext_eps')
 
 #: parameter keys each law takes from the controller's parameter set
 _KEYS = {

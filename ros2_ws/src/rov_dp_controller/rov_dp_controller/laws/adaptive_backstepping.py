@@ -59,6 +59,63 @@ keeps eps exact since the model is linear in Psi; and the step is implicit,
 (I + dt kappa W_f^T Gamma W_f / m^2) eps_m = eps, so any kappa is stable at any rate. Without an
 achieved wrench for the interval the composite step is skipped.
 
+Extended disturbance model (``disturbance_model='extended'``; ``'paper'`` = the 15 parameters)
+-----------------------------------------------------------------------------------------------
+Beyond the paper. On the realistic 6-DOF plant (rov_sim.plant6dof) the vehicle also feels, at a
+held heading, loads that eq. 2 does not have: the Munk moment of the current,
+(Y_vdot - X_udot) u_r v_r (about 1 N m at 0.2-0.35 m/s), the moment of a tether pulling at a point
+off the centre, and body-fixed forces (buoyancy projected by a pitch or roll trim from an
+off-centre CG, thruster asymmetry). With the field yaw gains (K1 10, K2 0.5) the yaw stiffness of
+eq. 15 is only K2 K1 + 1 = 6 N m / rad, so 1 N m is a 10 deg heading offset. The extended law
+appends Theta = [tau_dN, b_X, b_Y] (a constant yaw moment and a constant body-fixed surge / sway
+force, ``EXT_LABELS``) to the plant model::
+
+    M nu_dot + D_l nu + D_n(nu) nu + g = tau + J^T(psi) tau_c + [b_X, b_Y, 0, tau_dN]^T
+
+so eq. 28 becomes Phi^T Psi + Phi_x^T Theta with the constant regressor Phi_x (3 x 4, rows
+[-1 in column r], [-1 in column u], [-1 in column v]: ``PHI_EXT``), and the law and its update::
+
+    tau = -K2 e2_bar - e1 + Phi^T Psi_hat + Phi_x^T Theta_hat                     (eq. 15')
+    Psi_hat_dot = -Gamma Phi e2_bar,  Theta_hat_dot = -Gamma_x Phi_x e2_bar        (eq. 16')
+
+Theorem 1 carried over: with Theta constant (its true value) and Theta_tilde = Theta_hat - Theta,
+the closed loop of e2_bar is M e2_bar_dot = -K2 e2_bar - e1 - S-terms + Phi^T Psi_tilde +
+Phi_x^T Theta_tilde (the S(r) e1 cross terms as in the paper, e1^T S(r) e1 = 0). Take
+
+    V4 = V3 + 1/2 Theta_tilde^T Gamma_x^-1 Theta_tilde
+       = 1/2 e1^T e1 + 1/2 e2_bar^T M e2_bar + 1/2 Psi_tilde^T Gamma^-1 Psi_tilde
+         + 1/2 Theta_tilde^T Gamma_x^-1 Theta_tilde.
+
+Then V4_dot = -e1^T K1 e1 - e2_bar^T K2 e2_bar + e2_bar^T Phi^T Psi_tilde + Psi_tilde^T
+Gamma^-1 Psi_tilde_dot + e2_bar^T Phi_x^T Theta_tilde + Theta_tilde^T Gamma_x^-1 Theta_tilde_dot,
+and the two updates of eq. 16' cancel the two cross terms exactly, so
+
+    V4_dot = -e1^T K1 e1 - e2_bar^T K2 e2_bar <= 0
+
+as in Theorem 1: e1, e2_bar, Psi_tilde, Theta_tilde are bounded, and by Barbalat's lemma
+(V4_ddot bounded since all signals are) e1, e2_bar -> 0: the heading and position offsets
+caused by constant moments and body-fixed forces vanish. Nothing changes for PE either: the
+extended regressor [Phi; Phi_x] is PE in the directions the reference excites. The smooth
+projection on Theta_hat (symmetric box ``ext_bound``, layer ``ext_eps``) keeps V4_dot within the
+same bound (Krstic et al. 1995, Lemma E.1, per element), and the anti-windup mask acts on the
+e2_bar of both updates. Disturbances that are constant in NED and in BODY are
+indistinguishable at a fixed heading (tau_c and b share e2_bar): only their sum is learned
+then, which is all the law needs; after a heading change the split adapts again. The implicit
+discretization solves the stiff step with Phi^T Gamma Phi + Phi_x^T Gamma_x Phi_x. The composite
+term (below) uses the paper's regressor only: keep composite_gain 0 with the extended model
+(a constant disturbance missing from W would bias its prediction error): the extended law skips
+the composite step, and the controller node refuses composite_gain > 0 with it.
+Choice of Gamma_x (``gamma_ext``, default [0.1, 10, 10], by measurement): Theorem 1 holds for any
+Gamma_x > 0 with the true M in the loop, but the field yaw gains leave the yaw loop with almost no
+designed damping (K2 = 0.5) while m44_hat starts at zero and adapts slowly (Gamma 0.5); with the
+estimates frozen the yaw error obeys m s^3 + (K2 + N_r) s^2 + (K1 K2 + 1 + g) s + K1 g = 0, which
+by Routh-Hurwitz needs g < (K2 + N_r)(K1 K2 + 1) / (m K1 - K2 - N_r): about 0.56 for the Appendix A
+yaw (m 18.2, N_r 15) and 0.23 with +40 % inertia and -40 % damping. Measured on the 6-DOF plant
+(field noise, EKF): g = 5 makes the heading oscillate and diverge within 30 s; 0.2 and 0.1 both
+hold 0.7-0.8 deg rms; 0.1 keeps the margin for the heavier / less damped vehicles. The surge and
+sway loops have ample margin (K2 = 30), so b_X, b_Y adapt at 10.
+In ``'paper'`` mode Theta is absent and every computation is the paper's, bit for bit.
+
 Pure module: numpy and rov_msgs_py (contract, kinematics) only.
 """
 
@@ -111,6 +168,17 @@ PSI_HI_DEFAULT = [
 ]
 PSI_EPS_DEFAULT = [1.0, 1.0, 1.0, 0.1, 0.5, 0.5, 0.5, 0.05, 0.5, 0.5, 0.5, 0.05, 5.0, 5.0, 5.0]
 DISCRETIZATIONS = ('implicit', 'euler')
+#: disturbance models: the paper's 15 parameters, or those plus Theta (module docstring)
+DISTURBANCE_MODELS = ('paper', 'extended')
+#: the extended disturbance parameters Theta: yaw moment (N m), body-fixed surge / sway force (N)
+EXT_LABELS = ('tau_dN', 'b_X', 'b_Y')
+N_EXT = len(EXT_LABELS)
+#: Phi_x (3 x 4), constant: Phi_x^T Theta = -[b_X, b_Y, 0, tau_dN]
+PHI_EXT = np.zeros((N_EXT, 4))
+PHI_EXT[0, 3] = PHI_EXT[1, 0] = PHI_EXT[2, 1] = -1.0
+GAMMA_EXT_DEFAULT = [0.1, 10.0, 10.0]
+EXT_BOUND_DEFAULT = [30.0, 200.0, 200.0]
+EXT_EPS_DEFAULT = [0.5, 5.0, 5.0]
 
 
 def phi_matrix(nu, nu_v_dot, psi: float) -> np.ndarray:
@@ -192,6 +260,10 @@ class AdaptiveBacksteppingLaw(DpLaw):
         anti_windup=True,
         composite_gain=0.0,
         composite_filter_s=0.5,
+        disturbance_model='paper',
+        gamma_ext=None,
+        ext_bound=None,
+        ext_eps=None,
     ):
         self.K1 = diag4(K1, 'K1')
         self.K2 = diag4(K2, 'K2')
@@ -211,6 +283,10 @@ class AdaptiveBacksteppingLaw(DpLaw):
         self.anti_windup = bool(anti_windup)
         self.composite_gain = float(composite_gain)
         self.composite_filter_s = float(composite_filter_s)
+        self.disturbance_model = disturbance_model
+        self.Gamma_x = self._gamma_ext(GAMMA_EXT_DEFAULT if gamma_ext is None else gamma_ext)
+        self.ext_bound = self._ext_vec(EXT_BOUND_DEFAULT if ext_bound is None else ext_bound)
+        self.ext_eps = self._ext_vec(EXT_EPS_DEFAULT if ext_eps is None else ext_eps)
         self._check_composite()
         self._achieved = None  # (tau commanded, tau achieved) of the previous step
         self.reset()
@@ -225,7 +301,34 @@ class AdaptiveBacksteppingLaw(DpLaw):
             raise ValueError('Gamma must be positive semi-definite')
         return G
 
+    @staticmethod
+    def _gamma_ext(gamma) -> np.ndarray:
+        g = np.asarray(gamma, dtype=float).reshape(N_EXT)
+        if np.any(g < 0) or not np.all(np.isfinite(g)):
+            raise ValueError('gamma_ext must be 3 finite values >= 0')
+        return np.diag(g)
+
+    @staticmethod
+    def _ext_vec(x) -> np.ndarray:
+        v = np.asarray(x, dtype=float).reshape(N_EXT)
+        if np.any(v <= 0) or not np.all(np.isfinite(v)):
+            raise ValueError('ext_bound and ext_eps must be 3 positive finite values')
+        return v
+
+    @property
+    def extended(self) -> bool:
+        return self.disturbance_model == 'extended'
+
     def configure(self, params: dict):
+        if 'disturbance_model' in params:
+            if params['disturbance_model'] not in DISTURBANCE_MODELS:
+                raise ValueError(f'disturbance_model must be one of {DISTURBANCE_MODELS}')
+            self.disturbance_model = params['disturbance_model']
+        if 'gamma_ext' in params:
+            self.Gamma_x = self._gamma_ext(params['gamma_ext'])
+        for k in ('ext_bound', 'ext_eps'):
+            if k in params:
+                setattr(self, k, self._ext_vec(params[k]))
         if 'K1' in params:
             self.K1 = diag4(params['K1'], 'K1')
         if 'K2' in params:
@@ -250,6 +353,8 @@ class AdaptiveBacksteppingLaw(DpLaw):
             self.discretization = params['discretization']
 
     def _check_composite(self):
+        if self.disturbance_model not in DISTURBANCE_MODELS:
+            raise ValueError(f'disturbance_model must be one of {DISTURBANCE_MODELS}')
         if not (self.composite_gain >= 0.0 and math.isfinite(self.composite_gain)):
             raise ValueError('composite_gain must be >= 0')
         if not (self.composite_filter_s >= 0.0 and math.isfinite(self.composite_filter_s)):
@@ -257,6 +362,7 @@ class AdaptiveBacksteppingLaw(DpLaw):
 
     def reset(self):
         self.Psi_hat = self.Psi_hat_0.copy()
+        self.Theta_hat = np.zeros(N_EXT)
         self._achieved = None
         self.last = None
         self._comp_prev = None  # (nu, psi) of the previous step
@@ -267,6 +373,11 @@ class AdaptiveBacksteppingLaw(DpLaw):
     @property
     def estimates(self) -> np.ndarray:
         return self.Psi_hat.copy()
+
+    @property
+    def extended_estimates(self) -> np.ndarray:
+        """Theta_hat = [tau_dN, b_X, b_Y] of the extended model (zeros in paper mode)."""
+        return self.Theta_hat.copy()
 
     def set_achieved(self, tau_cmd, tau_ach):
         """The previous command and what the allocator delivered of it (anti-windup input)."""
@@ -306,11 +417,13 @@ class AdaptiveBacksteppingLaw(DpLaw):
         self._integrate(-k * (G @ (Wf @ eps_m)) / m2, dt)
 
     def compute(self, eta, nu, ref, dt: float) -> np.ndarray:
-        if self.composite_gain > 0.0:
+        if self.composite_gain > 0.0 and not self.extended:
             self._composite_step(nu, float(eta[3]), dt)
         sig = backstepping_signals(eta, nu, ref, self.K1)
         Phi = phi_matrix(nu, sig.nu_v_dot, float(eta[3]))
-        if self.discretization == 'euler':
+        if self.extended:
+            tau = self._compute_extended(sig, Phi, dt)
+        elif self.discretization == 'euler':
             tau = -self.K2 @ sig.e2_bar - sig.e1 + Phi.T @ self.Psi_hat  # eq. 15
             if dt > 0.0:
                 e2 = self._e2_for_adaptation(sig.e2_bar)
@@ -325,6 +438,37 @@ class AdaptiveBacksteppingLaw(DpLaw):
             tau = -self.K2 @ sig.e2_bar - sig.e1 + Phi.T @ self.Psi_hat  # eq. 15
         self.last, self.last_Phi = sig, Phi
         return tau
+
+    def _compute_extended(self, sig, Phi, dt: float) -> np.ndarray:
+        """Eqs. 15' and 16' (module docstring), the same discretizations as the paper mode."""
+        Phx, Gx = PHI_EXT, self.Gamma_x
+        if self.discretization == 'euler':
+            tau = -self.K2 @ sig.e2_bar - sig.e1 + Phi.T @ self.Psi_hat + Phx.T @ self.Theta_hat
+            if dt > 0.0:
+                e2 = self._e2_for_adaptation(sig.e2_bar)
+                self._integrate(-self.Gamma @ Phi @ e2, dt)
+                self._integrate_ext(-Gx @ Phx @ e2, dt)
+            return tau
+        if dt > 0.0:
+            e2 = self._e2_for_adaptation(sig.e2_bar)
+            m_hat = np.maximum(self.Psi_hat[0:4], np.maximum(self.psi_lo[0:4], 1.0))
+            PGP = Phi.T @ self.Gamma @ Phi + Phx.T @ Gx @ Phx
+            A = np.eye(4) + 0.5 * dt * dt * PGP / m_hat[:, None]
+            e2_m = np.linalg.solve(A, e2)
+            self._integrate(-self.Gamma @ Phi @ e2_m, dt)  # eq. 16'
+            self._integrate_ext(-Gx @ Phx @ e2_m, dt)
+        return -self.K2 @ sig.e2_bar - sig.e1 + Phi.T @ self.Psi_hat + Phx.T @ self.Theta_hat
+
+    def _integrate_ext(self, Theta_hat_dot: np.ndarray, dt: float):
+        """One step of the Theta update of eq. 16', through the projection when enabled."""
+        if self.projection:
+            lo, hi = -self.ext_bound, self.ext_bound
+            Theta_hat_dot = project(self.Theta_hat, Theta_hat_dot, lo, hi, self.ext_eps)
+            self.Theta_hat = clamp_to_layer(
+                self.Theta_hat + dt * Theta_hat_dot, lo, hi, self.ext_eps
+            )
+        else:
+            self.Theta_hat = self.Theta_hat + dt * Theta_hat_dot
 
     def _integrate(self, Psi_hat_dot: np.ndarray, dt: float):
         """One step of eq. 16, through the projection when enabled."""
