@@ -38,6 +38,10 @@ GAINS = {
     'paper-4.2': dict(K1=[0.5] * 4, K2=[30.0] * 4, gamma=_gamma({1: 1000.0, 5: 1000.0, 9: 300.0})),
 }
 
+#: the paper's law exactly (its 15 parameters, Psi_hat(0) from psi_hat_initial, reference at
+#: rest on engage): pinned in the scenarios that reproduce the paper's results
+PAPER_LAW = dict(disturbance_model='paper', gz_prior_from_vehicle=False, engage_brake_s=0.0)
+
 #: Psi (eq. 28 order, rov_msgs_py.contract.PSI_LABELS) of the Appendix A model in the 50/50 N
 #: current of the scenarios; the default vehicle file holds the same model (Vehicle.psi_true())
 # fmt: off
@@ -226,8 +230,16 @@ def _saturation() -> Scenario:
     )
 
 
+def _pin_paper_law(s: Scenario) -> Scenario:
+    s.params.setdefault('dp_controller', {})
+    s.params['dp_controller'] = dict(PAPER_LAW, **s.params['dp_controller'])
+    return s
+
+
+#: station-keeping runs the controller's defaults (extended disturbance model, braking engage);
+#: every other scenario reproduces the paper (or an earlier result) with its law pinned
 SCENARIOS = {
-    s.name: s
+    s.name: s if s.name == 'station-keeping' else _pin_paper_law(s)
     for s in (
         _station_keeping(),
         _paper_4_1(),
