@@ -13,6 +13,7 @@
     current_force_ned: [50.0, 50.0, 0.0, 0.0]   # [X_N, X_E, Z, N] (N); settable at run time
     current_from_force: true  # 6dof: current velocity equivalent to current_force_ned
     current_velocity_ned: [0.15, 0.15, 0.0]     # 6dof, when current_from_force is false (m/s)
+    current_turn_rate_deg_s: 0.0  # slowly turning current: mean current turns at this rate (deg/s)
     current_gm_sigma: 0.02    # 6dof: Gauss-Markov current variation std (m/s, horizontal)
     current_gm_tau_s: 300.0   # 6dof: its correlation time (s)
     tether_force_ned: [0.0, 0.0, 0.0]           # 6dof: mean tether force (N, NED)

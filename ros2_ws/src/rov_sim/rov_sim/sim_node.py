@@ -95,6 +95,11 @@ SPECS = [
     Param('current_velocity_ned', [0.15, 0.15, 0.0],
           '6dof: mean NED current velocity (m/s) when current_from_force is false',
           length=3, lo=-5.0, hi=5.0),
+    Param('current_turn_rate_deg_s', 0.0,
+          'slowly turning current: the mean current (the force on paper4dof, the velocity on '
+          '6dof) turns about the down axis at this rate (deg/s, positive = clockwise seen from '
+          'above), from its configured direction at t = 0; 0 = constant direction',
+          lo=-10.0, hi=10.0),
     Param('current_gm_sigma', 0.02, '6dof: std of the Gauss-Markov current variation (m/s, '
           'horizontal)', lo=0.0, hi=2.0, read_only=True),
     Param('current_gm_tau_s', 300.0, '6dof: correlation time of the current variation (s)',
@@ -381,7 +386,24 @@ class SimNode(LeanNode):
             return np.zeros(c.N_THRUSTERS)
         return self._cmd_u
 
+    def _turn_current(self):
+        """current_turn_rate_deg_s: rotate the configured mean current to the sim time's angle."""
+        rate = self.params['current_turn_rate_deg_s']
+        if rate == 0.0:
+            return
+        a = math.radians(rate) * self.sim_time_ns / NS
+        ca, sa = math.cos(a), math.sin(a)
+        p = self.params
+        if self.plant_name == '6dof' and not p['current_from_force']:
+            v = p['current_velocity_ned']
+            self.plant.set_current_velocity([ca * v[0] - sa * v[1], sa * v[0] + ca * v[1], v[2]])
+        else:
+            f = p['current_force_ned']
+            self.plant.set_current([ca * f[0] - sa * f[1], sa * f[0] + ca * f[1], f[2], f[3]])
+
     def _step(self):
+        if self.k % self.substeps == 0:
+            self._turn_current()
         self.plant.step(self.dt_ns / NS, self._current_command())
         self.steps += 1
         self.k += 1
