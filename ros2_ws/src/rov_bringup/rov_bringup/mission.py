@@ -87,9 +87,10 @@ def _station_keeping() -> Scenario:
     return Scenario(
         name='station-keeping',
         description='Station keeping in a 50/50 N current: DP engaged at t = 5 s at the current '
-        'position estimate (bumpless), field noise, EKF in the loop, field-trial gains.',
+        "position estimate (bumpless), field noise, EKF in the loop, the controller's default "
+        'parameters (config/controller.yaml: field-trial K1, K2 and Gamma except g_z, extended '
+        'disturbance model, braking engage, g_z prior of the vehicle file).',
         duration_s=None,
-        params={'dp_controller': dict(GAINS['field'])},
     )
 
 
@@ -179,8 +180,13 @@ def _paper_4_2_pe() -> Scenario:
 def _field_1() -> Scenario:
     s = _station_keeping()
     s.name = 'field-1'
-    s.description = 'Field trial Scenario 1 (Table 2): ' + s.description
+    s.description = (
+        'Field trial Scenario 1 (Table 2): station keeping in a 50/50 N current: DP engaged at '
+        't = 5 s at the current position estimate (bumpless), field noise, EKF in the loop, '
+        "field-trial gains, the paper's law; 300 s."
+    )
     s.duration_s = 300.0
+    s.params = {'dp_controller': dict(GAINS['field'])}
     return s
 
 

@@ -6,7 +6,9 @@
     controller: adaptive-backstepping      # adaptive-backstepping | disturbance-adaptive | integral-backstepping
     K1: [0.5, 0.5, 0.5, 10.0]
     K2: [30.0, 30.0, 30.0, 0.5]
-    gamma: [50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0]
+    # Gamma: the field trial's, except g_z 50 -> 5 (its prior is the vehicle file's; heave
+    # Routh-Hurwitz margin with +40 % mass / -40 % damping: controller_node.GZ_GAMMA_DEFAULT)
+    gamma: [50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0, 0.5, 5.0, 50.0, 50.0]
     psi_hat_initial: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     disturbance_model: extended            # paper (the 15 parameters of eq. 28) | extended (+ yaw moment, body-fixed force)
     gamma_ext: [0.1, 10.0, 10.0]           # extended: adaptation gains of [tau_dN, b_X, b_Y]
