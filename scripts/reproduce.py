@@ -18,7 +18,7 @@ import time
 import cli_common as cli
 import numpy as np
 
-from rov_bringup.mission import APPENDIX_A_PSI, NOMINAL_PSI
+from rov_bringup.mission import APPENDIX_A_PSI, GAINS, NOMINAL_PSI
 from rov_dp_controller.laws import law_names
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -49,15 +49,12 @@ ROUTH_FRACTION = 0.2
 
 
 def routh_ki(fraction=ROUTH_FRACTION):
-    """K_I per DOF for eq. 44 with the field gains (config/controller.yaml) and the Appendix A
-    mass and linear damping: `fraction` of the Routh-Hurwitz limit
-    (rov_dp_controller.laws.integral_backstepping.routh_hurwitz_ki_limit)."""
-    import yaml
-
+    """K_I per DOF for eq. 44 with the field gains (mission.GAINS['field'], those of the
+    field-1 scenario) and the Appendix A mass and linear damping: `fraction` of the
+    Routh-Hurwitz limit (rov_dp_controller.laws.integral_backstepping.routh_hurwitz_ki_limit)."""
     from rov_dp_controller.laws.integral_backstepping import routh_hurwitz_ki_limit
 
-    with open(os.path.join(CFG, 'controller.yaml')) as f:
-        p = yaml.safe_load(f)['/**/dp_controller']['ros__parameters']
+    p = GAINS['field']  # the scenario's gains (the controller's defaults differ in heave)
     lim = routh_hurwitz_ki_limit(NOMINAL_PSI[0:4], NOMINAL_PSI[4:8], p['K1'], p['K2'])
     return [round(fraction * float(v), 3) for v in lim]
 

@@ -1,14 +1,14 @@
 # DP controller (rov_dp_controller/controller_node.py). Default gains: the paper's field trial
-# (Ohrem et al. 2022, Appendix B); reference model of Sec. 4.1 (zeta 1, omega 0.2 N/E/D, 0.5 psi).
+# (Ohrem et al. 2022, Appendix B) except heave (issue 13); reference model of Sec. 4.1 (zeta 1, omega 0.2 N/E/D, 0.5 psi).
 /**/dp_controller:
   ros__parameters:
     odometry_topic: odometry/filtered      # ground_truth/odometry for full state feedback
     controller: adaptive-backstepping      # adaptive-backstepping | disturbance-adaptive | integral-backstepping
-    K1: [0.5, 0.5, 0.5, 10.0]
-    K2: [30.0, 30.0, 30.0, 0.5]
-    # Gamma: the field trial's, except g_z 50 -> 5 (its prior is the vehicle file's; heave
-    # Routh-Hurwitz margin with +40 % mass / -40 % damping: controller_node.GZ_GAMMA_DEFAULT)
-    gamma: [50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0, 0.5, 5.0, 50.0, 50.0]
+    # K1, K2, Gamma: the field trial's except heave (K1 1, K2 90, g_z gain 10; its prior is the
+    # vehicle file's): Routh-Hurwitz margin with +-40 % mass / damping (controller_node.K1_DEFAULT)
+    K1: [0.5, 0.5, 1.0, 10.0]
+    K2: [30.0, 30.0, 90.0, 0.5]
+    gamma: [50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0, 0.5, 10.0, 50.0, 50.0]
     psi_hat_initial: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     disturbance_model: extended            # paper (the 15 parameters of eq. 28) | extended (+ yaw moment, body-fixed force)
     gamma_ext: [0.1, 10.0, 10.0]           # extended: adaptation gains of [tau_dN, b_X, b_Y]

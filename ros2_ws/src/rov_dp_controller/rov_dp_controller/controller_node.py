@@ -40,15 +40,18 @@ from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 #: index of g_z in Psi (eq. 28 order)
 GZ_INDEX = 12
 
-#: the controller's default Gamma: the field trial's (Appendix B) with the g_z gain 50 -> 5. The
-#: g_z prior now comes from the vehicle file (gz_prior_from_vehicle), and with zero mass
-#: estimates the heave loop (eq. 15 with the physical damping D) obeys, frozen-estimates,
-#: M s^3 + (D + K2) s^2 + (K1 K2 + 1 + g) s + K1 g = 0: Routh-Hurwitz needs
-#: (D + K2)(K1 K2 + 1 + g) > M K1 g, which g = 50 only just meets for the Appendix A vehicle
-#: (decay rate 0.017 /s: the slow +-0.2 m depth wander of the 6-DOF plant) and misses with
-#: +40 % mass or -40 % damping (a sustained depth limit cycle, measured); g = 5 keeps a margin
-#: of 2.4 and more there (scripts/robustness.py).
-GZ_GAMMA_DEFAULT = 5.0
+#: the controller's default gains (issue 13): the field trial's (Appendix B) except heave,
+#: K1_z 0.5 -> 1, K2_z 30 -> 90 and the g_z adaptation gain 50 -> 10 (its prior now comes from the
+#: vehicle file, gz_prior_from_vehicle). With zero mass estimates the heave loop (eq. 15 with the
+#: physical damping D) obeys, frozen-estimates, M s^3 + (D + K2) s^2 + (K1 K2 + 1 + g) s + K1 g = 0.
+#: Routh-Hurwitz needs (D + K2)(K1 K2 + 1 + g) > M K1 g: the field trial's heave (0.5, 30, 50) only
+#: just meets it for the Appendix A vehicle (slowest decay 0.017 /s: the slow +-0.2 m depth wander
+#: measured on the 6-DOF plant) and misses it with +40 % mass or -40 % damping (a sustained depth
+#: limit cycle, measured). (1, 90, 10) decays at >= 0.12 /s over M 270-630 kg, D 105-280 N s/m,
+#: and a 49 N buoyancy error peaks at 0.5 m instead of 1.8 m (measured: scripts/robustness.py).
+K1_DEFAULT = [0.5, 0.5, 1.0, 10.0]
+K2_DEFAULT = [30.0, 30.0, 90.0, 0.5]
+GZ_GAMMA_DEFAULT = 10.0
 DEFAULT_GAMMA = [float(x) for x in default_gamma()]
 DEFAULT_GAMMA[12] = GZ_GAMMA_DEFAULT
 
@@ -64,10 +67,12 @@ def _specs():
               'feedback)', choices=(c.TOPIC_ODOM_FILTERED, c.TOPIC_GROUND_TRUTH),
               read_only=True),
         Param('controller', 'adaptive-backstepping', 'DP law', choices=law_names()),
-        Param('K1', [0.5, 0.5, 0.5, 10.0], 'K1 diagonal (eq. 13)', length=4, lo=0.0),
-        Param('K2', [30.0, 30.0, 30.0, 0.5], 'K2 diagonal (eq. 15)', length=4, lo=0.0),
+        Param('K1', list(K1_DEFAULT), 'K1 diagonal (eq. 13); default: the field trial\'s with '
+              'heave 1 (see K1_DEFAULT)', length=4, lo=0.0),
+        Param('K2', list(K2_DEFAULT), 'K2 diagonal (eq. 15); default: the field trial\'s with '
+              'heave 90', length=4, lo=0.0),
         Param('gamma', list(DEFAULT_GAMMA), 'Gamma diagonal (eq. 16); default: the field '
-              'trial\'s with the g_z entry 5 (see GZ_GAMMA_DEFAULT)',
+              'trial\'s with the g_z entry 10 (see GZ_GAMMA_DEFAULT)',
               length=c.N_PSI, lo=0.0),
         Param('psi_hat_initial', [0.0] * c.N_PSI, 'initial Psi_hat (eq. 28 order)',
               length=c.N_PSI),
