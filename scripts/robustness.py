@@ -12,7 +12,8 @@ tether force of 20 and 60 N. On the paper's 4-DOF plant a current velocity becom
 that loads the simulated vehicle at rest (D_l v + D_n |v| v, surge damping for North, sway for
 East) and a tether is a constant NED force added to it (that plant has no tether point and no
 CG). The 6-DOF matrix also runs the nominal vehicle with the paper's 15-parameter law
-(``paper-law``, for comparison: not part of the pass criteria).
+and the field-trial gains, the previous default (``paper-law``, for comparison: not part of the
+pass criteria).
 
     scripts/robustness.py [--json FILE] [--out DIR] [--jobs N] [--duration S] [--only CASE ...]
                           [--plant NAME ...] [--tables-only]
@@ -45,7 +46,14 @@ PLANTS = ('6dof', 'paper4dof')
 LIMITS = dict(ne_mean_m=0.10, heading_rms_deg=2.5, down_rms_m=0.10, thrust_saturation_fraction=0.05)
 #: a run whose N-E error ever exceeds this (or that produced no report) diverged
 DIVERGED_NE_M = 5.0
+#: the previous default: the paper's 15-parameter law with the field-trial gains, no g_z prior,
+#: no braking engage (rov_bringup.mission.PAPER_LAW and GAINS['field'])
 PAPER_LAW = dict(disturbance_model='paper', gz_prior_from_vehicle=False, engage_brake_s=0.0)
+PAPER_LAW.update(
+    K1=[0.5, 0.5, 0.5, 10.0],
+    K2=[30.0, 30.0, 30.0, 0.5],
+    gamma=[50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0],
+)
 G = 9.81
 
 
@@ -110,7 +118,12 @@ CASES = {
     ),
     'tether-20N': ('tether 20 N (back and up, 45 deg), 10 % variation', None, {'tether': 20.0}, {}),
     'tether-60N': ('tether 60 N (back and up, 45 deg), 10 % variation', None, {'tether': 60.0}, {}),
-    'paper-law': ("nominal, the paper's 15-parameter law (comparison)", None, {}, PAPER_LAW),
+    'paper-law': (
+        "nominal, the paper's 15-parameter law and field-trial gains (previous default)",
+        None,
+        {},
+        PAPER_LAW,
+    ),
 }
 #: cases run on one plant only
 ONLY_ON = {'paper-law': ('6dof',)}
@@ -291,8 +304,9 @@ def write_md(rows, path, duration):
         'the controller (default parameters: extended disturbance model, braking engage, g_z '
         'prior of the nominal file), the EKF and the allocator stay on the nominal vehicle '
         'file. Pass: ne_mean <= 0.10 m, heading_rms <= 2.5 deg, down_rms <= 0.10 m, saturation '
-        "<= 0.05, not diverged. `paper-law` (6-DOF, nominal, the paper's 15-parameter law) is "
-        'a comparison, not part of the criteria.',
+        "<= 0.05, not diverged. `paper-law` (6-DOF, nominal, the paper's 15-parameter law with "
+        'the field-trial gains, no g_z prior, no braking: the previous default) is a '
+        'comparison, not part of the criteria.',
         '',
         '| plant | case | what | ne_mean_m | ne_max_m | down_rms_m | heading_rms_deg | '
         'saturation | diverged | pass |',
@@ -404,7 +418,10 @@ def plot_comparison(outdir, path):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
-    for case, label in (('paper-law', "paper's law (15 parameters)"), ('nominal', 'extended')):
+    for case, label in (
+        ('paper-law', "paper's law, field-trial gains (previous default)"),
+        ('nominal', 'extended law, new defaults'),
+    ):
         tr = load_trace(os.path.join(outdir, _rid('6dof', case) + '.csv'))
         if tr is None:
             continue
