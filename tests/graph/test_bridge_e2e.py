@@ -89,8 +89,16 @@ def test_imc_bytes_on_the_pty_decode_to_the_commanded_efforts(run):
     b, _, _ = run
     sets = b.decoded_sets(b.world.received)
     cmds = {s: u for _, s, u in b.probe.cmds}
+    # When the fixture stops spinning, the bridge may already have written the newest command
+    # while the probe's callback for the same message has not run yet: frames stamped after the
+    # last command the probe saw cannot be checked (at most the few of the last executor pass).
+    t_last = max(cmds)
+    late = [ts for ts in sets if ts > t_last]
+    assert len(late) <= 5, late
     matched = 0
     for ts, vals in sets.items():
+        if ts > t_last:
+            continue
         if ts in cmds:
             # the IMC header carries the command's stamp: the values are the efforts, as fp32
             np.testing.assert_array_equal(np.float32(vals), np.float32(cmds[ts]))
