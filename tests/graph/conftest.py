@@ -45,7 +45,9 @@ MOUNTING = dict(
 
 class Probe:
     """Test-side node: records thruster commands (with arrival time), sensor messages, the
-    bridge's diagnostics and the estimate; can publish the gate and commands itself."""
+    bridge's diagnostics and the estimate; can publish the gate and commands itself (named
+    after the allocator in bridge-only benches, where it plays the allocator: the bridge obeys
+    only its ``command_source``)."""
 
     def __init__(self, executor, name='bridge_probe'):
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -99,9 +101,10 @@ class Probe:
             lambda m: setattr(self, 'dp_state', cv.dp_state_from_msg(m)),
             c.QOS_LATCHED,
         )
-        self.pub_cmd = n.create_publisher(JointState, c.TOPIC_THRUSTER_CMD, c.QOS_COMMAND)
+        self.pub_cmd = None  # created on first use: a publisher the bridge would call foreign
         self.pub_gate = None
         self._Bool = Bool
+        self._JointState = JointState
         executor.add_node(n)
 
     def _on_cmd(self, m):
@@ -125,7 +128,11 @@ class Probe:
         self.pub_gate.publish(self._Bool(data=bool(on)))
 
     def publish_cmd(self, u):
-        m = self.cv.thruster_command_to_msg(0.0, u)
+        if self.pub_cmd is None:
+            self.pub_cmd = self.node.create_publisher(
+                self._JointState, c.TOPIC_THRUSTER_CMD, c.QOS_COMMAND
+            )
+        m = self.cv.thruster_command_to_msg(0.0, u, source=self.node.get_fully_qualified_name())
         m.header.stamp = self.node.get_clock().now().to_msg()
         self.pub_cmd.publish(m)
         return self.cv.stamp_to_time(m.header.stamp)
@@ -202,7 +209,9 @@ class Bench:
         skip = [n for n, _, _ in NODES if n != 'bridge'] if nodes == 'bridge' else []
         self.suite = BridgeSuite(self.config, per_node=per_node or overrides(), skip_nodes=skip)
         self.bridge = self.suite.nodes['bridge']
-        self.probe = Probe(self.suite.executor)
+        self.probe = Probe(
+            self.suite.executor, name=c.NODE_ALLOCATOR if nodes == 'bridge' else 'bridge_probe'
+        )
         usbl_port = self.bridge.links['udp://127.0.0.1:0'].bound_port
         self.udp = UdpLineSender('127.0.0.1', usbl_port)
         self.world = None

@@ -173,3 +173,68 @@ def test_a_pwm_output_carries_the_commands_and_the_watchdog(tmp_path, bench_kit)
         print(f'watchdog (a, pwm) command stream stopped: zero after {tz - t_stop:.3f} s')
     finally:
         b.close()
+
+
+def test_e_foreign_publisher_never_reaches_the_thrusters(bench):
+    """e. A second publisher on thrusters/command (node 'rogue') while armed: none of its
+    commands reaches the pty, alone or interleaved with the allocator's (here the probe, named
+    after the allocator), and the bridge logs it by name and counts it in its diagnostics."""
+    from rcl_interfaces.msg import Log
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    from rov_msgs_py import convert as cv
+
+    b = bench
+    rogue = Node('rogue', namespace=c.DEFAULT_NAMESPACE, start_parameter_services=False)
+    pub = rogue.create_publisher(JointState, c.TOPIC_THRUSTER_CMD, c.QOS_COMMAND)
+    logs = []
+    qos = QoSProfile(
+        depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+    )
+    rogue.create_subscription(Log, '/rosout', lambda m: logs.append((m.name, m.msg)), qos)
+    b.executor.add_node(rogue)
+    R = np.array([-0.6, 0.6, -0.6, 0.6, -0.6, 0.6])
+
+    def send_rogue():
+        m = cv.thruster_command_to_msg(0.0, R)  # names no sender, as `ros2 topic pub` would not
+        m.header.stamp = rogue.get_clock().now().to_msg()
+        pub.publish(m)
+
+    try:
+        t0 = time.monotonic()
+        while time.monotonic() < t0 + 1.0:
+            send_rogue()
+            b.spin_reading(0.02)
+        alone = [v for t, k, v, _ in b.frames if t >= t0]
+        assert alone, 'nothing written (the keepalive zeros are missing)'
+        assert all(v == 0.0 for v in alone), 'a foreign command reached the pty'
+        n_rogue = b.bridge.cmd_source.rejected
+        assert n_rogue >= 20, n_rogue
+        # interleaved with the allocator's stream: only U (or zero) is ever written
+        t1 = time.monotonic()
+        t_end = t1 + 1.0
+        while time.monotonic() < t_end:
+            b.probe.publish_cmd(U)
+            send_rogue()
+            b.spin_reading(0.02)
+        t2 = time.monotonic()
+        sets = b.decoded_sets([f for f in b.frames if t1 <= f[0] <= t2])
+        nonzero = [v for v in sets.values() if any(sets_v != 0.0 for sets_v in v)]
+        assert nonzero, "the allocator's commands did not pass"
+        for v in nonzero:
+            np.testing.assert_allclose(v, U, atol=1e-3)
+        assert b.bridge.cmd_source.rejected > n_rogue
+        assert any(n.endswith('bridge') and '/rov/rogue' in m for n, m in logs), logs
+        diag = lambda: b.probe.diag.get('bridge/thrusters', ('', {}))[1]  # noqa: E731
+        assert b.spin_reading(2.5, until=lambda: int(diag().get('foreign_commands', 0)) > 0)
+        assert '/rov/rogue' in diag()['foreign_publishers']
+        assert diag()['command_source'] == f'{c.DEFAULT_NAMESPACE}/{c.NODE_ALLOCATOR}'
+        print(
+            f'foreign publisher: {b.bridge.cmd_source.rejected} commands ignored, '
+            f'{len(nonzero)} allocator command sets written'
+        )
+    finally:
+        b.executor.remove_node(rogue)
+        rogue.destroy_node()

@@ -31,11 +31,12 @@ def ctx():
 
 
 class GraphPeer(Node):
-    """Acts as the rest of the graph: acks each /clock with a thruster command stamped at it."""
+    """Acts as the rest of the graph: acks each /clock with a thruster command stamped at it.
+    Named after the allocator (the sim obeys only its ``command_source``)."""
 
-    def __init__(self, context, ack=True, u=None):
+    def __init__(self, context, ack=True, u=None, name=c.NODE_ALLOCATOR):
         super().__init__(
-            'sim_tester',
+            name,
             namespace=c.DEFAULT_NAMESPACE,
             context=context,
             parameter_overrides=[Parameter('use_sim_time', value=True)],
@@ -73,7 +74,7 @@ class GraphPeer(Node):
         self.gt.append((convert.stamp_to_ns(m.header.stamp), eta, nu))
 
     def send(self, ns, u, names=None):
-        msg = convert.thruster_command_to_msg(0.0, u)
+        msg = convert.thruster_command_to_msg(0.0, u, source=self.get_fully_qualified_name())
         msg.header.stamp = convert.ns_to_stamp(ns)
         msg.effort = [float(x) for x in u]  # may be malformed on purpose
         if names is not None:
@@ -210,3 +211,83 @@ def test_parameters(graph):
     assert sim.dt_ns == DT_NS
     r = sim.set_parameters([Parameter('speed', value=2.0)])
     assert r[0].successful
+
+
+class Rosout:
+    """The warnings the graph's nodes log (/rosout), gathered on one extra node."""
+
+    def __init__(self, context, ex):
+        from rcl_interfaces.msg import Log
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        self.lines = []
+        self.node = Node('rosout_reader', context=context, start_parameter_services=False)
+        qos = QoSProfile(
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+        )
+        self.node.create_subscription(
+            Log, '/rosout', lambda m: self.lines.append((m.name, m.msg)), qos
+        )
+        ex.add_node(self.node)
+
+    def has(self, node_name, text):
+        return any(n.endswith(node_name) and text in m for n, m in self.lines)
+
+
+def test_foreign_publisher_is_ignored(graph, ctx):
+    """A second publisher on thrusters/command (node 'rogue') is neither applied nor an ack, and
+    is logged by name; the allocator's commands pass, also after its publisher came back (a new
+    gid, the same node name)."""
+    ex, sim, tester = graph(tester_kw=dict(ack=False), lockstep_timeout_s=30.0)
+    log = Rosout(ctx, ex)
+    rogue = GraphPeer(ctx, ack=False, name='rogue')
+    ex.add_node(rogue)
+    try:
+        assert sim.cmd_source.expected == f'{c.DEFAULT_NAMESPACE}/{c.NODE_ALLOCATOR}'
+        # frame 0 needs no ack: the sim then waits for the ack of frame 1
+        assert spin_until(ex, lambda: sim.started and sim.frames == 2, 5.0)
+        assert spin_until(ex, lambda: sim.count_subscribers(c.TOPIC_THRUSTER_CMD) > 0, 2.0)
+        t0 = sim.sim_time_ns
+        bad = np.array([1.0, -1.0, 1.0, -1.0, 1.0, 1.0])
+        rogue.send(t0, bad)  # stamped at the frame: would be the ack
+        assert spin_until(ex, lambda: sim.foreign_commands == 1, 2.0)
+        spin_until(ex, lambda: False, 0.1)
+        assert sim.frames == 2 and sim._cmd_u is None  # no ack, nothing applied
+        np.testing.assert_allclose(sim.plant.thrust, 0.0)
+        good = np.array([0.3, 0.3, 0.3, 0.3, 0.0, 0.0])
+        tester.send(t0, good)
+        assert spin_until(ex, lambda: sim.frames == 3, 2.0)
+        np.testing.assert_allclose(sim.plant.thrust, sim.vehicle.normalized_to_thrust(good))
+        t1 = sim.sim_time_ns
+        for _ in range(5):
+            rogue.send(t1, bad)
+        assert spin_until(ex, lambda: sim.foreign_commands == 6, 2.0)
+        spin_until(ex, lambda: False, 0.1)
+        assert sim.frames == 3 and sim.sim_time_ns == t1
+        np.testing.assert_array_equal(sim._cmd_u, good)
+        assert sim.cmd_source.foreign == (f'{c.DEFAULT_NAMESPACE}/rogue',)
+        assert spin_until(ex, lambda: log.has('sim', '/rov/rogue'), 2.0), log.lines
+        assert sim.accepted_commands == 1 and sim.rejected_commands == 0
+        # the allocator restarts: its publisher comes back with a new gid, same node name
+        tester.destroy_publisher(tester.pub)
+        tester.pub = tester.create_publisher(JointState, c.TOPIC_THRUSTER_CMD, c.QOS_COMMAND)
+        good2 = np.array([-0.2, 0.1, 0.0, 0.0, 0.4, -0.4])
+        assert spin_until(ex, lambda: sim.count_publishers(c.TOPIC_THRUSTER_CMD) == 2, 2.0)
+        tester.send(t1, good2)
+        assert spin_until(ex, lambda: sim.frames == 4, 2.0)
+        np.testing.assert_allclose(sim.plant.thrust, sim.vehicle.normalized_to_thrust(good2))
+        assert sim.foreign_commands == 6
+    finally:
+        for n in (rogue, log.node):
+            ex.remove_node(n)
+            n.destroy_node()
+
+
+def test_command_source_empty_accepts_any_publisher(graph, ctx):
+    ex, sim, tester = graph(tester_kw=dict(ack=False, name='rogue'), command_source='')
+    assert not sim.cmd_source.enabled
+    assert spin_until(ex, lambda: sim.started and sim.frames == 2, 5.0)
+    assert spin_until(ex, lambda: sim.count_subscribers(c.TOPIC_THRUSTER_CMD) > 0, 2.0)
+    tester.send(sim.sim_time_ns, np.full(6, 0.1))
+    assert spin_until(ex, lambda: sim.frames == 3, 2.0)
+    assert sim.foreign_commands == 0 and sim.accepted_commands == 1

@@ -23,6 +23,8 @@ safety, transport, logfile). The node always runs on system time (a bridge has n
 clock minus the configured latency (or with the device's own time, ``<input>.stamp_source``),
 and the watchdog runs on the steady clock. Thrusters are armed only through the explicit enable
 (``thrusters/enable`` service of the allocator -> latched ``thrusters/enabled``), see safety.py;
+only ``command_source``'s commands (the allocator's) reach the thrusters, any other publisher's
+are ignored, counted and logged (rov_msgs_py.node_utils.CommandSource);
 zero is written when commands stop for ``watchdog_timeout_s``, first thing after a link comes
 back, when the gate closes and on shutdown. docs/bridge.md describes the configuration.
 """
@@ -64,16 +66,20 @@ from rov_bridge.transport import Link, parse_transport
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 from rov_msgs_py.node_utils import (
+    CommandSource,
     CrossCheck,
     LeanNode,
     Param,
     ParamSet,
     create_sensor_publishers,
+    node_name_check,
     spin_node,
 )
 
 NODE_BRIDGE = 'bridge'
 NS = 1_000_000_000
+#: diagnostics: bridge/thrusters is WARN for this long after a foreign command was ignored
+FOREIGN_WARN_S = 5.0
 STAMP_SOURCES = ('arrival', 'device')
 
 
@@ -123,6 +129,10 @@ def param_specs():
           lo=50000.0, hi=150000.0, read_only=True),
         P('record_file', '', 'append every received raw line to this log (rov_bridge.logfile '
           "format, for rov_bridge.replay); '' = off", read_only=True),
+        P('command_source', c.COMMAND_SOURCE_DEFAULT, 'the only node whose thrusters/command '
+          "reaches the thrusters (name in this namespace, or /ns/name); other publishers' "
+          "commands are ignored, counted (diagnostics) and logged; '' = any publisher",
+          read_only=True, validator=node_name_check),
         P('diagnostics_rate_hz', 1.0, '/diagnostics rate (steady clock)', lo=0.1, hi=10.0,
           read_only=True),
     ]
@@ -401,6 +411,7 @@ class BridgeNode(LeanNode):
         self.pub_diag = self.create_publisher(
             DiagnosticArray, c.TOPIC_DIAGNOSTICS, c.QOS_DIAGNOSTICS
         )
+        self.cmd_source = CommandSource(self, c.TOPIC_THRUSTER_CMD, p['command_source'])
         self.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND)
         self.create_subscription(Bool, c.TOPIC_THRUSTERS_ENABLED, self._on_gate, c.QOS_LATCHED)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -413,7 +424,8 @@ class BridgeNode(LeanNode):
             'bridge: '
             + ', '.join(f'{name} <- {p[name + ".transport"]}' for name in self.decoders)
             + (f'; thrusters -> {tr} ({p["thrusters.protocol"]})' if tr else '; no thruster output')
-            + f'; watchdog {p["watchdog_timeout_s"]} s; thrusters DISARMED until '
+            + f'; watchdog {p["watchdog_timeout_s"]} s; commands from '
+            f'{self.cmd_source.expected or "any publisher"}; thrusters DISARMED until '
             'thrusters/enable'
         )
 
@@ -556,6 +568,8 @@ class BridgeNode(LeanNode):
         self._drive_thrusters(time.monotonic())
 
     def _on_cmd(self, msg):
+        if not self.cmd_source.accept(msg):
+            return  # a foreign publisher: never reaches the thrusters (logged, counted)
         try:
             t, u = cv.thruster_command_from_msg(msg)
         except cv.MessageError as e:
@@ -656,6 +670,10 @@ class BridgeNode(LeanNode):
                 else DiagnosticStatus.WARN
             )
             s.message = state
+        src = self.cmd_source
+        recent = src.last_rejected_t is not None and now_m - src.last_rejected_t < FOREIGN_WARN_S
+        if recent and s.level == DiagnosticStatus.OK:
+            s.level = DiagnosticStatus.WARN
         g = self.guard
         kv = dict(
             state=state,
@@ -672,6 +690,10 @@ class BridgeNode(LeanNode):
             deadline_writes='0' if link is None else str(link.deadline_writes),
             last_command_age_s='' if g.last_cmd_t is None else f'{now_m - g.last_cmd_t:.3f}',
             output=' '.join(f'{x:.3f}' for x in u),
+            command_source=src.expected or 'any',
+            foreign_commands=str(src.rejected),
+            foreign_last=src.last_rejected,
+            foreign_publishers=' '.join(src.foreign),
         )
         s.values = [KeyValue(key=k, value=v) for k, v in kv.items()]
         out.append(s)

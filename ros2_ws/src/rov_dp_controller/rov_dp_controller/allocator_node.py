@@ -103,6 +103,7 @@ class AllocatorNode(LeanNode):
         self.active = False  # True while wrenches drive the thrusters
         self._bad_logged = False
 
+        self._fqn = self.get_fully_qualified_name()  # names the sender (the sim / bridge check it)
         self.pub_cmd = self.create_publisher(JointState, c.TOPIC_THRUSTER_CMD, c.QOS_COMMAND)
         self.pub_ach = self.create_publisher(WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, c.QOS_COMMAND)
         self.create_subscription(WrenchStamped, c.TOPIC_WRENCH, self._on_wrench, c.QOS_COMMAND)
@@ -140,7 +141,7 @@ class AllocatorNode(LeanNode):
     # ------------------------------------------------------------------ outputs
     def _publish(self, stamp, u):
         u = np.asarray(u, dtype=float)
-        cmd = cv.thruster_command_to_msg(0.0, u)
+        cmd = cv.thruster_command_to_msg(0.0, u, source=self._fqn)
         cmd.header.stamp = stamp
         tau = self.pipe.achieved(u, cv.stamp_to_time(stamp))
         ach = cv.wrench_to_msg(0.0, tau)

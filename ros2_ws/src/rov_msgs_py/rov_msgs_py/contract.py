@@ -25,7 +25,7 @@ sensors/compass                  sensor_msgs/Imu (orientation = heading)    base
 ground_truth/odometry            nav_msgs/Odometry                          map_ned      ODOM
 odometry/filtered                nav_msgs/Odometry (EKF output)             map_ned      ODOM
 dp/wrench                        geometry_msgs/WrenchStamped (X,Y,Z,N)      base_link_frd COMMAND
-thrusters/command                sensor_msgs/JointState, effort = u in      base_link_frd COMMAND
+thrusters/command                sensor_msgs/JointState, effort = u in      (sender)     COMMAND
                                  [-1, 1] for thruster_1..thruster_6
 thrusters/achieved_wrench        geometry_msgs/WrenchStamped                base_link_frd COMMAND
 dp/setpoint                      geometry_msgs/PoseStamped (input)          map_ned      COMMAND
@@ -34,6 +34,10 @@ dp/state                         diagnostic_msgs/DiagnosticStatus           -   
 dp/estimates                     std_msgs/Float64MultiArray (15, labelled)  -            LATCHED
 /clock                           rosgraph_msgs/Clock (sim only)             -            CLOCK
 ===============================  =========================================  ===========  =======
+
+``thrusters/command`` names its sender: ``header.frame_id`` is the publishing node's fully
+qualified name (``/rov/thrust_allocator``); the sim and the bridge obey only their
+``command_source`` (default COMMAND_SOURCE_DEFAULT) and ignore, count and log everything else.
 
 Services: ``dp/enable`` (std_srvs/SetBool), ``dp/hold`` (std_srvs/Trigger),
 ``ekf/reset`` (std_srvs/Trigger). Diagnostics: ``/diagnostics`` (diagnostic_msgs/DiagnosticArray,
@@ -50,6 +54,9 @@ NODE_EKF = 'ekf'
 NODE_CONTROLLER = 'dp_controller'
 NODE_ALLOCATOR = 'thrust_allocator'
 NODE_OPERATOR = 'operator'
+#: the only node whose ``thrusters/command`` the sim and the bridge obey (their
+#: ``command_source`` parameter; relative: in the node's namespace; '' = any publisher)
+COMMAND_SOURCE_DEFAULT = NODE_ALLOCATOR
 
 # --------------------------------------------------------------------------------------------
 # Frames

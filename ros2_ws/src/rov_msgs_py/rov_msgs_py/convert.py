@@ -174,10 +174,13 @@ def wrench_from_msg(m: WrenchStamped):
 # ------------------------------------------------------------------------------------------
 # thruster commands: sensor_msgs/JointState, names thruster_1..6, effort = normalized u
 # ------------------------------------------------------------------------------------------
-def thruster_command_to_msg(t: float, u6) -> JointState:
+def thruster_command_to_msg(t: float, u6, source: str = '') -> JointState:
+    """``source``: the publishing node's fully qualified name, carried in ``header.frame_id``
+    (the sim and the bridge obey only their ``command_source``; rov_msgs_py.node_utils
+    CommandSource)."""
     m = JointState()
     m.header.stamp = time_to_stamp(t)
-    m.header.frame_id = c.BODY_FRAME
+    m.header.frame_id = source
     m.name = list(c.THRUSTER_NAMES)
     m.effort = [float(x) for x in u6]
     return m

@@ -12,7 +12,9 @@ node publishes ground truth and the due sensors stamped t_k, then ``/clock = t_k
 ``lockstep`` it waits for the *ack*, a ``thrusters/command`` stamped >= t_k, or for
 ``lockstep_timeout_s`` of wall time, and (when ``speed`` > 0) for wall time to allow it; then it
 integrates to t_{k+1} with the newest command (zero when older than ``command_timeout_s`` or when
-none has arrived yet).
+none has arrived yet). Only commands of ``command_source`` (the allocator) count, as command and
+as ack: another publisher's are ignored, counted (``foreign_commands``) and logged
+(rov_msgs_py.node_utils.CommandSource).
 
 The node is driven by wall time: a 1 ms STEADY_TIME timer for pacing and timeouts, and an
 immediate advance from inside the command callback when the ack arrives and pacing allows. No
@@ -32,11 +34,13 @@ from sensor_msgs.msg import JointState
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert
 from rov_msgs_py.node_utils import (
+    CommandSource,
     LeanNode,
     Param,
     ParamSet,
     create_sensor_publishers,
     find_config,
+    node_name_check,
     spin_node,
 )
 from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
@@ -121,6 +125,10 @@ SPECS = [
     Param('paused', False, 'hold the simulation (sim time stops; the launcher starts the run '
           'paused and releases it once the operator is connected)'),
     Param('publish_clock', True, 'publish /clock (the sim owns time)', read_only=True),
+    Param('command_source', c.COMMAND_SOURCE_DEFAULT,
+          'the only node whose thrusters/command the plant applies (name in this namespace, or '
+          "/ns/name); other publishers are ignored, counted and logged; '' = any publisher",
+          read_only=True, validator=node_name_check),
 ]
 # fmt: on
 
@@ -184,7 +192,7 @@ class SimNode(LeanNode):
         self.frames = 0  # frames published
         self.steps = 0  # RK4 steps taken
         self.timeouts = 0  # lockstep timeouts
-        self.rejected_commands = 0
+        self.rejected_commands = 0  # malformed
         self.accepted_commands = 0
         self.stale_steps = 0  # steps integrated with zero thrust (stale / no command)
         self._cmd_u = None  # last good command
@@ -206,6 +214,7 @@ class SimNode(LeanNode):
             if p['publish_clock']
             else None
         )
+        self.cmd_source = CommandSource(self, c.TOPIC_THRUSTER_CMD, p['command_source'])
         self.sub_cmd = self.create_subscription(
             JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND
         )
@@ -223,7 +232,8 @@ class SimNode(LeanNode):
             f'sim: plant {self.plant_name}, vehicle "{self.vehicle.name}" ({self.vehicle_path}), '
             f'noise profile "{p["noise"]}", seed {p["seed"]}, {cur}, dt {p["dt"]} s, lockstep '
             f'{p["lockstep"]}, '
-            f'speed {p["speed"]}, initial pose {pose}'
+            f'speed {p["speed"]}, initial pose {pose}, thruster commands from '
+            f'{self.cmd_source.expected or "any publisher"}'
         )
 
     # ------------------------------------------------------------------------------------------
@@ -234,6 +244,11 @@ class SimNode(LeanNode):
     @property
     def started(self) -> bool:
         return self._started
+
+    @property
+    def foreign_commands(self) -> int:
+        """thrusters/command messages ignored: not from ``command_source``."""
+        return self.cmd_source.rejected
 
     def _graph_missing(self):
         """What the sim still waits for before frame 0: nodes, a thruster command publisher and
@@ -282,6 +297,8 @@ class SimNode(LeanNode):
 
     # ------------------------------------------------------------------------------------------
     def _on_cmd(self, msg: JointState):
+        if not self.cmd_source.accept(msg):
+            return  # a foreign publisher: neither applied nor an ack (logged, counted)
         try:
             t, u = convert.thruster_command_from_msg(msg)
         except convert.MessageError as e:
@@ -432,7 +449,8 @@ class SimNode(LeanNode):
     def on_shutdown(self):
         self.get_logger().info(
             f'sim: stopped at t = {self.sim_time_ns / NS:.2f} s after {self.steps} steps, '
-            f'{self.timeouts} lockstep timeouts, {self.rejected_commands} rejected commands'
+            f'{self.timeouts} lockstep timeouts, {self.rejected_commands} rejected commands, '
+            f'{self.foreign_commands} from foreign publishers ignored'
         )
 
 
