@@ -182,6 +182,8 @@ def main(argv=None) -> int:
         skip_nodes=[n for n, _, _ in suite.NODES] if a.multiprocess else (),
     )
     operator = s.operator
+    if a.trace:  # written as the run goes: a long run keeps only the newest rows in memory
+        operator.open_trace(a.trace)
     children = []
     exit_code = 0
     try:

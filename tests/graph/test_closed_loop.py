@@ -181,3 +181,39 @@ def test_nan_sensor_messages_rejected_vehicle_keeps_station(graph):
     assert np.all(du <= 1.5 * np.maximum(np.diff(tt), 1e-3) + 1e-6)
     text = '\n'.join(probe.logs).lower()
     assert 'non-finite' in text
+
+
+def test_ekf_reset_does_not_stall_the_lockstep_and_the_trace_has_the_wrench(graph):
+    """After ekf/reset the controller gets no odometry until the filter re-initializes, while
+    the allocator's watchdog still counts the last wrench as fresh: the allocator must keep
+    acknowledging the frames (it used to publish nothing, so every frame waited the sim's
+    lockstep_timeout_s of wall time: 0.5 sim-s took about 6 s of wall)."""
+    import time
+
+    from std_srvs.srv import Trigger
+
+    s, probe = graph
+    assert s.spin_until_sim_time(12.0, wall_timeout_s=60)
+    # the --trace wrench columns carry the controller's wrench in DP
+    tau = [row[17:21] for row in s.operator.trace if row[0] >= 6.0]
+    assert tau and all(np.all(np.isfinite(r)) for r in tau), tau[:3]
+    assert max(abs(r[0]) for r in tau) > 1.0  # holding against the 50 N current
+    sim = s.nodes[c.NODE_SIM]
+    alloc = s.nodes[c.NODE_ALLOCATOR]
+    assert alloc.holds == 0, 'no hold in a normal run'
+    timeouts0 = sim.timeouts
+    cli = probe.node.create_client(Trigger, c.SRV_EKF_RESET)
+    assert cli.wait_for_service(timeout_sec=5.0)
+    fut = cli.call_async(Trigger.Request())
+    assert s.spin_until(lambda: fut.done(), wall_timeout_s=10)
+    assert fut.result().success
+    t0, w0 = s.sim_time(), time.monotonic()
+    assert s.spin_until_sim_time(t0 + 1.0, wall_timeout_s=30)
+    wall = time.monotonic() - w0
+    print(f'\n1 sim-s after ekf/reset: {wall:.2f} s wall, {sim.timeouts - timeouts0} timeouts')
+    assert alloc.holds > 0, 'the allocator held its command while the wrench input paused'
+    assert sim.timeouts - timeouts0 <= 2, f'{sim.timeouts - timeouts0} lockstep timeouts'
+    assert wall < 3.0, f'1 sim-s after ekf/reset took {wall:.1f} s of wall'
+    # the filter re-initializes and DP goes on
+    assert s.spin_until_sim_time(t0 + 5.0, wall_timeout_s=60)
+    assert s.operator.dp_state.get('mode') == 'dp', s.operator.dp_state

@@ -227,12 +227,18 @@ def test_watchdog_and_stale(h):
     # odometry stops, /clock keeps running
     h.wrenches.clear()
     n0 = len(h.cmds)
-    h.frames(70, odom=False, wait=0.01)  # no ack while the allocator still holds
+    u_last = _u(h.cmds[-1])
+    acked = h.frames(70, odom=False, wait=0.05)
     assert not h.wrenches
+    # every frame after the first missed one is acked (the lockstep does not stall): the last
+    # command is held, stamped with each tick, until the watchdog, then zeros
+    assert not any(a is False for a in acked[1:]), acked
     later = [m for m in h.cmds[n0:]]
     nonzero = [cv.stamp_to_ns(m.header.stamp) for m in later if np.any(_u(m) != 0.0)]
     zero = [cv.stamp_to_ns(m.header.stamp) for m in later if np.all(_u(m) == 0.0)]
-    assert not nonzero  # the watchdog does not repeat the last command
+    assert nonzero and max(nonzero) <= t_last + 500_000_000
+    assert all(np.array_equal(_u(m), u_last) for m in later if np.any(_u(m) != 0.0))
+    assert h.alloc.holds == len(nonzero)
     assert zero and min(zero) >= t_last + 500_000_000 - DT_NS
     assert max(zero) == h.k * DT_NS
     assert h.ctrl.mode == 'stale'

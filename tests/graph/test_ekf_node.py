@@ -172,3 +172,34 @@ def test_odometry_on_every_clock_tick(graph):
         pub_clock.publish(Clock(clock=convert.ns_to_stamp(kk * STEP_NS)))
         _spin_until(ex, lambda: False, 0.02)
     assert len(odoms) == n
+
+
+def test_warnings_throttled_per_sensor(graph):
+    """A burst of bad USBL fixes must not hide the bad DVL message that follows (the throttle
+    was per call site, so one sensor's lines suppressed the other's): /rosout has both."""
+    from rcl_interfaces.msg import Log
+
+    ex, ekf, drv = graph
+    pubs = {
+        'dvl': drv.create_publisher(TwistWithCovarianceStamped, c.TOPIC_DVL, c.QOS_SENSOR),
+        'usbl': drv.create_publisher(PoseWithCovarianceStamped, c.TOPIC_USBL, c.QOS_SENSOR),
+    }
+    logs = []
+    drv.create_subscription(Log, '/rosout', logs.append, 100)
+    assert _spin_until(
+        ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()), 5.0
+    ), 'discovery'
+    _spin_until(ex, lambda: False, 0.2)  # /rosout matching
+    nan = float('nan')
+    for i in range(5):
+        pubs['usbl'].publish(convert.usbl_to_msg(1.0 + i, [nan, 0.0, 0.0], 0.15, 0.3))
+        _spin_until(ex, lambda i=i: ekf.msg_errors['usbl'] > i, 1.0)
+    pubs['dvl'].publish(convert.dvl_to_msg(6.0, [0.0, nan, 0.0], 0.01))
+    assert _spin_until(ex, lambda: ekf.msg_errors['dvl'] == 1, 1.0)
+
+    def lines(word):
+        return [m.msg for m in logs if m.name.endswith('ekf') and f'dropped {word}' in m.msg]
+
+    assert _spin_until(ex, lambda: lines('dvl') and lines('usbl'), 2.0), [m.msg for m in logs]
+    assert len(lines('usbl')) == 1, 'USBL lines are still throttled'
+    assert ekf.msg_errors['usbl'] == 5

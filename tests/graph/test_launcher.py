@@ -1,6 +1,7 @@
 """The launcher as a user runs it: one process and many, report contract, clean signals."""
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -43,7 +44,9 @@ def _env(domain):
 def test_run_writes_report(tmp_path, multiprocess):
     rep = tmp_path / 'r.json'
     domain = 150 + (os.getpid() + int(multiprocess)) % 50
-    cmd = _launch(rep, domain, '--duration', '30', *(['--multiprocess'] if multiprocess else []))
+    trace = tmp_path / 't.csv'
+    cmd = _launch(rep, domain, '--duration', '30', '--trace', str(trace))
+    cmd += ['--multiprocess'] if multiprocess else []
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=240, env=_env(domain))
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     # one status line per sim second
@@ -55,6 +58,13 @@ def test_run_writes_report(tmp_path, multiprocess):
     assert len(r['psi_hat']) == 15
     assert 0.0 < r['ne_mean_m'] < 0.3
     assert 'shutdown: zero thrust commanded' in p.stderr
+    # the --trace CSV (written as the run goes) has every 10 Hz row and the controller's wrench
+    rows = [ln.split(',') for ln in trace.read_text().splitlines()]
+    head, rows = rows[0], rows[1:]
+    assert len(rows) >= 295
+    tau = [head.index(k) for k in ('tau_x', 'tau_y', 'tau_z', 'tau_n')]
+    dp = [r for r in rows if float(r[0]) >= 6.0]
+    assert dp and all(math.isfinite(float(r[i])) for r in dp for i in tau)
 
 
 def test_sigterm_stops_cleanly(tmp_path):

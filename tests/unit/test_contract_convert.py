@@ -117,3 +117,35 @@ def test_dvl_full_covariance_round_trip():
     np.testing.assert_array_equal(R2, R)
     full = np.asarray(m.twist.covariance).reshape(6, 6)
     assert np.all(np.diag(full)[3:] == cv.UNMEASURED_VARIANCE)
+
+
+def test_throttle_per_key():
+    from rov_msgs_py.node_utils import Throttle
+
+    now = [0.0]
+    th = Throttle(2.0, clock=lambda: now[0])
+    assert th.ok('usbl') and not th.ok('usbl') and not th.ok('usbl')
+    assert th.ok('dvl'), 'another key is not hidden by the first'
+    assert th.ok(('usbl', 'gate')) and not th.ok(('usbl', 'gate'))
+    now[0] = 2.5
+    assert th.ok('usbl') and th.note('usbl') == ' (2 similar lines suppressed)'
+    assert th.note('dvl') == ''
+
+
+def test_dp_state_carries_the_wrench_and_every_key():
+    """The controller's wrench_* keys reach the operator (the --trace tau_* columns were NaN
+    because dp_state_to_msg dropped every key outside DP_STATE_KEYS); unknown keys pass too."""
+    v = dict(
+        time=12.5,
+        wrench_x=-51.25,
+        wrench_y=3.5,
+        wrench_z=123.0,
+        wrench_n=0.0625,
+        anti_windup_dofs=5,
+        some_future_key=2.0,
+    )
+    st = cv.dp_state_from_msg(cv.dp_state_to_msg(0, 'dp', v))
+    keys = ('wrench_x', 'wrench_y', 'wrench_z', 'wrench_n', 'anti_windup_dofs')
+    for k in keys + ('some_future_key',):
+        assert st[k] == pytest.approx(float(v[k]), abs=1e-6), k
+    assert set(keys) <= set(cv.DP_STATE_KEYS)

@@ -10,6 +10,7 @@ Metrics are computed on ground truth against the setpoint the controller reports
 
 import math
 import os
+import tempfile
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
 
@@ -257,18 +258,66 @@ def run_duration(scenario: Scenario, duration_s: Optional[float] = None) -> floa
 # --------------------------------------------------------------------------------------------
 # metrics
 # --------------------------------------------------------------------------------------------
+class _Rows:
+    """Float64 rows of one width, appended one at a time: the newest ``CHUNK`` rows in memory,
+    the older ones in an anonymous temporary file, so that a run of any length holds a bounded
+    amount of memory; ``array()`` gives every row back bit for bit (float64 in, float64 out)."""
+
+    CHUNK = 4096
+
+    def __init__(self, width: int):
+        self.width = int(width)
+        self._buf = np.empty((self.CHUNK, self.width))
+        self._n_buf = 0
+        self._file = None
+        self._n_file = 0
+
+    def __len__(self) -> int:
+        return self._n_file + self._n_buf
+
+    def append(self, row):
+        self._buf[self._n_buf] = row
+        self._n_buf += 1
+        if self._n_buf == self.CHUNK:
+            if self._file is None:
+                self._file = tempfile.TemporaryFile(prefix='rov_recorder_')
+            self._file.seek(0, os.SEEK_END)
+            self._file.write(self._buf.tobytes())
+            self._n_file += self._n_buf
+            self._n_buf = 0
+
+    def array(self) -> np.ndarray:
+        """All rows, oldest first: an (n, width) C-contiguous float64 array (a copy)."""
+        head = np.empty((0, self.width))
+        if self._n_file:
+            self._file.seek(0)
+            head = np.frombuffer(self._file.read(), dtype=float).reshape(-1, self.width)
+        return np.concatenate([head, self._buf[: self._n_buf]])
+
+    def column(self, i, j=None) -> np.ndarray:
+        """Column i (1-D), or columns i..j-1 (2-D), as a C-contiguous array."""
+        a = self.array()
+        return np.ascontiguousarray(a[:, i] if j is None else a[:, i:j])
+
+    def close(self):
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+            self._n_file = 0
+        self._n_buf = 0
+
+
 class Recorder:
-    """Collects ground truth, the active setpoint and thruster commands; computes the report."""
+    """Collects ground truth, the active setpoint and thruster commands; computes the report.
+
+    The samples are kept as float64 rows in :class:`_Rows` (bounded memory: older rows go to a
+    temporary file), and the report computes the same numpy expressions on the same float64
+    values as when they were Python lists: every metric is bit-identical."""
 
     def __init__(self):
-        self.t: List[float] = []
-        self.eta: List[np.ndarray] = []
-        self.sp: List[np.ndarray] = []
-        self.cmd_t: List[float] = []
-        self.cmd_sat: List[bool] = []
-        self.cmd_absmax: List[float] = []
-        self.ref_t: List[float] = []  # samples of the error against the reference model
-        self.ref_err: List[np.ndarray] = []
+        self.truth = _Rows(9)  # t, eta[4], setpoint[4] (DP on only)
+        self.cmds = _Rows(3)  # t, max |u|, saturated (1.0 / 0.0)
+        self.ref = _Rows(5)  # t, eta - eta_d [4]: the error against the reference model
         self.psi_min = None
         self.psi_max = None
         self.psi_n = 0
@@ -277,8 +326,7 @@ class Recorder:
         """One sample of eta - eta_d (reference-model output, heading wrapped)."""
         e = np.asarray(eta, dtype=float) - np.asarray(eta_d, dtype=float)
         e[3] = ssa(e[3])
-        self.ref_t.append(float(t))
-        self.ref_err.append(e)
+        self.ref.append([float(t), *e])
 
     def add_estimates(self, psi):
         p = np.asarray(psi, dtype=float)
@@ -289,10 +337,10 @@ class Recorder:
     def reference_metrics(self) -> dict:
         """l2 = sqrt(int e^2 dt) and iae = int |e| dt per DOF [N, E, D, psi(rad)] over the run
         (rectangle rule on the samples; the sample spacing is the dt)."""
-        if len(self.ref_t) < 2:
-            return dict(l2=None, iae=None, ref_samples=len(self.ref_t))
-        t = np.asarray(self.ref_t)
-        e = np.asarray(self.ref_err)
+        if len(self.ref) < 2:
+            return dict(l2=None, iae=None, ref_samples=len(self.ref))
+        t = self.ref.column(0)
+        e = self.ref.column(1, 5)
         dt = np.diff(t, append=t[-1] + (t[-1] - t[-2]))
         dt = np.clip(dt, 0.0, 1.0)
         return dict(
@@ -302,30 +350,27 @@ class Recorder:
         )
 
     def ne_error_at(self, t_check: float):
-        if not self.t:
+        if not len(self.truth):
             return None
-        t = np.asarray(self.t)
+        a = self.truth.array()
+        t = a[:, 0]
         i = int(np.argmin(np.abs(t - t_check)))
         if abs(t[i] - t_check) > 1.0:
             return None
-        return float(math.hypot(self.eta[i][0] - self.sp[i][0], self.eta[i][1] - self.sp[i][1]))
+        return float(math.hypot(a[i, 1] - a[i, 5], a[i, 2] - a[i, 6]))
 
     def add_truth(self, t: float, eta, setpoint):
         """setpoint: [N, E, D, psi(rad)] active in DP, or None when DP is off."""
         if setpoint is None:
             return
-        self.t.append(float(t))
-        self.eta.append(np.asarray(eta, dtype=float).copy())
-        self.sp.append(np.asarray(setpoint, dtype=float).copy())
+        self.truth.append([float(t), *np.asarray(eta, dtype=float), *np.asarray(setpoint, float)])
 
     def add_command(self, t: float, u6, saturation_level: float = 0.999):
         a = float(np.max(np.abs(u6))) if len(u6) else 0.0
-        self.cmd_t.append(float(t))
-        self.cmd_absmax.append(a)
-        self.cmd_sat.append(a >= saturation_level)
+        self.cmds.append([float(t), a, 1.0 if a >= saturation_level else 0.0])
 
     def report(self, metrics_from_s: float) -> dict:
-        t = np.asarray(self.t)
+        t = self.truth.column(0)
         sel = t >= metrics_from_s
         out = dict(metrics_from_s=float(metrics_from_s), samples=int(np.sum(sel)))
         if not np.any(sel):
@@ -333,8 +378,8 @@ class Recorder:
                 ne_mean_m=None, ne_std_m=None, ne_max_m=None, down_rms_m=None, heading_rms_deg=None
             )
         else:
-            eta = np.asarray(self.eta)[sel]
-            sp = np.asarray(self.sp)[sel]
+            eta = self.truth.column(1, 5)[sel]
+            sp = self.truth.column(5, 9)[sel]
             ne = np.hypot(eta[:, 0] - sp[:, 0], eta[:, 1] - sp[:, 1])
             dd = eta[:, 2] - sp[:, 2]
             dpsi = np.degrees(ssa(eta[:, 3] - sp[:, 3]))
@@ -345,13 +390,16 @@ class Recorder:
                 down_rms_m=float(np.sqrt(np.mean(dd**2))),
                 heading_rms_deg=float(np.sqrt(np.mean(dpsi**2))),
             )
-        ct = np.asarray(self.cmd_t)
+        ct = self.cmds.column(0)
         csel = ct >= metrics_from_s
         out['thrust_saturation_fraction'] = (
-            float(np.mean(np.asarray(self.cmd_sat)[csel])) if np.any(csel) else 0.0
+            float(np.mean(self.cmds.column(2)[csel])) if np.any(csel) else 0.0
         )
-        out['thrust_absmax'] = (
-            float(np.max(np.asarray(self.cmd_absmax)[csel])) if np.any(csel) else 0.0
-        )
+        out['thrust_absmax'] = float(np.max(self.cmds.column(1)[csel])) if np.any(csel) else 0.0
         out.update(self.reference_metrics())
         return out
+
+    def close(self):
+        """Drop the samples (and their temporary files)."""
+        for rows in (self.truth, self.cmds, self.ref):
+            rows.close()

@@ -9,6 +9,7 @@ ground-truth stamps.
 
 import collections
 import math
+import os
 import time
 
 import numpy as np
@@ -25,6 +26,10 @@ from rov_bringup import mission
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 from rov_msgs_py.node_utils import LeanNode, Param, ParamSet
+
+#: trace rows (10 Hz) and status lines (1 per status_period_s) kept in memory: 10 and 2 minutes
+TRACE_ROWS_KEPT = 6000
+STATUS_LINES_KEPT = 120
 
 
 def status_line(st: dict) -> str:
@@ -75,8 +80,8 @@ class OperatorNode(LeanNode):
         self.sim_time = 0.0
         self.dp_state = {}
         self.psi_hat = None
-        self.psi_hat_history = []  # (t, 15 values) at 1 Hz
-        self.lines = []
+        self.psi_hat_samples = 0  # 1 Hz samples of psi_hat (the full history: --trace)
+        self.lines = collections.deque(maxlen=STATUS_LINES_KEPT)  # the newest status lines
         self._next_status = 0.0
         self._pending = None  # in-flight service future
         self._retry_at = -1.0
@@ -84,7 +89,11 @@ class OperatorNode(LeanNode):
         self._t_first = None
         self._wall_first = None
         self._next_trace = 0.0
-        self.trace = []  # 10 Hz rows of TRACE_COLUMNS
+        # 10 Hz rows of TRACE_COLUMNS: the newest TRACE_ROWS_KEPT in memory; the whole run
+        # goes to the file of open_trace() as it runs
+        self.trace = collections.deque(maxlen=TRACE_ROWS_KEPT)
+        self._trace_file = None
+        self._trace_path = None
         self._truth_by_t = collections.OrderedDict()  # recent truth poses by stamp (s, 1e-6)
 
         self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, self._on_truth, c.QOS_ODOM)
@@ -190,7 +199,10 @@ class OperatorNode(LeanNode):
                 st.get('estimate_d', nan),
                 math.radians(st['estimate_yaw_deg']) if 'estimate_yaw_deg' in st else nan,
             ]
-            self.trace.append([t, *eta, *spv, *_nu, *ref, *w, *ps, *est])
+            row = [t, *eta, *spv, *_nu, *ref, *w, *ps, *est]
+            self.trace.append(row)
+            if self._trace_file is not None:
+                self._trace_file.write(self._trace_line(row))
         self._run_events(t)
         if t + 1e-9 >= self._next_status:
             self._next_status = (
@@ -198,7 +210,7 @@ class OperatorNode(LeanNode):
                 * self.params['status_period_s']
             )
             if self.psi_hat is not None:
-                self.psi_hat_history.append([t] + list(self.psi_hat))
+                self.psi_hat_samples += 1
             st = dict(self.dp_state)
             st['time'] = t
             if st.get('mode') != 'dp':
@@ -288,11 +300,32 @@ class OperatorNode(LeanNode):
         + ('est_n', 'est_e', 'est_d', 'est_psi')
     )
 
+    def _trace_header(self) -> str:
+        return ','.join(self.TRACE_COLUMNS + ('metrics_from_s',)) + '\n'
+
+    def _trace_line(self, row) -> str:
+        return ','.join(f'{x:.6g}' for x in row) + f',{self.scenario.metrics_from_s:g}\n'
+
+    def open_trace(self, path: str):
+        """Write the trace CSV to `path` while the run goes (before the first ground truth; the
+        memory keeps only the newest TRACE_ROWS_KEPT rows); write_trace(path) closes it."""
+        self._trace_path = os.path.abspath(path)
+        self._trace_file = open(path, 'w')
+        self._trace_file.write(self._trace_header())
+        for row in self.trace:
+            self._trace_file.write(self._trace_line(row))
+
     def write_trace(self, path: str):
+        """The trace CSV: closes the file of open_trace(path), else writes the rows in memory
+        (the newest TRACE_ROWS_KEPT)."""
+        if self._trace_file is not None and os.path.abspath(path) == self._trace_path:
+            self._trace_file.close()
+            self._trace_file = None
+            return
         with open(path, 'w') as f:
-            f.write(','.join(self.TRACE_COLUMNS + ('metrics_from_s',)) + '\n')
+            f.write(self._trace_header())
             for row in self.trace:
-                f.write(','.join(f'{x:.6g}' for x in row) + f',{self.scenario.metrics_from_s:g}\n')
+                f.write(self._trace_line(row))
 
     def report(self, controller: str, extra: dict = None) -> dict:
         now = time.monotonic()
@@ -313,7 +346,7 @@ class OperatorNode(LeanNode):
         r['psi_labels'] = list(c.PSI_LABELS)
         rec = self.recorder
         r['psi_hat_history'] = dict(
-            samples_1hz=len(self.psi_hat_history),
+            samples_1hz=self.psi_hat_samples,
             messages=rec.psi_n,
             min=None if rec.psi_min is None else [float(v) for v in rec.psi_min],
             max=None if rec.psi_max is None else [float(v) for v in rec.psi_max],

@@ -8,7 +8,12 @@ thrusters/achieved_wrench (B times the thrust of the slewed commands), both stam
 stamp: every wrench gives exactly one command with its stamp (the lockstep ack). A watchdog timer
 (`output_rate`) on the node clock publishes zeros stamped now() whenever DP is disabled, no wrench
 was ever received, or the last one is older than watchdog_timeout_s; this is also the lockstep ack
-while the controller is idle. The equations are in allocation.AllocationPipeline.
+while the controller is idle. While the watchdog still counts the last wrench as fresh but no
+wrench came for the previous clock tick (the controller waits for odometry after an ``ekf/reset``),
+the same timer republishes the last command stamped now() (on sim time only): every frame gets
+its ack and the lockstep does not stall (it used to wait ``lockstep_timeout_s`` of wall time per
+frame until the watchdog fired); the sim held that command until its ``command_timeout_s``
+anyway. The equations are in allocation.AllocationPipeline.
 
 Thruster gate: service `thrusters/enable` (std_srvs/SetBool); while disabled every command is zero
 (wrenches are still acked, with zeros) and the slew state is reset; the state is published latched
@@ -102,6 +107,15 @@ class AllocatorNode(LeanNode):
         self.last_wrench_rx_ns = None
         self.active = False  # True while wrenches drive the thrusters
         self._bad_logged = False
+        self.last_wrench_stamp_ns = None  # header stamp of the last wrench
+        self._last_u = None  # the last command published
+        self._last_out_ns = None  # and its stamp
+        self._prev_tick_ns = None  # node time of the previous watchdog tick
+        self.holds = 0  # commands republished while the wrench input paused
+        self._holding = False
+        # the hold exists for the sim's lockstep ack only: on system time (a real vehicle
+        # through the bridge) a paused wrench input is never repeated to the thrusters
+        self._hold_acks = bool(self.get_parameter('use_sim_time').value)
 
         self._fqn = self.get_fully_qualified_name()  # names the sender (the sim / bridge check it)
         self.pub_cmd = self.create_publisher(JointState, c.TOPIC_THRUSTER_CMD, c.QOS_COMMAND)
@@ -143,6 +157,7 @@ class AllocatorNode(LeanNode):
         u = np.asarray(u, dtype=float)
         cmd = cv.thruster_command_to_msg(0.0, u, source=self._fqn)
         cmd.header.stamp = stamp
+        self._last_u, self._last_out_ns = u, cv.stamp_to_ns(stamp)
         tau = self.pipe.achieved(u, cv.stamp_to_time(stamp))
         ach = cv.wrench_to_msg(0.0, tau)
         ach.header.stamp = stamp
@@ -166,6 +181,8 @@ class AllocatorNode(LeanNode):
     def _on_wrench(self, msg):
         stamp = msg.header.stamp
         self.last_wrench_rx_ns = self.get_clock().now().nanoseconds
+        self.last_wrench_stamp_ns = cv.stamp_to_ns(stamp)
+        self._holding = False
         if not self.dp_enabled:
             self._publish_zero(stamp)  # ack, but no thrust while DP is off
             return
@@ -192,17 +209,45 @@ class AllocatorNode(LeanNode):
 
     def _on_timer(self):
         now = self.get_clock().now()
+        prev, self._prev_tick_ns = self._prev_tick_ns, now.nanoseconds
         fresh = (
             self.last_wrench_rx_ns is not None
             and (now.nanoseconds - self.last_wrench_rx_ns) * 1e-9
             <= self.params['watchdog_timeout_s']
         )
         if self.dp_enabled and fresh:
+            if self._wrench_late(prev, now.nanoseconds):
+                self._hold(now)
             return
         if self.active:
             self.get_logger().warn('no wrench for watchdog_timeout_s: zero thrust')
             self.active = False
         self._publish_zero(now.to_msg())
+
+    def _wrench_late(self, prev_tick_ns, now_ns) -> bool:
+        """No wrench stamped at or after the previous tick: the input paused. (In a normal
+        frame the wrench of the previous frame, stamped at the previous tick, is already here,
+        so a tick that runs before this frame's wrench does not pre-empt it.)"""
+        return (
+            self._hold_acks
+            and prev_tick_ns is not None
+            and self.last_wrench_stamp_ns is not None
+            and self.last_wrench_stamp_ns < prev_tick_ns
+            and self._last_u is not None
+            and now_ns > self._last_out_ns
+        )
+
+    def _hold(self, now):
+        """Republish the last command stamped now (the lockstep ack) until a wrench comes or
+        the watchdog zeroes the thrust."""
+        if not self._holding:
+            self.get_logger().info(
+                'wrench input paused: holding the last command until a wrench comes or '
+                'watchdog_timeout_s'
+            )
+            self._holding = True
+        self.holds += 1
+        self._publish(now.to_msg(), self._last_u)
 
     def on_shutdown(self):
         """Last words on the thrust path: zero to every thruster."""

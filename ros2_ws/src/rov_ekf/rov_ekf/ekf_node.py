@@ -19,6 +19,7 @@ re-filtering from its stamp.
 """
 
 import math
+import re
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped, WrenchStamped
@@ -47,7 +48,7 @@ from rov_ekf.ekf import (
 )
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert
-from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
+from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, Throttle, spin_node
 
 #: std_srvs/Trigger: reset the filter (re-initializes on the next USBL + compass).
 
@@ -156,6 +157,16 @@ SPECS = [
 # fmt: on
 
 
+#: wall seconds between two warnings of the same (sensor, reason): USBL lines cannot hide DVL ones
+WARN_THROTTLE_S = 2.0
+_NUMBER = re.compile(r'[-+]?\d+(\.\d*)?([eE][-+]?\d+)?')
+
+
+def _reason_kind(reason: str) -> str:
+    """The reason's wording without its numbers (a gate rejection's d2 changes every message)."""
+    return _NUMBER.sub('#', reason)[:60]
+
+
 def timer_period_s(rate_hz: float) -> float:
     """A period in float seconds whose int(period * 1e9) is exactly round(1e9 / rate)."""
     ns = int(round(1e9 / rate_hz))
@@ -210,6 +221,7 @@ class EkfNode(LeanNode):
         self.last_rx = {s: None for s in SENSORS}  # node time (s) of the last message
         self.n_published = 0
         self._last_now_ns = None
+        self._throttle = Throttle(WARN_THROTTLE_S)
 
         self.pub_odom = self.create_publisher(Odometry, c.TOPIC_ODOM_FILTERED, c.QOS_ODOM)
         self.pub_diag = self.create_publisher(
@@ -282,6 +294,11 @@ class EkfNode(LeanNode):
             self.destroy_timer(self.timer)
             self.timer = self.create_timer(timer_period_s(value), self._on_timer)
 
+    def _warn(self, key, text: str):
+        """A warning throttled per key (sensor, reason): one line per WARN_THROTTLE_S each."""
+        if self._throttle.ok(key):
+            self.get_logger().warn(text + self._throttle.note(key))
+
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
@@ -302,7 +319,7 @@ class EkfNode(LeanNode):
                 t, z, R = convert.compass_from_msg(msg)
         except convert.MessageError as e:
             self.msg_errors[sensor] += 1
-            self.get_logger().warn(f'dropped {sensor} message: {e}', throttle_duration_sec=2.0)
+            self._warn((sensor, 'malformed'), f'dropped {sensor} message: {e}')
             return
         now = self._now_s()
         self.rx_count[sensor] += 1
@@ -311,9 +328,9 @@ class EkfNode(LeanNode):
         lim = self.params['max_future_s']
         if lim > 0.0 and now > 0.0 and t > now + lim:
             self.future_drops[sensor] += 1
-            self.get_logger().warn(
+            self._warn(
+                (sensor, 'future'),
                 f'dropped {sensor} message stamped {t:.3f} s, {t - now:.3f} s ahead of the clock',
-                throttle_duration_sec=2.0,
             )
             return
         was_init = self.ekf.initialized
@@ -331,8 +348,9 @@ class EkfNode(LeanNode):
                 f'psi {math.degrees(x[3]):.1f} deg'
             )
         elif not res.ok and 'duplicate' not in res.reason and 'not initialized' not in res.reason:
-            self.get_logger().warn(
-                f'{sensor} at {t:.3f} rejected: {res.reason}', throttle_duration_sec=2.0
+            self._warn(
+                (sensor, 'rejected', _reason_kind(res.reason)),
+                f'{sensor} at {t:.3f} rejected: {res.reason}',
             )
 
     def _on_wrench(self, msg):
@@ -341,15 +359,16 @@ class EkfNode(LeanNode):
             t, tau = convert.wrench_from_msg(msg)
         except convert.MessageError as e:
             self.input_errors += 1
-            self.get_logger().warn(f'dropped achieved wrench: {e}', throttle_duration_sec=2.0)
+            self._warn(('wrench', 'malformed'), f'dropped achieved wrench: {e}')
             return
         r = self.ekf.add_input(t, tau)
         if r.ok:
             self.n_inputs += 1
         else:
             self.input_errors += 1
-            self.get_logger().warn(
-                f'achieved wrench rejected: {r.reason}', throttle_duration_sec=2.0
+            self._warn(
+                ('wrench', 'rejected', _reason_kind(r.reason)),
+                f'achieved wrench rejected: {r.reason}',
             )
 
     def _on_timer(self):

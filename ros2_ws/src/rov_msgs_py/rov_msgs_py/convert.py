@@ -407,20 +407,29 @@ DP_STATE_KEYS = (
     'error_d',
     'error_yaw_deg',
     'error_ne',
+    'wrench_x',
+    'wrench_y',
+    'wrench_z',
+    'wrench_n',
+    'anti_windup_dofs',
     'reason',
 )
 
 
 def dp_state_to_msg(level: int, mode: str, values: dict) -> DiagnosticStatus:
-    """level: DiagnosticStatus.OK/WARN/ERROR; values: any of DP_STATE_KEYS (floats or str)."""
+    """level: DiagnosticStatus.OK/WARN/ERROR; values: the DP_STATE_KEYS (floats, ints or str;
+    wrench_* = the commanded wrench [X, Y, Z, N] after the max_wrench clip) in that order, then
+    any other key as given (nothing is dropped: a key missing from DP_STATE_KEYS used to vanish,
+    and the --trace wrench columns were NaN)."""
     m = DiagnosticStatus()
     m.level = bytes([level])
     m.name = 'dp'
     m.message = mode
     m.hardware_id = 'rov'
     kv = [KeyValue(key='mode', value=mode)]
-    for k in DP_STATE_KEYS:
-        if k in values and k != 'mode':
+    known = [k for k in DP_STATE_KEYS if k in values]
+    for k in known + [k for k in values if k not in DP_STATE_KEYS]:
+        if k != 'mode':
             v = values[k]
             kv.append(KeyValue(key=k, value=(f'{v:.6f}' if isinstance(v, float) else str(v))))
     m.values = kv
