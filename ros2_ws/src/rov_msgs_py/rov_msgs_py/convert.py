@@ -174,10 +174,13 @@ def wrench_from_msg(m: WrenchStamped):
 # ------------------------------------------------------------------------------------------
 # thruster commands: sensor_msgs/JointState, names thruster_1..6, effort = normalized u
 # ------------------------------------------------------------------------------------------
-def thruster_command_to_msg(t: float, u6) -> JointState:
+def thruster_command_to_msg(t: float, u6, source: str = '') -> JointState:
+    """``source``: the publishing node's fully qualified name, carried in ``header.frame_id``
+    (the sim and the bridge obey only their ``command_source``; rov_msgs_py.node_utils
+    CommandSource)."""
     m = JointState()
     m.header.stamp = time_to_stamp(t)
-    m.header.frame_id = c.BODY_FRAME
+    m.header.frame_id = source
     m.name = list(c.THRUSTER_NAMES)
     m.effort = [float(x) for x in u6]
     return m
@@ -404,20 +407,29 @@ DP_STATE_KEYS = (
     'error_d',
     'error_yaw_deg',
     'error_ne',
+    'wrench_x',
+    'wrench_y',
+    'wrench_z',
+    'wrench_n',
+    'anti_windup_dofs',
     'reason',
 )
 
 
 def dp_state_to_msg(level: int, mode: str, values: dict) -> DiagnosticStatus:
-    """level: DiagnosticStatus.OK/WARN/ERROR; values: any of DP_STATE_KEYS (floats or str)."""
+    """level: DiagnosticStatus.OK/WARN/ERROR; values: the DP_STATE_KEYS (floats, ints or str;
+    wrench_* = the commanded wrench [X, Y, Z, N] after the max_wrench clip) in that order, then
+    any other key as given (nothing is dropped: a key missing from DP_STATE_KEYS used to vanish,
+    and the --trace wrench columns were NaN)."""
     m = DiagnosticStatus()
     m.level = bytes([level])
     m.name = 'dp'
     m.message = mode
     m.hardware_id = 'rov'
     kv = [KeyValue(key='mode', value=mode)]
-    for k in DP_STATE_KEYS:
-        if k in values and k != 'mode':
+    known = [k for k in DP_STATE_KEYS if k in values]
+    for k in known + [k for k in values if k not in DP_STATE_KEYS]:
+        if k != 'mode':
             v = values[k]
             kv.append(KeyValue(key=k, value=(f'{v:.6f}' if isinstance(v, float) else str(v))))
     m.values = kv
