@@ -344,3 +344,14 @@ class BenchKit:
 @pytest.fixture(scope='session')
 def bench_kit():
     return BenchKit
+
+
+@pytest.fixture(scope='module')
+def ctx():
+    """One rclpy context per test module (init before, shutdown after)."""
+    import rclpy
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    yield context
+    rclpy.shutdown(context=context)

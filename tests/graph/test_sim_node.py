@@ -5,7 +5,6 @@ import time
 
 import numpy as np
 import pytest
-import rclpy
 from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
@@ -20,14 +19,6 @@ from rov_sim.sim_node import SimNode
 
 DT_NS = 10_000_000  # RK4 step
 FRAME_NS = 20_000_000  # lockstep frame = /clock step (sim.yaml frame_period_s)
-
-
-@pytest.fixture(scope='module')
-def ctx():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    yield context
-    rclpy.shutdown(context=context)
 
 
 class GraphPeer(Node):

@@ -3,19 +3,9 @@
 import math
 
 import numpy as np
-import pytest
-import rclpy
 from rclpy.parameter import Parameter
 
 from rov_sim.sim_node import NS, SimNode
-
-
-@pytest.fixture(scope='module')
-def ctx():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    yield context
-    rclpy.shutdown(context=context)
 
 
 def _node(ctx, plant, **over):

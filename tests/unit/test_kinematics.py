@@ -215,3 +215,14 @@ def test_callers_use_the_module():
     assert frames.rot_z is kin.rot_z and frames.wrap_angle_array is kin.wrap_angle_array
     assert vehicle.skew is kin.Smtrx and plant6dof.Smtrx is kin.Smtrx
     assert mission.ssa is kin.ssa
+
+
+def test_rotate_ne_turns_north_east_only():
+    from rov_msgs_py.kinematics import rot_z, rotate_ne
+
+    v = [0.3, -0.2, 0.1, 7.0]
+    for a in (0.0, 0.4, math.pi / 2, -2.5):
+        out = rotate_ne(v, a)
+        np.testing.assert_allclose(out[:2], rot_z(a)[:2, :2] @ v[:2], rtol=0, atol=1e-15)
+        assert out[2:] == v[2:]
+    np.testing.assert_allclose(rotate_ne([1.0, 0.0, 0.0], math.pi / 2), [0.0, 1.0, 0.0], atol=1e-15)

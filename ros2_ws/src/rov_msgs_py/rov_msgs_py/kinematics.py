@@ -40,6 +40,7 @@ __all__ = [
     'rot_x',
     'rot_y',
     'rot_z',
+    'rotate_ne',
     'Rzyx',
     'Tzyx',
     'J6',
@@ -112,6 +113,14 @@ def rot_z(a: float) -> np.ndarray:
     vector to NED for roll = pitch = 0. The horizontal 2x2 block is ``rot_z(a)[:2, :2]``."""
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rotate_ne(v, a: float) -> list:
+    """``v`` with its first two (North, East) components turned by ``a`` (rad) about the down
+    axis, ``rot_z(a)[:2, :2] @ v[:2]`` written out; the other components are unchanged (a 3-vector
+    velocity or a 4-DOF [N, E, D, N_moment] force both work)."""
+    c, s = math.cos(a), math.sin(a)
+    return [c * v[0] - s * v[1], s * v[0] + c * v[1], *v[2:]]
 
 
 def Rzyx(phi: float, theta: float, psi: float) -> np.ndarray:

@@ -33,6 +33,7 @@ from sensor_msgs.msg import JointState
 
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert
+from rov_msgs_py.kinematics import rotate_ne
 from rov_msgs_py.node_utils import (
     CommandSource,
     LeanNode,
@@ -409,14 +410,11 @@ class SimNode(LeanNode):
         if rate == 0.0:
             return
         a = math.radians(rate) * self.sim_time_ns / NS
-        ca, sa = math.cos(a), math.sin(a)
         p = self.params
         if self.plant_name == '6dof' and not p['current_from_force']:
-            v = p['current_velocity_ned']
-            self.plant.set_current_velocity([ca * v[0] - sa * v[1], sa * v[0] + ca * v[1], v[2]])
+            self.plant.set_current_velocity(rotate_ne(p['current_velocity_ned'], a))
         else:
-            f = p['current_force_ned']
-            self.plant.set_current([ca * f[0] - sa * f[1], sa * f[0] + ca * f[1], f[2], f[3]])
+            self.plant.set_current(rotate_ne(p['current_force_ned'], a))
 
     def _step(self):
         if self.k % self.substeps == 0:
