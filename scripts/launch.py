@@ -15,14 +15,30 @@ import argparse
 import json
 import os
 import signal
-import subprocess
 import sys
 import time
 
 import cli_common as cli
 
-from rov_bringup import mission, suite
+from rov_bringup import mission, suite, supervisor
 from rov_msgs_py import contract as c
+
+#: the node processes the launcher restarts (the sim is the vehicle: its death ends the run)
+RESPAWNED = (c.NODE_EKF, c.NODE_CONTROLLER, c.NODE_ALLOCATOR)
+
+
+def _kills(ap, specs):
+    out = []
+    for spec in specs:
+        name, _, t = spec.partition('@')
+        try:
+            t = float(t)
+        except ValueError:
+            t = float('nan')
+        if name not in RESPAWNED or not t >= 0.0:
+            ap.error(f'--kill {spec}: NODE@T with NODE one of {", ".join(RESPAWNED)}, T >= 0')
+        out.append((name, t))
+    return sorted(out, key=lambda k: k[1])
 
 
 def _length(scenario) -> str:
@@ -52,6 +68,28 @@ def parse_args(argv=None):
         help='sim time X times real time; 0 = as fast as possible (default 1)',
     )
     ap.add_argument('--multiprocess', action='store_true', help='one process per node (DDS)')
+    ap.add_argument(
+        '--no-respawn',
+        dest='respawn',
+        action='store_false',
+        help='--multiprocess: stop the suite when a node process dies (default: respawn the '
+        'ekf, the controller and the allocator with backoff; docs/architecture.md)',
+    )
+    ap.add_argument(
+        '--on-node-loss',
+        choices=['off', 'hold'],
+        default='off',
+        help='--multiprocess: after a lost node is back, DP stays off until the operator '
+        're-engages it (off, default) or holds the current position (hold)',
+    )
+    ap.add_argument(
+        '--kill',
+        metavar='NODE@T',
+        action='append',
+        default=[],
+        help='--multiprocess fault drill: SIGKILL that node process at sim time T '
+        f'(NODE one of {", ".join(RESPAWNED)}); the report gets the time to zero thrust',
+    )
     ap.add_argument(
         '--domain-id',
         metavar='N',
@@ -101,6 +139,9 @@ def parse_args(argv=None):
         ap.error('--domain-id must be in 0..232')
     if (a.vehicle == 'bridge') != (a.bridge_config is not None):
         ap.error('--vehicle bridge and --bridge-config FILE go together')
+    a.kill = _kills(ap, a.kill)
+    if a.kill and not a.multiprocess:
+        ap.error('--kill needs --multiprocess')
     return a
 
 
@@ -150,7 +191,11 @@ def main(argv=None) -> int:
         speed=a.speed,
         controller=a.controller,
         extra={
-            c.NODE_SIM: dict({'paused': True}, **({'plant': a.plant} if a.plant else {})),
+            c.NODE_SIM: dict(
+                {'paused': True},
+                **({'plant': a.plant} if a.plant else {}),
+                **({'publish_applied_thrust': True} if a.multiprocess else {}),
+            ),
             # the 6-DOF plant has thruster lag, deadband and
             # a thrust curve: so has the allocator's model
             c.NODE_ALLOCATOR: (
@@ -184,15 +229,25 @@ def main(argv=None) -> int:
     operator = s.operator
     if a.trace:  # written as the run goes: a long run keeps only the newest rows in memory
         operator.open_trace(a.trace)
-    children = []
+    sup = None
+    kills = list(a.kill)
     exit_code = 0
     try:
         if a.multiprocess:
-            for name, module, _cls in suite.NODES:
-                cmd = [sys.executable, '-c', f'from {module} import main; main()'] + suite.ros_args(
-                    a.namespace, s.param_files
-                )
-                children.append((name, subprocess.Popen(cmd)))
+            sup = supervisor.Supervisor(
+                [
+                    (
+                        name,
+                        [sys.executable, '-c', f'from {module} import main; main()']
+                        + suite.ros_args(a.namespace, s.param_files),
+                    )
+                    for name, module, _cls in suite.NODES
+                ],
+                supervisor.RespawnPolicy(respawn=a.respawn),
+                respawned=RESPAWNED,
+            )
+            sup.start()
+            loss = operator.enable_node_loss_response(a.on_node_loss)
         if not _release(s, operator, stop):
             print('[launch] the graph did not come up within 60 s', file=sys.stderr, flush=True)
             exit_code = 1
@@ -207,9 +262,27 @@ def main(argv=None) -> int:
         )
         while rclpy.ok() and not operator.done and stop['signal'] is None:
             s.executor.spin_once(timeout_sec=0.05)
-            for name, p in children:
-                if p.poll() is not None:
-                    print(f'[launch] node {name} exited with code {p.returncode}', flush=True)
+            if sup is None:
+                continue
+            while kills and operator.sim_time >= kills[0][1]:
+                name, _t = kills.pop(0)
+                pid = sup.pid(name)
+                if pid is not None:
+                    print(f'[launch] drill: kill -9 {name} (pid {pid})', flush=True)
+                    loss.mark_kill(name)
+                    os.kill(pid, signal.SIGKILL)
+            for kind, name, detail in sup.poll():
+                if kind == 'died':
+                    print(f'[launch] node {name} exited with code {detail}', flush=True)
+                    loss.node_died(name)
+                elif kind == 'respawned':
+                    print(f'[launch] node {name} respawned (pid {detail})', flush=True)
+                    loss.node_back(name)
+                elif kind == 'gave_up':
+                    print(
+                        f'[launch] node {name}: {detail} deaths, no more restarts; stopping',
+                        flush=True,
+                    )
                     stop['signal'] = 'child'
         if stop['signal'] in ('child', 'startup'):
             exit_code = 1
@@ -226,6 +299,7 @@ def main(argv=None) -> int:
                     speed=a.speed,
                     multiprocess=bool(a.multiprocess),
                     duration_requested_s=duration,
+                    **({'node_loss': operator.node_loss.summary()} if sup is not None else {}),
                 ),
             )
             with open(a.report, 'w') as f:
@@ -238,7 +312,8 @@ def main(argv=None) -> int:
             )
         if a.trace:
             operator.write_trace(a.trace)
-        suite.stop_children(children)
+        if sup is not None:
+            suite.stop_children(sup.procs())
         s.close()
     return exit_code
 

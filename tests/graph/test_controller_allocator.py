@@ -236,10 +236,11 @@ def test_watchdog_and_stale(h):
     later = [m for m in h.cmds[n0:]]
     nonzero = [cv.stamp_to_ns(m.header.stamp) for m in later if np.any(_u(m) != 0.0)]
     zero = [cv.stamp_to_ns(m.header.stamp) for m in later if np.all(_u(m) == 0.0)]
-    assert nonzero and max(nonzero) <= t_last + 500_000_000
+    wd_ns = int(round(h.alloc.params['watchdog_timeout_s'] * 1e9))
+    assert nonzero and max(nonzero) <= t_last + wd_ns
     assert all(np.array_equal(_u(m), u_last) for m in later if np.any(_u(m) != 0.0))
     assert h.alloc.holds == len(nonzero)
-    assert zero and min(zero) >= t_last + 500_000_000 - DT_NS
+    assert zero and min(zero) >= t_last + wd_ns - DT_NS
     assert max(zero) == h.k * DT_NS
     assert h.ctrl.mode == 'stale'
     assert cv.dp_state_from_msg(h.states[-1])['mode'] == 'stale'

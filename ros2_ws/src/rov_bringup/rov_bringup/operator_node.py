@@ -20,7 +20,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
-from std_srvs.srv import SetBool
+from std_srvs.srv import SetBool, Trigger
 
 from rov_bringup import mission
 from rov_msgs_py import contract as c
@@ -102,6 +102,7 @@ class OperatorNode(LeanNode):
             Float64MultiArray, c.TOPIC_DP_ESTIMATES, self._on_estimates, c.QOS_LATCHED
         )
         self.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND)
+        self.node_loss = None  # NodeLossResponse, made by enable_node_loss_response()
         self.sp_pub = self.create_publisher(PoseStamped, c.TOPIC_SETPOINT, c.QOS_COMMAND)
         self.enable_cli = self.create_client(SetBool, c.SRV_DP_ENABLE)
         self.sim_param_cli = self.create_client(SetParameters, f'{c.NODE_SIM}/set_parameters')
@@ -110,6 +111,15 @@ class OperatorNode(LeanNode):
     def connected(self) -> bool:
         """True once the services the scenario needs are discovered (dp/enable, sim params)."""
         return self.enable_cli.service_is_ready() and self.sim_param_cli.service_is_ready()
+
+    def enable_node_loss_response(self, policy: str):
+        """The --multiprocess launcher's part: act through the ROS interfaces when a node process
+        dies (NodeLossResponse) and measure the zero-thrust time on thrusters/applied."""
+        self.node_loss = NodeLossResponse(self, policy)
+        self.create_subscription(
+            JointState, c.TOPIC_THRUSTERS_APPLIED, self.node_loss.on_applied, c.QOS_COMMAND
+        )
+        return self.node_loss
 
     def set_sim_parameter(self, name, value):
         """Future of a SetParameters call on the sim (e.g. paused=False releases the run)."""
@@ -204,6 +214,8 @@ class OperatorNode(LeanNode):
             if self._trace_file is not None:
                 self._trace_file.write(self._trace_line(row))
         self._run_events(t)
+        if self.node_loss is not None:
+            self.node_loss.tick(t)
         if t + 1e-9 >= self._next_status:
             self._next_status = (
                 math.floor(t / self.params['status_period_s'] + 1e-9 + 1)
@@ -356,3 +368,130 @@ class OperatorNode(LeanNode):
         if extra:
             r.update(extra)
         return r
+
+
+class NodeLossResponse:
+    """What the launcher does through the ROS interfaces when a supervised node process dies
+    (rov_bringup/supervisor.py restarts it; policy in docs/architecture.md "When a node dies"):
+
+    * at once: ``thrusters/enable false`` (unless the allocator is the lost node) and
+      ``dp/enable false`` (unless it is the controller): zero thrust without waiting for a
+      watchdog, and no adaptation while nothing acts;
+    * when every lost node is back: ``thrusters/enable true`` (DP stays off: zero thrust); with
+      policy ``hold`` also ``dp/hold`` (retried until the controller has fresh odometry), which
+      latches the current position as the setpoint (braking a moving vehicle). With ``off`` DP
+      re-engages only by operator command (``rovctl dp on`` / ``rovctl hold``).
+
+    Every step is logged and kept in ``events`` (sim time, wall time, text) for the report.
+    """
+
+    CALL_TIMEOUT_S = 1.0  # wall: a call to a dead (still discovered) server is abandoned
+    RETRY_S = 0.5
+    GIVE_UP_S = 120.0
+
+    def __init__(self, node, policy: str = 'off'):
+        if policy not in ('off', 'hold'):
+            raise ValueError(f'node-loss policy {policy!r}: off or hold')
+        self.node = node
+        self.policy = policy
+        self.thr_cli = node.create_client(SetBool, c.SRV_THRUSTERS_ENABLE)
+        self.hold_cli = node.create_client(Trigger, c.SRV_DP_HOLD)
+        self.lost = set()
+        self.queue = collections.deque()  # [label, client, request, deadline_wall]
+        self.pending = None  # (action, future, started_wall)
+        self.retry_at = 0.0
+        self.events = collections.deque(maxlen=200)
+        self.sim_t = 0.0
+        self.kills = []  # drills: dict(node, t_kill, wall_kill, t_zero, wall_zero)
+
+    def _log(self, text):
+        wall = time.monotonic() - self.node._wall_start
+        self.events.append((round(self.sim_t, 3), round(wall, 3), text))
+        self.node.get_logger().warn(text)
+
+    def node_died(self, name: str):
+        self.lost.add(name)
+        self._log(f'node {name} died: thrusters gate off, DP off')
+        self.queue.clear()
+        deadline = time.monotonic() + 5.0
+        if name != c.NODE_ALLOCATOR:
+            self.queue.append(
+                ['thrusters off', self.thr_cli, SetBool.Request(data=False), deadline]
+            )
+        if name != c.NODE_CONTROLLER:
+            self.queue.append(
+                ['dp off', self.node.enable_cli, SetBool.Request(data=False), deadline]
+            )
+
+    def node_back(self, name: str):
+        self.lost.discard(name)
+        self._log(f'node {name} respawned')
+        if self.lost:
+            return
+        deadline = time.monotonic() + self.GIVE_UP_S
+        self.queue.append(['thrusters on', self.thr_cli, SetBool.Request(data=True), deadline])
+        if self.policy == 'hold':
+            self.queue.append(['dp hold', self.hold_cli, Trigger.Request(), deadline])
+
+    def mark_kill(self, name: str):
+        """A drill (launch.py --kill): measure the time to zero thrust on thrusters/applied."""
+        self.kills.append(
+            dict(
+                node=name,
+                t_kill=self.sim_t,
+                wall_kill=time.monotonic(),
+                t_zero=None,
+                zero_after_s=None,
+            )
+        )
+
+    def on_applied(self, msg):
+        try:
+            t, u = cv.thruster_command_from_msg(msg)
+        except cv.MessageError:
+            return
+        for k in self.kills:
+            if k['t_zero'] is None and t >= k['t_kill'] and not np.any(u):
+                k['t_zero'] = t
+                k['wall_zero'] = time.monotonic()
+                k['zero_after_s'] = t - k['t_kill']
+                k['zero_after_wall_s'] = k['wall_zero'] - k['wall_kill']
+                self._log(f'thrust zero {k["zero_after_s"]:.3f} s after the kill of {k["node"]}')
+
+    def tick(self, t: float):
+        self.sim_t = t
+        now = time.monotonic()
+        if self.pending is not None:
+            action, fut, started = self.pending
+            if fut.done():
+                self.pending = None
+                res = fut.result()
+                if res is not None and res.success:
+                    self._log(f'{action[0]}: {res.message or "ok"}')
+                    self.queue.popleft()
+                    return
+                self.retry_at = now + self.RETRY_S
+            elif now - started > self.CALL_TIMEOUT_S:
+                action[1].remove_pending_request(fut)
+                self.pending = None
+                self.retry_at = now
+            else:
+                return
+        if not self.queue or now < self.retry_at:
+            return
+        action = self.queue[0]
+        label, client, req, deadline = action
+        if now > deadline:
+            self._log(f'{label}: gave up (no answer before its deadline)')
+            self.queue.popleft()
+            return
+        if client.service_is_ready():
+            self.pending = (action, client.call_async(req), now)
+
+    def summary(self) -> dict:
+        keep = ('node', 't_kill', 't_zero', 'zero_after_s', 'zero_after_wall_s')
+        return dict(
+            policy=self.policy,
+            kills=[{k: v for k, v in kill.items() if k in keep} for kill in self.kills],
+            events=[list(e) for e in self.events],
+        )

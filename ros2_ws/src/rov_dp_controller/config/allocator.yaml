@@ -8,6 +8,6 @@
     thrust_curve: linear             # linear (the 4-DOF plant) | vehicle (file curve / 6-DOF model)
     thrusters_enabled_at_start: true # sim suite: gate open; a bridge must honour thrusters/enabled
     slew_rate: 1.5                   # 1/s on the normalized command
-    watchdog_timeout_s: 0.5
+    watchdog_timeout_s: 0.4         # no wrench for 0.4 s -> zero (within 0.42 s at the 50 Hz tick)
     max_wrench: [2000.0, 2000.0, 2000.0, 1000.0]
     output_rate: 50.0                # idle/watchdog timer (Hz); period = the sim frame_period_s

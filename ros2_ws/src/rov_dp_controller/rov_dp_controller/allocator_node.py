@@ -64,7 +64,8 @@ def _specs():
               read_only=True),
         Param('slew_rate', 1.5, 'slew limit on the normalized command (1/s), Appendix A',
               lo=0.01, hi=1000.0),
-        Param('watchdog_timeout_s', 0.5, 'no wrench for this long -> zero thrust',
+        Param('watchdog_timeout_s', 0.4, 'no wrench for this long -> zero thrust (0.4 s: zero '
+              'within 0.42 s of the last wrench at the 50 Hz tick, as the bridge watchdog)',
               lo=0.01, hi=10.0),
         Param('max_wrench', [2000.0, 2000.0, 2000.0, 1000.0],
               'a wrench with any |component| above this is absurd -> zero', length=4, lo=0.0),

@@ -28,6 +28,8 @@ dp/wrench                        geometry_msgs/WrenchStamped (X,Y,Z,N)      base
 thrusters/command                sensor_msgs/JointState, effort = u in      (sender)     COMMAND
                                  [-1, 1] for thruster_1..thruster_6
 thrusters/achieved_wrench        geometry_msgs/WrenchStamped                base_link_frd COMMAND
+thrusters/applied                sensor_msgs/JointState, effort = u the     (sender)     COMMAND
+                                 plant integrated (sim, optional)
 dp/setpoint                      geometry_msgs/PoseStamped (input)          map_ned      COMMAND
 dp/enabled                       std_msgs/Bool                              -            LATCHED
 dp/state                         diagnostic_msgs/DiagnosticStatus           -            LATCHED
@@ -76,6 +78,9 @@ TOPIC_ODOM_FILTERED = 'odometry/filtered'
 TOPIC_WRENCH = 'dp/wrench'
 TOPIC_THRUSTER_CMD = 'thrusters/command'
 TOPIC_ACHIEVED_WRENCH = 'thrusters/achieved_wrench'
+#: the sim's `publish_applied_thrust`: per frame, the commands its plant integrated (zero after
+#: the command timeout); the fault drills measure "thrust zero" on it
+TOPIC_THRUSTERS_APPLIED = 'thrusters/applied'
 TOPIC_SETPOINT = 'dp/setpoint'
 TOPIC_DP_ENABLED = 'dp/enabled'
 TOPIC_DP_STATE = 'dp/state'

@@ -22,7 +22,7 @@
     thruster_dynamics: true   # 6dof: lag, deadband, thrust curve of the vehicle file
     usbl_transceiver_ned: [0.0, 0.0, 0.0]       # topside USBL transceiver (m, NED)
     vehicle_file: ''          # '' = rov_msgs_py/config/argus_mini.yaml
-    command_timeout_s: 0.5    # sim s: older thruster commands -> zero thrust
+    command_timeout_s: 0.4    # sim s: older thruster commands -> zero thrust (a dead allocator: zero within 0.42 s)
     wait_for_graph_s: 10.0    # wall s to wait for a thrusters/command publisher before frame 0
     wait_for_nodes: [ekf, dp_controller, thrust_allocator]   # up before frame 0; [''] = none
     publish_clock: true

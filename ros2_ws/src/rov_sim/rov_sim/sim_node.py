@@ -121,8 +121,11 @@ SPECS = [
           'the USBL noise grows with the slant range to it', length=3, read_only=True),
     Param('vehicle_file', '', 'vehicle description YAML ("" = rov_msgs_py argus_mini.yaml)',
           read_only=True),
-    Param('command_timeout_s', 0.5, 'sim seconds after which a thruster command is stale (zero)',
+    Param('command_timeout_s', 0.4, 'sim seconds after which a thruster command is stale (zero); '
+          'as the bridge watchdog: a dead allocator leaves zero thrust within 0.42 s',
           lo=0.0, hi=60.0),
+    Param('publish_applied_thrust', False, 'publish thrusters/applied: the commands the plant '
+          'integrated in each frame (after timeouts and faults), for fault drills and plots'),
     Param('wait_for_graph_s', 10.0,
           'wall seconds to wait for a thrusters/command publisher before the first frame',
           lo=0.0, hi=600.0, read_only=True),
@@ -220,6 +223,12 @@ class SimNode(LeanNode):
             if p['publish_clock']
             else None
         )
+        self.pub_applied = (
+            self.create_publisher(JointState, c.TOPIC_THRUSTERS_APPLIED, c.QOS_COMMAND)
+            if p['publish_applied_thrust']
+            else None
+        )
+        self._applied_u = np.zeros(c.N_THRUSTERS)
         self.cmd_source = CommandSource(self, c.TOPIC_THRUSTER_CMD, p['command_source'])
         self.sub_cmd = self.create_subscription(
             JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND
@@ -419,7 +428,8 @@ class SimNode(LeanNode):
     def _step(self):
         if self.k % self.substeps == 0:
             self._turn_current()
-        self.plant.step(self.dt_ns / NS, self._current_command())
+        self._applied_u = u = self._current_command()
+        self.plant.step(self.dt_ns / NS, u)
         self.steps += 1
         self.k += 1
 
@@ -436,6 +446,10 @@ class SimNode(LeanNode):
             nu6 = self.plant.nu6
             gt.twist.twist.angular.x, gt.twist.twist.angular.y = float(nu6[3]), float(nu6[4])
         self.pub_gt.publish(gt)
+        if self.pub_applied is not None:  # what the last frame integrated
+            self.pub_applied.publish(
+                convert.thruster_command_to_msg(t_ns / NS, self._applied_u, self.get_name())
+            )
         self._publish_sensors()
         if self.pub_clock is not None:
             self.pub_clock.publish(ClockMsg(clock=stamp))
