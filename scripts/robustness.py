@@ -25,21 +25,18 @@ the paper's law against the extended one).
 """
 
 import copy
-import csv
 import json
 import math
 import os
-import subprocess
 import sys
-import time
 
 import cli_common as cli
 import numpy as np
+import runner
 import yaml
 
 ROOT = cli.ROOT
 RESULTS = cli.RESULTS
-LAUNCH = os.path.join(ROOT, 'scripts', 'launch.py')
 NOMINAL_VEHICLE = os.path.join(ROOT, 'ros2_ws/src/rov_msgs_py/config/argus_mini.yaml')
 PLANTS = ('6dof', 'paper4dof')
 #: pass criteria of the matrix (issue 13)
@@ -212,18 +209,10 @@ def _rid(plant, case):
 
 def execute(runs, a):
     os.makedirs(a.out, exist_ok=True)
-    pending = list(runs)
-    active = []
-    dom = 150
-    t0 = time.monotonic()
-    while pending or active:
-        while pending and len(active) < a.jobs:
-            plant, case = pending.pop(0)
-            dom += 1
-            rid = _rid(plant, case)
-            cmd = [
-                sys.executable,
-                LAUNCH,
+    args = [
+        (
+            _rid(plant, case),
+            [
                 '--plant',
                 plant,
                 '--noise',
@@ -233,41 +222,16 @@ def execute(runs, a):
                 '--speed',
                 '0',
                 '--quiet',
-                '--domain-id',
-                str(dom),
                 '--params',
                 case_params(plant, case, a.out),
-                '--report',
-                os.path.join(a.out, rid + '.json'),
-                '--trace',
-                os.path.join(a.out, rid + '.csv'),
-            ]
-            log = open(os.path.join(a.out, rid + '.log'), 'w')
-            p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
-            active.append((rid, p, time.monotonic(), log))
-            print(f'[robustness] start {rid}', flush=True)
-        time.sleep(1.0)
-        for item in list(active):
-            rid, p, ts, log = item
-            if p.poll() is not None:
-                active.remove(item)
-                log.close()
-                print(
-                    f'[robustness] {rid}: exit {p.returncode}, {time.monotonic() - ts:.0f} s wall '
-                    f'(total {time.monotonic() - t0:.0f} s)',
-                    flush=True,
-                )
+            ],
+        )  # fmt: skip
+        for plant, case in runs
+    ]
+    runner.execute(args, a.jobs, a.out, 'robustness')
 
 
-def load_trace(path):
-    if not os.path.exists(path):
-        return None
-    with open(path) as f:
-        rows = list(csv.reader(f))
-    if len(rows) < 2:
-        return None
-    data = np.array([[float(x) for x in r] for r in rows[1:]])
-    return {h: data[:, i] for i, h in enumerate(rows[0])}
+load_trace = runner.load_trace
 
 
 def result(plant, case, outdir):
