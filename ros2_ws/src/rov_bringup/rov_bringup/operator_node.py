@@ -95,6 +95,7 @@ class OperatorNode(LeanNode):
         self._trace_file = None
         self._trace_path = None
         self._truth_by_t = collections.OrderedDict()  # recent truth poses by stamp (s, 1e-6)
+        self._est_sig = (float('nan'), float('nan'))  # N, E std of odometry/filtered (trace)
 
         self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, self._on_truth, c.QOS_ODOM)
         self.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, self._on_state, c.QOS_LATCHED)
@@ -140,6 +141,10 @@ class OperatorNode(LeanNode):
                     math.radians(st['reference_yaw_deg']),
                 ]
                 self.recorder.add_reference_error(st['time'], eta, ref)
+
+    def _on_est(self, msg):
+        cov = msg.pose.covariance
+        self._est_sig = (math.sqrt(max(cov[0], 0.0)), math.sqrt(max(cov[7], 0.0)))
 
     def _on_estimates(self, msg):
         try:
@@ -209,7 +214,7 @@ class OperatorNode(LeanNode):
                 st.get('estimate_d', nan),
                 math.radians(st['estimate_yaw_deg']) if 'estimate_yaw_deg' in st else nan,
             ]
-            row = [t, *eta, *spv, *_nu, *ref, *w, *ps, *est]
+            row = [t, *eta, *spv, *_nu, *ref, *w, *ps, *est, *self._est_sig]
             self.trace.append(row)
             if self._trace_file is not None:
                 self._trace_file.write(self._trace_line(row))
@@ -309,7 +314,7 @@ class OperatorNode(LeanNode):
             'tau_n',
         )
         + tuple(f'psi_{x}' for x in c.PSI_LABELS)
-        + ('est_n', 'est_e', 'est_d', 'est_psi')
+        + ('est_n', 'est_e', 'est_d', 'est_psi', 'est_sig_n', 'est_sig_e')
     )
 
     def _trace_header(self) -> str:
@@ -323,6 +328,8 @@ class OperatorNode(LeanNode):
         memory keeps only the newest TRACE_ROWS_KEPT rows); write_trace(path) closes it."""
         self._trace_path = os.path.abspath(path)
         self._trace_file = open(path, 'w')
+        # the estimate's N and E standard deviations (est_sig_* columns)
+        self.create_subscription(Odometry, c.TOPIC_ODOM_FILTERED, self._on_est, c.QOS_ODOM)
         self._trace_file.write(self._trace_header())
         for row in self.trace:
             self._trace_file.write(self._trace_line(row))
