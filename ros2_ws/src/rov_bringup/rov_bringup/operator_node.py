@@ -97,7 +97,7 @@ class OperatorNode(LeanNode):
         self._truth_by_t = collections.OrderedDict()  # recent truth poses by stamp (s, 1e-6)
         self._est_sig = (float('nan'), float('nan'))  # N, E std of odometry/filtered (trace)
 
-        self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, self._on_truth, c.QOS_ODOM)
+        self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, self._on_truth, c.QOS_TRUTH)
         self.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, self._on_state, c.QOS_LATCHED)
         self.create_subscription(
             Float64MultiArray, c.TOPIC_DP_ESTIMATES, self._on_estimates, c.QOS_LATCHED

@@ -22,7 +22,7 @@ sensors/dvl                      geometry_msgs/TwistWithCovarianceStamped   base
 sensors/usbl                     geometry_msgs/PoseWithCovarianceStamped    map_ned      SENSOR
 sensors/pressure                 sensor_msgs/FluidPressure (absolute, Pa)   base_link_frd SENSOR
 sensors/compass                  sensor_msgs/Imu (orientation = heading)    base_link_frd SENSOR
-ground_truth/odometry            nav_msgs/Odometry                          map_ned      ODOM
+ground_truth/odometry            nav_msgs/Odometry                          map_ned      TRUTH
 odometry/filtered                nav_msgs/Odometry (EKF output)             map_ned      ODOM
 dp/wrench                        geometry_msgs/WrenchStamped (X,Y,Z,N)      base_link_frd COMMAND
 thrusters/command                sensor_msgs/JointState, effort = u in      (sender)     COMMAND
@@ -145,8 +145,12 @@ QOS_SPECS = {
     #: Sensor streams: best effort, small queue (accepts reliable and best-effort publishers,
     #: like rclpy's qos_profile_sensor_data but a queue deep enough for bursts of stamped data).
     'QOS_SENSOR': (20, 'BEST_EFFORT', 'VOLATILE'),
-    #: Odometry (estimate, ground truth): reliable, volatile.
+    #: Odometry (estimate; the controller's input): reliable, volatile.
     'QOS_ODOM': (20, 'RELIABLE', 'VOLATILE'),
+    #: Ground truth (the sim's publisher, the operator's recorder): as QOS_ODOM but 4 s deep at
+    #: 50 Hz, so that a recorder in another process that falls behind under CPU load loses no
+    #: sample (the lockstep does not wait for it). Matches QOS_ODOM subscribers.
+    'QOS_TRUTH': (200, 'RELIABLE', 'VOLATILE'),
     #: Commands (wrench, thruster commands, setpoints): reliable, volatile, so that
     #: `ros2 topic pub` with its defaults can drive them.
     'QOS_COMMAND': (20, 'RELIABLE', 'VOLATILE'),

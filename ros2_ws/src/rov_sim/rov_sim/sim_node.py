@@ -214,7 +214,7 @@ class SimNode(LeanNode):
         self._anchor_wall_ns = 0
         self._anchor_sim_ns = 0
 
-        self.pub_gt = self.create_publisher(Odometry, c.TOPIC_GROUND_TRUTH, c.QOS_ODOM)
+        self.pub_gt = self.create_publisher(Odometry, c.TOPIC_GROUND_TRUTH, c.QOS_TRUTH)
         self.pub_dvl, self.pub_usbl, self.pub_pressure, self.pub_compass = create_sensor_publishers(
             self
         )
