@@ -249,9 +249,12 @@ def main(argv=None) -> int:
             sup.start()
             loss = operator.enable_node_loss_response(a.on_node_loss)
         if not _release(s, operator, stop):
-            print('[launch] the graph did not come up within 60 s', file=sys.stderr, flush=True)
-            exit_code = 1
-            stop['signal'] = 'startup'
+            if stop['signal'] is None:
+                print('[launch] the graph did not come up within 60 s', file=sys.stderr, flush=True)
+                exit_code = 1
+                stop['signal'] = 'startup'
+            else:
+                print('[launch] stopped before the graph came up', flush=True)
         print(
             f'[launch] scenario {scenario.name} '
             f'({f"{duration:g} sim-s" if duration > 0 else "until Ctrl-C"}), '

@@ -71,13 +71,21 @@ def test_sigterm_stops_cleanly(tmp_path):
     rep = tmp_path / 'r.json'
     domain = 200 + os.getpid() % 30
     p = subprocess.Popen(
-        _launch(rep, domain, '--quiet'),
+        _launch(rep, domain, '--speed', '1'),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
         env=_env(domain),
     )
-    time.sleep(6.0)
+    # stop it once it runs (the first status lines), however long the start-up takes
+    t_end = time.monotonic() + 120.0
+    seen = 0
+    while seen < 2 and time.monotonic() < t_end:
+        line = p.stdout.readline()
+        if not line:
+            break
+        seen += line.startswith('t=')
+    assert seen == 2, 'no status lines'
     p.send_signal(signal.SIGTERM)
     out, err = p.communicate(timeout=30)
     assert p.returncode == 0, err[-3000:]

@@ -10,6 +10,7 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import FluidPressure, Imu, JointState
 
@@ -38,8 +39,11 @@ class GraphPeer(Node):
         self.stamps = {k: [] for k in ('gt', 'dvl', 'usbl', 'pressure', 'compass')}
         self.gt = []
         self.pub = self.create_publisher(JointState, c.TOPIC_THRUSTER_CMD, c.QOS_COMMAND)
-        self.create_subscription(ClockMsg, c.TOPIC_CLOCK, self._on_clock, c.QOS_CLOCK)
-        self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, self._on_gt, c.QOS_ODOM)
+        # an observer of every /clock message: best effort like the publisher, but deep (the
+        # contract's depth 1 is what a time source needs: only the newest)
+        deep = QoSProfile(depth=200, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.create_subscription(ClockMsg, c.TOPIC_CLOCK, self._on_clock, deep)
+        self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, self._on_gt, c.QOS_TRUTH)
         for key, typ, topic in (
             ('dvl', TwistWithCovarianceStamped, c.TOPIC_DVL),
             ('usbl', PoseWithCovarianceStamped, c.TOPIC_USBL),
@@ -114,8 +118,9 @@ def graph(ctx):
 
 
 def test_lockstep_clock_sensors_and_drift(graph):
-    ex, sim, tester = graph()
-    assert spin_until(ex, lambda: sim.sim_time_ns >= 3_000_000_000, 15.0), sim.sim_time_ns
+    # a lockstep timeout far above any CPU starvation: a frame steps only on its ack
+    ex, sim, tester = graph(lockstep_timeout_s=30.0)
+    assert spin_until(ex, lambda: sim.sim_time_ns >= 3_000_000_000, 60.0), sim.sim_time_ns
     spin_until(ex, lambda: False, 0.05)  # drain in-flight messages
     clocks = np.array(tester.clock_ns)
     assert clocks[0] == 0
