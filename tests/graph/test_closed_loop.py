@@ -115,11 +115,15 @@ def test_bad_setpoints_rejected_no_crash_no_thrust_jump(graph):
     m = cv.setpoint_to_msg(s.sim_time(), [1, 1, 5, 0])
     m.pose.orientation.w = 0.0  # zero quaternion
     pub.publish(m)
+    m = cv.setpoint_to_msg(s.sim_time(), [1, 1, 5, 0])
+    m.pose.orientation.w = 1e30  # not normalisable to a unit quaternion near 1
+    pub.publish(m)
     for vals in (
         [0.0, 0.0, -5.0, 0.0],
         [float('nan'), 0.0, 5.0, 0.0],
         [1.0, 2.0, 3.0],
         [1e6, 0.0, 5.0, 0.0],
+        [0.0, 0.0, 5.0, 1e30],  # used to be accepted (wrapped to some heading)
     ):
         ok, reason = (
             rovctl.set_setpoint(probe.node, s.executor, *vals)
@@ -127,7 +131,7 @@ def test_bad_setpoints_rejected_no_crash_no_thrust_jump(graph):
             else (False, 'length')
         )
         assert not ok, vals
-        assert reason
+        assert len(vals) != 4 or reason.startswith('setpoint rejected: '), reason
     n_before = len(probe.cmds)
     assert s.spin_until_sim_time(s.sim_time() + 3.0, wall_timeout_s=60)
     st = s.operator.dp_state

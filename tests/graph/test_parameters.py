@@ -244,6 +244,115 @@ def test_descriptor_rejections_are_logged_too(graph):
         assert why in reason, reason
 
 
+GAIN_ABOVE_MAX = [
+    ('K1', [0.5, 0.5, 1.0, 1e6]),
+    ('K2', [1e12, 30.0, 90.0, 0.5]),
+    ('gamma', [1e12] * 15),
+    ('K_I', [1e5, 50.0, 20.0, 50.0]),
+    ('Kp', [1e5] * 4),
+    ('Kd', [1e5] * 4),
+    ('gamma_ext', [1e5, 10.0, 10.0]),
+    ('smc_gain_rate', [1e7] * 4),
+    ('smc_gain_max', [1e5] * 4),
+    ('smc_boundary', [100.0] * 4),
+    ('composite_gain', 1e4),
+    ('psi_hi', [1e6] * 15),
+    ('max_wrench', [1e6] * 4),
+    ('workspace_max', [1e5, 50.0, 100.0]),
+]
+
+
+def test_absurd_gains_rejected_logged_and_without_effect(graph):
+    """Every gain parameter has an upper bound (controller_node K1_MAX ...): a value above it
+    is rejected with the reason logged and returned, and the law keeps its gains."""
+    s, probe = graph
+    law = s.nodes[c.NODE_CONTROLLER].law
+    K1, G = law.K1.copy(), law.Gamma.copy()
+    for name, value in GAIN_ABOVE_MAX:
+        before = _get(s, probe, c.NODE_CONTROLLER, name)
+        why = _rejected(s, probe, c.NODE_CONTROLLER, name, value)
+        assert re.search('above the maximum|out of range', why), (name, why)
+        after = _get(s, probe, c.NODE_CONTROLLER, name)
+        assert np.array_equal(np.asarray(after), np.asarray(before)), name
+    assert np.array_equal(law.K1, K1) and np.array_equal(law.Gamma, G)
+    # the descriptor tells the range (ros2 param describe)
+    from rcl_interfaces.srv import DescribeParameters
+
+    req = DescribeParameters.Request(names=['K1', 'gamma', 'composite_gain'])
+    ds = _call(s, probe, DescribeParameters, f'{c.NODE_CONTROLLER}/describe_parameters', req)
+    k1, gamma, comp = ds.descriptors
+    assert '[0.0, 100.0]' in k1.additional_constraints, k1.additional_constraints
+    assert '[0.0, 10000.0]' in gamma.additional_constraints, gamma.additional_constraints
+    assert comp.floating_point_range and comp.floating_point_range[0].to_value == 1.0e3
+
+
+def test_every_kind_of_rejection_is_logged(graph):
+    """Type, range (descriptor and ParamSet), undeclared, read-only, cross check: each leaves a
+    WARN line with its reason in the node's log (/rosout)."""
+    s, probe = graph
+    for name, value, why in (
+        ('K1', 'fast', 'type'),  # type
+        ('odom_timeout_s', 1e9, 'out of range'),  # descriptor range (scalar)
+        ('gamma', [1e12] * 15, 'above the maximum'),  # ParamSet range (array)
+        ('odometry_topic', c.TOPIC_GROUND_TRUTH, 'read-only'),  # read-only
+        ('composite_gain', 1.0, 'needs disturbance_model paper'),  # cross check
+        ('setpoint', [0.0, 0.0, 5.0, 1e30], 'beyond'),  # setpoint check
+    ):
+        reason = _rejected(s, probe, c.NODE_CONTROLLER, name, value)
+        assert why in reason, (name, reason)
+    # undeclared: rclpy's reason does not name it (rclpy 7.1), the log line does
+    mark = len(probe.rosout)
+    r = _set(s, probe, c.NODE_CONTROLLER, 'no_such_gain', 1.0)
+    assert not r.successful and 'undeclared' in r.reason, r.reason
+    assert _warned(s, probe, c.NODE_CONTROLLER, 'undeclared parameter(s): no_such_gain', mark)
+
+
+def test_gain_change_resets_the_estimates_bounds_change_clamps_them(graph):
+    """A real change of a gain of the active law resets its states to the prior (the same
+    value again does not; reset_estimates_on_gain_change false does not); a change of the
+    projection box clamps the estimates into it."""
+    s, probe = graph
+    ctrl = s.nodes[c.NODE_CONTROLLER]
+    law = ctrl.law
+    prior = law.Psi_hat_0.copy()
+    wound = np.asarray(law.psi_hi, dtype=float) * 0.9
+
+    def wind_up():
+        law.Psi_hat = wound.copy()
+        law.Theta_hat = np.array([20.0, -150.0, 150.0])
+        law.last = object()  # as after a control step
+
+    k1 = list(_get(s, probe, c.NODE_CONTROLLER, 'K1'))
+    wind_up()
+    assert _set(s, probe, c.NODE_CONTROLLER, 'K1', k1).successful  # the same value
+    assert np.array_equal(law.Psi_hat, wound)
+    assert _set(s, probe, c.NODE_CONTROLLER, 'K1', [x * 2.0 for x in k1]).successful
+    assert np.array_equal(law.Psi_hat, prior) and not np.any(law.Theta_hat)
+    wind_up()
+    assert _set(s, probe, c.NODE_CONTROLLER, 'reset_estimates_on_gain_change', False).successful
+    assert _set(s, probe, c.NODE_CONTROLLER, 'K1', k1).successful
+    assert np.array_equal(law.Psi_hat, wound)  # kept: the operator asked for it
+    assert _set(s, probe, c.NODE_CONTROLLER, 'reset_estimates_on_gain_change', True).successful
+    gamma = list(_get(s, probe, c.NODE_CONTROLLER, 'gamma'))
+    assert _set(s, probe, c.NODE_CONTROLLER, 'gamma', [g * 2.0 for g in gamma]).successful
+    assert np.array_equal(law.Psi_hat, prior)
+    assert _set(s, probe, c.NODE_CONTROLLER, 'gamma', gamma).successful
+    assert np.array_equal(law.Psi_hat, prior)
+
+    # a narrower box: the estimates are clamped into it at once
+    hi = list(_get(s, probe, c.NODE_CONTROLLER, 'psi_hi'))
+    wind_up()
+    narrow = [x * 0.5 for x in hi]
+    assert _set(s, probe, c.NODE_CONTROLLER, 'psi_hi', narrow).successful
+    assert np.all(law.Psi_hat <= np.asarray(narrow)) and np.all(law.Psi_hat >= law.psi_lo)
+    assert _set(s, probe, c.NODE_CONTROLLER, 'psi_hi', hi).successful
+    ext = list(_get(s, probe, c.NODE_CONTROLLER, 'ext_bound'))
+    assert _set(s, probe, c.NODE_CONTROLLER, 'ext_bound', [10.0, 100.0, 100.0]).successful
+    assert np.array_equal(law.Theta_hat, [10.0, -100.0, 100.0])
+    assert _set(s, probe, c.NODE_CONTROLLER, 'ext_bound', ext).successful
+    law.reset()
+
+
 def test_inconsistent_configured_bounds_fall_back_to_the_defaults(graph):
     """At start-up a configured psi_lo above psi_hi is refused as a pair: both defaults."""
     from rov_dp_controller.controller_node import ControllerNode

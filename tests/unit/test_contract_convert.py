@@ -90,6 +90,68 @@ def test_bad_messages_rejected_with_reason():
         cv.wrench_from_msg(w)
 
 
+SETPOINT_BAD = [
+    ([0.0, 0.0, 5.0, 1e30], 'beyond \\+-360 deg'),
+    ([0.0, 0.0, 5.0, -361.0], 'beyond \\+-360 deg'),
+    ([0.0, 0.0, 5.0, float('nan')], 'non-finite'),
+    ([float('inf'), 0.0, 5.0, 0.0], 'non-finite'),
+    ([1e30, 0.0, 5.0, 0.0], 'hard limit'),
+    ([0.0, -2e4, 5.0, 0.0], 'hard limit'),
+    ([1.0, 2.0], 'needs 4 values'),
+    (['a', 0.0, 5.0, 0.0], 'numbers'),
+]
+
+
+@pytest.mark.parametrize('values,why', SETPOINT_BAD)
+def test_setpoint_param_check_rejects_with_reason(values, why):
+    with pytest.raises(cv.MessageError, match=why):
+        cv.setpoint_from_param(values)
+
+
+def test_setpoint_check_limits_workspace_and_wrap():
+    """The one setpoint check: the limits are inclusive, the workspace applies when given and
+    the yaw comes back wrapped to (-pi, pi]."""
+    for yaw in (360.0, -360.0, 359.0, 190.0, -180.0):
+        eta = cv.setpoint_from_param([1.0, 2.0, 3.0, yaw])
+        assert -math.pi < eta[3] <= math.pi
+        assert eta[3] == pytest.approx(wrap_angle_array(math.radians(yaw)), abs=1e-12)
+    lim = cv.SETPOINT_POSITION_LIMIT_M
+    assert cv.validate_setpoint([lim, -lim, lim, 0.0])[0] == lim
+    ws = ([-50.0, -50.0, 0.0], [50.0, 50.0, 100.0])
+    with pytest.raises(cv.MessageError, match='outside the workspace'):
+        cv.setpoint_from_param([0.0, 0.0, -1.0, 0.0], *ws)
+    with pytest.raises(cv.MessageError, match='outside the workspace'):
+        cv.validate_setpoint([60.0, 0.0, 5.0, 0.0], *ws)
+    assert cv.validate_setpoint([50.0, -50.0, 0.0, 0.0], *ws)[0] == 50.0
+    with pytest.raises(cv.MessageError, match='beyond'):
+        cv.validate_setpoint([0.0, 0.0, 5.0, math.radians(400.0)])
+
+
+def test_setpoint_msg_check():
+    """The topic path: finite position, a quaternion of norm 1 within QUATERNION_NORM_TOL
+    (normalized), the workspace when given."""
+    ws = ([-50.0, -50.0, 0.0], [50.0, 50.0, 100.0])
+    sp = cv.setpoint_to_msg(0.0, [1.0, 2.0, 3.0, 0.5])
+    np.testing.assert_allclose(cv.setpoint_from_msg(sp, *ws), [1.0, 2.0, 3.0, 0.5])
+    o = sp.pose.orientation
+    o.z, o.w = o.z * 1.04, o.w * 1.04  # near 1: normalized
+    assert cv.setpoint_from_msg(sp)[3] == pytest.approx(0.5)
+    for scale, why in ((1.2, 'not normalized'), (1e30, 'not normalized'), (0.0, 'zero norm')):
+        m = cv.setpoint_to_msg(0.0, [1.0, 2.0, 3.0, 0.5])
+        m.pose.orientation.z *= scale
+        m.pose.orientation.w *= scale
+        with pytest.raises(cv.MessageError, match=why):
+            cv.setpoint_from_msg(m)
+    m = cv.setpoint_to_msg(0.0, [1.0, 2.0, 3.0, 0.5])
+    m.pose.orientation.x = float('nan')
+    with pytest.raises(cv.MessageError, match='non-finite'):
+        cv.setpoint_from_msg(m)
+    with pytest.raises(cv.MessageError, match='outside the workspace'):
+        cv.setpoint_from_msg(cv.setpoint_to_msg(0.0, [1e3, 0.0, 5.0, 0.0]), *ws)
+    with pytest.raises(cv.MessageError, match='hard limit'):
+        cv.setpoint_from_msg(cv.setpoint_to_msg(0.0, [1e9, 0.0, 5.0, 0.0]))
+
+
 def test_estimates_and_state_labelled():
     d = cv.estimates_from_msg(cv.estimates_to_msg(np.arange(15.0)))
     assert list(d) == list(c.PSI_LABELS) and d['tau_cE'] == 14.0

@@ -142,3 +142,25 @@ def test_every_law_selectable_and_finite():
         )
         assert tau.shape == (4,) and np.all(np.isfinite(tau)), name
         assert law.estimates.shape == (15,)
+
+
+def test_box_change_clamps_the_estimates_prior_left_to_the_first_step():
+    """A change of the projection box clamps adapted estimates into it at once; the prior
+    before the first step (zero masses below psi_lo) is left as it was."""
+    from rov_dp_controller.laws import GAIN_KEYS, RESET_KEYS
+
+    assert set(RESET_KEYS) <= set(GAIN_KEYS)
+    law = AdaptiveBacksteppingLaw(disturbance_model='extended')
+    law.configure({'psi_hi': np.asarray(law.psi_hi) * 0.5})
+    assert np.array_equal(law.Psi_hat, law.Psi_hat_0)  # no step yet: the prior stays
+    law.last = object()  # as after a step
+    law.Psi_hat = np.asarray(law.psi_hi) * 0.9
+    law.Theta_hat = np.array([25.0, -180.0, 0.0])
+    law.configure({'psi_hi': np.asarray(law.psi_hi) * 0.5, 'ext_bound': [10.0, 100.0, 100.0]})
+    assert np.all(law.Psi_hat <= law.psi_hi) and np.all(law.Psi_hat >= law.psi_lo)
+    assert np.array_equal(law.Theta_hat, [10.0, -100.0, 0.0])
+    law.Psi_hat = np.asarray(law.psi_lo) - 10.0
+    law.configure({'projection': True})
+    assert np.array_equal(law.Psi_hat, law.psi_lo)
+    law.configure({'projection': False, 'psi_lo': np.asarray(law.psi_lo) + 1.0})
+    np.testing.assert_allclose(law.Psi_hat, np.asarray(law.psi_lo) - 1.0)  # no clamp

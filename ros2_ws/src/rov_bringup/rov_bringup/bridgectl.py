@@ -18,7 +18,7 @@ from rov_msgs_py import contract as c
 def set_gate(node, executor, on: bool, timeout: float = 5.0):
     from std_srvs.srv import SetBool
 
-    cli = node.create_client(SetBool, c.SRV_THRUSTERS_ENABLE)
+    cli = node.create_client(SetBool, c.SRV_THRUSTERS_ENABLE, qos_profile=c.QOS_SERVICE)
     try:
         t_end = time.monotonic() + timeout
         while not cli.service_is_ready():

@@ -103,8 +103,10 @@ class OperatorNode(LeanNode):
         )
         self.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND)
         self.sp_pub = self.create_publisher(PoseStamped, c.TOPIC_SETPOINT, c.QOS_COMMAND)
-        self.enable_cli = self.create_client(SetBool, c.SRV_DP_ENABLE)
-        self.sim_param_cli = self.create_client(SetParameters, f'{c.NODE_SIM}/set_parameters')
+        self.enable_cli = self.create_client(SetBool, c.SRV_DP_ENABLE, qos_profile=c.QOS_SERVICE)
+        self.sim_param_cli = self.create_client(
+            SetParameters, f'{c.NODE_SIM}/set_parameters', qos_profile=c.QOS_SERVICE
+        )
 
     # ---------------------------------------------------------------- start-up
     def connected(self) -> bool:

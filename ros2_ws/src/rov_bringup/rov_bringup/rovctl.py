@@ -2,7 +2,8 @@
 
     rovctl dp on|off              std_srvs/SetBool on dp/enable (on latches the current estimate)
     rovctl hold                   std_srvs/Trigger on dp/hold
-    rovctl setpoint N E D YAW_DEG sets the dp_controller `setpoint` parameter (rcl SetParameters)
+    rovctl setpoint N E D YAW_DEG sets the dp_controller `setpoint` parameter (rcl SetParameters);
+                                  a rejected one prints the reason and exits 1
     rovctl status                 one line from the latched dp/state
     rovctl watch                  a line per dp/state update (1 Hz), until Ctrl-C
 
@@ -41,7 +42,7 @@ def call_service(node, executor, client, request, timeout):
 
 
 def dp_enable(node, executor, on: bool, timeout=5.0):
-    cli = node.create_client(SetBool, c.SRV_DP_ENABLE)
+    cli = node.create_client(SetBool, c.SRV_DP_ENABLE, qos_profile=c.QOS_SERVICE)
     try:
         res, err = call_service(node, executor, cli, SetBool.Request(data=bool(on)), timeout)
     finally:
@@ -50,7 +51,7 @@ def dp_enable(node, executor, on: bool, timeout=5.0):
 
 
 def dp_hold(node, executor, timeout=5.0):
-    cli = node.create_client(Trigger, c.SRV_DP_HOLD)
+    cli = node.create_client(Trigger, c.SRV_DP_HOLD, qos_profile=c.QOS_SERVICE)
     try:
         res, err = call_service(node, executor, cli, Trigger.Request(), timeout)
     finally:
@@ -59,7 +60,17 @@ def dp_hold(node, executor, timeout=5.0):
 
 
 def set_setpoint(node, executor, n, e, d, yaw_deg, timeout=5.0):
-    cli = node.create_client(SetParameters, f'{c.NODE_CONTROLLER}/set_parameters')
+    """Set the controller's ``setpoint`` parameter -> (ok, message). The value is checked here
+    first with the controller's own check (``convert.setpoint_from_param``: finite, |yaw_deg| <=
+    360, the hard position limit), so garbage never leaves the CLI; the controller then checks
+    it against its workspace. A rejection's message is ``setpoint rejected: <reason>``."""
+    try:
+        cv.setpoint_from_param([n, e, d, yaw_deg])
+    except cv.MessageError as err:
+        return False, f'setpoint rejected: {err}'
+    cli = node.create_client(
+        SetParameters, f'{c.NODE_CONTROLLER}/set_parameters', qos_profile=c.QOS_SERVICE
+    )
     req = SetParameters.Request(
         parameters=[
             Parameter(
@@ -74,7 +85,9 @@ def set_setpoint(node, executor, n, e, d, yaw_deg, timeout=5.0):
     if err:
         return False, err
     r = res.results[0]
-    return r.successful, (r.reason or 'setpoint accepted')
+    if not r.successful:
+        return False, f'setpoint rejected: {r.reason or "no reason given"}'
+    return True, 'setpoint accepted'
 
 
 def read_state(node, executor, timeout=5.0):
@@ -115,6 +128,12 @@ def main(argv=None):
     sp.add_parser('status', help='print the DP state once')
     sp.add_parser('watch', help='print the DP state continuously')
     a = ap.parse_args(argv)
+    if a.cmd == 'setpoint':  # garbage is refused before any ROS session
+        try:
+            cv.setpoint_from_param([a.n, a.e, a.d, a.yaw_deg])
+        except cv.MessageError as err:
+            print(f'setpoint rejected: {err}', file=sys.stderr, flush=True)
+            return 1
     code = 0
     with cli_session('rovctl', a.ns, a.domain_id) as (node, ex):
         try:
@@ -143,7 +162,7 @@ def main(argv=None):
                     ex.spin_once(timeout_sec=0.1)
                 ok, msg = True, ''
             if msg:
-                print(msg, flush=True)
+                print(msg, file=sys.stdout if ok else sys.stderr, flush=True)
             code = 0 if ok else 1
         except (KeyboardInterrupt, ExternalShutdownException):
             code = 0

@@ -123,7 +123,9 @@ class AllocatorNode(LeanNode):
         self.create_subscription(WrenchStamped, c.TOPIC_WRENCH, self._on_wrench, c.QOS_COMMAND)
         self.create_subscription(Bool, c.TOPIC_DP_ENABLED, self._on_enabled, c.QOS_LATCHED)
         self.pub_gate = self.create_publisher(Bool, c.TOPIC_THRUSTERS_ENABLED, c.QOS_LATCHED)
-        self.create_service(SetBool, c.SRV_THRUSTERS_ENABLE, self._on_gate)
+        self.create_service(
+            SetBool, c.SRV_THRUSTERS_ENABLE, self._on_gate, qos_profile=c.QOS_SERVICE
+        )
         self.create_timer(1.0 / self.params['output_rate'], self._on_timer)
         self.pub_gate.publish(Bool(data=self.pipe.thrusters_enabled))
         self.get_logger().info(

@@ -17,7 +17,14 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from rov_dp_controller.laws import GAIN_KEYS, law_names, law_params, make_law
+from rov_dp_controller.laws import (
+    GAIN_KEYS,
+    RESET_KEYS,
+    law_keys,
+    law_names,
+    law_params,
+    make_law,
+)
 from rov_dp_controller.laws.adaptive_backstepping import (
     DISCRETIZATIONS,
     DISTURBANCE_MODELS,
@@ -55,6 +62,42 @@ GZ_GAMMA_DEFAULT = 10.0
 DEFAULT_GAMMA = [float(x) for x in default_gamma()]
 DEFAULT_GAMMA[12] = GZ_GAMMA_DEFAULT
 
+#: Upper bounds of the gain parameters: rclpy / ParamSet reject a value above them (and below the
+#: minimum) with the reason logged and returned, the old value and its effect stay. Chosen from
+#: the loop physics, far above any useful value (10x to 1e4x the defaults) and far below the
+#: absurd (1e6 or 1e12 used to be accepted, measured: the vehicle 3.9 m off and 146 deg off a
+#: minute after the gain was set back).
+#: K1 (1/s) is the rate the kinematic error e1 is asked to decay at (eq. 13); the 50 Hz loop
+#: (dt 0.02 s) cannot realise K1 dt >= 2 even with perfect velocity tracking (e1 <- (1 - K1 dt)
+#: e1 diverges), so K1 < 2 / dt = 100 /s (defaults 0.5 .. 10).
+K1_MAX = 100.0
+#: K2 (N s/m, N m s/rad; eq. 15): 1e4 saturates max_wrench (800 N) at 0.08 m/s of velocity error
+#: and is at the discrete damping limit 2 M / dt (M 144-450 kg: 1.4e4-4.5e4) of the
+#: translational DOFs (defaults 0.5 .. 90).
+K2_MAX = 1.0e4
+#: Gamma (eq. 16): 10x the paper's largest (1000, Sec. 4.2), 200x the field trial's 50; above it
+#: the update crosses the projection box psi_lo .. psi_hi within a few control steps.
+GAMMA_MAX = 1.0e4
+#: integral gains K_I (eq. 44; 1/s^2 per unit of K2): the Routh-Hurwitz limit of the field gains
+#: is 5-31 (integral_backstepping.routh_hurwitz_ki_limit), 1e4 is far beyond any stable value.
+K_I_MAX = 1.0e4
+#: pd-bias (eq. 45): Kp (N/m, N m/rad) 1e4 saturates 800 N at 8 cm; Kd (N s/m) as K2.
+KP_MAX = 1.0e4
+KD_MAX = 1.0e4
+#: sliding mode: the switching gain bound (N, N m) beyond ten times any max_wrench, its
+#: adaptation rate (N per (m/s) s) 500x the default 2000, the boundary layer (m/s, rad/s) 10.
+SMC_GAIN_MAX_MAX = 1.0e4
+SMC_GAIN_RATE_MAX = 1.0e6
+SMC_BOUNDARY_MAX = 10.0
+#: bias observer time constants (s): a day
+BIAS_TIME_CONSTANT_MAX = 1.0e5
+#: |Psi| bounds of the projection box and of the prior psi_hat_initial: 20x the largest default
+#: bound (5000)
+PSI_ABS_MAX = 1.0e5
+#: clip of the law output (N, N m): far above any thruster set of this class (the allocator clips
+#: to what the thrusters can give)
+MAX_WRENCH_MAX = 1.0e5
+
 ACHIEVED_MAX_AGE_S = 0.1  # an achieved wrench older than this is not used for anti-windup
 MAX_DT = 0.5  # a gap longer than this restarts the step instead of integrating it
 
@@ -68,26 +111,30 @@ def _specs():
               read_only=True),
         Param('controller', 'adaptive-backstepping', 'DP law', choices=law_names()),
         Param('K1', list(K1_DEFAULT), 'K1 diagonal (eq. 13); default: the field trial\'s with '
-              'heave 1 (see K1_DEFAULT)', length=4, lo=0.0),
+              'heave 1 (see K1_DEFAULT)', length=4, lo=0.0,
+              hi=K1_MAX),
         Param('K2', list(K2_DEFAULT), 'K2 diagonal (eq. 15); default: the field trial\'s with '
-              'heave 90', length=4, lo=0.0),
+              'heave 90', length=4, lo=0.0, hi=K2_MAX),
         Param('gamma', list(DEFAULT_GAMMA), 'Gamma diagonal (eq. 16); default: the field '
               'trial\'s with the g_z entry 10 (see GZ_GAMMA_DEFAULT)',
-              length=c.N_PSI, lo=0.0),
-        Param('psi_hat_initial', [0.0] * c.N_PSI, 'initial Psi_hat (eq. 28 order)',
-              length=c.N_PSI),
+              length=c.N_PSI, lo=0.0, hi=GAMMA_MAX),
+        Param('psi_hat_initial', [0.0] * c.N_PSI, 'initial Psi_hat (eq. 28 order), the prior '
+              'the estimates start from on enable and on a gain change',
+              length=c.N_PSI, lo=-PSI_ABS_MAX, hi=PSI_ABS_MAX),
         Param('K_I', [50.0, 50.0, 20.0, 50.0], 'integral gains (eq. 44, integral-backstepping)',
-              length=4, lo=0.0),
+              length=4, lo=0.0, hi=K_I_MAX),
         Param('discretization', 'implicit', 'update of eq. 16 per control step: implicit '
               '(stiff loop solved over the step, new estimate applied at once) or euler',
               choices=DISCRETIZATIONS),
         Param('projection', True, 'smooth projection of Psi_hat into [psi_lo, psi_hi]'),
-        Param('psi_lo', list(PSI_LO_DEFAULT), 'lower bounds of Psi_hat (eq. 28 order)',
-              length=c.N_PSI),
-        Param('psi_hi', list(PSI_HI_DEFAULT), 'upper bounds of Psi_hat (eq. 28 order)',
-              length=c.N_PSI),
+        Param('psi_lo', list(PSI_LO_DEFAULT), 'lower bounds of Psi_hat (eq. 28 order); a change '
+              'clamps the estimates into the new box', length=c.N_PSI, lo=-PSI_ABS_MAX,
+              hi=PSI_ABS_MAX),
+        Param('psi_hi', list(PSI_HI_DEFAULT), 'upper bounds of Psi_hat (eq. 28 order); a change '
+              'clamps the estimates into the new box', length=c.N_PSI, lo=-PSI_ABS_MAX,
+              hi=PSI_ABS_MAX),
         Param('psi_eps', list(PSI_EPS_DEFAULT), 'projection boundary layer widths',
-              length=c.N_PSI, lo=1e-6),
+              length=c.N_PSI, lo=1e-6, hi=1.0e3),
         Param('anti_windup', True, 'no adaptation toward a wrench the allocator did not deliver '
               '(thrusters/achieved_wrench)'),
         Param('composite_gain', 0.0, 'composite adaptation: weight kappa of the prediction-'
@@ -113,32 +160,41 @@ def _specs():
               'latched; 0 = the paper (reference at rest at the latched position)',
               lo=0.0, hi=60.0),
         Param('Kp', [30.0, 30.0, 40.0, 10.0], 'pd-bias proportional gains (eq. 45)', length=4,
-              lo=0.0),
-        Param('Kd', [0.2, 0.2, 0.1, 0.2], 'pd-bias derivative gains (eq. 45)', length=4, lo=0.0),
+              lo=0.0, hi=KP_MAX),
+        Param('Kd', [0.2, 0.2, 0.1, 0.2], 'pd-bias derivative gains (eq. 45)', length=4, lo=0.0,
+              hi=KD_MAX),
         Param('bias_time_constant', [100.0, 100.0, 100.0, 100.0],
-              'pd-bias bias observer time constants (s)', length=4, lo=0.1),
+              'pd-bias bias observer time constants (s)', length=4, lo=0.1,
+              hi=BIAS_TIME_CONSTANT_MAX),
         Param('smc_boundary', [0.05, 0.05, 0.05, 0.05], 'sliding-mode boundary layer (m/s, rad/s)',
-              length=4, lo=1e-4),
+              length=4, lo=1e-4, hi=SMC_BOUNDARY_MAX),
         Param('smc_gain_rate', [2000.0, 2000.0, 2000.0, 200.0],
-              'sliding-mode switching gain adaptation rate', length=4, lo=0.0),
+              'sliding-mode switching gain adaptation rate', length=4, lo=0.0,
+              hi=SMC_GAIN_RATE_MAX),
         Param('smc_gain_max', [300.0, 300.0, 300.0, 50.0], 'sliding-mode switching gain bound',
-              length=4, lo=0.0),
+              length=4, lo=0.0, hi=SMC_GAIN_MAX_MAX),
         Param('ref_omega', [0.2, 0.2, 0.2, 0.5], 'reference model natural frequencies (eq. 43)',
               length=4, lo=1e-3, hi=100.0),
         Param('ref_zeta', [1.0, 1.0, 1.0, 1.0], 'reference model damping ratios (eq. 43)',
               length=4, lo=1e-3, hi=100.0),
         Param('workspace_min', [-50.0, -50.0, 0.0], 'setpoint bounds min [N, E, D] (m)',
-              length=3),
+              length=3, lo=-cv.SETPOINT_POSITION_LIMIT_M, hi=cv.SETPOINT_POSITION_LIMIT_M),
         Param('workspace_max', [50.0, 50.0, 100.0], 'setpoint bounds max [N, E, D] (m)',
-              length=3),
+              length=3, lo=-cv.SETPOINT_POSITION_LIMIT_M, hi=cv.SETPOINT_POSITION_LIMIT_M),
         Param('odom_timeout_s', 0.5, 'odometry older than this (node time) -> stale',
               lo=0.01, hi=10.0),
         Param('max_wrench', [800.0, 800.0, 400.0, 200.0], 'clip of the law output [X,Y,Z,N]',
-              length=4, lo=0.0),
-        Param('setpoint', [0.0, 0.0, 5.0, 0.0], 'DP target [N, E, D, yaw_deg]', length=4),
+              length=4, lo=0.0, hi=MAX_WRENCH_MAX),
+        Param('setpoint', [0.0, 0.0, 5.0, 0.0], 'DP target [N, E, D, yaw_deg]: inside the '
+              'workspace, yaw_deg within +-360 (convert.validate_setpoint)', length=4),
         Param('auto_enable', False,
               'engage DP on the first odometry with the setpoint parameter as target'),
         Param('reset_estimates_on_enable', True, 'Psi_hat := psi_hat_initial on each enable'),
+        Param('reset_estimates_on_gain_change', True, "a change of the active law's gains (K1, "
+              'K2, gamma, gamma_ext, K_I, Kp, Kd, smc_*, composite_gain, ...) resets its states '
+              '(Psi_hat := psi_hat_initial, Theta_hat := 0, integrators) as on an enable: '
+              'estimates adapted under other gains are not recoverable under the new ones '
+              '(docs/architecture.md, Safety layers)'),
         Param('state_rate_hz', 10.0, 'dp/state and dp/estimates rate (message time)',
               lo=0.1, hi=100.0),
     ]
@@ -208,6 +264,7 @@ class ControllerNode(LeanNode):
         self.gz_vehicle = float(load_vehicle(p['vehicle_file'] or DEFAULT_VEHICLE_FILE).g[2])
         self.ref_model = ReferenceModel(p['ref_omega'], p['ref_zeta'])
         self.law = make_law(p['controller'], self._gain_dict())
+        self._gains_applied = {k: p[k] for k in RESET_KEYS}  # to see a real change
         try:
             self.eta_r = self._validate_setpoint(cv.setpoint_from_param(p['setpoint']))
         except ValueError as e:
@@ -229,8 +286,8 @@ class ControllerNode(LeanNode):
         self.create_subscription(
             WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self._on_achieved, c.QOS_COMMAND
         )
-        self.create_service(SetBool, c.SRV_DP_ENABLE, self._srv_enable)
-        self.create_service(Trigger, c.SRV_DP_HOLD, self._srv_hold)
+        self.create_service(SetBool, c.SRV_DP_ENABLE, self._srv_enable, qos_profile=c.QOS_SERVICE)
+        self.create_service(Trigger, c.SRV_DP_HOLD, self._srv_hold, qos_profile=c.QOS_SERVICE)
         self.create_timer(0.1, self._check_stale)  # odometry watchdog (10 Hz)
         self._publish_enabled()
         self._publish_state(force=True)
@@ -285,7 +342,21 @@ class ControllerNode(LeanNode):
         elif name in GAIN_KEYS:
             if name == 'psi_hat_initial':
                 value = self._psi_hat_initial(value)
-            self.law.configure(law_params(self.params['controller'], {name: value}))
+            law_name = self.params['controller']
+            self.law.configure(law_params(law_name, {name: value}))
+            if name in RESET_KEYS:
+                changed = value != self._gains_applied[name]
+                self._gains_applied[name] = value
+                if (
+                    changed
+                    and name in law_keys(law_name)
+                    and self.params['reset_estimates_on_gain_change']
+                ):
+                    self.law.reset()
+                    self.get_logger().info(
+                        f'{name} changed: {law_name} states reset to the prior '
+                        '(reset_estimates_on_gain_change)'
+                    )
         elif name == 'controller':
             law = make_law(value, self._gain_dict())
             self.law = law
@@ -302,20 +373,14 @@ class ControllerNode(LeanNode):
             raise ValueError(str(e)) from None
 
     def _validate_setpoint(self, eta_r, ws_min=None, ws_max=None) -> np.ndarray:
-        """eta_r checked against the workspace (default: the current one), yaw wrapped."""
-        eta_r = np.asarray(eta_r, dtype=float)
-        if eta_r.shape != (4,) or not np.all(np.isfinite(eta_r)):
-            raise ValueError(f'setpoint is not 4 finite values: {eta_r}')
-        lo = np.asarray(self.params['workspace_min'] if ws_min is None else ws_min)
-        hi = np.asarray(self.params['workspace_max'] if ws_max is None else ws_max)
-        if np.any(eta_r[:3] < lo) or np.any(eta_r[:3] > hi):
-            raise ValueError(
-                f'setpoint {self._fmt(eta_r)} is outside the workspace '
-                f'{lo.tolist()} .. {hi.tolist()}'
-            )
-        out = eta_r.copy()
-        out[3] = wrap_angle_array(out[3])
-        return out
+        """eta_r through convert.validate_setpoint (the one setpoint check: finite, yaw and hard
+        position limits) with the workspace (default: the current one); yaw wrapped. Raises
+        ValueError (MessageError) with the reason."""
+        return cv.validate_setpoint(
+            eta_r,
+            self.params['workspace_min'] if ws_min is None else ws_min,
+            self.params['workspace_max'] if ws_max is None else ws_max,
+        )
 
     def _set_setpoint_param(self, eta_r):
         """Mirror a latched setpoint into the `setpoint` parameter without re-applying it."""

@@ -242,7 +242,9 @@ class EkfNode(LeanNode):
             if p['process_model'] == 'model-aided'
             else None
         )
-        self.srv_reset = self.create_service(Trigger, c.SRV_EKF_RESET, self._on_reset)
+        self.srv_reset = self.create_service(
+            Trigger, c.SRV_EKF_RESET, self._on_reset, qos_profile=c.QOS_SERVICE
+        )
         self.timer = self.create_timer(timer_period_s(p['publish_rate_hz']), self._on_timer)
         self.diag_timer = self.create_timer(1.0, self._on_diagnostics)
         self.get_logger().info(

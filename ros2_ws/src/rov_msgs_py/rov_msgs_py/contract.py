@@ -40,8 +40,11 @@ qualified name (``/rov/thrust_allocator``); the sim and the bridge obey only the
 ``command_source`` (default COMMAND_SOURCE_DEFAULT) and ignore, count and log everything else.
 
 Services: ``dp/enable`` (std_srvs/SetBool), ``dp/hold`` (std_srvs/Trigger),
-``ekf/reset`` (std_srvs/Trigger). Diagnostics: ``/diagnostics`` (diagnostic_msgs/DiagnosticArray,
-QOS_DIAGNOSTICS).
+``ekf/reset`` (std_srvs/Trigger), ``thrusters/enable`` (std_srvs/SetBool), all with QOS_SERVICE
+on both ends (server and client): a queue of 100 requests, so a burst of up to 100 unawaited
+calls is answered in full (rclpy's services default, depth 10, answered only 10 of a burst of
+50); beyond 100 outstanding calls the oldest are dropped. Diagnostics: ``/diagnostics``
+(diagnostic_msgs/DiagnosticArray, QOS_DIAGNOSTICS).
 """
 
 # --------------------------------------------------------------------------------------------
@@ -152,6 +155,13 @@ QOS_SPECS = {
     'QOS_CLOCK': (1, 'BEST_EFFORT', 'VOLATILE'),
     #: /diagnostics: reliable, volatile (as diagnostic_updater publishes).
     'QOS_DIAGNOSTICS': (10, 'RELIABLE', 'VOLATILE'),
+    #: Services (every create_service and create_client of the suite, also the clients of the
+    #: parameter services): reliable, volatile, like rclpy's services default, but a queue of
+    #: 100 requests (server) and responses (client) instead of 10: a burst of up to 100
+    #: unawaited calls is answered in full (rclpy's depth 10 answered 10 of 50 and left the
+    #: rest waiting forever). More than 100 outstanding calls on one service (or one client)
+    #: drop the oldest beyond that.
+    'QOS_SERVICE': (100, 'RELIABLE', 'VOLATILE'),
 }
 
 

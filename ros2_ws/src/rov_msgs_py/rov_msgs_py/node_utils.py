@@ -21,9 +21,9 @@ scalars, read_only where asked) and validates every set at run time (``set_param
 1. *Validate* (rclpy's on-set callback): each value against its ``Param`` (type, length, range,
    choices, ``validator``), then every ``CrossCheck`` that names a parameter being set, on the
    staged full set (the current values with the new ones). Nothing changes in this phase: a
-   rejection (also one of rclpy's own descriptor checks: read-only, type, range) is logged as
-   a warning with its reason and returned in the SetParametersResult, and all the old values
-   stay, with their effects.
+   rejection (also one of rclpy's own checks: read-only, type, range, an undeclared name) is
+   logged as a warning with its reason and returned in the SetParametersResult, and all the
+   old values stay, with their effects.
 2. *Apply* (rclpy's post-set callback, only after the whole set succeeded): the values are
    stored, then ``on_change(name, value)`` runs for each of them, with every new value of the
    set already readable through ``params[name]``. ``on_change`` must not fail: anything that
@@ -47,7 +47,11 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    ParameterNotDeclaredException,
+)
 from rclpy.parameter import Parameter
 
 
@@ -238,12 +242,16 @@ class ParamSet:
 
     def _log_descriptor_rejection(self, params):
         """Pre-set callback. rclpy checks each value against its descriptor (read-only, type,
-        range) before the on-set callback runs and returns a rejection without any log line:
-        log that rejection here (with rclpy's reason). The list passes unchanged."""
+        range) and refuses an undeclared name before the on-set callback runs, and returns
+        that rejection without any log line: log it here (with rclpy's reason). The list passes
+        unchanged."""
         node = self._node
         for p in params:
             if not node.has_parameter(p.name):
-                continue
+                if getattr(node, '_allow_undeclared_parameters', False):
+                    continue
+                self._reject(str(ParameterNotDeclaredException(p.name)))
+                break  # rclpy raises at the first undeclared name
             d = node.describe_parameter(p.name)
             reason = None
             if d.read_only:

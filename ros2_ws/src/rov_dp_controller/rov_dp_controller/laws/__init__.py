@@ -40,9 +40,34 @@ _KEYS = {
 #: every parameter key some law takes (the controller's gain parameters)
 GAIN_KEYS = tuple(dict.fromkeys(k for keys in _KEYS.values() for k in keys))
 
+#: the gains whose change resets the law's states (adaptive estimates, integrator, bias
+#: estimate, switching gain) to the prior, when the controller's reset_estimates_on_gain_change
+#: is on (docs/architecture.md, Safety layers): states adapted under other gains need not be
+#: recoverable under the new ones. Not in it: the prior itself, the projection box (a change
+#: clamps the estimates into it instead), switches and filter constants.
+RESET_KEYS = (
+    'K1',
+    'K2',
+    'gamma',
+    'gamma_ext',
+    'composite_gain',
+    'K_I',
+    'Kp',
+    'Kd',
+    'bias_time_constant',
+    'smc_boundary',
+    'smc_gain_rate',
+    'smc_gain_max',
+)
+
 
 def law_names():
     return tuple(LAWS)
+
+
+def law_keys(name: str) -> tuple:
+    """The parameter keys the law `name` takes."""
+    return _KEYS[name]
 
 
 def law_params(name: str, params: dict) -> dict:
@@ -70,4 +95,6 @@ __all__ = [
     'law_names',
     'LAWS',
     'GAIN_KEYS',
+    'RESET_KEYS',
+    'law_keys',
 ]

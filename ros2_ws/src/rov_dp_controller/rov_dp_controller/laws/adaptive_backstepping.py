@@ -351,6 +351,21 @@ class AdaptiveBacksteppingLaw(DpLaw):
             if params['discretization'] not in DISCRETIZATIONS:
                 raise ValueError(f'discretization must be one of {DISCRETIZATIONS}')
             self.discretization = params['discretization']
+        box = ('psi_lo', 'psi_hi', 'projection', 'ext_bound')
+        if self.projection and any(k in params for k in box):
+            self.clamp_estimates()
+
+    def clamp_estimates(self):
+        """Estimates into the projection box: Psi_hat into [psi_lo, psi_hi], Theta_hat into
+        [-ext_bound, ext_bound] (after a change of the box or of ``projection``: the projection
+        keeps an estimate that starts inside the box within its boundary layer, Lemma E.1; one
+        left outside by a narrower box would otherwise only creep back at the adaptation rate).
+        The prior itself (Psi_hat = psi_hat_initial before the first step, e.g. zero masses
+        below psi_lo) is left to the first step, as before."""
+        if self.last is None:
+            return  # no step since the reset: the estimates are the prior
+        self.Psi_hat = np.minimum(np.maximum(self.Psi_hat, self.psi_lo), self.psi_hi)
+        self.Theta_hat = np.clip(self.Theta_hat, -self.ext_bound, self.ext_bound)
 
     def _check_composite(self):
         if self.disturbance_model not in DISTURBANCE_MODELS:
