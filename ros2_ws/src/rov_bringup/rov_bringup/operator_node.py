@@ -403,8 +403,10 @@ class NodeLossResponse:
             raise ValueError(f'node-loss policy {policy!r}: off or hold')
         self.node = node
         self.policy = policy
-        self.thr_cli = node.create_client(SetBool, c.SRV_THRUSTERS_ENABLE)
-        self.hold_cli = node.create_client(Trigger, c.SRV_DP_HOLD)
+        self.thr_cli = node.create_client(
+            SetBool, c.SRV_THRUSTERS_ENABLE, qos_profile=c.QOS_SERVICE
+        )
+        self.hold_cli = node.create_client(Trigger, c.SRV_DP_HOLD, qos_profile=c.QOS_SERVICE)
         self.lost = set()
         self.queue = collections.deque()  # [label, client, request, deadline_wall]
         self.pending = None  # (action, future, started_wall)
