@@ -149,3 +149,27 @@ def test_dp_state_carries_the_wrench_and_every_key():
     for k in keys + ('some_future_key',):
         assert st[k] == pytest.approx(float(v[k]), abs=1e-6), k
     assert set(keys) <= set(cv.DP_STATE_KEYS)
+
+
+def test_position_alarm_from_the_ekf_diagnostics_into_dp_state():
+    """The controller reads the EKF's alarm off /diagnostics (its own status by name only) and
+    forwards it into dp/state."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    def status(name, alarm, reason=''):
+        st = DiagnosticStatus(name=name)
+        st.values = [KeyValue(key='position_alarm', value=str(alarm))]
+        st.values.append(KeyValue(key='position_alarm_reason', value=reason))
+        return st
+
+    arr = DiagnosticArray()
+    arr.status = [status('/other/ekf', True, 'not ours'), status('/rov/ekf', True, 'USBL rejected')]
+    assert cv.position_alarm_from_diagnostics(arr, '/rov/ekf') == (True, 'USBL rejected')
+    arr.status = [status('/rov/ekf', False)]
+    assert cv.position_alarm_from_diagnostics(arr, '/rov/ekf') == (False, '')
+    arr.status = [DiagnosticStatus(name='/rov/ekf'), status('bridge/usbl', True)]
+    assert cv.position_alarm_from_diagnostics(arr, '/rov/ekf') is None
+    v = dict(time=1.0, position_alarm=1, position_alarm_reason='USBL rejected: 3 fixes')
+    st = cv.dp_state_from_msg(cv.dp_state_to_msg(1, 'dp', v))
+    assert st['position_alarm'] == 1.0 and st['position_alarm_reason'] == v['position_alarm_reason']
+    assert {'position_alarm', 'position_alarm_reason'} <= set(cv.DP_STATE_KEYS)

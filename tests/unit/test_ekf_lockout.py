@@ -1,8 +1,14 @@
-"""Gate lock-out recovery: a filter that was driven off cannot stay locked out by its own gate."""
+"""Gate lock-out recovery: a filter that was driven off cannot stay locked out by its own gate.
+
+The USBL's recovery needs the lock-out to last the recovery window with consistent fixes (the
+spoof / multipath / outage cases: test_ekf_usbl_lockout.py)."""
 
 import numpy as np
 
-from rov_ekf.ekf import DVL, EXTRA_DVL_BIAS, GATE_LOCKOUT_COUNT, USBL, DpEkf
+from rov_ekf.ekf import DEFAULT_USBL_RECOVERY, DVL, EXTRA_DVL_BIAS, GATE_LOCKOUT_COUNT, USBL, DpEkf
+
+#: USBL fixes (1 Hz) gated before the recovery fuses one: the recovery window
+N_USBL = int(DEFAULT_USBL_RECOVERY['window_s'])
 
 
 def _init(ekf):
@@ -25,7 +31,7 @@ def _init(ekf):
 def test_consecutive_gated_fixes_end_in_a_recovery():
     ekf = DpEkf()
     R = _init(ekf)
-    n = GATE_LOCKOUT_COUNT[USBL]
+    n = N_USBL
     results = []
     for k in range(n + 3):  # the vehicle really is 3 m north now
         t = 20.0 + k
@@ -56,11 +62,11 @@ def test_isolated_outliers_do_not_trigger_recovery():
 def test_recovery_with_late_fixes_counts_past_the_buffer():
     """The live USBL arrives ~0.5 s late, so every fix is re-filtered from the buffer; the run of
     gated fixes must be counted across entries already pruned from the 3 s buffer (a 1 s fix
-    period leaves fewer than GATE_LOCKOUT_COUNT fixes in it). Before that, a filter whose position
+    period leaves fewer than the recovery's fixes in it). Before that, a filter whose position
     had been driven off (a saturating current step) rejected the USBL for good."""
     ekf = DpEkf(buffer_s=1.5)
     R = _init(ekf)
-    n = GATE_LOCKOUT_COUNT[USBL]
+    n = N_USBL
     results = []
     for k in range(n + 3):  # the vehicle really is 3 m north now
         t = 20.0 + k

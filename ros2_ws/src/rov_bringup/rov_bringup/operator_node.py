@@ -47,6 +47,7 @@ def status_line(st: dict) -> str:
         f'{g("setpoint_yaw_deg", "{:6.1f}")}] '
         f'err_ne={g("error_ne", "{:.3f}")}m err_d={g("error_d", "{:+.3f}")}m '
         f'err_yaw={g("error_yaw_deg", "{:+.2f}")}deg'
+        + (f' ALARM {st.get("position_alarm_reason", "")}' if st.get('position_alarm') else '')
     )
 
 

@@ -4,13 +4,16 @@ Runs the selected DP law on EVERY odometry message while DP is enabled and publi
 stamped with the odometry stamp (the lockstep ack chain of docs/architecture.md). Safety: setpoints
 that are non-finite, outside the workspace or carry a bad quaternion are rejected (old one kept);
 when odometry is older than odom_timeout_s (node time) the mode becomes 'stale' and no wrench is
-published, so the allocator watchdog zeroes thrust.
+published, so the allocator watchdog zeroes thrust. The EKF's position alarm (its /diagnostics
+status ``position_alarm``: USBL fixes that the DVL-propagated motion contradicts are rejected and
+the estimate dead-reckons) is forwarded into dp/state (``position_alarm`` 1 / 0 and
+``position_alarm_reason``, level WARN) and logged; DP keeps holding on the estimate.
 """
 
 import math
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -185,6 +188,7 @@ class ControllerNode(LeanNode):
         self.last_cmd = None  # (t, law output) of the last step
         self._bad_odom_logged = False
         self._auto_done = False
+        self.position_alarm = (False, '')  # the EKF's, from /diagnostics
 
         self.params = ParamSet(
             self,
@@ -228,6 +232,10 @@ class ControllerNode(LeanNode):
         )
         self.create_subscription(
             WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self._on_achieved, c.QOS_COMMAND
+        )
+        self._ekf_diag_name = f'{self.get_namespace().rstrip("/")}/{c.NODE_EKF}'
+        self.create_subscription(
+            DiagnosticArray, c.TOPIC_DIAGNOSTICS, self._on_diagnostics, c.QOS_DIAGNOSTICS
         )
         self.create_service(SetBool, c.SRV_DP_ENABLE, self._srv_enable)
         self.create_service(Trigger, c.SRV_DP_HOLD, self._srv_hold)
@@ -347,6 +355,19 @@ class ControllerNode(LeanNode):
             self.achieved_wrench = cv.wrench_from_msg(msg)
         except cv.MessageError:
             pass
+
+    def _on_diagnostics(self, msg):
+        a = cv.position_alarm_from_diagnostics(msg, self._ekf_diag_name)
+        if a is None or a == self.position_alarm:
+            return
+        was = self.position_alarm[0]
+        self.position_alarm = a
+        if a[0] and not was:
+            self.get_logger().warn(f'EKF position alarm: {a[1]}; DP holds on dead reckoning')
+        elif was and not a[0]:
+            self.get_logger().info('EKF position alarm cleared')
+        if a[0] != was:
+            self._publish_state(force=True)
 
     def _fresh_odom(self) -> bool:
         if self.odom is None or self.odom_rx_ns is None:
@@ -517,6 +538,10 @@ class ControllerNode(LeanNode):
         v = {'controller': self.params['controller'], 'time': float(t)}
         if reason:
             v['reason'] = reason
+        alarm, why = self.position_alarm
+        v['position_alarm'] = int(alarm)
+        if alarm:
+            v['position_alarm_reason'] = why
         if self.eta_r is not None:
             v.update(
                 setpoint_n=float(self.eta_r[0]),
@@ -568,6 +593,9 @@ class ControllerNode(LeanNode):
             'stale': DiagnosticStatus.ERROR,
         }[self.mode]
         level = level if isinstance(level, int) else level[0]
+        if alarm and self.mode != 'stale':
+            w = DiagnosticStatus.WARN
+            level = w if isinstance(w, int) else w[0]
         self.pub_state.publish(cv.dp_state_to_msg(level, self.mode, v))
         self.pub_est.publish(cv.estimates_to_msg(self.law.estimates))
 

@@ -17,6 +17,14 @@
     usbl.sigma: [0.0, 0.0, 0.0]
     usbl.gate: 16.266                 # chi-square NIS gate, chi2.ppf(0.999, 3); 0 disables it
     usbl.delay_compensation: true     # false: late fixes applied at their arrival time
+    # USBL lock-out (docs/architecture.md, "USBL lock-out"): gated fixes are fused only after the
+    # lock-out lasted recovery_window_s with >= recovery_min_fixes fixes, all consistent with the
+    # newest and with the dead-reckoned motion (pairwise d2 <= recovery_gate); a fused fix ends it
+    usbl.recovery_window_s: 20.0      # [0, 3600] s; longer than a multipath burst (10 s)
+    usbl.recovery_min_fixes: 5        # [2, 100000]
+    usbl.recovery_gate: 16.266        # [0.1, 1e6]; chi2.ppf(0.999, 3)
+    usbl.alarm_count: 3               # [1, 100000] consecutive gated fixes -> position alarm (diagnostics WARN, dp/state)
+    usbl.alarm_hold_s: 10.0           # [0, 3600] s the alarm is held after the last of them
     dvl.enabled: true
     dvl.fuse: [true, true, true]      # u v w
     dvl.sigma: [0.0, 0.0, 0.0]

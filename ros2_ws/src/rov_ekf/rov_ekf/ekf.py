@@ -82,12 +82,20 @@ DVL = 'dvl'
 DEPTH = 'depth'
 COMPASS = 'compass'  # measures the heading psi
 SENSORS = (USBL, DEPTH, COMPASS, DVL)
-#: gate lock-out recovery: after this many consecutive gated measurements of one sensor the
-#: filter, not the sensor, is taken to be wrong (e.g. an unmodelled manoeuvre or start-up
-#: transient drove it off): the next one is fused with the measured states' covariance widened
-#: by the innovation, so the estimate cannot stay locked out while the sensor disagrees with it.
-#: Independent outliers (5 % USBL multipath) practically never come three in a row.
-GATE_LOCKOUT_COUNT = {USBL: 3, DEPTH: 10, COMPASS: 10, DVL: 10}
+#: gate lock-out recovery of the DVL, depth and compass: after this many consecutive gated
+#: measurements of one sensor the filter, not the sensor, is taken to be wrong (e.g. a sudden
+#: velocity change): the next one is fused with the measured states' covariance widened by the
+#: innovation, so the estimate cannot stay locked out while the sensor disagrees with it.
+#: The USBL (the only absolute position fix) has its own rule instead: see DpEkf, "USBL lock-out".
+GATE_LOCKOUT_COUNT = {DEPTH: 10, COMPASS: 10, DVL: 10}
+#: USBL lock-out recovery and alarm defaults (DpEkf.set_usbl_recovery; the node's usbl.recovery_*
+#: and usbl.alarm_* parameters): the lock-out must have lasted window_s and the last window_s of
+#: gated fixes (at least min_fixes) must all be consistent with the newest one and with the
+#: dead-reckoned motion (pairwise d2 <= gate, chi-square 99.9 % of 3 dof); the alarm is raised
+#: at alarm_count consecutive gated fixes and held alarm_hold_s after the last of them
+DEFAULT_USBL_RECOVERY = dict(
+    window_s=20.0, min_fixes=5, gate=16.266, alarm_count=3, alarm_hold_s=10.0
+)
 _RANK = {s: i for i, s in enumerate(SENSORS)}
 _DIM = {USBL: 3, DVL: 3, DEPTH: 1, COMPASS: 1}
 
@@ -348,7 +356,8 @@ class SensorStats:
     invalid: int = 0  # NaN / inf / bad covariance
     too_old: int = 0  # older than the buffer / before initialization
     duplicate: int = 0  # same sensor, same stamp: ignored (not counted as rejected)
-    lockout_recoveries: int = 0  # fused after GATE_LOCKOUT_COUNT consecutive gated ones
+    lockout_recoveries: int = 0  # fused by the lock-out recovery (GATE_LOCKOUT_COUNT; USBL rule)
+    conflicting: int = 0  # same stamp as a buffered one but a different value (both kept)
     waiting: int = 0  # arrived before initialization
     last_t: Optional[float] = None  # stamp of the newest measurement seen
     last_reason: str = ''
@@ -366,10 +375,27 @@ class _Entry:
     P: Optional[np.ndarray] = None
     rows: Tuple[int, ...] = ()  # fused components (indices into the sensor's fields)
     recovered: bool = False  # fused by the gate lock-out recovery
+    lock: Optional['UsblLock'] = None  # the USBL lock-out state after this entry
 
     @property
     def key(self):
         return (self.t, _RANK[self.sensor])
+
+
+@dataclass(frozen=True)
+class UsblLock:
+    """USBL lock-out state (immutable: every buffered entry keeps the one after it, so a replay
+    restores it exactly). ``cands``: the gated fixes of the current lock-out within the recovery
+    window, each (t, innovation y, R, H P H^T of the prior)."""
+
+    run: int = 0  # consecutive gated fixes
+    t_lock: Optional[float] = None  # stamp of the first of them
+    cands: tuple = ()
+    t_alarm: Optional[float] = None  # stamp of the newest gated fix with run >= alarm_count
+    alarm_text: str = ''  # what the alarm says (set with t_alarm)
+    offset_m: float = 0.0  # |innovation| of the newest gated fix (horizontal when fused)
+    why: str = ''  # the recovery's last verdict
+    d2_max: float = float('nan')  # the largest pairwise d2 of the last full-window check
 
 
 class DpEkf(ExtendedKalmanFilter):
@@ -382,7 +408,29 @@ class DpEkf(ExtendedKalmanFilter):
     model-aided), ``vehicle`` (a rov_msgs_py Vehicle or :class:`VehicleModel`; model-aided),
     ``extra_states`` (none | ned_velocity_bias | current_force | dvl_bias), ``extra_sigma``
     (random-walk density of the extra states: m/s/sqrt(s) or N/sqrt(s)), ``init_extra_sigma``
-    (their initial standard deviation; None = the per-kind default).
+    (their initial standard deviation; None = the per-kind default), ``usbl_recovery`` (the
+    USBL lock-out rule below, keys of :data:`DEFAULT_USBL_RECOVERY`).
+
+    USBL lock-out. A USBL fix k whose NIS fails the gate is not fused; with y_k = z_k - H x_k^-
+    its innovation against the dead-reckoned prior (DVL + compass + depth since the last fused
+    fix), the gated fixes since the last fused one form the lock-out. The filter never follows
+    them unless they are a persistent, consistent jump: fix k is fused by the recovery (the
+    measured states' covariance widened by y_k y_k, as for the other sensors) only when
+
+    * the lock-out has lasted ``window_s`` (t_k - t_lock >= W; default 20 s, longer than a
+      multipath burst) and the gated fixes of the last W seconds, at least ``min_fixes``, span
+      at least W (1 - 1 / min_fixes), and
+    * every one of them, i, agrees with fix k: d2_ik = r^T C^-1 r <= ``gate`` with
+      r = y_k - y_i = (z_k - z_i) - (H x_k^- - H x_i^-) (the fix-to-fix displacement minus the
+      dead-reckoned displacement: a stable offset) and C = R_k + R_i + [H P_k^- H^T -
+      H P_i^- H^T]+ (the dead reckoning's covariance growth between them).
+
+    A fused fix (inside the gate) ends the lock-out, so a spoofer interleaved with the genuine
+    fixes never gets a window, and a ghost that stops before W never gets fused; a USBL outage
+    needs no recovery, because the Mahalanobis gate widens with the dead-reckoned covariance.
+    The alarm (:meth:`position_alarm`) is raised at ``alarm_count`` consecutive gated fixes and
+    held ``alarm_hold_s`` after the last of them. The state (:class:`UsblLock`) is kept per
+    buffered entry, so a late fix re-decides the recovery exactly.
     """
 
     def __init__(
@@ -401,6 +449,7 @@ class DpEkf(ExtendedKalmanFilter):
         extra_states: str = EXTRA_NONE,
         extra_sigma: Optional[float] = None,
         init_extra_sigma: Optional[float] = None,
+        usbl_recovery: Optional[Dict[str, float]] = None,
     ):
         if process_model not in PROCESS_MODELS:
             raise ValueError(
@@ -451,6 +500,8 @@ class DpEkf(ExtendedKalmanFilter):
         if gates:
             for s, g in gates.items():
                 self.set_gate(s, g)
+        self.usbl_recovery = dict(DEFAULT_USBL_RECOVERY)
+        self.set_usbl_recovery(**(usbl_recovery or {}))
         self.buffer_s = float(buffer_s)
         self.init_vel_sigma = float(init_vel_sigma)
         self.init_yaw_rate_sigma = float(init_yaw_rate_sigma)
@@ -509,6 +560,39 @@ class DpEkf(ExtendedKalmanFilter):
             f = 0.0
         s_ = self._sig_aided + f * (self._sig_acc - self._sig_aided)
         return s_ * s_
+
+    def set_usbl_recovery(
+        self, window_s=None, min_fixes=None, gate=None, alarm_count=None, alarm_hold_s=None
+    ):
+        """The USBL lock-out rule (None keeps a value; see the class docstring): window_s >= 0,
+        min_fixes >= 2, gate > 0 (pairwise d2 threshold), alarm_count >= 1, alarm_hold_s >= 0.
+        Validated as a whole before anything changes."""
+        new = dict(self.usbl_recovery)
+        for k, v in (
+            ('window_s', window_s),
+            ('min_fixes', min_fixes),
+            ('gate', gate),
+            ('alarm_count', alarm_count),
+            ('alarm_hold_s', alarm_hold_s),
+        ):
+            if v is not None:
+                new[k] = float(v)
+        ok = (
+            all(math.isfinite(v) for v in new.values())
+            and new['window_s'] >= 0.0
+            and new['min_fixes'] >= 2
+            and new['gate'] > 0.0
+            and new['alarm_count'] >= 1
+            and new['alarm_hold_s'] >= 0.0
+        )
+        if not ok:
+            raise ValueError(
+                f'usbl recovery: window_s >= 0, min_fixes >= 2, gate > 0, alarm_count >= 1, '
+                f'alarm_hold_s >= 0, all finite; got {new}'
+            )
+        new['min_fixes'] = int(new['min_fixes'])
+        new['alarm_count'] = int(new['alarm_count'])
+        self.usbl_recovery = new
 
     def set_gate(self, sensor: str, threshold: float):
         if sensor not in _DIM:
@@ -572,6 +656,8 @@ class DpEkf(ExtendedKalmanFilter):
         self._gated_run: Dict[str, int] = {s: 0 for s in SENSORS}  # consecutive gated
         # ... of the entries already pruned from the buffer, per sensor, ending at the base
         self._base_gated_run: Dict[str, int] = {s: 0 for s in SENSORS}
+        self._lock = UsblLock()  # USBL lock-out state at the filter time
+        self._base_lock = UsblLock()  # ... at the buffer base
         self.n_replays = 0
         self.n_input_replays = 0
         self._in_t: List[float] = []  # achieved-wrench inputs (model-aided), stamp order
@@ -823,7 +909,7 @@ class DpEkf(ExtendedKalmanFilter):
             )
         ents = self._entries
         late = bool(ents) and key < ents[-1].key
-        if key in self._init_keys or self._is_duplicate(sensor, t, late):
+        if key in self._init_keys or self._is_duplicate(e):
             return self._reject(
                 st, sensor, t, f'duplicate {sensor} at {t:.3f}: ignored', 'duplicate'
             )
@@ -852,13 +938,21 @@ class DpEkf(ExtendedKalmanFilter):
         st.last_reason = r.reason
         return r
 
-    def _is_duplicate(self, sensor, t, late) -> bool:
-        """Same sensor, same stamp already buffered (scans back only as far as needed)."""
+    def _is_duplicate(self, e: _Entry) -> bool:
+        """Same sensor, same stamp and same value already buffered (scans back only as far as
+        needed). The same stamp with a different value is no repeat but a second source (a
+        spoofer stamping on the sensor's clock): both are kept and gated on their own, and
+        counted as ``conflicting``, so a fix cannot be suppressed by sending another first."""
+        same_stamp = False
         for b in reversed(self._entries):
-            if b.t < t - STAMP_TOL:  # stamp order: nothing older can match
-                return False
-            if b.sensor == sensor and abs(b.t - t) <= STAMP_TOL:
-                return True
+            if b.t < e.t - STAMP_TOL:  # stamp order: nothing older can match
+                break
+            if b.sensor == e.sensor and abs(b.t - e.t) <= STAMP_TOL:
+                if b.z.shape == e.z.shape and np.array_equal(b.z, e.z):
+                    return True
+                same_stamp = True
+        if same_stamp:
+            self.stats[e.sensor].conflicting += 1
         return False
 
     def _gate_reason(self, e: _Entry) -> str:
@@ -890,10 +984,12 @@ class DpEkf(ExtendedKalmanFilter):
         except np.linalg.LinAlgError:
             nis = math.inf
         e.nis = nis
-        lockout = not nis <= self.gates[e.sensor] and self._gated_run[
-            e.sensor
-        ] >= GATE_LOCKOUT_COUNT.get(e.sensor, 10**9)
-        if not nis <= self.gates[e.sensor] and not lockout:
+        gated = not nis <= self.gates[e.sensor]
+        if e.sensor == USBL:
+            lockout = self._usbl_lock_step(e, y, S - e.R, gated)
+        else:
+            lockout = gated and self._gated_run[e.sensor] >= GATE_LOCKOUT_COUNT.get(e.sensor, 10**9)
+        if gated and not lockout:
             e.status = 'gated'
             self._gated_run[e.sensor] += 1
         else:
@@ -917,6 +1013,76 @@ class DpEkf(ExtendedKalmanFilter):
         if e.sensor == DVL and e.status == 'accepted':
             self._last_dvl_t = e.t
         e.x, e.P = self.x.copy(), self.P.copy()
+        e.lock = self._lock
+
+    def _usbl_lock_step(self, e: _Entry, y, hph, gated: bool) -> bool:
+        """Advance the USBL lock-out state by fix e (innovation y, prior H P H^T); True when
+        this gated fix ends the lock-out (the recovery fuses it). See the class docstring."""
+        L, cfg = self._lock, self.usbl_recovery
+        if not gated:
+            if L.run or L.cands:
+                self._lock = UsblLock(t_alarm=L.t_alarm, alarm_text=L.alarm_text, why='fused')
+            return False
+        ne = [i for i, r in enumerate(e.rows) if r < 2]
+        off = float(np.linalg.norm(y[ne] if len(ne) == 2 else y))
+        run = L.run + 1
+        t_lock = e.t if L.run == 0 else L.t_lock
+        W = cfg['window_s']
+        t0 = e.t - W - STAMP_TOL
+        cands = tuple(c for c in L.cands if c[0] >= t0 and c[1].shape == y.shape) + (
+            (e.t, y.copy(), e.R.copy(), np.array(hph, dtype=float)),
+        )
+        dur = e.t - t_lock
+        n_min = cfg['min_fixes']
+        span = e.t - cands[0][0]  # the window must be covered, not 5 fixes after a silence
+        recover, d2max = False, float('nan')
+        if dur < W - STAMP_TOL or len(cands) < n_min or span < W * (1.0 - 1.0 / n_min) - STAMP_TOL:
+            why = (
+                f'waiting: locked out {dur:.1f} of {W:.0f} s, {len(cands)} of {n_min} fixes '
+                f'in the window'
+            )
+        else:
+            d2 = _pairwise_d2(cands)
+            d2max = float(np.max(d2))
+            recover = d2max <= cfg['gate']
+            why = (
+                f'recovered: {len(cands)} fixes over {W:.0f} s consistent with the dead-reckoned '
+                f'motion (d2 <= {d2max:.1f})'
+                if recover
+                else f'inconsistent: fix-to-fix motion contradicts the dead reckoning '
+                f'(d2 {d2max:.1f} > {cfg["gate"]:.1f})'
+            )
+        t_alarm, text = L.t_alarm, L.alarm_text
+        if run >= cfg['alarm_count']:
+            t_alarm = e.t
+            text = (
+                f'USBL rejected: {run} fixes in a row over {dur:.1f} s, {off:.1f} m from the '
+                f'dead-reckoned estimate ({why})'
+            )
+        if recover:
+            self._lock = UsblLock(t_alarm=t_alarm, alarm_text=text, why=why, d2_max=d2max)
+        else:
+            self._lock = UsblLock(run, t_lock, cands, t_alarm, text, off, why, d2max)
+        return recover
+
+    def position_alarm(self) -> Dict[str, object]:
+        """The USBL alarm at the filter time: ``active`` while alarm_count or more fixes in a row
+        are rejected and for alarm_hold_s after the last of them (so a spoofer interleaved with
+        the genuine fixes keeps it raised); ``locked_out`` / ``fixes`` / ``duration_s`` /
+        ``offset_m`` / ``verdict``: the current lock-out; ``reason``: the alarm's text."""
+        L, cfg = self._lock, self.usbl_recovery
+        t = self.t if self.t is not None else 0.0
+        held = L.t_alarm is not None and t - L.t_alarm <= cfg['alarm_hold_s'] + STAMP_TOL
+        active = bool(self.initialized and (L.run >= cfg['alarm_count'] or held))
+        return dict(
+            active=active,
+            reason=L.alarm_text if active else '',
+            locked_out=L.run > 0,
+            fixes=L.run,
+            duration_s=(t - L.t_lock) if L.t_lock is not None else 0.0,
+            offset_m=L.offset_m if L.run else 0.0,
+            verdict=L.why,
+        )
 
     def _replay_from(self, i: int):
         if i == 0:
@@ -926,6 +1092,7 @@ class DpEkf(ExtendedKalmanFilter):
             prev = self._entries[i - 1]
             t0, x, P = prev.t, prev.x, prev.P
         self.x, self.P, self.t = x.copy(), P.copy(), t0
+        self._lock = self._base_lock if i == 0 else self._entries[i - 1].lock
         for s_ in SENSORS:  # consecutive gated runs up to the replay point
             run = 0
             for b in reversed(self._entries[:i]):
@@ -955,6 +1122,7 @@ class DpEkf(ExtendedKalmanFilter):
         while len(self._entries) > 1 and self._entries[0].t < horizon:
             e = self._entries.pop(0)
             self._base = (e.key, e.x, e.P)
+            self._base_lock = e.lock
             if e.sensor == DVL and e.status == 'accepted':
                 self._base_last_dvl_t = e.t
             if e.status == 'gated':
@@ -1010,6 +1178,7 @@ class DpEkf(ExtendedKalmanFilter):
         self._base = ((t0, -1), x.copy(), P.copy())
         self._entries = []
         self._base_gated_run = {s: 0 for s in SENSORS}
+        self._lock = self._base_lock = UsblLock()
         self._init_keys = {(ts, _RANK[s]) for s, ts in used}
         for s, _ in used:
             self.stats[s].accepted += 1
@@ -1042,6 +1211,20 @@ class DpEkf(ExtendedKalmanFilter):
             }
             for s, v in self.stats.items()
         }
+
+
+def _pairwise_d2(cands) -> np.ndarray:
+    """d2 of every candidate fix i against the newest k: r = y_k - y_i, the fix-to-fix
+    displacement minus the dead-reckoned one, with covariance R_k + R_i + [H P_k H^T - H P_i H^T]+
+    (the dead reckoning's growth between them, negative eigenvalues clipped)."""
+    Y = np.array([c[1] for c in cands])
+    Rs = np.array([c[2] for c in cands])
+    Hs = np.array([c[3] for c in cands])
+    r = Y[-1] - Y[:-1]
+    w, V = np.linalg.eigh(0.5 * (Hs[-1] - Hs[:-1] + np.swapaxes(Hs[-1] - Hs[:-1], 1, 2)))
+    grow = np.einsum('nij,nj,nkj->nik', V, np.maximum(w, 0.0), V)
+    C = Rs[-1] + Rs[:-1] + grow
+    return np.einsum('ni,ni->n', r, np.linalg.solve(C, r[..., None])[..., 0])
 
 
 def _heading_residual(a, b):

@@ -8,6 +8,11 @@ lockstep: /clock ticks once per sim frame, ``frame_period_s`` 0.02 s = 50 Hz, an
 stamped ``now()`` = the last /clock). Nothing is published before the filter is initialized
 (first USBL fix and first compass heading). Diagnostics at 1 Hz on /diagnostics (per-sensor
 rate, age, rejections, covariance health: keys ``<sensor>_...``); ``ekf/reset`` service.
+The USBL lock-out's position alarm (rov_ekf.ekf.DpEkf.position_alarm: fixes the dead-reckoned
+motion contradicts are rejected, the estimate dead-reckons) is diagnostics WARN with the keys
+``position_alarm`` / ``position_alarm_reason`` / ``usbl_lockout_*``, published at once when it
+is raised or cleared; the controller forwards it into dp/state. Parameters ``usbl.recovery_*``
+and ``usbl.alarm_*``.
 
 ``process_model: model-aided`` also uses ``thrusters/achieved_wrench`` (the filter input) and the
 vehicle file (M, D_l, D_n, g). Per sensor (``usbl.*``, ``dvl.*``, ``depth.*``, ``compass.*``;
@@ -33,6 +38,7 @@ from rov_ekf.ekf import (
     DEFAULT_ACCEL_SIGMA,
     DEFAULT_ACCEL_SIGMA_AIDED,
     DEFAULT_AIDED_RAMP_S,
+    DEFAULT_USBL_RECOVERY,
     DEFAULT_YAW_ACCEL_SIGMA,
     DEPTH,
     DVL,
@@ -103,6 +109,22 @@ def _sensor_specs():
                       '0 disables', lo=0.0, hi=1.0e6)]
     out.append(Param('usbl.delay_compensation', True, 'true: a late USBL fix is fused at its '
                      'stamp (re-filtering the buffer); false: at its arrival time'))
+    r = DEFAULT_USBL_RECOVERY
+    out += [
+        Param('usbl.recovery_window_s', r['window_s'], 'USBL lock-out: gated fixes are fused by '
+              'the recovery only after the lock-out lasted this long with consistent fixes '
+              'throughout (longer than a multipath burst; docs/architecture.md)',
+              lo=0.0, hi=3600.0),
+        Param('usbl.recovery_min_fixes', r['min_fixes'], 'USBL lock-out: at least this many '
+              'gated fixes in the recovery window', lo=2, hi=100000),
+        Param('usbl.recovery_gate', r['gate'], 'USBL lock-out: pairwise consistency threshold '
+              'on d2 of (fix-to-fix displacement - dead-reckoned displacement), chi-square '
+              '99.9 % of 3 dof', lo=0.1, hi=1.0e6),
+        Param('usbl.alarm_count', r['alarm_count'], 'position alarm (diagnostics WARN, dp/state '
+              'position_alarm) at this many consecutive gated USBL fixes', lo=1, hi=100000),
+        Param('usbl.alarm_hold_s', r['alarm_hold_s'], 'the alarm is held this long after the '
+              'last of them (s)', lo=0.0, hi=3600.0),
+    ]
     # fmt: on
     return out
 
@@ -210,6 +232,8 @@ class EkfNode(LeanNode):
             self.ekf = DpEkf(**base)
         for s in SENSORS:
             self._configure_sensor(s)
+        self._configure_recovery()
+        self.alarm_published = False  # the position alarm of the last /diagnostics message
         self.msg_errors = {s: 0 for s in SENSORS}  # conversion failures (MessageError)
         self.rx_count = {s: 0 for s in SENSORS}
         self._rate_mark = (None, {s: 0 for s in SENSORS})
@@ -266,10 +290,22 @@ class EkfNode(LeanNode):
             gate=p[f'{s}.gate'],
         )
 
+    def _configure_recovery(self):
+        p = self.params
+        self.ekf.set_usbl_recovery(
+            window_s=p['usbl.recovery_window_s'],
+            min_fixes=p['usbl.recovery_min_fixes'],
+            gate=p['usbl.recovery_gate'],
+            alarm_count=p['usbl.alarm_count'],
+            alarm_hold_s=p['usbl.alarm_hold_s'],
+        )
+
     def _on_param(self, name, value):
         """Applies a value ParamSet accepted (after the whole set succeeded)."""
         pre, _, key = name.partition('.')
-        if pre in SENSORS and key == 'gate':
+        if pre == USBL and (key.startswith('recovery_') or key.startswith('alarm_')):
+            self._configure_recovery()
+        elif pre in SENSORS and key == 'gate':
             self.ekf.set_gate(pre, value)
         elif pre in SENSORS and key in ('enabled', 'fuse', 'sigma'):
             self._configure_sensor(pre)
@@ -352,6 +388,16 @@ class EkfNode(LeanNode):
                 (sensor, 'rejected', _reason_kind(res.reason)),
                 f'{sensor} at {t:.3f} rejected: {res.reason}',
             )
+        if sensor == USBL and self.ekf.initialized:
+            alarm = self.ekf.position_alarm()
+            if alarm['active'] != self.alarm_published:  # raise / clear it at once
+                if alarm['active']:
+                    self.get_logger().error(
+                        f'position alarm: {alarm["reason"]}: holding on dead reckoning'
+                    )
+                else:
+                    self.get_logger().info('position alarm cleared: USBL fixes fused again')
+                self._on_diagnostics(rate=False)
 
     def _on_wrench(self, msg):
         self.last_input_rx = self._now_s()
@@ -398,7 +444,9 @@ class EkfNode(LeanNode):
         return response
 
     # ------------------------------------------------------------------------------------
-    def diagnostic_status(self) -> DiagnosticStatus:
+    def diagnostic_status(self, rate: bool = True) -> DiagnosticStatus:
+        """The EKF's status; rate False: an extra message (alarm edge) that leaves the per-sensor
+        rate window alone."""
         now = self._now_s()
         st = DiagnosticStatus()
         st.name = f'{self.get_namespace().rstrip("/")}/{c.NODE_EKF}'
@@ -413,9 +461,10 @@ class EkfNode(LeanNode):
             KeyValue(key='replays', value=str(self.ekf.n_replays)),
         ]
         t_mark, n_mark = self._rate_mark
-        if t_mark is not None and now > t_mark:
+        if rate and t_mark is not None and now > t_mark:
             self.rate_hz = {s: (self.rx_count[s] - n_mark[s]) / (now - t_mark) for s in SENSORS}
-        self._rate_mark = (now, dict(self.rx_count))
+        if rate:
+            self._rate_mark = (now, dict(self.rx_count))
         kv += [
             KeyValue(key='process_model', value=self.ekf.process_model),
             KeyValue(key='states', value=' '.join(self.ekf.labels)),
@@ -437,6 +486,17 @@ class EkfNode(LeanNode):
                 KeyValue(key=f'{s}_age_s', value=f'{age:.3f}'),
                 KeyValue(key=f'{s}_last_reason', value=stt.last_reason),
             ]
+        alarm = self.ekf.position_alarm()
+        kv += [
+            KeyValue(key='position_alarm', value=str(alarm['active'])),
+            KeyValue(key='position_alarm_reason', value=alarm['reason']),
+            KeyValue(key='usbl_lockout_fixes', value=str(alarm['fixes'])),
+            KeyValue(key='usbl_lockout_s', value=f'{alarm["duration_s"]:.1f}'),
+            KeyValue(key='usbl_offset_m', value=f'{alarm["offset_m"]:.2f}'),
+            KeyValue(key='usbl_lockout_verdict', value=alarm['verdict']),
+            KeyValue(key='usbl_recoveries', value=str(self.ekf.stats[USBL].lockout_recoveries)),
+            KeyValue(key='usbl_conflicting', value=str(self.ekf.stats[USBL].conflicting)),
+        ]
         health = self.ekf.covariance_health() if self.ekf.initialized else None
         if health is not None:
             kv += [
@@ -465,6 +525,9 @@ class EkfNode(LeanNode):
                     '/ positive definite): call ekf/reset'
                 ),
             )
+        elif alarm['active']:
+            level = DiagnosticStatus.WARN
+            msg = f'position alarm: {alarm["reason"]}: dead reckoning on DVL + compass'
         else:
             usbl_age = self.ekf.t - (self.ekf.stats[USBL].last_t or self.ekf.t)
             rx = self.last_rx[USBL]
@@ -487,11 +550,15 @@ class EkfNode(LeanNode):
         st.values = kv
         return st
 
-    def _on_diagnostics(self):
+    def _on_diagnostics(self, rate: bool = True):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = [self.diagnostic_status()]
-        self._publish(self.pub_diag, arr)
+        st = self.diagnostic_status(rate=rate)
+        arr.status = [st]
+        if self._publish(self.pub_diag, arr):
+            self.alarm_published = any(
+                kv.key == 'position_alarm' and kv.value == 'True' for kv in st.values
+            )
 
     def _publish(self, pub, msg) -> bool:
         """Publish unless the context is shutting down (SIGTERM races a timer callback)."""

@@ -412,6 +412,8 @@ DP_STATE_KEYS = (
     'wrench_z',
     'wrench_n',
     'anti_windup_dofs',
+    'position_alarm',
+    'position_alarm_reason',
     'reason',
 )
 
@@ -434,6 +436,21 @@ def dp_state_to_msg(level: int, mode: str, values: dict) -> DiagnosticStatus:
             kv.append(KeyValue(key=k, value=(f'{v:.6f}' if isinstance(v, float) else str(v))))
     m.values = kv
     return m
+
+
+def position_alarm_from_diagnostics(arr, name: str):
+    """The EKF's position alarm out of a /diagnostics DiagnosticArray: (active, reason) from the
+    status called ``name`` (the EKF node's fully qualified name, e.g. '/rov/ekf'; its keys
+    ``position_alarm`` 'True' / 'False' and ``position_alarm_reason``), None when the array has
+    no such status or it carries no alarm key (an older EKF)."""
+    for st in arr.status:
+        if st.name != name:
+            continue
+        kv = {v.key: v.value for v in st.values}
+        if 'position_alarm' not in kv:
+            return None
+        return kv['position_alarm'] == 'True', kv.get('position_alarm_reason', '')
+    return None
 
 
 def dp_state_from_msg(m: DiagnosticStatus) -> dict:
