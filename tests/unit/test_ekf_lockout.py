@@ -99,3 +99,24 @@ def test_dvl_recovery_does_not_move_the_bias_states():
     x, _ = ekf.predict_to(30.0)
     assert abs(x[4] - 0.4) < 0.02, x[4]
     assert np.all(np.abs(x[8:10]) < 0.01), x[8:10]
+
+
+def test_dvl_recovery_widens_the_position_so_the_usbl_is_not_locked_out_in_turn():
+    """While the DVL was locked out (a velocity step, the saturation scenario's current step) the
+    position integrated the wrong velocity: its recovery widens the position by that integral
+    too, so the (right) USBL fixes are fused at once instead of waiting for the USBL
+    lock-out's recovery window."""
+    ekf = DpEkf(extra_states=EXTRA_DVL_BIAS)
+    R = _init(ekf)
+    v = np.array([0.8, 0.0, 0.0])  # pushed north at 0.8 m/s from t = 20
+    for k in range(1, 51):  # 10 s of DVL at 5 Hz, USBL at 1 Hz
+        t = 20.0 + 0.2 * k
+        ekf.update_dvl(t, v, np.eye(3) * 1e-4)
+        if k % 5 == 0:
+            ekf.update_usbl(t, np.array([0.8 * (t - 20.0), 0.0, 5.0]), R)
+    assert ekf.counters()[DVL]['lockout_recoveries'] >= 1
+    c = ekf.counters()[USBL]
+    assert c['gated'] <= 2 and c['lockout_recoveries'] == 0, c  # the 2 s of the DVL's lock-out
+    assert not ekf.position_alarm()['active']
+    x, _ = ekf.predict_to(30.0)
+    assert abs(x[0] - 8.0) < 0.2, x[0]

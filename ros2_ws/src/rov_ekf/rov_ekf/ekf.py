@@ -999,6 +999,16 @@ class DpEkf(ExtendedKalmanFilter):
                 # then take minutes to unlearn it)
                 Hy = H.T @ (y * y)
                 Hy[N_STATES:] = 0.0
+                if e.sensor == DVL and self._last_dvl_t is not None:
+                    # while the DVL was locked out the position was not DVL-propagated: it
+                    # integrated the wrong velocity for T s, so widen it by that much as well
+                    # (else the USBL, rightly disagreeing, would be locked out in turn)
+                    T = max(0.0, e.t - self._last_dvl_t)
+                    yv = np.zeros(3)
+                    yv[list(e.rows)] = y
+                    c, s_ = math.cos(self.x[IX_PSI]), math.sin(self.x[IX_PSI])
+                    dp = T * np.array([c * yv[0] - s_ * yv[1], s_ * yv[0] + c * yv[1], yv[2]])
+                    Hy[IX_N : IX_D + 1] += dp * dp
                 self.P = self.P + np.diag(Hy)
                 e.recovered = True
                 self.stats[e.sensor].lockout_recoveries += 1
