@@ -85,7 +85,8 @@ SENSORS = (USBL, DEPTH, COMPASS, DVL)
 #: gate lock-out recovery of the DVL, depth and compass: after this many consecutive gated
 #: measurements of one sensor the filter, not the sensor, is taken to be wrong (e.g. a sudden
 #: velocity change): the next one is fused with the measured states' covariance widened by the
-#: innovation, so the estimate cannot stay locked out while the sensor disagrees with it.
+#: innovation, so the estimate cannot stay locked out while the sensor disagrees with it (a DVL
+#: recovery widens the position too: it integrated the wrong velocity while the DVL was out).
 #: The USBL (the only absolute position fix) has its own rule instead: see DpEkf, "USBL lock-out".
 GATE_LOCKOUT_COUNT = {DEPTH: 10, COMPASS: 10, DVL: 10}
 #: USBL lock-out recovery and alarm defaults (DpEkf.set_usbl_recovery; the node's usbl.recovery_*

@@ -392,7 +392,7 @@ class EkfNode(LeanNode):
             alarm = self.ekf.position_alarm()
             if alarm['active'] != self.alarm_published:  # raise / clear it at once
                 if alarm['active']:
-                    self.get_logger().error(
+                    self.get_logger().warn(
                         f'position alarm: {alarm["reason"]}: holding on dead reckoning'
                     )
                 else:
