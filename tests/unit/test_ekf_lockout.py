@@ -1,8 +1,14 @@
-"""Gate lock-out recovery: a filter that was driven off cannot stay locked out by its own gate."""
+"""Gate lock-out recovery: a filter that was driven off cannot stay locked out by its own gate.
+
+The USBL's recovery needs the lock-out to last the recovery window with consistent fixes (the
+spoof / multipath / outage cases: test_ekf_usbl_lockout.py)."""
 
 import numpy as np
 
-from rov_ekf.ekf import DVL, EXTRA_DVL_BIAS, GATE_LOCKOUT_COUNT, USBL, DpEkf
+from rov_ekf.ekf import DEFAULT_USBL_RECOVERY, DVL, EXTRA_DVL_BIAS, GATE_LOCKOUT_COUNT, USBL, DpEkf
+
+#: USBL fixes (1 Hz) gated before the recovery fuses one: the recovery window
+N_USBL = int(DEFAULT_USBL_RECOVERY['window_s'])
 
 
 def _init(ekf):
@@ -25,7 +31,7 @@ def _init(ekf):
 def test_consecutive_gated_fixes_end_in_a_recovery():
     ekf = DpEkf()
     R = _init(ekf)
-    n = GATE_LOCKOUT_COUNT[USBL]
+    n = N_USBL
     results = []
     for k in range(n + 3):  # the vehicle really is 3 m north now
         t = 20.0 + k
@@ -56,11 +62,11 @@ def test_isolated_outliers_do_not_trigger_recovery():
 def test_recovery_with_late_fixes_counts_past_the_buffer():
     """The live USBL arrives ~0.5 s late, so every fix is re-filtered from the buffer; the run of
     gated fixes must be counted across entries already pruned from the 3 s buffer (a 1 s fix
-    period leaves fewer than GATE_LOCKOUT_COUNT fixes in it). Before that, a filter whose position
+    period leaves fewer than the recovery's fixes in it). Before that, a filter whose position
     had been driven off (a saturating current step) rejected the USBL for good."""
     ekf = DpEkf(buffer_s=1.5)
     R = _init(ekf)
-    n = GATE_LOCKOUT_COUNT[USBL]
+    n = N_USBL
     results = []
     for k in range(n + 3):  # the vehicle really is 3 m north now
         t = 20.0 + k
@@ -93,3 +99,24 @@ def test_dvl_recovery_does_not_move_the_bias_states():
     x, _ = ekf.predict_to(30.0)
     assert abs(x[4] - 0.4) < 0.02, x[4]
     assert np.all(np.abs(x[8:10]) < 0.01), x[8:10]
+
+
+def test_dvl_recovery_widens_the_position_so_the_usbl_is_not_locked_out_in_turn():
+    """While the DVL was locked out (a velocity step, the saturation scenario's current step) the
+    position integrated the wrong velocity: its recovery widens the position by that integral
+    too, so the (right) USBL fixes are fused at once instead of waiting for the USBL
+    lock-out's recovery window."""
+    ekf = DpEkf(extra_states=EXTRA_DVL_BIAS)
+    R = _init(ekf)
+    v = np.array([0.8, 0.0, 0.0])  # pushed north at 0.8 m/s from t = 20
+    for k in range(1, 51):  # 10 s of DVL at 5 Hz, USBL at 1 Hz
+        t = 20.0 + 0.2 * k
+        ekf.update_dvl(t, v, np.eye(3) * 1e-4)
+        if k % 5 == 0:
+            ekf.update_usbl(t, np.array([0.8 * (t - 20.0), 0.0, 5.0]), R)
+    assert ekf.counters()[DVL]['lockout_recoveries'] >= 1
+    c = ekf.counters()[USBL]
+    assert c['gated'] <= 2 and c['lockout_recoveries'] == 0, c  # the 2 s of the DVL's lock-out
+    assert not ekf.position_alarm()['active']
+    x, _ = ekf.predict_to(30.0)
+    assert abs(x[0] - 8.0) < 0.2, x[0]
