@@ -217,7 +217,8 @@ class OperatorNode(LeanNode):
                 st.get('estimate_d', nan),
                 math.radians(st['estimate_yaw_deg']) if 'estimate_yaw_deg' in st else nan,
             ]
-            row = [t, *eta, *spv, *_nu, *ref, *w, *ps, *est, *self._est_sig]
+            alarm = float(st.get('position_alarm', nan))
+            row = [t, *eta, *spv, *_nu, *ref, *w, *ps, *est, *self._est_sig, alarm]
             self.trace.append(row)
             if self._trace_file is not None:
                 self._trace_file.write(self._trace_line(row))
@@ -317,7 +318,7 @@ class OperatorNode(LeanNode):
             'tau_n',
         )
         + tuple(f'psi_{x}' for x in c.PSI_LABELS)
-        + ('est_n', 'est_e', 'est_d', 'est_psi', 'est_sig_n', 'est_sig_e')
+        + ('est_n', 'est_e', 'est_d', 'est_psi', 'est_sig_n', 'est_sig_e', 'position_alarm')
     )
 
     def _trace_header(self) -> str:
