@@ -91,6 +91,24 @@ def parse_args(argv=None):
         help='bridge parameter YAML (with --vehicle bridge), e.g. '
         'ros2_ws/src/rov_bridge/config/bridge.yaml',
     )
+    ap.add_argument(
+        '--faults',
+        metavar='SPEC',
+        nargs='+',
+        action='extend',
+        default=[],
+        help='fault injection in the sim (its faults parameter, rov_sim/faults.py): '
+        'KIND[:TARGET][=VALUE]@START[+DURATION], e.g. thruster_dead:3@20 '
+        'thruster_stuck:2=0.5@20 thruster_efficiency:1=0.5@20 usbl_lost@60+20 '
+        'usbl_multipath=5@60+10 dvl_lost@60+10 compass_step=10@60 depth_stuck@60 '
+        'clock_offset:usbl=0.5@60 transport_loss=20@0',
+    )
+    ap.add_argument(
+        '--thruster-health',
+        action='store_true',
+        help='the sim flags its thruster faults on thrusters/health (publish_thruster_health): '
+        'the allocator re-allocates over the thrusters left',
+    )
     ap.add_argument('--namespace', default=c.DEFAULT_NAMESPACE)
     ap.add_argument('--quiet', action='store_true', help='no status lines')
     a = ap.parse_args(argv)
@@ -101,6 +119,12 @@ def parse_args(argv=None):
         ap.error('--domain-id must be in 0..232')
     if (a.vehicle == 'bridge') != (a.bridge_config is not None):
         ap.error('--vehicle bridge and --bridge-config FILE go together')
+    if a.faults:
+        from rov_sim.faults import check_faults
+
+        reason = check_faults(a.faults)
+        if reason:
+            ap.error(reason)
     return a
 
 
@@ -150,7 +174,12 @@ def main(argv=None) -> int:
         speed=a.speed,
         controller=a.controller,
         extra={
-            c.NODE_SIM: dict({'paused': True}, **({'plant': a.plant} if a.plant else {})),
+            c.NODE_SIM: dict(
+                {'paused': True},
+                **({'plant': a.plant} if a.plant else {}),
+                **({'faults': list(a.faults)} if a.faults else {}),
+                **({'publish_thruster_health': True} if a.thruster_health else {}),
+            ),
             # the 6-DOF plant has thruster lag, deadband and
             # a thrust curve: so has the allocator's model
             c.NODE_ALLOCATOR: (
@@ -226,6 +255,8 @@ def main(argv=None) -> int:
                     speed=a.speed,
                     multiprocess=bool(a.multiprocess),
                     duration_requested_s=duration,
+                    **({'faults': list(a.faults)} if a.faults else {}),
+                    **({'thruster_health': True} if a.thruster_health else {}),
                 ),
             )
             with open(a.report, 'w') as f:

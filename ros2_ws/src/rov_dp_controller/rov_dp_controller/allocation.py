@@ -37,6 +37,12 @@ out of bounds -> zero and a reason) -> allocate -> normalize -> slew limit on th
 achieved wrench of the slewed commands; the enable gate and the DP-disable reset zero the output
 and reset the slew state.
 
+Thruster health (``thrusters/health``): :meth:`AllocationPipeline.set_health` swaps in a
+:class:`DegradedAllocator` over the healthy allocator: the same strategy, priorities and weights
+over the thrusters left, in delivered thrust (effort times each limit), with a stuck thruster's
+known force subtracted from the demand; dead and stuck thrusters get command 0 (not slewed).
+All healthy again: the healthy allocator itself (bit-identical results).
+
 Pure module: numpy and PyYAML only.
 """
 
@@ -415,6 +421,100 @@ class BoundedLsqAllocator(Allocator):
 
 ALLOCATORS = {'pseudo-inverse': PseudoInverseAllocator, 'bounded-lsq': BoundedLsqAllocator}
 
+#: an available fraction below this counts as no thrust at all (the thruster is left out)
+HEALTH_MIN_EFFORT = 1.0e-3
+
+
+def validate_health(effort, stuck=None, n: int = 6) -> Optional[str]:
+    """None if (effort, stuck) is a usable thruster health, else the reason."""
+    e = np.asarray(effort, dtype=float).reshape(-1)
+    if e.shape != (n,):
+        return f'thruster health needs {n} efforts, got {e.size}'
+    if not np.all(np.isfinite(e)) or np.any(e < 0.0) or np.any(e > 1.0):
+        return f'thruster health effort must be finite in [0, 1], got {e}'
+    if stuck is not None:
+        p = np.asarray(stuck, dtype=float).reshape(-1)
+        if p.shape != (n,) or not np.all(np.isfinite(p)) or np.any(np.abs(p) > 1.0):
+            return f'stuck commands must be {n} finite values in [-1, 1], got {p}'
+        if np.any((p != 0.0) & (e >= HEALTH_MIN_EFFORT)):
+            return 'a stuck command needs effort 0 on that thruster'
+    return None
+
+
+class DegradedAllocator(Allocator):
+    """The base allocator's problem re-posed over the thrusters that are left (thrusters/health).
+
+    Thruster i delivers e_i f_i for the commanded thrust f_i (e = the available fraction), and
+    a stuck one the fixed thrust f_s,i = curve(u_s,i) whatever it is told. So the demand left
+    for the healthy part is tau - B f_s, and it is allocated by the same strategy (same
+    priorities, weights) over the columns with e_i > 0, in *delivered* thrust g_i = e_i f_i
+    within [e_i f_min, e_i f_max]; the commands are f_i = g_i / e_i (so a half-efficiency
+    thruster is commanded up to twice the thrust, never beyond its limits), 0 for a dead or
+    stuck thruster. ``achieved(f)`` = B (e f + f_s) is what the degraded thrusters deliver.
+    """
+
+    def __init__(self, base: Allocator, effort, stuck=None):
+        n = base.n
+        reason = validate_health(effort, stuck, n)
+        if reason is not None:
+            raise ValueError(reason)
+        super().__init__(
+            base.B, base.f_min, base.f_max, base.priority, base.weights, curve=base.curve
+        )
+        self.base = base
+        e = np.asarray(effort, dtype=float).reshape(n).copy()
+        self.effort = e
+        self.stuck_u = np.zeros(n) if stuck is None else np.asarray(stuck, dtype=float).copy()
+        avail = e >= HEALTH_MIN_EFFORT
+        self.unavailable = ~avail  # dead or stuck: command 0
+        self.gain = np.where(avail, e, 0.0)
+        f_s = np.where(
+            self.unavailable & (self.stuck_u != 0.0), base.curve.to_thrust(self.stuck_u), 0.0
+        )
+        self.f_stuck = np.asarray(f_s, dtype=float)
+        self.tau_stuck = self.B @ self.f_stuck
+        self.cols = np.flatnonzero(avail)
+        self.sub = None
+        if self.cols.size:
+            ge = e[self.cols]
+            self.sub = type(base)(
+                self.B[:, self.cols],
+                ge * self.f_min[self.cols],
+                ge * self.f_max[self.cols],
+                priority=self.priority,
+                weights=self.weights,
+            )
+
+    def allocate(self, tau) -> AllocationResult:
+        tau = np.asarray(tau, dtype=float).reshape(self.B.shape[0])
+        f = np.zeros(self.n)
+        f0 = np.zeros(self.n)
+        scale, sat = 1.0, False
+        if self.sub is not None:
+            r = self.sub.allocate(tau - self.tau_stuck)
+            ge = self.effort[self.cols]
+            f[self.cols] = np.clip(r.f / ge, self.f_min[self.cols], self.f_max[self.cols])
+            f0[self.cols] = r.f_unsaturated / ge
+            scale, sat = r.scale, r.saturated
+        return AllocationResult(
+            f=f, f_unsaturated=f0, scale=scale, saturated=sat, tau_achieved=self.achieved(f)
+        )
+
+    def achieved(self, f) -> np.ndarray:
+        """B (e f + f_stuck): the wrench the degraded thrusters deliver for commanded thrust f."""
+        return self.B @ (self.gain * np.asarray(f, dtype=float) + self.f_stuck)
+
+    def describe(self) -> str:
+        parts = []
+        for i in range(self.n):
+            if self.unavailable[i] and self.stuck_u[i] != 0.0:
+                parts.append(f'thruster_{i + 1} stuck at {self.stuck_u[i]:+.2f}')
+            elif self.unavailable[i]:
+                parts.append(f'thruster_{i + 1} dead')
+            elif self.effort[i] < 1.0:
+                parts.append(f'thruster_{i + 1} at {self.effort[i]:.2f}')
+        return ', '.join(parts)
+
 
 def make_allocator(
     name: str, B, f_min, f_max, priority=None, weights=None, curve=None
@@ -461,6 +561,25 @@ class AllocationPipeline:
         self.lag_time_constant_s = float(lag_time_constant_s)
         self._f_lag = np.zeros(alloc.n)
         self._t_lag: Optional[float] = None
+        #: the allocator of the healthy vehicle (``alloc`` is a DegradedAllocator over it while
+        #: thrusters/health reports a fault)
+        self.healthy_alloc = alloc
+
+    def set_health(self, effort, stuck=None) -> str:
+        """Re-allocate over the thrusters that are left (thrusters/health): the healthy
+        allocator itself when every effort is 1 and nothing is stuck, else a
+        :class:`DegradedAllocator` over it. ValueError (nothing changed) on a bad health.
+        Returns a description ('healthy' or the faults)."""
+        base = self.healthy_alloc
+        reason = validate_health(effort, stuck, base.n)
+        if reason is not None:
+            raise ValueError(reason)
+        e = np.asarray(effort, dtype=float)
+        if np.all(e == 1.0) and (stuck is None or not np.any(np.asarray(stuck) != 0.0)):
+            self.alloc = base
+            return 'healthy'
+        self.alloc = DegradedAllocator(base, e, stuck)
+        return self.alloc.describe()
 
     def zero(self, t: Optional[float] = None):
         self.slew.reset(t)
@@ -496,4 +615,8 @@ class AllocationPipeline:
             return (*self.zero(), reason)
         self.last = self.alloc.allocate(tau)
         u = self.slew.update(t, self.alloc.normalize(self.last.f))
+        off = getattr(self.alloc, 'unavailable', None)
+        if off is not None and off.any():  # dead / stuck: 0 at once, not slewed down
+            u[off] = 0.0
+            self.slew.y[off] = 0.0
         return u, self.achieved(u, t), None

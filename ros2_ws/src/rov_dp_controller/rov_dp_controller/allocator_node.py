@@ -20,6 +20,14 @@ Thruster gate: service `thrusters/enable` (std_srvs/SetBool); while disabled eve
 on `thrusters/enabled` (std_msgs/Bool). `thrusters_enabled_at_start` (true in the sim suite) sets
 the state at start. A bridge to real thrusters must honour `thrusters/enabled` too (and zero its
 outputs when it is false or unknown).
+
+Thruster health: ``thrusters/health`` (sensor_msgs/JointState, latched; effort = the available
+fraction of thruster_1..6, position = known stuck commands, see the contract) re-poses the
+allocation over the thrusters that are left (allocation.AllocationPipeline.set_health): a dead
+thruster gets command 0 and no column, a weak one is commanded up to 1/effort of the thrust within
+its limits, a stuck one's force is subtracted from the demand; the achieved wrench is what the
+degraded thrusters deliver. A malformed health message is rejected with a logged reason and the
+previous health stays.
 """
 
 import numpy as np
@@ -122,6 +130,11 @@ class AllocatorNode(LeanNode):
         self.pub_ach = self.create_publisher(WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, c.QOS_COMMAND)
         self.create_subscription(WrenchStamped, c.TOPIC_WRENCH, self._on_wrench, c.QOS_COMMAND)
         self.create_subscription(Bool, c.TOPIC_DP_ENABLED, self._on_enabled, c.QOS_LATCHED)
+        self.health = 'healthy'
+        self.rejected_health = 0
+        self.create_subscription(
+            JointState, c.TOPIC_THRUSTER_HEALTH, self._on_health, c.QOS_LATCHED
+        )
         self.pub_gate = self.create_publisher(Bool, c.TOPIC_THRUSTERS_ENABLED, c.QOS_LATCHED)
         self.create_service(SetBool, c.SRV_THRUSTERS_ENABLE, self._on_gate)
         self.create_timer(1.0 / self.params['output_rate'], self._on_timer)
@@ -177,6 +190,19 @@ class AllocatorNode(LeanNode):
                 self.get_logger().info('DP disabled: zero thrust, slew reset')
             self.active = False
             self._publish_zero(self.get_clock().now().to_msg())
+
+    def _on_health(self, msg):
+        try:
+            _t, effort, stuck = cv.thruster_health_from_msg(msg)
+            desc = self.pipe.set_health(effort, stuck)
+        except (cv.MessageError, ValueError) as e:
+            self.rejected_health += 1
+            self.get_logger().error(f'rejected thruster health ({e}); keeping: {self.health}')
+            return
+        if desc != self.health:
+            log = self.get_logger().info if desc == 'healthy' else self.get_logger().warn
+            log(f'thruster health: {desc}; allocating over the thrusters left')
+        self.health = desc
 
     def _on_wrench(self, msg):
         stamp = msg.header.stamp

@@ -28,12 +28,23 @@ dp/wrench                        geometry_msgs/WrenchStamped (X,Y,Z,N)      base
 thrusters/command                sensor_msgs/JointState, effort = u in      (sender)     COMMAND
                                  [-1, 1] for thruster_1..thruster_6
 thrusters/achieved_wrench        geometry_msgs/WrenchStamped                base_link_frd COMMAND
+thrusters/health                 sensor_msgs/JointState, effort = available -            LATCHED
+                                 fraction in [0, 1] of thruster_1..6
 dp/setpoint                      geometry_msgs/PoseStamped (input)          map_ned      COMMAND
 dp/enabled                       std_msgs/Bool                              -            LATCHED
 dp/state                         diagnostic_msgs/DiagnosticStatus           -            LATCHED
 dp/estimates                     std_msgs/Float64MultiArray (15, labelled)  -            LATCHED
 /clock                           rosgraph_msgs/Clock (sim only)             -            CLOCK
 ===============================  =========================================  ===========  =======
+
+``thrusters/health`` (input of the allocator; the sim publishes the truth when its
+``publish_thruster_health`` is true, a health monitor or the operator on a real vehicle): names
+``thruster_1..thruster_6`` (all six, any order), ``effort`` = the available thrust fraction in
+[0, 1] (1 healthy, 0.5 half efficiency, 0 dead), ``position`` empty or six known stuck commands
+in [-1, 1] (nonzero only where effort is 0: a thruster stuck at that command, whose force the
+allocator subtracts from the demand), ``velocity`` unused. Latched: a late allocator gets the
+last health. A malformed message (wrong names or length, NaN, out of range) is rejected with a
+logged reason and the previous health stays.
 
 ``thrusters/command`` names its sender: ``header.frame_id`` is the publishing node's fully
 qualified name (``/rov/thrust_allocator``); the sim and the bridge obey only their
@@ -81,6 +92,9 @@ TOPIC_DP_ENABLED = 'dp/enabled'
 TOPIC_DP_STATE = 'dp/state'
 TOPIC_DP_ESTIMATES = 'dp/estimates'
 TOPIC_THRUSTERS_ENABLED = 'thrusters/enabled'  # std_msgs/Bool, LATCHED: the allocator's gate
+#: sensor_msgs/JointState, LATCHED: per-thruster available fraction (effort) and stuck command
+#: (position) -> the allocator re-allocates over what is left
+TOPIC_THRUSTER_HEALTH = 'thrusters/health'
 TOPIC_CLOCK = '/clock'
 TOPIC_DIAGNOSTICS = '/diagnostics'
 

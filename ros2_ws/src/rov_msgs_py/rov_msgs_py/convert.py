@@ -202,6 +202,47 @@ def thruster_command_from_msg(m: JointState):
     return stamp_to_time(m.header.stamp), u
 
 
+def thruster_health_to_msg(t: float, effort6, stuck6=None) -> JointState:
+    """``thrusters/health``: effort = available fraction in [0, 1] per thruster_1..6; position =
+    the stuck commands (left empty when no thruster is stuck)."""
+    m = JointState()
+    m.header.stamp = time_to_stamp(t)
+    m.name = list(c.THRUSTER_NAMES)
+    m.effort = [float(x) for x in effort6]
+    if stuck6 is not None and any(float(x) != 0.0 for x in stuck6):
+        m.position = [float(x) for x in stuck6]
+    return m
+
+
+def thruster_health_from_msg(m: JointState):
+    """-> (t, effort[6], stuck[6]) ordered thruster_1..6. All six names required (any order,
+    no duplicates), effort finite in [0, 1], position empty or six finite commands in [-1, 1],
+    nonzero only where effort is 0 (a stuck thruster is not controllable)."""
+    names = list(m.name)
+    if len(names) != c.N_THRUSTERS or sorted(names) != sorted(c.THRUSTER_NAMES):
+        raise MessageError(f'thruster health names {names} are not {list(c.THRUSTER_NAMES)}')
+    eff = list(m.effort)
+    if len(eff) != c.N_THRUSTERS:
+        raise MessageError(f'thruster health has {len(eff)} efforts, expected {c.N_THRUSTERS}')
+    e = _finite('thruster health effort', eff)
+    pos = list(m.position)
+    if pos and len(pos) != c.N_THRUSTERS:
+        raise MessageError(
+            f'thruster health has {len(pos)} positions (stuck commands), expected 0 or '
+            f'{c.N_THRUSTERS}'
+        )
+    p = _finite('thruster health position', pos) if pos else np.zeros(c.N_THRUSTERS)
+    order = [names.index(n) for n in c.THRUSTER_NAMES]
+    e, p = e[order], p[order]
+    if np.any(e < 0.0) or np.any(e > 1.0):
+        raise MessageError(f'thruster health effort outside [0, 1]: {np.array2string(e)}')
+    if np.any(np.abs(p) > 1.0):
+        raise MessageError(f'thruster stuck command outside [-1, 1]: {np.array2string(p)}')
+    if np.any((p != 0.0) & (e > 0.0)):
+        raise MessageError('a stuck command (position) needs effort 0 on that thruster')
+    return stamp_to_time(m.header.stamp), e, p
+
+
 # ------------------------------------------------------------------------------------------
 # sensors
 # ------------------------------------------------------------------------------------------

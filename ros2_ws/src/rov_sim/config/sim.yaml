@@ -23,6 +23,8 @@
     usbl_transceiver_ned: [0.0, 0.0, 0.0]       # topside USBL transceiver (m, NED)
     vehicle_file: ''          # '' = rov_msgs_py/config/argus_mini.yaml
     command_timeout_s: 0.5    # sim s: older thruster commands -> zero thrust
+    faults: ['']              # fault specs KIND[:TARGET][=VALUE]@START[+DURATION] (rov_sim/faults.py)
+    publish_thruster_health: false  # flag thruster faults on thrusters/health (the allocator re-allocates)
     wait_for_graph_s: 10.0    # wall s to wait for a thrusters/command publisher before frame 0
     wait_for_nodes: [ekf, dp_controller, thrust_allocator]   # up before frame 0; [''] = none
     publish_clock: true

@@ -123,6 +123,11 @@ class Plant(abc.ABC):
     def set_current(self, tau_c_ned) -> None:
         """Change the constant NED current force [X_N, X_E, Z, N]."""
 
+    @abc.abstractmethod
+    def set_thrust_gain(self, gain) -> None:
+        """Per-thruster factor on the delivered thrust (fault injection, rov_sim.faults: 0 dead,
+        E efficiency); None = healthy (no factor at all: the unfaulted arithmetic)."""
+
 
 class Paper4DofPlant(Plant):
     """The paper's 4-DOF control plant model, integrated with one RK4 step per call.
@@ -156,6 +161,7 @@ class Paper4DofPlant(Plant):
         self._x = np.concatenate([eta0, nu0])
         self._work = np.zeros((5, 8))
         self._u_key = None
+        self._gain = None  # per-thruster thrust factor (faults); None = healthy
         self._thrust = np.zeros(self._B.shape[1])
         self._tau = np.zeros(4)
         self._nu_dot_valid = False
@@ -172,6 +178,16 @@ class Paper4DofPlant(Plant):
     @property
     def tau_c_ned(self) -> np.ndarray:
         return self._tau_c.copy()
+
+    def set_thrust_gain(self, gain) -> None:
+        if gain is None:
+            self._gain = None
+        else:
+            g = np.asarray(gain, dtype=float).reshape(-1)
+            if g.shape != (self._B.shape[1],) or not np.all((g >= 0.0) & (g <= 1.0)):
+                raise ValueError(f'thrust gain needs {self._B.shape[1]} values in [0, 1]')
+            self._gain = g.copy()
+        self._u_key = None  # the cached thrust is stale
 
     def thruster_forces(self, u6) -> np.ndarray:
         """Normalized commands (clipped to [-1, 1]; non-finite -> 0) -> forces (N)."""
@@ -199,6 +215,8 @@ class Paper4DofPlant(Plant):
         key = u6.tobytes() if type(u6) is np.ndarray and u6.dtype == np.float64 else None
         if key is None or key != self._u_key:  # same command as the last step: reuse
             f = self.thruster_forces(u6)
+            if self._gain is not None:
+                f = f * self._gain
             tau = self._B @ f
             self._u_key = key
         else:

@@ -318,6 +318,18 @@ class SixDofPlant(Plant):
         v = current_velocity_for_force(self.vehicle, tc[:2])
         self.set_current_velocity([v[0], v[1], 0.0])
 
+    def set_thrust_gain(self, gain) -> None:
+        """Per-thruster factor on the thrust (fault injection): scales the forward / reverse
+        limits the thruster model maps the command through; None = the vehicle's limits."""
+        n = self._fmax.shape[0]
+        if gain is None:
+            g = np.ones(n)
+        else:
+            g = np.asarray(gain, dtype=float).reshape(-1)
+            if g.shape != (n,) or not np.all((g >= 0.0) & (g <= 1.0)):
+                raise ValueError(f'thrust gain needs {n} values in [0, 1]')
+        self._par[0:n], self._par[6 : 6 + n] = self._fmax * g, self._fmin * g
+
     def set_tether(self, f_ned) -> None:
         f = np.asarray(f_ned, dtype=float).reshape(-1)
         if f.shape != (3,) or not np.all(np.isfinite(f)):

@@ -16,6 +16,15 @@ none has arrived yet). Only commands of ``command_source`` (the allocator) count
 as ack: another publisher's are ignored, counted (``foreign_commands``) and logged
 (rov_msgs_py.node_utils.CommandSource).
 
+Fault injection (rov_sim/faults.py): the ``faults`` parameter is a list of spec strings
+(``KIND[:TARGET][=VALUE]@START[+DURATION]``, e.g. ``thruster_dead:3@20``,
+``usbl_multipath=5@60+10``), validated as a whole (a bad list is rejected with its reason and the
+old one stays) and settable at run time. Thruster faults act on the plant's thrust (a dead or weak
+thruster: the plant's thrust gain; a stuck one: its command replaced), sensor faults on the
+measurements before they are published. With ``publish_thruster_health`` the sim publishes the
+truth ``thrusters/health`` (latched) whenever it changes (a flagged fault); without it the
+allocator is not told (an unflagged fault). No fault configured: nothing of this runs.
+
 The node is driven by wall time: a 1 ms STEADY_TIME timer for pacing and timeouts, and an
 immediate advance from inside the command callback when the ack arrives and pacing allows. No
 callback blocks and there is no thread. A real-vehicle bridge replaces this node by publishing
@@ -46,6 +55,8 @@ from rov_msgs_py.node_utils import (
 )
 from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 from rov_sim.dynamics import Paper4DofPlant
+from rov_sim.faults import FORMAT as FAULT_FORMAT
+from rov_sim.faults import FaultInjector, check_faults
 from rov_sim.plant6dof import SixDofPlant
 from rov_sim.plants import PLANTS  # noqa: F401 - the registry, re-exported here
 from rov_sim.sensors import PROFILES, SensorSuite
@@ -131,6 +142,13 @@ SPECS = [
     Param('paused', False, 'hold the simulation (sim time stops; the launcher starts the run '
           'paused and releases it once the operator is connected)'),
     Param('publish_clock', True, 'publish /clock (the sim owns time)', read_only=True),
+    Param('faults', [''], f'fault injection (rov_sim/faults.py): spec strings {FAULT_FORMAT}, '
+          'e.g. thruster_dead:3@20, thruster_stuck:2=0.5@20, thruster_efficiency:1=0.5@20, '
+          'usbl_lost@30+20, usbl_multipath=5@30+10, dvl_lost@30+10, compass_step=10@30, '
+          'depth_stuck@30, clock_offset:usbl=0.5@30, transport_loss:dvl=20@0 (sim seconds; no '
+          "+DURATION = to the end); [''] = none", validator=check_faults),
+    Param('publish_thruster_health', False, 'publish the truth thrusters/health (latched) '
+          'whenever a thruster fault starts or ends: the fault is flagged to the allocator'),
     Param('command_source', c.COMMAND_SOURCE_DEFAULT,
           'the only node whose thrusters/command the plant applies (name in this namespace, or '
           "/ns/name); other publishers are ignored, counted and logged; '' = any publisher",
@@ -192,6 +210,10 @@ class SimNode(LeanNode):
         self.sensors = SensorSuite(
             p['noise'], p['seed'], usbl_transceiver_ned=p['usbl_transceiver_ned']
         )
+        self.faults = None  # FaultInjector; None = no fault configured (the unfaulted code)
+        self._thrust_gain = None  # the gain last set on the plant
+        self._health_sent = None  # the (effort, stuck) last published on thrusters/health
+        self._set_faults(p['faults'])
 
         # counters / state (read by tests and diagnostics)
         self.k = 0  # frame index; t_k = k * dt_ns
@@ -220,6 +242,7 @@ class SimNode(LeanNode):
             if p['publish_clock']
             else None
         )
+        self.pub_health = self.create_publisher(JointState, c.TOPIC_THRUSTER_HEALTH, c.QOS_LATCHED)
         self.cmd_source = CommandSource(self, c.TOPIC_THRUSTER_CMD, p['command_source'])
         self.sub_cmd = self.create_subscription(
             JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND
@@ -280,8 +303,51 @@ class SimNode(LeanNode):
         period = TIMER_PERIOD_S if self.params['speed'] > 0 else TIMER_PERIOD_AFAP_S
         self.timer = self.create_timer(period, self._on_tick, clock=self._wall_clock)
 
+    def _set_faults(self, specs):
+        inj = FaultInjector.from_specs(list(specs), seed=self.params['seed'])
+        if not inj.faults:
+            if self._thrust_gain is not None:
+                self.plant.set_thrust_gain(None)
+                self._thrust_gain = None
+            self.faults = None if self.faults is None else inj.carry_state(self.faults)
+            if self.faults is not None:
+                self.get_logger().info('faults: none')
+            return
+        self.faults = inj.carry_state(self.faults)
+        self.get_logger().warn('faults scheduled: ' + ', '.join(f.spec() for f in inj.faults))
+
+    def _apply_thruster_faults(self, u):
+        """Thrust gain on the plant (when it changes) and the stuck commands."""
+        f = self.faults
+        t = self.sim_time_ns
+        gain = f.thrust_gain(t)
+        if self._thrust_gain is None or not np.array_equal(gain, self._thrust_gain):
+            self.plant.set_thrust_gain(gain)
+            self._thrust_gain = gain
+        return f.apply_command(t, u)
+
+    def _publish_health(self):
+        if self.faults is None or not self.params['publish_thruster_health']:
+            return
+        effort, stuck = self.faults.health(self.sim_time_ns)
+        if self._health_sent is not None and (
+            np.array_equal(effort, self._health_sent[0])
+            and np.array_equal(stuck, self._health_sent[1])
+        ):
+            return
+        msg = convert.thruster_health_to_msg(self.sim_time_ns / NS, effort, stuck)
+        msg.header.stamp = convert.ns_to_stamp(self.sim_time_ns)
+        self.pub_health.publish(msg)
+        self._health_sent = (effort, stuck)
+        self.get_logger().info(
+            f'thrusters/health published: effort {np.round(effort, 3).tolist()}'
+            + (f', stuck {np.round(stuck, 3).tolist()}' if np.any(stuck != 0.0) else '')
+        )
+
     def _on_param(self, name, value):
-        if name == 'current_force_ned':
+        if name == 'faults':
+            self._set_faults(value)
+        elif name == 'current_force_ned':
             if self.plant_name == '6dof' and not self.params['current_from_force']:
                 return
             self.plant.set_current(value)
@@ -419,7 +485,10 @@ class SimNode(LeanNode):
     def _step(self):
         if self.k % self.substeps == 0:
             self._turn_current()
-        self.plant.step(self.dt_ns / NS, self._current_command())
+        u = self._current_command()
+        if self.faults is not None and self.faults.has_thruster_faults:
+            u = self._apply_thruster_faults(u)
+        self.plant.step(self.dt_ns / NS, u)
         self.steps += 1
         self.k += 1
 
@@ -436,6 +505,7 @@ class SimNode(LeanNode):
             nu6 = self.plant.nu6
             gt.twist.twist.angular.x, gt.twist.twist.angular.y = float(nu6[3]), float(nu6[4])
         self.pub_gt.publish(gt)
+        self._publish_health()
         self._publish_sensors()
         if self.pub_clock is not None:
             self.pub_clock.publish(ClockMsg(clock=stamp))
@@ -448,7 +518,10 @@ class SimNode(LeanNode):
         if t_ns < self.sensors.next_event_ns:
             return
         eta, nu = self.plant.eta, self.plant.nu
-        for m in self.sensors.sample(t_ns, eta, nu):
+        ms = self.sensors.sample(t_ns, eta, nu)
+        if self.faults is not None:
+            ms = self.faults.apply_sensors(ms)
+        for m in ms:
             t = m.t_ns / NS  # stamped at the measurement time (latency)
             stamp = convert.ns_to_stamp(m.t_ns)
             if m.name == 'usbl':
