@@ -8,6 +8,7 @@ from sensor_msgs.msg import JointState
 from rov_dp_controller.allocation import (
     AllocationPipeline,
     DegradedAllocator,
+    holding_headings,
     make_allocator,
     validate_health,
 )
@@ -174,3 +175,35 @@ def test_health_message_round_trip_and_order():
 def test_bad_health_messages_rejected(kw):
     with pytest.raises(cv.MessageError):
         cv.thruster_health_from_msg(JointState(**kw))
+
+
+def test_holding_headings_after_a_dead_thruster():
+    base = _alloc()
+    assert holding_headings(base, [50.0, 50.0], step_deg=5.0) == [(-180.0, 175.0)]
+    e = np.ones(6)
+    e[1] = 0.0  # thruster 2: the 50/50 N current can be held at every heading
+    assert holding_headings(DegradedAllocator(base, e), [50.0, 50.0], step_deg=5.0) == [
+        (-180.0, 175.0)
+    ]
+    e = np.ones(6)
+    e[0] = 0.0  # thruster 1: only two heading sectors, heading 0 is not one of them
+    r = holding_headings(DegradedAllocator(base, e), [50.0, 50.0], step_deg=1.0)
+    assert r == [(-145.0, -73.0), (49.0, 98.0)]
+    stuck = np.array([0.5, 0, 0, 0, 0, 0])
+    (w,) = holding_headings(DegradedAllocator(base, e, stuck), [50.0, 50.0], step_deg=1.0)
+    assert w[0] < -180.0 < w[1]  # one sector across +-180 deg
+
+
+def test_degraded_priority_gives_way_in_yaw_when_out_of_reach():
+    e = np.array([0.0, 1, 1, 1, 1, 1])
+    tau = TAUS[0]  # out of reach of thrusters 2-4 with zero yaw moment
+    held = DegradedAllocator(_alloc(), e).allocate(tau)  # the base priorities: yaw first
+    assert held.tau_achieved[3] == pytest.approx(0.0, abs=1e-9)
+    p = AllocationPipeline(_alloc(), degraded_priority=[1, 1, 1, 2])
+    p.set_health(e)
+    pos = p.alloc.allocate(tau)  # position first: the force comes closer, yaw gives way
+    err = np.linalg.norm
+    assert err(pos.tau_achieved[:2] - tau[:2]) < 0.5 * err(held.tau_achieved[:2] - tau[:2])
+    assert abs(pos.tau_achieved[3]) > 1.0
+    ok = DegradedAllocator(_alloc(), e).allocate(TAUS[1])  # within reach: the same either way
+    np.testing.assert_allclose(p.alloc.allocate(TAUS[1]).f, ok.f, atol=1e-9)

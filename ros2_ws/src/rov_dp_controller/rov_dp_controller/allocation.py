@@ -451,9 +451,11 @@ class DegradedAllocator(Allocator):
     within [e_i f_min, e_i f_max]; the commands are f_i = g_i / e_i (so a half-efficiency
     thruster is commanded up to twice the thrust, never beyond its limits), 0 for a dead or
     stuck thruster. ``achieved(f)`` = B (e f + f_s) is what the degraded thrusters deliver.
+    ``priority``: the DOF priorities of the degraded problem (default the base allocator's);
+    they only matter when the demand is out of reach of the thrusters left.
     """
 
-    def __init__(self, base: Allocator, effort, stuck=None):
+    def __init__(self, base: Allocator, effort, stuck=None, priority=None):
         n = base.n
         reason = validate_health(effort, stuck, n)
         if reason is not None:
@@ -481,7 +483,7 @@ class DegradedAllocator(Allocator):
                 self.B[:, self.cols],
                 ge * self.f_min[self.cols],
                 ge * self.f_max[self.cols],
-                priority=self.priority,
+                priority=self.priority if priority is None else priority,
                 weights=self.weights,
             )
 
@@ -526,6 +528,31 @@ def make_allocator(
     return cls(B, f_min, f_max, priority=priority, weights=weights, curve=curve)
 
 
+def holding_headings(alloc: Allocator, force_ne, step_deg: float = 1.0, tol: float = 1e-6):
+    """Headings (deg, ranges [lo, hi] in [-180, 180)) at which the thrusters of ``alloc`` (a
+    DegradedAllocator after a thruster fault) can hold the vehicle against the horizontal NED
+    force ``force_ne`` (e.g. the current's [X_N, X_E]) with zero yaw moment: the demand
+    tau = [-R(psi)^T F, 0, 0] is met exactly within the limits. A lost horizontal thruster
+    makes this set lopsided, so the heading decides whether station can be kept at all."""
+    fn, fe = float(force_ne[0]), float(force_ne[1])
+    degs = np.arange(-180.0, 180.0, float(step_deg))
+    ok = []
+    for d in degs:
+        c, s = math.cos(math.radians(d)), math.sin(math.radians(d))
+        tau = np.array([-(c * fn + s * fe), -(-s * fn + c * fe), 0.0, 0.0])
+        r = alloc.allocate(tau)
+        ok.append(bool(np.all(np.abs(r.tau_achieved - tau) <= tol * (1.0 + np.abs(tau).max()))))
+    ranges = []
+    for d, good in zip(degs, ok):
+        if good and ranges and ranges[-1][1] == d - step_deg:
+            ranges[-1][1] = float(d)
+        elif good:
+            ranges.append([float(d), float(d)])
+    if len(ranges) > 1 and ranges[0][0] == degs[0] and ranges[-1][1] == degs[-1]:
+        ranges[0][0] = ranges.pop()[0] - 360.0  # joined across +-180
+    return [tuple(r) for r in ranges]
+
+
 def validate_wrench(tau, max_wrench) -> Optional[str]:
     """None if the wrench may be allocated, else the reason it is rejected."""
     tau = np.asarray(tau, dtype=float)
@@ -551,8 +578,11 @@ class AllocationPipeline:
         slew_rate: float = 1.5,
         max_wrench: Sequence[float] = (2000.0, 2000.0, 2000.0, 1000.0),
         lag_time_constant_s: float = 0.0,
+        degraded_priority: Optional[Sequence[int]] = None,
     ):
         self.alloc = alloc
+        #: DOF priorities while a thruster is degraded (None = the allocator's own)
+        self.degraded_priority = degraded_priority
         self.slew = RateLimiter(slew_rate, alloc.n)
         self.max_wrench = np.asarray(max_wrench, dtype=float)
         self.thrusters_enabled = True
@@ -578,7 +608,7 @@ class AllocationPipeline:
         if np.all(e == 1.0) and (stuck is None or not np.any(np.asarray(stuck) != 0.0)):
             self.alloc = base
             return 'healthy'
-        self.alloc = DegradedAllocator(base, e, stuck)
+        self.alloc = DegradedAllocator(base, e, stuck, priority=self.degraded_priority)
         return self.alloc.describe()
 
     def zero(self, t: Optional[float] = None):

@@ -59,6 +59,11 @@ def _specs():
         Param('dof_priority', [2, 2, 1, 1], 'bounded-lsq priority level of [X, Y, Z, N] '
               '(1 = met first; the next level only within what keeps the previous ones)',
               length=4, lo=1, hi=4, read_only=True),
+        Param('degraded_dof_priority', [1, 1, 1, 2], 'priority level of [X, Y, Z, N] while '
+              'thrusters/health reports a fault: position before heading (a demand the thrusters '
+              'left cannot meet gives way in yaw, the vehicle turns towards a heading where it '
+              'can hold station, instead of drifting off at the held heading)',
+              length=4, lo=1, hi=4, read_only=True),
         Param('dof_weights', [1.0, 1.0, 1.0, 1.0], 'bounded-lsq error weights of [X, Y, Z, N] '
               'inside a priority level', length=4, lo=1e-6, hi=1e6, read_only=True),
         Param('thrust_curve', 'linear', "normalized command <-> thrust: linear through each "
@@ -108,7 +113,11 @@ class AllocatorNode(LeanNode):
             else:
                 lag = self.vehicle.six_dof.thruster_time_constant_s
         self.pipe = AllocationPipeline(
-            self.alloc, self.params['slew_rate'], self.params['max_wrench'], lag_time_constant_s=lag
+            self.alloc,
+            self.params['slew_rate'],
+            self.params['max_wrench'],
+            lag_time_constant_s=lag,
+            degraded_priority=self.params['degraded_dof_priority'],
         )
         self.pipe.thrusters_enabled = bool(self.params['thrusters_enabled_at_start'])
         self.dp_enabled = False
