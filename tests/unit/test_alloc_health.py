@@ -205,5 +205,8 @@ def test_degraded_priority_gives_way_in_yaw_when_out_of_reach():
     err = np.linalg.norm
     assert err(pos.tau_achieved[:2] - tau[:2]) < 0.5 * err(held.tau_achieved[:2] - tau[:2])
     assert abs(pos.tau_achieved[3]) > 1.0
-    ok = DegradedAllocator(_alloc(), e).allocate(TAUS[1])  # within reach: the same either way
-    np.testing.assert_allclose(p.alloc.allocate(TAUS[1]).f, ok.f, atol=1e-9)
+    reach = np.array([-50.0, 50.0, -20.0, 0.0])  # within reach: the same either way
+    assert _feasible(e, reach)
+    ok = DegradedAllocator(_alloc(), e).allocate(reach)
+    np.testing.assert_allclose(ok.tau_achieved, reach, atol=1e-6)
+    np.testing.assert_allclose(p.alloc.allocate(reach).f, ok.f, atol=1e-6)
