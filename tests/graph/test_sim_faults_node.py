@@ -91,3 +91,20 @@ def test_no_fault_no_injector(ctx):
         assert n.plant._gain is None
     finally:
         n.destroy_node()
+
+
+def test_run_time_schedule_change_restores_the_thrusters(ctx):
+    n = _node(ctx, faults=['thruster_dead:1@0'])
+    try:
+        u = np.full(6, 0.2)
+        n._cmd_u, n._cmd_ns = u, 0
+        _run_to(n, 0.1)
+        assert n.plant.thrust[0] == 0.0
+        # a sensor fault only: the thruster comes back
+        assert n.set_parameters([Parameter('faults', value=['dvl_lost@0'])])[0].successful
+        n._cmd_ns = n.sim_time_ns
+        _run_to(n, 0.2)
+        assert n.plant.thrust[0] == n.vehicle.normalized_to_thrust(u)[0]
+        assert n.plant._gain is None
+    finally:
+        n.destroy_node()

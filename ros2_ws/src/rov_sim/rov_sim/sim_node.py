@@ -305,10 +305,10 @@ class SimNode(LeanNode):
 
     def _set_faults(self, specs):
         inj = FaultInjector.from_specs(list(specs), seed=self.params['seed'])
+        if not inj.has_thruster_faults and self._thrust_gain is not None:
+            self.plant.set_thrust_gain(None)  # no thruster fault left: the healthy plant
+            self._thrust_gain = None
         if not inj.faults:
-            if self._thrust_gain is not None:
-                self.plant.set_thrust_gain(None)
-                self._thrust_gain = None
             self.faults = None if self.faults is None else inj.carry_state(self.faults)
             if self.faults is not None:
                 self.get_logger().info('faults: none')
