@@ -20,6 +20,14 @@ Thruster gate: service `thrusters/enable` (std_srvs/SetBool); while disabled eve
 on `thrusters/enabled` (std_msgs/Bool). `thrusters_enabled_at_start` (true in the sim suite) sets
 the state at start. A bridge to real thrusters must honour `thrusters/enabled` too (and zero its
 outputs when it is false or unknown).
+
+Thruster health: ``thrusters/health`` (sensor_msgs/JointState, latched; effort = the available
+fraction of thruster_1..6, position = known stuck commands, see the contract) re-poses the
+allocation over the thrusters that are left (allocation.AllocationPipeline.set_health): a dead
+thruster gets command 0 and no column, a weak one is commanded up to 1/effort of the thrust within
+its limits, a stuck one's force is subtracted from the demand; the achieved wrench is what the
+degraded thrusters deliver. A malformed health message is rejected with a logged reason and the
+previous health stays.
 """
 
 import numpy as np
@@ -50,6 +58,11 @@ def _specs():
               'with one common scale on saturation', choices=tuple(ALLOCATORS), read_only=True),
         Param('dof_priority', [2, 2, 1, 1], 'bounded-lsq priority level of [X, Y, Z, N] '
               '(1 = met first; the next level only within what keeps the previous ones)',
+              length=4, lo=1, hi=4, read_only=True),
+        Param('degraded_dof_priority', [1, 1, 1, 2], 'priority level of [X, Y, Z, N] while '
+              'thrusters/health reports a fault: position before heading (a demand the thrusters '
+              'left cannot meet gives way in yaw, the vehicle turns towards a heading where it '
+              'can hold station, instead of drifting off at the held heading)',
               length=4, lo=1, hi=4, read_only=True),
         Param('dof_weights', [1.0, 1.0, 1.0, 1.0], 'bounded-lsq error weights of [X, Y, Z, N] '
               'inside a priority level', length=4, lo=1e-6, hi=1e6, read_only=True),
@@ -101,7 +114,11 @@ class AllocatorNode(LeanNode):
             else:
                 lag = self.vehicle.six_dof.thruster_time_constant_s
         self.pipe = AllocationPipeline(
-            self.alloc, self.params['slew_rate'], self.params['max_wrench'], lag_time_constant_s=lag
+            self.alloc,
+            self.params['slew_rate'],
+            self.params['max_wrench'],
+            lag_time_constant_s=lag,
+            degraded_priority=self.params['degraded_dof_priority'],
         )
         self.pipe.thrusters_enabled = bool(self.params['thrusters_enabled_at_start'])
         self.dp_enabled = False
@@ -123,6 +140,11 @@ class AllocatorNode(LeanNode):
         self.pub_ach = self.create_publisher(WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, c.QOS_COMMAND)
         self.create_subscription(WrenchStamped, c.TOPIC_WRENCH, self._on_wrench, c.QOS_COMMAND)
         self.create_subscription(Bool, c.TOPIC_DP_ENABLED, self._on_enabled, c.QOS_LATCHED)
+        self.health = 'healthy'
+        self.rejected_health = 0
+        self.create_subscription(
+            JointState, c.TOPIC_THRUSTER_HEALTH, self._on_health, c.QOS_LATCHED
+        )
         self.pub_gate = self.create_publisher(Bool, c.TOPIC_THRUSTERS_ENABLED, c.QOS_LATCHED)
         self.create_service(
             SetBool, c.SRV_THRUSTERS_ENABLE, self._on_gate, qos_profile=c.QOS_SERVICE
@@ -180,6 +202,19 @@ class AllocatorNode(LeanNode):
                 self.get_logger().info('DP disabled: zero thrust, slew reset')
             self.active = False
             self._publish_zero(self.get_clock().now().to_msg())
+
+    def _on_health(self, msg):
+        try:
+            _t, effort, stuck = cv.thruster_health_from_msg(msg)
+            desc = self.pipe.set_health(effort, stuck)
+        except (cv.MessageError, ValueError) as e:
+            self.rejected_health += 1
+            self.get_logger().error(f'rejected thruster health ({e}); keeping: {self.health}')
+            return
+        if desc != self.health:
+            log = self.get_logger().info if desc == 'healthy' else self.get_logger().warn
+            log(f'thruster health: {desc}; allocating over the thrusters left')
+        self.health = desc
 
     def _on_wrench(self, msg):
         stamp = msg.header.stamp
