@@ -58,6 +58,7 @@ def test_every_kind_parses():
         'thruster_efficiency': 'thruster_efficiency:6=1@1',
         'usbl_lost': 'usbl_lost@1',
         'usbl_multipath': 'usbl_multipath=5@1',
+        'usbl_spoof': 'usbl_spoof:45=30@1+10',
         'dvl_lost': 'dvl_lost@1',
         'compass_step': 'compass_step=10@1',
         'depth_stuck': 'depth_stuck@1',
@@ -187,6 +188,18 @@ def test_usbl_multipath_offsets_the_fix():
     np.testing.assert_allclose(b.value, [1.0, 2.0, 3.0])
     (c,) = inj.apply_sensors([_m('usbl', 21.0, [1.0, 2.0, 3.0])])
     np.testing.assert_allclose(c.value, [1.0, 4.0, 3.0], atol=1e-12)
+
+
+def test_usbl_spoof_adds_fixes_and_leaves_the_genuine_ones():
+    inj = FaultInjector.from_specs(['usbl_spoof:90=30@10+2'])
+    genuine = _m('usbl', 10.5, [1.0, 2.0, 3.0])
+    assert inj.apply_sensors([genuine]) == [genuine]  # unchanged
+    assert inj.spoof_fixes(_ns(9.9), [1.0, 2.0, 3.0, 0.0]) == []
+    (f,) = inj.spoof_fixes(_ns(11.0), [1.0, 2.0, 3.0, 0.5])
+    assert f.name == 'usbl' and f.t_ns == _ns(11.0)
+    np.testing.assert_allclose(f.value, [1.0, 32.0, 3.0], atol=1e-12)
+    np.testing.assert_array_equal(f.sigma, genuine.sigma)  # as plausible as the genuine fixes
+    assert inj.spoof_fixes(_ns(12.0), [0, 0, 0, 0]) == [] and inj.spoofed == 1
 
 
 def test_compass_step_is_persistent_and_wrapped():

@@ -16,6 +16,10 @@ spec                         target / value            effect
                              [-1, 1]                   whatever it is told
 ``thruster_efficiency:N=E``  thruster, E in [0, 1]     thrust times E (fouled / worn)
 ``usbl_lost@T+D``            -                         no USBL fixes
+``usbl_spoof[:B]=X@T+D``     bearing B deg (default 0  a second source: one extra fix per
+                             = north), X m             frame (50 Hz), stamped at the frame
+                                                       time, the true position offset by X m
+                                                       towards B, the genuine fixes go on
 ``usbl_multipath[:B]=X@T``   bearing B deg (default 0  fixes offset by X m horizontally,
                              = north), X m             towards bearing B
 ``dvl_lost@T+D``             -                         no DVL messages (lost bottom lock)
@@ -54,6 +58,7 @@ THRUSTER_KINDS = ('thruster_dead', 'thruster_stuck', 'thruster_efficiency')
 SENSOR_KINDS = (
     'usbl_lost',
     'usbl_multipath',
+    'usbl_spoof',
     'dvl_lost',
     'compass_step',
     'depth_stuck',
@@ -70,6 +75,7 @@ _RULES = {
     'thruster_efficiency': ('thruster', (0.0, 1.0)),
     'usbl_lost': (None, None),
     'usbl_multipath': ('bearing?', (-1000.0, 1000.0)),
+    'usbl_spoof': ('bearing?', (-1000.0, 1000.0)),
     'dvl_lost': (None, None),
     'compass_step': (None, (-360.0, 360.0)),
     'depth_stuck': (None, None),
@@ -221,6 +227,9 @@ class FaultInjector:
         self._rng = np.random.default_rng(np.random.SeedSequence([int(seed), 17]))
         self._last_depth: Optional[np.ndarray] = None  # last depth value delivered unfaulted
         self.dropped = {s: 0 for s in SENSORS}
+        self.spoofed = 0  # extra USBL fixes made (usbl_spoof)
+        self._usbl_sigma = np.array([0.15, 0.15, 0.3])  # of the last genuine fix (the spoof's)
+        self.spoof_faults = [f for f in self.sensor_faults if f.kind == 'usbl_spoof']
 
     @classmethod
     def from_specs(cls, specs: Sequence[str], seed: int = 1, n_thrusters: int = N_THRUSTERS):
@@ -233,6 +242,8 @@ class FaultInjector:
             self._last_depth = other._last_depth
             self._rng = other._rng
             self.dropped = dict(other.dropped)
+            self.spoofed = other.spoofed
+            self._usbl_sigma = other._usbl_sigma
         return self
 
     # ------------------------------------------------------------------ thrusters
@@ -285,6 +296,8 @@ class FaultInjector:
         k = f.kind
         if k in ('usbl_lost', 'usbl_multipath'):
             return name == 'usbl'
+        if k == 'usbl_spoof':  # adds fixes (spoof_fixes), changes none
+            return False
         if k == 'dvl_lost':
             return name == 'dvl'
         if k == 'compass_step':
@@ -305,7 +318,25 @@ class FaultInjector:
                 out.append(m2)
         return out
 
+    def spoof_fixes(self, t_ns: int, eta) -> list:
+        """The spoofer's fixes at frame time t_ns (usbl_spoof): the true position offset by X m
+        towards bearing B, with the sigma of the genuine fixes (a plausible spoof)."""
+        from rov_sim.sensors.base import Measurement
+
+        out = []
+        for f in self.spoof_faults:
+            if f.active(t_ns):
+                b = math.radians(f.target or 0.0)
+                pos = np.asarray(eta[:3], dtype=float) + f.magnitude * np.array(
+                    [math.cos(b), math.sin(b), 0.0]
+                )
+                out.append(Measurement('usbl', int(t_ns), pos, self._usbl_sigma.copy()))
+                self.spoofed += 1
+        return out
+
     def _apply_one(self, m):
+        if m.name == 'usbl':
+            self._usbl_sigma = np.asarray(m.sigma, dtype=float)
         t = m.t_ns
         value, t_new, faulted = m.value, t, False
         for f in self.sensor_faults:

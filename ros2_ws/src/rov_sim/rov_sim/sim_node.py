@@ -520,21 +520,24 @@ class SimNode(LeanNode):
                 convert.thruster_command_to_msg(t_ns / NS, self._applied_u, self.get_name())
             )
         self._publish_health()
-        self._publish_sensors()
+        self._publish_sensors(frame=True)
         if self.pub_clock is not None:
             self.pub_clock.publish(ClockMsg(clock=stamp))
         self.frames += 1
         self._acked = False
         self._frame_wall_ns = now_ns
 
-    def _publish_sensors(self):
+    def _publish_sensors(self, frame: bool = False):
         t_ns = self.sim_time_ns
-        if t_ns < self.sensors.next_event_ns:
+        spoof = frame and self.faults is not None and self.faults.spoof_faults
+        if t_ns < self.sensors.next_event_ns and not spoof:
             return
         eta, nu = self.plant.eta, self.plant.nu
-        ms = self.sensors.sample(t_ns, eta, nu)
+        ms = self.sensors.sample(t_ns, eta, nu) if t_ns >= self.sensors.next_event_ns else []
         if self.faults is not None:
             ms = self.faults.apply_sensors(ms)
+            if spoof:
+                ms = ms + self.faults.spoof_fixes(t_ns, eta)
         for m in ms:
             t = m.t_ns / NS  # stamped at the measurement time (latency)
             stamp = convert.ns_to_stamp(m.t_ns)
