@@ -211,6 +211,12 @@ def parse_args(argv=None):
     ap.add_argument('--only', nargs='*', choices=sorted(CASES), help='cases to run')
     ap.add_argument('--tables-only', action='store_true', help='no runs: tables and figures')
     ap.add_argument('--md', default=os.path.join(RESULTS, 'faults.md'), help='table file')
+    ap.add_argument(
+        '--domain0',
+        type=int,
+        default=120,
+        help='ROS_DOMAIN_IDs from here (the kill cases 40 below): apart for parallel invocations',
+    )
     return ap.parse_args(argv)
 
 
@@ -327,8 +333,12 @@ def main(argv=None) -> int:
         ]
         kill = [(c.name, common + c.args) for c in cases if '--kill' in c.args]
         timeout = 20.0 * a.duration
-        rcs.update(runner.execute(sim, a.jobs, a.out, 'faults', domain0=120, timeout_s=timeout))
-        rcs.update(runner.execute(kill, 1, a.out, 'faults', domain0=110, timeout_s=timeout))
+        rcs.update(
+            runner.execute(sim, a.jobs, a.out, 'faults', domain0=a.domain0, timeout_s=timeout)
+        )
+        rcs.update(
+            runner.execute(kill, 1, a.out, 'faults', domain0=a.domain0 - 40, timeout_s=timeout)
+        )
     rows = [result(c, a.out, rcs.get(c.name, 0)) for c in cases]
     for r in rows:
         print(f'{r["case"]:<24} survived={r["survived"]!s:<5} {r["response"]}', flush=True)
