@@ -215,7 +215,7 @@ def parse_args(argv=None):
         '--domain0',
         type=int,
         default=120,
-        help='ROS_DOMAIN_IDs from here (the kill cases 40 below): apart for parallel invocations',
+        help='ROS_DOMAIN_IDs from here (the kill cases from 90 above): apart for parallel runs',
     )
     return ap.parse_args(argv)
 
@@ -337,7 +337,7 @@ def main(argv=None) -> int:
             runner.execute(sim, a.jobs, a.out, 'faults', domain0=a.domain0, timeout_s=timeout)
         )
         rcs.update(
-            runner.execute(kill, 1, a.out, 'faults', domain0=a.domain0 - 40, timeout_s=timeout)
+            runner.execute(kill, 1, a.out, 'faults', domain0=a.domain0 + 90, timeout_s=timeout)
         )
     rows = [result(c, a.out, rcs.get(c.name, 0)) for c in cases]
     for r in rows:
