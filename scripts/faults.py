@@ -220,6 +220,19 @@ def parse_args(argv=None):
     return ap.parse_args(argv)
 
 
+def _lockstep_timeouts(log_path):
+    """Frames the sim stepped without the allocator's ack (its shutdown line): 0 means the run
+    is the deterministic lockstep run; a loaded machine can make it > 0."""
+    import re
+
+    try:
+        with open(log_path) as f:
+            hits = re.findall(r'(\d+) lockstep timeouts', f.read())
+    except OSError:
+        return None
+    return int(hits[-1]) if hits else None
+
+
 def result(case: Case, outdir: str, rc) -> dict:
     pth = runner.paths(outdir, case.name)
     row = dict(case=case.name, what=case.what, returncode=rc)
@@ -252,6 +265,7 @@ def result(case: Case, outdir: str, rc) -> dict:
         if not case.checks:
             resp.append(f'held: N-E mean {row["ne_mean_m"]:.3f} m (limit {case.ne_limit} m)')
     row['ne_limit_m'] = case.ne_limit
+    row['lockstep_timeouts'] = _lockstep_timeouts(pth['log'])
     row['survived'] = bool(ok)
     row['response'] = '; '.join(resp)
     return row
