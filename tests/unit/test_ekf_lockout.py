@@ -120,3 +120,23 @@ def test_dvl_recovery_widens_the_position_so_the_usbl_is_not_locked_out_in_turn(
     assert not ekf.position_alarm()['active']
     x, _ = ekf.predict_to(30.0)
     assert abs(x[0] - 8.0) < 0.2, x[0]
+
+
+def test_a_stuck_depth_sensor_is_rejected_until_it_changes():
+    from rov_ekf.ekf import DEPTH, STUCK_SAMPLES
+
+    ekf = DpEkf()
+    R = _init(ekf)  # 20 identical depth readings: not yet stuck
+    assert ekf.stuck() == []
+    n = STUCK_SAMPLES[DEPTH]
+    res = []
+    for k in range(n):
+        t = 20.0 + 0.1 * (k + 1)
+        if k % 10 == 0:
+            ekf.update_usbl(t, np.array([0.0, 0.0, 5.0]), R)
+        res.append(ekf.update_depth(t, 5.0, 0.02**2))
+    stuck = [r for r in res if 'stuck' in r.reason]
+    assert stuck and not any(r.ok for r in stuck) and ekf.stuck() == [DEPTH]
+    assert ekf.stats[DEPTH].stuck == len(stuck)
+    assert ekf.update_depth(30.0, 5.01, 0.02**2).ok  # a new value: fused again
+    assert ekf.stuck() == []

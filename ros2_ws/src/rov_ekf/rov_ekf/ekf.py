@@ -146,6 +146,13 @@ DEFAULT_PROCESS_NOISE = dict(
 #: sensor fields (for the fuse masks)
 FIELDS = {USBL: ('N', 'E', 'D'), DVL: ('u', 'v', 'w'), DEPTH: ('D',), COMPASS: ('psi',)}
 
+#: a noisy sensor that repeats its reading exactly this many times in a row is stuck (a frozen
+#: pressure sensor, a driver that re-sends its last value): its readings are rejected until the
+#: value changes, and ``stuck()`` names it (the node's diagnostics WARN). Only the sensors listed
+#: (a DVL or compass at rest may legitimately repeat a quantised value less often than a
+#: pressure sensor with 0.2 mm resolution and 2 cm noise would; 50 = 5 s of the 10 Hz depth).
+STUCK_SAMPLES = {DEPTH: 50}
+
 #: plausibility limits: |value| above these is "absurd" (rejected with a reason)
 LIMITS = {USBL: 1.0e4, DVL: 10.0, DEPTH: 1.2e4, COMPASS: 1.0e3}
 #: a variance above this is absurd too (a sensor that says "I know nothing")
@@ -359,6 +366,7 @@ class SensorStats:
     duplicate: int = 0  # same sensor, same stamp: ignored (not counted as rejected)
     lockout_recoveries: int = 0  # fused by the lock-out recovery (GATE_LOCKOUT_COUNT; USBL rule)
     conflicting: int = 0  # same stamp as a buffered one but a different value (both kept)
+    stuck: int = 0  # rejected as a stuck sensor (STUCK_SAMPLES identical readings in a row)
     waiting: int = 0  # arrived before initialization
     last_t: Optional[float] = None  # stamp of the newest measurement seen
     last_reason: str = ''
@@ -501,6 +509,9 @@ class DpEkf(ExtendedKalmanFilter):
         if gates:
             for s, g in gates.items():
                 self.set_gate(s, g)
+        self.stuck_samples = dict(STUCK_SAMPLES)
+        self._last_z: Dict[str, np.ndarray] = {}
+        self._repeats: Dict[str, int] = {}
         self.usbl_recovery = dict(DEFAULT_USBL_RECOVERY)
         self.set_usbl_recovery(**(usbl_recovery or {}))
         self.buffer_s = float(buffer_s)
@@ -889,6 +900,21 @@ class DpEkf(ExtendedKalmanFilter):
         if isinstance(v, str):
             return self._reject(st, sensor, t, v, 'invalid')
         t, z, R = v
+        n_stuck = self.stuck_samples.get(sensor, 0)
+        if n_stuck:
+            last = self._last_z.get(sensor)
+            same = last is not None and np.array_equal(last, z)
+            self._repeats[sensor] = self._repeats.get(sensor, 0) + 1 if same else 0
+            self._last_z[sensor] = z.copy()
+            if self._repeats[sensor] + 1 >= n_stuck:
+                return self._reject(
+                    st,
+                    sensor,
+                    t,
+                    f'{sensor} stuck: {self._repeats[sensor] + 1} identical readings in a row '
+                    f'({np.array2string(z, precision=4)}); rejected until it changes',
+                    'stuck',
+                )
         if not self.sensor_cfg[sensor].enabled:
             st.last_reason = f'{sensor} disabled by configuration'
             return UpdateResult(False, st.last_reason, sensor, t)
@@ -1075,6 +1101,10 @@ class DpEkf(ExtendedKalmanFilter):
         else:
             self._lock = UsblLock(run, t_lock, cands, t_alarm, text, off, why, d2max)
         return recover
+
+    def stuck(self) -> List[str]:
+        """The sensors whose last readings were rejected as stuck (STUCK_SAMPLES)."""
+        return [s for s, n in self.stuck_samples.items() if n and self._repeats.get(s, 0) + 1 >= n]
 
     def position_alarm(self) -> Dict[str, object]:
         """The USBL alarm at the filter time: ``active`` while alarm_count or more fixes in a row

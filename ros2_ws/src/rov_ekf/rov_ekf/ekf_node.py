@@ -498,6 +498,7 @@ class EkfNode(LeanNode):
             KeyValue(key='usbl_lockout_verdict', value=alarm['verdict']),
             KeyValue(key='usbl_recoveries', value=str(self.ekf.stats[USBL].lockout_recoveries)),
             KeyValue(key='usbl_conflicting', value=str(self.ekf.stats[USBL].conflicting)),
+            KeyValue(key='stuck_sensors', value=' '.join(self.ekf.stuck())),
         ]
         health = self.ekf.covariance_health() if self.ekf.initialized else None
         if health is not None:
@@ -530,6 +531,9 @@ class EkfNode(LeanNode):
         elif alarm['active']:
             level = DiagnosticStatus.WARN
             msg = f'position alarm: {alarm["reason"]}: dead reckoning on DVL + compass'
+        elif self.ekf.stuck():
+            level = DiagnosticStatus.WARN
+            msg = f'stuck sensor rejected: {" ".join(self.ekf.stuck())} (identical readings)'
         else:
             usbl_age = self.ekf.t - (self.ekf.stats[USBL].last_t or self.ekf.t)
             rx = self.last_rx[USBL]
