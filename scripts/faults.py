@@ -118,6 +118,16 @@ def check_kill(rep, tr, row, case):
     row['dp_again_after_s'] = None if hold is None else round(hold[0] - T_FAULT, 2)
     ok = z <= ZERO_THRUST_LIMIT_S and back is not None and hold is not None
     txt = f'thrust zero after {z:.2f} s'
+    t = tr['t']
+    i0 = int(np.searchsorted(t, T_FAULT)) - 1
+    t1 = hold[0] if hold is not None else t[-1]
+    m = (t >= T_FAULT) & (t <= t1)
+    if i0 >= 0 and np.any(m) and np.isfinite(tr['sp_n'][i0]):
+        drift = float(np.max(np.hypot(tr['n'][m] - tr['sp_n'][i0], tr['e'][m] - tr['sp_e'][i0])))
+        rise = float(tr['sp_d'][i0] - np.min(tr['d'][m]))
+        row['drift_unpowered_m'] = drift
+        row['rise_unpowered_m'] = rise
+        txt += f' (unpowered until DP was back: drifted {drift:.1f} m, rose {rise:.1f} m)'
     if back is not None:
         txt += f', respawned after {back[0] - T_FAULT:.1f} s'
     txt += f', DP holding again after {hold[0] - T_FAULT:.1f} s' if hold else ', DP not back'
