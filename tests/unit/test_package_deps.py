@@ -152,6 +152,7 @@ PURE_MODULES = [
     'rov_ekf.ekf',
     'rov_dp_controller.laws',
     'rov_dp_controller.allocation',
+    'rov_dp_controller.fault_heading',
     'rov_dp_controller.slew',
     'rov_dp_controller.projection',
     'rov_dp_controller.reference_model',

@@ -4,7 +4,7 @@
     vehicle_file: ''                 # '' = rov_msgs_py/config/argus_mini.yaml
     allocator: bounded-lsq           # bounded-lsq | pseudo-inverse
     dof_priority: [2, 2, 1, 1]       # [X, Y, Z, N]: depth and heading first, then surge/sway
-    degraded_dof_priority: [1, 1, 1, 2]  # while thrusters/health reports a fault: position first
+    degraded_dof_priority: [1, 1, 1, 1]  # while thrusters/health reports a fault: one level (the controller's fault heading steers the turn)
     dof_weights: [1.0, 1.0, 1.0, 1.0]
     thrust_curve: linear             # linear (the 4-DOF plant) | vehicle (file curve / 6-DOF model)
     thrusters_enabled_at_start: true # sim suite: gate open; a bridge must honour thrusters/enabled

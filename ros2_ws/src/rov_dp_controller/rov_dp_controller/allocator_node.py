@@ -59,10 +59,13 @@ def _specs():
         Param('dof_priority', [2, 2, 1, 1], 'bounded-lsq priority level of [X, Y, Z, N] '
               '(1 = met first; the next level only within what keeps the previous ones)',
               length=4, lo=1, hi=4, read_only=True),
-        Param('degraded_dof_priority', [1, 1, 1, 2], 'priority level of [X, Y, Z, N] while '
-              'thrusters/health reports a fault: position before heading (a demand the thrusters '
-              'left cannot meet gives way in yaw, the vehicle turns towards a heading where it '
-              'can hold station, instead of drifting off at the held heading)',
+        Param('degraded_dof_priority', [1, 1, 1, 1], 'priority level of [X, Y, Z, N] while '
+              'thrusters/health reports a fault. Default one level: a demand the thrusters left '
+              'cannot meet is met in the least-squares sense over position and heading, so the '
+              "controller's fault heading (dp_controller fault_heading) steers the turn into a "
+              'heading the thrusters left can hold. [1, 1, 1, 2] (position before heading: the '
+              'yaw gives way, the vehicle weathervanes towards a holdable heading but overshoots '
+              'it) is the choice without the fault heading',
               length=4, lo=1, hi=4, read_only=True),
         Param('dof_weights', [1.0, 1.0, 1.0, 1.0], 'bounded-lsq error weights of [X, Y, Z, N] '
               'inside a priority level', length=4, lo=1e-6, hi=1e6, read_only=True),

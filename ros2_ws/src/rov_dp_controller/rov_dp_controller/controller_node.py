@@ -8,6 +8,18 @@ published, so the allocator watchdog zeroes thrust. The EKF's position alarm (it
 status ``position_alarm``: USBL fixes that the DVL-propagated motion contradicts are rejected and
 the estimate dead-reckons) is forwarded into dp/state (``position_alarm`` 1 / 0 and
 ``position_alarm_reason``, level WARN) and logged; DP keeps holding on the estimate.
+
+Fault heading (``fault_heading``, fault_heading.py): the controller follows ``thrusters/health``
+with the allocator's DegradedAllocator (same vehicle file, the allocator's default strategy).
+While the thrusters are healthy and DP holds, it estimates the horizontal environmental force in
+NED from the commanded wrench (EnvironmentForceFilter); when a fault is flagged (and on later
+health changes) the estimate freezes and, if the thrusters left cannot hold that force at the
+setpoint heading, the setpoint heading (position unchanged) moves into a holdable sector
+(``fault_heading_margin_deg`` inside it; the first sector the way the current turns the
+vehicle), through the setpoint path (the
+reference model turns the vehicle): station first, heading second. While degraded, operator
+setpoints (topic, parameter, dp/hold, engage) with an unholdable heading are adjusted the same
+way (logged). Health back to all 1.0: logged, the heading stays (the operator decides).
 """
 
 import math
@@ -17,9 +29,17 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.event_handler import SubscriptionEventCallbacks
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
+from rov_dp_controller import fault_heading as fh
+from rov_dp_controller.allocation import (
+    DegradedAllocator,
+    holding_headings,
+    make_allocator,
+    validate_health,
+)
 from rov_dp_controller.laws import (
     GAIN_KEYS,
     RESET_KEYS,
@@ -100,6 +120,13 @@ PSI_ABS_MAX = 1.0e5
 #: clip of the law output (N, N m): far above any thruster set of this class (the allocator clips
 #: to what the thrusters can give)
 MAX_WRENCH_MAX = 1.0e5
+
+#: the allocator's defaults (allocator_node.py): strategy, [X, Y, Z, N] priorities, healthy and
+#: degraded; the holdable headings do not depend on the priorities (an exact allocation within
+#: the limits exists or not), only on the strategy, the vehicle file and the thrust curve
+FAULT_ALLOCATOR = 'bounded-lsq'
+FAULT_DOF_PRIORITY = [2, 2, 1, 1]
+FAULT_DEGRADED_PRIORITY = [1, 1, 1, 2]
 
 ACHIEVED_MAX_AGE_S = 0.1  # an achieved wrench older than this is not used for anti-windup
 MAX_DT = 0.5  # a gap longer than this restarts the step instead of integrating it
@@ -198,6 +225,18 @@ def _specs():
               '(Psi_hat := psi_hat_initial, Theta_hat := 0, integrators) as on an enable: '
               'estimates adapted under other gains are not recoverable under the new ones '
               '(docs/architecture.md, Safety layers)'),
+        Param('fault_heading', True, 'after a thruster fault flagged on thrusters/health: if '
+              'the thrusters left cannot hold the estimated environmental force at the setpoint '
+              'heading, move the setpoint heading (position kept) into a sector they can hold, the '
+              'first one the way the current turns the vehicle (fault_heading.fault_heading; '
+              'station first, heading second); operator setpoints while degraded are adjusted '
+              'the same way'),
+        Param('fault_heading_margin_deg', fh.MARGIN_DEG_DEFAULT, 'fault heading: how far '
+              'inside a holdable sector the heading is put (deg; the sector centre if it is '
+              'narrower than twice this)', lo=0.0, hi=90.0),
+        Param('environment_time_constant_s', fh.ENV_TIME_CONSTANT_S_DEFAULT, 'fault heading: '
+              'time constant of the environmental force estimate (low-pass of the commanded '
+              'horizontal force in NED while DP holds on healthy thrusters)', lo=1.0, hi=3600.0),
         Param('state_rate_hz', 10.0, 'dp/state and dp/estimates rate (message time)',
               lo=0.1, hi=100.0),
     ]
@@ -265,7 +304,16 @@ class ControllerNode(LeanNode):
             ],
         )
         p = self.params
-        self.gz_vehicle = float(load_vehicle(p['vehicle_file'] or DEFAULT_VEHICLE_FILE).g[2])
+        self.vehicle = load_vehicle(p['vehicle_file'] or DEFAULT_VEHICLE_FILE)
+        self.gz_vehicle = float(self.vehicle.g[2])
+        # fault heading: thrusters/health, the environmental force estimate, the sectors
+        self.env_force = fh.EnvironmentForceFilter(p['environment_time_constant_s'])
+        self._healthy_alloc = None  # built on the first fault
+        self.degraded = None  # DegradedAllocator while thrusters/health reports a fault
+        self.health = 'healthy'
+        self.rejected_health = 0
+        self.fault_sectors = None  # holdable headings (deg) at the frozen force estimate
+        self.fault_heading_deg = None  # the heading the fault logic holds (deg) while degraded
         self.ref_model = ReferenceModel(p['ref_omega'], p['ref_zeta'])
         self.law = make_law(p['controller'], self._gain_dict())
         self._gains_applied = {k: p[k] for k in RESET_KEYS}  # to see a real change
@@ -289,6 +337,9 @@ class ControllerNode(LeanNode):
         )
         self.create_subscription(
             WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self._on_achieved, c.QOS_COMMAND
+        )
+        self.create_subscription(
+            JointState, c.TOPIC_THRUSTER_HEALTH, self._on_health, c.QOS_LATCHED
         )
         self._ekf_diag_name = f'{self.get_namespace().rstrip("/")}/{c.NODE_EKF}'
         self.create_subscription(
@@ -340,8 +391,11 @@ class ControllerNode(LeanNode):
             if self._internal_set:
                 return
             eta_r = self._validate_setpoint(self._param_setpoint(value))
-            self.eta_r = eta_r
+            adj = self._fault_adjust(eta_r, 'setpoint parameter')
+            self.eta_r = adj
             self.ref_model.end_braking()
+            if adj is not eta_r:
+                self._set_setpoint_param(adj)
             self.get_logger().info(f'new setpoint {self._fmt(eta_r)}')
             self._publish_state(force=True)
         elif name == 'gz_prior_from_vehicle':
@@ -370,6 +424,11 @@ class ControllerNode(LeanNode):
             self.law = law
             self.t_prev = None
             self.get_logger().info(f'controller switched to {value} (states reset)')
+        elif name == 'environment_time_constant_s':
+            self.env_force.time_constant_s = float(value)
+        elif name in ('fault_heading', 'fault_heading_margin_deg'):
+            if self.degraded is not None:
+                self._apply_fault_heading(f'{name} {value}')
         elif name in ('ref_omega', 'ref_zeta'):
             self.ref_model.set_params(self.params['ref_omega'], self.params['ref_zeta'])
 
@@ -409,6 +468,7 @@ class ControllerNode(LeanNode):
         except ValueError as e:  # MessageError is a ValueError
             self.get_logger().warn(f'setpoint rejected: {e}; keeping the old one')
             return
+        eta_r = self._fault_adjust(eta_r, 'setpoint')
         self.eta_r = eta_r
         self.ref_model.end_braking()
         self._set_setpoint_param(eta_r)
@@ -433,6 +493,135 @@ class ControllerNode(LeanNode):
             self.get_logger().info('EKF position alarm cleared')
         if a[0] != was:
             self._publish_state(force=True)
+
+    # ------------------------------------------------------------------ fault heading
+    def _on_health(self, msg):
+        """thrusters/health: follow the allocator's re-allocation; on a (changed) fault, freeze
+        the environment estimate and move the heading if it cannot be held."""
+        try:
+            _t, effort, stuck = cv.thruster_health_from_msg(msg)
+            reason = validate_health(effort, stuck, self.vehicle.B.shape[1])
+            if reason is not None:
+                raise ValueError(reason)
+        except ValueError as e:  # MessageError is a ValueError
+            self.rejected_health += 1
+            self.get_logger().error(f'rejected thruster health ({e}); keeping: {self.health}')
+            return
+        e = np.asarray(effort, dtype=float)
+        if np.all(e == 1.0) and not np.any(np.asarray(stuck) != 0.0):
+            if self.degraded is not None:
+                h = math.degrees(self.eta_r[3]) if self.eta_r is not None else float('nan')
+                self.get_logger().info(
+                    f'thruster health restored (was: {self.health}): the setpoint heading stays '
+                    f'{h:.1f} deg (the operator decides); environment estimate resumes'
+                )
+                self.degraded = None
+                self.fault_sectors = None
+                self.fault_heading_deg = None
+                self.health = 'healthy'
+                self.env_force.thaw()
+                self._publish_state(force=True)
+            return
+        if self._healthy_alloc is None:
+            v = self.vehicle
+            self._healthy_alloc = make_allocator(
+                FAULT_ALLOCATOR, v.B, v.f_min, v.f_max, priority=FAULT_DOF_PRIORITY
+            )
+        alloc = DegradedAllocator(self._healthy_alloc, e, stuck, priority=FAULT_DEGRADED_PRIORITY)
+        desc = alloc.describe()
+        if self.degraded is not None and desc == self.health:
+            return
+        self.degraded = alloc
+        self.health = desc
+        self.env_force.freeze()
+        F = self.env_force.force
+        self.fault_sectors = None if F is None else holding_headings(alloc, F)
+        self._apply_fault_heading(desc)
+
+    def _holdable(self, heading_deg):
+        return fh.fault_heading(
+            self.degraded,
+            self.env_force.force,
+            heading_deg,
+            self.params['fault_heading_margin_deg'],
+            sectors=self.fault_sectors,
+        )
+
+    @staticmethod
+    def _fmt_sectors(sectors):
+        return (
+            ', '.join(f'{fh.wrap_deg(lo):.0f}..{fh.wrap_deg(hi):.0f}' for lo, hi in sectors)
+            or 'none'
+        )
+
+    def _apply_fault_heading(self, cause: str):
+        """Move the active setpoint's heading into a holdable sector (position unchanged)."""
+        log = self.get_logger()
+        F = self.env_force.force
+        if F is None or self.fault_sectors is None:
+            self.fault_heading_deg = None
+            log.warn(
+                f'{cause}: no estimate of the environmental force (DP has not held on healthy '
+                'thrusters): heading kept'
+            )
+            self._publish_state(force=True)
+            return
+        if self.eta_r is None:
+            return
+        h0 = math.degrees(float(self.eta_r[3]))
+        h = self._holdable(h0)
+        force = f'[{F[0]:.1f}, {F[1]:.1f}] N (NED)'
+        if h is None:
+            self.fault_heading_deg = None
+            log.warn(
+                f'{cause}: no heading lets the thrusters left hold the estimated environmental '
+                f'force {force}: heading {h0:.1f} deg kept, station may be lost'
+            )
+        elif not self.params['fault_heading']:
+            self.fault_heading_deg = None
+            if h != h0:
+                log.warn(
+                    f'{cause}: the thrusters left cannot hold {force} at heading {h0:.1f} deg '
+                    f'(holdable: {self._fmt_sectors(self.fault_sectors)} deg); fault_heading is '
+                    'off: heading kept'
+                )
+        elif h == h0:
+            self.fault_heading_deg = h
+            log.info(f'{cause}: heading {h0:.1f} deg holds {force} with the thrusters left')
+        else:
+            self.fault_heading_deg = h
+            eta_r = np.array(self.eta_r, dtype=float)
+            eta_r[3] = math.radians(h)
+            self.eta_r = eta_r
+            self.ref_model.end_braking()
+            self._set_setpoint_param(eta_r)
+            log.warn(
+                f'{cause}: heading {h0:.1f} -> {h:.1f} deg so that the thrusters left hold the '
+                f'current (environmental force {force}; holdable headings '
+                f'{self._fmt_sectors(self.fault_sectors)} deg; fault_heading)'
+            )
+        self._publish_state(force=True)
+
+    def _fault_adjust(self, eta_r, source: str):
+        """An operator setpoint while degraded: the same setpoint with its heading moved into a
+        holdable sector (logged), or eta_r itself (healthy, fault_heading off, holdable, no
+        estimate, or no heading holds)."""
+        if self.degraded is None or not self.params['fault_heading'] or not self.fault_sectors:
+            return eta_r
+        h0 = math.degrees(float(eta_r[3]))
+        h = self._holdable(h0)
+        if h is None or h == h0:
+            if h is not None:
+                self.fault_heading_deg = h
+            return eta_r
+        out = np.array(eta_r, dtype=float)
+        out[3] = math.radians(h)
+        self.fault_heading_deg = h
+        self.get_logger().warn(
+            f'{source}: heading {h0:.1f} deg cannot be held with {self.health}: using {h:.1f} '
+            '(fault_heading; position as given)'
+        )
+        return out
 
     def _fresh_odom(self) -> bool:
         if self.odom is None or self.odom_rx_ns is None:
@@ -499,6 +688,8 @@ class ControllerNode(LeanNode):
         out = cv.wrench_to_msg(t, tau)
         out.header.stamp = msg.header.stamp  # exact stamp for the lockstep ack
         self.pub_wrench.publish(out)
+        if self.degraded is None:  # the environment estimate, on healthy thrusters only
+            self.env_force.update(t, float(eta[3]), float(tau[0]), float(tau[1]))
         self._publish_state(t=t)
 
     # ------------------------------------------------------------------ mode
@@ -509,10 +700,14 @@ class ControllerNode(LeanNode):
             # the reference brakes the moving vehicle; its stop point is the setpoint
             stop = self.ref_model.start_braking(eta, J(float(eta[3])) @ nu, T)
             self.eta_r = self._clamp_ws(stop)
+            adj = self._fault_adjust(self.eta_r, 'dp/enable')
+            if adj is not self.eta_r:
+                self.ref_model.end_braking()  # a new heading: eq. 43 from the braking state
+                self.eta_r = adj
             self._set_setpoint_param(self.eta_r)
         else:
             if latch:
-                self.eta_r = self._clamp_ws(eta)
+                self.eta_r = self._fault_adjust(self._clamp_ws(eta), 'dp/enable')
                 self._set_setpoint_param(self.eta_r)
             self.ref_model.reset(eta)
         if self.params['reset_estimates_on_enable']:
@@ -569,7 +764,7 @@ class ControllerNode(LeanNode):
         if not self.enabled:
             self._engage(latch=True)
         else:
-            self.eta_r = self._clamp_ws(self.odom[1])
+            self.eta_r = self._fault_adjust(self._clamp_ws(self.odom[1]), 'dp/hold')
             self._set_setpoint_param(self.eta_r)
             self._publish_state(force=True)
         res.success, res.message = True, f'holding {self._fmt(self.eta_r)}'
@@ -607,6 +802,13 @@ class ControllerNode(LeanNode):
         v['position_alarm'] = int(alarm)
         if alarm:
             v['position_alarm_reason'] = why
+        if self.degraded is not None:
+            v['thruster_health'] = self.health
+            if self.env_force.force is not None:
+                v['environment_force_n'] = float(self.env_force.force[0])
+                v['environment_force_e'] = float(self.env_force.force[1])
+            if self.fault_heading_deg is not None:
+                v['fault_heading_deg'] = float(self.fault_heading_deg)
         if self.eta_r is not None:
             v.update(
                 setpoint_n=float(self.eta_r[0]),

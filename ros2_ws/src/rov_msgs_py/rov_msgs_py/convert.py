@@ -520,6 +520,10 @@ DP_STATE_KEYS = (
     'anti_windup_dofs',
     'position_alarm',
     'position_alarm_reason',
+    'thruster_health',
+    'environment_force_n',
+    'environment_force_e',
+    'fault_heading_deg',
     'reason',
 )
 

@@ -1,0 +1,61 @@
+"""Fault heading, the launcher as a user runs it: thruster 1 dies at t = 30 s in the
+station-keeping scenario (50/50 N current, field noise) and the sim flags it on thrusters/health.
+At the held heading 0 the three thrusters left cannot hold the current; the controller turns
+the setpoint heading into a holdable sector (49..98 deg: 64 deg, 15 deg inside its edge) and the
+vehicle keeps station there."""
+
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+LAUNCH = os.path.join(ROOT, 'scripts', 'launch.py')
+
+
+def test_dead_thruster_turns_to_a_holdable_heading(tmp_path):
+    rep, trace = tmp_path / 'r.json', tmp_path / 't.csv'
+    domain = 60 + os.getpid() % 20
+    cmd = [
+        sys.executable,
+        LAUNCH,
+        '--speed',
+        '0',
+        '--quiet',
+        '--duration',
+        '120',
+        '--noise',
+        'field',
+        '--faults',
+        'thruster_dead:1@30',
+        '--thruster-health',
+        '--domain-id',
+        str(domain),
+        '--report',
+        str(rep),
+        '--trace',
+        str(trace),
+    ]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    assert 'thruster_1 dead: heading 0.' in p.stderr
+    assert '-> 64.0 deg so that the thrusters left hold the current' in p.stderr, p.stderr[-3000:]
+    r = json.loads(rep.read_text())
+    assert r['ne_mean_m'] < 0.15, r
+    rows = list(csv.DictReader(trace.open()))
+    late = [row for row in rows if float(row['t']) >= 90.0]
+    assert late
+    for row in late:
+        # the setpoint heading moved into the sector, the vehicle holds it and the position
+        assert abs(math.degrees(float(row['sp_psi'])) - 64.0) < 1e-6
+        psi = math.degrees(float(row['psi']))
+        assert 49.0 <= psi <= 98.0, psi
+        ne = math.hypot(float(row['n']) - float(row['sp_n']), float(row['e']) - float(row['sp_e']))
+        assert ne < 0.3, (row['t'], ne)
+    # the position setpoint did not move
+    first = next(row for row in rows if float(row['t']) >= 20.0)
+    assert float(late[-1]['sp_n']) == float(first['sp_n'])
+    assert float(late[-1]['sp_e']) == float(first['sp_e'])
