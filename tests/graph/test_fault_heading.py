@@ -1,13 +1,14 @@
 """Fault heading, the launcher as a user runs it: thruster 1 dies at t = 30 s in the
 station-keeping scenario (50/50 N current, field noise) and the sim flags it on thrusters/health.
 At the held heading 0 the three thrusters left cannot hold the current; the controller turns
-the setpoint heading into a holdable sector (49..98 deg: 64 deg, 15 deg inside its edge) and the
+the setpoint heading into a holdable sector (about 49..98 deg: about 64 deg, 15 deg inside) and the
 vehicle keeps station there."""
 
 import csv
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 
@@ -41,8 +42,15 @@ def test_dead_thruster_turns_to_a_holdable_heading(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
-    assert 'thruster_1 dead: heading 0.' in p.stderr
-    assert '-> 64.0 deg so that the thrusters left hold the current' in p.stderr, p.stderr[-3000:]
+    m = re.search(
+        r'thruster_1 dead: heading (-?[0-9.]+) -> (-?[0-9.]+) deg so that the thrusters left '
+        r'hold the current',
+        p.stderr,
+    )
+    assert m, p.stderr[-3000:]
+    # the estimate after 25 s of DP is close to the 50/50 N current: about 15 deg inside 49
+    h = float(m.group(2))
+    assert abs(float(m.group(1))) < 2.0 and 60.0 <= h <= 68.0, m.group(0)
     r = json.loads(rep.read_text())
     assert r['ne_mean_m'] < 0.15, r
     rows = list(csv.DictReader(trace.open()))
@@ -50,7 +58,7 @@ def test_dead_thruster_turns_to_a_holdable_heading(tmp_path):
     assert late
     for row in late:
         # the setpoint heading moved into the sector, the vehicle holds it and the position
-        assert abs(math.degrees(float(row['sp_psi'])) - 64.0) < 1e-6
+        assert abs(math.degrees(float(row['sp_psi'])) - h) < 0.01  # trace precision
         psi = math.degrees(float(row['psi']))
         assert 49.0 <= psi <= 98.0, psi
         ne = math.hypot(float(row['n']) - float(row['sp_n']), float(row['e']) - float(row['sp_e']))

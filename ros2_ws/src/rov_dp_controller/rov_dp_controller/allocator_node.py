@@ -63,9 +63,9 @@ def _specs():
               'thrusters/health reports a fault. Default one level: a demand the thrusters left '
               'cannot meet is met in the least-squares sense over position and heading, so the '
               "controller's fault heading (dp_controller fault_heading) steers the turn into a "
-              'heading the thrusters left can hold. [1, 1, 1, 2] (position before heading: the '
-              'yaw gives way, the vehicle weathervanes towards a holdable heading but overshoots '
-              'it) is the choice without the fault heading',
+              'heading the thrusters left can hold (without it the vehicle weathervanes to the '
+              'edge of such a sector). [1, 1, 1, 2] = position before heading: the yaw gives way '
+              'entirely, the vehicle overshoots the sector and keeps swinging',
               length=4, lo=1, hi=4, read_only=True),
         Param('dof_weights', [1.0, 1.0, 1.0, 1.0], 'bounded-lsq error weights of [X, Y, Z, N] '
               'inside a priority level', length=4, lo=1e-6, hi=1e6, read_only=True),
