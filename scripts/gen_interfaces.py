@@ -143,6 +143,8 @@ def parse_args(argv=None):
 
 def main(argv=None) -> int:
     a = parse_args(argv)
+    # it starts every node briefly to read its parameters: never on a vehicle's domain 0
+    os.environ.setdefault('ROS_DOMAIN_ID', '231')
     text = generate()
     readme = readme_with(text)
     if a.check:
