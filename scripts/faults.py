@@ -12,7 +12,8 @@ Writes the JSON ``{"cases": [{"case", "ne_mean_m", "ne_max_m", "heading_rms_deg"
 "response", ...}]}``, docs/results/faults.md and docs/results/faults_*.png.
 
 A case *survived* when its run ended normally, the N-E error never exceeded ``DIVERGED_NE_M``,
-the vehicle never left NE_MAX_LIMIT_M (1 m) around its setpoint, and its own criteria hold
+the vehicle never left NE_MAX_LIMIT_M (1 m) around its setpoint, its depth error rms stayed
+within DOWN_RMS_LIMIT_M (0.25 m), and its own criteria hold
 (listed per case in the table): the mean N-E error within its limit
 (0.15 m for a flagged dead thruster, 0.25 m otherwise), for estimate faults the estimate kept
 within 1 m of the truth and the alarm raised, after a USBL outage a recovery jump of at most 3
@@ -35,6 +36,7 @@ T_FAULT = 60.0
 DIVERGED_NE_M = 5.0
 NE_MAX_LIMIT_M = 1.0  # a net cage: the vehicle must never leave 1 m around its setpoint
 NE_LIMIT_M = 0.25
+DOWN_RMS_LIMIT_M = 0.25  # depth held too
 NE_LIMIT_DEAD_FLAGGED_M = 0.15
 EST_LIMIT_M = 1.0
 JUMP_LIMIT_SIGMA = 3.0
@@ -270,6 +272,9 @@ def result(case: Case, outdir: str, rc) -> dict:
         elif row['ne_max_m'] > NE_MAX_LIMIT_M:
             ok = False
             resp.append(f'ne_max {row["ne_max_m"]:.2f} m > {NE_MAX_LIMIT_M} m')
+        if row['down_rms_m'] is not None and row['down_rms_m'] > DOWN_RMS_LIMIT_M:
+            ok = False
+            resp.append(f'depth rms {row["down_rms_m"]:.2f} m > {DOWN_RMS_LIMIT_M} m')
         if row['ne_mean_m'] is not None and row['ne_mean_m'] > case.ne_limit:
             ok = False
             resp.append(f'ne_mean {row["ne_mean_m"]:.3f} m > {case.ne_limit} m')
