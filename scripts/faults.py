@@ -51,6 +51,7 @@ class Case:
     ne_limit: float = NE_LIMIT_M
     checks: List[Callable] = field(default_factory=list)  # f(rep, tr, row) -> (ok, text)
     window: tuple = (T_FAULT, T_FAULT)  # the fault's span (for the estimate checks, plots)
+    note: str = ''  # the defined response, in words (the table's response column)
 
 
 def _est_error(tr, t0, t1):
@@ -150,6 +151,7 @@ def _thruster_cases():
                     f'thruster {n} {what}, flagged on thrusters/health',
                     ['--faults', spec, '--thruster-health'],
                     ne_limit=NE_LIMIT_DEAD_FLAGGED_M if kind == 'dead' else NE_LIMIT_M,
+                    note='re-allocation over the thrusters left; fault heading if needed',
                 )
             )
     return out
@@ -168,6 +170,8 @@ def _cases():
             'USBL lost for 60 s',
             ['--faults', f'usbl_lost@{T:g}+60'],
             checks=[check_recovery_jump, check_estimate(limit=3.0, settle_s=10.0)],
+            note='dead reckoning on DVL + compass, sigma grows; EKF diagnostics WARN after 5 s '
+            'without a fix',
             window=(T, T + 60.0),
         ),
         Case(
@@ -175,6 +179,8 @@ def _cases():
             '10 s burst of multipath fixes 5 m off',
             ['--faults', f'usbl_multipath=5@{T:g}+10'],
             checks=[check_estimate(), check_alarm],
+            note='ghost fixes locked out (not consistent with the dead reckoning); position alarm '
+            'on /diagnostics and dp/state; DP holds on dead reckoning',
             window=(T, T + 10.0),
         ),
         Case(
@@ -182,15 +188,53 @@ def _cases():
             'USBL spoof: fixes 30 m off at 50 Hz for 10 s between the genuine ones',
             ['--faults', f'usbl_spoof=30@{T:g}+10'],
             checks=[check_estimate(), check_alarm],
+            note='spoofed fixes gated; every genuine fix ends the lock-out; position alarm',
             window=(T, T + 10.0),
         ),
-        Case('dvl-lost-30s', 'DVL lost for 30 s', _f(f'dvl_lost@{T:g}+30'), window=(T, T + 30.0)),
-        Case('compass-step-20deg', 'compass steps by 20 deg', _f(f'compass_step=20@{T:g}')),
-        Case('depth-stuck', 'depth sensor stuck', _f(f'depth_stuck@{T:g}')),
-        Case('usbl-clock-2s-late', 'USBL clock 2 s behind', _f(f'clock_offset:usbl=-2@{T:g}')),
-        Case('usbl-clock-2s-ahead', 'USBL clock 2 s ahead', _f(f'clock_offset:usbl=2@{T:g}')),
-        Case('dvl-clock-2s-late', 'DVL clock 2 s behind', _f(f'clock_offset:dvl=-2@{T:g}')),
-        Case('sensor-loss-10pct', '10 % loss on every sensor topic', _f('transport_loss=10@0')),
+        Case(
+            'dvl-lost-30s',
+            'DVL lost for 30 s',
+            _f(f'dvl_lost@{T:g}+30'),
+            window=(T, T + 30.0),
+            note='USBL-only position, velocity from the kinematic model',
+        ),
+        Case(
+            'compass-step-20deg',
+            'compass steps by 20 deg',
+            _f(f'compass_step=20@{T:g}'),
+            note='the step is gated, then accepted after 10 readings: the compass is the only '
+            'heading reference, so the true heading ends up off by the step',
+        ),
+        Case(
+            'depth-stuck',
+            'depth sensor stuck',
+            _f(f'depth_stuck@{T:g}'),
+            note='50 identical readings: rejected as stuck, diagnostics WARN; depth from the USBL',
+        ),
+        Case(
+            'usbl-clock-2s-late',
+            'USBL clock 2 s behind',
+            _f(f'clock_offset:usbl=-2@{T:g}'),
+            note='late fixes re-filtered from the 3 s replay buffer',
+        ),
+        Case(
+            'usbl-clock-2s-ahead',
+            'USBL clock 2 s ahead',
+            _f(f'clock_offset:usbl=2@{T:g}'),
+            note='fixes stamped ahead of the clock dropped with a logged reason: dead reckoning',
+        ),
+        Case(
+            'dvl-clock-2s-late',
+            'DVL clock 2 s behind',
+            _f(f'clock_offset:dvl=-2@{T:g}'),
+            note='late DVL samples re-filtered from the replay buffer',
+        ),
+        Case(
+            'sensor-loss-10pct',
+            '10 % loss on every sensor topic',
+            _f('transport_loss=10@0'),
+            note='the filter fuses what arrives',
+        ),
     ]
     for node in ('ekf', 'dp_controller', 'thrust_allocator'):
         cases.append(
@@ -208,6 +252,7 @@ def _cases():
                 ],  # fmt: skip
                 ne_limit=NE_LIMIT_M,
                 checks=[check_kill],
+                note='thrusters gate and DP off at once, respawn with backoff, dp/hold when back',
             )
         )
     return {c.name: c for c in cases}
@@ -284,6 +329,8 @@ def result(case: Case, outdir: str, rc) -> dict:
             resp.append(txt if c_ok else f'FAILED: {txt}')
         if not case.checks:
             resp.append(f'held: N-E mean {row["ne_mean_m"]:.3f} m (limit {case.ne_limit} m)')
+    if case.note:
+        resp.insert(0, case.note)
     row['ne_limit_m'] = case.ne_limit
     row['lockstep_timeouts'] = _lockstep_timeouts(pth['log'])
     row['survived'] = bool(ok)

@@ -424,6 +424,8 @@ class NodeLossResponse:
 
     def node_died(self, name: str):
         self.lost.add(name)
+        if name == c.NODE_CONTROLLER:  # its last latched dp/state no longer holds
+            self.node.dp_state = dict(self.node.dp_state, mode='lost')
         self._log(f'node {name} died: thrusters gate off, DP off')
         self.queue.clear()
         deadline = time.monotonic() + 5.0
