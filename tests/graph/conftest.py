@@ -355,3 +355,34 @@ def ctx():
     rclpy.init(context=context)
     yield context
     rclpy.shutdown(context=context)
+
+
+@pytest.fixture(scope='module')
+def rclpy_default():
+    """rclpy's default context for a module's nodes (``pytestmark = usefixtures(...)``)."""
+    import rclpy
+
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+@pytest.fixture
+def station_keeping():
+    """Factory: the one-process station-keeping suite (field noise, seed 3, --speed 0) with a
+    test node made by ``probe(suite)`` (it has ``.node``) -> (suite, probe); closed after."""
+    from rov_bringup import mission, suite
+
+    made = []
+
+    def make(probe):
+        sc = mission.get_scenario('station-keeping')
+        s = suite.InProcessSuite(sc, suite.scenario_overrides(sc, noise='field', seed=3, speed=0.0))
+        p = probe(s)
+        made.append((s, p))
+        return s, p
+
+    yield make
+    for s, p in made:
+        p.node.destroy_node()
+        s.close()

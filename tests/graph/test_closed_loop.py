@@ -15,7 +15,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from rov_bringup import mission, rovctl, suite
+from rov_bringup import rovctl
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 from rov_msgs_py.kinematics import wrap_angle_array
@@ -55,14 +55,8 @@ class Probe:
 
 
 @pytest.fixture
-def graph():
-    sc = mission.get_scenario('station-keeping')
-    per_node = suite.scenario_overrides(sc, noise='field', seed=3, speed=0.0)
-    s = suite.InProcessSuite(sc, per_node)
-    probe = Probe(s)
-    yield s, probe
-    probe.node.destroy_node()
-    s.close()
+def graph(station_keeping):
+    return station_keeping(Probe)
 
 
 def test_setpoint_change_converges_and_dp_off_zeroes_thrust(graph):

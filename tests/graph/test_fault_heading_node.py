@@ -5,19 +5,13 @@ import math
 
 import numpy as np
 import pytest
-import rclpy
 from rclpy.parameter import Parameter
 
 from rov_dp_controller.controller_node import ControllerNode
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 
-
-@pytest.fixture(scope='module', autouse=True)
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
+pytestmark = pytest.mark.usefixtures('rclpy_default')
 
 
 @pytest.fixture

@@ -16,7 +16,6 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from rov_bringup import mission, suite
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 
@@ -67,14 +66,8 @@ class Spoofer:
 
 
 @pytest.fixture
-def graph():
-    sc = mission.get_scenario('station-keeping')
-    per_node = suite.scenario_overrides(sc, noise='field', seed=3, speed=0.0)
-    s = suite.InProcessSuite(sc, per_node)
-    sp = Spoofer(s)
-    yield s, sp
-    sp.node.destroy_node()
-    s.close()
+def graph(station_keeping):
+    return station_keeping(Spoofer)
 
 
 def test_usbl_spoof_is_not_followed_and_raises_the_alarm(graph):
