@@ -33,6 +33,7 @@ def test_thruster_faults_reach_the_plant_and_health_is_flagged(ctx):
         ctx,
         faults=['thruster_dead:1@1', 'thruster_stuck:2=0.5@1', 'thruster_efficiency:3=0.5@1+1'],
         publish_thruster_health=True,
+        command_timeout_s=60.0,  # the hand-set command stays fresh (the default 0.4 s would not)
     )
     try:
         health = _record(n.pub_health)
