@@ -328,7 +328,7 @@ def result(case: Case, outdir: str, rc) -> dict:
             ok = ok and c_ok
             resp.append(txt if c_ok else f'FAILED: {txt}')
         if not case.checks:
-            resp.append(f'held: N-E mean {row["ne_mean_m"]:.3f} m (limit {case.ne_limit} m)')
+            resp.append(f'N-E mean {row["ne_mean_m"]:.3f} m (limit {case.ne_limit} m)')
     if case.note:
         resp.insert(0, case.note)
     row['ne_limit_m'] = case.ne_limit
