@@ -65,7 +65,7 @@ class BridgeSuite(SuiteBase):
         per_node: Optional[dict] = None,
         extra_param_files=(),
         skip_nodes=(),
-        lean_executor: bool = True,
+        executor: Optional[str] = None,
     ):
         import rclpy
         from rclpy.signals import SignalHandlerOptions
@@ -81,7 +81,7 @@ class BridgeSuite(SuiteBase):
             args=suite.ros_args(namespace, self.param_files),
             signal_handler_options=SignalHandlerOptions.NO,
         )
-        self._build(NODES, skip_nodes, lean_executor)
+        self._build(NODES, skip_nodes, executor)
 
     def spin_for(self, seconds: float):
         t_end = time.monotonic() + seconds

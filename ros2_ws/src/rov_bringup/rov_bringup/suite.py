@@ -89,7 +89,7 @@ class SuiteBase:
     spin_step_s = 0.05
     _override = None
 
-    def _build(self, specs, skip_nodes=(), lean_executor: bool = True, first=()):
+    def _build(self, specs, skip_nodes=(), executor: Optional[str] = None, first=()):
         """Create the nodes (``first``: (name, factory) pairs, then the (name, module, class)
         specs not in skip_nodes) and one executor for all; on a failure close what exists."""
         self.nodes = {}
@@ -104,7 +104,7 @@ class SuiteBase:
             raise
         from rov_msgs_py.executor import make_executor
 
-        self.executor = make_executor(lean_executor)
+        self.executor = make_executor(executor)
         for n in self.nodes.values():
             self.executor.add_node(n)
 
@@ -148,7 +148,7 @@ def stop_children(children, grace_s: float = 5.0):
 
 class InProcessSuite(SuiteBase):
     """All nodes (plus optionally the operator) on one single-threaded executor
-    (`rov_msgs_py.executor.LeanExecutor` unless ``lean_executor=False``).
+    (``executor``: a `rov_msgs_py.executor.EXECUTORS` name; None = the default, events).
 
     ``rclpy`` must not be initialised by the caller for the default context: the suite calls
     ``rclpy.init`` with the run's --ros-args (namespace remap and parameter files) and
@@ -165,7 +165,7 @@ class InProcessSuite(SuiteBase):
         print_status: bool = False,
         extra_param_files: Optional[List[str]] = None,
         skip_nodes=(),
-        lean_executor: bool = True,
+        executor: Optional[str] = None,
     ):
         import rclpy
 
@@ -186,12 +186,22 @@ class InProcessSuite(SuiteBase):
                 lambda: OperatorNode(scenario, duration_s=duration_s, print_status=print_status),
             )
         ]
-        self._build(NODES, skip_nodes, lean_executor, first=first if with_operator else ())
+        self._build(NODES, skip_nodes, executor, first=first if with_operator else ())
         self.operator = self.nodes.get(c.NODE_OPERATOR)
 
     def sim_time(self) -> float:
+        return self.sim_time_ns() * 1e-9
+
+    def sim_time_ns(self) -> int:
+        """The ROS time of the sim node's clock (its last /clock), in integer nanoseconds."""
         n = self.nodes.get(c.NODE_SIM) or next(iter(self.nodes.values()))
-        return n.get_clock().now().nanoseconds * 1e-9
+        clock = n.get_clock()
+        handle = getattr(clock, 'handle', None)  # rclpy's Clock.now() without its Time object
+        if handle is None:  # pragma: no cover (another rclpy)
+            return clock.now().nanoseconds
+        with handle:
+            return handle.get_now().nanoseconds
 
     def spin_until_sim_time(self, t: float, wall_timeout_s: float = 120.0) -> bool:
-        return self.spin_until(lambda: self.sim_time() >= t - 1e-9, wall_timeout_s)
+        t_ns = int(round(t * 1e9)) - 1  # (t - 1 ns: a float t within rounding of a frame)
+        return self.spin_until(lambda: self.sim_time_ns() >= t_ns, wall_timeout_s)

@@ -79,23 +79,33 @@ def yaw_to_quaternion(psi: float):
 
 def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
     """ZYX yaw of a unit quaternion; raises MessageError for a non-finite or zero quaternion."""
-    q = np.array([x, y, z, w], dtype=float)
-    if not np.all(np.isfinite(q)):
+    isf = math.isfinite
+    if not (isf(x) and isf(y) and isf(z) and isf(w)):
         raise MessageError('quaternion has non-finite components')
-    n = float(np.linalg.norm(q))
+    n = math.sqrt(x * x + y * y + z * z + w * w)
     if n < 1e-6:
         raise MessageError('quaternion has zero norm')
     if abs(n - 1.0) > QUATERNION_NORM_TOL:
         raise MessageError(f'quaternion is not normalized (norm {n:.3f})')
-    x, y, z, w = q / n
+    x, y, z, w = x / n, y / n, z / n, w / n
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def _finite(name: str, arr) -> np.ndarray:
     a = np.asarray(arr, dtype=float)
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise MessageError(f'{name} has non-finite values: {np.array2string(a, precision=3)}')
     return a
+
+
+def _finite_values(name: str, *values) -> np.ndarray:
+    """The scalars as a float array, or MessageError when one is not finite (the hot-path form
+    of :func:`_finite` for a few message fields)."""
+    isf = math.isfinite
+    for v in values:
+        if not isf(v):
+            _finite(name, values)
+    return np.array(values, dtype=float)
 
 
 def _check_frame(name: str, frame_id: str, expected: str):
@@ -112,6 +122,22 @@ def _cov6(diag6) -> list:
 # ------------------------------------------------------------------------------------------
 # odometry (estimate and ground truth)
 # ------------------------------------------------------------------------------------------
+#: flat indices (6x6 row-major) of x, y, z, yaw in a pose / twist covariance, as the 4x4 block
+#: of the state [N, E, D, psi] (or [u, v, w, r]): the 16 entries, row by row
+_IDX4 = (0, 1, 2, 5)
+_COV_FLAT4 = np.array([6 * a + b for a in _IDX4 for b in _IDX4])
+#: roll and pitch, not estimated: their variance entries
+_COV_UNMEASURED_RP = np.array([6 * 3 + 3, 6 * 4 + 4])
+
+
+def _cov6_from_block4(P4) -> np.ndarray:
+    """6x6 covariance (flat, 36) with the 4x4 block of x, y, z, yaw and roll / pitch unmeasured."""
+    cov = np.zeros(36)
+    cov[_COV_UNMEASURED_RP] = UNMEASURED_VARIANCE
+    cov[_COV_FLAT4] = P4.ravel()
+    return cov
+
+
 def odometry_to_msg(t: float, eta, nu, P8=None) -> Odometry:
     """eta [N,E,D,psi], nu [u,v,w,r], P8 optional 8x8 covariance of [eta, nu]."""
     m = Odometry()
@@ -125,20 +151,10 @@ def odometry_to_msg(t: float, eta, nu, P8=None) -> Odometry:
     tw = m.twist.twist
     tw.linear.x, tw.linear.y, tw.linear.z = float(nu[0]), float(nu[1]), float(nu[2])
     tw.angular.z = float(nu[3])
-    if P8 is None:
-        pose_cov = np.zeros((6, 6))
-        twist_cov = np.zeros((6, 6))
-    else:
+    if P8 is not None:  # (the message's covariances are zero otherwise)
         P8 = np.asarray(P8, dtype=float)
-        idx = [0, 1, 2, 5]  # x y z yaw in the 6x6 [x y z roll pitch yaw]
-        pose_cov = np.diag([0, 0, 0, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE, 0.0])
-        twist_cov = np.diag([0, 0, 0, UNMEASURED_VARIANCE, UNMEASURED_VARIANCE, 0.0])
-        for i, a in enumerate(idx):
-            for j, b in enumerate(idx):
-                pose_cov[a, b] = P8[i, j]
-                twist_cov[a, b] = P8[4 + i, 4 + j]
-    m.pose.covariance = pose_cov.flatten().tolist()
-    m.twist.covariance = twist_cov.flatten().tolist()
+        m.pose.covariance = _cov6_from_block4(P8[:4, :4])
+        m.twist.covariance = _cov6_from_block4(P8[4:8, 4:8])
     return m
 
 
@@ -146,17 +162,17 @@ def odometry_from_msg(m: Odometry):
     """-> (t, eta[4], nu[4], P8 (8x8, pose/twist blocks; cross terms zero))."""
     _check_frame('odometry', m.header.frame_id, c.WORLD_FRAME)
     p = m.pose.pose
-    pos = _finite('odometry position', [p.position.x, p.position.y, p.position.z])
-    psi = quaternion_to_yaw(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
+    pos, o = p.position, p.orientation
+    x, y, z = pos.x, pos.y, pos.z
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        _finite('odometry position', [x, y, z])
+    psi = quaternion_to_yaw(o.x, o.y, o.z, o.w)
     tw = m.twist.twist
-    nu = _finite('odometry twist', [tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.z])
-    eta = np.array([pos[0], pos[1], pos[2], psi])
-    pc = np.asarray(m.pose.covariance, dtype=float).reshape(6, 6)
-    tc = np.asarray(m.twist.covariance, dtype=float).reshape(6, 6)
-    idx = [0, 1, 2, 5]
+    nu = _finite_values('odometry twist', tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.z)
+    eta = np.array([x, y, z, psi], dtype=float)
     P8 = np.zeros((8, 8))
-    P8[:4, :4] = pc[np.ix_(idx, idx)]
-    P8[4:, 4:] = tc[np.ix_(idx, idx)]
+    P8[:4, :4] = np.asarray(m.pose.covariance, dtype=float)[_COV_FLAT4].reshape(4, 4)
+    P8[4:, 4:] = np.asarray(m.twist.covariance, dtype=float)[_COV_FLAT4].reshape(4, 4)
     return stamp_to_time(m.header.stamp), eta, nu, P8
 
 
@@ -180,8 +196,10 @@ def wrench_from_msg(m: WrenchStamped):
     """-> (t, tau[4]). Roll and pitch torques must be zero-ish (they are not controlled)."""
     _check_frame('wrench', m.header.frame_id, c.BODY_FRAME)
     w = m.wrench
-    tau = _finite('wrench', [w.force.x, w.force.y, w.force.z, w.torque.z])
-    _finite('wrench roll/pitch torque', [w.torque.x, w.torque.y])
+    f, q = w.force, w.torque
+    tau = _finite_values('wrench', f.x, f.y, f.z, q.z)
+    if not (math.isfinite(q.x) and math.isfinite(q.y)):
+        _finite('wrench roll/pitch torque', [q.x, q.y])
     return stamp_to_time(m.header.stamp), tau
 
 
@@ -200,18 +218,22 @@ def thruster_command_to_msg(t: float, u6, source: str = '') -> JointState:
     return m
 
 
+_THRUSTER_NAMES_LIST = list(c.THRUSTER_NAMES)
+
+
 def thruster_command_from_msg(m: JointState):
     """-> (t, u[6]) ordered thruster_1..6; validates names, length, finiteness and [-1, 1]."""
     eff = list(m.effort)
     if len(eff) != c.N_THRUSTERS:
         raise MessageError(f'thruster command has {len(eff)} efforts, expected {c.N_THRUSTERS}')
     names = list(m.name)
-    if names and sorted(names) != sorted(c.THRUSTER_NAMES):
+    in_order = names == _THRUSTER_NAMES_LIST
+    if names and not in_order and sorted(names) != sorted(c.THRUSTER_NAMES):
         raise MessageError(f'thruster command names {names} are not {list(c.THRUSTER_NAMES)}')
-    u = _finite('thruster command', eff)
-    if names:
+    u = _finite_values('thruster command', *eff)
+    if names and not in_order:
         u = np.array([u[names.index(n)] for n in c.THRUSTER_NAMES])
-    if np.any(np.abs(u) > 1.0 + 1e-9):
+    if max(abs(x) for x in u.tolist()) > 1.0 + 1e-9:
         raise MessageError(f'thruster command outside [-1, 1]: {np.array2string(u, precision=3)}')
     return stamp_to_time(m.header.stamp), u
 

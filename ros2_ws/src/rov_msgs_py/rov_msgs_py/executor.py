@@ -1,4 +1,20 @@
-"""A leaner SingleThreadedExecutor for the in-process suite (rclpy 7.1, Jazzy).
+"""The suite's executors (rclpy 7.1, Jazzy): which one spins the nodes, and a leaner
+SingleThreadedExecutor.
+
+``make_executor()`` returns the default, rclpy's C++ ``EventsExecutor``
+(``rclpy.experimental``): it takes messages, timers and services from an event queue filled by
+the middleware's listeners, so it neither rebuilds a wait set per wake-up nor walks every entity
+of every node; callbacks run in the order their events arrived (publish order in one process).
+Measured (docs/results/graph.md, scripts/bench_graph.py): the in-process suite about twice as
+fast as with the LeanExecutor below, lockstep deterministic (the same run at --speed 0 and 1,
+run after run: tests/graph/test_executor.py). Its callback order differs from the wait-set
+executors' (those run a node's /clock before its sensors, it runs them in arrival order), so
+its closed loop is the same to sub-millimetre, not to the bit. ``ROV_EXECUTOR`` =
+``events`` | ``lean`` | ``stock`` chooses another one (e.g. to compare), and every script that
+spins nodes takes the same three names.
+
+LeanExecutor
+------------
 
 rclpy's executor rebuilds its wait set on every wake-up and enters a context manager for every
 subscription, timer, service and client handle while doing so; the in-process DP graph has about
@@ -14,6 +30,9 @@ Measured on the 40 s station-keeping run: 8.7 s -> 5.4 s wall, bit-identical res
 If the installed rclpy lacks the private members this relies on, `make_executor()` falls back to
 the stock `SingleThreadedExecutor`.
 """
+
+import os
+from typing import Optional
 
 from rclpy.executors import (
     ConditionReachedException,
@@ -177,11 +196,43 @@ class LeanExecutor(SingleThreadedExecutor):
             raise ConditionReachedException()
 
 
-def make_executor(lean: bool = True):
-    """The suite's executor: LeanExecutor when this rclpy supports it, else the stock one."""
-    if lean:
+#: the executors make_executor() knows; the first is the default
+EXECUTORS = ('events', 'lean', 'stock')
+
+
+def default_executor_kind() -> str:
+    """``ROV_EXECUTOR`` from the environment when it names one of EXECUTORS, else 'events'."""
+    kind = os.environ.get('ROV_EXECUTOR', '').strip().lower()
+    return kind if kind in EXECUTORS else EXECUTORS[0]
+
+
+def make_executor(kind: Optional[str] = None):
+    """An executor of the given kind (None: :func:`default_executor_kind`): 'events' (rclpy's
+    C++ EventsExecutor), 'lean' (LeanExecutor) or 'stock' (SingleThreadedExecutor). A kind this
+    rclpy lacks falls back to the next one (events -> lean -> stock)."""
+    kind = default_executor_kind() if kind is None else kind
+    if kind not in EXECUTORS:
+        raise ValueError(f'executor {kind!r}: one of {", ".join(EXECUTORS)}')
+    if kind == 'events':
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:  # pragma: no cover (an rclpy without it)
+            kind = 'lean'
+        else:
+            return EventsExecutor()
+    if kind == 'lean':
         ex = LeanExecutor()
         if all(hasattr(ex, a) for a in _REQUIRED):
             return ex
         ex.shutdown()
     return SingleThreadedExecutor()
+
+
+def executor_kind(ex) -> str:
+    """The EXECUTORS name of an executor made by make_executor()."""
+    if isinstance(ex, LeanExecutor):
+        return 'lean'
+    if isinstance(ex, SingleThreadedExecutor):
+        return 'stock'
+    return 'events'
+

@@ -1,21 +1,5 @@
-"""Optional JIT: numba's ``njit`` when numba is installed, otherwise plain Python (same results,
-slower). The kernels are written in scalar style so that both paths run the same code."""
+"""The simulator's JIT: rov_msgs_py.jit (numba's njit when installed, else plain Python)."""
 
-import os
+from rov_msgs_py.jit import HAVE_NUMBA, njit
 
-try:  # pragma: no cover - depends on the environment
-    if os.environ.get('ROV_SIM_NO_JIT'):
-        raise ImportError('disabled by ROV_SIM_NO_JIT')
-    from numba import njit as _njit
-
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover
-    _njit = None
-    HAVE_NUMBA = False
-
-
-def njit(fn):
-    """Compile fn with numba (cached on disk) when available."""
-    if _njit is None:
-        return fn
-    return _njit(cache=True, fastmath=False, nogil=True)(fn)
+__all__ = ['HAVE_NUMBA', 'njit']

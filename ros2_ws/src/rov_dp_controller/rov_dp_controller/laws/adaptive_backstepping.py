@@ -116,16 +116,33 @@ hold 0.7-0.8 deg rms; 0.1 keeps the margin for the heavier / less damped vehicle
 sway loops have ample margin (K2 = 30), so b_X, b_Y adapt at 10.
 In ``'paper'`` mode Theta is absent and every computation is the paper's, bit for bit.
 
-Pure module: numpy and rov_msgs_py (contract, kinematics) only.
+The default step in one kernel (``_implicit_step``)
+--------------------------------------------------
+The implicit discretization with projection and anti-windup, in paper and in extended mode, is
+one scalar-style kernel compiled by numba (rov_msgs_py.jit; plain Python without numba): eqs.
+11, 13, 14, 17 (the signals of laws.base.backstepping_signals), 28 (Phi), the implicit step of
+eq. 16 / 16' and eq. 15 / 15', in that order. It computes what the numpy form below computed
+(tests/unit/test_ab_kernel.py checks both against each other to 1e-12 on random inputs, the
+numpy form being ``_compute_numpy``); the Euler variant and the composite step keep the numpy
+form. scripts/bench_graph.py times it (``law_step_us``) against a plain numpy version of the
+paper's law.
+
+Pure module: numpy, rov_msgs_py (contract, kinematics, jit) only.
 """
 
 import math
 
 import numpy as np
 
-from rov_dp_controller.laws.base import DpLaw, backstepping_signals, diag4
+from rov_dp_controller.laws.base import (
+    BacksteppingSignals,
+    DpLaw,
+    backstepping_signals,
+    diag4,
+)
 from rov_dp_controller.projection import clamp_to_layer, project
 from rov_msgs_py.contract import N_PSI
+from rov_msgs_py.jit import njit
 from rov_msgs_py.kinematics import rot_z
 
 #: indices (0-based) of the disturbance parameters g_z, tau_cN, tau_cE in Psi
@@ -213,6 +230,155 @@ def anti_windup_mask(e2_bar, tau_cmd, tau_ach, tol_abs=2.0, tol_rel=0.02) -> np.
     return short & (e2 * d < 0.0)
 
 
+@njit
+def _wrap(a):
+    """rov_msgs_py.kinematics.wrap_angle, in the kernel (np.fmod: C's fmod, as math.fmod)."""
+    if -math.pi < a <= math.pi:
+        return a
+    w = np.fmod(a + math.pi, 2.0 * math.pi)
+    if w <= 0.0:
+        w += 2.0 * math.pi
+    return w - math.pi
+
+
+@njit
+def _project_step(theta, td, lo, hi, eps, dt):
+    """theta + dt Proj(td) clamped to [lo - eps, hi + eps] (rov_dp_controller.projection:
+    project then clamp_to_layer), in place."""
+    for i in range(theta.shape[0]):
+        v = td[i]
+        e = max(eps[i], 1e-12)
+        if v > 0.0 and math.isfinite(hi[i]):
+            s_ = min(max((theta[i] - hi[i]) / e, 0.0), 1.0)
+            v = v * (1.0 - s_)
+        elif v < 0.0 and math.isfinite(lo[i]):
+            s_ = min(max((lo[i] - theta[i]) / e, 0.0), 1.0)
+            v = v * (1.0 - s_)
+        x = theta[i] + dt * v
+        theta[i] = min(max(x, lo[i] - eps[i]), hi[i] + eps[i])
+
+
+@njit
+def _implicit_step(
+    eta, nu, eta_d, eta_d_dot, eta_d_ddot, K1, K2, G, psi_hat, lo, hi, eps, proj,
+    aw_on, tau_cmd, tau_ach, gx, theta_hat, ext_lo, ext_hi, ext_eps, ext, dt, sig, Phi, aw, tau,
+):  # fmt: skip
+    """One step of the default law (module docstring): signals into sig (7 x 4: e1, e1_dot,
+    nu_d, nu_d_dot, nu_v, nu_v_dot, e2_bar), Phi (15 x 4), the anti-windup mask into aw, the
+    new estimates into psi_hat / theta_hat (dt > 0), the wrench of eq. 15 / 15' into tau."""
+    psi, r = eta[3], nu[3]
+    c, s = math.cos(psi), math.sin(psi)
+    # eq. 11: e1 = J^T(psi) (eta - eta_d), heading wrapped; nu_d = J^T eta_d_dot
+    d0, d1, d2, d3 = eta[0] - eta_d[0], eta[1] - eta_d[1], eta[2] - eta_d[2], eta[3] - eta_d[3]
+    d3 = _wrap(d3)
+    e1 = sig[0]
+    e1[0], e1[1], e1[2], e1[3] = c * d0 + s * d1, -s * d0 + c * d1, d2, d3
+    nud = sig[2]
+    a0, a1 = eta_d_dot[0], eta_d_dot[1]
+    nud[0], nud[1], nud[2], nud[3] = c * a0 + s * a1, -s * a0 + c * a1, eta_d_dot[2], eta_d_dot[3]
+    # nu_d_dot = J^T eta_d_ddot - S(r) nu_d
+    nudd = sig[3]
+    b0, b1 = eta_d_ddot[0], eta_d_ddot[1]
+    nudd[0] = (c * b0 + s * b1) - (-r * nud[1])
+    nudd[1] = (-s * b0 + c * b1) - (r * nud[0])
+    nudd[2], nudd[3] = eta_d_ddot[2] - 0.0, eta_d_ddot[3] - 0.0
+    # eq. 17: e1_dot = (nu - nu_d) - S(r) e1
+    e1d = sig[1]
+    e1d[0] = (nu[0] - nud[0]) - (-r * e1[1])
+    e1d[1] = (nu[1] - nud[1]) - (r * e1[0])
+    e1d[2] = (nu[2] - nud[2]) - 0.0
+    e1d[3] = (nu[3] - nud[3]) - 0.0
+    # eq. 13: nu_v = nu_d - K1 e1 and its derivative; eq. 14: e2_bar = nu - nu_v
+    nuv, nuvd, e2b = sig[4], sig[5], sig[6]
+    for i in range(4):
+        k_e1 = 0.0
+        k_e1d = 0.0
+        for j in range(4):
+            k_e1 += K1[i, j] * e1[j]
+            k_e1d += K1[i, j] * e1d[j]
+        nuv[i] = nud[i] - k_e1
+        nuvd[i] = nudd[i] - k_e1d
+        e2b[i] = nu[i] - nuv[i]
+    # eq. 28: Phi (15 x 4)
+    Phi[:, :] = 0.0
+    for i in range(4):
+        Phi[i, i] = nuvd[i]
+        Phi[4 + i, i] = nu[i]
+        Phi[8 + i, i] = abs(nu[i]) * nu[i]
+    Phi[12, 2] = 1.0
+    Phi[13, 0], Phi[13, 1], Phi[14, 0], Phi[14, 1] = -c, s, -s, -c
+    n = psi_hat.shape[0]
+    if dt > 0.0:
+        # anti-windup (anti_windup_mask): no adaptation in a DOF whose command was cut
+        e2 = np.empty(4)
+        for i in range(4):
+            e2[i] = e2b[i]
+            aw[i] = False
+            if aw_on:
+                d = tau_cmd[i] - tau_ach[i]
+                if abs(d) > 2.0 + 0.02 * abs(tau_cmd[i]) and e2b[i] * d < 0.0:
+                    aw[i] = True
+                    e2[i] = 0.0
+        # GPhi = Gamma Phi (15 x 4), PGP = Phi^T Gamma Phi (+ Phi_x^T Gamma_x Phi_x)
+        GPhi = np.zeros((n, 4))
+        for i in range(n):
+            for k in range(n):
+                g = G[i, k]
+                if g != 0.0:
+                    for j in range(4):
+                        GPhi[i, j] += g * Phi[k, j]
+        A = np.zeros((4, 4))
+        for i in range(4):
+            for j in range(4):
+                acc = 0.0
+                for k in range(n):
+                    acc += Phi[k, i] * GPhi[k, j]
+                A[i, j] = acc
+        if ext:  # Phi_x^T Gamma_x Phi_x: gx[0] at (r, r), gx[1] at (u, u), gx[2] at (v, v)
+            A[3, 3] += gx[0]
+            A[0, 0] += gx[1]
+            A[1, 1] += gx[2]
+        # (I + dt^2 / 2 M_hat^-1 PGP) e2_m = e2, M_hat = max(psi_hat[0:4], psi_lo[0:4], 1)
+        for i in range(4):
+            m = max(psi_hat[i], max(lo[i], 1.0))
+            for j in range(4):
+                A[i, j] = (1.0 if i == j else 0.0) + 0.5 * dt * dt * A[i, j] / m
+        e2m = np.linalg.solve(A, e2)
+        # eq. 16: Psi_hat_dot = -Gamma Phi e2_m (through the projection when enabled)
+        pd = np.empty(n)
+        for i in range(n):
+            acc = 0.0
+            for j in range(4):
+                acc += GPhi[i, j] * e2m[j]
+            pd[i] = -acc
+        if proj:
+            _project_step(psi_hat, pd, lo, hi, eps, dt)
+        else:
+            for i in range(n):
+                psi_hat[i] = psi_hat[i] + dt * pd[i]
+        if ext:  # eq. 16': Theta_hat_dot = -Gamma_x Phi_x e2_m = Gamma_x [e2_r, e2_u, e2_v]
+            xd = np.empty(3)
+            xd[0], xd[1], xd[2] = gx[0] * e2m[3], gx[1] * e2m[0], gx[2] * e2m[1]
+            if proj:
+                _project_step(theta_hat, xd, ext_lo, ext_hi, ext_eps, dt)
+            else:
+                for i in range(3):
+                    theta_hat[i] = theta_hat[i] + dt * xd[i]
+    # eq. 15 (15'): tau = -K2 e2_bar - e1 + Phi^T Psi_hat (+ Phi_x^T Theta_hat), new estimates
+    for i in range(4):
+        k2e = 0.0
+        for j in range(4):
+            k2e += K2[i, j] * e2b[j]
+        ff = 0.0
+        for k in range(n):
+            ff += Phi[k, i] * psi_hat[k]
+        tau[i] = (-k2e - e1[i]) + ff
+    if ext:
+        tau[3] -= theta_hat[0]
+        tau[0] -= theta_hat[1]
+        tau[1] -= theta_hat[2]
+
+
 class FixedModelFeedforward:
     """A fixed nominal-model feedforward Phi^T Psi_0 (eq. 28 with Psi_0 = psi_hat_initial, no
     adaptation), shared by the non-adaptive laws; zeros (the default) = no model."""
@@ -291,6 +457,8 @@ class AdaptiveBacksteppingLaw(DpLaw):
         self._achieved = None  # (tau commanded, tau achieved) of the previous step
         self.reset()
         self.aw_active = np.zeros(4, dtype=bool)
+        self._aw_buf = np.zeros(4, dtype=np.bool_)
+        self._zeros4 = np.zeros(4)
         self.last = None  # BacksteppingSignals of the last compute (diagnostics)
         self.last_Phi = None
 
@@ -434,6 +602,34 @@ class AdaptiveBacksteppingLaw(DpLaw):
     def compute(self, eta, nu, ref, dt: float) -> np.ndarray:
         if self.composite_gain > 0.0 and not self.extended:
             self._composite_step(nu, float(eta[3]), dt)
+        if self.discretization == 'implicit':
+            return self._compute_kernel(eta, nu, ref, dt)
+        return self._compute_numpy(eta, nu, ref, dt)
+
+    def _compute_kernel(self, eta, nu, ref, dt: float) -> np.ndarray:
+        """The implicit step through ``_implicit_step`` (module docstring)."""
+        f8 = np.float64
+        eta_d, eta_d_dot, eta_d_ddot = ref
+        sig, Phi, aw, tau = np.empty((7, 4)), np.empty((N_PSI, 4)), self._aw_buf, np.empty(4)
+        aw_on = self.anti_windup and self._achieved is not None
+        cmd, ach = self._achieved if aw_on else (self._zeros4, self._zeros4)
+        self.Psi_hat = np.array(self.Psi_hat, dtype=f8)  # a fresh array: callers keep old ones
+        self.Theta_hat = np.array(self.Theta_hat, dtype=f8)
+        _implicit_step(
+            np.asarray(eta, dtype=f8), np.asarray(nu, dtype=f8), np.asarray(eta_d, dtype=f8),
+            np.asarray(eta_d_dot, dtype=f8), np.asarray(eta_d_ddot, dtype=f8),
+            self.K1, self.K2, self.Gamma, self.Psi_hat, self.psi_lo, self.psi_hi,
+            self.psi_eps, self.projection, aw_on, cmd, ach, np.diag(self.Gamma_x).copy(),
+            self.Theta_hat, -self.ext_bound, self.ext_bound, self.ext_eps, self.extended,
+            float(dt), sig, Phi, aw, tau,
+        )  # fmt: skip
+        if dt > 0.0:
+            self.aw_active = aw.copy()
+        self.last, self.last_Phi = BacksteppingSignals(*sig), Phi
+        return tau
+
+    def _compute_numpy(self, eta, nu, ref, dt: float) -> np.ndarray:
+        """The numpy form of the law (the Euler variant; the reference of the kernel)."""
         sig = backstepping_signals(eta, nu, ref, self.K1)
         Phi = phi_matrix(nu, sig.nu_v_dot, float(eta[3]))
         if self.extended:
