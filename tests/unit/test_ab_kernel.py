@@ -1,6 +1,7 @@
 """The compiled step of the adaptive backstepping law (laws.adaptive_backstepping._implicit_step)
 computes what its numpy form computes: the signals of eqs. 11-17, Phi (eq. 28), the implicit
-update of eq. 16 / 16' through the projection and the anti-windup, and the wrench of eq. 15 / 15'."""
+update of eq. 16 / 16' through the projection and the anti-windup, and the wrench of eq. 15 /
+15'."""
 
 import copy
 

@@ -235,4 +235,3 @@ def executor_kind(ex) -> str:
     if isinstance(ex, SingleThreadedExecutor):
         return 'stock'
     return 'events'
-
