@@ -44,7 +44,7 @@ from rov_dp_controller.allocation import (
 )
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
-from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, spin_node
+from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, StampLog, spin_node
 from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 
 
@@ -133,6 +133,7 @@ class AllocatorNode(LeanNode):
         self._last_out_ns = None  # and its stamp
         self._prev_tick_ns = None  # node time of the previous watchdog tick
         self.holds = 0  # commands republished while the wrench input paused
+        self.stamp_log = StampLog('allocator_command')
         self._holding = False
         # the hold exists for the sim's lockstep ack only: on system time (a real vehicle
         # through the bridge) a paused wrench input is never repeated to the thrusters
@@ -190,6 +191,7 @@ class AllocatorNode(LeanNode):
         ach = cv.wrench_to_msg(0.0, tau)
         ach.header.stamp = stamp
         self.pub_cmd.publish(cmd)
+        self.stamp_log.mark(self._last_out_ns)  # latency probe (scripts/bench_graph.py)
         self.pub_ach.publish(ach)
 
     def _publish_zero(self, stamp):
@@ -293,6 +295,7 @@ class AllocatorNode(LeanNode):
     def on_shutdown(self):
         """Last words on the thrust path: zero to every thruster."""
         self._publish_zero(self.get_clock().now().to_msg())
+        self.stamp_log.flush()
         self.get_logger().info('shutdown: zero thrust commanded')
 
 

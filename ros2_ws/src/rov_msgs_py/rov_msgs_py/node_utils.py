@@ -531,6 +531,42 @@ def spin_node(node_factory, args=None):
             rclpy.shutdown()
 
 
+#: environment variable naming a directory: the latency probes of the sim and the allocator
+#: (StampLog) write there at shutdown (scripts/bench_graph.py)
+STAMP_LOG_ENV = 'ROV_STAMP_LOG_DIR'
+
+
+class StampLog:
+    """Latency probe: ``mark(stamp_ns)`` records (frame stamp, CLOCK_MONOTONIC ns) the first time
+    a stamp is seen, when the environment variable ``ROV_STAMP_LOG_DIR`` names a directory
+    (else it does nothing, at the cost of one attribute test). ``flush()`` (at node shutdown)
+    writes ``<dir>/<name>.csv``. CLOCK_MONOTONIC is one clock for every process of the machine,
+    so the sim's and the allocator's files of a --multiprocess run can be joined on the stamp."""
+
+    MAX_ROWS = 2_000_000
+
+    def __init__(self, name: str):
+        d = os.environ.get(STAMP_LOG_ENV, '')
+        self.path = os.path.join(d, f'{name}.csv') if d else None
+        self.enabled = self.path is not None
+        self._rows = []
+        self._last = None
+
+    def mark(self, stamp_ns: int):
+        if not self.enabled or stamp_ns == self._last or len(self._rows) >= self.MAX_ROWS:
+            return
+        self._last = stamp_ns
+        self._rows.append((stamp_ns, time.monotonic_ns()))
+
+    def flush(self):
+        if not self.enabled or not self._rows:
+            return
+        with open(self.path, 'w') as f:
+            f.write('stamp_ns,monotonic_ns\n')
+            f.writelines(f'{a},{b}\n' for a, b in self._rows)
+        self._rows = []
+
+
 class Throttle:
     """Log throttling per key: ``ok(key)`` is True at most once per ``period_s`` for each key
     (rclpy's ``throttle_duration_sec`` is per call site, so one line shared by several sensors

@@ -48,6 +48,7 @@ from rov_msgs_py.node_utils import (
     LeanNode,
     Param,
     ParamSet,
+    StampLog,
     create_sensor_publishers,
     find_config,
     node_name_check,
@@ -257,6 +258,7 @@ class SimNode(LeanNode):
             JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND
         )
         self._wall_clock = Clock(clock_type=ClockType.STEADY_TIME)
+        self.stamp_log = StampLog('sim_frame')
         self.timer = None
         self._make_timer()
 
@@ -505,6 +507,7 @@ class SimNode(LeanNode):
     def _publish_frame(self, now_ns: int):
         """Ground truth and the due sensors at the frame time, then /clock (the frame tick)."""
         t_ns = self.sim_time_ns
+        self.stamp_log.mark(t_ns)  # latency probe (scripts/bench_graph.py); off by default
         stamp = convert.ns_to_stamp(t_ns)
         gt = convert.odometry_to_msg(t_ns / NS, self.plant.eta, self.plant.nu)
         gt.header.stamp = stamp
@@ -557,6 +560,7 @@ class SimNode(LeanNode):
             pub.publish(msg)
 
     def on_shutdown(self):
+        self.stamp_log.flush()
         self.get_logger().info(
             f'sim: stopped at t = {self.sim_time_ns / NS:.2f} s after {self.steps} steps, '
             f'{self.timeouts} lockstep timeouts, {self.rejected_commands} rejected commands, '

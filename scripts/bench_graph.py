@@ -1,0 +1,436 @@
+#!/usr/bin/env python3
+"""Benchmark of the ROS graph (issue 15): how fast the suite runs through its topics, how long a
+frame takes from the simulator's sensors to the allocator's thruster command, and what the pure
+cores cost. Everything is measured in ONE invocation, so that the ratios hold on a noisy machine.
+
+Keys of ``--json FILE``:
+
+- ``rt_factor_one_process``, ``rt_factor_multiprocess``: sim-s per wall-s of ``--duration``
+  (default 120) sim-s of station keeping at ``--speed 0`` (scripts/launch.py, its report's
+  ``sim_time_s / wall_time_s``: from the first to the last ground truth, start-up excluded),
+  with the default executor (rov_msgs_py.executor: events); ``rt_factor_by_executor`` the same
+  one-process run with each executor (events, lean, stock) for comparison.
+- ``latency_ms``: {``one_process``, ``multiprocess``}: {``p50``, ``p99``, ``max``, ``frames``}
+  at ``--speed 1``: the wall time (CLOCK_MONOTONIC) from the sim starting to publish a frame
+  (ground truth, sensors, /clock) to the allocator publishing that frame's thruster command,
+  joined on the frame stamp from the nodes' StampLog probes (rov_msgs_py.node_utils,
+  ``ROV_STAMP_LOG_DIR``). The first 2 sim-s (start-up) are left out.
+- ``law_step_us``: median of one step of the default law (adaptive backstepping with
+  config/controller.yaml's gains: implicit update, projection, anti-windup, extended model);
+  ``oracle_law_step_us``: the paper's law (eqs. 11-17, 28, 15, 16 with an Euler update) written
+  as plain numpy in this file, on the same inputs.
+- ``ekf_predict_update_us``: median of one output prediction (predict_to) plus one sensor
+  update (DVL, depth and compass in turn) of the EKF (rov_ekf.ekf.DpEkf, default filter).
+- ``alloc_us``: median of one AllocationPipeline.step (bounded-lsq, config/allocator.yaml).
+- ``messages_per_frame``: messages published per 20 ms frame on every topic of the suite
+  (counted by a raw subscriber in one in-process run), and ``deliveries_per_frame``: messages
+  taken by the suite's own subscriptions (the executor's work); ``per_topic`` in detail.
+
+A PNG of the latency distributions goes to ``--png`` (default docs/results/graph_latency.png).
+
+    .venv/bin/python scripts/bench_graph.py --json docs/results/graph.json
+        [--duration 120] [--latency-duration 30] [--domain0 150] [--md docs/results/graph.md]
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import cli_common as cli
+import numpy as np
+import yaml
+
+ROOT = cli.ROOT
+LAUNCH = os.path.join(ROOT, 'scripts', 'launch.py')
+PNG = os.path.join(cli.RESULTS, 'graph_latency.png')
+MD = os.path.join(cli.RESULTS, 'graph.md')
+FRAME_S = 0.02
+
+
+def _log(msg):
+    print(f'[bench_graph] {msg}', flush=True)
+
+
+# --------------------------------------------------------------------------------------------
+# the graph: scripts/launch.py runs
+# --------------------------------------------------------------------------------------------
+def launch_run(duration, speed, multiprocess, domain, executor=None, stamp_dir=None):
+    with tempfile.NamedTemporaryFile(suffix='.json', delete=False) as f:
+        rep = f.name
+    cmd = [sys.executable, LAUNCH, '--scenario', 'station-keeping', '--duration', str(duration)]
+    cmd += ['--speed', str(speed), '--quiet', '--report', rep, '--domain-id', str(domain)]
+    if multiprocess:
+        cmd.append('--multiprocess')
+    env = dict(os.environ)
+    env.pop('ROV_EXECUTOR', None)
+    if executor:
+        env['ROV_EXECUTOR'] = executor
+    if stamp_dir:
+        env['ROV_STAMP_LOG_DIR'] = stamp_dir
+    t0 = time.monotonic()
+    p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=duration * 4 + 300)
+    if p.returncode != 0:
+        raise RuntimeError(f'{" ".join(cmd)} failed ({p.returncode}):\n{p.stderr[-2000:]}')
+    with open(rep) as f:
+        r = json.load(f)
+    os.unlink(rep)
+    r['process_wall_s'] = time.monotonic() - t0
+    return r
+
+
+def rt_factor(r) -> float:
+    return float(r['sim_time_s']) / float(r['wall_time_s'])
+
+
+def latency_from_logs(stamp_dir, skip_s=2.0):
+    def load(name):
+        path = os.path.join(stamp_dir, name)
+        if not os.path.exists(path):
+            return {}
+        a = np.loadtxt(path, delimiter=',', skiprows=1, dtype=np.int64, ndmin=2)
+        out = {}
+        for stamp, mono in a:  # the first time a stamp was seen
+            out.setdefault(int(stamp), int(mono))
+        return out
+
+    frames, cmds = load('sim_frame.csv'), load('allocator_command.csv')
+    lat = [
+        (cmds[s] - t) * 1e-6
+        for s, t in frames.items()
+        if s in cmds and s >= skip_s * 1e9 and cmds[s] >= t
+    ]
+    lat = np.array(lat)
+    if lat.size == 0:
+        return {'p50': None, 'p99': None, 'max': None, 'frames': 0}, lat
+    return {
+        'p50': float(np.percentile(lat, 50)),
+        'p99': float(np.percentile(lat, 99)),
+        'max': float(lat.max()),
+        'frames': int(lat.size),
+        'frames_published': len(frames),
+    }, lat
+
+
+# --------------------------------------------------------------------------------------------
+# the pure cores
+# --------------------------------------------------------------------------------------------
+def _controller_params():
+    from rov_msgs_py.node_utils import find_config
+
+    with open(find_config('rov_dp_controller', 'controller.yaml')) as f:
+        return next(iter(yaml.safe_load(f).values()))['ros__parameters']
+
+
+def _median_us(fn, inputs, repeat=3):
+    best = None
+    for _ in range(repeat):
+        ts = np.empty(len(inputs))
+        for i, x in enumerate(inputs):
+            t0 = time.perf_counter_ns()
+            fn(*x)
+            ts[i] = time.perf_counter_ns() - t0
+        m = float(np.median(ts)) * 1e-3
+        best = m if best is None else min(best, m)
+    return best
+
+
+def _law_inputs(n, seed=3):
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        eta = np.array([1.0, 1.0, 5.0, 0.2]) + rng.normal(size=4) * [0.05, 0.05, 0.02, 0.01]
+        nu = rng.normal(size=4) * [0.02, 0.02, 0.01, 0.005]
+        ref = (np.array([1.0, 1.0, 5.0, 0.2]), np.zeros(4), np.zeros(4))
+        out.append((eta, nu, ref, FRAME_S))
+    return out
+
+
+def oracle_law(K1, K2, Gamma, psi0):
+    """The paper's law (Theorem 1, eqs. 11-17, 28, 15 and an Euler step of 16) in plain numpy:
+    the yardstick of law_step_us."""
+    state = {'psi_hat': np.array(psi0, dtype=float)}
+
+    def step(eta, nu, ref, dt):
+        eta_d, eta_d_dot, eta_d_ddot = ref
+        psi, r = eta[3], nu[3]
+        c, s = np.cos(psi), np.sin(psi)
+        JT = np.array([[c, s, 0, 0], [-s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+        Sr = np.array([[0, -r, 0, 0], [r, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0.0]])
+        d = eta - eta_d
+        d[3] = (d[3] + np.pi) % (2 * np.pi) - np.pi
+        e1 = JT @ d
+        nu_d = JT @ eta_d_dot
+        nu_d_dot = JT @ eta_d_ddot - Sr @ nu_d
+        e1_dot = nu - nu_d - Sr @ e1
+        nu_v_dot = nu_d_dot - K1 @ e1_dot
+        e2 = nu - (nu_d - K1 @ e1)
+        Phi = np.zeros((15, 4))
+        Phi[0:4] = np.diag(nu_v_dot)
+        Phi[4:8] = np.diag(nu)
+        Phi[8:12] = np.diag(np.abs(nu) * nu)
+        Phi[12, 2] = 1.0
+        Phi[13:15, 0:2] = -np.array([[c, -s], [s, c]])
+        tau = -K2 @ e2 - e1 + Phi.T @ state['psi_hat']
+        state['psi_hat'] = state['psi_hat'] - dt * (Gamma @ (Phi @ e2))
+        return tau
+
+    return step
+
+
+def bench_law(n=2000):
+    from rov_dp_controller.controller_node import GAIN_KEYS
+    from rov_dp_controller.laws import make_law
+    from rov_dp_controller.laws.base import diag4
+
+    p = _controller_params()
+    gains = {k: p[k] for k in GAIN_KEYS if k in p}
+    law = make_law(p.get('controller', 'adaptive-backstepping'), gains)
+    inputs = _law_inputs(n)
+    law.set_achieved(np.array([10.0, 5.0, 0.0, 1.0]), np.array([10.0, 5.0, 0.0, 1.0]))
+    for x in inputs[:50]:  # JIT and caches warm
+        law.compute(*x)
+    t_law = _median_us(law.compute, inputs)
+    oracle = oracle_law(
+        diag4(gains['K1']), diag4(gains['K2']), np.diag(gains['gamma']), gains['psi_hat_initial']
+    )
+    for x in inputs[:50]:
+        oracle(*x)
+    t_oracle = _median_us(oracle, inputs)
+    return t_law, t_oracle, type(law).__name__, getattr(law, 'disturbance_model', '')
+
+
+def bench_ekf(n=1500, seed=5):
+    from rov_ekf.ekf import DpEkf
+
+    rng = np.random.default_rng(seed)
+    ekf = DpEkf()
+    R3, R1 = np.eye(3) * 0.15**2, np.array([[0.0003]])
+    ekf.update_usbl(0.0, [1.0, 1.0, 5.0], R3)
+    ekf.update_heading(0.0, 0.2, 1e-4)
+    ekf.update_usbl(0.02, [1.0, 1.0, 5.0], R3)
+    steps = []
+    for k in range(n):
+        t = 0.04 + k * FRAME_S
+        kind = k % 3
+        if kind == 0:
+            z = rng.normal(size=3) * 0.01
+            steps.append((t, lambda t, z=z: ekf.update_dvl(t, z, np.eye(3) * 1e-4)))
+        elif kind == 1:
+            d = 5.0 + rng.normal() * 0.02
+            steps.append((t, lambda t, d=d: ekf.update_depth(t, d, 4e-4)))
+        else:
+            h = 0.2 + rng.normal() * 0.01
+            steps.append((t, lambda t, h=h: ekf.update_heading(t, h, 1e-4)))
+
+    def one(t, upd):
+        ekf.predict_to(t)
+        upd(t)
+
+    half = n // 3
+    for x in steps[:half]:
+        one(*x)
+    return _median_us(one, steps[half:], repeat=1)
+
+
+def bench_alloc(n=2000, seed=9):
+    from rov_dp_controller.allocation import AllocationPipeline, make_allocator
+    from rov_msgs_py.node_utils import find_config
+    from rov_msgs_py.vehicle import load_vehicle
+
+    with open(find_config('rov_dp_controller', 'allocator.yaml')) as f:
+        p = next(iter(yaml.safe_load(f).values()))['ros__parameters']
+    veh = load_vehicle()
+    alloc = make_allocator(
+        'bounded-lsq',
+        veh.B,
+        veh.f_min,
+        veh.f_max,
+        priority=p['dof_priority'],
+        weights=p['dof_weights'],
+    )
+    pipe = AllocationPipeline(alloc, p['slew_rate'], p['max_wrench'])
+    rng = np.random.default_rng(seed)
+    base = np.array([40.0, 40.0, -10.0, 0.0])
+    inputs = [(k * FRAME_S, base + rng.normal(size=4) * [5, 5, 3, 1]) for k in range(n)]
+    for x in inputs[:50]:
+        pipe.step(*x)
+    return _median_us(pipe.step, inputs[50:])
+
+
+# --------------------------------------------------------------------------------------------
+# messages per frame: one in-process run with a raw counting subscriber on every topic
+# --------------------------------------------------------------------------------------------
+def count_messages(domain, t0=6.0, t1=16.0):
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    import importlib
+
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from rov_bringup import mission, suite
+
+    sc = mission.get_scenario('station-keeping')
+    s = suite.InProcessSuite(sc, suite.scenario_overrides(sc, noise='field', seed=1, speed=0.0))
+    try:
+        assert s.spin_until_sim_time(1.0, wall_timeout_s=60)
+        op = s.operator
+        counts, subs = {}, []
+        for name, types in op.get_topic_names_and_types():
+            if name.endswith('/rosout') or name.endswith('/parameter_events'):
+                continue
+            counts[name] = 0
+
+            def cb(_m, name=name):
+                if t0 <= s.sim_time() < t1:
+                    counts[name] += 1
+
+            qos = QoSProfile(depth=500, reliability=ReliabilityPolicy.BEST_EFFORT)
+            pkg, _, typ = types[0].split('/')
+            msg_type = getattr(importlib.import_module(f'{pkg}.msg'), typ)
+            subs.append(op.create_subscription(msg_type, name, cb, qos, raw=True))
+        deliveries = {}
+        for node in s.nodes.values():
+            for sub in node.subscriptions:
+                if sub in subs:
+                    continue
+                deliveries[sub.topic_name] = deliveries.get(sub.topic_name, 0) + 1
+        assert s.spin_until_sim_time(t1 + 0.5, wall_timeout_s=120)
+    finally:
+        s.close()
+    frames = (t1 - t0) / FRAME_S
+    per_topic = {k: v / frames for k, v in sorted(counts.items()) if v}
+    taken = sum(per_topic.get(k, 0.0) * n for k, n in deliveries.items())
+    return sum(per_topic.values()), taken, per_topic, deliveries
+
+
+# --------------------------------------------------------------------------------------------
+def plot(lat_one, lat_multi, path):
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4))
+    hi = max([np.percentile(x, 99.9) for x in (lat_one, lat_multi) if x.size] + [1.0])
+    bins = np.linspace(0, hi, 80)
+    for x, lab in ((lat_one, 'one process'), (lat_multi, '--multiprocess')):
+        if x.size:
+            ax.hist(x, bins=bins, alpha=0.6, label=f'{lab}: p50 {np.median(x):.2f} ms, '
+                    f'p99 {np.percentile(x, 99):.2f} ms')  # fmt: skip
+    ax.set_xlabel('sim frame published -> its thruster command published (ms, wall)')
+    ax.set_ylabel('frames')
+    ax.set_title('Frame latency through the ROS graph at --speed 1')
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--json', metavar='FILE')
+    ap.add_argument('--md', metavar='FILE', help=f'markdown summary (e.g. {MD})')
+    ap.add_argument('--png', metavar='FILE', default=PNG)
+    ap.add_argument('--duration', type=float, default=120.0, help='sim-s of the rt runs')
+    ap.add_argument('--latency-duration', type=float, default=30.0, help='sim-s at --speed 1')
+    ap.add_argument('--domain0', type=int, default=150, help='first ROS_DOMAIN_ID used')
+    ap.add_argument('--no-executor-comparison', action='store_true')
+    a = ap.parse_args(argv)
+    out = {'cpus': os.cpu_count(), 'load_avg_at_start': os.getloadavg()[0]}
+    t_start = time.monotonic()
+
+    _log('pure cores ...')
+    t_law, t_oracle, law_cls, mode = bench_law()
+    out.update(
+        law_step_us=t_law,
+        oracle_law_step_us=t_oracle,
+        law=f'{law_cls} ({mode})',
+        ekf_predict_update_us=bench_ekf(),
+        alloc_us=bench_alloc(),
+    )
+    _log(
+        f'law_step_us {t_law:.1f} (oracle {t_oracle:.1f}), ekf_predict_update_us '
+        f'{out["ekf_predict_update_us"]:.1f}, alloc_us {out["alloc_us"]:.1f}'
+    )
+
+    d = a.domain0
+    kinds = ['events'] if a.no_executor_comparison else ['events', 'lean', 'stock']
+    out['rt_factor_by_executor'] = {}
+    for i, kind in enumerate(kinds):
+        _log(f'one process, {kind} executor, {a.duration:g} sim-s at --speed 0 ...')
+        r = launch_run(a.duration, 0, False, d + i, executor=kind)
+        out['rt_factor_by_executor'][kind] = rt_factor(r)
+        if kind == 'events':
+            out['rt_factor_one_process'] = rt_factor(r)
+            out['ne_mean_m_one_process'] = r['ne_mean_m']
+        _log(f"  rt {rt_factor(r):.2f}x (ne_mean {r['ne_mean_m']} m)")
+    _log(f'multiprocess, {a.duration:g} sim-s at --speed 0 ...')
+    r = launch_run(a.duration, 0, True, d + 5)
+    out['rt_factor_multiprocess'] = rt_factor(r)
+    out['ne_mean_m_multiprocess'] = r['ne_mean_m']
+    _log(f'  rt {rt_factor(r):.2f}x')
+
+    out['latency_ms'] = {}
+    lats = {}
+    for key, mp in (('one_process', False), ('multiprocess', True)):
+        _log(f'latency, {key}, {a.latency_duration:g} sim-s at --speed 1 ...')
+        with tempfile.TemporaryDirectory() as tmp:
+            launch_run(a.latency_duration, 1, mp, d + 6 + mp, stamp_dir=tmp)
+            out['latency_ms'][key], lats[key] = latency_from_logs(tmp)
+        _log(f'  {out["latency_ms"][key]}')
+
+    _log('messages per frame ...')
+    total, taken, per_topic, deliveries = count_messages(d + 8)
+    out.update(
+        messages_per_frame=total,
+        deliveries_per_frame=taken,
+        per_topic=per_topic,
+        subscriptions_per_topic=deliveries,
+    )
+    _log(f'  {total:.2f} messages / frame, {taken:.2f} deliveries / frame')
+    out['wall_s'] = time.monotonic() - t_start
+    out['load_avg_at_end'] = os.getloadavg()[0]
+    plot(lats['one_process'], lats['multiprocess'], a.png)
+    out['png'] = os.path.relpath(a.png, ROOT)
+    text = json.dumps(out, indent=2)
+    print(text)
+    if a.json:
+        with open(a.json, 'w') as f:
+            f.write(text + '\n')
+    if a.md:
+        write_md(out, a.md)
+
+
+def write_md(o, path):
+    lo, lm = o['latency_ms']['one_process'], o['latency_ms']['multiprocess']
+
+    def f(x, fmt='.2f'):
+        return '-' if x is None else format(x, fmt)
+
+    rows = [
+        ('rt_factor_one_process', f(o['rt_factor_one_process']), '>= 30'),
+        ('rt_factor_multiprocess', f(o['rt_factor_multiprocess']), '>= 12'),
+        ('latency_ms one process p50 / p99 / max', f'{f(lo["p50"])} / {f(lo["p99"])} / '
+         f'{f(lo["max"])}', 'p99 <= 2'),
+        ('latency_ms multiprocess p50 / p99 / max', f'{f(lm["p50"])} / {f(lm["p99"])} / '
+         f'{f(lm["max"])}', 'p99 <= 5'),
+        ('law_step_us / oracle_law_step_us', f'{f(o["law_step_us"], ".1f")} / '
+         f'{f(o["oracle_law_step_us"], ".1f")}', 'law <= oracle'),
+        ('ekf_predict_update_us', f(o['ekf_predict_update_us'], '.1f'), ''),
+        ('alloc_us', f(o['alloc_us'], '.1f'), ''),
+        ('messages_per_frame / deliveries_per_frame',
+         f'{f(o["messages_per_frame"])} / {f(o["deliveries_per_frame"])}', ''),
+    ]  # fmt: skip
+    lines = ['| key | measured | target |', '|---|---|---|']
+    lines += [f'| {a} | {b} | {c} |' for a, b, c in rows]
+    ex = ', '.join(f'{k} {v:.2f}x' for k, v in o.get('rt_factor_by_executor', {}).items())
+    lines += ['', f'One process by executor (same run): {ex}.']
+    with open(path, 'w') as fh:
+        fh.write('\n'.join(lines) + '\n')
+
+
+if __name__ == '__main__':
+    main()
