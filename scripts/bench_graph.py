@@ -208,7 +208,7 @@ def bench_ekf(n=1500, seed=5):
 
     rng = np.random.default_rng(seed)
     ekf = DpEkf()
-    R3, R1 = np.eye(3) * 0.15**2, np.array([[0.0003]])
+    R3 = np.eye(3) * 0.15**2
     ekf.update_usbl(0.0, [1.0, 1.0, 5.0], R3)
     ekf.update_heading(0.0, 0.2, 1e-4)
     ekf.update_usbl(0.02, [1.0, 1.0, 5.0], R3)
@@ -366,7 +366,7 @@ def main(argv=None):
         if kind == 'events':
             out['rt_factor_one_process'] = rt_factor(r)
             out['ne_mean_m_one_process'] = r['ne_mean_m']
-        _log(f"  rt {rt_factor(r):.2f}x (ne_mean {r['ne_mean_m']} m)")
+        _log(f'  rt {rt_factor(r):.2f}x (ne_mean {r["ne_mean_m"]} m)')
     _log(f'multiprocess, {a.duration:g} sim-s at --speed 0 ...')
     r = launch_run(a.duration, 0, True, d + 5)
     out['rt_factor_multiprocess'] = rt_factor(r)

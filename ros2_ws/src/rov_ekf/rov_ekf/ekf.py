@@ -74,6 +74,8 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from scipy.stats import chi2
 
+from rov_msgs_py.jit import njit
+from rov_msgs_py.jit import wrap_angle as jit_wrap
 from rov_msgs_py.kinematics import wrap_angle as wrap
 
 # sensor ids (also the tie-break rank for equal stamps: position first, then velocity, ...)
@@ -195,44 +197,63 @@ def _sinc_and_derivative(x: float) -> Tuple[float, float]:
 
 
 def transition(x: np.ndarray, dt: float, q_acc: np.ndarray, q_yaw: float):
-    """One exact kinematic step of length dt: -> (x_new, F, Q). Pure function."""
-    psi, u, v, w, r = x[IX_PSI], x[IX_U], x[IX_V], x[IX_W], x[IX_R]
+    """One exact kinematic step of length dt: -> (x_new, F, Q). Pure function (the compiled
+    kernel :func:`_transition`; x is the 8 vehicle states)."""
+    return _transition(
+        np.asarray(x, dtype=float), float(dt), float(q_acc[0]), float(q_acc[1]),
+        float(q_acc[2]), float(q_yaw),
+    )  # fmt: skip
+
+
+@njit
+def _transition(x, dt, q_n, q_e, q_d, q_yaw):
+    """The constant-velocity step in closed form (exact for constant u, v, w, r): the position
+    moves by dt sinc(r dt / 2) R(psi + r dt / 2) [u, v]; F its Jacobian; Q the white-noise
+    acceleration (WNA) discretization, the N-E block rotated to the mid-step heading."""
+    psi, u, v, w, r = x[3], x[4], x[5], x[6], x[7]
     half = 0.5 * r * dt
-    sc, dsc = _sinc_and_derivative(half)
+    if abs(half) < 1e-4:  # sin(x)/x and its derivative, accurate near 0
+        h2 = half * half
+        sc, dsc = 1.0 - h2 / 6.0 + h2 * h2 / 120.0, -half / 3.0 + half * h2 / 30.0
+    else:
+        sh, ch = math.sin(half), math.cos(half)
+        sc, dsc = sh / half, (half * ch - sh) / (half * half)
     pm = psi + half
     cm, sm = math.cos(pm), math.sin(pm)
     g = dt * sc
     a_n = u * cm - v * sm  # R(pm) [u v], first row
     a_e = u * sm + v * cm
     dn, de = g * a_n, g * a_e
-
-    xn = np.array(x, dtype=float, copy=True)
-    xn[IX_N] += dn
-    xn[IX_E] += de
-    xn[IX_D] += w * dt
-    xn[IX_PSI] = wrap(psi + r * dt)
-
-    F = np.eye(N_STATES)
-    F[IX_N, IX_PSI], F[IX_E, IX_PSI] = -de, dn
-    F[IX_N, IX_U], F[IX_E, IX_U] = g * cm, g * sm
-    F[IX_N, IX_V], F[IX_E, IX_V] = -g * sm, g * cm
+    xn = x.copy()
+    xn[0] += dn
+    xn[1] += de
+    xn[2] += w * dt
+    xn[3] = jit_wrap(psi + r * dt)
+    F = np.eye(8)
+    F[0, 3], F[1, 3] = -de, dn
+    F[0, 4], F[1, 4] = g * cm, g * sm
+    F[0, 5], F[1, 5] = -g * sm, g * cm
     dg_dr = dt * dsc * 0.5 * dt
-    F[IX_N, IX_R] = dg_dr * a_n - 0.5 * dt * de
-    F[IX_E, IX_R] = dg_dr * a_e + 0.5 * dt * dn
-    F[IX_D, IX_W] = dt
-    F[IX_PSI, IX_R] = dt
-
+    F[0, 7] = dg_dr * a_n - 0.5 * dt * de
+    F[1, 7] = dg_dr * a_e + 0.5 * dt * dn
+    F[2, 6] = dt
+    F[3, 7] = dt
     dt2, dt3 = dt * dt, dt * dt * dt
-    Rm = np.array([[cm, -sm], [sm, cm]])
-    Qc = np.diag(q_acc[:2])
-    Q = np.zeros((N_STATES, N_STATES))
-    Q[0:2, 0:2] = Rm @ Qc @ Rm.T * (dt3 / 3.0)
-    Q[0:2, 4:6] = Rm @ Qc * (dt2 / 2.0)
-    Q[4:6, 0:2] = Q[0:2, 4:6].T
-    Q[4:6, 4:6] = Qc * dt
-    for ip, iv, q in ((IX_D, IX_W, q_acc[2]), (IX_PSI, IX_R, q_yaw)):
+    # R Qc R^T and R Qc with R = R(pm), Qc = diag(q_n, q_e)
+    rq00, rq01, rq10, rq11 = cm * q_n, -sm * q_e, sm * q_n, cm * q_e
+    Q = np.zeros((8, 8))
+    Q[0, 0] = (rq00 * cm + rq01 * (-sm)) * (dt3 / 3.0)
+    Q[0, 1] = (rq00 * sm + rq01 * cm) * (dt3 / 3.0)
+    Q[1, 0] = (rq10 * cm + rq11 * (-sm)) * (dt3 / 3.0)
+    Q[1, 1] = (rq10 * sm + rq11 * cm) * (dt3 / 3.0)
+    Q[0, 4], Q[0, 5] = rq00 * (dt2 / 2.0), rq01 * (dt2 / 2.0)
+    Q[1, 4], Q[1, 5] = rq10 * (dt2 / 2.0), rq11 * (dt2 / 2.0)
+    Q[4, 0], Q[5, 0], Q[4, 1], Q[5, 1] = Q[0, 4], Q[0, 5], Q[1, 4], Q[1, 5]
+    Q[4, 4], Q[5, 5] = q_n * dt, q_e * dt
+    for ip, iv, q in ((2, 6, q_d), (3, 7, q_yaw)):
         Q[ip, ip] = q * dt3 / 3.0
-        Q[ip, iv] = Q[iv, ip] = q * dt2 / 2.0
+        Q[ip, iv] = q * dt2 / 2.0
+        Q[iv, ip] = q * dt2 / 2.0
         Q[iv, iv] = q * dt
     return xn, F, Q
 
@@ -505,6 +526,7 @@ class DpEkf(ExtendedKalmanFilter):
         self._q_extra = float(extra_sigma) ** 2
         self.init_extra_sigma = float(init_extra_sigma)
         self.sensor_cfg: Dict[str, SensorConfig] = {s: SensorConfig() for s in SENSORS}
+        self._mask_cache = {}  # fuse mask -> (rows, np.ix_) (_mask_rows)
         self.gates = {s: default_gate(_DIM[s]) for s in SENSORS}
         if gates:
             for s, g in gates.items():
@@ -883,7 +905,7 @@ class DpEkf(ExtendedKalmanFilter):
         if cfg.sigma is not None:  # noise override instead of the message's
             R = np.diag(np.asarray(cfg.sigma, dtype=float) ** 2)
         R = 0.5 * (R + R.T)
-        if np.min(np.linalg.eigvalsh(R)) <= 0.0:
+        if (R[0, 0] <= 0.0) if m == 1 else (np.min(np.linalg.eigvalsh(R)) <= 0.0):
             return 'covariance is not positive definite'
         if np.max(np.diag(R)) > MAX_VARIANCE:
             return f'absurd covariance (variance {np.max(np.diag(R)):.3g} > {MAX_VARIANCE:g})'
@@ -923,8 +945,8 @@ class DpEkf(ExtendedKalmanFilter):
             return self._try_initialize(sensor, t, z, R)
 
         mask = self.sensor_cfg[sensor].mask(sensor)
-        rows = tuple(int(i) for i in np.flatnonzero(mask))
-        e = _Entry(sensor, t, z[mask], R[np.ix_(mask, mask)], rows=rows)
+        rows, ix = self._mask_rows(mask)
+        e = _Entry(sensor, t, z[mask], R[ix], rows=rows)
         key = e.key
         if key <= self._base[0]:
             return self._reject(
@@ -964,6 +986,15 @@ class DpEkf(ExtendedKalmanFilter):
             r.reason += ' (late: re-filtered)'
         st.last_reason = r.reason
         return r
+
+    def _mask_rows(self, mask):
+        """(rows, np.ix_ index) of a sensor's component mask, cached by its value."""
+        key = mask.tobytes()
+        hit = self._mask_cache.get(key)
+        if hit is None:
+            rows = tuple(int(i) for i in np.flatnonzero(mask))
+            hit = self._mask_cache[key] = (rows, np.ix_(mask, mask))
+        return hit
 
     def _is_duplicate(self, e: _Entry) -> bool:
         """Same sensor, same stamp and same value already buffered (scans back only as far as

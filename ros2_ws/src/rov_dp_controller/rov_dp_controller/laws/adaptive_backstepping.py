@@ -143,6 +143,7 @@ from rov_dp_controller.laws.base import (
 from rov_dp_controller.projection import clamp_to_layer, project
 from rov_msgs_py.contract import N_PSI
 from rov_msgs_py.jit import njit
+from rov_msgs_py.jit import wrap_angle as jit_wrap
 from rov_msgs_py.kinematics import rot_z
 
 #: indices (0-based) of the disturbance parameters g_z, tau_cN, tau_cE in Psi
@@ -231,17 +232,6 @@ def anti_windup_mask(e2_bar, tau_cmd, tau_ach, tol_abs=2.0, tol_rel=0.02) -> np.
 
 
 @njit
-def _wrap(a):
-    """rov_msgs_py.kinematics.wrap_angle, in the kernel (np.fmod: C's fmod, as math.fmod)."""
-    if -math.pi < a <= math.pi:
-        return a
-    w = np.fmod(a + math.pi, 2.0 * math.pi)
-    if w <= 0.0:
-        w += 2.0 * math.pi
-    return w - math.pi
-
-
-@njit
 def _project_step(theta, td, lo, hi, eps, dt):
     """theta + dt Proj(td) clamped to [lo - eps, hi + eps] (rov_dp_controller.projection:
     project then clamp_to_layer), in place."""
@@ -270,7 +260,7 @@ def _implicit_step(
     c, s = math.cos(psi), math.sin(psi)
     # eq. 11: e1 = J^T(psi) (eta - eta_d), heading wrapped; nu_d = J^T eta_d_dot
     d0, d1, d2, d3 = eta[0] - eta_d[0], eta[1] - eta_d[1], eta[2] - eta_d[2], eta[3] - eta_d[3]
-    d3 = _wrap(d3)
+    d3 = jit_wrap(d3)
     e1 = sig[0]
     e1[0], e1[1], e1[2], e1[3] = c * d0 + s * d1, -s * d0 + c * d1, d2, d3
     nud = sig[2]
