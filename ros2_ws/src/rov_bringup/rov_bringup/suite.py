@@ -77,6 +77,23 @@ def ros_args(namespace: str, param_files: List[str]) -> List[str]:
     return args
 
 
+def share_time_source(nodes) -> int:
+    """One /clock subscription for the nodes of one process: every node on simulated time
+    gets its clock set by the first one's TimeSource (rclpy's own mechanism: a TimeSource sets
+    every clock attached to it), and drops its own /clock subscription. The nodes' clocks then
+    move together, once per /clock message, instead of each taking its own copy of every
+    /clock message (four per frame in the suite). -> the number of subscriptions dropped (0 if
+    this rclpy lacks Node._time_source)."""
+    sim = [n for n in nodes if n.get_parameter('use_sim_time').value]
+    if len(sim) < 2 or not all(hasattr(n, '_time_source') for n in sim):
+        return 0
+    ts = sim[0]._time_source
+    for n in sim[1:]:
+        n._time_source.detach_node()
+        ts.attach_clock(n.get_clock())
+    return len(sim) - 1
+
+
 def make_node(module: str, cls: str, **kwargs):
     return getattr(importlib.import_module(module), cls)(**kwargs)
 
@@ -107,6 +124,7 @@ class SuiteBase:
         self.executor = make_executor(executor)
         for n in self.nodes.values():
             self.executor.add_node(n)
+        share_time_source(list(self.nodes.values()))
 
     def add_node(self, node):
         self.executor.add_node(node)
