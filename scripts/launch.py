@@ -20,7 +20,7 @@ import time
 
 import cli_common as cli
 
-from rov_bringup import mission, suite, supervisor
+from rov_bringup import live, mission, suite, supervisor
 from rov_msgs_py import contract as c
 
 #: the node processes the launcher restarts (the sim is the vehicle: its death ends the run)
@@ -149,7 +149,9 @@ def parse_args(argv=None):
     )
     ap.add_argument('--namespace', default=c.DEFAULT_NAMESPACE)
     ap.add_argument('--quiet', action='store_true', help='no status lines')
+    live.add_arguments(ap)  # --foxglove [PORT], --console [PORT] (rov_bringup/live.py)
     a = ap.parse_args(argv)
+    live.check_arguments(ap, a)
     if a.speed < 0:
         ap.error('--speed must be >= 0')
     cli.check_duration(ap, a)
@@ -253,6 +255,12 @@ def main(argv=None) -> int:
         skip_nodes=[n for n, _, _ in suite.NODES] if a.multiprocess else (),
     )
     operator = s.operator
+    try:
+        live.start(a, s)  # --console, --foxglove: closed with the suite
+    except (OSError, RuntimeError) as err:
+        print(f'[launch] live view: {err}', file=sys.stderr, flush=True)
+        s.close()
+        return 2
     if a.trace:  # written as the run goes: a long run keeps only the newest rows in memory
         operator.open_trace(a.trace)
     sup = None

@@ -30,6 +30,8 @@ ROSDEP = {
     'crcmod': 'python3-crcmod',
     'filterpy': 'python3-filterpy',
     'matplotlib': 'python3-matplotlib',
+    'aiohttp': 'python3-aiohttp',
+    'foxglove': 'foxglove-sdk-pip',
 }
 
 

@@ -22,6 +22,9 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- live views (console_node, foxglove_node): PyPI foxglove-sdk and aiohttp -->
+  <exec_depend>python3-aiohttp</exec_depend>
+  <exec_depend>foxglove-sdk-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -17,10 +17,8 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from rcl_interfaces.srv import SetParameters
-from rclpy.parameter import Parameter
-from std_srvs.srv import SetBool, Trigger
 
+from rov_bringup import commands
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 
@@ -41,53 +39,37 @@ def call_service(node, executor, client, request, timeout):
     return fut.result(), None
 
 
-def dp_enable(node, executor, on: bool, timeout=5.0):
-    cli = node.create_client(SetBool, c.SRV_DP_ENABLE, qos_profile=c.QOS_SERVICE)
+def run_command(node, executor, cmd, timeout=5.0):
+    """Send a :class:`rov_bringup.commands.Command` (validated when it was made) through its
+    service and wait for the answer -> (ok, message). The console node sends the same requests
+    asynchronously (``commands.request`` / ``commands.outcome``)."""
+    cli = node.create_client(cmd.srv_type, cmd.service, qos_profile=c.QOS_SERVICE)
     try:
-        res, err = call_service(node, executor, cli, SetBool.Request(data=bool(on)), timeout)
+        res, err = call_service(node, executor, cli, commands.request(cmd), timeout)
     finally:
         node.destroy_client(cli)
-    return (False, err) if err else (res.success, res.message)
+    return (False, err) if err else commands.outcome(cmd, res)
+
+
+def dp_enable(node, executor, on: bool, timeout=5.0):
+    return run_command(node, executor, commands.dp(on), timeout)
 
 
 def dp_hold(node, executor, timeout=5.0):
-    cli = node.create_client(Trigger, c.SRV_DP_HOLD, qos_profile=c.QOS_SERVICE)
-    try:
-        res, err = call_service(node, executor, cli, Trigger.Request(), timeout)
-    finally:
-        node.destroy_client(cli)
-    return (False, err) if err else (res.success, res.message)
+    return run_command(node, executor, commands.hold(), timeout)
 
 
 def set_setpoint(node, executor, n, e, d, yaw_deg, timeout=5.0):
     """Set the controller's ``setpoint`` parameter -> (ok, message). The value is checked here
-    first with the controller's own check (``convert.setpoint_from_param``: finite, |yaw_deg| <=
-    360, the hard position limit), so garbage never leaves the CLI; the controller then checks
-    it against its workspace. A rejection's message is ``setpoint rejected: <reason>``."""
+    first with the controller's own check (``commands.check_setpoint``:
+    ``convert.setpoint_from_param``: finite, |yaw_deg| <= 360, the hard position limit), so
+    garbage never leaves the CLI; the controller then checks it against its workspace. A
+    rejection's message is ``setpoint rejected: <reason>``."""
     try:
-        cv.setpoint_from_param([n, e, d, yaw_deg])
-    except cv.MessageError as err:
-        return False, f'setpoint rejected: {err}'
-    cli = node.create_client(
-        SetParameters, f'{c.NODE_CONTROLLER}/set_parameters', qos_profile=c.QOS_SERVICE
-    )
-    req = SetParameters.Request(
-        parameters=[
-            Parameter(
-                'setpoint', value=[float(n), float(e), float(d), float(yaw_deg)]
-            ).to_parameter_msg()
-        ]
-    )
-    try:
-        res, err = call_service(node, executor, cli, req, timeout)
-    finally:
-        node.destroy_client(cli)
-    if err:
-        return False, err
-    r = res.results[0]
-    if not r.successful:
-        return False, f'setpoint rejected: {r.reason or "no reason given"}'
-    return True, 'setpoint accepted'
+        cmd = commands.setpoint(n, e, d, yaw_deg)
+    except commands.CommandError as err:
+        return False, str(err)
+    return run_command(node, executor, cmd, timeout)
 
 
 def read_state(node, executor, timeout=5.0):
@@ -130,9 +112,9 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.cmd == 'setpoint':  # garbage is refused before any ROS session
         try:
-            cv.setpoint_from_param([a.n, a.e, a.d, a.yaw_deg])
-        except cv.MessageError as err:
-            print(f'setpoint rejected: {err}', file=sys.stderr, flush=True)
+            commands.check_setpoint(a.n, a.e, a.d, a.yaw_deg)
+        except commands.CommandError as err:
+            print(err, file=sys.stderr, flush=True)
             return 1
     code = 0
     with cli_session('rovctl', a.ns, a.domain_id) as (node, ex):

@@ -1,0 +1,167 @@
+"""The operator console node: the suite's ROS interfaces <-> the web page (console_server.py).
+
+It subscribes to what rovctl and the launcher's status lines read (``odometry/filtered``,
+``dp/state``, ``/diagnostics``, ``sensors/usbl``, ``thrusters/command``, ``dp/enabled``,
+``thrusters/enabled``, and ``ground_truth/odometry`` when a sim runs) and sends the page a state
+message (``console_state.ConsoleState.snapshot``) on the arrival of an estimate, at most
+``state_rate_hz``. Commands from the page (validated by ``commands.parse``, the checks of
+rovctl) are the same service calls as rovctl's (``commands.request``), made asynchronously: the
+web thread queues them and triggers a guard condition; the node's executor thread sends them and
+the answer goes back to the page when the future completes. Nothing here blocks the executor,
+so the console can share the suite's single-threaded executor (``scripts/run --console``).
+
+Parameters: ``port`` (8080; 0 = any free port), ``bind`` (127.0.0.1), ``token`` (needed for a
+non-loopback bind; default from ROV_CONSOLE_TOKEN), ``state_rate_hz`` (25), ``cage_radius_m``
+(25), ``cage_depth_m`` (20), ``command_timeout_s`` (5).
+
+    ros2 run rov_bringup console_node --ros-args -r __ns:=/rov -p port:=8080
+"""
+
+import os
+import queue
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseWithCovarianceStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+
+from rov_bringup import commands
+from rov_bringup.console_server import TOKEN_ENV, ConsoleServer
+from rov_bringup.console_state import PROTOCOL_VERSION, Cage, ConsoleState
+from rov_msgs_py import contract as c
+
+PARAMS = (
+    ('port', 8080, 'TCP port of the console web page (0 = any free port)'),
+    ('bind', '127.0.0.1', 'bind address; anything but the loopback needs a token'),
+    ('token', '', f'access token (?token=...); default from the environment {TOKEN_ENV}'),
+    ('state_rate_hz', 25.0, 'state messages to the page per second (at most)'),
+    ('cage_radius_m', 25.0, 'net cage radius (m) around the map_ned origin'),
+    ('cage_depth_m', 20.0, 'net cage depth (m)'),
+    ('command_timeout_s', 5.0, 'a command without an answer for this long (wall) fails'),
+)
+
+
+class ConsoleNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__('console', start_parameter_services=False, **kwargs)
+        for name, default, desc in PARAMS:
+            self.declare_parameter(name, default, ParameterDescriptor(description=desc))
+        p = {name: self.get_parameter(name).value for name, _d, _s in PARAMS}
+        self.params = p
+        ns = self.get_namespace().rstrip('/')
+        self.state = ConsoleState(
+            Cage(radius_m=float(p['cage_radius_m']), depth_m=float(p['cage_depth_m'])),
+            ekf_name=f'{ns}/{c.NODE_EKF}',
+        )
+        self._period = 1.0 / max(float(p['state_rate_hz']), 0.1)
+        self._last_sent = 0.0
+        self._commands = queue.SimpleQueue()
+        self._pending = []  # (deadline, future, cmd, reply)
+        self._srv_clients = {}
+        for kind, (typ, name) in commands.SERVICES.items():
+            self._srv_clients[kind] = self.create_client(typ, name, qos_profile=c.QOS_SERVICE)
+        self._gc = self.create_guard_condition(self._drain_commands)
+        st = self.state
+        self.create_subscription(Odometry, c.TOPIC_ODOM_FILTERED, self._on_odom, c.QOS_ODOM)
+        self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, st.on_truth, c.QOS_TRUTH)
+        self.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, st.on_dp_state, c.QOS_LATCHED)
+        self.create_subscription(
+            DiagnosticArray, c.TOPIC_DIAGNOSTICS, st.on_diagnostics, c.QOS_DIAGNOSTICS
+        )
+        self.create_subscription(PoseWithCovarianceStamped, c.TOPIC_USBL, st.on_usbl, c.QOS_SENSOR)
+        self.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, st.on_thrusters, c.QOS_COMMAND)
+        self.create_subscription(Bool, c.TOPIC_DP_ENABLED, st.on_dp_enabled, c.QOS_LATCHED)
+        self.create_subscription(
+            Bool, c.TOPIC_THRUSTERS_ENABLED, st.on_thrusters_enabled, c.QOS_LATCHED
+        )
+        self.create_timer(0.5, self._expire, clock=_wall_clock())
+        token = p['token'] or os.environ.get(TOKEN_ENV) or None
+        self.server = ConsoleServer(
+            host=p['bind'],
+            port=int(p['port']),
+            token=token,
+            on_command=self._on_command,
+            hello=self._hello,
+        ).start()
+        self.get_logger().info(f'operator console at {self.server.url}')
+
+    # ------------------------------------------------------------------ to the page
+    def _hello(self) -> dict:  # web thread: constant data only
+        return {
+            'version': PROTOCOL_VERSION,
+            'namespace': self.get_namespace(),
+            'cage': self.state.cage.to_json(),
+            'thrusters': list(c.THRUSTER_NAMES),
+            'state_rate_hz': 1.0 / self._period,
+        }
+
+    def _on_odom(self, m):
+        t_rx = time.time()
+        if not self.state.on_odometry(m) or self.server.n_clients == 0:
+            return
+        if t_rx - self._last_sent < self._period * 0.9:
+            return
+        self._last_sent = t_rx
+        self.server.publish(self.state.snapshot(t_rx))
+
+    # ------------------------------------------------------------------ from the page
+    def _on_command(self, cmd, reply):  # web thread: queue and wake the executor
+        self._commands.put((cmd, reply))
+        self._gc.trigger()
+
+    def _drain_commands(self):  # executor thread
+        while True:
+            try:
+                cmd, reply = self._commands.get_nowait()
+            except queue.Empty:
+                return
+            cli = self._srv_clients[cmd.kind]
+            if not cli.service_is_ready():
+                reply(False, f'service {cli.srv_name} not available')
+                continue
+            fut = cli.call_async(commands.request(cmd))
+            deadline = time.monotonic() + float(self.params['command_timeout_s'])
+            entry = [deadline, fut, cmd, reply]
+            self._pending.append(entry)
+            fut.add_done_callback(lambda f, e=entry: self._done(e))
+            self.get_logger().info(f'console: {cmd.describe()}')
+
+    def _done(self, entry):
+        if entry in self._pending:
+            self._pending.remove(entry)
+        _dl, fut, cmd, reply = entry
+        try:
+            ok, msg = commands.outcome(cmd, fut.result())
+        except Exception as err:  # noqa: BLE001 - the page gets the reason
+            ok, msg = False, f'{cmd.describe()} failed: {err}'
+        if not ok:
+            self.get_logger().warn(f'console: {cmd.describe()}: {msg}')
+        reply(ok, msg)
+
+    def _expire(self):
+        now = time.monotonic()
+        for entry in [e for e in self._pending if e[0] < now]:
+            self._pending.remove(entry)
+            _dl, fut, cmd, reply = entry
+            fut.cancel()
+            reply(False, f'no answer from {self._srv_clients[cmd.kind].srv_name}')
+
+    def destroy_node(self):
+        self.server.stop()
+        return super().destroy_node()
+
+
+def _wall_clock():
+    from rclpy.clock import Clock, ClockType
+
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def main(args=None):
+    from rov_msgs_py.node_utils import spin_node
+
+    spin_node(ConsoleNode, args=args)

@@ -1,0 +1,205 @@
+"""The Foxglove 3D scene of the suite (foxglove-sdk schemas; no rclpy), built from the console's
+state (``console_state.ConsoleState``): the net cage (cylinder), the vehicle at the estimate
+(box + heading arrow), its ghost at ground truth (sim only), the setpoint (sphere + arrow), the
+last USBL fixes (spheres), the track and the estimate's 2-sigma N-E covariance ellipse.
+
+Everything is in ``map_ned`` (the contract's world frame, z down); :func:`frame_transforms`
+gives the z-up display frame ``world`` (x North, y West, z up: ``map_ned`` rotated 180 deg about
+North) that the shipped layout (``config/foxglove_layout.json``) follows.
+"""
+
+import math
+from typing import List, Sequence, Tuple
+
+from foxglove.messages import (
+    ArrowPrimitive,
+    Color,
+    CubePrimitive,
+    CylinderPrimitive,
+    FrameTransform,
+    FrameTransforms,
+    LinePrimitive,
+    Point3,
+    Pose,
+    Quaternion,
+    SceneEntity,
+    SceneUpdate,
+    SpherePrimitive,
+    Timestamp,
+    Vector3,
+)
+
+from rov_bringup.console_state import ConsoleState
+from rov_msgs_py import contract as c
+
+DISPLAY_FRAME = 'world'
+VEHICLE_SIZE = (0.9, 0.6, 0.5)  # m, about the Argus Mini's
+ELLIPSE_SIGMA = 2.0
+
+CAGE_COLOR = Color(r=0.37, g=0.66, b=0.83, a=0.18)
+EST_COLOR = Color(r=1.0, g=0.82, b=0.29, a=0.95)
+TRUTH_COLOR = Color(r=0.62, g=0.9, b=0.63, a=0.35)
+SP_COLOR = Color(r=1.0, g=0.42, b=0.42, a=0.9)
+USBL_COLOR = Color(r=0.44, g=0.76, b=1.0, a=0.8)
+TRACK_COLOR = Color(r=0.79, g=0.64, b=0.23, a=0.9)
+
+
+def _stamp(t: float) -> Timestamp:
+    t = max(float(t), 0.0)
+    sec = int(t)
+    return Timestamp(sec, int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+def _yaw_q(psi: float) -> Quaternion:
+    """A rotation by psi about map_ned's z (down): a heading."""
+    return Quaternion(x=0.0, y=0.0, z=math.sin(psi / 2.0), w=math.cos(psi / 2.0))
+
+
+def _pose(n, e, d, psi=0.0) -> Pose:
+    return Pose(position=Vector3(x=float(n), y=float(e), z=float(d)), orientation=_yaw_q(psi))
+
+
+def _entity(eid: str, t: float, **prims) -> SceneEntity:
+    return SceneEntity(timestamp=_stamp(t), frame_id=c.WORLD_FRAME, id=eid, **prims)
+
+
+def _vehicle(eid, p, t, color, arrow=True) -> SceneEntity:
+    psi = math.radians(p['yaw_deg'])
+    pose = _pose(p['n'], p['e'], p['d'], psi)
+    sx, sy, sz = VEHICLE_SIZE
+    arrows = (
+        [
+            ArrowPrimitive(
+                pose=pose,
+                shaft_length=0.8,
+                shaft_diameter=0.06,
+                head_length=0.25,
+                head_diameter=0.18,
+                color=color,
+            )
+        ]
+        if arrow
+        else []
+    )
+    return _entity(
+        eid,
+        t,
+        cubes=[CubePrimitive(pose=pose, size=Vector3(x=sx, y=sy, z=sz), color=color)],
+        arrows=arrows,
+    )
+
+
+def scene_update(state: ConsoleState, track: Sequence[Tuple[float, float, float]], t: float):
+    """The SceneUpdate of ``state`` at sim time ``t`` (s); ``track``: (N, E, D) points."""
+    s = state.snapshot(t_wall=0.0)
+    cage = state.cage
+    ents: List[SceneEntity] = [
+        _entity(
+            'cage',
+            t,
+            cylinders=[
+                CylinderPrimitive(
+                    pose=_pose(cage.center_n, cage.center_e, cage.depth_m / 2.0),
+                    size=Vector3(x=2 * cage.radius_m, y=2 * cage.radius_m, z=cage.depth_m),
+                    bottom_scale=1.0,
+                    top_scale=1.0,
+                    color=CAGE_COLOR,
+                )
+            ],
+        )
+    ]
+    if s['est']:
+        ents.append(_vehicle('vehicle', s['est'], t, EST_COLOR))
+        el = s['est']['ellipse']
+        if el['a'] is not None and math.isfinite(el['a']):
+            ents.append(
+                _entity(
+                    'covariance',
+                    t,
+                    spheres=[
+                        SpherePrimitive(
+                            pose=_pose(
+                                s['est']['n'],
+                                s['est']['e'],
+                                s['est']['d'],
+                                math.radians(el['angle_deg']),
+                            ),
+                            size=Vector3(
+                                x=max(2 * el['a'], 1e-3), y=max(2 * el['b'], 1e-3), z=0.02
+                            ),
+                            color=Color(r=1.0, g=0.82, b=0.29, a=0.35),
+                        )
+                    ],
+                )
+            )
+    if s['truth']:
+        ents.append(_vehicle('truth', s['truth'], t, TRUTH_COLOR, arrow=False))
+    if s['setpoint']:
+        sp = s['setpoint']
+        pose = _pose(sp['n'], sp['e'], sp['d'], math.radians(sp['yaw_deg']))
+        ents.append(
+            _entity(
+                'setpoint',
+                t,
+                spheres=[
+                    SpherePrimitive(pose=pose, size=Vector3(x=0.2, y=0.2, z=0.2), color=SP_COLOR)
+                ],
+                arrows=[
+                    ArrowPrimitive(
+                        pose=pose,
+                        shaft_length=0.6,
+                        shaft_diameter=0.04,
+                        head_length=0.2,
+                        head_diameter=0.12,
+                        color=SP_COLOR,
+                    )
+                ],
+            )
+        )
+    if s['usbl']:
+        ents.append(
+            _entity(
+                'usbl',
+                t,
+                spheres=[
+                    SpherePrimitive(
+                        pose=_pose(f['n'], f['e'], f['d']),
+                        size=Vector3(x=0.15, y=0.15, z=0.15),
+                        color=USBL_COLOR,
+                    )
+                    for f in s['usbl']
+                ],
+            )
+        )
+    if len(track) > 1:
+        ents.append(
+            _entity(
+                'track',
+                t,
+                lines=[
+                    LinePrimitive(
+                        pose=_pose(0, 0, 0),
+                        thickness=2.0,
+                        scale_invariant=True,
+                        points=[Point3(x=n, y=e, z=d) for n, e, d in track],
+                        color=TRACK_COLOR,
+                    )
+                ],
+            )
+        )
+    return SceneUpdate(entities=ents)
+
+
+def frame_transforms(t: float) -> FrameTransforms:
+    """world (x N, y W, z up) -> map_ned: 180 deg about x."""
+    return FrameTransforms(
+        transforms=[
+            FrameTransform(
+                timestamp=_stamp(t),
+                parent_frame_id=DISPLAY_FRAME,
+                child_frame_id=c.WORLD_FRAME,
+                translation=Vector3(x=0.0, y=0.0, z=0.0),
+                rotation=Quaternion(x=1.0, y=0.0, z=0.0, w=0.0),
+            )
+        ]
+    )
