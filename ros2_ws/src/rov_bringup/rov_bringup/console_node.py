@@ -6,7 +6,8 @@ It subscribes to what rovctl and the launcher's status lines read (``odometry/fi
 message (``console_state.ConsoleState.snapshot``) on the arrival of an estimate, at most
 ``state_rate_hz``. Commands from the page (validated by ``commands.parse``, the checks of
 rovctl) are the same service calls as rovctl's (``commands.request``), made asynchronously: the
-web thread queues them and triggers a guard condition; the node's executor thread sends them and
+web thread queues them; a 20 ms wall-clock timer of the node drains the queue on the executor
+thread (the EventsExecutor has no guard conditions) and sends them, and
 the answer goes back to the page when the future completes. Nothing here blocks the executor,
 so the console can share the suite's single-threaded executor (``scripts/run --console``).
 
@@ -45,6 +46,10 @@ PARAMS = (
 )
 
 
+#: how often the executor thread takes the page's commands off the queue (wall s)
+DRAIN_PERIOD_S = 0.02
+
+
 class ConsoleNode(Node):
     def __init__(self, **kwargs):
         super().__init__('console', start_parameter_services=False, **kwargs)
@@ -64,7 +69,8 @@ class ConsoleNode(Node):
         self._srv_clients = {}
         for kind, (typ, name) in commands.SERVICES.items():
             self._srv_clients[kind] = self.create_client(typ, name, qos_profile=c.QOS_SERVICE)
-        self._gc = self.create_guard_condition(self._drain_commands)
+        # the queue is drained on the executor thread (EventsExecutor: no guard conditions)
+        self.create_timer(DRAIN_PERIOD_S, self._drain_commands, clock=_wall_clock())
         st = self.state
         self.create_subscription(Odometry, c.TOPIC_ODOM_FILTERED, self._on_odom, c.QOS_ODOM)
         self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, st.on_truth, c.QOS_TRUTH)
@@ -109,9 +115,8 @@ class ConsoleNode(Node):
         self.server.publish(self.state.snapshot(t_rx))
 
     # ------------------------------------------------------------------ from the page
-    def _on_command(self, cmd, reply):  # web thread: queue and wake the executor
+    def _on_command(self, cmd, reply):  # web thread: queue (drained by the executor's timer)
         self._commands.put((cmd, reply))
-        self._gc.trigger()
 
     def _drain_commands(self):  # executor thread
         while True:

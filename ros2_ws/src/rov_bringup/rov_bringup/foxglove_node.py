@@ -7,7 +7,7 @@ definition as rosbag2 writes it); new topics are picked up every ``discovery_per
 subscription of a channel is a raw one (``raw=True``: the CDR bytes are forwarded untouched) and
 exists only while a Foxglove client is subscribed to it, so the server costs the suite nothing
 while nobody watches (the server thread's subscribe / unsubscribe callbacks are queued and
-applied on the executor thread through a guard condition). Its QoS matches the publishers':
+applied on the executor thread by a 20 ms wall-clock timer). Its QoS matches the publishers':
 best effort if any publisher is, transient local if all are (latched state arrives at once).
 
 The scene (``<ns>/scene``, foxglove.SceneUpdate, and ``<ns>/scene_tf``, the z-up display frame
@@ -61,11 +61,9 @@ class _Listener:
 
     def on_subscribe(self, client, channel):
         self.node._events.put(('sub', channel.topic))
-        self.node._gc.trigger()
 
     def on_unsubscribe(self, client, channel):
         self.node._events.put(('unsub', channel.topic))
-        self.node._gc.trigger()
 
 
 class FoxgloveNode(Node):
@@ -89,7 +87,6 @@ class FoxgloveNode(Node):
         self.track = deque(maxlen=1200)
         self._last_track_t = -1.0
         self._events = queue.SimpleQueue()
-        self._gc = self.create_guard_condition(self._apply_events)
         self.ctx = foxglove.Context()
         self.channels = {}  # topic -> (foxglove Channel, message class)
         self.subs = {}  # topic -> rclpy subscription (raw)
@@ -113,6 +110,9 @@ class FoxgloveNode(Node):
         self.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, st.on_dp_state, c.QOS_LATCHED)
         self.create_subscription(PoseWithCovarianceStamped, c.TOPIC_USBL, st.on_usbl, c.QOS_SENSOR)
         steady = _steady_clock()
+        # the server thread's events are applied on the executor thread by a 20 ms wall timer
+        # (the EventsExecutor has no guard conditions)
+        self.create_timer(0.02, self._apply_events, clock=steady)
         self.create_timer(float(p['discovery_period_s']), self.discover, clock=steady)
         self.create_timer(
             1.0 / max(float(p['scene_rate_hz']), 0.1), self._publish_scene, clock=steady
