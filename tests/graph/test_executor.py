@@ -1,26 +1,59 @@
-"""LeanExecutor (rov_msgs_py.executor) runs the graph exactly like rclpy's
-SingleThreadedExecutor."""
+"""The executors of rov_msgs_py.executor run the graph deterministically and alike.
+
+- The default (the EventsExecutor) gives the same closed loop at --speed 0 and --speed 1 and
+  run after run: lockstep makes the run independent of wall time.
+- The LeanExecutor runs the graph exactly (bit for bit) like rclpy's SingleThreadedExecutor.
+- The EventsExecutor runs callbacks in arrival order where the wait-set executors run a node's
+  /clock first: the same closed loop to well under a millimetre, not to the bit.
+"""
+
+import numpy as np
 
 from rov_bringup import mission, suite
+from rov_msgs_py.executor import default_executor_kind, executor_kind
 
 
-def _run(lean: bool, t_end: float = 12.0):
+def _run(executor=None, speed=0.0, t_end=12.0):
     sc = mission.get_scenario('station-keeping')
     s = suite.InProcessSuite(
-        sc, suite.scenario_overrides(sc, noise='field', seed=5, speed=0.0), lean_executor=lean
+        sc, suite.scenario_overrides(sc, noise='field', seed=5, speed=speed), executor=executor
     )
     try:
-        assert type(s.executor).__name__ == ('LeanExecutor' if lean else 'SingleThreadedExecutor')
+        kind = executor_kind(s.executor)
+        assert kind == (executor or default_executor_kind())
         assert s.spin_until_sim_time(t_end, wall_timeout_s=120)
-        return [row[:5] for row in s.operator.trace], s.operator.dp_state.get('mode')
+        return [row[:5] for row in s.operator.trace], s.operator.dp_state.get('mode'), kind
     finally:
         s.close()
 
 
-def test_lean_executor_gives_the_same_closed_loop():
-    lean, mode_lean = _run(True)
-    stock, mode_stock = _run(False)
+def test_default_executor_is_the_events_executor_and_deterministic():
+    fast, mode_fast, kind = _run(None, speed=0.0)
+    assert kind == 'events'
+    real, mode_real, _ = _run(None, speed=1.0)
+    again, _, _ = _run(None, speed=0.0)
+    assert mode_fast == mode_real == 'dp'
+    n = min(len(fast), len(real), len(again))
+    assert n > 100
+    assert fast[:n] == real[:n] == again[:n]
+
+
+def test_lean_executor_gives_the_same_closed_loop_as_rclpys():
+    lean, mode_lean, _ = _run('lean')
+    stock, mode_stock, _ = _run('stock')
     assert mode_lean == mode_stock == 'dp'
     n = min(len(lean), len(stock))
     assert n > 100
     assert lean[:n] == stock[:n]
+
+
+def test_events_executor_gives_the_closed_loop_of_rclpys_executor():
+    ev, mode_ev, _ = _run('events')
+    stock, mode_stock, _ = _run('stock')
+    assert mode_ev == mode_stock == 'dp'
+    n = min(len(ev), len(stock))
+    assert n > 100
+    a, b = np.array(ev[:n], dtype=float), np.array(stock[:n], dtype=float)
+    np.testing.assert_array_equal(a[:, 0], b[:, 0])  # the same sample times
+    assert np.max(np.abs(a[:, 1:4] - b[:, 1:4])) < 5e-3  # N, E, D within 5 mm
+    assert np.max(np.abs(a[:, 4] - b[:, 4])) < np.radians(0.5)  # heading

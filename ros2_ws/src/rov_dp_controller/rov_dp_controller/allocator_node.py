@@ -134,6 +134,7 @@ class AllocatorNode(LeanNode):
         self._prev_tick_ns = None  # node time of the previous watchdog tick
         self.holds = 0  # commands republished while the wrench input paused
         self.stamp_log = StampLog('allocator_command')
+        self._cmd_msg = self._ach_msg = None  # the published messages, built once
         self._holding = False
         # the hold exists for the sim's lockstep ack only: on system time (a real vehicle
         # through the bridge) a paused wrench input is never repeated to the thrusters
@@ -184,11 +185,11 @@ class AllocatorNode(LeanNode):
     # ------------------------------------------------------------------ outputs
     def _publish(self, stamp, u):
         u = np.asarray(u, dtype=float)
-        cmd = cv.thruster_command_to_msg(0.0, u, source=self._fqn)
+        cmd = self._cmd_msg = cv.thruster_command_to_msg(0.0, u, self._fqn, out=self._cmd_msg)
         cmd.header.stamp = stamp
         self._last_u, self._last_out_ns = u, cv.stamp_to_ns(stamp)
         tau = self.pipe.achieved(u, cv.stamp_to_time(stamp))
-        ach = cv.wrench_to_msg(0.0, tau)
+        ach = self._ach_msg = cv.wrench_to_msg(0.0, tau, out=self._ach_msg)
         ach.header.stamp = stamp
         self.pub_cmd.publish(cmd)
         self.stamp_log.mark(self._last_out_ns)  # latency probe (scripts/bench_graph.py)

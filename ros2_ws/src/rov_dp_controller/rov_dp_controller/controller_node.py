@@ -323,6 +323,7 @@ class ControllerNode(LeanNode):
             self.get_logger().error(f'initial setpoint rejected: {e}')
 
         self.pub_wrench = self.create_publisher(WrenchStamped, c.TOPIC_WRENCH, c.QOS_COMMAND)
+        self._wrench_msg = None  # the published message, built once
         self.pub_enabled = self.create_publisher(Bool, c.TOPIC_DP_ENABLED, c.QOS_LATCHED)
         self.pub_state = self.create_publisher(DiagnosticStatus, c.TOPIC_DP_STATE, c.QOS_LATCHED)
         self.pub_est = self.create_publisher(Float64MultiArray, c.TOPIC_DP_ESTIMATES, c.QOS_LATCHED)
@@ -685,7 +686,7 @@ class ControllerNode(LeanNode):
         self.last_cmd = (t, np.array(tau))  # before the clip: anti-windup input
         tau = np.clip(tau, -mw, mw)
         self.last_ref, self.last_tau = ref, tau
-        out = cv.wrench_to_msg(t, tau)
+        out = self._wrench_msg = cv.wrench_to_msg(t, tau, out=self._wrench_msg)
         out.header.stamp = msg.header.stamp  # exact stamp for the lockstep ack
         self.pub_wrench.publish(out)
         if self.degraded is None:  # the environment estimate, on healthy thrusters only

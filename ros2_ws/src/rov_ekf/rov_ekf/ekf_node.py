@@ -248,6 +248,7 @@ class EkfNode(LeanNode):
         self._throttle = Throttle(WARN_THROTTLE_S)
 
         self.pub_odom = self.create_publisher(Odometry, c.TOPIC_ODOM_FILTERED, c.QOS_ODOM)
+        self._odom_msg = None  # the published message, built once
         self.pub_diag = self.create_publisher(
             DiagnosticArray, c.TOPIC_DIAGNOSTICS, c.QOS_DIAGNOSTICS
         )
@@ -433,7 +434,9 @@ class EkfNode(LeanNode):
         if not self.ekf.initialized:
             return
         x, P = self.ekf.predict_to(ns * 1e-9)
-        msg = convert.odometry_to_msg(ns * 1e-9, x[:4], x[4:], P)
+        msg = self._odom_msg = convert.odometry_to_msg(
+            ns * 1e-9, x[:4], x[4:], P, out=self._odom_msg
+        )
         msg.header.stamp = now.to_msg()
         if self._publish(self.pub_odom, msg):
             self.n_published += 1

@@ -238,6 +238,7 @@ class SimNode(LeanNode):
         self._anchor_sim_ns = 0
 
         self.pub_gt = self.create_publisher(Odometry, c.TOPIC_GROUND_TRUTH, c.QOS_TRUTH)
+        self._gt_msg = None  # the published ground truth, built once (no covariance)
         self.pub_dvl, self.pub_usbl, self.pub_pressure, self.pub_compass = create_sensor_publishers(
             self
         )
@@ -509,7 +510,9 @@ class SimNode(LeanNode):
         t_ns = self.sim_time_ns
         self.stamp_log.mark(t_ns)  # latency probe (scripts/bench_graph.py); off by default
         stamp = convert.ns_to_stamp(t_ns)
-        gt = convert.odometry_to_msg(t_ns / NS, self.plant.eta, self.plant.nu)
+        gt = self._gt_msg = convert.odometry_to_msg(
+            t_ns / NS, self.plant.eta, self.plant.nu, out=self._gt_msg
+        )
         gt.header.stamp = stamp
         if self.plant_name == '6dof':  # full attitude and the roll / pitch rates
             q = self.plant.quaternion
