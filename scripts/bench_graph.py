@@ -359,6 +359,7 @@ def main(argv=None):
     d = a.domain0
     kinds = ['events'] if a.no_executor_comparison else ['events', 'lean', 'stock']
     out['rt_factor_by_executor'] = {}
+    out['duration_s'] = a.duration
     for i, kind in enumerate(kinds):
         _log(f'one process, {kind} executor, {a.duration:g} sim-s at --speed 0 ...')
         r = launch_run(a.duration, 0, False, d + i, executor=kind)
@@ -424,10 +425,35 @@ def write_md(o, path):
         ('messages_per_frame / deliveries_per_frame',
          f'{f(o["messages_per_frame"])} / {f(o["deliveries_per_frame"])}', ''),
     ]  # fmt: skip
-    lines = ['| key | measured | target |', '|---|---|---|']
-    lines += [f'| {a} | {b} | {c} |' for a, b, c in rows]
     ex = ', '.join(f'{k} {v:.2f}x' for k, v in o.get('rt_factor_by_executor', {}).items())
-    lines += ['', f'One process by executor (same run): {ex}.']
+    top = sorted(o['per_topic'].items(), key=lambda kv: -kv[1])
+    lines = [
+        '# The ROS graph: speed and latency (issue 15)',
+        '',
+        'Written by `scripts/bench_graph.py --json docs/results/graph.json --md '
+        'docs/results/graph.md` (one invocation: every figure below comes from the same run, '
+        f'{o["wall_s"]:.0f} s of wall time; {o["cpus"]} cores, load average '
+        f'{o["load_avg_at_start"]:.1f} at the start and {o["load_avg_at_end"]:.1f} at the end). '
+        'How each key is measured: the docstring of scripts/bench_graph.py.',
+        '',
+        '| key | measured | target |',
+        '|---|---|---|',
+    ]
+    lines += [f'| {a} | {b} | {c} |' for a, b, c in rows]
+    lines += [
+        '',
+        f'One process by executor, the same {o.get("duration_s", 120):g} sim-s run: {ex} '
+        '(events is the default; `ROV_EXECUTOR=lean|stock` selects another).',
+        f'Closed loop of these runs: ne_mean {f(o.get("ne_mean_m_one_process"), ".4f")} m one '
+        f'process, {f(o.get("ne_mean_m_multiprocess"), ".4f")} m multiprocess.',
+        '',
+        'Messages per 20 ms frame, by topic (published; the suite takes each once per '
+        'subscribing node): '
+        + ', '.join(f'`{k}` {v:.2f} (x{o["subscriptions_per_topic"].get(k, 0)})' for k, v in top)
+        + '.',
+        '',
+        f'![latency]({os.path.basename(o["png"])})',
+    ]
     with open(path, 'w') as fh:
         fh.write('\n'.join(lines) + '\n')
 
