@@ -372,7 +372,12 @@ def main(argv=None):
     r = launch_run(a.duration, 0, True, d + 5)
     out['rt_factor_multiprocess'] = rt_factor(r)
     out['ne_mean_m_multiprocess'] = r['ne_mean_m']
-    _log(f'  rt {rt_factor(r):.2f}x')
+    _log(f'  rt {rt_factor(r):.2f}x (ne_mean {r["ne_mean_m"]} m)')
+    if not a.no_executor_comparison:  # node processes on the EventsExecutor (not the default)
+        _log('multiprocess with ROV_EXECUTOR=events in every node process ...')
+        r = launch_run(a.duration, 0, True, d + 9, executor='events')
+        out['multiprocess_events'] = {'rt_factor': rt_factor(r), 'ne_mean_m': r['ne_mean_m']}
+        _log(f'  {out["multiprocess_events"]}')
 
     out['latency_ms'] = {}
     lats = {}
@@ -445,7 +450,15 @@ def write_md(o, path):
         f'One process by executor, the same {o.get("duration_s", 120):g} sim-s run: {ex} '
         '(events is the default; `ROV_EXECUTOR=lean|stock` selects another).',
         f'Closed loop of these runs: ne_mean {f(o.get("ne_mean_m_one_process"), ".4f")} m one '
-        f'process, {f(o.get("ne_mean_m_multiprocess"), ".4f")} m multiprocess.',
+        f'process, {f(o.get("ne_mean_m_multiprocess"), ".4f")} m multiprocess (node processes on '
+        'the LeanExecutor). With the EventsExecutor in every node process instead: '
+        + (
+            f'{o["multiprocess_events"]["rt_factor"]:.2f}x, ne_mean '
+            f'{f(o["multiprocess_events"]["ne_mean_m"], ".4f")} m (why node processes keep the '
+            'LeanExecutor: rov_msgs_py/executor.py, node_process_executor_kind).'
+            if 'multiprocess_events' in o
+            else 'not measured.'
+        ),
         '',
         'Messages per 20 ms frame, by topic (published; the suite takes each once per '
         'subscribing node): '

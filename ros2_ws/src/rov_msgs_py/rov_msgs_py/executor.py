@@ -1,7 +1,7 @@
 """The suite's executors (rclpy 7.1, Jazzy): which one spins the nodes, and a leaner
 SingleThreadedExecutor.
 
-``make_executor()`` returns the default, rclpy's C++ ``EventsExecutor``
+``make_executor()`` returns the in-process suite's default, rclpy's C++ ``EventsExecutor``
 (``rclpy.experimental``): it takes messages, timers and services from an event queue filled by
 the middleware's listeners, so it neither rebuilds a wait set per wake-up nor walks every entity
 of every node; callbacks run in the order their events arrived (publish order in one process).
@@ -9,7 +9,9 @@ Measured (docs/results/graph.md, scripts/bench_graph.py): the in-process suite a
 fast as with the LeanExecutor below, lockstep deterministic (the same run at --speed 0 and 1,
 run after run: tests/graph/test_executor.py). Its callback order differs from the wait-set
 executors' (those run a node's /clock before its sensors, it runs them in arrival order), so
-its closed loop is the same to sub-millimetre, not to the bit. ``ROV_EXECUTOR`` =
+its closed loop is the same to sub-millimetre, not to the bit. A node in its own process
+(--multiprocess, ``ros2 run``) keeps the LeanExecutor (:func:`node_process_executor_kind`).
+``ROV_EXECUTOR`` =
 ``events`` | ``lean`` | ``stock`` chooses another one (e.g. to compare), and every script that
 spins nodes takes the same three names.
 
@@ -204,6 +206,22 @@ def default_executor_kind() -> str:
     """``ROV_EXECUTOR`` from the environment when it names one of EXECUTORS, else 'events'."""
     kind = os.environ.get('ROV_EXECUTOR', '').strip().lower()
     return kind if kind in EXECUTORS else EXECUTORS[0]
+
+
+#: the executor of a node in its own process (spin_node: --multiprocess, `ros2 run`)
+NODE_PROCESS_EXECUTOR = 'lean'
+
+
+def node_process_executor_kind() -> str:
+    """``ROV_EXECUTOR`` when set, else NODE_PROCESS_EXECUTOR. Measured (docs/results/graph.md):
+    with the EventsExecutor in every node process of --multiprocess, the EKF's sim-time output
+    fell behind the simulator under CPU load while DP was off (the allocator's zero command
+    acks those frames), a 2 sim-s odometry gap at the engage and ne_mean 1.65 m over 120 s
+    (0.054 m with the LeanExecutor in the same conditions); so node processes keep the
+    LeanExecutor, and the in-process suite, where the lockstep serializes every callback in one
+    queue, uses the EventsExecutor."""
+    kind = os.environ.get('ROV_EXECUTOR', '').strip().lower()
+    return kind if kind in EXECUTORS else NODE_PROCESS_EXECUTOR
 
 
 def make_executor(kind: Optional[str] = None):

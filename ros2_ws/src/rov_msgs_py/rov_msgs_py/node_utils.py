@@ -501,21 +501,22 @@ def shutdown_nodes(nodes):
 
 
 def spin_node(node_factory, args=None):
-    """Entry-point body for `ros2 run`: init, build the node, spin one (lean) single-threaded
-    executor (rov_msgs_py.executor) until Ctrl-C or SIGTERM, then ``on_shutdown()`` (e.g. zero
-    thrust) while the context is still valid, destroy and shut down cleanly."""
+    """Entry-point body for `ros2 run`: init, build the node, spin one single-threaded executor
+    (rov_msgs_py.executor.node_process_executor_kind: the LeanExecutor unless ROV_EXECUTOR)
+    until Ctrl-C or SIGTERM, then ``on_shutdown()`` (e.g. zero thrust) while the context is still
+    valid, destroy and shut down cleanly."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
-    from rov_msgs_py.executor import make_executor
+    from rov_msgs_py.executor import make_executor, node_process_executor_kind
 
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = install_stop_handlers()
     node = None
     try:
         node = node_factory()
-        ex = make_executor()
+        ex = make_executor(node_process_executor_kind())
         ex.add_node(node)
         while rclpy.ok() and not stop:
             ex.spin_once(timeout_sec=0.1)
