@@ -109,6 +109,12 @@ def parse_args(argv=None):
         '--trace', metavar='FILE', default=None, help='write a 10 Hz CSV trace (truth, setpoint)'
     )
     ap.add_argument(
+        '--record',
+        metavar='FILE.mcap',
+        default=None,
+        help='record every topic into an MCAP file (rosbag2 format; scripts/plot FILE.mcap)',
+    )
+    ap.add_argument(
         '--params',
         metavar='FILE',
         action='append',
@@ -169,10 +175,11 @@ def parse_args(argv=None):
     return a
 
 
-def _release(s, operator, stop, timeout_s=60.0) -> bool:
-    """Spin until the operator sees dp/enable and the sim's parameters, then un-pause the sim."""
+def _release(s, operator, stop, timeout_s=60.0, recorder=None) -> bool:
+    """Spin until the operator sees dp/enable and the sim's parameters (and the recorder has
+    subscribed to the suite's topics), then un-pause the sim."""
     t_end = time.monotonic() + timeout_s
-    while not operator.connected():
+    while not (operator.connected() and (recorder is None or recorder.ready())):
         if time.monotonic() > t_end or stop['signal'] is not None:
             return False
         s.executor.spin_once(timeout_sec=0.05)
@@ -253,6 +260,21 @@ def main(argv=None) -> int:
         skip_nodes=[n for n, _, _ in suite.NODES] if a.multiprocess else (),
     )
     operator = s.operator
+    rec = None
+    if a.record:  # every topic into an MCAP file (rov_bringup/recorder_node.py)
+        from rov_bringup import recorder_node
+
+        rec = recorder_node.attach(
+            s,
+            a.record,
+            run=dict(
+                vehicle='sim',
+                scenario=scenario.name,
+                metrics_from_s=scenario.metrics_from_s,
+                checkpoints_s=list(scenario.checkpoints_s),
+                multiprocess=bool(a.multiprocess),
+            ),
+        )
     if a.trace:  # written as the run goes: a long run keeps only the newest rows in memory
         operator.open_trace(a.trace)
     sup = None
@@ -274,7 +296,7 @@ def main(argv=None) -> int:
             )
             sup.start()
             loss = operator.enable_node_loss_response(a.on_node_loss)
-        if not _release(s, operator, stop):
+        if not _release(s, operator, stop, recorder=rec):
             if stop['signal'] is None:
                 print('[launch] the graph did not come up within 60 s', file=sys.stderr, flush=True)
                 exit_code = 1
@@ -343,6 +365,8 @@ def main(argv=None) -> int:
             )
         if a.trace:
             operator.write_trace(a.trace)
+        if rec is not None:
+            rec.finish(end=dict(sim_end_s=operator.sim_time))
         if sup is not None:
             suite.stop_children(sup.procs())
         s.close()

@@ -30,6 +30,7 @@ ROSDEP = {
     'crcmod': 'python3-crcmod',
     'filterpy': 'python3-filterpy',
     'matplotlib': 'python3-matplotlib',
+    'mcap': 'python3-mcap',  # pip: mcap (requirements.txt), the MCAP writer of the recorder
 }
 
 
@@ -168,6 +169,7 @@ PURE_MODULES = [
     'rov_bridge.safety',
     'rov_bridge.transport',
     'rov_bridge.endpoints',
+    'rov_bringup.mcap_record',
 ]
 
 

@@ -3,7 +3,7 @@
 <package format="3">
   <name>rov_bringup</name>
   <version>0.1.0</version>
-  <description>Start-up and operation of the ROV DP suite: the in-process and multiprocess launcher (suite, launch_bridge), scenarios and metrics (mission), the operator node, the rovctl and bridgectl CLIs, and the fake ROV for bench rehearsals of the bridge.</description>
+  <description>Start-up and operation of the ROV DP suite: the in-process and multiprocess launcher (suite, launch_bridge), scenarios and metrics (mission), the operator node, the MCAP recorder node (recorder_node, mcap_record), the rovctl and bridgectl CLIs, and the fake ROV for bench rehearsals of the bridge.</description>
   <maintainer email="dev@rov-dp.example">ROV DP developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -22,6 +22,7 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-mcap</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

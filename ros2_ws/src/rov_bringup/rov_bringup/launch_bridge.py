@@ -172,6 +172,13 @@ def run(a) -> int:
         skip_nodes=[n for n, _, _ in NODES] if a.multiprocess else (),
     )
     mon = Monitor(s.executor)
+    rec = None
+    if getattr(a, 'record', None):  # every topic into an MCAP file, on system time
+        from rov_bringup import recorder_node
+
+        rec = recorder_node.attach(
+            s, a.record, run=dict(vehicle='bridge', bridge_config=os.path.abspath(cfg))
+        )
     children = []
     code = 0
     t0 = time.monotonic()
@@ -223,6 +230,8 @@ def run(a) -> int:
                     f,
                     indent=2,
                 )
+        if rec is not None:
+            rec.finish()
         stop_children(children)
         mon.node.destroy_node()
         s.close()

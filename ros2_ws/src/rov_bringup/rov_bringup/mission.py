@@ -421,3 +421,95 @@ class Recorder:
         """Drop the samples (and their temporary files)."""
         for rows in (self.truth, self.cmds, self.ref):
             rows.close()
+
+
+class RunMetrics:
+    """What the --report measures, fed message by message (pure: converted values in).
+
+    The operator node calls it from its subscriptions during a run and ``scripts/plot.py``
+    from the messages of an MCAP recording, in the order they were received, so that both get
+    the same numbers from one implementation:
+
+    * ``on_state(st)``: a ``dp/state`` dict (``convert.dp_state_from_msg``); in DP with a
+      reference, the error of the truth of the same stamp against the reference model
+      (``Recorder.add_reference_error``);
+    * ``on_truth(t, eta)``: ground truth [N, E, D, psi]; paired with the setpoint of the newest
+      ``dp/state`` while it says DP (``Recorder.add_truth``); returns that setpoint (or None);
+    * ``on_command(t, u)``: thruster commands while in DP; ``on_estimates(psi)``: the adaptive
+      estimates (range while in DP, and the last value);
+    * ``report(metrics_from_s, checkpoints_s)``: ``Recorder.report`` plus the N-E error at the
+      checkpoints and the estimates.
+    """
+
+    TRUTH_KEPT = 200  # recent truth poses by stamp, for the reference-error pairing
+
+    def __init__(self):
+        import collections
+
+        self.recorder = Recorder()
+        self.dp_state = {}
+        self.psi_hat = None
+        self._truth_by_t = collections.OrderedDict()  # stamp (s, rounded 1e-6) -> eta
+
+    def on_state(self, st: dict):
+        self.dp_state = st
+        if st.get('mode') == 'dp' and 'reference_n' in st and isinstance(st.get('time'), float):
+            eta = self._truth_by_t.get(round(st['time'], 6))
+            if eta is not None:
+                ref = [
+                    st['reference_n'],
+                    st['reference_e'],
+                    st['reference_d'],
+                    math.radians(st['reference_yaw_deg']),
+                ]
+                self.recorder.add_reference_error(st['time'], eta, ref)
+
+    def active_setpoint(self):
+        """[N, E, D, psi(rad)] of the newest dp/state while in DP, else None."""
+        st = self.dp_state
+        if st.get('mode') != 'dp':
+            return None
+        try:
+            return np.array(
+                [
+                    st['setpoint_n'],
+                    st['setpoint_e'],
+                    st['setpoint_d'],
+                    math.radians(st['setpoint_yaw_deg']),
+                ],
+                dtype=float,
+            )
+        except (KeyError, TypeError):
+            return None
+
+    def on_truth(self, t: float, eta):
+        self._truth_by_t[round(t, 6)] = np.array(eta, dtype=float)
+        while len(self._truth_by_t) > self.TRUTH_KEPT:
+            self._truth_by_t.popitem(last=False)
+        sp = self.active_setpoint()
+        self.recorder.add_truth(t, eta, sp)
+        return sp
+
+    def on_command(self, t: float, u):
+        if self.dp_state.get('mode') == 'dp':
+            self.recorder.add_command(t, u)
+
+    def on_estimates(self, psi):
+        self.psi_hat = [float(v) for v in psi]
+        if self.dp_state.get('mode') == 'dp':
+            self.recorder.add_estimates(self.psi_hat)
+
+    def report(self, metrics_from_s: float, checkpoints_s=()) -> dict:
+        rec = self.recorder
+        r = rec.report(metrics_from_s)
+        r['checkpoints'] = {f'{tc:g}': rec.ne_error_at(tc) for tc in checkpoints_s}
+        r['psi_hat'] = None if self.psi_hat is None else list(self.psi_hat)
+        r['psi_hat_range'] = dict(
+            messages=rec.psi_n,
+            min=None if rec.psi_min is None else [float(v) for v in rec.psi_min],
+            max=None if rec.psi_max is None else [float(v) for v in rec.psi_max],
+        )
+        return r
+
+    def close(self):
+        self.recorder.close()

@@ -76,10 +76,12 @@ class OperatorNode(LeanNode):
         self.duration_s = float(duration_s)
         self.print_status = print_status
         self.events = scenario.all_events()
-        self.recorder = mission.Recorder()
+        # the --report metrics (mission.RunMetrics: also what scripts/plot.py computes from a
+        # recording); dp_state is its newest dp/state
+        self.metrics = mission.RunMetrics()
+        self.recorder = self.metrics.recorder
         self.done = False
         self.sim_time = 0.0
-        self.dp_state = {}
         self.psi_hat = None
         self.psi_hat_samples = 0  # 1 Hz samples of psi_hat (the full history: --trace)
         self.lines = collections.deque(maxlen=STATUS_LINES_KEPT)  # the newest status lines
@@ -95,7 +97,6 @@ class OperatorNode(LeanNode):
         self.trace = collections.deque(maxlen=TRACE_ROWS_KEPT)
         self._trace_file = None
         self._trace_path = None
-        self._truth_by_t = collections.OrderedDict()  # recent truth poses by stamp (s, 1e-6)
         self._est_sig = (float('nan'), float('nan'))  # N, E std of odometry/filtered (trace)
 
         self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, self._on_truth, c.QOS_TRUTH)
@@ -130,20 +131,18 @@ class OperatorNode(LeanNode):
         req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
         return self.sim_param_cli.call_async(req)
 
+    @property
+    def dp_state(self) -> dict:
+        return self.metrics.dp_state
+
+    @dp_state.setter
+    def dp_state(self, st: dict):
+        self.metrics.dp_state = st
+
     # ---------------------------------------------------------------- callbacks
     def _on_state(self, msg):
-        self.dp_state = st = cv.dp_state_from_msg(msg)
-        # error against the reference-model output, paired with the truth of the same stamp
-        if st.get('mode') == 'dp' and 'reference_n' in st and isinstance(st.get('time'), float):
-            eta = self._truth_by_t.get(round(st['time'], 6))
-            if eta is not None:
-                ref = [
-                    st['reference_n'],
-                    st['reference_e'],
-                    st['reference_d'],
-                    math.radians(st['reference_yaw_deg']),
-                ]
-                self.recorder.add_reference_error(st['time'], eta, ref)
+        # also the error against the reference model, paired with the truth of the same stamp
+        self.metrics.on_state(cv.dp_state_from_msg(msg))
 
     def _on_est(self, msg):
         cov = msg.pose.covariance
@@ -152,8 +151,7 @@ class OperatorNode(LeanNode):
     def _on_estimates(self, msg):
         try:
             self.psi_hat = [v for v in cv.estimates_from_msg(msg).values()]
-            if self.dp_state.get('mode') == 'dp':
-                self.recorder.add_estimates(self.psi_hat)
+            self.metrics.on_estimates(self.psi_hat)
         except cv.MessageError as e:
             self.get_logger().warn(f'estimates: {e}')
 
@@ -162,25 +160,7 @@ class OperatorNode(LeanNode):
             t, u = cv.thruster_command_from_msg(msg)
         except cv.MessageError:
             return
-        if self.dp_state.get('mode') == 'dp':
-            self.recorder.add_command(t, u)
-
-    def _active_setpoint(self):
-        st = self.dp_state
-        if st.get('mode') != 'dp':
-            return None
-        try:
-            return np.array(
-                [
-                    st['setpoint_n'],
-                    st['setpoint_e'],
-                    st['setpoint_d'],
-                    math.radians(st['setpoint_yaw_deg']),
-                ],
-                dtype=float,
-            )
-        except (KeyError, TypeError):
-            return None
+        self.metrics.on_command(t, u)
 
     def _on_truth(self, msg):
         try:
@@ -192,11 +172,7 @@ class OperatorNode(LeanNode):
             self._t_first = t
             self._wall_first = time.monotonic()
         self.sim_time = t
-        self._truth_by_t[round(t, 6)] = np.array(eta, dtype=float)
-        while len(self._truth_by_t) > 200:
-            self._truth_by_t.popitem(last=False)
-        sp = self._active_setpoint()
-        self.recorder.add_truth(t, eta, sp)
+        sp = self.metrics.on_truth(t, eta)
         if t + 1e-9 >= self._next_trace:
             self._next_trace = t + 0.1 - 1e-6
             spv = sp if sp is not None else [float('nan')] * 4
@@ -364,18 +340,16 @@ class OperatorNode(LeanNode):
             wall_time_s=float(now - w0),
             startup_wall_s=float(w0 - self._wall_start),
         )
-        r.update(self.recorder.report(self.scenario.metrics_from_s))
-        r['psi_hat'] = None if self.psi_hat is None else [float(v) for v in self.psi_hat]
+        sc = self.scenario
+        m = self.metrics.report(sc.metrics_from_s, sc.checkpoints_s)  # as scripts/plot.py
+        rng = m.pop('psi_hat_range')
+        r.update(m)
         r['psi_labels'] = list(c.PSI_LABELS)
-        rec = self.recorder
         r['psi_hat_history'] = dict(
             samples_1hz=self.psi_hat_samples,
-            messages=rec.psi_n,
-            min=None if rec.psi_min is None else [float(v) for v in rec.psi_min],
-            max=None if rec.psi_max is None else [float(v) for v in rec.psi_max],
+            **rng,
             note='full history at 10 Hz in the --trace CSV (psi_* columns)',
         )
-        r['checkpoints'] = {f'{tc:g}': rec.ne_error_at(tc) for tc in self.scenario.checkpoints_s}
         if extra:
             r.update(extra)
         return r

@@ -70,6 +70,9 @@ NODE_EKF = 'ekf'
 NODE_CONTROLLER = 'dp_controller'
 NODE_ALLOCATOR = 'thrust_allocator'
 NODE_OPERATOR = 'operator'
+#: ``--record FILE``: every topic into an MCAP file (rov_bringup/recorder_node.py); its
+#: DiagnosticStatus on /diagnostics is named ``<namespace>/recorder`` (dropped messages)
+NODE_RECORDER = 'recorder'
 #: the only node whose ``thrusters/command`` the sim and the bridge obey (their
 #: ``command_source`` parameter; relative: in the node's namespace; '' = any publisher)
 COMMAND_SOURCE_DEFAULT = NODE_ALLOCATOR
@@ -185,6 +188,10 @@ QOS_SPECS = {
     #: rest waiting forever). More than 100 outstanding calls on one service (or one client)
     #: drop the oldest beyond that.
     'QOS_SERVICE': (100, 'RELIABLE', 'VOLATILE'),
+    #: The recorder's raw subscriptions: this depth; reliability and durability are the ones
+    #: the topic's publishers offer (reliable / transient local only if every publisher is,
+    #: as rosbag2 adapts), so that it matches every publisher.
+    'QOS_RECORD': (1000, 'RELIABLE', 'VOLATILE'),
 }
 
 

@@ -1,0 +1,261 @@
+#!/usr/bin/env python3
+"""What `--record` costs and what the recording holds: one script run measures it all.
+
+Runs the same suite (`scripts/launch.py --duration S --speed 0`, one process) with and without
+`--record F.mcap`, alternately, `--repeat` times each; then checks the last recording:
+
+* it decodes with `mcap-ros2-support` (`mcap_ros2.reader.read_ros2_messages`: every message
+  through the schema text of the file), every topic of the suite is there, message counts;
+* `scripts/plot.py`'s metrics of the recording equal the --report of the same run (1e-6);
+* overhead = wall time with recording / without - 1, for the simulation loop (the report's
+  `wall_time_s`, first to last ground truth) and the whole process; from the fastest run of
+  each kind (the least disturbed on a shared machine) and as the median of the pairs.
+
+    .venv/bin/python scripts/bench_recording.py [--duration 60] [--repeat 3] [--json FILE]
+"""
+
+import json
+import math
+import os
+import re
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import cli_common as cli
+
+from rov_msgs_py import contract as c
+
+ROOT = cli.ROOT
+LAUNCH = os.path.join(ROOT, 'scripts', 'launch.py')
+#: the topics of a one-process simulated run (every publisher of the suite; thrusters/applied
+#: only exists with --multiprocess)
+SUITE_TOPICS = (
+    c.TOPIC_DVL,
+    c.TOPIC_USBL,
+    c.TOPIC_PRESSURE,
+    c.TOPIC_COMPASS,
+    c.TOPIC_GROUND_TRUTH,
+    c.TOPIC_ODOM_FILTERED,
+    c.TOPIC_WRENCH,
+    c.TOPIC_THRUSTER_CMD,
+    c.TOPIC_ACHIEVED_WRENCH,
+    c.TOPIC_SETPOINT,
+    c.TOPIC_DP_ENABLED,
+    c.TOPIC_DP_STATE,
+    c.TOPIC_DP_ESTIMATES,
+    c.TOPIC_THRUSTERS_ENABLED,
+    c.TOPIC_THRUSTER_HEALTH,
+    c.TOPIC_CLOCK,
+    c.TOPIC_DIAGNOSTICS,
+)
+#: the --report keys that scripts/plot.py reproduces
+METRIC_KEYS = (
+    'metrics_from_s',
+    'samples',
+    'ne_mean_m',
+    'ne_std_m',
+    'ne_max_m',
+    'down_rms_m',
+    'heading_rms_deg',
+    'thrust_saturation_fraction',
+    'thrust_absmax',
+    'l2',
+    'iae',
+    'ref_samples',
+    'checkpoints',
+    'psi_hat',
+)
+
+
+def full_topic(t: str, ns: str = c.DEFAULT_NAMESPACE) -> str:
+    return t if t.startswith('/') else f'{ns}/{t}'
+
+
+def parse_args(argv=None):
+    ap = cli.parser(__doc__)
+    cli.add_duration(ap, 60.0, help='sim seconds per run')
+    ap.add_argument('--repeat', type=int, default=3, help='runs of each kind (default 3)')
+    ap.add_argument('--domain-id', type=int, default=63, help='ROS_DOMAIN_ID (default 63)')
+    cli.add_json(ap, os.path.join(cli.RESULTS, 'recording.json'))
+    ap.add_argument('--keep', metavar='FILE.mcap', default=None, help='keep the last recording')
+    a = ap.parse_args(argv)
+    cli.check_duration(ap, a, allow_zero=False)
+    if a.repeat < 1:
+        ap.error('--repeat must be >= 1')
+    return a
+
+
+def run_once(a, tmp, record: bool, i: int) -> dict:
+    rep = os.path.join(tmp, f'r{int(record)}_{i}.json')
+    mcap = os.path.join(tmp, f'run_{i}.mcap')
+    cmd = [sys.executable, LAUNCH, '--duration', f'{a.duration:g}', '--speed', '0', '--quiet']
+    cmd += ['--report', rep, '--domain-id', str(a.domain_id)]
+    cmd += ['--record', mcap] if record else []
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.monotonic()
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+    wall = time.monotonic() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if p.returncode != 0:
+        raise RuntimeError(f'{" ".join(cmd)} failed:\n{p.stdout[-2000:]}\n{p.stderr[-2000:]}')
+    out = dict(
+        record=record,
+        process_wall_s=wall,
+        cpu_s=(r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime),
+        report=json.load(open(rep)),
+        mcap=mcap if record else None,
+        line=next((ln for ln in p.stdout.splitlines() if 'recording written' in ln), ''),
+    )
+    out['loop_wall_s'] = out['report']['wall_time_s']
+    m = re.search(r'threads cpu ([0-9.]+) s', out['line'])
+    out['recorder_threads_cpu_s'] = float(m.group(1)) if m else None
+    return out
+
+
+def check_recording(path: str) -> dict:
+    """Decode every message with mcap-ros2-support; counts per topic, topics missing."""
+    from mcap_ros2.reader import read_ros2_messages
+
+    counts, errors = {}, 0
+    t0 = time.monotonic()
+    for m in read_ros2_messages(path):
+        counts[m.channel.topic] = counts.get(m.channel.topic, 0) + 1
+        if m.ros_msg is None:
+            errors += 1
+    from mcap.reader import make_reader
+
+    with open(path, 'rb') as f:
+        s = make_reader(f).get_summary()
+    channels = {ch.topic for ch in s.channels.values()}
+    chunks = s.chunk_indexes
+    return dict(
+        decoded=sum(counts.values()),
+        decode_s=time.monotonic() - t0,
+        errors=errors,
+        counts=dict(sorted(counts.items())),
+        channels=sorted(channels),
+        missing=[t for t in map(full_topic, SUITE_TOPICS) if t not in channels],
+        without_messages=sorted(channels - set(counts)),
+        schema_encodings=sorted({sc.encoding for sc in s.schemas.values()}),
+        message_encodings=sorted({ch.message_encoding for ch in s.channels.values()}),
+        chunks=len(chunks),
+        compression=sorted({ci.compression for ci in chunks}),
+        bytes=os.path.getsize(path),
+    )
+
+
+def compare_metrics(report: dict, plotted: dict, tol: float = 1e-6) -> dict:
+    worst, bad = 0.0, []
+
+    def cmp(k, x, y):
+        nonlocal worst
+        if isinstance(x, dict):
+            for kk in set(x) | set(y or {}):
+                cmp(f'{k}.{kk}', x.get(kk), (y or {}).get(kk))
+        elif isinstance(x, list):
+            if not isinstance(y, list) or len(x) != len(y):
+                bad.append(k)
+                return
+            for j, (u, v) in enumerate(zip(x, y)):
+                cmp(f'{k}[{j}]', u, v)
+        elif isinstance(x, (int, float)) and isinstance(y, (int, float)):
+            d = abs(float(x) - float(y))
+            worst = max(worst, d if math.isfinite(d) else math.inf)
+            if not d <= tol:
+                bad.append(k)
+        elif x != y:
+            bad.append(k)
+
+    for k in METRIC_KEYS:
+        cmp(k, report.get(k), plotted.get(k))
+    return dict(max_abs_diff=worst, mismatched=bad, keys=list(METRIC_KEYS), tol=tol)
+
+
+def main(argv=None) -> int:
+    a = parse_args(argv)
+    import plot
+
+    runs = []
+    with tempfile.TemporaryDirectory(prefix='rov_bench_rec_') as tmp:
+        for i in range(a.repeat):
+            for record in (False, True):
+                r = run_once(a, tmp, record, i)
+                runs.append(r)
+                print(
+                    f'[bench] run {i + 1}/{a.repeat} {"with" if record else "without"} '
+                    f'recording: loop {r["loop_wall_s"]:.2f} s, process {r["process_wall_s"]:.2f}'
+                    f' s, cpu {r["cpu_s"]:.2f} s {r["line"]}',
+                    flush=True,
+                )
+        last = runs[-1]
+        rec = check_recording(last['mcap'])
+        run = plot.read_run(last['mcap'])
+        plotted = plot.report(run, plot.metrics_from(run))
+        run['metrics'].close()
+        match = compare_metrics(last['report'], plotted)
+        if a.keep:
+            os.replace(last['mcap'], a.keep)
+    base = [r for r in runs if not r['record']]
+    withr = [r for r in runs if r['record']]
+
+    def overhead(key):
+        fastest = min(r[key] for r in withr) / min(r[key] for r in base) - 1.0
+        pairs = [w[key] / b[key] - 1.0 for b, w in zip(base, withr)]
+        return dict(fastest=fastest, median_of_pairs=statistics.median(pairs), pairs=pairs)
+
+    res = dict(
+        duration_s=a.duration,
+        repeat=a.repeat,
+        runs=[{k: v for k, v in r.items() if k not in ('report', 'mcap')} for r in runs],
+        overhead_loop=overhead('loop_wall_s'),
+        overhead_process=overhead('process_wall_s'),
+        overhead_cpu=overhead('cpu_s'),
+        # CPU time of the recorder's own threads (taker + writer) against the loop's wall time
+        # without recording: the wall overhead if they never ran beside the loop (GIL-bound)
+        recorder_threads_cpu_s=[r['recorder_threads_cpu_s'] for r in withr],
+        threads_cpu_fraction=statistics.median(r['recorder_threads_cpu_s'] for r in withr)
+        / statistics.median(r['loop_wall_s'] for r in base),
+        recording=rec,
+        odometry_filtered_messages=rec['counts'].get(full_topic(c.TOPIC_ODOM_FILTERED), 0),
+        metrics_match=match,
+        report_metrics={k: last['report'].get(k) for k in METRIC_KEYS},
+        host=dict(cpus=os.cpu_count(), load_avg=os.getloadavg()),
+    )
+    ol, op = res['overhead_loop'], res['overhead_process']
+    print(
+        f'[bench] overhead of --record: loop {100 * ol["fastest"]:+.1f} % (fastest runs), '
+        f'{100 * ol["median_of_pairs"]:+.1f} % (median of pairs); process '
+        f'{100 * op["fastest"]:+.1f} % / {100 * op["median_of_pairs"]:+.1f} %; cpu '
+        f'{100 * res["overhead_cpu"]["fastest"]:+.1f} % / '
+        f'{100 * res["overhead_cpu"]["median_of_pairs"]:+.1f} %; recorder threads cpu '
+        f'{statistics.median(res["recorder_threads_cpu_s"]):.2f} s = '
+        f'{100 * res["threads_cpu_fraction"]:.1f} % of the loop wall time',
+        flush=True,
+    )
+    print(
+        f'[bench] recording: {rec["decoded"]} messages decoded by mcap-ros2-support '
+        f'({rec["errors"]} errors) on {len(rec["channels"])} topics, missing {rec["missing"]}, '
+        f'odometry/filtered {res["odometry_filtered_messages"]}, {rec["bytes"] / 1e6:.2f} MB in '
+        f'{rec["chunks"]} {"/".join(rec["compression"])} chunks',
+        flush=True,
+    )
+    print(
+        f'[bench] scripts/plot metrics vs --report: max |diff| {match["max_abs_diff"]:.3g} '
+        f'over {len(METRIC_KEYS)} keys, mismatched {match["mismatched"]}',
+        flush=True,
+    )
+    if a.json:
+        os.makedirs(os.path.dirname(os.path.abspath(a.json)), exist_ok=True)
+        with open(a.json, 'w') as f:
+            json.dump(res, f, indent=2)
+        print(f'[bench] wrote {a.json}', flush=True)
+    ok = not rec['missing'] and not rec['errors'] and not match['mismatched']
+    return 0 if ok else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
