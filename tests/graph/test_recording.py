@@ -222,7 +222,8 @@ def test_a_full_queue_drops_counts_and_warns(tmp_path):
         v = {kv.key: kv.value for kv in got[-1].values}
         assert int(v['dropped']) == s['dropped'] and v['queue_size'] == '2'
         rec.close()
-        assert rec.stats()['written'] == 300 - s['dropped']
+        f = rec.stats()  # (+ the recorder's own /diagnostics message)
+        assert f['written'] == f['received'] - f['dropped'] and f['queued'] == 0
         rec.destroy_node()
         pub_node.destroy_node()
     finally:

@@ -200,6 +200,7 @@ class McapRecorder:
         library: str = 'rov-dp recorder',
         metadata: Optional[Dict[str, Dict[str, str]]] = None,
         poll_s: float = 0.05,
+        threaded: bool = True,
     ):
         from mcap.writer import CompressionType, Writer
 
@@ -237,8 +238,13 @@ class McapRecorder:
         self._wake = threading.Event()
         self.closed = False
         self.error = None
-        self._thread = threading.Thread(target=self._run, name='mcap-writer', daemon=True)
-        self._thread.start()
+        # threaded: a writer thread empties the queue every poll_s (or when kick()ed); else the
+        # producer's own thread calls write_queued() (one thread less to wake: each wake-up of
+        # a thread takes the GIL from the control loop)
+        self._thread = None
+        if threaded:
+            self._thread = threading.Thread(target=self._run, name='mcap-writer', daemon=True)
+            self._thread.start()
 
     # -------------------------------------------------------------- any thread
     def add_channel(
@@ -280,6 +286,10 @@ class McapRecorder:
             self.queue_max = n + 1
         return True
 
+    def kick(self):
+        """Wake the writer thread (after a batch of push())."""
+        self._wake.set()
+
     def stats(self) -> dict:
         return dict(
             received=self.received,
@@ -299,7 +309,8 @@ class McapRecorder:
             return
         self._stop = True
         self._wake.set()
-        self._thread.join(timeout_s)
+        if self._thread is not None:
+            self._thread.join(timeout_s)
         with self._lock:
             self._drain()
             self._w.finish()
@@ -307,6 +318,15 @@ class McapRecorder:
         self.closed = True
 
     # -------------------------------------------------------------- writer thread
+    def write_queued(self):
+        """Write what is queued (``threaded=False``: the producer's thread, not the loop's)."""
+        try:
+            with self._lock:
+                self._drain()
+        except Exception as e:  # noqa: BLE001 - kept for stats(); the recording stops
+            self.error = e
+            self._stop = True
+
     def _drain(self):
         q, w = self._q, self._w
         while q:
@@ -324,8 +344,9 @@ class McapRecorder:
                     with self._lock:
                         self._drain()
                 self.thread_cpu_s = time.thread_time()
-                # batches: one wake-up per poll_s (each wake-up takes the GIL from the loop)
+                # batches: few wake-ups (each one takes the GIL from the control loop's thread)
                 self._wake.wait(self._poll_s)
+                self._wake.clear()
         except Exception as e:  # noqa: BLE001 - kept for stats(); the recording stops
             self.error = e
             self._stop = True

@@ -11,7 +11,10 @@ publisher is, transient local only if every publisher is: what rosbag2 does).
 The subscriptions are not on any executor: a taker thread takes the serialized CDR bytes from
 all of them every ``poll_period_s`` (nothing is deserialized, no callback runs on the control
 loop's executor), puts the batch in receive order (the middleware's receive timestamps) and
-pushes it into the writer's bounded queue; a full queue drops and counts (``dropped``), and a
+pushes it into the writer's bounded queue, which the same thread then writes (one thread
+woken per batch: each wake-up takes the GIL from the loop, and on a loaded machine waiting for
+the woken thread to be scheduled costs the loop more than its work); a full queue drops and
+counts (``dropped``), and a
 gap in a single-publisher topic's publication sequence numbers (the subscription's history
 overran) is counted as ``lost``.
 
@@ -113,7 +116,7 @@ class RecorderNode(LeanNode):
                 ),
                 Param(
                     'poll_period_s',
-                    0.02,
+                    0.25,
                     'wall s between two takes of the subscriptions by the taker thread',
                     lo=0.001,
                     hi=1.0,
@@ -159,6 +162,7 @@ class RecorderNode(LeanNode):
             queue_size=self.params['queue_size'],
             compression=self.params['compression'],
             chunk_size=self.params['chunk_size'],
+            threaded=False,  # the taker thread writes: one thread to wake per batch
             metadata={
                 'rov_dp': dict(
                     namespace=ns,
@@ -285,8 +289,11 @@ class RecorderNode(LeanNode):
         push = self.rec.push
         while not self._stop.wait(period):
             items, horizon = self._take_all()
-            for log_t, cid, data in self.order.feed(items, horizon):
+            batch = self.order.feed(items, horizon)
+            for log_t, cid, data in batch:
                 push(cid, log_t, data)
+            if batch and not self.rec.closed:
+                self.rec.write_queued()
             self.taker_cpu_s = time.thread_time()
 
     # ---------------------------------------------------------------- diagnostics
