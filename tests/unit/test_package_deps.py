@@ -32,6 +32,7 @@ ROSDEP = {
     'matplotlib': 'python3-matplotlib',
     'aiohttp': 'python3-aiohttp',
     'foxglove': 'foxglove-sdk-pip',
+    'mcap': 'python3-mcap',  # pip: mcap (requirements.txt), the MCAP writer of the recorder
 }
 
 
@@ -170,6 +171,7 @@ PURE_MODULES = [
     'rov_bridge.safety',
     'rov_bridge.transport',
     'rov_bridge.endpoints',
+    'rov_bringup.mcap_record',
 ]
 
 
