@@ -581,11 +581,29 @@ def parse_args(argv=None):
         'to docs/results)',
     )
     ap.add_argument('--tables-only', action='store_true', help='no runs: tables and figures')
+    ap.add_argument(
+        '--fair',
+        action='store_true',
+        help='instead: every law on gains tuned by scripts/tune.py with the same budget, on '
+        'held-out seeds, next to its default gains (docs/results/fair.md)',
+    )
+    ap.add_argument('--fair-trials', type=int, default=40, help='--fair: trials per law (40)')
+    ap.add_argument('--scheduler', default=None, help='--fair: Dask scheduler address')
     return ap.parse_args(argv)
 
 
 def main(argv=None) -> int:
     a = parse_args(argv)
+    if a.fair:  # scripts/campaigns/fair.py
+        from campaigns import engine, fair
+
+        be = engine.make_backend(max(1, a.jobs), a.scheduler)
+        try:
+            s = fair.run(CONTROLLERS, a.fair_trials, be, os.path.join(a.out, 'tune'), RESULTS)
+        finally:
+            be.close()
+        print(f'[reproduce] wrote {RESULTS}/fair.md (all hold: {s["all_hold"]})', flush=True)
+        return 0
     todo = runs()
     if a.only:
         todo = [r for r in todo if any(r[0].startswith(p) for p in a.only)]
