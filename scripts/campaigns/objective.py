@@ -59,8 +59,12 @@ class Dim:
     param: str
     lo: float
     hi: float
-    idx: Tuple[int, ...] = ()  # 'set': the entries of the vector that take the value
-    kind: str = 'set'  # 'set' | 'scale' (multiplies every entry of the base vector)
+    idx: Tuple[int, ...] = ()  # 'set' / 'routh': the entries of the vector that take the value
+    #: 'set' | 'scale' (multiplies every entry of the base vector) | 'routh' (K_I as a fraction
+    #: of its Routh-Hurwitz limit for the point's K1, K2 and the nominal mass and damping:
+    #: laws/integral_backstepping.routh_hurwitz_ki_limit; most samples of a plain K_I range are
+    #: unstable, e.g. the default K_I with the field K1, K2)
+    kind: str = 'set'
 
 
 #: dp_controller gain vectors of the field-1 scenario (rov_bringup.mission.GAINS['field']) and
@@ -109,9 +113,10 @@ SPACES = {
     'disturbance-adaptive': _BACKSTEPPING + (Dim('gamma_scale', 'gamma', 0.05, 20.0, (), 'scale'),),
     'integral-backstepping': _BACKSTEPPING
     + (
-        Dim('K_I_ne', 'K_I', 0.05, 100.0, (0, 1)),
-        Dim('K_I_d', 'K_I', 0.05, 100.0, (2,)),
-        Dim('K_I_psi', 'K_I', 0.05, 100.0, (3,)),
+        Dim('K_I_frac_n', 'K_I', 0.01, 10.0, (0,), 'routh'),
+        Dim('K_I_frac_e', 'K_I', 0.01, 10.0, (1,), 'routh'),
+        Dim('K_I_frac_d', 'K_I', 0.01, 10.0, (2,), 'routh'),
+        Dim('K_I_frac_psi', 'K_I', 0.01, 10.0, (3,), 'routh'),
     ),
     'pd-bias': (
         Dim('Kp_ne', 'Kp', 5.0, 5000.0, (0, 1)),
@@ -131,12 +136,30 @@ SPACES = {
 }
 
 
+#: the hi bound the controller declares for K_I (controller_node.K_I_MAX)
+K_I_MAX = 1.0e4
+
+
+def routh_limit(K1, K2):
+    """K_I Routh-Hurwitz limit per DOF with the nominal (Appendix A) mass and linear damping."""
+    from rov_bringup.mission import NOMINAL_PSI
+
+    m, d = NOMINAL_PSI[0:4], NOMINAL_PSI[4:8]
+    return [(d[i] + K2[i]) * (K1[i] * K2[i] + 1.0) / m[i] for i in range(4)]
+
+
 def defaults(law: str, base: dict = None) -> dict:
     """The point of the search space that gives the base gains (clipped into the ranges)."""
     b = dict(BASE, **(base or {}))
     out = {}
+    lim = routh_limit(b['K1'], b['K2'])
     for d in SPACES[law]:
-        v = 1.0 if d.kind == 'scale' else float(b[d.param][d.idx[0]])
+        if d.kind == 'scale':
+            v = 1.0
+        elif d.kind == 'routh':
+            v = float(b[d.param][d.idx[0]]) / lim[d.idx[0]]
+        else:
+            v = float(b[d.param][d.idx[0]])
         out[d.name] = min(d.hi, max(d.lo, v))
     return out
 
@@ -150,6 +173,10 @@ def to_params(law: str, point: dict, base: dict = None) -> dict:
         v = float(point[d.name])
         if d.kind == 'scale':
             vec = [x * v for x in b[d.param]]
+        elif d.kind == 'routh':  # after K1 and K2 (the space lists them first)
+            lim = routh_limit(out.get('K1', b['K1']), out.get('K2', b['K2']))
+            for i in d.idx:
+                vec[i] = min(K_I_MAX, v * lim[i])
         else:
             for i in d.idx:
                 vec[i] = v
