@@ -60,6 +60,7 @@ from rov_dp_controller.laws.adaptive_backstepping import (
     PSI_LO_DEFAULT,
     default_gamma,
 )
+from rov_dp_controller.laws.adaptive_backstepping import warm_up as warm_up_law_kernel
 from rov_dp_controller.reference_model import ReferenceModel
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
@@ -315,6 +316,7 @@ class ControllerNode(LeanNode):
         self.fault_sectors = None  # holdable headings (deg) at the frozen force estimate
         self.fault_heading_deg = None  # the heading the fault logic holds (deg) while degraded
         self.ref_model = ReferenceModel(p['ref_omega'], p['ref_zeta'])
+        warm_up_law_kernel()  # the JIT now, not at the first control step on the graph
         self.law = make_law(p['controller'], self._gain_dict())
         self._gains_applied = {k: p[k] for k in RESET_KEYS}  # to see a real change
         try:

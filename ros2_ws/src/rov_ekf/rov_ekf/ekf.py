@@ -258,6 +258,13 @@ def _transition(x, dt, q_n, q_e, q_d, q_yaw):
     return xn, F, Q
 
 
+def warm_up():
+    """Compile (or load from numba's cache) the filter's kernels now: a node calls this while it
+    starts, so that the first prediction on the running graph does not stall its process for
+    the JIT (in --multiprocess the simulator would run ahead of a stalled EKF)."""
+    transition(np.zeros(N_STATES), 0.02, np.ones(3), 1.0)
+
+
 def _wna_q(Q, ip, iv, q, dt):
     dt2, dt3 = dt * dt, dt * dt * dt
     Q[ip, ip] += q * dt3 / 3.0

@@ -52,6 +52,7 @@ from rov_ekf.ekf import (
     DpEkf,
     default_gate,
 )
+from rov_ekf.ekf import warm_up as warm_up_kernels
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert
 from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, Throttle, spin_node
@@ -233,6 +234,7 @@ class EkfNode(LeanNode):
         for s in SENSORS:
             self._configure_sensor(s)
         self._configure_recovery()
+        warm_up_kernels()  # the JIT now, not at the first prediction on the running graph
         self.alarm_published = False  # the position alarm of the last /diagnostics message
         self.msg_errors = {s: 0 for s in SENSORS}  # conversion failures (MessageError)
         self.rx_count = {s: 0 for s in SENSORS}

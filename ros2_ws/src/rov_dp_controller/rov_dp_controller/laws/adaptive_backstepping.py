@@ -369,6 +369,16 @@ def _implicit_step(
         tau[1] -= theta_hat[2]
 
 
+def warm_up():
+    """Compile (or load from numba's cache) the law's kernel now, on a throwaway law: a node
+    calls this while it starts, so that the first control step on the running graph does not
+    stall for the JIT."""
+    law = AdaptiveBacksteppingLaw(disturbance_model='extended')
+    law.set_achieved(np.zeros(4), np.zeros(4))
+    z = np.zeros(4)
+    law.compute(np.array([0.0, 0.0, 1.0, 0.0]), z, (z, z, z), 0.02)
+
+
 class FixedModelFeedforward:
     """A fixed nominal-model feedforward Phi^T Psi_0 (eq. 28 with Psi_0 = psi_hat_initial, no
     adaptation), shared by the non-adaptive laws; zeros (the default) = no model."""
