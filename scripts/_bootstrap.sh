@@ -24,6 +24,10 @@ if [ ! -x "$VENV/bin/python" ] || [ "$want" != "$have" ]; then
     --no-build-isolation "${editable[@]}" >&2
   "$VENV/bin/python" -c "import rclpy, numpy, scipy, filterpy, nav_msgs.msg, rov_bringup.suite" \
     || { echo "[bootstrap] the environment does not import: see the pip output above" >&2; exit 1; }
+  # compile the numba kernels of the EKF and the control law once now (the disk cache then
+  # serves every node process; else the first node to start would compile them, ~10 s)
+  "$VENV/bin/python" -c "from rov_dp_controller.laws.adaptive_backstepping import warm_up as a; \
+from rov_ekf.ekf import warm_up as b; a(); b()" >&2 || echo "[bootstrap] JIT warm-up failed (the kernels compile on first use)" >&2
   echo "$want" > "$VENV/.requirements.sha256"
   echo "[bootstrap] done" >&2
 fi
