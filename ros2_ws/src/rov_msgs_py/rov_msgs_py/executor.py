@@ -219,7 +219,10 @@ def node_process_executor_kind() -> str:
     acks those frames), a 2 sim-s odometry gap at the engage and ne_mean 1.65 m over 120 s
     (0.054 m with the LeanExecutor in the same conditions); so node processes keep the
     LeanExecutor, and the in-process suite, where the lockstep serializes every callback in one
-    queue, uses the EventsExecutor."""
+    queue, uses the EventsExecutor. That measurement predates the JIT warm-up at node start (the
+    first numba load then stalled the controller right at the engage); on a quiet machine with
+    it, the EventsExecutor in every node process gave 8.7x and ne_mean 0.044 m against 6.6x and
+    0.045 m (graph.md): a candidate default once it is re-measured under load."""
     kind = os.environ.get('ROV_EXECUTOR', '').strip().lower()
     return kind if kind in EXECUTORS else NODE_PROCESS_EXECUTOR
 
