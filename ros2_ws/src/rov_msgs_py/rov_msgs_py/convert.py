@@ -168,13 +168,11 @@ def odometry_from_msg(m: Odometry):
     _check_frame('odometry', m.header.frame_id, c.WORLD_FRAME)
     p = m.pose.pose
     pos, o = p.position, p.orientation
-    x, y, z = pos.x, pos.y, pos.z
-    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
-        _finite('odometry position', [x, y, z])
+    _finite_values('odometry position', pos.x, pos.y, pos.z)
     psi = quaternion_to_yaw(o.x, o.y, o.z, o.w)
     tw = m.twist.twist
     nu = _finite_values('odometry twist', tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.z)
-    eta = np.array([x, y, z, psi], dtype=float)
+    eta = np.array([pos.x, pos.y, pos.z, psi], dtype=float)
     P8 = np.zeros((8, 8))
     P8[:4, :4] = np.asarray(m.pose.covariance, dtype=float)[_COV_FLAT4].reshape(4, 4)
     P8[4:, 4:] = np.asarray(m.twist.covariance, dtype=float)[_COV_FLAT4].reshape(4, 4)
@@ -204,8 +202,7 @@ def wrench_from_msg(m: WrenchStamped):
     w = m.wrench
     f, q = w.force, w.torque
     tau = _finite_values('wrench', f.x, f.y, f.z, q.z)
-    if not (math.isfinite(q.x) and math.isfinite(q.y)):
-        _finite('wrench roll/pitch torque', [q.x, q.y])
+    _finite_values('wrench roll/pitch torque', q.x, q.y)
     return stamp_to_time(m.header.stamp), tau
 
 
