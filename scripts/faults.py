@@ -151,7 +151,8 @@ def _thruster_cases():
                     f'thruster {n} {what}, flagged on thrusters/health',
                     ['--faults', spec, '--thruster-health'],
                     ne_limit=NE_LIMIT_DEAD_FLAGGED_M if kind == 'dead' else NE_LIMIT_M,
-                    note='re-allocation over the thrusters left; fault heading if needed',
+                    note='re-allocation over the thrusters left; fault heading if needed (the '
+                    'least-residual heading when none holds exactly)',
                 )
             )
     return out
@@ -196,7 +197,8 @@ def _cases():
             'DVL lost for 30 s',
             _f(f'dvl_lost@{T:g}+30'),
             window=(T, T + 30.0),
-            note='USBL-only position, velocity from the kinematic model',
+            note='USBL-only position, velocity from the kinematic model; the adaptive law '
+            "holds its estimates while the odometry's velocity sigma is above 0.05 m/s",
         ),
         Case(
             'compass-step-20deg',

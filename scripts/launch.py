@@ -177,6 +177,9 @@ def parse_args(argv=None):
     return a
 
 
+RELEASE_RESEND_S = 2.0  # wall seconds without an answer before the release is sent again
+
+
 def _release(s, operator, stop, timeout_s=60.0, recorder=None) -> bool:
     """Spin until the operator sees dp/enable and the sim's parameters (and the recorder has
     subscribed to the suite's topics), then un-pause the sim."""
@@ -185,10 +188,19 @@ def _release(s, operator, stop, timeout_s=60.0, recorder=None) -> bool:
         if time.monotonic() > t_end or stop['signal'] is not None:
             return False
         s.executor.spin_once(timeout_sec=0.05)
+    t0 = operator.sim_time
     fut = operator.set_sim_parameter('paused', False)
+    resend_at = time.monotonic() + RELEASE_RESEND_S
     while not fut.done():
+        if operator.sim_time > t0:
+            # the sim runs: the response was lost on the way back (Fast DDS can drop a service
+            # response whose reply reader it has not matched yet: "failed to send response")
+            return True
         if time.monotonic() > t_end or stop['signal'] is not None:
             return False
+        if time.monotonic() > resend_at:  # neither an answer nor a moving clock: ask again
+            fut = operator.set_sim_parameter('paused', False)
+            resend_at = time.monotonic() + RELEASE_RESEND_S
         s.executor.spin_once(timeout_sec=0.05)
     return all(r.successful for r in fut.result().results)
 

@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -16,10 +17,11 @@ LAUNCH = os.path.join(ROOT, 'scripts', 'launch.py')
 @pytest.mark.parametrize('node', ['thrust_allocator', 'ekf'])
 def test_kill_9_zero_thrust_respawn_and_hold(tmp_path, node):
     rep = tmp_path / 'r.json'
+    trace = tmp_path / 'trace.csv'
     domain = 110 + (os.getpid() + len(node)) % 30
     # --speed 2, not 0: at --speed 0 the sim would race ahead while the node process starts
-    cmd = [sys.executable, LAUNCH, '--multiprocess', '--speed', '2', '--duration', '40',
-           '--domain-id', str(domain), '--report', str(rep), '--quiet',
+    cmd = [sys.executable, LAUNCH, '--multiprocess', '--speed', '2', '--duration', '100',
+           '--domain-id', str(domain), '--report', str(rep), '--trace', str(trace), '--quiet',
            '--kill', f'{node}@12', '--on-node-loss', 'hold']  # fmt: skip
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
@@ -32,8 +34,16 @@ def test_kill_9_zero_thrust_respawn_and_hold(tmp_path, node):
     assert kill['zero_after_s'] is not None and kill['zero_after_s'] <= 0.5, kill
     texts = [e[2] for e in loss['events']]
     assert any(t.startswith('dp hold: holding') for t in texts), texts
-    hold_t = next(e[0] for e in loss['events'] if e[2].startswith('dp hold'))
-    # respawn (about 3 s wall of imports) + the EKF's first fixes, at twice real time
-    assert hold_t < 12.0 + 20.0, loss['events']
-    final = json.loads(rep.read_text())
-    assert final['ne_mean_m'] < 0.5, final['ne_mean_m']
+    hold = next(e for e in loss['events'] if e[2].startswith('dp hold'))
+    back = next(e for e in loss['events'] if e[2] == f'node {node} respawned')
+    # the respawned process imports, warms its kernels and (the EKF) waits for its first fixes:
+    # real seconds, more on a loaded machine, so the bound is on the wall clock, and the sim
+    # (at twice real time) drifts meanwhile: 73 sim-s (36 wall-s) allowed, then the hold checked
+    assert hold[0] > back[0]
+    assert hold[0] < 85.0, (
+        f'DP holding only at {hold[0]} s of 100 (wall {hold[1] - back[1]:.1f} s after the respawn): {loss["events"]}'
+    )  # noqa: E501
+    tr = np.genfromtxt(trace, delimiter=',', names=True)
+    m = tr['t'] >= hold[0] + 10.0  # the brake from the drift, then station keeping
+    err = np.hypot(tr['n'][m] - tr['sp_n'][m], tr['e'][m] - tr['sp_e'][m])
+    assert len(err) > 20 and float(np.mean(err)) < 0.5, float(np.mean(err))

@@ -64,3 +64,27 @@ def test_compute_uses_the_kernel_for_the_implicit_step():
     law = AdaptiveBacksteppingLaw(discretization='euler')
     law._compute_kernel = lambda *a: pytest.fail('euler is the numpy form')
     law.compute(np.zeros(4), np.zeros(4), (np.zeros(4),) * 3, 0.02)
+
+
+@pytest.mark.parametrize('kw', CASES)
+def test_frozen_adaptation_holds_the_estimates_in_both_forms(kw):
+    """adaptation_frozen (the controller's freeze_adaptation_velocity_sigma, DVL lost): the
+    estimates stay, the wrench is eq. 15 with them, in the kernel and in the numpy form; after
+    the freeze the law adapts again."""
+    rng = np.random.default_rng(7)
+    law = AdaptiveBacksteppingLaw(**kw)
+    for _ in range(20):  # adapt away from the initial estimates first
+        law.compute(*_inputs(rng), 0.02)
+    twin = copy.deepcopy(law)
+    psi0, th0 = law.Psi_hat.copy(), law.Theta_hat.copy()
+    law.adaptation_frozen = twin.adaptation_frozen = True
+    for _ in range(20):
+        x = _inputs(rng)
+        tau = law.compute(*x, 0.02)
+        tau_np = twin._compute_numpy(*x, 0.02)
+        assert np.allclose(tau, tau_np, rtol=1e-9, atol=1e-9)
+    assert np.array_equal(law.Psi_hat, psi0) and np.array_equal(law.Theta_hat, th0)
+    assert np.array_equal(twin.Psi_hat, psi0) and np.array_equal(twin.Theta_hat, th0)
+    law.adaptation_frozen = False
+    law.compute(*_inputs(rng), 0.02)
+    assert not np.array_equal(law.Psi_hat, psi0)

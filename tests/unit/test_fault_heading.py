@@ -141,3 +141,30 @@ def test_forced_direction(base):
     assert forced_yaw_moment(alloc, CURRENT, 0.0) > 1.0
     assert fault_heading(alloc, CURRENT, 0.0, 15.0) == 64.0
     assert forced_yaw_moment(alloc, CURRENT, 75.0) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_least_residual_heading_when_no_heading_holds(base):
+    """Thruster 4 stuck at +50 % in the 70 N current of station keeping (issue 17): no heading
+    holds the force exactly, and then fault_heading(best_effort) is where the thrusters left
+    come closest, a residual of a fraction of a newton (the vehicle drifted 0.85 m at the
+    setpoint heading kept before)."""
+    from rov_dp_controller.allocation import least_residual_heading
+
+    e, st = np.ones(6), np.zeros(6)
+    e[3], st[3] = 0.0, 0.5
+    d = DegradedAllocator(base, e, st, priority=[1, 1, 1, 1])
+    F = [48.2, 50.1]
+    assert holding_headings(d, F) == []
+    assert fault_heading(d, F, 0.3) is None
+    h, rf, rn = least_residual_heading(d, F)
+    assert fault_heading(d, F, 0.3, best_effort=True) == h
+    assert -180.0 <= h < 180.0 and rf < 0.5 and rn < 0.5, (h, rf, rn)
+    # and it is the minimum: every other heading leaves more
+    for deg in range(-180, 180, 10):
+        c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+        tau = np.array([-(c * F[0] + s * F[1]), -(-s * F[0] + c * F[1]), 0.0, 0.0])
+        res = d.allocate(tau).tau_achieved - tau
+        assert np.hypot(res[0], res[1]) >= rf - 1e-9 or abs(res[3]) >= rn - 1e-9
+    # a holdable case is unchanged by best_effort
+    d5 = _dead(base, 1)
+    assert fault_heading(d5, CURRENT, 0.0, best_effort=True) == fault_heading(d5, CURRENT, 0.0)

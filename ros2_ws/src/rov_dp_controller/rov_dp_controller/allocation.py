@@ -553,6 +553,30 @@ def holding_headings(alloc: Allocator, force_ne, step_deg: float = 1.0, tol: flo
     return [tuple(r) for r in ranges]
 
 
+def least_residual_heading(alloc: Allocator, force_ne, step_deg: float = 1.0):
+    """When no heading holds (``holding_headings`` empty): the heading (deg, [-180, 180)) where
+    the thrusters of ``alloc`` come closest to the demand tau = [-R(psi)^T F, 0, 0], and that
+    residual -> (heading, force residual N, yaw moment residual N m). The cost adds the yaw
+    moment residual over the thrusters' longest yaw lever arm to the horizontal force residual:
+    a moment the vehicle cannot cancel turns it away from that heading, so it weighs as much as
+    the force it would take at that arm. A stuck thruster leaves headings where the residual is
+    a fraction of a newton (issue 17: thruster 4 stuck at +50 % in a 70 N current)."""
+    fn, fe = float(force_ne[0]), float(force_ne[1])
+    B = np.asarray(alloc.B, dtype=float)
+    arm = float(np.max(np.abs(B[3]))) / max(float(np.max(np.hypot(B[0], B[1]))), 1e-9)
+    arm = max(arm, 1e-3)
+    best = None
+    for d in np.arange(-180.0, 180.0, float(step_deg)):
+        c, s = math.cos(math.radians(d)), math.sin(math.radians(d))
+        tau = np.array([-(c * fn + s * fe), -(-s * fn + c * fe), 0.0, 0.0])
+        res = alloc.allocate(tau).tau_achieved - tau
+        rf, rn = float(np.hypot(res[0], res[1])), float(abs(res[3]))
+        cost = rf + rn / arm
+        if best is None or cost < best[0] - 1e-12:
+            best = (cost, float(d), rf, rn)
+    return best[1], best[2], best[3]
+
+
 def validate_wrench(tau, max_wrench) -> Optional[str]:
     """None if the wrench may be allocated, else the reason it is rejected."""
     tau = np.asarray(tau, dtype=float)

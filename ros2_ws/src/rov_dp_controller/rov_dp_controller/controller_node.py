@@ -37,6 +37,7 @@ from rov_dp_controller import fault_heading as fh
 from rov_dp_controller.allocation import (
     DegradedAllocator,
     holding_headings,
+    least_residual_heading,
     make_allocator,
     validate_health,
 )
@@ -122,6 +123,14 @@ PSI_ABS_MAX = 1.0e5
 #: to what the thrusters can give)
 MAX_WRENCH_MAX = 1.0e5
 
+#: the odometry's horizontal velocity sigma (m/s) above which the adaptation is held: the EKF's
+#: is ~0.010 with the field DVL (0.01 m/s at 5 Hz), ~0.02 with the harsh one, and passes
+#: 0.05 about 2 s after the DVL is lost (issue 17, docs/results/faults.md: dvl-lost-30s); a
+#: single missed DVL sample takes it to 0.03 (0.03 held the law 3 times in a nominal run)
+FREEZE_VELOCITY_SIGMA_DEFAULT = 0.05
+#: ... for this long (sim s) before the adaptation is held: the EKF's velocity sigma blips to
+#: 0.05 for a frame now and then with the DVL present (twice in a nominal 300 s run)
+FREEZE_AFTER_S = 0.5
 #: the allocator's defaults (allocator_node.py): strategy, [X, Y, Z, N] priorities, healthy and
 #: degraded; the holdable headings do not depend on the priorities (an exact allocation within
 #: the limits exists or not), only on the strategy, the vehicle file and the thrust curve
@@ -238,6 +247,10 @@ def _specs():
         Param('environment_time_constant_s', fh.ENV_TIME_CONSTANT_S_DEFAULT, 'fault heading: '
               'time constant of the environmental force estimate (low-pass of the commanded '
               'horizontal force in NED while DP holds on healthy thrusters)', lo=1.0, hi=3600.0),
+        Param('freeze_adaptation_velocity_sigma', FREEZE_VELOCITY_SIGMA_DEFAULT, 'hold the '
+              "adaptive law's estimates while the odometry's horizontal velocity sigma is above "
+              'this for 0.5 s (m/s; the DVL lost: a velocity only the USBL corrects would wind '
+              'them up); 0 = never', lo=0.0, hi=10.0),
         Param('state_rate_hz', 10.0, 'dp/state and dp/estimates rate (message time)',
               lo=0.1, hi=100.0),
     ]
@@ -285,6 +298,8 @@ class ControllerNode(LeanNode):
         self._bad_odom_logged = False
         self._auto_done = False
         self.position_alarm = (False, '')  # the EKF's, from /diagnostics
+        self.adaptation_held = False  # freeze_adaptation_velocity_sigma exceeded
+        self._sigma_high_since = None  # odometry time the velocity sigma went above it
 
         self.params = ParamSet(
             self,
@@ -548,6 +563,7 @@ class ControllerNode(LeanNode):
             heading_deg,
             self.params['fault_heading_margin_deg'],
             sectors=self.fault_sectors,
+            best_effort=True,  # no sector: where the thrusters left come closest
         )
 
     @staticmethod
@@ -574,23 +590,29 @@ class ControllerNode(LeanNode):
         h0 = math.degrees(float(self.eta_r[3]))
         h = self._holdable(h0)
         force = f'[{F[0]:.1f}, {F[1]:.1f}] N (NED)'
-        if h is None:
-            self.fault_heading_deg = None
-            log.warn(
-                f'{cause}: no heading lets the thrusters left hold the estimated environmental '
-                f'force {force}: heading {h0:.1f} deg kept, station may be lost'
-            )
-        elif not self.params['fault_heading']:
+        exact = bool(self.fault_sectors)
+        if not exact:  # no heading holds exactly: h is where the thrusters left come closest
+            _h, rf, rn = least_residual_heading(self.degraded, F)
+            closest = f'closest at {h:.1f} deg (residual {rf:.2f} N, {rn:.2f} N m)'
+        if not self.params['fault_heading']:
             self.fault_heading_deg = None
             if h != h0:
                 log.warn(
                     f'{cause}: the thrusters left cannot hold {force} at heading {h0:.1f} deg '
-                    f'(holdable: {self._fmt_sectors(self.fault_sectors)} deg); fault_heading is '
-                    'off: heading kept'
+                    + (
+                        f'(holdable: {self._fmt_sectors(self.fault_sectors)} deg)'
+                        if exact
+                        else f'(no heading holds it exactly; {closest})'
+                    )
+                    + '; fault_heading is off: heading kept'
                 )
         elif h == h0:
             self.fault_heading_deg = h
-            log.info(f'{cause}: heading {h0:.1f} deg holds {force} with the thrusters left')
+            if exact:
+                log.info(f'{cause}: heading {h0:.1f} deg holds {force} with the thrusters left')
+            else:
+                log.warn(f'{cause}: no heading holds {force} exactly; heading {h0:.1f} kept, '
+                         f'{closest}: station may drift')  # fmt: skip
         else:
             self.fault_heading_deg = h
             eta_r = np.array(self.eta_r, dtype=float)
@@ -600,8 +622,13 @@ class ControllerNode(LeanNode):
             self._set_setpoint_param(eta_r)
             log.warn(
                 f'{cause}: heading {h0:.1f} -> {h:.1f} deg so that the thrusters left hold the '
-                f'current (environmental force {force}; holdable headings '
-                f'{self._fmt_sectors(self.fault_sectors)} deg; fault_heading)'
+                f'current (environmental force {force}; '
+                + (
+                    f'holdable headings {self._fmt_sectors(self.fault_sectors)} deg'
+                    if exact
+                    else f'no heading holds it exactly, {closest}: station may drift'
+                )
+                + '; fault_heading)'
             )
         self._publish_state(force=True)
 
@@ -609,7 +636,7 @@ class ControllerNode(LeanNode):
         """An operator setpoint while degraded: the same setpoint with its heading moved into a
         holdable sector (logged), or eta_r itself (healthy, fault_heading off, holdable, no
         estimate, or no heading holds)."""
-        if self.degraded is None or not self.params['fault_heading'] or not self.fault_sectors:
+        if self.degraded is None or not self.params['fault_heading'] or self.fault_sectors is None:
             return eta_r
         h0 = math.degrees(float(eta_r[3]))
         h = self._holdable(h0)
@@ -634,7 +661,7 @@ class ControllerNode(LeanNode):
 
     def _on_odom(self, msg):
         try:
-            t, eta, nu, _ = cv.odometry_from_msg(msg)
+            t, eta, nu, P8 = cv.odometry_from_msg(msg)
         except cv.MessageError as e:
             if not self._bad_odom_logged:
                 self.get_logger().warn(f'odometry unusable, no output: {e}')
@@ -671,6 +698,7 @@ class ControllerNode(LeanNode):
                 dt = 0.0
         self.t_prev = t
         ref = self.ref_model.step(self.eta_r, dt)
+        self._hold_adaptation(t, P8)
         if hasattr(self.law, 'set_achieved'):
             aw = self.achieved_wrench
             ok = (
@@ -694,6 +722,32 @@ class ControllerNode(LeanNode):
         if self.degraded is None:  # the environment estimate, on healthy thrusters only
             self.env_force.update(t, float(eta[3]), float(tau[0]), float(tau[1]))
         self._publish_state(t=t)
+
+    def _hold_adaptation(self, t, P8):
+        """Hold the law's estimates while the velocity in the odometry is dead-reckoned (its
+        horizontal sigma above freeze_adaptation_velocity_sigma for FREEZE_AFTER_S: no DVL),
+        logged both ways."""
+        if not hasattr(self.law, 'adaptation_frozen'):
+            return
+        thr = self.params['freeze_adaptation_velocity_sigma']
+        sig = math.sqrt(max(float(P8[4, 4]), float(P8[5, 5]), 0.0))
+        if thr > 0.0 and sig > thr:
+            if self._sigma_high_since is None:
+                self._sigma_high_since = t
+        else:
+            self._sigma_high_since = None
+        held = self._sigma_high_since is not None and t - self._sigma_high_since >= FREEZE_AFTER_S
+        if held != self.adaptation_held:
+            log = self.get_logger()
+            if held:
+                log.warn(
+                    f'velocity sigma {sig:.3f} m/s > {thr:g} for {FREEZE_AFTER_S:g} s (no DVL?): '
+                    'adaptation held, DP on the estimates it has'
+                )
+            else:
+                log.info(f'velocity sigma {sig:.3f} m/s <= {thr:g}: adaptation resumes')
+            self.adaptation_held = held
+        self.law.adaptation_frozen = held
 
     # ------------------------------------------------------------------ mode
     def _engage(self, latch: bool):
@@ -803,6 +857,7 @@ class ControllerNode(LeanNode):
             v['reason'] = reason
         alarm, why = self.position_alarm
         v['position_alarm'] = int(alarm)
+        v['adaptation_held'] = int(self.adaptation_held)
         if alarm:
             v['position_alarm_reason'] = why
         if self.degraded is not None:

@@ -8,7 +8,8 @@ keeps the setpoint position and moves the setpoint heading into a holdable secto
 
 * :func:`holdable_heading`: the heading to use, given the holdable sectors: the setpoint heading
   if it lies at least ``margin_deg`` inside a sector, else the nearest heading that does (the
-  sector centre if the sector is narrower than 2 margin), None if no heading holds the force.
+  sector centre if the sector is narrower than 2 margin), None if no heading holds the force
+  (then ``allocation.least_residual_heading``: where the thrusters come closest).
 * :func:`fault_heading`: the same from the degraded allocator and the NED force, turning the way
   the forced yaw moment turns the vehicle (:func:`forced_yaw_moment`).
 * :class:`EnvironmentForceFilter`: the estimate of the horizontal environmental force in NED,
@@ -24,7 +25,7 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-from rov_dp_controller.allocation import Allocator, holding_headings
+from rov_dp_controller.allocation import Allocator, holding_headings, least_residual_heading
 
 #: default angular margin inside a holdable sector's edge (deg)
 MARGIN_DEG_DEFAULT = 15.0
@@ -104,6 +105,7 @@ def fault_heading(
     margin_deg: float = MARGIN_DEG_DEFAULT,
     step_deg: float = 1.0,
     sectors=None,
+    best_effort: bool = False,
 ) -> Optional[float]:
     """The heading (deg) to hold after a fault: the setpoint heading if the thrusters of
     ``alloc`` (a DegradedAllocator) hold the horizontal NED force ``force_ne`` there with zero
@@ -111,14 +113,18 @@ def fault_heading(
     such heading in the direction the forced yaw moment turns the vehicle at ``heading_deg``
     (:func:`forced_yaw_moment`: the vehicle gets there by itself, a turn against it is not
     possible while position comes first), the nearest one if there is no forced moment or that
-    is more than 180 deg away; None if no heading holds the force. ``sectors``: the precomputed
+    is more than 180 deg away; None if no heading holds the force, or with ``best_effort`` the
+    heading of the smallest residual (``least_residual_heading``). ``sectors``: the precomputed
     ``holding_headings(alloc, force_ne, step_deg)``."""
     if sectors is None:
         sectors = holding_headings(alloc, force_ne, step_deg=step_deg)
     n = forced_yaw_moment(alloc, force_ne, heading_deg)
     scale = 1e-6 * (1.0 + float(np.hypot(force_ne[0], force_ne[1])))
     direction = 0 if abs(n) <= scale else (1 if n > 0 else -1)
-    return holdable_heading(sectors, heading_deg, margin_deg, step_deg, direction)
+    h = holdable_heading(sectors, heading_deg, margin_deg, step_deg, direction)
+    if h is None and best_effort:
+        h = least_residual_heading(alloc, force_ne, step_deg)[0]
+    return h
 
 
 def body_to_ned_force(psi: float, x: float, y: float) -> np.ndarray:

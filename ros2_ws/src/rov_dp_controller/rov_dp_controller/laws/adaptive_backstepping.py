@@ -434,6 +434,9 @@ class AdaptiveBacksteppingLaw(DpLaw):
         self.K1 = diag4(K1, 'K1')
         self.K2 = diag4(K2, 'K2')
         self.Gamma = self._gamma_matrix(default_gamma() if gamma is None else gamma)
+        #: True: the estimates are held (eq. 16 not integrated), e.g. while the velocity
+        #: estimate is dead-reckoned without the DVL (controller_node freeze_adaptation_*)
+        self.adaptation_frozen = False
         self.Psi_hat_0 = (
             np.zeros(N_PSI)
             if psi_hat_initial is None
@@ -600,7 +603,7 @@ class AdaptiveBacksteppingLaw(DpLaw):
         self._integrate(-k * (G @ (Wf @ eps_m)) / m2, dt)
 
     def compute(self, eta, nu, ref, dt: float) -> np.ndarray:
-        if self.composite_gain > 0.0 and not self.extended:
+        if self.composite_gain > 0.0 and not self.extended:  # (its update held when frozen)
             self._composite_step(nu, float(eta[3]), dt)
         if self.discretization == 'implicit':
             return self._compute_kernel(eta, nu, ref, dt)
@@ -613,13 +616,17 @@ class AdaptiveBacksteppingLaw(DpLaw):
         sig, Phi, aw, tau = np.empty((7, 4)), np.empty((N_PSI, 4)), self._aw_buf, np.empty(4)
         aw_on = self.anti_windup and self._achieved is not None
         cmd, ach = self._achieved if aw_on else (self._zeros4, self._zeros4)
+        if self.adaptation_frozen:  # no update of the estimates this step (eq. 16 held)
+            G, Gx = np.zeros_like(self.Gamma), np.zeros(self.Gamma_x.shape[0])
+        else:
+            G, Gx = self.Gamma, np.diag(self.Gamma_x).copy()
         self.Psi_hat = np.array(self.Psi_hat, dtype=f8)  # a fresh array: callers keep old ones
         self.Theta_hat = np.array(self.Theta_hat, dtype=f8)
         _implicit_step(
             np.asarray(eta, dtype=f8), np.asarray(nu, dtype=f8), np.asarray(eta_d, dtype=f8),
             np.asarray(eta_d_dot, dtype=f8), np.asarray(eta_d_ddot, dtype=f8),
-            self.K1, self.K2, self.Gamma, self.Psi_hat, self.psi_lo, self.psi_hi,
-            self.psi_eps, self.projection, aw_on, cmd, ach, np.diag(self.Gamma_x).copy(),
+            self.K1, self.K2, G, self.Psi_hat, self.psi_lo, self.psi_hi,
+            self.psi_eps, self.projection, aw_on, cmd, ach, Gx,
             self.Theta_hat, -self.ext_bound, self.ext_bound, self.ext_eps, self.extended,
             float(dt), sig, Phi, aw, tau,
         )  # fmt: skip
@@ -672,6 +679,8 @@ class AdaptiveBacksteppingLaw(DpLaw):
 
     def _integrate_ext(self, Theta_hat_dot: np.ndarray, dt: float):
         """One step of the Theta update of eq. 16', through the projection when enabled."""
+        if self.adaptation_frozen:
+            return
         if self.projection:
             lo, hi = -self.ext_bound, self.ext_bound
             Theta_hat_dot = project(self.Theta_hat, Theta_hat_dot, lo, hi, self.ext_eps)
@@ -683,6 +692,8 @@ class AdaptiveBacksteppingLaw(DpLaw):
 
     def _integrate(self, Psi_hat_dot: np.ndarray, dt: float):
         """One step of eq. 16, through the projection when enabled."""
+        if self.adaptation_frozen:
+            return
         if self.projection:
             Psi_hat_dot = project(self.Psi_hat, Psi_hat_dot, self.psi_lo, self.psi_hi, self.psi_eps)
             self.Psi_hat = clamp_to_layer(
