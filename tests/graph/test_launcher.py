@@ -69,7 +69,7 @@ def test_run_writes_report(tmp_path, multiprocess):
 
 def test_sigterm_stops_cleanly(tmp_path):
     rep = tmp_path / 'r.json'
-    domain = 200 + os.getpid() % 30
+    domain = 40 + os.getpid() % 20  # apart from soak.py and the campaigns (200-232)
     p = subprocess.Popen(
         _launch(rep, domain, '--speed', '1'),
         stdout=subprocess.PIPE,

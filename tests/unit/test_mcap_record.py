@@ -42,21 +42,12 @@ def test_definition_is_rosbag2s_concatenation():
     assert deps[:2] == ['geometry_msgs/PoseWithCovariance', 'geometry_msgs/Pose']
 
 
-def test_dependency_scan():
-    text = (
-        '# a comment with Foo bar\n'
-        'uint8 OK=0\n'
-        'Header header\n'
-        'string[] names\n'
-        'geometry_msgs/Point[<=3] points\n'
-        '  KeyValue[] values\n'
-        'float64[36] covariance\n'
-    )
-    assert mr.msg_dependencies(text, 'diagnostic_msgs') == [
-        'diagnostic_msgs/Header',
-        'diagnostic_msgs/KeyValue',
-        'geometry_msgs/Point',
-    ]
+def test_one_definition_builder():
+    """The recorder's definitions are msgdefs' (the Foxglove bridge's): one builder."""
+    from rov_msgs_py import msgdefs
+
+    for t in ('nav_msgs/msg/Odometry', 'diagnostic_msgs/msg/DiagnosticArray'):
+        assert mr.full_definition(t) == msgdefs.message_definition(t)
     assert mr.split_type('std_msgs/Header') == ('std_msgs', 'msg', 'Header')
     with pytest.raises(ValueError):
         mr.split_type('Header')
@@ -190,7 +181,8 @@ def test_pure_module_imports_no_ros():
     code = (
         'import sys\nimport rov_bringup.mcap_record\n'
         "bad = sorted(m for m in sys.modules if m.split('.')[0] in "
-        "('rclpy', 'std_msgs', 'nav_msgs', 'rov_msgs_py', 'numpy'))\n"
+        "('rclpy', 'std_msgs', 'nav_msgs', 'numpy') or (m.startswith('rov_msgs_py.') "
+        "and m != 'rov_msgs_py.msgdefs'))\n"
         'print(bad); sys.exit(1 if bad else 0)\n'
     )
     r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)

@@ -17,9 +17,7 @@ def test_odometry_has_each_dependency_once_depth_first():
     text = msgdefs.message_definition('nav_msgs/msg/Odometry')
     names = _sections(text)
     assert names[0] == '<root>' and text.startswith('# This represents an estimate')
-    assert names[1:] == [
-        'std_msgs/Header',
-        'builtin_interfaces/Time',
+    assert names[1:] == [  # depth first, each level sorted (rosbag2's std::set)
         'geometry_msgs/PoseWithCovariance',
         'geometry_msgs/Pose',
         'geometry_msgs/Point',
@@ -27,6 +25,8 @@ def test_odometry_has_each_dependency_once_depth_first():
         'geometry_msgs/TwistWithCovariance',
         'geometry_msgs/Twist',
         'geometry_msgs/Vector3',
+        'std_msgs/Header',
+        'builtin_interfaces/Time',
     ]
     assert len(set(names)) == len(names)
 

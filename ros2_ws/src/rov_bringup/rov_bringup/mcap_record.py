@@ -1,12 +1,11 @@
-"""MCAP recording of serialized ROS 2 messages as rosbag2 writes them. Pure: stdlib and mcap.
+"""MCAP recording of serialized ROS 2 messages as rosbag2 writes them. Pure: stdlib, mcap and
+rov_msgs_py.msgdefs.
 
-* **Message definitions** (:func:`full_definition`): schema encoding ``ros2msg``, the text of
-  the type's ``.msg`` file followed by every type it depends on (recursively, each once), each
-  after a line of 80 ``=`` and a ``MSG: pkg/Type`` line; the same dependency scan (field types
-  at the start of a line, primitives skipped, unqualified names in the referring package, in
-  sorted order, depth first) as rosbag2's ``LocalMessageDefinitionSource``. The ``.msg`` files
-  come from ``<prefix>/share/<pkg>/msg/`` of the prefixes in ``AMENT_PREFIX_PATH`` (the ROS 2
-  wheels install them in the venv's ``share/``).
+* **Message definitions** (:func:`full_definition`): schema encoding ``ros2msg``, rosbag2's
+  concatenation of the type's ``.msg`` text and its dependencies, built by
+  :func:`rov_msgs_py.msgdefs.message_definition` (the suite's one builder, shared with the
+  Foxglove bridge; the ``.msg`` files come from ``share/<pkg>/msg/`` of AMENT_PREFIX_PATH and
+  the venv, where the ROS 2 wheels install them).
 * **Channels**: message encoding ``cdr``, schema name ``pkg/msg/Type``, metadata
   ``offered_qos_profiles`` (the publishers' QoS, rosbag2's YAML) and ``topic_type_hash`` (the
   RIHS01 hash of the type, from the ``.json`` next to the ``.msg``).
@@ -25,22 +24,17 @@ import struct
 import sys
 import threading
 import time
-from typing import Callable, Dict, Iterable, List, Optional
+from typing import Dict, Iterable, List, Optional
 
-SEPARATOR = '=' * 80 + '\n'
-#: the .msg primitives (rosbag2's list): no definition of their own
-PRIMITIVES = frozenset(
-    'bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 '
-    'string'.split()
-)
-#: a field type at the start of a line ("foo_msgs/Bar" of "foo_msgs/Bar[] bar"), as rosbag2
-_FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
+from rov_msgs_py import msgdefs
+
+SEPARATOR = msgdefs.SEPARATOR + '\n'
+PRIMITIVES = msgdefs.PRIMITIVES
 #: the first field's type when it carries a stamp that we copy into publish_time
 STAMP_FIELDS = {'std_msgs/Header': 'header', 'builtin_interfaces/Time': 'time'}
 
 
-class DefinitionNotFound(LookupError):
-    pass
+DefinitionNotFound = msgdefs.MsgDefError
 
 
 def split_type(type_name: str):
@@ -75,43 +69,10 @@ def find_interface_file(type_name: str, ext: str, dirs: List[str]) -> str:
     raise DefinitionNotFound(f'{type_name}: no {ns}/{name}{ext} of {pkg} in {dirs}')
 
 
-def msg_dependencies(text: str, package: str) -> List[str]:
-    """The message types a .msg text refers to (sorted; unqualified ones in ``package``)."""
-    deps = set()
-    for m in _FIELD_TYPE.finditer(text):
-        t = m.group(1)
-        if t in PRIMITIVES:
-            continue
-        deps.add(t if '/' in t else f'{package}/{t}')
-    return sorted(deps)
-
-
-def full_definition(type_name: str, read: Optional[Callable[[str], str]] = None, dirs=None) -> str:
-    """rosbag2's ``ros2msg`` text of ``type_name``: its .msg text, then each dependency (depth
-    first, each once) after ``SEPARATOR`` and ``MSG: pkg/Type``. ``read(type)`` gives a .msg
-    text (default: the file under ``dirs``, see :func:`share_dirs`)."""
-    if read is None:
-        dirs = share_dirs() if dirs is None else dirs
-
-        def read(t):
-            with open(find_interface_file(t, '.msg', dirs), encoding='utf-8') as f:
-                return f.read()
-
-    seen = set()
-
-    def rec(t, depth):
-        if depth <= 0:
-            raise RecursionError(f'definition of {type_name} nests too deep')
-        text = read(t)
-        out = text
-        for dep in msg_dependencies(text, split_type(t)[0]):
-            key = '/'.join(split_type(dep)[::2])
-            if key not in seen:
-                seen.add(key)
-                out += '\n' + SEPARATOR + f'MSG: {dep}\n' + rec(dep, depth - 1)
-        return out
-
-    return rec(type_name, 50)
+def full_definition(type_name: str) -> str:
+    """rosbag2's ``ros2msg`` text of ``type_name`` (:func:`rov_msgs_py.msgdefs.message_definition`);
+    raises DefinitionNotFound (msgdefs.MsgDefError) when a .msg file is missing."""
+    return msgdefs.message_definition(type_name)
 
 
 def first_field_type(type_name: str, definition: str) -> Optional[str]:

@@ -1,8 +1,10 @@
 """ROS 2 message definition text (the ``ros2msg`` schema encoding), as rosbag2 writes it. Pure.
 
 A schema of encoding ``ros2msg`` (MCAP, the Foxglove WebSocket protocol) is the ``.msg`` file of
-the type followed by every message type it depends on, depth first, each once, each behind a
-separator line of 80 ``=`` and ``MSG: pkg/Type`` (rosbag2's ``LocalMessageDefinitionSource``):
+the type followed by every message type it depends on, depth first, each level in sorted order
+(rosbag2 keeps them in a std::set), each once, each behind a separator line of 80 ``=`` and
+``MSG: pkg/Type`` (rosbag2's ``LocalMessageDefinitionSource``). The one builder of the suite:
+the MCAP recorder (rov_bringup.mcap_record) and the Foxglove bridge both use it.
 
     <text of nav_msgs/msg/Odometry.msg>
     ================================================================================
@@ -115,7 +117,7 @@ def _definition(type_name: str, prefixes: Tuple[str, ...]) -> str:
             raise MsgDefError(f'message definition of {root} nests deeper than 50 levels')
         text = _read(t, prefixes)
         out = text
-        for dep in dependencies(text, split_type(t)[0]):
+        for dep in sorted(dependencies(text, split_type(t)[0])):  # rosbag2's std::set order
             if dep not in seen:
                 seen.add(dep)
                 out += f'\n{SEPARATOR}\nMSG: {dep}\n' + walk(dep, depth + 1)
