@@ -40,9 +40,11 @@ def test_kill_9_zero_thrust_respawn_and_hold(tmp_path, node):
     # real seconds, more on a loaded machine, so the bound is on the wall clock, and the sim
     # (at twice real time) drifts meanwhile: 73 sim-s (36 wall-s) allowed, then the hold checked
     assert hold[0] > back[0]
+    wall = hold[1] - back[1]
     assert hold[0] < 85.0, (
-        f'DP holding only at {hold[0]} s of 100 (wall {hold[1] - back[1]:.1f} s after the respawn): {loss["events"]}'
-    )  # noqa: E501
+        f'DP holding at {hold[0]} s of 100, {wall:.1f} s wall after the respawn',
+        loss['events'],
+    )
     tr = np.genfromtxt(trace, delimiter=',', names=True)
     m = tr['t'] >= hold[0] + 10.0  # the brake from the drift, then station keeping
     err = np.hypot(tr['n'][m] - tr['sp_n'][m], tr['e'][m] - tr['sp_e'][m])
