@@ -239,8 +239,9 @@ def _specs():
               'the thrusters left cannot hold the estimated environmental force at the setpoint '
               'heading, move the setpoint heading (position kept) into a sector they can hold, the '
               'first one the way the current turns the vehicle (fault_heading.fault_heading; '
-              'station first, heading second); operator setpoints while degraded are adjusted '
-              'the same way'),
+              'station first, heading second), or if none holds it exactly to the heading where '
+              'they come closest (allocation.least_residual_heading); operator setpoints while '
+              'degraded are adjusted the same way'),
         Param('fault_heading_margin_deg', fh.MARGIN_DEG_DEFAULT, 'fault heading: how far '
               'inside a holdable sector the heading is put (deg; the sector centre if it is '
               'narrower than twice this)', lo=0.0, hi=90.0),
@@ -634,8 +635,8 @@ class ControllerNode(LeanNode):
 
     def _fault_adjust(self, eta_r, source: str):
         """An operator setpoint while degraded: the same setpoint with its heading moved into a
-        holdable sector (logged), or eta_r itself (healthy, fault_heading off, holdable, no
-        estimate, or no heading holds)."""
+        holdable sector, or to the least-residual heading if none holds exactly (logged), or
+        eta_r itself (healthy, fault_heading off, holdable, no estimate)."""
         if self.degraded is None or not self.params['fault_heading'] or self.fault_sectors is None:
             return eta_r
         h0 = math.degrees(float(eta_r[3]))
