@@ -181,14 +181,16 @@ def _finite(obj):
     """Every number reachable in a parser's result is finite (None is allowed: blank field)."""
     if obj is None or isinstance(obj, (bool, str, bytes)):
         return True
-    if isinstance(obj, (int, float)):
+    if isinstance(obj, int):
+        return True  # exact (Unix microseconds, ids)
+    if isinstance(obj, float):
         return math.isfinite(obj)
     if isinstance(obj, np.ndarray):
         return bool(np.all(np.isfinite(obj)))
     if isinstance(obj, (list, tuple)):
         return all(_finite(x) for x in obj)
-    if isinstance(obj, dict):
-        return True  # DVL 'transducers' entries are passed through as received
+    if isinstance(obj, dict):  # DVL 'transducers' entries: their known fields, checked
+        return all(_finite(v) for v in obj.values())
     if hasattr(obj, '__dataclass_fields__'):
         return all(_finite(getattr(obj, f)) for f in obj.__dataclass_fields__)
     return True

@@ -187,3 +187,19 @@ def test_json_truncated_and_nan_literal_rejected():
         wl.parse_json(json.dumps(POS).replace('0.41', 'NaN'))
     with pytest.raises(ParseError, match='missing'):
         wl.parse_json(json.dumps({k: v for k, v in POS.items() if k != 'yaw'}))
+
+
+def test_transducer_entries_are_checked_not_passed_through():
+    """Found by the property test (tests/unit/test_bridge_properties.py): 'transducers' entries
+    were passed on as received, so [Infinity] gave a NaN and a 300-digit integer a number no
+    float holds. Entries are now dicts of their known fields with finite values; anything else is
+    skipped, and the velocity next to them is kept."""
+    for bad in ([float('inf')], [10**300], ['x', None, [1]]):
+        v = wl.parse_json(json.dumps(dict(VEL, transducers=bad)))
+        assert v.transducers == () and v.vx == VEL['vx']
+    entry = dict(VEL['transducers'][0], rssi=float('nan'), extra='dropped', id=True)
+    v = wl.parse_json(json.dumps(dict(VEL, transducers=[entry])))
+    (t,) = v.transducers
+    assert t == {'velocity': 0.001, 'distance': 0.83, 'nsd': -99.6, 'beam_valid': True}
+    v = wl.parse_json(json.dumps(VEL))
+    assert v.transducers == (VEL['transducers'][0],)

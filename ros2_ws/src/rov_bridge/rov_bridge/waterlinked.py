@@ -136,6 +136,38 @@ def _cov(values, name='covariance'):
     ).reshape(3, 3)
 
 
+#: the fields of a DVL report's ``transducers`` entry (Water Linked DVL protocol): beam id,
+#: velocity (m/s), distance (m), rssi (dBm), nsd (dBm), beam_valid
+_TRANSDUCER_NUM = ('velocity', 'distance', 'rssi', 'nsd')
+
+
+def _transducers(tr):
+    """The ``transducers`` list as dicts of its known fields with finite values: diagnostics
+    only, so an entry that is not an object is skipped and a bad field dropped (the velocity
+    next to it is still good), never a non-finite number passed on."""
+    out = []
+    for e in tr:
+        if not isinstance(e, dict):
+            continue
+        d = {}
+        i = e.get('id')
+        if isinstance(i, int) and not isinstance(i, bool) and 0 <= i < 1000:
+            d['id'] = i
+        for k in _TRANSDUCER_NUM:
+            v = e.get(k)
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                try:
+                    f = float(v)
+                except OverflowError:
+                    continue
+                if math.isfinite(f):
+                    d[k] = f
+        if isinstance(e.get('beam_valid'), bool):
+            d['beam_valid'] = e['beam_valid']
+        out.append(d)
+    return tuple(out)
+
+
 def _need(obj, keys, what):
     missing = [k for k in keys if k not in obj]
     if missing:
@@ -188,7 +220,7 @@ def parse_json(line):
             time_of_transmission=None if tot is None else _int(tot, 'time_of_transmission'),
             time_ms=_num(obj['time'], 'time'),
             status=_int(obj['status'], 'status'),
-            transducers=tuple(tr),
+            transducers=_transducers(tr),
             format=fmt,
         )
     if typ == 'position_local':
