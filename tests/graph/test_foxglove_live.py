@@ -34,6 +34,8 @@ class FoxgloveClient(threading.Thread):
         self.channels = {}  # id -> advertisement
         self.frames = {t: [] for t in topics}  # topic -> [(log_time, payload)]
         self.error = None
+        self.collected = threading.Event()  # every topic has its frames (still connected)
+        self.release = threading.Event()  # the test has looked: disconnect
         self.done = threading.Event()
 
     def run(self):
@@ -75,6 +77,11 @@ class FoxgloveClient(threading.Thread):
                         if len(got) < self.want:
                             got.append((log_time, bytes(b[13:])))
                         if all(len(v) >= self.want for v in self.frames.values()):
+                            # stay connected (subscribed) until the test has checked the
+                            # server's lazy subscriptions: a disconnect unsubscribes at once
+                            self.collected.set()
+                            while not self.release.is_set():
+                                await asyncio.sleep(0.02)
                             return
                     else:
                         return
@@ -108,9 +115,13 @@ def test_foxglove_server_streams_every_topic_and_the_scene(fox_suite):
     cli = FoxgloveClient(f'ws://127.0.0.1:{fox.port}', [ODOM, SCENE], want=5)
     cli.start()
     t_end = time.monotonic() + 90.0
-    while not cli.done.is_set() and time.monotonic() < t_end:
+    while not (cli.collected.is_set() or cli.done.is_set()) and time.monotonic() < t_end:
         s.executor.spin_once(timeout_sec=0.02)
+    subs_while_connected = set(fox.subs)
+    cli.release.set()
+    cli.join(10.0)
     assert cli.error is None, repr(cli.error)
+    assert cli.collected.is_set(), 'the client did not get its frames'
     assert cli.protocol == 'foxglove.sdk.v1'
     assert cli.server_info['name'].startswith('rov-dp')
 
@@ -153,5 +164,5 @@ def test_foxglove_server_streams_every_topic_and_the_scene(fox_suite):
     assert abs(veh.x - est[0]) < 1.0 and abs(veh.y - est[1]) < 1.0
     assert len(ents['usbl'].spheres) >= 3
     # a subscribed topic has its raw ROS subscription; the others have none (lazy)
-    assert ODOM in fox.subs and f'{NS}/{c.TOPIC_DVL}' not in fox.subs
+    assert ODOM in subs_while_connected and f'{NS}/{c.TOPIC_DVL}' not in subs_while_connected
     assert fox.forwarded >= 5
