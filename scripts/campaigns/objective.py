@@ -15,6 +15,8 @@ import math
 from dataclasses import dataclass
 from typing import Dict, Optional, Tuple
 
+from rov_dp_controller.laws.adaptive_backstepping import default_gamma
+
 WEIGHTS = dict(ne=1.0, depth=0.5, heading=0.01, thrust=0.2)
 FAIL_COST = 10.0
 #: report / trace fields of the four terms
@@ -69,23 +71,7 @@ class Dim:
 
 #: dp_controller gain vectors of the field-1 scenario (rov_bringup.mission.GAINS['field']) and
 #: controller.yaml (the rest): the base a search space writes into
-FIELD_GAMMA = [
-    50.0,
-    50.0,
-    50.0,
-    0.5,
-    50.0,
-    50.0,
-    50.0,
-    0.5,
-    50.0,
-    50.0,
-    50.0,
-    0.5,
-    50.0,
-    50.0,
-    50.0,
-]
+FIELD_GAMMA = default_gamma().tolist()  # 50 except the three 0.5 (Appendix B)
 BASE = dict(
     K1=[0.5, 0.5, 0.5, 10.0],
     K2=[30.0, 30.0, 30.0, 0.5],
