@@ -73,6 +73,9 @@ def run(laws, trials, backend, root, results, log=print) -> dict:
         proposed_wins_score=bool(prop) and all(prop['test_score'] <= r['test_score'] for r in rows),
         all_hold=all(r['holds_field1'] for r in rows),
         wall_s=sum(res['wall_s'] for res in out.values()),
+        #: the studies' own time (first trial start to last trial end, per law, summed)
+        study_wall_s=sum(res.get('study_wall_s') or 0.0 for res in out.values()),
+        workers=next(iter(out.values()))['workers'] if out else None,
     )
     with open(os.path.join(results, 'fair.json'), 'w') as f:
         json.dump(summary, f, indent=2)
@@ -87,6 +90,7 @@ def markdown(s) -> str:
         return '-' if x is None else f'{x:.{n}f}'
 
     b = s['budget'] or {}
+    prop_ne = next((r['tuned_ne_mean_m'] for r in s['rows'] if r['law'] == s['proposed']), None)
     lines = [
         '# A fair comparison: every law on gains tuned with the same budget',
         '',
@@ -98,7 +102,13 @@ def markdown(s) -> str:
         'depth rms m, heading rms deg, thrust usage) over the same TRAINING runs '
         f'{b.get("train")} (scenario, vehicle variation, seed, sim-s). Then every law is run on '
         f'the same HELD-OUT runs {b.get("test")} with its default gains and with its tuned ones. '
-        'Each law keeps its field-1 set-up of table2.md (disturbance-adaptive: the nominal-model '
+        + (
+            f'The {len(s["rows"])} studies took {s["study_wall_s"] / 60:.0f} min of wall time on '
+            f'{s.get("workers")} workers (first trial start to last trial end, summed). '
+            if s.get('study_wall_s')
+            else ''
+        )
+        + 'Each law keeps its field-1 set-up of table2.md (disturbance-adaptive: the nominal-model '
         "prior); field-1 pins the paper's 15-parameter law.",
         '',
         f'ne_mean: the held-out field-1 run on the nominal vehicle (300 s). Holds: tuned ne_mean '
@@ -118,6 +128,14 @@ def markdown(s) -> str:
             f'{f(r["ratio_ne"])} | {f(r["ratio_score"])} |'
         )
     win = s['proposed_wins_ne']
+    closer = [
+        f'{r["law"]} ({f(r["tuned_ne_mean_m"], 4)} m against {f(prop_ne, 4)} m)'
+        for r in s['rows']
+        if r['tuned_ne_mean_m'] is not None
+        and r['law'] != s['proposed']
+        and r['ratio_ne'] is not None
+        and r['ratio_ne'] > 1.0
+    ]
     lines += [
         '',
         f'With tuned gains the proposed law ({s["proposed"]}) '
@@ -125,15 +143,8 @@ def markdown(s) -> str:
             '**still has the lowest N-E error**'
             if win
             else '**no longer wins** on the N-E error: '
-            + ', '.join(
-                r['law']
-                for r in s['rows']
-                if r['tuned_ne_mean_m'] is not None
-                and r['law'] != s['proposed']
-                and r['ratio_ne'] is not None
-                and r['ratio_ne'] > 1.0
-            )
-            + ' hold closer'
+            + ', '.join(closer)
+            + (' holds closer' if len(closer) == 1 else ' hold closer')
         )
         + '; on the held-out objective it '
         + ('wins.' if s['proposed_wins_score'] else '**does not win**.'),

@@ -240,6 +240,7 @@ def tune(
         test_runs=dict(tuned=_m(b_recs), default=_m(d_recs)),
         params_file=params_path,
         wall_s=time.monotonic() - t0,
+        study_wall_s=_span_s(budget),
         workers=backend.workers,
     )
     shown = optuna.create_study(direction='minimize')  # the budget's trials only
@@ -275,6 +276,14 @@ def plots(study, out, law, suffix=''):
         except Exception as e:  # noqa: BLE001 - e.g. too few trials for importances
             print(f'[tune {law}] {name} plot: {e}')
     return paths
+
+
+def _span_s(trials):
+    """Wall time from the first trial's start to the last one's end (from the study journal:
+    the tuning's time even when this invocation only re-read a finished study), or None."""
+    starts = [t.datetime_start for t in trials if t.datetime_start]
+    ends = [t.datetime_complete for t in trials if t.datetime_complete]
+    return (max(ends) - min(starts)).total_seconds() if starts and ends else None
 
 
 def report_md(res) -> str:

@@ -209,7 +209,7 @@ def test_fair_table_says_when_the_proposed_law_no_longer_wins(tmp_path):
     s = dict(trials=4, budget=None, rows=rows, proposed='adaptive-backstepping',
              proposed_wins_ne=False, proposed_wins_score=False, all_hold=True)  # fmt: skip
     md = fair.markdown(s)
-    assert '**no longer wins**' in md and 'pd-bias hold closer' in md
+    assert '**no longer wins**' in md and 'pd-bias (0.0400 m against 0.0500 m) holds closer' in md
     assert '| pd-bias | 1.000 | 0.040 |' in md
     fair.figure(rows, str(tmp_path / 'f.png'), 4)
     assert (tmp_path / 'f.png').stat().st_size > 0
