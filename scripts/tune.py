@@ -9,6 +9,7 @@ HELD-OUT set next to the default gains.
     scripts/tune.py --law NAME [--trials N] [--json FILE] [--out DIR] [--workers N]
                     [--scheduler tcp://HOST:8786] [--vehicle-file FILE] [--train-duration S]
                     [--test-duration S] [--weights ne=1,depth=0.5,heading=0.01,thrust=0.2]
+                    [--nominal-model]
 
 Writes to --out (default docs/results/runs/tune/LAW): LAW_tuned.yaml (the best gains as a
 --params file for scripts/launch.py), tune.json, tune.md, history.png, importance.png, the
@@ -38,6 +39,12 @@ def parse_args(argv=None):
     ap.add_argument('--weights', default=None, help='objective weights, e.g. ne=1,thrust=0.1')
     ap.add_argument('--seed', type=int, default=0, help='sampler seed (0)')
     ap.add_argument('--timeout', type=float, default=900.0, help='per-run wall limit (900 s)')
+    ap.add_argument(
+        '--nominal-model',
+        action='store_true',
+        help='the law starts from the nominal (Appendix A) model: psi_hat_initial, the '
+        "fixed-model laws' feedforward (default: only disturbance-adaptive, as field-1)",
+    )
     ap.add_argument('--no-progress', action='store_true')
     a = ap.parse_args(argv)
     if a.trials < 1:
@@ -78,6 +85,7 @@ def main(argv=None) -> int:
             plant=a.plant,
             vehicle_file=a.vehicle_file,
             progress=not a.no_progress,
+            nominal_model=a.nominal_model,
         )
     finally:
         backend.close()

@@ -33,19 +33,21 @@ TEST = (
 )
 
 
-def law_setup(law: str) -> dict:
+def law_setup(law: str, nominal_model: bool = False) -> dict:
     """dp_controller parameters that set a law up for field-1 (as scripts/reproduce.py's
     field-1 table; the same for default and tuned gains): disturbance-adaptive's Sec. 4.3.1
-    nominal model prior."""
-    if law == 'disturbance-adaptive':
+    nominal model prior. ``nominal_model``: every law starts from the nominal (Appendix A)
+    model, Psi_hat(0) = Psi_0 (the fixed-model laws use it as their feedforward), as
+    reproduce.py's paper-4.1-nominal runs."""
+    if law == 'disturbance-adaptive' or nominal_model:
         from rov_bringup.mission import NOMINAL_PSI
 
         return {'psi_hat_initial': list(NOMINAL_PSI)}
     return {}
 
 
-def params_text(law, gains=None, vehicle_file=None) -> str:
-    p = dict(law_setup(law), **(gains or {}))
+def params_text(law, gains=None, vehicle_file=None, nominal_model=False) -> str:
+    p = dict(law_setup(law, nominal_model), **(gains or {}))
     doc = {'/**/dp_controller': {'ros__parameters': dict(p, controller=law)}}
     if vehicle_file:  # the user's vehicle: the model the controller and the allocator use
         vf = os.path.abspath(vehicle_file)
@@ -54,9 +56,11 @@ def params_text(law, gains=None, vehicle_file=None) -> str:
     return yaml.safe_dump(doc, sort_keys=True)
 
 
-def make_runs(law, runs_def, gains, tag, plant=None, vehicle_file=None, vcache=None) -> list:
+def make_runs(
+    law, runs_def, gains, tag, plant=None, vehicle_file=None, vcache=None, nominal_model=False
+) -> list:
     vcache = {} if vcache is None else vcache
-    text = params_text(law, gains, vehicle_file)
+    text = params_text(law, gains, vehicle_file, nominal_model)
     out = []
     for sc, veh, seed, dur in runs_def:
         if veh not in vcache:
@@ -107,6 +111,7 @@ def tune(
     test_store=None,
     log=print,
     suffix='',
+    nominal_model=False,
 ) -> dict:
     import optuna
     from optuna.storages import JournalStorage
@@ -144,7 +149,7 @@ def tune(
     def obj(trial):
         point = {d.name: trial.suggest_float(d.name, d.lo, d.hi, log=True) for d in space}
         gains = objective.to_params(law, point)
-        runs = make_runs(law, train, gains, 'gains', plant, vehicle_file, vcache)
+        runs = make_runs(law, train, gains, 'gains', plant, vehicle_file, vcache, nominal_model)
         costs = []
         for k, r in enumerate(runs):
             rec = engine.run_one(r, backend, store, timeout_s)
@@ -190,8 +195,8 @@ def tune(
     )
     # held-out: the default gains (the law's set-up only) and the tuned ones
     ts = test_store or st.Store(os.path.join(out, 'test'))
-    d_runs = make_runs(law, test, None, 'default', plant, vehicle_file, vcache)
-    b_runs = make_runs(law, test, best_gains, 'tuned', plant, vehicle_file, vcache)
+    d_runs = make_runs(law, test, None, 'default', plant, vehicle_file, vcache, nominal_model)
+    b_runs = make_runs(law, test, best_gains, 'tuned', plant, vehicle_file, vcache, nominal_model)
     log(f'[tune {law}] held-out: {len(d_runs) + len(b_runs)} runs')
     evaluate(b_runs + d_runs, backend, ts, timeout_s, weights)
     test_score, b_recs, _ = evaluate(b_runs, backend, ts, timeout_s, weights)
@@ -236,6 +241,7 @@ def tune(
             sampler='TPE',
             startup_trials=startup_trials,
             pruner=f'median (n_startup_trials={prune_startup}, after each training run)',
+            nominal_model=bool(nominal_model),
         ),
         test_runs=dict(tuned=_m(b_recs), default=_m(d_recs)),
         params_file=params_path,

@@ -213,3 +213,17 @@ def test_fair_table_says_when_the_proposed_law_no_longer_wins(tmp_path):
     assert '| pd-bias | 1.000 | 0.040 |' in md
     fair.figure(rows, str(tmp_path / 'f.png'), 4)
     assert (tmp_path / 'f.png').stat().st_size > 0
+
+
+def test_nominal_model_set_up_reaches_the_params_file():
+    tuning = campaigns_module('tuning')
+    import yaml
+
+    def ctl(law, **kw):
+        return yaml.safe_load(tuning.params_text(law, **kw))['/**/dp_controller']['ros__parameters']
+
+    assert 'psi_hat_initial' not in ctl('sliding-mode')
+    assert 'psi_hat_initial' in ctl('disturbance-adaptive')  # its field-1 set-up, always
+    p = ctl('sliding-mode', nominal_model=True)
+    assert p['controller'] == 'sliding-mode' and len(p['psi_hat_initial']) == 15
+    assert p['psi_hat_initial'][0] > 0.0  # the Appendix A mass, not zeros
