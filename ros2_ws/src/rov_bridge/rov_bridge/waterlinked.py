@@ -154,14 +154,10 @@ def _transducers(tr):
         if isinstance(i, int) and not isinstance(i, bool) and 0 <= i < 1000:
             d['id'] = i
         for k in _TRANSDUCER_NUM:
-            v = e.get(k)
-            if isinstance(v, (int, float)) and not isinstance(v, bool):
-                try:
-                    f = float(v)
-                except OverflowError:
-                    continue
-                if math.isfinite(f):
-                    d[k] = f
+            try:
+                d[k] = _num(e.get(k), k)
+            except ParseError:
+                pass  # absent, not a number or not finite: the field is dropped, not the entry
         if isinstance(e.get('beam_valid'), bool):
             d['beam_valid'] = e['beam_valid']
         out.append(d)
