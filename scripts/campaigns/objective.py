@@ -115,7 +115,10 @@ SPACES = {
     ),
     'sliding-mode': _BACKSTEPPING
     + (
-        Dim('smc_boundary', 'smc_boundary', 0.005, 1.0, (0, 1, 2, 3)),
+        # the boundary layer in m/s (surge, sway, heave) and in rad/s (yaw): two dimensions, as
+        # one number cannot be right in both units
+        Dim('smc_boundary_lin', 'smc_boundary', 0.005, 1.0, (0, 1, 2)),
+        Dim('smc_boundary_psi', 'smc_boundary', 0.005, 1.0, (3,)),
         Dim('smc_gain_rate_scale', 'smc_gain_rate', 0.01, 10.0, (), 'scale'),
         Dim('smc_gain_max_scale', 'smc_gain_max', 0.05, 10.0, (), 'scale'),
     ),

@@ -133,6 +133,7 @@ def tune(
         pruner=optuna.pruners.MedianPruner(n_startup_trials=prune_startup, n_warmup_steps=0),
     )
     space = objective.SPACES[law]
+    _check_space(study, space, out)
     default_point = objective.defaults(law)
     if not study.trials:  # the default gains first: the tuned ones can only be better in training
         study.enqueue_trial(default_point)
@@ -255,6 +256,24 @@ def tune(
     with open(os.path.join(out, f'tune{suffix}.json'), 'w') as f:
         json.dump(res, f, indent=2)
     return res
+
+
+def _check_space(study, space, out):
+    """A study resumes only with the search space it was made with: its journal records the
+    space (a study user attribute); a journal of another space (or of an older layout, whose
+    trials name other dimensions) is refused, with what to do."""
+    sig = [[d.name, d.param, d.lo, d.hi, list(d.idx), d.kind] for d in space]
+    have = study.user_attrs.get('space')
+    names = {d.name for d in space}
+    stale = have is not None and have != sig
+    stale = stale or any(set(t.params) - names for t in study.trials)
+    if stale:
+        raise RuntimeError(
+            f'the study in {out} was made with another search space for {study.study_name}: '
+            'delete that directory (or tune into another one) to start a new study'
+        )
+    if have is None:
+        study.set_user_attr('space', sig)
 
 
 def plots(study, out, law, suffix=''):

@@ -227,3 +227,33 @@ def test_nominal_model_set_up_reaches_the_params_file():
     p = ctl('sliding-mode', nominal_model=True)
     assert p['controller'] == 'sliding-mode' and len(p['psi_hat_initial']) == 15
     assert p['psi_hat_initial'][0] > 0.0  # the Appendix A mass, not zeros
+
+
+def test_a_study_resumes_only_with_its_own_search_space(tmp_path):
+    """tuning refuses a journal made with another search space (e.g. the sliding-mode boundary
+    layer before it was split into m/s and rad/s) instead of mixing its trials in."""
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    tuning = campaigns_module('tuning')
+    space = objective.SPACES['sliding-mode']
+
+    def study():
+        storage = JournalStorage(JournalFileBackend(str(tmp_path / 'study.journal')))
+        return optuna.create_study(study_name='t', storage=storage, load_if_exists=True)
+
+    s = study()
+    tuning._check_space(s, space, str(tmp_path))  # a new study records its space
+    s.enqueue_trial(objective.defaults('sliding-mode'))
+    s.optimize(lambda t: sum(t.suggest_float(d.name, d.lo, d.hi, log=True) for d in space), 1)
+    tuning._check_space(study(), space, str(tmp_path))  # and resumes with it
+    other = space[:-1] + (objective.Dim('smc_boundary', 'smc_boundary', 0.005, 1.0, (0, 1)),)
+    with pytest.raises(RuntimeError, match='another search space'):
+        tuning._check_space(study(), other, str(tmp_path))
+    # a journal of the old layout (no recorded space, trials naming other dimensions)
+    old = JournalStorage(JournalFileBackend(str(tmp_path / 'old.journal')))
+    o = optuna.create_study(study_name='o', storage=old)
+    o.optimize(lambda t: t.suggest_float('smc_boundary', 0.005, 1.0), 1)
+    with pytest.raises(RuntimeError, match='another search space'):
+        tuning._check_space(o, space, str(tmp_path))
