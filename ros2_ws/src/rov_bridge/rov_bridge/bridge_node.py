@@ -568,7 +568,7 @@ class BridgeNode(LeanNode):
         self._drive_thrusters(time.monotonic())
 
     def _on_cmd(self, msg):
-        if not self.cmd_source.accept(msg):
+        if not self.cmd_source.accept(msg.header.frame_id):
             return  # a foreign publisher: never reaches the thrusters (logged, counted)
         try:
             t, u = cv.thruster_command_from_msg(msg)

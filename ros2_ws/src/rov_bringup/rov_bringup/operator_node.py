@@ -99,12 +99,17 @@ class OperatorNode(LeanNode):
         self._trace_path = None
         self._est_sig = (float('nan'), float('nan'))  # N, E std of odometry/filtered (trace)
 
-        self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, self._on_truth, c.QOS_TRUTH)
+        # the per-frame streams arrive serialized (raw: rov_msgs_py.cdr; no message objects)
+        self.create_subscription(
+            Odometry, c.TOPIC_GROUND_TRUTH, self._on_truth, c.QOS_TRUTH, raw=True
+        )
         self.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, self._on_state, c.QOS_LATCHED)
         self.create_subscription(
             Float64MultiArray, c.TOPIC_DP_ESTIMATES, self._on_estimates, c.QOS_LATCHED
         )
-        self.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND)
+        self.create_subscription(
+            JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND, raw=True
+        )
         self.node_loss = None  # NodeLossResponse, made by enable_node_loss_response()
         self.sp_pub = self.create_publisher(PoseStamped, c.TOPIC_SETPOINT, c.QOS_COMMAND)
         self.enable_cli = self.create_client(SetBool, c.SRV_DP_ENABLE, qos_profile=c.QOS_SERVICE)
@@ -122,7 +127,11 @@ class OperatorNode(LeanNode):
         dies (NodeLossResponse) and measure the zero-thrust time on thrusters/applied."""
         self.node_loss = NodeLossResponse(self, policy)
         self.create_subscription(
-            JointState, c.TOPIC_THRUSTERS_APPLIED, self.node_loss.on_applied, c.QOS_COMMAND
+            JointState,
+            c.TOPIC_THRUSTERS_APPLIED,
+            self.node_loss.on_applied,
+            c.QOS_COMMAND,
+            raw=True,
         )
         return self.node_loss
 
@@ -155,16 +164,16 @@ class OperatorNode(LeanNode):
         except cv.MessageError as e:
             self.get_logger().warn(f'estimates: {e}')
 
-    def _on_cmd(self, msg):
+    def _on_cmd(self, data):
         try:
-            t, u = cv.thruster_command_from_msg(msg)
+            t, u, _, _ = cv.thruster_command_from_cdr(data)
         except cv.MessageError:
             return
         self.metrics.on_command(t, u)
 
-    def _on_truth(self, msg):
+    def _on_truth(self, data):
         try:
-            t, eta, _nu, _ = cv.odometry_from_msg(msg)
+            t, eta, _nu, _, _ = cv.odometry_from_cdr(data)
         except cv.MessageError as e:
             self.get_logger().warn(f'ground truth: {e}')
             return
@@ -434,9 +443,9 @@ class NodeLossResponse:
             )
         )
 
-    def on_applied(self, msg):
+    def on_applied(self, data):
         try:
-            t, u = cv.thruster_command_from_msg(msg)
+            t, u, _, _ = cv.thruster_command_from_cdr(data)
         except cv.MessageError:
             return
         for k in self.kills:

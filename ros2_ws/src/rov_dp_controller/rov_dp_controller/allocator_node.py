@@ -134,7 +134,6 @@ class AllocatorNode(LeanNode):
         self._prev_tick_ns = None  # node time of the previous watchdog tick
         self.holds = 0  # commands republished while the wrench input paused
         self.stamp_log = StampLog('allocator_command')
-        self._cmd_msg = self._ach_msg = None  # the published messages, built once
         self._holding = False
         # the hold exists for the sim's lockstep ack only: on system time (a real vehicle
         # through the bridge) a paused wrench input is never repeated to the thrusters
@@ -143,7 +142,9 @@ class AllocatorNode(LeanNode):
         self._fqn = self.get_fully_qualified_name()  # names the sender (the sim / bridge check it)
         self.pub_cmd = self.create_publisher(JointState, c.TOPIC_THRUSTER_CMD, c.QOS_COMMAND)
         self.pub_ach = self.create_publisher(WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, c.QOS_COMMAND)
-        self.create_subscription(WrenchStamped, c.TOPIC_WRENCH, self._on_wrench, c.QOS_COMMAND)
+        self.create_subscription(
+            WrenchStamped, c.TOPIC_WRENCH, self._on_wrench, c.QOS_COMMAND, raw=True
+        )
         self.create_subscription(Bool, c.TOPIC_DP_ENABLED, self._on_enabled, c.QOS_LATCHED)
         self.health = 'healthy'
         self.rejected_health = 0
@@ -176,28 +177,26 @@ class AllocatorNode(LeanNode):
             )
         self.pipe.thrusters_enabled = on
         if not on:
-            self._publish_zero(self.get_clock().now().to_msg())
+            self._publish_zero(self.get_clock().now().nanoseconds)
         self.pub_gate.publish(Bool(data=on))
         res.success = True
         res.message = 'thrusters enabled' if on else 'thrusters disabled: zero thrust'
         return res
 
     # ------------------------------------------------------------------ outputs
-    def _publish(self, stamp, u):
+    def _publish(self, stamp_ns: int, u):
+        """The command and its achieved wrench, stamped stamp_ns, in their wire form
+        (rov_msgs_py.cdr: no message objects per frame)."""
         u = np.asarray(u, dtype=float)
-        cmd = self._cmd_msg = cv.thruster_command_to_msg(0.0, u, self._fqn, out=self._cmd_msg)
-        cmd.header.stamp = stamp
-        self._last_u, self._last_out_ns = u, cv.stamp_to_ns(stamp)
-        tau = self.pipe.achieved(u, cv.stamp_to_time(stamp))
-        ach = self._ach_msg = cv.wrench_to_msg(0.0, tau, out=self._ach_msg)
-        ach.header.stamp = stamp
-        self.pub_cmd.publish(cmd)
-        self.stamp_log.mark(self._last_out_ns)  # latency probe (scripts/bench_graph.py)
-        self.pub_ach.publish(ach)
+        self._last_u, self._last_out_ns = u, stamp_ns
+        tau = self.pipe.achieved(u, cv.ns_to_time(stamp_ns))
+        self.pub_cmd.publish(cv.thruster_command_to_cdr(stamp_ns, u, self._fqn))
+        self.stamp_log.mark(stamp_ns)  # latency probe (scripts/bench_graph.py)
+        self.pub_ach.publish(cv.wrench_to_cdr(stamp_ns, tau))
 
-    def _publish_zero(self, stamp):
+    def _publish_zero(self, stamp_ns: int):
         u, _ = self.pipe.zero()
-        self._publish(stamp, u)
+        self._publish(stamp_ns, u)
 
     # ------------------------------------------------------------------ inputs
     def _on_enabled(self, msg):
@@ -207,7 +206,7 @@ class AllocatorNode(LeanNode):
             if was:
                 self.get_logger().info('DP disabled: zero thrust, slew reset')
             self.active = False
-            self._publish_zero(self.get_clock().now().to_msg())
+            self._publish_zero(self.get_clock().now().nanoseconds)
 
     def _on_health(self, msg):
         try:
@@ -222,16 +221,21 @@ class AllocatorNode(LeanNode):
             log(f'thruster health: {desc}; allocating over the thrusters left')
         self.health = desc
 
-    def _on_wrench(self, msg):
-        stamp = msg.header.stamp
-        self.last_wrench_rx_ns = self.get_clock().now().nanoseconds
-        self.last_wrench_stamp_ns = cv.stamp_to_ns(stamp)
+    def _on_wrench(self, data):
+        # serialized (raw subscription: rov_msgs_py.cdr, the per-frame hot path)
+        now_ns = self.get_clock().now().nanoseconds
+        try:
+            stamp = cv.header_from_cdr(data)[0]
+        except cv.MessageError:  # not even a header: no stamp to ack, zero stamped now
+            stamp = now_ns
+        self.last_wrench_rx_ns = now_ns
+        self.last_wrench_stamp_ns = stamp
         self._holding = False
         if not self.dp_enabled:
             self._publish_zero(stamp)  # ack, but no thrust while DP is off
             return
         try:
-            t, tau = cv.wrench_from_msg(msg)
+            t, tau, _ = cv.wrench_from_cdr(data)
         except cv.MessageError as e:
             t, tau, reason = None, None, str(e)
         else:
@@ -266,7 +270,7 @@ class AllocatorNode(LeanNode):
         if self.active:
             self.get_logger().warn('no wrench for watchdog_timeout_s: zero thrust')
             self.active = False
-        self._publish_zero(now.to_msg())
+        self._publish_zero(now.nanoseconds)
 
     def _wrench_late(self, prev_tick_ns, now_ns) -> bool:
         """No wrench stamped at or after the previous tick: the input paused. (In a normal
@@ -291,11 +295,11 @@ class AllocatorNode(LeanNode):
             )
             self._holding = True
         self.holds += 1
-        self._publish(now.to_msg(), self._last_u)
+        self._publish(now.nanoseconds, self._last_u)
 
     def on_shutdown(self):
         """Last words on the thrust path: zero to every thruster."""
-        self._publish_zero(self.get_clock().now().to_msg())
+        self._publish_zero(self.get_clock().now().nanoseconds)
         self.stamp_log.flush()
         self.get_logger().info('shutdown: zero thrust commanded')
 

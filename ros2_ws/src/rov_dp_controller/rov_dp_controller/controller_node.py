@@ -288,7 +288,7 @@ class ControllerNode(LeanNode):
         self.enabled = False
         self.mode = 'off'
         self.eta_r = None  # setpoint (rad)
-        self.odom = None  # (t, eta, nu, stamp)
+        self.odom = None  # (t, eta, nu, stamp_ns)
         self.odom_rx_ns = None  # node-clock time of the last good odometry
         self.t_prev = None  # stamp time of the last law step
         self.last_state_t = None
@@ -341,11 +341,11 @@ class ControllerNode(LeanNode):
             self.get_logger().error(f'initial setpoint rejected: {e}')
 
         self.pub_wrench = self.create_publisher(WrenchStamped, c.TOPIC_WRENCH, c.QOS_COMMAND)
-        self._wrench_msg = None  # the published message, built once
         self.pub_enabled = self.create_publisher(Bool, c.TOPIC_DP_ENABLED, c.QOS_LATCHED)
         self.pub_state = self.create_publisher(DiagnosticStatus, c.TOPIC_DP_STATE, c.QOS_LATCHED)
         self.pub_est = self.create_publisher(Float64MultiArray, c.TOPIC_DP_ESTIMATES, c.QOS_LATCHED)
-        self.create_subscription(Odometry, p['odometry_topic'], self._on_odom, c.QOS_ODOM)
+        # the per-frame streams arrive serialized (raw: rov_msgs_py.cdr; no message objects)
+        self.create_subscription(Odometry, p['odometry_topic'], self._on_odom, c.QOS_ODOM, raw=True)
         # user-facing input: keep rclpy's incompatible-QoS warning (see LeanNode)
         self.create_subscription(
             PoseStamped,
@@ -355,7 +355,7 @@ class ControllerNode(LeanNode):
             event_callbacks=SubscriptionEventCallbacks(),
         )
         self.create_subscription(
-            WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self._on_achieved, c.QOS_COMMAND
+            WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self._on_achieved, c.QOS_COMMAND, raw=True
         )
         self.create_subscription(
             JointState, c.TOPIC_THRUSTER_HEALTH, self._on_health, c.QOS_LATCHED
@@ -494,9 +494,9 @@ class ControllerNode(LeanNode):
         self.get_logger().info(f'new setpoint {self._fmt(eta_r)}')
         self._publish_state(force=True)
 
-    def _on_achieved(self, msg):
+    def _on_achieved(self, data):
         try:
-            self.achieved_wrench = cv.wrench_from_msg(msg)
+            self.achieved_wrench = cv.wrench_from_cdr(data)[:2]
         except cv.MessageError:
             pass
 
@@ -660,16 +660,16 @@ class ControllerNode(LeanNode):
         age = (self.get_clock().now().nanoseconds - self.odom_rx_ns) * 1e-9
         return age <= self.params['odom_timeout_s']
 
-    def _on_odom(self, msg):
+    def _on_odom(self, data):
         try:
-            t, eta, nu, P8 = cv.odometry_from_msg(msg)
+            t, eta, nu, P8, stamp_ns = cv.odometry_from_cdr(data)
         except cv.MessageError as e:
             if not self._bad_odom_logged:
                 self.get_logger().warn(f'odometry unusable, no output: {e}')
                 self._bad_odom_logged = True
             return
         self._bad_odom_logged = False
-        self.odom = (t, eta, nu, msg.header.stamp)
+        self.odom = (t, eta, nu, stamp_ns)
         self.odom_rx_ns = self.get_clock().now().nanoseconds
         if (
             self.params['auto_enable']
@@ -717,9 +717,8 @@ class ControllerNode(LeanNode):
         self.last_cmd = (t, np.array(tau))  # before the clip: anti-windup input
         tau = np.clip(tau, -mw, mw)
         self.last_ref, self.last_tau = ref, tau
-        out = self._wrench_msg = cv.wrench_to_msg(t, tau, out=self._wrench_msg)
-        out.header.stamp = msg.header.stamp  # exact stamp for the lockstep ack
-        self.pub_wrench.publish(out)
+        # the odometry's exact stamp (the lockstep ack), in its wire form (rov_msgs_py.cdr)
+        self.pub_wrench.publish(cv.wrench_to_cdr(stamp_ns, tau))
         if self.degraded is None:  # the environment estimate, on healthy thrusters only
             self.env_force.update(t, float(eta[3]), float(tau[0]), float(tau[1]))
         self._publish_state(t=t)

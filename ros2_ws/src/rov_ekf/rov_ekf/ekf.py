@@ -74,16 +74,19 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from scipy.stats import chi2
 
+from rov_msgs_py.contract import SENSOR_FUSION_ORDER
 from rov_msgs_py.jit import njit
 from rov_msgs_py.jit import wrap_angle as jit_wrap
 from rov_msgs_py.kinematics import wrap_angle as wrap
 
-# sensor ids (also the tie-break rank for equal stamps: position first, then velocity, ...)
+# sensor ids (also the tie-break rank for equal stamps: position first, then velocity, ...;
+# the contract's SENSOR_FUSION_ORDER, in which the simulator publishes a frame's measurements)
 USBL = 'usbl'
 DVL = 'dvl'
 DEPTH = 'depth'
 COMPASS = 'compass'  # measures the heading psi
-SENSORS = (USBL, DEPTH, COMPASS, DVL)
+SENSORS = tuple(SENSOR_FUSION_ORDER)
+assert set(SENSORS) == {USBL, DVL, DEPTH, COMPASS}
 #: gate lock-out recovery of the DVL, depth and compass: after this many consecutive gated
 #: measurements of one sensor the filter, not the sensor, is taken to be wrong (e.g. a sudden
 #: velocity change): the next one is fused with the measured states' covariance widened by the

@@ -250,7 +250,6 @@ class EkfNode(LeanNode):
         self._throttle = Throttle(WARN_THROTTLE_S)
 
         self.pub_odom = self.create_publisher(Odometry, c.TOPIC_ODOM_FILTERED, c.QOS_ODOM)
-        self._odom_msg = None  # the published message, built once
         self.pub_diag = self.create_publisher(
             DiagnosticArray, c.TOPIC_DIAGNOSTICS, c.QOS_DIAGNOSTICS
         )
@@ -264,7 +263,7 @@ class EkfNode(LeanNode):
         # costs every frame a message take, so the kinematic filter does without)
         self.sub_wrench = (
             self.create_subscription(
-                WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self._on_wrench, c.QOS_COMMAND
+                WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self._on_wrench, c.QOS_COMMAND, raw=True
             )
             if p['process_model'] == 'model-aided'
             else None
@@ -404,10 +403,10 @@ class EkfNode(LeanNode):
                     self.get_logger().info('position alarm cleared: USBL fixes fused again')
                 self._on_diagnostics(rate=False)
 
-    def _on_wrench(self, msg):
+    def _on_wrench(self, data):
         self.last_input_rx = self._now_s()
         try:
-            t, tau = convert.wrench_from_msg(msg)
+            t, tau, _ = convert.wrench_from_cdr(data)  # raw subscription: rov_msgs_py.cdr
         except convert.MessageError as e:
             self.input_errors += 1
             self._warn(('wrench', 'malformed'), f'dropped achieved wrench: {e}')
@@ -436,10 +435,8 @@ class EkfNode(LeanNode):
         if not self.ekf.initialized:
             return
         x, P = self.ekf.predict_to(ns * 1e-9)
-        msg = self._odom_msg = convert.odometry_to_msg(
-            ns * 1e-9, x[:4], x[4:], P, out=self._odom_msg
-        )
-        msg.header.stamp = now.to_msg()
+        # published in its wire form (rov_msgs_py.cdr: no message objects per frame)
+        msg = convert.odometry_to_cdr(ns, x[:4], x[4:], P)
         if self._publish(self.pub_odom, msg):
             self.n_published += 1
 

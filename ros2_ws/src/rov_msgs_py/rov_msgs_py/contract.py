@@ -117,6 +117,13 @@ SRV_DP_HOLD = 'dp/hold'  # std_srvs/Trigger: hold the current estimate
 SRV_EKF_RESET = 'ekf/reset'  # std_srvs/Trigger: re-initialise the EKF from the next fixes
 SRV_THRUSTERS_ENABLE = 'thrusters/enable'  # std_srvs/SetBool: allocator gate; false -> zero thrust
 
+#: the order in which a filter fuses measurements of the same stamp (absolute position first,
+#: then depth, heading, velocity: rov_ekf's tie-break), and so the order in which the simulator
+#: publishes one frame's measurements: none of them then arrives behind a later-ranked one of
+#: its stamp, which would make the filter roll back and fuse both again (same result, twice the
+#: work)
+SENSOR_FUSION_ORDER = ('usbl', 'depth', 'compass', 'dvl')
+
 # --------------------------------------------------------------------------------------------
 # Thrusters
 # --------------------------------------------------------------------------------------------

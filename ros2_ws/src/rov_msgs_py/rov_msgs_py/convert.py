@@ -26,6 +26,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import FluidPressure, Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from rov_msgs_py import cdr
 from rov_msgs_py import contract as c
 from rov_msgs_py.kinematics import wrap_angle_array
 
@@ -68,6 +69,12 @@ def stamp_to_time(stamp: Time) -> float:
 
 def stamp_to_ns(stamp: Time) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def ns_to_time(ns: int) -> float:
+    """stamp_to_time of the stamp of integer nanoseconds ns (the same float)."""
+    sec, nsec = divmod(int(ns), 1_000_000_000)
+    return sec + nsec * 1e-9
 
 
 # ------------------------------------------------------------------------------------------
@@ -165,18 +172,71 @@ def odometry_to_msg(t: float, eta, nu, P8=None, out: Optional[Odometry] = None) 
 
 def odometry_from_msg(m: Odometry):
     """-> (t, eta[4], nu[4], P8 (8x8, pose/twist blocks; cross terms zero))."""
-    _check_frame('odometry', m.header.frame_id, c.WORLD_FRAME)
     p = m.pose.pose
     pos, o = p.position, p.orientation
-    _finite_values('odometry position', pos.x, pos.y, pos.z)
-    psi = quaternion_to_yaw(o.x, o.y, o.z, o.w)
     tw = m.twist.twist
-    nu = _finite_values('odometry twist', tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.z)
-    eta = np.array([pos.x, pos.y, pos.z, psi], dtype=float)
-    P8 = np.zeros((8, 8))
-    P8[:4, :4] = np.asarray(m.pose.covariance, dtype=float)[_COV_FLAT4].reshape(4, 4)
-    P8[4:, 4:] = np.asarray(m.twist.covariance, dtype=float)[_COV_FLAT4].reshape(4, 4)
+    lin, ang = tw.linear, tw.angular
+    eta, nu, P8 = _odometry_values(
+        m.header.frame_id,
+        (pos.x, pos.y, pos.z, o.x, o.y, o.z, o.w),
+        (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z),
+        m.pose.covariance,
+        m.twist.covariance,
+    )
     return stamp_to_time(m.header.stamp), eta, nu, P8
+
+
+def odometry_from_cdr(buf):
+    """odometry_from_msg for the serialized message (a ``raw=True`` subscription's bytes,
+    rov_msgs_py.cdr) -> (t, eta, nu, P8, stamp_ns)."""
+    try:
+        sec, nsec, frame, _child, pose7, pcov, twist6, tcov = cdr.decode_odometry(buf)
+    except cdr.CdrError as e:
+        raise MessageError(str(e)) from None
+    eta, nu, P8 = _odometry_values(frame, pose7, twist6, pcov, tcov)
+    return sec + nsec * 1e-9, eta, nu, P8, sec * 1_000_000_000 + nsec
+
+
+def _odometry_values(frame_id, pose7, twist6, pose_cov, twist_cov):
+    """The checks and the arrays of both odometry readers -> (eta, nu, P8)."""
+    _check_frame('odometry', frame_id, c.WORLD_FRAME)
+    x, y, z, qx, qy, qz, qw = pose7
+    _finite_values('odometry position', x, y, z)
+    psi = quaternion_to_yaw(qx, qy, qz, qw)
+    nu = _finite_values('odometry twist', twist6[0], twist6[1], twist6[2], twist6[5])
+    eta = np.array([x, y, z, psi], dtype=float)
+    P8 = np.zeros((8, 8))
+    P8[:4, :4] = np.asarray(pose_cov, dtype=float)[_COV_FLAT4].reshape(4, 4)
+    P8[4:, 4:] = np.asarray(twist_cov, dtype=float)[_COV_FLAT4].reshape(4, 4)
+    return eta, nu, P8
+
+
+_ZERO36 = (0.0,) * 36
+
+
+def odometry_to_cdr(stamp_ns: int, eta, nu, P8=None, quaternion=None, angular_xy=None) -> bytes:
+    """odometry_to_msg in its wire form (rov_msgs_py.cdr), stamped exactly ``stamp_ns``, for a
+    publisher to publish as it is. ``quaternion`` (x, y, z, w) and ``angular_xy`` (roll and
+    pitch rates) replace the heading-only attitude (the 6-DOF plant's ground truth)."""
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    q = yaw_to_quaternion(float(eta[3])) if quaternion is None else tuple(map(float, quaternion))
+    ax, ay = (0.0, 0.0) if angular_xy is None else (float(angular_xy[0]), float(angular_xy[1]))
+    if P8 is None:
+        pcov = tcov = _ZERO36
+    else:
+        P8 = np.asarray(P8, dtype=float)
+        pcov = _cov6_from_block4(P8[:4, :4]).tolist()
+        tcov = _cov6_from_block4(P8[4:8, 4:8]).tolist()
+    return cdr.encode_odometry(
+        sec,
+        nsec,
+        c.WORLD_FRAME,
+        c.BODY_FRAME,
+        (float(eta[0]), float(eta[1]), float(eta[2])) + q,
+        pcov,
+        (float(nu[0]), float(nu[1]), float(nu[2]), ax, ay, float(nu[3])),
+        tcov,
+    )
 
 
 # ------------------------------------------------------------------------------------------
@@ -198,12 +258,32 @@ def wrench_to_msg(t: float, tau4, out: Optional[WrenchStamped] = None) -> Wrench
 
 def wrench_from_msg(m: WrenchStamped):
     """-> (t, tau[4]). Roll and pitch torques must be zero-ish (they are not controlled)."""
-    _check_frame('wrench', m.header.frame_id, c.BODY_FRAME)
-    w = m.wrench
-    f, q = w.force, w.torque
-    tau = _finite_values('wrench', f.x, f.y, f.z, q.z)
-    _finite_values('wrench roll/pitch torque', q.x, q.y)
+    f, q = m.wrench.force, m.wrench.torque
+    tau = _wrench_values(m.header.frame_id, (f.x, f.y, f.z, q.x, q.y, q.z))
     return stamp_to_time(m.header.stamp), tau
+
+
+def wrench_from_cdr(buf):
+    """wrench_from_msg for the serialized message (rov_msgs_py.cdr) -> (t, tau, stamp_ns)."""
+    try:
+        sec, nsec, frame, w6 = cdr.decode_wrench_stamped(buf)
+    except cdr.CdrError as e:
+        raise MessageError(str(e)) from None
+    return sec + nsec * 1e-9, _wrench_values(frame, w6), sec * 1_000_000_000 + nsec
+
+
+def _wrench_values(frame_id, w6) -> np.ndarray:
+    _check_frame('wrench', frame_id, c.BODY_FRAME)
+    tau = _finite_values('wrench', w6[0], w6[1], w6[2], w6[5])
+    _finite_values('wrench roll/pitch torque', w6[3], w6[4])
+    return tau
+
+
+def wrench_to_cdr(stamp_ns: int, tau4) -> bytes:
+    """wrench_to_msg in its wire form (rov_msgs_py.cdr), stamped exactly ``stamp_ns``."""
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    w6 = (float(tau4[0]), float(tau4[1]), float(tau4[2]), 0.0, 0.0, float(tau4[3]))
+    return cdr.encode_wrench_stamped(sec, nsec, c.BODY_FRAME, w6)
 
 
 # ------------------------------------------------------------------------------------------
@@ -228,10 +308,33 @@ _THRUSTER_NAMES_LIST = list(c.THRUSTER_NAMES)
 
 def thruster_command_from_msg(m: JointState):
     """-> (t, u[6]) ordered thruster_1..6; validates names, length, finiteness and [-1, 1]."""
-    eff = list(m.effort)
+    return stamp_to_time(m.header.stamp), _thruster_command_values(list(m.name), list(m.effort))
+
+
+def thruster_command_from_cdr(buf):
+    """thruster_command_from_msg for the serialized message (rov_msgs_py.cdr)
+    -> (t, u, stamp_ns, source: the header's frame_id)."""
+    try:
+        sec, nsec, frame, names, _pos, _vel, eff = cdr.decode_joint_state(buf)
+    except cdr.CdrError as e:
+        raise MessageError(str(e)) from None
+    u = _thruster_command_values(names, list(eff))
+    return sec + nsec * 1e-9, u, sec * 1_000_000_000 + nsec, frame
+
+
+def header_from_cdr(buf):
+    """The header of any serialized stamped message (rov_msgs_py.cdr) -> (stamp_ns, frame_id).
+    A thruster command's frame_id names the node that sent it (thruster_command_to_msg)."""
+    try:
+        sec, nsec, frame = cdr.decode_header(buf)
+    except cdr.CdrError as e:
+        raise MessageError(str(e)) from None
+    return sec * 1_000_000_000 + nsec, frame
+
+
+def _thruster_command_values(names, eff) -> np.ndarray:
     if len(eff) != c.N_THRUSTERS:
         raise MessageError(f'thruster command has {len(eff)} efforts, expected {c.N_THRUSTERS}')
-    names = list(m.name)
     in_order = names == _THRUSTER_NAMES_LIST
     if names and not in_order and sorted(names) != sorted(c.THRUSTER_NAMES):
         raise MessageError(f'thruster command names {names} are not {list(c.THRUSTER_NAMES)}')
@@ -240,7 +343,15 @@ def thruster_command_from_msg(m: JointState):
         u = np.array([u[names.index(n)] for n in c.THRUSTER_NAMES])
     if max(abs(x) for x in u.tolist()) > 1.0 + 1e-9:
         raise MessageError(f'thruster command outside [-1, 1]: {np.array2string(u, precision=3)}')
-    return stamp_to_time(m.header.stamp), u
+    return u
+
+
+def thruster_command_to_cdr(stamp_ns: int, u6, source: str = '') -> bytes:
+    """thruster_command_to_msg in its wire form (rov_msgs_py.cdr), stamped exactly
+    ``stamp_ns``."""
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    eff = [float(x) for x in u6]
+    return cdr.encode_joint_state(sec, nsec, source, _THRUSTER_NAMES_LIST, (), (), eff)
 
 
 def thruster_health_to_msg(t: float, effort6, stuck6=None) -> JointState:

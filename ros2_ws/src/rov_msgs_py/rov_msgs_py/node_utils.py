@@ -418,15 +418,15 @@ class CommandSource:
             )
         self._warned = frozenset(self.foreign)
 
-    def accept(self, msg) -> bool:
-        """True if ``msg`` (a message with a header) comes from the expected node."""
+    def accept(self, source: str) -> bool:
+        """True if a command whose header names ``source`` (its frame_id) comes from the
+        expected node."""
         if not self.expected:
             self.accepted += 1
             return True
         now = time.monotonic()
         if now - self._graph_t >= self.GRAPH_PERIOD_S:
             self.refresh()
-        source = msg.header.frame_id
         reason = source_verdict(source, self.expected, self._publishers)
         if reason and now - self._graph_t >= self.GRAPH_MIN_PERIOD_S:
             self.refresh()  # a publisher the last look-up did not know yet

@@ -63,6 +63,7 @@ from rov_sim.plants import PLANTS  # noqa: F401 - the registry, re-exported here
 from rov_sim.sensors import PROFILES, SensorSuite
 
 NS = 1_000_000_000
+_FUSION_RANK = {n: i for i, n in enumerate(c.SENSOR_FUSION_ORDER)}
 #: wall timer of the pacing / timeout logic: fine when pacing (speed > 0); when running as fast as
 #: possible it only checks lockstep timeouts, and every wake-up costs the executor a wait-set
 #: rebuild, so it ticks slowly then.
@@ -238,7 +239,6 @@ class SimNode(LeanNode):
         self._anchor_sim_ns = 0
 
         self.pub_gt = self.create_publisher(Odometry, c.TOPIC_GROUND_TRUTH, c.QOS_TRUTH)
-        self._gt_msg = None  # the published ground truth, built once (no covariance)
         self.pub_dvl, self.pub_usbl, self.pub_pressure, self.pub_compass = create_sensor_publishers(
             self
         )
@@ -256,7 +256,7 @@ class SimNode(LeanNode):
         self.pub_health = self.create_publisher(JointState, c.TOPIC_THRUSTER_HEALTH, c.QOS_LATCHED)
         self.cmd_source = CommandSource(self, c.TOPIC_THRUSTER_CMD, p['command_source'])
         self.sub_cmd = self.create_subscription(
-            JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND
+            JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND, raw=True
         )
         self._wall_clock = Clock(clock_type=ClockType.STEADY_TIME)
         self.stamp_log = StampLog('sim_frame')
@@ -380,11 +380,16 @@ class SimNode(LeanNode):
             self._frame_wall_ns = time.monotonic_ns()  # no lockstep timeout for the pause
 
     # ------------------------------------------------------------------------------------------
-    def _on_cmd(self, msg: JointState):
-        if not self.cmd_source.accept(msg):
+    def _on_cmd(self, data: bytes):
+        # the serialized command (raw subscription: rov_msgs_py.cdr, the per-frame hot path)
+        try:
+            source = convert.header_from_cdr(data)[1]
+        except convert.MessageError:
+            source = None  # undecodable: rejected below, whoever sent it
+        if source is not None and not self.cmd_source.accept(source):
             return  # a foreign publisher: neither applied nor an ack (logged, counted)
         try:
-            t, u = convert.thruster_command_from_msg(msg)
+            t, u, stamp_ns, _ = convert.thruster_command_from_cdr(data)
         except convert.MessageError as e:
             self.rejected_commands += 1
             self.get_logger().warning(
@@ -392,7 +397,6 @@ class SimNode(LeanNode):
                 throttle_duration_sec=1.0,
             )
             return
-        stamp_ns = convert.stamp_to_ns(msg.header.stamp)
         self.accepted_commands += 1
         # the newest received command applies; its age counts from its stamp, or from its
         # arrival when the stamp lies in the future (a wrong clock must not keep it fresh forever)
@@ -510,20 +514,17 @@ class SimNode(LeanNode):
         t_ns = self.sim_time_ns
         self.stamp_log.mark(t_ns)  # latency probe (scripts/bench_graph.py); off by default
         stamp = convert.ns_to_stamp(t_ns)
-        gt = self._gt_msg = convert.odometry_to_msg(
-            t_ns / NS, self.plant.eta, self.plant.nu, out=self._gt_msg
-        )
-        gt.header.stamp = stamp
         if self.plant_name == '6dof':  # full attitude and the roll / pitch rates
-            q = self.plant.quaternion
-            o = gt.pose.pose.orientation
-            o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
-            nu6 = self.plant.nu6
-            gt.twist.twist.angular.x, gt.twist.twist.angular.y = float(nu6[3]), float(nu6[4])
-        self.pub_gt.publish(gt)
+            q, rates = self.plant.quaternion, self.plant.nu6[3:5]
+        else:
+            q = rates = None
+        # published in its wire form (rov_msgs_py.cdr: no message objects per frame)
+        self.pub_gt.publish(
+            convert.odometry_to_cdr(t_ns, self.plant.eta, self.plant.nu, None, q, rates)
+        )
         if self.pub_applied is not None:  # what the last frame integrated
             self.pub_applied.publish(
-                convert.thruster_command_to_msg(t_ns / NS, self._applied_u, self.get_name())
+                convert.thruster_command_to_cdr(t_ns, self._applied_u, self.get_name())
             )
         self._publish_health()
         self._publish_sensors(frame=True)
@@ -544,6 +545,8 @@ class SimNode(LeanNode):
             ms = self.faults.apply_sensors(ms)
             if spoof:
                 ms = ms + self.faults.spoof_fixes(t_ns, eta)
+        if len(ms) > 1:  # in the order a filter fuses same-stamp measurements (contract)
+            ms = sorted(ms, key=lambda m: _FUSION_RANK[m.name])
         for m in ms:
             t = m.t_ns / NS  # stamped at the measurement time (latency)
             stamp = convert.ns_to_stamp(m.t_ns)

@@ -1,0 +1,269 @@
+"""The wire form (CDR) of the suite's per-frame messages, read and written without rclpy's
+message objects. Pure: the standard library only.
+
+Every frame the graph passes an Odometry (estimate, ground truth), two WrenchStamped (command,
+achieved) and a JointState (thruster command) from node to node. Through rclpy each take builds
+the nested Python message objects (an Odometry is 13 of them, each ``__init__`` checking its
+fields) and each publish converts them back: measured, ``deserialize_message`` of an Odometry
+55 us, against about 3 us to unpack its fields here. The suite's hot subscriptions therefore take
+the serialized message (``raw=True``) and its publishers publish bytes; on the wire nothing
+changes, so every other node, ``ros2 topic echo`` and a recorder see the standard messages.
+(mcap_ros2's dynamic decoder, measured for the same Odometry: 70 us; it is built for any type.)
+
+The format is plain CDR (XCDR1), what the ROS 2 middlewares send for these types: a 4-byte
+encapsulation header (0x0001 little endian, 0x0000 big endian), then the fields in order, each
+primitive aligned to its size (at most 8) counted from the end of that header; a string is a
+uint32 length with the terminating NUL, the bytes and the NUL; a sequence a uint32 count and
+its elements. Anything else (XCDR2, a truncated or inconsistent buffer) raises
+:class:`CdrError` with the reason. ``tests/unit/test_cdr.py`` checks both directions against
+rclpy's own serialization.
+
+    decode_header(buf) -> (sec, nanosec, frame_id) of any stamped message
+    decode_odometry(buf) -> (sec, nanosec, frame_id, child_frame_id, pose7, pose_cov36,
+                             twist6, twist_cov36)
+    encode_odometry(sec, nanosec, frame_id, child_frame_id, pose7, pose_cov36, twist6,
+                    twist_cov36) -> bytes
+    decode_wrench_stamped(buf) -> (sec, nanosec, frame_id, wrench6)
+    encode_wrench_stamped(sec, nanosec, frame_id, wrench6) -> bytes
+    decode_joint_state(buf) -> (sec, nanosec, frame_id, names, position, velocity, effort)
+    encode_joint_state(sec, nanosec, frame_id, names, position, velocity, effort) -> bytes
+
+pose7 = position x, y, z and orientation x, y, z, w; twist6 and wrench6 = linear / force x, y, z
+and angular / torque x, y, z.
+"""
+
+import struct
+
+HEADER_LE = b'\x00\x01\x00\x00'
+#: the payload starts after the encapsulation header: alignment counts from there
+_BASE = 4
+
+
+class CdrError(ValueError):
+    """A buffer that is not the plain-CDR form of the expected message: the text says why."""
+
+
+def _structs(e):
+    return dict(
+        e=e,
+        stamp=struct.Struct(e + 'iI'),
+        u32=struct.Struct(e + 'I'),
+        pose=struct.Struct(e + '7d'),
+        cov=struct.Struct(e + '36d'),
+        six=struct.Struct(e + '6d'),
+    )
+
+
+_S = {'<': _structs('<'), '>': _structs('>')}
+
+
+def _endian(buf) -> str:
+    if len(buf) < _BASE + 8:
+        raise CdrError(f'{len(buf)} bytes: shorter than an encapsulation header and a stamp')
+    kind = (buf[0] << 8) | buf[1]
+    if kind == 1:
+        return '<'
+    if kind == 0:
+        return '>'
+    raise CdrError(f'encapsulation 0x{kind:04x} is not plain CDR (0x0000 / 0x0001)')
+
+
+def _align(o: int, a: int) -> int:
+    return o + (-(o - _BASE) % a)
+
+
+def _string(buf, o: int, s) -> tuple:
+    o = _align(o, 4)
+    (n,) = s['u32'].unpack_from(buf, o)
+    o += 4
+    if n == 0:  # some writers send an empty string as length 0
+        return '', o
+    end = o + n
+    if end > len(buf):
+        raise CdrError(f'a string of {n} bytes runs past the end ({len(buf)} bytes)')
+    if buf[end - 1] != 0:
+        raise CdrError('a string is not NUL-terminated')
+    return bytes(buf[o : end - 1]).decode('utf-8'), end
+
+
+def _count(buf, o: int, s, size: int) -> tuple:
+    o = _align(o, 4)
+    (n,) = s['u32'].unpack_from(buf, o)
+    o += 4
+    if n * size > len(buf) - o:
+        raise CdrError(f'a sequence of {n} elements runs past the end ({len(buf)} bytes)')
+    return n, o
+
+
+def _doubles(buf, o: int, s) -> tuple:
+    n, o = _count(buf, o, s, 8)
+    if n == 0:
+        return (), o
+    o = _align(o, 8)
+    return struct.unpack_from(f'{s["e"]}{n}d', buf, o), o + 8 * n
+
+
+def _header(buf) -> tuple:
+    """-> (structs, sec, nanosec, frame_id, offset after the header)."""
+    s = _S[_endian(buf)]
+    sec, nsec = s['stamp'].unpack_from(buf, _BASE)
+    frame, o = _string(buf, _BASE + 8, s)
+    return s, sec, nsec, frame, o
+
+
+def _decoding(fn):
+    """struct and unicode failures of a decoder as CdrError (one kind of error for callers)."""
+
+    def wrapped(buf):
+        try:
+            return fn(buf)
+        except (struct.error, UnicodeDecodeError, IndexError) as e:
+            raise CdrError(f'malformed {fn.__name__[7:]}: {e}') from None
+
+    wrapped.__name__, wrapped.__doc__ = fn.__name__, fn.__doc__
+    return wrapped
+
+
+@_decoding
+def decode_header(buf):
+    """The std_msgs/Header every stamped message starts with -> (sec, nanosec, frame_id)."""
+    return _header(buf)[1:4]
+
+
+@_decoding
+def decode_odometry(buf):
+    """nav_msgs/Odometry -> (sec, nanosec, frame_id, child_frame_id, pose7, pose_cov36,
+    twist6, twist_cov36)."""
+    s, sec, nsec, frame, o = _header(buf)
+    child, o = _string(buf, o, s)
+    o = _align(o, 8)
+    pose = s['pose'].unpack_from(buf, o)
+    pcov = s['cov'].unpack_from(buf, o + 56)
+    twist = s['six'].unpack_from(buf, o + 344)
+    tcov = s['cov'].unpack_from(buf, o + 392)
+    return sec, nsec, frame, child, pose, pcov, twist, tcov
+
+
+@_decoding
+def decode_wrench_stamped(buf):
+    """geometry_msgs/WrenchStamped -> (sec, nanosec, frame_id, wrench6)."""
+    s, sec, nsec, frame, o = _header(buf)
+    return sec, nsec, frame, s['six'].unpack_from(buf, _align(o, 8))
+
+
+#: the names of a joint state as they were last decoded, by their bytes (the thruster command's
+#: six names are the same every frame: a look-up instead of six string decodes)
+_NAMES_SEEN = {}
+
+
+@_decoding
+def decode_joint_state(buf):
+    """sensor_msgs/JointState -> (sec, nanosec, frame_id, names, position, velocity, effort)."""
+    s, sec, nsec, frame, o = _header(buf)
+    start = o = _align(o, 4)
+    n, o = _count(buf, o, s, 4)  # a string is at least its length
+    ends = []
+    for _ in range(n):  # the lengths only, to find where the names end
+        o = _align(o, 4)
+        (k,) = s['u32'].unpack_from(buf, o)
+        o += 4 + k
+        ends.append(o)
+    if o > len(buf):
+        raise CdrError(f'the names run past the end ({len(buf)} bytes)')
+    blob = bytes(buf[start:o])
+    names = _NAMES_SEEN.get((s['e'], blob))
+    if names is None:
+        names, p = [], start + 4
+        for _ in range(n):
+            name, p = _string(buf, p, s)
+            names.append(name)
+        if len(_NAMES_SEEN) < 64:
+            _NAMES_SEEN[(s['e'], blob)] = tuple(names)
+    names = list(names)
+    pos, o = _doubles(buf, o, s)
+    vel, o = _doubles(buf, o, s)
+    eff, o = _doubles(buf, o, s)
+    return sec, nsec, frame, names, pos, vel, eff
+
+
+# ------------------------------------------------------------------------------------------
+# writing (little endian, as every middleware on x86 and ARM sends)
+# ------------------------------------------------------------------------------------------
+_W = _S['<']
+
+
+class _Writer:
+    __slots__ = ('parts', 'n')
+
+    def __init__(self, sec, nsec, frame):
+        self.parts = [HEADER_LE, _W['stamp'].pack(sec, nsec)]
+        self.n = 8
+        self.string(frame)
+
+    def pad(self, a):
+        k = -self.n % a
+        if k:
+            self.parts.append(b'\x00' * k)
+            self.n += k
+
+    def string(self, text):
+        b = text.encode('utf-8')
+        self.pad(4)
+        self.parts.append(_W['u32'].pack(len(b) + 1))
+        self.parts.append(b + b'\x00')
+        self.n += 5 + len(b)
+
+    def raw(self, b, align=1):
+        self.pad(align)
+        self.parts.append(b)
+        self.n += len(b)
+
+    def doubles(self, values):
+        self.raw(_W['u32'].pack(len(values)), 4)
+        if len(values):
+            self.raw(struct.pack(f'<{len(values)}d', *values), 8)
+
+    def bytes(self):
+        return b''.join(self.parts)
+
+
+def encode_odometry(sec, nsec, frame, child, pose7, pcov36, twist6, tcov36) -> bytes:
+    w = _Writer(sec, nsec, frame)
+    w.string(child)
+    w.raw(_W['pose'].pack(*pose7) + _W['cov'].pack(*pcov36), 8)
+    w.raw(_W['six'].pack(*twist6) + _W['cov'].pack(*tcov36))
+    return w.bytes()
+
+
+def encode_wrench_stamped(sec, nsec, frame, wrench6) -> bytes:
+    w = _Writer(sec, nsec, frame)
+    w.raw(_W['six'].pack(*wrench6), 8)
+    return w.bytes()
+
+
+#: the encoded names section by names (it is the same wherever it starts: it starts 4-aligned)
+_NAMES_BLOB = {}
+
+
+def _names_blob(names) -> bytes:
+    key = tuple(names)
+    blob = _NAMES_BLOB.get(key)
+    if blob is None:
+        w = _Writer(0, 0, '')
+        w.pad(4)
+        n0 = w.n
+        w.raw(_W['u32'].pack(len(key)))
+        for name in key:
+            w.string(name)
+        blob = w.bytes()[len(HEADER_LE) + n0 :]
+        if len(_NAMES_BLOB) < 64:
+            _NAMES_BLOB[key] = blob
+    return blob
+
+
+def encode_joint_state(sec, nsec, frame, names, position, velocity, effort) -> bytes:
+    w = _Writer(sec, nsec, frame)
+    w.raw(_names_blob(names), 4)
+    for seq in (position, velocity, effort):
+        w.doubles(seq)
+    return w.bytes()
