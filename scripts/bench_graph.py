@@ -26,10 +26,15 @@ Keys of ``--json FILE``:
   (counted by a raw subscriber in one in-process run), and ``deliveries_per_frame``: messages
   taken by the suite's own subscriptions (the executor's work); ``per_topic`` in detail.
 
+- ``baseline`` (with ``--baseline DIR``: an earlier checkout with its own .venv): the
+  one-process rt run alternately in DIR and in this tree, ``--baseline-runs`` pairs, and
+  ``speedup_median``, the median of the pair ratios (each pair in the same conditions).
+
 A PNG of the latency distributions goes to ``--png`` (default docs/results/graph_latency.png).
 
     .venv/bin/python scripts/bench_graph.py --json docs/results/graph.json
         [--duration 120] [--latency-duration 30] [--domain0 150] [--md docs/results/graph.md]
+        [--baseline DIR [--baseline-runs 3]]
 """
 
 import argparse
@@ -58,10 +63,16 @@ def _log(msg):
 # --------------------------------------------------------------------------------------------
 # the graph: scripts/launch.py runs
 # --------------------------------------------------------------------------------------------
-def launch_run(duration, speed, multiprocess, domain, executor=None, stamp_dir=None):
+def launch_run(duration, speed, multiprocess, domain, executor=None, stamp_dir=None, tree=None):
+    """One scripts/launch.py station-keeping run -> its report. ``tree``: another checkout
+    (with its own .venv) whose launcher runs instead of this one's (--baseline)."""
     with tempfile.NamedTemporaryFile(suffix='.json', delete=False) as f:
         rep = f.name
-    cmd = [sys.executable, LAUNCH, '--scenario', 'station-keeping', '--duration', str(duration)]
+    exe, launch = sys.executable, LAUNCH
+    if tree:
+        exe = os.path.join(tree, '.venv', 'bin', 'python')
+        launch = os.path.join(tree, 'scripts', 'launch.py')
+    cmd = [exe, launch, '--scenario', 'station-keeping', '--duration', str(duration)]
     cmd += ['--speed', str(speed), '--quiet', '--report', rep, '--domain-id', str(domain)]
     if multiprocess:
         cmd.append('--multiprocess')
@@ -84,6 +95,33 @@ def launch_run(duration, speed, multiprocess, domain, executor=None, stamp_dir=N
 
 def rt_factor(r) -> float:
     return float(r['sim_time_s']) / float(r['wall_time_s'])
+
+
+def compare_baseline(tree, runs, duration, domain) -> dict:
+    """The one-process rt run of ``tree`` and of this tree, alternately ``runs`` times each
+    (the same conditions for both, pair by pair) -> the factors, their ratios and medians."""
+    tree = os.path.abspath(tree)
+    commit = subprocess.run(
+        ['git', '-C', tree, 'rev-parse', '--short', 'HEAD'], capture_output=True, text=True
+    ).stdout.strip()
+    base, this, ne = [], [], {}
+    for k in range(runs):
+        _log(f'baseline {tree} ({commit}) against this tree, pair {k + 1}/{runs} ...')
+        rb = launch_run(duration, 0, False, domain, tree=tree)
+        rt = launch_run(duration, 0, False, domain)
+        base.append(rt_factor(rb))
+        this.append(rt_factor(rt))
+        ne = {'baseline': rb['ne_mean_m'], 'this_tree': rt['ne_mean_m']}
+    ratios = [t / b for t, b in zip(this, base)]
+    return dict(
+        tree=tree,
+        commit=commit,
+        rt_factors_baseline=base,
+        rt_factors=this,
+        speedups=ratios,
+        speedup_median=float(np.median(ratios)),
+        ne_mean_m=ne,
+    )
 
 
 def latency_from_logs(stamp_dir, skip_s=2.0):
@@ -338,6 +376,14 @@ def main(argv=None):
     ap.add_argument('--latency-duration', type=float, default=30.0, help='sim-s at --speed 1')
     ap.add_argument('--domain0', type=int, default=150, help='first ROS_DOMAIN_ID used')
     ap.add_argument('--no-executor-comparison', action='store_true')
+    ap.add_argument(
+        '--baseline',
+        metavar='DIR',
+        help='an earlier checkout with its own .venv (e.g. a fresh clone after its .ci/run): '
+        'the one-process rt run alternates between it and this tree (--baseline-runs pairs), '
+        'so that the speed-up holds on a noisy machine',
+    )
+    ap.add_argument('--baseline-runs', type=int, default=3)
     a = ap.parse_args(argv)
     out = {'cpus': os.cpu_count(), 'load_avg_at_start': os.getloadavg()[0]}
     t_start = time.monotonic()
@@ -378,6 +424,10 @@ def main(argv=None):
         r = launch_run(a.duration, 0, True, d + 9, executor='events')
         out['multiprocess_events'] = {'rt_factor': rt_factor(r), 'ne_mean_m': r['ne_mean_m']}
         _log(f'  {out["multiprocess_events"]}')
+
+    if a.baseline:
+        out['baseline'] = compare_baseline(a.baseline, a.baseline_runs, a.duration, d + 10)
+        _log(f'  {out["baseline"]}')
 
     out['latency_ms'] = {}
     lats = {}
@@ -460,6 +510,20 @@ def write_md(o, path):
             else 'not measured.'
         ),
         '',
+    ]
+    bl = o.get('baseline')
+    if bl:
+        lines += [
+            f'Against the baseline tree {bl["commit"]} (`--baseline`), the one-process run '
+            f'alternately in each, {len(bl["speedups"])} pairs: baseline '
+            + ', '.join(f'{x:.2f}x' for x in bl['rt_factors_baseline'])
+            + ', this tree '
+            + ', '.join(f'{x:.2f}x' for x in bl['rt_factors'])
+            + f': **{bl["speedup_median"]:.2f}x faster** (median of the pair ratios); ne_mean '
+            f'{bl["ne_mean_m"]["baseline"]} m there, {bl["ne_mean_m"]["this_tree"]} m here.',
+            '',
+        ]
+    lines += [
         'Messages per 20 ms frame, by topic (published; the suite takes each once per '
         'subscribing node): '
         + ', '.join(f'`{k}` {v:.2f} (x{o["subscriptions_per_topic"].get(k, 0)})' for k, v in top)

@@ -4,7 +4,9 @@
   run after run: lockstep makes the run independent of wall time.
 - The LeanExecutor runs the graph exactly (bit for bit) like rclpy's SingleThreadedExecutor.
 - The EventsExecutor runs callbacks in arrival order where the wait-set executors run a node's
-  /clock first: the same closed loop to well under a millimetre, not to the bit.
+  /clock first. Since the sim publishes a frame's sensors in the filter's same-stamp order
+  (contract SENSOR_FUSION_ORDER), that no longer changes what the filter computes: the same
+  closed loop bit for bit (it used to differ below a millimetre).
 """
 
 import numpy as np
@@ -55,5 +57,4 @@ def test_events_executor_gives_the_closed_loop_of_rclpys_executor():
     assert n > 100
     a, b = np.array(ev[:n], dtype=float), np.array(stock[:n], dtype=float)
     np.testing.assert_array_equal(a[:, 0], b[:, 0])  # the same sample times
-    assert np.max(np.abs(a[:, 1:4] - b[:, 1:4])) < 5e-3  # N, E, D within 5 mm
-    assert np.max(np.abs(a[:, 4] - b[:, 4])) < np.radians(0.5)  # heading
+    np.testing.assert_array_equal(a, b)  # and the same N, E, D, heading, to the bit

@@ -8,9 +8,11 @@ of every node; callbacks run in the order their events arrived (publish order in
 Measured (docs/results/graph.md, scripts/bench_graph.py): the in-process suite about twice as
 fast as with the LeanExecutor below, lockstep deterministic (the same run at --speed 0 and 1,
 run after run: tests/graph/test_executor.py). Its callback order differs from the wait-set
-executors' (those run a node's /clock before its sensors, it runs them in arrival order), so
-its closed loop is the same to sub-millimetre, not to the bit. A node in its own process
-(--multiprocess, ``ros2 run``) keeps the LeanExecutor (:func:`node_process_executor_kind`).
+executors' (those run a node's /clock before its sensors, it runs them in arrival order); as
+the sim publishes a frame's sensors in the filter's same-stamp order (contract
+SENSOR_FUSION_ORDER), the closed loop is the same bit for bit all the same. A node in its own
+process (--multiprocess, ``ros2 run``) keeps the LeanExecutor
+(:func:`node_process_executor_kind`).
 ``ROV_EXECUTOR`` =
 ``events`` | ``lean`` | ``stock`` chooses another one (e.g. to compare), and every script that
 spins nodes takes the same three names.
