@@ -93,6 +93,10 @@ def recorded(tmp_path_factory):
         t0 = time.monotonic()
         assert s.spin_until(lambda: op.done, 90.0)
         wall = time.monotonic() - t0
+        # the recorder's diagnostics run on wall time (1 Hz): a run faster than that must still
+        # have one of them in the file (published, then taken by the recorder's poll)
+        assert s.spin_until(lambda: rec.diagnostics_published >= 1, 10.0)
+        s.spin_until(lambda: False, 2 * rec.params['poll_period_s'])
         report = op.report('adaptive-backstepping')
         topics = _suite_topics(rec)
         rec.finish(end=dict(sim_end_s=op.sim_time))  # as launch.py

@@ -183,6 +183,7 @@ class RecorderNode(LeanNode):
         self.create_timer(self.params['discovery_period_s'], self.discover, clock=wall)
         self.create_timer(self.params['diagnostics_period_s'], self.publish_diagnostics, clock=wall)
         self.taker_cpu_s = 0.0  # CPU time of the taker thread (time.thread_time)
+        self.diagnostics_published = 0
         self._stop = threading.Event()
         self._taker = threading.Thread(target=self._take_loop, name='mcap-take', daemon=True)
         self.discover()
@@ -322,6 +323,7 @@ class RecorderNode(LeanNode):
             values=[KeyValue(key=k, value=str(v)) for k, v in s.items()],
         )
         arr = DiagnosticArray(status=[st])
+        self.diagnostics_published += 1
         if self.log_time == 'clock':
             arr.header.stamp.sec, arr.header.stamp.nanosec = divmod(self.order.sim_ns, 10**9)
         else:
