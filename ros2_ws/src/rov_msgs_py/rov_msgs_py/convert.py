@@ -11,7 +11,6 @@ tau = [X, Y, Z, N] (N, N m, body frame). Times are float seconds in algorithm co
 """
 
 import math
-from typing import Optional
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -146,13 +145,10 @@ def _cov6_from_block4(P4) -> np.ndarray:
     return cov
 
 
-def odometry_to_msg(t: float, eta, nu, P8=None, out: Optional[Odometry] = None) -> Odometry:
+def odometry_to_msg(t: float, eta, nu, P8=None) -> Odometry:
     """eta [N,E,D,psi], nu [u,v,w,r], P8 optional 8x8 covariance of [eta, nu] (else zeros).
-
-    ``out``: a message this function made before, filled again in place and returned (a
-    publisher's message built once: publishing copies it out at once). Its covariances are
-    rewritten only when P8 is given, so reuse a message with the same P8-or-None each time."""
-    m = Odometry() if out is None else out
+    The nodes publish the same message in its wire form: :func:`odometry_to_cdr`."""
+    m = Odometry()
     m.header.stamp = time_to_stamp(t)
     m.header.frame_id = c.WORLD_FRAME
     m.child_frame_id = c.BODY_FRAME
@@ -242,9 +238,9 @@ def odometry_to_cdr(stamp_ns: int, eta, nu, P8=None, quaternion=None, angular_xy
 # ------------------------------------------------------------------------------------------
 # wrench (commanded and achieved)
 # ------------------------------------------------------------------------------------------
-def wrench_to_msg(t: float, tau4, out: Optional[WrenchStamped] = None) -> WrenchStamped:
-    """``out``: a message made by this function before, filled again (see odometry_to_msg)."""
-    m = WrenchStamped() if out is None else out
+def wrench_to_msg(t: float, tau4) -> WrenchStamped:
+    """tau [X, Y, Z, N] in the body frame (the nodes publish it as :func:`wrench_to_cdr`)."""
+    m = WrenchStamped()
     m.header.stamp = time_to_stamp(t)
     m.header.frame_id = c.BODY_FRAME
     m.wrench.force.x, m.wrench.force.y, m.wrench.force.z = (
@@ -289,13 +285,11 @@ def wrench_to_cdr(stamp_ns: int, tau4) -> bytes:
 # ------------------------------------------------------------------------------------------
 # thruster commands: sensor_msgs/JointState, names thruster_1..6, effort = normalized u
 # ------------------------------------------------------------------------------------------
-def thruster_command_to_msg(
-    t: float, u6, source: str = '', out: Optional[JointState] = None
-) -> JointState:
+def thruster_command_to_msg(t: float, u6, source: str = '') -> JointState:
     """``source``: the publishing node's fully qualified name, carried in ``header.frame_id``
     (the sim and the bridge obey only their ``command_source``; rov_msgs_py.node_utils
-    CommandSource). ``out``: a message made by this function before, filled again."""
-    m = JointState() if out is None else out
+    CommandSource). The allocator publishes it as :func:`thruster_command_to_cdr`."""
+    m = JointState()
     m.header.stamp = time_to_stamp(t)
     m.header.frame_id = source
     m.name = list(c.THRUSTER_NAMES)
