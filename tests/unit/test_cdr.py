@@ -84,12 +84,26 @@ def test_joint_state_both_ways(stamp, frame, names, pos, vel, eff):
     assert deserialize_message(cdr.encode_joint_state(*d), JointState) == m
 
 
-def test_big_endian_is_read():
-    frame = 'base_link_frd'.encode() + b'\x00'
-    body = struct.pack('>iII', 7, 20_000_000, len(frame)) + frame
-    body += b'\x00' * (-len(body) % 8) + struct.pack('>6d', 1, 2, 3, 4, 5, 6)
-    d = cdr.decode_wrench_stamped(b'\x00\x00\x00\x00' + body)
-    assert d == (7, 20_000_000, 'base_link_frd', (1.0, 2.0, 3.0, 4.0, 5.0, 6.0))
+@pytest.mark.parametrize(
+    'kind, e, a8', [(b'\x00\x00', '>', 8), (b'\x00\x06', '>', 4), (b'\x00\x07', '<', 4)]
+)
+def test_big_endian_and_xcdr2_are_read(kind, e, a8):
+    # big endian (XCDR1) and XCDR2 (8-byte primitives aligned to 4), as other middlewares or
+    # hosts may send them; frame ids of 3 and 5 bytes put the doubles off an 8-byte boundary
+    for frame in ('ab', 'base'):
+        f = frame.encode() + b'\x00'
+        body = struct.pack(e + 'iII', 7, 20_000_000, len(f)) + f
+        body += b'\x00' * (-len(body) % a8) + struct.pack(e + '6d', 1, 2, 3, 4, 5, 6)
+        d = cdr.decode_wrench_stamped(kind + b'\x00\x00' + body)
+        assert d == (7, 20_000_000, frame, (1.0, 2.0, 3.0, 4.0, 5.0, 6.0))
+        names = b''.join(struct.pack(e + 'I', 3) + b'th\x00' + b'\x00' for _ in range(2))
+        js = struct.pack(e + 'iII', 7, 0, len(f)) + f
+        js += b'\x00' * (-len(js) % 4) + struct.pack(e + 'I', 2) + names
+        js += struct.pack(e + 'I', 0) + struct.pack(e + 'I', 0) + struct.pack(e + 'I', 1)
+        js += b'\x00' * (-len(js) % a8) + struct.pack(e + 'd', 0.5)
+        assert cdr.decode_joint_state(kind + b'\x00\x00' + js) == (
+            7, 0, frame, ['th', 'th'], (), (), (0.5,)
+        )  # fmt: skip
 
 
 @pytest.mark.parametrize(
@@ -98,7 +112,7 @@ def test_big_endian_is_read():
         (lambda b: b[:10], 'shorter than'),
         (lambda b: b[:14], 'malformed'),
         (lambda b: b[:30], 'runs past the end'),
-        (lambda b: b'\x00\x07' + b[2:], 'not plain CDR'),  # XCDR2
+        (lambda b: b'\x00\x03' + b[2:], 'not plain CDR'),  # PL_CDR (parameter list)
         (lambda b: b[:12] + struct.pack('<I', 10**6) + b[16:], 'runs past the end'),
         (lambda b: b[:16] + b'x' * 4 + b[20:], 'NUL'),
     ],

@@ -10,13 +10,14 @@ the serialized message (``raw=True``) and its publishers publish bytes; on the w
 changes, so every other node, ``ros2 topic echo`` and a recorder see the standard messages.
 (mcap_ros2's dynamic decoder, measured for the same Odometry: 70 us; it is built for any type.)
 
-The format is plain CDR (XCDR1), what the ROS 2 middlewares send for these types: a 4-byte
-encapsulation header (0x0001 little endian, 0x0000 big endian), then the fields in order, each
-primitive aligned to its size (at most 8) counted from the end of that header; a string is a
-uint32 length with the terminating NUL, the bytes and the NUL; a sequence a uint32 count and
-its elements. Anything else (XCDR2, a truncated or inconsistent buffer) raises
-:class:`CdrError` with the reason. ``tests/unit/test_cdr.py`` checks both directions against
-rclpy's own serialization.
+The format is plain CDR, what the ROS 2 middlewares send for these (final) types: a 4-byte
+encapsulation header, then the fields in order, each primitive aligned to its size counted from
+the end of that header, at most to 8 bytes in XCDR1 (encapsulation 0x0001 little endian, 0x0000
+big endian: Fast DDS and Cyclone DDS by default) and to 4 in XCDR2 (0x0007 / 0x0006); a string
+is a uint32 length with the terminating NUL, the bytes and the NUL; a sequence a uint32 count
+and its elements. Anything else (another encapsulation, a truncated or inconsistent buffer)
+raises :class:`CdrError` with the reason. Written: XCDR1 little endian.
+``tests/unit/test_cdr.py`` checks both directions against rclpy's own serialization.
 
     decode_header(buf) -> (sec, nanosec, frame_id) of any stamped message
     decode_odometry(buf) -> (sec, nanosec, frame_id, child_frame_id, pose7, pose_cov36,
@@ -43,9 +44,10 @@ class CdrError(ValueError):
     """A buffer that is not the plain-CDR form of the expected message: the text says why."""
 
 
-def _structs(e):
+def _structs(e, a8):
     return dict(
         e=e,
+        a8=a8,  # the alignment of an 8-byte primitive
         stamp=struct.Struct(e + 'iI'),
         u32=struct.Struct(e + 'I'),
         pose=struct.Struct(e + '7d'),
@@ -54,18 +56,20 @@ def _structs(e):
     )
 
 
-_S = {'<': _structs('<'), '>': _structs('>')}
+#: encapsulation id -> the layout (byte order, alignment of 8-byte primitives)
+_KINDS = {0x0000: ('>', 8), 0x0001: ('<', 8), 0x0006: ('>', 4), 0x0007: ('<', 4)}
+_S = {k: _structs(*k) for k in _KINDS.values()}
 
 
-def _endian(buf) -> str:
+def _layout(buf) -> dict:
     if len(buf) < _BASE + 8:
         raise CdrError(f'{len(buf)} bytes: shorter than an encapsulation header and a stamp')
     kind = (buf[0] << 8) | buf[1]
-    if kind == 1:
-        return '<'
-    if kind == 0:
-        return '>'
-    raise CdrError(f'encapsulation 0x{kind:04x} is not plain CDR (0x0000 / 0x0001)')
+    if kind not in _KINDS:
+        raise CdrError(
+            f'encapsulation 0x{kind:04x} is not plain CDR (0x0000 / 0x0001, XCDR2 0x0006 / 0x0007)'
+        )
+    return _S[_KINDS[kind]]
 
 
 def _align(o: int, a: int) -> int:
@@ -99,13 +103,13 @@ def _doubles(buf, o: int, s) -> tuple:
     n, o = _count(buf, o, s, 8)
     if n == 0:
         return (), o
-    o = _align(o, 8)
+    o = _align(o, s['a8'])
     return struct.unpack_from(f'{s["e"]}{n}d', buf, o), o + 8 * n
 
 
 def _header(buf) -> tuple:
     """-> (structs, sec, nanosec, frame_id, offset after the header)."""
-    s = _S[_endian(buf)]
+    s = _layout(buf)
     sec, nsec = s['stamp'].unpack_from(buf, _BASE)
     frame, o = _string(buf, _BASE + 8, s)
     return s, sec, nsec, frame, o
@@ -136,7 +140,7 @@ def decode_odometry(buf):
     twist6, twist_cov36)."""
     s, sec, nsec, frame, o = _header(buf)
     child, o = _string(buf, o, s)
-    o = _align(o, 8)
+    o = _align(o, s['a8'])
     pose = s['pose'].unpack_from(buf, o)
     pcov = s['cov'].unpack_from(buf, o + 56)
     twist = s['six'].unpack_from(buf, o + 344)
@@ -148,7 +152,7 @@ def decode_odometry(buf):
 def decode_wrench_stamped(buf):
     """geometry_msgs/WrenchStamped -> (sec, nanosec, frame_id, wrench6)."""
     s, sec, nsec, frame, o = _header(buf)
-    return sec, nsec, frame, s['six'].unpack_from(buf, _align(o, 8))
+    return sec, nsec, frame, s['six'].unpack_from(buf, _align(o, s['a8']))
 
 
 #: the names of a joint state as they were last decoded, by their bytes (the thruster command's
@@ -189,7 +193,7 @@ def decode_joint_state(buf):
 # ------------------------------------------------------------------------------------------
 # writing (little endian, as every middleware on x86 and ARM sends)
 # ------------------------------------------------------------------------------------------
-_W = _S['<']
+_W = _S[('<', 8)]
 
 
 class _Writer:
