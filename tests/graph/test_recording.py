@@ -93,13 +93,14 @@ def recorded(tmp_path_factory):
         t0 = time.monotonic()
         assert s.spin_until(lambda: op.done, 90.0)
         wall = time.monotonic() - t0
+        report, sim_end_s = op.report('adaptive-backstepping'), op.sim_time
         # the recorder's diagnostics run on wall time (1 Hz): a run faster than that must still
-        # have one of them in the file (published, then taken by the recorder's poll)
+        # have one of them in the file (published, then taken by the recorder's poll); the frames
+        # of the wait lie after sim_end_s, which bounds the analysis as in launch.py
         assert s.spin_until(lambda: rec.diagnostics_published >= 1, 10.0)
         s.spin_until(lambda: False, 2 * rec.params['poll_period_s'])
-        report = op.report('adaptive-backstepping')
         topics = _suite_topics(rec)
-        rec.finish(end=dict(sim_end_s=op.sim_time))  # as launch.py
+        rec.finish(end=dict(sim_end_s=sim_end_s))  # as launch.py
         stats = rec.stats()
     finally:
         s.close()
