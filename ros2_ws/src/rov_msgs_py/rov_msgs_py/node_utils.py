@@ -618,17 +618,39 @@ class LeanNode(_Node):
     all use the contract's QoS, so they do without; user-facing inputs (`dp/setpoint`) pass
     ``event_callbacks=SubscriptionEventCallbacks()`` to keep the incompatible-QoS warning, and
     the remote peer of any mismatch still reports it on its side.
+
+    Its subscription and timer callbacks do not run once ``destroy_node()`` was called: rclpy's
+    EventsExecutor can still dispatch an event that a removed node had queued, and the
+    callback's publish then raised ``InvalidHandle`` out of the executor's spin (seen when a
+    test destroys the controller mid-run, as a crash looks to the others).
     """
+
+    _destroyed = False
 
     def create_publisher(self, *args, **kwargs):
         kwargs.setdefault('event_callbacks', PublisherEventCallbacks(use_default_callbacks=False))
         return super().create_publisher(*args, **kwargs)
 
-    def create_subscription(self, *args, **kwargs):
+    def create_subscription(self, msg_type, topic, callback, *args, **kwargs):
         kwargs.setdefault(
             'event_callbacks', SubscriptionEventCallbacks(use_default_callbacks=False)
         )
-        return super().create_subscription(*args, **kwargs)
+        return super().create_subscription(msg_type, topic, self._live(callback), *args, **kwargs)
+
+    def create_timer(self, timer_period_sec, callback, *args, **kwargs):
+        return super().create_timer(timer_period_sec, self._live(callback), *args, **kwargs)
+
+    def _live(self, callback):
+        def live(*a):
+            if self._destroyed:
+                return None
+            return callback(*a)
+
+        return live
+
+    def destroy_node(self):
+        self._destroyed = True
+        return super().destroy_node()
 
 
 def create_sensor_publishers(node):
