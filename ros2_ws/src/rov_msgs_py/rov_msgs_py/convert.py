@@ -76,6 +76,20 @@ def ns_to_time(ns: int) -> float:
     return sec + nsec * 1e-9
 
 
+def _decoded(decode, buf):
+    """A rov_msgs_py.cdr decoder's result, its CdrError as MessageError (the one error type
+    the nodes handle)."""
+    try:
+        return decode(buf)
+    except cdr.CdrError as e:
+        raise MessageError(str(e)) from None
+
+
+def _stamp(sec: int, nsec: int):
+    """(t, stamp_ns) of a decoded header stamp (t as stamp_to_time gives it)."""
+    return sec + nsec * 1e-9, sec * 1_000_000_000 + nsec
+
+
 # ------------------------------------------------------------------------------------------
 # angles (wrapping: rov_msgs_py.kinematics)
 # ------------------------------------------------------------------------------------------
@@ -185,12 +199,10 @@ def odometry_from_msg(m: Odometry):
 def odometry_from_cdr(buf):
     """odometry_from_msg for the serialized message (a ``raw=True`` subscription's bytes,
     rov_msgs_py.cdr) -> (t, eta, nu, P8, stamp_ns)."""
-    try:
-        sec, nsec, frame, _child, pose7, pcov, twist6, tcov = cdr.decode_odometry(buf)
-    except cdr.CdrError as e:
-        raise MessageError(str(e)) from None
+    sec, nsec, frame, _child, pose7, pcov, twist6, tcov = _decoded(cdr.decode_odometry, buf)
     eta, nu, P8 = _odometry_values(frame, pose7, twist6, pcov, tcov)
-    return sec + nsec * 1e-9, eta, nu, P8, sec * 1_000_000_000 + nsec
+    t, stamp_ns = _stamp(sec, nsec)
+    return t, eta, nu, P8, stamp_ns
 
 
 def _odometry_values(frame_id, pose7, twist6, pose_cov, twist_cov):
@@ -261,11 +273,9 @@ def wrench_from_msg(m: WrenchStamped):
 
 def wrench_from_cdr(buf):
     """wrench_from_msg for the serialized message (rov_msgs_py.cdr) -> (t, tau, stamp_ns)."""
-    try:
-        sec, nsec, frame, w6 = cdr.decode_wrench_stamped(buf)
-    except cdr.CdrError as e:
-        raise MessageError(str(e)) from None
-    return sec + nsec * 1e-9, _wrench_values(frame, w6), sec * 1_000_000_000 + nsec
+    sec, nsec, frame, w6 = _decoded(cdr.decode_wrench_stamped, buf)
+    t, stamp_ns = _stamp(sec, nsec)
+    return t, _wrench_values(frame, w6), stamp_ns
 
 
 def _wrench_values(frame_id, w6) -> np.ndarray:
@@ -308,22 +318,17 @@ def thruster_command_from_msg(m: JointState):
 def thruster_command_from_cdr(buf):
     """thruster_command_from_msg for the serialized message (rov_msgs_py.cdr)
     -> (t, u, stamp_ns, source: the header's frame_id)."""
-    try:
-        sec, nsec, frame, names, _pos, _vel, eff = cdr.decode_joint_state(buf)
-    except cdr.CdrError as e:
-        raise MessageError(str(e)) from None
+    sec, nsec, frame, names, _pos, _vel, eff = _decoded(cdr.decode_joint_state, buf)
     u = _thruster_command_values(names, list(eff))
-    return sec + nsec * 1e-9, u, sec * 1_000_000_000 + nsec, frame
+    t, stamp_ns = _stamp(sec, nsec)
+    return t, u, stamp_ns, frame
 
 
 def header_from_cdr(buf):
     """The header of any serialized stamped message (rov_msgs_py.cdr) -> (stamp_ns, frame_id).
     A thruster command's frame_id names the node that sent it (thruster_command_to_msg)."""
-    try:
-        sec, nsec, frame = cdr.decode_header(buf)
-    except cdr.CdrError as e:
-        raise MessageError(str(e)) from None
-    return sec * 1_000_000_000 + nsec, frame
+    sec, nsec, frame = _decoded(cdr.decode_header, buf)
+    return _stamp(sec, nsec)[1], frame
 
 
 def _thruster_command_values(names, eff) -> np.ndarray:
