@@ -26,6 +26,14 @@ Keys of ``--json FILE``:
   (counted by a raw subscriber in one in-process run), and ``deliveries_per_frame``: messages
   taken by the suite's own subscriptions (the executor's work); ``per_topic`` in detail.
 
+- ``floor``: scripts/graph_floor.py, the suite's per-frame message pattern (its topics, types,
+  QoS, executors and lockstep) with callbacks that only publish prebuilt messages: what rclpy
+  and the middleware alone cost. {``one_process``, ``multiprocess``, ``multiprocess_events``}:
+  {``rt_factor``, ``frame_us`` at --speed 0, ``latency_ms`` at --speed 1}. No suite with real
+  callbacks can beat it; ``callbacks_us_per_frame`` {``one_process``, ``multiprocess``} is the
+  suite's frame time less the floor's (the nodes' own Python work), ``budget_us_per_frame``
+  what the rt targets leave for it (target frame time less the floor's).
+
 - ``baseline`` (with ``--baseline DIR``: an earlier checkout with its own .venv): the
   one-process rt run alternately in DIR and in this tree, ``--baseline-runs`` pairs, and
   ``speedup_median``, the median of the pair ratios (each pair in the same conditions).
@@ -54,6 +62,8 @@ LAUNCH = os.path.join(ROOT, 'scripts', 'launch.py')
 PNG = os.path.join(cli.RESULTS, 'graph_latency.png')
 MD = os.path.join(cli.RESULTS, 'graph.md')
 FRAME_S = 0.02
+#: the issue's rt targets
+RT_TARGETS = {'one_process': 30.0, 'multiprocess': 12.0}
 
 
 def _log(msg):
@@ -122,6 +132,41 @@ def compare_baseline(tree, runs, duration, domain) -> dict:
         speedup_median=float(np.median(ratios)),
         ne_mean_m=ne,
     )
+
+
+def floor_run(frames, speed, multiprocess, domain, executor=None) -> dict:
+    """One scripts/graph_floor.py run -> its result (the JSON of its last line)."""
+    cmd = [sys.executable, os.path.join(ROOT, 'scripts', 'graph_floor.py'), '--frames', str(frames)]
+    cmd += ['--speed', str(speed), '--domain', str(domain)]
+    cmd += ['--multiprocess'] if multiprocess else []
+    env = dict(os.environ)
+    env.pop('ROV_EXECUTOR', None)
+    if executor:
+        env['ROV_EXECUTOR'] = executor
+    p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=frames * 0.1 + 300)
+    if p.returncode != 0:
+        raise RuntimeError(f'{" ".join(cmd)} failed ({p.returncode}):\n{p.stderr[-2000:]}')
+    _log('  ' + p.stdout.splitlines()[-2])
+    return json.loads(p.stdout.splitlines()[-1])
+
+
+def measure_floor(duration, latency_duration, domain) -> dict:
+    """The floor graph as the suite is measured: rt at --speed 0 over ``duration`` sim-s,
+    latency at --speed 1 over ``latency_duration``; one process, multiprocess (node processes on
+    their default executor) and multiprocess on the EventsExecutor."""
+    frames, lat_frames = int(duration / FRAME_S), int(latency_duration / FRAME_S)
+    out = {}
+    for i, (key, mp, ex) in enumerate(
+        (
+            ('one_process', False, None),
+            ('multiprocess', True, None),
+            ('multiprocess_events', True, 'events'),
+        )
+    ):
+        r = floor_run(frames, 0, mp, domain + i, ex)
+        lat = floor_run(lat_frames, 1, mp, domain + i, ex)['latency_ms']
+        out[key] = {'rt_factor': r['rt_factor'], 'frame_us': r['frame_us'], 'latency_ms': lat}
+    return out
 
 
 def latency_from_logs(stamp_dir, skip_s=2.0):
@@ -429,6 +474,20 @@ def main(argv=None):
         out['baseline'] = compare_baseline(a.baseline, a.baseline_runs, a.duration, d + 10)
         _log(f'  {out["baseline"]}')
 
+    _log('the floor: the same graph with callbacks that do no work (scripts/graph_floor.py) ...')
+    fl = out['floor'] = measure_floor(a.duration, a.latency_duration, d + 11)
+    frame_us = FRAME_S * 1e6
+    out['callbacks_us_per_frame'] = {
+        k: frame_us / out[f'rt_factor_{k}'] - fl[k]['frame_us']
+        for k in ('one_process', 'multiprocess')
+    }
+    out['budget_us_per_frame'] = {
+        k: frame_us / target - fl[k]['frame_us'] for k, target in RT_TARGETS.items()
+    }
+    _log(
+        f'  callbacks {out["callbacks_us_per_frame"]}, budget {out["budget_us_per_frame"]} us/frame'
+    )
+
     out['latency_ms'] = {}
     lats = {}
     for key, mp in (('one_process', False), ('multiprocess', True)):
@@ -511,6 +570,29 @@ def write_md(o, path):
         ),
         '',
     ]
+    fl = o.get('floor')
+    if fl:
+
+        def fr(k):
+            lat = fl[k]['latency_ms']
+            return (
+                f'{fl[k]["rt_factor"]:.1f}x ({fl[k]["frame_us"]:.0f} us per frame), latency '
+                f'p50 / p99 / max {lat["p50"]:.2f} / {lat["p99"]:.2f} / {lat["max"]:.2f} ms'
+            )
+
+        cb, bud = o['callbacks_us_per_frame'], o['budget_us_per_frame']
+        lines += [
+            '**The floor** (`scripts/graph_floor.py`: the same five nodes, topics, types, QoS, '
+            'executors and lockstep, callbacks that only publish prebuilt messages; no suite '
+            f'with real callbacks can beat it): one process {fr("one_process")}; multiprocess '
+            f'{fr("multiprocess")}; multiprocess on the EventsExecutor '
+            f'{fr("multiprocess_events")}. '
+            f"The suite's own callbacks take {cb['one_process']:.0f} us per frame in one process "
+            f"and {cb['multiprocess']:.0f} us across processes (its frame time less the floor's); "
+            f'the targets leave them {bud["one_process"]:.0f} us (30x) and '
+            f'{bud["multiprocess"]:.0f} us (12x).',
+            '',
+        ]
     bl = o.get('baseline')
     if bl:
         lines += [

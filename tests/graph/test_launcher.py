@@ -63,8 +63,12 @@ def test_run_writes_report(tmp_path, multiprocess):
     head, rows = rows[0], rows[1:]
     assert len(rows) >= 295
     tau = [head.index(k) for k in ('tau_x', 'tau_y', 'tau_z', 'tau_n')]
-    dp = [r for r in rows if float(r[0]) >= 6.0]
-    assert dp and all(math.isfinite(float(r[i])) for r in dp for i in tau)
+    finite = [all(math.isfinite(float(r[i])) for i in tau) for r in rows]
+    # the wrench from the engage (t = 5 s) on: at --speed 0 across processes the sim does not
+    # wait for the enable service, so under CPU load the engage lands later in sim time
+    first = finite.index(True) if True in finite else None
+    assert first is not None and 5.0 <= float(rows[first][0]) <= (6.0 if not multiprocess else 15.0)
+    assert all(finite[first:])
 
 
 def test_sigterm_stops_cleanly(tmp_path):
