@@ -30,9 +30,13 @@ Keys of ``--json FILE``:
   QoS, executors and lockstep) with callbacks that only publish prebuilt messages: what rclpy
   and the middleware alone cost. {``one_process``, ``multiprocess``, ``multiprocess_events``}:
   {``rt_factor``, ``frame_us`` at --speed 0, ``latency_ms`` at --speed 1}. No suite with real
-  callbacks can beat it; ``callbacks_us_per_frame`` {``one_process``, ``multiprocess``} is the
-  suite's frame time less the floor's (the nodes' own Python work), ``budget_us_per_frame``
-  what the rt targets leave for it (target frame time less the floor's).
+  callbacks can beat it. ``budget_us_per_frame`` {``one_process``, ``multiprocess``}: what the
+  rt targets leave for the nodes' own work (the target's frame time less the floor's).
+- ``frame_us``: the suite's wall time per frame of the rt runs; ``callbacks_by_node``
+  {``one_process``, ``multiprocess``}: {node: {``us_per_frame``, ``callbacks``: {name:
+  {``calls``, ``median_us``}}}} of the same runs, every subscription and timer callback timed
+  (ROV_CALLBACK_TIMES_DIR, rov_msgs_py.node_utils.LeanNode), and ``callbacks_us_per_frame``
+  their sum over the nodes.
 
 - ``baseline`` (with ``--baseline DIR``: an earlier checkout with its own .venv): the
   one-process rt run alternately in DIR and in this tree, ``--baseline-runs`` pairs, and
@@ -477,9 +481,9 @@ def main(argv=None):
     _log('the floor: the same graph with callbacks that do no work (scripts/graph_floor.py) ...')
     fl = out['floor'] = measure_floor(a.duration, a.latency_duration, d + 11)
     frame_us = FRAME_S * 1e6
-    out['callbacks_us_per_frame'] = {
-        k: frame_us / out[f'rt_factor_{k}'] - fl[k]['frame_us']
-        for k in ('one_process', 'multiprocess')
+    out['frame_us'] = {k: frame_us / out[f'rt_factor_{k}'] for k in RT_TARGETS}
+    out['callbacks_us_per_frame'] = {  # measured: the sum over the nodes of their callbacks
+        k: sum(n['us_per_frame'] for n in out['callbacks_by_node'][k].values()) for k in RT_TARGETS
     }
     out['budget_us_per_frame'] = {
         k: frame_us / target - fl[k]['frame_us'] for k, target in RT_TARGETS.items()
@@ -580,19 +584,31 @@ def write_md(o, path):
                 f'p50 / p99 / max {lat["p50"]:.2f} / {lat["p99"]:.2f} / {lat["max"]:.2f} ms'
             )
 
-        cb, bud = o['callbacks_us_per_frame'], o['budget_us_per_frame']
+        cb, bud, fu = o['callbacks_us_per_frame'], o['budget_us_per_frame'], o['frame_us']
         lines += [
             '**The floor** (`scripts/graph_floor.py`: the same five nodes, topics, types, QoS, '
             'executors and lockstep, callbacks that only publish prebuilt messages; no suite '
             f'with real callbacks can beat it): one process {fr("one_process")}; multiprocess '
             f'{fr("multiprocess")}; multiprocess on the EventsExecutor '
-            f'{fr("multiprocess_events")}. '
-            f"The suite's own callbacks take {cb['one_process']:.0f} us per frame in one process "
-            f"and {cb['multiprocess']:.0f} us across processes (its frame time less the floor's); "
-            f'the targets leave them {bud["one_process"]:.0f} us (30x) and '
-            f'{bud["multiprocess"]:.0f} us (12x).',
+            f'{fr("multiprocess_events")}.',
             '',
+            f'The suite takes {fu["one_process"]:.0f} us per frame in one process, of which its '
+            f'callbacks {cb["one_process"]:.0f} us; the 30x target (667 us) leaves the callbacks '
+            f'{bud["one_process"]:.0f} us over the floor. Across processes it takes '
+            f'{fu["multiprocess"]:.0f} us per frame (callbacks {cb["multiprocess"]:.0f} us, in '
+            f'five processes on {o["cpus"]} cores); the 12x target (1667 us) leaves '
+            f"{bud['multiprocess']:.0f} us over the floor of the node processes' executor.",
+            '',
+            '| node (callbacks, one process) | us per frame | median us per call |',
+            '|---|---|---|',
         ]
+        for node, v in sorted(
+            o['callbacks_by_node']['one_process'].items(), key=lambda kv: -kv[1]['us_per_frame']
+        ):
+            calls = sorted(v['callbacks'].items(), key=lambda kv: -kv[1]['calls'])
+            per = ', '.join(f'{k} {c["median_us"]:.0f} (x{c["calls"]})' for k, c in calls)
+            lines.append(f'| {node} | {v["us_per_frame"]:.0f} | {per} |')
+        lines.append('')
     bl = o.get('baseline')
     if bl:
         lines += [

@@ -9,6 +9,8 @@
   closed loop bit for bit (it used to differ below a millimetre).
 """
 
+import json
+
 import numpy as np
 
 from rov_bringup import mission, suite
@@ -58,3 +60,20 @@ def test_events_executor_gives_the_closed_loop_of_rclpys_executor():
     a, b = np.array(ev[:n], dtype=float), np.array(stock[:n], dtype=float)
     np.testing.assert_array_equal(a[:, 0], b[:, 0])  # the same sample times
     np.testing.assert_array_equal(a, b)  # and the same N, E, D, heading, to the bit
+
+
+def test_callback_times_are_recorded_per_node_and_change_nothing(tmp_path, monkeypatch):
+    """ROV_CALLBACK_TIMES_DIR (scripts/bench_graph.py's per-node breakdown): every node of the
+    suite writes each callback's call times when destroyed; the closed loop is the untimed
+    one's."""
+    plain, _, _ = _run(None, t_end=4.0)
+    monkeypatch.setenv('ROV_CALLBACK_TIMES_DIR', str(tmp_path))
+    timed, _, _ = _run(None, t_end=4.0)
+    n = min(len(plain), len(timed))
+    assert n > 30 and plain[:n] == timed[:n]
+    files = {p.stem: json.loads(p.read_text()) for p in tmp_path.glob('*.json')}
+    assert {'sim', 'ekf', 'dp_controller', 'thrust_allocator', 'operator'} <= set(files)
+    cmd = files['sim']['thrusters/command _on_cmd']
+    assert 190 <= len(cmd) <= 210  # one command per 20 ms frame of the 4 sim-s
+    assert all(isinstance(t, int) and t > 0 for t in cmd)
+    assert any(k.startswith('sensors/usbl') for k in files['ekf'])

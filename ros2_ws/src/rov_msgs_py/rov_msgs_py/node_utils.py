@@ -34,6 +34,7 @@ parameters of a failing ``CrossCheck`` fall back to their defaults (an error is 
 """
 
 import contextlib
+import json
 import math
 import os
 import re
@@ -535,6 +536,9 @@ def spin_node(node_factory, args=None):
 #: environment variable naming a directory: the latency probes of the sim and the allocator
 #: (StampLog) write there at shutdown (scripts/bench_graph.py)
 STAMP_LOG_ENV = 'ROV_STAMP_LOG_DIR'
+#: a directory: every LeanNode times its subscription and timer callbacks and writes
+#: <dir>/<node name>.json when destroyed (LeanNode._timed; scripts/bench_graph.py)
+CALLBACK_TIMES_ENV = 'ROV_CALLBACK_TIMES_DIR'
 
 
 class StampLog:
@@ -635,12 +639,17 @@ class LeanNode(_Node):
         kwargs.setdefault(
             'event_callbacks', SubscriptionEventCallbacks(use_default_callbacks=False)
         )
-        return super().create_subscription(msg_type, topic, self._live(callback), *args, **kwargs)
+        live = self._live(callback, topic)
+        return super().create_subscription(msg_type, topic, live, *args, **kwargs)
 
     def create_timer(self, timer_period_sec, callback, *args, **kwargs):
-        return super().create_timer(timer_period_sec, self._live(callback), *args, **kwargs)
+        live = self._live(callback, f'timer {timer_period_sec:g} s')
+        return super().create_timer(timer_period_sec, live, *args, **kwargs)
 
-    def _live(self, callback):
+    def _live(self, callback, what: str):
+        if os.environ.get(CALLBACK_TIMES_ENV):
+            return self._timed(callback, what)
+
         def live(*a):
             if self._destroyed:
                 return None
@@ -648,8 +657,34 @@ class LeanNode(_Node):
 
         return live
 
+    def _timed(self, callback, what: str):
+        """``live`` that also records each call's wall time in ``callback_times`` (with
+        ROV_CALLBACK_TIMES_DIR set: scripts/bench_graph.py's per-node breakdown)."""
+        times = self.__dict__.setdefault('callback_times', {})
+        name = f'{what} {getattr(callback, "__qualname__", "").split(".")[-1]}'
+        while name in times:
+            name += "'"
+        acc = times[name] = []
+        clock = time.perf_counter_ns
+
+        def live(*a):
+            if self._destroyed:
+                return None
+            t0 = clock()
+            try:
+                return callback(*a)
+            finally:
+                acc.append(clock() - t0)
+
+        return live
+
     def destroy_node(self):
         self._destroyed = True
+        times = self.__dict__.get('callback_times')
+        if times:  # <dir>/<node name>.json: {callback: [ns of each call]}
+            path = os.path.join(os.environ[CALLBACK_TIMES_ENV], f'{self.get_name()}.json')
+            with open(path, 'w') as f:
+                json.dump(times, f)
         return super().destroy_node()
 
 
