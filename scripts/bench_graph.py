@@ -28,10 +28,11 @@ Keys of ``--json FILE``:
 
 - ``floor``: scripts/graph_floor.py, the suite's per-frame message pattern (its topics, types,
   QoS, executors and lockstep) with callbacks that only publish prebuilt messages: what rclpy
-  and the middleware alone cost. {``one_process``, ``multiprocess``, ``multiprocess_events``}:
+  and the middleware alone cost. {``one_process``, ``multiprocess``, ``multiprocess_lean``}:
   {``rt_factor``, ``frame_us`` at --speed 0, ``latency_ms`` at --speed 1}. No suite with real
-  callbacks can beat it. ``budget_us_per_frame`` {``one_process``, ``multiprocess``}: what the
-  rt targets leave for the nodes' own work (the target's frame time less the floor's).
+  callbacks can beat it. ``budget_us_per_frame`` (the same keys): what the rt targets (30x one
+  process, 12x multiprocess) leave for the nodes' own work: the target's frame time less the
+  floor's.
 - ``frame_us``: the suite's wall time per frame of the rt runs; ``callbacks_by_node``
   {``one_process``, ``multiprocess``}: {node: {``us_per_frame``, ``callbacks``: {name:
   {``calls``, ``median_us``}}}} of the same runs, every subscription and timer callback timed
@@ -77,7 +78,9 @@ def _log(msg):
 # --------------------------------------------------------------------------------------------
 # the graph: scripts/launch.py runs
 # --------------------------------------------------------------------------------------------
-def launch_run(duration, speed, multiprocess, domain, executor=None, stamp_dir=None, tree=None):
+def launch_run(
+    duration, speed, multiprocess, domain, executor=None, stamp_dir=None, tree=None, times=None
+):
     """One scripts/launch.py station-keeping run -> its report. ``tree``: another checkout
     (with its own .venv) whose launcher runs instead of this one's (--baseline)."""
     with tempfile.NamedTemporaryFile(suffix='.json', delete=False) as f:
@@ -96,6 +99,9 @@ def launch_run(duration, speed, multiprocess, domain, executor=None, stamp_dir=N
         env['ROV_EXECUTOR'] = executor
     if stamp_dir:
         env['ROV_STAMP_LOG_DIR'] = stamp_dir
+    tmp = tempfile.TemporaryDirectory() if times is not None else None
+    if tmp:
+        env['ROV_CALLBACK_TIMES_DIR'] = tmp.name
     t0 = time.monotonic()
     p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=duration * 4 + 300)
     if p.returncode != 0:
@@ -104,7 +110,28 @@ def launch_run(duration, speed, multiprocess, domain, executor=None, stamp_dir=N
         r = json.load(f)
     os.unlink(rep)
     r['process_wall_s'] = time.monotonic() - t0
+    if tmp:
+        times.update(callback_times(tmp.name, r['sim_time_s'] / FRAME_S))
+        tmp.cleanup()
     return r
+
+
+def callback_times(directory, frames) -> dict:
+    """The nodes' callback times of a run (rov_msgs_py.node_utils.LeanNode._timed files) ->
+    {node: {``us_per_frame``: all its callbacks' time / frames, ``callbacks``: {name: {``calls``,
+    ``median_us``}}}}."""
+    out = {}
+    for name in sorted(os.listdir(directory)):
+        with open(os.path.join(directory, name)) as f:
+            calls = {k: np.array(v) for k, v in json.load(f).items() if v}
+        out[name[: -len('.json')]] = {
+            'us_per_frame': sum(float(v.sum()) for v in calls.values()) * 1e-3 / frames,
+            'callbacks': {
+                k: {'calls': int(v.size), 'median_us': float(np.median(v)) * 1e-3}
+                for k, v in calls.items()
+            },
+        }
+    return out
 
 
 def rt_factor(r) -> float:
@@ -164,7 +191,7 @@ def measure_floor(duration, latency_duration, domain) -> dict:
         (
             ('one_process', False, None),
             ('multiprocess', True, None),
-            ('multiprocess_events', True, 'events'),
+            ('multiprocess_lean', True, 'lean'),
         )
     ):
         r = floor_run(frames, 0, mp, domain + i, ex)
@@ -457,22 +484,26 @@ def main(argv=None):
     out['duration_s'] = a.duration
     for i, kind in enumerate(kinds):
         _log(f'one process, {kind} executor, {a.duration:g} sim-s at --speed 0 ...')
-        r = launch_run(a.duration, 0, False, d + i, executor=kind)
+        times = {} if kind == 'events' else None
+        r = launch_run(a.duration, 0, False, d + i, executor=kind, times=times)
         out['rt_factor_by_executor'][kind] = rt_factor(r)
         if kind == 'events':
+            out['callbacks_by_node'] = {'one_process': times}
             out['rt_factor_one_process'] = rt_factor(r)
             out['ne_mean_m_one_process'] = r['ne_mean_m']
         _log(f'  rt {rt_factor(r):.2f}x (ne_mean {r["ne_mean_m"]} m)')
     _log(f'multiprocess, {a.duration:g} sim-s at --speed 0 ...')
-    r = launch_run(a.duration, 0, True, d + 5)
+    times = {}
+    r = launch_run(a.duration, 0, True, d + 5, times=times)
+    out['callbacks_by_node']['multiprocess'] = times
     out['rt_factor_multiprocess'] = rt_factor(r)
     out['ne_mean_m_multiprocess'] = r['ne_mean_m']
     _log(f'  rt {rt_factor(r):.2f}x (ne_mean {r["ne_mean_m"]} m)')
-    if not a.no_executor_comparison:  # node processes on the EventsExecutor (not the default)
-        _log('multiprocess with ROV_EXECUTOR=events in every node process ...')
-        r = launch_run(a.duration, 0, True, d + 9, executor='events')
-        out['multiprocess_events'] = {'rt_factor': rt_factor(r), 'ne_mean_m': r['ne_mean_m']}
-        _log(f'  {out["multiprocess_events"]}')
+    if not a.no_executor_comparison:  # node processes on the LeanExecutor (not the default)
+        _log('multiprocess with ROV_EXECUTOR=lean in every node process ...')
+        r = launch_run(a.duration, 0, True, d + 9, executor='lean')
+        out['multiprocess_lean'] = {'rt_factor': rt_factor(r), 'ne_mean_m': r['ne_mean_m']}
+        _log(f'  {out["multiprocess_lean"]}')
 
     if a.baseline:
         out['baseline'] = compare_baseline(a.baseline, a.baseline_runs, a.duration, d + 10)
@@ -486,7 +517,7 @@ def main(argv=None):
         k: sum(n['us_per_frame'] for n in out['callbacks_by_node'][k].values()) for k in RT_TARGETS
     }
     out['budget_us_per_frame'] = {
-        k: frame_us / target - fl[k]['frame_us'] for k, target in RT_TARGETS.items()
+        k: frame_us / RT_TARGETS[k.replace('_lean', '')] - v['frame_us'] for k, v in fl.items()
     }
     _log(
         f'  callbacks {out["callbacks_us_per_frame"]}, budget {out["budget_us_per_frame"]} us/frame'
@@ -564,12 +595,12 @@ def write_md(o, path):
         '(events is the default; `ROV_EXECUTOR=lean|stock` selects another).',
         f'Closed loop of these runs: ne_mean {f(o.get("ne_mean_m_one_process"), ".4f")} m one '
         f'process, {f(o.get("ne_mean_m_multiprocess"), ".4f")} m multiprocess (node processes on '
-        'the LeanExecutor). With the EventsExecutor in every node process instead: '
+        'the EventsExecutor as well). With the LeanExecutor in every node process instead: '
         + (
-            f'{o["multiprocess_events"]["rt_factor"]:.2f}x, ne_mean '
-            f'{f(o["multiprocess_events"]["ne_mean_m"], ".4f")} m (why node processes keep the '
-            'LeanExecutor: rov_msgs_py/executor.py, node_process_executor_kind).'
-            if 'multiprocess_events' in o
+            f'{o["multiprocess_lean"]["rt_factor"]:.2f}x, ne_mean '
+            f'{f(o["multiprocess_lean"]["ne_mean_m"], ".4f")} m (rov_msgs_py/executor.py, '
+            'node_process_executor_kind).'
+            if 'multiprocess_lean' in o
             else 'not measured.'
         ),
         '',
@@ -589,15 +620,18 @@ def write_md(o, path):
             '**The floor** (`scripts/graph_floor.py`: the same five nodes, topics, types, QoS, '
             'executors and lockstep, callbacks that only publish prebuilt messages; no suite '
             f'with real callbacks can beat it): one process {fr("one_process")}; multiprocess '
-            f'{fr("multiprocess")}; multiprocess on the EventsExecutor '
-            f'{fr("multiprocess_events")}.',
+            f'{fr("multiprocess")}; multiprocess on the LeanExecutor '
+            f'{fr("multiprocess_lean")}.',
             '',
             f'The suite takes {fu["one_process"]:.0f} us per frame in one process, of which its '
-            f'callbacks {cb["one_process"]:.0f} us; the 30x target (667 us) leaves the callbacks '
-            f'{bud["one_process"]:.0f} us over the floor. Across processes it takes '
-            f'{fu["multiprocess"]:.0f} us per frame (callbacks {cb["multiprocess"]:.0f} us, in '
-            f'five processes on {o["cpus"]} cores); the 12x target (1667 us) leaves '
-            f"{bud['multiprocess']:.0f} us over the floor of the node processes' executor.",
+            f'callbacks {cb["one_process"]:.0f} us (table below); the 30x target (667 us) leaves '
+            f'the callbacks {bud["one_process"]:.0f} us over the floor. Across processes it takes '
+            f'{fu["multiprocess"]:.0f} us per frame; there the 12x target (1667 us) leaves '
+            f'{bud["multiprocess"]:.0f} us over the floor ({bud["multiprocess_lean"]:.0f} us '
+            "over the LeanExecutor's floor; negative: that floor alone is slower than the "
+            "target). (The node processes' callback times, in graph.json, overlap on the two "
+            'cores and include the time a process waits for a core, so they do not add up to '
+            'the frame.)',
             '',
             '| node (callbacks, one process) | us per frame | median us per call |',
             '|---|---|---|',

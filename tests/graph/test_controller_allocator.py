@@ -123,10 +123,15 @@ def test_enable_latches_and_ack_chain(h):
     # enable without any odometry fails
     res = h.enable(True)
     assert not res.success and 'odometry' in res.message
-    # idle: allocator timer acks every frame with zeros, controller publishes no wrench
+    # idle on sim time: the controller answers every odometry with a zero wrench stamped
+    # with it and the allocator acks each with zeros (the lockstep ack runs through the chain)
     acks = h.frames(30)
     assert sum(acks) >= 28
-    assert not h.wrenches
+    assert len(h.wrenches) >= 28
+    assert all(not np.any(cv.wrench_from_msg(w)[1]) for w in h.wrenches)
+    stamps_w = {cv.stamp_to_ns(w.header.stamp) for w in h.wrenches}
+    assert h.k * DT_NS in stamps_w and stamps_w <= {k * DT_NS for k in range(1, h.k + 1)}
+    assert stamps_w <= {cv.stamp_to_ns(m.header.stamp) for m in h.cmds}
     assert all(np.all(_u(m) == 0.0) for m in h.cmds)
     assert h.enabled and h.enabled[-1].data is False
     # enable latches the current estimate
@@ -209,7 +214,7 @@ def test_disable_gives_zero_commands(h):
     n0 = len(h.cmds)
     acks = h.frames(20)
     assert sum(acks) >= 18
-    assert not h.wrenches
+    assert all(not np.any(cv.wrench_from_msg(w)[1]) for w in h.wrenches)  # zero wrenches (acks)
     assert all(np.all(_u(m) == 0.0) for m in h.cmds[n0:])
 
 
@@ -270,3 +275,33 @@ def test_bad_odometry_and_absurd_wrench(h):
         if got:
             break
     assert got and np.all(_u(got[-1]) == 0.0)
+
+
+def test_idle_without_odometry_the_timer_acks_and_on_system_time_no_wrench(h):
+    """Without odometry the allocator's timer acks every frame alone; a controller on system
+    time (a real vehicle) publishes no wrench while DP is off."""
+    assert all(h.frames(10, odom=False)) and not h.wrenches
+    ctrl = ControllerNode(namespace=NS + '_wall')
+    node = Node('wall_test', namespace=NS + '_wall')
+    got = []
+    node.create_subscription(WrenchStamped, c.TOPIC_WRENCH, got.append, c.QOS_COMMAND)
+    pub = node.create_publisher(Odometry, c.TOPIC_ODOM_FILTERED, c.QOS_ODOM)
+    ex = SingleThreadedExecutor()
+    for x in (ctrl, node):
+        ex.add_node(x)
+    try:
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline and pub.get_subscription_count() < 1:
+            ex.spin_once(timeout_sec=0.01)
+        assert pub.get_subscription_count() >= 1
+        for _ in range(20):
+            pub.publish(cv.odometry_to_msg(time.time(), h.eta, h.nu))
+            end = time.monotonic() + 0.01
+            while time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.002)
+        assert ctrl.odom is not None and not got
+    finally:
+        for x in (ctrl, node):
+            ex.remove_node(x)
+            x.destroy_node()
+        ex.shutdown()

@@ -1,19 +1,21 @@
 """Thrust allocator node (ROS I/O only; the equations live in allocation.py and slew.py).
 
-dp/wrench -> validate (NaN / inf / beyond max_wrench -> zero, reason logged) -> allocation
-strategy (`allocator`: 'bounded-lsq' exact prioritized bounded least squares, or 'pseudo-inverse'
-with direction-keeping saturation) -> normalize to [-1, 1] (forward / reverse limit or thrust
-curve) -> Appendix A slew limiter on the wrench STAMP time -> thrusters/command and
-thrusters/achieved_wrench (B times the thrust of the slewed commands), both stamped with the wrench
-stamp: every wrench gives exactly one command with its stamp (the lockstep ack). A watchdog timer
-(`output_rate`) on the node clock publishes zeros stamped now() whenever DP is disabled, no wrench
-was ever received, or the last one is older than watchdog_timeout_s; this is also the lockstep ack
-while the controller is idle. While the watchdog still counts the last wrench as fresh but no
-wrench came for the previous clock tick (the controller waits for odometry after an ``ekf/reset``),
-the same timer republishes the last command stamped now() (on sim time only): every frame gets
-its ack and the lockstep does not stall (it used to wait ``lockstep_timeout_s`` of wall time per
-frame until the watchdog fired); the sim held that command until its ``command_timeout_s``
-anyway. The equations are in allocation.AllocationPipeline.
+dp/wrench -> validate (NaN / inf / beyond max_wrench -> zero, reason logged) -> allocation strategy
+(`allocator`: 'bounded-lsq' exact prioritized bounded least squares, or 'pseudo-inverse' with
+direction-keeping saturation) -> normalize to [-1, 1] (forward / reverse limit or thrust curve) ->
+Appendix A slew limiter on the wrench STAMP time -> thrusters/command and thrusters/achieved_wrench
+(B times the thrust of the slewed commands), both stamped with the wrench stamp: every wrench gives
+exactly one command with its stamp (the lockstep ack). A watchdog timer (`output_rate`) on the node
+clock publishes zeros stamped now() whenever DP is disabled, no wrench was ever received, or the
+last one is older than watchdog_timeout_s; this is also the lockstep ack while the controller is
+idle. On sim time the controller answers every odometry with a zero wrench while DP is off, which
+is acked here with zeros: then the timer stays silent while those wrenches come (one per tick), so
+the lockstep waits for the EKF and the controller in every frame. While the watchdog still counts
+the last wrench as fresh but no wrench came for the previous clock tick (the controller waits for
+odometry after an ``ekf/reset``), the same timer republishes the last command stamped now() (on sim
+time only): every frame gets its ack and the lockstep does not stall (it used to wait
+``lockstep_timeout_s`` of wall time per frame until the watchdog fired); the sim held that command
+until its ``command_timeout_s`` anyway. The equations are in allocation.AllocationPipeline.
 
 Thruster gate: service `thrusters/enable` (std_srvs/SetBool); while disabled every command is zero
 (wrenches are still acked, with zeros) and the slew state is reset; the state is published latched
@@ -267,6 +269,8 @@ class AllocatorNode(LeanNode):
             if self._wrench_late(prev, now.nanoseconds):
                 self._hold(now)
             return
+        if fresh and self._hold_acks and not self._input_paused(prev):
+            return  # DP off on sim time: the controller's zero wrench acks this frame
         if self.active:
             self.get_logger().warn('no wrench for watchdog_timeout_s: zero thrust')
             self.active = False
@@ -278,11 +282,17 @@ class AllocatorNode(LeanNode):
         so a tick that runs before this frame's wrench does not pre-empt it.)"""
         return (
             self._hold_acks
-            and prev_tick_ns is not None
-            and self.last_wrench_stamp_ns is not None
-            and self.last_wrench_stamp_ns < prev_tick_ns
+            and self._input_paused(prev_tick_ns)
             and self._last_u is not None
             and now_ns > self._last_out_ns
+        )
+
+    def _input_paused(self, prev_tick_ns) -> bool:
+        """No wrench stamped at or after the previous tick."""
+        return (
+            prev_tick_ns is not None
+            and self.last_wrench_stamp_ns is not None
+            and self.last_wrench_stamp_ns < prev_tick_ns
         )
 
     def _hold(self, now):

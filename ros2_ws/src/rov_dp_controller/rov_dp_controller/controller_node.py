@@ -1,7 +1,8 @@
 """DP controller node (ROS I/O only; the equations live in reference_model.py and laws/).
 
 Runs the selected DP law on EVERY odometry message while DP is enabled and publishes dp/wrench
-stamped with the odometry stamp (the lockstep ack chain of docs/architecture.md). Safety: setpoints
+stamped with the odometry stamp (the lockstep ack chain of docs/architecture.md; on simulated time
+a zero wrench while DP is off, which the allocator acks with zero thrust). Safety: setpoints
 that are non-finite, outside the workspace or carry a bad quaternion are rejected (old one kept);
 when odometry is older than odom_timeout_s (node time) the mode becomes 'stale' and no wrench is
 published, so the allocator watchdog zeroes thrust. The EKF's position alarm (its /diagnostics
@@ -138,6 +139,7 @@ FAULT_ALLOCATOR = 'bounded-lsq'
 FAULT_DOF_PRIORITY = [2, 2, 1, 1]
 FAULT_DEGRADED_PRIORITY = [1, 1, 1, 2]
 
+ZERO_WRENCH = np.zeros(4)
 ACHIEVED_MAX_AGE_S = 0.1  # an achieved wrench older than this is not used for anti-windup
 MAX_DT = 0.5  # a gap longer than this restarts the step instead of integrating it
 
@@ -341,6 +343,12 @@ class ControllerNode(LeanNode):
             self.get_logger().error(f'initial setpoint rejected: {e}')
 
         self.pub_wrench = self.create_publisher(WrenchStamped, c.TOPIC_WRENCH, c.QOS_COMMAND)
+        # On simulated time the lockstep ack runs through this node while DP is off as well: a
+        # zero wrench per odometry, which the allocator acks with zero thrust (allocator_node),
+        # so the sim waits for the EKF and this node in every frame, in one process or many
+        # (the allocator's idle timer used to ack alone, and across processes under CPU load the
+        # sim outran a lagging EKF). On system time (a real vehicle) nothing is published off.
+        self._chain_acks = bool(self.get_parameter('use_sim_time').value)
         self.pub_enabled = self.create_publisher(Bool, c.TOPIC_DP_ENABLED, c.QOS_LATCHED)
         self.pub_state = self.create_publisher(DiagnosticStatus, c.TOPIC_DP_STATE, c.QOS_LATCHED)
         self.pub_est = self.create_publisher(Float64MultiArray, c.TOPIC_DP_ESTIMATES, c.QOS_LATCHED)
@@ -681,6 +689,8 @@ class ControllerNode(LeanNode):
             self._auto_done = True
             self._engage(latch=False)
         if not self.enabled:
+            if self._chain_acks:  # a zero wrench: the allocator acks it (zero thrust, DP off)
+                self.pub_wrench.publish(cv.wrench_to_cdr(stamp_ns, ZERO_WRENCH))
             self._publish_state(t=t)
             return
         if self.mode == 'stale':

@@ -11,8 +11,7 @@ run after run: tests/graph/test_executor.py). Its callback order differs from th
 executors' (those run a node's /clock before its sensors, it runs them in arrival order); as
 the sim publishes a frame's sensors in the filter's same-stamp order (contract
 SENSOR_FUSION_ORDER), the closed loop is the same bit for bit all the same. A node in its own
-process (--multiprocess, ``ros2 run``) keeps the LeanExecutor
-(:func:`node_process_executor_kind`).
+process (--multiprocess, ``ros2 run``) runs on it too (:func:`node_process_executor_kind`).
 ``ROV_EXECUTOR`` =
 ``events`` | ``lean`` | ``stock`` chooses another one (e.g. to compare), and every script that
 spins nodes takes the same three names.
@@ -211,20 +210,22 @@ def default_executor_kind() -> str:
 
 
 #: the executor of a node in its own process (spin_node: --multiprocess, `ros2 run`)
-NODE_PROCESS_EXECUTOR = 'lean'
+NODE_PROCESS_EXECUTOR = 'events'
 
 
 def node_process_executor_kind() -> str:
-    """``ROV_EXECUTOR`` when set, else NODE_PROCESS_EXECUTOR. Measured (docs/results/graph.md):
-    with the EventsExecutor in every node process of --multiprocess, the EKF's sim-time output
-    fell behind the simulator under CPU load while DP was off (the allocator's zero command
-    acks those frames), a 2 sim-s odometry gap at the engage and ne_mean 1.65 m over 120 s
-    (0.054 m with the LeanExecutor in the same conditions); so node processes keep the
-    LeanExecutor, and the in-process suite, where the lockstep serializes every callback in one
-    queue, uses the EventsExecutor. That measurement predates the JIT warm-up at node start (the
-    first numba load then stalled the controller right at the engage); on a quiet machine with
-    it, the EventsExecutor in every node process gave 8.7x and ne_mean 0.044 m against 6.6x and
-    0.045 m (graph.md): a candidate default once it is re-measured under load."""
+    """``ROV_EXECUTOR`` when set, else NODE_PROCESS_EXECUTOR (the EventsExecutor, like the
+    in-process suite). Measured (docs/results/graph.md, scripts/graph_floor.py): the graph with
+    callbacks that do no work runs across processes at about 4x real time with the LeanExecutor
+    in every node process and at 12-20x with the EventsExecutor, and its real-time latency p99
+    halves; the suite itself goes about 1.5x faster. Node processes used to keep the
+    LeanExecutor because, with the EventsExecutor under CPU load, the EKF's sim-time output fell
+    behind the simulator while DP was off (a 2 sim-s odometry gap at the engage, ne_mean 1.65 m):
+    the allocator's idle timer acked those frames alone, so nothing held the sim back. On
+    simulated time the controller now answers every odometry with a zero wrench while DP is off
+    and the allocator acks that (controller_node, allocator_node): the lockstep waits for the EKF
+    in every frame. Ten 60-120 s runs beside one or two CPU hogs then gave ne_mean within 1 % of
+    the one-process run (docs/results/README.md)."""
     kind = os.environ.get('ROV_EXECUTOR', '').strip().lower()
     return kind if kind in EXECUTORS else NODE_PROCESS_EXECUTOR
 

@@ -503,7 +503,7 @@ def shutdown_nodes(nodes):
 
 def spin_node(node_factory, args=None):
     """Entry-point body for `ros2 run`: init, build the node, spin one single-threaded executor
-    (rov_msgs_py.executor.node_process_executor_kind: the LeanExecutor unless ROV_EXECUTOR)
+    (rov_msgs_py.executor.node_process_executor_kind: the EventsExecutor unless ROV_EXECUTOR)
     until Ctrl-C or SIGTERM, then ``on_shutdown()`` (e.g. zero thrust) while the context is still
     valid, destroy and shut down cleanly."""
     import rclpy
