@@ -131,7 +131,12 @@ def test_enable_latches_and_ack_chain(h):
     assert all(not np.any(cv.wrench_from_msg(w)[1]) for w in h.wrenches)
     stamps_w = {cv.stamp_to_ns(w.header.stamp) for w in h.wrenches}
     assert h.k * DT_NS in stamps_w and stamps_w <= {k * DT_NS for k in range(1, h.k + 1)}
-    assert stamps_w <= {cv.stamp_to_ns(m.header.stamp) for m in h.cmds}
+    stamps_u = [cv.stamp_to_ns(m.header.stamp) for m in h.cmds]
+    assert stamps_w <= set(stamps_u)
+    # and the idle timer stays silent while they come: one command per frame (the timer's
+    # zeros, stamped now, would be a second one), but for the first frames (before a wrench)
+    assert sum(1 for s in stamps_u if s not in stamps_w) <= 2
+    assert len(stamps_u) - len(set(stamps_u)) <= 2
     assert all(np.all(_u(m) == 0.0) for m in h.cmds)
     assert h.enabled and h.enabled[-1].data is False
     # enable latches the current estimate
