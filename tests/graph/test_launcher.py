@@ -58,6 +58,8 @@ def test_run_writes_report(tmp_path, multiprocess):
     assert len(r['psi_hat']) == 15
     assert 0.0 < r['ne_mean_m'] < 0.3
     assert 'shutdown: zero thrust commanded' in p.stderr
+    # the allocator's first commands (before DDS discovery has its node name) are obeyed
+    assert 'foreign publisher(s) on' not in p.stderr and 'ignored a ' not in p.stderr
     # the --trace CSV (written as the run goes) has every 10 Hz row and the controller's wrench
     rows = [ln.split(',') for ln in trace.read_text().splitlines()]
     head, rows = rows[0], rows[1:]

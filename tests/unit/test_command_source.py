@@ -26,6 +26,10 @@ def test_source_verdict():
     # names the allocator, but the graph has no allocator publishing (e.g. a replayed record)
     assert 'does not publish' in source_verdict(ALLOC, ALLOC, {'/rov/rogue'})
     assert source_verdict('', '', set()) is None  # check disabled
+    # a publisher whose node name is not discovered yet may be the allocator: its first
+    # commands pass; another sender's do not
+    assert source_verdict(ALLOC, ALLOC, {'/rov/rogue'}, unresolved=True) is None
+    assert 'not /rov/thrust_allocator' in source_verdict('/rov/rogue', ALLOC, set(), True)
 
 
 def test_command_names_its_sender():

@@ -351,15 +351,23 @@ def resolve_node_name(name: str, namespace: str) -> str:
     return namespace.rstrip('/') + '/' + name
 
 
-def source_verdict(source: str, expected: str, publishers) -> Optional[str]:
+#: the node name rmw_dds_common reports for a publisher whose participant's node information has
+#: not been discovered yet (for a few milliseconds after it appears)
+UNRESOLVED_NODE_NAME = '_NODE_NAME_UNKNOWN_'
+
+
+def source_verdict(source: str, expected: str, publishers, unresolved: bool = False):
     """CommandSource's decision (pure): None to accept a message that names ``source`` as its
     sender, else the reason. ``expected``: the trusted node's fully qualified name ('' = accept
-    all); ``publishers``: fully qualified names of the nodes the graph shows publishing."""
+    all); ``publishers``: fully qualified names of the nodes the graph shows publishing;
+    ``unresolved``: the graph also shows a publisher whose node name is not known yet, which may
+    be the expected node (a message naming it then passes: its first commands arrive before its
+    name, and ignoring them cost the lockstep a timeout at every start across processes)."""
     if not expected:
         return None
     if source != expected:
         return f'sent by {source or "an unnamed publisher"}, not {expected}'
-    if source not in publishers:
+    if source not in publishers and not unresolved:
         return f'claims to be {expected}, which does not publish on the topic'
     return None
 
@@ -378,7 +386,10 @@ class CommandSource:
     (``foreign``, refreshed at most every ``GRAPH_MIN_PERIOD_S`` when a message fails, and
     every ``GRAPH_PERIOD_S``, when a new foreign publisher also gets one warning). This guards
     against mistakes (a second allocator under another name, ``ros2 topic pub``, a test
-    script); a node that copies the name, or is named like the allocator, is not caught.
+    script); a node that copies the name, or is named like the allocator, is not caught. A
+    publisher whose node name the graph does not know yet (``UNRESOLVED_NODE_NAME``, the first
+    milliseconds after it appears) is neither warned about nor counted as foreign, and while one
+    is there a message naming the expected node passes.
     A re-started allocator (new gid, same name) passes at once. ``expected`` '' disables the
     check (every message passes)."""
 
@@ -396,6 +407,7 @@ class CommandSource:
         self.last_rejected_t = None  # time.monotonic() of it
         self.foreign = ()  # other publishers on the topic (fully qualified), last look-up
         self._publishers = frozenset()
+        self._unresolved = False
         self._graph_t = -math.inf
         self._warned = frozenset()
 
@@ -409,8 +421,10 @@ class CommandSource:
         names = set()
         for e in self._node.get_publishers_info_by_topic(self.topic):
             names.add(resolve_node_name(e.node_name, e.node_namespace or '/'))
-        self._publishers = frozenset(names)
-        self.foreign = tuple(sorted(names - {self.expected}))
+        unresolved = {n for n in names if UNRESOLVED_NODE_NAME in n}
+        self._unresolved = bool(unresolved)
+        self._publishers = frozenset(names - unresolved)
+        self.foreign = tuple(sorted(self._publishers - {self.expected}))
         new = set(self.foreign) - self._warned
         if new:
             self._node.get_logger().warning(
@@ -428,10 +442,10 @@ class CommandSource:
         now = time.monotonic()
         if now - self._graph_t >= self.GRAPH_PERIOD_S:
             self.refresh()
-        reason = source_verdict(source, self.expected, self._publishers)
+        reason = source_verdict(source, self.expected, self._publishers, self._unresolved)
         if reason and now - self._graph_t >= self.GRAPH_MIN_PERIOD_S:
             self.refresh()  # a publisher the last look-up did not know yet
-            reason = source_verdict(source, self.expected, self._publishers)
+            reason = source_verdict(source, self.expected, self._publishers, self._unresolved)
         if reason is None:
             self.accepted += 1
             return True
