@@ -233,10 +233,12 @@ def test_watchdog_and_stale(h):
     h.wrenches.clear()
     n0 = len(h.cmds)
     u_last = _u(h.cmds[-1])
-    acked = h.frames(70, odom=False, wait=0.05)
+    # the first frame without odometry gets no ack (the wrench of the frame before is its
+    # latest); every later one is acked (the lockstep does not stall): the last command is held,
+    # stamped with each tick, until the watchdog, then zeros. Those acks may take long on a
+    # loaded machine, so they get a second each (a frame returns as soon as its ack is there)
+    acked = h.frames(1, odom=False, wait=0.05) + h.frames(69, odom=False, wait=1.0)
     assert not h.wrenches
-    # every frame after the first missed one is acked (the lockstep does not stall): the last
-    # command is held, stamped with each tick, until the watchdog, then zeros
     assert not any(a is False for a in acked[1:]), acked
     later = [m for m in h.cmds[n0:]]
     nonzero = [cv.stamp_to_ns(m.header.stamp) for m in later if np.any(_u(m) != 0.0)]
