@@ -75,10 +75,13 @@ class TcpLineServer:
             self.clients = []
 
     def close(self):
+        # Stop accepting first: a client the accept thread takes after drop_clients() would
+        # stay open (its peer 'up') with no server left to close it. Connections still in the
+        # listen backlog are reset when the listening socket closes.
         self._stop.set()
-        self.drop_clients()
-        self._srv.close()
         self._thread.join(1.0)
+        self._srv.close()
+        self.drop_clients()
 
 
 class UdpLineSender:
