@@ -34,7 +34,12 @@ def test_kill_9_zero_thrust_respawn_and_hold(tmp_path, node):
     assert kill['zero_after_s'] is not None and kill['zero_after_s'] <= 0.5, kill
     texts = [e[2] for e in loss['events']]
     assert any(t.startswith('dp hold: holding') for t in texts), texts
-    hold = next(e for e in loss['events'] if e[2].startswith('dp hold'))
+    i_hold = next(i for i, t in enumerate(texts) if t.startswith('dp hold: holding'))
+    hold = loss['events'][i_hold]
+    # DP re-engages only after the plant has integrated zero thrust (a respawned allocator can be
+    # back within the sim's command timeout: the interlock in NodeLossResponse)
+    i_zero = next(i for i, t in enumerate(texts) if t.startswith('thrust zero'))
+    assert i_zero < i_hold, loss['events']
     back = next(e for e in loss['events'] if e[2] == f'node {node} respawned')
     # the respawned process imports, warms its kernels and (the EKF) waits for its first fixes:
     # real seconds, more on a loaded machine, so the bound is on the wall clock, and the sim

@@ -126,6 +126,7 @@ class OperatorNode(LeanNode):
         """The --multiprocess launcher's part: act through the ROS interfaces when a node process
         dies (NodeLossResponse) and measure the zero-thrust time on thrusters/applied."""
         self.node_loss = NodeLossResponse(self, policy)
+        self.node_loss.watch_applied = True
         self.create_subscription(
             JointState,
             c.TOPIC_THRUSTERS_APPLIED,
@@ -375,11 +376,18 @@ class NodeLossResponse:
       policy ``hold`` also ``dp/hold`` (retried until the controller has fresh odometry), which
       latches the current position as the setpoint (braking a moving vehicle). With ``off`` DP
       re-engages only by operator command (``rovctl dp on`` / ``rovctl hold``).
+    * neither re-engaging call goes out before ``thrusters/applied`` has shown zero thrust since
+      the loss (when something publishes it: the simulator does under the launcher). A
+      respawned allocator answers in about a second, and in lockstep the sim steps one frame
+      per ``lockstep_timeout_s`` meanwhile: without this, DP could be back before the plant had
+      integrated a single zero (the dead allocator's last command stays applied for at most
+      the sim's ``command_timeout_s``, then the plant gets zero in any case).
 
     Every step is logged and kept in ``events`` (sim time, wall time, text) for the report.
     """
 
     CALL_TIMEOUT_S = 1.0  # wall: a call to a dead (still discovered) server is abandoned
+    REENGAGE = ('thrusters on', 'dp hold')  # the calls that wait for zero thrust (see above)
     RETRY_S = 0.5
     GIVE_UP_S = 120.0
 
@@ -399,6 +407,10 @@ class NodeLossResponse:
         self.events = collections.deque(maxlen=200)
         self.sim_t = 0.0
         self.kills = []  # drills: dict(node, t_kill, wall_kill, t_zero, wall_zero)
+        self.watch_applied = False  # subscribed to thrusters/applied (enable_node_loss_response)
+        self.loss_t = None  # sim time of the last loss
+        self.zero_since_loss = True
+        self._waiting_logged = False
 
     def _log(self, text):
         wall = time.monotonic() - self.node._wall_start
@@ -407,6 +419,7 @@ class NodeLossResponse:
 
     def node_died(self, name: str):
         self.lost.add(name)
+        self.loss_t, self.zero_since_loss, self._waiting_logged = self.sim_t, False, False
         if name == c.NODE_CONTROLLER:  # its last latched dp/state no longer holds
             self.node.dp_state = dict(self.node.dp_state, mode='lost')
         self._log(f'node {name} died: thrusters gate off, DP off')
@@ -448,6 +461,8 @@ class NodeLossResponse:
             t, u, _, _ = cv.thruster_command_from_cdr(data)
         except cv.MessageError:
             return
+        if not self.zero_since_loss and t >= self.loss_t and not np.any(u):
+            self.zero_since_loss = True
         for k in self.kills:
             if k['t_zero'] is None and t >= k['t_kill'] and not np.any(u):
                 k['t_zero'] = t
@@ -483,8 +498,21 @@ class NodeLossResponse:
             self._log(f'{label}: gave up (no answer before its deadline)')
             self.queue.popleft()
             return
+        if label in self.REENGAGE and not self._zero_seen():
+            if not self._waiting_logged:
+                self._log(f'{label}: waiting for zero thrust on {c.TOPIC_THRUSTERS_APPLIED}')
+                self._waiting_logged = True
+            return
         if client.service_is_ready():
             self.pending = (action, client.call_async(req), now)
+
+    def _zero_seen(self) -> bool:
+        """Zero thrust applied since the loss, or nothing publishes thrusters/applied."""
+        return (
+            self.zero_since_loss
+            or not self.watch_applied
+            or self.node.count_publishers(c.TOPIC_THRUSTERS_APPLIED) == 0
+        )
 
     def summary(self) -> dict:
         keep = ('node', 't_kill', 't_zero', 'zero_after_s', 'zero_after_wall_s')
