@@ -126,7 +126,6 @@ class OperatorNode(LeanNode):
         """The --multiprocess launcher's part: act through the ROS interfaces when a node process
         dies (NodeLossResponse) and measure the zero-thrust time on thrusters/applied."""
         self.node_loss = NodeLossResponse(self, policy)
-        self.node_loss.watch_applied = True
         self.create_subscription(
             JointState,
             c.TOPIC_THRUSTERS_APPLIED,
@@ -407,7 +406,6 @@ class NodeLossResponse:
         self.events = collections.deque(maxlen=200)
         self.sim_t = 0.0
         self.kills = []  # drills: dict(node, t_kill, wall_kill, t_zero, wall_zero)
-        self.watch_applied = False  # subscribed to thrusters/applied (enable_node_loss_response)
         self.loss_t = None  # sim time of the last loss
         self.zero_since_loss = True
         self._waiting_logged = False
@@ -461,10 +459,12 @@ class NodeLossResponse:
             t, u, _, _ = cv.thruster_command_from_cdr(data)
         except cv.MessageError:
             return
-        if not self.zero_since_loss and t >= self.loss_t and not np.any(u):
+        if np.any(u):
+            return
+        if not self.zero_since_loss and t >= self.loss_t:
             self.zero_since_loss = True
         for k in self.kills:
-            if k['t_zero'] is None and t >= k['t_kill'] and not np.any(u):
+            if k['t_zero'] is None and t >= k['t_kill']:
                 k['t_zero'] = t
                 k['wall_zero'] = time.monotonic()
                 k['zero_after_s'] = t - k['t_kill']
@@ -508,11 +508,7 @@ class NodeLossResponse:
 
     def _zero_seen(self) -> bool:
         """Zero thrust applied since the loss, or nothing publishes thrusters/applied."""
-        return (
-            self.zero_since_loss
-            or not self.watch_applied
-            or self.node.count_publishers(c.TOPIC_THRUSTERS_APPLIED) == 0
-        )
+        return self.zero_since_loss or self.node.count_publishers(c.TOPIC_THRUSTERS_APPLIED) == 0
 
     def summary(self) -> dict:
         keep = ('node', 't_kill', 't_zero', 'zero_after_s', 'zero_after_wall_s')
