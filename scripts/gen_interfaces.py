@@ -104,7 +104,7 @@ def generate() -> str:
                     lines.append(f'| service | `{srv}` | {", ".join(types)} | |')
             lines += ['', '| parameter | value | range | description |', '|---|---|---|---|']
             for spec in n.params.specs:
-                rng = spec.descriptor().additional_constraints
+                rng = spec.constraints()
                 if spec.read_only:
                     rng = (rng + '; ' if rng else '') + 'read-only'
                 lines.append(

@@ -20,7 +20,7 @@ import time
 
 import cli_common as cli
 
-from rov_bringup import live, mission, suite, supervisor
+from rov_bringup import config_check, live, mission, suite, supervisor
 from rov_msgs_py import contract as c
 
 #: the node processes the launcher restarts (the sim is the vehicle: its death ends the run)
@@ -227,31 +227,24 @@ def main(argv=None) -> int:
         if not os.path.exists(f):
             print(f'parameter file not found: {f}', file=sys.stderr)
             return 2
-    # the sim starts paused and is released once the operator has discovered the services it
-    # needs, so that the scenario's actions happen at their sim times in one process or many
-    per_node = suite.scenario_overrides(
+    per_node = suite.run_overrides(
         scenario,
         noise=a.noise,
         seed=a.seed,
         speed=a.speed,
         controller=a.controller,
-        extra={
-            c.NODE_SIM: dict(
-                {'paused': True},
-                **({'plant': a.plant} if a.plant else {}),
-                **({'publish_applied_thrust': True} if a.multiprocess else {}),
-                **({'faults': list(a.faults)} if a.faults else {}),
-                **({'publish_thruster_health': True} if a.thruster_health else {}),
-            ),
-            # the 6-DOF plant has thruster lag, deadband and
-            # a thrust curve: so has the allocator's model
-            c.NODE_ALLOCATOR: (
-                {'thruster_lag_model': True, 'thrust_curve': 'vehicle'}
-                if a.plant == '6dof'
-                else {'thruster_lag_model': False}
-            ),
-        },
+        plant=a.plant,
+        multiprocess=a.multiprocess,
+        faults=a.faults,
+        thruster_health=a.thruster_health,
     )
+    names = suite.run_node_names(record=bool(a.record))
+    problems = suite.check_parameters(per_node, extra, names, a.namespace, scenario.name)
+    if problems:  # no node runs on a value that was asked for and refused
+        for line in problems:
+            print(f'[launch] {line}', file=sys.stderr, flush=True)
+        return 2
+    extra = config_check.normalized_copies(extra, names, a.namespace)
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -390,6 +383,7 @@ def main(argv=None) -> int:
         if sup is not None:
             suite.stop_children(sup.procs())
         s.close()
+        config_check.remove(extra)
     return exit_code
 
 

@@ -110,6 +110,63 @@ def test_bad_arguments_exit_with_usage():
     assert p.returncode == 2
 
 
+BAD_PARAMS = {
+    'out-of-range': 'max_wrench: [1.0e6, 1.0e6, 1.0e6, 1.0e6]',
+    'yaml-syntax': 'K1: [0.5, 0.5',
+    'wrong-type': 'K1: "fast"',
+    'unknown-parameter': 'K11: [1.0, 1.0, 1.0, 1.0]',
+}
+
+
+@pytest.mark.parametrize('case', [*BAD_PARAMS, 'unknown-node'])
+@pytest.mark.parametrize('multiprocess', [False, True], ids=['one-process', 'multiprocess'])
+def test_a_bad_params_file_stops_the_launch(tmp_path, case, multiprocess):
+    """--params with a value that cannot be used: exit 2, one line on stderr naming the file,
+    the key and why, and no node started (nothing on stdout, no report)."""
+    node = 'dp_controler' if case == 'unknown-node' else 'dp_controller'
+    line = BAD_PARAMS.get(case, 'K1: [1.0, 1.0, 1.0, 1.0]')
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(f'/**/{node}:\n  ros__parameters:\n    {line}\n')
+    rep = tmp_path / 'r.json'
+    cmd = _launch(rep, 97, '--duration', '5', '--params', str(bad))
+    cmd += ['--multiprocess'] if multiprocess else []
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=_env(97))
+    assert p.returncode == 2, p.stdout + p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(bad) in lines[0], p.stderr
+    assert p.stdout == '' and not rep.exists()
+
+
+def test_integer_lists_are_accepted(tmp_path):
+    """K1: [1, 1, 1, 10], as a ROS user writes it: the run starts and uses it."""
+    ok = tmp_path / 'ints.yaml'
+    ok.write_text('/**/dp_controller:\n  ros__parameters:\n    K1: [1, 1, 1, 10]\n')
+    rep = tmp_path / 'r.json'
+    cmd = _launch(rep, 96, '--duration', '8', '--quiet', '--params', str(ok))
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=240, env=_env(96))
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    assert '[ERROR]' not in p.stdout + p.stderr
+    assert json.loads(rep.read_text())['sim_time_s'] >= 8.0 - 1e-6
+
+
+def test_a_node_process_refuses_a_bad_value(tmp_path):
+    """What `ros2 run rov_dp_controller controller_node --ros-args --params-file F` does with
+    a value outside its declaration, and with a file rcl cannot parse: exit 2, one line."""
+    for text in ('max_wrench: [1.0e6, 1.0e6, 1.0e6, 1.0e6]', 'K1: [0.5, 1]\n    K2: [1, 2.0]'):
+        bad = tmp_path / 'bad.yaml'
+        bad.write_text(f'/**/dp_controller:\n  ros__parameters:\n    {text}\n')
+        cmd = [sys.executable, '-c', 'from rov_dp_controller.controller_node import main; main()']
+        cmd += ['--ros-args', '-r', '__ns:=/refuse', '--params-file', str(bad)]
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=_env(95))
+        assert p.returncode == 2, p.stdout + p.stderr
+        # one line of ours (rcl logs its own "[rcl]: Failed to parse" before it)
+        errors = [
+            ln for ln in p.stderr.splitlines() if ln.startswith('[ERROR] ') and '[rcl]' not in ln
+        ]
+        assert len(errors) == 1, p.stderr
+        assert 'max_wrench' in errors[0] or 'Sequence should be of same type' in errors[0]
+
+
 #: each scenario's own length (sim-s; docs/results: table1 and pe for the paper runs, table2 /
 #: reproduce for the field ones); station-keeping: until Ctrl-C (0)
 SCENARIO_LENGTH_S = {

@@ -353,23 +353,78 @@ def test_gain_change_resets_the_estimates_bounds_change_clamps_them(graph):
     law.reset()
 
 
-def test_inconsistent_configured_bounds_fall_back_to_the_defaults(graph):
-    """At start-up a configured psi_lo above psi_hi is refused as a pair: both defaults."""
+def test_inconsistent_configured_bounds_stop_the_start(graph):
+    """At start-up a configured psi_lo above psi_hi is refused as a pair: the node does not
+    start (ParamConfigError names the node, the pair, the values and why); no default in its
+    place."""
     from rov_dp_controller.controller_node import ControllerNode
     from rov_dp_controller.laws.adaptive_backstepping import PSI_HI_DEFAULT, PSI_LO_DEFAULT
+    from rov_msgs_py.node_utils import ParamConfigError
 
     bad_lo = list(PSI_LO_DEFAULT)
     bad_lo[2] = PSI_HI_DEFAULT[2] + 1.0
-    # its own namespace and no global arguments: no clash with the suite's controller
+    with pytest.raises(ParamConfigError, match=r'/startup_check/dp_controller: .*psi_lo,psi_hi'):
+        # its own namespace and no global arguments: no clash with the suite's controller
+        ControllerNode(
+            namespace='/startup_check',
+            use_global_arguments=False,
+            start_parameter_services=False,
+            parameter_overrides=[Parameter('psi_lo', value=bad_lo)],
+        )
+
+
+@pytest.mark.parametrize(
+    'name, value, reason',
+    [
+        ('max_wrench', [1.0e6] * 4, 'above the maximum 100000.0'),
+        ('K1', 'fast', 'Wrong parameter type|must be'),
+        ('odom_timeout_s', 0.0, 'out of range|below'),
+    ],
+)
+def test_a_refused_configured_value_stops_the_start(graph, name, value, reason):
+    """A configured value that fails its declaration raises ParamConfigError: one line with
+    the node, the parameter, the value and the reason."""
+    from rov_dp_controller.controller_node import ControllerNode
+    from rov_msgs_py.node_utils import ParamConfigError
+
+    with pytest.raises(ParamConfigError) as e:
+        ControllerNode(
+            namespace='/startup_check',
+            use_global_arguments=False,
+            start_parameter_services=False,
+            parameter_overrides=[Parameter(name, value=value)],
+        )
+    line = str(e.value)
+    assert '\n' not in line and line.startswith('/startup_check/dp_controller: parameter ' + name)
+    assert re.search(reason, line), line
+
+
+def test_integers_where_doubles_are_declared(graph):
+    """K1: [1, 1, 1, 10] as a ROS user writes it: taken as doubles, at start-up and at run
+    time (ros2 param set with integers)."""
+    from rov_dp_controller.controller_node import ControllerNode
+
     n = ControllerNode(
         namespace='/startup_check',
         use_global_arguments=False,
         start_parameter_services=False,
-        parameter_overrides=[Parameter('psi_lo', value=bad_lo)],
+        parameter_overrides=[
+            Parameter('K1', value=[1, 1, 1, 10]),
+            Parameter('engage_brake_s', value=3),
+        ],
     )
     try:
-        assert n.params['psi_lo'] == list(PSI_LO_DEFAULT)
-        assert n.params['psi_hi'] == list(PSI_HI_DEFAULT)
-        assert np.array_equal(n.law.psi_lo, PSI_LO_DEFAULT)
+        assert n.params['K1'] == [1.0, 1.0, 1.0, 10.0]
+        assert all(isinstance(v, float) for v in n.params['K1'])
+        assert n.params['engage_brake_s'] == 3.0
+        assert n.get_parameter('K1').type_ == Parameter.Type.DOUBLE_ARRAY
     finally:
         n.destroy_node()
+    s, probe = graph
+    old = list(_get(s, probe, c.NODE_CONTROLLER, 'K2'))
+    try:
+        r = _set(s, probe, c.NODE_CONTROLLER, 'K2', [30, 30, 90, 1])
+        assert r.successful, r.reason
+        assert list(_get(s, probe, c.NODE_CONTROLLER, 'K2')) == [30.0, 30.0, 90.0, 1.0]
+    finally:
+        assert _set(s, probe, c.NODE_CONTROLLER, 'K2', old).successful

@@ -2,8 +2,8 @@
 # setting, the frames and the bench checklist). Used with
 #     ./scripts/run --vehicle bridge --bridge-config ros2_ws/src/rov_bridge/config/bridge.yaml
 # Every parameter is declared with a range/choices in bridge_node.py; a bad value is rejected
-# with a reason and the default is used. Transports: tcp://HOST:PORT (client), udp://HOST:PORT
-# (listener), a serial device path (8N1 at <input>.baud) or a pyserial URL; '' = not connected.
+# with a reason: at start-up the launch stops (exit 2), at run time the old value stays.
+# Transports: tcp://HOST:PORT (client), udp://HOST:PORT (listener), a serial device path (8N1 at <input>.baud) or a pyserial URL; '' = not connected.
 /**/bridge:
   ros__parameters:
     # ---- thrusters: IMC SetThrusterActuation (id 301) frames, or PWM microseconds ----------

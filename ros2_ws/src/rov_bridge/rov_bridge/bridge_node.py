@@ -242,6 +242,11 @@ def _dvl_sigma_check(v):
 CROSS_CHECKS = [CrossCheck(('dvl.min_sigma', 'dvl.max_sigma'), _dvl_sigma_check)]
 
 
+def param_schema():
+    """(specs, cross checks) of the node's parameters, for the launcher's check."""
+    return param_specs(), CROSS_CHECKS
+
+
 class InputStats:
     def __init__(self):
         self.received = 0

@@ -152,6 +152,22 @@ def run(a) -> int:
         if not os.path.exists(f):
             print(f'parameter file not found: {f}', file=sys.stderr)
             return 2
+    from rov_bringup import config_check, suite
+
+    names = [n for n, _, _ in NODES] + ([c.NODE_RECORDER] if getattr(a, 'record', None) else [])
+    override = suite.write_override_file(overrides(), use_sim_time=False)
+    try:
+        user = [os.path.abspath(cfg)] + extra
+        problems = config_check.check_run(
+            param_files(cfg, override, extra), names, a.namespace, user_files=user
+        )
+    finally:
+        os.unlink(override)
+    if problems:  # no node runs on a value that was asked for and refused
+        for line in problems:
+            print(f'[launch] {line.replace(override, "bridge run overrides")}', file=sys.stderr)
+        return 2
+    cfg_copy, *extra = config_check.normalized_copies([cfg] + extra, names, a.namespace)
     if a.domain_id is not None:
         os.environ['ROS_DOMAIN_ID'] = str(a.domain_id)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -166,7 +182,7 @@ def run(a) -> int:
     signal.signal(signal.SIGTERM, _on_signal)
     signal.signal(signal.SIGINT, _on_signal)
     s = BridgeSuite(
-        cfg,
+        cfg_copy,
         namespace=a.namespace,
         extra_param_files=extra,
         skip_nodes=[n for n, _, _ in NODES] if a.multiprocess else (),
@@ -184,8 +200,6 @@ def run(a) -> int:
     t0 = time.monotonic()
     try:
         if a.multiprocess:
-            from rov_bringup import suite
-
             for name, module, _cls in NODES:
                 cmd = [sys.executable, '-c', f'from {module} import main; main()'] + suite.ros_args(
                     a.namespace, s.param_files
@@ -235,4 +249,5 @@ def run(a) -> int:
         stop_children(children)
         mon.node.destroy_node()
         s.close()
+        config_check.remove([cfg_copy] + extra)
     return code

@@ -51,6 +51,14 @@ def status_line(st: dict) -> str:
     )
 
 
+SPECS = [Param('status_period_s', 1.0, 'sim seconds between status lines', lo=0.05, hi=3600.0)]
+
+
+def param_schema():
+    """(specs, cross checks) of the node's parameters, for the launcher's check."""
+    return SPECS, []
+
+
 class OperatorNode(LeanNode):
     def __init__(
         self,
@@ -64,14 +72,7 @@ class OperatorNode(LeanNode):
         # it works on message stamps, so it needs no /clock subscription of its own
         kwargs.setdefault('parameter_overrides', [Parameter('use_sim_time', value=False)])
         super().__init__(c.NODE_OPERATOR, **kwargs)
-        self.params = ParamSet(
-            self,
-            [
-                Param(
-                    'status_period_s', 1.0, 'sim seconds between status lines', lo=0.05, hi=3600.0
-                ),
-            ],
-        )
+        self.params = ParamSet(self, SPECS)
         self.scenario = scenario
         self.duration_s = float(duration_s)
         self.print_status = print_status

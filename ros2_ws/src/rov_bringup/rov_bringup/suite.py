@@ -60,6 +60,76 @@ def scenario_overrides(
     return per_node
 
 
+def run_overrides(
+    scenario: mission.Scenario,
+    noise: Optional[str] = None,
+    seed: int = 1,
+    speed: float = 1.0,
+    controller: Optional[str] = None,
+    plant: Optional[str] = None,
+    multiprocess: bool = False,
+    faults=(),
+    thruster_health: bool = False,
+) -> dict:
+    """Per-node parameter overrides of a ``scripts/run`` of ``scenario`` (scenario_overrides
+    plus what the launcher's options add). The sim starts paused: the launcher releases it once
+    the operator has discovered the services it needs, so that the scenario's actions happen at
+    their sim times in one process or many."""
+    sim = {'paused': True}
+    if plant:
+        sim['plant'] = plant
+    if multiprocess:
+        sim['publish_applied_thrust'] = True
+    if faults:
+        sim['faults'] = list(faults)
+    if thruster_health:
+        sim['publish_thruster_health'] = True
+    # the 6-DOF plant has thruster lag, deadband and a thrust curve: so has the allocator's model
+    alloc = (
+        {'thruster_lag_model': True, 'thrust_curve': 'vehicle'}
+        if plant == '6dof'
+        else {'thruster_lag_model': False}
+    )
+    return scenario_overrides(
+        scenario,
+        noise=noise,
+        seed=seed,
+        speed=speed,
+        controller=controller,
+        extra={c.NODE_SIM: sim, c.NODE_ALLOCATOR: alloc},
+    )
+
+
+def run_node_names(record: bool = False) -> List[str]:
+    """The nodes of a simulated run: the operator and NODES (and the recorder)."""
+    return [c.NODE_OPERATOR] + [n for n, _, _ in NODES] + ([c.NODE_RECORDER] if record else [])
+
+
+def check_parameters(
+    per_node: dict,
+    user_files=(),
+    names=None,
+    namespace: str = c.DEFAULT_NAMESPACE,
+    label: str = 'run',
+) -> List[str]:
+    """Every problem of what a run's parameter files would give its nodes: the packages' YAML
+    files, ``per_node`` (the generated overrides, named "<label> overrides" in the lines) and
+    the operator's ``user_files`` (rov_bringup.config_check). [] = all good."""
+    from rov_bringup import config_check
+
+    override = write_override_file(per_node)
+    try:
+        lines = config_check.check_run(
+            config_files() + [override] + list(user_files),
+            names or run_node_names(),
+            namespace,
+            user_files=user_files,
+        )
+    finally:
+        os.unlink(override)
+    return [ln.replace(override, f'{label} overrides') for ln in lines]
+
+
 def write_override_file(per_node: dict, use_sim_time: bool = True) -> str:
     doc = {'/**': {'ros__parameters': {'use_sim_time': bool(use_sim_time)}}}
     for name, p in per_node.items():

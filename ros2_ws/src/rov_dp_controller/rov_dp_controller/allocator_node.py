@@ -93,6 +93,11 @@ def _specs():
     # fmt: on
 
 
+def param_schema():
+    """(specs, cross checks) of the node's parameters, for the launcher's check."""
+    return _specs(), []
+
+
 class AllocatorNode(LeanNode):
     def __init__(self, **kwargs):
         super().__init__(c.NODE_ALLOCATOR, **kwargs)

@@ -283,6 +283,18 @@ def _composite_paper_only(values):
     return None
 
 
+CROSS_CHECKS = [
+    CrossCheck(('psi_lo', 'psi_hi'), _below('psi_lo', 'psi_hi')),
+    CrossCheck(('workspace_min', 'workspace_max'), _below('workspace_min', 'workspace_max')),
+    CrossCheck(('composite_gain', 'disturbance_model'), _composite_paper_only),
+]
+
+
+def param_schema():
+    """(specs, start-up cross checks) of the node's parameters, for the launcher's check."""
+    return _specs(), CROSS_CHECKS
+
+
 class ControllerNode(LeanNode):
     def __init__(self, **kwargs):
         super().__init__(c.NODE_CONTROLLER, **kwargs)
@@ -308,12 +320,8 @@ class ControllerNode(LeanNode):
             self,
             _specs(),
             on_change=self._on_param,
-            cross_checks=[
-                CrossCheck(('psi_lo', 'psi_hi'), _below('psi_lo', 'psi_hi')),
-                CrossCheck(
-                    ('workspace_min', 'workspace_max'), _below('workspace_min', 'workspace_max')
-                ),
-                CrossCheck(('composite_gain', 'disturbance_model'), _composite_paper_only),
+            cross_checks=CROSS_CHECKS
+            + [
                 # the configured setpoint is checked below (rejected: no target until one is set)
                 CrossCheck(
                     ('setpoint', 'workspace_min', 'workspace_max'),

@@ -438,6 +438,15 @@ class UsblLock:
     d2_max: float = float('nan')  # the largest pairwise d2 of the last full-window check
 
 
+def extra_states_reason(extra_states: str, process_model: str) -> Optional[str]:
+    """Why these extra states do not go with this process model, or None."""
+    if extra_states == EXTRA_CURRENT and process_model != MODEL_AIDED:
+        return 'extra_states "current_force" needs process_model "model-aided"'
+    if extra_states == EXTRA_BIAS and process_model != KINEMATIC:
+        return 'extra_states "ned_velocity_bias" needs process_model "kinematic"'
+    return None
+
+
 class DpEkf(ExtendedKalmanFilter):
     """The suite's navigation filter on filterpy's ExtendedKalmanFilter (see module docstring).
 
@@ -499,10 +508,9 @@ class DpEkf(ExtendedKalmanFilter):
             raise ValueError(
                 f'extra_states must be one of {list(EXTRA_STATES)}, got "{extra_states}"'
             )
-        if extra_states == EXTRA_CURRENT and process_model != MODEL_AIDED:
-            raise ValueError('extra_states "current_force" needs process_model "model-aided"')
-        if extra_states == EXTRA_BIAS and process_model != KINEMATIC:
-            raise ValueError('extra_states "ned_velocity_bias" needs process_model "kinematic"')
+        reason = extra_states_reason(extra_states, process_model)
+        if reason:
+            raise ValueError(reason)
         self.process_model = process_model
         self.extra_states = extra_states
         self.model = None

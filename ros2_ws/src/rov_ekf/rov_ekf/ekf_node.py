@@ -51,11 +51,12 @@ from rov_ekf.ekf import (
     USBL,
     DpEkf,
     default_gate,
+    extra_states_reason,
 )
 from rov_ekf.ekf import warm_up as warm_up_kernels
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert
-from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, Throttle, spin_node
+from rov_msgs_py.node_utils import CrossCheck, LeanNode, Param, ParamSet, Throttle, spin_node
 
 #: std_srvs/Trigger: reset the filter (re-initializes on the next USBL + compass).
 
@@ -177,6 +178,18 @@ SPECS = [
     Param('max_future_s', 0.5, 'sensor stamps further than this ahead of the node clock are '
           'dropped (0 disables the check)', lo=0.0, hi=3600.0),
 ] + _sensor_specs()
+
+CROSS_CHECKS = [
+    CrossCheck(
+        ('extra_states', 'process_model'),
+        lambda v: extra_states_reason(v['extra_states'], v['process_model']),
+    )
+]
+
+
+def param_schema():
+    """(specs, cross checks) of the node's parameters, for the launcher's check."""
+    return SPECS, CROSS_CHECKS
 # fmt: on
 
 
@@ -202,7 +215,7 @@ def timer_period_s(rate_hz: float) -> float:
 class EkfNode(LeanNode):
     def __init__(self, **kwargs):
         super().__init__(c.NODE_EKF, **kwargs)
-        self.params = ParamSet(self, SPECS, on_change=self._on_param)
+        self.params = ParamSet(self, SPECS, on_change=self._on_param, cross_checks=CROSS_CHECKS)
         p = self.params
         vehicle = None
         extra = p['extra_states']
@@ -226,11 +239,7 @@ class EkfNode(LeanNode):
             kw['extra_sigma'] = p['extra_states_sigma']
         if p['extra_states_init_sigma'] > 0.0:
             kw['init_extra_sigma'] = p['extra_states_init_sigma']
-        try:
-            self.ekf = DpEkf(**base, extra_states=extra, **kw)
-        except ValueError as e:
-            self.get_logger().error(f'bad filter configuration ({e}); using extra_states none')
-            self.ekf = DpEkf(**base)
+        self.ekf = DpEkf(**base, extra_states=extra, **kw)
         for s in SENSORS:
             self._configure_sensor(s)
         self._configure_recovery()

@@ -29,8 +29,12 @@ scalars, read_only where asked) and validates every set at run time (``set_param
    set already readable through ``params[name]``. ``on_change`` must not fail: anything that
    can fail belongs in a ``validator`` or a ``CrossCheck``.
 
-At start-up a configured value that fails its check falls back to the default, and the
-parameters of a failing ``CrossCheck`` fall back to their defaults (an error is logged).
+At start-up a configured value that fails its check, or a failing start-up ``CrossCheck``,
+raises :class:`ParamConfigError` (one line: node, parameter, value, reason): a node never runs
+on a value that was asked for and refused, nor on a default in its place. ``spin_node`` prints
+that line and exits 2. Integers where a double is declared are taken as doubles, at start-up
+and at run time (``params.coerce``). The declarations themselves (``Param``, ``CrossCheck``)
+and the check of a whole run's parameter files live in the pure ``rov_msgs_py.params``.
 """
 
 import contextlib
@@ -39,7 +43,6 @@ import math
 import os
 import re
 import time
-from dataclasses import dataclass
 from typing import Any, Callable, Optional, Sequence
 
 from rcl_interfaces.msg import (
@@ -55,121 +58,43 @@ from rclpy.exceptions import (
 )
 from rclpy.parameter import Parameter
 
-
-@dataclass
-class Param:
-    name: str
-    default: Any
-    description: str
-    lo: Optional[float] = None
-    hi: Optional[float] = None
-    length: Optional[int] = None  # for arrays: required length (None = any >= 1)
-    choices: Optional[Sequence[str]] = None
-    read_only: bool = False
-    validator: Optional[Callable[[Any], Optional[str]]] = None  # returns a reason or None
-
-    def check(self, value) -> Optional[str]:
-        """None if the value is acceptable, else the reason."""
-        d = self.default
-        if isinstance(d, bool):
-            if not isinstance(value, bool):
-                return f'{self.name} must be a bool'
-        elif isinstance(d, (int, float)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                return f'{self.name} must be a number'
-            if not math.isfinite(float(value)):
-                return f'{self.name} must be finite, got {value}'
-            if isinstance(d, int) and not isinstance(value, int):
-                return f'{self.name} must be an integer'
-            r = self._range_reason(float(value))
-            if r:
-                return r
-        elif isinstance(d, str):
-            if not isinstance(value, str):
-                return f'{self.name} must be a string'
-            if self.choices is not None and value not in self.choices:
-                return f'{self.name} must be one of {list(self.choices)}, got "{value}"'
-        elif isinstance(d, (list, tuple)):
-            try:
-                vals = list(value)
-            except TypeError:
-                return f'{self.name} must be a list'
-            if self.length is not None and len(vals) != self.length:
-                return f'{self.name} needs {self.length} values, got {len(vals)}'
-            if len(vals) == 0:
-                return f'{self.name} must not be empty'
-            if d and isinstance(d[0], (int, float)) and not isinstance(d[0], bool):
-                for v in vals:
-                    if isinstance(v, bool) or not isinstance(v, (int, float)):
-                        return f'{self.name} must hold numbers'
-                    if not math.isfinite(float(v)):
-                        return f'{self.name} must be finite, got {vals}'
-                    r = self._range_reason(float(v))
-                    if r:
-                        return r
-        if self.validator is not None:
-            return self.validator(value)
-        return None
-
-    def _range_reason(self, v: float) -> Optional[str]:
-        if self.lo is not None and v < self.lo:
-            return f'{self.name}: {v} is below the minimum {self.lo}'
-        if self.hi is not None and v > self.hi:
-            return f'{self.name}: {v} is above the maximum {self.hi}'
-        return None
-
-    def descriptor(self) -> ParameterDescriptor:
-        desc = ParameterDescriptor(
-            name=self.name, description=self.description, read_only=self.read_only
-        )
-        rng = []
-        if self.lo is not None or self.hi is not None:
-            rng.append(
-                f'[{self.lo if self.lo is not None else "-inf"}, '
-                f'{self.hi if self.hi is not None else "inf"}]'
-            )
-        if self.length is not None:
-            rng.append(f'{self.length} values')
-        if self.choices is not None:
-            rng.append('one of ' + ', '.join(self.choices))
-        desc.additional_constraints = '; '.join(rng)
-        d = self.default
-        if isinstance(d, float) and self.lo is not None and self.hi is not None:
-            desc.floating_point_range = [
-                FloatingPointRange(from_value=float(self.lo), to_value=float(self.hi), step=0.0)
-            ]
-        elif (
-            isinstance(d, int)
-            and not isinstance(d, bool)
-            and self.lo is not None
-            and self.hi is not None
-        ):
-            desc.integer_range = [
-                IntegerRange(from_value=int(self.lo), to_value=int(self.hi), step=1)
-            ]
-        return desc
+from rov_msgs_py.params import CrossCheck, Param, coerce, plain  # noqa: F401 (re-exported)
 
 
-@dataclass
-class CrossCheck:
-    """A check over several parameters of one ParamSet.
+def descriptor(spec: Param) -> ParameterDescriptor:
+    """The rclpy ParameterDescriptor of a Param: description, read_only, the range in words
+    (additional_constraints) and, for a scalar with both bounds, the numeric range."""
+    desc = ParameterDescriptor(
+        name=spec.name, description=spec.description, read_only=spec.read_only
+    )
+    desc.additional_constraints = spec.constraints()
+    d = spec.default
+    if isinstance(d, float) and spec.lo is not None and spec.hi is not None:
+        desc.floating_point_range = [
+            FloatingPointRange(from_value=float(spec.lo), to_value=float(spec.hi), step=0.0)
+        ]
+    elif (
+        isinstance(d, int)
+        and not isinstance(d, bool)
+        and spec.lo is not None
+        and spec.hi is not None
+    ):
+        desc.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi), step=1)]
+    return desc
 
-    ``check(values)`` gets the staged full set (name -> value: the current values with the ones
-    being set) and returns None if it is consistent, else the reason. It runs when any of
-    ``names`` is being set, and once at start-up on the configured values, where a failure
-    logs an error and ``names`` fall back to their defaults (``at_start=False``: not checked at
-    start-up, the node deals with the configured values itself)."""
 
-    names: Sequence[str]
-    check: Callable[[dict], Optional[str]]
-    at_start: bool = True
+class ParamConfigError(ValueError):
+    """A configured value (parameter file, ``-p``, overrides) that fails its declaration or a
+    start-up cross check: the node does not start. ``str()`` is one line naming the node, the
+    parameter, the value and why."""
+
+    def __init__(self, node: str, name: str, value, reason: str):
+        self.node, self.name, self.value, self.reason = node, name, value, reason
+        super().__init__(f'{node}: parameter {name} = {value!r}: {reason}')
 
 
-def _plain(v):
-    """A parameter value as ParamSet stores it (arrays as lists)."""
-    if isinstance(v, (list, tuple)) or hasattr(v, 'tolist'):
-        return list(v)
-    return v
+def _one_line(e: Exception) -> str:
+    return ' '.join(str(e).split())
 
 
 class ParamSet:
@@ -195,23 +120,29 @@ class ParamSet:
                 raise ValueError(f'CrossCheck names undeclared parameters {unknown}')
         self._values = {}
         defaults = {}
+        fqn = node.get_fully_qualified_name()
+        overrides = getattr(node, '_parameter_overrides', {})
         for s in specs:
             default = list(s.default) if isinstance(s.default, tuple) else s.default
             defaults[s.name] = default
+            if s.name in overrides:  # integers where doubles are declared: the doubles
+                v0 = plain(overrides[s.name].value)
+                v1 = coerce(s, v0)
+                reason = s.check(v1)  # before rclpy's declaration: the reason in our words
+                if reason:
+                    raise ParamConfigError(fqn, s.name, v1, reason)
+                if v1 is not v0:
+                    overrides[s.name] = Parameter(s.name, value=v1)
             try:
-                p = node.declare_parameter(s.name, default, s.descriptor())
+                p = node.declare_parameter(s.name, default, descriptor(s))
             except (InvalidParameterValueException, InvalidParameterTypeException) as e:
-                node.get_logger().error(
-                    f'parameter {s.name}: the configured value is invalid ({e}); '
-                    f'using the default {default}'
-                )
-                p = node.declare_parameter(s.name, default, s.descriptor(), ignore_override=True)
-            v = p.value
+                v = overrides[s.name].value if s.name in overrides else default
+                raise ParamConfigError(fqn, s.name, plain(v), _one_line(e)) from None
+            v = plain(p.value)
             reason = s.check(v)
             if reason:
-                node.get_logger().error(f'parameter {reason}; using default {default}')
-                v = default
-            self._values[s.name] = _plain(v)
+                raise ParamConfigError(fqn, s.name, v, reason)
+            self._values[s.name] = v
         for cc in self._cross:
             if not cc.at_start:
                 continue
@@ -219,12 +150,9 @@ class ParamSet:
                 raise ValueError(f'the defaults of {list(cc.names)} fail their own check')
             reason = cc.check(dict(self._values))
             if reason:
-                node.get_logger().error(
-                    f'parameters {list(cc.names)}: {reason}; using the '
-                    'defaults ' + ', '.join(f'{n}={defaults[n]}' for n in cc.names)
+                raise ParamConfigError(
+                    fqn, ','.join(cc.names), [self._values[n] for n in cc.names], reason
                 )
-                for n in cc.names:
-                    self._values[n] = _plain(defaults[n])
         node.add_pre_set_parameters_callback(self._log_descriptor_rejection)
         node.add_on_set_parameters_callback(self._validate)
         node.add_post_set_parameters_callback(self._apply)
@@ -244,9 +172,11 @@ class ParamSet:
     def _log_descriptor_rejection(self, params):
         """Pre-set callback. rclpy checks each value against its descriptor (read-only, type,
         range) and refuses an undeclared name before the on-set callback runs, and returns
-        that rejection without any log line: log it here (with rclpy's reason). The list passes
-        unchanged."""
+        that rejection without any log line: log it here (with rclpy's reason). Integers set
+        where doubles are declared (``ros2 param set K1 "[1, 1, 1, 10]"``) pass on as doubles;
+        the list passes otherwise unchanged."""
         node = self._node
+        params = [self._coerced(p) for p in params]
         for p in params:
             if not node.has_parameter(p.name):
                 if getattr(node, '_allow_undeclared_parameters', False):
@@ -283,6 +213,13 @@ class ParamSet:
                 break  # rclpy stops at the first rejection as well
         return list(params)
 
+    def _coerced(self, p: Parameter) -> Parameter:
+        spec = self._specs.get(p.name)
+        if spec is None or p.type_ not in (Parameter.Type.INTEGER, Parameter.Type.INTEGER_ARRAY):
+            return p
+        v = coerce(spec, plain(p.value))
+        return p if v is p.value else Parameter(p.name, value=v)
+
     def _validate(self, params) -> SetParametersResult:
         """On-set callback: per-parameter checks, then the cross checks on the staged full set.
         Changes nothing (see the module docstring)."""
@@ -292,7 +229,7 @@ class ParamSet:
             spec = self._specs.get(p.name)
             if spec is None:
                 continue  # use_sim_time and other ROS-owned parameters
-            v = _plain(p.value)
+            v = plain(p.value)
             reason = f'{p.name} is read-only at run time' if spec.read_only else spec.check(v)
             if reason:
                 return self._reject(reason)
@@ -310,7 +247,7 @@ class ParamSet:
         changed = []
         for p in params:
             if p.name in self._specs:
-                self._values[p.name] = _plain(p.value)
+                self._values[p.name] = plain(p.value)
                 changed.append(p.name)
         if self._on_change is None:
             return
@@ -520,17 +457,27 @@ def spin_node(node_factory, args=None):
     (rov_msgs_py.executor.node_process_executor_kind: the EventsExecutor unless ROV_EXECUTOR)
     until Ctrl-C or SIGTERM, then ``on_shutdown()`` (e.g. zero thrust) while the context is still
     valid, destroy and shut down cleanly."""
+    import sys
+
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
     from rov_msgs_py.executor import make_executor, node_process_executor_kind
 
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as e:  # noqa: BLE001  (rclpy's RCLError: a parameter file rcl refuses)
+        print(f'[ERROR] {_one_line(e)}', file=sys.stderr, flush=True)
+        sys.exit(2)
     stop = install_stop_handlers()
     node = None
     try:
-        node = node_factory()
+        try:
+            node = node_factory()
+        except ParamConfigError as e:
+            print(f'[ERROR] {e}; not started', file=sys.stderr, flush=True)
+            sys.exit(2)
         ex = make_executor(node_process_executor_kind())
         ex.add_node(node)
         while rclpy.ok() and not stop:

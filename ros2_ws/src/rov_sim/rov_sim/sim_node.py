@@ -45,6 +45,7 @@ from rov_msgs_py import convert
 from rov_msgs_py.kinematics import rotate_ne
 from rov_msgs_py.node_utils import (
     CommandSource,
+    CrossCheck,
     LeanNode,
     Param,
     ParamSet,
@@ -159,6 +160,21 @@ SPECS = [
           "/ns/name); other publishers are ignored, counted and logged; '' = any publisher",
           read_only=True, validator=node_name_check),
 ]
+
+
+def _frame_check(v):
+    dt_ns, frame_ns = int(round(v['dt'] * NS)), int(round(v['frame_period_s'] * NS))
+    if frame_ns < dt_ns or frame_ns % dt_ns:
+        return f'frame_period_s {v["frame_period_s"]} is not a whole multiple of dt {v["dt"]}'
+    return None
+
+
+CROSS_CHECKS = [CrossCheck(('dt', 'frame_period_s'), _frame_check)]
+
+
+def param_schema():
+    """(specs, cross checks) of the node's parameters, for the launcher's check."""
+    return SPECS, CROSS_CHECKS
 # fmt: on
 
 
@@ -177,16 +193,10 @@ class SimNode(LeanNode):
     def __init__(self, **kwargs):
         kwargs.setdefault('namespace', c.DEFAULT_NAMESPACE)
         super().__init__(c.NODE_SIM, **kwargs)
-        self.params = ParamSet(self, SPECS, on_change=self._on_param)
+        self.params = ParamSet(self, SPECS, on_change=self._on_param, cross_checks=CROSS_CHECKS)
         p = self.params
         self.dt_ns = int(round(p['dt'] * NS))
-        frame_ns = int(round(p['frame_period_s'] * NS))
-        if frame_ns < self.dt_ns or frame_ns % self.dt_ns:
-            self.get_logger().error(
-                f'frame_period_s {p["frame_period_s"]} is not a whole multiple'
-                f' of dt {p["dt"]}; using dt'
-            )
-            frame_ns = self.dt_ns
+        frame_ns = int(round(p['frame_period_s'] * NS))  # a whole multiple (_frame_check)
         self.frame_ns = frame_ns
         self.substeps = frame_ns // self.dt_ns
         self.vehicle_path = _vehicle_path(p['vehicle_file'])
