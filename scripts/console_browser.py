@@ -56,7 +56,7 @@ def ensure_chromium(allow_install: bool = True, timeout_s: float = 900.0):
     return CHROMIUM, CHROMEDRIVER
 
 
-def make_driver(width: int = 1360, height: int = 1020):
+def make_driver(width: int = 1400, height: int = 900):
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 

@@ -5,7 +5,15 @@ setpoint on the plan view, and the simulated vehicle (ground truth) goes there. 
 speed 1 (real time), as an operator sees it. Screenshots: docs/results/console.png (after the
 move) and docs/results/console_engaged.png (just after the click). The page's own latency
 statistics (state message wall time -> receipt in the page) are printed; the 150 ms target is
-measured by scripts/bench_console.py, the test asserts a generous bound only."""
+measured by scripts/bench_console.py, the test asserts a generous bound only.
+
+Issue 27: the window is 1400 x 900 (console_browser.make_driver) and the setpoint form, the
+numeric readout, the armed state, the mode and the plan view must be in it without scrolling;
+the page is opened only after the suite has run for a while, so that its track, depth view and
+event log must come from the server's history; the armed badge follows thrusters/enabled (the
+page disarms and re-arms); the readout's numbers are the state's; the event log shows DP on, the
+mode change, the rejected setpoint with its reason and the clicked one; no p95 in the first
+second."""
 
 import math
 import os
@@ -48,25 +56,125 @@ def _js(drv, expr):
     return drv.execute_script(f'return {expr};')
 
 
+IN_VIEW = ('spform', 'btn-sp', 'sp-n', 'readout', 'armed', 'mode', 'plan', 'depth', 'alarms')
+
+
+def _out_of_view(drv):
+    """The elements of IN_VIEW not wholly inside the window (no scrolling), with their rects."""
+    return drv.execute_script(
+        """const out = {};
+        for (const id of arguments[0]) {
+          const r = document.getElementById(id).getBoundingClientRect();
+          if (r.top < 0 || r.left < 0 || r.bottom > innerHeight || r.right > innerWidth
+              || r.width === 0 || r.height === 0) out[id] = [r.left, r.top, r.right, r.bottom];
+        }
+        if (scrollY !== 0) out.scrollY = scrollY;
+        return out;""",
+        list(IN_VIEW),
+    )
+
+
+def _events(drv):
+    """The event log as the page shows it: [(kind, text)], oldest first."""
+    items = drv.execute_script(
+        """return [...document.querySelectorAll('#events li')].map(
+             (li) => [li.dataset.kind, li.textContent]);"""
+    )
+    return list(reversed(items))
+
+
+def _readout(drv, with_state=False):
+    """{row id: (estimate, setpoint, error, unit)} as shown (and the state it shows)."""
+    return drv.execute_script(
+        """const o = {};
+        document.querySelectorAll('#readout tbody tr').forEach((tr) => {
+          const c = [...tr.cells].map((td) => td.textContent);
+          o[tr.id.slice(3)] = c.slice(1);
+        });
+        return arguments[0] ? [o, rovConsole.rendered] : o;""",
+        with_state,
+    )
+
+
+def _check_readout(drv):
+    ro, st = _readout(drv, with_state=True)  # the DOM and the state it was drawn from
+    assert set(ro) == {'n', 'e', 'd', 'yaw_deg', 'ne'}, ro
+    for k, unit in (('n', 'm'), ('e', 'm'), ('d', 'm'), ('yaw_deg', 'deg')):
+        est, sp, err, u = ro[k]
+        assert u == unit, ro
+        tol = 0.051 if unit == 'deg' else 0.0051  # the setpoint's rounding
+        e_num, s_num = st['est'][k], st['setpoint'][k]
+        if unit == 'deg':
+            e_num, s_num = e_num % 360.0, s_num % 360.0
+            d = (float(est) - e_num + 180.0) % 360.0 - 180.0
+            assert abs(d) <= tol, (k, est, st['est'])
+            assert abs((float(sp) - s_num + 180.0) % 360.0 - 180.0) <= tol, (k, sp)
+            want = (float(est) - float(sp) + 180.0) % 360.0 - 180.0
+            assert abs(float(err) - want) <= 0.11, (k, ro[k])
+        else:
+            assert abs(float(est) - e_num) <= tol, (k, est, st['est'])
+            assert abs(float(sp) - s_num) <= tol, (k, sp, st['setpoint'])
+            assert abs(float(err) - (float(est) - float(sp))) <= 0.011, (k, ro[k])
+    assert ro['ne'][3] == 'm' and float(ro['ne'][2]) >= 0.0
+
+
 def test_console_engages_dp_and_moves_the_vehicle_by_a_click(console_suite):
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
 
     s, drv = console_suite
+    # the suite runs for a while before the page is opened: what it shows of that is history
+    assert s.wait(lambda: s.sim_time() > 6.0 and s.truth() is not None, 90.0)
+    t_open = s.sim_time()
     drv.get(s.url)
     assert drv.title == 'ROV DP console'
+    assert 'p95' not in drv.find_element(By.ID, 'lat').text  # not in the first second
     ok = s.wait(lambda: _js(drv, '!!(window.rovConsole.state && rovConsole.state.est)'), 90.0)
     assert ok, 'the page never got a state with an estimate'
-    # the EKF is up and the page shows DP off
-    assert s.wait(lambda: s.sim_time() > 2.0 and s.truth() is not None, 60.0)
+    assert 'p95' not in drv.find_element(By.ID, 'lat').text
     assert _js(drv, 'rovConsole.state.mode') == 'off'
     assert _js(drv, 'rovConsole.hello.cage.radius_m') == 25.0
+    assert _js(drv, 'innerWidth') == 1400, 'the window is not 1400 x 900'
+    assert not _out_of_view(drv), _out_of_view(drv)
+
+    # history from before the page was opened: the track and the events
+    assert s.wait(lambda: _js(drv, 'rovConsole.historyRows') > 0, 10.0)
+    first_t = _js(drv, 'rovConsole.samples[0][0]')
+    assert first_t < t_open - 4.0, (first_t, t_open)
+    ev = _events(drv)
+    assert any(k == 'armed' and 'thrusters armed' in t for k, t in ev), ev
+    assert any(k == 'mode' for k, _t in ev) and any(k == 'dp' and 'DP off' in t for k, t in ev)
+    # a depth view is drawn (from that history)
+    painted = drv.execute_script(
+        """const c = document.getElementById('depth'), d = c.getContext('2d')
+             .getImageData(0, 0, c.width, c.height).data;
+        let n = 0; for (let i = 3; i < d.length; i += 4) if (d[i] > 0) n++; return n;"""
+    )
+    assert painted > 500, painted
+
+    # the armed state follows thrusters/enabled: disarm, then arm again, with the page's buttons
+    armed = drv.find_element(By.ID, 'armed')
+    assert armed.get_attribute('data-armed') == 'true' and armed.text == 'ARMED'
+    drv.find_element(By.ID, 'btn-thr-off').click()
+    assert s.wait(lambda: armed.get_attribute('data-armed') == 'false', 20.0)
+    assert armed.text == 'DISARMED'
+    assert s.wait(lambda: any('thrusters disarmed' in t for _k, t in _events(drv)), 10.0)
+    drv.find_element(By.ID, 'btn-thr-on').click()
+    assert s.wait(lambda: armed.get_attribute('data-armed') == 'true', 20.0)
+    assert armed.text == 'ARMED'
 
     drv.find_element(By.ID, 'btn-dp-on').click()
     assert s.wait(lambda: _js(drv, 'rovConsole.state.mode') == 'dp', 30.0), 'DP did not engage'
     replies = _js(drv, 'rovConsole.replies')
     assert replies and replies[-1]['ok'], replies
+    assert s.wait(lambda: _js(drv, '!!rovConsole.state.setpoint'), 10.0)
+    time.sleep(0.5)
+    _check_readout(drv)
+    assert s.wait(lambda: any(k == 'dp' and 'DP on' in t for k, t in _events(drv)), 10.0)
+    ev = _events(drv)
+    assert any(k == 'mode' and 'off -> dp' in t for k, t in ev), ev
+    assert any(k == 'command' and 'dp on' in t for k, t in ev), ev
 
     # a refused setpoint typed into the form: the controller's own reason comes back
     n_replies = len(replies)
@@ -80,6 +188,9 @@ def test_console_engages_dp_and_moves_the_vehicle_by_a_click(console_suite):
     r = _js(drv, 'rovConsole.replies')[-1]
     assert not r['ok'] and r['message'].startswith('setpoint rejected: ') and '360' in r['message']
     assert 'setpoint rejected' in drv.find_element(By.ID, 'reply').text
+    assert s.wait(lambda: any(k == 'rejected' and '360' in t for k, t in _events(drv)), 10.0), (
+        _events(drv)
+    )
 
     # click the new setpoint on the plan view
     sp0 = _js(drv, 'rovConsole.state.setpoint')
@@ -99,6 +210,8 @@ def test_console_engages_dp_and_moves_the_vehicle_by_a_click(console_suite):
     sp = _js(drv, 'rovConsole.state.setpoint')
     assert math.hypot(sp['n'] - target[0], sp['e'] - target[1]) < 0.1, (sp, target)
     assert sp['d'] == pytest.approx(sp0['d'], abs=0.01)
+    want = f'N {sp["n"]:.2f} m, E {sp["e"]:.2f} m'
+    assert s.wait(lambda: any(k == 'setpoint' and want in t for k, t in _events(drv)), 10.0)
     os.makedirs(RESULTS, exist_ok=True)
     time.sleep(1.5)
     drv.save_screenshot(os.path.join(RESULTS, 'console_engaged.png'))
@@ -115,6 +228,10 @@ def test_console_engages_dp_and_moves_the_vehicle_by_a_click(console_suite):
     tr = s.truth()
     err = math.hypot(tr[0] - sp['n'], tr[1] - sp['e'])
     assert err < TOLERANCE_M, f'left the setpoint again: {err:.2f} m'
+    _check_readout(drv)
+    assert float(_readout(drv)['ne'][2]) < 0.5
+    assert 'p95' in drv.find_element(By.ID, 'lat').text  # enough samples by now
+    assert not _out_of_view(drv), _out_of_view(drv)
     drv.save_screenshot(os.path.join(RESULTS, 'console.png'))
 
     st = _js(drv, 'rovConsole.stats()')

@@ -97,3 +97,46 @@ def test_commands_hello_and_state(server):
     assert [c.kind for c in server.got] == ['dp', 'hold']
     assert isinstance(server.got[0], commands.Command)
     assert server.n_refused == 1
+
+
+def test_history_on_connect_events_never_coalesced_refusals_logged():
+    import aiohttp
+
+    refused = []
+    srv = ConsoleServer(
+        '127.0.0.1',
+        0,
+        None,
+        lambda cmd, reply: reply(True, 'ok'),
+        hello=lambda: {'version': 1},
+        history=lambda: {'rows': [[1.0, 2.0]], 'events': [{'seq': 1, 'text': 'DP on'}]},
+        on_refused=lambda what, why: refused.append((what, why)),
+    ).start()
+
+    async def main():
+        async with aiohttp.ClientSession() as s:
+            async with s.ws_connect(f'http://127.0.0.1:{srv.port}/ws') as ws:
+                assert (await ws.receive_json())['type'] == 'hello'
+                hist = await ws.receive_json()
+                assert hist['type'] == 'history' and hist['rows'] == [[1.0, 2.0]]
+                assert hist['events'][0]['text'] == 'DP on'
+                for i in range(30):  # a burst of events: every one arrives, in order
+                    srv.publish_event({'seq': i, 'text': f'e{i}', 'x': float('inf')})
+                    srv.publish({'type': 'state', 'seq': i})
+                events = []
+                while len(events) < 30:
+                    m = await ws.receive_json()
+                    if m['type'] == 'event':
+                        assert m['x'] is None
+                        events.append(m['seq'])
+                assert events == list(range(30))
+                await ws.send_str(json.dumps({'id': 5, 'cmd': 'setpoint', 'n': 0, 'e': 0}))
+                while (m := await ws.receive_json())['type'] != 'reply':
+                    pass
+                assert not m['ok']
+
+    try:
+        _run(main())
+    finally:
+        srv.stop()
+    assert refused and refused[0][0] == 'setpoint' and 'setpoint rejected' in refused[0][1]

@@ -251,3 +251,156 @@ def test_foxglove_layout_names_topics_of_the_contract():
         for p in cfg.get('paths', []):
             assert p['value'].split('.')[0] in known
     assert set(layout['configById']) >= {'3D!rov', 'Plot!position', 'Plot!thrusters'}
+
+
+# ------------------------------------------------------------------ readout, history, events
+def test_readout_rows_add_up_with_units():
+    from rov_bringup.console_state import NO_VALUE, readout
+
+    est = {'n': 1.234, 'e': -2.0, 'd': 5.5, 'yaw_deg': -1.0}
+    sp = {'n': 1.0, 'e': -2.5, 'd': 6.0, 'yaw_deg': 358.0}
+    rows = {r['id']: r for r in readout(est, sp)['rows']}
+    assert [r['unit'] for r in rows.values()] == ['m', 'm', 'm', 'deg', 'm']
+    assert (rows['n']['est'], rows['n']['sp'], rows['n']['err']) == ('1.23', '1.00', '+0.23')
+    assert rows['e']['err'] == '+0.50' and rows['d']['err'] == '-0.50'
+    # headings in [0, 360), the error wrapped: -1 deg against 358 deg is +1 deg, not -359
+    assert (rows['yaw_deg']['est'], rows['yaw_deg']['sp']) == ('359.0', '358.0')
+    assert rows['yaw_deg']['err'] == '+1.0'
+    assert rows['ne']['err'] == f'{math.hypot(0.234, 0.5):.2f}'
+    # nothing known yet: no numbers, no error
+    rows = {r['id']: r for r in readout(None, None)['rows']}
+    assert all(r['est'] in (NO_VALUE, '') and r['err'] == NO_VALUE for r in rows.values())
+    rows = {r['id']: r for r in readout(est, None)['rows']}
+    assert (
+        rows['n']['est'] == '1.23' and rows['n']['sp'] == NO_VALUE and rows['n']['err'] == NO_VALUE
+    )
+
+
+def test_snapshot_carries_the_readout_of_its_estimate_and_setpoint():
+    s = _state_with_everything()
+    snap = s.snapshot(t_wall=1.0)
+    rows = {r['id']: r for r in snap['readout']['rows']}
+    assert float(rows['n']['est']) == pytest.approx(snap['est']['n'], abs=0.005)
+    assert float(rows['d']['sp']) == pytest.approx(snap['setpoint']['d'], abs=0.005)
+    assert float(rows['e']['err']) == pytest.approx(
+        snap['est']['e'] - snap['setpoint']['e'], abs=0.006
+    )
+
+
+def test_history_is_bounded_sampled_and_restarts_with_the_sim():
+    from rov_bringup.console_history import HISTORY_FIELDS, History
+
+    h = History(keep_s=10.0, dt_s=0.2)
+    kept = sum(h.add((0.02 * i,) + (1.0,) * (len(HISTORY_FIELDS) - 1)) for i in range(2000))
+    assert kept == pytest.approx(40.0 / 0.2, abs=1)  # 40 s offered at 50 Hz: 5 Hz rows
+    assert len(h) == pytest.approx(10.0 / 0.2 + 1, abs=1)  # the last 10 s kept
+    rows = h.rows()
+    assert rows[-1][0] - rows[0][0] <= 10.0 and rows[-1][0] == pytest.approx(39.98, abs=0.2)
+    assert all(0.19 < b[0] - a[0] < 0.25 for a, b in zip(rows, rows[1:]))
+    assert h.add((1.0,) + (0.0,) * (len(HISTORY_FIELDS) - 1)) and len(h) == 1  # sim restarted
+
+
+def test_event_log_is_bounded_and_rate_limited():
+    from rov_bringup.console_history import EventLog
+
+    log = EventLog(keep=5, rate_limit_s=2.0)
+    for i in range(20):
+        assert log.add('log', 'warn', f'odometry gap of 0.{i} s', t_wall=100.0 + 0.1 * i) or i
+    assert len(log) == 1 and log.n_suppressed == 19  # one repeating message: one event
+    ev = log.add('log', 'warn', 'odometry gap of 0.9 s', t_wall=103.0)
+    assert ev['text'].endswith('(+19 like it left out)') and ev['seq'] == 2
+    for i in range(10):
+        log.add('command', 'info', f'command {"abcdefghij"[i]}', t_wall=200.0)
+    evs = log.events()
+    assert len(evs) == 5 and [e['seq'] for e in evs] == list(range(8, 13))
+    with pytest.raises(ValueError):
+        log.add('x', 'loud', 'y')
+
+
+def _memory_state():
+    s = ConsoleState()
+    s.on_odometry(cv.odometry_to_msg(1.0, [0.0, 0.0, 5.0, 0.0], [0, 0, 0, 0]))
+    s.on_dp_state(cv.dp_state_to_msg(0, 'off', {}))
+    s.on_dp_enabled(Bool(data=False))
+    s.on_thrusters_enabled(Bool(data=False))
+    return s
+
+
+def test_memory_turns_changes_into_events():
+    from rov_bringup.console_history import ConsoleMemory
+
+    sent = []
+    mem = ConsoleMemory(on_event=sent.append, alarm_clear_s=2.0)
+    s = _memory_state()
+    evs = mem.observe(s, t_wall=10.0)
+    kinds = [e['kind'] for e in evs]
+    assert kinds[:3] == ['dp', 'armed', 'mode'] and evs[1]['text'].startswith('thrusters disarmed')
+    assert 'alarm' in kinds  # thrusters disabled (gate) is an alarm
+    assert mem.observe(s, t_wall=10.5) == []  # nothing changed: nothing new
+    s.on_thrusters_enabled(Bool(data=True))
+    s.on_dp_enabled(Bool(data=True))
+    sp = dict(setpoint_n=1.0, setpoint_e=2.0, setpoint_d=5.0, setpoint_yaw_deg=30.0)
+    s.on_dp_state(cv.dp_state_to_msg(0, 'dp', sp))
+    evs = {e['kind']: e for e in mem.observe(s, t_wall=11.0, with_alarms=False)}
+    assert evs['armed']['text'].startswith('thrusters armed') and evs['dp']['text'] == 'DP on'
+    assert evs['mode']['text'] == 'off -> dp'
+    assert evs['setpoint']['text'] == 'N 1.00 m, E 2.00 m, D 5.00 m, heading 30.0 deg'
+    assert mem.observe(s, t_wall=11.1, with_alarms=False) == []  # the same setpoint again
+    s.on_dp_state(cv.dp_state_to_msg(2, 'stale', dict(sp, reason='odometry stale')))
+    (ev,) = mem.observe(s, t_wall=12.0, with_alarms=False)
+    assert ev['level'] == 'error' and ev['text'] == 'dp -> stale: odometry stale'
+    assert sent == mem.log.events()  # every event kept went to on_event
+
+
+def test_memory_alarm_is_cleared_only_after_it_stayed_away():
+    from rov_bringup.console_history import ConsoleMemory
+
+    mem = ConsoleMemory(alarm_clear_s=2.0)
+    s = _memory_state()
+    mem.observe(s, t_wall=1.0)
+    s.on_thrusters_enabled(Bool(data=True))  # the gate alarm goes away ...
+    for t in (1.5, 2.0, 2.9):
+        s.on_odometry(cv.odometry_to_msg(t, [0.0, 0.0, 5.0, 0.0], [0, 0, 0, 0]))
+        assert [e['kind'] for e in mem.observe(s, t_wall=t)] in ([], ['armed'])
+    s.on_odometry(cv.odometry_to_msg(3.6, [0.0, 0.0, 5.0, 0.0], [0, 0, 0, 0]))
+    (ev,) = mem.observe(s, t_wall=3.6)  # ... and is cleared 2 sim-s later
+    assert ev['kind'] == 'cleared' and ev['text'] == 'thrusters disabled (gate)'
+    # fixes gated out: one-off, logged when raised (at most once per 30 s), never cleared
+    s.on_diagnostics(_diag(dvl_gated='0'))
+    s.on_diagnostics(_diag(dvl_gated='2'))
+    (ev,) = mem.observe(s, t_wall=4.0)
+    assert ev['kind'] == 'alarm' and ev['text'] == 'dvl: 2 fix(es) gated out'
+    s.on_diagnostics(_diag(dvl_gated='2'))
+    for t in (5.0, 9.0):
+        s.on_odometry(cv.odometry_to_msg(t, [0.0, 0.0, 5.0, 0.0], [0, 0, 0, 0]))
+        assert mem.observe(s, t_wall=t) == []
+    s.on_diagnostics(_diag(dvl_gated='3'))
+    assert mem.observe(s, t_wall=20.0) == []  # again within 30 s: left out
+    assert mem.observe(s, t_wall=40.0)[0]['text'].endswith('(+1 like it left out)')
+
+
+def test_memory_commands_refusals_and_the_history_message():
+    from rov_bringup.console_history import HISTORY_FIELDS, ConsoleMemory
+
+    mem = ConsoleMemory()
+    mem.command('dp on', True, 'DP enabled', t_wall=1.0)
+    mem.command('setpoint', False, 'setpoint rejected: setpoint yaw 1000 deg is beyond +-360 deg')
+    mem.command('dp on', False, 'service /rov/dp/enable not available')
+    mem.log_message('dp_controller', 'warn', 'setpoint rejected: outside the workspace')
+    evs = mem.log.events()
+    assert [e['kind'] for e in evs] == ['command', 'rejected', 'refused', 'rejected']
+    assert evs[1]['text'] == 'setpoint rejected: setpoint yaw 1000 deg is beyond +-360 deg'
+    assert evs[2]['text'] == 'dp on: service /rov/dp/enable not available'
+    assert evs[3]['text'] == 'dp_controller: setpoint rejected: outside the workspace'
+    s = _memory_state()
+    sp = dict(setpoint_n=0.0, setpoint_e=0.0, setpoint_d=6.0, setpoint_yaw_deg=0.0, error_ne=0.3)
+    s.on_dp_state(cv.dp_state_to_msg(0, 'dp', dict(sp, error_d=-1.0, error_yaw_deg=2.0)))
+    for i in range(50):  # 1 sim-s of 50 Hz estimates: 5 rows
+        s.on_odometry(cv.odometry_to_msg(1.0 + 0.02 * i, [0.1, 0.2, 5.0, 0.0], [0, 0, 0, 0]))
+        mem.sample(s, t_wall=5.0)
+    msg = json.loads(json.dumps(finite(mem.history_message()), allow_nan=False))
+    assert msg['type'] == 'history' and msg['fields'] == list(HISTORY_FIELDS)
+    assert len(msg['rows']) == 5
+    row = dict(zip(msg['fields'], msg['rows'][-1]))
+    assert row['n'] == 0.1 and row['sp_d'] == 6.0 and row['err_ne'] == 0.3 and row['dp'] == 1
+    assert [e['kind'] for e in msg['events']][:4] == ['command', 'rejected', 'refused', 'rejected']

@@ -6,7 +6,11 @@ thread-safe calls: :meth:`ConsoleServer.publish` (a state message to every page;
 still sending the previous one gets only the newest, so a slow browser never queues up or slows
 the suite) and the ``reply`` callable handed to ``on_command`` (its answer to one page). Commands
 from a page are parsed and validated here with ``commands.parse`` (the checks of rovctl) and only
-valid ones reach ``on_command``, which must not block (it is called on the server's thread).
+valid ones reach ``on_command``, which must not block (it is called on the server's thread);
+a refused one goes to ``on_refused`` (the event log). A page that connects gets ``hello`` and
+then ``history()`` (what happened before it was opened); :meth:`ConsoleServer.publish_event`
+sends an event to every page, never coalesced (events are rare; a state message may be dropped
+for a newer one, an event must not).
 
 Security: bound to 127.0.0.1 unless told otherwise; any other address needs a token (the caller
 refuses to start without one, :func:`check_bind`), then every page load and WebSocket must carry
@@ -61,11 +65,15 @@ class ConsoleServer:
         on_command: Optional[Callable] = None,
         hello: Optional[Callable[[], dict]] = None,
         static_dir: str = STATIC_DIR,
+        history: Optional[Callable[[], dict]] = None,
+        on_refused: Optional[Callable[[str, str], None]] = None,
     ):
         check_bind(host, token)
         self.host, self.port, self.token = host, int(port), token or None
         self.on_command = on_command or (lambda cmd, reply: reply(False, 'no command handler'))
         self.hello = hello or (lambda: {})
+        self.history = history
+        self.on_refused = on_refused or (lambda what, why: None)
         self.static_dir = static_dir
         self.loop: Optional[asyncio.AbstractEventLoop] = None
         self._clients = {}  # ws -> {'busy': bool, 'pending': str | None}
@@ -142,6 +150,14 @@ class ConsoleServer:
         text = json.dumps(finite(msg), allow_nan=False, default=_json_default)
         self.loop.call_soon_threadsafe(self._broadcast, text)
 
+    def publish_event(self, event: dict):
+        """Send one ``event`` message to every page, in order, never replaced by a newer
+        message (unlike :meth:`publish`); callable from any thread."""
+        if not self._clients or self.loop is None:
+            return
+        msg = finite(dict(event, type='event'))
+        self.loop.call_soon_threadsafe(self._send_all, msg)
+
     # ------------------------------------------------------------------ handlers
     def _authorized(self, request) -> bool:
         if self.token is None:
@@ -165,6 +181,9 @@ class ConsoleServer:
         self._clients[ws] = {'busy': False, 'pending': None}
         try:
             await ws.send_str(json.dumps(dict(self.hello(), type='hello'), default=_json_default))
+            if self.history is not None:
+                hist = finite(dict(self.history(), type='history'))
+                await ws.send_str(json.dumps(hist, allow_nan=False, default=_json_default))
             async for m in ws:
                 if m.type == WSMsgType.TEXT:
                     self._on_text(ws, m.data)
@@ -191,6 +210,8 @@ class ConsoleServer:
         except commands.CommandError as err:
             self.n_refused += 1
             self._send(ws, {'type': 'reply', 'id': mid, 'ok': False, 'message': str(err)})
+            what = obj.get('cmd') if isinstance(obj.get('cmd'), str) else 'command'
+            self.on_refused(str(what)[:40], str(err))
             return
         self.n_commands += 1
 
@@ -205,6 +226,10 @@ class ConsoleServer:
     def _send(self, ws, msg: dict):
         if ws in self._clients and not ws.closed:
             self.loop.create_task(_safe_send(ws, json.dumps(msg, default=_json_default)))
+
+    def _send_all(self, msg: dict):
+        for ws in list(self._clients):
+            self._send(ws, msg)
 
     def _broadcast(self, text: str):
         for ws, st in list(self._clients.items()):

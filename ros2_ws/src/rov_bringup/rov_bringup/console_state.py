@@ -5,7 +5,9 @@ message types; no rclpy), so it is unit-tested without a graph and shared by the
 :class:`ConsoleState` keeps the newest estimate (with its N-E covariance), ground truth (sim
 only), the controller's ``dp/state``, the last USBL fixes, the thruster commands, the gates and
 the EKF's ``/diagnostics``; :meth:`ConsoleState.snapshot` is the ``state`` message of the
-console's WebSocket protocol (``docs/console.md``), alarms included (:func:`alarms`).
+console's WebSocket protocol (``docs/console.md``), alarms included (:func:`alarms`), and the
+numeric readout (:func:`readout`: estimate, setpoint and error of N, E, D and heading, formatted
+with their units). The console's memory (history, event log) is ``console_history.py``.
 
 The net cage (:class:`Cage`): a vertical cylinder around the origin of ``map_ned`` (the cage
 reference point of the contract), ``radius_m`` and ``depth_m`` from the nodes' parameters
@@ -78,6 +80,80 @@ def _num(v) -> Optional[float]:
     except (TypeError, ValueError):
         return None
     return x if math.isfinite(x) else None
+
+
+def setpoint_of(dp_state: dict, key: str = 'setpoint') -> Optional[Dict[str, float]]:
+    """``{'n', 'e', 'd', 'yaw_deg'}`` of the controller's ``setpoint_*`` (or ``reference_*``)
+    keys of ``dp/state``, None unless all four are finite numbers."""
+    vals = [_num(dp_state.get(f'{key}_{k}')) for k in ('n', 'e', 'd', 'yaw_deg')]
+    if any(v is None for v in vals):
+        return None
+    return dict(zip(('n', 'e', 'd', 'yaw_deg'), vals))
+
+
+#: the readout's rows: (key, label, unit); positions in m (NED), heading in deg
+READOUT_ROWS = (('n', 'N', 'm'), ('e', 'E', 'm'), ('d', 'D', 'm'), ('yaw_deg', 'heading', 'deg'))
+NO_VALUE = '\u2014'  # an em dash: no value (yet)
+
+
+def heading_deg(yaw_deg: float) -> float:
+    """A heading in [0, 360) deg (rounded to 0.1 deg first, so 359.96 shows as 0.0)."""
+    return round(float(yaw_deg) % 360.0, 1) % 360.0
+
+
+def angle_diff_deg(a: float, b: float) -> float:
+    """a - b wrapped into [-180, 180) deg."""
+    return (float(a) - float(b) + 180.0) % 360.0 - 180.0
+
+
+def fmt_value(x: Optional[float], unit: str, signed: bool = False) -> str:
+    """A number of the readout: m with 2 decimals (1 cm), deg with 1; NO_VALUE when unknown."""
+    if x is None or not math.isfinite(x):
+        return NO_VALUE
+    nd = 1 if unit == 'deg' else 2
+    v = round(float(x), nd) + 0.0  # no '-0.00'
+    return f'{v:+.{nd}f}' if signed else f'{v:.{nd}f}'
+
+
+def readout(est: Optional[dict], sp: Optional[dict]) -> dict:
+    """The numeric readout: per row of READOUT_ROWS the estimate, the setpoint and the error
+    (estimate - setpoint, the controller's sign; heading wrapped to +-180 deg) as text with the
+    unit, plus the N-E distance to the setpoint. ``est`` / ``sp``: ``{'n', 'e', 'd', 'yaw_deg'}``
+    or None. Computed from one estimate and one setpoint, so a row always adds up."""
+    rows = []
+    for key, label, unit in READOUT_ROWS:
+        e = _num(est.get(key)) if est else None
+        s = _num(sp.get(key)) if sp else None
+        err = None
+        if e is not None and s is not None:
+            err = angle_diff_deg(e, s) if unit == 'deg' else e - s
+        if unit == 'deg':
+            e = heading_deg(e) if e is not None else None
+            s = heading_deg(s) if s is not None else None
+        rows.append(
+            {
+                'id': key,
+                'label': label,
+                'unit': unit,
+                'est': fmt_value(e, unit),
+                'sp': fmt_value(s, unit),
+                'err': fmt_value(err, unit, signed=True),
+            }
+        )
+    ne = None
+    if rows[0]['err'] != NO_VALUE:
+        ne = math.hypot(est['n'] - sp['n'], est['e'] - sp['e'])
+    rows.append(
+        {
+            'id': 'ne',
+            'label': 'N-E distance',
+            'unit': 'm',
+            'est': '',
+            'sp': '',
+            'err': fmt_value(ne, 'm'),
+        }
+    )
+    return {'rows': rows}
 
 
 def sensor_health(kv: Dict[str, str]) -> Dict[str, dict]:
@@ -216,9 +292,8 @@ class ConsoleState:
             est['sigma_e'] = float(math.sqrt(max(P[1, 1], 0.0)))
             out['est'] = est
         for key in ('setpoint', 'reference'):
-            vals = [_num(st.get(f'{key}_{k}')) for k in ('n', 'e', 'd', 'yaw_deg')]
-            if all(v is not None for v in vals):
-                out[key] = dict(zip(('n', 'e', 'd', 'yaw_deg'), vals))
+            out[key] = setpoint_of(st, key)
+        out['readout'] = readout(out['est'], out['setpoint'])
         err = {k: _num(st.get(f'error_{k}')) for k in ('n', 'e', 'd', 'yaw_deg', 'ne')}
         if any(v is not None for v in err.values()):
             out['error'] = err

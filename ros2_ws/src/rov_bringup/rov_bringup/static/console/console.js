@@ -1,19 +1,33 @@
 // ROV DP operator console: one WebSocket (JSON messages, docs/console.md), a plan view on a
-// canvas, uPlot charts, thruster bars, health and alarms. No other dependency, no network.
+// canvas, a depth view, the numeric readout, uPlot charts, thruster bars, health, alarms and the
+// event log (with the server's history from before the page was opened). No other dependency.
 'use strict';
 (function () {
   const $ = (id) => document.getElementById(id);
   const params = new URLSearchParams(location.search);
   const token = params.get('token');
-  const WINDOW_S = 120; // plot window (sim s)
-  const MAX_LAT = 5000; // latency samples kept
+  const WINDOW_S = 120; // plot and depth view window (sim s)
+  const KEEP_S = 600; // samples kept for the track (sim s)
+  const SAMPLE_DT = 0.2; // one sample per 0.2 sim-s, as the server's history (HISTORY_DT_S)
+  const MAX_LAT = 5000; // latency samples kept (for stats(): the test and the bench)
+  const MAX_EVENTS = 200; // events shown (the server keeps as many: EVENTS_KEEP)
+  // The latency shown on the page. A p95 over the first handful of messages is meaningless (with
+  // 20 samples the nearest-rank p95 is the largest one) and the first messages after a (re)connect
+  // time the page's own start-up (parsing, first layout, the socket's first burst), not the suite:
+  // an operator saw "p95 7819.9 ms" in the first second. So samples of the first LAT_WARMUP_MS
+  // after the socket opened are not recorded, the figures shown are over the last LAT_WINDOW_MS
+  // only (a stall a minute ago does not stay on screen), and p95 is shown from LAT_MIN_P95
+  // samples in that window on (4 s at 25 Hz), p50 from LAT_MIN_P50.
+  const LAT_WARMUP_MS = 2000, LAT_WINDOW_MS = 30000, LAT_MIN_P95 = 100, LAT_MIN_P50 = 10;
 
   const app = {
     ws: null, hello: null, state: null, connected: false, nextId: 1, replies: [],
-    track: [], lastTrackT: -1,
+    // samples: [t, n, e, d, yaw_deg, sp_d, err_ne, err_d, err_yaw_deg, dp] (HISTORY_FIELDS)
+    samples: [], historyRows: 0,
+    events: new Map(), eventsDirty: false, // seq -> event
     view: { n: 0, e: 0, half: 5 }, // plan view centre (m) and half-width (m)
-    lat: { recv: [], paint: [], n: 0 },
-    plotT: [], plotNE: [], plotD: [], plotYaw: [], lastPlot: 0, lastSimT: null,
+    lat: { recv: [], paint: [], n: 0, win: [], openedAt: null },
+    lastPlot: 0,
   };
   window.rovConsole = app;
   const nowMs = () => performance.timeOrigin + performance.now();
@@ -24,7 +38,10 @@
     const url = `${proto}//${location.host}/ws${token ? '?token=' + encodeURIComponent(token) : ''}`;
     const ws = new WebSocket(url);
     app.ws = ws;
-    ws.onopen = () => { app.connected = true; badge('conn', 'connected', 'ok'); };
+    ws.onopen = () => {
+      app.connected = true; badge('conn', 'connected', 'ok');
+      app.lat.openedAt = nowMs(); app.lat.win = [];
+    };
     ws.onclose = () => {
       app.connected = false; badge('conn', 'disconnected', 'bad');
       setTimeout(connect, 1000);
@@ -33,10 +50,17 @@
       const t = nowMs();
       const m = JSON.parse(ev.data);
       if (m.type === 'state') {
-        push(app.lat.recv, t - m.t_wall * 1000.0);
-        app.lat.n += 1;
+        if (app.lat.openedAt !== null && t - app.lat.openedAt >= LAT_WARMUP_MS) {
+          const l = t - m.t_wall * 1000.0;
+          push(app.lat.recv, l); app.lat.win.push([t, l]);
+          app.lat.n += 1;
+        }
         m._recv = t;
         onState(m);
+      } else if (m.type === 'history') {
+        onHistory(m);
+      } else if (m.type === 'event') {
+        addEvent(m);
       } else if (m.type === 'hello') {
         app.hello = m;
         app.view.half = Math.min(5, m.cage.radius_m * 1.1);
@@ -57,50 +81,103 @@
   }
   app.send = send;
 
-  // ------------------------------------------------------------------ state
+  // ------------------------------------------------------------------ state and history
   let rafPending = false;
+  function sampleOf(s) { // a state message -> a history row (as console_history.ConsoleMemory.sample)
+    const dp = s.mode === 'dp', er = s.error || {};
+    const num = (x) => (x === undefined || x === null ? null : x);
+    return [s.sim_t, s.est.n, s.est.e, s.est.d, s.est.yaw_deg, s.setpoint ? s.setpoint.d : null,
+      dp ? num(er.ne) : null, dp ? num(er.d) : null, dp ? num(er.yaw_deg) : null, dp ? 1 : 0];
+  }
+  function addSample(row) {
+    const a = app.samples, last = a.length ? a[a.length - 1][0] : null;
+    if (last !== null && row[0] < last - 1.0) a.length = 0; // sim restarted
+    else if (last !== null && row[0] - last < SAMPLE_DT * 0.999) return;
+    a.push(row);
+    while (a.length && a[0][0] < row[0] - KEEP_S) a.shift();
+  }
+  function onHistory(h) { // the server's memory: rows before this page was opened, and events
+    const rows = h.rows || [];
+    const live = app.samples.filter((r) => !rows.length || r[0] > rows[rows.length - 1][0]);
+    app.samples = [];
+    rows.forEach(addSample); live.forEach(addSample);
+    app.historyRows = rows.length;
+    (h.events || []).forEach(addEvent);
+    if (app.state) scheduleRender();
+  }
+  function addEvent(ev) {
+    if (app.events.has(ev.seq)) return;
+    app.events.set(ev.seq, ev);
+    if (app.events.size > MAX_EVENTS) app.events.delete(Math.min(...app.events.keys()));
+    app.eventsDirty = true; scheduleRender();
+  }
   function onState(s) {
     app.state = s;
-    if (s.est && s.sim_t !== null) {
-      if (app.lastSimT !== null && s.sim_t < app.lastSimT - 1.0) { // sim restarted
-        app.track = []; app.plotT = []; app.plotNE = []; app.plotD = []; app.plotYaw = [];
-      }
-      app.lastSimT = s.sim_t;
-      if (s.sim_t - app.lastTrackT >= 0.2) {
-        app.lastTrackT = s.sim_t;
-        app.track.push([s.est.n, s.est.e]);
-        if (app.track.length > 3000) app.track.shift();
-      }
-      if (s.error && s.mode === 'dp') {
-        app.plotT.push(s.sim_t); app.plotNE.push(s.error.ne);
-        app.plotD.push(s.error.d); app.plotYaw.push(s.error.yaw_deg);
-        while (app.plotT.length && app.plotT[0] < s.sim_t - WINDOW_S) {
-          app.plotT.shift(); app.plotNE.shift(); app.plotD.shift(); app.plotYaw.shift();
-        }
-      }
-    }
-    if (!rafPending) { rafPending = true; requestAnimationFrame(render); }
+    if (s.est && s.sim_t !== null) addSample(sampleOf(s));
+    scheduleRender();
   }
+  function scheduleRender() { if (!rafPending) { rafPending = true; requestAnimationFrame(render); } }
 
   function render() {
     rafPending = false;
     const s = app.state;
     if (!s) return;
-    push(app.lat.paint, nowMs() - s.t_wall * 1000.0);
+    app.rendered = s; // what the page shows now (tests compare the readout with it)
+    if (app.lat.openedAt !== null && nowMs() - app.lat.openedAt >= LAT_WARMUP_MS) push(app.lat.paint, nowMs() - s.t_wall * 1000.0);
     badge('mode', `mode ${s.mode}`, s.mode === 'dp' ? 'ok' : (s.mode === 'stale' ? 'bad' : ''));
+    $('mode').classList.add('big');
+    drawArmed(s.thrusters_enabled);
     $('simt').textContent = s.sim_t !== null ? `t = ${s.sim_t.toFixed(1)} s` : 't = ?';
     $('btn-dp-on').disabled = s.dp_enabled === true;
     $('btn-dp-off').disabled = s.dp_enabled === false;
     $('btn-thr-on').disabled = s.thrusters_enabled === true;
     $('btn-thr-off').disabled = s.thrusters_enabled === false;
     fillForm(s);
+    drawReadout(s.readout);
     drawPlan(s);
     drawBars(s.thrusters);
     drawHealth(s);
+    if (app.eventsDirty) drawEvents();
     const now = performance.now();
-    if (now - app.lastPlot > 200) { app.lastPlot = now; updatePlots(); }
-    const st = stats();
-    $('lat').textContent = st.n ? `p50 ${st.recv_p50.toFixed(1)} ms, p95 ${st.recv_p95.toFixed(1)} ms (${st.n} msgs)` : '-';
+    if (now - app.lastPlot > 200) { app.lastPlot = now; updatePlots(); drawDepth(s); }
+    $('lat').textContent = latencyText();
+  }
+
+  function drawArmed(on) { // thrusters/enabled: the allocator's gate
+    const b = $('armed');
+    const [text, cls, attr] = on === true ? ['ARMED', 'armed', 'true'] : (on === false ? ['DISARMED', 'disarmed', 'false'] : ['armed ?', '', 'unknown']);
+    if (b.dataset.armed === attr) return;
+    b.textContent = text; b.className = 'badge big ' + cls; b.dataset.armed = attr;
+    b.title = on === true ? 'thrusters/enabled true: the thrusters follow the controller' : (on === false ? 'thrusters/enabled false: zero thrust' : 'no thrusters/enabled message yet');
+  }
+
+  function drawReadout(ro) { // console_state.readout: text with units, computed by the server
+    if (!ro) return;
+    const tb = document.querySelector('#readout tbody');
+    if (tb.rows.length !== ro.rows.length) {
+      tb.innerHTML = ro.rows.map((r) => `<tr id="ro-${r.id}"><td class="lbl">${escapeHtml(r.label)}</td><td class="est"></td>` +
+        `<td class="sp"></td><td class="err"></td><td class="unit">${escapeHtml(r.unit)}</td></tr>`).join('');
+    }
+    ro.rows.forEach((r, i) => {
+      const c = tb.rows[i].cells;
+      if (c[1].textContent !== r.est) c[1].textContent = r.est;
+      if (c[2].textContent !== r.sp) c[2].textContent = r.sp;
+      if (c[3].textContent !== r.err) c[3].textContent = r.err;
+    });
+  }
+
+  function drawEvents() {
+    app.eventsDirty = false;
+    const evs = [...app.events.values()].sort((a, b) => b.seq - a.seq); // newest first
+    const two = (x) => String(x).padStart(2, '0');
+    $('events').innerHTML = evs.map((e) => {
+      const d = new Date(e.t_wall * 1000);
+      const t = `${two(d.getHours())}:${two(d.getMinutes())}:${two(d.getSeconds())}`;
+      const sim = e.sim_t === null || e.sim_t === undefined ? '' : ` t=${e.sim_t.toFixed(1)}`;
+      return `<li class="${e.level}" data-seq="${e.seq}" data-kind="${escapeHtml(e.kind)}"><span class="t">${t}${sim}</span>` +
+        `<span class="kind">${escapeHtml(e.kind)}</span>${escapeHtml(e.text)}</li>`;
+    }).join('');
+    $('events-n').textContent = `(${evs.length}, newest first)`;
   }
 
   function badge(id, text, cls) { const b = $(id); b.textContent = text; b.className = 'badge ' + (cls || ''); }
@@ -150,9 +227,9 @@
       ctx.beginPath(); ctx.arc(cx, cy, cage.radius_m * k, 0, 2 * Math.PI); ctx.stroke(); ctx.setLineDash([]);
     }
     // track
-    if (app.track.length > 1) {
+    if (app.samples.length > 1) {
       ctx.strokeStyle = '#c9a23a'; ctx.lineWidth = 1.5; ctx.beginPath();
-      app.track.forEach(([n, e], i) => { const [x, y] = toPx(n, e); if (i) ctx.lineTo(x, y); else ctx.moveTo(x, y); });
+      app.samples.forEach((r, i) => { const [x, y] = toPx(r[1], r[2]); if (i) ctx.lineTo(x, y); else ctx.moveTo(x, y); });
       ctx.stroke();
     }
     // USBL fixes (older = fainter)
@@ -193,14 +270,14 @@
     if (filled) { ctx.fillStyle = color; ctx.fill(); } else { ctx.strokeStyle = color; ctx.lineWidth = 2; ctx.stroke(); }
   }
   function inset(s, cage) { // the whole cage, top right
-    const R = 55, cx = cv.width - R - 8, cy = R + 8, k = R / (cage.radius_m * 1.05);
+    const R = Math.round(Math.min(55, cv.width * 0.085)), cx = cv.width - R - 8, cy = R + 8, k = R / (cage.radius_m * 1.05);
     ctx.fillStyle = '#0b2233dd'; ctx.fillRect(cx - R - 4, cy - R - 4, 2 * R + 8, 2 * R + 8);
     ctx.strokeStyle = '#5fa8d3'; ctx.lineWidth = 1.5; ctx.beginPath(); ctx.arc(cx, cy, cage.radius_m * k, 0, 2 * Math.PI); ctx.stroke();
     const q = (n, e) => [cx + (e - cage.center_e) * k, cy - (n - cage.center_n) * k];
     ctx.strokeStyle = '#ffffff55'; const h = app.view.half * k, [vx, vy] = q(app.view.n, app.view.e); ctx.strokeRect(vx - h, vy - h, 2 * h, 2 * h);
     if (s.setpoint) { const [x, y] = q(s.setpoint.n, s.setpoint.e); ctx.fillStyle = '#ff6b6b'; ctx.fillRect(x - 2, y - 2, 4, 4); }
     if (s.est) { const [x, y] = q(s.est.n, s.est.e); ctx.fillStyle = '#ffd24a'; ctx.beginPath(); ctx.arc(x, y, 3, 0, 2 * Math.PI); ctx.fill(); }
-    ctx.fillStyle = '#8b98a8'; ctx.font = '10px sans-serif'; ctx.fillText(`cage r ${cage.radius_m} m, ${cage.depth_m} m deep`, cx - R, cy + R + 14);
+    ctx.fillStyle = '#8b98a8'; ctx.font = '10px sans-serif'; ctx.fillText(`cage r ${cage.radius_m} m, ${cage.depth_m} m deep`, cx - R - 4, cy + R + 14, 2 * R + 8);
   }
 
   cv.addEventListener('click', (ev) => {
@@ -235,8 +312,9 @@
   });
 
   // ------------------------------------------------------------------ plots, bars, health
+  const PLOT_H = 112;
   const plotOpts = (title, series, scales, axes) => ({
-    width: 560, height: 150, legend: { show: true }, cursor: { show: false },
+    width: 400, height: PLOT_H, legend: { show: true }, cursor: { show: false },
     scales: Object.assign({ x: { time: false } }, scales), series: [{ label: 't (s)' }].concat(series),
     axes: [{ stroke: '#8b98a8', grid: { stroke: '#223040' } }].concat(axes),
   });
@@ -246,14 +324,86 @@
     { label: 'depth error (m)', stroke: '#6fc3ff', scale: 'm' },
     { label: 'heading error (deg)', stroke: '#ff9f4a', scale: 'deg' }],
   { m: { auto: true }, deg: { auto: true } }, [ax('m', 3, 'm'), ax('deg', 1, 'deg')]), [[], [], []], $('plot-dy'));
-  function fitPlots() {
-    const w = Math.max($('right').clientWidth - 24, 300);
-    plotNE.setSize({ width: w, height: 150 }); plotDY.setSize({ width: w, height: 150 });
+  // The layout follows the window's height (1400 x 900 window: about 1400 x 760 of page): the plan
+  // view is as large a square as fits above the depth view, the two plots share what the right
+  // column has left, so that nothing of the main state needs scrolling.
+  let plotH = PLOT_H;
+  function fitLayout() {
+    const vh = window.innerHeight;
+    const planChrome = cv.parentElement.offsetHeight - cv.offsetHeight;
+    const depthPanel = dcv.parentElement.offsetHeight + 8;
+    const top = $('left').getBoundingClientRect().top;
+    const size = Math.round(Math.min(Math.max(vh - top - 8 - planChrome - 8 - depthPanel, 320), 640));
+    if (cv.width !== size) {
+      cv.width = size; cv.height = size; cv.style.width = size + 'px'; cv.style.height = size + 'px';
+      dcv.width = size; dcv.style.width = size + 'px'; dcv.style.height = dcv.height + 'px';
+    }
+    const w = Math.max($('right').clientWidth - 18, 300);
+    plotNE.setSize({ width: w, height: plotH }); plotDY.setSize({ width: w, height: plotH });
+    const used = $('right').lastElementChild.getBoundingClientRect().bottom + 8;
+    const fixed = used - plotNE.root.offsetHeight - plotDY.root.offsetHeight; // all but the plots
+    const legend = plotNE.root.offsetHeight - plotH;
+    plotH = Math.round(Math.min(Math.max((vh - fixed) / 2 - legend, 60), 170));
+    plotNE.setSize({ width: w, height: plotH }); plotDY.setSize({ width: w, height: plotH });
+    if (app.state) { drawPlan(app.state); drawDepth(app.state); }
   }
-  window.addEventListener('resize', fitPlots); fitPlots();
-  function updatePlots() {
-    plotNE.setData([app.plotT.slice(), app.plotNE.slice()]);
-    plotDY.setData([app.plotT.slice(), app.plotD.slice(), app.plotYaw.slice()]);
+  window.addEventListener('resize', fitLayout);
+  function updatePlots() { // the errors with DP on, over the last WINDOW_S
+    const a = app.samples;
+    const t1 = a.length ? a[a.length - 1][0] : 0;
+    const rows = a.filter((r) => r[9] === 1 && r[0] >= t1 - WINDOW_S);
+    const col = (k) => rows.map((r) => r[k]);
+    plotNE.setData([col(0), col(6)]);
+    plotDY.setData([col(0), col(7), col(8)]);
+  }
+  app.plotRows = () => app.samples.filter((r) => r[9] === 1).length;
+
+  // ------------------------------------------------------------------ depth view (depth vs time)
+  const dcv = $('depth'), dctx = dcv.getContext('2d');
+  $('depth-window').textContent = WINDOW_S;
+  function drawDepth(s) {
+    const W = dcv.width, H = dcv.height, L = 40, R = 56, T = 8, B = 18;
+    dctx.clearRect(0, 0, W, H);
+    const a = app.samples;
+    if (!a.length) return;
+    const t1 = a[a.length - 1][0], t0 = t1 - WINDOW_S;
+    const rows = a.filter((r) => r[0] >= t0);
+    let lo = Infinity, hi = -Infinity;
+    rows.forEach((r) => { [r[3], r[5]].forEach((v) => { if (v !== null) { lo = Math.min(lo, v); hi = Math.max(hi, v); } }); });
+    if (!isFinite(lo)) return;
+    const mid = (lo + hi) / 2, half = Math.max((hi - lo) / 2 * 1.15, 0.5); // at least 1 m shown
+    lo = mid - half; hi = mid + half;
+    const x = (t) => L + (t - t0) / WINDOW_S * (W - L - R);
+    const y = (d) => T + (d - lo) / (hi - lo) * (H - T - B); // depth grows downwards
+    // grid and labels
+    const span = hi - lo, step = span > 20 ? 5 : (span > 8 ? 2 : (span > 3 ? 1 : (span > 1.2 ? 0.5 : 0.2)));
+    dctx.strokeStyle = '#173a52'; dctx.fillStyle = '#4c6b82'; dctx.font = '10px sans-serif'; dctx.lineWidth = 1;
+    for (let d = Math.ceil(lo / step) * step; d <= hi; d += step) {
+      const yy = y(d); dctx.beginPath(); dctx.moveTo(L, yy); dctx.lineTo(W - R, yy); dctx.stroke();
+      dctx.fillText(`${+d.toFixed(1)} m`, 2, yy + 3);
+    }
+    for (let t = Math.ceil(t0 / 20) * 20; t <= t1; t += 20) {
+      const xx = x(t); dctx.beginPath(); dctx.moveTo(xx, T); dctx.lineTo(xx, H - B); dctx.stroke();
+      dctx.fillText(`${t.toFixed(0)} s`, xx - 10, H - 5);
+    }
+    const cage = app.hello ? app.hello.cage : null; // the surface and the cage's bottom, if in view
+    [[0, 'surface'], [cage ? cage.depth_m : null, 'cage bottom']].forEach(([d, lbl]) => {
+      if (d === null || d < lo || d > hi) return;
+      dctx.strokeStyle = '#5fa8d3'; dctx.lineWidth = 2; dctx.beginPath(); dctx.moveTo(L, y(d)); dctx.lineTo(W - R, y(d)); dctx.stroke();
+      dctx.fillStyle = '#5fa8d3'; dctx.fillText(lbl, W - R - 60, y(d) - 3);
+    });
+    const path = (k, color, dash) => {
+      dctx.strokeStyle = color; dctx.lineWidth = 2; dctx.setLineDash(dash); dctx.beginPath();
+      let pen = false;
+      rows.forEach((r) => { if (r[k] === null) { pen = false; return; } if (pen) dctx.lineTo(x(r[0]), y(r[k])); else dctx.moveTo(x(r[0]), y(r[k])); pen = true; });
+      dctx.stroke(); dctx.setLineDash([]);
+    };
+    path(5, '#ff6b6b', [6, 4]);
+    path(3, '#ffd24a', []);
+    const last = rows[rows.length - 1];
+    dctx.font = '11px sans-serif';
+    dctx.fillStyle = '#ffd24a'; dctx.fillText(`${last[3].toFixed(2)} m`, W - R + 4, y(last[3]) + 4);
+    if (last[5] !== null) { dctx.fillStyle = '#ff6b6b'; dctx.fillText(`sp ${last[5].toFixed(2)}`, W - R + 4, y(last[5]) + (last[5] > last[3] ? 14 : -6)); }
   }
 
   const bars = [];
@@ -284,7 +434,9 @@
         return `<tr><td>${k}</td><td>${h.age_s === null ? '-' : h.age_s.toFixed(2)}</td><td>${h.rate_hz === null ? '-' : h.rate_hz.toFixed(1)}</td>` +
           `<td>${h.gated}</td><td class="${state[1]}">${state[0]}</td></tr>`;
       });
-      document.querySelector('#sensors tbody').innerHTML = rows.join('');
+      const tb = document.querySelector('#sensors tbody'), n0 = tb.rows.length;
+      tb.innerHTML = rows.join('');
+      if (tb.rows.length !== n0) fitLayout(); // the health panel changed its height
     }
     const al = s.alarms || [];
     $('alarms').innerHTML = al.length ? al.map((a) => `<li class="${a.level}" data-id="${a.id}">${escapeHtml(a.text)}</li>`).join('') : '<li class="dim">none</li>';
@@ -304,6 +456,18 @@
   }
   app.stats = stats;
   app.resetStats = () => { app.lat.recv = []; app.lat.paint = []; };
+  function latencyText() { // see LAT_WARMUP_MS above: no p95 over too few or start-up samples
+    const now = nowMs();
+    const w = app.lat.win;
+    while (w.length && w[0][0] < now - LAT_WINDOW_MS) w.shift();
+    const v = w.map((p) => p[1]);
+    if (v.length < LAT_MIN_P50) return `collecting (${v.length} msgs)`;
+    const p50 = `p50 ${pct(v, 50).toFixed(1)} ms`;
+    if (v.length < LAT_MIN_P95) return `${p50}; p95 from ${LAT_MIN_P95} msgs (${v.length})`;
+    return `${p50}, p95 ${pct(v, 95).toFixed(1)} ms (last ${LAT_WINDOW_MS / 1000} s, ${v.length} msgs)`;
+  }
+  app.latencyText = latencyText;
 
+  fitLayout();
   connect();
 })();
