@@ -5,7 +5,8 @@ Runs the same suite (`scripts/launch.py --duration S --speed 0`, one process) wi
 `--record F.mcap`, alternately, `--repeat` times each; then checks the last recording:
 
 * it decodes with `mcap-ros2-support` (`mcap_ros2.reader.read_ros2_messages`: every message
-  through the schema text of the file), every topic of the suite is there, message counts;
+  through the schema text of the file), every topic of the suite and `/rosout` is there,
+  message counts;
 * `scripts/plot.py`'s metrics of the recording equal the --report of the same run (1e-6);
 * overhead = wall time with recording / without - 1, for the simulation loop (the report's
   `wall_time_s`, first to last ground truth) and the whole process; from the fastest run of
@@ -51,6 +52,7 @@ SUITE_TOPICS = (
     c.TOPIC_THRUSTER_HEALTH,
     c.TOPIC_CLOCK,
     c.TOPIC_DIAGNOSTICS,
+    '/rosout',  # the nodes' log records (the recorder's include_rosout, default true)
 )
 #: the --report keys that scripts/plot.py reproduces
 METRIC_KEYS = (
@@ -221,6 +223,8 @@ def main(argv=None) -> int:
         / statistics.median(r['loop_wall_s'] for r in base),
         recording=rec,
         odometry_filtered_messages=rec['counts'].get(full_topic(c.TOPIC_ODOM_FILTERED), 0),
+        rosout_messages=rec['counts'].get('/rosout', 0),
+        rosout=plotted['rosout'],
         metrics_match=match,
         report_metrics={k: last['report'].get(k) for k in METRIC_KEYS},
         host=dict(cpus=os.cpu_count(), load_avg=os.getloadavg()),
@@ -239,7 +243,8 @@ def main(argv=None) -> int:
     print(
         f'[bench] recording: {rec["decoded"]} messages decoded by mcap-ros2-support '
         f'({rec["errors"]} errors) on {len(rec["channels"])} topics, missing {rec["missing"]}, '
-        f'odometry/filtered {res["odometry_filtered_messages"]}, {rec["bytes"] / 1e6:.2f} MB in '
+        f'odometry/filtered {res["odometry_filtered_messages"]}, /rosout '
+        f'{res["rosout_messages"]} {plotted["rosout"]["by_level"]}, {rec["bytes"] / 1e6:.2f} MB in '
         f'{rec["chunks"]} {"/".join(rec["compression"])} chunks',
         flush=True,
     )

@@ -1,7 +1,7 @@
 """--record: the recorder node on the running suite (real rclpy, in-process executor), the MCAP
-file it writes (read back with mcap-ros2-support), scripts/plot.py on it (PNGs, and the same
-metrics as the operator's --report), the dropped-message counter in /diagnostics, and a
-recording of the bridge suite on system time."""
+file it writes (read back with mcap-ros2-support), the nodes' log records (/rosout) in it,
+scripts/plot.py on it (PNGs, and the same metrics as the operator's --report), the
+dropped-message counter in /diagnostics, and a recording of the bridge suite on system time."""
 
 import json
 import math
@@ -17,6 +17,9 @@ from rov_msgs_py import contract as c
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PLOT = os.path.join(ROOT, 'scripts', 'plot.py')
+sys.path.insert(0, os.path.join(ROOT, 'scripts'))
+import plot  # noqa: E402  (scripts/plot.py: its figure names and constants)
+
 METRICS_FROM_S = 3.0
 DURATION_S = 8.0
 METRIC_KEYS = (
@@ -149,6 +152,32 @@ def test_recorder_diagnostics_are_recorded(recorded):
     assert found and all(f['dropped'] == '0' for f in found)  # 1 Hz of wall time
 
 
+def test_rosout_is_recorded_with_the_nodes_log_records(recorded):
+    """The default recording has /rosout: every node's start-up records (latched: also those
+    logged before the recorder subscribed), on the recording's sim time basis; the recorder's
+    own records are a handful, not one per message (no feedback loop)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.reader import read_ros2_messages
+
+    with open(recorded['path'], 'rb') as f:
+        summ = make_reader(f).get_summary()
+    ch = {ch.topic: ch for ch in summ.channels.values()}
+    assert recorder_node.TOPIC_ROSOUT in ch
+    assert summ.schemas[ch['/rosout'].schema_id].name == 'rcl_interfaces/msg/Log'
+    logs = list(read_ros2_messages(recorded['path'], topics=['/rosout']))
+    names = {}
+    for m in logs:
+        names[m.ros_msg.name] = names.get(m.ros_msg.name, 0) + 1
+        assert m.publish_time_ns == m.log_time_ns <= (DURATION_S + 1.0) * 1e9  # sim time
+        assert m.ros_msg.stamp.sec > 1e9  # the system time of the log call, kept
+    for node in (c.NODE_SIM, c.NODE_EKF, c.NODE_CONTROLLER, c.NODE_ALLOCATOR, c.NODE_RECORDER):
+        assert names.get(f'rov.{node}', 0) >= 1, (node, names)
+    own = names[f'rov.{c.NODE_RECORDER}']
+    assert own <= 3 and recorded['stats']['written'] > 100 * own, (own, names)
+    text = [m.ros_msg.msg for m in logs if m.ros_msg.name == f'rov.{c.NODE_RECORDER}']
+    assert any(recorded['path'] in t for t in text)  # its 'recording to ...' line
+
+
 def test_plot_makes_the_figures_and_the_report_metrics(recorded):
     out = recorded['tmp'] / 'plots'
     js = recorded['tmp'] / 'metrics.json'
@@ -159,10 +188,17 @@ def test_plot_makes_the_figures_and_the_report_metrics(recorded):
         timeout=120,
     )
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
-    for name in ('footprint', 'errors', 'estimates', 'thrust', 'ekf'):
+    assert {'footprint', 'pose', 'errors', 'estimates', 'thrust', 'ekf'} <= set(plot.FIGURES)
+    for name in plot.FIGURES:
         f = out / f'{name}.png'
         assert f.exists() and f.stat().st_size > 10_000, name
     got = json.loads(js.read_text())
+    # beyond the --report: the footprint's 95 % radius, the cage, the /rosout summary
+    assert got['ne_mean_m'] < got['ne_p95_m'] <= got['ne_max_m']
+    assert got['net_cage']['radius_m'] == plot.NET_CAGE['radius_m']
+    assert got['net_cage']['min_margin_m'] < plot.NET_CAGE['radius_m']
+    assert got['rosout']['records'] == got['messages']['/rosout'] > 0
+    assert f'rov.{c.NODE_EKF}' in got['rosout']['by_node']
     rep = recorded['report']
     assert rep['samples'] > 200 and rep['ne_mean_m'] is not None
     assert got['metrics_from_s'] == METRICS_FROM_S == rep['metrics_from_s']
@@ -189,6 +225,8 @@ def test_a_full_queue_drops_counts_and_warns(tmp_path):
             parameter_overrides=[
                 Parameter('queue_size', value=2),
                 Parameter('poll_period_s', value=0.3),
+                # only the flood: the counts below are the 300 odometry messages
+                Parameter('include_rosout', value=False),
             ],
         )
         got = []

@@ -188,3 +188,27 @@ def test_pure_module_imports_no_ros():
     r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr
     assert os.path.basename(mr.__file__) == 'mcap_record.py'
+
+
+def test_rosout_log_publish_time_from_the_log_time_when_asked(tmp_path):
+    """rcl_interfaces/msg/Log starts with a Time (rcutils' system time of the log call): by
+    default it is the publish_time, with ``stamped=False`` (the recorder on sim time) the log
+    time is."""
+    from mcap_ros2.reader import read_ros2_messages
+    from rcl_interfaces.msg import Log
+
+    path = str(tmp_path / 'log.mcap')
+    rec = mr.McapRecorder(path, threaded=False)
+    d = mr.full_definition('rcl_interfaces/msg/Log')
+    assert mr.first_field_type('rcl_interfaces/msg/Log', d) in mr.STAMP_FIELDS
+    own = rec.add_channel('/a', 'rcl_interfaces/msg/Log', d)
+    log = rec.add_channel('/rosout', 'rcl_interfaces/msg/Log', d, stamped=False)
+    m = Log(level=30, name='rov.ekf', msg='usbl at 53.000 rejected')
+    m.stamp.sec, m.stamp.nanosec = 1_700_000_000, 7
+    for cid in (own, log):
+        assert rec.push(cid, 53_500_000_000, _serialize(m))
+    rec.close()
+    got = {x.channel.topic: x for x in read_ros2_messages(path)}
+    assert got['/a'].publish_time_ns == 1_700_000_000 * 10**9 + 7
+    assert got['/rosout'].publish_time_ns == got['/rosout'].log_time_ns == 53_500_000_000
+    assert got['/rosout'].ros_msg.msg == m.msg and got['/rosout'].ros_msg.level == 30

@@ -214,15 +214,21 @@ class McapRecorder:
         type_name: str,
         definition: str,
         metadata: Optional[Dict[str, str]] = None,
+        stamped: Optional[bool] = None,
     ) -> int:
-        """Register a topic (schema ``type_name`` = 'pkg/msg/Type', ``ros2msg``); its id."""
+        """Register a topic (schema ``type_name`` = 'pkg/msg/Type', ``ros2msg``); its id.
+        ``stamped``: publish_time from the stamp the message starts with (True) or the log
+        time (False); None: True when its first field is a Header or a Time
+        (``STAMP_FIELDS``)."""
         with self._lock:
             sid = self._schemas.get(type_name)
             if sid is None:
                 sid = self._w.register_schema(type_name, 'ros2msg', definition.encode('utf-8'))
                 self._schemas[type_name] = sid
             cid = self._w.register_channel(topic, 'cdr', sid, dict(metadata or {}))
-            self._stamped[cid] = first_field_type(type_name, definition) in STAMP_FIELDS
+            if stamped is None:
+                stamped = first_field_type(type_name, definition) in STAMP_FIELDS
+            self._stamped[cid] = bool(stamped)
             self._seq[cid] = 0
             self.channels[cid] = topic
         return cid

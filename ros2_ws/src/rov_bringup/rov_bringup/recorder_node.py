@@ -2,9 +2,10 @@
 
 ROS I/O only; the file format (definitions, channels, the writer thread and its bounded queue)
 and the receive-order / sim-time mapping live in `mcap_record.py`. The node discovers the
-topics of its namespace plus ``/clock`` and ``/diagnostics`` (``/rosout`` with
-``include_rosout``) from the graph (every ``discovery_period_s`` of wall time, and whenever
-:meth:`discover` is called) and subscribes to each with a *raw* subscription, depth
+topics of its namespace plus ``/clock``, ``/diagnostics`` and ``/rosout`` (the nodes' log
+records, ``rcl_interfaces/msg/Log``; ``include_rosout: false`` leaves it out) from the graph
+(every ``discovery_period_s`` of wall time, and whenever :meth:`discover` is called) and
+subscribes to each with a *raw* subscription, depth
 ``QOS_RECORD`` and the reliability / durability its publishers offer (reliable only if every
 publisher is, transient local only if every publisher is: what rosbag2 does).
 
@@ -23,7 +24,13 @@ run, ``use_sim_time`` true) the sim time of the receipt, i.e. the newest ``/cloc
 before the message (what a node's clock showed when it got it), so that a recording lines up
 with the stamps and the --report; with ``receive`` (the default on system time, the vehicle)
 the system receive time, as rosbag2. ``publish_time`` is the header stamp when the type starts
-with one, else ``log_time``.
+with one, else ``log_time``. ``/rosout``: a Log's ``stamp`` is the system time of the log call
+(rcutils, whatever ``use_sim_time``), so with ``log_time: clock`` its publish_time is the log
+time (the file keeps one time basis; the system time stays in the message).
+
+``/rosout`` and the recorder's own log: the recorder logs at start (one line), when a topic
+cannot be recorded (once per topic) and at shutdown, never per message or batch, so recording
+its own records feeds nothing back (tests/graph/test_recording.py counts them).
 
 Diagnostics: one ``DiagnosticStatus`` named ``<namespace>/recorder`` on ``/diagnostics`` every
 ``diagnostics_period_s`` (wall): received, written, dropped and lost (WARN when > 0), queue
@@ -61,6 +68,12 @@ SIM_REQUIRED = (
 )
 
 
+#: the nodes' log records (rcl_interfaces/msg/Log), recorded unless ``include_rosout`` is false
+TOPIC_ROSOUT = '/rosout'
+#: types whose first-field stamp is system time even in a simulated run (rcutils' log stamp)
+SYSTEM_STAMPED = ('rcl_interfaces/msg/Log',)
+
+
 def message_class(type_name: str):
     """'nav_msgs/msg/Odometry' -> the generated Python class."""
     pkg, ns, name = mcap_record.split_type(type_name)
@@ -96,7 +109,12 @@ SPECS = [
         hi=1 << 30,
         read_only=True,
     ),
-    Param('include_rosout', False, 'also record /rosout', read_only=True),
+    Param(
+        'include_rosout',
+        True,
+        "record /rosout (rcl_interfaces/msg/Log: every node's log records)",
+        read_only=True,
+    ),
     Param(
         'log_time',
         'auto',
@@ -157,7 +175,7 @@ class RecorderNode(LeanNode):
         ns = self.get_namespace()
         self._prefix = ns.rstrip('/') + '/'
         self._extra = {c.TOPIC_CLOCK, c.TOPIC_DIAGNOSTICS} | (
-            {'/rosout'} if self.params['include_rosout'] else set()
+            {TOPIC_ROSOUT} if self.params['include_rosout'] else set()
         )
         self._defs = {}
         self.subs = {}  # topic -> (channel, raw subscription handle, type) or None
@@ -251,7 +269,8 @@ class RecorderNode(LeanNode):
                 'offered_qos_profiles': mcap_record.qos_yaml(offered),
                 'topic_type_hash': mcap_record.type_hash(type_name),
             }
-            cid = self.rec.add_channel(topic, type_name, self._defs[type_name], meta)
+            stamped = False if type_name in SYSTEM_STAMPED and self.log_time == 'clock' else None
+            cid = self.rec.add_channel(topic, type_name, self._defs[type_name], meta, stamped)
             check_is_valid_msg_type(cls)  # imports the type support (as create_subscription)
             with self.handle:
                 h = _rclpy.Subscription(self.handle, cls, topic, q.get_c_qos_profile())
