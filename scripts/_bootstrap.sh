@@ -14,7 +14,7 @@ PYTHON_BIN="${PYTHON:-python3}"
 want="$(cat "$REQ" "$SRC"/*/setup.py "$SRC"/*/setup.cfg "$SRC"/*/package.xml | sha256sum | cut -d' ' -f1)"
 have="$(cat "$VENV/.requirements.sha256" 2>/dev/null || true)"
 if [ ! -x "$VENV/bin/python" ] || [ "$want" != "$have" ]; then
-  echo "[bootstrap] creating $VENV from requirements.txt and ros2_ws/src (one-time, about 40 s) ..." >&2
+  echo "[bootstrap] creating $VENV from requirements.txt and ros2_ws/src (one-time, 2-3 min) ..." >&2
   "$PYTHON_BIN" -m venv "$VENV"
   "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r "$REQ" 2>&1 \
     | grep -v "is ignored: it is neither a file nor a directory" >&2 || true
@@ -32,6 +32,9 @@ from rov_ekf.ekf import warm_up as b; a(); b()" >&2 || echo "[bootstrap] JIT war
   echo "[bootstrap] done" >&2
 fi
 export AMENT_PREFIX_PATH="$VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+# the caller's own discovery range ('' = none): it wins over scripts/run's default (LOCALHOST for
+# the sim, SUBNET for --vehicle bridge; --discovery-range wins over both); tools get LOCALHOST
+export ROV_USER_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export PY="$VENV/bin/python"
 export MPLBACKEND=Agg

@@ -153,6 +153,13 @@ def parse_args(argv=None):
         help='the sim flags its thruster faults on thrusters/health (publish_thruster_health): '
         'the allocator re-allocates over the thrusters left',
     )
+    ap.add_argument(
+        '--discovery-range',
+        choices=['localhost', 'subnet'],
+        default=None,
+        help="ROS_AUTOMATIC_DISCOVERY_RANGE of the run (default: the environment's, else "
+        'localhost for the sim, subnet for --vehicle bridge: a topside machine sees the nodes)',
+    )
     ap.add_argument('--namespace', default=c.DEFAULT_NAMESPACE)
     ap.add_argument('--quiet', action='store_true', help='no status lines')
     live.add_arguments(ap)  # --foxglove [PORT], --console [PORT] (rov_bringup/live.py)
@@ -216,7 +223,9 @@ def main(argv=None) -> int:
     duration = mission.run_duration(scenario, a.duration)  # 0 = until Ctrl-C
     if a.domain_id is not None:
         os.environ['ROS_DOMAIN_ID'] = str(a.domain_id)
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    from rov_bringup.launch_bridge import apply_discovery_range
+
+    apply_discovery_range(a)  # --discovery-range, else the environment's, else LOCALHOST
     if a.multiprocess:
         # same-host processes: Fast DDS shared-memory transport only. Measured on 2 cores, a
         # 60 s run took 9.1 s wall with SHM against 11.3-12.5 s with the default (UDP + SHM);

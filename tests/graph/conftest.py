@@ -146,7 +146,7 @@ class Bench:
 
     ``nodes='all'`` runs allocator, controller, EKF and bridge; ``'bridge'`` the bridge alone
     (the probe then plays the allocator). ``plant=False`` leaves the world out (the pty ends
-    are still read by :meth:`read_thrusters`)."""
+    are still read by :meth:`read_thrusters`); ``world`` overrides FakeRov arguments."""
 
     def __init__(
         self,
@@ -158,6 +158,7 @@ class Bench:
         seed: int = 2,
         bridge_params: Optional[dict] = None,
         per_node: Optional[dict] = None,
+        world: Optional[dict] = None,
     ):
         m = MOUNTING
         self.tmpdir = str(tmpdir)
@@ -216,6 +217,15 @@ class Bench:
         self.udp = UdpLineSender('127.0.0.1', usbl_port)
         self.world = None
         if plant:
+            world_kw = dict(
+                compass_format='hdg',
+                compass=HeadingCorrection(m['declination'], True, m['compass_yaw']),
+                depth_format='xdr',
+                depth=DepthCorrection(
+                    m['water_density'], c.ATMOSPHERIC_PRESSURE_PA, m['surface_pa'], m['depth_z']
+                ),
+            )
+            world_kw.update(world or {})  # e.g. eta0, depth_offset_m, hold_until_thrust
             self.world = FakeRov(
                 {
                     'dvl': self.dvl,
@@ -235,12 +245,7 @@ class Bench:
                     False,
                     m['transponder_xyz'],
                 ),
-                compass_format='hdg',
-                compass=HeadingCorrection(m['declination'], True, m['compass_yaw']),
-                depth_format='xdr',
-                depth=DepthCorrection(
-                    m['water_density'], c.ATMOSPHERIC_PRESSURE_PA, m['surface_pa'], m['depth_z']
-                ),
+                **world_kw,
             )
             self.world.start()
         from rov_bridge.output import make_decoder

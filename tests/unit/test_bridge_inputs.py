@@ -17,6 +17,7 @@ from rov_bridge.inputs import (
     Rejected,
     UsblDecoder,
     address_of,
+    check_surface_band,
     resolve_time_of_day,
 )
 from rov_msgs_py import convert as cv
@@ -156,6 +157,60 @@ def test_depth_decoder_formats():
         DepthDecoder('dpt', corr).decode(nmea.with_checksum('SDDPT,5000,'))
     with pytest.raises(ParseError, match='PROM'):
         DepthDecoder('bar30', corr, bar30_prom=prom[:4])
+
+
+RHO_G = 1025.0 * 9.80665
+PROM = [34982, 36352, 20328, 22354, 26646, 26146]
+
+
+def _depth_lines(sensor_depth_m, p_surface=101300.0):
+    """The same sensor depth reading in the three formats (DPT, XDR bar, Bar30 raw)."""
+    p_pa = p_surface + RHO_G * sensor_depth_m
+    return {
+        'dpt': nmea.with_checksum('SDDPT,%.3f,' % sensor_depth_m),
+        'xdr': nmea.with_checksum('YXXDR,P,%.7f,B,PRESS' % (p_pa / 1e5)),
+        'bar30': bar30.sentence(bar30.raw_for_pressure(p_pa / 100.0, PROM), 6815414),
+    }
+
+
+@pytest.mark.parametrize('fmt', ['dpt', 'xdr', 'bar30'])
+def test_depth_slightly_above_the_surface_is_published_with_its_value(fmt):
+    # the issue: 'DPT: negative depth -0.035' at the surface was dropped as malformed
+    corr = DepthCorrection(1025.0, 101325.0, 101300.0, sensor_z_m=0.0)
+    dec = DepthDecoder(fmt, corr, bar30_prom=PROM)
+    tol = 0.002 if fmt == 'bar30' else 1e-6  # Bar30: 0.1 mbar = 1 mm
+    for d in (-0.035, -0.05, -0.199, 0.0, 0.02):
+        m = dec.decode(_depth_lines(d)[fmt])
+        # not clamped: the EKF gets the reading, below the contract atmosphere when negative
+        assert cv.pressure_to_depth(m.value[0]) == pytest.approx(d, abs=tol), (fmt, d)
+    assert cv.pressure_to_depth(dec.decode(_depth_lines(-0.05)[fmt]).value[0]) < 0.0
+    # beyond the band: rejected (well-formed but not a sensor at the surface), with the reason
+    with pytest.raises(Rejected, match='surface_band_m = 0.2 m'):
+        dec.decode(_depth_lines(-0.25)[fmt])
+
+
+def test_surface_band_is_a_parameter_on_the_sensor_reading():
+    lines = _depth_lines(-0.05)
+    with pytest.raises(Rejected, match='surface_band_m = 0.01 m'):
+        DepthDecoder('dpt', surface_band_m=0.01).decode(lines['dpt'])
+    assert DepthDecoder('dpt', surface_band_m=0.5).decode(_depth_lines(-0.45)['dpt'])
+    # the band applies to what the sensor reads, before its lever arm to the CO: a sensor 0.3 m
+    # above the CO reading -0.1 m at the surface is inside; the CO is then 0.2 m deep
+    corr = DepthCorrection(1025.0, 101325.0, 101300.0, sensor_z_m=-0.3)
+    m = DepthDecoder('xdr', corr).decode(_depth_lines(-0.1)['xdr'])
+    assert cv.pressure_to_depth(m.value[0]) == pytest.approx(0.2, abs=1e-6)
+    # the surface calibration comes first: a sensor whose surface reading is 101800 Pa reads
+    # 0 m there, not +0.05 m
+    corr = DepthCorrection(1025.0, 101325.0, 101800.0)
+    m = DepthDecoder('xdr', corr).decode(_depth_lines(-0.15, p_surface=101800.0)['xdr'])
+    assert cv.pressure_to_depth(m.value[0]) == pytest.approx(-0.15, abs=1e-6)
+    assert check_surface_band(-0.2) == -0.2 and check_surface_band(3.0) == 3.0
+    with pytest.raises(Rejected):
+        check_surface_band(-0.2001)
+    with pytest.raises(ParseError):
+        check_surface_band(float('nan'))
+    with pytest.raises(ValueError):
+        DepthDecoder('dpt', surface_band_m=-0.1)
 
 
 def test_pbar30_sentence():

@@ -86,6 +86,9 @@ def test_dpt_and_xdr_built_sentences():
     assert (d.depth_m, d.offset_m, d.max_range_m) == (12.5, -0.3, 100.0)
     d = nmea.parse_dpt(nmea.with_checksum('SDDPT,3.2,'))
     assert d.offset_m is None and d.max_range_m is None
+    # a negative depth is well-formed (a sensor at the surface, its offset): no ParseError here,
+    # the depth decoder judges it (depth.surface_band_m)
+    assert nmea.parse_dpt(nmea.with_checksum('SDDPT,-0.035,')).depth_m == -0.035
     x = nmea.with_checksum('YXXDR,C,12.1,C,TEMP,P,1.2134,B,PRESS')
     ms = nmea.parse_xdr(x)
     assert [m.type for m in ms] == ['C', 'P']

@@ -1,7 +1,7 @@
 # The bridge against the fake ROV on this machine (bench rehearsal without hardware):
 #     .venv/lib/rov_bringup/fake_rov          # terminal 1 (after any scripts/ command made .venv)
 #     ./scripts/run --vehicle bridge --bridge-config ros2_ws/src/rov_bridge/config/bridge_fake.yaml
-#     .venv/bin/python -m rov_bringup.bridgectl arm; ./scripts/rovctl dp on
+#     ./scripts/bridgectl arm; ./scripts/rovctl dp on      (docs/bridge.md, docs/first-dive.md)
 /**/bridge:
   ros__parameters:
     thrusters:

@@ -52,6 +52,7 @@ from rov_bridge.inputs import (
     DEPTH_FORMATS,
     DVL_FORMATS,
     INPUTS,
+    SURFACE_BAND_M,
     CompassDecoder,
     DepthDecoder,
     DvlDecoder,
@@ -201,6 +202,9 @@ def param_specs():
         P('depth.sensor_z_m', 0.0, 'depth sensor z in the body frame (m below the CO)',
           lo=-5.0, hi=5.0, read_only=True),
         P('depth.sigma_m', 0.02, 'depth sigma (m)', lo=0.0001, hi=10.0, read_only=True),
+        P('depth.surface_band_m', SURFACE_BAND_M, 'a depth reading up to this far above the '
+          'surface (m; sensor offset, waves) is published with its value, not clamped; '
+          'higher is rejected (counted, last_error)', lo=0.0, hi=5.0, read_only=True),
         P('depth.bar30_prom', [34982, 36352, 20328, 22354, 26646, 26146],
           'Bar30 PROM C1..C6 (or C0..C6 with the CRC-4) of the sensor; default: the datasheet '
           'example', lo=0, hi=65535, read_only=True),
@@ -319,6 +323,7 @@ class BridgeNode(LeanNode):
                 p['depth.sigma_m'],
                 p['depth.xdr_name'],
                 p['depth.bar30_prom'],
+                surface_band_m=p['depth.surface_band_m'],
             ),
         }
         for name in INPUTS:

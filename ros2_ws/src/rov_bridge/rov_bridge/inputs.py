@@ -38,6 +38,8 @@ __all__ = [
     'UsblDecoder',
     'CompassDecoder',
     'DepthDecoder',
+    'check_surface_band',
+    'SURFACE_BAND_M',
     'address_of',
     'resolve_time_of_day',
     'DVL_FORMATS',
@@ -229,7 +231,39 @@ class CompassDecoder:
         return Measurement('compass', np.array([psi]), sigma=(self.sigma,))
 
 
+#: default of ``depth.surface_band_m``: how far above the surface (m) a depth reading may be and
+#: still be a sensor at the surface (zero offset, waves, atmospheric pressure of the day)
+SURFACE_BAND_M = 0.2
+
+
+def check_surface_band(sensor_depth_m: float, band_m: float = SURFACE_BAND_M) -> float:
+    """A sensor's depth reading (m below the surface, after the surface calibration) -> the same
+    value if it is not more than ``band_m`` above the surface; else :class:`Rejected`.
+
+    A reading in [-band, 0) is kept as it is, not clamped to 0: the EKF's depth model is the
+    reading = depth + zero-mean noise, and clamping would cut the noise at the surface (a mean
+    bias of +sigma/sqrt(2 pi) = +8 mm for the default 0.02 m sigma at depth 0, and a variance
+    of a third of sigma^2) and hide a constant sensor offset at the surface only (the estimate
+    would jump by the offset on the first dive metres). The published FluidPressure is absolute
+    (Pa): a pressure a little below the contract atmosphere is a valid message."""
+    d = float(sensor_depth_m)
+    if not math.isfinite(d):
+        raise ParseError('depth %r is not finite' % d)
+    if d < -float(band_m):
+        raise Rejected(
+            'depth %.3f m is more than depth.surface_band_m = %g m above the surface (a sensor '
+            'at the surface reads a few cm either side of 0; check surface_pressure_pa)'
+            % (d, band_m)
+        )
+    return d
+
+
 class DepthDecoder:
+    """``$--DPT`` / ``$--XDR`` / ``$PBAR30`` -> the absolute pressure to publish. Every format
+    goes through :func:`check_surface_band` on the sensor's depth reading (DPT: depth plus a
+    positive offset; XDR, Bar30: (reading - surface pressure) / (rho g)), before the sensor's
+    lever arm to the CO; the CO depth must then be in [-5, ``max_depth_m``] m."""
+
     def __init__(
         self,
         fmt: str = 'dpt',
@@ -239,7 +273,11 @@ class DepthDecoder:
         bar30_prom: Sequence[int] = (),
         require_checksum: bool = True,
         max_depth_m: float = 1000.0,
+        surface_band_m: float = SURFACE_BAND_M,
     ):
+        if not (math.isfinite(float(surface_band_m)) and surface_band_m >= 0.0):
+            raise ValueError('surface band must be finite and >= 0, got %r' % (surface_band_m,))
+        self.surface_band_m = float(surface_band_m)
         if fmt not in DEPTH_FORMATS:
             raise ValueError('depth format must be one of %s, got %r' % (list(DEPTH_FORMATS), fmt))
         self.fmt = fmt
@@ -260,15 +298,19 @@ class DepthDecoder:
         c = self.correction
         if self.fmt == 'dpt':
             d = nmea.parse_dpt(line, self.require_checksum)
-            depth = d.depth_m + (d.offset_m if (d.offset_m or 0.0) > 0.0 else 0.0)
-            p = c.from_depth(depth)
-        elif self.fmt == 'xdr':
-            p = c.from_pressure(nmea.xdr_pressure_pa(line, self.xdr_name, self.require_checksum))
+            sensor_depth = d.depth_m + (d.offset_m if (d.offset_m or 0.0) > 0.0 else 0.0)
+            check_surface_band(sensor_depth, self.surface_band_m)
+            p = c.from_depth(sensor_depth)
         else:
-            d1, d2 = bar30.parse_sentence(line, self.require_checksum)
-            r = bar30.compensate(d1, d2, self.prom)
-            self.temperature_c = r.temperature_c
-            p = c.from_pressure(r.pressure_pa)
+            if self.fmt == 'xdr':
+                p_sensor = nmea.xdr_pressure_pa(line, self.xdr_name, self.require_checksum)
+            else:
+                d1, d2 = bar30.parse_sentence(line, self.require_checksum)
+                r = bar30.compensate(d1, d2, self.prom)
+                self.temperature_c = r.temperature_c
+                p_sensor = r.pressure_pa
+            check_surface_band((p_sensor - c.p_surface) / (c.rho * c.g), self.surface_band_m)
+            p = c.from_pressure(p_sensor)
         depth = (p - c.p_atm) / (c.rho * c.g)
         if not -5.0 <= depth <= self.max_depth_m:
             raise Rejected('depth %.2f m outside [-5, %.0f] m' % (depth, self.max_depth_m))

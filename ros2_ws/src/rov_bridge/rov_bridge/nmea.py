@@ -287,7 +287,7 @@ def parse_hdg(line, require_checksum: bool = True) -> MagneticHeading:
 @dataclass(frozen=True)
 class Depth:
     talker: str
-    depth_m: float  # below transducer
+    depth_m: float  # below transducer (negative: above the surface, e.g. a sensor offset)
     offset_m: Optional[float]  # + distance transducer->waterline, - transducer->keel
     max_range_m: Optional[float]
 
@@ -296,9 +296,10 @@ def parse_dpt(line, require_checksum: bool = True) -> Depth:
     sent = split_sentence(line, require_checksum)
     _expect(sent, 'DPT', {2, 3})
     f = sent.fields
+    # A negative depth is well-formed: a depth sensor at the surface reads a few cm either side
+    # of 0 (its offset, waves). Whether it is plausible is the depth decoder's call
+    # (inputs.DepthDecoder, depth.surface_band_m), not the protocol's.
     d = _float(f[0], 'depth')
-    if d < 0.0:
-        raise ParseError('DPT: negative depth %r' % d)
     return Depth(
         sent.talker,
         d,

@@ -1,18 +1,55 @@
 """bridgectl: arm / disarm the thrusters and read the bridge's state (standard interfaces only).
 
-    python -m rov_bringup.bridgectl arm       thrusters/enable false, then true (the edge arms)
-    python -m rov_bringup.bridgectl disarm    thrusters/enable false: zero thrust
-    python -m rov_bringup.bridgectl status    the bridge's /diagnostics once (inputs, thrusters)
+    ./scripts/bridgectl arm       thrusters/enable false, then true (the edge arms)
+    ./scripts/bridgectl disarm    thrusters/enable false: zero thrust
+    ./scripts/bridgectl status    the bridge's /diagnostics once (inputs, thrusters)
 
-With a full ROS 2 install the same is ``ros2 service call /rov/thrusters/enable
-std_srvs/srv/SetBool "{data: true}"`` and ``ros2 topic echo /diagnostics``.
+(``python -m rov_bringup.bridgectl`` in the environment; ``bridgectl`` after a colcon
+install.) On another machine than the suite's (a topside laptop), use ``--discovery-range
+subnet`` (or ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET) and the run's ROS_DOMAIN_ID. With a full
+ROS 2 install the same is ``ros2 service call /rov/thrusters/enable std_srvs/srv/SetBool
+"{data: true}"`` and ``ros2 topic echo /diagnostics``.
 """
 
 import argparse
+import os
 import sys
 import time
+from typing import Optional, Tuple
 
 from rov_msgs_py import contract as c
+
+# ---------------------------------------------------------------------------------------------
+# pure helpers, shared with the launcher (rov_bringup.launch_bridge, scripts/launch.py)
+# ---------------------------------------------------------------------------------------------
+#: choices of ``scripts/run --discovery-range`` (ROS_AUTOMATIC_DISCOVERY_RANGE, upper case)
+DISCOVERY_RANGES = ('localhost', 'subnet')
+#: the caller's own ROS_AUTOMATIC_DISCOVERY_RANGE ('' = none), saved by scripts/_bootstrap.sh
+#: before it sets its LOCALHOST default for the tools
+USER_RANGE_VAR = 'ROV_USER_DISCOVERY_RANGE'
+RANGE_VAR = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
+
+
+def discovery_range(option: Optional[str], vehicle: str, environ) -> Tuple[str, str]:
+    """-> (ROS_AUTOMATIC_DISCOVERY_RANGE for this run, where it comes from). ``--discovery-range``
+    when given; else the caller's own environment variable (the one scripts/_bootstrap.sh found,
+    or the process's without the bootstrap); else LOCALHOST for the sim (one machine: nothing
+    of another run on the network can join it) and SUBNET for ``--vehicle bridge`` (the
+    topside laptop, rovctl / the console / Foxglove on another machine, must see the nodes)."""
+    if option:
+        return option.upper(), '--discovery-range'
+    user = environ.get(USER_RANGE_VAR) if USER_RANGE_VAR in environ else environ.get(RANGE_VAR)
+    if user:
+        return user, 'environment'
+    return ('SUBNET' if vehicle == 'bridge' else 'LOCALHOST'), f'default of --vehicle {vehicle}'
+
+
+def clock_label(t_unix: Optional[float], elapsed_s: float) -> str:
+    """The time part of a bridge status line: the local clock time HH:MM:SS of ``t_unix`` (the
+    dp/state stamp: system time in a bridge run) and the seconds since the launch, e.g.
+    ``14:02:31 +  125s``; ``--:--:--`` before the first dp/state."""
+    hms = '--:--:--' if t_unix is None else time.strftime('%H:%M:%S', time.localtime(t_unix))
+    return f'{hms} +{elapsed_s:5.0f}s'
 
 
 def set_gate(node, executor, on: bool, timeout: float = 5.0):
@@ -71,8 +108,17 @@ def main(argv=None):
     ap.add_argument('--ns', default=c.DEFAULT_NAMESPACE)
     ap.add_argument('--domain-id', type=int, default=None)
     ap.add_argument('--timeout', type=float, default=5.0)
+    ap.add_argument(
+        '--discovery-range',
+        choices=list(DISCOVERY_RANGES),
+        default=None,
+        help='ROS_AUTOMATIC_DISCOVERY_RANGE (default: the environment, else localhost); subnet '
+        'to reach a suite on another machine',
+    )
     ap.add_argument('cmd', choices=['arm', 'disarm', 'status'])
     a = ap.parse_args(argv)
+    if a.discovery_range:
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = a.discovery_range.upper()
     with cli_session('bridgectl', a.ns, a.domain_id) as (node, ex):
         if a.cmd == 'status':
             box = read_status(node, ex, a.timeout)

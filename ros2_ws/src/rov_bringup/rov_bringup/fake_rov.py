@@ -7,6 +7,16 @@ rov_bridge.frames), served on the device ends of rov_bridge.endpoints, and the t
 the bridge writes are decoded and applied to the plant through the vehicle's thrust mapping (the
 one the allocator normalizes with). It lives here, not in rov_bridge, so that the bridge that
 runs on a vehicle does not depend on the simulator.
+
+A first dive, as the bench command (``main``) plays it: the vehicle is launched at the surface
+(D = 0; it is positively buoyant, the plant stops it at the free surface) and the launch crew
+holds it there by its tether until it is driven: the plant stands still (sensors still report,
+with their noise) until the first non-zero thruster value arrives, i.e. until the operator has
+armed (``scripts/bridgectl arm``) and engaged DP (``scripts/rovctl dp on``); from then on it
+is free, in the current. ``depth_offset_m`` is the depth sensor's zero offset: at the surface
+a real sensor reads a few cm either side of 0 (``--depth-offset -0.05`` reads -0.05 m there),
+which the bridge publishes as it is (``depth.surface_band_m``, docs/bridge.md). The class
+defaults (5 m deep, no hold) are the graph tests' bench.
 """
 
 import argparse
@@ -108,6 +118,8 @@ class FakeRov:
         bar30_prom=None,
         dt: float = 0.01,
         vehicle_file: Optional[str] = None,
+        depth_offset_m: float = 0.0,
+        hold_until_thrust: bool = False,
     ):
         self.vehicle = load_vehicle(vehicle_file or DEFAULT_VEHICLE_FILE)
         self.plant = Paper4DofPlant(
@@ -144,6 +156,10 @@ class FakeRov:
         self.unix0 = None
         self.mono0 = None
         self.hold = False  # True: do not read the thruster port (tests)
+        self.depth_offset_m = float(depth_offset_m)  # the depth sensor's zero offset (m)
+        #: the launch crew holds the vehicle (the plant stands still) until a non-zero thrust
+        self.held = bool(hold_until_thrust)
+        self.released_at = None  # unix time of the first non-zero thrust while held
 
     # ------------------------------------------------------------------ run
     def start(self) -> 'FakeRov':
@@ -183,11 +199,15 @@ class FakeRov:
             self._read_thrusters(max(0.0, t_next - now))
             if time.monotonic() < t_next:
                 continue
-            self.plant.step(self.dt_ns * 1e-9, self.u.copy())
+            unix_now = self.unix0 + (time.monotonic() - self.mono0)
+            if self.held and np.any(self.u):
+                self.held = False
+                self.released_at = unix_now
+            if not self.held:
+                self.plant.step(self.dt_ns * 1e-9, self.u.copy())
             k += 1
             self.steps += 1
             t_ns = k * self.dt_ns
-            unix_now = self.unix0 + (time.monotonic() - self.mono0)
             if k % 10 == 0:
                 self.truth.append((unix_now, self.plant.eta, self.u.copy()))
             if t_ns >= self.sensors.next_event_ns:
@@ -222,7 +242,7 @@ class FakeRov:
                 h = self.compass.to_magnetic_deg(float(m.value[0]))
                 line = nmea.with_checksum('HCHDG,%.2f,,,,' % h)
         else:
-            d_co = float(m.value[0])
+            d_co = float(m.value[0]) + self.depth_offset_m
             if self.depth_format == 'dpt':
                 line = nmea.with_checksum('SDDPT,%.3f,' % (d_co + self.depth.z_s))
             else:
@@ -257,6 +277,25 @@ def main(argv=None):  # pragma: no cover - bench tool
     ap.add_argument('--protocol', choices=['imc', 'pwm'], default='imc')
     ap.add_argument('--noise', choices=['none', 'field', 'harsh'], default='field')
     ap.add_argument('--seed', type=int, default=1)
+    ap.add_argument(
+        '--depth',
+        type=float,
+        default=0.0,
+        help='start depth of the CO (m; default 0: launched at the surface)',
+    )
+    ap.add_argument(
+        '--depth-offset',
+        type=float,
+        default=0.0,
+        help='zero offset of the depth sensor (m), e.g. -0.05: it reads -0.05 m at the surface',
+    )
+    ap.add_argument(
+        '--no-hold',
+        dest='hold',
+        action='store_false',
+        help='free in the current from the start (default: held at the start pose, as by the '
+        'launch crew, until the first non-zero thrust)',
+    )
     a = ap.parse_args(argv)
     import signal
 
@@ -274,10 +313,15 @@ def main(argv=None):  # pragma: no cover - bench tool
         protocol=a.protocol,
         noise=a.noise,
         seed=a.seed,
+        eta0=(0.0, 0.0, a.depth, 0.0),
+        depth_offset_m=a.depth_offset,
+        hold_until_thrust=a.hold,
     ).start()
     print(
         f'fake ROV: DVL {dvl.url}, NMEA -> udp://{a.nmea_udp}, thrusters on {pty_port.path} '
-        f'({a.protocol}); Ctrl-C to stop',
+        f'({a.protocol}); start depth {a.depth:g} m'
+        + (', held there until the first thrust (arm, then dp on)' if a.hold else '')
+        + '; Ctrl-C to stop',
         flush=True,
     )
     try:
@@ -286,7 +330,8 @@ def main(argv=None):  # pragma: no cover - bench tool
             eta = rov.plant.eta
             print(
                 f'truth N {eta[0]:7.2f} E {eta[1]:7.2f} D {eta[2]:6.2f} '
-                f'yaw {math.degrees(eta[3]):6.1f} u {np.round(rov.u, 2)}',
+                f'yaw {math.degrees(eta[3]):6.1f} u {np.round(rov.u, 2)}'
+                + (' (held)' if rov.held else ''),
                 flush=True,
             )
     except KeyboardInterrupt:

@@ -10,10 +10,14 @@ What differs from the simulated suite, and why:
   each command as it comes.
 * **Thrusters start disarmed.** The allocator starts with ``thrusters_enabled_at_start: false``
   and the bridge arms only on a ``thrusters/enabled`` false -> true edge, i.e. when the operator
-  calls ``thrusters/enable`` (``python -m rov_bringup.bridgectl arm``).
+  calls ``thrusters/enable`` (``scripts/bridgectl arm``).
 * **No scenario, no ground truth.** Nothing is engaged automatically (no DP at t = 5 s, no
   current events: the sea is not a parameter); the launcher prints one status line per second
-  from ``dp/state`` and the bridge's diagnostics; DP is engaged with ``rovctl dp on``.
+  from ``dp/state`` and the bridge's diagnostics (clock time HH:MM:SS and seconds since the
+  launch, not the epoch seconds of system time); DP is engaged with ``rovctl dp on``.
+* **Discovery range SUBNET** unless ``--discovery-range`` or the caller's own
+  ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise: a topside machine must see the nodes (the sim
+  keeps LOCALHOST).
 """
 
 import json
@@ -24,6 +28,7 @@ import sys
 import time
 from typing import Dict, List, Optional
 
+from rov_bringup.bridgectl import RANGE_VAR, clock_label, discovery_range
 from rov_bringup.suite import SuiteBase, stop_children
 from rov_msgs_py import contract as c
 
@@ -35,6 +40,17 @@ NODES = [
     (c.NODE_EKF, 'rov_ekf.ekf_node', 'EkfNode'),
     (NODE_BRIDGE, 'rov_bridge.bridge_node', 'BridgeNode'),
 ]
+
+
+def apply_discovery_range(a, environ=None) -> tuple:
+    """Set ROS_AUTOMATIC_DISCOVERY_RANGE for this process and its node processes from the
+    parsed arguments ``a`` (``discovery_range``, ``vehicle``) -> (value, source)."""
+    environ = os.environ if environ is None else environ
+    value, source = discovery_range(
+        getattr(a, 'discovery_range', None), getattr(a, 'vehicle', 'sim'), environ
+    )
+    environ[RANGE_VAR] = value
+    return value, source
 
 
 def overrides(extra: Optional[Dict[str, dict]] = None) -> dict:
@@ -98,7 +114,8 @@ class BridgeSuite(SuiteBase):
 class Monitor:
     """Operator-side view of a bridge run: dp/state and the bridge's diagnostics."""
 
-    def __init__(self, executor):
+    def __init__(self, executor, t0: Optional[float] = None):
+        self.t0 = time.monotonic() if t0 is None else t0  # launch time (monotonic)
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
         from rclpy.node import Node
 
@@ -133,7 +150,13 @@ class Monitor:
         from rov_bringup.operator_node import status_line
 
         st = dict(self.dp_state)
-        head = status_line(st) if st else 'dp/state: none yet'
+        t = st.get('time')
+        clock = clock_label(t if isinstance(t, float) else None, time.monotonic() - self.t0)
+        if st:  # status_line's 't=<seconds>s' is epoch seconds on system time: the clock instead
+            line = status_line(st)
+            head = clock + ' ' + line[line.index('mode=') :]
+        else:
+            head = clock + ' dp/state: none yet'
         parts = []
         for k in ('dvl', 'usbl', 'compass', 'depth', 'thrusters'):
             b = self.bridge.get(k)
@@ -170,7 +193,7 @@ def run(a) -> int:
     cfg_copy, *extra = config_check.normalized_copies([cfg] + extra, names, a.namespace)
     if a.domain_id is not None:
         os.environ['ROS_DOMAIN_ID'] = str(a.domain_id)
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    discovery, discovery_from = apply_discovery_range(a)
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
@@ -209,7 +232,8 @@ def run(a) -> int:
             f'[launch] vehicle bridge ({os.path.abspath(cfg)}), '
             f'{"multi" if a.multiprocess else "one"}-process, system time, thrusters '
             f'DISARMED until thrusters/enable, ROS_DOMAIN_ID='
-            f'{os.environ.get("ROS_DOMAIN_ID", "0")}, ns {a.namespace}',
+            f'{os.environ.get("ROS_DOMAIN_ID", "0")}, ROS_AUTOMATIC_DISCOVERY_RANGE='
+            f'{discovery} ({discovery_from}), ns {a.namespace}',
             flush=True,
         )
         next_line = t0 + 1.0
