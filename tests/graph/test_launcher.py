@@ -167,6 +167,34 @@ def test_a_node_process_refuses_a_bad_value(tmp_path):
         assert 'max_wrench' in errors[0] or 'Sequence should be of same type' in errors[0]
 
 
+#: lockstep timeouts: the sim waited 0.25 s of wall time for an ack, which a loaded machine
+#: (another process descheduling the graph) causes, not the suite; scripts/quiet_runs.py counts
+#: them on the three nominal runs as well
+LOAD_LINES = ('stepping anyway',)
+
+
+@pytest.mark.parametrize(
+    'args',
+    [[], ['--scenario', 'paper-4.1'], ['--multiprocess']],
+    ids=['station-keeping', 'paper-4.1', 'multiprocess'],
+)
+def test_a_nominal_run_is_quiet(tmp_path, args):
+    """A nominal run prints no [WARN] or [ERROR] line: single gate rejections of the field
+    profile's outliers are INFO (counted in diagnostics), one held frame of a wrench that crossed
+    a frame boundary between processes is not logged, the first frame waits for the graph's
+    first callbacks without a lockstep warning."""
+    rep = tmp_path / 'r.json'
+    cmd = _launch(rep, 94, '--duration', '30', '--quiet', *args)
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=_env(94))
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    noisy = [
+        ln
+        for ln in (p.stdout + p.stderr).splitlines()
+        if ('[WARN]' in ln or '[ERROR]' in ln) and not any(m in ln for m in LOAD_LINES)
+    ]
+    assert noisy == [], noisy
+
+
 #: each scenario's own length (sim-s; docs/results: table1 and pe for the paper runs, table2 /
 #: reproduce for the field ones); station-keeping: until Ctrl-C (0)
 SCENARIO_LENGTH_S = {
@@ -177,6 +205,7 @@ SCENARIO_LENGTH_S = {
     'field-2': 200.0,
     'field-3-pe': 300.0,
     'saturation': 180.0,
+    'dvl-gate': 150.0,
 }
 
 

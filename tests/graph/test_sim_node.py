@@ -169,7 +169,10 @@ def test_malformed_commands_rejected(graph):
 
 def test_lockstep_timeout_and_stale_command(graph):
     ex, sim, tester = graph(
-        tester_kw=dict(ack=False), wait_for_graph_s=0.0, lockstep_timeout_s=0.02
+        tester_kw=dict(ack=False),
+        wait_for_graph_s=0.0,
+        lockstep_timeout_s=0.02,
+        lockstep_first_timeout_s=0.02,
     )
     assert spin_until(ex, lambda: sim.timeouts >= 10, 5.0)
     assert sim.frames >= 10

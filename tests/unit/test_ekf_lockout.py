@@ -140,3 +140,57 @@ def test_a_stuck_depth_sensor_is_rejected_until_it_changes():
     assert ekf.stats[DEPTH].stuck == len(stuck)
     assert ekf.update_depth(30.0, 5.01, 0.02**2).ok  # a new value: fused again
     assert ekf.stuck() == []
+
+
+def _velocity_step(ekf, R, v, n=25, outlier_every=None):
+    """DVL at 5 Hz of a vehicle pushed to velocity v from t = 20 (USBL at 1 Hz along), or, with
+    outlier_every, at rest with every outlier_every-th DVL sample a 0.5 m/s ghost."""
+    res = []
+    for k in range(1, n + 1):
+        t = 20.0 + 0.2 * k
+        if outlier_every:
+            z = np.array([0.5, 0.0, 0.0]) if k % outlier_every == 0 else np.zeros(3)
+            pos = 0.0
+        else:
+            z, pos = v, v[0] * (t - 20.0)
+        res.append(ekf.update_dvl(t, z, np.eye(3) * 1e-4))
+        if k % 5 == 0:
+            ekf.update_usbl(t, np.array([pos, 0.0, 5.0]), R)
+    return res
+
+
+def test_dvl_pair_rule_ends_a_lockout_at_the_second_sample():
+    """DP off or a current step: every DVL sample disagrees with the kinematic prediction, but
+    consecutive samples agree with each other: the second one is fused by the recovery, not the
+    tenth (scripts/dvl_gate.py)."""
+    ekf = DpEkf()
+    R = _init(ekf)
+    res = _velocity_step(ekf, R, np.array([0.4, 0.0, 0.0]))
+    assert not res[0].ok and res[1].ok, [r.reason for r in res[:3]]
+    c = ekf.counters()[DVL]
+    assert c['pair_recoveries'] >= 1 and c['gated'] <= 2, c
+    x, _ = ekf.predict_to(25.0)
+    assert abs(x[4] - 0.4) < 0.02
+
+
+def test_dvl_pair_rule_off_is_the_count_rule():
+    ekf = DpEkf()
+    ekf.dvl_pair_recovery = False
+    R = _init(ekf)
+    res = _velocity_step(ekf, R, np.array([0.4, 0.0, 0.0]))
+    n = GATE_LOCKOUT_COUNT[DVL]
+    assert [r.ok for r in res[:n]] == [False] * n and res[n].ok
+    assert ekf.counters()[DVL]['pair_recoveries'] == 0
+
+
+def test_dvl_pair_rule_leaves_isolated_outliers_gated():
+    """A wild sample between good ones never agrees with its neighbour: it stays gated."""
+    ekf = DpEkf()
+    R = _init(ekf)
+    res = _velocity_step(ekf, R, None, n=30, outlier_every=3)
+    ghosts = res[2::3]
+    assert ghosts and not any(r.ok for r in ghosts)
+    c = ekf.counters()[DVL]
+    assert c['pair_recoveries'] == 0 and c['lockout_recoveries'] == 0
+    x, _ = ekf.predict_to(26.0)
+    assert abs(x[4]) < 0.02

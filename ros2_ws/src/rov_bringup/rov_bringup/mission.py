@@ -239,16 +239,38 @@ def _saturation() -> Scenario:
     )
 
 
+#: dvl-gate: the current after the step, [N, E] force (N) of a current 0.2 m/s stronger in North
+#: than the default 50/50 N one (about 0.15 m/s per axis on the Appendix A damping: 250 u +
+#: 350 u|u| = 50 N at u = 0.15; at u = 0.35 it is 130 N)
+DVL_GATE_CURRENT = (130.0, 50.0, 0.0, 0.0)
+
+
+def _dvl_gate() -> Scenario:
+    return Scenario(
+        name='dvl-gate',
+        description='An ordinary manoeuvre for the EKF: station keeping, DP off at 60 s (the '
+        'vehicle drifts with the current and rises), the current 0.2 m/s stronger in North at '
+        '70 s, DP on again at 90 s (hold where it is); field noise, EKF in the loop, the '
+        "controller's defaults, 150 s (scripts/dvl_gate.py counts the DVL rejections).",
+        duration_s=150.0,
+        events=[
+            Event(60.0, 'disable'),
+            Event(70.0, 'current', DVL_GATE_CURRENT),
+            Event(90.0, 'enable'),
+        ],
+    )
+
+
 def _pin_paper_law(s: Scenario) -> Scenario:
     s.params.setdefault('dp_controller', {})
     s.params['dp_controller'] = dict(PAPER_LAW, **s.params['dp_controller'])
     return s
 
 
-#: station-keeping runs the controller's defaults (extended disturbance model, braking engage);
-#: every other scenario reproduces the paper (or an earlier result) with its law pinned
+#: station-keeping and dvl-gate run the controller's defaults (extended disturbance model, braking
+#: engage); every other scenario reproduces the paper (or an earlier result) with its law pinned
 SCENARIOS = {
-    s.name: s if s.name == 'station-keeping' else _pin_paper_law(s)
+    s.name: s if s.name in ('station-keeping', 'dvl-gate') else _pin_paper_law(s)
     for s in (
         _station_keeping(),
         _paper_4_1(),
@@ -257,6 +279,7 @@ SCENARIOS = {
         _field_2(),
         _field_3_pe(),
         _saturation(),
+        _dvl_gate(),
     )
 }
 
@@ -278,6 +301,37 @@ def run_duration(scenario: Scenario, duration_s: Optional[float] = None) -> floa
 # --------------------------------------------------------------------------------------------
 # metrics
 # --------------------------------------------------------------------------------------------
+#: the EKF's per-sensor /diagnostics counts a report keeps (rov_ekf/ekf_node.py)
+EKF_REPORT_KEYS = (
+    'accepted',
+    'gated',
+    'rejected',
+    'rejected_longest',
+    'rejected_longest_s',
+    'pair_recoveries',
+)
+EKF_SENSORS = ('usbl', 'dvl', 'depth', 'compass')
+
+
+def ekf_sensor_report(values: Dict[str, str]) -> Dict[str, dict]:
+    """{sensor: {accepted, gated, rejected, rejected_longest (samples in a row),
+    rejected_longest_s}} from the key/values of the EKF's diagnostics status."""
+    out = {}
+    for sensor in EKF_SENSORS:
+        d = {}
+        for k in EKF_REPORT_KEYS:
+            v = values.get(f'{sensor}_{k}')
+            if v is None:
+                continue
+            try:
+                d[k] = float(v) if k.endswith('_s') else int(v)
+            except ValueError:
+                continue
+        if d:
+            out[sensor] = d
+    return out
+
+
 class _Rows:
     """Float64 rows of one width, appended one at a time: the newest ``CHUNK`` rows in memory,
     the older ones in an anonymous temporary file, so that a run of any length holds a bounded

@@ -13,7 +13,7 @@ import os
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import SetParameters
@@ -32,6 +32,10 @@ TRACE_ROWS_KEPT = 6000
 STATUS_LINES_KEPT = 120
 
 
+#: a dp/state time beyond this (s) is system time (a vehicle through the bridge), not sim time
+SYSTEM_TIME_S = 1.0e8
+
+
 def status_line(st: dict) -> str:
     """One operator line from a dp/state dict (also used by rovctl)."""
 
@@ -39,8 +43,13 @@ def status_line(st: dict) -> str:
         v = st.get(k)
         return fmt.format(v) if isinstance(v, float) else '   -   '
 
+    t = st.get('time')
+    if isinstance(t, float) and t > SYSTEM_TIME_S:  # a vehicle (system time): its clock time
+        when = time.strftime('%H:%M:%S', time.localtime(t))
+    else:
+        when = g('time', '{:8.1f}') + 's'
     return (
-        f't={g("time", "{:8.1f}")}s mode={st.get("mode", "?"):<6} '
+        f't={when} mode={st.get("mode", "?"):<6} '
         f'est=[{g("estimate_n")} {g("estimate_e")} {g("estimate_d")} '
         f'{g("estimate_yaw_deg", "{:6.1f}")}] '
         f'sp=[{g("setpoint_n")} {g("setpoint_e")} {g("setpoint_d")} '
@@ -105,6 +114,12 @@ class OperatorNode(LeanNode):
             Odometry, c.TOPIC_GROUND_TRUTH, self._on_truth, c.QOS_TRUTH, raw=True
         )
         self.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, self._on_state, c.QOS_LATCHED)
+        # the EKF's per-sensor counts for the report (ekf_sensors)
+        self.ekf_diag = {}
+        self._ekf_status_name = f'{self.get_namespace().rstrip("/")}/{c.NODE_EKF}'
+        self.create_subscription(
+            DiagnosticArray, c.TOPIC_DIAGNOSTICS, self._on_diagnostics, c.QOS_DIAGNOSTICS
+        )
         self.create_subscription(
             Float64MultiArray, c.TOPIC_DP_ESTIMATES, self._on_estimates, c.QOS_LATCHED
         )
@@ -117,6 +132,11 @@ class OperatorNode(LeanNode):
         self.sim_param_cli = self.create_client(
             SetParameters, f'{c.NODE_SIM}/set_parameters', qos_profile=c.QOS_SERVICE
         )
+
+    def _on_diagnostics(self, msg):
+        for st in msg.status:
+            if st.name == self._ekf_status_name:
+                self.ekf_diag = {kv.key: kv.value for kv in st.values}
 
     # ---------------------------------------------------------------- start-up
     def connected(self) -> bool:
@@ -354,6 +374,7 @@ class OperatorNode(LeanNode):
         m = self.metrics.report(sc.metrics_from_s, sc.checkpoints_s)  # as scripts/plot.py
         rng = m.pop('psi_hat_range')
         r.update(m)
+        r['ekf_sensors'] = mission.ekf_sensor_report(self.ekf_diag)
         r['psi_labels'] = list(c.PSI_LABELS)
         r['psi_hat_history'] = dict(
             samples_1hz=self.psi_hat_samples,

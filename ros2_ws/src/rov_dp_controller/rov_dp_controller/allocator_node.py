@@ -44,10 +44,24 @@ from rov_dp_controller.allocation import (
     make_allocator,
     make_thrust_curve,
 )
+from rov_dp_controller.health import allocator_health
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
-from rov_msgs_py.node_utils import LeanNode, Param, ParamSet, StampLog, spin_node
+from rov_msgs_py.node_utils import (
+    HealthPublisher,
+    LeanNode,
+    Param,
+    ParamConfigError,
+    ParamSet,
+    StampLog,
+    spin_node,
+)
 from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
+
+#: a pause of the wrench input is logged from this many held frames on: a single held frame is
+#: a wrench that crossed the frame boundary on its way between processes (--multiprocess), a
+#: real pause (ekf/reset: the controller waits for odometry) lasts many (``holds`` counts all)
+HOLD_LOG_FRAMES = 3
 
 
 def _specs():
@@ -116,13 +130,14 @@ class AllocatorNode(LeanNode):
         )
         lag = 0.0
         if self.params['thruster_lag_model']:
-            if self.vehicle.six_dof is None:
-                self.get_logger().error(
-                    'thruster_lag_model: the vehicle file has no six_dof '
-                    'section; achieved wrench without lag'
+            if self.vehicle.six_dof is None:  # a value that cannot be used: no start
+                raise ParamConfigError(
+                    self.get_fully_qualified_name(),
+                    'thruster_lag_model',
+                    True,
+                    f'the vehicle file {path} has no six_dof section (no thruster lag to model)',
                 )
-            else:
-                lag = self.vehicle.six_dof.thruster_time_constant_s
+            lag = self.vehicle.six_dof.thruster_time_constant_s
         self.pipe = AllocationPipeline(
             self.alloc,
             self.params['slew_rate'],
@@ -141,7 +156,7 @@ class AllocatorNode(LeanNode):
         self._prev_tick_ns = None  # node time of the previous watchdog tick
         self.holds = 0  # commands republished while the wrench input paused
         self.stamp_log = StampLog('allocator_command')
-        self._holding = False
+        self._holding = 0  # frames held in the current pause
         # the hold exists for the sim's lockstep ack only: on system time (a real vehicle
         # through the bridge) a paused wrench input is never repeated to the thrusters
         self._hold_acks = bool(self.get_parameter('use_sim_time').value)
@@ -163,6 +178,7 @@ class AllocatorNode(LeanNode):
             SetBool, c.SRV_THRUSTERS_ENABLE, self._on_gate, qos_profile=c.QOS_SERVICE
         )
         self.create_timer(1.0 / self.params['output_rate'], self._on_timer)
+        HealthPublisher(self, self._node_health)  # /diagnostics, 1 Hz
         self.pub_gate.publish(Bool(data=self.pipe.thrusters_enabled))
         self.get_logger().info(
             f'allocator ready: {self.vehicle.name} ({path}), '
@@ -237,7 +253,9 @@ class AllocatorNode(LeanNode):
             stamp = now_ns
         self.last_wrench_rx_ns = now_ns
         self.last_wrench_stamp_ns = stamp
-        self._holding = False
+        if self._holding >= HOLD_LOG_FRAMES:
+            self.get_logger().info(f'wrench input back after {self._holding} frames held')
+        self._holding = 0
         if not self.dp_enabled:
             self._publish_zero(stamp)  # ack, but no thrust while DP is off
             return
@@ -303,14 +321,29 @@ class AllocatorNode(LeanNode):
     def _hold(self, now):
         """Republish the last command stamped now (the lockstep ack) until a wrench comes or
         the watchdog zeroes the thrust."""
-        if not self._holding:
+        self._holding += 1
+        if self._holding == HOLD_LOG_FRAMES:
             self.get_logger().info(
-                'wrench input paused: holding the last command until a wrench comes or '
-                'watchdog_timeout_s'
+                f'wrench input paused for {self._holding} frames: holding the last command '
+                'until a wrench comes or watchdog_timeout_s'
             )
-            self._holding = True
         self.holds += 1
         self._publish(now.nanoseconds, self._last_u)
+
+    def _node_health(self):
+        now = self.get_clock().now().nanoseconds
+        age = None if self.last_wrench_rx_ns is None else (now - self.last_wrench_rx_ns) * 1e-9
+        u = self._last_u
+        return allocator_health(
+            self.pipe.thrusters_enabled,
+            self.dp_enabled,
+            self.active,
+            age,
+            self.params['watchdog_timeout_s'],
+            self.holds,
+            self.health,
+            0.0 if u is None else float(np.max(np.abs(u))),
+        )
 
     def on_shutdown(self):
         """Last words on the thrust path: zero to every thruster."""

@@ -42,6 +42,7 @@ from rov_dp_controller.allocation import (
     make_allocator,
     validate_health,
 )
+from rov_dp_controller.health import controller_health
 from rov_dp_controller.laws import (
     GAIN_KEYS,
     RESET_KEYS,
@@ -67,7 +68,14 @@ from rov_dp_controller.reference_model import ReferenceModel
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 from rov_msgs_py.kinematics import J, wrap_angle_array
-from rov_msgs_py.node_utils import CrossCheck, LeanNode, Param, ParamSet, spin_node
+from rov_msgs_py.node_utils import (
+    CrossCheck,
+    HealthPublisher,
+    LeanNode,
+    Param,
+    ParamSet,
+    spin_node,
+)
 from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 
 #: index of g_z in Psi (eq. 28 order)
@@ -283,10 +291,21 @@ def _composite_paper_only(values):
     return None
 
 
+def _configured_setpoint(values):
+    """CrossCheck at start-up: the configured setpoint lies in the configured workspace (at run
+    time ControllerNode._check_setpoint also knows the active, latched setpoint)."""
+    try:
+        cv.setpoint_from_param(values['setpoint'], values['workspace_min'], values['workspace_max'])
+    except ValueError as e:
+        return str(e)
+    return None
+
+
 CROSS_CHECKS = [
     CrossCheck(('psi_lo', 'psi_hi'), _below('psi_lo', 'psi_hi')),
     CrossCheck(('workspace_min', 'workspace_max'), _below('workspace_min', 'workspace_max')),
     CrossCheck(('composite_gain', 'disturbance_model'), _composite_paper_only),
+    CrossCheck(('setpoint', 'workspace_min', 'workspace_max'), _configured_setpoint),
 ]
 
 
@@ -345,10 +364,8 @@ class ControllerNode(LeanNode):
         warm_up_law_kernel()  # the JIT now, not at the first control step on the graph
         self.law = make_law(p['controller'], self._gain_dict())
         self._gains_applied = {k: p[k] for k in RESET_KEYS}  # to see a real change
-        try:
-            self.eta_r = self._validate_setpoint(cv.setpoint_from_param(p['setpoint']))
-        except ValueError as e:
-            self.get_logger().error(f'initial setpoint rejected: {e}')
+        # checked at start-up (_configured_setpoint): the node does not start on a bad one
+        self.eta_r = self._validate_setpoint(cv.setpoint_from_param(p['setpoint']))
 
         self.pub_wrench = self.create_publisher(WrenchStamped, c.TOPIC_WRENCH, c.QOS_COMMAND)
         # On simulated time the lockstep ack runs through this node while DP is off as well: a
@@ -383,6 +400,7 @@ class ControllerNode(LeanNode):
         self.create_service(SetBool, c.SRV_DP_ENABLE, self._srv_enable, qos_profile=c.QOS_SERVICE)
         self.create_service(Trigger, c.SRV_DP_HOLD, self._srv_hold, qos_profile=c.QOS_SERVICE)
         self.create_timer(0.1, self._check_stale)  # odometry watchdog (10 Hz)
+        HealthPublisher(self, self._node_health)  # /diagnostics, 1 Hz
         self._publish_enabled()
         self._publish_state(force=True)
         self.get_logger().info(
@@ -941,6 +959,22 @@ class ControllerNode(LeanNode):
             level = w if isinstance(w, int) else w[0]
         self.pub_state.publish(cv.dp_state_to_msg(level, self.mode, v))
         self.pub_est.publish(cv.estimates_to_msg(self.law.estimates))
+
+    def _node_health(self):
+        now = self.get_clock().now().nanoseconds
+        age = None if self.odom_rx_ns is None else (now - self.odom_rx_ns) * 1e-9
+        return controller_health(
+            self.mode,
+            self.enabled,
+            self.params['controller'],
+            age,
+            self.params['odom_timeout_s'],
+            self.position_alarm[0],
+            self.position_alarm[1],
+            self.adaptation_held,
+            self.health,
+            self.eta_r is not None,
+        )
 
 
 def main(args=None):

@@ -94,6 +94,15 @@ assert set(SENSORS) == {USBL, DVL, DEPTH, COMPASS}
 #: recovery widens the position too: it integrated the wrong velocity while the DVL was out).
 #: The USBL (the only absolute position fix) has its own rule instead: see DpEkf, "USBL lock-out".
 GATE_LOCKOUT_COUNT = {DEPTH: 10, COMPASS: 10, DVL: 10}
+#: DVL pair rule, before the count rule: a gated DVL sample whose predecessor was gated too and
+#: agrees with it (d2 of their difference <= the DVL gate, with both R and a velocity change of
+#: DVL_PAIR_ACCEL_MPS2 x the time between them allowed) is fused by the recovery at once: two
+#: mutually consistent velocity measurements that both disagree with the prediction say that the
+#: filter, not the DVL, is wrong (DP off, a current change: the kinematic model's white
+#: acceleration cannot follow a thrust or current step). An outlier does not agree with the next
+#: sample, so it stays gated. Measured (scripts/dvl_gate.py): DP off and a 0.2 m/s current step
+#: locked the DVL out for 2 s (10 samples) each before; docs/results/dvl_gate.md.
+DVL_PAIR_ACCEL_MPS2 = 0.25
 #: USBL lock-out recovery and alarm defaults (DpEkf.set_usbl_recovery; the node's usbl.recovery_*
 #: and usbl.alarm_* parameters): the lock-out must have lasted window_s and the last window_s of
 #: gated fixes (at least min_fixes) must all be consistent with the newest one and with the
@@ -396,6 +405,7 @@ class SensorStats:
     too_old: int = 0  # older than the buffer / before initialization
     duplicate: int = 0  # same sensor, same stamp: ignored (not counted as rejected)
     lockout_recoveries: int = 0  # fused by the lock-out recovery (GATE_LOCKOUT_COUNT; USBL rule)
+    pair_recoveries: int = 0  # ... of them by the DVL pair rule (DVL_PAIR_ACCEL_MPS2)
     conflicting: int = 0  # same stamp as a buffered one but a different value (both kept)
     stuck: int = 0  # rejected as a stuck sensor (STUCK_SAMPLES identical readings in a row)
     waiting: int = 0  # arrived before initialization
@@ -415,6 +425,7 @@ class _Entry:
     P: Optional[np.ndarray] = None
     rows: Tuple[int, ...] = ()  # fused components (indices into the sensor's fields)
     recovered: bool = False  # fused by the gate lock-out recovery
+    pair: bool = False  # ... by the DVL pair rule
     lock: Optional['UsblLock'] = None  # the USBL lock-out state after this entry
 
     @property
@@ -552,6 +563,7 @@ class DpEkf(ExtendedKalmanFilter):
         self.stuck_samples = dict(STUCK_SAMPLES)
         self._last_z: Dict[str, np.ndarray] = {}
         self._repeats: Dict[str, int] = {}
+        self.dvl_pair_recovery = True  # the DVL pair rule (DVL_PAIR_ACCEL_MPS2)
         self.usbl_recovery = dict(DEFAULT_USBL_RECOVERY)
         self.set_usbl_recovery(**(usbl_recovery or {}))
         self.buffer_s = float(buffer_s)
@@ -1061,10 +1073,20 @@ class DpEkf(ExtendedKalmanFilter):
             nis = math.inf
         e.nis = nis
         gated = not nis <= self.gates[e.sensor]
+        pair = False  # fused by the DVL pair rule
         if e.sensor == USBL:
             lockout = self._usbl_lock_step(e, y, S - e.R, gated)
         else:
-            lockout = gated and self._gated_run[e.sensor] >= GATE_LOCKOUT_COUNT.get(e.sensor, 10**9)
+            counted = self._gated_run[e.sensor] >= GATE_LOCKOUT_COUNT.get(e.sensor, 10**9)
+            pair = (
+                gated
+                and not counted
+                and e.sensor == DVL
+                and self.dvl_pair_recovery
+                and self._gated_run[DVL] >= 1
+                and self._dvl_pair_agrees(e)
+            )
+            lockout = gated and (counted or pair)
         if gated and not lockout:
             e.status = 'gated'
             self._gated_run[e.sensor] += 1
@@ -1088,6 +1110,9 @@ class DpEkf(ExtendedKalmanFilter):
                 self.P = self.P + np.diag(Hy)
                 e.recovered = True
                 self.stats[e.sensor].lockout_recoveries += 1
+                if pair:
+                    e.pair = True
+                    self.stats[e.sensor].pair_recoveries += 1
             e.status = 'accepted'
             self._gated_run[e.sensor] = 0
             self.update(
@@ -1100,6 +1125,23 @@ class DpEkf(ExtendedKalmanFilter):
             self._last_dvl_t = e.t
         e.x, e.P = self.x.copy(), self.P.copy()
         e.lock = self._lock
+
+    def _dvl_pair_agrees(self, e: _Entry) -> bool:
+        """The DVL pair rule (DVL_PAIR_ACCEL_MPS2): e and the DVL sample before it (gated)
+        agree with each other."""
+        ents = self._entries  # e is in them when replayed, not yet when fused in order
+        end = next((i for i in range(len(ents) - 1, -1, -1) if ents[i] is e), len(ents))
+        prev = next((b for b in reversed(ents[:end]) if b.sensor == DVL), None)
+        if prev is None or prev.status != 'gated' or prev.rows != e.rows:
+            return False
+        dt = max(0.0, e.t - prev.t)
+        C = e.R + prev.R + np.eye(len(e.rows)) * (DVL_PAIR_ACCEL_MPS2 * dt) ** 2
+        r = e.z - prev.z
+        try:
+            d2 = float(r @ np.linalg.solve(C, r))
+        except np.linalg.LinAlgError:
+            return False
+        return d2 <= self.gates[DVL]
 
     def _usbl_lock_step(self, e: _Entry, y, hph, gated: bool) -> bool:
         """Advance the USBL lock-out state by fix e (innovation y, prior H P H^T); True when
@@ -1198,6 +1240,9 @@ class DpEkf(ExtendedKalmanFilter):
             if b.recovered:
                 self.stats[b.sensor].lockout_recoveries -= 1
                 b.recovered = False
+            if b.pair:
+                self.stats[b.sensor].pair_recoveries -= 1
+                b.pair = False
         self._last_dvl_t = self._base_last_dvl_t
         for b in reversed(self._entries[:i]):
             if b.sensor == DVL and b.status == 'accepted':
@@ -1298,6 +1343,7 @@ class DpEkf(ExtendedKalmanFilter):
                 'duplicate': v.duplicate,
                 'waiting': v.waiting,
                 'lockout_recoveries': v.lockout_recoveries,
+                'pair_recoveries': v.pair_recoveries,
             }
             for s, v in self.stats.items()
         }

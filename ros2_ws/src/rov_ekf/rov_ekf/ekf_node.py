@@ -54,6 +54,7 @@ from rov_ekf.ekf import (
     extra_states_reason,
 )
 from rov_ekf.ekf import warm_up as warm_up_kernels
+from rov_ekf.rejections import WARN, RejectionMonitor
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert
 from rov_msgs_py.node_utils import CrossCheck, LeanNode, Param, ParamSet, Throttle, spin_node
@@ -109,6 +110,10 @@ def _sensor_specs():
                       lo=0.0, hi=1.0e3, validator=_sigma_check(f'{s}.sigma')),
                 Param(f'{s}.gate', default_gate(m), f'chi-square gate on {_GATE_TEXT[s]}; '
                       '0 disables', lo=0.0, hi=1.0e6)]
+    out.append(Param('dvl.pair_recovery', True, 'a gated DVL sample that agrees with the gated '
+                     'one before it is fused at once by the lock-out recovery (the filter, not '
+                     'the DVL, is wrong: DP off, a current step); false: only after 10 gated '
+                     'in a row (rov_ekf/ekf.py DVL_PAIR_ACCEL_MPS2)'))
     out.append(Param('usbl.delay_compensation', True, 'true: a late USBL fix is fused at its '
                      'stamp (re-filtering the buffer); false: at its arrival time'))
     r = DEFAULT_USBL_RECOVERY
@@ -243,6 +248,7 @@ class EkfNode(LeanNode):
         for s in SENSORS:
             self._configure_sensor(s)
         self._configure_recovery()
+        self.ekf.dvl_pair_recovery = p['dvl.pair_recovery']
         warm_up_kernels()  # the JIT now, not at the first prediction on the running graph
         self.alarm_published = False  # the position alarm of the last /diagnostics message
         self.msg_errors = {s: 0 for s in SENSORS}  # conversion failures (MessageError)
@@ -257,6 +263,7 @@ class EkfNode(LeanNode):
         self.n_published = 0
         self._last_now_ns = None
         self._throttle = Throttle(WARN_THROTTLE_S)
+        self.rejections = RejectionMonitor()
 
         self.pub_odom = self.create_publisher(Odometry, c.TOPIC_ODOM_FILTERED, c.QOS_ODOM)
         self.pub_diag = self.create_publisher(
@@ -318,6 +325,8 @@ class EkfNode(LeanNode):
         pre, _, key = name.partition('.')
         if pre == USBL and (key.startswith('recovery_') or key.startswith('alarm_')):
             self._configure_recovery()
+        elif name == 'dvl.pair_recovery':
+            self.ekf.dvl_pair_recovery = bool(value)
         elif pre in SENSORS and key == 'gate':
             self.ekf.set_gate(pre, value)
         elif pre in SENSORS and key in ('enabled', 'fuse', 'sigma'):
@@ -396,11 +405,16 @@ class EkfNode(LeanNode):
                 f'initialized at t={self.ekf.t:.3f}: N {x[0]:.2f} E {x[1]:.2f} D {x[2]:.2f} '
                 f'psi {math.degrees(x[3]):.1f} deg'
             )
-        elif not res.ok and 'duplicate' not in res.reason and 'not initialized' not in res.reason:
-            self._warn(
-                (sensor, 'rejected', _reason_kind(res.reason)),
-                f'{sensor} at {t:.3f} rejected: {res.reason}',
-            )
+        elif 'duplicate' not in res.reason and 'not initialized' not in res.reason:
+            # a single rejection is normal operation (INFO, counted); a lasting one is a WARN
+            line = self.rejections.on_sample(sensor, t, res.ok, res.reason)
+            if line is not None and line[0] == WARN:
+                self.get_logger().warn(line[1])
+                self._on_diagnostics(rate=False)
+            elif line is not None:
+                key = (sensor, 'rejected', _reason_kind(res.reason))
+                if self._throttle.ok(key):
+                    self.get_logger().info(line[1] + self._throttle.note(key))
         if sensor == USBL and self.ekf.initialized:
             alarm = self.ekf.position_alarm()
             if alarm['active'] != self.alarm_published:  # raise / clear it at once
@@ -440,6 +454,7 @@ class EkfNode(LeanNode):
                 'resetting the filter'
             )
             self.ekf.reset()
+            self.rejections.reset()
         self._last_now_ns = ns
         if not self.ekf.initialized:
             return
@@ -451,6 +466,7 @@ class EkfNode(LeanNode):
 
     def _on_reset(self, request, response):
         self.ekf.reset()
+        self.rejections.reset()
         self.get_logger().info('filter reset on request; waiting for USBL + compass')
         response.success = True
         response.message = 'ekf reset; re-initializes on the next USBL fix and compass heading'
@@ -498,6 +514,11 @@ class EkfNode(LeanNode):
                 KeyValue(key=f'{s}_bad_messages', value=str(self.msg_errors[s])),
                 KeyValue(key=f'{s}_age_s', value=f'{age:.3f}'),
                 KeyValue(key=f'{s}_last_reason', value=stt.last_reason),
+                KeyValue(key=f'{s}_rejected_in_a_row', value=str(self.rejections.run_length(s))),
+                KeyValue(key=f'{s}_rejected_longest', value=str(self.rejections.longest(s)[0])),
+                KeyValue(
+                    key=f'{s}_rejected_longest_s', value=f'{self.rejections.longest(s)[1]:.3f}'
+                ),
             ]
         alarm = self.ekf.position_alarm()
         kv += [
@@ -509,6 +530,7 @@ class EkfNode(LeanNode):
             KeyValue(key='usbl_lockout_verdict', value=alarm['verdict']),
             KeyValue(key='usbl_recoveries', value=str(self.ekf.stats[USBL].lockout_recoveries)),
             KeyValue(key='usbl_conflicting', value=str(self.ekf.stats[USBL].conflicting)),
+            KeyValue(key='dvl_pair_recoveries', value=str(self.ekf.stats[DVL].pair_recoveries)),
             KeyValue(key='stuck_sensors', value=' '.join(self.ekf.stuck())),
         ]
         health = self.ekf.covariance_health() if self.ekf.initialized else None
@@ -545,6 +567,9 @@ class EkfNode(LeanNode):
         elif self.ekf.stuck():
             level = DiagnosticStatus.WARN
             msg = f'stuck sensor rejected: {" ".join(self.ekf.stuck())} (identical readings)'
+        elif self.rejections.persistent():
+            level = DiagnosticStatus.WARN
+            msg = f'rejected persistently: {" ".join(self.rejections.persistent())}'
         else:
             usbl_age = self.ekf.t - (self.ekf.stats[USBL].last_t or self.ekf.t)
             rx = self.last_rx[USBL]

@@ -685,6 +685,17 @@ def dp_state_to_msg(level: int, mode: str, values: dict) -> DiagnosticStatus:
     return m
 
 
+def health_to_status(name: str, health) -> DiagnosticStatus:
+    """A node's health (rov_msgs_py.health.Health) as its /diagnostics status ``name``."""
+    st = DiagnosticStatus()
+    st.name = name
+    st.hardware_id = 'rov'
+    st.level = bytes([int(health.level)])
+    st.message = health.message
+    st.values = [KeyValue(key=k, value=v) for k, v in health.values.items()]
+    return st
+
+
 def position_alarm_from_diagnostics(arr, name: str):
     """The EKF's position alarm out of a /diagnostics DiagnosticArray: (active, reason) from the
     status called ``name`` (the EKF node's fully qualified name, e.g. '/rov/ekf'; its keys

@@ -649,6 +649,33 @@ class LeanNode(_Node):
         return super().destroy_node()
 
 
+class HealthPublisher:
+    """The node's health on /diagnostics: ``health_fn() -> rov_msgs_py.health.Health`` is
+    called once per ``health.PERIOD_S`` of the node's clock (sim time in a simulated run) and
+    published as the status ``<namespace>/<node name>`` (``publish()`` sends one at once)."""
+
+    def __init__(self, node, health_fn):
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from rov_msgs_py import contract as c
+        from rov_msgs_py import health
+
+        self._node = node
+        self._fn = health_fn
+        self._array = DiagnosticArray
+        self.name = f'{node.get_namespace().rstrip("/")}/{node.get_name()}'
+        self._pub = node.create_publisher(DiagnosticArray, c.TOPIC_DIAGNOSTICS, c.QOS_DIAGNOSTICS)
+        node.create_timer(health.PERIOD_S, self.publish)
+
+    def publish(self):
+        from rov_msgs_py.convert import health_to_status
+
+        arr = self._array()
+        arr.header.stamp = self._node.get_clock().now().to_msg()
+        arr.status = [health_to_status(self.name, self._fn())]
+        self._pub.publish(arr)
+
+
 def create_sensor_publishers(node):
     """The contract's four sensor topics, as the simulator and the hardware bridge publish them:
     -> (dvl, usbl, pressure, compass) publishers (types, names and QoS of rov_msgs_py.contract)."""

@@ -46,6 +46,7 @@ from rov_msgs_py.kinematics import rotate_ne
 from rov_msgs_py.node_utils import (
     CommandSource,
     CrossCheck,
+    HealthPublisher,
     LeanNode,
     Param,
     ParamSet,
@@ -59,6 +60,7 @@ from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 from rov_sim.dynamics import Paper4DofPlant
 from rov_sim.faults import FORMAT as FAULT_FORMAT
 from rov_sim.faults import FaultInjector, check_faults
+from rov_sim.health import sim_health
 from rov_sim.plant6dof import SixDofPlant
 from rov_sim.plants import PLANTS  # noqa: F401 - the registry, re-exported here
 from rov_sim.sensors import PROFILES, SensorSuite
@@ -96,6 +98,10 @@ SPECS = [
           validator=_dt_check),
     Param('lockstep', True, 'advance only after a thruster command stamped >= the frame time'),
     Param('lockstep_timeout_s', 0.25, 'wall seconds to wait for the ack before stepping anyway',
+          lo=0.001, hi=60.0),
+    Param('lockstep_first_timeout_s', 5.0, 'wall seconds to wait for the first ack of the run '
+          "(the graph's first callbacks, each node's first publish, take longer than a frame "
+          'on a loaded machine: waiting for them is start-up, not a lockstep failure)',
           lo=0.001, hi=60.0),
     Param('speed', 1.0, 'sim seconds per wall second (0 = as fast as the graph allows)',
           lo=0.0, hi=1000.0),
@@ -241,6 +247,7 @@ class SimNode(LeanNode):
         self._cmd_u = None  # last good command
         self._cmd_ns = None  # its age reference (stamp, or arrival if in the future)
         self._acked = False
+        self._ever_acked = False  # an ack came: the graph is warm (lockstep_first_timeout_s)
         self._started = False
         self._graph_ready_ns = None
         self._start_wall_ns = time.monotonic_ns()
@@ -272,6 +279,7 @@ class SimNode(LeanNode):
         self.stamp_log = StampLog('sim_frame')
         self.timer = None
         self._make_timer()
+        HealthPublisher(self, self._node_health)  # /diagnostics, 1 Hz of sim time
 
         if self.plant_name == '6dof':
             vc = self.plant.current_velocity_ned
@@ -317,6 +325,13 @@ class SimNode(LeanNode):
             for topic in (c.TOPIC_DVL, c.TOPIC_USBL, c.TOPIC_PRESSURE, c.TOPIC_COMPASS):
                 if self.count_subscribers(topic) == 0:
                     missing.append(f'a {topic} subscriber')
+            # the ack chain's own link (controller -> allocator): its first wrenches must not be
+            # published before the allocator's reader is there (across processes)
+            if (
+                self.count_publishers(c.TOPIC_WRENCH) == 0
+                or self.count_subscribers(c.TOPIC_WRENCH) == 0
+            ):
+                missing.append(f'a {c.TOPIC_WRENCH} publisher and subscriber')
         return missing
 
     def _make_timer(self):
@@ -414,6 +429,7 @@ class SimNode(LeanNode):
         self._cmd_ns = min(stamp_ns, self.sim_time_ns)
         if self._started and stamp_ns >= self.sim_time_ns:
             self._acked = True
+            self._ever_acked = True
             self._advance(time.monotonic_ns())
 
     def _on_tick(self):
@@ -444,11 +460,14 @@ class SimNode(LeanNode):
             self._acked = True
             return
         if self.params['lockstep'] and not self._acked:
-            if now - self._frame_wall_ns >= self.params['lockstep_timeout_s'] * NS:
+            timeout_s = self.params[
+                'lockstep_timeout_s' if self._ever_acked else 'lockstep_first_timeout_s'
+            ]
+            if now - self._frame_wall_ns >= timeout_s * NS:
                 self.timeouts += 1
                 self.get_logger().warning(
                     f'no {c.TOPIC_THRUSTER_CMD} stamped >= {self.sim_time_ns / NS:.3f} s within '
-                    f'{self.params["lockstep_timeout_s"]} s wall; stepping anyway '
+                    f'{timeout_s} s wall; stepping anyway '
                     f'({self.timeouts} timeouts)',
                     throttle_duration_sec=2.0,
                 )
@@ -574,6 +593,20 @@ class SimNode(LeanNode):
                 pub = self.pub_compass
             msg.header.stamp = stamp
             pub.publish(msg)
+
+    def _node_health(self):
+        return sim_health(
+            self._started,
+            self.params['paused'],
+            self.sim_time_ns / NS,
+            self.frames,
+            self.timeouts,
+            self.rejected_commands,
+            self.foreign_commands,
+            self.stale_steps,
+            0 if self.faults is None else len(self.faults.faults),
+            self.plant_name,
+        )
 
     def on_shutdown(self):
         self.stamp_log.flush()
