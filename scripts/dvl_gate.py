@@ -34,6 +34,19 @@ def _params(pair: bool) -> str:
     return f.name
 
 
+def _estimate_error(trace_path) -> dict:
+    """The EKF's horizontal position error (estimate - truth, m) from DP off (60 s) to the end:
+    rms and max, from the --trace (10 Hz)."""
+    import numpy as np
+    from runner import load_trace
+
+    tr = load_trace(trace_path)
+    sel = tr['t'] >= 60.0
+    e = np.hypot(tr['est_n'][sel] - tr['n'][sel], tr['est_e'][sel] - tr['e'][sel])
+    e = e[np.isfinite(e)]
+    return dict(est_err_rms_m=float(np.sqrt(np.mean(e**2))), est_err_max_m=float(np.max(e)))
+
+
 def main(argv=None) -> int:
     a = parse_args(argv)
     os.makedirs(a.out, exist_ok=True)
@@ -54,6 +67,7 @@ def main(argv=None) -> int:
             finally:
                 os.unlink(pf)
             dvl = r.get('ekf_sensors', {}).get('dvl', {})
+            est = _estimate_error(os.path.join(a.out, f'dvl_gate_{name}_trace.csv'))
             cases.append(
                 dict(
                     plant=plant,
@@ -64,6 +78,7 @@ def main(argv=None) -> int:
                     dvl_longest_rejected=dvl.get('rejected_longest'),
                     dvl_longest_rejected_s=dvl.get('rejected_longest_s'),
                     ne_mean_m=r['ne_mean_m'],
+                    **est,
                 )
             )
             c = cases[-1]
@@ -86,14 +101,16 @@ def main(argv=None) -> int:
         "the EKF's /diagnostics (the report's `ekf_sensors`).",
         '',
         '| plant | pair rule | DVL rejected | DVL accepted | longest run rejected | '
-        'its duration (s) | N-E mean error while DP holds (m) |',
-        '|---|---|---|---|---|---|---|',
+        'its duration (s) | EKF N-E error from 60 s, rms / max (m) | N-E mean error while DP '
+        'holds (m) |',
+        '|---|---|---|---|---|---|---|---|',
     ]
     for c in cases:
         lines.append(
             f'| {c["plant"]} | {"on" if c["pair_recovery"] else "off"} | {c["dvl_rejected"]} | '
             f'{c["dvl_accepted"]} | {c["dvl_longest_rejected"]} | '
-            f'{c["dvl_longest_rejected_s"]} | {c["ne_mean_m"]:.4f} |'
+            f'{c["dvl_longest_rejected_s"]} | {c["est_err_rms_m"]:.3f} / '
+            f'{c["est_err_max_m"]:.3f} | {c["ne_mean_m"]:.4f} |'
         )
     lines += [
         '',

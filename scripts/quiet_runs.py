@@ -72,7 +72,10 @@ def main(argv=None) -> int:
         "`rov_ekf/rejections.py`); the wait of the first frame for the graph's first "
         'callbacks (`lockstep_first_timeout_s`, 5 s); a wrench held for a frame between '
         'processes (logged from 3 held frames on); the DVL rejections of paper-4.1 at 0.2 s and '
-        "the USBL's at 1 s (INFO now).",
+        "the USBL's at 1 s (INFO now); in `--multiprocess`, about one lockstep timeout a minute: "
+        "the EKF's 50 Hz sim-time timer that the EventsExecutor now and then did not fire in a "
+        'node process (the EKF process runs on the LeanExecutor now: '
+        '`rov_msgs_py/executor.py`, NODE_PROCESS_EXECUTOR_BY_NODE).',
         '',
     ]
     with open(os.path.join(cli.RESULTS, 'quiet_runs.md'), 'w') as f:

@@ -11,7 +11,8 @@ run after run: tests/graph/test_executor.py). Its callback order differs from th
 executors' (those run a node's /clock before its sensors, it runs them in arrival order); as
 the sim publishes a frame's sensors in the filter's same-stamp order (contract
 SENSOR_FUSION_ORDER), the closed loop is the same bit for bit all the same. A node in its own
-process (--multiprocess, ``ros2 run``) runs on it too (:func:`node_process_executor_kind`).
+process (--multiprocess, ``ros2 run``) runs on it too, but the EKF
+(:func:`node_process_executor_kind`).
 ``ROV_EXECUTOR`` =
 ``events`` | ``lean`` | ``stock`` chooses another one (e.g. to compare), and every script that
 spins nodes takes the same three names.
@@ -213,9 +214,20 @@ def default_executor_kind() -> str:
 NODE_PROCESS_EXECUTOR = 'events'
 
 
-def node_process_executor_kind() -> str:
-    """``ROV_EXECUTOR`` when set, else NODE_PROCESS_EXECUTOR (the EventsExecutor, like the
-    in-process suite). Measured (docs/results/graph.md, scripts/graph_floor.py): the graph with
+#: node processes that run on another executor than NODE_PROCESS_EXECUTOR. The EKF: in its own
+#: process, rclpy 7.1.6's EventsExecutor now and then does not fire its 50 Hz sim-time output
+#: timer for a /clock tick (the timer that starts every frame's ack chain): measured with latency
+#: probes in every node, the EKF had no tick for the frame that timed out (0.25 s without an ack,
+#: "stepping anyway") while its /clock arrived, in about 3 of 5 short --multiprocess runs; a
+#: second /clock of the same time did not make it fire. On the LeanExecutor: 0 of 11 runs, and
+#: the same 60 s run took 9.0-9.3 s of wall time against 9.2-9.9 s (docs/results/quiet_runs.md).
+NODE_PROCESS_EXECUTOR_BY_NODE = {'ekf': 'lean'}
+
+
+def node_process_executor_kind(node_name: Optional[str] = None) -> str:
+    """``ROV_EXECUTOR`` when set, else the node's entry of NODE_PROCESS_EXECUTOR_BY_NODE, else
+    NODE_PROCESS_EXECUTOR (the EventsExecutor, like the in-process suite). Measured
+    (docs/results/graph.md, scripts/graph_floor.py): the graph with
     callbacks that do no work runs across processes at about 4x real time with the LeanExecutor
     in every node process and at 12-20x with the EventsExecutor, and its real-time latency p99
     halves; the suite itself goes about 1.5x faster. Node processes used to keep the
@@ -227,7 +239,9 @@ def node_process_executor_kind() -> str:
     in every frame. Ten 60-120 s runs beside one or two CPU hogs then gave ne_mean within 1 % of
     the one-process run (docs/results/README.md)."""
     kind = os.environ.get('ROV_EXECUTOR', '').strip().lower()
-    return kind if kind in EXECUTORS else NODE_PROCESS_EXECUTOR
+    if kind in EXECUTORS:
+        return kind
+    return NODE_PROCESS_EXECUTOR_BY_NODE.get(node_name, NODE_PROCESS_EXECUTOR)
 
 
 def make_executor(kind: Optional[str] = None):

@@ -454,7 +454,8 @@ def shutdown_nodes(nodes):
 
 def spin_node(node_factory, args=None):
     """Entry-point body for `ros2 run`: init, build the node, spin one single-threaded executor
-    (rov_msgs_py.executor.node_process_executor_kind: the EventsExecutor unless ROV_EXECUTOR)
+    (rov_msgs_py.executor.node_process_executor_kind: the EventsExecutor, the EKF's the
+    LeanExecutor, unless ROV_EXECUTOR)
     until Ctrl-C or SIGTERM, then ``on_shutdown()`` (e.g. zero thrust) while the context is still
     valid, destroy and shut down cleanly."""
     import sys
@@ -478,7 +479,7 @@ def spin_node(node_factory, args=None):
         except ParamConfigError as e:
             print(f'[ERROR] {e}; not started', file=sys.stderr, flush=True)
             sys.exit(2)
-        ex = make_executor(node_process_executor_kind())
+        ex = make_executor(node_process_executor_kind(node.get_name()))
         ex.add_node(node)
         while rclpy.ok() and not stop:
             ex.spin_once(timeout_sec=0.1)
