@@ -21,7 +21,7 @@ import time
 from collections import deque
 from typing import Callable, Dict, List, Optional
 
-from rov_bringup.console_state import alarms, setpoint_of
+from rov_bringup.console_state import _num, alarms, setpoint_of
 
 #: sim-seconds of history kept, and its sampling period (sim s): 5 min at 5 Hz = 1500 rows
 HISTORY_S = 300.0
@@ -323,11 +323,3 @@ class ConsoleMemory:
             'rows': self.history.rows(),
             'events': self.log.events(),
         }
-
-
-def _num(v) -> Optional[float]:
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        return None
-    return x if math.isfinite(x) else None

@@ -149,7 +149,7 @@ def _pe_events(fn, t0, t1, step, base):
 def _paper_4_2_pe() -> Scenario:
     g = dict(GAINS['paper-4.2'])
     # "unconstrained" as the paper: the controller's largest accepted clip (MAX_WRENCH_MAX,
-    # 1e5 N / N m), 20x the peak wrench of this run (about 5 kN in the 8 m steps at omega 1)
+    # 1e5 N / N m), 13x the peak |X| of this run (7.8 kN in the 8 m steps at omega 1, its trace)
     big = [1.0e5, 1.0e5, 1.0e5, 1.0e5]
     # composite adaptation (laws/adaptive_backstepping.py): the gradient law alone needs ~800 s
     # to get within 2-6 %; scripts/reproduce also runs it with composite_gain 0
