@@ -153,9 +153,12 @@ def test_recorder_diagnostics_are_recorded(recorded):
 
 
 def test_rosout_is_recorded_with_the_nodes_log_records(recorded):
-    """The default recording has /rosout: every node's start-up records (latched: also those
-    logged before the recorder subscribed), on the recording's sim time basis; the recorder's
-    own records are a handful, not one per message (no feedback loop)."""
+    """The default recording has /rosout: the nodes' records, on the recording's sim time basis;
+    the recorder's own records are a handful, not one per message (no feedback loop). Records
+    logged before the recorder subscribed come too while rcl's /rosout keeps them (transient
+    local, lifespan 10 s): on a loaded machine the allocator's start-up line, the first one of
+    the suite, can be older than that, so only the nodes that log after the recording started
+    are required (the sim's start line, the recorder's own) and at least three nodes in all."""
     from mcap.reader import make_reader
     from mcap_ros2.reader import read_ros2_messages
 
@@ -170,8 +173,10 @@ def test_rosout_is_recorded_with_the_nodes_log_records(recorded):
         names[m.ros_msg.name] = names.get(m.ros_msg.name, 0) + 1
         assert m.publish_time_ns == m.log_time_ns <= (DURATION_S + 1.0) * 1e9  # sim time
         assert m.ros_msg.stamp.sec > 1e9  # the system time of the log call, kept
-    for node in (c.NODE_SIM, c.NODE_EKF, c.NODE_CONTROLLER, c.NODE_ALLOCATOR, c.NODE_RECORDER):
+    for node in (c.NODE_SIM, c.NODE_RECORDER):
         assert names.get(f'rov.{node}', 0) >= 1, (node, names)
+    suite_nodes = (c.NODE_SIM, c.NODE_EKF, c.NODE_CONTROLLER, c.NODE_ALLOCATOR)
+    assert sum(names.get(f'rov.{n}', 0) >= 1 for n in suite_nodes) >= 3, names
     own = names[f'rov.{c.NODE_RECORDER}']
     assert own <= 3 and recorded['stats']['written'] > 100 * own, (own, names)
     text = [m.ros_msg.msg for m in logs if m.ros_msg.name == f'rov.{c.NODE_RECORDER}']

@@ -47,8 +47,12 @@ class RejectionMonitor:
     ) -> Optional[Tuple[str, str]]:
         """One processed sample of ``sensor`` stamped ``t`` (s): accepted, or rejected with
         ``reason``."""
-        run = self._runs.setdefault(sensor, _Run())
+        run = self._runs.get(sensor)
+        if run is None:
+            run = self._runs[sensor] = _Run()
         if accepted:
+            if run.count == 0:  # the usual case, every sample: nothing to do
+                return None
             line = None
             if run.warned:
                 line = (
