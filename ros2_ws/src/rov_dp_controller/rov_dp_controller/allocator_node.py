@@ -39,18 +39,17 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
 from rov_dp_controller.allocation import (
-    ALLOCATORS,
     AllocationPipeline,
     make_allocator,
     make_thrust_curve,
 )
+from rov_dp_controller.allocator_params import allocator_specs
 from rov_dp_controller.health import allocator_health
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 from rov_msgs_py.node_utils import (
     HealthPublisher,
     LeanNode,
-    Param,
     ParamConfigError,
     ParamSet,
     StampLog,
@@ -64,58 +63,15 @@ from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 HOLD_LOG_FRAMES = 3
 
 
-def _specs():
-    # fmt: off
-    return [
-        Param('vehicle_file', '', "vehicle description YAML ('' = rov_msgs_py default)",
-              read_only=True),
-        Param('allocator', 'bounded-lsq', 'allocation strategy: bounded-lsq = exact prioritized '
-              'bounded least squares within each thruster\'s limits; pseudo-inverse = min-norm '
-              'with one common scale on saturation', choices=tuple(ALLOCATORS), read_only=True),
-        Param('dof_priority', [2, 2, 1, 1], 'bounded-lsq priority level of [X, Y, Z, N] '
-              '(1 = met first; the next level only within what keeps the previous ones)',
-              length=4, lo=1, hi=4, read_only=True),
-        Param('degraded_dof_priority', [1, 1, 1, 1], 'priority level of [X, Y, Z, N] while '
-              'thrusters/health reports a fault. Default one level: a demand the thrusters left '
-              'cannot meet is met in the least-squares sense over position and heading, so the '
-              "controller's fault heading (dp_controller fault_heading) steers the turn into a "
-              'heading the thrusters left can hold (without it the vehicle weathervanes to the '
-              'edge of such a sector). [1, 1, 1, 2] = position before heading: the yaw gives way '
-              'entirely, the vehicle overshoots the sector and keeps swinging',
-              length=4, lo=1, hi=4, read_only=True),
-        Param('dof_weights', [1.0, 1.0, 1.0, 1.0], 'bounded-lsq error weights of [X, Y, Z, N] '
-              'inside a priority level', length=4, lo=1e-6, hi=1e6, read_only=True),
-        Param('thrust_curve', 'linear', "normalized command <-> thrust: linear through each "
-              "thruster's forward / reverse limit, or vehicle (the vehicle file's thrust curve "
-              "tables, else its 6-DOF thruster model)", choices=('linear', 'vehicle'),
-              read_only=True),
-        Param('thrusters_enabled_at_start', True, 'state of the thrusters/enable gate at start '
-              '(false: zero thrust until thrusters/enable true)', read_only=True),
-        Param('thruster_lag_model', False, 'model the first-order thruster lag of the vehicle '
-              "file's six_dof section in the achieved wrench (true on the 6-DOF plant)",
-              read_only=True),
-        Param('slew_rate', 1.5, 'slew limit on the normalized command (1/s), Appendix A',
-              lo=0.01, hi=1000.0),
-        Param('watchdog_timeout_s', 0.4, 'no wrench for this long -> zero thrust (0.4 s: zero '
-              'within 0.42 s of the last wrench at the 50 Hz tick, as the bridge watchdog)',
-              lo=0.01, hi=10.0),
-        Param('max_wrench', [2000.0, 2000.0, 2000.0, 1000.0],
-              'a wrench with any |component| above this is absurd -> zero', length=4, lo=0.0),
-        Param('output_rate', 100.0, 'idle / watchdog timer rate (Hz)', lo=1.0, hi=1000.0,
-              read_only=True),
-    ]
-    # fmt: on
-
-
 def param_schema():
     """(specs, cross checks) of the node's parameters, for the launcher's check."""
-    return _specs(), []
+    return allocator_specs(), []
 
 
 class AllocatorNode(LeanNode):
     def __init__(self, **kwargs):
         super().__init__(c.NODE_ALLOCATOR, **kwargs)
-        self.params = ParamSet(self, _specs(), on_change=self._on_param)
+        self.params = ParamSet(self, allocator_specs(), on_change=self._on_param)
         path = self.params['vehicle_file'] or DEFAULT_VEHICLE_FILE
         self.vehicle = load_vehicle(path)
         curve = make_thrust_curve(self.params['thrust_curve'], self.vehicle, path)
