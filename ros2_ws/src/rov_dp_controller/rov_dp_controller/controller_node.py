@@ -305,7 +305,10 @@ CROSS_CHECKS = [
     CrossCheck(('psi_lo', 'psi_hi'), _below('psi_lo', 'psi_hi')),
     CrossCheck(('workspace_min', 'workspace_max'), _below('workspace_min', 'workspace_max')),
     CrossCheck(('composite_gain', 'disturbance_model'), _composite_paper_only),
-    CrossCheck(('setpoint', 'workspace_min', 'workspace_max'), _configured_setpoint),
+    # at run time ControllerNode._check_setpoint checks the same with the latched setpoint
+    CrossCheck(
+        ('setpoint', 'workspace_min', 'workspace_max'), _configured_setpoint, at_run_time=False
+    ),
 ]
 
 

@@ -236,7 +236,7 @@ class ParamSet:
             staged[p.name] = v
             changed.add(p.name)
         for cc in self._cross:
-            if changed.intersection(cc.names):
+            if cc.at_run_time and changed.intersection(cc.names):
                 reason = cc.check(dict(staged))
                 if reason:
                     return self._reject(reason)

@@ -123,12 +123,14 @@ class CrossCheck:
     ``check(values)`` gets the staged full set (name -> value: the current values with the ones
     being set) and returns None if it is consistent, else the reason. It runs when any of
     ``names`` is being set, and once at start-up on the configured values, where a failure
-    stops the start (``at_start=False``: not checked at start-up, the node deals with the
+    stops the start (``at_run_time=False``: only then, where a run-time twin of the check knows
+    more; ``at_start=False``: not checked at start-up, the node deals with the
     configured values itself)."""
 
     names: Sequence[str]
     check: Callable[[dict], Optional[str]]
     at_start: bool = True
+    at_run_time: bool = True
 
 
 def plain(v):
