@@ -179,7 +179,7 @@ def compare_metrics(report: dict, plotted: dict, tol: float = 1e-6) -> dict:
 
 def main(argv=None) -> int:
     a = parse_args(argv)
-    import plot
+    from rov_bringup import plots as plot
 
     runs = []
     with tempfile.TemporaryDirectory(prefix='rov_bench_rec_') as tmp:

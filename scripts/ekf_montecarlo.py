@@ -14,7 +14,7 @@ applied thrust) is the model-aided filter's input at 100 Hz.
 Variants per run, same truth and noise: nominal; 5 % USBL outliers of 3-10 m; USBL delayed 1 s
 (re-filtered at its stamp); USBL delayed 1 s, applied at arrival (no compensation); a 20 s DVL
 dropout. NEES is evaluated every 0.5 s after `--settle` seconds on the full filter state.
-The parts: scripts/montecarlo/ (truth, filters, metrics, report).
+The parts: rov_bringup.montecarlo (truth, filters, metrics, report).
 
     .venv/bin/python scripts/ekf_montecarlo.py --runs 50 --json docs/results/ekf.json
     .venv/bin/python scripts/ekf_montecarlo.py --runs 50 --dvl-bias-sigma0 0.003 --no-md \
@@ -32,7 +32,8 @@ import sys
 import time
 
 import cli_common as cli
-from montecarlo import filters, metrics, report
+
+from rov_bringup.montecarlo import filters, metrics, report
 
 
 def parse_args(argv=None):

@@ -12,13 +12,11 @@ import time
 
 import pytest
 
-from rov_bringup import mission, recorder_node, suite
+from rov_bringup import mission, plots, recorder_node, suite
 from rov_msgs_py import contract as c
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PLOT = os.path.join(ROOT, 'scripts', 'plot.py')
-sys.path.insert(0, os.path.join(ROOT, 'scripts'))
-import plot  # noqa: E402  (scripts/plot.py: its figure names and constants)
 
 METRICS_FROM_S = 3.0
 DURATION_S = 8.0
@@ -193,15 +191,15 @@ def test_plot_makes_the_figures_and_the_report_metrics(recorded):
         timeout=120,
     )
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
-    assert {'footprint', 'pose', 'errors', 'estimates', 'thrust', 'ekf'} <= set(plot.FIGURES)
-    for name in plot.FIGURES:
+    assert {'footprint', 'pose', 'errors', 'estimates', 'thrust', 'ekf'} <= set(plots.FIGURES)
+    for name in plots.FIGURES:
         f = out / f'{name}.png'
         assert f.exists() and f.stat().st_size > 10_000, name
     got = json.loads(js.read_text())
     # beyond the --report: the footprint's 95 % radius, the cage, the /rosout summary
     assert got['ne_mean_m'] < got['ne_p95_m'] <= got['ne_max_m']
-    assert got['net_cage']['radius_m'] == plot.NET_CAGE['radius_m']
-    assert got['net_cage']['min_margin_m'] < plot.NET_CAGE['radius_m']
+    assert got['net_cage']['radius_m'] == plots.NET_CAGE['radius_m']
+    assert got['net_cage']['min_margin_m'] < plots.NET_CAGE['radius_m']
     assert got['rosout']['records'] == got['messages']['/rosout'] > 0
     assert f'rov.{c.NODE_EKF}' in got['rosout']['by_node']
     rep = recorded['report']

@@ -1,18 +1,15 @@
-"""The EKF Monte Carlo (scripts/ekf_montecarlo.py over scripts/montecarlo/): its truth takes the
-sensor figures from rov_sim's `field` profile, and docs/results/ekf.md is the rendering of the
-committed report docs/results/ekf.json (with ekf_bias0.json)."""
+"""The EKF Monte Carlo (rov_bringup.montecarlo, run by scripts/ekf_montecarlo.py): its truth
+takes the sensor figures from rov_sim's `field` profile, and docs/results/ekf.md is the rendering
+of the committed report docs/results/ekf.json (with ekf_bias0.json)."""
 
-import importlib
-import importlib.machinery
-import importlib.util
 import json
 import math
 import os
-import sys
 
 import numpy as np
 import pytest
 
+from rov_bringup.montecarlo import filters, metrics, report, truth
 from rov_ekf.ekf import COMPASS, DEPTH, DVL, KINEMATIC, USBL, DpEkf
 from rov_sim.sensors import FIELD_SPECS
 from rov_sim.sensors.base import NS_PER_S
@@ -21,21 +18,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 RESULTS = os.path.join(ROOT, 'docs', 'results')
 
 
-def montecarlo_module(name):
-    """Import scripts/montecarlo/<name> (the package scripts/ekf_montecarlo.py imports as a
-    sibling) without touching sys.path."""
-    if 'montecarlo' not in sys.modules:
-        spec = importlib.machinery.PathFinder.find_spec(
-            'montecarlo', [os.path.join(ROOT, 'scripts')]
-        )
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules['montecarlo'] = mod
-        spec.loader.exec_module(mod)
-    return importlib.import_module(f'montecarlo.{name}')
-
-
 def test_truth_sensor_figures_are_the_field_profile():
-    truth = montecarlo_module('truth')
     f = truth.SENSORS
     for ch, sim in ((USBL, 'usbl'), (DVL, 'dvl'), (DEPTH, 'depth'), (COMPASS, 'compass')):
         assert f[ch].sim_name == sim
@@ -60,7 +43,6 @@ def test_truth_sensor_figures_are_the_field_profile():
 def test_kinematic_filters_have_the_default_process_noise():
     """The Monte Carlo measures the tuned process noise: its kinematic filters (with and without
     the DVL bias states) get exactly DpEkf's defaults (docs/results/ekf.md, config/ekf.yaml)."""
-    filters = montecarlo_module('filters')
     d = DpEkf()
     for name in (KINEMATIC, filters.KINEMATIC_NO_BIAS):
         m = DpEkf(**filters.CONFIGS[name])
@@ -70,7 +52,6 @@ def test_kinematic_filters_have_the_default_process_noise():
 
 
 def test_committed_report_renders_the_committed_markdown():
-    metrics, report = montecarlo_module('metrics'), montecarlo_module('report')
     with open(os.path.join(RESULTS, 'ekf.json')) as f:
         r = json.load(f)
     assert list(r) == [

@@ -1,20 +1,15 @@
-"""scripts/plot.py without ROS: the series and statistics of its figures (the footprint's
-percentile circle and the setpoints, the cage, gate rejections as events, the yaw breaks, the
-/rosout summary) and what the figures draw, from synthetic series."""
+"""rov_bringup.plots (the library of scripts/plot.py) without ROS: the series and statistics of
+its figures (the footprint's percentile circle and the setpoints, the cage, gate rejections as
+events, the yaw breaks, the /rosout summary) and what the figures draw, from synthetic series."""
 
 import math
-import os
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-SCRIPTS = os.path.join(ROOT, 'scripts')
-sys.path.insert(0, SCRIPTS)
-
-import plot  # noqa: E402
+from rov_bringup import plots as plot
 
 
 def _station_keeping(seed=1, n=3000, dt=0.02, t_dp=5.0, sp1=(1.0, 2.0, 3.0, 0.3)):
@@ -223,10 +218,10 @@ def test_figures_draw_setpoint_cage_circle_pose_thrusters_and_events():
 def test_figures_of_a_vehicle_recording_and_no_rclpy(tmp_path):
     """Without ground truth (the estimate is the pose) and without ROS in the process."""
     code = (
-        'import sys\n'
-        f'sys.path.insert(0, {SCRIPTS!r}); sys.path.insert(0, {os.path.dirname(__file__)!r})\n'
-        'import plot, test_plot_series as t\n'
-        'run = t._run(); run["has_truth"] = False\n'
+        'import runpy, sys\n'
+        'from rov_bringup import plots as plot\n'
+        f't = runpy.run_path({__file__!r})\n'
+        'run = t["_run"](); run["has_truth"] = False\n'
         f'paths = plot.figures(run, 20.0, {str(tmp_path)!r})\n'
         'bad = sorted(m for m in sys.modules if m.split(".")[0] == "rclpy")\n'
         'print(len(paths), bad); sys.exit(1 if bad or len(paths) != len(plot.FIGURES) else 0)\n'

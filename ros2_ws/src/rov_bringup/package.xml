@@ -3,7 +3,7 @@
 <package format="3">
   <name>rov_bringup</name>
   <version>0.1.0</version>
-  <description>Start-up and operation of the ROV DP suite: the in-process and multiprocess launcher (suite, launch_bridge), scenarios and metrics (mission), the operator node, the MCAP recorder node (recorder_node, mcap_record), the rovctl and bridgectl CLIs, and the fake ROV for bench rehearsals of the bridge.</description>
+  <description>Start-up and operation of the ROV DP suite: the in-process and multiprocess launcher (suite, launch_bridge), scenarios and metrics (mission), the operator node, the MCAP recorder node (recorder_node, mcap_record), the rovctl and bridgectl CLIs, the fake ROV for bench rehearsals of the bridge, the EKF Monte Carlo (montecarlo) and the analysis of recordings (plots).</description>
   <maintainer email="dev@rov-dp.example">ROV DP developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -21,6 +21,9 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <!-- the figures of the EKF Monte Carlo and of recordings (imported where they are drawn) -->
+  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- live views (console_node, foxglove_node): PyPI foxglove-sdk and aiohttp -->
   <exec_depend>python3-aiohttp</exec_depend>

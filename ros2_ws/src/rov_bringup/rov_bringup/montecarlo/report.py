@@ -1,5 +1,5 @@
 """What the Monte Carlo shows: the console summary, docs/results/ekf.md and the two plots, all
-from a report of :func:`montecarlo.metrics.build_report` (nested sections)."""
+from a report of :func:`rov_bringup.montecarlo.metrics.build_report` (nested sections)."""
 
 import json
 import math

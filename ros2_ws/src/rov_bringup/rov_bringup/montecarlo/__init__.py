@@ -1,4 +1,4 @@
-"""The EKF Monte Carlo of scripts/ekf_montecarlo.py, in parts:
+"""The EKF Monte Carlo (its command line: scripts/ekf_montecarlo.py), in parts:
 
 * ``truth``: the seeded truth runs (plant, PID on the true state, sensor samples with the
   figures of rov_sim's `field` profile);
