@@ -16,16 +16,9 @@ Two strategies implement :class:`Allocator` (``allocate(tau) -> AllocationResult
 
   where level k holds the DOFs with ``priority == k`` (1 = first) and W_k their weights. The last
   level is the minimum-norm regularisation of the thrust null space (4 DOFs, 6 thrusters).
-  Fast path: when the unconstrained minimum-norm solution pinv(B) tau is within the limits it is
-  the exact answer (every level error is zero, and it has the smallest norm) and is returned at
-  once. Otherwise the optimum is found exactly by vectorised active-set enumeration: for each of
-  the 3^n assignments of the thrusters to {free, at f_min, at f_max} the hierarchical solution
-  with the free thrusters unbounded is an affine function of tau, G_S tau + h_S, precomputed at
-  construction (recursive null-space projections). The optimum of the bounded problem is the
-  candidate that is within the limits and lexicographically best (level errors, then norm): the
-  optimum's own active set yields exactly the optimum (convexity), and no candidate within the
-  limits can beat it. One allocation is one batched product and a few reductions (n = 6:
-  729 candidates).
+  pinv(B) tau is returned at once when it is within the limits (then it is exact); otherwise the
+  exact optimum comes from enumerating the 3^n active sets, each an affine map of tau
+  precomputed at construction (why this is exact: docs/theory.md, section 10).
 
 The normalized command u in [-1, 1] maps to thrust through each thruster's forward / reverse
 limit (linear, as ``vehicle.normalized_to_thrust``) or through a monotone piecewise-linear
@@ -560,7 +553,7 @@ def least_residual_heading(alloc: Allocator, force_ne, step_deg: float = 1.0):
     moment residual over the thrusters' longest yaw lever arm to the horizontal force residual:
     a moment the vehicle cannot cancel turns it away from that heading, so it weighs as much as
     the force it would take at that arm. A stuck thruster leaves headings where the residual is
-    a fraction of a newton (issue 17: thruster 4 stuck at +50 % in a 70 N current)."""
+    a fraction of a newton (e.g. thruster 4 stuck at +50 % in a 70 N current)."""
     fn, fe = float(force_ne[0]), float(force_ne[1])
     B = np.asarray(alloc.B, dtype=float)
     arm = float(np.max(np.abs(B[3]))) / max(float(np.max(np.hypot(B[0], B[1]))), 1e-9)

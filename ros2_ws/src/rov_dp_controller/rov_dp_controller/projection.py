@@ -1,18 +1,12 @@
-"""Smooth parameter projection (Krstic, Kanellakopoulos & Kokotovic 1995, App. E; Ioannou & Sun
-1996, Sec. 4.8) for box bounds, applied per parameter. Pure module: numpy only.
-
-For each estimate theta_i with bounds [lo_i, hi_i] and a boundary layer of width eps_i (diagonal
-Gamma, so the projection separates per element), the smooth projection of an update tau_i is::
+"""Smooth parameter projection (Krstic, Kanellakopoulos & Kokotovic 1995, App. E) for box bounds,
+per parameter (diagonal Gamma)::
 
     Proj(tau_i) = tau_i * (1 - s_i)   if theta_i is in the boundary layer and tau_i points outward
     Proj(tau_i) = tau_i               otherwise
 
-with s_i = clip((theta_i - hi_i) / eps_i, 0, 1) above (or (lo_i - theta_i) / eps_i below).
-Properties used by the Lyapunov argument (Krstic et al., Lemma E.1): (i) theta stays in [lo -
-eps, hi + eps] for all time when it starts in [lo, hi]; (ii) Proj is locally Lipschitz (smooth
-in theta); (iii) -Psi_tilde^T Gamma^-1 Proj(tau) <= -Psi_tilde^T Gamma^-1 tau whenever the true
-parameter is in [lo, hi], so the V_dot of Theorem 1 can only become more negative. Infinite
-bounds disable it.
+with s_i = clip((theta_i - hi_i) / eps_i, 0, 1) above (or (lo_i - theta_i) / eps_i below). It
+keeps theta within [lo - eps, hi + eps] and Theorem 1's V_dot bound (Lemma E.1: docs/theory.md,
+section 3). Infinite bounds disable it. Pure module: numpy only.
 """
 
 import numpy as np

@@ -5,25 +5,15 @@ Per DOF::
     eta_d(s) / eta_r(s) = w^3 / ((s + w)(s^2 + 2 zeta w s + w^2))
                         = w^3 / (s^3 + (2 zeta + 1) w s^2 + (2 zeta + 1) w^2 s + w^3)     (eq. 43)
 
-State x = [eta_d, eta_d_dot, eta_d_ddot]; continuous model x_dot = A x + b eta_r with A the
-companion matrix of the denominator. The model is discretized EXACTLY with a zero-order hold on the
-setpoint eta_r (matrix exponential of the augmented system), cached per dt, so the trajectory at the
-sample instants does not depend on the step size.
+State x = [eta_d, eta_d_dot, eta_d_ddot], A the companion matrix of the denominator, discretized
+exactly with a zero-order hold on the setpoint (cached per dt) so that the samples do not depend
+on the step size. The commanded yaw is unwrapped to within pi of the reference yaw (the shortest
+turn); the reference yaw stays in (-pi, pi].
 
-Heading (index 3): the commanded yaw is unwrapped to lie within pi of the current reference yaw,
-so the reference always takes the shortest turn; the reference yaw state itself is kept within
-(-pi, pi] by shifting it by whole turns (velocity and acceleration are unaffected).
-
-Braking engage (``start_braking``, beyond the paper): when DP engages on a vehicle that is still
-moving, the reference can start at the measured position AND velocity, v0 = J(psi) nu, and
-brake on a first-order velocity decay of time constant T::
-
-    eta_d(t) = eta_0 + v0 T (1 - exp(-t/T)),  eta_d_dot = v0 exp(-t/T),  eta_d_ddot = -eta_d_dot / T
-
-towards the stop point eta_0 + v0 T, which the controller latches as the setpoint. So the
-reference brakes the vehicle (the law's feedforward and small errors) instead of a step in the
-error doing it. After 5 T (or when a new setpoint is given) eq. 43 continues from the braking
-state, which is continuous (position, velocity and acceleration).
+Braking engage (``start_braking``, beyond the paper): on a vehicle still moving at engage the
+reference starts at the measured position and velocity and decays the velocity with a time
+constant T towards the stop point the controller latches, then eq. 43 continues from that
+continuous state. Derivations: docs/theory.md, section 8.
 
 Pure module: numpy / scipy only.
 """

@@ -2,9 +2,10 @@
 
     y_k = y_{k-1} + clip(u_k - y_{k-1}, -rate (t_k - t_{k-1}), +rate (t_k - t_{k-1}))
 
-The step is computed from the time stamps of the commands, so the limit does not depend on the loop
-rate. A sample with t_k <= t_{k-1} (duplicate or out of order) holds the previous output. The first
-sample after construction / reset() only records its time and outputs the held value (zero).
+The step is computed from the time stamps of the commands, so the limit does not depend on the
+loop rate (docs/theory.md, section 9). A sample with t_k <= t_{k-1} (duplicate or out of order)
+holds the previous output. The first sample after construction / reset() only records its time
+and outputs the held value (zero).
 
 Pure module: numpy only.
 """

@@ -4,128 +4,30 @@
     Psi_hat_dot = -Gamma Phi e2_bar                                              (eq. 16)
     Phi^T Psi = M nu_v_dot + D_l nu + D_n(nu) nu + g - J^T(psi) tau_c            (eq. 28)
 
-with e1, nu_v, e2_bar from laws.base.backstepping_signals (eqs. 11, 13, 14, 17).
+with e1, nu_v, e2_bar from laws.base.backstepping_signals (eqs. 11, 13, 14, 17). The
+derivations and the choice of the gains that are not the paper's: docs/theory.md, sections 1-6.
 
-Discretization of eq. 16 (``discretization``)
----------------------------------------------
-The adaptation and the velocity error form a lightly damped oscillator: linearised per DOF,
-M e2_ddot + K2 e2_dot + (Phi^T Gamma Phi) e2 = 0, i.e. omega^2 = Phi^T Gamma Phi / M and a damping
-ratio K2 / (2 M omega) of about 0.01 with the Sec. 4.2 gains (Gamma 1000, M 144, K2 30). A plain
-forward-Euler update whose new estimate first acts one sample later (``'euler'``) adds the phase
-lag of that sample, a negative damping of about omega dt / 2, which is larger than 0.01 at 50 or
-100 Hz: the estimates wander (measured: m11 ~ 2000-3000 instead of 144 at 50 Hz).
+* ``discretization``: ``'implicit'`` (default) integrates eq. 16 over the sample with the
+  velocity error's response solved implicitly (a 4x4 solve) and applies the new estimate at once,
+  because forward Euler (``'euler'``, kept for comparison) destabilizes the lightly damped
+  adaptation loop at 50-100 Hz.
+* ``projection``: the smooth projection of rov_dp_controller.projection on the update (box
+  ``psi_lo`` / ``psi_hi``, layer ``psi_eps``); it keeps Theorem 1's V_dot bound.
+* ``anti_windup``: a DOF whose command was not delivered (:meth:`set_achieved`) does not adapt
+  further into the undelivered direction (conditional integration per DOF of e2_bar).
+* ``composite_gain`` kappa > 0: the composite update of Slotine & Li (1989), adding the
+  filtered prediction error of the model to eq. 16 (implicit step); 0 = the paper's law.
+* ``disturbance_model='extended'``: Theta = [tau_dN, b_X, b_Y] (``EXT_LABELS``), a constant yaw
+  moment and body-fixed surge / sway force, adapted through the constant regressor ``PHI_EXT``
+  (eqs. 15', 16'); Theorem 1 carries over with V4 = V3 + 1/2 Theta_tilde^T Gamma_x^-1
+  Theta_tilde. Composite adaptation is skipped with it (its regressor lacks Theta).
+  ``'paper'``: the 15 parameters, every computation the paper's, bit for bit.
 
-``'implicit'`` (default) integrates the same continuous law over the sample [t_k, t_k+1) with the
-velocity error's response to the estimate change inside the step re-evaluated implicitly
-(implicit midpoint of the stiff loop): over the step e2_bar moves by (dt / M_hat) Phi^T dPsi, so
-with e2_m = e2_bar + (dt / 2) M_hat^-1 Phi^T dPsi and dPsi = -dt Gamma Phi e2_m::
-
-    e2_m  = (I_4 + dt^2 / 2 * M_hat^-1 Phi^T Gamma Phi)^-1 e2_bar     (4x4 solve, push-through)
-    dPsi  = -dt Gamma Phi e2_m
-
-and the NEW estimate is applied in tau at t_k (semi-implicit / symplectic Euler: no sample of
-delay). M_hat = the current mass estimates floored at the lower projection bounds (at least 1).
-As dt -> 0 the update tends to eq. 16 (the same law, the same equilibria and the same Lyapunov
-function); the normalization only acts where omega dt is not small. ``'euler'`` is kept for
-comparison.
-
-Robust additions (issue 3, the paper's future work), both switchable:
-- ``projection``: the smooth projection of rov_dp_controller.projection on the update, box bounds
-  ``psi_lo`` / ``psi_hi`` with boundary layer ``psi_eps`` (masses and damping positive, bounded
-  current). It keeps V_dot <= -e1^T K1 e1 - e2^T K2 e2 (Krstic et al. 1995, Lemma E.1).
-- ``anti_windup``: given the wrench the allocator actually delivered (:meth:`set_achieved`), a
-  DOF whose command was not delivered (|commanded - achieved| > tol) does not adapt in the
-  direction that would push its command further into the undelivered direction (conditional
-  integration, per DOF of e2_bar).
-
-Faster convergence: composite adaptation (``composite_gain`` kappa > 0; 0 = the paper's law)
--------------------------------------------------------------------------------------------
-The gradient law 16 learns only from the tracking error, so with good tracking it learns slowly
-(Sec. 4.2: about 800 s to reach 2-6 %). The composite law of Slotine & Li (1989, "Composite
-adaptive control of robot manipulators", Automatica 25(4)) adds the prediction error of the same
-model (eq. 2 written linear in Psi, tau = W(nu, nu_dot, psi)^T Psi) to the update::
-
-    Psi_hat_dot = -Gamma (Phi e2_bar + kappa W_f eps / m^2),   eps = W_f^T Psi_hat - tau_f,
-    m^2 = 1 + tr(W_f^T Gamma W_f)                               (normalized)
-
-With V3 of Theorem 1 the extra term adds -kappa |W_f^T Psi_tilde|^2 / m^2 <= 0 to V3_dot, so the
-stability argument is unchanged; under PE the estimate error now decays through W_f W_f^T
-directly. Discrete form used here: over each control interval the model is integrated exactly
-for the zero-order-held wrench the allocator delivered (``set_achieved``), M (nu_k - nu_k-1) =
-dt tau_k-1 - dt (damping, g, current at the interval mean), so W_k has (nu_k - nu_k-1) / dt in
-the mass rows and interval means elsewhere (no differentiation of noisy signals beyond one
-difference); W and tau pass through the same first-order filter (``composite_filter_s``), which
-keeps eps exact since the model is linear in Psi; and the step is implicit,
-(I + dt kappa W_f^T Gamma W_f / m^2) eps_m = eps, so any kappa is stable at any rate. Without an
-achieved wrench for the interval the composite step is skipped.
-
-Extended disturbance model (``disturbance_model='extended'``; ``'paper'`` = the 15 parameters)
------------------------------------------------------------------------------------------------
-Beyond the paper. On the realistic 6-DOF plant (rov_sim.plant6dof) the vehicle also feels, at a
-held heading, loads that eq. 2 does not have: the Munk moment of the current,
-(Y_vdot - X_udot) u_r v_r (about 1 N m at 0.2-0.35 m/s), the moment of a tether pulling at a point
-off the centre, and body-fixed forces (buoyancy projected by a pitch or roll trim from an
-off-centre CG, thruster asymmetry). With the field yaw gains (K1 10, K2 0.5) the yaw stiffness of
-eq. 15 is only K2 K1 + 1 = 6 N m / rad, so 1 N m is a 10 deg heading offset. The extended law
-appends Theta = [tau_dN, b_X, b_Y] (a constant yaw moment and a constant body-fixed surge / sway
-force, ``EXT_LABELS``) to the plant model::
-
-    M nu_dot + D_l nu + D_n(nu) nu + g = tau + J^T(psi) tau_c + [b_X, b_Y, 0, tau_dN]^T
-
-so eq. 28 becomes Phi^T Psi + Phi_x^T Theta with the constant regressor Phi_x (3 x 4, rows
-[-1 in column r], [-1 in column u], [-1 in column v]: ``PHI_EXT``), and the law and its update::
-
-    tau = -K2 e2_bar - e1 + Phi^T Psi_hat + Phi_x^T Theta_hat                     (eq. 15')
-    Psi_hat_dot = -Gamma Phi e2_bar,  Theta_hat_dot = -Gamma_x Phi_x e2_bar        (eq. 16')
-
-Theorem 1 carried over: with Theta constant (its true value) and Theta_tilde = Theta_hat - Theta,
-the closed loop of e2_bar is M e2_bar_dot = -K2 e2_bar - e1 - S-terms + Phi^T Psi_tilde +
-Phi_x^T Theta_tilde (the S(r) e1 cross terms as in the paper, e1^T S(r) e1 = 0). Take
-
-    V4 = V3 + 1/2 Theta_tilde^T Gamma_x^-1 Theta_tilde
-       = 1/2 e1^T e1 + 1/2 e2_bar^T M e2_bar + 1/2 Psi_tilde^T Gamma^-1 Psi_tilde
-         + 1/2 Theta_tilde^T Gamma_x^-1 Theta_tilde.
-
-Then V4_dot = -e1^T K1 e1 - e2_bar^T K2 e2_bar + e2_bar^T Phi^T Psi_tilde + Psi_tilde^T
-Gamma^-1 Psi_tilde_dot + e2_bar^T Phi_x^T Theta_tilde + Theta_tilde^T Gamma_x^-1 Theta_tilde_dot,
-and the two updates of eq. 16' cancel the two cross terms exactly, so
-
-    V4_dot = -e1^T K1 e1 - e2_bar^T K2 e2_bar <= 0
-
-as in Theorem 1: e1, e2_bar, Psi_tilde, Theta_tilde are bounded, and by Barbalat's lemma
-(V4_ddot bounded since all signals are) e1, e2_bar -> 0: the heading and position offsets
-caused by constant moments and body-fixed forces vanish. Nothing changes for PE either: the
-extended regressor [Phi; Phi_x] is PE in the directions the reference excites. The smooth
-projection on Theta_hat (symmetric box ``ext_bound``, layer ``ext_eps``) keeps V4_dot within the
-same bound (Krstic et al. 1995, Lemma E.1, per element), and the anti-windup mask acts on the
-e2_bar of both updates. Disturbances that are constant in NED and in BODY are
-indistinguishable at a fixed heading (tau_c and b share e2_bar): only their sum is learned
-then, which is all the law needs; after a heading change the split adapts again. The implicit
-discretization solves the stiff step with Phi^T Gamma Phi + Phi_x^T Gamma_x Phi_x. The composite
-term (below) uses the paper's regressor only: keep composite_gain 0 with the extended model
-(a constant disturbance missing from W would bias its prediction error): the extended law skips
-the composite step, and the controller node refuses composite_gain > 0 with it.
-Choice of Gamma_x (``gamma_ext``, default [0.1, 10, 10], by measurement): Theorem 1 holds for any
-Gamma_x > 0 with the true M in the loop, but the field yaw gains leave the yaw loop with almost no
-designed damping (K2 = 0.5) while m44_hat starts at zero and adapts slowly (Gamma 0.5); with the
-estimates frozen the yaw error obeys m s^3 + (K2 + N_r) s^2 + (K1 K2 + 1 + g) s + K1 g = 0, which
-by Routh-Hurwitz needs g < (K2 + N_r)(K1 K2 + 1) / (m K1 - K2 - N_r): about 0.56 for the Appendix A
-yaw (m 18.2, N_r 15) and 0.23 with +40 % inertia and -40 % damping. Measured on the 6-DOF plant
-(field noise, EKF): g = 5 makes the heading oscillate and diverge within 30 s; 0.2 and 0.1 both
-hold 0.7-0.8 deg rms; 0.1 keeps the margin for the heavier / less damped vehicles. The surge and
-sway loops have ample margin (K2 = 30), so b_X, b_Y adapt at 10.
-In ``'paper'`` mode Theta is absent and every computation is the paper's, bit for bit.
-
-The default step in one kernel (``_implicit_step``)
---------------------------------------------------
-The implicit discretization with projection and anti-windup, in paper and in extended mode, is
-one scalar-style kernel compiled by numba (rov_msgs_py.jit; plain Python without numba): eqs.
-11, 13, 14, 17 (the signals of laws.base.backstepping_signals), 28 (Phi), the implicit step of
-eq. 16 / 16' and eq. 15 / 15', in that order. It computes what the numpy form below computed
-(tests/unit/test_ab_kernel.py checks both against each other to 1e-12 on random inputs, the
-numpy form being ``_compute_numpy``); the Euler variant and the composite step keep the numpy
-form. scripts/bench_graph.py times it (``law_step_us``) against a plain numpy version of the
-paper's law.
+The default step (implicit, with projection and anti-windup, either model) is one kernel
+compiled by numba, ``_implicit_step`` (rov_msgs_py.jit; plain Python without numba), in the
+order eqs. 11, 13, 14, 17, 28, 16 / 16', 15 / 15'. The numpy form (``_compute_numpy``) is its
+reference (tests/unit/test_ab_kernel.py, 1e-12) and computes the Euler variant; the composite
+step is numpy only.
 
 Pure module: numpy, rov_msgs_py (contract, kinematics, jit) only.
 """
@@ -532,7 +434,7 @@ class AdaptiveBacksteppingLaw(DpLaw):
         keeps an estimate that starts inside the box within its boundary layer, Lemma E.1; one
         left outside by a narrower box would otherwise only creep back at the adaptation rate).
         The prior itself (Psi_hat = psi_hat_initial before the first step, e.g. zero masses
-        below psi_lo) is left to the first step, as before."""
+        below psi_lo) is left to the first step (docs/theory.md, section 3)."""
         if self.last is None:
             return  # no step since the reset: the estimates are the prior
         self.Psi_hat = np.minimum(np.maximum(self.Psi_hat, self.psi_lo), self.psi_hi)

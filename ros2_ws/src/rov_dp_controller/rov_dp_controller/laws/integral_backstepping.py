@@ -16,12 +16,9 @@ from rov_dp_controller.laws.base import DpLaw, backstepping_signals, diag4
 
 
 def routh_hurwitz_ki_limit(m, d, K1, K2) -> np.ndarray:
-    """Per-DOF upper bound on K_I for eq. 44 in station keeping, without model feedforward.
-
-    Linearized with mass m and linear damping d per DOF, and w = int e1, the error dynamics are
-    m w''' + (d + K2) w'' + (K1 K2 + 1) w' + K_I w = 0, which Routh-Hurwitz makes stable iff
-    K_I < (d + K2)(K1 K2 + 1) / m.
-    """
+    """Per-DOF upper bound on K_I for eq. 44 in station keeping, without model feedforward:
+    K_I < (d + K2)(K1 K2 + 1) / m, with mass m and linear damping d per DOF (Routh-Hurwitz on
+    the linearized error dynamics: docs/theory.md, section 7)."""
     m, d, K1, K2 = (np.asarray(x, dtype=float).reshape(4) for x in (m, d, K1, K2))
     return (d + K2) * (K1 * K2 + 1.0) / m
 

@@ -4,14 +4,9 @@
     tau_PD = -J^T(psi) Kp e - Kd nu - J^T(psi) b_hat                                (eq. 45)
 
 e = eta - eta_d (NED, heading wrapped; eta_d = the shared reference model output), nu the BODY
-velocity. The vehicle's EKF bias estimate is replaced by a slow first-order bias observer inside the
-controller with time constants T_b (100 s, Appendix B)::
-
-    b_hat_dot = (Kp e) / T_b         (NED)
-
-so b_hat is the NED force the PD needs in steady state (the current and the net buoyancy), learned
-with a 100 s time constant; discretized exactly for the held e (forward Euler is exact for a pure
-integrator with e held over the sample). Pure module: numpy and rov_msgs_py only.
+velocity. The vehicle's EKF bias estimate is replaced by a slow bias observer in the controller,
+b_hat_dot = (Kp e) / T_b (NED, T_b 100 s of Appendix B): the NED force the PD needs in steady
+state (docs/theory.md, section 7). Pure module: numpy and rov_msgs_py only.
 """
 
 import numpy as np

@@ -13,8 +13,8 @@ laws.base, so the surface is s = e2_bar = nu - nu_d + K1 e1, BODY)::
     0 <= K_hat <= k_max
 
 Psi_0 is a fixed nominal model (psi_hat_initial; zeros = no model); the switching gain grows until
-the surface is reached, so unknown bounded disturbances (the current) need no bound in advance.
-sat() is the boundary-layer saturation (no chattering). Pure module: numpy only.
+the surface is reached, so a bounded disturbance needs no bound in advance (docs/theory.md,
+section 7). Pure module: numpy only.
 """
 
 import numpy as np
