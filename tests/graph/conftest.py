@@ -11,6 +11,9 @@ CO, USBL transceiver off the origin and rotated, transponder and depth sensor of
 magnetic heading with a declination, a compass yaw offset, XDR pressure with a surface
 pressure that is not the contract atmosphere): the fake devices encode with the inverse
 transforms, so DP only holds if the bridge applies every one of them.
+
+The tier markers (``graph``, ``smoke``) and the run order of the graph tests:
+``pytest_collection_modifyitems`` at the end.
 """
 
 import math
@@ -391,3 +394,70 @@ def station_keeping():
     for s, p in made:
         p.node.destroy_node()
         s.close()
+
+
+# ---------------------------------------------------------------- tiers and run order
+#: the graph tests of the quick tier (``smoke``; ./scripts/test --quick): one short check of each
+#: node's wiring (sim, EKF, controller and allocator, the gate, the bridge), the closed loop with
+#: the operator CLI, and the launcher as a user runs it (module::test, parametrized ids in full)
+SMOKE = (
+    'test_sim_node.py::test_lockstep_clock_sensors_and_drift',
+    'test_ekf_node.py::test_odometry_on_every_clock_tick',
+    'test_controller_allocator.py::test_enable_latches_and_ack_chain',
+    'test_allocator_gate.py::test_gate_service_latched_state_and_lockstep',
+    'test_bridge_watchdog.py::test_a_pwm_output_carries_the_commands_and_the_watchdog',
+    'test_closed_loop.py::test_status_and_hold_through_cli',
+    'test_launcher.py::test_run_writes_report[one-process]',
+)
+
+#: the longest modules first (their serial times under load, 2026-12-22, in the comments), so
+#: that the two pytest-xdist workers of ./scripts/test end together: xdist hands out modules (and
+#: the groups of tests/conftest.py SHARED_WORKER) in this order, then the other graph modules,
+#: then the other unit modules
+HEAVY_FIRST = (
+    'test_launcher.py',  # 212 s, with test_node_loss (291 s) and test_sros2_support: one group
+    'test_node_loss.py',
+    'test_sros2_support.py',
+    'test_campaign_kill.py',  # 247 s
+    'test_bridge_e2e.py',  # 105 s, the pty group with the next four (131 s) and a unit module
+    'test_bridge_first_dive.py',
+    'test_recording.py',
+    'test_bridge_watchdog.py',
+    'test_bridge_replay.py',
+    'test_controllers.py',  # 128 s
+    'test_console_browser.py',  # 86 s
+    'test_closed_loop.py',  # 72 s
+    'test_executor.py',  # 59 s
+    'test_gain_recovery.py',  # 56 s
+    'test_ctrl_reference_model.py',  # 53 s (unit)
+    'test_fault_heading_launch.py',  # 44 s
+    'test_ekf_usbl_lockout.py',  # 42 s (unit)
+    'test_campaign_dask.py',  # 41 s
+    'test_ekf_extended.py',  # 40 s (unit)
+    'test_thruster_faults.py',  # 39 s
+    'test_ctrl_law.py',  # 28 s (unit)
+    'test_colcon_install.py',  # 28 s
+    'test_packaged_config.py',  # 26 s (unit)
+    'test_usbl_spoof.py',  # 25 s
+)
+
+_HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """The tier markers of the graph tests (pytest.ini) and the run order of all (HEAVY_FIRST)."""
+    for item in items:
+        if os.path.dirname(str(item.path)) == _HERE:
+            item.add_marker(pytest.mark.graph)
+            if f'{item.path.name}::{item.name}' in SMOKE:
+                item.add_marker(pytest.mark.smoke)
+                item.add_marker(pytest.mark.quick)
+
+    def rank(item):
+        m = item.path.name
+        if m in HEAVY_FIRST:
+            return HEAVY_FIRST.index(m)
+        return len(HEAVY_FIRST) + (os.path.dirname(str(item.path)) != _HERE)
+
+    items.sort(key=rank)  # stable: each module's tests keep their order

@@ -3,9 +3,12 @@
 ``ekf_kit``: a tiny kinematic truth and its synthetic sensor data for the pure EKF tests
 (test_ekf.py, test_ekf_extended.py): noise levels, :class:`EkfKit.Truth`,
 ``make_measurements``, ``feed``, ``error`` and ``run``.
+
+The tier markers of these tests: ``pytest_collection_modifyitems`` at the end.
 """
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -110,3 +113,16 @@ class EkfKit:
 @pytest.fixture(scope='session')
 def ekf_kit():
     return EkfKit
+
+
+# ---------------------------------------------------------------- tiers
+_HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """Every test here is ``unit`` and in the quick tier (pytest.ini)."""
+    for item in items:
+        if os.path.dirname(str(item.path)) == _HERE:
+            item.add_marker(pytest.mark.unit)
+            item.add_marker(pytest.mark.quick)
