@@ -17,6 +17,7 @@ second."""
 
 import math
 import os
+import re
 import sys
 import time
 
@@ -29,6 +30,7 @@ import console_browser as cb  # noqa: E402
 RESULTS = os.path.join(ROOT, 'docs', 'results')
 MOVE_NE = (1.5, -1.0)  # the clicked setpoint, relative to where DP engaged (m)
 TOLERANCE_M = 0.35  # ground truth within this of the clicked setpoint (N-E)
+P95_VALUE = re.compile(r'p95 [0-9]')  # the readout's p95 figure (not 'p95 from 100 msgs')
 
 
 @pytest.fixture(scope='session')
@@ -129,10 +131,11 @@ def test_console_engages_dp_and_moves_the_vehicle_by_a_click(console_suite):
     t_open = s.sim_time()
     drv.get(s.url)
     assert drv.title == 'ROV DP console'
-    assert 'p95' not in drv.find_element(By.ID, 'lat').text  # not in the first second
+    assert not P95_VALUE.search(drv.find_element(By.ID, 'lat').text)  # not in the first second
     ok = s.wait(lambda: _js(drv, '!!(window.rovConsole.state && rovConsole.state.est)'), 90.0)
     assert ok, 'the page never got a state with an estimate'
-    assert 'p95' not in drv.find_element(By.ID, 'lat').text
+    # before 100 samples the readout says 'p95 from 100 msgs (n)', never a p95 value
+    assert not P95_VALUE.search(drv.find_element(By.ID, 'lat').text)
     assert _js(drv, 'rovConsole.state.mode') == 'off'
     assert _js(drv, 'rovConsole.hello.cage.radius_m') == 25.0
     assert _js(drv, 'innerWidth') == 1400, 'the window is not 1400 x 900'
@@ -230,7 +233,7 @@ def test_console_engages_dp_and_moves_the_vehicle_by_a_click(console_suite):
     assert err < TOLERANCE_M, f'left the setpoint again: {err:.2f} m'
     _check_readout(drv)
     assert float(_readout(drv)['ne'][2]) < 0.5
-    assert 'p95' in drv.find_element(By.ID, 'lat').text  # enough samples by now
+    assert P95_VALUE.search(drv.find_element(By.ID, 'lat').text)  # enough samples by now
     assert not _out_of_view(drv), _out_of_view(drv)
     drv.save_screenshot(os.path.join(RESULTS, 'console.png'))
 
