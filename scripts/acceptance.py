@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Measures the "Must show" figures of the end-to-end DP loop and records them.
 
-Runs the main job (`scripts/launch.py`, what `./scripts/run` executes) for 120 sim-seconds with
+Runs the main job (the launcher, what `./scripts/run` executes) for 120 sim-seconds with
 field noise and the EKF in the loop: one process and multiprocess, each at --speed 0 (as fast as
 possible) and --speed 1 (real time), same seed. Prints every figure, checks it against its
 target, writes docs/results/acceptance.json + .md and a DP footprint PNG.
@@ -11,94 +11,20 @@ target, writes docs/results/acceptance.json + .md and a DP footprint PNG.
 
 import json
 import os
-import subprocess
 import sys
-import time
 
 import cli_common as cli
+
+from rov_bringup.results import exit_code, footprint_png, write_checks
+from rov_bringup.results import run as _run
 
 ROOT = cli.ROOT
 OUT = cli.RESULTS
 
 
 def run(name, args, duration, seed, prefix='acceptance', out=OUT):
-    """One `scripts/launch.py` run of `duration` sim-s (station keeping unless `args` say
-    otherwise), its report and trace in `out`; -> the report plus exit code and wall time."""
-    rep = os.path.join(out, f'{prefix}_{name}.json')
-    trace = os.path.join(out, f'{prefix}_{name}_trace.csv')
-    cmd = [
-        sys.executable,
-        os.path.join(ROOT, 'scripts', 'launch.py'),
-        '--duration',
-        str(duration),
-        '--seed',
-        str(seed),
-        '--report',
-        rep,
-        '--trace',
-        trace,
-        '--quiet',
-    ] + args
-    print(f'[{prefix}] {name}: {" ".join(cmd[2:])}', flush=True)
-    t0 = time.monotonic()
-    p = subprocess.run(cmd, cwd=ROOT)
-    wall = time.monotonic() - t0
-    with open(rep) as f:
-        r = json.load(f)
-    r['exit_code'] = p.returncode
-    r['process_wall_s'] = wall
-    print(
-        f'[{prefix}] {name}: exit {p.returncode}, ne_mean {r["ne_mean_m"]:.4f} m, '
-        f'heading_rms {r["heading_rms_deg"]:.3f} deg, sim {r["sim_time_s"]:.1f} s in '
-        f'{r["wall_time_s"]:.1f} s wall',
-        flush=True,
-    )
-    return r
-
-
-def footprint_png(traces, path):
-    import matplotlib
-
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    fig, axes = plt.subplots(1, len(traces), figsize=(5 * len(traces), 5), squeeze=False)
-    for ax, (name, csv) in zip(axes[0], traces):
-        d = np.genfromtxt(csv, delimiter=',', names=True)
-        sel = d['t'] >= d['metrics_from_s'][0]
-        en, ee = d['n'][sel] - d['sp_n'][sel], d['e'][sel] - d['sp_e'][sel]
-        ax.plot(ee, en, '.', ms=1.5, alpha=0.5)
-        for r in (0.1, 0.2, 0.5):
-            a = np.linspace(0, 2 * np.pi, 200)
-            ax.plot(r * np.sin(a), r * np.cos(a), 'k--', lw=0.6)
-            ax.text(r * 0.707, r * 0.707, f'{r} m', fontsize=7)
-        ax.plot(0, 0, 'r+', ms=12)
-        ax.set_aspect('equal')
-        ax.set_xlim(-0.55, 0.55)
-        ax.set_ylim(-0.55, 0.55)
-        ax.set_xlabel('East error (m)')
-        ax.set_ylabel('North error (m)')
-        ax.set_title(f'DP footprint: {name}')
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    print(f'[acceptance] wrote {path}')
-
-
-def write_checks(f, checks):
-    """The checks table of a Markdown report (`checks`: dicts what, value, target, ok)."""
-    f.write('\n| check | value | target | result |\n|---|---|---|---|\n')
-    for ch in checks:
-        f.write(
-            f'| {ch["what"]} | {ch["value"]} | {ch["target"]} | '
-            f'{"pass" if ch["ok"] else "FAIL"} |\n'
-        )
-
-
-def exit_code(checks) -> int:
-    """0 if every check passed, else 1."""
-    return 0 if all(ch['ok'] for ch in checks) else 1
+    """One launcher run (rov_bringup.results.run), its report and trace in `out`."""
+    return _run(name, args, duration, seed, prefix=prefix, out=out, cwd=ROOT)
 
 
 def parse_args(argv=None):

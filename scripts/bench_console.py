@@ -20,7 +20,8 @@ import sys
 import time
 
 import cli_common as cli
-import console_browser as cb
+
+from rov_bringup import console_browser as cb
 
 
 def parse_args(argv=None):

@@ -8,7 +8,7 @@ cluster; resumable, with a progress bar, one results table and summary plots.
                         [--retries N] [--domain-base N] [--domain-span N] [--rerun-failed]
 
 Without a campaign file it runs the built-in benchmark (campaigns/spec.BENCHMARK: 8 runs of 60
-sim-s). The campaign file format is in scripts/campaigns/spec.py and docs/campaigns.md. Results
+sim-s). The campaign file format is in rov_bringup/campaigns/spec.py and docs/campaigns.md. Results
 go to --out (default docs/results/runs/campaigns/NAME): records/ (one JSON per finished run:
 a finished run is never run again), runs/RID/ (report, trace, log), results.csv (+ .parquet),
 summary.png, campaign.json (the --json summary too).
@@ -20,9 +20,10 @@ import shutil
 import sys
 
 import cli_common as cli
-from campaigns import engine, plots
-from campaigns import spec as cs
-from campaigns import store as st
+
+from rov_bringup.campaigns import engine, plots
+from rov_bringup.campaigns import spec as cs
+from rov_bringup.campaigns import store as st
 
 #: report fields that differ between identical runs (wall clock)
 WALL_FIELDS = ('wall_time_s', 'startup_wall_s', 'run_wall_s', 'host', 'domain_id', 'attempts')

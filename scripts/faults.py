@@ -28,7 +28,8 @@ from typing import Callable, List
 
 import cli_common as cli
 import numpy as np
-import runner
+
+from rov_bringup import runs
 
 ROOT = cli.ROOT
 RESULTS = cli.RESULTS
@@ -295,13 +296,10 @@ def _lockstep_timeouts(log_path):
 
 
 def result(case: Case, outdir: str, rc) -> dict:
-    pth = runner.paths(outdir, case.name)
+    pth = runs.paths(outdir, case.name)
     row = dict(case=case.name, what=case.what, returncode=rc)
-    rep = None
-    if os.path.exists(pth['report']):
-        with open(pth['report']) as f:
-            rep = json.load(f)
-    tr = runner.load_trace(pth['trace'])
+    rep = runs.load_report(pth['report'])
+    tr = runs.load_trace(pth['trace'])
     for k in ('ne_mean_m', 'ne_max_m', 'heading_rms_deg', 'down_rms_m'):
         row[k] = None if rep is None else rep.get(k)
     resp = []
@@ -379,7 +377,7 @@ def plot(rows, outdir, path):
     nr = (n + cols - 1) // cols
     fig, axes = plt.subplots(nr, cols, figsize=(4.0 * cols, 2.4 * nr), squeeze=False)
     for ax, r in zip(axes.flat, rows):
-        tr = runner.load_trace(runner.paths(outdir, r['case'])['trace'])
+        tr = runs.load_trace(runs.paths(outdir, r['case'])['trace'])
         if tr is None:
             ax.set_title(f'{r["case"]}: no run', fontsize=7)
             ax.axis('off')
@@ -417,10 +415,10 @@ def main(argv=None) -> int:
         kill = [(c.name, common + c.args) for c in cases if '--kill' in c.args]
         timeout = 20.0 * a.duration
         rcs.update(
-            runner.execute(sim, a.jobs, a.out, 'faults', domain0=a.domain0, timeout_s=timeout)
+            runs.execute(sim, a.jobs, a.out, 'faults', domain_base=a.domain0, timeout_s=timeout)
         )
         rcs.update(
-            runner.execute(kill, 1, a.out, 'faults', domain0=a.domain0 + 90, timeout_s=timeout)
+            runs.execute(kill, 1, a.out, 'faults', domain_base=a.domain0 + 90, timeout_s=timeout)
         )
     rows = [result(c, a.out, rcs.get(c.name, 0)) for c in cases]
     for r in rows:

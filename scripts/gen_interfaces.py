@@ -14,6 +14,8 @@ import sys
 
 import cli_common as cli
 
+from rov_bringup import runs
+
 ROOT = cli.ROOT
 OUT = os.path.join(ROOT, 'docs', 'interfaces.md')
 README = os.path.join(ROOT, 'README.md')
@@ -144,7 +146,7 @@ def parse_args(argv=None):
 def main(argv=None) -> int:
     a = parse_args(argv)
     # it starts every node briefly to read its parameters: never on a vehicle's domain 0
-    os.environ.setdefault('ROS_DOMAIN_ID', '231')
+    runs.use_domain(os.environ.get(runs.DOMAIN_VAR, 231))
     text = generate()
     readme = readme_with(text)
     if a.check:

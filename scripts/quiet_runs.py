@@ -2,7 +2,7 @@
 """Is a nominal run quiet? The three nominal runs of the README, each line they log counted.
 
 Runs `./scripts/run --duration 60 --speed 0`, the same with `--scenario paper-4.1` and with
-`--multiprocess` (one after the other, each on its own ROS_DOMAIN_ID: scripts/runner.py),
+`--multiprocess` (one after the other, each on its own ROS_DOMAIN_ID: rov_bringup.runs),
 prints every `[WARN]` and `[ERROR]` line they log, and writes docs/results/quiet_runs.md. A
 lockstep timeout ("stepping anyway": the sim waited 0.25 s of wall time for an ack) is listed
 too, with the load average of the machine, since a loaded machine causes it, not the suite.
@@ -15,7 +15,8 @@ import sys
 import tempfile
 
 import cli_common as cli
-import runner
+
+from rov_bringup import runs as rr
 
 RUNS = (
     ('station-keeping', []),
@@ -38,11 +39,11 @@ def main(argv=None) -> int:
         for rid, args in RUNS
     ]
     load0 = os.getloadavg()[0]
-    rcs = runner.execute(runs, 1, a.out, 'quiet_runs', domain0=170)
+    rcs = rr.execute(runs, 1, a.out, 'quiet_runs', domain_base=170)
     load1 = os.getloadavg()[0]
     rows, bad = [], 0
     for rid, _ in runs:
-        with open(runner.paths(a.out, rid)['log'], errors='replace') as f:
+        with open(rr.paths(a.out, rid)['log'], errors='replace') as f:
             lines = [ln for ln in f.read().splitlines() if '[WARN]' in ln or '[ERROR]' in ln]
         load = [ln for ln in lines if 'stepping anyway' in ln]
         other = [ln for ln in lines if ln not in load]

@@ -1,16 +1,13 @@
 #!/usr/bin/env python3
 """Reproduce the paper's simulations and field comparisons through the ROS graph.
 
-Each run is `scripts/launch.py --speed 0 --quiet --report R --trace T` in its own subprocess
-(own ROS_DOMAIN_ID), on simulated time in lockstep. Results (JSON reports and CSV traces) go to
---out (default docs/results/runs), tables and figures to docs/results/.
+Each run is the launcher's `--speed 0 --quiet --report R --trace T` in its own subprocess
+(rov_bringup.runs, own ROS_DOMAIN_ID), on simulated time in lockstep. Results (JSON reports and
+CSV traces) go to --out (default docs/results/runs), tables and figures to docs/results/.
 """
 
-import csv
-import json
 import math
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -18,6 +15,7 @@ import time
 import cli_common as cli
 import numpy as np
 
+from rov_bringup import runs as rr
 from rov_bringup.mission import APPENDIX_A_PSI, GAINS, NOMINAL_PSI
 from rov_dp_controller.laws import law_names
 
@@ -169,55 +167,28 @@ def runs():
 
 def execute(todo, outdir, jobs):
     os.makedirs(outdir, exist_ok=True)
-    pending = list(todo)
-    active = []
     t0 = time.monotonic()
-    done = 0
-    dom = 100
-    rcs = {}
-    while pending or active:
-        while pending and len(active) < jobs:
-            rid, sc, ctl, files, dur = pending.pop(0)
-            dom += 1
-            cmd = [
-                sys.executable,
-                os.path.join(ROOT, 'scripts', 'launch.py'),
-                '--scenario',
-                sc,
-                '--controller',
-                ctl,
-                '--speed',
-                '0',
-                '--duration',
-                str(dur),
-                '--quiet',
-                '--domain-id',
-                str(dom),
-                '--report',
-                os.path.join(outdir, rid + '.json'),
-                '--trace',
-                os.path.join(outdir, rid + '.csv'),
-            ]
-            for f in files:
-                cmd += ['--params', f]
-            log = open(os.path.join(outdir, rid + '.log'), 'w')
-            active.append(
-                (rid, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), time.monotonic())
-            )
-            print(f'[reproduce] start {rid} ({dur:g} s sim)', flush=True)
-        time.sleep(1.0)
-        for item in list(active):
-            rid, p, ts = item
-            if p.poll() is not None:
-                active.remove(item)
-                rcs[rid] = p.returncode
-                done += 1
-                print(
-                    f'[reproduce] {done}/{len(todo)} {rid}: exit {p.returncode}, '
-                    f'{time.monotonic() - ts:.0f} s wall (total {time.monotonic() - t0:.0f} s)',
-                    flush=True,
-                )
-    return rcs
+    done = [0]
+    specs = []
+    for rid, sc, ctl, files, dur in todo:
+        p = rr.paths(outdir, rid)
+        args = ['--scenario', sc, '--controller', ctl, '--speed', '0', '--duration', str(dur)]
+        args += ['--quiet'] + [x for f in files for x in ('--params', f)]
+        specs.append(rr.RunSpec(args=args, report=p['report'], trace=p['trace'], log=p['log']))
+
+    def started(i, _spec):
+        print(f'[reproduce] start {todo[i][0]} ({todo[i][4]:g} s sim)', flush=True)
+
+    def finished(i, _spec, res):
+        done[0] += 1
+        print(
+            f'[reproduce] {done[0]}/{len(todo)} {todo[i][0]}: exit {res.rc}, '
+            f'{res.wall_s:.0f} s wall (total {time.monotonic() - t0:.0f} s)',
+            flush=True,
+        )
+
+    results = rr.run_many(specs, jobs, started, finished)
+    return {t[0]: r.rc for t, r in zip(todo, results)}
 
 
 #: log lines that say a run did not go as configured
@@ -263,20 +234,9 @@ def write_log_summary(outdir, ids, rcs) -> list:
 
 
 def load(outdir, rid):
-    path = os.path.join(outdir, rid + '.json')
-    if not os.path.exists(path):
-        return None, None
-    with open(path) as f:
-        rep = json.load(f)
-    tr = None
-    cpath = os.path.join(outdir, rid + '.csv')
-    if os.path.exists(cpath):
-        with open(cpath) as f:
-            rows = list(csv.reader(f))
-        head = rows[0]
-        data = np.array([[float(x) for x in r] for r in rows[1:]]) if len(rows) > 1 else None
-        tr = None if data is None else {h: data[:, i] for i, h in enumerate(head)}
-    return rep, tr
+    p = rr.paths(outdir, rid)
+    rep = rr.load_report(p['report'])
+    return (None, None) if rep is None else (rep, rr.load_trace(p['trace']))
 
 
 def _psi_col(trace, name):
@@ -639,8 +599,8 @@ def parse_args(argv=None):
 
 def main(argv=None) -> int:
     a = parse_args(argv)
-    if a.fair:  # scripts/campaigns/fair.py
-        from campaigns import engine, fair
+    if a.fair:  # rov_bringup/campaigns/fair.py
+        from rov_bringup.campaigns import engine, fair
 
         be = engine.make_backend(max(1, a.jobs), a.scheduler)
         try:

@@ -23,12 +23,12 @@ import threading
 import time
 
 import cli_common as cli
-import numpy as np
+
+from rov_bringup import runs
+from rov_bringup.results import growth_kb_per_sim_hour, read_cpu_s, read_rss_kb
 
 ROOT = cli.ROOT
 _T_RE = re.compile(r'^t=\s*([0-9.]+)s ')
-_PAGE_KB = os.sysconf('SC_PAGE_SIZE') / 1024.0
-_HZ = os.sysconf('SC_CLK_TCK')
 
 
 def parse_args(argv=None):
@@ -66,34 +66,6 @@ def parse_args(argv=None):
     if a.bridge_wall_hours is not None and a.bridge_wall_hours <= 0:
         ap.error('--bridge-wall-hours must be > 0')
     return a
-
-
-def read_rss_kb(pid: int) -> float:
-    """VmRSS of `pid` in KB (/proc/PID/status)."""
-    with open(f'/proc/{pid}/status') as f:
-        for line in f:
-            if line.startswith('VmRSS:'):
-                return float(line.split()[1])
-    return float('nan')
-
-
-def read_cpu_s(pid: int) -> float:
-    """utime + stime of `pid` in seconds (/proc/PID/stat fields 14 and 15)."""
-    with open(f'/proc/{pid}/stat') as f:
-        rest = f.read().rsplit(')', 1)[1].split()
-    return (int(rest[11]) + int(rest[12])) / _HZ
-
-
-def growth_kb_per_sim_hour(sim_s, rss_kb, warmup_s: float, end_s: float = np.inf):
-    """Least-squares slope of RSS over sim time in [warmup_s, end_s) (the samples at the end are
-    the report and the shutdown), KB per sim-hour (None if fewer than 3 samples)."""
-    t = np.asarray(sim_s, dtype=float)
-    r = np.asarray(rss_kb, dtype=float)
-    sel = (t >= warmup_s) & (t < end_s - 1.0)
-    if np.sum(sel) < 3 or np.ptp(t[sel]) <= 0:
-        return None
-    slope = np.polyfit(t[sel], r[sel], 1)[0]  # KB per sim-second
-    return float(slope * 3600.0)
 
 
 def plot(path, samples, title, xlabel='sim time (h)'):
@@ -164,8 +136,8 @@ def _bridge_config(tmpdir: str, port_base: int) -> str:
     return out
 
 
-def _start_bridge_soak(a, dom, tmpdir):
-    """fake ROV + the bridge suite; arm and engage DP. -> (suite Popen, [helper Popen], cmd)"""
+def _start_bridge_soak(a, spec, tmpdir):
+    """fake ROV + the bridge suite; arm and engage DP. -> (suite runs.Launch, [helper Popen])"""
     port = 17200 + os.getpid() % 500 * 2
     cfg = _bridge_config(tmpdir, port)
     py = sys.executable
@@ -175,13 +147,10 @@ def _start_bridge_soak(a, dom, tmpdir):
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
     time.sleep(2.0)
-    cmd = [py, os.path.join(ROOT, 'scripts', 'launch.py'), '--vehicle', 'bridge',
-           '--bridge-config', cfg, '--duration', f'{a.bridge_wall_hours * 3600.0:g}',
-           '--domain-id', str(dom)]  # fmt: skip
-    child = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=ROOT
-    )
-    env = dict(os.environ, ROS_DOMAIN_ID=str(dom))
+    spec.args = ['--vehicle', 'bridge', '--bridge-config', cfg,
+                 '--duration', f'{a.bridge_wall_hours * 3600.0:g}']  # fmt: skip
+    child = runs.start(spec, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    env = runs.domain_env(child.domain)
     for argv in (['-m', 'rov_bringup.bridgectl', 'arm'], ['-m', 'rov_bringup.rovctl', 'dp', 'on']):
         for _ in range(20):  # the suite needs a few seconds to come up
             time.sleep(2.0)
@@ -191,7 +160,7 @@ def _start_bridge_soak(a, dom, tmpdir):
                 break
         else:
             print(f'soak: {" ".join(argv[1:])} failed: {r.stdout} {r.stderr}', flush=True)
-    return child, [fake], cmd
+    return child, [fake]
 
 
 def main(argv=None) -> int:
@@ -210,20 +179,18 @@ def main(argv=None) -> int:
             res['sim_hours'] * 3600.0,
         )
         return _finish(a, res)
-    dom = a.domain_id if a.domain_id is not None else 200 + os.getpid() % 30
+    # --domain-id, else a free one of 200..229 (apart from the tests)
+    spec = runs.RunSpec(domain=a.domain_id, domain_base=200, domain_span=30, cwd=ROOT)
     helpers = []
     import tempfile
 
     tmpdir = tempfile.mkdtemp(prefix='rov_soak_')
     if bridge:
-        child, helpers, cmd = _start_bridge_soak(a, dom, tmpdir)
+        launch, helpers = _start_bridge_soak(a, spec, tmpdir)
     else:
-        cmd = [sys.executable, os.path.join(ROOT, 'scripts', 'launch.py'), '--scenario',
-               'station-keeping', '--speed', '0', '--duration', f'{duration:g}',
-               '--domain-id', str(dom)]  # fmt: skip
-        child = subprocess.Popen(
-            cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=ROOT
-        )
+        spec.args = ['--scenario', 'station-keeping', '--speed', '0', '--duration', f'{duration:g}']
+        launch = runs.start(spec, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    child, cmd = launch.proc, launch.cmd
     sim = {'t': 0.0}
 
     def reader():  # the status lines (one per sim second) carry the sim time
@@ -288,6 +255,7 @@ def main(argv=None) -> int:
         except subprocess.TimeoutExpired:
             h.kill()
     th.join(timeout=5.0)
+    launch.close()
     update(rc)
     return _finish(a, res)
 

@@ -3,7 +3,7 @@
 median pruning after each run of a trial, the study in a journal file (a second invocation
 resumes it; several processes on a shared file share it). The objective is a weighted sum of
 the N-E, depth and heading errors and the thrust usage over a TRAINING set of scenarios, seeds
-and vehicle variations (scripts/campaigns/objective.py); the best gains are scored on a
+and vehicle variations (rov_bringup/campaigns/objective.py); the best gains are scored on a
 HELD-OUT set next to the default gains.
 
     scripts/tune.py --law NAME [--trials N] [--json FILE] [--out DIR] [--workers N]
@@ -21,7 +21,8 @@ import os
 import sys
 
 import cli_common as cli
-from campaigns import engine, objective, tuning
+
+from rov_bringup.campaigns import engine, objective, tuning
 
 
 def parse_args(argv=None):

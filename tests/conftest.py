@@ -3,6 +3,10 @@
 
 import os
 
-# Each test session gets its own DDS domain on loopback so parallel runs never cross-talk.
-os.environ.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 100))
+from rov_bringup import runs
+
+# Each test session gets its own DDS domain on loopback, locked for the session on this host
+# (rov_bringup.runs.DomainLock), so that no other session, script or launcher run shares it
+if runs.DOMAIN_VAR not in os.environ:
+    SESSION_DOMAIN = runs.claim_domain()
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')

@@ -17,14 +17,13 @@ second."""
 
 import math
 import os
-import sys
 import time
 
 import pytest
 
+from rov_bringup import console_browser as cb
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, os.path.join(ROOT, 'scripts'))
-import console_browser as cb  # noqa: E402
 
 RESULTS = os.path.join(ROOT, 'docs', 'results')
 MOVE_NE = (1.5, -1.0)  # the clicked setpoint, relative to where DP engaged (m)

@@ -7,41 +7,18 @@ vehicle keeps station there."""
 import csv
 import json
 import math
-import os
 import re
-import subprocess
-import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-LAUNCH = os.path.join(ROOT, 'scripts', 'launch.py')
+from rov_bringup import runs
 
 
 def test_dead_thruster_turns_to_a_holdable_heading(tmp_path):
     rep, trace = tmp_path / 'r.json', tmp_path / 't.csv'
-    domain = 60 + os.getpid() % 20
-    cmd = [
-        sys.executable,
-        LAUNCH,
-        '--speed',
-        '0',
-        '--quiet',
-        '--duration',
-        '120',
-        '--noise',
-        'field',
-        '--faults',
-        'thruster_dead:1@30',
-        '--thruster-health',
-        '--domain-id',
-        str(domain),
-        '--report',
-        str(rep),
-        '--trace',
-        str(trace),
-    ]
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
-    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    args = ['--speed', '0', '--quiet', '--duration', '120', '--noise', 'field',
+            '--faults', 'thruster_dead:1@30', '--thruster-health']  # fmt: skip
+    spec = runs.RunSpec(args, report=str(rep), trace=str(trace), timeout_s=300)
+    p = runs.run(spec, capture=True)
+    assert p.rc == 0, p.stdout[-3000:] + p.stderr[-3000:]
     m = re.search(
         r'thruster_1 dead: heading (-?[0-9.]+) -> (-?[0-9.]+) deg so that the thrusters left '
         r'hold the current',

@@ -1,17 +1,18 @@
 """The launcher as a user runs it: one process and many, report contract, clean signals."""
 
+import importlib.machinery
 import json
 import math
-import os
 import signal
 import subprocess
 import sys
 import time
+import types
 
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-LAUNCH = os.path.join(ROOT, 'scripts', 'launch.py')
+from rov_bringup import launcher, runs
+
 REPORT_KEYS = {
     'controller',
     'scenario',
@@ -28,27 +29,19 @@ REPORT_KEYS = {
 }
 
 
-def _launch(rep, domain, *args):
-    """The launcher command line of a fast run (--speed 0) with its report and DDS domain."""
-    cmd = [sys.executable, LAUNCH, '--speed', '0', '--report', str(rep), '--domain-id', str(domain)]
-    return cmd + list(args)
-
-
-def _env(domain):
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(domain)
-    return env
+def _launch(rep, *args, timeout_s=240):
+    """A fast run (--speed 0) with its report, on a DDS domain of its own."""
+    return runs.RunSpec(['--speed', '0', *args], report=str(rep), timeout_s=timeout_s)
 
 
 @pytest.mark.parametrize('multiprocess', [False, True], ids=['one-process', 'multiprocess'])
 def test_run_writes_report(tmp_path, multiprocess):
     rep = tmp_path / 'r.json'
-    domain = 150 + (os.getpid() + int(multiprocess)) % 50
     trace = tmp_path / 't.csv'
-    cmd = _launch(rep, domain, '--duration', '30', '--trace', str(trace))
-    cmd += ['--multiprocess'] if multiprocess else []
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=240, env=_env(domain))
-    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    spec = _launch(rep, '--duration', '30', *(['--multiprocess'] if multiprocess else []))
+    spec.trace = str(trace)
+    p = runs.run(spec, capture=True)
+    assert p.rc == 0, p.stdout[-3000:] + p.stderr[-3000:]
     # one status line per sim second
     assert sum(1 for ln in p.stdout.splitlines() if ln.startswith('t=')) >= 29
     r = json.loads(rep.read_text())
@@ -75,39 +68,65 @@ def test_run_writes_report(tmp_path, multiprocess):
 
 def test_sigterm_stops_cleanly(tmp_path):
     rep = tmp_path / 'r.json'
-    domain = 40 + os.getpid() % 20  # apart from soak.py and the campaigns (200-232)
-    p = subprocess.Popen(
-        _launch(rep, domain, '--speed', '1'),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=_env(domain),
-    )
-    # stop it once it runs (the first status lines), however long the start-up takes
-    t_end = time.monotonic() + 120.0
-    seen = 0
-    while seen < 2 and time.monotonic() < t_end:
-        line = p.stdout.readline()
-        if not line:
-            break
-        seen += line.startswith('t=')
-    assert seen == 2, 'no status lines'
-    p.send_signal(signal.SIGTERM)
-    out, err = p.communicate(timeout=30)
+    with runs.start(
+        _launch(rep, '--speed', '1'), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    ) as h:
+        p = h.proc
+        # stop it once it runs (the first status lines), however long the start-up takes
+        t_end = time.monotonic() + 120.0
+        seen = 0
+        while seen < 2 and time.monotonic() < t_end:
+            line = p.stdout.readline()
+            if not line:
+                break
+            seen += line.startswith('t=')
+        assert seen == 2, 'no status lines'
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=30)
     assert p.returncode == 0, err[-3000:]
     assert json.loads(rep.read_text())['sim_time_s'] > 0
     assert 'Traceback' not in err
 
 
 def test_bad_arguments_exit_with_usage():
-    p = subprocess.run(
-        [sys.executable, LAUNCH, '--speed', '-2'], capture_output=True, text=True, timeout=60
+    p = runs.run(runs.RunSpec(['--speed', '-2'], timeout_s=60), capture=True)
+    assert p.rc == 2 and 'speed' in p.stderr
+    p = runs.run(runs.RunSpec(['--scenario', 'nope'], timeout_s=60), capture=True)
+    assert p.rc == 2
+    p = runs.run(runs.RunSpec(['--engine', 'nope'], timeout_s=60), capture=True)
+    assert p.rc == 2 and 'engine' in p.stderr
+
+
+def test_the_command_line_is_a_launch_config(monkeypatch):
+    """parse_args gives a LaunchConfig under the option names, with the defaults of a
+    LaunchConfig(); --engine headless hands that config to rov_bringup.headless.run."""
+    cfg = launcher.parse_args([])
+    assert cfg == launcher.LaunchConfig() and cfg.engine == 'graph'
+    argv = ['--scenario', 'paper-4.1', '--plant', '6dof', '--duration', '12', '--speed', '0',
+            '--noise', 'field', '--seed', '4', '--faults', 'thruster_dead:3@60',
+            'usbl_lost@100+30', '--thruster-health', '--params', 'a.yaml', '--report', 'r.json',
+            '--trace', 't.csv', '--quiet', '--namespace', '/x', '--engine', 'headless']  # fmt: skip
+    cfg = launcher.parse_args(argv)
+    assert (cfg.scenario, cfg.plant, cfg.duration, cfg.speed, cfg.noise, cfg.seed) == (
+        'paper-4.1',
+        '6dof',
+        12.0,
+        0.0,
+        'field',
+        4,
     )
-    assert p.returncode == 2 and 'speed' in p.stderr
-    p = subprocess.run(
-        [sys.executable, LAUNCH, '--scenario', 'nope'], capture_output=True, text=True, timeout=60
-    )
-    assert p.returncode == 2
+    assert cfg.faults == ['thruster_dead:3@60', 'usbl_lost@100+30'] and cfg.thruster_health
+    assert (cfg.params, cfg.report, cfg.trace, cfg.quiet) == (['a.yaml'], 'r.json', 't.csv', True)
+    assert (cfg.namespace, cfg.engine, cfg.controller) == ('/x', 'headless', None)
+    seen = []
+    fake = types.ModuleType('rov_bringup.headless')
+    fake.__spec__ = importlib.machinery.ModuleSpec('rov_bringup.headless', None)
+    fake.run = lambda c: seen.append(c) or 0
+    monkeypatch.setitem(sys.modules, 'rov_bringup.headless', fake)
+    assert launcher.run(cfg) == 0 and seen == [cfg]
+    # a config the command line would refuse: exit 2 (one line), nothing run
+    bad = launcher.LaunchConfig(engine='headless', kill=['ekf@5'])
+    assert launcher.run(bad) == 2 and len(seen) == 1
 
 
 BAD_PARAMS = {
@@ -128,10 +147,9 @@ def test_a_bad_params_file_stops_the_launch(tmp_path, case, multiprocess):
     bad = tmp_path / 'bad.yaml'
     bad.write_text(f'/**/{node}:\n  ros__parameters:\n    {line}\n')
     rep = tmp_path / 'r.json'
-    cmd = _launch(rep, 97, '--duration', '5', '--params', str(bad))
-    cmd += ['--multiprocess'] if multiprocess else []
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=_env(97))
-    assert p.returncode == 2, p.stdout + p.stderr
+    mp = ['--multiprocess'] if multiprocess else []
+    p = runs.run(_launch(rep, '--duration', '5', '--params', str(bad), *mp, timeout_s=120), True)
+    assert p.rc == 2, p.stdout + p.stderr
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and str(bad) in lines[0], p.stderr
     assert p.stdout == '' and not rep.exists()
@@ -142,9 +160,8 @@ def test_integer_lists_are_accepted(tmp_path):
     ok = tmp_path / 'ints.yaml'
     ok.write_text('/**/dp_controller:\n  ros__parameters:\n    K1: [1, 1, 1, 10]\n')
     rep = tmp_path / 'r.json'
-    cmd = _launch(rep, 96, '--duration', '8', '--quiet', '--params', str(ok))
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=240, env=_env(96))
-    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    p = runs.run(_launch(rep, '--duration', '8', '--quiet', '--params', str(ok)), capture=True)
+    assert p.rc == 0, p.stdout[-2000:] + p.stderr[-2000:]
     assert '[ERROR]' not in p.stdout + p.stderr
     assert json.loads(rep.read_text())['sim_time_s'] >= 8.0 - 1e-6
 
@@ -157,7 +174,9 @@ def test_a_node_process_refuses_a_bad_value(tmp_path):
         bad.write_text(f'/**/dp_controller:\n  ros__parameters:\n    {text}\n')
         cmd = [sys.executable, '-c', 'from rov_dp_controller.controller_node import main; main()']
         cmd += ['--ros-args', '-r', '__ns:=/refuse', '--params-file', str(bad)]
-        p = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=_env(95))
+        with runs.DomainLock() as lock:
+            env = runs.domain_env(lock.domain)
+            p = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
         assert p.returncode == 2, p.stdout + p.stderr
         # one line of ours (rcl logs its own "[rcl]: Failed to parse" before it)
         errors = [
@@ -184,9 +203,8 @@ def test_a_nominal_run_is_quiet(tmp_path, args):
     a frame boundary between processes is not logged, the first frame waits for the graph's
     first callbacks without a lockstep warning."""
     rep = tmp_path / 'r.json'
-    cmd = _launch(rep, 94, '--duration', '30', '--quiet', *args)
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=_env(94))
-    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    p = runs.run(_launch(rep, '--duration', '30', '--quiet', *args, timeout_s=300), capture=True)
+    assert p.rc == 0, p.stdout[-2000:] + p.stderr[-2000:]
     noisy = [
         ln
         for ln in (p.stdout + p.stderr).splitlines()
@@ -216,10 +234,8 @@ def test_default_duration_is_the_scenarios():
     sc = mission.get_scenario('paper-4.1')
     assert mission.run_duration(sc, 12.5) == 12.5  # --duration S overrides
     assert mission.run_duration(sc, 0.0) == 0.0  # --duration 0: until Ctrl-C
-    p = subprocess.run(
-        [sys.executable, LAUNCH, '--help'], capture_output=True, text=True, timeout=60
-    )
-    assert p.returncode == 0 and 'paper-4.1 [300 s]' in p.stdout
+    p = runs.run(runs.RunSpec(['--help'], timeout_s=60), capture=True)
+    assert p.rc == 0 and 'paper-4.1 [300 s]' in p.stdout
     assert 'station-keeping [until Ctrl-C]' in p.stdout
 
 
@@ -227,25 +243,15 @@ def test_scenario_ends_by_itself(tmp_path):
     """No --duration: the run stops at the scenario's end (here paper-4.1 shortened to 6 s in the
     launcher's process) and exits 0 with the report."""
     rep = tmp_path / 'r.json'
-    domain = 120 + os.getpid() % 30
-    code = (
-        'import runpy, sys\n'
-        'from rov_bringup import mission\n'
-        'mission.get_scenario("paper-4.1").duration_s = 6.0\n'
-        f'sys.argv = ["launch.py", "--scenario", "paper-4.1", "--speed", "0", "--quiet", '
-        f'"--domain-id", "{domain}", "--report", {str(rep)!r}]\n'
-        'runpy.run_path("launch.py", run_name="__main__")\n'
+    spec = runs.RunSpec(
+        ['--scenario', 'paper-4.1', '--speed', '0', '--quiet'],
+        report=str(rep),
+        timeout_s=120,
+        prelude='from rov_bringup import mission\n'
+        'mission.get_scenario("paper-4.1").duration_s = 6.0',
     )
-    # cwd scripts/: the launcher's sibling modules import as they do for `python scripts/x.py`
-    p = subprocess.run(
-        [sys.executable, '-c', code],
-        cwd=os.path.dirname(LAUNCH),
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env=_env(domain),
-    )
-    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    p = runs.run(spec, capture=True)
+    assert p.rc == 0, p.stdout[-3000:] + p.stderr[-3000:]
     r = json.loads(rep.read_text())
     assert r['scenario'] == 'paper-4.1' and r['duration_requested_s'] == 6.0
     assert 6.0 - 1e-6 <= r['sim_time_s'] < 7.0

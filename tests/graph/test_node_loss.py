@@ -3,30 +3,24 @@ thrust is zero within 0.5 s (sim time, measured on the sim's thrusters/applied),
 respawns the node, and with --on-node-loss hold DP re-engages on the current position."""
 
 import json
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-LAUNCH = os.path.join(ROOT, 'scripts', 'launch.py')
+from rov_bringup import runs
 
 
 @pytest.mark.parametrize('node', ['thrust_allocator', 'ekf'])
 def test_kill_9_zero_thrust_respawn_and_hold(tmp_path, node):
     rep = tmp_path / 'r.json'
     trace = tmp_path / 'trace.csv'
-    domain = 110 + (os.getpid() + len(node)) % 30
     # --speed 2, not 0: at --speed 0 the sim would race ahead while the node process starts
-    cmd = [sys.executable, LAUNCH, '--multiprocess', '--speed', '2', '--duration', '100',
-           '--domain-id', str(domain), '--report', str(rep), '--trace', str(trace), '--quiet',
-           '--kill', f'{node}@12', '--on-node-loss', 'hold']  # fmt: skip
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+    args = ['--multiprocess', '--speed', '2', '--duration', '100', '--quiet',
+            '--kill', f'{node}@12', '--on-node-loss', 'hold']  # fmt: skip
+    spec = runs.RunSpec(args, report=str(rep), trace=str(trace), timeout_s=300)
+    p = runs.run(spec, capture=True)
     out = p.stdout + p.stderr
-    assert p.returncode == 0, out[-4000:]
+    assert p.rc == 0, out[-4000:]
     assert f'node {node} respawned' in out
     loss = json.loads(rep.read_text())['node_loss']
     (kill,) = loss['kills']

@@ -2,9 +2,10 @@
 without its security plugins, so an enclave cannot be used. If a future wheel ships them, this
 test fails: then ship and test a keystore configuration (docs/security.md)."""
 
-import os
 import subprocess
 import sys
+
+from rov_bringup import runs
 
 PROBE = """
 import rclpy
@@ -23,16 +24,16 @@ def test_fast_dds_of_the_wheels_has_no_security_plugins(tmp_path):
     for f in ('identity_ca.cert.pem', 'cert.pem', 'key.pem', 'permissions_ca.cert.pem',
               'governance.p7s', 'permissions.p7s'):  # fmt: skip
         (enclave / f).write_text('placeholder\n')
-    env = dict(
-        os.environ,
-        ROS_SECURITY_ENABLE='true',
-        ROS_SECURITY_STRATEGY='Enforce',
-        ROS_SECURITY_KEYSTORE=str(tmp_path),
-        ROS_DOMAIN_ID=str(100 + os.getpid() % 50),
-    )
-    p = subprocess.run(
-        [sys.executable, '-c', PROBE], capture_output=True, text=True, timeout=60, env=env
-    )
+    with runs.DomainLock() as lock:
+        env = runs.domain_env(
+            lock.domain,
+            ROS_SECURITY_ENABLE='true',
+            ROS_SECURITY_STRATEGY='Enforce',
+            ROS_SECURITY_KEYSTORE=str(tmp_path),
+        )
+        p = subprocess.run(
+            [sys.executable, '-c', PROBE], capture_output=True, text=True, timeout=60, env=env
+        )
     out = p.stdout + p.stderr
     assert 'Found security directory' in out, out  # rcl did look for the enclave
     assert "doesn't have the security libraries" in out, out

@@ -1,39 +1,20 @@
-"""The pure parts of campaigns (scripts/campaigns/): the expansion of a campaign into runs, the
+"""The pure parts of campaigns (rov_bringup.campaigns): the expansion of a campaign into runs, the
 resumable result store, the engine's bookkeeping (retry of a killed run, failure of one run
 never losing the others, resume) on a fake backend, the tuning objective and the laws' search
 spaces (inside the bounds the controller declares)."""
 
 import concurrent.futures
-import importlib
-import importlib.machinery
-import importlib.util
 import json
 import math
 import os
-import sys
 
 import pytest
 
+from rov_bringup.campaigns import engine, fair, objective, tuning
+from rov_bringup.campaigns import spec as cs
+from rov_bringup.campaigns import store as st
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-
-def campaigns_module(name):
-    """Import scripts/campaigns/<name> (the package scripts/campaign.py imports as a sibling)
-    without touching the import path."""
-    if 'campaigns' not in sys.modules:
-        spec = importlib.machinery.PathFinder.find_spec(
-            'campaigns', [os.path.join(ROOT, 'scripts')]
-        )
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules['campaigns'] = mod
-        spec.loader.exec_module(mod)
-    return importlib.import_module(f'campaigns.{name}')
-
-
-cs = campaigns_module('spec')
-st = campaigns_module('store')
-engine = campaigns_module('engine')
-objective = campaigns_module('objective')
 
 
 def _doc(**kw):
@@ -197,7 +178,6 @@ def test_search_spaces_inside_the_declared_bounds(law):
 
 
 def test_fair_table_says_when_the_proposed_law_no_longer_wins(tmp_path):
-    fair = campaigns_module('fair')
 
     def row(law, ne, score):
         return dict(law=law, default_ne_mean_m=1.0, tuned_ne_mean_m=ne, tuned_heading_rms_deg=1.0,
@@ -216,7 +196,6 @@ def test_fair_table_says_when_the_proposed_law_no_longer_wins(tmp_path):
 
 
 def test_nominal_model_set_up_reaches_the_params_file():
-    tuning = campaigns_module('tuning')
     import yaml
 
     def ctl(law, **kw):
@@ -236,7 +215,6 @@ def test_a_study_resumes_only_with_its_own_search_space(tmp_path):
     from optuna.storages import JournalStorage
     from optuna.storages.journal import JournalFileBackend
 
-    tuning = campaigns_module('tuning')
     space = objective.SPACES['sliding-mode']
 
     def study():

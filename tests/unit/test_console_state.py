@@ -213,10 +213,7 @@ def test_bind_policy():
 
 
 def test_launcher_refuses_a_public_console_without_a_token(capsys, monkeypatch):
-    import sys
-
-    sys.path.insert(0, os.path.join(ROOT, 'scripts'))
-    import launch
+    from rov_bringup import launcher as launch
 
     monkeypatch.delenv('ROV_CONSOLE_TOKEN', raising=False)
     with pytest.raises(SystemExit) as e:

@@ -102,6 +102,7 @@ def read_status(node, executor, timeout: float = 5.0):
 
 
 def main(argv=None):
+    from rov_bringup.runs import use_domain
     from rov_msgs_py.node_utils import cli_session
 
     ap = argparse.ArgumentParser(prog='bridgectl', description=__doc__.split('\n\n')[0])
@@ -119,7 +120,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.discovery_range:
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = a.discovery_range.upper()
-    with cli_session('bridgectl', a.ns, a.domain_id) as (node, ex):
+    use_domain(a.domain_id)
+    with cli_session('bridgectl', a.ns) as (node, ex):
         if a.cmd == 'status':
             box = read_status(node, ex, a.timeout)
             for name in sorted(box):

@@ -44,7 +44,7 @@ NODES = [
 
 def apply_discovery_range(a, environ=None) -> tuple:
     """Set ROS_AUTOMATIC_DISCOVERY_RANGE for this process and its node processes from the
-    parsed arguments ``a`` (``discovery_range``, ``vehicle``) -> (value, source)."""
+    launcher's LaunchConfig ``a`` (``discovery_range``, ``vehicle``) -> (value, source)."""
     environ = os.environ if environ is None else environ
     value, source = discovery_range(
         getattr(a, 'discovery_range', None), getattr(a, 'vehicle', 'sim'), environ
@@ -165,7 +165,8 @@ class Monitor:
 
 
 def run(a) -> int:
-    """Body of ``scripts/launch.py --vehicle bridge`` (``a``: its parsed arguments)."""
+    """The launcher's run of ``--vehicle bridge`` (``a``: its rov_bringup.launcher.LaunchConfig,
+    ``duration`` in wall seconds, 0 = until Ctrl-C) -> the exit code."""
     cfg = a.bridge_config
     if not cfg or not os.path.exists(cfg):
         print(f'bridge config not found: {cfg}', file=sys.stderr)
@@ -191,8 +192,9 @@ def run(a) -> int:
             print(f'[launch] {line.replace(override, "bridge run overrides")}', file=sys.stderr)
         return 2
     cfg_copy, *extra = config_check.normalized_copies([cfg] + extra, names, a.namespace)
-    if a.domain_id is not None:
-        os.environ['ROS_DOMAIN_ID'] = str(a.domain_id)
+    from rov_bringup.runs import use_domain
+
+    use_domain(a.domain_id)
     discovery, discovery_from = apply_discovery_range(a)
     import rclpy
     from rclpy.executors import ExternalShutdownException

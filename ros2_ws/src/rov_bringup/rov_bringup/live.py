@@ -1,11 +1,13 @@
 """The launcher's live views: ``--foxglove [PORT]`` (Foxglove WebSocket server, foxglove_node.py)
 and ``--console [PORT]`` (the operator console, console_node.py), added to the suite's executor.
 
-``scripts/launch.py`` calls :func:`add_arguments`, :func:`check_arguments` and :func:`start`;
-tests build the same nodes with :func:`make_console` / :func:`make_foxglove`.
+The launcher (rov_bringup.launcher) calls :func:`add_arguments`, :func:`check` (on its
+LaunchConfig) and :func:`start`; tests build the same nodes with :func:`make_console` /
+:func:`make_foxglove`.
 """
 
 import os
+from typing import Optional
 
 from rov_bringup.console_server import TOKEN_ENV, ConsoleConfigError, check_bind
 
@@ -50,25 +52,28 @@ def add_arguments(ap):
     )
 
 
-def check_arguments(ap, a):
+def check(cfg) -> Optional[str]:
+    """Why the live-view options of ``cfg`` (a LaunchConfig) cannot be used, else None; the
+    console token defaults to the environment's."""
     for opt in ('foxglove', 'console'):
-        port = getattr(a, opt)
+        port = getattr(cfg, opt)
         if port is not None and not 0 <= port <= 65535:
-            ap.error(f'--{opt} PORT must be in 0..65535')
-    if a.console is None and a.foxglove is None:
-        return
-    if a.console is None and a.console_bind != '127.0.0.1':
-        ap.error('--console-bind goes with --console')
-    if getattr(a, 'vehicle', 'sim') != 'sim':
-        ap.error(
+            return f'--{opt} PORT must be in 0..65535'
+    if cfg.console is None and cfg.foxglove is None:
+        return None
+    if cfg.console is None and cfg.console_bind != '127.0.0.1':
+        return '--console-bind goes with --console'
+    if getattr(cfg, 'vehicle', 'sim') != 'sim':
+        return (
             '--console / --foxglove run with the simulated suite; beside a bridge start '
             '.venv/lib/rov_bringup/console_node or foxglove_node'
         )
-    a.console_token = a.console_token or os.environ.get(TOKEN_ENV) or None
+    cfg.console_token = cfg.console_token or os.environ.get(TOKEN_ENV) or None
     try:
-        check_bind(a.console_bind, a.console_token)
+        check_bind(cfg.console_bind, cfg.console_token)
     except ConsoleConfigError as err:
-        ap.error(str(err))
+        return str(err)
+    return None
 
 
 def make_console(port=CONSOLE_PORT, bind='127.0.0.1', token=None, **params):
@@ -89,13 +94,13 @@ def make_foxglove(port=FOXGLOVE_PORT, bind='127.0.0.1', **params):
     return FoxgloveNode(parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
 
 
-def start(a, suite) -> list:
-    """The nodes asked for by ``a`` (parsed options), added to ``suite`` (closed with it)."""
+def start(cfg, suite) -> list:
+    """The nodes asked for by ``cfg`` (a LaunchConfig), added to ``suite`` (closed with it)."""
     nodes = []
-    if a.foxglove is not None:
-        nodes.append(('foxglove', make_foxglove(a.foxglove, '127.0.0.1')))
-    if a.console is not None:
-        nodes.append(('console', make_console(a.console, a.console_bind, a.console_token)))
+    if cfg.foxglove is not None:
+        nodes.append(('foxglove', make_foxglove(cfg.foxglove, '127.0.0.1')))
+    if cfg.console is not None:
+        nodes.append(('console', make_console(cfg.console, cfg.console_bind, cfg.console_token)))
     for name, n in nodes:
         suite.nodes[name] = n
         suite.add_node(n)

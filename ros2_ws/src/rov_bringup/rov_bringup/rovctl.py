@@ -94,6 +94,7 @@ def main(argv=None):
     from rclpy.executors import ExternalShutdownException
 
     from rov_bringup.operator_node import status_line
+    from rov_bringup.runs import use_domain
     from rov_msgs_py.node_utils import cli_session
 
     ap = argparse.ArgumentParser(prog='rovctl', description=__doc__.split('\n\n')[0])
@@ -117,7 +118,8 @@ def main(argv=None):
             print(err, file=sys.stderr, flush=True)
             return 1
     code = 0
-    with cli_session('rovctl', a.ns, a.domain_id) as (node, ex):
+    use_domain(a.domain_id)
+    with cli_session('rovctl', a.ns) as (node, ex):
         try:
             if a.cmd == 'dp':
                 ok, msg = dp_enable(node, ex, a.state == 'on', a.timeout)

@@ -694,16 +694,15 @@ def create_sensor_publishers(node):
 
 
 @contextlib.contextmanager
-def cli_session(prefix: str, namespace: str, domain_id: Optional[int] = None):
-    """An operator command-line tool's ROS session (rovctl, bridgectl): ROS_DOMAIN_ID (if
-    given), localhost discovery unless set, rclpy.init with the namespace remap, one node
-    ``<prefix>_<pid>`` on a single-threaded executor -> (node, executor); torn down on exit."""
+def cli_session(prefix: str, namespace: str):
+    """An operator command-line tool's ROS session (rovctl, bridgectl; their --domain-id is set
+    before, rov_bringup.runs.use_domain): localhost discovery unless set, rclpy.init with the
+    namespace remap, one node ``<prefix>_<pid>`` on a single-threaded executor -> (node,
+    executor); torn down on exit."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
 
-    if domain_id is not None:
-        os.environ['ROS_DOMAIN_ID'] = str(domain_id)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     rclpy.init(args=['--ros-args', '-r', f'__ns:={namespace}'])
     node = Node(f'{prefix}_{os.getpid()}')

@@ -1,6 +1,6 @@
 """A campaign: scenarios x controllers x parameter files x vehicle variations x seeds, expanded
-into runs of ``scripts/launch.py``. Pure: PyYAML and the standard library (plus, for the vehicle
-variations of scripts/robustness.py, that module).
+into launcher runs. Pure: PyYAML and the standard library (plus, for the vehicle variations,
+variations.py).
 
 A campaign file (YAML; every key optional but one of scenarios / controllers)::
 
@@ -106,7 +106,7 @@ def _params(v, base):
 
 def vehicle_files(name: str, plant: str, base: str):
     """The parameter files (file name, text) of one vehicle variation: none for 'nominal'; a
-    scripts/robustness.py case (SIMULATOR's vehicle, current, tether); or a vehicle YAML file
+    robustness case (variations.py) (SIMULATOR's vehicle, current, tether); or a vehicle YAML file
     (the simulator's vehicle_file)."""
     if name in (None, 'nominal'):
         return []
@@ -118,14 +118,12 @@ def vehicle_files(name: str, plant: str, base: str):
         return [('veh_params.yaml', yaml.safe_dump(doc)), ('veh_vehicle.yaml', vtext)]
     import tempfile
 
-    try:
-        import robustness  # a sibling in scripts/ (on the path of scripts/*.py)
-    except ImportError:
-        robustness = None
-    if robustness is None or name not in robustness.CASES:
+    from . import variations
+
+    if name not in variations.CASES:
         raise ValueError(f'vehicle "{name}": neither a scripts/robustness.py case nor a file')
     with tempfile.TemporaryDirectory() as td:
-        ppath = robustness.case_params(plant or 'paper4dof', name, td)
+        ppath = variations.case_params(plant or 'paper4dof', name, td)
         out = []
         for fn in sorted(os.listdir(td)):
             with open(os.path.join(td, fn)) as f:

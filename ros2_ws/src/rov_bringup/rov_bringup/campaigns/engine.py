@@ -2,10 +2,10 @@
 
 Backends (both: ``submit(spec, workdir) -> future`` with ``done()`` / ``result()``):
 
-* ``LocalBackend(workers)``: local worker processes, no set-up: each run is a ``launch.py``
-  process, at most `workers` at once (a thread per slot waits on it);
+* ``LocalBackend(workers)``: local worker processes, no set-up: each run is a launcher
+  process (rov_bringup.runs), at most `workers` at once (a thread per slot waits on it);
 * ``DaskBackend(address | cluster)``: Dask distributed; each task runs ``worker.run_launch`` on
-  a Dask worker (rov_bringup.campaign_worker: the workers need the repository and its .venv),
+  a Dask worker (rov_bringup.campaigns.worker: the workers need this package installed),
   the report and trace come back with the result. A lost worker's task is re-run by Dask.
 
 ``run(runs, backend, store, ...)``: a run already in the store is never run again; a run whose
@@ -19,9 +19,8 @@ import os
 import sys
 import time
 
-from rov_bringup import campaign_worker as worker
-
 from . import store as st
+from . import worker
 
 FAILED_RETRIABLE = ('killed', 'worker-lost')
 
@@ -35,7 +34,7 @@ class LocalBackend:
         self.remote = False
 
     def submit(self, spec, workdir):
-        return self.pool.submit(worker.run_launch, spec, None, workdir)
+        return self.pool.submit(worker.run_launch, spec, workdir)
 
     def close(self):
         self.pool.shutdown(wait=True, cancel_futures=True)
@@ -61,9 +60,7 @@ class DaskBackend:
         return sum(w.get('nthreads', 1) for w in info.get('workers', {}).values()) or 1
 
     def submit(self, spec, workdir):
-        return self.client.submit(
-            worker.run_launch, dict(spec, keep_trace=True), None, None, pure=False
-        )
+        return self.client.submit(worker.run_launch, dict(spec, keep_trace=True), None, pure=False)
 
     def close(self):
         if self._own:
@@ -84,6 +81,7 @@ def spec_of(run, timeout_s=None, domain_base=200, domain_span=33):
         timeout_s=timeout_s,
         domain_base=domain_base,
         domain_span=domain_span,
+        engine=run.get('engine', 'graph'),
     )
 
 
