@@ -184,7 +184,7 @@ def measure_floor(duration, latency_duration, domain) -> dict:
 # messages per frame: one in-process run with a raw counting subscriber on every topic
 # --------------------------------------------------------------------------------------------
 def count_messages(domain, t0=6.0, t1=16.0):
-    runs.use_domain(domain)
+    runs.claim_domain(domain, 1)
     import importlib
 
     from rclpy.qos import QoSProfile, ReliabilityPolicy

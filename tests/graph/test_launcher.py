@@ -127,6 +127,8 @@ def test_the_command_line_is_a_launch_config(monkeypatch):
     # a config the command line would refuse: exit 2 (one line), nothing run
     bad = launcher.LaunchConfig(engine='headless', kill=['ekf@5'])
     assert launcher.run(bad) == 2 and len(seen) == 1
+    assert launcher.run(launcher.LaunchConfig(engine='headless', plant='nope')) == 2
+    assert len(seen) == 1
 
 
 BAD_PARAMS = {

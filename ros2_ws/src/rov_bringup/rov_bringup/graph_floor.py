@@ -378,7 +378,8 @@ def main(argv=None):
         run_role(a.role, a.frames, a.speed, a.out)
         return 0
     run = run_multiprocess if a.multiprocess else run_one_process
-    r = run(a.frames, a.speed, a.domain)
+    with runs.DomainLock(a.domain, 1):  # no other run of this host on it meanwhile
+        r = run(a.frames, a.speed, a.domain)
     lat = r['latency_ms']
     print(
         f'floor ({"multiprocess" if a.multiprocess else "one process"}, --speed {a.speed}): '

@@ -88,6 +88,11 @@ def problem(cfg: LaunchConfig) -> Optional[str]:
     reason = live.check(cfg)
     if reason:
         return reason
+    for opt, names in (('scenario', cli.scenarios()), ('controller', cli.controllers()),
+                       ('noise', cli.noise_profiles()), ('plant', cli.plants())):  # fmt: skip
+        value = getattr(cfg, opt)
+        if value is not None and value not in names:  # argparse's choices, for a config of code
+            return f'--{opt} {value}: not one of {", ".join(names)}'
     if cfg.speed < 0:
         return '--speed must be >= 0'
     if cfg.duration is not None and cfg.duration < 0:
