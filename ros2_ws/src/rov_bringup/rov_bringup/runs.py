@@ -197,6 +197,8 @@ class Launch:
             self._log = open(spec.log, 'w')
             popen.setdefault('stdout', self._log)
             popen.setdefault('stderr', subprocess.STDOUT)
+        # the run holds its domain's lock too: a script killed meanwhile does not free it
+        popen.setdefault('pass_fds', (self._lock.fd,))
         try:
             self.proc = subprocess.Popen(
                 self.cmd, env=_env(spec, self.domain), cwd=spec.cwd, **popen
