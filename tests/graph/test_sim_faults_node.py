@@ -24,8 +24,7 @@ def _record(pub):
 
 def _run_to(node, t_s):
     while node.sim_time_ns < int(round(t_s * NS)):
-        node._step()
-        node._publish_frame(0)
+        node._publish(node.core.frame(), 0)
 
 
 def test_thruster_faults_reach_the_plant_and_health_is_flagged(ctx):
@@ -38,21 +37,21 @@ def test_thruster_faults_reach_the_plant_and_health_is_flagged(ctx):
     try:
         health = _record(n.pub_health)
         u = np.full(6, 0.2)
-        n._cmd_u, n._cmd_ns = u, 0
-        f_ok = n.vehicle.normalized_to_thrust(u)
+        n.core.on_command(0, u)
+        f_ok = n.core.vehicle.normalized_to_thrust(u)
         _run_to(n, 0.5)
-        n._cmd_ns = n.sim_time_ns
+        n.core.on_command(n.sim_time_ns, u)
         np.testing.assert_array_equal(n.plant.thrust, f_ok)
         _run_to(n, 1.5)
-        n._cmd_ns = n.sim_time_ns
+        n.core.on_command(n.sim_time_ns, u)
         _run_to(n, 1.52)
         f = n.plant.thrust
         assert f[0] == 0.0
-        assert f[1] == n.vehicle.normalized_to_thrust(np.full(6, 0.5))[1]
+        assert f[1] == n.core.vehicle.normalized_to_thrust(np.full(6, 0.5))[1]
         assert f[2] == 0.5 * f_ok[2]
         np.testing.assert_array_equal(f[3:], f_ok[3:])
         _run_to(n, 2.5)
-        n._cmd_ns = n.sim_time_ns
+        n.core.on_command(n.sim_time_ns, u)
         _run_to(n, 2.52)
         assert n.plant.thrust[2] == f_ok[2]  # the efficiency window ended
         got = [convert.thruster_health_from_msg(m) for m in health]
@@ -98,14 +97,14 @@ def test_run_time_schedule_change_restores_the_thrusters(ctx):
     n = _node(ctx, faults=['thruster_dead:1@0'])
     try:
         u = np.full(6, 0.2)
-        n._cmd_u, n._cmd_ns = u, 0
+        n.core.on_command(0, u)
         _run_to(n, 0.1)
         assert n.plant.thrust[0] == 0.0
         # a sensor fault only: the thruster comes back
         assert n.set_parameters([Parameter('faults', value=['dvl_lost@0'])])[0].successful
-        n._cmd_ns = n.sim_time_ns
+        n.core.on_command(n.sim_time_ns, u)
         _run_to(n, 0.2)
-        assert n.plant.thrust[0] == n.vehicle.normalized_to_thrust(u)[0]
+        assert n.plant.thrust[0] == n.core.vehicle.normalized_to_thrust(u)[0]
         assert n.plant._gain is None
     finally:
         n.destroy_node()

@@ -147,24 +147,24 @@ def test_lockstep_clock_sensors_and_drift(graph):
 
 def test_malformed_commands_rejected(graph):
     ex, sim, tester = graph(tester_kw=dict(ack=False), lockstep_timeout_s=30.0)
-    assert spin_until(ex, lambda: sim.started and sim.frames == 1, 5.0)
+    assert spin_until(ex, lambda: sim.started and sim.core.frames == 1, 5.0)
     assert spin_until(ex, lambda: sim.count_subscribers(c.TOPIC_THRUSTER_CMD) > 0, 2.0)
     good = np.array([0.3, 0.3, 0.3, 0.3, 0.0, 0.0])
     tester.send(0, good)
-    assert spin_until(ex, lambda: sim.frames == 2, 2.0)
-    assert sim.accepted_commands == 1
+    assert spin_until(ex, lambda: sim.core.frames == 2, 2.0)
+    assert sim.core.accepted_commands == 1
     t1 = sim.sim_time_ns
     tester.send(t1, [float('nan')] * 6)  # NaN
     tester.send(t1, [0.0] * 5)  # wrong length
     tester.send(t1, [2.0] * 6)  # out of [-1, 1]
     tester.send(t1, [0.0] * 6, names=['a', 'b', 'c', 'd', 'e', 'f'])  # wrong names
-    assert spin_until(ex, lambda: sim.rejected_commands == 4, 2.0)
+    assert spin_until(ex, lambda: sim.core.rejected_commands == 4, 2.0)
     spin_until(ex, lambda: False, 0.1)
-    assert sim.frames == 2 and sim.sim_time_ns == t1  # no ack from a bad command
-    np.testing.assert_array_equal(sim._cmd_u, good)  # last good command kept
+    assert sim.core.frames == 2 and sim.sim_time_ns == t1  # no ack from a bad command
+    np.testing.assert_array_equal(sim.core.command, good)  # last good command kept
     tester.send(t1, good)
-    assert spin_until(ex, lambda: sim.frames == 3, 2.0)
-    np.testing.assert_allclose(sim.plant.thrust, sim.vehicle.normalized_to_thrust(good))
+    assert spin_until(ex, lambda: sim.core.frames == 3, 2.0)
+    np.testing.assert_allclose(sim.plant.thrust, sim.core.vehicle.normalized_to_thrust(good))
 
 
 def test_lockstep_timeout_and_stale_command(graph):
@@ -175,8 +175,8 @@ def test_lockstep_timeout_and_stale_command(graph):
         lockstep_first_timeout_s=0.02,
     )
     assert spin_until(ex, lambda: sim.timeouts >= 10, 5.0)
-    assert sim.frames >= 10
-    assert sim.stale_steps == sim.steps  # no command ever: zero thrust
+    assert sim.core.frames >= 10
+    assert sim.core.stale_steps == sim.core.steps  # no command ever: zero thrust
     np.testing.assert_allclose(sim.plant.thrust, 0.0)
 
 
@@ -207,7 +207,7 @@ def test_parameters(graph):
     assert not r[0].successful
     r = sim.set_parameters([Parameter('dt', value=0.02)])
     assert not r[0].successful
-    assert sim.dt_ns == DT_NS
+    assert sim.core.dt_ns == DT_NS
     r = sim.set_parameters([Parameter('speed', value=2.0)])
     assert r[0].successful
 
@@ -244,37 +244,37 @@ def test_foreign_publisher_is_ignored(graph, ctx):
     try:
         assert sim.cmd_source.expected == f'{c.DEFAULT_NAMESPACE}/{c.NODE_ALLOCATOR}'
         # frame 0 needs no ack: the sim then waits for the ack of frame 1
-        assert spin_until(ex, lambda: sim.started and sim.frames == 2, 5.0)
+        assert spin_until(ex, lambda: sim.started and sim.core.frames == 2, 5.0)
         assert spin_until(ex, lambda: sim.count_subscribers(c.TOPIC_THRUSTER_CMD) > 0, 2.0)
         t0 = sim.sim_time_ns
         bad = np.array([1.0, -1.0, 1.0, -1.0, 1.0, 1.0])
         rogue.send(t0, bad)  # stamped at the frame: would be the ack
         assert spin_until(ex, lambda: sim.foreign_commands == 1, 2.0)
         spin_until(ex, lambda: False, 0.1)
-        assert sim.frames == 2 and sim._cmd_u is None  # no ack, nothing applied
+        assert sim.core.frames == 2 and sim.core.command is None  # no ack, nothing applied
         np.testing.assert_allclose(sim.plant.thrust, 0.0)
         good = np.array([0.3, 0.3, 0.3, 0.3, 0.0, 0.0])
         tester.send(t0, good)
-        assert spin_until(ex, lambda: sim.frames == 3, 2.0)
-        np.testing.assert_allclose(sim.plant.thrust, sim.vehicle.normalized_to_thrust(good))
+        assert spin_until(ex, lambda: sim.core.frames == 3, 2.0)
+        np.testing.assert_allclose(sim.plant.thrust, sim.core.vehicle.normalized_to_thrust(good))
         t1 = sim.sim_time_ns
         for _ in range(5):
             rogue.send(t1, bad)
         assert spin_until(ex, lambda: sim.foreign_commands == 6, 2.0)
         spin_until(ex, lambda: False, 0.1)
-        assert sim.frames == 3 and sim.sim_time_ns == t1
-        np.testing.assert_array_equal(sim._cmd_u, good)
+        assert sim.core.frames == 3 and sim.sim_time_ns == t1
+        np.testing.assert_array_equal(sim.core.command, good)
         assert sim.cmd_source.foreign == (f'{c.DEFAULT_NAMESPACE}/rogue',)
         assert spin_until(ex, lambda: log.has('sim', '/rov/rogue'), 2.0), log.lines
-        assert sim.accepted_commands == 1 and sim.rejected_commands == 0
+        assert sim.core.accepted_commands == 1 and sim.core.rejected_commands == 0
         # the allocator restarts: its publisher comes back with a new gid, same node name
         tester.destroy_publisher(tester.pub)
         tester.pub = tester.create_publisher(JointState, c.TOPIC_THRUSTER_CMD, c.QOS_COMMAND)
         good2 = np.array([-0.2, 0.1, 0.0, 0.0, 0.4, -0.4])
         assert spin_until(ex, lambda: sim.count_publishers(c.TOPIC_THRUSTER_CMD) == 2, 2.0)
         tester.send(t1, good2)
-        assert spin_until(ex, lambda: sim.frames == 4, 2.0)
-        np.testing.assert_allclose(sim.plant.thrust, sim.vehicle.normalized_to_thrust(good2))
+        assert spin_until(ex, lambda: sim.core.frames == 4, 2.0)
+        np.testing.assert_allclose(sim.plant.thrust, sim.core.vehicle.normalized_to_thrust(good2))
         assert sim.foreign_commands == 6
     finally:
         for n in (rogue, log.node):
@@ -285,8 +285,8 @@ def test_foreign_publisher_is_ignored(graph, ctx):
 def test_command_source_empty_accepts_any_publisher(graph, ctx):
     ex, sim, tester = graph(tester_kw=dict(ack=False, name='rogue'), command_source='')
     assert not sim.cmd_source.enabled
-    assert spin_until(ex, lambda: sim.started and sim.frames == 2, 5.0)
+    assert spin_until(ex, lambda: sim.started and sim.core.frames == 2, 5.0)
     assert spin_until(ex, lambda: sim.count_subscribers(c.TOPIC_THRUSTER_CMD) > 0, 2.0)
     tester.send(sim.sim_time_ns, np.full(6, 0.1))
-    assert spin_until(ex, lambda: sim.frames == 3, 2.0)
-    assert sim.foreign_commands == 0 and sim.accepted_commands == 1
+    assert spin_until(ex, lambda: sim.core.frames == 3, 2.0)
+    assert sim.foreign_commands == 0 and sim.core.accepted_commands == 1

@@ -23,8 +23,8 @@ def _node(ctx, plant, **over):
 
 
 def _at(node, t_s):
-    node.k = int(round(t_s * NS / node.dt_ns))
-    node._turn_current()
+    node.core.k = int(round(t_s * NS / node.core.dt_ns))
+    node.core._turn_current()
 
 
 def test_turning_current_velocity_6dof(ctx):

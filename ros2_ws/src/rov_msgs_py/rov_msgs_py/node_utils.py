@@ -41,7 +41,6 @@ import contextlib
 import json
 import math
 import os
-import re
 import time
 from typing import Any, Callable, Optional, Sequence
 
@@ -58,7 +57,13 @@ from rclpy.exceptions import (
 )
 from rclpy.parameter import Parameter
 
-from rov_msgs_py.params import CrossCheck, Param, coerce, plain  # noqa: F401 (re-exported)
+from rov_msgs_py.params import (  # noqa: F401 (re-exported)
+    CrossCheck,
+    Param,
+    coerce,
+    node_name_check,
+    plain,
+)
 
 
 def descriptor(spec: Param) -> ParameterDescriptor:
@@ -263,22 +268,6 @@ class ParamSet:
     def set_quietly(self, name: str, value):
         """Set a parameter from inside the node (e.g. the latched setpoint) through ROS."""
         self._node.set_parameters([Parameter(name, value=value)])
-
-
-_NAME_RE = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
-
-
-def node_name_check(v) -> Optional[str]:
-    """Validator of a node-name parameter: '' (none), ``name`` (in the node's namespace) or a
-    fully qualified ``/ns/name``."""
-    if not isinstance(v, str):
-        return 'a node name must be a string'
-    if v == '':
-        return None
-    parts = v[1:].split('/') if v.startswith('/') else [v]
-    if not all(_NAME_RE.fullmatch(x) for x in parts):
-        return f'"{v}" is not a node name (name, or /namespace/name; letters, digits, _)'
-    return None
 
 
 def resolve_node_name(name: str, namespace: str) -> str:

@@ -133,6 +133,22 @@ class CrossCheck:
     at_run_time: bool = True
 
 
+_NAME_RE = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+
+
+def node_name_check(v) -> Optional[str]:
+    """Validator of a node-name parameter: '' (none), ``name`` (in the node's namespace) or a
+    fully qualified ``/ns/name``."""
+    if not isinstance(v, str):
+        return 'a node name must be a string'
+    if v == '':
+        return None
+    parts = v[1:].split('/') if v.startswith('/') else [v]
+    if not all(_NAME_RE.fullmatch(x) for x in parts):
+        return f'"{v}" is not a node name (name, or /namespace/name; letters, digits, _)'
+    return None
+
+
 def plain(v):
     """A parameter value as ParamSet stores it (arrays as lists)."""
     if isinstance(v, (list, tuple)) or hasattr(v, 'tolist'):
