@@ -149,6 +149,10 @@ PURE_MODULES = [
     'rov_msgs_py.kinematics',
     'rov_msgs_py.vehicle',
     'rov_msgs_py.contract',
+    'rov_msgs_py.command_source',
+    'rov_msgs_py.instrumentation',
+    'rov_msgs_py.throttle',
+    'rov_msgs_py.paths',
     'rov_sim.dynamics',
     'rov_sim.plant6dof',
     'rov_sim.sensors',
@@ -171,6 +175,8 @@ PURE_MODULES = [
     'rov_bridge.safety',
     'rov_bridge.transport',
     'rov_bridge.endpoints',
+    'rov_bridge.core',
+    'rov_bridge.bridge_params',
     'rov_bringup.mcap_record',
 ]
 

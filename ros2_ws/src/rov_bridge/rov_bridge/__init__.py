@@ -1,11 +1,13 @@
 """rov_bridge: the hardware bridge of a physical Argus-style ROV (docs/bridge.md).
 
-``bridge_node`` is the ROS node (it takes the sim node's place). Every other module is ROS-free
-(stdlib, numpy and the protocol libraries): the protocols nmea (XOR-checksummed NMEA 0183 incl.
-Kongsberg $PSIMSSB), waterlinked (DVL A50 JSON and serial wrz/wrp), imc (LSTS IMC framing,
-SetThrusterActuation), pwm (Basic ESC microseconds) and bar30 (MS5837-30BA compensation and
-depth); frames (mountings), inputs (decoders), output (thruster encoders), safety (arming,
-watchdog), transport (links), endpoints (device ends), logfile and replay (record / replay).
+``bridge_node`` is the ROS node (it takes the sim node's place), over the pure ``core``
+(``BridgeCore``: what the node decides about data) and ``bridge_params`` (its parameters). Every
+module but the node is ROS-free (stdlib, numpy and the protocol libraries): the protocols nmea
+(XOR-checksummed NMEA 0183 incl. Kongsberg $PSIMSSB), waterlinked (DVL A50 JSON and serial
+wrz/wrp), imc (LSTS IMC framing, SetThrusterActuation), pwm (Basic ESC microseconds) and bar30
+(MS5837-30BA compensation and depth); frames (mountings), inputs (decoders), output (thruster
+encoders), safety (arming, watchdog), transport (links), endpoints (device ends), logfile and
+replay (record / replay).
 """
 
 import math

@@ -102,7 +102,7 @@ def read_status(node, executor, timeout: float = 5.0):
 
 
 def main(argv=None):
-    from rov_msgs_py.node_utils import cli_session
+    from rov_msgs_py.cli_session import cli_session
 
     ap = argparse.ArgumentParser(prog='bridgectl', description=__doc__.split('\n\n')[0])
     ap.add_argument('--ns', default=c.DEFAULT_NAMESPACE)

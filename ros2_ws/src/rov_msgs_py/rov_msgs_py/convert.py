@@ -297,7 +297,7 @@ def wrench_to_cdr(stamp_ns: int, tau4) -> bytes:
 # ------------------------------------------------------------------------------------------
 def thruster_command_to_msg(t: float, u6, source: str = '') -> JointState:
     """``source``: the publishing node's fully qualified name, carried in ``header.frame_id``
-    (the sim and the bridge obey only their ``command_source``; rov_msgs_py.node_utils
+    (the sim and the bridge obey only their ``command_source``; rov_msgs_py.command_source
     CommandSource). The allocator publishes it as :func:`thruster_command_to_cdr`."""
     m = JointState()
     m.header.stamp = time_to_stamp(t)

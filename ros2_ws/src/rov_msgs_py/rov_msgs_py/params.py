@@ -1,6 +1,6 @@
 """Parameter declarations and the check of a run's parameter files, without ROS. Pure.
 
-``Param`` and ``CrossCheck`` declare a node's parameters (``node_utils.ParamSet`` turns them into
+``Param`` and ``CrossCheck`` declare a node's parameters (``param_node.ParamSet`` turns them into
 rclpy declarations and run-time validation). This module also reads ROS 2 parameter files as
 rcl does (node-name keys with the ``*`` / ``**`` wildcards, nested namespaces, nested parameter
 names joined with '.') so that a launcher can check every value a run would give every node
