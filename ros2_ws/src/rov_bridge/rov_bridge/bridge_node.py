@@ -39,13 +39,8 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
-from rov_bridge.bridge_params import (  # noqa: F401 (re-exported: the node's parameter schema)
-    CROSS_CHECKS,
-    STAMP_SOURCES,
-    param_schema,
-    param_specs,
-)
-from rov_bridge.core import FOREIGN_WARN_S, NS, THROTTLE_S, BridgeCore  # noqa: F401
+from rov_bridge.bridge_params import CROSS_CHECKS, param_schema, param_specs  # noqa: F401
+from rov_bridge.core import THROTTLE_S, BridgeCore
 from rov_bridge.logfile import LogWriter
 from rov_bridge.safety import Backoff
 from rov_bridge.transport import Link
