@@ -296,8 +296,7 @@ def oracle_law(K1, K2, Gamma, psi0):
 
 
 def bench_law(n=2000):
-    from rov_dp_controller.controller_node import GAIN_KEYS
-    from rov_dp_controller.laws import make_law
+    from rov_dp_controller.laws import GAIN_KEYS, make_law
     from rov_dp_controller.laws.base import diag4
 
     p = _controller_params()

@@ -173,7 +173,7 @@ def test_enable_latches_and_ack_chain(h):
 def test_setpoint_validation(h):
     h.frames(5)
     assert h.enable(True).success
-    old = h.ctrl.eta_r.copy()
+    old = h.ctrl.sup.eta_r.copy()
     # topic: NaN, outside workspace, bad quaternion
     bad = cv.setpoint_to_msg(0.0, [1.0, 2.0, 5.0, 0.0])
     bad.pose.position.x = float('nan')
@@ -183,28 +183,28 @@ def test_setpoint_validation(h):
     q.pose.orientation.w = 3.0
     h.pub_sp.publish(q)
     h.frames(5)
-    np.testing.assert_array_equal(h.ctrl.eta_r, old)
+    np.testing.assert_array_equal(h.ctrl.sup.eta_r, old)
     # parameter: NaN, absurd, wrong length -> rejected with a reason
     for v in ([float('nan'), 0.0, 5.0, 0.0], [0.0, 0.0, 500.0, 0.0], [1.0, 2.0]):
         r = h.ctrl.set_parameters([Parameter('setpoint', value=v)])[0]
         assert not r.successful and r.reason
-    np.testing.assert_array_equal(h.ctrl.eta_r, old)
+    np.testing.assert_array_equal(h.ctrl.sup.eta_r, old)
     assert list(h.ctrl.get_parameter('setpoint').value) == pytest.approx(cv.setpoint_to_param(old))
     # valid parameter -> new target
     r = h.ctrl.set_parameters([Parameter('setpoint', value=[3.0, 4.0, 6.0, 90.0])])[0]
     assert r.successful
-    np.testing.assert_allclose(h.ctrl.eta_r, [3.0, 4.0, 6.0, math.pi / 2])
+    np.testing.assert_allclose(h.ctrl.sup.eta_r, [3.0, 4.0, 6.0, math.pi / 2])
     # valid topic setpoint -> new target, mirrored into the parameter
     h.pub_sp.publish(cv.setpoint_to_msg(0.0, [-2.0, 1.0, 8.0, math.radians(-45)]))
     h.frames(5)
-    np.testing.assert_allclose(h.ctrl.eta_r, [-2.0, 1.0, 8.0, math.radians(-45)], atol=1e-9)
+    np.testing.assert_allclose(h.ctrl.sup.eta_r, [-2.0, 1.0, 8.0, math.radians(-45)], atol=1e-9)
     np.testing.assert_allclose(
         list(h.ctrl.get_parameter('setpoint').value), [-2.0, 1.0, 8.0, -45.0], atol=1e-9
     )
     # hold: setpoint := current estimate
     res = h.call(h.cli_hold, Trigger.Request())
     assert res.success
-    np.testing.assert_allclose(h.ctrl.eta_r, h.eta, atol=1e-9)
+    np.testing.assert_allclose(h.ctrl.sup.eta_r, h.eta, atol=1e-9)
 
 
 def test_disable_gives_zero_commands(h):
@@ -249,14 +249,14 @@ def test_watchdog_and_stale(h):
     assert h.alloc.holds == len(nonzero)
     assert zero and min(zero) >= t_last + wd_ns - DT_NS
     assert max(zero) == h.k * DT_NS
-    assert h.ctrl.mode == 'stale'
+    assert h.ctrl.sup.mode == 'stale'
     assert cv.dp_state_from_msg(h.states[-1])['mode'] == 'stale'
     # odometry returns: DP resumes without a jump in the reference
-    ref_before = h.ctrl.ref_model.eta_d
+    ref_before = h.ctrl.sup.ref_model.eta_d
     h.frames(10, eta=h.eta + np.array([0.0, 1.0, 1.0, 0.0]))
-    assert h.ctrl.mode == 'dp'
+    assert h.ctrl.sup.mode == 'dp'
     assert len(h.wrenches) >= 9
-    np.testing.assert_allclose(h.ctrl.ref_model.eta_d, ref_before, atol=1e-3)
+    np.testing.assert_allclose(h.ctrl.sup.ref_model.eta_d, ref_before, atol=1e-3)
 
 
 def test_bad_odometry_and_absurd_wrench(h):
@@ -306,7 +306,7 @@ def test_idle_without_odometry_the_timer_acks_and_on_system_time_no_wrench(h):
             end = time.monotonic() + 0.01
             while time.monotonic() < end:
                 ex.spin_once(timeout_sec=0.002)
-        assert ctrl.odom is not None and not got
+        assert ctrl.sup.odom is not None and not got
     finally:
         for x in (ctrl, node):
             ex.remove_node(x)

@@ -22,7 +22,7 @@ from rclpy.parameter import Parameter
 
 from rov_bringup import mission, suite
 from rov_bringup.rovctl import call_service
-from rov_dp_controller.controller_node import GAMMA_MAX, K1_MAX
+from rov_dp_controller.controller_params import GAMMA_MAX, K1_MAX
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 from rov_msgs_py.kinematics import wrap_angle_array
@@ -67,7 +67,7 @@ def _set(s, probe, name, value):
 def _errors(s, probe, t0, t1):
     """Worst N-E (m) and heading (deg) error of the ground truth in [t0, t1] against the
     controller's setpoint."""
-    sp = s.nodes[c.NODE_CONTROLLER].eta_r
+    sp = s.nodes[c.NODE_CONTROLLER].sup.eta_r
     ne, yaw = 0.0, 0.0
     n = 0
     for t, eta in probe.truth:
@@ -106,4 +106,4 @@ def test_worst_accepted_gain_for_5_s_then_default_holds_again(graph, name, worst
     )
     assert ne < HOLD_NE_M, f'{name}: N-E error {ne:.3f} m {RECOVERY_S:g} s after the restore'
     assert yaw < HOLD_YAW_DEG, f'{name}: heading error {yaw:.2f} deg after the restore'
-    assert np.all(np.isfinite(ctrl.law.estimates))
+    assert np.all(np.isfinite(ctrl.sup.law.estimates))

@@ -139,7 +139,7 @@ def test_atomic_set_rejected_second_leaves_first_value_and_effect(graph):
     s, probe = graph
     ctrl = s.nodes[c.NODE_CONTROLLER]
     sp_before = list(_get(s, probe, c.NODE_CONTROLLER, 'setpoint'))
-    eta_r_before = None if ctrl.eta_r is None else ctrl.eta_r.copy()
+    eta_r_before = None if ctrl.sup.eta_r is None else ctrl.sup.eta_r.copy()
     ws_max_before = list(_get(s, probe, c.NODE_CONTROLLER, 'workspace_max'))
     new_sp = [3.0, -4.0, 7.0, 45.0]
     assert new_sp != sp_before
@@ -151,9 +151,9 @@ def test_atomic_set_rejected_second_leaves_first_value_and_effect(graph):
     assert list(_get(s, probe, c.NODE_CONTROLLER, 'workspace_max')) == ws_max_before
     assert ctrl.params['setpoint'] == sp_before  # ParamSet's copy
     if eta_r_before is None:
-        assert ctrl.eta_r is None
+        assert ctrl.sup.eta_r is None
     else:
-        assert np.array_equal(ctrl.eta_r, eta_r_before)  # the effect: the target
+        assert np.array_equal(ctrl.sup.eta_r, eta_r_before)  # the effect: the target
 
     # the EKF: a valid gate, then a sigma override with a zero component (all or none)
     ekf = s.nodes[c.NODE_EKF]
@@ -186,7 +186,7 @@ def test_atomic_set_is_checked_as_a_whole(graph):
     wider = [ws_max[0] + 20.0] + ws_max[1:]
     r = _set_atomically(s, probe, c.NODE_CONTROLLER, {'setpoint': far, 'workspace_max': wider})
     assert r.successful, r.reason
-    assert ctrl.eta_r[0] == far[0] and ctrl.params['workspace_max'] == wider
+    assert ctrl.sup.eta_r[0] == far[0] and ctrl.params['workspace_max'] == wider
     # the workspace cannot shrink away from the active setpoint
     r = _set(s, probe, c.NODE_CONTROLLER, 'workspace_max', ws_max)
     assert not r.successful and 'outside the workspace' in r.reason, r.reason
@@ -194,12 +194,12 @@ def test_atomic_set_is_checked_as_a_whole(graph):
     assert _set_atomically(
         s, probe, c.NODE_CONTROLLER, {'setpoint': back, 'workspace_max': ws_max}
     ).successful
-    assert ctrl.params['workspace_max'] == ws_max and ctrl.eta_r[0] == 0.0
+    assert ctrl.params['workspace_max'] == ws_max and ctrl.sup.eta_r[0] == 0.0
 
 
 def test_psi_bounds_cross_check_rejects_with_reason_and_logs(graph):
     s, probe = graph
-    law = s.nodes[c.NODE_CONTROLLER].law
+    law = s.nodes[c.NODE_CONTROLLER].sup.law
     lo = list(_get(s, probe, c.NODE_CONTROLLER, 'psi_lo'))
     hi = list(_get(s, probe, c.NODE_CONTROLLER, 'psi_hi'))
     assert np.array_equal(law.psi_lo, lo) and np.array_equal(law.psi_hi, hi)
@@ -266,7 +266,7 @@ def test_absurd_gains_rejected_logged_and_without_effect(graph):
     """Every gain parameter has an upper bound (controller_node K1_MAX ...): a value above it
     is rejected with the reason logged and returned, and the law keeps its gains."""
     s, probe = graph
-    law = s.nodes[c.NODE_CONTROLLER].law
+    law = s.nodes[c.NODE_CONTROLLER].sup.law
     K1, G = law.K1.copy(), law.Gamma.copy()
     for name, value in GAIN_ABOVE_MAX:
         before = _get(s, probe, c.NODE_CONTROLLER, name)
@@ -313,7 +313,7 @@ def test_gain_change_resets_the_estimates_bounds_change_clamps_them(graph):
     projection box clamps the estimates into it."""
     s, probe = graph
     ctrl = s.nodes[c.NODE_CONTROLLER]
-    law = ctrl.law
+    law = ctrl.sup.law
     prior = law.Psi_hat_0.copy()
     wound = np.asarray(law.psi_hi, dtype=float) * 0.9
 

@@ -172,11 +172,11 @@ def test_run_cost():
 
 @pytest.mark.parametrize('law', sorted(objective.SPACES))
 def test_search_spaces_inside_the_declared_bounds(law):
-    from rov_dp_controller.controller_node import _specs
+    from rov_dp_controller.controller_params import controller_specs
     from rov_dp_controller.laws import law_names
 
     assert set(objective.SPACES) == set(law_names())
-    specs = {p.name: p for p in _specs()}
+    specs = {p.name: p for p in controller_specs()}
     pt = objective.defaults(law)
     for d in objective.SPACES[law]:
         assert 0.0 < d.lo < d.hi

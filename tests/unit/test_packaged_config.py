@@ -71,7 +71,7 @@ def test_the_files_found():
 def test_the_pe_scenario_keeps_its_unconstrained_actuators():
     """paper-4.2-pe runs unconstrained as in the paper: its clip is the largest the
     controller accepts, not the default 800 N it would saturate at."""
-    from rov_dp_controller.controller_node import MAX_WRENCH_MAX
+    from rov_dp_controller.controller_params import MAX_WRENCH_MAX
 
     p = mission.get_scenario('paper-4.2-pe').params
     assert p['dp_controller']['max_wrench'] == [MAX_WRENCH_MAX] * 4
