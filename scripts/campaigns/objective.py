@@ -7,7 +7,7 @@ cost of a set of runs is the mean over the runs.
 
 A search space is a list of :class:`Dim`: one log-uniform scalar, written into some entries of a
 dp_controller vector parameter (``set``), or multiplying a base vector (``scale``). The ranges
-lie inside the bounds the controller declares for the parameter (controller_node.py's Param
+lie inside the bounds the controller declares for the parameter (controller_params.py's Param
 descriptors; tests/unit/test_campaign_core.py checks it).
 """
 
@@ -125,7 +125,7 @@ SPACES = {
 }
 
 
-#: the hi bound the controller declares for K_I (controller_node.K_I_MAX)
+#: the hi bound the controller declares for K_I (controller_params.K_I_MAX)
 K_I_MAX = 1.0e4
 
 

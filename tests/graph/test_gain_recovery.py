@@ -2,7 +2,7 @@
 
 The whole suite in one process on sim time (field noise, EKF in the loop, the station-keeping
 defaults). For each gain the worst value the controller accepts (its upper bound,
-controller_node.GAMMA_MAX, K1_MAX, in every entry) is set for 5 sim-s through the
+controller_params.GAMMA_MAX, K1_MAX, in every entry) is set for 5 sim-s through the
 SetParameters service (what `ros2 param set` calls), then the default again: 60 sim-s later the
 vehicle holds its setpoint again (N-E error < 0.3 m, heading error < 5 deg over the last 5 s).
 Measured before the bounds and the reset on a gain change: gamma 1e12 for 5 s left 128-146 deg of

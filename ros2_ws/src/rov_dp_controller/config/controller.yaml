@@ -5,7 +5,7 @@
     odometry_topic: odometry/filtered      # ground_truth/odometry for full state feedback
     controller: adaptive-backstepping      # adaptive-backstepping | disturbance-adaptive | integral-backstepping
     # K1, K2, Gamma: the field trial's except heave (K1 1, K2 90, g_z gain 10; its prior is the
-    # vehicle file's): Routh-Hurwitz margin with +-40 % mass / damping (controller_node.K1_DEFAULT)
+    # vehicle file's): Routh-Hurwitz margin with +-40 % mass / damping (controller_params.K1_DEFAULT)
     K1: [0.5, 0.5, 1.0, 10.0]
     K2: [30.0, 30.0, 90.0, 0.5]
     gamma: [50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0, 0.5, 50.0, 50.0, 50.0, 0.5, 10.0, 50.0, 50.0]
