@@ -598,8 +598,7 @@ DP_STATE_KEYS = (
 def dp_state_to_msg(level: int, mode: str, values: dict) -> DiagnosticStatus:
     """level: DiagnosticStatus.OK/WARN/ERROR; values: the DP_STATE_KEYS (floats, ints or str;
     wrench_* = the commanded wrench [X, Y, Z, N] after the max_wrench clip) in that order, then
-    any other key as given (nothing is dropped: a key missing from DP_STATE_KEYS used to vanish,
-    and the --trace wrench columns were NaN)."""
+    any other key as given (nothing is dropped: the --trace columns read every key)."""
     m = DiagnosticStatus()
     m.level = bytes([level])
     m.name = 'dp'
