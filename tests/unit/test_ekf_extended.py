@@ -363,8 +363,8 @@ def test_process_noise_defaults_in_sync():
     assert tuple(p['accel_noise_sigma']) == pytest.approx(ekf_mod.DEFAULT_ACCEL_SIGMA)
     assert p['yaw_accel_noise_sigma'] == pytest.approx(ekf_mod.DEFAULT_YAW_ACCEL_SIGMA)
     e = DpEkf()
-    assert np.sqrt(e._q_acc) == pytest.approx(ekf_mod.DEFAULT_ACCEL_SIGMA)
-    assert math.sqrt(e._q_yaw) == pytest.approx(ekf_mod.DEFAULT_YAW_ACCEL_SIGMA)
+    assert np.sqrt(e.process.noise.q_acc) == pytest.approx(ekf_mod.DEFAULT_ACCEL_SIGMA)
+    assert math.sqrt(e.process.noise.q_yaw) == pytest.approx(ekf_mod.DEFAULT_YAW_ACCEL_SIGMA)
 
 
 def test_aided_process_noise_ramps_after_the_last_dvl_and_replays(ekf_kit):
@@ -373,14 +373,13 @@ def test_aided_process_noise_ramps_after_the_last_dvl_and_replays(ekf_kit):
     e = DpEkf(
         accel_sigma=(0.04, 0.04, 0.006), accel_sigma_aided=(0.015, 0.015, 0.006), aided_ramp_s=2.0
     )
-    assert np.sqrt(e._q_acc_at(0.0)) == pytest.approx([0.04, 0.04, 0.006])  # no DVL yet
-    e._last_dvl_t = 10.0
-    assert np.sqrt(e._q_acc_at(10.0)) == pytest.approx([0.015, 0.015, 0.006])
-    assert np.sqrt(e._q_acc_at(11.0)) == pytest.approx([0.0275, 0.0275, 0.006])
-    assert np.sqrt(e._q_acc_at(15.0)) == pytest.approx([0.04, 0.04, 0.006])
+    q_at = e.process.noise.q_acc_at  # (step start, stamp of the last fused DVL sample)
+    assert np.sqrt(q_at(0.0, None)) == pytest.approx([0.04, 0.04, 0.006])  # no DVL yet
+    assert np.sqrt(q_at(10.0, 10.0)) == pytest.approx([0.015, 0.015, 0.006])
+    assert np.sqrt(q_at(11.0, 10.0)) == pytest.approx([0.0275, 0.0275, 0.006])
+    assert np.sqrt(q_at(15.0, 10.0)) == pytest.approx([0.04, 0.04, 0.006])
     off = DpEkf(accel_sigma=(0.01,) * 3, accel_sigma_aided=(0.05,) * 3)  # capped: off
-    off._last_dvl_t = 0.0
-    assert np.sqrt(off._q_acc_at(0.0)) == pytest.approx([0.01] * 3)
+    assert np.sqrt(off.process.noise.q_acc_at(0.0, 0.0)) == pytest.approx([0.01] * 3)
     # in order vs. with late DVL samples (re-filtered): same estimate
     truth = ekf_kit.Truth()
     meas = ekf_kit.make_measurements(truth, 12.0, seed=3)

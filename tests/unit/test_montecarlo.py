@@ -64,9 +64,10 @@ def test_kinematic_filters_have_the_default_process_noise():
     d = DpEkf()
     for name in (KINEMATIC, filters.KINEMATIC_NO_BIAS):
         m = DpEkf(**filters.CONFIGS[name])
-        assert np.array_equal(m._q_acc, d._q_acc) and m._q_yaw == d._q_yaw, name
-        assert np.array_equal(m._sig_aided, d._sig_aided), name
-        assert m.aided_ramp_s == d.aided_ramp_s, name
+        mn, dn = m.process.noise, d.process.noise
+        assert np.array_equal(mn.q_acc, dn.q_acc) and mn.q_yaw == dn.q_yaw, name
+        assert np.array_equal(mn.sig_aided, dn.sig_aided), name
+        assert mn.aided_ramp_s == dn.aided_ramp_s, name
 
 
 def test_committed_report_renders_the_committed_markdown():
