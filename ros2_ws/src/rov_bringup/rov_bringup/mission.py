@@ -301,7 +301,7 @@ def run_duration(scenario: Scenario, duration_s: Optional[float] = None) -> floa
 # --------------------------------------------------------------------------------------------
 # metrics
 # --------------------------------------------------------------------------------------------
-#: the EKF's per-sensor /diagnostics counts a report keeps (rov_ekf/ekf_node.py)
+#: the EKF's per-sensor /diagnostics counts a report keeps (rov_ekf/core.py)
 EKF_REPORT_KEYS = (
     'accepted',
     'gated',

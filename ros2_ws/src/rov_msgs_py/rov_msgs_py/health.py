@@ -5,7 +5,7 @@ Every node of the suite publishes one ``diagnostic_msgs/DiagnosticStatus`` named
 (``node_utils.HealthPublisher``; ``convert.health_to_status`` makes the message), so that a
 standard aggregator or rqt_robot_monitor sees the whole vehicle. The per-node functions that
 decide level and message from the node's state are pure too (``rov_dp_controller.health``,
-``rov_sim.health``); the EKF's status is built in its node (``ekf_node.diagnostic_status``).
+``rov_sim.health``); the EKF's status is built by its core (``rov_ekf.core.EkfCore.diagnostics``).
 """
 
 from dataclasses import dataclass, field
