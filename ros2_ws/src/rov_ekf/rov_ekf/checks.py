@@ -37,7 +37,6 @@ class SensorConfig:
     enabled: bool = True
     fuse: Tuple[bool, ...] = ()  # per component; () = all
     sigma: Optional[Tuple[float, ...]] = None  # override per component; None = message cov
-    gate: float = math.inf  # NIS threshold for the full dimension
 
     def mask(self, sensor) -> np.ndarray:
         m = DIM[sensor]

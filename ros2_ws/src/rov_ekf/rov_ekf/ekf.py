@@ -47,7 +47,7 @@ a reason.
 from __future__ import annotations
 
 import math
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
@@ -75,7 +75,6 @@ from rov_ekf.layout import (
     EXTRA_LABELS,
     EXTRA_NONE,
     EXTRA_STATES,
-    FIELDS,
     IX_D,
     IX_E,
     IX_N,
@@ -138,7 +137,7 @@ from rov_msgs_py.kinematics import wrap_angle as wrap
 
 #: the names callers import from here (the facade re-exports its modules' public API)
 __all__ = [
-    'COMPASS', 'DEPTH', 'DVL', 'USBL', 'SENSORS', 'FIELDS', 'N_STATES', 'STATE_LABELS',
+    'COMPASS', 'DEPTH', 'DVL', 'USBL', 'SENSORS', 'N_STATES', 'STATE_LABELS',
     'IX_N', 'IX_E', 'IX_D', 'IX_PSI', 'IX_U', 'IX_V', 'IX_W', 'IX_R', 'IX_X1', 'IX_X2',
     'STAMP_TOL', 'EXTRA_NONE', 'EXTRA_BIAS', 'EXTRA_CURRENT', 'EXTRA_DVL_BIAS', 'EXTRA_STATES',
     'EXTRA_LABELS', 'KINEMATIC', 'MODEL_AIDED', 'PROCESS_MODELS', 'DEFAULT_ACCEL_SIGMA',
@@ -336,7 +335,6 @@ class DpEkf(ExtendedKalmanFilter):
         self.n_replays = 0
         self.n_input_replays = 0
         self.process.inputs = InputBuffer()
-        self.last_input_t: Optional[float] = None
 
     # ------------------------------------------------------------------------------------
     # inputs (model-aided)
@@ -347,7 +345,6 @@ class DpEkf(ExtendedKalmanFilter):
         t, u, reason = validate_input(t, tau4)
         if reason is not None:
             return UpdateResult(False, reason, 'input', t)
-        self.last_input_t = t if self.last_input_t is None else max(self.last_input_t, t)
         if self.model is None:
             return UpdateResult(True, 'ignored (kinematic)', 'input', t)
         self.process.inputs.add(t, u)
@@ -576,13 +573,6 @@ class DpEkf(ExtendedKalmanFilter):
     def position_alarm(self) -> Dict[str, object]:
         """The USBL alarm at the filter time (rov_ekf.lockout.position_alarm)."""
         return self.lockout.alarm(self.t, self.initialized)
-
-    @property
-    def buffer_span(self) -> Tuple[Optional[float], Optional[float]]:
-        """(oldest, newest) stamp that can still be re-filtered."""
-        if not self.initialized:
-            return None, None
-        return self.history.base_t, self.t
 
     def counters(self) -> Dict[str, Dict[str, int]]:
         return counters(self.stats)

@@ -19,8 +19,6 @@ SENSORS = tuple(SENSOR_FUSION_ORDER)
 assert set(SENSORS) == {USBL, DVL, DEPTH, COMPASS}
 RANK = {s: i for i, s in enumerate(SENSORS)}
 DIM = {USBL: 3, DVL: 3, DEPTH: 1, COMPASS: 1}
-#: sensor fields (for the fuse masks)
-FIELDS = {USBL: ('N', 'E', 'D'), DVL: ('u', 'v', 'w'), DEPTH: ('D',), COMPASS: ('psi',)}
 
 N_STATES = 8
 IX_N, IX_E, IX_D, IX_PSI, IX_U, IX_V, IX_W, IX_R = range(N_STATES)

@@ -84,7 +84,6 @@ class UsblLock:
     alarm_text: str = ''  # what the alarm says (set with t_alarm)
     offset_m: float = 0.0  # |innovation| of the newest gated fix (horizontal when fused)
     why: str = ''  # the recovery's last verdict
-    d2_max: float = float('nan')  # the largest pairwise d2 of the last full-window check
 
 
 def usbl_recovery_config(current: Dict[str, float], **changes) -> Dict[str, float]:
@@ -207,7 +206,7 @@ def usbl_step(L: UsblLock, cfg, e, y, hph, gated: bool) -> Tuple[UsblLock, bool]
     dur = e.t - t_lock
     n_min = cfg['min_fixes']
     span = e.t - cands[0][0]  # the window must be covered, not 5 fixes after a silence
-    recover, d2max = False, float('nan')
+    recover = False
     if dur < W - STAMP_TOL or len(cands) < n_min or span < W * (1.0 - 1.0 / n_min) - STAMP_TOL:
         why = (
             f'waiting: locked out {dur:.1f} of {W:.0f} s, {len(cands)} of {n_min} fixes '
@@ -232,8 +231,8 @@ def usbl_step(L: UsblLock, cfg, e, y, hph, gated: bool) -> Tuple[UsblLock, bool]
             f'dead-reckoned estimate ({why})'
         )
     if recover:
-        return UsblLock(t_alarm=t_alarm, alarm_text=text, why=why, d2_max=d2max), True
-    return UsblLock(run, t_lock, cands, t_alarm, text, off, why, d2max), False
+        return UsblLock(t_alarm=t_alarm, alarm_text=text, why=why), True
+    return UsblLock(run, t_lock, cands, t_alarm, text, off, why), False
 
 
 def pairwise_d2(cands) -> np.ndarray:
