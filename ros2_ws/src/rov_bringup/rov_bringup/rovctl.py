@@ -95,7 +95,7 @@ def main(argv=None):
 
     from rov_bringup.operator_node import status_line
     from rov_bringup.runs import use_domain
-    from rov_msgs_py.node_utils import cli_session
+    from rov_msgs_py.cli_session import cli_session
 
     ap = argparse.ArgumentParser(prog='rovctl', description=__doc__.split('\n\n')[0])
     ap.add_argument('--ns', default=c.DEFAULT_NAMESPACE, help='namespace (default /rov)')

@@ -1,6 +1,6 @@
 """Parameter declarations and the check of a run's parameter files, without ROS. Pure.
 
-``Param`` and ``CrossCheck`` declare a node's parameters (``node_utils.ParamSet`` turns them into
+``Param`` and ``CrossCheck`` declare a node's parameters (``param_node.ParamSet`` turns them into
 rclpy declarations and run-time validation). This module also reads ROS 2 parameter files as
 rcl does (node-name keys with the ``*`` / ``**`` wildcards, nested namespaces, nested parameter
 names joined with '.') so that a launcher can check every value a run would give every node
@@ -131,6 +131,22 @@ class CrossCheck:
     check: Callable[[dict], Optional[str]]
     at_start: bool = True
     at_run_time: bool = True
+
+
+_NAME_RE = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+
+
+def node_name_check(v) -> Optional[str]:
+    """Validator of a node-name parameter: '' (none), ``name`` (in the node's namespace) or a
+    fully qualified ``/ns/name``."""
+    if not isinstance(v, str):
+        return 'a node name must be a string'
+    if v == '':
+        return None
+    parts = v[1:].split('/') if v.startswith('/') else [v]
+    if not all(_NAME_RE.fullmatch(x) for x in parts):
+        return f'"{v}" is not a node name (name, or /namespace/name; letters, digits, _)'
+    return None
 
 
 def plain(v):
