@@ -4,6 +4,9 @@ from typing import Optional
 
 from rov_msgs_py.health import ERROR, OK, WARN, Health, kv
 
+#: the health message of a mode (others: 'DP in <mode>')
+_MESSAGES = {'dp': 'DP holding', 'off': 'DP off', 'stale': 'stale'}
+
 
 def controller_health(
     mode: str,
@@ -17,11 +20,11 @@ def controller_health(
     thruster_health: str,
     has_setpoint: bool,
 ) -> Health:
-    """mode 'off' | 'dp' | 'stale'; odom_age_s: node-clock age of the last good odometry (None:
+    """mode: a supervisor.MODES name; odom_age_s: node-clock age of the last good odometry (None:
     none yet); thruster_health: 'healthy' or the fault description."""
     h = Health(
         OK,
-        'DP holding' if mode == 'dp' else ('DP off' if mode == 'off' else 'stale'),
+        _MESSAGES.get(mode, f'DP in {mode}'),
         kv(
             mode=mode,
             enabled=enabled,

@@ -36,8 +36,27 @@ Every call returns what it produced, in order, as a list of events (tuples, the 
 - ``(SETPOINT, [N, E, D, yaw_deg])``: a latched setpoint to mirror into the ``setpoint``
   parameter (stored, not applied again).
 
-Modes: ``MODES`` maps each mode to its dp/state level and whether DP is engaged in it; the
-odometry is handled by ``_odom_<mode>``. A new mode is a new entry and its handler.
+Modes: ``MODES`` maps each mode to its dp/state level, whether DP is engaged in it (a wrench
+on every odometry, dp/enabled true) and its kind; the odometry is handled by ``_odom_<mode>``.
+A new mode is a new entry and its handler.
+
+- ``off``: no wrench (the zero ack on simulated time); ``dp`` (station, alias 'station'):
+  today's DP on the setpoint through eq. 43;
+- pilot modes, the stick (``on_stick``: [surge, sway, heave, yaw] in [-1, 1], released after
+  STICK_TIMEOUT_S without a new one): ``manual``, stick to wrench (STICK_WRENCH_FRACTION of
+  max_wrench at full stick), and ``assisted``, the stick sets a body velocity reference per
+  axis, a released axis is captured at its braking stop point (guidance.assisted); on either,
+  the holds ``depth_hold`` and ``heading_hold`` give heave and yaw to the law;
+- plan modes (guidance.plan): ``goto``, ``path`` and ``survey`` follow their plan and, at its
+  end, hand over to ``dp`` at rest on the goal;
+- ``stale``: engaged without fresh odometry, no wrench; back to the mode it left (a plan mode:
+  to ``dp`` on the last reference).
+
+Every switch is bumpless: the new reference starts at the reference the law tracked (or at the
+vehicle when none was tracked: off, manual), braked if it moves. ``dp/hold`` brakes from the
+vehicle's state like the engage and holds the stop point. The site's cage (rov_msgs_py.site)
+refuses setpoints, go-to goals and path or survey waypoints outside radius - margin with the
+reason, clamps latched stop points into it, and fades stick commands toward the net.
 """
 
 import math
@@ -46,6 +65,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rov_dp_controller import fault_heading as fh
+from rov_dp_controller import guidance as gd
 from rov_dp_controller.allocation import (
     DegradedAllocator,
     holding_headings,
@@ -62,6 +82,7 @@ from rov_dp_controller.reference_model import ReferenceModel
 from rov_msgs_py import setpoint as sp
 from rov_msgs_py.health import ERROR, OK, WARN
 from rov_msgs_py.kinematics import J, wrap_angle_array
+from rov_msgs_py.site import load_site
 from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 
 LOG, WRENCH, STATE, ENABLED, SETPOINT = 'log', 'wrench', 'state', 'enabled', 'setpoint'
@@ -78,22 +99,41 @@ FAULT_DEGRADED_PRIORITY = [1, 1, 1, 2]
 ZERO_WRENCH = np.zeros(4)
 ACHIEVED_MAX_AGE_S = 0.1  # an achieved wrench older than this is not used for anti-windup
 MAX_DT = 0.5  # a gap longer than this restarts the step instead of integrating it
+#: a stick older than this (node clock, s) counts as released (a lost joystick stops flying)
+STICK_TIMEOUT_S = 0.5
+#: manual: the wrench at full stick, a fraction of max_wrench per axis
+STICK_WRENCH_FRACTION = 0.5
+#: in_position: inside these of the setpoint (N-E distance and depth m, heading deg) ...
+IN_POSITION_TOL = (0.10, 0.10, 2.0)
+#: ... for this long (odometry time, s)
+IN_POSITION_S = 5.0
 
 
 @dataclass(frozen=True)
 class Mode:
     """level: dp/state's level in the mode (a position alarm raises OK to WARN); engaged: DP is
-    on (dp/enabled true, the law runs on odometry)."""
+    on (dp/enabled true, a wrench on every odometry); kind: 'station', 'pilot' (the stick),
+    'plan' (a guidance plan) or ''."""
 
     level: int
     engaged: bool
+    kind: str = ''
 
 
 MODES = {
     'off': Mode(OK, engaged=False),
-    'dp': Mode(OK, engaged=True),
+    'manual': Mode(OK, engaged=True, kind='pilot'),
+    'assisted': Mode(OK, engaged=True, kind='pilot'),
+    'dp': Mode(OK, engaged=True, kind='station'),
+    'goto': Mode(OK, engaged=True, kind='plan'),
+    'path': Mode(OK, engaged=True, kind='plan'),
+    'survey': Mode(OK, engaged=True, kind='plan'),
     'stale': Mode(ERROR, engaged=True),  # engaged, but no wrench until odometry is back
 }
+#: other names of a mode
+MODE_ALIASES = {'station': 'dp'}
+#: the modes set_mode switches to (the plan modes start with goto / follow_path / survey)
+SELECTABLE_MODES = ('off', 'manual', 'assisted', 'dp')
 
 
 def fmt_setpoint(eta) -> str:
@@ -112,7 +152,7 @@ class DpSupervisor:
     is announced with :meth:`param_changed` once the mapping holds it. ``ack_when_off``: answer
     every odometry with a zero wrench while DP is off (on simulated time: the lockstep ack)."""
 
-    def __init__(self, params, ack_when_off: bool = False):
+    def __init__(self, params, ack_when_off: bool = False, site=None):
         self.params = p = params
         self.ack_when_off = bool(ack_when_off)
         self.mode = 'off'
@@ -131,6 +171,20 @@ class DpSupervisor:
         self.adaptation_held = False  # freeze_adaptation_velocity_sigma exceeded
         self._sigma_high_since = None  # odometry time the velocity sigma went above it
         self._out = []
+        # the pilot and plan modes (guidance), the cage (rov_msgs_py.site)
+        self.site = site if site is not None else load_site()
+        self.cage = self.site.cage
+        self.assist = gd.AssistedReference()
+        self.stick = np.zeros(4)
+        self.stick_rx_ns = None
+        self.holds = {'depth': False, 'heading': False}
+        self.plan = None
+        self.plan_t0 = None  # odometry time of the plan's first step
+        self.progress = None  # the plan's progress at the last step
+        self._resume_mode = 'dp'  # the mode that went stale
+        self._in_since = None  # odometry time since which the vehicle is in position
+        self.in_position = False
+        self._now_ns = 0  # node time of the odometry being handled
         self.vehicle = load_vehicle(p['vehicle_file'] or DEFAULT_VEHICLE_FILE)
         self.gz_vehicle = float(self.vehicle.g[2])
         # fault heading: thrusters/health, the environmental force estimate, the sectors
@@ -206,6 +260,7 @@ class DpSupervisor:
         if name == 'setpoint':
             eta_r = self._validate_setpoint(self._param_setpoint(value))
             adj = self._fault_adjust(eta_r, 'setpoint parameter')
+            self._station_for_setpoint('setpoint parameter')
             self.eta_r = adj
             self.ref_model.end_braking()
             if adj is not eta_r:
@@ -254,15 +309,19 @@ class DpSupervisor:
         except sp.MessageError as e:
             raise ValueError(str(e)) from None
 
-    def _validate_setpoint(self, eta_r, ws_min=None, ws_max=None) -> np.ndarray:
+    def _validate_setpoint(self, eta_r, ws_min=None, ws_max=None, what='setpoint') -> np.ndarray:
         """eta_r through setpoint.validate_setpoint (the one setpoint check: finite, yaw and hard
-        position limits) with the workspace (default: the current one); yaw wrapped. Raises
-        ValueError (MessageError) with the reason."""
-        return sp.validate_setpoint(
+        position limits) with the workspace (default: the current one), then the cage; yaw
+        wrapped. Raises ValueError (MessageError) with the reason."""
+        out = sp.validate_setpoint(
             eta_r,
             self.params['workspace_min'] if ws_min is None else ws_min,
             self.params['workspace_max'] if ws_max is None else ws_max,
         )
+        why = self.cage.reason(out, what)
+        if why:
+            raise ValueError(why)
+        return out
 
     # ------------------------------------------------------------------ inputs
     def on_setpoint(self, eta_r) -> list:
@@ -275,6 +334,7 @@ class DpSupervisor:
             self._log('warn', f'setpoint rejected: {e}; keeping the old one')
             return out
         eta_r = self._fault_adjust(eta_r, 'setpoint')
+        self._station_for_setpoint('setpoint')
         self.eta_r = eta_r
         self.ref_model.end_braking()
         self._mirror_setpoint(eta_r)
@@ -478,6 +538,7 @@ class DpSupervisor:
         self._bad_odom_logged = False
         self.odom = (t, eta, nu, stamp_ns)
         self.odom_rx_ns = now_ns
+        self._now_ns = now_ns
         if (
             self.params['auto_enable']
             and not self.enabled
@@ -496,24 +557,49 @@ class DpSupervisor:
         self._publish_state(t=t)
 
     def _odom_stale(self, t, eta, nu, P8, stamp_ns):
-        self._log('info', 'odometry is back: DP resumes')
-        self.ref_model.reset(self.ref_model.eta_d)  # re-latch: no jump
+        mode = self._resume_mode
         self.t_prev = None
-        self._set_mode('dp')
-        self._odom_dp(t, eta, nu, P8, stamp_ns)
+        if MODES[mode].kind == 'pilot':
+            self._log('info', f'odometry is back: {mode} resumes')
+            self.assist.reset(eta, nu, free=self._free_axes(mode))
+            self._set_mode(mode)
+        else:
+            if mode != 'dp':
+                self._log('info', f'odometry is back: {mode} ended, DP holds the last reference')
+                self.eta_r = self._clamp_ws(self.cage.clamp(self.ref_model.eta_d))
+                self._mirror_setpoint(self.eta_r)
+                self.plan = None
+            else:
+                self._log('info', 'odometry is back: DP resumes')
+            self.ref_model.reset(self.ref_model.eta_d)  # re-latch: no jump
+            self._set_mode('dp')
+        getattr(self, '_odom_' + self.mode)(t, eta, nu, P8, stamp_ns)
 
-    def _odom_dp(self, t, eta, nu, P8, stamp_ns):
+    def _step_dt(self, t):
+        """The law's time step to the odometry time t, or None for a duplicate / out of order
+        one (no output)."""
         if self.t_prev is None:
             dt = 0.0
         else:
             dt = t - self.t_prev
             if dt <= 0.0:
-                return  # duplicate / out of order
+                return None
             if dt > MAX_DT:
                 self._log('warn', f'odometry gap of {dt:.2f} s: restarting the step')
                 dt = 0.0
         self.t_prev = t
+        return dt
+
+    def _odom_dp(self, t, eta, nu, P8, stamp_ns):
+        dt = self._step_dt(t)
+        if dt is None:
+            return
         ref = self.ref_model.step(self.eta_r, dt)
+        self._law_wrench(t, eta, nu, P8, stamp_ns, ref, dt)
+
+    def _law_wrench(self, t, eta, nu, P8, stamp_ns, ref, dt, stick_tau=None, law_axes=None):
+        """The law's wrench towards ref, published; law_axes: only those axes from the law, the
+        others stick_tau (manual with holds)."""
         self._hold_adaptation(t, P8)
         if hasattr(self.law, 'set_achieved'):
             aw = self.achieved_wrench
@@ -528,14 +614,99 @@ class DpSupervisor:
             self._log('error', 'law produced a non-finite wrench: no output, law reset')
             self.law.reset()
             return
+        if law_axes is not None:
+            tau = np.where(law_axes, tau, stick_tau)
         mw = np.asarray(self.params['max_wrench'])
         self.last_cmd = (t, np.array(tau))  # before the clip: anti-windup input
         tau = np.clip(tau, -mw, mw)
         self.last_ref, self.last_tau = ref, tau
         self._out.append((WRENCH, stamp_ns, tau))
-        if self.degraded is None:  # the environment estimate, on healthy thrusters only
+        if self.degraded is None and law_axes is None:  # the environment, on healthy thrusters
             self.env_force.update(t, float(eta[3]), float(tau[0]), float(tau[1]))
+        self._track_in_position(t, eta)
         self._publish_state(t=t)
+
+    def _track_in_position(self, t, eta):
+        """in_position: station or a plan, within IN_POSITION_TOL of the setpoint for
+        IN_POSITION_S."""
+        inside = False
+        if MODES[self.mode].kind in ('station', 'plan') and self.eta_r is not None:
+            e = np.asarray(eta, dtype=float) - self.eta_r
+            tol_ne, tol_d, tol_yaw = IN_POSITION_TOL
+            inside = (
+                math.hypot(e[0], e[1]) <= tol_ne
+                and abs(e[2]) <= tol_d
+                and abs(math.degrees(wrap_angle_array(e[3]))) <= tol_yaw
+            )
+        if not inside:
+            self._in_since = None
+        elif self._in_since is None:
+            self._in_since = t
+        self.in_position = self._in_since is not None and t - self._in_since >= IN_POSITION_S
+
+    def _odom_plan(self, t, eta, nu, P8, stamp_ns):
+        dt = self._step_dt(t)
+        if dt is None:
+            return
+        if self.plan_t0 is None:
+            self.plan_t0 = t
+        tp = t - self.plan_t0
+        ref = self.plan.at(tp)
+        self.progress = self.plan.progress(tp, eta)
+        self._law_wrench(t, eta, nu, P8, stamp_ns, ref, dt)
+        if self.plan.done(tp):  # eq. 43 at rest on the goal
+            self.eta_r = self.plan.goal.copy()
+            self.ref_model.reset(self.eta_r)
+            self._log('info', f'{self.mode} done: holding {fmt_setpoint(self.eta_r)}')
+            self.plan = None
+            self._set_mode('dp')
+
+    _odom_goto = _odom_path = _odom_survey = _odom_plan
+
+    def _free_axes(self, mode):
+        """The axes the reference leaves to the vehicle: manual's unheld ones."""
+        if mode != 'manual':
+            return (False,) * 4
+        return (True, True, not self.holds['depth'], not self.holds['heading'])
+
+    def _stick_now(self):
+        if self.stick_rx_ns is None or (self._now_ns - self.stick_rx_ns) * 1e-9 > STICK_TIMEOUT_S:
+            return np.zeros(4)
+        return self.stick
+
+    def _stick_wrench(self, eta, stick):
+        """Manual: the stick's body wrench, its push toward the net faded (site.Cage.fade)."""
+        tau = stick * STICK_WRENCH_FRACTION * np.asarray(self.params['max_wrench'], dtype=float)
+        c, s = math.cos(float(eta[3])), math.sin(float(eta[3]))
+        f = self.cage.fade(eta[:3], [c * tau[0] - s * tau[1], s * tau[0] + c * tau[1], tau[2]])
+        return np.array([c * f[0] + s * f[1], -s * f[0] + c * f[1], f[2], tau[3]])
+
+    def _odom_pilot(self, t, eta, nu, P8, stamp_ns):
+        dt = self._step_dt(t)
+        if dt is None:
+            return
+        stick = self._stick_now()
+        held = (False, False, self.holds['depth'], self.holds['heading'])
+        free = self._free_axes(self.mode)
+        if self.mode == 'manual':
+            tau_s = self._stick_wrench(eta, stick)
+            if not any(held):  # the stick alone; the reference follows the vehicle
+                self.assist.step(dt, stick, eta, nu, free=free)
+                mw = np.asarray(self.params['max_wrench'])
+                tau = np.clip(tau_s, -mw, mw)
+                self.last_cmd = (t, np.array(tau_s))
+                self.last_ref, self.last_tau = None, tau
+                self._out.append((WRENCH, stamp_ns, tau))
+                self._track_in_position(t, eta)
+                self._publish_state(t=t)
+                return
+            ref = self.assist.step(dt, stick, eta, nu, held=held, free=free)
+            self._law_wrench(t, eta, nu, P8, stamp_ns, ref, dt, tau_s, np.array(held))
+            return
+        ref = self.assist.step(dt, stick, eta, nu, held=held, free=free, fence=self.cage.fade)
+        self._law_wrench(t, eta, nu, P8, stamp_ns, ref, dt)
+
+    _odom_manual = _odom_assisted = _odom_pilot
 
     def _hold_adaptation(self, t, P8):
         """Hold the law's estimates while the velocity in the odometry is dead-reckoned (its
@@ -564,30 +735,58 @@ class DpSupervisor:
         self.law.adaptation_frozen = held
 
     # ------------------------------------------------------------------ mode
-    def _engage(self, latch: bool):
-        t, eta, nu, _ = self.odom
+    def _latch_stop(self, eta, eta_dot, source):
+        """The reference brakes from (eta, eta_dot) with engage_brake_s (0: at rest at eta) and
+        its stop point, clamped into the cage and the workspace, becomes the setpoint."""
         T = self.params['engage_brake_s']
-        if latch and T > 0.0:
+        if T > 0.0:
             # the reference brakes the moving vehicle; its stop point is the setpoint
-            stop = self.ref_model.start_braking(eta, J(float(eta[3])) @ nu, T)
-            self.eta_r = self._clamp_ws(stop)
-            adj = self._fault_adjust(self.eta_r, 'dp/enable')
+            stop = self.ref_model.start_braking(eta, eta_dot, T)
+            self.eta_r = self._clamp_ws(self.cage.clamp(stop))
+            adj = self._fault_adjust(self.eta_r, source)
             if adj is not self.eta_r:
                 self.ref_model.end_braking()  # a new heading: eq. 43 from the braking state
                 self.eta_r = adj
-            self._mirror_setpoint(self.eta_r)
         else:
-            if latch:
-                self.eta_r = self._fault_adjust(self._clamp_ws(eta), 'dp/enable')
-                self._mirror_setpoint(self.eta_r)
+            self.eta_r = self._fault_adjust(self._clamp_ws(self.cage.clamp(eta)), source)
             self.ref_model.reset(eta)
+        self._mirror_setpoint(self.eta_r)
+
+    def _engage(self, latch: bool):
+        t, eta, nu, _ = self.odom
+        if latch:
+            self._latch_stop(eta, J(float(eta[3])) @ nu, 'dp/enable')
+        else:
+            self.ref_model.reset(eta)
+        self._engaged_from_off('dp')
+        self._log('info', f'DP engaged, setpoint {fmt_setpoint(self.eta_r)}')
+
+    def _engaged_from_off(self, mode):
         if self.params['reset_estimates_on_enable']:
             self.law.reset()
         self.t_prev = None
         self.last_cmd = None
-        self._set_mode('dp')
+        self._set_mode(mode)
         self._out.append((ENABLED, self.enabled))
-        self._log('info', f'DP engaged, setpoint {fmt_setpoint(self.eta_r)}')
+
+    def _reference(self):
+        """(eta, eta_dot, eta_ddot, from_law) to start a new reference at: the one the law
+        tracked at the last step, else the vehicle's pose and NED velocity."""
+        if MODES[self.mode].engaged and self.mode != 'stale' and self.last_ref is not None:
+            return tuple(np.array(x, dtype=float) for x in self.last_ref) + (True,)
+        _t, eta, nu, _ = self.odom
+        eta = np.array(eta, dtype=float)
+        return eta, J(float(eta[3])) @ np.asarray(nu, dtype=float), np.zeros(4), False
+
+    def _station_for_setpoint(self, source):
+        """A new setpoint in a pilot or plan mode: station (dp) from the current reference."""
+        if MODES[self.mode].kind not in ('pilot', 'plan'):
+            return
+        eta, v, a, _law = self._reference()
+        self.ref_model.reset(eta, v, a)
+        self.plan = None
+        self._log('info', f'{source}: {self.mode} ends, DP to the new setpoint')
+        self._set_mode('dp')
 
     def _clamp_ws(self, eta):
         out = np.array(eta, dtype=float)
@@ -597,6 +796,7 @@ class DpSupervisor:
 
     def _disengage(self):
         self.t_prev = None
+        self.plan = None
         self._set_mode('off')
         self._out.append((ENABLED, self.enabled))
         self._log('info', 'DP disabled')
@@ -604,7 +804,12 @@ class DpSupervisor:
     def _set_mode(self, mode, reason=''):
         if mode != self.mode:
             self.mode = mode
+            self._in_since, self.in_position = None, False
             self._publish_state(force=True, reason=reason)
+
+    def _refuse(self, what, msg, out):
+        self._log('warn', f'{what} refused: {msg}')
+        return False, msg, out
 
     def enable(self, now_ns: int, on: bool):
         """dp/enable: engage on the latched current position (braking a moving vehicle), or
@@ -624,7 +829,8 @@ class DpSupervisor:
         return True, 'DP disabled', out
 
     def hold(self, now_ns: int):
-        """dp/hold: hold the current position (engage if off). -> (success, message, events)."""
+        """dp/hold: brake from the vehicle's state like the engage and hold the stop point
+        (engage if off; a pilot or plan mode ends in dp). -> (success, message, events)."""
         out = self._begin()
         if not self._fresh_odom(now_ns):
             msg = 'no fresh odometry: cannot hold the current position'
@@ -633,15 +839,172 @@ class DpSupervisor:
         if not self.enabled:
             self._engage(latch=True)
         else:
-            self.eta_r = self._fault_adjust(self._clamp_ws(self.odom[1]), 'dp/hold')
-            self._mirror_setpoint(self.eta_r)
-            self._publish_state(force=True)
+            _t, eta, nu, _ = self.odom
+            self._latch_stop(eta, J(float(eta[3])) @ nu, 'dp/hold')
+            self.plan = None
+            if self.mode != 'dp':
+                self._set_mode('dp')
+            else:
+                self._publish_state(force=True)
         return True, f'holding {fmt_setpoint(self.eta_r)}', out
+
+    def set_mode(self, now_ns: int, mode: str, depth_hold=None, heading_hold=None):
+        """Switch to ``mode`` (SELECTABLE_MODES or a MODE_ALIASES name), bumpless;
+        depth_hold / heading_hold (None: unchanged) give heave / yaw to the law in manual and
+        assisted. -> (success, message, events)."""
+        out = self._begin()
+        mode = MODE_ALIASES.get(mode, mode)
+        if mode not in SELECTABLE_MODES:
+            names = ', '.join(SELECTABLE_MODES + tuple(MODE_ALIASES))
+            why = 'started by its own command' if mode in MODES else f'not one of {names}'
+            return self._refuse('mode', f'{mode!r}: {why}', out)
+        if mode == 'off':
+            if self.enabled:
+                self._disengage()
+            return True, 'DP disabled', out
+        if not self._fresh_odom(now_ns):
+            return self._refuse('mode', f'no fresh odometry: cannot start {mode}', out)
+        holds = dict(self.holds)
+        if depth_hold is not None:
+            self.holds['depth'] = bool(depth_hold)
+        if heading_hold is not None:
+            self.holds['heading'] = bool(heading_hold)
+        hold_text = ', '.join(k + ' hold' for k, v in self.holds.items() if v) or 'no holds'
+        if mode == self.mode:
+            if holds != self.holds:
+                self._log('info', f'mode {mode}: {hold_text}')
+                self._publish_state(force=True)
+            return True, f'mode {mode} ({hold_text})', out
+        if not self.enabled:
+            if mode == 'dp':
+                self._engage(latch=True)
+                return True, f'mode dp, holding {fmt_setpoint(self.eta_r)}', out
+            _t, eta, nu, _ = self.odom
+            self.assist.reset(eta, nu, free=self._free_axes(mode))
+            self._engaged_from_off(mode)
+        else:
+            eta_d, v, a, from_law = self._reference()
+            self.plan = None
+            if mode == 'dp':
+                self._latch_stop(eta_d, v, f'mode {mode}')
+            else:
+                _t, eta, nu, _ = self.odom
+                ref = (eta_d, v, a) if from_law else None
+                self.assist.reset(eta, nu, ref=ref, free=self._free_axes(mode))
+            self._set_mode(mode)
+        text = f'mode {mode}' + (f' ({hold_text})' if MODES[mode].kind == 'pilot' else '')
+        if mode == 'dp':
+            text += f', holding {fmt_setpoint(self.eta_r)}'
+        self._log('info', text)
+        return True, text, out
+
+    def on_stick(self, now_ns: int, axes) -> list:
+        """A stick [surge, sway, heave, yaw] in [-1, 1] (clipped) at node time now_ns, used by
+        the pilot modes until STICK_TIMEOUT_S without a new one."""
+        out = self._begin()
+        a = np.asarray(axes, dtype=float).reshape(-1)
+        if a.shape != (4,) or not np.all(np.isfinite(a)):
+            self._log('warn', f'stick rejected: need 4 finite axes, got {list(a)}')
+            return out
+        self.stick = np.clip(a, -1.0, 1.0)
+        self.stick_rx_ns = now_ns
+        return out
+
+    def goto(self, now_ns: int, goal, speed=None, limits=None):
+        """To goal [N, E, D, psi (rad)] on a straight line from the current reference, within
+        ``limits`` (guidance.Limits; ``speed`` m/s overrides its speed), at rest there, then
+        dp. Refused outside the workspace or the cage. -> (success, message, events)."""
+        out = self._begin()
+        lim = limits or gd.Limits()
+        try:
+            if speed is not None:
+                lim = gd.Limits(**{**lim.__dict__, 'speed': float(speed)})
+            lim.check()
+            goal = self._validate_setpoint(np.asarray(goal, dtype=float), what='goto goal')
+        except ValueError as e:
+            return self._refuse('goto', str(e), out)
+        if not self._fresh_odom(now_ns):
+            return self._refuse('goto', 'no fresh odometry', out)
+        goal = self._fault_adjust(goal, 'goto')
+        eta_d, v, _a, from_law = self._reference()
+        plan = gd.goto_plan(eta_d, v, goal, lim)
+        self._start_plan('goto', plan, from_law)
+        dist = float(np.linalg.norm(goal[:3] - eta_d[:3]))
+        text = (
+            f'goto {fmt_setpoint(goal)} at {lim.speed:g} m/s: {dist:.2f} m in {plan.duration:.1f} s'
+        )
+        self._log('info', text)
+        return True, text, out
+
+    def follow_path(self, now_ns: int, waypoints, speed, heading='path', heading_value=None,
+                    limits=None, kind='path'):  # fmt: skip
+        """Waypoints (N x 3 [N, E, D]) leg by leg at ``speed`` from the current reference
+        (guidance.path_plan: heading 'path', 'fixed' (heading_value rad) or 'point'
+        (heading_value (N, E))), then dp on the last one. Refused if a waypoint lies outside
+        the workspace or the cage. -> (success, message, events)."""
+        out = self._begin()
+        what = kind
+        try:
+            wp = np.asarray(waypoints, dtype=float)
+            if wp.ndim != 2 or wp.shape[1] != 3 or len(wp) == 0 or not np.all(np.isfinite(wp)):
+                raise ValueError('waypoints must be a non-empty, finite N x 3 list of [N, E, D]')
+            lo, hi = (
+                np.asarray(self.params['workspace_min']),
+                np.asarray(self.params['workspace_max']),
+            )
+            for k, q in enumerate(wp):
+                if np.any(q < lo) or np.any(q > hi):
+                    raise ValueError(f'{what} waypoint {k} {list(q)} is outside the workspace')
+            why = self.cage.path_reason(wp, what)
+            if why:
+                raise ValueError(why)
+            if not self._fresh_odom(now_ns):
+                raise ValueError('no fresh odometry')
+            eta_d, v, _a, from_law = self._reference()
+            plan = gd.path_plan(eta_d, v, wp, speed, heading, heading_value, limits, kind)
+        except ValueError as e:
+            return self._refuse(what, str(e), out)
+        self._start_plan(kind, plan, from_law)
+        text = (
+            f'{kind}: {len(wp)} waypoints at {float(speed):g} m/s, heading {heading}, '
+            f'{plan.duration:.1f} s'
+        )
+        self._log('info', text)
+        return True, text, out
+
+    def survey(self, now_ns: int, survey, limits=None, **pattern_args):
+        """A survey (guidance.Survey, or a guidance.PATTERNS name with its arguments) through
+        follow_path in mode survey. -> (success, message, events)."""
+        if isinstance(survey, str):
+            try:
+                survey = gd.PATTERNS[survey](**pattern_args)
+            except (KeyError, TypeError, ValueError) as e:
+                out = self._begin()
+                return self._refuse('survey', f'{survey}: {e}', out)
+        return self.follow_path(
+            now_ns, survey.waypoints, survey.speed, survey.heading, survey.heading_value,
+            limits, kind='survey',
+        )  # fmt: skip
+
+    def _start_plan(self, mode, plan, from_law):
+        from_off = not self.enabled
+        self.plan, self.progress = plan, None
+        # the plan starts where the law's last reference was (its time), else at the next step
+        self.plan_t0 = self.t_prev if (from_law and not from_off) else None
+        self.eta_r = plan.goal.copy()
+        self._mirror_setpoint(self.eta_r)
+        if from_off:
+            self._engaged_from_off(mode)
+        elif mode != self.mode:
+            self._set_mode(mode)
+        else:
+            self._in_since, self.in_position = None, False
+            self._publish_state(force=True)
 
     def tick(self, now_ns: int) -> list:
         """The odometry watchdog (10 Hz timer): engaged without fresh odometry -> stale."""
         out = self._begin()
-        if not self.enabled or self.mode != 'dp':
+        if not self.enabled or self.mode == 'stale':
             return out
         if not self._fresh_odom(now_ns):
             self._log(
@@ -649,6 +1012,7 @@ class DpSupervisor:
                 f'odometry older than {self.params["odom_timeout_s"]} s: '
                 'stale, wrench output stopped',
             )
+            self._resume_mode = self.mode
             self._set_mode('stale', reason='odometry stale')
         return out
 
@@ -730,6 +1094,13 @@ class DpSupervisor:
                     error_yaw_deg=math.degrees(wrap_angle_array(e[3])),
                     error_ne=float(math.hypot(e[0], e[1])),
                 )
+        v['in_position'] = int(self.in_position)
+        kind = MODES[self.mode].kind
+        if kind == 'pilot':
+            v['depth_hold'] = int(self.holds['depth'])
+            v['heading_hold'] = int(self.holds['heading'])
+        elif kind == 'plan' and self.progress is not None:
+            v.update(self.progress)
         level = MODES[self.mode].level
         if alarm and level != ERROR:
             level = WARN

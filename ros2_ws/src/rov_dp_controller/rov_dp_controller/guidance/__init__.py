@@ -1,0 +1,27 @@
+"""Guidance (pure): the references the DP law tracks in the pilot and mission modes of
+supervisor.DpSupervisor.
+
+- plan.py: go-to and path references (along-path, leg by leg, speed and acceleration limits),
+  with the path progress (leg, along-track, cross-track, time to go);
+- survey.py: survey patterns (lawnmower, transects) -> the waypoints of a path;
+- assisted.py: assisted flying, a body-frame velocity reference per axis from a stick, a
+  released axis captured at its braking stop point;
+- profile.py: the smooth speed profiles they use.
+"""
+
+from rov_dp_controller.guidance.assisted import AssistedReference
+from rov_dp_controller.guidance.plan import HEADINGS, Limits, Plan, goto_plan, path_plan
+from rov_dp_controller.guidance.survey import PATTERNS, Survey, lawnmower, transects
+
+__all__ = [
+    'AssistedReference',
+    'HEADINGS',
+    'Limits',
+    'PATTERNS',
+    'Plan',
+    'Survey',
+    'goto_plan',
+    'lawnmower',
+    'path_plan',
+    'transects',
+]
