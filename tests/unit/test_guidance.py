@@ -40,8 +40,9 @@ def test_rest_to_rest_limits_and_end(length):
     # the velocity is the derivative of the distance
     np.testing.assert_allclose(np.gradient(s, ts)[1:-1], v[1:-1], atol=2e-4)
     if length == 10.0:
-        assert p.v_peak == 0.3 and p.duration == pytest.approx(2 * math.pi * 0.3 / 0.2 + (
-            10.0 - 2 * math.pi * 0.09 / 0.4) / 0.3)  # fmt: skip
+        assert p.v_peak == 0.3 and p.duration == pytest.approx(
+            2 * math.pi * 0.3 / 0.2 + (10.0 - 2 * math.pi * 0.09 / 0.4) / 0.3
+        )
     elif length == 0.5:  # too short for 0.3 m/s: peaks below
         assert p.v_peak == pytest.approx(math.sqrt(2 * 0.1 * 0.5 / math.pi)) and p.v_peak < 0.3
 

@@ -15,7 +15,11 @@ def test_packaged_site_is_the_console_cage():
     c, con = site.cage, ConsoleCage()
     assert site.path == DEFAULT_SITE_FILE
     assert (c.centre_n, c.centre_e, c.radius_m, c.depth_m) == (
-        con.center_n, con.center_e, con.radius_m, con.depth_m)  # fmt: skip
+        con.center_n,
+        con.center_e,
+        con.radius_m,
+        con.depth_m,
+    )
     assert c.margin_m == 2.0 and c.inner_radius_m == 23.0 and c.max_depth_m == 18.0
 
 

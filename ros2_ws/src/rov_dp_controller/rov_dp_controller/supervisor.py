@@ -936,8 +936,16 @@ class DpSupervisor:
         self._log('info', text)
         return True, text, out
 
-    def follow_path(self, now_ns: int, waypoints, speed, heading='path', heading_value=None,
-                    limits=None, kind='path'):  # fmt: skip
+    def follow_path(
+        self,
+        now_ns: int,
+        waypoints,
+        speed,
+        heading='path',
+        heading_value=None,
+        limits=None,
+        kind='path',
+    ):
         """Waypoints (N x 3 [N, E, D]) leg by leg at ``speed`` from the current reference
         (guidance.path_plan: heading 'path', 'fixed' (heading_value rad) or 'point'
         (heading_value (N, E))), then dp on the last one. Refused if a waypoint lies outside
@@ -982,9 +990,14 @@ class DpSupervisor:
                 out = self._begin()
                 return self._refuse('survey', f'{survey}: {e}', out)
         return self.follow_path(
-            now_ns, survey.waypoints, survey.speed, survey.heading, survey.heading_value,
-            limits, kind='survey',
-        )  # fmt: skip
+            now_ns,
+            survey.waypoints,
+            survey.speed,
+            survey.heading,
+            survey.heading_value,
+            limits,
+            kind='survey',
+        )
 
     def _start_plan(self, mode, plan, from_law):
         from_off = not self.enabled
