@@ -870,11 +870,12 @@ class DpSupervisor:
         if heading_hold is not None:
             self.holds['heading'] = bool(heading_hold)
         hold_text = ', '.join(k + ' hold' for k, v in self.holds.items() if v) or 'no holds'
+        pilot = MODES[mode].kind == 'pilot'
         if mode == self.mode:
-            if holds != self.holds:
+            if holds != self.holds and pilot:
                 self._log('info', f'mode {mode}: {hold_text}')
                 self._publish_state(force=True)
-            return True, f'mode {mode} ({hold_text})', out
+            return True, f'mode {mode}' + (f' ({hold_text})' if pilot else ''), out
         if not self.enabled:
             if mode == 'dp':
                 self._engage(latch=True)
@@ -892,7 +893,7 @@ class DpSupervisor:
                 ref = (eta_d, v, a) if from_law else None
                 self.assist.reset(eta, nu, ref=ref, free=self._free_axes(mode))
             self._set_mode(mode)
-        text = f'mode {mode}' + (f' ({hold_text})' if MODES[mode].kind == 'pilot' else '')
+        text = f'mode {mode}' + (f' ({hold_text})' if pilot else '')
         if mode == 'dp':
             text += f', holding {fmt_setpoint(self.eta_r)}'
         self._log('info', text)
