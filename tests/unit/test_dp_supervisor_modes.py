@@ -333,25 +333,28 @@ def test_geofence_refuses_paths_and_fades_sticks():
     assert abs(lp.tau[0]) < 1.0
 
 
-def test_stale_odometry_in_a_plan_holds_the_last_reference():
+def test_stale_odometry_in_a_plan_ends_it_at_the_stop_point():
     lp = _engaged()
     assert lp.call('goto', [5.0, 0.0, 5.0, 0.0])[0]
     lp.run(10.0)
     ev = lp.sup.tick(lp.now() + round(0.6 * NS))
     assert lp.sup.mode == 'stale' and _logs(ev, 'warn')
-    ref_n = lp.sup.ref_model.eta_d[0]
     lp.t += 0.6
     lp.step()
+    eta, nu = lp.log[-1][1], lp.log[-1][2]  # the odometry it came back with
+    assert nu[0] > 0.1
     assert lp.sup.mode == 'dp' and lp.sup.plan is None
-    assert 'odometry is back: goto ended, DP holds the last reference' in _logs(lp.events)
-    assert lp.sup.eta_r[0] == pytest.approx(lp.sup.ref_model.eta_d[0]) or ref_n is not None
+    assert 'odometry is back: goto ended, DP holds the stop point' in _logs(lp.events)
+    assert lp.sup.eta_r[0] == pytest.approx(eta[0] + 2.0 * nu[0])  # braked as dp/hold
+    assert lp.sup.ref_model.braking
     # a pilot mode resumes itself
     assert lp.call('set_mode', 'assisted')[0]
     lp.run(1.0)
     lp.sup.tick(lp.now() + round(0.6 * NS))
+    assert lp.sup.mode == 'stale'
     lp.t += 0.6
     lp.step()
-    assert lp.sup.mode == 'assisted'
+    assert lp.sup.mode == 'assisted' and 'odometry is back: assisted resumes' in _logs(lp.events)
 
 
 def test_stick_timeout_releases_the_axes():

@@ -50,7 +50,7 @@ A new mode is a new entry and its handler.
 - plan modes (guidance.plan): ``goto``, ``path`` and ``survey`` follow their plan and, at its
   end, hand over to ``dp`` at rest on the goal;
 - ``stale``: engaged without fresh odometry, no wrench; back to the mode it left (a plan mode:
-  to ``dp`` on the last reference).
+  ``dp`` braked from the vehicle's state, as dp/hold).
 
 Every switch is bumpless: the new reference starts at the reference the law tracked (or at the
 vehicle when none was tracked: off, manual), braked if it moves. ``dp/hold`` brakes from the
@@ -564,14 +564,13 @@ class DpSupervisor:
             self.assist.reset(eta, nu, free=self._free_axes(mode))
             self._set_mode(mode)
         else:
-            if mode != 'dp':
-                self._log('info', f'odometry is back: {mode} ended, DP holds the last reference')
-                self.eta_r = self._clamp_ws(self.cage.clamp(self.ref_model.eta_d))
-                self._mirror_setpoint(self.eta_r)
+            if mode != 'dp':  # the plan's clock ran on: hold where the vehicle stops
+                self._log('info', f'odometry is back: {mode} ended, DP holds the stop point')
+                self._latch_stop(eta, J(float(eta[3])) @ nu, 'odometry back')
                 self.plan = None
             else:
                 self._log('info', 'odometry is back: DP resumes')
-            self.ref_model.reset(self.ref_model.eta_d)  # re-latch: no jump
+                self.ref_model.reset(self.ref_model.eta_d)  # re-latch: no jump
             self._set_mode('dp')
         getattr(self, '_odom_' + self.mode)(t, eta, nu, P8, stamp_ns)
 
