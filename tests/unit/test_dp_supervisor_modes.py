@@ -170,7 +170,7 @@ def test_hold_while_moving_brakes_to_the_stop_point():
     err = np.hypot(e[:, 0] - stop, e[:, 1])
     out = np.flatnonzero(err > 0.05)
     settle = t[out[-1] + 1] - t[0] if len(out) else 0.0
-    assert overshoot <= 0.10 and settle <= 10.0  # measured: 0.000 m, 5.9 s
+    assert overshoot <= 0.10 and settle <= 10.0  # measured: 0.001 m, 5.1 s
 
 
 def _stick_for(v, axis=0):
@@ -198,7 +198,7 @@ def test_assisted_release_stops_ahead_without_rebound(current, warm_up, rebound_
     _t, eta, _nu, _tau = lp.since(i1)
     stop_distance = eta[-1, 0] - n_rel
     rebound = eta[:, 0].max() - eta[-1, 0]
-    # measured: 0.24 m and 0.002 m (no current), 0.24 m and 0.045 m in 50 N N and E (the law's
+    # measured: 0.24 m and 0.005 m (no current), 0.24 m and 0.044 m in 50 N N and E (the law's
     # overshoot in a current: station and go-to stops show the same)
     assert 0.2 < stop_distance <= 0.5 and rebound <= rebound_max
     _t, eta, _nu, _tau = lp.since(i0)
@@ -292,7 +292,7 @@ def test_survey_lawnmower_cross_track_on_the_plant():
     ct, psi, speed = np.array(rows).T
     assert len(rows) > 4 * 20 / DT  # four 10 m lines
     rms, worst = np.sqrt(np.mean(ct**2)), np.abs(ct).max()
-    assert rms <= 0.10 and worst <= 0.25  # measured: 0.011 m, 0.03 m
+    assert rms <= 0.10 and worst <= 0.25  # measured: 0.016 m, 0.12 m
     assert np.degrees(np.sqrt(np.mean(psi**2))) <= 2.0
     cruise = np.abs(speed - 0.25) < 0.1
     assert np.sqrt(np.mean(((speed[cruise] - 0.25) / 0.25) ** 2)) <= 0.10
@@ -324,7 +324,7 @@ def test_geofence_refuses_paths_and_fades_sticks():
     lp.run(40.0)
     _t, eta, _nu, _tau = lp.since(i0)
     excursion = max(site.cage.excursion(p) for p in eta)
-    assert eta[-1, 0] > 4.5 and excursion <= 0.10  # measured: 0.0 m
+    assert eta[-1, 0] > 4.5 and excursion <= 0.10  # measured: 0.0 m (stops at 4.95 m)
     # manual: the push toward the net fades out; the vehicle coasts to a stop
     assert lp.call('set_mode', 'manual')[0]
     lp.run(30.0)

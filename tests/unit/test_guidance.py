@@ -225,8 +225,8 @@ def test_assisted_release_captures_at_the_vehicle():
     veh = np.array([ref.eta_d[0] - 0.3, 0.0, 5.0, 0.0])
     r = ref.step(DT, (0, 0, 0, 0), veh, np.array([0.2, 0, 0, 0]))
     assert ref.state[0] == 'brake'
-    assert r[0][0] == pytest.approx(veh[0] + 0.2 * DT, abs=1e-3)
-    assert ref.stop_point(0) == pytest.approx(math.pi * 0.04 / (4 * 0.3) - 0.2 * DT, abs=2e-3)
+    assert r[0][0] == pytest.approx(veh[0]) and r[1][0] == pytest.approx(0.2)
+    assert ref.stop_point(0) == pytest.approx(math.pi * 0.04 / (4 * 0.3))
 
 
 def test_assisted_holds_free_axes_and_yaw_turns_the_body_velocity():

@@ -17,7 +17,8 @@ Each axis is in one of four states:
 
 Heave and yaw are NED depth and heading (4-DOF); a surge or sway capture moves the reference
 along that body axis only. An optional fence(position, v_ned) -> v_ned (site.Cage.fade) scales
-the reference velocity near the net.
+the stick's velocity near the net, so that the reference slows within its limits, and the
+reference velocity itself, so that it never crosses the line.
 """
 
 import math
@@ -63,7 +64,6 @@ class AssistedReference:
         self.acc_d = np.zeros(4)
         self.state = [HOLD] * 4
         self._brake = [None] * 4  # (CosineBrake, elapsed)
-        self._v_ned = np.zeros(3)
 
     # ------------------------------------------------------------------ start
     def reset(self, eta, nu, ref=None, free=(False,) * 4):
@@ -84,7 +84,6 @@ class AssistedReference:
                 self.state[i] = FREE
             else:
                 self._start_brake(i)
-        self._v_ned = np.r_[_rot(self.eta_d[3]) @ self.nu_d[:2], self.nu_d[2]]
 
     def _start_brake(self, i):
         self._brake[i] = [CosineBrake(self.nu_d[i], self.limits.brake_accel[i]), 0.0]
@@ -119,32 +118,40 @@ class AssistedReference:
         s = np.clip(np.nan_to_num(np.asarray(stick, dtype=float), nan=0.0), -1.0, 1.0)
         nu_prev = self.nu_d.copy()
         acc = np.zeros(4)
+        captured = list(free)  # axes that are the vehicle's at this step's end
+        on = [(not held[i]) and (not free[i]) and abs(s[i]) > lim.deadband for i in range(4)]
+        target = np.zeros(4)
+        for i in range(4):
+            if on[i]:
+                g = math.copysign((abs(s[i]) - lim.deadband) / (1.0 - lim.deadband), s[i])
+                target[i] = g * lim.velocity[i]
+        if fence is not None:  # slow down toward the net within the acceleration limits
+            R = _rot(self.eta_d[3])
+            v = fence(self.eta_d[:3], np.r_[R @ target[:2], target[2]])
+            target[:3] = np.r_[R.T @ np.asarray(v[:2], dtype=float), v[2]]
         for i in range(4):
             st = self.state[i]
             if free[i]:  # captured after the integration
                 self.state[i] = FREE
                 continue
-            on = (not held[i]) and abs(s[i]) > lim.deadband
-            if on:
+            if on[i]:
                 if st == FREE:
                     self._capture(i, eta, nu)
                 self.state[i] = ACTIVE
-                g = math.copysign((abs(s[i]) - lim.deadband) / (1.0 - lim.deadband), s[i])
-                target = g * lim.velocity[i]
-                a = (target - self.nu_d[i]) / VELOCITY_TIME_CONSTANT_S
+                a = (target[i] - self.nu_d[i]) / VELOCITY_TIME_CONSTANT_S
                 a = min(max(a, -lim.accel[i]), lim.accel[i])
                 if dt > 0.0:  # no overshoot of the target in one step
                     nxt = self.nu_d[i] + a * dt
-                    if (nxt - target) * (self.nu_d[i] - target) < 0.0:
-                        nxt, a = target, (target - self.nu_d[i]) / dt
+                    if (nxt - target[i]) * (self.nu_d[i] - target[i]) < 0.0:
+                        nxt, a = target[i], (target[i] - self.nu_d[i]) / dt
                     self.nu_d[i] = nxt
                 acc[i] = a
                 continue
-            if st in (ACTIVE, FREE):  # released: captured at the vehicle, then braking
+            if st in (ACTIVE, FREE):  # released: at the vehicle now, braking from the next step
                 self._capture(i, eta, nu)
-                nu_prev[i] = self.nu_d[i]
                 self._start_brake(i)
-                st = self.state[i]
+                captured[i] = True
+                continue
             if st == BRAKE:
                 b = self._brake[i]
                 b[1] += dt
@@ -165,13 +172,12 @@ class AssistedReference:
             v_ned = np.asarray(fence(self.eta_d[:3], v_ned), dtype=float)
         self.eta_d[:3] += v_ned * dt
         for i in range(4):
-            if free[i]:
+            if captured[i]:
                 self._capture(i, eta, nu)
         v_now = np.r_[_rot(self.eta_d[3]) @ self.nu_d[:2], self.nu_d[2]]
         if fence is not None and not any(free[:3]):
             v_now = np.asarray(fence(self.eta_d[:3], v_now), dtype=float)
         self.acc_d = acc
-        self._v_ned = v_now
         R = _rot(self.eta_d[3])
         r = self.nu_d[3]
         a_ned = R @ acc[:2] + r * (np.array([[0.0, -1.0], [1.0, 0.0]]) @ R @ self.nu_d[:2])
