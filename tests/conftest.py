@@ -5,23 +5,24 @@ import os
 
 import pytest
 
-# Each test session gets its own DDS domain on loopback so parallel runs never cross-talk. A
-# pytest-xdist worker (./scripts/test) inherits the controller's environment: the workers of one
-# session take consecutive domains in 1-39, where no test's own launch domain lies.
-_worker = os.environ.get('PYTEST_XDIST_WORKER')  # gw0, gw1, ...
-if _worker and os.environ.get('ROV_TEST_DOMAIN_FROM_PID'):
-    _n = int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1'))
-    os.environ['ROS_DOMAIN_ID'] = str(1 + (os.getppid() * _n + int(_worker[2:])) % 39)
-elif 'ROS_DOMAIN_ID' not in os.environ:
-    os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
-    os.environ['ROV_TEST_DOMAIN_FROM_PID'] = '1'
+from rov_bringup import runs
+
+# Each test session gets its own DDS domain on loopback, locked for the session on this host
+# (rov_bringup.runs.DomainLock), so that no other session, script or launcher run shares it. A
+# pytest-xdist worker (./scripts/test) is a session of its own: it inherits the domain its
+# controller claimed, and claims its own.
+_CLAIMED = 'ROV_TEST_SESSION_DOMAIN'  # the domain a session claimed, for its workers to see
+_worker = os.environ.get('PYTEST_XDIST_WORKER')
+if runs.DOMAIN_VAR not in os.environ or (
+    _worker and os.environ.get(_CLAIMED) == os.environ[runs.DOMAIN_VAR]
+):
+    SESSION_DOMAIN = runs.claim_domain()
+    os.environ[_CLAIMED] = os.environ[runs.DOMAIN_VAR]
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
-#: test modules that never run beside each other on two workers: launcher runs whose DDS domains
-#: come from overlapping pid schemes, and benches whose pty reconnect could meet a pty of the other
-#: worker (pty numbers are reused)
+#: test modules that never run beside each other on two workers: the benches whose pty reconnect
+#: could meet a pty of the other worker (pty numbers are reused)
 SHARED_WORKER = {
-    'launch-domains': ('test_launcher.py', 'test_node_loss.py', 'test_sros2_support.py'),
     'pty': (
         'test_bridge_e2e.py',
         'test_bridge_first_dive.py',

@@ -412,13 +412,12 @@ SMOKE = (
 
 #: the longest modules first (their serial times under load, 2026-12-22, in the comments), so
 #: that the two pytest-xdist workers of ./scripts/test end together: xdist hands out modules (and
-#: the groups of tests/conftest.py SHARED_WORKER) in this order, then the other graph modules,
+#: the group of tests/conftest.py SHARED_WORKER) in this order, then the other graph modules,
 #: then the other unit modules
 HEAVY_FIRST = (
-    'test_launcher.py',  # 212 s, with test_node_loss (291 s) and test_sros2_support: one group
-    'test_node_loss.py',
-    'test_sros2_support.py',
+    'test_node_loss.py',  # 291 s
     'test_campaign_kill.py',  # 247 s
+    'test_launcher.py',  # 212 s
     'test_bridge_e2e.py',  # 105 s, the pty group with the next four (131 s) and a unit module
     'test_bridge_first_dive.py',
     'test_recording.py',
