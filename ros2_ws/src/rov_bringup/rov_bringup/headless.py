@@ -14,6 +14,7 @@ import numpy as np
 
 from rov_bringup import mission
 from rov_bringup.operator_core import OperatorCore
+from rov_dp_controller.allocator_core import AllocatorCore
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 from rov_msgs_py import params as pm
@@ -205,11 +206,31 @@ class _Sim:
         return effort, stuck
 
     def truth(self):
-        """(t, eta, nu) of the ground truth as its subscribers decode it."""
-        q = self.plant.quaternion if self.six else None
-        rates = self.plant.nu6[3:5] if self.six else None
-        data = cv.odometry_to_cdr(self.t_ns, self.plant.eta, self.plant.nu, None, q, rates)
-        return cv.odometry_from_cdr(data)
+        """(t, eta, nu, P8, stamp_ns) of the ground truth as its subscribers decode it
+        (convert.odometry_to_cdr / odometry_from_cdr: the heading through the quaternion)."""
+        e, n = self.plant.eta, self.plant.nu
+        q = tuple(map(float, self.plant.quaternion)) if self.six else _yaw_q(float(e[3]))
+        eta = np.array([float(e[0]), float(e[1]), float(e[2]), _q_yaw(*q)])
+        nu = np.array([float(n[0]), float(n[1]), float(n[2]), float(n[3])])
+        t_ns = self.t_ns
+        return cv.ns_to_time(t_ns), eta, nu, _ZERO8, t_ns
+
+
+_ZERO8 = np.zeros((8, 8))
+_yaw_q = cv.yaw_to_quaternion
+_q_yaw = cv.quaternion_to_yaw
+
+
+def _odometry(ns: int, x, P):
+    """odometry/filtered of the filter state (x, P) at ns as the controller decodes it
+    (convert.odometry_to_cdr / odometry_from_cdr: the heading through the quaternion, the
+    pose and twist blocks of P)."""
+    eta = np.array([float(x[0]), float(x[1]), float(x[2]), _q_yaw(*_yaw_q(float(x[3])))])
+    nu = np.array([float(x[4]), float(x[5]), float(x[6]), float(x[7])])
+    P8 = np.zeros((8, 8))
+    P8[:4, :4] = P[:4, :4]
+    P8[4:, 4:] = P[4:8, 4:8]
+    return cv.ns_to_time(ns), eta, nu, P8, ns
 
 
 def _measurement_values(m, rho, p_atm):
@@ -347,7 +368,7 @@ class _Ekf:
         if not self.ekf.initialized:
             return None
         x, P = self.ekf.predict_to(ns * 1e-9)
-        return cv.odometry_from_cdr(cv.odometry_to_cdr(ns, x[:4], x[4:], P))
+        return _odometry(ns, x, P)
 
 
 def _wire_state(mode: str, v: dict) -> dict:
@@ -581,100 +602,6 @@ class _Controller:
             self._state(force=True)
 
 
-class _Allocator:
-    """AllocatorNode's data path: the DP gate, the pipeline, the idle / watchdog ack."""
-
-    def __init__(self, p):
-        from rov_dp_controller.allocation import (
-            AllocationPipeline,
-            make_allocator,
-            make_thrust_curve,
-        )
-        from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
-
-        self.p = p
-        path = p['vehicle_file'] or DEFAULT_VEHICLE_FILE
-        v = load_vehicle(path)
-        curve = make_thrust_curve(p['thrust_curve'], v, path)
-        alloc = make_allocator(
-            p['allocator'],
-            v.B,
-            v.f_min,
-            v.f_max,
-            priority=p['dof_priority'],
-            weights=p['dof_weights'],
-            curve=curve,
-        )
-        lag = v.six_dof.thruster_time_constant_s if p['thruster_lag_model'] else 0.0
-        self.pipe = AllocationPipeline(
-            alloc,
-            p['slew_rate'],
-            p['max_wrench'],
-            lag_time_constant_s=lag,
-            degraded_priority=p['degraded_dof_priority'],
-        )
-        self.pipe.thrusters_enabled = bool(p['thrusters_enabled_at_start'])
-        self.dp_enabled = False
-        self.last_wrench_rx_ns = None
-        self.last_wrench_stamp_ns = None
-        self.active = False
-        self._last_u = None
-        self._last_out_ns = None
-        self._prev_tick_ns = None
-        self.watchdog_ns = p['watchdog_timeout_s']
-
-    def _publish(self, stamp_ns, u):
-        u = np.asarray(u, dtype=float)
-        self._last_u, self._last_out_ns = u, stamp_ns
-        tau = self.pipe.achieved(u, cv.ns_to_time(stamp_ns))
-        return stamp_ns, u, tau
-
-    def _zero(self, stamp_ns):
-        u, _ = self.pipe.zero()
-        return self._publish(stamp_ns, u)
-
-    def set_health(self, effort, stuck):
-        self.pipe.set_health(effort, stuck)
-
-    def on_enabled(self, on: bool, now_ns):
-        self.dp_enabled = on
-        if not on:
-            self.active = False
-            return self._zero(now_ns)
-        return None
-
-    def on_wrench(self, stamp_ns, tau, now_ns):
-        self.last_wrench_rx_ns = now_ns
-        self.last_wrench_stamp_ns = stamp_ns
-        if not self.dp_enabled:
-            return self._zero(stamp_ns)
-        u, _, reason = self.pipe.step(cv.ns_to_time(stamp_ns), tau)
-        if reason is not None:
-            return self._zero(stamp_ns)
-        self.active = True
-        return self._publish(stamp_ns, u)
-
-    def on_timer(self, now_ns):
-        prev, self._prev_tick_ns = self._prev_tick_ns, now_ns
-        fresh = (
-            self.last_wrench_rx_ns is not None
-            and (now_ns - self.last_wrench_rx_ns) * 1e-9 <= self.watchdog_ns
-        )
-        paused = (
-            prev is not None
-            and self.last_wrench_stamp_ns is not None
-            and self.last_wrench_stamp_ns < prev
-        )
-        if self.dp_enabled and fresh:
-            if paused and self._last_u is not None and now_ns > self._last_out_ns:
-                return self._publish(now_ns, self._last_u)
-            return None
-        if fresh and not paused:
-            return None
-        self.active = False
-        return self._zero(now_ns)
-
-
 # ------------------------------------------------------------------------------------------
 # the lockstep
 # ------------------------------------------------------------------------------------------
@@ -700,7 +627,7 @@ class Twin:
         self.sim = _Sim(values[c.NODE_SIM])
         self.ekf = _Ekf(values[c.NODE_EKF])
         self.ctl = _Controller(values[c.NODE_CONTROLLER])
-        self.alloc = _Allocator(values[c.NODE_ALLOCATOR])
+        self.alloc = AllocatorCore(values[c.NODE_ALLOCATOR])
         self.op = OperatorCore(
             scenario,
             duration_s=duration_s,
@@ -725,16 +652,22 @@ class Twin:
 
     # -------------------------------------------------------------- message delivery
     def _deliver_ctl(self, cmds):
-        """The controller's queued dp/state (+ dp/estimates) to the operator and dp/enabled to
-        the allocator (its zero command appended to ``cmds``), in publish order."""
+        """The controller's queued dp/state + dp/estimates to the operator and dp/enabled to
+        the allocator (its zero command appended to ``cmds``). dp/state and dp/estimates are
+        latched, depth 1: of the states published before the operator's callback runs it
+        takes only the newest (in the graph: those of one callback, and those of the truth's
+        controller step and the operator's action of the same frame)."""
+        last = None
         for item in self.ctl.out:
             if item[0] == 'state':
-                self.op.on_state(item[1])
-                self.op.on_estimates(item[2])
+                last = item
             else:
-                cmd = self.alloc.on_enabled(item[1], self.clock_ns)
+                cmd = self.alloc.on_dp_enabled(item[1], self.clock_ns)
                 if cmd is not None:
                     cmds.append(cmd)
+        if last is not None:
+            self.op.on_state(last[1])
+            self.op.on_estimates(last[2])
         self.ctl.out.clear()
 
     def _commands(self, cmds):
@@ -754,12 +687,19 @@ class Twin:
                 self._diagnostics()
 
     def _diagnostics(self):
+        cmds = []
+        self._deliver_ctl(cmds)  # what the controller published before: taken before this
         kv = self.ekf.diagnostics()
         self.op.on_ekf_diagnostics(kv)
         self.ctl.on_diagnostics(kv)
-        cmds = []
         self._deliver_ctl(cmds)
         self._commands(cmds)
+
+    def _wrench(self, wrench, now_ns):
+        """dp/wrench (stamp_ns, tau) to the allocator -> its Output."""
+        stamp_ns, tau = wrench
+        tau = np.array([float(tau[0]), float(tau[1]), float(tau[2]), float(tau[3])])
+        return self.alloc.on_wrench(now_ns, stamp_ns, cv.ns_to_time(stamp_ns), tau)
 
     def _run_actions(self):
         for t, ev in self._actions:
@@ -777,7 +717,7 @@ class Twin:
     # -------------------------------------------------------------- one frame
     def start_up(self):
         self.ctl._state(force=True)
-        cmds = [self.alloc.on_enabled(False, 0)]
+        cmds = [self.alloc.on_dp_enabled(False, 0)]
         self._deliver_ctl([])
         self._commands(cmds)
 
@@ -801,14 +741,15 @@ class Twin:
             odom = sim.truth()
             wrench = ctl.on_odom(odom[0], odom[1], odom[2], odom[3], odom[4], self.clock_ns)
         h = sim.health()
-        if h is not None:
-            alloc.set_health(*h)
+        if h is not None:  # thrusters/health (latched): the allocator, then the controller
+            _t, effort, stuck = cv.thruster_health_from_msg(cv.thruster_health_to_msg(t, *h))
+            alloc.on_health(effort, stuck)
         self._sensors(sim.sensors_due(frame=True))
         self.clock_ns = t_ns
         self._run_actions()
         cmds = []
         if wrench is not None:
-            cmds.append(alloc.on_wrench(wrench[0], np.array(wrench[1], dtype=float), t_ns))
+            cmds.append(self._wrench(wrench, t_ns))
         self._deliver_ctl(cmds)
         self._commands(cmds)
         if first:
@@ -829,7 +770,7 @@ class Twin:
                     op.on_filtered_covariance(odom[3][0, 0], odom[3][1, 1])
                 cmds = []
                 if wrench is not None:
-                    cmds.append(alloc.on_wrench(wrench[0], np.array(wrench[1], dtype=float), t_ns))
+                    cmds.append(self._wrench(wrench, t_ns))
                 self._deliver_ctl(cmds)
                 self._commands(cmds)
         return True

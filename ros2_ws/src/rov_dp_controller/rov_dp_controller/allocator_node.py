@@ -15,7 +15,8 @@ the last wrench as fresh but no wrench came for the previous clock tick (the con
 odometry after an ``ekf/reset``), the same timer republishes the last command stamped now() (on sim
 time only): every frame gets its ack and the lockstep does not stall (it used to wait
 ``lockstep_timeout_s`` of wall time per frame until the watchdog fired); the sim held that command
-until its ``command_timeout_s`` anyway. The equations are in allocation.AllocationPipeline.
+until its ``command_timeout_s`` anyway. The equations are in allocation.AllocationPipeline, the
+decisions in allocator_core.AllocatorCore.
 
 Thruster gate: service `thrusters/enable` (std_srvs/SetBool); while disabled every command is zero
 (wrenches are still acked, with zeros) and the slew state is reset; the state is published latched
@@ -38,11 +39,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
-from rov_dp_controller.allocation import (
-    AllocationPipeline,
-    make_allocator,
-    make_thrust_curve,
-)
+from rov_dp_controller.allocator_core import HOLD_LOG_FRAMES, AllocatorCore  # noqa: F401
 from rov_dp_controller.allocator_params import allocator_specs
 from rov_dp_controller.health import allocator_health
 from rov_msgs_py import contract as c
@@ -55,12 +52,6 @@ from rov_msgs_py.node_utils import (
     StampLog,
     spin_node,
 )
-from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
-
-#: a pause of the wrench input is logged from this many held frames on: a single held frame is
-#: a wrench that crossed the frame boundary on its way between processes (--multiprocess), a
-#: real pause (ekf/reset: the controller waits for odometry) lasts many (``holds`` counts all)
-HOLD_LOG_FRAMES = 3
 
 
 def param_schema():
@@ -72,51 +63,18 @@ class AllocatorNode(LeanNode):
     def __init__(self, **kwargs):
         super().__init__(c.NODE_ALLOCATOR, **kwargs)
         self.params = ParamSet(self, allocator_specs(), on_change=self._on_param)
-        path = self.params['vehicle_file'] or DEFAULT_VEHICLE_FILE
-        self.vehicle = load_vehicle(path)
-        curve = make_thrust_curve(self.params['thrust_curve'], self.vehicle, path)
-        self.alloc = make_allocator(
-            self.params['allocator'],
-            self.vehicle.B,
-            self.vehicle.f_min,
-            self.vehicle.f_max,
-            priority=self.params['dof_priority'],
-            weights=self.params['dof_weights'],
-            curve=curve,
-        )
-        lag = 0.0
-        if self.params['thruster_lag_model']:
-            if self.vehicle.six_dof is None:  # a value that cannot be used: no start
-                raise ParamConfigError(
-                    self.get_fully_qualified_name(),
-                    'thruster_lag_model',
-                    True,
-                    f'the vehicle file {path} has no six_dof section (no thruster lag to model)',
-                )
-            lag = self.vehicle.six_dof.thruster_time_constant_s
-        self.pipe = AllocationPipeline(
-            self.alloc,
-            self.params['slew_rate'],
-            self.params['max_wrench'],
-            lag_time_constant_s=lag,
-            degraded_priority=self.params['degraded_dof_priority'],
-        )
-        self.pipe.thrusters_enabled = bool(self.params['thrusters_enabled_at_start'])
-        self.dp_enabled = False
-        self.last_wrench_rx_ns = None
-        self.active = False  # True while wrenches drive the thrusters
-        self._bad_logged = False
-        self.last_wrench_stamp_ns = None  # header stamp of the last wrench
-        self._last_u = None  # the last command published
-        self._last_out_ns = None  # and its stamp
-        self._prev_tick_ns = None  # node time of the previous watchdog tick
-        self.holds = 0  # commands republished while the wrench input paused
-        self.stamp_log = StampLog('allocator_command')
-        self._holding = 0  # frames held in the current pause
+        values = {s.name: self.params[s.name] for s in self.params.specs}
         # the hold exists for the sim's lockstep ack only: on system time (a real vehicle
         # through the bridge) a paused wrench input is never repeated to the thrusters
-        self._hold_acks = bool(self.get_parameter('use_sim_time').value)
-
+        hold_acks = bool(self.get_parameter('use_sim_time').value)
+        try:
+            self.core = AllocatorCore(values, hold_acks=hold_acks, log=self._log)
+        except ValueError as e:  # a value that cannot be used: no start
+            raise ParamConfigError(
+                self.get_fully_qualified_name(), 'thruster_lag_model', True, str(e)
+            ) from None
+        self.vehicle, self.alloc, self.pipe = self.core.vehicle, self.core.alloc, self.core.pipe
+        self.stamp_log = StampLog('allocator_command')
         self._fqn = self.get_fully_qualified_name()  # names the sender (the sim / bridge check it)
         self.pub_cmd = self.create_publisher(JointState, c.TOPIC_THRUSTER_CMD, c.QOS_COMMAND)
         self.pub_ach = self.create_publisher(WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, c.QOS_COMMAND)
@@ -124,8 +82,6 @@ class AllocatorNode(LeanNode):
             WrenchStamped, c.TOPIC_WRENCH, self._on_wrench, c.QOS_COMMAND, raw=True
         )
         self.create_subscription(Bool, c.TOPIC_DP_ENABLED, self._on_enabled, c.QOS_LATCHED)
-        self.health = 'healthy'
-        self.rejected_health = 0
         self.create_subscription(
             JointState, c.TOPIC_THRUSTER_HEALTH, self._on_health, c.QOS_LATCHED
         )
@@ -137,173 +93,91 @@ class AllocatorNode(LeanNode):
         HealthPublisher(self, self._node_health)  # /diagnostics, 1 Hz
         self.pub_gate.publish(Bool(data=self.pipe.thrusters_enabled))
         self.get_logger().info(
-            f'allocator ready: {self.vehicle.name} ({path}), '
+            f'allocator ready: {self.vehicle.name} ({self.core.vehicle_path}), '
             f'{self.alloc.n} thrusters, {self.params["allocator"]}, '
             f'thrusters {"enabled" if self.pipe.thrusters_enabled else "DISABLED"}'
         )
 
+    def _log(self, level: str, text: str):
+        getattr(self.get_logger(), level)(text)
+
+    # the core's state, as the tests and the health read it
+    dp_enabled = property(lambda self: self.core.dp_enabled)
+    active = property(lambda self: self.core.active)
+    holds = property(lambda self: self.core.holds)
+    health = property(lambda self: self.core.health)
+    rejected_health = property(lambda self: self.core.rejected_health)
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
     def _on_param(self, name, value):
-        if name == 'slew_rate':
-            self.pipe.slew.rate = float(value)
-        elif name == 'max_wrench':
-            self.pipe.max_wrench = np.asarray(value, dtype=float)
+        self.core.set_param(name, value)
 
     def _on_gate(self, req, res):
         on = bool(req.data)
-        if on != self.pipe.thrusters_enabled:
-            self.get_logger().warn(
-                f'thrusters {"enabled" if on else "DISABLED: zero thrust"} (thrusters/enable)'
-            )
-        self.pipe.thrusters_enabled = on
-        if not on:
-            self._publish_zero(self.get_clock().now().nanoseconds)
+        self._publish(self.core.set_thrusters_enabled(on, self._now_ns()))
         self.pub_gate.publish(Bool(data=on))
         res.success = True
         res.message = 'thrusters enabled' if on else 'thrusters disabled: zero thrust'
         return res
 
-    # ------------------------------------------------------------------ outputs
-    def _publish(self, stamp_ns: int, u):
-        """The command and its achieved wrench, stamped stamp_ns, in their wire form
-        (rov_msgs_py.cdr: no message objects per frame)."""
-        u = np.asarray(u, dtype=float)
-        self._last_u, self._last_out_ns = u, stamp_ns
-        tau = self.pipe.achieved(u, cv.ns_to_time(stamp_ns))
-        self.pub_cmd.publish(cv.thruster_command_to_cdr(stamp_ns, u, self._fqn))
-        self.stamp_log.mark(stamp_ns)  # latency probe (scripts/bench_graph.py)
-        self.pub_ach.publish(cv.wrench_to_cdr(stamp_ns, tau))
-
-    def _publish_zero(self, stamp_ns: int):
-        u, _ = self.pipe.zero()
-        self._publish(stamp_ns, u)
+    def _publish(self, out):
+        """A core Output as thrusters/command and thrusters/achieved_wrench, in their wire
+        form (rov_msgs_py.cdr: no message objects per frame)."""
+        if out is None:
+            return
+        self.pub_cmd.publish(cv.thruster_command_to_cdr(out.stamp_ns, out.u, self._fqn))
+        self.stamp_log.mark(out.stamp_ns)  # latency probe (scripts/bench_graph.py)
+        self.pub_ach.publish(cv.wrench_to_cdr(out.stamp_ns, out.tau))
 
     # ------------------------------------------------------------------ inputs
     def _on_enabled(self, msg):
-        was = self.dp_enabled
-        self.dp_enabled = bool(msg.data)
-        if not self.dp_enabled:
-            if was:
-                self.get_logger().info('DP disabled: zero thrust, slew reset')
-            self.active = False
-            self._publish_zero(self.get_clock().now().nanoseconds)
+        self._publish(self.core.on_dp_enabled(bool(msg.data), self._now_ns()))
 
     def _on_health(self, msg):
         try:
             _t, effort, stuck = cv.thruster_health_from_msg(msg)
-            desc = self.pipe.set_health(effort, stuck)
-        except (cv.MessageError, ValueError) as e:
-            self.rejected_health += 1
-            self.get_logger().error(f'rejected thruster health ({e}); keeping: {self.health}')
+        except cv.MessageError as e:
+            self.core.on_health_error(e)
             return
-        if desc != self.health:
-            log = self.get_logger().info if desc == 'healthy' else self.get_logger().warn
-            log(f'thruster health: {desc}; allocating over the thrusters left')
-        self.health = desc
+        self.core.on_health(effort, stuck)
 
     def _on_wrench(self, data):
         # serialized (raw subscription: rov_msgs_py.cdr, the per-frame hot path)
-        now_ns = self.get_clock().now().nanoseconds
+        now_ns = self._now_ns()
         try:
             stamp = cv.header_from_cdr(data)[0]
         except cv.MessageError:  # not even a header: no stamp to ack, zero stamped now
             stamp = now_ns
-        self.last_wrench_rx_ns = now_ns
-        self.last_wrench_stamp_ns = stamp
-        if self._holding >= HOLD_LOG_FRAMES:
-            self.get_logger().info(f'wrench input back after {self._holding} frames held')
-        self._holding = 0
-        if not self.dp_enabled:
-            self._publish_zero(stamp)  # ack, but no thrust while DP is off
-            return
         try:
             t, tau, _ = cv.wrench_from_cdr(data)
         except cv.MessageError as e:
-            t, tau, reason = None, None, str(e)
+            out = self.core.on_wrench(now_ns, stamp, error=e)
         else:
-            u, _, reason = self.pipe.step(t, tau)
-        if reason is not None and self.pipe.thrusters_enabled:
-            if not self._bad_logged:
-                self.get_logger().error(f'bad wrench -> zero thrust: {reason}')
-                self._bad_logged = True
-            self._publish_zero(stamp)
-            return
-        if reason is not None:  # gate closed: zero ack, no thrust
-            self._publish_zero(stamp)
-            return
-        self._bad_logged = False
-        if not self.active:
-            self.get_logger().info('wrench commands active')
-            self.active = True
-        self._publish(stamp, u)
+            out = self.core.on_wrench(now_ns, stamp, t, tau)
+        self._publish(out)
 
     def _on_timer(self):
-        now = self.get_clock().now()
-        prev, self._prev_tick_ns = self._prev_tick_ns, now.nanoseconds
-        fresh = (
-            self.last_wrench_rx_ns is not None
-            and (now.nanoseconds - self.last_wrench_rx_ns) * 1e-9
-            <= self.params['watchdog_timeout_s']
-        )
-        if self.dp_enabled and fresh:
-            if self._wrench_late(prev, now.nanoseconds):
-                self._hold(now)
-            return
-        if fresh and self._hold_acks and not self._input_paused(prev):
-            return  # DP off on sim time: the controller's zero wrench acks this frame
-        if self.active:
-            self.get_logger().warn('no wrench for watchdog_timeout_s: zero thrust')
-            self.active = False
-        self._publish_zero(now.nanoseconds)
-
-    def _wrench_late(self, prev_tick_ns, now_ns) -> bool:
-        """No wrench stamped at or after the previous tick: the input paused. (In a normal
-        frame the wrench of the previous frame, stamped at the previous tick, is already here,
-        so a tick that runs before this frame's wrench does not pre-empt it.)"""
-        return (
-            self._hold_acks
-            and self._input_paused(prev_tick_ns)
-            and self._last_u is not None
-            and now_ns > self._last_out_ns
-        )
-
-    def _input_paused(self, prev_tick_ns) -> bool:
-        """No wrench stamped at or after the previous tick."""
-        return (
-            prev_tick_ns is not None
-            and self.last_wrench_stamp_ns is not None
-            and self.last_wrench_stamp_ns < prev_tick_ns
-        )
-
-    def _hold(self, now):
-        """Republish the last command stamped now (the lockstep ack) until a wrench comes or
-        the watchdog zeroes the thrust."""
-        self._holding += 1
-        if self._holding == HOLD_LOG_FRAMES:
-            self.get_logger().info(
-                f'wrench input paused for {self._holding} frames: holding the last command '
-                'until a wrench comes or watchdog_timeout_s'
-            )
-        self.holds += 1
-        self._publish(now.nanoseconds, self._last_u)
+        self._publish(self.core.on_timer(self._now_ns()))
 
     def _node_health(self):
-        now = self.get_clock().now().nanoseconds
-        age = None if self.last_wrench_rx_ns is None else (now - self.last_wrench_rx_ns) * 1e-9
-        u = self._last_u
+        core = self.core
+        u = core.last_u
         return allocator_health(
-            self.pipe.thrusters_enabled,
-            self.dp_enabled,
-            self.active,
-            age,
+            core.thrusters_enabled,
+            core.dp_enabled,
+            core.active,
+            core.wrench_age_s(self._now_ns()),
             self.params['watchdog_timeout_s'],
-            self.holds,
-            self.health,
+            core.holds,
+            core.health,
             0.0 if u is None else float(np.max(np.abs(u))),
         )
 
     def on_shutdown(self):
         """Last words on the thrust path: zero to every thruster."""
-        self._publish_zero(self.get_clock().now().nanoseconds)
+        self._publish(self.core.zero(self._now_ns()))
         self.stamp_log.flush()
         self.get_logger().info('shutdown: zero thrust commanded')
 
