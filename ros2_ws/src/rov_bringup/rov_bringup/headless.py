@@ -9,6 +9,7 @@ import math
 import os
 import sys
 import time
+from typing import Optional
 
 import numpy as np
 
@@ -782,16 +783,43 @@ class Twin:
             first = False
 
 
-def run(cfg) -> dict:
-    """A run of the launcher's options ``cfg`` (its argparse names) without ROS -> the report
-    (written to cfg.report, the trace to cfg.trace, as the launcher does)."""
+#: launcher options that only the graph has (what only the graph can show)
+GRAPH_ONLY = (
+    ('multiprocess', '--multiprocess'),
+    ('kill', '--kill'),
+    ('record', '--record'),
+    ('foxglove', '--foxglove'),
+    ('console', '--console'),
+)
+
+
+def problem(cfg) -> Optional[str]:
+    """Why the launcher options ``cfg`` cannot run headless, else None."""
+    for attr, opt in GRAPH_ONLY:
+        if getattr(cfg, attr, None):
+            return f'{opt} needs the graph (--engine graph)'
+    if getattr(cfg, 'vehicle', 'sim') != 'sim':
+        return '--engine headless runs the simulated suite (not --vehicle bridge)'
+    scenario = mission.get_scenario(cfg.scenario)
+    if mission.run_duration(scenario, cfg.duration) <= 0:
+        return (
+            f'--engine headless needs a length: --duration S ({scenario.name} runs until stopped)'
+        )
+    return None
+
+
+def simulate(cfg) -> dict:
+    """A run of the launcher's options ``cfg`` (its argparse / LaunchConfig names) without ROS
+    -> the report, also written to cfg.report (and the trace to cfg.trace) as the launcher
+    writes them."""
     from rov_bringup import suite
 
     wall0 = time.monotonic()
+    reason = problem(cfg)
+    if reason:
+        raise ValueError(reason)
     scenario = mission.get_scenario(cfg.scenario)
     duration = mission.run_duration(scenario, cfg.duration)
-    if duration <= 0:
-        raise ValueError('a headless run needs a duration (--duration S or a scenario length)')
     per_node = suite.run_overrides(
         scenario,
         noise=cfg.noise,
@@ -805,10 +833,14 @@ def run(cfg) -> dict:
     values = resolve(per_node, [os.path.abspath(p) for p in cfg.params], cfg.namespace)
     twin = Twin(scenario, values, duration, print_status=not cfg.quiet)
     twin.op._wall_start = wall0
-    if cfg.trace:
+    if cfg.trace:  # written as the run goes
         twin.op.open_trace(cfg.trace)
         twin.tracing = True
-    twin.run()
+    try:
+        twin.run()
+    finally:
+        if cfg.trace:
+            twin.op.write_trace(cfg.trace)
     op = twin.op
     ctl = op.dp_state.get('controller') or cfg.controller or 'unknown'
     rep = op.report(
@@ -826,9 +858,61 @@ def run(cfg) -> dict:
     if cfg.report:
         with open(cfg.report, 'w') as f:
             json.dump(rep, f, indent=2)
-    if cfg.trace:
-        op.write_trace(cfg.trace)
     return rep
+
+
+def run(cfg) -> int:
+    """The launcher's ``--engine headless``: :func:`simulate` -> the exit code (0; 2: options
+    the twin cannot run, said in one line on stderr)."""
+    reason = problem(cfg)
+    if reason:
+        print(f'[launch] {reason}', file=sys.stderr, flush=True)
+        return 2
+    rep = simulate(cfg)
+    if cfg.report:
+        print(
+            f'[launch] report written to {cfg.report}: ne_mean_m={rep["ne_mean_m"]} '
+            f'heading_rms_deg={rep["heading_rms_deg"]} sim {rep["sim_time_s"]:.1f} s in '
+            f'{rep["wall_time_s"]:.1f} s wall (headless)',
+            flush=True,
+        )
+    return 0
+
+
+#: report fields measured on the wall clock: they differ between any two runs
+WALL_FIELDS = ('wall_time_s', 'startup_wall_s')
+
+
+def _flat(x, prefix=''):
+    if isinstance(x, dict):
+        for k, v in x.items():
+            yield from _flat(v, f'{prefix}.{k}' if prefix else k)
+    elif isinstance(x, list):
+        for i, v in enumerate(x):
+            yield from _flat(v, f'{prefix}[{i}]')
+    else:
+        yield prefix, x
+
+
+def differences(a: dict, b: dict, rtol: float = 1e-9, skip=WALL_FIELDS) -> list:
+    """[(field, value a, value b)] of two reports: numbers further apart than ``rtol``
+    (relative), anything else unequal; the ``skip`` fields (wall clock) are left out."""
+    fa, fb = dict(_flat(a)), dict(_flat(b))
+    out = []
+    for k in sorted(set(fa) | set(fb)):
+        if k.split('.')[0].split('[')[0] in skip:
+            continue
+        va, vb = fa.get(k, '<missing>'), fb.get(k, '<missing>')
+        num = (int, float)
+        if isinstance(va, num) and isinstance(vb, num) and not isinstance(va, bool):
+            if va == vb or (math.isnan(va) and math.isnan(vb)):
+                continue
+            if abs(va - vb) <= rtol * max(abs(va), abs(vb)):
+                continue
+        elif va == vb:
+            continue
+        out.append((k, va, vb))
+    return out
 
 
 def main(argv=None) -> int:
@@ -850,7 +934,7 @@ def main(argv=None) -> int:
     ap.add_argument('--quiet', action='store_true')
     ap.add_argument('--namespace', default=c.DEFAULT_NAMESPACE)
     a = ap.parse_args(argv)
-    rep = run(a)
+    rep = simulate(a)
     print(
         f'[headless] ne_mean_m={rep["ne_mean_m"]} sim {rep["sim_time_s"]:.1f} s in '
         f'{rep["wall_time_s"]:.2f} s wall',
