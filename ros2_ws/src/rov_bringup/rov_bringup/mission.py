@@ -119,7 +119,7 @@ def _config_path(name: str) -> str:
     if os.path.exists(src):
         return src
     try:  # colcon install: share/rov_dp_controller/config
-        from rov_msgs_py.node_utils import find_config
+        from rov_msgs_py.paths import find_config
 
         return find_config('rov_dp_controller', name)
     except Exception:  # noqa: BLE001 - fall back to the source path

@@ -18,6 +18,7 @@ import numpy as np
 
 from rov_bringup import mission
 from rov_msgs_py import contract as c
+from rov_msgs_py.params import Param
 
 #: trace rows (10 Hz) and status lines (1 per status_period_s) kept in memory: 10 and 2 minutes
 TRACE_ROWS_KEPT = 6000
@@ -27,6 +28,9 @@ SYSTEM_TIME_S = 1.0e8
 #: seconds of sim time before a refused operator action is tried again
 RETRY_S = 0.5
 NAN = float('nan')
+
+#: the operator node's parameters
+SPECS = [Param('status_period_s', 1.0, 'sim seconds between status lines', lo=0.05, hi=3600.0)]
 
 # fmt: off
 TRACE_COLUMNS = (

@@ -22,6 +22,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from rov_bringup import mission
 from rov_bringup.operator_core import (  # noqa: F401 - re-exported (rovctl, launch_bridge)
+    SPECS,
     STATUS_LINES_KEPT,
     SYSTEM_TIME_S,
     TRACE_COLUMNS,
@@ -32,9 +33,7 @@ from rov_bringup.operator_core import (  # noqa: F401 - re-exported (rovctl, lau
 )
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
-from rov_msgs_py.node_utils import LeanNode, Param, ParamSet
-
-SPECS = [Param('status_period_s', 1.0, 'sim seconds between status lines', lo=0.05, hi=3600.0)]
+from rov_msgs_py.node_utils import LeanNode, ParamSet
 
 
 def param_schema():

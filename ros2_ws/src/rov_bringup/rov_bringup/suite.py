@@ -17,7 +17,7 @@ import yaml
 
 from rov_bringup import mission
 from rov_msgs_py import contract as c
-from rov_msgs_py.node_utils import find_config
+from rov_msgs_py.paths import find_config
 
 #: (node name, module, class); the order is the start order in --multiprocess
 NODES = [
