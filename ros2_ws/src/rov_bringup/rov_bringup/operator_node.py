@@ -106,7 +106,13 @@ class OperatorNode(LeanNode):
         )
 
     def _log(self, level: str, text: str):
-        getattr(self.get_logger(), level)(text)
+        log = self.get_logger()  # one call site per severity (rclpy keys its logger by it)
+        if level == 'info':
+            log.info(text)
+        elif level == 'warn':
+            log.warn(text)
+        else:
+            log.error(text)
 
     # the run's state, as the launcher, the live views and the tests read it (OperatorCore)
     done = property(lambda self: self.core.done)

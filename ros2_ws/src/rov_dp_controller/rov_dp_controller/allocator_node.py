@@ -99,7 +99,13 @@ class AllocatorNode(LeanNode):
         )
 
     def _log(self, level: str, text: str):
-        getattr(self.get_logger(), level)(text)
+        log = self.get_logger()  # one call site per severity (rclpy keys its logger by it)
+        if level == 'info':
+            log.info(text)
+        elif level == 'warn':
+            log.warn(text)
+        else:
+            log.error(text)
 
     # the core's state, as the tests and the health read it
     dp_enabled = property(lambda self: self.core.dp_enabled)
