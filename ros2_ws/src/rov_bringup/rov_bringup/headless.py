@@ -27,14 +27,14 @@ NS = 1_000_000_000
 # ------------------------------------------------------------------------------------------
 # parameters: what the graph's nodes would get
 # ------------------------------------------------------------------------------------------
-def node_values(files, fqn: str, specs) -> dict:
-    """The values a node ``fqn`` with the Param ``specs`` starts on from the parameter files
-    (in load order: later files win, as with rcl), integers coerced where doubles are declared
-    (as node_utils.ParamSet does)."""
+def node_values(entries, fqn: str, specs) -> dict:
+    """The values a node ``fqn`` with the Param ``specs`` starts on from the parameter files'
+    ``entries`` (params.read_params_file of each, in load order: later files win, as with rcl),
+    integers coerced where doubles are declared (as node_utils.ParamSet does)."""
     by_name = {s.name: s for s in specs}
     vals = {s.name: pm.plain(s.default) for s in specs}
-    for path in files:
-        for pattern, params in pm.read_params_file(path):
+    for file_entries in entries:
+        for pattern, params in file_entries:
             if not pm.matches(pattern, fqn):
                 continue
             for k, v in params.items():
@@ -70,8 +70,9 @@ def resolve(per_node: dict, user_files=(), namespace: str = c.DEFAULT_NAMESPACE)
     override = suite.write_override_file(per_node)
     try:
         files = suite.config_files() + [override] + list(user_files)
+        entries = [pm.read_params_file(f) for f in files]
         ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
-        return {n: node_values(files, f'{ns}/{n}', s) for n, s in node_specs().items()}
+        return {n: node_values(entries, f'{ns}/{n}', s) for n, s in node_specs().items()}
     finally:
         os.unlink(override)
 
@@ -351,8 +352,7 @@ class Twin:
             m = q.popleft()
             kind = m[0]
             if kind == WRENCH:  # dp/wrench: the allocator
-                stamp_ns, tau = m[1], m[2]
-                tau = np.array([float(tau[0]), float(tau[1]), float(tau[2]), float(tau[3])])
+                stamp_ns, tau = m[1], m[2]  # float64 [X, Y, Z, N]: the values the message carries
                 q.append(
                     (
                         COMMAND,
