@@ -10,7 +10,7 @@ import math
 import os
 import sys
 import time
-from typing import Optional
+from typing import NamedTuple, Optional
 
 import numpy as np
 
@@ -49,12 +49,15 @@ def node_specs() -> dict:
     nodes declare from)."""
     from rov_bringup import operator_core
     from rov_dp_controller import allocator_params, controller_params
-    from rov_ekf import ekf_node
     from rov_sim import sim_params
 
+    try:
+        from rov_ekf.ekf_params import SPECS as ekf_specs
+    except ImportError:  # not on main yet
+        from rov_ekf.ekf_node import SPECS as ekf_specs
     return {
         c.NODE_SIM: sim_params.SPECS,
-        c.NODE_EKF: ekf_node.SPECS,
+        c.NODE_EKF: ekf_specs,
         c.NODE_CONTROLLER: controller_params.controller_specs(),
         c.NODE_ALLOCATOR: allocator_params.allocator_specs(),
         c.NODE_OPERATOR: operator_core.SPECS,
@@ -145,6 +148,17 @@ def wire_state(mode: str, values: dict) -> dict:
 # ------------------------------------------------------------------------------------------
 # the EKF node's data path (until rov_ekf.core.EkfCore is on main)
 # ------------------------------------------------------------------------------------------
+class _Event(NamedTuple):
+    kind: str
+    status: object
+
+
+class _Status(NamedTuple):
+    level: int
+    message: str
+    values: list
+
+
 class _EkfCore:
     """EkfNode's decisions about data: sensor checks, the filter, the rejection runs, the
     diagnostics counts the operator and the controller read."""
@@ -210,7 +224,7 @@ class _EkfCore:
         }
 
     def on_sensor(self, sensor, now, t, z, R) -> list:
-        """-> ['diagnostics'] when the node publishes /diagnostics at once (a lasting
+        """-> [a 'diagnostics' event] when the node publishes /diagnostics at once (a lasting
         rejection, a position alarm edge)."""
         p = self.params
         if sensor == 'usbl' and not p['usbl.delay_compensation'] and now > 0.0:
@@ -227,14 +241,14 @@ class _EkfCore:
         elif 'duplicate' not in res.reason and 'not initialized' not in res.reason:
             line = self.rejections.on_sample(sensor, t, res.ok, res.reason)
             if line is not None and line[0] == 'warn':
-                out.append('diagnostics')
+                out.append(_Event('diagnostics', self.diagnostics(now)))
         if sensor == 'usbl' and self.ekf.initialized:
             alarm = self.ekf.position_alarm()
             if alarm['active'] != self.alarm_published:
-                out.append('diagnostics')
+                out.append(_Event('diagnostics', self.diagnostics(now)))
         return out
 
-    def diagnostics(self, now=0.0) -> dict:
+    def diagnostics(self, now=0.0, rate=True):
         e = self.ekf
         kv = {}
         for s in self.SENSORS:
@@ -249,12 +263,20 @@ class _EkfCore:
         kv['position_alarm_reason'] = alarm['reason']
         kv['dvl_pair_recoveries'] = str(e.stats['dvl'].pair_recoveries)
         self.alarm_published = alarm['active']
-        return kv
+        return _Status(0, '', list(kv.items()))
 
     def on_timer(self, now_ns: int):
         if not self.ekf.initialized:
             return [], None
         return [], self.ekf.predict_to(now_ns * 1e-9)
+
+
+def _ekf_core(p):
+    try:
+        from rov_ekf.core import EkfCore
+    except ImportError:  # not on main yet
+        return _EkfCore(p)
+    return EkfCore(p)
 
 
 # ------------------------------------------------------------------------------------------
@@ -298,7 +320,7 @@ class Twin:
 
         self.scenario = scenario
         self.sim = SimCore(values[c.NODE_SIM])
-        self.ekf = _EkfCore(values[c.NODE_EKF])
+        self.ekf = _ekf_core(values[c.NODE_EKF])
         self.ctl = DpSupervisor(values[c.NODE_CONTROLLER], ack_when_off=True)
         self.alloc = AllocatorCore(values[c.NODE_ALLOCATOR])
         self.op = OperatorCore(
@@ -392,8 +414,9 @@ class Twin:
         now = self.clock_ns * 1e-9
         for m in samples:
             t, z, R = sensor_values(m, self.rho, self.p_atm)
-            if self.ekf.on_sensor(m.name, now, t, z, R):  # an alarm edge, a lasting rejection
-                self._queue.append((DIAGNOSTICS, self.ekf.diagnostics(now)))
+            for ev in self.ekf.on_sensor(m.name, now, t, z, R):
+                if ev.kind == 'diagnostics':  # at once: an alarm edge, a lasting rejection
+                    self._queue.append((DIAGNOSTICS, dict(ev.status.values)))
 
     def _odometry(self, odom):
         t, eta, nu, P8, stamp_ns = odom
@@ -455,7 +478,7 @@ class Twin:
             self._emit(self.ctl.tick(t_ns))
         if t_ns >= self._next_diag:
             self._next_diag += DIAG_PERIOD_NS
-            self._queue.append((DIAGNOSTICS, self.ekf.diagnostics(t_ns * 1e-9)))
+            self._queue.append((DIAGNOSTICS, dict(self.ekf.diagnostics(t_ns * 1e-9).values)))
         _events, xP = self.ekf.on_timer(t_ns)
         if xP is not None:
             self._queue.append((ODOMETRY, odometry_values(t_ns, *xP)))
