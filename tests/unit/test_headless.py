@@ -78,3 +78,25 @@ def test_graph_only_options_are_refused():
     assert 'needs a length' in headless.problem(cfg)
     cfg = SimpleNamespace(scenario='paper-4.1', duration=None, multiprocess=True)
     assert '--multiprocess needs the graph' in headless.problem(cfg)
+
+
+def test_parameters_as_the_nodes_get_them(tmp_path):
+    from rov_bringup import headless, mission, suite
+
+    per_node = suite.run_overrides(mission.get_scenario('paper-4.1'), seed=7, plant='6dof')
+    mine = tmp_path / 'mine.yaml'
+    mine.write_text('/**/dp_controller:\n  ros__parameters:\n    K2: [1, 2, 3, 4]\n')
+    v = headless.resolve(per_node, [str(mine)])
+    assert v['sim']['seed'] == 7 and v['sim']['plant'] == '6dof' and v['sim']['paused'] is True
+    assert v['sim']['noise'] == 'none'  # the scenario's
+    assert v['thrust_allocator']['thrust_curve'] == 'vehicle'  # the 6-DOF plant's extras
+    ctl = v['dp_controller']
+    assert ctl['K1'] == [5.0, 5.0, 5.0, 1.0]  # the scenario's gains over controller.yaml
+    assert ctl['K2'] == [1.0, 2.0, 3.0, 4.0] and all(isinstance(x, float) for x in ctl['K2'])
+    assert ctl['odometry_topic'] == 'ground_truth/odometry'
+    assert v['ekf']['usbl.gate'] == 16.266  # ekf.yaml
+    assert v['operator']['status_period_s'] == 1.0  # the default: no file sets it
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('/**/dp_controller:\n  ros__parameters:\n    K1: [0.5, 0.5, 1, 1000.0]\n')
+    with pytest.raises(headless.ParameterProblems, match='K1: 1000.0 is above the maximum'):
+        headless.resolve(per_node, [str(bad)])

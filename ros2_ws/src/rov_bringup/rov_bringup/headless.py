@@ -44,38 +44,60 @@ def node_values(entries, fqn: str, specs) -> dict:
     return vals
 
 
-def node_specs() -> dict:
-    """{node name: its Param list} of the simulated run's nodes (the pure parameter modules the
-    nodes declare from)."""
+def node_schemas() -> dict:
+    """{node name: (Param list, cross checks)} of the simulated run's nodes: the pure parameter
+    modules the nodes declare from (what their param_schema() returns)."""
     from rov_bringup import operator_core
     from rov_dp_controller import allocator_params, controller_params
     from rov_sim import sim_params
 
     try:
-        from rov_ekf.ekf_params import SPECS as ekf_specs
+        from rov_ekf import ekf_params
     except ImportError:  # not on main yet
-        from rov_ekf.ekf_node import SPECS as ekf_specs
+        from rov_ekf import ekf_node as ekf_params
     return {
-        c.NODE_SIM: sim_params.SPECS,
-        c.NODE_EKF: ekf_specs,
-        c.NODE_CONTROLLER: controller_params.controller_specs(),
-        c.NODE_ALLOCATOR: allocator_params.allocator_specs(),
-        c.NODE_OPERATOR: operator_core.SPECS,
+        c.NODE_SIM: (sim_params.SPECS, sim_params.CROSS_CHECKS),
+        c.NODE_EKF: (ekf_params.SPECS, ekf_params.CROSS_CHECKS),
+        c.NODE_CONTROLLER: (controller_params.controller_specs(), controller_params.CROSS_CHECKS),
+        c.NODE_ALLOCATOR: (allocator_params.allocator_specs(), []),
+        c.NODE_OPERATOR: (operator_core.SPECS, []),
     }
 
 
-def resolve(per_node: dict, user_files=(), namespace: str = c.DEFAULT_NAMESPACE) -> dict:
+class ParameterProblems(ValueError):
+    """Values the run's parameter files give its nodes that the nodes would refuse: one line
+    each (rov_msgs_py.params.check_files), as the launcher prints them."""
+
+    def __init__(self, lines):
+        super().__init__('\n'.join(lines))
+        self.lines = list(lines)
+
+
+def resolve(
+    per_node: dict,
+    user_files=(),
+    namespace: str = c.DEFAULT_NAMESPACE,
+    label: str = 'run',
+) -> dict:
     """{node name: {param: value}} the run's nodes start on: the packaged YAML files, the run's
     overrides ``per_node`` (suite.run_overrides) and the operator's --params files, in the
-    order the launcher gives them to rcl."""
+    order the launcher gives them to rcl; checked as the launcher checks them
+    (ParameterProblems, the overrides named "<label> overrides")."""
     from rov_bringup import suite
 
     override = suite.write_override_file(per_node)
     try:
         files = suite.config_files() + [override] + list(user_files)
-        entries = [pm.read_params_file(f) for f in files]
         ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
-        return {n: node_values(entries, f'{ns}/{n}', s) for n, s in node_specs().items()}
+        sch = node_schemas()  # in the launcher's order of the nodes (its lines name the first)
+        schemas = {f'{ns}/{n}': sch[n] for n in suite.run_node_names()}
+        problems = pm.check_files(files, schemas, user_files=list(user_files))
+        if problems:
+            raise ParameterProblems([ln.replace(override, f'{label} overrides') for ln in problems])
+        entries = [pm.read_params_file(f) for f in files]
+        return {
+            fqn.rsplit('/', 1)[-1]: node_values(entries, fqn, sc[0]) for fqn, sc in schemas.items()
+        }
     finally:
         os.unlink(override)
 
@@ -539,7 +561,11 @@ def simulate(cfg) -> dict:
         faults=cfg.faults,
         thruster_health=cfg.thruster_health,
     )
-    values = resolve(per_node, [os.path.abspath(p) for p in cfg.params], cfg.namespace)
+    user = [os.path.abspath(p) for p in cfg.params]
+    for f in user:
+        if not os.path.exists(f):
+            raise ParameterProblems([f'parameter file not found: {f}'])
+    values = resolve(per_node, user, cfg.namespace, scenario.name)
     twin = Twin(scenario, values, duration, print_status=not cfg.quiet)
     twin.op._wall_start = wall0
     if cfg.trace:  # written as the run goes
@@ -577,7 +603,12 @@ def run(cfg) -> int:
     if reason:
         print(f'[launch] {reason}', file=sys.stderr, flush=True)
         return 2
-    rep = simulate(cfg)
+    try:
+        rep = simulate(cfg)
+    except ParameterProblems as e:  # no run on a value that was asked for and refused
+        for line in e.lines:
+            print(f'[launch] {line}', file=sys.stderr, flush=True)
+        return 2
     if cfg.report:
         print(
             f'[launch] report written to {cfg.report}: ne_mean_m={rep["ne_mean_m"]} '
