@@ -10,7 +10,7 @@ import math
 import os
 import sys
 import time
-from typing import NamedTuple, Optional
+from typing import Optional
 
 import numpy as np
 
@@ -49,12 +49,9 @@ def node_schemas() -> dict:
     modules the nodes declare from (what their param_schema() returns)."""
     from rov_bringup import operator_core
     from rov_dp_controller import allocator_params, controller_params
+    from rov_ekf import ekf_params
     from rov_sim import sim_params
 
-    try:
-        from rov_ekf import ekf_params
-    except ImportError:  # not on main yet
-        from rov_ekf import ekf_node as ekf_params
     return {
         c.NODE_SIM: (sim_params.SPECS, sim_params.CROSS_CHECKS),
         c.NODE_EKF: (ekf_params.SPECS, ekf_params.CROSS_CHECKS),
@@ -168,140 +165,6 @@ def wire_state(mode: str, values: dict) -> dict:
 
 
 # ------------------------------------------------------------------------------------------
-# the EKF node's data path (until rov_ekf.core.EkfCore is on main)
-# ------------------------------------------------------------------------------------------
-class _Event(NamedTuple):
-    kind: str
-    status: object
-
-
-class _Status(NamedTuple):
-    level: int
-    message: str
-    values: list
-
-
-class _EkfCore:
-    """EkfNode's decisions about data: sensor checks, the filter, the rejection runs, the
-    diagnostics counts the operator and the controller read."""
-
-    def __init__(self, p):
-        from rov_ekf.ekf import MODEL_AIDED, SENSORS, DpEkf
-        from rov_ekf.ekf import warm_up as warm_up_kernels
-        from rov_ekf.rejections import RejectionMonitor
-
-        self.params = p
-        self.SENSORS = SENSORS
-        vehicle = None
-        if p['process_model'] == MODEL_AIDED:
-            from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
-
-            vehicle = load_vehicle(p['vehicle_file'] or DEFAULT_VEHICLE_FILE)
-        kw = {}
-        if p['extra_states_sigma'] > 0.0:
-            kw['extra_sigma'] = p['extra_states_sigma']
-        if p['extra_states_init_sigma'] > 0.0:
-            kw['init_extra_sigma'] = p['extra_states_init_sigma']
-        self.ekf = DpEkf(
-            accel_sigma=p['accel_noise_sigma'],
-            yaw_accel_sigma=p['yaw_accel_noise_sigma'],
-            accel_sigma_aided=p['accel_noise_sigma_aided'],
-            aided_ramp_s=p['aided_ramp_s'],
-            gates={s: p[f'{s}.gate'] for s in SENSORS},
-            buffer_s=p['buffer_s'],
-            init_vel_sigma=p['init_velocity_sigma'],
-            process_model=p['process_model'],
-            vehicle=vehicle,
-            extra_states=p['extra_states'],
-            **kw,
-        )
-        for s in SENSORS:
-            sig = [float(v) for v in p[f'{s}.sigma']]
-            override = all(v > 0.0 for v in sig)
-            self.ekf.configure_sensor(
-                s,
-                enabled=p[f'{s}.enabled'],
-                fuse=[bool(v) for v in p[f'{s}.fuse']],
-                sigma=sig if override else None,
-                use_message_covariance=not override,
-                gate=p[f'{s}.gate'],
-            )
-        self.ekf.set_usbl_recovery(
-            window_s=p['usbl.recovery_window_s'],
-            min_fixes=p['usbl.recovery_min_fixes'],
-            gate=p['usbl.recovery_gate'],
-            alarm_count=p['usbl.alarm_count'],
-            alarm_hold_s=p['usbl.alarm_hold_s'],
-        )
-        self.ekf.dvl_pair_recovery = p['dvl.pair_recovery']
-        warm_up_kernels()
-        self.rejections = RejectionMonitor()
-        self.future_drops = {s: 0 for s in SENSORS}
-        self.alarm_published = False
-        self.fn = {
-            'dvl': self.ekf.update_dvl,
-            'usbl': self.ekf.update_usbl,
-            'depth': self.ekf.update_depth,
-            'compass': self.ekf.update_heading,
-        }
-
-    def on_sensor(self, sensor, now, t, z, R) -> list:
-        """-> [a 'diagnostics' event] when the node publishes /diagnostics at once (a lasting
-        rejection, a position alarm edge)."""
-        p = self.params
-        if sensor == 'usbl' and not p['usbl.delay_compensation'] and now > 0.0:
-            t = max(t, now)
-        lim = p['max_future_s']
-        if lim > 0.0 and now > 0.0 and t > now + lim:
-            self.future_drops[sensor] += 1
-            return []
-        was_init = self.ekf.initialized
-        res = self.fn[sensor](t, z, R)
-        out = []
-        if not was_init and self.ekf.initialized:
-            pass
-        elif 'duplicate' not in res.reason and 'not initialized' not in res.reason:
-            line = self.rejections.on_sample(sensor, t, res.ok, res.reason)
-            if line is not None and line[0] == 'warn':
-                out.append(_Event('diagnostics', self.diagnostics(now)))
-        if sensor == 'usbl' and self.ekf.initialized:
-            alarm = self.ekf.position_alarm()
-            if alarm['active'] != self.alarm_published:
-                out.append(_Event('diagnostics', self.diagnostics(now)))
-        return out
-
-    def diagnostics(self, now=0.0, rate=True):
-        e = self.ekf
-        kv = {}
-        for s in self.SENSORS:
-            st = e.stats[s]
-            kv[f'{s}_accepted'] = str(st.accepted)
-            kv[f'{s}_rejected'] = str(st.rejected + self.future_drops[s])
-            kv[f'{s}_gated'] = str(st.gated)
-            kv[f'{s}_rejected_longest'] = str(self.rejections.longest(s)[0])
-            kv[f'{s}_rejected_longest_s'] = f'{self.rejections.longest(s)[1]:.3f}'
-        alarm = e.position_alarm()
-        kv['position_alarm'] = str(alarm['active'])
-        kv['position_alarm_reason'] = alarm['reason']
-        kv['dvl_pair_recoveries'] = str(e.stats['dvl'].pair_recoveries)
-        self.alarm_published = alarm['active']
-        return _Status(0, '', list(kv.items()))
-
-    def on_timer(self, now_ns: int):
-        if not self.ekf.initialized:
-            return [], None
-        return [], self.ekf.predict_to(now_ns * 1e-9)
-
-
-def _ekf_core(p):
-    try:
-        from rov_ekf.core import EkfCore
-    except ImportError:  # not on main yet
-        return _EkfCore(p)
-    return EkfCore(p)
-
-
-# ------------------------------------------------------------------------------------------
 # the lockstep
 # ------------------------------------------------------------------------------------------
 class _Answered:
@@ -338,11 +201,12 @@ class Twin:
 
     def __init__(self, scenario, values: dict, duration_s: float, print_status: bool = False):
         from rov_dp_controller.supervisor import DpSupervisor
+        from rov_ekf.core import EkfCore
         from rov_sim.core import SimCore
 
         self.scenario = scenario
         self.sim = SimCore(values[c.NODE_SIM])
-        self.ekf = _ekf_core(values[c.NODE_EKF])
+        self.ekf = EkfCore(values[c.NODE_EKF])
         self.ctl = DpSupervisor(values[c.NODE_CONTROLLER], ack_when_off=True)
         self.alloc = AllocatorCore(values[c.NODE_ALLOCATOR])
         self.op = OperatorCore(
