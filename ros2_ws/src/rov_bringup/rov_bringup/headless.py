@@ -1,7 +1,9 @@
 """The headless twin: the suite's cores in the one-process graph's lockstep order, without rclpy.
 
-``run(cfg) -> report`` (cfg: the launcher's argparse names) writes the same report and 10 Hz
-trace as ``./scripts/run`` with the same options (docs/architecture.md "The data walk").
+``simulate(cfg) -> report`` (cfg: the launcher's option names, argparse or LaunchConfig) writes
+the same report and 10 Hz trace as ``./scripts/run`` with the same options; ``run(cfg) -> exit
+code`` is the launcher's ``--engine headless``. The order it follows and what only the graph
+can show: docs/architecture.md "The headless twin".
 """
 
 import collections
@@ -167,17 +169,18 @@ def wire_state(mode: str, values: dict) -> dict:
 # ------------------------------------------------------------------------------------------
 # the lockstep
 # ------------------------------------------------------------------------------------------
-class _Answered:
-    """A scenario action the twin carried out: its answer is there at the next ground truth."""
+class _Call:
+    """A scenario action's service call (OperatorCore's call in flight): answered when the
+    twin has handled it, after the clock of its frame (before the next ground truth)."""
 
-    def __init__(self, ok=True, text='ok'):
-        self.ok, self.text = ok, text
+    def __init__(self):
+        self.answer = None  # (ok, text)
 
     def done(self) -> bool:
-        return True
+        return self.answer is not None
 
     def outcome(self):
-        return self.ok, self.text
+        return self.answer
 
 
 #: the queued messages (Twin._queue)
@@ -196,7 +199,7 @@ class Twin:
     clock), the operator takes the ground truth (and, with truth feedback, the controller),
     thrusters/health and the frame's sensors follow, then /clock = t_k; the operator's actions
     of this truth (service calls, setpoints) are handled after the clock, then the timers: the
-    allocator's, the EKF's 1 Hz diagnostics, the controller's watchdog and the EKF's output,
+    allocator's, the controller's watchdog, the EKF's 1 Hz diagnostics and the EKF's output,
     whose odometry runs the controller, the allocator and the command back to the sim."""
 
     def __init__(self, scenario, values: dict, duration_s: float, print_status: bool = False):
@@ -218,6 +221,11 @@ class Twin:
         ctl_p, ekf_p = values[c.NODE_CONTROLLER], values[c.NODE_EKF]
         self.truth_feedback = ctl_p['odometry_topic'] == c.TOPIC_GROUND_TRUTH
         self.rho, self.p_atm = ekf_p['water_density'], ekf_p['atmospheric_pressure_pa']
+        # the model-aided filter takes thrusters/achieved_wrench (after the controller)
+        self.model_aided = ekf_p['process_model'] == 'model-aided'
+        self._current_spec = next(
+            s for s in node_schemas()[c.NODE_SIM][0] if s.name == 'current_force_ned'
+        )
         self.clock_ns = 0  # the nodes' clock: the last /clock
         self.tracing = False  # the operator's odometry/filtered subscription (est_sig columns)
         self._actions = []  # the operator's actions of this truth: handled after the clock
@@ -234,8 +242,9 @@ class Twin:
         return True
 
     def start(self, t, ev):
-        self._actions.append((t, ev))
-        return None if ev.kind == 'setpoint' else _Answered()
+        call = None if ev.kind == 'setpoint' else _Call()  # a setpoint is a message
+        self._actions.append((t, ev, call))
+        return call
 
     # -------------------------------------------------------------- messages
     def _emit(self, events):
@@ -279,6 +288,8 @@ class Twin:
                 self.op.on_command(t, out.u)
                 self.sim.on_command(out.stamp_ns, out.u)
                 self.ctl.on_achieved(t, out.tau)
+                if self.model_aided:
+                    self.ekf.on_wrench(self.clock_ns * 1e-9, t, out.tau)
             elif kind == ENABLED:  # dp/enabled: the allocator
                 out = self.alloc.on_dp_enabled(m[1], self.clock_ns)
                 if out is not None:
@@ -309,9 +320,11 @@ class Twin:
         self._emit(self.ctl.on_odometry(self.clock_ns, t, eta, nu, P8, stamp_ns))
 
     def _run_actions(self):
-        for t, ev in self._actions:
-            if ev.kind in ('enable', 'disable'):
-                self._emit(self.ctl.enable(self.clock_ns, ev.kind == 'enable')[2])
+        for t, ev, call in self._actions:
+            if ev.kind in ('enable', 'disable'):  # dp/enable (std_srvs/SetBool)
+                ok, text, events = self.ctl.enable(self.clock_ns, ev.kind == 'enable')
+                call.answer = (ok, text)
+                self._emit(events)
             elif ev.kind == 'setpoint':
                 n, e, d, yaw = ev.value
                 msg = cv.setpoint_to_msg(t, [n, e, d, math.radians(yaw)])
@@ -319,8 +332,12 @@ class Twin:
                     self._emit(self.ctl.on_setpoint(cv.setpoint_from_msg(msg)))
                 except ValueError as err:
                     self._emit(self.ctl.on_setpoint_error(str(err)))
-            elif ev.kind == 'current':
-                self.sim.set_param('current_force_ned', [float(x) for x in ev.value])
+            elif ev.kind == 'current':  # the sim's set_parameters, checked as its ParamSet does
+                value = [float(x) for x in ev.value]
+                reason = self._current_spec.check(value)
+                call.answer = (reason is None, reason or 'ok')
+                if reason is None:
+                    self.sim.set_param('current_force_ned', value)
         self._actions.clear()
 
     # -------------------------------------------------------------- one frame
