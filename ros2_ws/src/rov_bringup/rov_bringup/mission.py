@@ -341,24 +341,29 @@ class _Rows:
 
     def __init__(self, width: int):
         self.width = int(width)
-        self._buf = np.empty((self.CHUNK, self.width))
-        self._n_buf = 0
+        self._rows = []  # the newest rows (a list per row: appending one costs no numpy call)
         self._file = None
         self._n_file = 0
 
+    @property
+    def _n_buf(self) -> int:
+        return len(self._rows)
+
     def __len__(self) -> int:
-        return self._n_file + self._n_buf
+        return self._n_file + len(self._rows)
 
     def append(self, row):
-        self._buf[self._n_buf] = row
-        self._n_buf += 1
-        if self._n_buf == self.CHUNK:
+        self._rows.append(row)
+        if len(self._rows) == self.CHUNK:
             if self._file is None:
                 self._file = tempfile.TemporaryFile(prefix='rov_recorder_')
             self._file.seek(0, os.SEEK_END)
-            self._file.write(self._buf.tobytes())
-            self._n_file += self._n_buf
-            self._n_buf = 0
+            self._file.write(self._chunk().tobytes())
+            self._n_file += len(self._rows)
+            self._rows = []
+
+    def _chunk(self) -> np.ndarray:
+        return np.array(self._rows, dtype=float).reshape(-1, self.width)
 
     def array(self) -> np.ndarray:
         """All rows, oldest first: an (n, width) C-contiguous float64 array (a copy)."""
@@ -366,7 +371,7 @@ class _Rows:
         if self._n_file:
             self._file.seek(0)
             head = np.frombuffer(self._file.read(), dtype=float).reshape(-1, self.width)
-        return np.concatenate([head, self._buf[: self._n_buf]])
+        return np.concatenate([head, self._chunk()])
 
     def column(self, i, j=None) -> np.ndarray:
         """Column i (1-D), or columns i..j-1 (2-D), as a C-contiguous array."""
@@ -378,7 +383,7 @@ class _Rows:
             self._file.close()
             self._file = None
             self._n_file = 0
-        self._n_buf = 0
+        self._rows = []
 
 
 class Recorder:
@@ -437,10 +442,17 @@ class Recorder:
         """setpoint: [N, E, D, psi(rad)] active in DP, or None when DP is off."""
         if setpoint is None:
             return
-        self.truth.append([float(t), *np.asarray(eta, dtype=float), *np.asarray(setpoint, float)])
+        self.truth.append(
+            [
+                float(t),
+                *np.asarray(eta, dtype=float).tolist(),
+                *np.asarray(setpoint, float).tolist(),
+            ]
+        )
 
     def add_command(self, t: float, u6, saturation_level: float = 0.999):
-        a = float(np.max(np.abs(u6))) if len(u6) else 0.0
+        # the largest |u| of finite commands (decoded ones are): Python's max is exact as np.max
+        a = max(map(abs, np.asarray(u6, dtype=float).tolist())) if len(u6) else 0.0
         self.cmds.append([float(t), a, 1.0 if a >= saturation_level else 0.0])
 
     def report(self, metrics_from_s: float) -> dict:
@@ -506,6 +518,8 @@ class RunMetrics:
         self.dp_state = {}
         self.psi_hat = None
         self._truth_by_t = collections.OrderedDict()  # stamp (s, rounded 1e-6) -> eta
+        self._sp_of = None  # the dp/state of the cached active setpoint _sp
+        self._sp = None
 
     def on_state(self, st: dict):
         self.dp_state = st
@@ -521,12 +535,16 @@ class RunMetrics:
                 self.recorder.add_reference_error(st['time'], eta, ref)
 
     def active_setpoint(self):
-        """[N, E, D, psi(rad)] of the newest dp/state while in DP, else None."""
+        """[N, E, D, psi(rad)] of the newest dp/state while in DP, else None (one array per
+        dp/state: not to be changed by the caller)."""
         st = self.dp_state
+        if st is self._sp_of:
+            return self._sp
+        self._sp_of, self._sp = st, None
         if st.get('mode') != 'dp':
             return None
         try:
-            return np.array(
+            self._sp = np.array(
                 [
                     st['setpoint_n'],
                     st['setpoint_e'],
@@ -536,7 +554,8 @@ class RunMetrics:
                 dtype=float,
             )
         except (KeyError, TypeError):
-            return None
+            pass
+        return self._sp
 
     def on_truth(self, t: float, eta):
         self._truth_by_t[round(t, 6)] = np.array(eta, dtype=float)
