@@ -70,6 +70,63 @@ def trace_differences(a, b, rtol=1e-9):
     return out
 
 
+def frame_budget(duration_s: float = 60.0) -> dict:
+    """CPU microseconds per frame of the headless station keeping, by core (each core's calls
+    timed with the process clock; "glue": the twin's own frame work, the message values and
+    the order between the cores)."""
+    from types import SimpleNamespace
+
+    from rov_bringup import headless
+
+    acc = {}
+    clock = time.process_time
+    parts = (
+        ('sim', 'SimCore', ('frame',)),
+        ('ekf', 'EkfCore', ('on_sensor', 'on_timer', 'diagnostics')),
+        ('ctl', 'DpSupervisor', ('on_odometry', 'tick', 'enable', 'on_position_alarm')),
+        ('alloc', 'AllocatorCore', ('on_wrench', 'on_timer', 'on_dp_enabled')),
+        ('op', 'OperatorCore', ('on_truth', 'after_truth', 'on_state', 'on_command')),
+    )
+
+    def timed(f, label):
+        def w(*a, **k):
+            t0 = clock()
+            try:
+                return f(*a, **k)
+            finally:
+                acc[label] = acc.get(label, 0.0) + clock() - t0
+
+        return w
+
+    init = headless.Twin.__init__
+
+    def twin_init(self, *a, **k):
+        init(self, *a, **k)
+        for attr, label, names in parts:
+            core = getattr(self, attr)
+            for n in names:
+                setattr(core, n, timed(getattr(core, n), label))
+        self.run = timed(self.run, 'total')
+
+    cfg = SimpleNamespace(
+        scenario='station-keeping', plant=None, controller=None, duration=duration_s, speed=0.0,
+        noise=None, seed=1, faults=[], thruster_health=False, params=[], report=None,
+        trace=None, quiet=True, namespace='/rov',
+    )  # fmt: skip
+    headless.simulate(SimpleNamespace(**dict(vars(cfg), duration=2.0)))  # imports, JIT caches
+    headless.Twin.__init__ = twin_init
+    try:
+        headless.simulate(cfg)
+    finally:
+        headless.Twin.__init__ = init
+    frames = duration_s / 0.02
+    total = 1e6 * acc.pop('total') / frames
+    out = {k: 1e6 * v / frames for k, v in sorted(acc.items(), key=lambda kv: -kv[1])}
+    out['glue'] = total - sum(out.values())
+    out['total'] = total
+    return out
+
+
 def main(argv=None) -> int:
     from rov_bringup import headless
 
@@ -107,7 +164,14 @@ def main(argv=None) -> int:
             f'{r["rt_graph_process"]:.1f}x = {r["speedup_process"]:.2f})',
             flush=True,
         )
-    out = dict(duration_s=a.duration, load_average=os.getloadavg(), cases=results)
+    budget = frame_budget()
+    print('cpu us per frame: ' + ', '.join(f'{k} {v:.0f}' for k, v in budget.items()), flush=True)
+    out = dict(
+        duration_s=a.duration,
+        load_average=os.getloadavg(),
+        cases=results,
+        cpu_us_per_frame=budget,
+    )
     os.makedirs(a.out, exist_ok=True)
     with open(os.path.join(a.out, 'twin.json'), 'w') as f:
         json.dump(out, f, indent=2)
@@ -143,6 +207,31 @@ def markdown(out) -> str:
             f'{r["rt_headless"]:.1f}x | {r["rt_graph"]:.1f}x | {r["speedup"]:.2f} | '
             f'{r["rt_headless_process"]:.1f}x / {r["rt_graph_process"]:.1f}x |'
         )
+    b = out['cpu_us_per_frame']
+    lines += [
+        '',
+        'Differing fields, if any, per case: '
+        + (
+            '; '.join(
+                f'{n}: '
+                + ', '.join(f'{k} ({va!r} vs {vb!r})' for k, va, vb in r['differing_fields'])
+                for n, r in out['cases'].items()
+                if r['differing_fields']
+            )
+            or 'none.'
+        ),
+        '',
+        'A trace column that differs with truth feedback (`paper-4.1`) is `est_sig_n` / '
+        "`est_sig_e`, the EKF's N / E standard deviation: there nothing waits for the EKF's "
+        'output timer, and the graph runs it when its timer thread gets to it, at times a frame '
+        'later; the twin runs it in the frame of its clock tick. The report does not use these '
+        'columns (docs/architecture.md "The headless twin").',
+        '',
+        f"Where the twin's frame goes (CPU microseconds per frame of the station keeping, "
+        f'{b["total"]:.0f} in all; each core timed with the process clock): '
+        + ', '.join(f'{k} {v:.0f}' for k, v in b.items() if k != 'total')
+        + '. 100x real time needs 200 us per frame of 20 ms.',
+    ]
     return '\n'.join(lines) + '\n'
 
 
