@@ -1,7 +1,6 @@
 """AllocatorCore (rov_dp_controller/allocator_core.py): the allocator node's decisions without
-ROS: the DP gate, the wrench path, the idle / watchdog / hold ack, the thruster gate."""
-
-import sys
+ROS: the DP gate, the wrench path, the idle / watchdog / hold ack, the thruster gate (that it
+imports no ROS: test_package_deps.PURE_MODULES)."""
 
 import numpy as np
 import pytest
@@ -18,10 +17,6 @@ def _core(**over):
     p = {s.name: s.default for s in allocator_specs()}
     p.update(over)
     return AllocatorCore(p)
-
-
-def test_imports_no_rclpy():
-    assert 'rclpy' not in sys.modules or 'rov_dp_controller.allocator_node' in sys.modules
 
 
 def test_dp_off_acks_every_wrench_with_zero_thrust():

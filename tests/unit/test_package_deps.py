@@ -154,6 +154,7 @@ PURE_MODULES = [
     'rov_msgs_py.throttle',
     'rov_msgs_py.paths',
     'rov_msgs_py.setpoint',
+    'rov_msgs_py.values',
     'rov_sim.dynamics',
     'rov_sim.plant6dof',
     'rov_sim.sensors',
@@ -179,6 +180,7 @@ PURE_MODULES = [
     'rov_dp_controller.reference_model',
     'rov_dp_controller.controller_params',
     'rov_dp_controller.supervisor',
+    'rov_dp_controller.allocator_core',
     'rov_bridge.nmea',
     'rov_bridge.waterlinked',
     'rov_bridge.imc',
@@ -194,6 +196,9 @@ PURE_MODULES = [
     'rov_bridge.core',
     'rov_bridge.bridge_params',
     'rov_bringup.mcap_record',
+    'rov_bringup.mission',
+    'rov_bringup.operator_core',
+    'rov_bringup.headless',
 ]
 
 

@@ -20,8 +20,9 @@ from rov_bringup import mission
 from rov_bringup.operator_core import OperatorCore
 from rov_dp_controller.allocator_core import AllocatorCore
 from rov_msgs_py import contract as c
-from rov_msgs_py import convert as cv
 from rov_msgs_py import params as pm
+from rov_msgs_py import values as mv
+from rov_msgs_py.setpoint import validate_setpoint
 
 NS = 1_000_000_000
 
@@ -102,11 +103,12 @@ def resolve(
 
 
 # ------------------------------------------------------------------------------------------
-# the messages' value conversions (convert.*_to_msg / *_from_msg without message objects)
+# what the messages do to the values (convert.*_to_msg / *_from_msg, without message objects)
 # ------------------------------------------------------------------------------------------
 _ZERO8 = np.zeros((8, 8))
-_yaw_q = cv.yaw_to_quaternion
-_q_yaw = cv.quaternion_to_yaw
+_yaw_q = mv.yaw_to_quaternion
+_q_yaw = mv.quaternion_to_yaw
+_ns_to_time = mv.ns_to_time
 
 
 def truth_values(t_ns: int, truth):
@@ -116,7 +118,7 @@ def truth_values(t_ns: int, truth):
     q = _yaw_q(float(e[3])) if truth.quaternion is None else tuple(map(float, truth.quaternion))
     eta = np.array([float(e[0]), float(e[1]), float(e[2]), _q_yaw(*q)])
     nu = np.array([float(n[0]), float(n[1]), float(n[2]), float(n[3])])
-    return cv.ns_to_time(t_ns), eta, nu, _ZERO8, t_ns
+    return _ns_to_time(t_ns), eta, nu, _ZERO8, t_ns
 
 
 def odometry_values(ns: int, x, P):
@@ -127,13 +129,13 @@ def odometry_values(ns: int, x, P):
     P8 = np.zeros((8, 8))
     P8[:4, :4] = P[:4, :4]
     P8[4:, 4:] = P[4:8, 4:8]
-    return cv.ns_to_time(ns), eta, nu, P8, ns
+    return _ns_to_time(ns), eta, nu, P8, ns
 
 
 def sensor_values(m, rho: float, p_atm: float):
     """(t, z, R) of a SimCore Sample as the EKF node decodes its message (the pressure with the
     sim's default density and the EKF's ``water_density`` / ``atmospheric_pressure_pa``)."""
-    t = cv.ns_to_time(m.t_ns)
+    t = _ns_to_time(m.t_ns)
     v = m.values
     if m.name == 'usbl':
         sh, sv = max(float(v[1]) ** 2, 1e-12), max(float(v[2]) ** 2, 1e-12)
@@ -144,12 +146,20 @@ def sensor_values(m, rho: float, p_atm: float):
         v3 = v[0]
         return t, np.array([float(v3[0]), float(v3[1]), float(v3[2])]), np.diag([s2, s2, s2])
     if m.name == 'depth':
-        p = cv.depth_to_pressure(float(v[0]))
+        p = mv.depth_to_pressure(float(v[0]))
         var = (float(v[1]) * c.SEAWATER_DENSITY * c.GRAVITY) ** 2
         k = rho * c.GRAVITY
-        return t, cv.pressure_to_depth(p, rho, p_atm), var / (k * k)
+        return t, mv.pressure_to_depth(p, rho, p_atm), var / (k * k)
     psi = _q_yaw(*_yaw_q(float(v[0])))
     return t, psi, max(float(v[1]) ** 2, 1e-12)
+
+
+def health_values(effort, stuck):
+    """thrusters/health as its subscribers decode it: the efforts, the stuck commands (the
+    message carries them only when one is nonzero)."""
+    e = np.array([float(x) for x in effort])
+    p = [float(x) for x in stuck]
+    return e, np.array(p) if any(x != 0.0 for x in p) else np.zeros(len(p))
 
 
 def wire_state(mode: str, values: dict) -> dict:
@@ -243,7 +253,7 @@ class Twin:
 
     def start(self, t, ev):
         call = None if ev.kind == 'setpoint' else _Call()  # a setpoint is a message
-        self._actions.append((t, ev, call))
+        self._actions.append((ev, call))
         return call
 
     # -------------------------------------------------------------- messages
@@ -273,7 +283,7 @@ class Twin:
                 q.append(
                     (
                         COMMAND,
-                        self.alloc.on_wrench(self.clock_ns, stamp_ns, cv.ns_to_time(stamp_ns), tau),
+                        self.alloc.on_wrench(self.clock_ns, stamp_ns, _ns_to_time(stamp_ns), tau),
                     )
                 )
             elif kind == STATE:  # latched, depth 1: the operator takes the newest once
@@ -284,7 +294,7 @@ class Twin:
                     self.op.on_estimates([float(x) for x in est])
             elif kind == COMMAND:  # the operator, the sim; the achieved wrench: the controller
                 out = m[1]
-                t = cv.ns_to_time(out.stamp_ns)
+                t = _ns_to_time(out.stamp_ns)
                 self.op.on_command(t, out.u)
                 self.sim.on_command(out.stamp_ns, out.u)
                 self.ctl.on_achieved(t, out.tau)
@@ -320,18 +330,20 @@ class Twin:
         self._emit(self.ctl.on_odometry(self.clock_ns, t, eta, nu, P8, stamp_ns))
 
     def _run_actions(self):
-        for t, ev, call in self._actions:
+        for ev, call in self._actions:
             if ev.kind in ('enable', 'disable'):  # dp/enable (std_srvs/SetBool)
                 ok, text, events = self.ctl.enable(self.clock_ns, ev.kind == 'enable')
                 call.answer = (ok, text)
                 self._emit(events)
-            elif ev.kind == 'setpoint':
+            elif ev.kind == 'setpoint':  # dp/setpoint: the yaw through its quaternion
                 n, e, d, yaw = ev.value
-                msg = cv.setpoint_to_msg(t, [n, e, d, math.radians(yaw)])
+                psi = _q_yaw(*_yaw_q(float(math.radians(yaw))))
                 try:
-                    self._emit(self.ctl.on_setpoint(cv.setpoint_from_msg(msg)))
+                    eta_r = validate_setpoint([float(n), float(e), float(d), psi])
                 except ValueError as err:
                     self._emit(self.ctl.on_setpoint_error(str(err)))
+                else:
+                    self._emit(self.ctl.on_setpoint(eta_r))
             elif ev.kind == 'current':  # the sim's set_parameters, checked as its ParamSet does
                 value = [float(x) for x in ev.value]
                 reason = self._current_spec.check(value)
@@ -361,9 +373,7 @@ class Twin:
         if self.truth_feedback:  # the controller's own ground-truth subscription
             self._odometry(truth)
         if f.health is not None:  # thrusters/health (latched): the allocator, the controller
-            _t, effort, stuck = cv.thruster_health_from_msg(
-                cv.thruster_health_to_msg(t_ns / NS, *f.health)
-            )
+            effort, stuck = health_values(*f.health)
             self.alloc.on_health(effort, stuck)
             self._emit(self.ctl.on_health(effort, stuck))
         self._sensors(f.sensors)

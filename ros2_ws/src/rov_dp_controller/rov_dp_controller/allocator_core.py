@@ -15,7 +15,7 @@ from typing import Callable, NamedTuple, Optional
 import numpy as np
 
 from rov_dp_controller.allocation import AllocationPipeline, make_allocator, make_thrust_curve
-from rov_msgs_py.convert import ns_to_time
+from rov_msgs_py.values import ns_to_time
 from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 
 #: a pause of the wrench input is logged from this many held frames on: a single held frame is

@@ -35,12 +35,17 @@ from rov_msgs_py.setpoint import (  # noqa: F401  (re-exported: the message path
     setpoint_to_param,
     validate_setpoint,
 )
+from rov_msgs_py.values import (  # noqa: F401  (re-exported: the message paths use them)
+    QUATERNION_NORM_TOL,
+    depth_to_pressure,
+    ns_to_time,
+    pressure_to_depth,
+    quaternion_to_yaw,
+    yaw_to_quaternion,
+)
 
 #: variance used for a quantity a message carries but the sensor does not measure
 UNMEASURED_VARIANCE = 1.0e6
-
-#: a setpoint quaternion must be finite with | |q| - 1 | <= this (then it is normalized)
-QUATERNION_NORM_TOL = 0.05
 
 
 # ------------------------------------------------------------------------------------------
@@ -63,12 +68,6 @@ def stamp_to_ns(stamp: Time) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-def ns_to_time(ns: int) -> float:
-    """stamp_to_time of the stamp of integer nanoseconds ns (the same float)."""
-    sec, nsec = divmod(int(ns), 1_000_000_000)
-    return sec + nsec * 1e-9
-
-
 def _decoded(decode, buf):
     """A rov_msgs_py.cdr decoder's result, its CdrError as MessageError (the one error type
     the nodes handle)."""
@@ -84,27 +83,8 @@ def _stamp(sec: int, nsec: int):
 
 
 # ------------------------------------------------------------------------------------------
-# angles (wrapping: rov_msgs_py.kinematics)
+# checks (the angle and pressure values: rov_msgs_py.values; wrapping: rov_msgs_py.kinematics)
 # ------------------------------------------------------------------------------------------
-def yaw_to_quaternion(psi: float):
-    """(x, y, z, w) of a rotation by psi about the down axis (NED heading, roll = pitch = 0)."""
-    return (0.0, 0.0, math.sin(psi / 2.0), math.cos(psi / 2.0))
-
-
-def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
-    """ZYX yaw of a unit quaternion; raises MessageError for a non-finite or zero quaternion."""
-    isf = math.isfinite
-    if not (isf(x) and isf(y) and isf(z) and isf(w)):
-        raise MessageError('quaternion has non-finite components')
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    if n < 1e-6:
-        raise MessageError('quaternion has zero norm')
-    if abs(n - 1.0) > QUATERNION_NORM_TOL:
-        raise MessageError(f'quaternion is not normalized (norm {n:.3f})')
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
 def _finite(name: str, arr) -> np.ndarray:
     a = np.asarray(arr, dtype=float)
     if not np.isfinite(a).all():
@@ -443,18 +423,6 @@ def usbl_from_msg(m: PoseWithCovarianceStamped):
     pos = _finite('USBL position', [p.x, p.y, p.z])
     R = _finite('USBL covariance', np.asarray(m.pose.covariance, dtype=float).reshape(6, 6)[:3, :3])
     return stamp_to_time(m.header.stamp), pos, R
-
-
-def depth_to_pressure(
-    depth: float, rho: float = c.SEAWATER_DENSITY, p_atm: float = c.ATMOSPHERIC_PRESSURE_PA
-) -> float:
-    return p_atm + rho * c.GRAVITY * depth
-
-
-def pressure_to_depth(
-    p: float, rho: float = c.SEAWATER_DENSITY, p_atm: float = c.ATMOSPHERIC_PRESSURE_PA
-) -> float:
-    return (p - p_atm) / (rho * c.GRAVITY)
 
 
 def pressure_to_msg(
