@@ -33,6 +33,11 @@ ROSDEP = {
     'aiohttp': 'python3-aiohttp',
     'foxglove': 'foxglove-sdk-pip',
     'mcap': 'python3-mcap',  # pip: mcap (requirements.txt), the MCAP writer of the recorder
+    'tqdm': 'python3-tqdm',
+    'selenium': 'python3-selenium',
+    'optuna': 'optuna-pip',
+    'distributed': 'dask-distributed-pip',
+    'mcap_ros2': 'mcap-ros2-support-pip',
 }
 
 
