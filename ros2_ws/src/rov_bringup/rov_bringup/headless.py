@@ -514,13 +514,14 @@ def run(cfg) -> int:
 WALL_FIELDS = ('wall_time_s', 'startup_wall_s')
 
 
-def _flat(x, prefix=''):
+def flat(x, prefix=''):
+    """(dotted field name, value) of every leaf of a report."""
     if isinstance(x, dict):
         for k, v in x.items():
-            yield from _flat(v, f'{prefix}.{k}' if prefix else k)
+            yield from flat(v, f'{prefix}.{k}' if prefix else k)
     elif isinstance(x, list):
         for i, v in enumerate(x):
-            yield from _flat(v, f'{prefix}[{i}]')
+            yield from flat(v, f'{prefix}[{i}]')
     else:
         yield prefix, x
 
@@ -528,7 +529,7 @@ def _flat(x, prefix=''):
 def differences(a: dict, b: dict, rtol: float = 1e-9, skip=WALL_FIELDS) -> list:
     """[(field, value a, value b)] of two reports: numbers further apart than ``rtol``
     (relative), anything else unequal; the ``skip`` fields (wall clock) are left out."""
-    fa, fb = dict(_flat(a)), dict(_flat(b))
+    fa, fb = dict(flat(a)), dict(flat(b))
     out = []
     for k in sorted(set(fa) | set(fb)):
         if k.split('.')[0].split('[')[0] in skip:

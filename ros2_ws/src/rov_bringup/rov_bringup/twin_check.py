@@ -1,0 +1,212 @@
+"""Twin = graph (issue 25): the headless twin and the one-process graph, run by the launcher
+(rov_bringup.runs) on the same options, give the same report (every numeric field to a relative
+1e-9; the wall-clock fields excepted, named) and trace, for the cases of the issue; and how much
+faster the twin runs. ``scripts/twin_check.py`` is its command line (docs/results/twin.md).
+
+For each case it runs the launcher with ``--engine headless`` and with the graph, one after the
+other, compares the reports field by field (rov_bringup.headless.differences) and the 10 Hz
+traces column by column, and measures the real-time factor of each (sim seconds over the wall
+seconds of the simulation loop, the report's sim_time_s / wall_time_s, and over the whole
+launcher process including start-up).
+"""
+
+import os
+import tempfile
+import time
+
+from rov_bringup import headless, runs
+
+CASES = {
+    'station-keeping': [],
+    '6dof': ['--plant', '6dof'],
+    'faults': ['--faults', 'thruster_dead:3@60', 'usbl_lost@100+30', '--thruster-health'],
+    'paper-4.1': ['--scenario', 'paper-4.1'],
+}
+
+
+def run_case(args, engine: str, tmp: str, duration: float):
+    """One launcher run -> (report, trace lines, process wall seconds)."""
+    report, trace = os.path.join(tmp, f'{engine}.json'), os.path.join(tmp, f'{engine}.csv')
+    spec = runs.RunSpec(
+        args=['--duration', f'{duration:g}', '--speed', '0', '--quiet'] + list(args),
+        engine=engine,
+        report=report,
+        trace=trace,
+    )
+    res = runs.run(spec, capture=True)
+    if res.status != 'ok':
+        raise RuntimeError(
+            f'{" ".join(res.cmd)}: {res.status}\n{res.stdout[-2000:]}{res.stderr[-2000:]}'
+        )
+    with open(trace) as f:
+        return res.report, f.read().splitlines(), res.wall_s
+
+
+def check(cases=None, duration: float = 300.0) -> dict:
+    """Both engines for each case (names of CASES; default all) -> the comparison."""
+    results = {}
+    for name in cases or list(CASES):
+        with tempfile.TemporaryDirectory(prefix='twin_check_') as tmp:
+            twin, twin_trace, twin_wall = run_case(CASES[name], 'headless', tmp, duration)
+            graph, graph_trace, graph_wall = run_case(CASES[name], 'graph', tmp, duration)
+        diff = headless.differences(graph, twin)
+        tdiff = trace_differences(graph_trace, twin_trace)
+        sim = graph['sim_time_s']
+        r = dict(
+            options=CASES[name],
+            fields=len(list(headless.flat(graph))),
+            differing_fields=[[k, va, vb] for k, va, vb in diff],
+            wall_fields={k: [graph[k], twin[k]] for k in headless.WALL_FIELDS},
+            trace_rows=len(graph_trace) - 1,
+            trace_differing_columns=tdiff,
+            rt_headless=sim / twin['wall_time_s'],
+            rt_graph=sim / graph['wall_time_s'],
+            rt_headless_process=sim / twin_wall,
+            rt_graph_process=sim / graph_wall,
+        )
+        r['speedup'] = r['rt_headless'] / r['rt_graph']
+        r['speedup_process'] = r['rt_headless_process'] / r['rt_graph_process']
+        results[name] = r
+        print(
+            f'{name}: {len(diff)} of {r["fields"]} fields differ, trace columns differing '
+            f'{tdiff or "none"}; rt headless {r["rt_headless"]:.1f}x, graph {r["rt_graph"]:.1f}x,'
+            f' ratio {r["speedup"]:.2f} (whole process {r["rt_headless_process"]:.1f}x / '
+            f'{r["rt_graph_process"]:.1f}x = {r["speedup_process"]:.2f})',
+            flush=True,
+        )
+    budget = frame_budget()
+    print('cpu us per frame: ' + ', '.join(f'{k} {v:.0f}' for k, v in budget.items()), flush=True)
+    return dict(
+        duration_s=duration,
+        load_average=os.getloadavg(),
+        cases=results,
+        cpu_us_per_frame=budget,
+    )
+
+
+def trace_differences(a, b, rtol=1e-9):
+    """{column: rows that differ} of two trace CSVs (same header), values compared as printed
+    (%.6g) within rtol."""
+    cols = a[0].split(',')
+    out = {}
+    if len(a) != len(b) or a[0] != b[0]:
+        return {'(shape)': abs(len(a) - len(b))}
+    for ra, rb in zip(a[1:], b[1:]):
+        if ra == rb:
+            continue
+        for c, x, y in zip(cols, ra.split(','), rb.split(',')):
+            if x != y and not abs(float(x) - float(y)) <= rtol * max(abs(float(x)), abs(float(y))):
+                out[c] = out.get(c, 0) + 1
+    return out
+
+
+def frame_budget(duration_s: float = 60.0) -> dict:
+    """CPU microseconds per frame of the headless station keeping, by core (each core's calls
+    timed with the process clock; "glue": the twin's own frame work, the message values and
+    the order between the cores)."""
+    from types import SimpleNamespace
+
+    from rov_bringup import headless
+
+    acc = {}
+    clock = time.process_time
+    parts = (
+        ('sim', 'SimCore', ('frame',)),
+        ('ekf', 'EkfCore', ('on_sensor', 'on_timer', 'diagnostics')),
+        ('ctl', 'DpSupervisor', ('on_odometry', 'tick', 'enable', 'on_position_alarm')),
+        ('alloc', 'AllocatorCore', ('on_wrench', 'on_timer', 'on_dp_enabled')),
+        ('op', 'OperatorCore', ('on_truth', 'after_truth', 'on_state', 'on_command')),
+    )
+
+    def timed(f, label):
+        def w(*a, **k):
+            t0 = clock()
+            try:
+                return f(*a, **k)
+            finally:
+                acc[label] = acc.get(label, 0.0) + clock() - t0
+
+        return w
+
+    init = headless.Twin.__init__
+
+    def twin_init(self, *a, **k):
+        init(self, *a, **k)
+        for attr, label, names in parts:
+            core = getattr(self, attr)
+            for n in names:
+                setattr(core, n, timed(getattr(core, n), label))
+        self.run = timed(self.run, 'total')
+
+    cfg = SimpleNamespace(
+        scenario='station-keeping', plant=None, controller=None, duration=duration_s, speed=0.0,
+        noise=None, seed=1, faults=[], thruster_health=False, params=[], report=None,
+        trace=None, quiet=True, namespace='/rov',
+    )  # fmt: skip
+    headless.simulate(SimpleNamespace(**dict(vars(cfg), duration=2.0)))  # imports, JIT caches
+    headless.Twin.__init__ = twin_init
+    try:
+        headless.simulate(cfg)
+    finally:
+        headless.Twin.__init__ = init
+    frames = duration_s / 0.02
+    total = 1e6 * acc.pop('total') / frames
+    out = {k: 1e6 * v / frames for k, v in sorted(acc.items(), key=lambda kv: -kv[1])}
+    out['glue'] = total - sum(out.values())
+    out['total'] = total
+    return out
+
+
+def markdown(out) -> str:
+    lines = [
+        '# Twin = graph (issue 25)',
+        '',
+        'Written by `scripts/twin_check.py --out docs/results` (one invocation; '
+        f'{out["duration_s"]:g} sim-s per run, `--speed 0`; load average at the end '
+        + ' / '.join(f'{x:.1f}' for x in out['load_average'])
+        + '). Each case runs `./scripts/run --engine headless` and `./scripts/run` (the '
+        'one-process graph) with the same options; the reports are compared field by field to a '
+        'relative 1e-9 (wall-clock fields excepted: '
+        + ', '.join(f'`{k}`' for k in ('wall_time_s', 'startup_wall_s'))
+        + '), the 10 Hz traces column by column. The real-time factor is sim_time_s / wall_time_s '
+        '(the simulation loop); "process" divides by the wall time of the whole launcher process, '
+        'start-up included.',
+        '',
+        '| case | options | fields differing | trace columns differing | rt headless | rt graph '
+        '| ratio | rt process headless / graph |',
+        '|---|---|---|---|---|---|---|---|',
+    ]
+    for name, r in out['cases'].items():
+        td = ', '.join(f'{k} ({v} rows)' for k, v in r['trace_differing_columns'].items())
+        lines.append(
+            f'| {name} | `{" ".join(r["options"]) or "(defaults)"}` | '
+            f'{len(r["differing_fields"])} of {r["fields"]} | {td or "none"} | '
+            f'{r["rt_headless"]:.1f}x | {r["rt_graph"]:.1f}x | {r["speedup"]:.2f} | '
+            f'{r["rt_headless_process"]:.1f}x / {r["rt_graph_process"]:.1f}x |'
+        )
+    b = out['cpu_us_per_frame']
+    lines += [
+        '',
+        'Differing fields, if any, per case: '
+        + (
+            '; '.join(
+                f'{n}: '
+                + ', '.join(f'{k} ({va!r} vs {vb!r})' for k, va, vb in r['differing_fields'])
+                for n, r in out['cases'].items()
+                if r['differing_fields']
+            )
+            or 'none.'
+        ),
+        '',
+        'A trace column that differs with truth feedback (`paper-4.1`) is `est_sig_n` / '
+        "`est_sig_e`, the EKF's N / E standard deviation: there nothing waits for the EKF's "
+        'output timer, and the graph runs it when its timer thread gets to it, at times a frame '
+        'later; the twin runs it in the frame of its clock tick. The report does not use these '
+        'columns (docs/architecture.md "The headless twin").',
+        '',
+        f"Where the twin's frame goes (CPU microseconds per frame of the station keeping, "
+        f'{b["total"]:.0f} in all; each core timed with the process clock): '
+        + ', '.join(f'{k} {v:.0f}' for k, v in b.items() if k != 'total')
+        + '. 100x real time needs 200 us per frame of 20 ms.',
+    ]
+    return '\n'.join(lines) + '\n'
