@@ -458,7 +458,7 @@ def simulate(cfg) -> dict:
             raise ParameterProblems([f'parameter file not found: {f}'])
     values = resolve(per_node, user, cfg.namespace, scenario.name)
     twin = Twin(scenario, values, duration, print_status=not cfg.quiet)
-    twin.op._wall_start = wall0
+    twin.op.wall_start = wall0
     if cfg.trace:  # written as the run goes
         twin.op.open_trace(cfg.trace)
         twin.tracing = True

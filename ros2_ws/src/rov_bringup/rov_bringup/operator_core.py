@@ -116,7 +116,7 @@ class OperatorCore:
         self._next_status = 0.0
         self._pending = None  # the scenario action in flight
         self._retry_at = -1.0
-        self._wall_start = wall()
+        self.wall_start = wall()  # startup_wall_s counts from here (the construction)
         self._t_first = None
         self._wall_first = None
         self._next_trace = 0.0
@@ -286,7 +286,7 @@ class OperatorCore:
             sim_time_s=float(self.sim_time - t0),
             sim_end_s=float(self.sim_time),
             wall_time_s=float(now - w0),
-            startup_wall_s=float(w0 - self._wall_start),
+            startup_wall_s=float(w0 - self.wall_start),
         )
         sc = self.scenario
         m = self.metrics.report(sc.metrics_from_s, sc.checkpoints_s)  # as scripts/plot.py

@@ -80,7 +80,7 @@ class OperatorNode(LeanNode):
             print_status=print_status,
             log=self._log,
         )
-        self._wall_start = self.core._wall_start
+        self._wall_start = self.core.wall_start
         self.node_loss = None  # NodeLossResponse, made by enable_node_loss_response()
 
         # the per-frame streams arrive serialized (raw: rov_msgs_py.cdr; no message objects)
