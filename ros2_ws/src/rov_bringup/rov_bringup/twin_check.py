@@ -16,6 +16,9 @@ import time
 
 from rov_bringup import headless, runs
 
+#: CPU microseconds per 20 ms frame of 100x real time (the issue's twin speed)
+TARGET_US = 200.0
+
 CASES = {
     'station-keeping': [],
     '6dof': ['--plant', '6dof'],
@@ -207,6 +210,16 @@ def markdown(out) -> str:
         f"Where the twin's frame goes (CPU microseconds per frame of the station keeping, "
         f'{b["total"]:.0f} in all; each core timed with the process clock): '
         + ', '.join(f'{k} {v:.0f}' for k, v in b.items() if k != 'total')
-        + '. 100x real time needs 200 us per frame of 20 ms.',
+        + '. '
+        + (
+            f'100x real time needs at most {TARGET_US:.0f} us per frame of 20 ms: '
+            + (
+                'met.'
+                if b['total'] <= TARGET_US
+                else f'not met; the cores alone take {b["total"] - b["glue"]:.0f} us, their '
+                "arithmetic on arrays of 4 to 15 numbers (filterpy's EKF, the law's compiled "
+                'step, the bounded allocation, the RK4 plant) and the numpy calls around it.'
+            )
+        ),
     ]
     return '\n'.join(lines) + '\n'
