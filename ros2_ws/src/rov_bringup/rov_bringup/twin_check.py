@@ -205,7 +205,12 @@ def markdown(out) -> str:
         "`est_sig_e`, the EKF's N / E standard deviation: there nothing waits for the EKF's "
         'output timer, and the graph runs it when its timer thread gets to it, at times a frame '
         'later; the twin runs it in the frame of its clock tick. The report does not use these '
-        'columns (docs/architecture.md "The headless twin").',
+        'columns (docs/architecture.md "The headless twin"). Beyond these four cases: a USBL '
+        'spoof (`--faults usbl_spoof=30@30+30`) whose alarm a 1 Hz diagnostics status clears '
+        'gives the same closed loop but a dp/state phase that depends on the order in which the '
+        "graph's executor runs the EKF's two timers of one clock tick, which changes from one "
+        'graph run to the next (there the reference-error metrics differ between two graph runs '
+        'as well).',
         '',
         f"Where the twin's frame goes (CPU microseconds per frame of the station keeping, "
         f'{b["total"]:.0f} in all; each core timed with the process clock): '
