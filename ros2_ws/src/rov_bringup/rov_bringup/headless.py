@@ -2,8 +2,9 @@
 
 ``simulate(cfg) -> report`` (cfg: the launcher's option names, argparse or LaunchConfig) writes
 the same report and 10 Hz trace as ``./scripts/run`` with the same options; ``run(cfg) -> exit
-code`` is the launcher's ``--engine headless``. The order it follows and what only the graph
-can show: docs/architecture.md "The headless twin".
+code`` is the launcher's ``--engine headless``. It runs as fast as it can whatever ``--speed``
+says (the report keeps the value: the graph's closed loop is the same at any speed). The order
+it follows and what only the graph can show: docs/architecture.md "The headless twin".
 """
 
 import collections
