@@ -81,9 +81,10 @@ def test_engage_at_rest_latches_the_position():
     assert ok and msg.startswith('DP enabled, holding [1.00, 2.00, 5.00, 17.2 deg]')
     np.testing.assert_allclose(s.eta_r, ETA)
     kinds = [e[0] for e in ev]
-    assert kinds == [sv.SETPOINT, sv.STATE, sv.ENABLED, sv.LOG]
+    assert kinds == [sv.SETPOINT, sv.STATE, sv.MODE, sv.ENABLED, sv.LOG]
     assert ev[0][1] == pytest.approx([1.0, 2.0, 5.0, math.degrees(0.3)])
-    assert ev[2][1] is True and ev[1][2] == 'dp'
+    assert ev[3][1] is True and ev[1][2] == 'dp'
+    assert ev[2] == (sv.MODE, 'dp', False, False)  # mirrored into the mode parameter
     assert _logs(ev) == ['DP engaged, setpoint [1.00, 2.00, 5.00, 17.2 deg]']
     assert s.enable(NS, True)[:2] == (True, 'DP already enabled')
     # each odometry now gets the law's wrench with its stamp

@@ -16,15 +16,26 @@ dp             dp/enable (std_srvs/SetBool)         data = on
 hold           dp/hold (std_srvs/Trigger)           -
 thrusters      thrusters/enable (std_srvs/SetBool)  data = on
 setpoint       dp_controller/set_parameters         setpoint = [N, E, D, yaw_deg] (double[])
+params         dp_controller/                       the parameters, all or none (mode,
+               set_parameters_atomically            depth_hold, goto_speed, survey_* ...)
 =============  ===================================  =========================================
+
+Flying (rovctl mode / goto / path / survey / jog): ``mode_params``, ``survey_params`` and
+``path_params`` give the controller parameters of a command (a ``params`` Command sets them);
+``goto_msg``, ``path_msg`` and ``jog_velocity`` the messages for dp/goto, dp/path and
+dp/cmd_vel; ``load_waypoints`` reads a path file (YAML or CSV).
 """
 
+import csv
+import math
 from dataclasses import dataclass
 from typing import Tuple
 
+import numpy as np
+import yaml
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from std_srvs.srv import SetBool, Trigger
 
 from rov_msgs_py import contract as c
@@ -38,7 +49,10 @@ SERVICES = {
     'hold': (Trigger, c.SRV_DP_HOLD),
     'thrusters': (SetBool, c.SRV_THRUSTERS_ENABLE),
     'setpoint': (SetParameters, f'{c.NODE_CONTROLLER}/set_parameters'),
+    'params': (SetParametersAtomically, f'{c.NODE_CONTROLLER}/set_parameters_atomically'),
 }
+#: rovctl jog: axis -> index in [u, v, w, r]; yaw is given in deg/s
+JOG_AXES = {'surge': 0, 'sway': 1, 'heave': 2, 'yaw': 3}
 
 
 class CommandError(ValueError):
@@ -50,6 +64,7 @@ class Command:
     kind: str
     on: bool = False  # dp, thrusters
     setpoint: Tuple[float, float, float, float] = ()  # N, E, D (m), yaw (deg)
+    params: Tuple[Tuple[str, object], ...] = ()  # params: (name, value) in order
 
     @property
     def service(self) -> str:
@@ -64,6 +79,8 @@ class Command:
             return f'{self.kind} {"on" if self.on else "off"}'
         if self.kind == 'setpoint':
             return 'setpoint ' + ' '.join(f'{x:g}' for x in self.setpoint)
+        if self.kind == 'params':
+            return ', '.join(f'{k}={v}' for k, v in self.params)
         return self.kind
 
 
@@ -91,6 +108,131 @@ def thrusters(on: bool) -> Command:
 
 def setpoint(n, e, d, yaw_deg) -> Command:
     return Command('setpoint', setpoint=check_setpoint(n, e, d, yaw_deg))
+
+
+def params(values: dict) -> Command:
+    """Set the controller parameters ``values`` (name -> bool, float, str or list of floats),
+    in order, all or none."""
+    return Command('params', params=tuple(values.items()))
+
+
+def mode_params(mode: str, depth_hold=None, heading_hold=None) -> dict:
+    """The parameters of ``rovctl mode``: the mode and, for manual and assisted, both holds
+    (a flag not given is off)."""
+    if mode not in c.DP_MODES:
+        raise CommandError(f'mode {mode!r} is not one of {", ".join(c.DP_MODES)}')
+    out = {}
+    if mode in ('manual', 'assisted'):
+        out = {'depth_hold': bool(depth_hold), 'heading_hold': bool(heading_hold)}
+    elif depth_hold or heading_hold:
+        raise CommandError(f'--depth-hold / --heading-hold are for manual and assisted, not {mode}')
+    out['mode'] = mode
+    return out
+
+
+def _finite_number(what, v) -> float:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise CommandError(f'{what} must be a number, got {v!r}') from None
+    if not math.isfinite(x):
+        raise CommandError(f'{what} must be finite, got {x}')
+    return x
+
+
+def path_params(speed=None, heading=None, heading_deg=None, face=None) -> dict:
+    """The dp/path parameters of ``rovctl path`` (the ones given)."""
+    out = {}
+    if speed is not None:
+        out['path_speed'] = _finite_number('speed', speed)
+    if heading is not None:
+        if heading not in ('path', 'fixed', 'point'):
+            raise CommandError(f'heading must be path, fixed or point, got {heading!r}')
+        out['path_heading'] = heading
+    if heading_deg is not None:
+        out['path_heading_deg'] = _finite_number('heading_deg', heading_deg)
+    if face is not None:
+        out['path_face_point'] = [_finite_number('face', x) for x in face]
+    return out
+
+
+def survey_params(pattern: str, **kw) -> dict:
+    """The parameters of ``rovctl survey PATTERN ...`` (survey_<key> for each key given),
+    then mode survey (the controller starts it once all are set)."""
+    if pattern not in ('lawnmower', 'transects'):
+        raise CommandError(f'survey pattern must be lawnmower or transects, got {pattern!r}')
+    out = {'survey_pattern': pattern}
+    for k, v in kw.items():
+        if v is None:
+            continue
+        if isinstance(v, str):
+            out[f'survey_{k}'] = v
+        elif isinstance(v, (list, tuple)):
+            out[f'survey_{k}'] = [_finite_number(k, x) for x in v]
+        else:
+            out[f'survey_{k}'] = _finite_number(k, v)
+    out['mode'] = 'survey'
+    return out
+
+
+def goto_msg(n, e, d, yaw_deg):
+    """The dp/goto PoseStamped of a goal [N, E, D (m), yaw (deg)] (the setpoint check)."""
+    sp = check_setpoint(n, e, d, yaw_deg)
+    return cv.setpoint_to_msg(0.0, [sp[0], sp[1], sp[2], math.radians(sp[3])])
+
+
+def path_msg(waypoints):
+    """The dp/path nav_msgs/Path of N x 3 waypoints [N, E, D] (checked by the controller's
+    own reading, convert.path_from_msg)."""
+    m = cv.path_to_msg(0.0, waypoints)
+    try:
+        cv.path_from_msg(m)
+    except cv.MessageError as err:
+        raise CommandError(f'path rejected: {err}') from None
+    return m
+
+
+def load_waypoints(path: str) -> np.ndarray:
+    """A path file: YAML (a list of [N, E, D], or a mapping with ``waypoints:``) or CSV
+    (rows N, E, D; a header row of names is skipped) -> N x 3. CommandError with the reason."""
+    try:
+        with open(path, encoding='utf-8') as f:
+            text = f.read()
+    except OSError as e:
+        raise CommandError(f'{path}: cannot be read ({e.strerror})') from None
+    try:
+        if path.lower().endswith('.csv'):
+            rows = [r for r in csv.reader(text.splitlines()) if r and not r[0].startswith('#')]
+            if rows and not _numeric(rows[0][0]):
+                rows = rows[1:]
+            wp = [[float(x) for x in r] for r in rows]
+        else:
+            doc = yaml.safe_load(text)
+            wp = doc.get('waypoints') if isinstance(doc, dict) else doc
+        a = np.asarray(wp, dtype=float)
+    except (ValueError, TypeError, yaml.YAMLError) as e:
+        raise CommandError(f'{path}: not a list of [N, E, D] waypoints ({e})') from None
+    if a.ndim != 2 or a.shape[1] != 3 or len(a) == 0 or not np.all(np.isfinite(a)):
+        raise CommandError(f'{path}: needs rows of 3 finite values N, E, D, got {a.shape}')
+    return a
+
+
+def _numeric(s) -> bool:
+    try:
+        float(s)
+    except ValueError:
+        return False
+    return True
+
+
+def jog_velocity(axis: str, value) -> list:
+    """``rovctl jog AXIS VALUE``: the body velocity [u, v, w, r] (VALUE m/s, yaw deg/s)."""
+    if axis not in JOG_AXES:
+        raise CommandError(f'jog axis must be one of {", ".join(JOG_AXES)}, got {axis!r}')
+    v = [0.0] * 4
+    x = _finite_number('jog value', value)
+    v[JOG_AXES[axis]] = math.radians(x) if axis == 'yaw' else x
+    return v
 
 
 def _bool(obj: dict, key: str) -> bool:
@@ -124,8 +266,24 @@ def parse(obj) -> Command:
     return setpoint(*(_number(obj, k) for k in ('n', 'e', 'd', 'yaw_deg')))
 
 
+def _param_value(v) -> ParameterValue:
+    if isinstance(v, bool):
+        return ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=v)
+    if isinstance(v, str):
+        return ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=v)
+    if isinstance(v, (list, tuple)):
+        pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY)
+        pv.double_array_value = [float(x) for x in v]
+        return pv
+    return ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(v))
+
+
 def request(cmd: Command):
     """The service request of ``cmd``."""
+    if cmd.kind == 'params':
+        return SetParametersAtomically.Request(
+            parameters=[ParameterMsg(name=k, value=_param_value(v)) for k, v in cmd.params]
+        )
     if cmd.kind in ('dp', 'thrusters'):
         return SetBool.Request(data=cmd.on)
     if cmd.kind == 'hold':
@@ -138,6 +296,11 @@ def request(cmd: Command):
 def outcome(cmd: Command, response) -> Tuple[bool, str]:
     """The service response of ``cmd`` -> (ok, message); a refused setpoint's message is
     ``setpoint rejected: <the controller's reason>``."""
+    if cmd.kind == 'params':
+        r = response.result
+        if not r.successful:
+            return False, f'refused: {r.reason or "no reason given"}'
+        return True, 'set ' + cmd.describe()
     if cmd.kind != 'setpoint':
         return bool(response.success), response.message
     if not response.results:

@@ -6,6 +6,20 @@
                                   a rejected one prints the reason and exits 1
     rovctl status                 one line from the latched dp/state
     rovctl watch                  a line per dp/state update (1 Hz), until Ctrl-C
+    rovctl mode NAME [--depth-hold] [--heading-hold]
+                                  sets the controller's mode (and, for manual / assisted, the
+                                  holds) parameters; a refusal prints the reason, exits 1
+    rovctl goto N E D YAW_DEG [--speed S]
+                                  goto_speed parameter, then a PoseStamped on dp/goto
+    rovctl path FILE [--speed S] [--heading path|fixed|point] [--heading-deg H] [--face N E]
+                                  the path_* parameters, then a nav_msgs/Path on dp/path (FILE:
+                                  YAML list of [N, E, D] or CSV rows N, E, D)
+    rovctl survey lawnmower --origin N E --length L --width W --spacing S --depth D
+                  [--speed V] [--line-heading H] [--heading fixed|path]
+                                  the survey_* parameters and mode survey, all or none
+    rovctl jog AXIS VALUE [--for S]
+                                  TwistStamped on dp/cmd_vel at 10 Hz for S s (default 1), then
+                                  zero: AXIS surge|sway|heave (m/s) or yaw (deg/s), in assisted
 
 Only standard interfaces are used, so the same actions work from a full ROS 2 install with the
 `ros2` tools (see the README). The functions below take a node and an executor so tests can call
@@ -72,6 +86,162 @@ def set_setpoint(node, executor, n, e, d, yaw_deg, timeout=5.0):
     return run_command(node, executor, cmd, timeout)
 
 
+def set_params(node, executor, values: dict, timeout=5.0):
+    """Set controller parameters, all or none (set_parameters_atomically) -> (ok, message);
+    a refusal's message is ``refused: <the controller's reason>``."""
+    return run_command(node, executor, commands.params(values), timeout)
+
+
+def set_mode(node, executor, mode, depth_hold=None, heading_hold=None, timeout=5.0):
+    try:
+        values = commands.mode_params(mode, depth_hold, heading_hold)
+    except commands.CommandError as err:
+        return False, str(err)
+    return set_params(node, executor, values, timeout)
+
+
+def start_survey(node, executor, pattern='lawnmower', timeout=5.0, **kw):
+    """The survey_* parameters (survey_<key> for each keyword) and mode survey, at once."""
+    try:
+        values = commands.survey_params(pattern, **kw)
+    except commands.CommandError as err:
+        return False, str(err)
+    return set_params(node, executor, values, timeout)
+
+
+def _publish_and_confirm(node, executor, msg_type, topic, msg, what, accepted, timeout):
+    """Publish ``msg`` once a subscriber matched, then wait for dp/state to show
+    ``accepted(state)`` or the controller to log '<what> refused: <reason>' -> (ok, message)."""
+    from rcl_interfaces.msg import Log
+
+    box = {}
+
+    def on_log(m):
+        if m.name.endswith(c.NODE_CONTROLLER) and f'{what} refused: ' in m.msg:
+            box.setdefault('refused', m.msg.split(f'{what} refused: ', 1)[1])
+
+    pub = node.create_publisher(msg_type, topic, c.QOS_COMMAND)
+    subs = [
+        node.create_subscription(Log, '/rosout', on_log, 100),
+        node.create_subscription(
+            DiagnosticStatus,
+            c.TOPIC_DP_STATE,
+            lambda m: accepted(cv.dp_state_from_msg(m)) and box.setdefault('ok', True),
+            c.QOS_LATCHED,
+        ),
+    ]
+    t_end = time.monotonic() + timeout
+    try:
+        while pub.get_subscription_count() < 1:
+            if time.monotonic() > t_end:
+                return False, f'no subscriber on {topic}'
+            executor.spin_once(timeout_sec=0.05)
+        box.pop('ok', None)  # a latched state from before the message
+        pub.publish(msg)
+        while time.monotonic() < t_end:
+            executor.spin_once(timeout_sec=0.05)
+            if 'refused' in box:
+                return False, f'{what} refused: {box["refused"]}'
+            if 'ok' in box:
+                return True, f'{what} accepted'
+        return False, f'no answer to {what} within {timeout:.1f} s'
+    finally:
+        for x in subs:
+            node.destroy_subscription(x)
+        node.destroy_publisher(pub)
+
+
+def _near(st, goal):
+    return all(
+        isinstance(st.get(k), float) and abs(st[k] - g) < 1e-3
+        for k, g in zip(('setpoint_n', 'setpoint_e', 'setpoint_d'), goal)
+    )
+
+
+def goto(node, executor, n, e, d, yaw_deg, speed=None, timeout=5.0):
+    """goto_speed (if given), then the goal on dp/goto -> (ok, message): accepted when
+    dp/state shows mode goto with the goal as setpoint."""
+    from geometry_msgs.msg import PoseStamped
+
+    try:
+        msg = commands.goto_msg(n, e, d, yaw_deg)
+    except commands.CommandError as err:
+        return False, str(err)
+    if speed is not None:
+        ok, why = set_params(node, executor, {'goto_speed': float(speed)}, timeout)
+        if not ok:
+            return ok, why
+    return _publish_and_confirm(
+        node,
+        executor,
+        PoseStamped,
+        c.TOPIC_GOTO,
+        msg,
+        'goto',
+        lambda st: st.get('mode') == 'goto' and _near(st, (n, e, d)),
+        timeout,
+    )
+
+
+def follow_path(node, executor, waypoints, timeout=5.0, **path_kw):
+    """The path_* parameters given (speed, heading, heading_deg, face), then the waypoints on
+    dp/path -> (ok, message): accepted when dp/state shows mode path to the last waypoint."""
+    from nav_msgs.msg import Path
+
+    try:
+        msg = commands.path_msg(waypoints)
+        values = commands.path_params(**path_kw)
+    except commands.CommandError as err:
+        return False, str(err)
+    if values:
+        ok, why = set_params(node, executor, values, timeout)
+        if not ok:
+            return ok, why
+    last = [float(x) for x in waypoints[-1]]
+    return _publish_and_confirm(
+        node,
+        executor,
+        Path,
+        c.TOPIC_PATH,
+        msg,
+        'path',
+        lambda st: st.get('mode') == 'path' and _near(st, last),
+        timeout,
+    )
+
+
+def jog(node, executor, axis, value, duration=1.0, rate_hz=10.0):
+    """The body velocity of ``axis`` (m/s; yaw deg/s) on dp/cmd_vel at rate_hz of the node's
+    clock for ``duration`` s, then zero (released) -> (ok, message)."""
+    from geometry_msgs.msg import TwistStamped
+
+    try:
+        vel = commands.jog_velocity(axis, value)
+    except commands.CommandError as err:
+        return False, str(err)
+    pub = node.create_publisher(TwistStamped, c.TOPIC_CMD_VEL, c.QOS_PILOT)
+    clock = node.get_clock()
+    try:
+        t_wait = time.monotonic() + 5.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < t_wait:
+            executor.spin_once(timeout_sec=0.05)
+        if pub.get_subscription_count() < 1:
+            return False, f'no subscriber on {c.TOPIC_CMD_VEL}'
+        t0 = clock.now().nanoseconds
+        period = int(1e9 / rate_hz)
+        k = 0
+        while clock.now().nanoseconds - t0 < duration * 1e9:
+            if clock.now().nanoseconds >= t0 + k * period:
+                pub.publish(cv.cmd_vel_to_msg(clock.now().nanoseconds * 1e-9, vel))
+                k += 1
+            executor.spin_once(timeout_sec=0.01)
+        pub.publish(cv.cmd_vel_to_msg(clock.now().nanoseconds * 1e-9, [0.0] * 4))
+        executor.spin_once(timeout_sec=0.05)
+    finally:
+        node.destroy_publisher(pub)
+    return True, f'jog {axis} {float(value):g} for {duration:g} s'
+
+
 def read_state(node, executor, timeout=5.0):
     box = {}
     sub = node.create_subscription(
@@ -107,6 +277,34 @@ def main(argv=None):
     p = sp.add_parser('setpoint', help='new setpoint N E D (m) YAW (deg)')
     for k in ('n', 'e', 'd', 'yaw_deg'):
         p.add_argument(k, type=float)
+    p = sp.add_parser('mode', help='switch mode: ' + ', '.join(c.DP_MODES))
+    p.add_argument('name', choices=c.DP_MODES)
+    p.add_argument('--depth-hold', action='store_true', help='manual / assisted: hold depth')
+    p.add_argument('--heading-hold', action='store_true', help='manual / assisted: hold heading')
+    p = sp.add_parser('goto', help='go to N E D (m) YAW (deg) at --speed (m/s)')
+    for k in ('n', 'e', 'd', 'yaw_deg'):
+        p.add_argument(k, type=float)
+    p.add_argument('--speed', type=float, default=None)
+    p = sp.add_parser('path', help='follow the waypoints of FILE (YAML or CSV of N, E, D)')
+    p.add_argument('file')
+    p.add_argument('--speed', type=float, default=None)
+    p.add_argument('--heading', choices=('path', 'fixed', 'point'), default=None)
+    p.add_argument('--heading-deg', type=float, default=None)
+    p.add_argument('--face', type=float, nargs=2, default=None, metavar=('N', 'E'))
+    p = sp.add_parser('survey', help='start a survey pattern')
+    p.add_argument('pattern', choices=('lawnmower',))
+    p.add_argument('--origin', type=float, nargs=2, required=True, metavar=('N', 'E'))
+    p.add_argument('--length', type=float, required=True, help='line length (m)')
+    p.add_argument('--width', type=float, required=True, help='width to starboard (m)')
+    p.add_argument('--spacing', type=float, required=True, help='line spacing (m)')
+    p.add_argument('--depth', type=float, required=True, help='depth (m)')
+    p.add_argument('--speed', type=float, default=None, help='m/s')
+    p.add_argument('--line-heading', type=float, default=None, help='first line (deg)')
+    p.add_argument('--heading', choices=('fixed', 'path'), default=None)
+    p = sp.add_parser('jog', help='assisted: a body velocity for a while (dp/cmd_vel)')
+    p.add_argument('axis', choices=tuple(commands.JOG_AXES))
+    p.add_argument('value', type=float, help='m/s (yaw: deg/s)')
+    p.add_argument('--for', dest='duration', type=float, default=1.0, help='seconds')
     sp.add_parser('status', help='print the DP state once')
     sp.add_parser('watch', help='print the DP state continuously')
     a = ap.parse_args(argv)
@@ -125,6 +323,43 @@ def main(argv=None):
                 ok, msg = dp_hold(node, ex, a.timeout)
             elif a.cmd == 'setpoint':
                 ok, msg = set_setpoint(node, ex, a.n, a.e, a.d, a.yaw_deg, a.timeout)
+            elif a.cmd == 'mode':
+                ok, msg = set_mode(node, ex, a.name, a.depth_hold, a.heading_hold, a.timeout)
+            elif a.cmd == 'goto':
+                ok, msg = goto(node, ex, a.n, a.e, a.d, a.yaw_deg, a.speed, a.timeout)
+            elif a.cmd == 'path':
+                try:
+                    wp = commands.load_waypoints(a.file)
+                except commands.CommandError as err:
+                    ok, msg = False, str(err)
+                else:
+                    ok, msg = follow_path(
+                        node,
+                        ex,
+                        wp,
+                        a.timeout,
+                        speed=a.speed,
+                        heading=a.heading,
+                        heading_deg=a.heading_deg,
+                        face=a.face,
+                    )
+            elif a.cmd == 'survey':
+                ok, msg = start_survey(
+                    node,
+                    ex,
+                    a.pattern,
+                    a.timeout,
+                    origin=a.origin,
+                    length_m=a.length,
+                    width_m=a.width,
+                    spacing_m=a.spacing,
+                    depth_m=a.depth,
+                    speed=a.speed,
+                    line_heading_deg=a.line_heading,
+                    heading=a.heading,
+                )
+            elif a.cmd == 'jog':
+                ok, msg = jog(node, ex, a.axis, a.value, a.duration)
             elif a.cmd == 'status':
                 st = read_state(node, ex, a.timeout)
                 ok, msg = (

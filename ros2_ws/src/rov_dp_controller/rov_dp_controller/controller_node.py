@@ -5,23 +5,26 @@ describes the behaviour. This node turns messages, the clock and parameters into
 calls and the events the supervisor returns into messages and log lines.
 
 Inputs: odometry (``odometry_topic``), dp/setpoint, thrusters/achieved_wrench, thrusters/health,
-/diagnostics (the EKF's position alarm); services dp/enable and dp/hold; a 10 Hz odometry
+/diagnostics (the EKF's position alarm); flying: dp/goto, dp/path, dp/cmd_vel, joy (mapped by
+rov_msgs_py.joy) and the ``mode`` parameter; services dp/enable and dp/hold; a 10 Hz odometry
 watchdog. Outputs: dp/wrench (stamped with the odometry stamp), dp/enabled, dp/state,
 dp/estimates, the node's health on /diagnostics.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseStamped, WrenchStamped
-from nav_msgs.msg import Odometry
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from nav_msgs.msg import Odometry, Path
 from rclpy.event_handler import SubscriptionEventCallbacks
-from sensor_msgs.msg import JointState
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from rov_dp_controller import supervisor as sv
-from rov_dp_controller.controller_params import CROSS_CHECKS, controller_specs
+from rov_dp_controller.controller_params import CROSS_CHECKS, controller_specs, path_heading_args
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
+from rov_msgs_py.joy import JoyError, JoyMapper, load_joy_mapping
 from rov_msgs_py.node_utils import (
     CrossCheck,
     HealthPublisher,
@@ -52,6 +55,7 @@ class ControllerNode(LeanNode):
                     self._check_setpoint,
                     at_start=False,
                 ),
+                CrossCheck(('mode',), self._check_mode, at_start=False),
             ],
         )
         p = self.params
@@ -76,6 +80,15 @@ class ControllerNode(LeanNode):
             c.QOS_COMMAND,
             event_callbacks=SubscriptionEventCallbacks(),
         )
+        # flying (user-facing as dp/setpoint): a goal, a path, the stick streams
+        user = dict(event_callbacks=SubscriptionEventCallbacks())
+        self.create_subscription(PoseStamped, c.TOPIC_GOTO, self._on_goto, c.QOS_COMMAND, **user)
+        self.create_subscription(Path, c.TOPIC_PATH, self._on_path, c.QOS_COMMAND, **user)
+        self.create_subscription(
+            TwistStamped, c.TOPIC_CMD_VEL, self._on_cmd_vel, c.QOS_PILOT, **user
+        )
+        self.joy = JoyMapper(load_joy_mapping(p['joy_file']))
+        self.create_subscription(Joy, c.TOPIC_JOY, self._on_joy, c.QOS_PILOT, **user)
         self.create_subscription(
             WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self._on_achieved, c.QOS_COMMAND, raw=True
         )
@@ -117,11 +130,20 @@ class ControllerNode(LeanNode):
             elif kind == sv.ENABLED:
                 self.pub_enabled.publish(Bool(data=ev[1]))
             elif kind == sv.SETPOINT:  # stored in the parameter, not applied again
-                self._internal_set = True
-                try:
-                    self.params.set_quietly('setpoint', ev[1])
-                finally:
-                    self._internal_set = False
+                self._mirror({'setpoint': ev[1]})
+            elif kind == sv.MODE:
+                self._mirror({'mode': ev[1], 'depth_hold': ev[2], 'heading_hold': ev[3]})
+
+    def _mirror(self, values):
+        """Store the supervisor's values in their parameters (not applied again)."""
+        new = [Parameter(k, value=v) for k, v in values.items() if self.params[k] != v]
+        if not new:
+            return
+        self._internal_set = True
+        try:
+            self.set_parameters(new)
+        finally:
+            self._internal_set = False
 
     # ------------------------------------------------------------------ parameters
     def _check_setpoint(self, values):
@@ -129,8 +151,17 @@ class ControllerNode(LeanNode):
             return None  # a latched setpoint, validated when it was latched
         return self.sup.check_setpoint(values)
 
+    def _check_mode(self, values):
+        if self._internal_set:
+            return None  # the supervisor's own mode
+        return self.sup.check_mode_param(self._now_ns(), values)
+
     def _on_param(self, name, value):
-        if not self._internal_set:
+        if self._internal_set:
+            return
+        if name == 'mode':
+            self._emit(self.sup.apply_mode_param(self._now_ns()))
+        else:
             self._emit(self.sup.param_changed(name, value))
 
     # ------------------------------------------------------------------ inputs
@@ -141,6 +172,43 @@ class ControllerNode(LeanNode):
             self._emit(self.sup.on_setpoint_error(str(e)))
             return
         self._emit(self.sup.on_setpoint(eta_r))
+
+    def _on_goto(self, msg):
+        try:
+            goal = cv.setpoint_from_msg(msg)
+        except ValueError as e:
+            self._emit(self.sup.on_input_error('goto', str(e)))
+            return
+        self._emit(self.sup.goto(self._now_ns(), goal, speed=self.params['goto_speed'])[2])
+
+    def _on_path(self, msg):
+        p = self.params
+        try:
+            wp = cv.path_from_msg(msg)
+        except ValueError as e:
+            self._emit(self.sup.on_input_error('path', str(e)))
+            return
+        heading, value = path_heading_args(p)
+        self._emit(self.sup.follow_path(self._now_ns(), wp, p['path_speed'], heading, value)[2])
+
+    def _on_cmd_vel(self, msg):
+        try:
+            vel = cv.cmd_vel_from_msg(msg)
+        except ValueError as e:
+            self._emit(self.sup.on_stick_error(self._now_ns(), str(e)))
+            return
+        self._emit(self.sup.on_cmd_vel(self._now_ns(), vel))
+
+    def _on_joy(self, msg):
+        now = self._now_ns()
+        try:
+            stick, actions = self.joy.update(*cv.joy_from_msg(msg))
+        except JoyError as e:
+            self._emit(self.sup.on_stick_error(now, str(e)))
+            return
+        self._emit(self.sup.on_stick(now, stick))
+        for act in actions:
+            self._emit(self.sup.pilot_action(now, act))
 
     def _on_achieved(self, data):
         try:

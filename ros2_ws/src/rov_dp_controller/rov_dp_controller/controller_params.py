@@ -2,6 +2,8 @@
 controller_node's ParamSet, checked by the launcher before a run: rov_bringup.config_check).
 Pure."""
 
+import math
+
 import numpy as np
 
 from rov_dp_controller import fault_heading as fh
@@ -20,7 +22,9 @@ from rov_dp_controller.laws.adaptive_backstepping import (
 )
 from rov_msgs_py import contract as c
 from rov_msgs_py import setpoint as sp
+from rov_msgs_py.joy import load_joy_mapping
 from rov_msgs_py.params import CrossCheck, Param
+from rov_msgs_py.site import load_site
 
 #: the controller's default gains (issue 13): the field trial's (Appendix B) except heave,
 #: K1_z 0.5 -> 1, K2_z 30 -> 90 and the g_z adaptation gain 50 -> 10 (its prior now comes from the
@@ -81,6 +85,22 @@ FREEZE_VELOCITY_SIGMA_DEFAULT = 0.05
 #: ... for this long (sim s) before the adaptation is held: the EKF's velocity sigma blips to
 #: 0.05 for a frame now and then with the DVL present (twice in a nominal 300 s run)
 FREEZE_AFTER_S = 0.5
+
+
+def _site_file_reason(path):
+    try:
+        load_site(path)
+    except (OSError, ValueError) as e:
+        return f'site_file: {e}'
+    return None
+
+
+def _joy_file_reason(path):
+    try:
+        load_joy_mapping(path)
+    except ValueError as e:
+        return f'joy_file: {e}'
+    return None
 
 
 def controller_specs():
@@ -196,6 +216,50 @@ def controller_specs():
               'them up); 0 = never', lo=0.0, hi=10.0),
         Param('state_rate_hz', 10.0, 'dp/state and dp/estimates rate (message time)',
               lo=0.1, hi=100.0),
+        # flying: the modes of supervisor.py (docs/architecture.md, Modes)
+        Param('mode', 'off', 'the mode: off, manual (stick to wrench), assisted (stick to '
+              'body velocity, released axes held), dp / station (hold the braking stop '
+              'point), survey (start the survey_* pattern); goto and path show while a dp/goto '
+              'pose or a dp/path runs; refused with the reason (no fresh odometry, out of the '
+              'cage); mirrors the mode the controller is in', choices=c.DP_MODES),
+        Param('depth_hold', False, 'manual and assisted: the law holds the depth (heave stick '
+              'ignored)'),
+        Param('heading_hold', False, 'manual and assisted: the law holds the heading (yaw '
+              'stick ignored)'),
+        Param('goto_speed', 0.3, 'dp/goto: speed along the straight line (m/s; acceleration '
+              'and yaw limits guidance.Limits)', lo=0.01, hi=2.0),
+        Param('path_speed', 0.25, 'dp/path: speed along each leg (m/s)', lo=0.01, hi=2.0),
+        Param('path_heading', 'path', 'dp/path heading: path (along each leg, turned at the '
+              'waypoints), fixed (path_heading_deg) or point (facing path_face_point)',
+              choices=('path', 'fixed', 'point')),
+        Param('path_heading_deg', 0.0, 'dp/path with path_heading fixed: the heading (deg)',
+              lo=-360.0, hi=360.0),
+        Param('path_face_point', [0.0, 0.0], 'dp/path with path_heading point: [N, E] (m) '
+              'the vehicle faces', length=2, lo=-sp.SETPOINT_POSITION_LIMIT_M,
+              hi=sp.SETPOINT_POSITION_LIMIT_M),
+        Param('survey_pattern', 'lawnmower', 'mode survey: lawnmower (survey_origin, '
+              'survey_length_m, survey_width_m, survey_line_heading_deg, survey_spacing_m) or '
+              'transects (survey_lines)', choices=('lawnmower', 'transects')),
+        Param('survey_origin', [0.0, 0.0], 'lawnmower: [N, E] (m) where the first line starts',
+              length=2, lo=-sp.SETPOINT_POSITION_LIMIT_M, hi=sp.SETPOINT_POSITION_LIMIT_M),
+        Param('survey_length_m', 10.0, 'lawnmower: length of each line (m)', lo=0.1, hi=1000.0),
+        Param('survey_width_m', 3.0, 'lawnmower: width covered to starboard of the first line '
+              '(m; floor(width / spacing) + 1 lines)', lo=0.0, hi=1000.0),
+        Param('survey_line_heading_deg', 0.0, 'lawnmower: direction of the first line (deg '
+              'from North)', lo=-360.0, hi=360.0),
+        Param('survey_spacing_m', 1.0, 'lawnmower: line spacing (m)', lo=0.05, hi=100.0),
+        Param('survey_lines', [0.0, 0.0, 10.0, 0.0], 'transects: N1, E1, N2, E2 (m) per line, '
+              'flown in order from the first end'),
+        Param('survey_depth_m', 5.0, 'survey depth (m)', lo=0.0, hi=sp.SETPOINT_POSITION_LIMIT_M),
+        Param('survey_speed', 0.25, 'survey speed along the lines (m/s)', lo=0.01, hi=2.0),
+        Param('survey_heading', 'fixed', 'survey heading: fixed (the line direction on every '
+              'line, crabbing back) or path (along each line)', choices=('fixed', 'path')),
+        Param('site_file', '', "the site's cage (rov_msgs_py/site.py; '' = rov_msgs_py "
+              'config/site.yaml): setpoints, goals, paths and surveys outside it are refused, '
+              'sticks toward the net fade', read_only=True, validator=_site_file_reason),
+        Param('joy_file', '', "gamepad mapping of the joy input (rov_msgs_py/joy.py; '' = "
+              'rov_msgs_py config/joy.yaml): axes, deadman, mode buttons', read_only=True,
+              validator=_joy_file_reason),
     ]
     # fmt: on
 
@@ -233,7 +297,26 @@ def _configured_setpoint(values):
     return None
 
 
+def _mode_off_at_start(values):
+    """CrossCheck at start-up: DP starts off (auto_enable engages it on the first odometry);
+    a mode needs the vehicle's state, which a starting node does not have."""
+    if values['mode'] != 'off':
+        return 'mode must be off at start (auto_enable engages DP on the first odometry)'
+    return None
+
+
+def path_heading_args(values):
+    """(heading, heading_value) of supervisor.follow_path from the path_heading parameters."""
+    h = values['path_heading']
+    if h == 'fixed':
+        return h, math.radians(values['path_heading_deg'])
+    if h == 'point':
+        return h, list(values['path_face_point'])
+    return h, None
+
+
 CROSS_CHECKS = [
+    CrossCheck(('mode',), _mode_off_at_start, at_run_time=False),
     CrossCheck(('psi_lo', 'psi_hi'), _below('psi_lo', 'psi_hi')),
     CrossCheck(('workspace_min', 'workspace_max'), _below('workspace_min', 'workspace_max')),
     CrossCheck(('composite_gain', 'disturbance_model'), _composite_paper_only),

@@ -34,7 +34,10 @@ Every call returns what it produced, in order, as a list of events (tuples, the 
   key -> value content) and dp/estimates (the law's Psi_hat);
 - ``(ENABLED, on)``: dp/enabled;
 - ``(SETPOINT, [N, E, D, yaw_deg])``: a latched setpoint to mirror into the ``setpoint``
-  parameter (stored, not applied again).
+  parameter (stored, not applied again);
+- ``(MODE, mode, depth_hold, heading_hold)``: the selected mode (the one that resumes while
+  stale) and the holds, to mirror into the ``mode``, ``depth_hold`` and ``heading_hold``
+  parameters (stored, not applied again).
 
 Modes: ``MODES`` maps each mode to its dp/state level, whether DP is engaged in it (a wrench
 on every odometry, dp/enabled true) and its kind; the odometry is handled by ``_odom_<mode>``.
@@ -85,7 +88,14 @@ from rov_msgs_py.kinematics import J, wrap_angle_array
 from rov_msgs_py.site import load_site
 from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 
-LOG, WRENCH, STATE, ENABLED, SETPOINT = 'log', 'wrench', 'state', 'enabled', 'setpoint'
+LOG, WRENCH, STATE, ENABLED, SETPOINT, MODE = (
+    'log',
+    'wrench',
+    'state',
+    'enabled',
+    'setpoint',
+    'mode',
+)
 
 #: index of g_z in Psi (eq. 28 order)
 GZ_INDEX = 12
@@ -134,6 +144,9 @@ MODES = {
 MODE_ALIASES = {'station': 'dp'}
 #: the modes set_mode switches to (the plan modes start with goto / follow_path / survey)
 SELECTABLE_MODES = ('off', 'manual', 'assisted', 'dp')
+#: the values of the ``mode`` parameter: the selectable modes, their aliases and the plan modes
+#: (shown while they run; survey starts the pattern of the survey_* parameters)
+PARAM_MODES = SELECTABLE_MODES + tuple(MODE_ALIASES) + ('goto', 'path', 'survey')
 
 
 def fmt_setpoint(eta) -> str:
@@ -172,11 +185,12 @@ class DpSupervisor:
         self._sigma_high_since = None  # odometry time the velocity sigma went above it
         self._out = []
         # the pilot and plan modes (guidance), the cage (rov_msgs_py.site)
-        self.site = site if site is not None else load_site()
+        self.site = site if site is not None else load_site(p['site_file'])
         self.cage = self.site.cage
         self.assist = gd.AssistedReference()
         self.stick = np.zeros(4)
         self.stick_rx_ns = None
+        self._bad_stick_logged = False
         self.holds = {'depth': False, 'heading': False}
         self.plan = None
         self.plan_t0 = None  # odometry time of the plan's first step
@@ -300,6 +314,8 @@ class DpSupervisor:
                 self._apply_fault_heading(f'{name} {value}')
         elif name in ('ref_omega', 'ref_zeta'):
             self.ref_model.set_params(self.params['ref_omega'], self.params['ref_zeta'])
+        elif name in ('depth_hold', 'heading_hold'):
+            return self.set_holds(self.params['depth_hold'], self.params['heading_hold'])
         return out
 
     @staticmethod
@@ -805,6 +821,15 @@ class DpSupervisor:
             self.mode = mode
             self._in_since, self.in_position = None, False
             self._publish_state(force=True, reason=reason)
+            self._mirror_mode()
+
+    def param_mode(self) -> str:
+        """The mode as the ``mode`` parameter shows it: the mode, or while stale the one that
+        resumes."""
+        return self._resume_mode if self.mode == 'stale' else self.mode
+
+    def _mirror_mode(self):
+        self._out.append((MODE, self.param_mode(), self.holds['depth'], self.holds['heading']))
 
     def _refuse(self, what, msg, out):
         self._log('warn', f'{what} refused: {msg}')
@@ -870,6 +895,8 @@ class DpSupervisor:
             self.holds['heading'] = bool(heading_hold)
         hold_text = ', '.join(k + ' hold' for k, v in self.holds.items() if v) or 'no holds'
         pilot = MODES[mode].kind == 'pilot'
+        if holds != self.holds:
+            self._mirror_mode()
         if mode == self.mode:
             if holds != self.holds and pilot:
                 self._log('info', f'mode {mode}: {hold_text}')
@@ -908,6 +935,131 @@ class DpSupervisor:
             return out
         self.stick = np.clip(a, -1.0, 1.0)
         self.stick_rx_ns = now_ns
+        self._bad_stick_logged = False
+        return out
+
+    def on_stick_error(self, now_ns: int, reason: str) -> list:
+        """A stick input (joy, dp/cmd_vel) that could not be used (reason): dropped, and the
+        stick is released at once (a garbled stream never flies on its last good value);
+        logged once per run of bad ones."""
+        out = self._begin()
+        self.stick = np.zeros(4)
+        self.stick_rx_ns = now_ns
+        if not self._bad_stick_logged:
+            self._log('warn', f'stick input dropped, stick released: {reason}')
+            self._bad_stick_logged = True
+        return out
+
+    def on_cmd_vel(self, now_ns: int, velocity) -> list:
+        """A body velocity [u, v, w, r] (m/s, rad/s) for assisted flying: the stick that asks
+        for it (guidance.AssistLimits: clipped to the full-stick velocity per axis, 0 =
+        released), through on_stick."""
+        v = np.asarray(velocity, dtype=float).reshape(-1)
+        if v.shape != (4,) or not np.all(np.isfinite(v)):
+            return self.on_stick_error(now_ns, f'cmd_vel needs 4 finite values, got {list(v)}')
+        lim = self.assist.limits
+        frac = np.minimum(np.abs(v) / np.asarray(lim.velocity, dtype=float), 1.0)
+        stick = np.where(v != 0.0, np.sign(v) * (lim.deadband + frac * (1.0 - lim.deadband)), 0.0)
+        return self.on_stick(now_ns, stick)
+
+    def set_holds(self, depth_hold=None, heading_hold=None) -> list:
+        """Auto-depth / auto-heading of manual and assisted (None: unchanged), in any mode
+        (used when a pilot mode runs)."""
+        out = self._begin()
+        new = dict(self.holds)
+        if depth_hold is not None:
+            new['depth'] = bool(depth_hold)
+        if heading_hold is not None:
+            new['heading'] = bool(heading_hold)
+        if new == self.holds:
+            return out
+        self.holds = new
+        if MODES[self.mode].kind == 'pilot':
+            text = ', '.join(k + ' hold' for k, v in new.items() if v) or 'no holds'
+            self._log('info', f'mode {self.mode}: {text}')
+            self._publish_state(force=True)
+        self._mirror_mode()
+        return out
+
+    def on_input_error(self, what: str, reason: str) -> list:
+        """A go-to goal or a path message that could not be read: refused with the reason."""
+        out = self._begin()
+        self._refuse(what, reason, out)
+        return out
+
+    def pilot_action(self, now_ns: int, action: str) -> list:
+        """A gamepad button (rov_msgs_py.joy.ACTIONS): a mode (holds unchanged), dp/hold, or
+        a hold toggled."""
+        if action in ('depth_hold', 'heading_hold'):
+            key = action.split('_')[0]
+            return self.set_holds(**{action: not self.holds[key]})
+        if action == 'hold':
+            return self.hold(now_ns)[2]
+        return self.set_mode(now_ns, action)[2]
+
+    # ------------------------------------------------------------------ the mode parameter
+    @staticmethod
+    def _param_survey(values):
+        """The survey the survey_* parameters describe (guidance.Survey); ValueError."""
+        pattern = values['survey_pattern']
+        if pattern == 'lawnmower':
+            return gd.lawnmower(
+                values['survey_origin'],
+                values['survey_length_m'],
+                values['survey_width_m'],
+                values['survey_line_heading_deg'],
+                values['survey_spacing_m'],
+                values['survey_depth_m'],
+                values['survey_speed'],
+                values['survey_heading'],
+            )
+        flat = list(values['survey_lines'])
+        if len(flat) % 4:
+            raise ValueError(f'survey_lines holds N1, E1, N2, E2 per line: {len(flat)} values')
+        lines = [(flat[i : i + 2], flat[i + 2 : i + 4]) for i in range(0, len(flat), 4)]
+        return gd.transects(
+            lines, values['survey_depth_m'], values['survey_speed'], values['survey_heading']
+        )
+
+    def check_mode_param(self, now_ns: int, values):
+        """Why the ``mode`` parameter cannot take values['mode'] (the staged full set), or
+        None: the checks of set_mode, and for survey those of the survey_* parameters'
+        pattern (follow_path's)."""
+        mode = MODE_ALIASES.get(values['mode'], values['mode'])
+        if mode == 'survey':
+            try:
+                survey = self._param_survey(values)
+            except ValueError as e:
+                return f'survey: {e}'
+            return self._path_reason(now_ns, survey.waypoints, 'survey')
+        if mode in ('goto', 'path'):
+            if mode == self.param_mode():
+                return None
+            return (
+                f'mode {mode} starts with its input (goto: a pose on dp/goto; path: a '
+                'nav_msgs/Path on dp/path), not with the mode parameter'
+            )
+        if mode in ('off', self.mode) or self._fresh_odom(now_ns):
+            return None
+        return f'no fresh odometry: cannot start {mode}'
+
+    def apply_mode_param(self, now_ns: int) -> list:
+        """The ``mode`` parameter (checked by check_mode_param) applied: set_mode with the
+        depth_hold / heading_hold parameters, or survey starts the survey_* pattern."""
+        p = self.params
+        mode = MODE_ALIASES.get(p['mode'], p['mode'])
+        if mode == 'survey':
+            try:
+                _ok, _msg, out = self.survey(now_ns, self._param_survey(p))
+            except ValueError as e:  # checked before: not reached
+                out = self._begin()
+                self._refuse('survey', str(e), out)
+        elif mode in ('goto', 'path'):
+            out = self._begin()
+        else:
+            _ok, _msg, out = self.set_mode(now_ns, mode, p['depth_hold'], p['heading_hold'])
+        if p['mode'] != self.param_mode():  # an alias, or refused after all
+            self._mirror_mode()
         return out
 
     def goto(self, now_ns: int, goal, speed=None, limits=None):
@@ -954,20 +1106,9 @@ class DpSupervisor:
         what = kind
         try:
             wp = np.asarray(waypoints, dtype=float)
-            if wp.ndim != 2 or wp.shape[1] != 3 or len(wp) == 0 or not np.all(np.isfinite(wp)):
-                raise ValueError('waypoints must be a non-empty, finite N x 3 list of [N, E, D]')
-            lo, hi = (
-                np.asarray(self.params['workspace_min']),
-                np.asarray(self.params['workspace_max']),
-            )
-            for k, q in enumerate(wp):
-                if np.any(q < lo) or np.any(q > hi):
-                    raise ValueError(f'{what} waypoint {k} {list(q)} is outside the workspace')
-            why = self.cage.path_reason(wp, what)
+            why = self._path_reason(now_ns, wp, what)
             if why:
                 raise ValueError(why)
-            if not self._fresh_odom(now_ns):
-                raise ValueError('no fresh odometry')
             eta_d, v, _a, from_law = self._reference()
             plan = gd.path_plan(eta_d, v, wp, speed, heading, heading_value, limits, kind)
         except ValueError as e:
@@ -979,6 +1120,23 @@ class DpSupervisor:
         )
         self._log('info', text)
         return True, text, out
+
+    def _path_reason(self, now_ns: int, wp, what: str):
+        """Why the waypoints wp (N x 3) cannot be flown now, or None: shape, workspace,
+        cage, fresh odometry."""
+        if wp.ndim != 2 or wp.shape[1] != 3 or len(wp) == 0 or not np.all(np.isfinite(wp)):
+            return 'waypoints must be a non-empty, finite N x 3 list of [N, E, D]'
+        lo = np.asarray(self.params['workspace_min'])
+        hi = np.asarray(self.params['workspace_max'])
+        for k, q in enumerate(wp):
+            if np.any(q < lo) or np.any(q > hi):
+                return f'{what} waypoint {k} {list(q)} is outside the workspace'
+        why = self.cage.path_reason(wp, what)
+        if why:
+            return why
+        if not self._fresh_odom(now_ns):
+            return 'no fresh odometry'
+        return None
 
     def survey(self, now_ns: int, survey, limits=None, **pattern_args):
         """A survey (guidance.Survey, or a guidance.PATTERNS name with its arguments) through

@@ -33,6 +33,12 @@ thrusters/applied                sensor_msgs/JointState, effort = u the     (sen
 thrusters/health                 sensor_msgs/JointState, effort = available -            LATCHED
                                  fraction in [0, 1] of thruster_1..6
 dp/setpoint                      geometry_msgs/PoseStamped (input)          map_ned      COMMAND
+dp/goto                          geometry_msgs/PoseStamped (input: go-to)   map_ned      COMMAND
+dp/path                          nav_msgs/Path (input: waypoints)           map_ned      COMMAND
+dp/cmd_vel                       geometry_msgs/TwistStamped (input:         base_link_frd PILOT
+                                 assisted body velocity u, v, w, r)
+joy                              sensor_msgs/Joy (input: the stock joy      -            PILOT
+                                 node; mapping rov_msgs_py/config/joy.yaml)
 dp/enabled                       std_msgs/Bool                              -            LATCHED
 dp/state                         diagnostic_msgs/DiagnosticStatus           -            LATCHED
 dp/estimates                     std_msgs/Float64MultiArray (15, labelled)  -            LATCHED
@@ -51,6 +57,18 @@ logged reason and the previous health stays.
 ``thrusters/command`` names its sender: ``header.frame_id`` is the publishing node's fully
 qualified name (``/rov/thrust_allocator``); the sim and the bridge obey only their
 ``command_source`` (default COMMAND_SOURCE_DEFAULT) and ignore, count and log everything else.
+
+Flying (the modes of rov_dp_controller/supervisor.py, docs/architecture.md "Modes"): the
+controller's ``mode`` parameter (off, manual, assisted, dp / station, survey; goto and path
+show while a goal or a path runs) with ``depth_hold`` / ``heading_hold``; a pose on
+``dp/goto`` goes there at the ``goto_speed`` parameter (a separate topic, not a mode of
+``dp/setpoint``: a setpoint keeps meaning "station on it through eq. 43", and PoseStamped has
+no speed field); a ``dp/path`` is followed at ``path_speed`` with ``path_heading``; ``mode``
+:= survey starts the pattern of the ``survey_*`` parameters. ``joy`` and ``dp/cmd_vel`` are
+the stick of manual and assisted: a stream, released (zero) when it stops for
+supervisor.STICK_TIMEOUT_S, when the Joy deadman button is let go, or when a message is
+malformed (dropped). The cage of the ``site_file`` parameter refuses goals, paths and survey
+legs outside it with the reason (logged; the parameter set returns it).
 
 Services: ``dp/enable`` (std_srvs/SetBool), ``dp/hold`` (std_srvs/Trigger),
 ``ekf/reset`` (std_srvs/Trigger), ``thrusters/enable`` (std_srvs/SetBool), all with QOS_SERVICE
@@ -99,6 +117,14 @@ TOPIC_ACHIEVED_WRENCH = 'thrusters/achieved_wrench'
 #: the command timeout); the fault drills measure "thrust zero" on it
 TOPIC_THRUSTERS_APPLIED = 'thrusters/applied'
 TOPIC_SETPOINT = 'dp/setpoint'
+#: geometry_msgs/PoseStamped, map_ned: go to this pose at the controller's goto_speed
+TOPIC_GOTO = 'dp/goto'
+#: nav_msgs/Path, map_ned: follow the poses' positions leg by leg (path_speed, path_heading)
+TOPIC_PATH = 'dp/path'
+#: geometry_msgs/TwistStamped, base_link_frd: assisted flying, [u, v, w] linear, r angular.z
+TOPIC_CMD_VEL = 'dp/cmd_vel'
+#: sensor_msgs/Joy from the stock `joy` node (relative: under the namespace)
+TOPIC_JOY = 'joy'
 TOPIC_DP_ENABLED = 'dp/enabled'
 TOPIC_DP_STATE = 'dp/state'
 TOPIC_DP_ESTIMATES = 'dp/estimates'
@@ -108,6 +134,10 @@ TOPIC_THRUSTERS_ENABLED = 'thrusters/enabled'  # std_msgs/Bool, LATCHED: the all
 TOPIC_THRUSTER_HEALTH = 'thrusters/health'
 TOPIC_CLOCK = '/clock'
 TOPIC_DIAGNOSTICS = '/diagnostics'
+
+#: the values of the controller's ``mode`` parameter (rov_dp_controller.supervisor.PARAM_MODES):
+#: off, manual, assisted, dp (alias station), and the plan modes goto, path, survey
+DP_MODES = ('off', 'manual', 'assisted', 'dp', 'station', 'goto', 'path', 'survey')
 
 # --------------------------------------------------------------------------------------------
 # Services
@@ -184,6 +214,10 @@ QOS_SPECS = {
     #: Latched state (DP mode, state, estimates): reliable, transient local, depth 1; a late
     #: subscriber gets the last value at once.
     'QOS_LATCHED': (1, 'RELIABLE', 'TRANSIENT_LOCAL'),
+    #: Pilot streams (joy, dp/cmd_vel): best effort, so that reliable and best-effort
+    #: publishers (the joy node, teleop tools, `ros2 topic pub`) all match; a lost sample is
+    #: replaced by the next one and the stick timeout releases a stream that stops.
+    'QOS_PILOT': (10, 'BEST_EFFORT', 'VOLATILE'),
     #: /clock as rclpy's time source subscribes to it.
     'QOS_CLOCK': (1, 'BEST_EFFORT', 'VOLATILE'),
     #: /diagnostics: reliable, volatile (as diagnostic_updater publishes).

@@ -18,11 +18,12 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import (
     PoseStamped,
     PoseWithCovarianceStamped,
+    TwistStamped,
     TwistWithCovarianceStamped,
     WrenchStamped,
 )
-from nav_msgs.msg import Odometry
-from sensor_msgs.msg import FluidPressure, Imu, JointState
+from nav_msgs.msg import Odometry, Path
+from sensor_msgs.msg import FluidPressure, Imu, JointState, Joy
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from rov_msgs_py import cdr
@@ -38,6 +39,9 @@ from rov_msgs_py.setpoint import (  # noqa: F401  (re-exported: the message path
 
 #: variance used for a quantity a message carries but the sensor does not measure
 UNMEASURED_VARIANCE = 1.0e6
+
+#: the most poses a dp/path may hold (a survey of a 50 m cage at 0.5 m spacing has ~200)
+MAX_PATH_POSES = 1000
 
 #: a setpoint quaternion must be finite with | |q| - 1 | <= this (then it is normalized)
 QUATERNION_NORM_TOL = 0.05
@@ -537,6 +541,64 @@ def setpoint_from_msg(m: PoseStamped, workspace_min=None, workspace_max=None) ->
     pos = _finite('setpoint position', [p.position.x, p.position.y, p.position.z])
     psi = quaternion_to_yaw(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
     return validate_setpoint([pos[0], pos[1], pos[2], psi], workspace_min, workspace_max)
+
+
+# ------------------------------------------------------------------------------------------
+# flying: dp/goto (a setpoint_from_msg pose), dp/path, dp/cmd_vel, joy
+# ------------------------------------------------------------------------------------------
+def path_to_msg(t: float, waypoints) -> Path:
+    """Waypoints (N x 3 [N, E, D]) as a nav_msgs/Path in map_ned (identity orientations)."""
+    m = Path()
+    m.header.stamp = time_to_stamp(t)
+    m.header.frame_id = c.WORLD_FRAME
+    for q in np.asarray(waypoints, dtype=float).reshape(-1, 3):
+        ps = setpoint_to_msg(t, [q[0], q[1], q[2], 0.0])
+        m.poses.append(ps)
+    return m
+
+
+def path_from_msg(m: Path) -> np.ndarray:
+    """-> the waypoints (N x 3 [N, E, D]) of the poses' positions (their orientations are not
+    used: the heading is the controller's path_heading). Frame map_ned (the header's and each
+    pose's, '' = map_ned), 1 .. MAX_PATH_POSES poses, finite positions; MessageError else."""
+    _check_frame('path', m.header.frame_id, c.WORLD_FRAME)
+    n = len(m.poses)
+    if not 1 <= n <= MAX_PATH_POSES:
+        raise MessageError(f'path has {n} poses, needs 1 to {MAX_PATH_POSES}')
+    wp = np.empty((n, 3))
+    for k, ps in enumerate(m.poses):
+        _check_frame(f'path pose {k}', ps.header.frame_id, c.WORLD_FRAME)
+        p = ps.pose.position
+        wp[k] = (p.x, p.y, p.z)
+    return _finite('path positions', wp)
+
+
+def cmd_vel_to_msg(t: float, vel4) -> TwistStamped:
+    """Body velocity [u, v, w, r] (m/s, rad/s) as a TwistStamped in base_link_frd."""
+    m = TwistStamped()
+    m.header.stamp = time_to_stamp(t)
+    m.header.frame_id = c.BODY_FRAME
+    tw = m.twist
+    tw.linear.x, tw.linear.y, tw.linear.z = float(vel4[0]), float(vel4[1]), float(vel4[2])
+    tw.angular.z = float(vel4[3])
+    return m
+
+
+def cmd_vel_from_msg(m: TwistStamped) -> np.ndarray:
+    """-> the body velocity [u, v, w, r] (m/s, rad/s; FRD: w down, r clockwise from above).
+    Frame base_link_frd ('' = it), all six finite, roll and pitch rates zero (a 4-DOF vehicle
+    cannot follow them); MessageError else."""
+    _check_frame('cmd_vel', m.header.frame_id, c.BODY_FRAME)
+    lin, ang = m.twist.linear, m.twist.angular
+    v = _finite_values('cmd_vel', lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
+    if v[3] != 0.0 or v[4] != 0.0:
+        raise MessageError(f'cmd_vel asks roll / pitch rates {v[3]:g}, {v[4]:g} rad/s (4-DOF)')
+    return v[[0, 1, 2, 5]]
+
+
+def joy_from_msg(m: Joy):
+    """-> (axes, buttons) as lists; the values are checked by rov_msgs_py.joy.JoyMapper."""
+    return list(m.axes), list(m.buttons)
 
 
 # ------------------------------------------------------------------------------------------
