@@ -315,7 +315,8 @@ class DpSupervisor:
         elif name in ('ref_omega', 'ref_zeta'):
             self.ref_model.set_params(self.params['ref_omega'], self.params['ref_zeta'])
         elif name in ('depth_hold', 'heading_hold'):
-            return self.set_holds(self.params['depth_hold'], self.params['heading_hold'])
+            p = self.params
+            return self.set_holds(p['depth_hold'], p['heading_hold'], mirror=False)
         return out
 
     @staticmethod
@@ -962,9 +963,10 @@ class DpSupervisor:
         stick = np.where(v != 0.0, np.sign(v) * (lim.deadband + frac * (1.0 - lim.deadband)), 0.0)
         return self.on_stick(now_ns, stick)
 
-    def set_holds(self, depth_hold=None, heading_hold=None) -> list:
+    def set_holds(self, depth_hold=None, heading_hold=None, mirror=True) -> list:
         """Auto-depth / auto-heading of manual and assisted (None: unchanged), in any mode
-        (used when a pilot mode runs)."""
+        (used when a pilot mode runs); mirror: a MODE event (not for the parameters' own
+        change: the rest of their set is not applied yet)."""
         out = self._begin()
         new = dict(self.holds)
         if depth_hold is not None:
@@ -978,7 +980,8 @@ class DpSupervisor:
             text = ', '.join(k + ' hold' for k, v in new.items() if v) or 'no holds'
             self._log('info', f'mode {self.mode}: {text}')
             self._publish_state(force=True)
-        self._mirror_mode()
+        if mirror:
+            self._mirror_mode()
         return out
 
     def on_input_error(self, what: str, reason: str) -> list:
