@@ -155,6 +155,7 @@ PURE_MODULES = [
     'rov_msgs_py.paths',
     'rov_msgs_py.setpoint',
     'rov_msgs_py.site',
+    'rov_msgs_py.joy',
     'rov_sim.dynamics',
     'rov_sim.plant6dof',
     'rov_sim.sensors',

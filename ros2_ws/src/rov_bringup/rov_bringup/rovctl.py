@@ -314,6 +314,12 @@ def main(argv=None):
         except commands.CommandError as err:
             print(err, file=sys.stderr, flush=True)
             return 1
+    if a.cmd == 'path':  # a bad file is refused before any ROS session as well
+        try:
+            waypoints = commands.load_waypoints(a.file)
+        except commands.CommandError as err:
+            print(err, file=sys.stderr, flush=True)
+            return 1
     code = 0
     with cli_session('rovctl', a.ns, a.domain_id) as (node, ex):
         try:
@@ -328,21 +334,16 @@ def main(argv=None):
             elif a.cmd == 'goto':
                 ok, msg = goto(node, ex, a.n, a.e, a.d, a.yaw_deg, a.speed, a.timeout)
             elif a.cmd == 'path':
-                try:
-                    wp = commands.load_waypoints(a.file)
-                except commands.CommandError as err:
-                    ok, msg = False, str(err)
-                else:
-                    ok, msg = follow_path(
-                        node,
-                        ex,
-                        wp,
-                        a.timeout,
-                        speed=a.speed,
-                        heading=a.heading,
-                        heading_deg=a.heading_deg,
-                        face=a.face,
-                    )
+                ok, msg = follow_path(
+                    node,
+                    ex,
+                    waypoints,
+                    a.timeout,
+                    speed=a.speed,
+                    heading=a.heading,
+                    heading_deg=a.heading_deg,
+                    face=a.face,
+                )
             elif a.cmd == 'survey':
                 ok, msg = start_survey(
                     node,
