@@ -180,15 +180,19 @@ def test_atomic_set_is_checked_as_a_whole(graph):
     s, probe = graph
     ctrl = s.nodes[c.NODE_CONTROLLER]
     ws_max = list(_get(s, probe, c.NODE_CONTROLLER, 'workspace_max'))
-    far = [ws_max[0] + 10.0, 0.0, 5.0, 0.0]
+    # a workspace inside the site's cage (radius 25 - margin 2), so that the far setpoint is
+    # refused by the workspace alone
+    small = [10.0] + ws_max[1:]
+    assert _set(s, probe, c.NODE_CONTROLLER, 'workspace_max', small).successful
+    far = [15.0, 0.0, 5.0, 0.0]
     r = _set(s, probe, c.NODE_CONTROLLER, 'setpoint', far)
     assert not r.successful and 'outside the workspace' in r.reason, r.reason
-    wider = [ws_max[0] + 20.0] + ws_max[1:]
+    wider = [20.0] + ws_max[1:]
     r = _set_atomically(s, probe, c.NODE_CONTROLLER, {'setpoint': far, 'workspace_max': wider})
     assert r.successful, r.reason
     assert ctrl.sup.eta_r[0] == far[0] and ctrl.params['workspace_max'] == wider
     # the workspace cannot shrink away from the active setpoint
-    r = _set(s, probe, c.NODE_CONTROLLER, 'workspace_max', ws_max)
+    r = _set(s, probe, c.NODE_CONTROLLER, 'workspace_max', small)
     assert not r.successful and 'outside the workspace' in r.reason, r.reason
     back = [0.0, 0.0, 5.0, 0.0]
     assert _set_atomically(
