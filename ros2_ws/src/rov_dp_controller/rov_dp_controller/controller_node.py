@@ -42,7 +42,7 @@ def param_schema():
 class ControllerNode(LeanNode):
     def __init__(self, **kwargs):
         super().__init__(c.NODE_CONTROLLER, **kwargs)
-        self._internal_set = False  # mirroring a latched setpoint into the parameter
+        self._internal_set = False  # mirroring the supervisor's setpoint or mode into parameters
         self.params = ParamSet(
             self,
             controller_specs(),
