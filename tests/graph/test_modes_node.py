@@ -280,9 +280,27 @@ def test_out_of_cage_inputs_are_refused_with_a_reason(fly):
     ok, why = rovctl.set_params(p.node, s.executor, {'mode': 'goto'})
     assert not ok and 'dp/goto' in why, why
     assert p.param('mode') == 'dp'
-    # an alias is taken and shows as the mode it names
+    # a survey inside the cage starts (its parameters and the mode in one set) ...
+    o = p.pos()
+    ok, why = rovctl.start_survey(
+        p.node,
+        s.executor,
+        'lawnmower',
+        origin=[o[0], o[1]],
+        length_m=2.0,
+        width_m=1.0,
+        spacing_m=1.0,
+        depth_m=o[2],
+        speed=0.2,
+    )
+    assert ok, why
+    assert s.spin_until_sim_time(s.sim_time() + 1.0)
+    assert p.param('mode') == 'survey' and p.states[-1]['mode'] == 'survey'
+    assert p.states[-1]['legs'] == 4
+    # ... and an alias is taken and shows as the mode it names
     assert rovctl.set_mode(p.node, s.executor, 'station')[0]
-    assert p.param('mode') == 'dp'
+    assert s.spin_until_sim_time(s.sim_time() + 0.5)
+    assert p.param('mode') == 'dp' and p.states[-1]['mode'] == 'dp'
 
 
 def test_malformed_inputs_are_dropped_without_moving_the_vehicle(fly):
