@@ -159,7 +159,9 @@ PURE_MODULES = [
     'rov_msgs_py.throttle',
     'rov_msgs_py.paths',
     'rov_msgs_py.setpoint',
+    'rov_msgs_py.values',
     'rov_msgs_py.site',
+    'rov_msgs_py.joy',
     'rov_sim.dynamics',
     'rov_sim.plant6dof',
     'rov_sim.sensors',
@@ -185,6 +187,7 @@ PURE_MODULES = [
     'rov_dp_controller.reference_model',
     'rov_dp_controller.controller_params',
     'rov_dp_controller.supervisor',
+    'rov_dp_controller.allocator_core',
     'rov_dp_controller.guidance',
     'rov_dp_controller.guidance.profile',
     'rov_dp_controller.guidance.plan',
@@ -205,6 +208,9 @@ PURE_MODULES = [
     'rov_bridge.core',
     'rov_bridge.bridge_params',
     'rov_bringup.mcap_record',
+    'rov_bringup.mission',
+    'rov_bringup.operator_core',
+    'rov_bringup.headless',
 ]
 
 
