@@ -8,16 +8,15 @@ and the first message only records the buttons (a button held at start-up fires 
 """
 
 import math
-import os
 from dataclasses import dataclass, field
 from typing import Dict, List, Tuple
 
 import numpy as np
 import yaml
 
-DEFAULT_JOY_FILE = os.path.join(
-    os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config', 'joy.yaml'
-)
+from rov_msgs_py.paths import packaged_config
+
+DEFAULT_JOY_FILE = packaged_config('joy.yaml')
 STICK_AXES = ('surge', 'sway', 'heave', 'yaw')
 #: what a button can do: a mode, dp/hold, or toggle a hold of the pilot modes
 ACTIONS = ('off', 'manual', 'assisted', 'station', 'hold', 'depth_hold', 'heading_hold')

@@ -24,3 +24,18 @@ def find_config(package: str, filename: str) -> str:
     except Exception:  # noqa: BLE001  (not installed / AMENT_PREFIX_PATH unset)
         pass
     raise FileNotFoundError(f'config {filename} of package {package} not found')
+
+
+def packaged_config(filename: str) -> str:
+    """rov_msgs_py's own config file: the source tree's, else the installed share directory's
+    (a colcon install has no config/ beside its site-packages); the source path when neither
+    exists, so that the error names it."""
+    src = os.path.join(
+        os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config', filename
+    )
+    if os.path.exists(src):
+        return src
+    try:
+        return find_config('rov_msgs_py', filename)
+    except FileNotFoundError:
+        return src

@@ -9,16 +9,15 @@ before the boundary of the allowed region (Cage.fade).
 """
 
 import math
-import os
 from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
 import yaml
 
-DEFAULT_SITE_FILE = os.path.join(
-    os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config', 'site.yaml'
-)
+from rov_msgs_py.paths import packaged_config
+
+DEFAULT_SITE_FILE = packaged_config('site.yaml')
 #: rounding slack (m) of contains(): a clamped point is inside
 TOLERANCE_M = 1e-9
 

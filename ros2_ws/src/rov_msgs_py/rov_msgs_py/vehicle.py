@@ -15,26 +15,9 @@ import numpy as np
 import yaml
 
 from rov_msgs_py.kinematics import skew
+from rov_msgs_py.paths import packaged_config
 
-
-def _default_vehicle_file() -> str:
-    """config/argus_mini.yaml of the source tree, else of the installed share directory (a colcon
-    install has no config/ beside its site-packages)."""
-    src = os.path.join(
-        os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config', 'argus_mini.yaml'
-    )
-    if os.path.exists(src):
-        return src
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        p = os.path.join(get_package_share_directory('rov_msgs_py'), 'config', 'argus_mini.yaml')
-        return p if os.path.exists(p) else src
-    except Exception:  # noqa: BLE001  (not installed / AMENT_PREFIX_PATH unset)
-        return src
-
-
-DEFAULT_VEHICLE_FILE = _default_vehicle_file()
+DEFAULT_VEHICLE_FILE = packaged_config('argus_mini.yaml')
 
 
 @dataclass
