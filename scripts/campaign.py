@@ -6,6 +6,13 @@ cluster; resumable, with a progress bar, one results table and summary plots.
     scripts/campaign.py [CAMPAIGN.yaml] [--json FILE] [--out DIR] [--workers N]
                         [--scheduler tcp://HOST:8786] [--compare-workers 1,2] [--timeout S]
                         [--retries N] [--domain-base N] [--domain-span N] [--rerun-failed]
+                        [--engine headless|graph] [--compare-engines]
+
+The runs go headless (rov_bringup.headless, equal to the graph) unless ``--engine graph`` or
+the campaign's ``engine`` key says graph; a run only the graph can show (``--multiprocess``,
+``--kill``, ``--record`` in its extra_args) runs on the graph and a line says so.
+``--compare-engines`` runs the campaign once headless and once on the graph (fresh stores, same
+workers) and gives the runs per hour of each, their ratio and whether the metrics are equal.
 
 Without a campaign file it runs the built-in benchmark (campaigns/spec.BENCHMARK: 8 runs of 60
 sim-s). The campaign file format is in rov_bringup/campaigns/spec.py and docs/campaigns.md. Results
@@ -56,6 +63,14 @@ def parse_args(argv=None):
     ap.add_argument('--duration', type=float, default=None, help='override the sim-s per run')
     ap.add_argument('--rerun-failed', action='store_true', help='forget failed runs first')
     ap.add_argument('--no-progress', action='store_true', help='no progress bar')
+    cli.add_engine(
+        ap, default=None, help="the runs' engine (default: the campaign's engine key, headless)"
+    )
+    ap.add_argument(
+        '--compare-engines',
+        action='store_true',
+        help='run the campaign headless and on the graph (fresh stores), compare runs/hour',
+    )
     a = ap.parse_args(argv)
     if a.workers < 1:
         ap.error('--workers must be >= 1')
@@ -68,6 +83,9 @@ def parse_args(argv=None):
             ap.error('--compare-workers N,M,...')
         if a.scheduler:
             ap.error('--compare-workers runs locally')
+    if a.compare_engines and (a.compare_workers or a.scheduler or a.engine):
+        ap.error('--compare-engines runs locally on both engines (no --compare-workers, '
+                 '--scheduler or --engine)')  # fmt: skip
     return a
 
 
@@ -75,6 +93,8 @@ def load_campaign(a):
     doc = cs.load(a.campaign) if a.campaign else dict(cs.BENCHMARK)
     if a.duration is not None:
         doc['duration'] = a.duration
+    if a.engine:
+        doc['engine'] = a.engine
     return doc
 
 
@@ -103,6 +123,9 @@ def metrics_of(rows):
 
 def execute(doc, a, out, workers=None, scheduler=None, fresh=False):
     runs = cs.expand(doc)
+    for r in runs:
+        if r.get('engine_note'):
+            print(f'[campaign] {r["rid"]}: on the graph ({r["engine_note"]})', file=sys.stderr)
     if fresh and os.path.exists(out):
         shutil.rmtree(out)
     store = st.Store(out)
@@ -131,12 +154,55 @@ def execute(doc, a, out, workers=None, scheduler=None, fresh=False):
     return summary, rows
 
 
+def compare_engines(doc, a, out) -> dict:
+    """The campaign headless, then on the graph (fresh stores under out/compare-ENGINE) ->
+    the summary: per engine runs, failed, wall_s, runs_per_hour; the ratio headless / graph of
+    runs per hour, and whether every run's metrics are equal (to a relative 1e-9)."""
+    from rov_bringup.headless import differences
+
+    compare, per = {}, {}
+    for eng in ('headless', 'graph'):
+        s, rows = execute(dict(doc, engine=eng), a, os.path.join(out, f'compare-{eng}'),
+                          fresh=True)  # fmt: skip
+        compare[eng] = {k: s[k] for k in ('runs', 'failed', 'workers', 'wall_s', 'runs_per_hour')}
+        per[eng] = metrics_of(rows)
+        print(f'[campaign] {eng}: {s["runs_per_hour"]:.0f} runs/h', file=sys.stderr)
+    rh, rg = compare['headless']['runs_per_hour'], compare['graph']['runs_per_hour']
+    mism = [
+        rid
+        for rid, m in per['graph'].items()
+        if per['headless'].get(rid) is None or differences(per['headless'][rid], m)
+    ]
+    ratio = (rh / rg) if rh and rg else None
+    print(
+        f'[campaign] runs per hour: headless {rh:.0f}, graph {rg:.0f}, ratio {ratio:.1f}'
+        if ratio
+        else '[campaign] runs per hour: a run failed',
+        file=sys.stderr,
+    )
+    return dict(
+        runs=compare['headless']['runs'],
+        failed=compare['headless']['failed'] + compare['graph']['failed'],
+        workers=compare['headless']['workers'],
+        wall_s=sum(v['wall_s'] for v in compare.values()),
+        runs_per_hour=rh,
+        compare_engines=compare,
+        ratio_headless_to_graph=ratio,
+        identical_metrics=not mism,
+        metric_mismatches=mism[:20],
+        cores=os.cpu_count(),
+        load_avg_end=list(os.getloadavg()),
+    )
+
+
 def main(argv=None) -> int:
     a = parse_args(argv)
     doc = load_campaign(a)
     name = doc.get('name') or 'campaign'
     out = a.out or os.path.join(cli.RESULTS, 'runs', 'campaigns', name)
-    if a.compare_workers:
+    if a.compare_engines:
+        summary = compare_engines(doc, a, out)
+    elif a.compare_workers:
         compare = {}
         per = {}
         for n in a.compare_workers:

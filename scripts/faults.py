@@ -273,6 +273,7 @@ def parse_args(argv=None):
     ap.add_argument('--only', nargs='*', choices=sorted(CASES), help='cases to run')
     ap.add_argument('--tables-only', action='store_true', help='no runs: tables and figures')
     ap.add_argument('--md', default=os.path.join(RESULTS, 'faults.md'), help='table file')
+    cli.add_engine(ap)
     ap.add_argument(
         '--domain0',
         type=int,
@@ -284,9 +285,12 @@ def parse_args(argv=None):
 
 def _lockstep_timeouts(log_path):
     """Frames the sim stepped without the allocator's ack (its shutdown line): 0 means the run
-    is the deterministic lockstep run; a loaded machine can make it > 0."""
+    is the deterministic lockstep run; a loaded machine can make it > 0. The twin steps in
+    lockstep by construction: 0."""
     import re
 
+    if runs.logged_engine(log_path) == 'headless':
+        return 0
     try:
         with open(log_path) as f:
             hits = re.findall(r'(\d+) lockstep timeouts', f.read())
@@ -333,9 +337,22 @@ def result(case: Case, outdir: str, rc) -> dict:
         resp.insert(0, case.note)
     row['ne_limit_m'] = case.ne_limit
     row['lockstep_timeouts'] = _lockstep_timeouts(pth['log'])
+    row['engine'] = runs.logged_engine(pth['log'])
     row['survived'] = bool(ok)
     row['response'] = '; '.join(resp)
     return row
+
+
+def _engines_line(rows):
+    on = {e: [r['case'] for r in rows if r.get('engine') == e] for e in ('headless', 'graph')}
+    if not on['headless']:
+        return 'Every case on the ROS 2 graph (`--engine graph`).'
+    graph = ', '.join(on['graph'])
+    return (
+        f'{len(on["headless"])} cases on the headless twin (`--engine headless`, the default: '
+        'the same cores without rclpy, equal to the graph, [twin.md](twin.md))'
+        + (f'; on the graph, which only it can show: {graph}.' if graph else '.')
+    )
 
 
 def write_md(rows, path, duration):
@@ -347,6 +364,8 @@ def write_md(rows, path, duration):
         f'keeping, `--noise field`, the fault from t = {T_FAULT:g} s (DP engaged at 5 s); metrics '
         'from 25 s, so the transient of the fault is in them. **'
         f'{ok} of {len(rows)} survived.**',
+        '',
+        _engines_line(rows),
         '',
         '| case | fault | ne_mean (m) | ne_max (m) | heading rms (deg) | survived | response |',
         '|---|---|---|---|---|---|---|',
@@ -407,12 +426,19 @@ def main(argv=None) -> int:
     names = a.only or list(CASES)
     cases = [CASES[n] for n in names]
     rcs = {}
+    common = ['--noise', 'field', '--duration', f'{a.duration:g}', '--quiet']
+    engines = {}
+    for c in cases:
+        engines[c.name], why = cli.case_engine(a.engine, common + c.args)
+        if why:
+            print(f'[faults] {c.name}: on the graph ({why})', flush=True)
     if not a.tables_only:
-        common = ['--noise', 'field', '--duration', f'{a.duration:g}', '--quiet']
         sim = [
-            (c.name, ['--speed', '0'] + common + c.args) for c in cases if '--kill' not in c.args
+            (c.name, ['--speed', '0'] + common + c.args, engines[c.name])
+            for c in cases
+            if '--kill' not in c.args
         ]
-        kill = [(c.name, common + c.args) for c in cases if '--kill' in c.args]
+        kill = [(c.name, common + c.args, engines[c.name]) for c in cases if '--kill' in c.args]
         timeout = 20.0 * a.duration
         rcs.update(
             runs.execute(sim, a.jobs, a.out, 'faults', domain_base=a.domain0, timeout_s=timeout)

@@ -53,6 +53,7 @@ def parse_args(argv=None):
     ap.add_argument('--only', nargs='*', metavar='CASE', default=None, help='cases to run')
     ap.add_argument('--plant', nargs='*', choices=PLANTS, default=list(PLANTS))
     ap.add_argument('--tables-only', action='store_true', help='no runs: tables and figures')
+    cli.add_engine(ap)
     a = ap.parse_args(argv)
     if a.only:
         bad = [c for c in a.only if c not in CASES]
@@ -93,7 +94,13 @@ def execute(runs, a):
         )  # fmt: skip
         for plant, case in runs
     ]
-    rr.execute(args, a.jobs, a.out, 'robustness')
+    batch = []
+    for rid, argv in args:
+        engine, why = cli.case_engine(a.engine, argv)
+        if why:
+            print(f'[robustness] {rid}: on the graph ({why})', flush=True)
+        batch.append((rid, argv, engine))
+    rr.execute(batch, a.jobs, a.out, 'robustness')
 
 
 load_trace = rr.load_trace
@@ -112,11 +119,24 @@ def result(plant, case, outdir):
         or any(x is None or not math.isfinite(x) for x in vals)
         or row['ne_max_m'] > DIVERGED_NE_M
     )
+    row['engine'] = rr.logged_engine(rr.paths(outdir, rid)['log'])
     row['comparison'] = case == 'paper-law'
     row['pass'] = (not row['diverged']) and all(
         row[k] is not None and row[k] <= lim for k, lim in LIMITS.items()
     )
     return row
+
+
+def _engines_line(rows):
+    n = sum(r.get('engine') == 'headless' for r in rows)
+    if n == len(rows):
+        return (
+            'Every case on the headless twin (`--engine headless`, the default: the same cores '
+            'without rclpy, equal to the graph, [twin.md](twin.md)).'
+        )
+    if n == 0:
+        return 'Every case on the ROS 2 graph (`--engine graph`).'
+    return f'{n} of {len(rows)} cases on the headless twin, the others on the ROS 2 graph.'
 
 
 def write_md(rows, path, duration):
@@ -132,6 +152,8 @@ def write_md(rows, path, duration):
         "<= 0.05, not diverged. `paper-law` (6-DOF, nominal, the paper's 15-parameter law with "
         'the field-trial gains, no g_z prior, no braking: the previous default) is a '
         'comparison, not part of the criteria.',
+        '',
+        _engines_line(rows),
         '',
         '| plant | case | what | ne_mean_m | ne_max_m | down_rms_m | heading_rms_deg | '
         'saturation | diverged | pass |',

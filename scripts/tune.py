@@ -9,7 +9,9 @@ HELD-OUT set next to the default gains.
     scripts/tune.py --law NAME [--trials N] [--json FILE] [--out DIR] [--workers N]
                     [--scheduler tcp://HOST:8786] [--vehicle-file FILE] [--train-duration S]
                     [--test-duration S] [--weights ne=1,depth=0.5,heading=0.01,thrust=0.2]
-                    [--nominal-model]
+                    [--nominal-model] [--engine headless|graph]
+
+The runs go headless (rov_bringup.headless, equal to the graph) unless ``--engine graph``.
 
 Writes to --out (default docs/results/runs/tune/LAW): LAW_tuned.yaml (the best gains as a
 --params file for scripts/launch.py), tune.json, tune.md, history.png, importance.png, the
@@ -47,6 +49,7 @@ def parse_args(argv=None):
         "fixed-model laws' feedforward (default: only disturbance-adaptive, as field-1)",
     )
     ap.add_argument('--no-progress', action='store_true')
+    cli.add_engine(ap, help="the runs' engine")
     a = ap.parse_args(argv)
     if a.trials < 1:
         ap.error('--trials must be >= 1')
@@ -87,6 +90,7 @@ def main(argv=None) -> int:
             vehicle_file=a.vehicle_file,
             progress=not a.no_progress,
             nominal_model=a.nominal_model,
+            engine=a.engine,
         )
     finally:
         backend.close()

@@ -44,6 +44,30 @@ def test_expansion_is_the_product_with_stable_unique_ids():
     assert '/**/dp_controller' in text and 'Kp' in text
 
 
+def test_runs_go_headless_unless_the_campaign_or_the_run_needs_the_graph():
+    runs = cs.expand(_doc())
+    assert {r['engine'] for r in runs} == {'headless'} and cs.ENGINE == 'headless'
+    graph = cs.expand(_doc(engine='graph'))
+    assert {r['engine'] for r in graph} == {'graph'}
+    # the engine is not part of a run's identity: the twin gives the graph's report
+    assert [r['rid'] for r in graph] == [r['rid'] for r in runs]
+    kill = cs.expand(_doc(extra_args=['--multiprocess', '--kill', 'ekf@1']))
+    assert {r['engine'] for r in kill} == {'graph'}
+    assert all('--multiprocess' in r['engine_note'] for r in kill)
+    assert all('engine_note' not in r for r in runs + graph)
+    with pytest.raises(ValueError, match='graph or headless'):
+        cs.expand(_doc(engine='ros'))
+    # what the worker is given, and what the store keeps
+    assert engine.spec_of(runs[0])['engine'] == 'headless'
+    assert engine.spec_of(kill[0])['engine'] == 'graph'
+
+
+def test_tuning_runs_follow_the_engine():
+    train = [('station-keeping', 'nominal', 1, 2.0)]
+    assert tuning.make_runs('pd-bias', train, None, 'x')[0]['engine'] == 'headless'
+    assert tuning.make_runs('pd-bias', train, None, 'x', engine='graph')[0]['engine'] == 'graph'
+
+
 def test_changed_parameters_are_a_new_run():
     a = cs.expand(_doc())
     b = cs.expand(_doc(params={'stiff': {'dp_controller': {'Kp': [61.0, 60.0, 40.0, 10.0]}}}))
@@ -132,7 +156,7 @@ def test_engine_records_failures_retries_killed_and_resumes(tmp_path):
     with open(paths[0]) as f:
         assert len(f.read().strip().splitlines()) == len(runs) + 1
     rec = json.loads(open(store.rec_path(runs[0]['rid'])).read())
-    assert rec['axes']['scenario'] == 'station-keeping'
+    assert rec['axes']['scenario'] == 'station-keeping' and rec['engine'] == 'headless'
 
 
 def test_run_cost():

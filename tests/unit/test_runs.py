@@ -92,6 +92,47 @@ def test_load_report_and_trace(tmp_path):
     assert runs.load_trace(str(tmp_path / 'h.csv')) is None
 
 
+def test_the_engine_a_run_logged(tmp_path):
+    assert runs.logged_engine(tmp_path / 'none.log') is None
+    (tmp_path / 'h.log').write_text(
+        '[launch] report written to r.json: ne_mean_m=0.04 heading_rms_deg=0.5 sim 30.0 s in '
+        '4.3 s wall (headless)\n'
+    )
+    assert runs.logged_engine(tmp_path / 'h.log') == 'headless'
+    (tmp_path / 'g.log').write_text('[launch] 0 lockstep timeouts\n')
+    assert runs.logged_engine(tmp_path / 'g.log') == 'graph'
+
+
+def test_a_batch_runs_on_its_engine_or_on_the_one_an_item_names(tmp_path, monkeypatch):
+    seen = []
+
+    def fake_run_many(specs, jobs, on_start, on_done):
+        seen.extend((s.args[0], s.engine) for s in specs)
+        return [runs.RunResult(0, 'ok', {}, 0.0, 0, []) for _ in specs]
+
+    monkeypatch.setattr(runs, 'run_many', fake_run_many)
+    rcs = runs.execute([('a', ['x']), ('b', ['y'], 'graph')], 1, str(tmp_path), 't',
+                       engine='headless')  # fmt: skip
+    assert seen == [('x', 'headless'), ('y', 'graph')] and rcs == {'a': 0, 'b': 0}
+
+
+def test_the_twin_runs_a_case_unless_only_the_graph_can_show_it():
+    from rov_bringup import cli
+
+    base = ['--duration', '30', '--faults', 'thruster_dead:3@6', '--thruster-health']
+    assert cli.case_engine('headless', base) == ('headless', None)
+    assert cli.case_engine('graph', base) == ('graph', None)
+    for extra, opt in (
+        (['--multiprocess', '--kill', 'ekf@6'], '--multiprocess'),
+        (['--record', 'r.mcap'], '--record'),
+        (['--vehicle', 'bridge', '--bridge-config', 'b.yaml'], '--vehicle bridge'),
+    ):
+        eng, why = cli.case_engine('headless', base + extra)
+        assert eng == 'graph' and opt in why, (extra, why)
+    # a scenario without a length: the twin needs one
+    assert cli.case_engine('headless', ['--scenario', 'station-keeping'])[0] == 'graph'
+
+
 #: what assigns ROS_DOMAIN_ID in Python (environ[...] = , dict(..., ROS_DOMAIN_ID=...),
 #: setdefault) and what starts the launcher (its module or its script as a command)
 ASSIGNS = re.compile(

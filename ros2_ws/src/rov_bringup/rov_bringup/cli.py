@@ -117,3 +117,35 @@ def check_duration(ap, a, allow_zero=True):
     d = getattr(a, 'duration', None)
     if d is not None and (d < 0 or (d == 0 and not allow_zero)):
         ap.error('--duration must be ' + ('>= 0' if allow_zero else '> 0'))
+
+
+def add_engine(ap, default='headless', help='how the runs go'):
+    """``--engine {graph,headless}``: the runs on the ROS 2 graph or on the headless twin (the
+    same cores without rclpy, equal to the graph: docs/results/twin.md). A case the twin cannot
+    show runs on the graph whatever this says (:func:`case_engine`)."""
+    from rov_bringup.runs import ENGINES
+
+    shown = default if isinstance(default, str) and default in ENGINES else None
+    ap.add_argument(
+        '--engine',
+        choices=ENGINES,
+        default=default,
+        help=f'{help}: headless (the cores without rclpy, equal to the graph) or graph (the ROS 2 '
+        'nodes, to validate); cases only the graph can show run on it'
+        + (f' (default {shown})' if shown else ''),
+    )
+
+
+def case_engine(engine: str, args) -> tuple:
+    """The engine a run of the launcher arguments ``args`` takes when ``engine`` is asked ->
+    (engine, None) or ('graph', why the twin cannot run it: rov_bringup.headless.problem)."""
+    if engine != 'headless':
+        return engine, None
+    from rov_bringup import headless, launcher
+
+    try:
+        ns = launcher.parser().parse_args(list(args))
+    except SystemExit:  # not the launcher's options: the run itself says so, on either engine
+        return engine, None
+    reason = headless.problem(launcher.LaunchConfig(**vars(ns)))
+    return ('graph', reason) if reason else ('headless', None)

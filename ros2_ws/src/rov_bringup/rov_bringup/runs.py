@@ -323,15 +323,16 @@ def execute(batch, jobs: int, outdir: str, tag: str, domain_base=150, domain_spa
             timeout_s=None, engine='graph') -> Dict[str, Optional[int]]:  # fmt: skip
     """Run every (rid, [launcher arguments]) of ``batch`` with its report, trace and log in
     ``outdir`` (:func:`paths`), at most ``jobs`` at once, printing a line as each starts and
-    ends. A run over ``timeout_s`` wall is stopped. -> {rid: exit code} (None: timed out)."""
+    ends; on ``engine``, or on the engine an item names third (rid, args, engine). A run over
+    ``timeout_s`` wall is stopped. -> {rid: exit code} (None: timed out)."""
     os.makedirs(outdir, exist_ok=True)
     batch = list(batch)
     t0 = time.monotonic()
     left = [len(batch)]
 
-    def spec(rid, args):
+    def spec(rid, args, eng=engine):
         p = paths(outdir, rid)
-        return RunSpec(args=list(args), engine=engine, report=p['report'], trace=p['trace'],
+        return RunSpec(args=list(args), engine=eng, report=p['report'], trace=p['trace'],
                        log=p['log'], domain_base=domain_base, domain_span=domain_span,
                        timeout_s=timeout_s)  # fmt: skip
 
@@ -349,6 +350,17 @@ def execute(batch, jobs: int, outdir: str, tag: str, domain_base=150, domain_spa
 
     results = run_many([spec(*b) for b in batch], jobs, started, done)
     return {b[0]: (None if r.status == 'timeout' else r.rc) for b, r in zip(batch, results)}
+
+
+def logged_engine(log_path) -> Optional[str]:
+    """The engine a run's log (its stdout and stderr) says it ran on: 'headless' (the twin's
+    report line ends "(headless)"), else 'graph'; None without a log."""
+    try:
+        with open(log_path) as f:
+            text = f.read()
+    except OSError:
+        return None
+    return 'headless' if 'wall (headless)' in text else 'graph'
 
 
 def load_report(path) -> Optional[dict]:

@@ -81,7 +81,7 @@ def spec_of(run, timeout_s=None, domain_base=200, domain_span=33):
         timeout_s=timeout_s,
         domain_base=domain_base,
         domain_span=domain_span,
-        engine=run.get('engine', 'graph'),
+        engine=run.get('engine', 'graph'),  # a run made before it had one: the graph's
     )
 
 

@@ -21,12 +21,18 @@ def _field1(res, gains):
     return runs[0] if runs else None
 
 
-def run(laws, trials, backend, root, results, log=print) -> dict:
+def run(laws, trials, backend, root, results, log=print, engine=tuning.cs.ENGINE) -> dict:
     out = {}
     for law in laws:
         log(f'[fair] {law}: {trials} trials')
         out[law] = tuning.tune(
-            law, trials, os.path.join(root, law), backend, suffix=f'_fair{trials}', log=log
+            law,
+            trials,
+            os.path.join(root, law),
+            backend,
+            suffix=f'_fair{trials}',
+            log=log,
+            engine=engine,
         )
     tuned_dir = os.path.join(results, 'tuned')
     os.makedirs(tuned_dir, exist_ok=True)

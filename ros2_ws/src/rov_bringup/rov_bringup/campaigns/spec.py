@@ -18,6 +18,12 @@ A campaign file (YAML; every key optional but one of scenarios / controllers)::
     extra_args: []                                   # more launch.py arguments
     timeout_s: 600                                   # per-run wall timeout
     retries: 1                                       # re-runs of a run whose process was killed
+    engine: headless                                 # or graph (scripts/campaign.py --engine)
+
+``engine``: headless (the default: the twin, rov_bringup.headless, equal to the graph) or graph
+(the ROS 2 nodes); a run whose arguments only the graph can show (``--multiprocess``,
+``--kill``, ``--record``, ...) runs on the graph whatever it says (the run's ``engine_note``
+says why). The engine is not part of a run's identity: both give the same report.
 
 A run is identified by a readable name plus a hash of everything that decides its outcome (the
 launch arguments and the text of its parameter files), so a changed parameter file is a new
@@ -34,6 +40,8 @@ import re
 import yaml
 
 RUNDIR = '@RUNDIR@'
+#: the engine of a campaign's runs without an ``engine`` key (scripts/campaign.py --engine)
+ENGINE = 'headless'
 NODE_KEYS = ('sim', 'ekf', 'dp_controller', 'thrust_allocator')
 
 #: the built-in benchmark campaign (scripts/campaign.py without a file): 8 runs of 60 sim-s
@@ -155,9 +163,11 @@ def make_run(
     noise=None,
     extra_args=(),
     tags=None,
+    engine=ENGINE,
 ) -> dict:
-    """One run: {rid, axes, args, files}. Parameter files are applied in order: the vehicle
-    variation's first, then the campaign's params."""
+    """One run: {rid, axes, args, files, engine[, engine_note]}. Parameter files are applied in
+    order: the vehicle variation's first, then the campaign's params. ``engine``: the one asked
+    for; a run only the graph can show gets 'graph' and ``engine_note``, the reason."""
     args = ['--scenario', scenario, '--seed', str(int(seed)), '--speed', '0', '--quiet']
     if controller:
         args += ['--controller', controller]
@@ -192,7 +202,14 @@ def make_run(
     rid = '_'.join(
         _slug(x) for x in (scenario, controller or 'default', pname, vehicle, f's{seed}', h)
     )
-    return dict(rid=rid, axes=axes, args=args, files=files)
+    run = dict(rid=rid, axes=axes, args=args, files=files, engine=engine)
+    if engine == 'headless':
+        from rov_bringup.cli import case_engine
+
+        run['engine'], why = case_engine(engine, args)
+        if why:
+            run['engine_note'] = why
+    return run
 
 
 def expand(doc: dict) -> list:
@@ -205,6 +222,9 @@ def expand(doc: dict) -> list:
     seeds = _seeds(doc.get('seeds'))
     plant = doc.get('plant')
     vf = {v: vehicle_files(v, plant, base) for v in vehicles}
+    eng = doc.get('engine') or ENGINE
+    if eng not in ('graph', 'headless'):
+        raise ValueError(f'engine "{eng}": graph or headless')
     runs = []
     for sc, ctl, (pn, pf), veh, seed in itertools.product(scen, ctls, params, vehicles, seeds):
         runs.append(
@@ -220,6 +240,7 @@ def expand(doc: dict) -> list:
                 plant,
                 doc.get('noise'),
                 doc.get('extra_args') or (),
+                engine=eng,
             )
         )
     rids = [r['rid'] for r in runs]

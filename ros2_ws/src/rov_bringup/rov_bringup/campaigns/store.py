@@ -62,6 +62,7 @@ class Store:
             attempts=int(attempts),
             axes=run['axes'],
             args=run['args'],
+            engine=run.get('engine', 'graph'),
             rc=result.get('rc'),
             wall_s=result.get('wall_s'),
             host=result.get('host'),

@@ -57,7 +57,15 @@ def params_text(law, gains=None, vehicle_file=None, nominal_model=False) -> str:
 
 
 def make_runs(
-    law, runs_def, gains, tag, plant=None, vehicle_file=None, vcache=None, nominal_model=False
+    law,
+    runs_def,
+    gains,
+    tag,
+    plant=None,
+    vehicle_file=None,
+    vcache=None,
+    nominal_model=False,
+    engine=cs.ENGINE,
 ) -> list:
     vcache = {} if vcache is None else vcache
     text = params_text(law, gains, vehicle_file, nominal_model)
@@ -81,6 +89,7 @@ def make_runs(
                 dur,
                 plant,
                 tags={'law': law, 'gains': tag},
+                engine=engine,
             )
         )
     return out
@@ -112,6 +121,7 @@ def tune(
     log=print,
     suffix='',
     nominal_model=False,
+    engine=cs.ENGINE,
 ) -> dict:
     import optuna
     from optuna.storages import JournalStorage
@@ -150,7 +160,9 @@ def tune(
     def obj(trial):
         point = {d.name: trial.suggest_float(d.name, d.lo, d.hi, log=True) for d in space}
         gains = objective.to_params(law, point)
-        runs = make_runs(law, train, gains, 'gains', plant, vehicle_file, vcache, nominal_model)
+        runs = make_runs(
+            law, train, gains, 'gains', plant, vehicle_file, vcache, nominal_model, engine
+        )
         costs = []
         for k, r in enumerate(runs):
             rec = engine.run_one(r, backend, store, timeout_s)
@@ -196,8 +208,12 @@ def tune(
     )
     # held-out: the default gains (the law's set-up only) and the tuned ones
     ts = test_store or st.Store(os.path.join(out, 'test'))
-    d_runs = make_runs(law, test, None, 'default', plant, vehicle_file, vcache, nominal_model)
-    b_runs = make_runs(law, test, best_gains, 'tuned', plant, vehicle_file, vcache, nominal_model)
+    d_runs = make_runs(
+        law, test, None, 'default', plant, vehicle_file, vcache, nominal_model, engine
+    )
+    b_runs = make_runs(
+        law, test, best_gains, 'tuned', plant, vehicle_file, vcache, nominal_model, engine
+    )
     log(f'[tune {law}] held-out: {len(d_runs) + len(b_runs)} runs')
     evaluate(b_runs + d_runs, backend, ts, timeout_s, weights)
     test_score, b_recs, _ = evaluate(b_runs, backend, ts, timeout_s, weights)
