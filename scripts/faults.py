@@ -3,10 +3,12 @@
 keeping, ``--noise field``, 300 sim-s, its own ROS_DOMAIN_ID) with one fault from t = 60 s, when DP
 (engaged at 5 s) holds. The faults are the sim's fault injection (rov_sim/faults.py, launch.py
 ``--faults``) and, for the processes, the launcher's ``--kill NODE@T`` drill in
-``--multiprocess`` (at ``--speed 2``: the respawn takes real seconds).
+``--multiprocess`` (at ``--speed 2``: the respawn takes real seconds). The sim's faults run
+headless (the twin, equal to the graph) unless ``--engine graph``; the kill drills only the
+graph can show, so they run on it either way (a line says so).
 
     scripts/faults.py [--json FILE] [--out DIR] [--jobs N] [--duration S] [--only CASE ...]
-                      [--tables-only]
+                      [--tables-only] [--engine headless|graph]
 
 Writes the JSON ``{"cases": [{"case", "ne_mean_m", "ne_max_m", "heading_rms_deg", "survived",
 "response", ...}]}``, docs/results/faults.md and docs/results/faults_*.png.

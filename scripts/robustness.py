@@ -3,7 +3,8 @@
 differ from the nominal vehicle file, on both plants, run as a user would.
 
 Every case is a launcher subprocess (rov_bringup.runs) (the station-keeping scenario, ``--noise
-field``, ``--speed 0 --quiet``, its own ROS_DOMAIN_ID) with a parameter file for the SIMULATOR
+field``, ``--speed 0 --quiet``, its own ROS_DOMAIN_ID; headless, the twin equal to the graph,
+unless ``--engine graph``) with a parameter file for the SIMULATOR
 only: its own vehicle file (``sim.vehicle_file``, written next to the runs), current and tether.
 The controller, the EKF and the allocator stay on the nominal vehicle file and default gains. The
 variations: mass and added mass +-40 %, damping -40 % and +60 %, +5 kg net weight with the CG
@@ -16,7 +17,7 @@ and the field-trial gains, the previous default (``paper-law``, for comparison: 
 pass criteria).
 
     scripts/robustness.py [--json FILE] [--out DIR] [--jobs N] [--duration S] [--only CASE ...]
-                          [--plant NAME ...] [--tables-only]
+                          [--plant NAME ...] [--tables-only] [--engine headless|graph]
 
 Writes the JSON ({"cases": [...]}), docs/results/robustness.md and
 docs/results/robustness_footprints.png (DP footprint and heading error of every case), and
