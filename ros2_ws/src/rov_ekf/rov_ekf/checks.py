@@ -49,6 +49,64 @@ def default_gate(dim: int, prob: float = 0.999) -> float:
     return float(chi2.ppf(prob, dim))
 
 
+_isfinite = math.isfinite
+_F64 = np.dtype(float)
+_FLOATS = (float, np.float64)
+
+
+def validate_scalar(sensor: str, t, z, var, cfg: SensorConfig):
+    """:func:`validate` of a one-component sensor (depth, compass) given as floats: the same
+    (t, z, R) for a measurement it accepts, without the array round trip; None for anything
+    else (then :func:`validate` gives the reason)."""
+    if cfg.sigma is not None or type(z) not in _FLOATS or type(var) not in _FLOATS:
+        return None
+    t, z, var = float(t), float(z), float(var)
+    if not (_isfinite(t) and _isfinite(z) and _isfinite(var)):
+        return None
+    r = 0.5 * (var + var)  # the symmetrization of a 1 x 1
+    if r <= 0.0 or r > MAX_VARIANCE or abs(z) > LIMITS[sensor]:
+        return None
+    if sensor == COMPASS:
+        z = wrap(z)
+    return t, np.array((z,)), np.array(((r,),))
+
+
+def validate_vector(sensor: str, t, z, R, cfg: SensorConfig):
+    """:func:`validate` of a three-component sensor (USBL, DVL) given as a float (3,) array and
+    a float (3, 3) array: the same (t, z, R) for a measurement it accepts, in scalar
+    arithmetic (the same operations element by element); None for anything else (then
+    :func:`validate` gives the reason)."""
+    if (
+        cfg.sigma is not None
+        or type(z) is not np.ndarray
+        or type(R) is not np.ndarray
+        or z.shape != (3,)
+        or R.shape != (3, 3)
+        or z.dtype != _F64
+        or R.dtype != _F64
+    ):
+        return None
+    t = float(t)
+    z0, z1, z2 = zl = z.tolist()
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = R.tolist()
+    isf = _isfinite
+    if not (isf(t) and isf(z0) and isf(z1) and isf(z2)):
+        return None
+    if not all(isf(v) for v in (a00, a01, a02, a10, a11, a12, a20, a21, a22)):
+        return None
+    r01, r02, r12 = 0.5 * (a01 + a10), 0.5 * (a02 + a20), 0.5 * (a12 + a21)
+    r10, r20, r21 = 0.5 * (a10 + a01), 0.5 * (a20 + a02), 0.5 * (a21 + a12)
+    d0, d1, d2 = 0.5 * (a00 + a00), 0.5 * (a11 + a11), 0.5 * (a22 + a22)
+    if r01 != 0.0 or r02 != 0.0 or r12 != 0.0:
+        return None  # not diagonal: the eigenvalue test of validate
+    if min(d0, d1, d2) <= 0.0 or max(d0, d1, d2) > MAX_VARIANCE:
+        return None
+    lim = LIMITS[sensor]
+    if max(abs(z0), abs(z1), abs(z2)) > lim:
+        return None
+    return t, np.array(zl), np.array(((d0, r01, r02), (r10, d1, r12), (r20, r21, d2)))
+
+
 def validate(sensor: str, t, z, R, cfg: SensorConfig):
     """-> (t, z, R) as floats / arrays (R the override of ``cfg`` if it has one, symmetrized;
     a heading wrapped), or a reason string."""
@@ -73,7 +131,11 @@ def validate(sensor: str, t, z, R, cfg: SensorConfig):
     if cfg.sigma is not None:  # noise override instead of the message's
         R = np.diag(np.asarray(cfg.sigma, dtype=float) ** 2)
     R = 0.5 * (R + R.T)
-    if (R[0, 0] <= 0.0) if m == 1 else (np.min(np.linalg.eigvalsh(R)) <= 0.0):
+    if m == 1:
+        not_pd = R[0, 0] <= 0.0
+    else:
+        not_pd = np.min(np.linalg.eigvalsh(R)) <= 0.0
+    if not_pd:
         return 'covariance is not positive definite'
     if np.max(np.diag(R)) > MAX_VARIANCE:
         return f'absurd covariance (variance {np.max(np.diag(R)):.3g} > {MAX_VARIANCE:g})'

@@ -102,6 +102,13 @@ class EkfCore:
         self.n_published = 0
         self._last_now_ns = None
         self.rejections = RejectionMonitor()
+        e = self.ekf
+        self._update = {
+            DVL: e.update_dvl,
+            USBL: e.update_usbl,
+            DEPTH: e.update_depth,
+            COMPASS: e.update_heading,
+        }
 
     # ------------------------------------------------------------------------------------
     # parameters
@@ -197,13 +204,7 @@ class EkfCore:
         ekf = self.ekf
         events = []
         was_init = ekf.initialized
-        fn = {
-            DVL: ekf.update_dvl,
-            USBL: ekf.update_usbl,
-            DEPTH: ekf.update_depth,
-            COMPASS: ekf.update_heading,
-        }[sensor]
-        res = fn(t, z, R)
+        res = self._update[sensor](t, z, R)
         if not was_init and ekf.initialized:
             x = ekf.x
             events.append(

@@ -61,6 +61,8 @@ from rov_ekf.checks import (
     default_gate,
     validate,
     validate_input,
+    validate_scalar,
+    validate_vector,
 )
 from rov_ekf.history import Entry, History
 from rov_ekf.initial import Initializer
@@ -214,7 +216,11 @@ class DpEkf(ExtendedKalmanFilter):
             extra_states, extra_sigma, init_extra_sigma
         )
         self.sensor_cfg: Dict[str, SensorConfig] = {s: SensorConfig() for s in SENSORS}
-        self._mask_cache = {}  # fuse mask -> (rows, np.ix_) (_mask_rows)
+        cfg = self.sensor_cfg  # configure_sensor changes these objects, never replaces them
+        self._cfg_usbl, self._cfg_dvl = cfg[USBL], cfg[DVL]
+        self._cfg_depth, self._cfg_compass = cfg[DEPTH], cfg[COMPASS]
+        self._mask_cache = {}  # (sensor, fuse) -> (rows, mask, np.ix_) (_fused_rows)
+        self._H_cache = {}  # (sensor, rows) -> H (_H)
         self.gates = {s: default_gate(DIM[s]) for s in SENSORS}
         if gates:
             for s, g in gates.items():
@@ -402,25 +408,34 @@ class DpEkf(ExtendedKalmanFilter):
     # measurement entry points
     # ------------------------------------------------------------------------------------
     def update_usbl(self, t: float, pos3, R3) -> UpdateResult:
-        return self._add(USBL, t, pos3, R3)
+        return self._add(USBL, t, pos3, R3, validate_vector(USBL, t, pos3, R3, self._cfg_usbl))
 
     def update_dvl(self, t: float, v3, R3) -> UpdateResult:
-        return self._add(DVL, t, v3, R3)
+        return self._add(DVL, t, v3, R3, validate_vector(DVL, t, v3, R3, self._cfg_dvl))
 
     def update_depth(self, t: float, d: float, var: float) -> UpdateResult:
+        v = validate_scalar(DEPTH, t, d, var, self._cfg_depth)
+        if v is not None:
+            return self._add(DEPTH, t, None, None, v)
         return self._add(DEPTH, t, [d], [[var]] if np.ndim(var) == 0 else var)
 
     def update_heading(self, t: float, psi: float, var: float) -> UpdateResult:
+        v = validate_scalar(COMPASS, t, psi, var, self._cfg_compass)
+        if v is not None:
+            return self._add(COMPASS, t, None, None, v)
         return self._add(COMPASS, t, [psi], [[var]] if np.ndim(var) == 0 else var)
 
     # ------------------------------------------------------------------------------------
     # internals
     # ------------------------------------------------------------------------------------
-    def _add(self, sensor, t, z, R) -> UpdateResult:
+    def _add(self, sensor, t, z, R, v=None) -> UpdateResult:
+        """A measurement; ``v``: its (t, z, R) when a fast path of rov_ekf.checks has
+        validated it already."""
         st = self.stats[sensor]
-        v = validate(sensor, t, z, R, self.sensor_cfg[sensor])
-        if isinstance(v, str):
-            return reject(st, sensor, t, v, 'invalid')
+        if v is None:
+            v = validate(sensor, t, z, R, self.sensor_cfg[sensor])
+            if isinstance(v, str):
+                return reject(st, sensor, t, v, 'invalid')
         t, z, R = v
         stuck = self.stuck_detector.check(sensor, z)
         if stuck is not None:
@@ -432,9 +447,11 @@ class DpEkf(ExtendedKalmanFilter):
         if not self.initialized:
             return self._try_initialize(sensor, t, z, R)
 
-        mask = self.sensor_cfg[sensor].mask(sensor)
-        rows, ix = self._mask_rows(mask)
-        e = Entry(sensor, t, z[mask], R[ix], rows=rows)
+        rows, mask, ix = self._fused_rows(sensor)
+        if mask is None:  # every component: z and R are the validated copies
+            e = Entry(sensor, t, z, R, rows=rows)
+        else:
+            e = Entry(sensor, t, z[mask], R[ix], rows=rows)
         key = e.key
         hist = self.history
         if key <= hist.base[0]:
@@ -466,14 +483,25 @@ class DpEkf(ExtendedKalmanFilter):
         st.last_reason = r.reason
         return r
 
-    def _mask_rows(self, mask):
-        """(rows, np.ix_ index) of a sensor's component mask, cached by its value."""
-        key = mask.tobytes()
-        hit = self._mask_cache.get(key)
+    def _fused_rows(self, sensor):
+        """(rows, mask, np.ix_ index) of the sensor's fuse mask (mask and index None when
+        every component is fused), cached by the mask's value."""
+        fuse = self.sensor_cfg[sensor].fuse
+        hit = self._mask_cache.get((sensor, fuse))
         if hit is None:
+            mask = self.sensor_cfg[sensor].mask(sensor)
             rows = tuple(int(i) for i in np.flatnonzero(mask))
-            hit = self._mask_cache[key] = (rows, np.ix_(mask, mask))
+            full = bool(mask.all())
+            hit = (rows, None, None) if full else (rows, mask, np.ix_(mask, mask))
+            self._mask_cache[(sensor, fuse)] = hit
         return hit
+
+    def _H(self, sensor, rows):
+        """The measurement matrix of a sensor's fused rows (cached)."""
+        H = self._H_cache.get((sensor, rows))
+        if H is None:
+            H = self._H_cache[(sensor, rows)] = self._Hs[sensor][list(rows)]
+        return H
 
     def _gate_reason(self, e: Entry) -> str:
         return f'gate: NIS {e.nis:.2f} > {self.gates[e.sensor]:.2f}'
@@ -483,7 +511,7 @@ class DpEkf(ExtendedKalmanFilter):
         st = self.stats[e.sensor]
         if e.status:
             count(st, e.status, -1)  # replay: undo the previous decision
-        H = self._Hs[e.sensor][list(e.rows)]
+        H = self._H(e.sensor, e.rows)
         hx = H @ self.x
         y = e.z - hx
         if e.sensor == COMPASS:
@@ -492,10 +520,14 @@ class DpEkf(ExtendedKalmanFilter):
         else:
             residual = np.subtract
         S = H @ self.P @ H.T + e.R
-        try:
-            nis = float(y @ np.linalg.solve(S, y))
-        except np.linalg.LinAlgError:
-            nis = math.inf
+        if S.shape[0] == 1:  # what solve gives for a 1 x 1 (y0 / s), without LAPACK
+            s0, y0 = float(S[0, 0]), float(y[0])
+            nis = y0 * (y0 / s0) if s0 != 0.0 else math.inf
+        else:
+            try:
+                nis = float(y @ np.linalg.solve(S, y))
+            except np.linalg.LinAlgError:
+                nis = math.inf
         e.nis = nis
         gated = not nis <= self.gates[e.sensor]
         hph = S - e.R if e.sensor == USBL else None

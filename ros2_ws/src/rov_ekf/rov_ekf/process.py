@@ -168,11 +168,31 @@ def _transition(x, dt, q_n, q_e, q_d, q_yaw):
     return xn, F, Q
 
 
+@njit
+def _transition_extra(x, dt, q_n, q_e, q_d, q_yaw, q_x):
+    """:func:`_transition` of the 8 vehicle states of x, the extra states (after them) a
+    random walk of density q_x: what general_step assembles for extra states that the
+    kinematics do not see (``dvl_bias``)."""
+    xk, Fk, Qk = _transition(x[:8], dt, q_n, q_e, q_d, q_yaw)
+    n = x.shape[0]
+    xn = x.copy()
+    xn[:8] = xk
+    F = np.eye(n)
+    F[:8, :8] = Fk
+    Q = np.zeros((n, n))
+    Q[:8, :8] = Qk
+    qx = q_x * dt
+    for i in range(8, n):
+        Q[i, i] = qx
+    return xn, F, Q
+
+
 def warm_up():
     """Compile (or load from numba's cache) the filter's kernels now: a node calls this while it
     starts, so that the first prediction on the running graph does not stall its process for
     the JIT (in --multiprocess the simulator would run ahead of a stalled EKF)."""
     transition(np.zeros(N_STATES), 0.02, np.ones(3), 1.0)
+    _transition_extra(np.zeros(N_STATES + 2), 0.02, 1.0, 1.0, 1.0, 1.0, 1.0)
 
 
 def _wna_q(Q, ip, iv, q, dt):
@@ -215,6 +235,11 @@ def general_step(x, dt, q_acc, q_yaw, extra=EXTRA_NONE, q_extra=0.0, model=None,
     """
     n = x.shape[0]
     if model is None:
+        if n > N_STATES and extra != EXTRA_BIAS:  # the same assembly, compiled
+            return _transition_extra(
+                np.asarray(x, dtype=float), float(dt), float(q_acc[0]), float(q_acc[1]),
+                float(q_acc[2]), float(q_yaw), float(q_extra),
+            )  # fmt: skip
         xk, Fk, Qk = transition(x[:N_STATES], dt, q_acc, q_yaw)
         if n == N_STATES:
             return xk, Fk, Qk
@@ -310,18 +335,25 @@ class ProcessNoise:
         self.sig_aided_set = aa
         self.sig_aided = np.minimum(aa, a)
         self.aided_ramp_s = ramp
+        self._no_ramp = bool(np.array_equal(self.sig_aided, self.sig_acc))
+        self._sig_pairs = tuple(zip(self.sig_aided.tolist(), self.sig_acc.tolist()))
 
     def q_acc_at(self, t0: float, last_dvl_t: Optional[float]) -> np.ndarray:
-        """Body acceleration density (variance) for a step starting at t0."""
+        """Body acceleration density (variance) for a step starting at t0 (each component in
+        scalar arithmetic: the same operations as on the arrays)."""
         ld = last_dvl_t
-        if ld is None or np.array_equal(self.sig_aided, self.sig_acc):
+        if ld is None or self._no_ramp:
             return self.q_acc
         T = t0 - ld
-        f = 1.0 if self.aided_ramp_s <= 0.0 else min(1.0, max(0.0, T / self.aided_ramp_s))
-        if self.aided_ramp_s <= 0.0 and T <= 0.0:
+        ramp = self.aided_ramp_s
+        f = 1.0 if ramp <= 0.0 else min(1.0, max(0.0, T / ramp))
+        if ramp <= 0.0 and T <= 0.0:
             f = 0.0
-        s_ = self.sig_aided + f * (self.sig_acc - self.sig_aided)
-        return s_ * s_
+        out = []
+        for lo, hi in self._sig_pairs:
+            s_ = lo + f * (hi - lo)
+            out.append(s_ * s_)
+        return np.array(out)
 
 
 class InputBuffer:
