@@ -47,6 +47,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from rov_dp_controller.slew import RateLimiter
+from rov_msgs_py.jit import njit
 
 DOF_NAMES = ('X', 'Y', 'Z', 'N')
 # Scale between consecutive priority levels in the scalar priority-weighted error norm
@@ -61,6 +62,69 @@ class AllocationResult:
     scale: float  # common scale factor in (0, 1] (1 for bounded-lsq)
     saturated: bool  # the unconstrained solution was outside the limits
     tau_achieved: np.ndarray  # (m,) B f
+
+
+# the per-frame element-wise steps, compiled (the same operations element by element as the
+# numpy expressions they stand for, NaN included)
+@njit
+def _linear_to_thrust(u, f_min, f_max):
+    """np.where(u >= 0, u f_max, -u f_min) of np.clip(u, -1, 1)."""
+    out = np.empty(u.shape[0])
+    for i in range(u.shape[0]):
+        x = u[i]
+        if x < -1.0:
+            x = -1.0
+        elif x > 1.0:
+            x = 1.0
+        out[i] = x * f_max[i] if x >= 0.0 else -x * f_min[i]
+    return out
+
+
+@njit
+def _linear_to_normalized(f, f_min, f_max):
+    """np.clip(np.where(f >= 0, f / f_max, -f / f_min), -1, 1)."""
+    out = np.empty(f.shape[0])
+    for i in range(f.shape[0]):
+        x = f[i]
+        y = x / f_max[i] if x >= 0.0 else -x / f_min[i]
+        if y < -1.0:
+            y = -1.0
+        elif y > 1.0:
+            y = 1.0
+        out[i] = y
+    return out
+
+
+@njit
+def _within(f, lo, hi) -> bool:
+    """np.all(f <= hi) and np.all(f >= lo)."""
+    for i in range(f.shape[0]):
+        if not (f[i] <= hi[i] and f[i] >= lo[i]):
+            return False
+    return True
+
+
+@njit
+def _wrench_ok(tau, mw) -> bool:
+    """validate_wrench(tau, mw) is None: every component finite, none |tau_i| > mw_i."""
+    for i in range(tau.shape[0]):
+        if not math.isfinite(tau[i]) or abs(tau[i]) > mw[i]:
+            return False
+    return True
+
+
+def _vec(a, n: int) -> bool:
+    """a is a float64 (n,) ndarray (what the compiled steps take)."""
+    return type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (n,)
+
+
+def warm_up():
+    """Compile (or load from numba's cache) the compiled steps now (a node starting up)."""
+    z = np.zeros(2)
+    _linear_to_thrust(z, z - 1.0, z + 1.0)
+    _linear_to_normalized(z, z - 1.0, z + 1.0)
+    _within(z, z - 1.0, z + 1.0)
+    _wrench_ok(z, z + 1.0)
 
 
 class ThrustCurve:
@@ -96,12 +160,18 @@ class ThrustCurve:
         return cls([[-1.0, 0.0, 1.0]] * len(f_min), [[lo, 0.0, hi] for lo, hi in zip(f_min, f_max)])
 
     def to_thrust(self, u) -> np.ndarray:
+        n = self.f_max.shape[0]
+        if self.is_linear and _vec(u, n):
+            return _linear_to_thrust(u, self.f_min, self.f_max)
         u = np.clip(np.asarray(u, dtype=float), -1.0, 1.0)
         if self.is_linear:
             return np.where(u >= 0.0, u * self.f_max, -u * self.f_min)
         return np.array([np.interp(x, up, fp) for x, up, fp in zip(u, self.u_pts, self.f_pts)])
 
     def to_normalized(self, f) -> np.ndarray:
+        n = self.f_max.shape[0]
+        if self.is_linear and _vec(f, n):
+            return _linear_to_normalized(f, self.f_min, self.f_max)
         f = np.asarray(f, dtype=float)
         if self.is_linear:
             return np.clip(np.where(f >= 0.0, f / self.f_max, -f / self.f_min), -1.0, 1.0)
@@ -396,7 +466,7 @@ class BoundedLsqAllocator(Allocator):
     def allocate(self, tau) -> AllocationResult:
         tau = np.asarray(tau, dtype=float).reshape(self.B.shape[0])
         f0 = self.B_pinv @ tau
-        if np.all(f0 <= self.f_max) and np.all(f0 >= self.f_min):  # fast path: exact
+        if _within(f0, self.f_min, self.f_max):  # fast path: exact
             return AllocationResult(
                 f=f0, f_unsaturated=f0, scale=1.0, saturated=False, tau_achieved=self.B @ f0
             )
@@ -654,16 +724,20 @@ class AllocationPipeline:
         self._t_lag = t if self._t_lag is None or t > self._t_lag else self._t_lag
         return self.alloc.achieved(self._f_lag)
 
-    def step(self, t: float, tau):
+    def step(self, t: float, tau, achieved: bool = True):
+        """-> (u, tau_achieved, reason); ``achieved`` False: tau_achieved None when the output
+        is not zero (the caller computes :meth:`achieved` itself, once)."""
         if not self.thrusters_enabled:
             return (*self.zero(), 'thrusters disabled')
-        reason = validate_wrench(tau, self.max_wrench)
-        if reason is not None:
-            return (*self.zero(), reason)
+        mw = self.max_wrench
+        if not (_vec(tau, 4) and _vec(mw, 4) and _wrench_ok(tau, mw)):
+            reason = validate_wrench(tau, mw)
+            if reason is not None:
+                return (*self.zero(), reason)
         self.last = self.alloc.allocate(tau)
         u = self.slew.update(t, self.alloc.normalize(self.last.f))
         off = getattr(self.alloc, 'unavailable', None)
         if off is not None and off.any():  # dead / stuck: 0 at once, not slewed down
             u[off] = 0.0
             self.slew.y[off] = 0.0
-        return u, self.achieved(u, t), None
+        return u, self.achieved(u, t) if achieved else None, None

@@ -14,6 +14,7 @@ from typing import Callable, NamedTuple, Optional
 
 import numpy as np
 
+from rov_dp_controller import allocation
 from rov_dp_controller.allocation import AllocationPipeline, make_allocator, make_thrust_curve
 from rov_msgs_py.values import ns_to_time
 from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
@@ -42,6 +43,7 @@ class AllocatorCore:
     parameter cannot be used (``thruster_lag_model`` on a vehicle file without six_dof)."""
 
     def __init__(self, p: dict, hold_acks: bool = True, log: Callable = _log_nothing):
+        allocation.warm_up()  # the compiled steps now, not in the first frame
         self.p = p
         self.log = log
         self.vehicle_path = p['vehicle_file'] or DEFAULT_VEHICLE_FILE
@@ -160,8 +162,8 @@ class AllocatorCore:
             return self.zero(stamp_ns)  # ack, but no thrust while DP is off
         if error is not None:
             reason = str(error)
-        else:
-            u, _, reason = self.pipe.step(t, tau)
+        else:  # the achieved wrench once, in output() (at the same stamp: the same value)
+            u, _, reason = self.pipe.step(t, tau, achieved=t != ns_to_time(stamp_ns))
         if reason is not None and self.pipe.thrusters_enabled:
             if not self._bad_logged:
                 self.log('error', f'bad wrench -> zero thrust: {reason}')
