@@ -115,18 +115,19 @@ _ns_to_time = mv.ns_to_time
 def truth_values(t_ns: int, truth):
     """ground_truth/odometry of a SimCore Truth as its subscribers decode it -> (t, eta, nu,
     P8, stamp_ns): the heading through the quaternion (the 6-DOF plant's full attitude)."""
-    e, n = truth.eta, truth.nu
-    q = _yaw_q(float(e[3])) if truth.quaternion is None else tuple(map(float, truth.quaternion))
-    eta = np.array([float(e[0]), float(e[1]), float(e[2]), _q_yaw(*q)])
-    nu = np.array([float(n[0]), float(n[1]), float(n[2]), float(n[3])])
+    e0, e1, e2, e3 = truth.eta.tolist()
+    q = _yaw_q(e3) if truth.quaternion is None else tuple(map(float, truth.quaternion))
+    eta = np.array((e0, e1, e2, _q_yaw(*q)))
+    nu = np.array(truth.nu.tolist()[:4])
     return _ns_to_time(t_ns), eta, nu, _ZERO8, t_ns
 
 
 def odometry_values(ns: int, x, P):
     """odometry/filtered of the filter output (x, P) at ns as the controller decodes it: the
     heading through the quaternion, the pose and twist blocks of P."""
-    eta = np.array([float(x[0]), float(x[1]), float(x[2]), _q_yaw(*_yaw_q(float(x[3])))])
-    nu = np.array([float(x[4]), float(x[5]), float(x[6]), float(x[7])])
+    x0, x1, x2, x3, x4, x5, x6, x7 = x.tolist()[:8]
+    eta = np.array((x0, x1, x2, _q_yaw(*_yaw_q(x3))))
+    nu = np.array((x4, x5, x6, x7))
     P8 = np.zeros((8, 8))
     P8[:4, :4] = P[:4, :4]
     P8[4:, 4:] = P[4:8, 4:8]
@@ -141,11 +142,13 @@ def sensor_values(m, rho: float, p_atm: float):
     if m.name == 'usbl':
         sh, sv = max(float(v[1]) ** 2, 1e-12), max(float(v[2]) ** 2, 1e-12)
         p3 = v[0]
-        return t, np.array([float(p3[0]), float(p3[1]), float(p3[2])]), np.diag([sh, sh, sv])
+        z = np.array((float(p3[0]), float(p3[1]), float(p3[2])))
+        return t, z, np.array(((sh, 0.0, 0.0), (0.0, sh, 0.0), (0.0, 0.0, sv)))
     if m.name == 'dvl':
         s2 = max(float(v[1]) ** 2, 1e-12)
         v3 = v[0]
-        return t, np.array([float(v3[0]), float(v3[1]), float(v3[2])]), np.diag([s2, s2, s2])
+        z = np.array((float(v3[0]), float(v3[1]), float(v3[2])))
+        return t, z, np.array(((s2, 0.0, 0.0), (0.0, s2, 0.0), (0.0, 0.0, s2)))
     if m.name == 'depth':
         p = mv.depth_to_pressure(float(v[0]))
         var = (float(v[1]) * c.SEAWATER_DENSITY * c.GRAVITY) ** 2

@@ -63,8 +63,11 @@ class ReferenceModel:
         self.omega, self.zeta = omega, zeta
         self._cont = [continuous_matrices(w, z) for w, z in zip(omega, zeta)]
         self._cache = {}
+        self._last_dt, self._last_d = None, None
 
     def _discrete(self, dt: float):
+        if dt == self._last_dt:  # the step of the last call (the loop's frame period)
+            return self._last_d
         key = int(round(dt * 1e9))  # cache per dt (integer nanoseconds)
         d = self._cache.get(key)
         if d is None:
@@ -72,6 +75,7 @@ class ReferenceModel:
                 self._cache.clear()
             d = [discretize_zoh(A, b, key * 1e-9) for A, b in self._cont]
             self._cache[key] = d
+        self._last_dt, self._last_d = dt, d
         return d
 
     def reset(self, eta, eta_dot=None, eta_ddot=None):
@@ -129,15 +133,16 @@ class ReferenceModel:
             if self._brake[1] >= self.BRAKE_SPAN * T - 1e-9:
                 self._brake = None
         elif dt > 0.0:
-            r = self.unwrap_setpoint(eta_r)
+            r = self.unwrap_setpoint(eta_r).tolist()
+            x = self.x
             for i, (Ad, bd) in enumerate(self._discrete(dt)):
-                self.x[i] = Ad @ self.x[i] + bd * r[i]
-            wrapped = _wrap(self.x[YAW, 0])
-            self.x[YAW, 0] = wrapped
+                x[i] = Ad @ x[i] + bd * r[i]
+            x[YAW, 0] = _wrap(x[YAW, 0])
         return self.output()
 
     def output(self):
-        return self.x[:, 0].copy(), self.x[:, 1].copy(), self.x[:, 2].copy()
+        x = self.x.T.copy()  # one copy: its rows are the three outputs
+        return x[0], x[1], x[2]
 
     @property
     def eta_d(self) -> np.ndarray:

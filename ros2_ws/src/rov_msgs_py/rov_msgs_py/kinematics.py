@@ -74,9 +74,23 @@ def wrap_angle_array(a):
     Unlike :func:`wrap_angle`, an in-range value is not returned exactly: ``(a + pi) - pi`` is
     rounded (differences of one ulp). On finite scalars it is bit-identical to the ``math.fmod``
     form ``w = fmod(a + pi, 2 pi); w += 2 pi if w <= 0; w - pi``."""
+    if type(a) in _SCALARS:  # a finite scalar: that fmod form, without the array round trip
+        x = float(a) + math.pi
+        if math.isfinite(x):
+            w = math.fmod(x, _TWO_PI)  # np.mod: C fmod, moved to the sign of 2 pi, +0 for 0
+            if w < 0.0:
+                w += _TWO_PI
+            elif w == 0.0:
+                w = 0.0
+            w -= math.pi
+            return math.pi if w == -math.pi else w
     w = np.mod(np.asarray(a, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
     w = np.where(w == -math.pi, math.pi, w)
     return float(w) if np.ndim(w) == 0 else w
+
+
+_SCALARS = (float, int, np.float64)
+_TWO_PI = 2.0 * math.pi
 
 
 def ssa(a):

@@ -87,6 +87,23 @@ def _step4(x, dt, tau, tc, M, Dl, Dn, g, work):
             x[6] = 0.0
 
 
+@njit
+def _thruster_forces(u, f_min, f_max):
+    """Paper4DofPlant.thruster_forces of a float (n,) array, element by element: non-finite
+    -> 0, np.clip to [-1, 1], then vehicle.normalized_to_thrust."""
+    out = np.empty(u.shape[0])
+    for i in range(u.shape[0]):
+        x = u[i]
+        if not math.isfinite(x):
+            x = 0.0
+        if x < -1.0:
+            x = -1.0
+        elif x > 1.0:
+            x = 1.0
+        out[i] = x * f_max[i] if x >= 0.0 else -x * f_min[i]
+    return out
+
+
 class Plant(abc.ABC):
     """Common API of the simulator plants (4-DOF paper model now, 6-DOF later)."""
 
@@ -191,9 +208,21 @@ class Paper4DofPlant(Plant):
 
     def thruster_forces(self, u6) -> np.ndarray:
         """Normalized commands (clipped to [-1, 1]; non-finite -> 0) -> forces (N)."""
+        n = self._B.shape[1]
+        v = self.vehicle
+        if (
+            type(u6) is np.ndarray
+            and u6.dtype == np.float64
+            and u6.shape == (n,)
+            and type(v.f_min) is np.ndarray
+            and type(v.f_max) is np.ndarray
+            and v.f_min.dtype == np.float64
+            and v.f_max.dtype == np.float64
+        ):
+            return _thruster_forces(u6, v.f_min, v.f_max)
         u = np.asarray(u6, dtype=float).reshape(-1)
-        if u.shape != (self._B.shape[1],):
-            raise ValueError(f'need {self._B.shape[1]} thruster commands, got {u.shape[0]}')
+        if u.shape != (n,):
+            raise ValueError(f'need {n} thruster commands, got {u.shape[0]}')
         u = np.where(np.isfinite(u), u, 0.0)
         u = np.clip(u, -1.0, 1.0)
         return self.vehicle.normalized_to_thrust(u)

@@ -363,6 +363,7 @@ class AdaptiveBacksteppingLaw(DpLaw):
         self.reset()
         self.aw_active = np.zeros(4, dtype=bool)
         self._aw_buf = np.zeros(4, dtype=np.bool_)
+        self._gx_cache = self._ext_lo_cache = None  # (_gx_diag, _ext_lo)
         self._zeros4 = np.zeros(4)
         self.last = None  # BacksteppingSignals of the last compute (diagnostics)
         self.last_Phi = None
@@ -511,6 +512,20 @@ class AdaptiveBacksteppingLaw(DpLaw):
             return self._compute_kernel(eta, nu, ref, dt)
         return self._compute_numpy(eta, nu, ref, dt)
 
+    def _gx_diag(self) -> np.ndarray:
+        """diag(Gamma_x) for the kernel (which only reads it), cached per Gamma_x array."""
+        c = self._gx_cache
+        if c is None or c[0] is not self.Gamma_x:
+            c = self._gx_cache = (self.Gamma_x, np.diag(self.Gamma_x).copy())
+        return c[1]
+
+    def _ext_lo(self) -> np.ndarray:
+        """-ext_bound for the kernel (which only reads it), cached per ext_bound array."""
+        c = self._ext_lo_cache
+        if c is None or c[0] is not self.ext_bound:
+            c = self._ext_lo_cache = (self.ext_bound, -self.ext_bound)
+        return c[1]
+
     def _compute_kernel(self, eta, nu, ref, dt: float) -> np.ndarray:
         """The implicit step through ``_implicit_step`` (module docstring)."""
         f8 = np.float64
@@ -521,7 +536,7 @@ class AdaptiveBacksteppingLaw(DpLaw):
         if self.adaptation_frozen:  # no update of the estimates this step (eq. 16 held)
             G, Gx = np.zeros_like(self.Gamma), np.zeros(self.Gamma_x.shape[0])
         else:
-            G, Gx = self.Gamma, np.diag(self.Gamma_x).copy()
+            G, Gx = self.Gamma, self._gx_diag()
         self.Psi_hat = np.array(self.Psi_hat, dtype=f8)  # a fresh array: callers keep old ones
         self.Theta_hat = np.array(self.Theta_hat, dtype=f8)
         _implicit_step(
@@ -529,7 +544,7 @@ class AdaptiveBacksteppingLaw(DpLaw):
             np.asarray(eta_d_dot, dtype=f8), np.asarray(eta_d_ddot, dtype=f8),
             self.K1, self.K2, G, self.Psi_hat, self.psi_lo, self.psi_hi,
             self.psi_eps, self.projection, aw_on, cmd, ach, Gx,
-            self.Theta_hat, -self.ext_bound, self.ext_bound, self.ext_eps, self.extended,
+            self.Theta_hat, self._ext_lo(), self.ext_bound, self.ext_eps, self.extended,
             float(dt), sig, Phi, aw, tau,
         )  # fmt: skip
         if dt > 0.0:
