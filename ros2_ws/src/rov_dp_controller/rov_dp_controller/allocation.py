@@ -46,7 +46,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from rov_dp_controller.slew import RateLimiter
+from rov_dp_controller.slew import RateLimiter, _slew
 from rov_msgs_py.jit import njit
 
 DOF_NAMES = ('X', 'Y', 'Z', 'N')
@@ -125,6 +125,7 @@ def warm_up():
     _linear_to_normalized(z, z - 1.0, z + 1.0)
     _within(z, z - 1.0, z + 1.0)
     _wrench_ok(z, z + 1.0)
+    _slew(z, z, 1.0)
 
 
 class ThrustCurve:

@@ -158,12 +158,14 @@ class EnvironmentForceFilter:
     def update(self, t: float, psi: float, x: float, y: float):
         if self.frozen:
             return
-        f = -body_to_ned_force(psi, x, y)
-        if not np.all(np.isfinite(f)):
+        # -body_to_ned_force(psi, x, y) and the update, component by component
+        c, s = math.cos(psi), math.sin(psi)
+        f0, f1 = -(c * x - s * y), -(s * x + c * y)
+        if not (math.isfinite(f0) and math.isfinite(f1)):
             return
         t_prev, self._t = self._t, float(t)
         if self.force is None:
-            self.force = f
+            self.force = np.array((f0, f1))
             self.elapsed = 0.0
             return
         if t_prev is None or not (0.0 < t - t_prev <= self.max_gap_s):
@@ -171,7 +173,8 @@ class EnvironmentForceFilter:
         dt = t - t_prev
         self.elapsed += dt
         a = min(1.0, dt / min(self.time_constant_s, self.elapsed))
-        self.force = self.force + a * (f - self.force)
+        F0, F1 = self.force.tolist()
+        self.force = np.array((F0 + a * (f0 - F0), F1 + a * (f1 - F1)))
 
     def pause(self):
         self._t = None

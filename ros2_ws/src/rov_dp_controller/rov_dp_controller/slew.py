@@ -7,12 +7,29 @@ loop rate (docs/theory.md, section 9). A sample with t_k <= t_{k-1} (duplicate o
 holds the previous output. The first sample after construction / reset() only records its time
 and outputs the held value (zero).
 
-Pure module: numpy only.
+Pure module: numpy (and numba, rov_msgs_py.jit, when installed).
 """
 
 from typing import Optional
 
 import numpy as np
+
+from rov_msgs_py.jit import njit
+
+
+@njit
+def _slew(y, u, step):
+    """y + np.clip(u - y, -step, step), element by element (NaN included)."""
+    out = np.empty(y.shape[0])
+    lo = -step
+    for i in range(y.shape[0]):
+        d = u[i] - y[i]
+        if d < lo:
+            d = lo
+        elif d > step:
+            d = step
+        out[i] = y[i] + d
+    return out
 
 
 class RateLimiter:
@@ -38,6 +55,6 @@ class RateLimiter:
         if dt <= 0.0:
             return self.y.copy()  # duplicate / out-of-order: hold
         step = self.rate * dt
-        self.y = self.y + np.clip(u - self.y, -step, step)  # Appendix A slew limiter
+        self.y = _slew(self.y, u, step)  # Appendix A slew limiter
         self.t_prev = float(t)
         return self.y.copy()

@@ -337,23 +337,27 @@ class ProcessNoise:
         self.aided_ramp_s = ramp
         self._no_ramp = bool(np.array_equal(self.sig_aided, self.sig_acc))
         self._sig_pairs = tuple(zip(self.sig_aided.tolist(), self.sig_acc.tolist()))
+        self._q_acc_values = tuple(self.q_acc.tolist())
 
     def q_acc_at(self, t0: float, last_dvl_t: Optional[float]) -> np.ndarray:
         """Body acceleration density (variance) for a step starting at t0 (each component in
         scalar arithmetic: the same operations as on the arrays)."""
+        q = self.q_acc_values(t0, last_dvl_t)
+        return self.q_acc if q is self._q_acc_values else np.array(q)
+
+    def q_acc_values(self, t0: float, last_dvl_t: Optional[float]):
+        """:meth:`q_acc_at` as a tuple of floats (the kernels' arguments)."""
         ld = last_dvl_t
         if ld is None or self._no_ramp:
-            return self.q_acc
+            return self._q_acc_values
         T = t0 - ld
         ramp = self.aided_ramp_s
         f = 1.0 if ramp <= 0.0 else min(1.0, max(0.0, T / ramp))
         if ramp <= 0.0 and T <= 0.0:
             f = 0.0
-        out = []
-        for lo, hi in self._sig_pairs:
-            s_ = lo + f * (hi - lo)
-            out.append(s_ * s_)
-        return np.array(out)
+        (l0, h0), (l1, h1), (l2, h2) = self._sig_pairs
+        s0, s1, s2 = l0 + f * (h0 - l0), l1 + f * (h1 - l1), l2 + f * (h2 - l2)
+        return (s0 * s0, s1 * s1, s2 * s2)
 
 
 class InputBuffer:
@@ -417,13 +421,18 @@ class ProcessModel:
         if not (self.max_step_s > 0 and math.isfinite(self.max_step_s)):
             raise ValueError('max_step_s must be > 0')
         self.inputs = InputBuffer()
+        # the filter's extra states that the kinematics do not see: one compiled kernel
+        self._compiled_extra = extra_states not in (EXTRA_NONE, EXTRA_BIAS)
 
     def step(self, x, t0, h, last_dvl_t):
+        q_acc = self.noise.q_acc_values(t0, last_dvl_t)
+        if self.model is None and self._compiled_extra:  # general_step's compiled case
+            q_n, q_e, q_d = q_acc
+            return _transition_extra(x, h, q_n, q_e, q_d, self.noise.q_yaw, self.q_extra)
         tau = self.inputs.mean(t0, t0 + h) if self.model is not None else None
         return general_step(
-            x, h, self.noise.q_acc_at(t0, last_dvl_t), self.noise.q_yaw, self.extra_states,
-            self.q_extra, self.model, tau,
-        )  # fmt: skip
+            x, h, q_acc, self.noise.q_yaw, self.extra_states, self.q_extra, self.model, tau
+        )
 
     def steps(self, x, t0, dt, last_dvl_t):
         """The steps (x_new, F, Q) from x at t0 over dt > 0, each from the state before it."""
