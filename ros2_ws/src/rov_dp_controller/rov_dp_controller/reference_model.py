@@ -64,6 +64,7 @@ class ReferenceModel:
         self._cont = [continuous_matrices(w, z) for w, z in zip(omega, zeta)]
         self._cache = {}
         self._last_dt, self._last_d = None, None
+        self._stacked = None  # (the _discrete list, Ad stack, bd stack)
 
     def _discrete(self, dt: float):
         if dt == self._last_dt:  # the step of the last call (the loop's frame period)
@@ -77,6 +78,13 @@ class ReferenceModel:
             self._cache[key] = d
         self._last_dt, self._last_d = dt, d
         return d
+
+    def _discrete_stacked(self, dt: float):
+        """:meth:`_discrete` as (Ad (4, 3, 3), bd (4, 3)) stacks, kept for the last dt."""
+        d = self._discrete(dt)
+        if self._stacked is None or self._stacked[0] is not d:
+            self._stacked = (d, np.array([a for a, _ in d]), np.array([b for _, b in d]))
+        return self._stacked[1], self._stacked[2]
 
     def reset(self, eta, eta_dot=None, eta_ddot=None):
         """Bumpless engage: the reference starts at eta with zero velocity / acceleration
@@ -133,11 +141,13 @@ class ReferenceModel:
             if self._brake[1] >= self.BRAKE_SPAN * T - 1e-9:
                 self._brake = None
         elif dt > 0.0:
-            r = self.unwrap_setpoint(eta_r).tolist()
-            x = self.x
-            for i, (Ad, bd) in enumerate(self._discrete(dt)):
-                x[i] = Ad @ x[i] + bd * r[i]
+            r = self.unwrap_setpoint(eta_r)
+            Ad, bd = self._discrete_stacked(dt)
+            # per DOF i: x_i <- Ad_i x_i + bd_i r_i, the four as one stacked matmul (numpy runs
+            # the same matrix-vector product for each item of a stack)
+            x = np.matmul(Ad, self.x[:, :, None])[:, :, 0] + bd * r[:, None]
             x[YAW, 0] = _wrap(x[YAW, 0])
+            self.x = x
         return self.output()
 
     def output(self):
