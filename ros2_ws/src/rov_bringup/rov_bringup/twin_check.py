@@ -133,9 +133,11 @@ def frame_budget(duration_s: float = 60.0) -> dict:
 
     init = headless.Twin.__init__
 
+    per_core = [True]
+
     def twin_init(self, *a, **k):
         init(self, *a, **k)
-        for attr, label, names in parts:
+        for attr, label, names in parts if per_core[0] else ():
             core = getattr(self, attr)
             for n in names:
                 setattr(core, n, timed(getattr(core, n), label))
@@ -150,13 +152,18 @@ def frame_budget(duration_s: float = 60.0) -> dict:
     headless.Twin.__init__ = twin_init
     try:
         headless.simulate(cfg)
+        timed_total = acc.pop('total')
+        per_core[0] = False  # the same run with only its loop timed: the wrappers' own cost
+        headless.simulate(cfg)
+        untimed_total = acc.pop('total')
     finally:
         headless.Twin.__init__ = init
     frames = duration_s / 0.02
-    total = 1e6 * acc.pop('total') / frames
+    total = 1e6 * timed_total / frames
     out = {k: 1e6 * v / frames for k, v in sorted(acc.items(), key=lambda kv: -kv[1])}
     out['glue'] = total - sum(out.values())
     out['total'] = total
+    out['total_untimed'] = 1e6 * untimed_total / frames
     return out
 
 
@@ -214,13 +221,19 @@ def markdown(out) -> str:
         '',
         f"Where the twin's frame goes (CPU microseconds per frame of the station keeping, "
         f'{b["total"]:.0f} in all; each core timed with the process clock): '
-        + ', '.join(f'{k} {v:.0f}' for k, v in b.items() if k != 'total')
+        + ', '.join(f'{k} {v:.0f}' for k, v in b.items() if k not in ('total', 'total_untimed'))
         + '. '
+        + (
+            f'The same run with only its loop timed: {b["total_untimed"]:.0f} us per frame '
+            '(the difference is the per-call timing itself, counted in glue above). '
+            if 'total_untimed' in b
+            else ''
+        )
         + (
             f'100x real time needs at most {TARGET_US:.0f} us per frame of 20 ms: '
             + (
                 'met.'
-                if b['total'] <= TARGET_US
+                if b.get('total_untimed', b['total']) <= TARGET_US
                 else f'not met; the cores alone take {b["total"] - b["glue"]:.0f} us, their '
                 "arithmetic on arrays of 4 to 15 numbers (filterpy's EKF, the law's compiled "
                 'step, the bounded allocation, the RK4 plant) and the numpy calls around it.'

@@ -398,7 +398,8 @@ class DpEkf(ExtendedKalmanFilter):
         dt = float(t) - self.t
         if not math.isfinite(dt) or dt <= 0.0:
             return self.x.copy(), self.P.copy()
-        return self.process.propagate(self.x.copy(), self.P.copy(), self.t, dt, self._last_dvl_t)
+        # propagate leaves its inputs alone and returns new arrays (at least one step)
+        return self.process.propagate(self.x, self.P, self.t, dt, self._last_dvl_t)
 
     def covariance_health(self, P=None) -> Dict[str, float]:
         """rov_ekf.stats.covariance_health of P (default: the filter's)."""
