@@ -78,7 +78,13 @@ def check(cases=None, duration: float = 300.0) -> dict:
             flush=True,
         )
     budget = frame_budget()
-    print('cpu us per frame: ' + ', '.join(f'{k} {v:.0f}' for k, v in budget.items()), flush=True)
+    print(
+        'cpu us per frame: '
+        + ', '.join(f'{k} {v:.0f}' for k, v in budget.items() if k != 'inside')
+        + '; inside them: '
+        + ', '.join(f'{k} {v:.0f}' for k, v in budget['inside'].items()),
+        flush=True,
+    )
     return dict(
         duration_s=duration,
         load_average=os.getloadavg(),
@@ -112,6 +118,7 @@ def frame_budget(duration_s: float = 60.0) -> dict:
     from rov_bringup import headless
 
     acc = {}
+    inner_acc = {}  # calls inside the cores (in their totals, not beside them)
     clock = time.process_time
     parts = (
         ('sim', 'SimCore', ('frame',)),
@@ -121,13 +128,22 @@ def frame_budget(duration_s: float = 60.0) -> dict:
         ('op', 'OperatorCore', ('on_truth', 'after_truth', 'on_state', 'on_command')),
     )
 
-    def timed(f, label):
+    #: what inside the cores is timed as well: (core, attribute path, method, label)
+    inner = (
+        ('ekf', 'ekf', 'update', "EkfCore: filterpy's update"),
+        ('ekf', 'ekf', 'predict', "EkfCore: filterpy's predict"),
+        ('ctl', 'law', 'compute', 'DpSupervisor: the law'),
+        ('ctl', 'ref_model', 'step', 'DpSupervisor: the reference model'),
+        ('alloc', 'pipe.alloc', 'allocate', 'AllocatorCore: allocate'),
+    )
+
+    def timed(f, label, into=acc):
         def w(*a, **k):
             t0 = clock()
             try:
                 return f(*a, **k)
             finally:
-                acc[label] = acc.get(label, 0.0) + clock() - t0
+                into[label] = into.get(label, 0.0) + clock() - t0
 
         return w
 
@@ -141,6 +157,11 @@ def frame_budget(duration_s: float = 60.0) -> dict:
             core = getattr(self, attr)
             for n in names:
                 setattr(core, n, timed(getattr(core, n), label))
+        for attr, path, n, label in inner if per_core[0] else ():
+            obj = getattr(self, attr)
+            for part in path.split('.'):
+                obj = getattr(obj, part)
+            setattr(obj, n, timed(getattr(obj, n), label, inner_acc))
         self.run = timed(self.run, 'total')
 
     cfg = SimpleNamespace(
@@ -164,7 +185,21 @@ def frame_budget(duration_s: float = 60.0) -> dict:
     out['glue'] = total - sum(out.values())
     out['total'] = total
     out['total_untimed'] = 1e6 * untimed_total / frames
+    out['inside'] = {k: 1e6 * v / frames for k, v in inner_acc.items()}
     return out
+
+
+def _outside(b) -> str:
+    """'; EkfCore outside filterpy N, ...': each core less the parts timed inside it."""
+    inside = b.get('inside') or {}
+    rest = {}
+    for k, v in inside.items():
+        core = k.split(':')[0]
+        if core in b:
+            rest[core] = rest.get(core, b[core]) - v
+    names = {'EkfCore': "filterpy's update and predict", 'DpSupervisor': 'the law and the '
+             'reference model', 'AllocatorCore': 'allocate'}  # fmt: skip
+    return ''.join(f'; {c} outside {names.get(c, "those")}: {v:.0f}' for c, v in rest.items())
 
 
 def markdown(out) -> str:
@@ -221,11 +256,17 @@ def markdown(out) -> str:
         '',
         f"Where the twin's frame goes (CPU microseconds per frame of the station keeping, "
         f'{b["total"]:.0f} in all; each core timed with the process clock): '
-        + ', '.join(f'{k} {v:.0f}' for k, v in b.items() if k not in ('total', 'total_untimed'))
+        + ', '.join(
+            f'{k} {v:.0f}' for k, v in b.items() if k not in ('total', 'total_untimed', 'inside')
+        )
         + '. '
         + (
-            f'The same run with only its loop timed: {b["total_untimed"]:.0f} us per frame '
-            '(the difference is the per-call timing itself, counted in glue above). '
+            'Inside them: ' + ', '.join(f'{k} {v:.0f}' for k, v in b['inside'].items()) + '. '
+            if b.get('inside')
+            else ''
+        )
+        + (
+            f'The same run with only its loop timed: {b["total_untimed"]:.0f} us per frame. '
             if 'total_untimed' in b
             else ''
         )
@@ -236,7 +277,9 @@ def markdown(out) -> str:
                 if b.get('total_untimed', b['total']) <= TARGET_US
                 else f'not met; the cores alone take {b["total"] - b["glue"]:.0f} us, their '
                 "arithmetic on arrays of 4 to 15 numbers (filterpy's EKF, the law's compiled "
-                'step, the bounded allocation, the RK4 plant) and the numpy calls around it.'
+                'step, the bounded allocation, the RK4 plant) and the numpy calls around it'
+                + _outside(b)
+                + '.'
             )
         ),
     ]
