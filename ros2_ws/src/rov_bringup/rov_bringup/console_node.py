@@ -17,9 +17,19 @@ EventsExecutor has no guard conditions) and sends them, and the answer goes back
 (and to the event log) when the future completes. Nothing here blocks the executor, so the
 console can share the suite's single-threaded executor (``scripts/run --console``).
 
+Flying (docs/console.md): the mode and the survey are the controller's parameters (as
+``rovctl mode`` / ``survey``); a go-to and a path set their speed parameter, then go out on
+``dp/goto`` / ``dp/path`` and are answered by ``dp/state`` (the plan runs) or the controller's
+``<what> refused: <reason>`` log; the keyboard jog is ``dp/cmd_vel`` and the gamepad ``joy``
+(sensor_msgs/Joy, the stock joy node's layout), streams without an answer. Jog deadman: a jog
+stream from the page that stops for JOG_DEADMAN_S (released keys, a lost focus, a closed page)
+gets one zero velocity (the controller releases a silent stick after its own 0.5 s too). The
+cage is the site file's (``site_file``), the one the controller's geofence reads; the active
+plan (console_plan.PlanWatch) is read off dp/goto, dp/path and /parameter_events.
+
 Parameters: ``port`` (8080; 0 = any free port), ``bind`` (127.0.0.1), ``token`` (needed for a
-non-loopback bind; default from ROV_CONSOLE_TOKEN), ``state_rate_hz`` (25), ``cage_radius_m``
-(25), ``cage_depth_m`` (20), ``command_timeout_s`` (5).
+non-loopback bind; default from ROV_CONSOLE_TOKEN), ``state_rate_hz`` (25), ``site_file`` ('' =
+the packaged config/site.yaml), ``command_timeout_s`` (5).
 
     ros2 run rov_bringup console_node --ros-args -r __ns:=/rov -p port:=8080
 """
@@ -29,27 +39,30 @@ import queue
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseWithCovarianceStamped
-from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import Log, ParameterDescriptor
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from nav_msgs.msg import Odometry, Path
+from rcl_interfaces.msg import Log, ParameterDescriptor, ParameterEvent
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosidl_runtime_py.utilities import get_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
 from rov_bringup import commands
 from rov_bringup.console_history import ConsoleMemory
+from rov_bringup.console_plan import parameter_values
 from rov_bringup.console_server import TOKEN_ENV, ConsoleServer
-from rov_bringup.console_state import PROTOCOL_VERSION, Cage, ConsoleState
+from rov_bringup.console_state import PROTOCOL_VERSION, ConsoleState, cage_json
 from rov_msgs_py import contract as c
+from rov_msgs_py import convert as cv
+from rov_msgs_py.site import load_site
 
 PARAMS = (
     ('port', 8080, 'TCP port of the console web page (0 = any free port)'),
     ('bind', '127.0.0.1', 'bind address; anything but the loopback needs a token'),
     ('token', '', f'access token (?token=...); default from the environment {TOKEN_ENV}'),
     ('state_rate_hz', 25.0, 'state messages to the page per second (at most)'),
-    ('cage_radius_m', 25.0, 'net cage radius (m) around the map_ned origin'),
-    ('cage_depth_m', 20.0, 'net cage depth (m)'),
+    ('site_file', '', "the site's net cage (rov_msgs_py/site.py; '' = config/site.yaml)"),
     ('command_timeout_s', 5.0, 'a command without an answer for this long (wall) fails'),
 )
 
@@ -60,6 +73,8 @@ DRAIN_PERIOD_S = 0.02
 TOPIC_ROSOUT = '/rosout'
 QOS_ROSOUT = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LOG_LEVELS = {Log.WARN: 'warn', Log.ERROR: 'error', Log.FATAL: 'error'}
+#: a jog stream silent this long (wall s) gets one zero velocity (the page sends at 10 Hz)
+JOG_DEADMAN_S = 0.3
 
 
 class ConsoleNode(Node):
@@ -70,10 +85,9 @@ class ConsoleNode(Node):
         p = {name: self.get_parameter(name).value for name, _d, _s in PARAMS}
         self.params = p
         ns = self.get_namespace().rstrip('/')
-        self.state = ConsoleState(
-            Cage(radius_m=float(p['cage_radius_m']), depth_m=float(p['cage_depth_m'])),
-            ekf_name=f'{ns}/{c.NODE_EKF}',
-        )
+        self.site = load_site(p['site_file'])  # ValueError with the reason: refused
+        self.state = ConsoleState(self.site.cage, ekf_name=f'{ns}/{c.NODE_EKF}')
+        self._controller_logger = f'{ns.lstrip("/").replace("/", ".")}.{c.NODE_CONTROLLER}'
         self.memory = ConsoleMemory(on_event=self._on_event)
         self._log_prefix = ns.lstrip('/').replace('/', '.') + '.'  # loggers of the namespace
         self._own_logger = self.get_logger().name
@@ -81,6 +95,11 @@ class ConsoleNode(Node):
         self._last_sent = 0.0
         self._commands = queue.SimpleQueue()
         self._pending = []  # (deadline, future, cmd, reply)
+        self._plans = []  # [deadline, cmd, reply]: a goto / path waiting for dp/state
+        self._jog = None  # wall time of the last non-zero jog
+        self._pubs = {}
+        for kind, (typ, topic, qos) in commands.TOPICS.items():
+            self._pubs[kind] = self.create_publisher(get_message(typ), topic, getattr(c, qos))
         self._srv_clients = {}
         for kind, (typ, name) in commands.SERVICES.items():
             self._srv_clients[kind] = self.create_client(typ, name, qos_profile=c.QOS_SERVICE)
@@ -107,6 +126,7 @@ class ConsoleNode(Node):
             c.QOS_LATCHED,
         )
         self.create_subscription(Log, TOPIC_ROSOUT, self._on_rosout, QOS_ROSOUT)
+        subscribe_plans(self, self.state.plans)
         self.create_timer(0.5, self._expire, clock=_wall_clock())
         token = p['token'] or os.environ.get(TOKEN_ENV) or None
         self.server = ConsoleServer(
@@ -125,7 +145,8 @@ class ConsoleNode(Node):
         return {
             'version': PROTOCOL_VERSION,
             'namespace': self.get_namespace(),
-            'cage': self.state.cage.to_json(),
+            'cage': cage_json(self.state.cage, self.site.path),
+            'jog_deadman_s': JOG_DEADMAN_S,
             'thrusters': list(c.THRUSTER_NAMES),
             'state_rate_hz': 1.0 / self._period,
         }
@@ -146,6 +167,10 @@ class ConsoleNode(Node):
         def cb(m):
             callback(m)
             self.memory.observe(self.state, time.time(), with_alarms=False)
+            st = self.state.dp_state
+            for entry in [e for e in self._plans if commands.plan_accepted(e[1], st)]:
+                self._plans.remove(entry)
+                entry[2](True, f'{entry[1].kind} accepted')
 
         return cb
 
@@ -161,6 +186,10 @@ class ConsoleNode(Node):
         level = LOG_LEVELS.get(m.level)
         if level is None or m.name == self._own_logger:
             return
+        if m.name == self._controller_logger:  # '<what> refused: <reason>' of a plan sent
+            for entry in [e for e in self._plans if f'{e[1].kind} refused: ' in m.msg]:
+                self._plans.remove(entry)
+                entry[2](False, m.msg[m.msg.index(f'{entry[1].kind} refused: ') :])
         if not m.name.startswith(self._log_prefix):
             return
         self.memory.log_message(m.name[len(self._log_prefix) :], level, m.msg, self._sim_t())
@@ -173,22 +202,54 @@ class ConsoleNode(Node):
         self._commands.put((cmd, reply))
 
     def _drain_commands(self):  # executor thread
+        if self._jog is not None and time.monotonic() - self._jog > JOG_DEADMAN_S:
+            self._stream(commands.Command('jog', velocity=(0.0,) * 4))  # deadman: stop
+            self.memory.command('jog', True, 'stopped: no key from the page', self._sim_t())
         while True:
             try:
                 cmd, reply = self._commands.get_nowait()
             except queue.Empty:
                 return
-            cli = self._srv_clients[cmd.kind]
-            reply = self._logged(cmd, reply)
-            if not cli.service_is_ready():
-                reply(False, f'service {cli.srv_name} not available')
+            if cmd.kind in commands.STREAM_KINDS:
+                self._stream(cmd)
                 continue
-            fut = cli.call_async(commands.request(cmd))
-            deadline = time.monotonic() + float(self.params['command_timeout_s'])
-            entry = [deadline, fut, cmd, reply]
-            self._pending.append(entry)
-            fut.add_done_callback(lambda f, e=entry: self._done(e))
+            reply = self._logged(cmd, reply)
             self.get_logger().info(f'console: {cmd.describe()}')
+            if cmd.kind in commands.PLAN_KINDS:
+                publish = self._publisher_of(cmd, reply)
+                if cmd.params:  # the speed first, then the plan
+                    self._call(commands.Command('params', params=cmd.params), reply, publish)
+                else:
+                    publish()
+                continue
+            self._call(cmd, reply)
+
+    def _now(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _stream(self, cmd):  # dp/cmd_vel, joy: as they come, no answer
+        self._pubs[cmd.kind].publish(commands.topic_message(cmd, self._now()))
+        if cmd.kind == 'jog':
+            self._jog = time.monotonic() if any(cmd.velocity) else None
+
+    def _publisher_of(self, cmd, reply):
+        def publish():
+            deadline = time.monotonic() + float(self.params['command_timeout_s'])
+            self._plans.append([deadline, cmd, reply])
+            self._pubs[cmd.kind].publish(commands.topic_message(cmd, self._now()))
+
+        return publish
+
+    def _call(self, cmd, reply, then=None):  # a service request; then(): instead of the reply
+        cli = self._srv_clients[cmd.kind]
+        if not cli.service_is_ready():
+            reply(False, f'service {cli.srv_name} not available')
+            return
+        fut = cli.call_async(commands.request(cmd))
+        deadline = time.monotonic() + float(self.params['command_timeout_s'])
+        entry = [deadline, fut, cmd, reply, then]
+        self._pending.append(entry)
+        fut.add_done_callback(lambda f, e=entry: self._done(e))
 
     def _logged(self, cmd, reply):  # the answer to a command goes to the event log too
         def logged(ok, msg):
@@ -200,26 +261,60 @@ class ConsoleNode(Node):
     def _done(self, entry):
         if entry in self._pending:
             self._pending.remove(entry)
-        _dl, fut, cmd, reply = entry
+        _dl, fut, cmd, reply, then = entry
         try:
             ok, msg = commands.outcome(cmd, fut.result())
         except Exception as err:  # noqa: BLE001 - the page gets the reason
             ok, msg = False, f'{cmd.describe()} failed: {err}'
         if not ok:
             self.get_logger().warn(f'console: {cmd.describe()}: {msg}')
-        reply(ok, msg)
+        if ok and then is not None:
+            then()
+        else:
+            reply(ok, msg)
 
     def _expire(self):
         now = time.monotonic()
         for entry in [e for e in self._pending if e[0] < now]:
             self._pending.remove(entry)
-            _dl, fut, cmd, reply = entry
+            _dl, fut, cmd, reply, _then = entry
             fut.cancel()
             reply(False, f'no answer from {self._srv_clients[cmd.kind].srv_name}')
+        for entry in [e for e in self._plans if e[0] < now]:
+            self._plans.remove(entry)
+            entry[2](False, f'no answer to {entry[1].kind}: dp/state did not show it running')
 
     def destroy_node(self):
         self.server.stop()
         return super().destroy_node()
+
+
+def subscribe_plans(node, plans):
+    """What is sent to the controller, by anybody (console_plan.PlanWatch): dp/goto, dp/path
+    and its parameters on /parameter_events (a message the controller cannot read is left out:
+    it refuses it with the reason)."""
+
+    def reading(conv, add):
+        def cb(m):
+            try:
+                add(conv(m))
+            except cv.MessageError:
+                pass
+
+        return cb
+
+    node.create_subscription(
+        PoseStamped, c.TOPIC_GOTO, reading(cv.setpoint_from_msg, plans.on_goto), c.QOS_COMMAND
+    )
+    node.create_subscription(
+        Path, c.TOPIC_PATH, reading(cv.path_from_msg, plans.on_path), c.QOS_COMMAND
+    )
+    node.create_subscription(
+        ParameterEvent,
+        '/parameter_events',
+        lambda m: plans.on_parameters(m.node, parameter_values(m)),
+        QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
+    )
 
 
 def _wall_clock():

@@ -9,21 +9,26 @@ console's WebSocket protocol (``docs/console.md``), alarms included (:func:`alar
 numeric readout (:func:`readout`: estimate, setpoint and error of N, E, D and heading, formatted
 with their units). The console's memory (history, event log) is ``console_history.py``.
 
-The net cage (:class:`Cage`): a vertical cylinder around the origin of ``map_ned`` (the cage
-reference point of the contract), ``radius_m`` and ``depth_m`` from the nodes' parameters
-``cage_radius_m`` / ``cage_depth_m``.
+The net cage (:class:`Cage`, ``rov_msgs_py.site.Cage``): the site configuration's cylinder
+(centre, radius, depth, margin), the one the controller's geofence reads (the nodes' parameter
+``site_file``, '' = the packaged config/site.yaml); :func:`cage_json` is the page's copy. The
+active plan (goto goal, path, survey) is ``console_plan.PlanWatch``; in-position and the path
+progress come from ``dp/state``.
 """
 
 import math
 import time
 from collections import deque
-from dataclasses import asdict, dataclass
 from typing import Dict, List, Optional
 
 import numpy as np
 
+from rov_bringup.console_plan import PlanWatch, progress_of
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
+from rov_msgs_py.site import Cage
+
+__all__ = ['Cage', 'ConsoleState', 'alarms', 'cage_json', 'cov_ellipse', 'readout']
 
 PROTOCOL_VERSION = 1
 #: sensors of the EKF's diagnostics (rov_ekf.ekf.SENSORS), and the age (node s) beyond which
@@ -33,19 +38,25 @@ SENSOR_STALE_S = {'usbl': 5.0, 'depth': 1.0, 'compass': 1.0, 'dvl': 1.0}
 SATURATION_U = 0.98
 #: no thrusters/command for this long (sim s, on the estimate's clock): watchdog alarm
 COMMAND_SILENCE_S = 1.0
+#: the site file's cage unless told otherwise (a Cage() of the same values)
+DEFAULT_CAGE = Cage()
 #: USBL fixes kept (and sent) for the plan view
 USBL_KEEP = 30
 
 
-@dataclass(frozen=True)
-class Cage:
-    radius_m: float = 25.0
-    depth_m: float = 20.0
-    center_n: float = 0.0
-    center_e: float = 0.0
-
-    def to_json(self) -> dict:
-        return asdict(self)
+def cage_json(cage: Cage, site_file: str = '') -> dict:
+    """The cage for the page: centre, radius, depth, margin and the allowed region's radius
+    (radius - margin) and depth (depth - margin), and the site file it came from."""
+    return {
+        'center_n': cage.centre_n,
+        'center_e': cage.centre_e,
+        'radius_m': cage.radius_m,
+        'depth_m': cage.depth_m,
+        'margin_m': cage.margin_m,
+        'inner_radius_m': cage.inner_radius_m,
+        'max_depth_m': cage.max_depth_m,
+        'site_file': site_file,
+    }
 
 
 def cov_ellipse(P_ne, n_sigma: float = 2.0) -> Dict[str, float]:
@@ -181,9 +192,12 @@ def sensor_health(kv: Dict[str, str]) -> Dict[str, dict]:
 class ConsoleState:
     """What the console shows, fed message by message (``on_*``); :meth:`snapshot` -> dict."""
 
-    def __init__(self, cage: Cage = Cage(), ekf_name: str = f'{c.DEFAULT_NAMESPACE}/{c.NODE_EKF}'):
+    def __init__(
+        self, cage: Cage = DEFAULT_CAGE, ekf_name: str = f'{c.DEFAULT_NAMESPACE}/{c.NODE_EKF}'
+    ):
         self.cage = cage
         self.ekf_name = ekf_name
+        self.plans = PlanWatch(ekf_name.rsplit('/', 1)[0] + '/' + c.NODE_CONTROLLER)
         self.est = None  # (t, eta, P_ne)
         self.truth = None  # (t, eta)
         self.dp_state: Dict[str, object] = {}
@@ -294,6 +308,14 @@ class ConsoleState:
         for key in ('setpoint', 'reference'):
             out[key] = setpoint_of(st, key)
         out['readout'] = readout(out['est'], out['setpoint'])
+        out['in_position'] = st.get('in_position') == 1.0
+        out['progress'] = progress_of(st)
+        sp = out['setpoint']
+        out['plan'] = self.plans.plan(out['mode'], [sp['n'], sp['e'], sp['d']] if sp else None)
+        out['holds'] = None
+        if 'depth_hold' in st:
+            out['holds'] = {'depth': st.get('depth_hold') == 1.0}
+            out['holds']['heading'] = st.get('heading_hold') == 1.0
         err = {k: _num(st.get(f'error_{k}')) for k in ('n', 'e', 'd', 'yaw_deg', 'ne')}
         if any(v is not None for v in err.values()):
             out['error'] = err

@@ -16,7 +16,10 @@ USBL fixes at ``scene_rate_hz`` (wall). Message log times are the node's clock (
 simulated suite).
 
 Parameters: ``port`` (8765; 0 = any), ``bind`` (127.0.0.1), ``scene_rate_hz`` (10),
-``discovery_period_s`` (1), ``cage_radius_m`` (25), ``cage_depth_m`` (20).
+``discovery_period_s`` (1), ``site_file`` ('' = the packaged config/site.yaml: the net cage the
+controller's geofence reads). The scene has the cage (net and the margin's ring), the active
+plan (goto goal, path or survey, read off dp/goto, dp/path and /parameter_events as the
+console does) and the stop point (the setpoint DP holds in station).
 
     ros2 run rov_bringup foxglove_node --ros-args -r __ns:=/rov -p port:=8765
 """
@@ -32,9 +35,11 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from rov_bringup.console_state import Cage, ConsoleState
+from rov_bringup.console_node import subscribe_plans
+from rov_bringup.console_state import ConsoleState
 from rov_msgs_py import contract as c
 from rov_msgs_py import msgdefs
+from rov_msgs_py.site import load_site
 
 HIDDEN = {'/rosout', '/parameter_events'}
 
@@ -43,8 +48,7 @@ PARAMS = (
     ('bind', '127.0.0.1', 'bind address of the server'),
     ('scene_rate_hz', 10.0, '3D scene updates per second (wall)'),
     ('discovery_period_s', 1.0, 'look for new topics this often (wall s)'),
-    ('cage_radius_m', 25.0, 'net cage radius (m) around the map_ned origin'),
-    ('cage_depth_m', 20.0, 'net cage depth (m)'),
+    ('site_file', '', "the site's net cage (rov_msgs_py/site.py; '' = config/site.yaml)"),
 )
 
 
@@ -80,10 +84,7 @@ class FoxgloveNode(Node):
         self.params = p
         ns = self.get_namespace().rstrip('/')
         self.ns = ns
-        self.state = ConsoleState(
-            Cage(radius_m=float(p['cage_radius_m']), depth_m=float(p['cage_depth_m'])),
-            ekf_name=f'{ns}/{c.NODE_EKF}',
-        )
+        self.state = ConsoleState(load_site(p['site_file']).cage, ekf_name=f'{ns}/{c.NODE_EKF}')
         self.track = deque(maxlen=1200)
         self._last_track_t = -1.0
         self._events = queue.SimpleQueue()
@@ -109,6 +110,7 @@ class FoxgloveNode(Node):
         self.create_subscription(Odometry, c.TOPIC_GROUND_TRUTH, st.on_truth, c.QOS_TRUTH)
         self.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, st.on_dp_state, c.QOS_LATCHED)
         self.create_subscription(PoseWithCovarianceStamped, c.TOPIC_USBL, st.on_usbl, c.QOS_SENSOR)
+        subscribe_plans(self, st.plans)
         steady = _steady_clock()
         # the server thread's events are applied on the executor thread by a 20 ms wall timer
         # (the EventsExecutor has no guard conditions)

@@ -1,7 +1,11 @@
 """The Foxglove 3D scene of the suite (foxglove-sdk schemas; no rclpy), built from the console's
-state (``console_state.ConsoleState``): the net cage (cylinder), the vehicle at the estimate
-(box + heading arrow), its ghost at ground truth (sim only), the setpoint (sphere + arrow), the
-last USBL fixes (spheres), the track and the estimate's 2-sigma N-E covariance ellipse.
+state (``console_state.ConsoleState``): the net cage of the site file (cylinder, and the
+margin's ring: radius - margin at depth 0 and at depth - margin, the line the geofence keeps
+setpoints, paths and surveys inside), the vehicle at the estimate (box + heading arrow), its
+ghost at ground truth (sim only), the setpoint (sphere + arrow), the stop point (the setpoint
+DP holds in station: a ring of the in-position tolerance), the active plan (``plan``: the goto
+goal, the path or the survey as a line through its waypoints, spheres at them), the last USBL
+fixes (spheres), the track and the estimate's 2-sigma N-E covariance ellipse.
 
 Everything is in ``map_ned`` (the contract's world frame, z down); :func:`frame_transforms`
 gives the z-up display frame ``world`` (x North, y West, z up: ``map_ned`` rotated 180 deg about
@@ -42,6 +46,31 @@ TRUTH_COLOR = Color(r=0.62, g=0.9, b=0.63, a=0.35)
 SP_COLOR = Color(r=1.0, g=0.42, b=0.42, a=0.9)
 USBL_COLOR = Color(r=0.44, g=0.76, b=1.0, a=0.8)
 TRACK_COLOR = Color(r=0.79, g=0.64, b=0.23, a=0.9)
+MARGIN_COLOR = Color(r=1.0, g=0.55, b=0.2, a=0.9)
+PLAN_COLOR = Color(r=0.3, g=1.0, b=0.85, a=0.95)
+STOP_COLOR = Color(r=1.0, g=1.0, b=1.0, a=0.9)
+#: the stop point's ring: the controller's in-position N-E tolerance (supervisor.IN_POSITION_TOL)
+STOP_RING_M = 0.10
+RING_POINTS = 72
+
+
+def _ring(n, e, d, r, k=RING_POINTS):
+    return [
+        Point3(
+            x=n + r * math.cos(2 * math.pi * i / k), y=e + r * math.sin(2 * math.pi * i / k), z=d
+        )
+        for i in range(k + 1)
+    ]
+
+
+def _line(points, color, thickness=2.0):
+    return LinePrimitive(
+        pose=_pose(0, 0, 0),
+        thickness=thickness,
+        scale_invariant=True,
+        points=points,
+        color=color,
+    )
 
 
 def _stamp(t: float) -> Timestamp:
@@ -91,6 +120,11 @@ def _vehicle(eid, p, t, color, arrow=True) -> SceneEntity:
 
 def scene_update(state: ConsoleState, track: Sequence[Tuple[float, float, float]], t: float):
     """The SceneUpdate of ``state`` at sim time ``t`` (s); ``track``: (N, E, D) points."""
+    return SceneUpdate(entities=scene_entities(state, track, t))
+
+
+def scene_entities(state: ConsoleState, track, t: float) -> List[SceneEntity]:
+    """The scene's entities (see scene_update)."""
     s = state.snapshot(t_wall=0.0)
     cage = state.cage
     ents: List[SceneEntity] = [
@@ -99,15 +133,43 @@ def scene_update(state: ConsoleState, track: Sequence[Tuple[float, float, float]
             t,
             cylinders=[
                 CylinderPrimitive(
-                    pose=_pose(cage.center_n, cage.center_e, cage.depth_m / 2.0),
+                    pose=_pose(cage.centre_n, cage.centre_e, cage.depth_m / 2.0),
                     size=Vector3(x=2 * cage.radius_m, y=2 * cage.radius_m, z=cage.depth_m),
                     bottom_scale=1.0,
                     top_scale=1.0,
                     color=CAGE_COLOR,
                 )
             ],
-        )
+        ),
+        _entity(
+            'cage_margin',
+            t,
+            lines=[
+                _line(_ring(cage.centre_n, cage.centre_e, d, cage.inner_radius_m), MARGIN_COLOR)
+                for d in (0.0, cage.max_depth_m)
+            ],
+        ),
     ]
+    plan = s.get('plan')
+    if plan and plan['waypoints']:
+        wp = plan['waypoints']
+        ents.append(
+            _entity(
+                'plan',
+                t,
+                lines=[_line([Point3(x=n, y=e, z=d) for n, e, d in wp], PLAN_COLOR, 3.0)],
+                spheres=[
+                    SpherePrimitive(
+                        pose=_pose(n, e, d), size=Vector3(x=0.15, y=0.15, z=0.15), color=PLAN_COLOR
+                    )
+                    for n, e, d in wp
+                ],
+            )
+        )
+    if s['setpoint'] and s['mode'] in ('dp', 'station'):
+        sp = s['setpoint']
+        ring = _ring(sp['n'], sp['e'], sp['d'], STOP_RING_M, 36)
+        ents.append(_entity('stop_point', t, lines=[_line(ring, STOP_COLOR, 2.0)]))
     if s['est']:
         ents.append(_vehicle('vehicle', s['est'], t, EST_COLOR))
         el = s['est']['ellipse']
@@ -187,7 +249,7 @@ def scene_update(state: ConsoleState, track: Sequence[Tuple[float, float, float]
                 ],
             )
         )
-    return SceneUpdate(entities=ents)
+    return ents
 
 
 def frame_transforms(t: float) -> FrameTransforms:
