@@ -60,8 +60,8 @@ def _js(drv, expr):
 IN_VIEW = ('spform', 'btn-sp', 'sp-n', 'readout', 'armed', 'mode', 'plan', 'depth', 'alarms')
 
 
-def _out_of_view(drv):
-    """The elements of IN_VIEW not wholly inside the window (no scrolling), with their rects."""
+def _out_of_view(drv, ids=IN_VIEW):
+    """The elements of ``ids`` not wholly inside the window (no scrolling), with their rects."""
     return drv.execute_script(
         """const out = {};
         for (const id of arguments[0]) {
@@ -71,7 +71,7 @@ def _out_of_view(drv):
         }
         if (scrollY !== 0) out.scrollY = scrollY;
         return out;""",
-        list(IN_VIEW),
+        list(ids),
     )
 
 
@@ -247,3 +247,233 @@ def test_console_engages_dp_and_moves_the_vehicle_by_a_click(console_suite):
     assert st['recv_p95'] < 1000.0, st
     alarms = _js(drv, 'rovConsole.state.alarms')
     assert not [a for a in alarms if a['level'] == 'error'], alarms
+
+
+# ------------------------------------------------------------------ flying (issue 26)
+JOG_SPEED = 0.2  # the page's default jog speed (m/s)
+#: the Fly panel and the right column (the panel must not push it out of the window)
+FLY_IN_VIEW = IN_VIEW + ('fly', 'inpos', 'progress', 'gamepad', 'jog', 'bars', 'plot-ne')
+LB, Y_BUTTON = 4, 3  # the browser's standard mapping: left shoulder (the deadman), Y (station)
+
+
+@pytest.fixture
+def fly_suite(browser_paths):
+    s = cb.ConsoleSuite(speed=1.0, probe=True)
+    drv = None
+    try:
+        drv = cb.make_driver()
+        yield s, drv
+    finally:
+        if drv is not None:
+            drv.quit()
+        s.close()
+
+
+def _reply_after(s, drv, n, timeout=20.0):
+    assert s.wait(lambda: len(_js(drv, 'rovConsole.replies')) > n, timeout), 'no reply'
+    return _js(drv, 'rovConsole.replies')[n]
+
+
+def _n_replies(drv):
+    return len(_js(drv, 'rovConsole.replies'))
+
+
+def _click_ne(drv, n, e):
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+
+    off = _js(drv, f'rovConsole.nedToOffset({n}, {e})')
+    ActionChains(drv).move_to_element_with_offset(
+        drv.find_element(By.ID, 'plan'), int(round(off['dx'])), int(round(off['dy']))
+    ).click().perform()
+
+
+def _mode_button(drv, name):
+    from selenium.webdriver.common.by import By
+
+    attr = 'data-tool' if name in ('goto', 'path', 'survey') else 'data-mode'
+    return drv.find_element(By.CSS_SELECTOR, f'button.mode[{attr}="{name}"]')
+
+
+def _fake_gamepad(drv, axes, pressed):
+    """navigator.getGamepads() returns one standard-mapping pad (headless Chromium has none)."""
+    drv.execute_script(
+        """const [axes, pressed] = arguments;
+        const pad = {id: 'test pad (STANDARD GAMEPAD)', index: 0, connected: true,
+          mapping: 'standard', axes: axes,
+          buttons: [...Array(17).keys()].map((k) => ({pressed: pressed.includes(k),
+                                                      value: pressed.includes(k) ? 1 : 0}))};
+        navigator.getGamepads = () => [pad];""",
+        axes,
+        pressed,
+    )
+
+
+def test_console_flies_modes_jog_gamepad_goto_path_survey(fly_suite):
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+
+    s, drv = fly_suite
+    probe = s.probe
+    assert s.wait(lambda: s.sim_time() > 3.0 and s.truth() is not None, 90.0)
+    drv.get(s.url)
+    assert s.wait(lambda: _js(drv, '!!(window.rovConsole.state && rovConsole.state.est)'), 90.0)
+    assert _js(drv, 'rovConsole.hello.cage.inner_radius_m') == 23.0  # config/site.yaml
+    assert not _out_of_view(drv, FLY_IN_VIEW), _out_of_view(drv, FLY_IN_VIEW)
+    for name in ('off', 'manual', 'assisted', 'station', 'goto', 'path', 'survey'):
+        assert _mode_button(drv, name).is_displayed(), name
+
+    # assisted with auto-depth and auto-heading, by the page's buttons
+    drv.find_element(By.ID, 'hold-depth').click()
+    drv.find_element(By.ID, 'hold-heading').click()
+    n = _n_replies(drv)
+    _mode_button(drv, 'assisted').click()
+    r = _reply_after(s, drv, n)
+    assert r['ok'], r
+    assert s.wait(lambda: _js(drv, 'rovConsole.state.mode') == 'assisted', 20.0)
+    assert _js(drv, 'rovConsole.state.holds') == {'depth': True, 'heading': True}
+    assert 'active' in _mode_button(drv, 'assisted').get_attribute('class')
+
+    # keyboard jog: W held -> surge on dp/cmd_vel and the vehicle goes forward; released -> zero
+    drv.execute_script('document.activeElement && document.activeElement.blur()')
+    time.sleep(2.0)
+    tr0 = s.truth()
+    n_cv = len(probe.cmd_vel)
+    ActionChains(drv).key_down('w').perform()
+    assert s.wait(lambda: any(v[0] > 0.19 for _t, v in probe.cmd_vel[n_cv:]), 10.0), probe.cmd_vel[
+        n_cv:
+    ]
+    t_down = time.monotonic()
+    time.sleep(4.0)
+    ActionChains(drv).key_up('w').perform()
+    t_up = time.monotonic()
+    assert s.wait(lambda: probe.cmd_vel and probe.cmd_vel[-1][0] >= t_up - 0.05, 5.0)
+    assert s.wait(lambda: probe.cmd_vel[-1][1] == [0.0] * 4, 5.0), probe.cmd_vel[-3:]
+    held = [v for t, v in probe.cmd_vel[n_cv:] if t_down < t < t_up - 0.2]
+    assert len(held) >= 20, len(held)  # 10 Hz while held (4 s)
+    assert all(v == pytest.approx([JOG_SPEED, 0, 0, 0]) for v in held), held[:3]
+    tr1 = s.truth()
+    psi = tr0[3]
+    fwd = (tr1[0] - tr0[0]) * math.cos(psi) + (tr1[1] - tr0[1]) * math.sin(psi)
+    assert fwd > 0.2, (fwd, tr0, tr1)
+    time.sleep(1.0)
+    n_after = len(probe.cmd_vel)
+    time.sleep(1.0)
+    assert all(v == [0.0] * 4 for _t, v in probe.cmd_vel[n_after:])  # stopped: nothing else
+    # the deadman: a key held when the page loses focus -> zero at once
+    ActionChains(drv).key_down('d').perform()
+    assert s.wait(lambda: probe.cmd_vel[-1][1][1] > 0.19, 5.0), probe.cmd_vel[-3:]
+    drv.execute_script("window.dispatchEvent(new Event('blur'))")
+    assert s.wait(lambda: probe.cmd_vel[-1][1] == [0.0] * 4, 5.0), probe.cmd_vel[-3:]
+    ActionChains(drv).key_up('d').perform()
+    print(f'\njog: forward {fwd:.2f} m in 4 s at {JOG_SPEED} m/s (assisted)')
+
+    # the gamepad (the Gamepad API, standard mapping) -> sensor_msgs/Joy in the joy node layout
+    n_joy = len(probe.joy)
+    _fake_gamepad(drv, [0.0, -0.5, 0.0, 0.0], [LB])  # left stick half up, deadman held
+    assert s.wait(lambda: len(probe.joy) > n_joy + 5, 10.0), 'no joy from the page'
+    _t, axes, buttons = probe.joy[-1]
+    assert axes[1] == pytest.approx(0.5) and buttons[9] == 1 and sum(buttons) == 1, (axes, buttons)
+    assert 'test pad' in drv.find_element(By.ID, 'gamepad').text
+    _fake_gamepad(drv, [0.0, 0.0, 0.0, 0.0], [Y_BUTTON])  # Y: station (joy.yaml)
+    assert s.wait(lambda: _js(drv, 'rovConsole.state.mode') == 'dp', 20.0), 'Y did not hold'
+    drv.execute_script('navigator.getGamepads = () => []')
+    assert s.wait(lambda: probe.joy[-1][1] == [0.0] * 6, 5.0)  # released when it is gone
+    assert 'active' in _mode_button(drv, 'station').get_attribute('class')
+
+    # station: the in-position light comes on
+    assert s.wait(lambda: _js(drv, 'rovConsole.state.in_position') is True, 60.0), (
+        'never in position'
+    )
+    assert s.wait(lambda: drv.find_element(By.ID, 'inpos').get_attribute('data-on') == 'true', 5.0)
+    assert drv.find_element(By.ID, 'inpos').text == 'IN POSITION'
+
+    # click-to-go at a speed
+    _mode_button(drv, 'goto').click()
+    speed = drv.find_element(By.ID, 'fly-speed')
+    speed.clear()
+    speed.send_keys('0.3')
+    drv.execute_script('document.activeElement.blur()')
+    est = _js(drv, 'rovConsole.state.est')
+    goal = (round(est['n'] + 1.0, 1), round(est['e'] + 0.5, 1))
+    n = _n_replies(drv)
+    _click_ne(drv, *goal)
+    r = _reply_after(s, drv, n)
+    assert r['ok'] and r['message'] == 'goto accepted', r
+    assert r['cmd'].startswith('goto ') and 'at 0.3 m/s' in r['cmd'], r
+    st = _js(drv, 'rovConsole.state')
+    assert st['mode'] == 'goto' and st['plan']['kind'] == 'goto', (st['mode'], st['plan'])
+    assert s.wait(lambda: 'leg 1/1' in drv.find_element(By.ID, 'progress').text, 10.0)
+    assert not _js(drv, 'rovConsole.state.in_position')
+    # a goal outside the cage (beyond radius - margin): refused with the controller's reason
+    drv.find_element(By.ID, 'btn-zoom-cage').click()
+    n = _n_replies(drv)
+    _click_ne(drv, 24.0, 0.0)
+    r = _reply_after(s, drv, n)
+    assert not r['ok'] and r['message'].startswith('goto refused: '), r
+    assert 'cage' in r['message'] and 'beyond 23 m' in r['message'], r
+    assert 'goto refused' in drv.find_element(By.ID, 'reply').text
+    assert s.wait(lambda: any(k == 'log' and 'goto refused' in t for k, t in _events(drv)), 10.0)
+
+    # a drawn path: three clicked waypoints, sent as nav_msgs/Path
+    for _k in range(3):
+        drv.find_element(By.ID, 'btn-zoom-in').click()
+    _mode_button(drv, 'path').click()
+    est = _js(drv, 'rovConsole.state.est')
+    wps = [(est['n'] + 1.5, est['e']), (est['n'] + 1.5, est['e'] + 1.5), (est['n'], est['e'] + 1.5)]
+    for wp in wps:
+        _click_ne(drv, *wp)
+    assert _js(drv, 'rovConsole.draft.length') == 3
+    n = _n_replies(drv)
+    drv.find_element(By.ID, 'btn-plan-send').click()
+    r = _reply_after(s, drv, n)
+    assert r['ok'] and r['message'] == 'path accepted', r
+    st = _js(drv, 'rovConsole.state')
+    assert st['mode'] == 'path' and len(st['plan']['waypoints']) == 3, st['plan']
+    for got, want in zip(st['plan']['waypoints'], wps):
+        assert math.hypot(got[0] - want[0], got[1] - want[1]) < 0.1, (got, want)
+    assert s.wait(lambda: _js(drv, '!!rovConsole.state.progress'), 10.0)
+    p = _js(drv, 'rovConsole.state.progress')
+    assert p['legs'] == 3 and p['time_to_go_s'] > 0, p
+    assert 'leg ' in drv.find_element(By.ID, 'progress').text
+    assert 'active' in _mode_button(drv, 'path').get_attribute('class')
+
+    # a survey rectangle: dragged on the plan view, sent with the spacing, depth and speed
+    _mode_button(drv, 'survey').click()
+    est = _js(drv, 'rovConsole.state.est')
+    a = _js(drv, f'rovConsole.nedToOffset({est["n"] - 1.0}, {est["e"] - 1.0})')
+    b = _js(drv, f'rovConsole.nedToOffset({est["n"] + 2.0}, {est["e"] + 1.3})')
+    canvas = drv.find_element(By.ID, 'plan')
+    ActionChains(drv).move_to_element_with_offset(
+        canvas, int(round(a['dx'])), int(round(a['dy']))
+    ).click_and_hold().move_by_offset(
+        int(round(b['dx'] - a['dx'])), int(round(b['dy'] - a['dy']))
+    ).release().perform()
+    sv = _js(drv, 'rovConsole.survey')
+    assert sv and sv['line_heading_deg'] == 0, sv
+    assert sv['length_m'] == pytest.approx(3.0, abs=0.1) and sv['width_m'] == pytest.approx(
+        2.3, abs=0.1
+    )
+    n = _n_replies(drv)
+    drv.find_element(By.ID, 'btn-plan-send').click()
+    r = _reply_after(s, drv, n)
+    assert r['ok'] and r['cmd'].startswith('survey lawnmower'), r
+    assert s.wait(lambda: _js(drv, 'rovConsole.state.mode') == 'survey', 10.0)
+    assert s.wait(lambda: _js(drv, '!!rovConsole.state.plan'), 10.0)
+    plan = _js(drv, 'rovConsole.state.plan')
+    assert plan['kind'] == 'survey' and len(plan['waypoints']) == 6, plan  # 3 lines, 1 m apart
+    # the page's preview is the controller's lawnmower
+    preview = _js(drv, f'rovConsole.lawnmower(rovConsole.lastSurvey, 1, {plan["waypoints"][0][2]})')
+    assert len(preview) == 6
+    for got, want in zip(plan['waypoints'], preview):
+        assert got == pytest.approx(want, abs=1e-6), (plan['waypoints'], preview)
+    time.sleep(1.0)
+    os.makedirs(RESULTS, exist_ok=True)
+    assert not _out_of_view(drv, FLY_IN_VIEW), _out_of_view(drv, FLY_IN_VIEW)
+    drv.save_screenshot(os.path.join(RESULTS, 'console_fly.png'))
+
+    # off: zero thrust
+    n = _n_replies(drv)
+    _mode_button(drv, 'off').click()
+    assert _reply_after(s, drv, n)['ok']
+    assert s.wait(lambda: _js(drv, 'rovConsole.state.mode') == 'off', 10.0)

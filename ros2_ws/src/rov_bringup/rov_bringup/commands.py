@@ -41,9 +41,12 @@ from typing import Tuple
 
 import numpy as np
 import yaml
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from nav_msgs.msg import Path
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
+from sensor_msgs.msg import Joy
 from std_srvs.srv import SetBool, Trigger
 
 from rov_msgs_py import contract as c
@@ -70,12 +73,12 @@ SERVICES = {
     'setpoint': (SetParameters, f'{c.NODE_CONTROLLER}/set_parameters'),
     'params': (SetParametersAtomically, f'{c.NODE_CONTROLLER}/set_parameters_atomically'),
 }
-#: topic kinds -> (message type name, topic relative to the namespace, the contract's QoS)
+#: topic kinds -> (message type, topic relative to the namespace, the contract's QoS)
 TOPICS = {
-    'goto': ('geometry_msgs/msg/PoseStamped', c.TOPIC_GOTO, 'QOS_COMMAND'),
-    'path': ('nav_msgs/msg/Path', c.TOPIC_PATH, 'QOS_COMMAND'),
-    'jog': ('geometry_msgs/msg/TwistStamped', c.TOPIC_CMD_VEL, 'QOS_PILOT'),
-    'joy': ('sensor_msgs/msg/Joy', c.TOPIC_JOY, 'QOS_PILOT'),
+    'goto': (PoseStamped, c.TOPIC_GOTO, 'QOS_COMMAND'),
+    'path': (Path, c.TOPIC_PATH, 'QOS_COMMAND'),
+    'jog': (TwistStamped, c.TOPIC_CMD_VEL, 'QOS_PILOT'),
+    'joy': (Joy, c.TOPIC_JOY, 'QOS_PILOT'),
 }
 #: rovctl jog: axis -> index in [u, v, w, r]; yaw is given in deg/s
 JOG_AXES = {'surge': 0, 'sway': 1, 'heave': 2, 'yaw': 3}
@@ -461,8 +464,6 @@ def topic_message(cmd: Command, t: float):
     if cmd.kind == 'jog':
         return cv.cmd_vel_to_msg(t, cmd.velocity)
     if cmd.kind == 'joy':
-        from sensor_msgs.msg import Joy
-
         m = Joy()
         m.header.stamp = cv.time_to_stamp(t)
         m.axes = [float(x) for x in cmd.joy[0]]
@@ -518,7 +519,7 @@ def outcome(cmd: Command, response) -> Tuple[bool, str]:
         r = response.result
         if not r.successful:
             return False, f'refused: {r.reason or "no reason given"}'
-        return True, 'set ' + cmd.describe()
+        return True, 'accepted' if cmd.what else 'set ' + cmd.describe()
     if cmd.kind != 'setpoint':
         return bool(response.success), response.message
     if not response.results:

@@ -79,11 +79,41 @@ def make_driver(width: int = 1400, height: int = 900):
     return drv
 
 
+def make_probe():
+    """A node that records what the page's pilot streams put on the graph: ``cmd_vel`` [(wall t,
+    [u, v, w, r])] from dp/cmd_vel and ``joy`` [(wall t, axes, buttons)] from joy (the topics a
+    ros2 user echoes; the controller subscribes to the same); wall t: time.monotonic()."""
+    from geometry_msgs.msg import TwistStamped
+    from rclpy.node import Node
+    from sensor_msgs.msg import Joy
+
+    from rov_msgs_py import contract as c
+    from rov_msgs_py import convert as cv
+
+    node = Node('console_probe', namespace=c.DEFAULT_NAMESPACE)
+    node.cmd_vel, node.joy = [], []
+
+    now = time.monotonic
+
+    def on_cmd_vel(m):
+        node.cmd_vel.append((now(), [float(x) for x in cv.cmd_vel_from_msg(m)]))
+
+    def on_joy(m):
+        node.joy.append((now(), list(m.axes), list(m.buttons)))
+
+    node.create_subscription(TwistStamped, c.TOPIC_CMD_VEL, on_cmd_vel, c.QOS_PILOT)
+    node.create_subscription(Joy, c.TOPIC_JOY, on_joy, c.QOS_PILOT)
+    return node
+
+
 class ConsoleSuite:
     """The one-process station-keeping suite (no operator: nobody engages DP but the page) with
-    the console node on port 0, spun by a background thread."""
+    the console node on port 0, spun by a background thread; ``probe=True`` adds
+    :func:`make_probe`'s node (``self.probe``)."""
 
-    def __init__(self, speed: float = 1.0, seed: int = 3, noise: str = 'field', **console):
+    def __init__(
+        self, speed: float = 1.0, seed: int = 3, noise: str = 'field', probe=False, **console
+    ):
         from rov_bringup import live, mission, suite
 
         sc = mission.get_scenario('station-keeping')
@@ -99,6 +129,11 @@ class ConsoleSuite:
             raise
         self.suite.nodes['console'] = self.console
         self.suite.add_node(self.console)
+        self.probe = None
+        if probe:
+            self.probe = make_probe()
+            self.suite.nodes['console_probe'] = self.probe
+            self.suite.add_node(self.probe)
         self._stop = threading.Event()
         self.error = None
         self._thread = threading.Thread(target=self._spin, name='suite', daemon=True)

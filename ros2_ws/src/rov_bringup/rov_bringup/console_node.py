@@ -44,7 +44,6 @@ from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import Log, ParameterDescriptor, ParameterEvent
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rosidl_runtime_py.utilities import get_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
@@ -99,7 +98,7 @@ class ConsoleNode(Node):
         self._jog = None  # wall time of the last non-zero jog
         self._pubs = {}
         for kind, (typ, topic, qos) in commands.TOPICS.items():
-            self._pubs[kind] = self.create_publisher(get_message(typ), topic, getattr(c, qos))
+            self._pubs[kind] = self.create_publisher(typ, topic, getattr(c, qos))
         self._srv_clients = {}
         for kind, (typ, name) in commands.SERVICES.items():
             self._srv_clients[kind] = self.create_client(typ, name, qos_profile=c.QOS_SERVICE)

@@ -133,6 +133,7 @@
     $('btn-thr-on').disabled = s.thrusters_enabled === true;
     $('btn-thr-off').disabled = s.thrusters_enabled === false;
     fillForm(s);
+    drawFly(s);
     drawReadout(s.readout);
     drawPlan(s);
     drawBars(s.thrusters);
@@ -254,6 +255,7 @@
         ctx.stroke();
       }
     }
+    drawPlanExtras(s, k);
     if (cage) inset(s, cage);
   }
   function line(x0, y0, x1, y1) { ctx.beginPath(); ctx.moveTo(x0, y0); ctx.lineTo(x1, y1); ctx.stroke(); }
@@ -273,11 +275,12 @@
     const R = Math.round(Math.min(55, cv.width * 0.085)), cx = cv.width - R - 8, cy = R + 8, k = R / (cage.radius_m * 1.05);
     ctx.fillStyle = '#0b2233dd'; ctx.fillRect(cx - R - 4, cy - R - 4, 2 * R + 8, 2 * R + 8);
     ctx.strokeStyle = '#5fa8d3'; ctx.lineWidth = 1.5; ctx.beginPath(); ctx.arc(cx, cy, cage.radius_m * k, 0, 2 * Math.PI); ctx.stroke();
+    if (cage.inner_radius_m) { ctx.strokeStyle = '#ff8c33'; ctx.lineWidth = 1; ctx.beginPath(); ctx.arc(cx, cy, cage.inner_radius_m * k, 0, 2 * Math.PI); ctx.stroke(); }
     const q = (n, e) => [cx + (e - cage.center_e) * k, cy - (n - cage.center_n) * k];
     ctx.strokeStyle = '#ffffff55'; const h = app.view.half * k, [vx, vy] = q(app.view.n, app.view.e); ctx.strokeRect(vx - h, vy - h, 2 * h, 2 * h);
     if (s.setpoint) { const [x, y] = q(s.setpoint.n, s.setpoint.e); ctx.fillStyle = '#ff6b6b'; ctx.fillRect(x - 2, y - 2, 4, 4); }
     if (s.est) { const [x, y] = q(s.est.n, s.est.e); ctx.fillStyle = '#ffd24a'; ctx.beginPath(); ctx.arc(x, y, 3, 0, 2 * Math.PI); ctx.fill(); }
-    ctx.fillStyle = '#8b98a8'; ctx.font = '10px sans-serif'; ctx.fillText(`cage r ${cage.radius_m} m, ${cage.depth_m} m deep`, cx - R - 4, cy + R + 14, 2 * R + 8);
+    ctx.fillStyle = '#8b98a8'; ctx.font = '10px sans-serif'; ctx.fillText(`cage r ${cage.radius_m} m (margin ${cage.margin_m}), ${cage.depth_m} m deep`, cx - R - 4, cy + R + 14, 2 * R + 8);
   }
 
   cv.addEventListener('click', (ev) => {
@@ -287,6 +290,8 @@
     const s = app.state || {};
     const ref = s.setpoint || s.est;
     if (!ref) { $('reply').textContent = 'no setpoint or estimate yet'; return; }
+    if (app.tool === 'survey') return; // a drag
+    if (app.tool !== 'setpoint') { planClick(n, e, ref); return; }
     const sp = { cmd: 'setpoint', n: round2(n), e: round2(e), d: round2(ref.d), yaw_deg: round2(ref.yaw_deg) };
     formTouched = false;
     send(sp);
@@ -310,6 +315,207 @@
     formTouched = false;
     send({ cmd: 'setpoint', n: v('sp-n'), e: v('sp-e'), d: v('sp-d'), yaw_deg: v('sp-yaw') });
   });
+
+
+  // ------------------------------------------------------------------ flying (issue 26)
+  // Every command is the standard interface a ros2 user has (docs/console.md): the mode and the
+  // survey are the controller's parameters, goto / path go out on dp/goto / dp/path, the jog on
+  // dp/cmd_vel, the gamepad on joy. The plan-view tool: 'setpoint' (a click = new setpoint),
+  // 'goto' (a click = go there at the speed), 'path' (clicks = waypoints, then send), 'survey'
+  // (drag a rectangle, then send).
+  app.tool = 'setpoint'; app.draft = []; app.survey = null; // survey: {a: [n, e], b: [n, e]}
+  const TOOL_HINT = { setpoint: 'click the plan view: setpoint', goto: 'click the plan view: go there',
+    path: 'click waypoints, then send path', survey: 'drag a rectangle, then send survey' };
+  const PILOT = ['manual', 'assisted'];
+  function num(id, dflt) { const v = parseFloat($(id).value); return isFinite(v) ? v : dflt; }
+  function setTool(t) {
+    app.tool = app.tool === t ? 'setpoint' : t; // a second press: back to setpoints
+    app.draft = []; app.survey = null;
+    $('tool-hint').textContent = TOOL_HINT[app.tool];
+    document.querySelectorAll('button.tool').forEach((b) => b.classList.toggle('armed-tool', b.dataset.tool === app.tool));
+    drawDraft();
+  }
+  app.setTool = setTool;
+  document.querySelectorAll('button.mode').forEach((b) => {
+    b.onclick = () => {
+      if (b.dataset.tool) { setTool(b.dataset.tool); return; }
+      const m = b.dataset.mode, obj = { cmd: 'mode', mode: m };
+      if (PILOT.includes(m)) { obj.depth_hold = $('hold-depth').checked; obj.heading_hold = $('hold-heading').checked; }
+      send(obj);
+    };
+  });
+  ['hold-depth', 'hold-heading'].forEach((id) => $(id).addEventListener('change', () => {
+    const s = app.state; // in manual / assisted the holds apply at once
+    if (s && PILOT.includes(s.mode)) send({ cmd: 'mode', mode: s.mode, depth_hold: $('hold-depth').checked, heading_hold: $('hold-heading').checked });
+  }));
+  function depthOf(ref) { const d = parseFloat($('fly-depth').value); return isFinite(d) ? d : round2(ref.d); }
+  function planClick(n, e, ref) { // a click with a tool: goto or a path waypoint
+    if (app.tool === 'goto') {
+      send({ cmd: 'goto', n: round2(n), e: round2(e), d: round2(ref.d), yaw_deg: round2(ref.yaw_deg), speed: num('fly-speed', 0.25) });
+    } else if (app.tool === 'path') {
+      app.draft.push([round2(n), round2(e), depthOf(ref)]); drawDraft();
+    }
+  }
+  function surveyOf(a, b) { // the rectangle's lawnmower: lines along its longer side
+    const dn = Math.abs(b[0] - a[0]), de = Math.abs(b[1] - a[1]);
+    const nMin = Math.min(a[0], b[0]), nMax = Math.max(a[0], b[0]), eMin = Math.min(a[1], b[1]);
+    const along = dn >= de; // lines north from the SW corner, stepping east; else east from NW, stepping south
+    return { origin: along ? [round2(nMin), round2(eMin)] : [round2(nMax), round2(eMin)],
+      length_m: round2(along ? dn : de), width_m: round2(along ? de : dn), line_heading_deg: along ? 0 : 90 };
+  }
+  function lawnmower(sv, spacing, depth) { // as rov_dp_controller.guidance.survey.lawnmower (preview)
+    const chi = sv.line_heading_deg * Math.PI / 180, al = [Math.cos(chi), Math.sin(chi)], ri = [-Math.sin(chi), Math.cos(chi)];
+    const n = Math.floor(sv.width_m / spacing + 1e-9) + 1, wp = [];
+    for (let i = 0; i < n; i++) {
+      const a = [sv.origin[0] + i * spacing * ri[0], sv.origin[1] + i * spacing * ri[1]];
+      const b = [a[0] + sv.length_m * al[0], a[1] + sv.length_m * al[1]];
+      (i % 2 ? [b, a] : [a, b]).forEach((p) => wp.push([p[0], p[1], depth]));
+    }
+    return wp;
+  }
+  app.surveyOf = surveyOf; app.lawnmower = lawnmower;
+  function drawDraft() {
+    const n = app.draft.length, sv = app.survey;
+    $('btn-plan-send').textContent = app.tool === 'survey' ? 'send survey' : 'send path';
+    $('btn-plan-send').disabled = !((app.tool === 'path' && n > 0) || (app.tool === 'survey' && sv));
+    $('btn-plan-clear').disabled = !(n || sv);
+    $('plan-draft').textContent = app.tool === 'path' ? `${n} waypoint(s)` :
+      (app.tool === 'survey' && sv ? `${sv.length_m} x ${sv.width_m} m` : '');
+    if (app.state) drawPlan(app.state);
+  }
+  $('btn-plan-clear').onclick = () => { app.draft = []; app.survey = null; drawDraft(); };
+  $('btn-plan-send').onclick = () => {
+    if (app.tool === 'path' && app.draft.length) {
+      send({ cmd: 'path', waypoints: app.draft, speed: num('fly-speed', 0.25) });
+      app.draft = [];
+    } else if (app.tool === 'survey' && app.survey) {
+      const sv = app.survey, ref = (app.state && (app.state.setpoint || app.state.est)) || { d: 0 };
+      send(Object.assign({ cmd: 'survey', spacing_m: num('fly-spacing', 1), depth_m: depthOf(ref), speed: num('fly-speed', 0.25) }, sv));
+      app.lastSurvey = sv; app.survey = null;
+    }
+    drawDraft();
+  };
+  let drag = null; // survey: mousedown .. mouseup on the plan view
+  function eventNe(ev) {
+    const r = cv.getBoundingClientRect();
+    return toNe((ev.clientX - r.left) * cv.width / r.width, (ev.clientY - r.top) * cv.height / r.height);
+  }
+  cv.addEventListener('mousedown', (ev) => { if (app.tool === 'survey') { drag = eventNe(ev); } });
+  cv.addEventListener('mousemove', (ev) => {
+    if (!drag) return;
+    const b = eventNe(ev);
+    if (Math.hypot(b[0] - drag[0], b[1] - drag[1]) > 0.2) { app.survey = surveyOf(drag, b); drawDraft(); }
+  });
+  window.addEventListener('mouseup', () => { drag = null; });
+  function drawPlanExtras(s, k) { // the cage margin, the active plan and the drafts
+    const cage = app.hello ? app.hello.cage : null;
+    if (cage && cage.inner_radius_m) {
+      const [cx, cy] = toPx(cage.center_n, cage.center_e);
+      ctx.strokeStyle = '#ff8c33'; ctx.lineWidth = 1.5; ctx.setLineDash([4, 4]);
+      ctx.beginPath(); ctx.arc(cx, cy, cage.inner_radius_m * k, 0, 2 * Math.PI); ctx.stroke(); ctx.setLineDash([]);
+    }
+    const poly = (wp, color, dash, from) => {
+      if (!wp.length) return;
+      ctx.strokeStyle = color; ctx.fillStyle = color; ctx.lineWidth = 2; ctx.setLineDash(dash); ctx.beginPath();
+      const pts = from ? [from].concat(wp) : wp;
+      pts.forEach((p, i) => { const [x, y] = toPx(p[0], p[1]); if (i) ctx.lineTo(x, y); else ctx.moveTo(x, y); });
+      ctx.stroke(); ctx.setLineDash([]);
+      wp.forEach((p) => { const [x, y] = toPx(p[0], p[1]); ctx.fillRect(x - 3, y - 3, 6, 6); });
+    };
+    if (s.plan) poly(s.plan.waypoints, '#4dffd9', [], null);
+    if (s.progress && s.plan && s.plan.waypoints[s.progress.leg]) { // the active leg's end
+      const p = s.plan.waypoints[s.progress.leg], [x, y] = toPx(p[0], p[1]);
+      ctx.strokeStyle = '#4dffd9'; ctx.lineWidth = 2; ctx.beginPath(); ctx.arc(x, y, 7, 0, 2 * Math.PI); ctx.stroke();
+    }
+    const ref = s.setpoint || s.est;
+    if (app.tool === 'path' && app.draft.length) poly(app.draft, '#4dffd988', [6, 4], ref ? [ref.n, ref.e] : null);
+    if (app.tool === 'survey' && app.survey) poly(lawnmower(app.survey, Math.max(num('fly-spacing', 1), 0.05), 0), '#4dffd988', [6, 4], null);
+  }
+  function drawFly(s) {
+    const shown = s.mode === 'dp' ? 'station' : s.mode;
+    document.querySelectorAll('button.mode').forEach((b) => b.classList.toggle('active', (b.dataset.mode || b.dataset.tool) === shown));
+    const ip = $('inpos'), on = s.in_position === true ? 'true' : 'false';
+    if (ip.dataset.on !== on) { ip.dataset.on = on; ip.textContent = on === 'true' ? 'IN POSITION' : 'in position'; }
+    const p = s.progress;
+    $('progress').textContent = p ? `${s.mode}: leg ${p.leg + 1}/${p.legs}, along ${p.along_track_m.toFixed(2)} of ${p.leg_length_m.toFixed(2)} m, ` +
+      `cross ${p.cross_track_m >= 0 ? '+' : ''}${p.cross_track_m.toFixed(2)} m, ${Math.ceil(p.time_to_go_s)} s to go` : 'no plan';
+    if (s.holds && document.activeElement !== $('hold-depth') && document.activeElement !== $('hold-heading')) {
+      $('hold-depth').checked = s.holds.depth; $('hold-heading').checked = s.holds.heading;
+    }
+    const d = $('fly-depth');
+    if (d.value === '' && document.activeElement !== d && (s.setpoint || s.est)) d.value = (s.setpoint || s.est).d.toFixed(1);
+  }
+
+  // keyboard jog: the stick of manual / assisted on dp/cmd_vel, sent at JOG_HZ while a key is
+  // held; released keys, a lost focus or a hidden page send zero at once (the deadman), and the
+  // server stops a stream that goes silent (jog_deadman_s)
+  const JOG_HZ = 10, JOG_KEYS = { w: [0, 1], s: [0, -1], d: [1, 1], a: [1, -1], f: [2, 1], r: [2, -1], e: [3, 1], q: [3, -1] };
+  const YAW_DEG_PER_MPS = 50; // the yaw rate of the jog speed (0.2 m/s: 10 deg/s)
+  app.jog = { keys: new Set(), timer: null, sent: [] };
+  function jogVector() {
+    const v = [0, 0, 0, 0], sp = Math.min(Math.max(num('jog-speed', 0.2), 0), 2);
+    app.jog.keys.forEach((k) => { const [i, sg] = JOG_KEYS[k]; v[i] += sg; });
+    return { cmd: 'jog', u: v[0] * sp, v: v[1] * sp, w: v[2] * sp, r_deg: v[3] * Math.min(sp * YAW_DEG_PER_MPS, 90) };
+  }
+  function jogSend() {
+    const m = jogVector();
+    if (app.ws && app.ws.readyState === 1) app.ws.send(JSON.stringify(m)); // no id: a stream, no reply
+    app.jog.sent.push(m); if (app.jog.sent.length > 50) app.jog.sent.shift();
+    const on = app.jog.keys.size > 0;
+    $('jog').classList.toggle('on', on);
+    $('jog').textContent = on ? `jog ${[...app.jog.keys].join('').toUpperCase()}` : 'jog WASD RF QE';
+  }
+  function jogStop() {
+    const was = app.jog.keys.size > 0 || app.jog.timer !== null;
+    app.jog.keys.clear();
+    if (app.jog.timer !== null) { clearInterval(app.jog.timer); app.jog.timer = null; }
+    if (was) jogSend();
+  }
+  app.jogStop = jogStop;
+  const typing = () => { const a = document.activeElement; return a && (a.tagName === 'INPUT' || a.tagName === 'TEXTAREA'); };
+  window.addEventListener('keydown', (ev) => {
+    const k = ev.key.toLowerCase();
+    if (!(k in JOG_KEYS) || typing() || ev.ctrlKey || ev.altKey || ev.metaKey) return;
+    ev.preventDefault();
+    if (app.jog.keys.has(k)) return; // autorepeat: the timer sends
+    app.jog.keys.add(k); jogSend();
+    if (app.jog.timer === null) app.jog.timer = setInterval(jogSend, 1000 / JOG_HZ);
+  });
+  window.addEventListener('keyup', (ev) => {
+    const k = ev.key.toLowerCase();
+    if (!app.jog.keys.has(k)) return;
+    app.jog.keys.delete(k);
+    if (app.jog.keys.size === 0) jogStop(); else jogSend();
+  });
+  window.addEventListener('blur', jogStop);
+  document.addEventListener('visibilitychange', () => { if (document.hidden) { jogStop(); padRelease(); } });
+
+  // gamepad (the browser Gamepad API, standard mapping): its axes and buttons go to the server
+  // at PAD_HZ, which publishes them as the stock joy node would (sensor_msgs/Joy on joy, the
+  // layout of config/joy.yaml: deadman = left shoulder, A assisted, B hold, X manual, Y station,
+  // back off, d-pad up / left the holds); the controller maps them. Lost focus: all released.
+  const PAD_HZ = 20;
+  app.pad = { id: null, sent: 0, last: null };
+  function padMessage(gp) { // -> the joy command of one Gamepad
+    return { cmd: 'joy', mapping: gp.mapping, axes: [...gp.axes].slice(0, 8).map((x) => +x || 0),
+      buttons: [...gp.buttons].slice(0, 20).map((b) => (typeof b === 'number' ? b : b.value || (b.pressed ? 1 : 0))) };
+  }
+  app.padMessage = padMessage;
+  function padRelease() {
+    if (app.pad.id === null || !app.ws || app.ws.readyState !== 1) return;
+    app.ws.send(JSON.stringify({ cmd: 'joy', axes: [0, 0, 0, 0], buttons: [] }));
+  }
+  function padPoll() {
+    const pads = navigator.getGamepads ? [...navigator.getGamepads()].filter((g) => g && g.connected) : [];
+    const gp = pads[0];
+    if (!gp) { if (app.pad.id !== null) { padRelease(); app.pad.id = null; $('gamepad').textContent = 'gamepad: none'; } return; }
+    if (gp.mapping !== 'standard') { $('gamepad').textContent = `gamepad ${gp.id}: not the standard mapping, not used`; return; }
+    if (app.pad.id !== gp.id) { app.pad.id = gp.id; $('gamepad').textContent = `gamepad: ${gp.id.slice(0, 24)} (hold LB)`; }
+    if (!document.hasFocus() || !app.ws || app.ws.readyState !== 1) return;
+    const m = padMessage(gp);
+    app.ws.send(JSON.stringify(m)); app.pad.sent += 1; app.pad.last = m;
+  }
+  setInterval(padPoll, 1000 / PAD_HZ);
 
   // ------------------------------------------------------------------ plots, bars, health
   const PLOT_H = 112;
