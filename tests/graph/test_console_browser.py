@@ -344,18 +344,24 @@ def test_console_flies_modes_jog_gamepad_goto_path_survey(fly_suite):
         n_cv:
     ]
     t_down = time.monotonic()
-    time.sleep(4.0)
+
+    def forward():  # ground truth along the heading the jog started at (m)
+        tr, psi = s.truth(), tr0[3]
+        return (tr[0] - tr0[0]) * math.cos(psi) + (tr[1] - tr0[1]) * math.sin(psi)
+
+    # held for at least 3 s wall and until the vehicle went 0.3 m forward (a loaded machine
+    # runs the sim slower than real time)
+    assert s.wait(lambda: forward() > 0.3 and time.monotonic() - t_down > 3.0, 60.0), forward()
+    t_held = time.monotonic() - t_down
     ActionChains(drv).key_up('w').perform()
     t_up = time.monotonic()
     assert s.wait(lambda: probe.cmd_vel and probe.cmd_vel[-1][0] >= t_up - 0.05, 5.0)
     assert s.wait(lambda: probe.cmd_vel[-1][1] == [0.0] * 4, 5.0), probe.cmd_vel[-3:]
     held = [v for t, v in probe.cmd_vel[n_cv:] if t_down < t < t_up - 0.2]
-    assert len(held) >= 20, len(held)  # 10 Hz while held (4 s)
+    # sent again and again while held (10 Hz; a loose bound for a loaded machine's timers)
+    assert len(held) >= 2 * (t_held - 0.5), (len(held), t_held)
     assert all(v == pytest.approx([JOG_SPEED, 0, 0, 0]) for v in held), held[:3]
-    tr1 = s.truth()
-    psi = tr0[3]
-    fwd = (tr1[0] - tr0[0]) * math.cos(psi) + (tr1[1] - tr0[1]) * math.sin(psi)
-    assert fwd > 0.2, (fwd, tr0, tr1)
+    fwd = forward()
     time.sleep(1.0)
     n_after = len(probe.cmd_vel)
     time.sleep(1.0)
@@ -366,7 +372,7 @@ def test_console_flies_modes_jog_gamepad_goto_path_survey(fly_suite):
     drv.execute_script("window.dispatchEvent(new Event('blur'))")
     assert s.wait(lambda: probe.cmd_vel[-1][1] == [0.0] * 4, 5.0), probe.cmd_vel[-3:]
     ActionChains(drv).key_up('d').perform()
-    print(f'\njog: forward {fwd:.2f} m in 4 s at {JOG_SPEED} m/s (assisted)')
+    print(f'\njog: W held {t_held:.1f} s wall at {JOG_SPEED} m/s (assisted): {fwd:.2f} m forward')
 
     # the gamepad (the Gamepad API, standard mapping) -> sensor_msgs/Joy in the joy node layout
     n_joy = len(probe.joy)
@@ -416,7 +422,7 @@ def test_console_flies_modes_jog_gamepad_goto_path_survey(fly_suite):
     assert s.wait(lambda: any(k == 'log' and 'goto refused' in t for k, t in _events(drv)), 10.0)
 
     # a drawn path: three clicked waypoints, sent as nav_msgs/Path
-    for _k in range(3):
+    for _k in range(6):
         drv.find_element(By.ID, 'btn-zoom-in').click()
     _mode_button(drv, 'path').click()
     est = _js(drv, 'rovConsole.state.est')

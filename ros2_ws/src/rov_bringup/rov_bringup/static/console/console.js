@@ -348,6 +348,8 @@
     const s = app.state; // in manual / assisted the holds apply at once
     if (s && PILOT.includes(s.mode)) send({ cmd: 'mode', mode: s.mode, depth_hold: $('hold-depth').checked, heading_hold: $('hold-heading').checked });
   }));
+  let flyDepthTouched = false;
+  $('fly-depth').addEventListener('input', () => { flyDepthTouched = true; });
   function depthOf(ref) { const d = parseFloat($('fly-depth').value); return isFinite(d) ? d : round2(ref.d); }
   function planClick(n, e, ref) { // a click with a tool: goto or a path waypoint
     if (app.tool === 'goto') {
@@ -442,8 +444,8 @@
     if (s.holds && document.activeElement !== $('hold-depth') && document.activeElement !== $('hold-heading')) {
       $('hold-depth').checked = s.holds.depth; $('hold-heading').checked = s.holds.heading;
     }
-    const d = $('fly-depth');
-    if (d.value === '' && document.activeElement !== d && (s.setpoint || s.est)) d.value = (s.setpoint || s.est).d.toFixed(1);
+    const d = $('fly-depth'), ref = s.setpoint || s.est; // the depth held, until the operator edits it
+    if (!flyDepthTouched && document.activeElement !== d && ref) d.value = ref.d.toFixed(1);
   }
 
   // keyboard jog: the stick of manual / assisted on dp/cmd_vel, sent at JOG_HZ while a key is
@@ -536,10 +538,14 @@
   let plotH = PLOT_H;
   function fitLayout() {
     const vh = window.innerHeight;
+    const planLegend = cv.parentElement.querySelector('.legend');
+    planLegend.style.maxWidth = '320px'; // measured at the smallest size (at most as many lines), then
+    // as wide as the canvas: it wraps under it and never widens the panel
     const planChrome = cv.parentElement.offsetHeight - cv.offsetHeight;
     const depthPanel = dcv.parentElement.offsetHeight + 8;
     const top = $('left').getBoundingClientRect().top;
     const size = Math.round(Math.min(Math.max(vh - top - 8 - planChrome - 8 - depthPanel, 320), 640));
+    planLegend.style.maxWidth = size + 'px';
     if (cv.width !== size) {
       cv.width = size; cv.height = size; cv.style.width = size + 'px'; cv.style.height = size + 'px';
       dcv.width = size; dcv.style.width = size + 'px'; dcv.style.height = dcv.height + 'px';
