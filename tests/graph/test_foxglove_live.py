@@ -7,6 +7,7 @@ scene (foxglove.SceneUpdate, protobuf) decodes with the schema the server advert
 import asyncio
 import base64
 import json
+import math
 import struct
 import threading
 import time
@@ -155,10 +156,17 @@ def test_foxglove_server_streams_every_topic_and_the_scene(fox_suite):
     )
     upd = SceneUpdate.FromString(cli.frames[SCENE][-1][1])
     ents = {e.id: e for e in upd.entities}
-    assert {'cage', 'vehicle', 'truth', 'setpoint', 'usbl', 'covariance', 'track'} <= set(ents)
+    want = {'cage', 'cage_margin', 'vehicle', 'truth', 'setpoint', 'usbl', 'covariance', 'track'}
+    assert want <= set(ents), set(ents)
     assert all(e.frame_id == c.WORLD_FRAME for e in ents.values())
     cage = ents['cage'].cylinders[0]
     assert cage.size.x == pytest.approx(2 * 25.0) and cage.size.z == pytest.approx(20.0)
+    # the site file's margin (config/site.yaml: radius 25 - margin 2 at 0 and 20 - 2 m)
+    rings = ents['cage_margin'].lines
+    assert [round(ln.points[0].z, 6) for ln in rings] == [0.0, 18.0]
+    assert all(math.hypot(p.x, p.y) == pytest.approx(23.0) for ln in rings for p in ln.points)
+    if s.nodes['foxglove'].state.dp_state.get('mode') == 'dp':  # the stop point DP holds
+        assert 'stop_point' in ents, set(ents)
     veh = ents['vehicle'].cubes[0].pose.position
     est = s.nodes['foxglove'].state.est[1]
     assert abs(veh.x - est[0]) < 1.0 and abs(veh.y - est[1]) < 1.0
