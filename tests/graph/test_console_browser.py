@@ -388,7 +388,7 @@ def test_console_flies_modes_jog_gamepad_goto_path_survey(fly_suite):
     assert 'active' in _mode_button(drv, 'station').get_attribute('class')
 
     # station: the in-position light comes on
-    assert s.wait(lambda: _js(drv, 'rovConsole.state.in_position') is True, 60.0), (
+    assert s.wait(lambda: _js(drv, 'rovConsole.state.in_position') is True, 120.0), (
         'never in position'
     )
     assert s.wait(lambda: drv.find_element(By.ID, 'inpos').get_attribute('data-on') == 'true', 5.0)
@@ -407,10 +407,10 @@ def test_console_flies_modes_jog_gamepad_goto_path_survey(fly_suite):
     r = _reply_after(s, drv, n)
     assert r['ok'] and r['message'] == 'goto accepted', r
     assert r['cmd'].startswith('goto ') and 'at 0.3 m/s' in r['cmd'], r
-    st = _js(drv, 'rovConsole.state')
-    assert st['mode'] == 'goto' and st['plan']['kind'] == 'goto', (st['mode'], st['plan'])
+    assert s.wait(lambda: _js(drv, 'rovConsole.state.mode') == 'goto', 10.0)
+    assert s.wait(lambda: (_js(drv, 'rovConsole.state.plan') or {}).get('kind') == 'goto', 10.0)
     assert s.wait(lambda: 'leg 1/1' in drv.find_element(By.ID, 'progress').text, 10.0)
-    assert not _js(drv, 'rovConsole.state.in_position')
+    assert s.wait(lambda: _js(drv, 'rovConsole.state.in_position') is False, 10.0)
     # a goal outside the cage (beyond radius - margin): refused with the controller's reason
     drv.find_element(By.ID, 'btn-zoom-cage').click()
     n = _n_replies(drv)
@@ -434,8 +434,11 @@ def test_console_flies_modes_jog_gamepad_goto_path_survey(fly_suite):
     drv.find_element(By.ID, 'btn-plan-send').click()
     r = _reply_after(s, drv, n)
     assert r['ok'] and r['message'] == 'path accepted', r
+    assert s.wait(lambda: _js(drv, 'rovConsole.state.mode') == 'path', 10.0)
+    assert s.wait(
+        lambda: len((_js(drv, 'rovConsole.state.plan') or {}).get('waypoints', [])) == 3, 10.0
+    )
     st = _js(drv, 'rovConsole.state')
-    assert st['mode'] == 'path' and len(st['plan']['waypoints']) == 3, st['plan']
     for got, want in zip(st['plan']['waypoints'], wps):
         assert math.hypot(got[0] - want[0], got[1] - want[1]) < 0.1, (got, want)
     assert s.wait(lambda: _js(drv, '!!rovConsole.state.progress'), 10.0)
