@@ -6,20 +6,25 @@ import math
 import numpy as np
 import pytest
 
+from rov_bringup.console_state import DEFAULT_CAGE, cage_json
 from rov_bringup.console_state import Cage as ConsoleCage
 from rov_msgs_py.site import DEFAULT_SITE_FILE, Cage, load_site
 
 
 def test_packaged_site_is_the_console_cage():
     site = load_site()
-    c, con = site.cage, ConsoleCage()
+    c = site.cage
     assert site.path == DEFAULT_SITE_FILE
-    assert (c.centre_n, c.centre_e, c.radius_m, c.depth_m) == (
-        con.center_n,
-        con.center_e,
-        con.radius_m,
-        con.depth_m,
+    # the console (and Foxglove) draw the site's cage itself, not a display setting of their own
+    assert ConsoleCage is Cage and DEFAULT_CAGE == c
+    j = cage_json(c, site.path)
+    assert (j['center_n'], j['center_e'], j['radius_m'], j['depth_m']) == (
+        c.centre_n,
+        c.centre_e,
+        c.radius_m,
+        c.depth_m,
     )
+    assert (j['margin_m'], j['inner_radius_m'], j['max_depth_m']) == (2.0, 23.0, 18.0)
     assert c.margin_m == 2.0 and c.inner_radius_m == 23.0 and c.max_depth_m == 18.0
 
 
