@@ -213,10 +213,10 @@ def _arr(rows, width):
 # (numpy only, no rclpy: tests/unit/test_plot_series.py calls them directly)
 
 #: The net cage drawn in footprint.png: a circle of ``radius_m`` around ``centre_ne_m`` (N, E in
-#: map_ned, m), the console's cage (rov_bringup.console_state.Cage), so that both draw the same
-#: net until a site configuration file gives it per site.
+#: map_ned, m), the console's cage (rov_bringup.console_state.Cage: the site file's defaults,
+#: rov_msgs_py.site.Cage), so that both draw the same net.
 _CAGE = Cage()
-NET_CAGE = {'centre_ne_m': (_CAGE.center_n, _CAGE.center_e), 'radius_m': _CAGE.radius_m}
+NET_CAGE = {'centre_ne_m': (_CAGE.centre_n, _CAGE.centre_e), 'radius_m': _CAGE.radius_m}
 #: the percentile of the horizontal error drawn as a circle around the setpoint
 FOOTPRINT_PERCENTILE = 95.0
 #: EKF sensors whose gate counts (``<sensor>_gated`` in /diagnostics) ekf.png draws
