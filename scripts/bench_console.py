@@ -50,10 +50,7 @@ def main(argv=None) -> int:
     except cb.BrowserUnavailable as err:
         print(f'bench_console: {err}', file=sys.stderr)
         return 2
-    from rov_bringup import runs
-
-    runs.claim_domain()  # its own graph: another run on this host must not share its /clock
-    s = cb.ConsoleSuite(speed=1.0, seed=a.seed)
+    s = cb.ConsoleSuite(speed=1.0, seed=a.seed, own_domain=True)
     drv = None
     try:
         drv = cb.make_driver()

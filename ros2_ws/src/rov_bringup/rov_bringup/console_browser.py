@@ -109,12 +109,23 @@ def make_probe():
 class ConsoleSuite:
     """The one-process station-keeping suite (no operator: nobody engages DP but the page) with
     the console node on port 0, spun by a background thread; ``probe=True`` adds
-    :func:`make_probe`'s node (``self.probe``)."""
+    :func:`make_probe`'s node (``self.probe``); ``own_domain=True`` first claims a free ROS
+    domain for this process (``runs.claim_domain``: a benchmark's graph must not share its
+    /clock with another run on this host; the tests run in their session's domain)."""
 
     def __init__(
-        self, speed: float = 1.0, seed: int = 3, noise: str = 'field', probe=False, **console
+        self,
+        speed: float = 1.0,
+        seed: int = 3,
+        noise: str = 'field',
+        probe=False,
+        own_domain=False,
+        **console,
     ):
-        from rov_bringup import live, mission, suite
+        from rov_bringup import live, mission, runs, suite
+
+        if own_domain:
+            self.domain = runs.claim_domain()
 
         sc = mission.get_scenario('station-keeping')
         self.suite = suite.InProcessSuite(
