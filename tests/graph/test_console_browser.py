@@ -303,7 +303,8 @@ def _fake_gamepad(drv, axes, pressed):
           mapping: 'standard', axes: axes,
           buttons: [...Array(17).keys()].map((k) => ({pressed: pressed.includes(k),
                                                       value: pressed.includes(k) ? 1 : 0}))};
-        navigator.getGamepads = () => [pad];""",
+        navigator.getGamepads = () => [pad];
+        window.dispatchEvent(new Event('gamepadconnected'));""",
         axes,
         pressed,
     )

@@ -433,19 +433,27 @@
     if (app.tool === 'path' && app.draft.length) poly(app.draft, '#4dffd988', [6, 4], ref ? [ref.n, ref.e] : null);
     if (app.tool === 'survey' && app.survey) poly(lawnmower(app.survey, Math.max(num('fly-spacing', 1), 0.05), 0), '#4dffd988', [6, 4], null);
   }
-  function drawFly(s) {
+  const modeButtons = [...document.querySelectorAll('button.mode')];
+  let flyShown = null;
+  function setText(el, text) { if (el.textContent !== text) el.textContent = text; } // no needless layout
+  function drawFly(s) { // the DOM is written only where it changes (this runs on every frame)
     const shown = s.mode === 'dp' ? 'station' : s.mode;
-    document.querySelectorAll('button.mode').forEach((b) => b.classList.toggle('active', (b.dataset.mode || b.dataset.tool) === shown));
+    if (shown !== flyShown) {
+      flyShown = shown;
+      modeButtons.forEach((b) => b.classList.toggle('active', (b.dataset.mode || b.dataset.tool) === shown));
+    }
     const ip = $('inpos'), on = s.in_position === true ? 'true' : 'false';
     if (ip.dataset.on !== on) { ip.dataset.on = on; ip.textContent = on === 'true' ? 'IN POSITION' : 'in position'; }
     const p = s.progress;
-    $('progress').textContent = p ? `${s.mode}: leg ${p.leg + 1}/${p.legs}, along ${p.along_track_m.toFixed(2)} of ${p.leg_length_m.toFixed(2)} m, ` +
-      `cross ${p.cross_track_m >= 0 ? '+' : ''}${p.cross_track_m.toFixed(2)} m, ${Math.ceil(p.time_to_go_s)} s to go` : 'no plan';
-    if (s.holds && document.activeElement !== $('hold-depth') && document.activeElement !== $('hold-heading')) {
-      $('hold-depth').checked = s.holds.depth; $('hold-heading').checked = s.holds.heading;
+    setText($('progress'), p ? `${s.mode}: leg ${p.leg + 1}/${p.legs}, along ${p.along_track_m.toFixed(2)} of ${p.leg_length_m.toFixed(2)} m, ` +
+      `cross ${p.cross_track_m >= 0 ? '+' : ''}${p.cross_track_m.toFixed(2)} m, ${Math.ceil(p.time_to_go_s)} s to go` : 'no plan');
+    const hd = $('hold-depth'), hh = $('hold-heading');
+    if (s.holds && document.activeElement !== hd && document.activeElement !== hh) {
+      if (hd.checked !== s.holds.depth) hd.checked = s.holds.depth;
+      if (hh.checked !== s.holds.heading) hh.checked = s.holds.heading;
     }
     const d = $('fly-depth'), ref = s.setpoint || s.est; // the depth held, until the operator edits it
-    if (!flyDepthTouched && document.activeElement !== d && ref) d.value = ref.d.toFixed(1);
+    if (!flyDepthTouched && document.activeElement !== d && ref && d.value !== ref.d.toFixed(1)) d.value = ref.d.toFixed(1);
   }
 
   // keyboard jog: the stick of manual / assisted on dp/cmd_vel, sent at JOG_HZ while a key is
@@ -507,17 +515,22 @@
     if (app.pad.id === null || !app.ws || app.ws.readyState !== 1) return;
     app.ws.send(JSON.stringify({ cmd: 'joy', axes: [0, 0, 0, 0], buttons: [] }));
   }
+  let padTimer = null; // polling runs only while a gamepad is connected (from 'gamepadconnected' on)
   function padPoll() {
     const pads = navigator.getGamepads ? [...navigator.getGamepads()].filter((g) => g && g.connected) : [];
     const gp = pads[0];
-    if (!gp) { if (app.pad.id !== null) { padRelease(); app.pad.id = null; $('gamepad').textContent = 'gamepad: none'; } return; }
+    if (!gp) {
+      if (app.pad.id !== null) { padRelease(); app.pad.id = null; $('gamepad').textContent = 'gamepad: none'; }
+      clearInterval(padTimer); padTimer = null;
+      return;
+    }
     if (gp.mapping !== 'standard') { $('gamepad').textContent = `gamepad ${gp.id}: not the standard mapping, not used`; return; }
     if (app.pad.id !== gp.id) { app.pad.id = gp.id; $('gamepad').textContent = `gamepad: ${gp.id.slice(0, 24)} (hold LB)`; }
     if (!document.hasFocus() || !app.ws || app.ws.readyState !== 1) return;
     const m = padMessage(gp);
     app.ws.send(JSON.stringify(m)); app.pad.sent += 1; app.pad.last = m;
   }
-  setInterval(padPoll, 1000 / PAD_HZ);
+  window.addEventListener('gamepadconnected', () => { if (padTimer === null) padTimer = setInterval(padPoll, 1000 / PAD_HZ); });
 
   // ------------------------------------------------------------------ plots, bars, health
   const PLOT_H = 112;
