@@ -78,7 +78,7 @@ class OperatorNode(LeanNode):
             duration_s=duration_s,
             status_period_s=self.params['status_period_s'],
             print_status=print_status,
-            log=self._log,
+            log=self.log_at,
         )
         self._wall_start = self.core.wall_start
         self.node_loss = None  # NodeLossResponse, made by enable_node_loss_response()
@@ -104,15 +104,6 @@ class OperatorNode(LeanNode):
         self.sim_param_cli = self.create_client(
             SetParameters, f'{c.NODE_SIM}/set_parameters', qos_profile=c.QOS_SERVICE
         )
-
-    def _log(self, level: str, text: str):
-        log = self.get_logger()  # one call site per severity (rclpy keys its logger by it)
-        if level == 'info':
-            log.info(text)
-        elif level == 'warn':
-            log.warn(text)
-        else:
-            log.error(text)
 
     # the run's state, as the launcher, the live views and the tests read it (OperatorCore)
     done = property(lambda self: self.core.done)

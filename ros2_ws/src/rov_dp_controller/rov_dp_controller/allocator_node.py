@@ -68,7 +68,7 @@ class AllocatorNode(LeanNode):
         # through the bridge) a paused wrench input is never repeated to the thrusters
         hold_acks = bool(self.get_parameter('use_sim_time').value)
         try:
-            self.core = AllocatorCore(values, hold_acks=hold_acks, log=self._log)
+            self.core = AllocatorCore(values, hold_acks=hold_acks, log=self.log_at)
         except ValueError as e:  # a value that cannot be used: no start
             raise ParamConfigError(
                 self.get_fully_qualified_name(), 'thruster_lag_model', True, str(e)
@@ -97,15 +97,6 @@ class AllocatorNode(LeanNode):
             f'{self.alloc.n} thrusters, {self.params["allocator"]}, '
             f'thrusters {"enabled" if self.pipe.thrusters_enabled else "DISABLED"}'
         )
-
-    def _log(self, level: str, text: str):
-        log = self.get_logger()  # one call site per severity (rclpy keys its logger by it)
-        if level == 'info':
-            log.info(text)
-        elif level == 'warn':
-            log.warn(text)
-        else:
-            log.error(text)
 
     # the core's state, as the tests and the health read it
     dp_enabled = property(lambda self: self.core.dp_enabled)

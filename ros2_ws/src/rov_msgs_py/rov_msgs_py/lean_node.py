@@ -65,6 +65,17 @@ class LeanNode(_Node):
                 self.__dict__['callback_times'] = timing
         return timing
 
+    def log_at(self, level: str, text: str) -> None:
+        """Log ``text`` at ``level`` ('info', 'warn', anything else: error): the ``log``
+        callback the pure cores take (AllocatorCore, OperatorCore)."""
+        log = self.get_logger()  # one call site per severity (rclpy keys its logger by it)
+        if level == 'info':
+            log.info(text)
+        elif level == 'warn':
+            log.warn(text)
+        else:
+            log.error(text)
+
     def destroy_node(self):
         self._destroyed = True
         timing = self.__dict__.get('callback_times')
