@@ -13,6 +13,7 @@ import time
 import pytest
 
 from rov_bringup import mission, plots, recorder_node, suite
+from rov_bringup.recording_check import METRIC_KEYS
 from rov_msgs_py import contract as c
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -20,21 +21,6 @@ PLOT = os.path.join(ROOT, 'scripts', 'plot.py')
 
 METRICS_FROM_S = 3.0
 DURATION_S = 8.0
-METRIC_KEYS = (
-    'samples',
-    'ne_mean_m',
-    'ne_std_m',
-    'ne_max_m',
-    'down_rms_m',
-    'heading_rms_deg',
-    'thrust_saturation_fraction',
-    'thrust_absmax',
-    'l2',
-    'iae',
-    'ref_samples',
-    'checkpoints',
-    'psi_hat',
-)
 
 
 class _Short(mission.Scenario):
