@@ -53,176 +53,21 @@ A PNG of the latency distributions goes to ``--png`` (default docs/results/graph
 import argparse
 import json
 import os
-import subprocess
-import sys
 import tempfile
 import time
 
 import cli_common as cli
 import numpy as np
 
-from rov_bringup import runs
-from rov_bringup.bench import (
-    bench_alloc,
-    bench_ekf,
-    bench_law,
-    callback_times,
-    latency_from_logs,
-)
+from rov_bringup import graph_bench as gb
+from rov_bringup.bench import FRAME_S, bench_alloc, bench_ekf, bench_law, latency_from_logs
 
+_log = gb.log
 ROOT = cli.ROOT
 PNG = os.path.join(cli.RESULTS, 'graph_latency.png')
 MD = os.path.join(cli.RESULTS, 'graph.md')
-FRAME_S = 0.02
 #: the issue's rt targets
 RT_TARGETS = {'one_process': 30.0, 'multiprocess': 12.0}
-
-
-def _log(msg):
-    print(f'[bench_graph] {msg}', flush=True)
-
-
-# --------------------------------------------------------------------------------------------
-# the graph: launcher runs
-# --------------------------------------------------------------------------------------------
-def launch_run(
-    duration, speed, multiprocess, domain, executor=None, stamp_dir=None, tree=None, times=None
-):
-    """One scripts/launch.py station-keeping run -> its report. ``tree``: another checkout
-    (with its own .venv) whose launcher runs instead of this one's (--baseline)."""
-    with tempfile.NamedTemporaryFile(suffix='.json', delete=False) as f:
-        rep = f.name
-    args = ['--scenario', 'station-keeping', '--duration', str(duration), '--speed', str(speed)]
-    args += ['--quiet'] + (['--multiprocess'] if multiprocess else [])
-    env = {'ROV_EXECUTOR': executor or None}
-    if stamp_dir:
-        env['ROV_STAMP_LOG_DIR'] = stamp_dir
-    tmp = tempfile.TemporaryDirectory() if times is not None else None
-    if tmp:
-        env['ROV_CALLBACK_TIMES_DIR'] = tmp.name
-    spec = runs.RunSpec(args, report=rep, domain=domain, env=env, tree=tree,
-                        timeout_s=duration * 4 + 300)  # fmt: skip
-    p = runs.run(spec, capture=True)
-    if p.rc != 0:
-        raise RuntimeError(f'{" ".join(p.cmd)} failed ({p.rc}):\n{p.stderr[-2000:]}')
-    r = p.report
-    os.unlink(rep)
-    r['process_wall_s'] = p.wall_s
-    if tmp:
-        times.update(callback_times(tmp.name, r['sim_time_s'] / FRAME_S))
-        tmp.cleanup()
-    return r
-
-
-def rt_factor(r) -> float:
-    return float(r['sim_time_s']) / float(r['wall_time_s'])
-
-
-def compare_baseline(tree, runs, duration, domain) -> dict:
-    """The one-process rt run of ``tree`` and of this tree, alternately ``runs`` times each
-    (the same conditions for both, pair by pair) -> the factors, their ratios and medians."""
-    tree = os.path.abspath(tree)
-    commit = subprocess.run(
-        ['git', '-C', tree, 'rev-parse', '--short', 'HEAD'], capture_output=True, text=True
-    ).stdout.strip()
-    base, this, ne = [], [], {}
-    for k in range(runs):
-        _log(f'baseline {tree} ({commit}) against this tree, pair {k + 1}/{runs} ...')
-        rb = launch_run(duration, 0, False, domain, tree=tree)
-        rt = launch_run(duration, 0, False, domain)
-        base.append(rt_factor(rb))
-        this.append(rt_factor(rt))
-        ne = {'baseline': rb['ne_mean_m'], 'this_tree': rt['ne_mean_m']}
-    ratios = [t / b for t, b in zip(this, base)]
-    return dict(
-        tree=tree,
-        commit=commit,
-        rt_factors_baseline=base,
-        rt_factors=this,
-        speedups=ratios,
-        speedup_median=float(np.median(ratios)),
-        ne_mean_m=ne,
-    )
-
-
-def floor_run(frames, speed, multiprocess, domain, executor=None) -> dict:
-    """One scripts/graph_floor.py run -> its result (the JSON of its last line)."""
-    cmd = [sys.executable, os.path.join(ROOT, 'scripts', 'graph_floor.py'), '--frames', str(frames)]
-    cmd += ['--speed', str(speed), '--domain', str(domain)]
-    cmd += ['--multiprocess'] if multiprocess else []
-    env = dict(os.environ)
-    env.pop('ROV_EXECUTOR', None)
-    if executor:
-        env['ROV_EXECUTOR'] = executor
-    p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=frames * 0.1 + 300)
-    if p.returncode != 0:
-        raise RuntimeError(f'{" ".join(cmd)} failed ({p.returncode}):\n{p.stderr[-2000:]}')
-    _log('  ' + p.stdout.splitlines()[-2])
-    return json.loads(p.stdout.splitlines()[-1])
-
-
-def measure_floor(duration, latency_duration, domain) -> dict:
-    """The floor graph as the suite is measured: rt at --speed 0 over ``duration`` sim-s,
-    latency at --speed 1 over ``latency_duration``; one process, multiprocess (node processes on
-    their default executor) and multiprocess on the EventsExecutor."""
-    frames, lat_frames = int(duration / FRAME_S), int(latency_duration / FRAME_S)
-    out = {}
-    for i, (key, mp, ex) in enumerate(
-        (
-            ('one_process', False, None),
-            ('multiprocess', True, None),
-            ('multiprocess_lean', True, 'lean'),
-        )
-    ):
-        r = floor_run(frames, 0, mp, domain + i, ex)
-        lat = floor_run(lat_frames, 1, mp, domain + i, ex)['latency_ms']
-        out[key] = {'rt_factor': r['rt_factor'], 'frame_us': r['frame_us'], 'latency_ms': lat}
-    return out
-
-
-# --------------------------------------------------------------------------------------------
-# messages per frame: one in-process run with a raw counting subscriber on every topic
-# --------------------------------------------------------------------------------------------
-def count_messages(domain, t0=6.0, t1=16.0):
-    runs.claim_domain(domain, 1)
-    import importlib
-
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-
-    from rov_bringup import mission, suite
-
-    sc = mission.get_scenario('station-keeping')
-    s = suite.InProcessSuite(sc, suite.scenario_overrides(sc, noise='field', seed=1, speed=0.0))
-    try:
-        assert s.spin_until_sim_time(1.0, wall_timeout_s=60)
-        op = s.operator
-        counts, subs = {}, []
-        for name, types in op.get_topic_names_and_types():
-            if name.endswith('/rosout') or name.endswith('/parameter_events'):
-                continue
-            counts[name] = 0
-
-            def cb(_m, name=name):
-                if t0 <= s.sim_time() < t1:
-                    counts[name] += 1
-
-            qos = QoSProfile(depth=500, reliability=ReliabilityPolicy.BEST_EFFORT)
-            pkg, _, typ = types[0].split('/')
-            msg_type = getattr(importlib.import_module(f'{pkg}.msg'), typ)
-            subs.append(op.create_subscription(msg_type, name, cb, qos, raw=True))
-        deliveries = {}
-        for node in s.nodes.values():
-            for sub in node.subscriptions:
-                if sub in subs:
-                    continue
-                deliveries[sub.topic_name] = deliveries.get(sub.topic_name, 0) + 1
-        assert s.spin_until_sim_time(t1 + 0.5, wall_timeout_s=120)
-    finally:
-        s.close()
-    frames = (t1 - t0) / FRAME_S
-    per_topic = {k: v / frames for k, v in sorted(counts.items()) if v}
-    taken = sum(per_topic.get(k, 0.0) * n for k, n in deliveries.items())
-    return sum(per_topic.values()), taken, per_topic, deliveries
 
 
 # --------------------------------------------------------------------------------------------
@@ -290,32 +135,32 @@ def main(argv=None):
     for i, kind in enumerate(kinds):
         _log(f'one process, {kind} executor, {a.duration:g} sim-s at --speed 0 ...')
         times = {} if kind == 'events' else None
-        r = launch_run(a.duration, 0, False, d + i, executor=kind, times=times)
-        out['rt_factor_by_executor'][kind] = rt_factor(r)
+        r = gb.launch_run(a.duration, 0, False, d + i, executor=kind, times=times)
+        out['rt_factor_by_executor'][kind] = gb.rt_factor(r)
         if kind == 'events':
             out['callbacks_by_node'] = {'one_process': times}
-            out['rt_factor_one_process'] = rt_factor(r)
+            out['rt_factor_one_process'] = gb.rt_factor(r)
             out['ne_mean_m_one_process'] = r['ne_mean_m']
-        _log(f'  rt {rt_factor(r):.2f}x (ne_mean {r["ne_mean_m"]} m)')
+        _log(f'  rt {gb.rt_factor(r):.2f}x (ne_mean {r["ne_mean_m"]} m)')
     _log(f'multiprocess, {a.duration:g} sim-s at --speed 0 ...')
     times = {}
-    r = launch_run(a.duration, 0, True, d + 5, times=times)
+    r = gb.launch_run(a.duration, 0, True, d + 5, times=times)
     out['callbacks_by_node']['multiprocess'] = times
-    out['rt_factor_multiprocess'] = rt_factor(r)
+    out['rt_factor_multiprocess'] = gb.rt_factor(r)
     out['ne_mean_m_multiprocess'] = r['ne_mean_m']
-    _log(f'  rt {rt_factor(r):.2f}x (ne_mean {r["ne_mean_m"]} m)')
+    _log(f'  rt {gb.rt_factor(r):.2f}x (ne_mean {r["ne_mean_m"]} m)')
     if not a.no_executor_comparison:  # node processes on the LeanExecutor (not the default)
         _log('multiprocess with ROV_EXECUTOR=lean in every node process ...')
-        r = launch_run(a.duration, 0, True, d + 9, executor='lean')
-        out['multiprocess_lean'] = {'rt_factor': rt_factor(r), 'ne_mean_m': r['ne_mean_m']}
+        r = gb.launch_run(a.duration, 0, True, d + 9, executor='lean')
+        out['multiprocess_lean'] = {'rt_factor': gb.rt_factor(r), 'ne_mean_m': r['ne_mean_m']}
         _log(f'  {out["multiprocess_lean"]}')
 
     if a.baseline:
-        out['baseline'] = compare_baseline(a.baseline, a.baseline_runs, a.duration, d + 10)
+        out['baseline'] = gb.compare_baseline(a.baseline, a.baseline_runs, a.duration, d + 10)
         _log(f'  {out["baseline"]}')
 
     _log('the floor: the same graph with callbacks that do no work (scripts/graph_floor.py) ...')
-    fl = out['floor'] = measure_floor(a.duration, a.latency_duration, d + 11)
+    fl = out['floor'] = gb.measure_floor(a.duration, a.latency_duration, d + 11)
     frame_us = FRAME_S * 1e6
     out['frame_us'] = {k: frame_us / out[f'rt_factor_{k}'] for k in RT_TARGETS}
     out['callbacks_us_per_frame'] = {  # measured: the sum over the nodes of their callbacks
@@ -333,12 +178,12 @@ def main(argv=None):
     for key, mp in (('one_process', False), ('multiprocess', True)):
         _log(f'latency, {key}, {a.latency_duration:g} sim-s at --speed 1 ...')
         with tempfile.TemporaryDirectory() as tmp:
-            launch_run(a.latency_duration, 1, mp, d + 6 + mp, stamp_dir=tmp)
+            gb.launch_run(a.latency_duration, 1, mp, d + 6 + mp, stamp_dir=tmp)
             out['latency_ms'][key], lats[key] = latency_from_logs(tmp)
         _log(f'  {out["latency_ms"][key]}')
 
     _log('messages per frame ...')
-    total, taken, per_topic, deliveries = count_messages(d + 8)
+    total, taken, per_topic, deliveries = gb.count_messages(d + 8)
     out.update(
         messages_per_frame=total,
         deliveries_per_frame=taken,

@@ -32,6 +32,7 @@ import cli_common as cli
 import numpy as np
 
 from rov_bringup import runs
+from rov_bringup.results import engines_line
 
 ROOT = cli.ROOT
 RESULTS = cli.RESULTS
@@ -271,7 +272,7 @@ def parse_args(argv=None):
     cli.add_json(ap)
     ap.add_argument('--out', default=os.path.join(RESULTS, 'runs', 'faults'), help='run directory')
     ap.add_argument('--jobs', type=int, default=2, help='parallel runs (the kill cases run alone)')
-    cli.add_duration(ap, 300.0, help='simulated seconds per case (default 300)')
+    cli.add_duration(ap, 300.0, help='simulated seconds per case')
     ap.add_argument('--only', nargs='*', choices=sorted(CASES), help='cases to run')
     ap.add_argument('--tables-only', action='store_true', help='no runs: tables and figures')
     ap.add_argument('--md', default=os.path.join(RESULTS, 'faults.md'), help='table file')
@@ -283,22 +284,6 @@ def parse_args(argv=None):
         help='ROS_DOMAIN_IDs from here (the kill cases from 90 above): apart for parallel runs',
     )
     return ap.parse_args(argv)
-
-
-def _lockstep_timeouts(log_path):
-    """Frames the sim stepped without the allocator's ack (its shutdown line): 0 means the run
-    is the deterministic lockstep run; a loaded machine can make it > 0. The twin steps in
-    lockstep by construction: 0."""
-    import re
-
-    if runs.logged_engine(log_path) == 'headless':
-        return 0
-    try:
-        with open(log_path) as f:
-            hits = re.findall(r'(\d+) lockstep timeouts', f.read())
-    except OSError:
-        return None
-    return int(hits[-1]) if hits else None
 
 
 def result(case: Case, outdir: str, rc) -> dict:
@@ -338,23 +323,11 @@ def result(case: Case, outdir: str, rc) -> dict:
     if case.note:
         resp.insert(0, case.note)
     row['ne_limit_m'] = case.ne_limit
-    row['lockstep_timeouts'] = _lockstep_timeouts(pth['log'])
+    row['lockstep_timeouts'] = runs.lockstep_timeouts(pth['log'])
     row['engine'] = runs.logged_engine(pth['log'])
     row['survived'] = bool(ok)
     row['response'] = '; '.join(resp)
     return row
-
-
-def _engines_line(rows):
-    on = {e: [r['case'] for r in rows if r.get('engine') == e] for e in ('headless', 'graph')}
-    if not on['headless']:
-        return 'Every case on the ROS 2 graph (`--engine graph`).'
-    graph = ', '.join(on['graph'])
-    return (
-        f'{len(on["headless"])} cases on the headless twin (`--engine headless`, the default: '
-        'the same cores without rclpy, equal to the graph, [twin.md](twin.md))'
-        + (f'; on the graph, which only it can show: {graph}.' if graph else '.')
-    )
 
 
 def write_md(rows, path, duration):
@@ -367,7 +340,7 @@ def write_md(rows, path, duration):
         'from 25 s, so the transient of the fault is in them. **'
         f'{ok} of {len(rows)} survived.**',
         '',
-        _engines_line(rows),
+        engines_line(rows),
         '',
         '| case | fault | ne_mean (m) | ne_max (m) | heading rms (deg) | survived | response |',
         '|---|---|---|---|---|---|---|',
@@ -429,18 +402,10 @@ def main(argv=None) -> int:
     cases = [CASES[n] for n in names]
     rcs = {}
     common = ['--noise', 'field', '--duration', f'{a.duration:g}', '--quiet']
-    engines = {}
-    for c in cases:
-        engines[c.name], why = cli.case_engine(a.engine, common + c.args)
-        if why:
-            print(f'[faults] {c.name}: on the graph ({why})', flush=True)
+    batch = cli.engine_batch(a.engine, [(c.name, common + c.args) for c in cases], 'faults')
     if not a.tables_only:
-        sim = [
-            (c.name, ['--speed', '0'] + common + c.args, engines[c.name])
-            for c in cases
-            if '--kill' not in c.args
-        ]
-        kill = [(c.name, common + c.args, engines[c.name]) for c in cases if '--kill' in c.args]
+        sim = [(n, ['--speed', '0'] + args, e) for n, args, e in batch if '--kill' not in args]
+        kill = [b for b in batch if '--kill' in b[1]]
         timeout = 20.0 * a.duration
         rcs.update(
             runs.execute(sim, a.jobs, a.out, 'faults', domain_base=a.domain0, timeout_s=timeout)

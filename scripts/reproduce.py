@@ -12,13 +12,13 @@ import math
 import os
 import sys
 import tempfile
-import time
 
 import cli_common as cli
 import numpy as np
 
 from rov_bringup import runs as rr
 from rov_bringup.mission import APPENDIX_A_PSI, GAINS, NOMINAL_PSI
+from rov_bringup.results import log_rows
 from rov_dp_controller.laws import law_names
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -168,61 +168,19 @@ def runs():
 
 
 def execute(todo, outdir, jobs, engine='graph'):
-    os.makedirs(outdir, exist_ok=True)
-    t0 = time.monotonic()
-    done = [0]
-    specs = []
+    """Every run of ``todo`` (rov_bringup.runs.execute) -> {run id: exit code}."""
+    batch = []
     for rid, sc, ctl, files, dur in todo:
-        p = rr.paths(outdir, rid)
         args = ['--scenario', sc, '--controller', ctl, '--speed', '0', '--duration', str(dur)]
-        args += ['--quiet'] + [x for f in files for x in ('--params', f)]
-        eng, why = cli.case_engine(engine, args)
-        if why:
-            print(f'[reproduce] {rid}: on the graph ({why})', flush=True)
-        specs.append(
-            rr.RunSpec(args=args, engine=eng, report=p['report'], trace=p['trace'], log=p['log'])
-        )
-
-    def started(i, _spec):
-        print(f'[reproduce] start {todo[i][0]} ({todo[i][4]:g} s sim)', flush=True)
-
-    def finished(i, _spec, res):
-        done[0] += 1
-        print(
-            f'[reproduce] {done[0]}/{len(todo)} {todo[i][0]}: exit {res.rc}, '
-            f'{res.wall_s:.0f} s wall (total {time.monotonic() - t0:.0f} s)',
-            flush=True,
-        )
-
-    results = rr.run_many(specs, jobs, started, finished)
-    return {t[0]: r.rc for t, r in zip(todo, results)}
-
-
-#: log lines that say a run did not go as configured
-LOG_ERROR_MARKS = ('[ERROR]', 'using default', 'using the default', 'Traceback')
+        batch.append((rid, args + ['--quiet'] + [x for f in files for x in ('--params', f)]))
+    batch = cli.engine_batch(engine, batch, 'reproduce')
+    return rr.execute(batch, jobs, outdir, 'reproduce', rr.DOMAIN_BASE, rr.DOMAIN_SPAN)
 
 
 def write_log_summary(outdir, ids, rcs) -> list:
     """docs/results/logs.md: per run its exit status and the [ERROR] / [WARN] lines of its
-    log (a value refused at start-up stops the launch with exit 2, so it shows here too).
-    -> the ids of the runs that failed or logged an error."""
-    rows, bad = [], []
-    for rid in ids:
-        path = os.path.join(outdir, rid + '.log')
-        if not os.path.exists(path):
-            rows.append(f'| {rid} | - | - | - | - | no log |')
-            bad.append(rid)
-            continue
-        with open(path, errors='replace') as f:
-            lines = f.read().splitlines()
-        errors = [ln for ln in lines if any(m in ln for m in LOG_ERROR_MARKS)]
-        warns = [ln for ln in lines if '[WARN]' in ln]
-        rc = rcs.get(rid, 'earlier')  # not run by this invocation (--only): its last log
-        first = errors[0][:120].replace('|', '/') if errors else ''
-        eng = rr.logged_engine(path)
-        rows.append(f'| {rid} | {rc} | {eng} | {len(errors)} | {len(warns)} | {first} |')
-        if errors or (rid in rcs and rcs[rid] != 0):
-            bad.append(rid)
+    log (rov_bringup.results.log_rows). -> the ids of the runs that failed or logged an error."""
+    rows, bad = log_rows(outdir, ids, rcs)
     text = [
         '# The logs of the reproduce runs',
         '',

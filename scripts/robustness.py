@@ -35,6 +35,7 @@ import numpy as np
 
 from rov_bringup import runs as rr
 from rov_bringup.campaigns.variations import CASES, ONLY_ON, case_params
+from rov_bringup.results import engines_line
 
 ROOT = cli.ROOT
 RESULTS = cli.RESULTS
@@ -76,32 +77,12 @@ def _rid(plant, case):
 
 def execute(runs, a):
     os.makedirs(a.out, exist_ok=True)
-    args = [
-        (
-            _rid(plant, case),
-            [
-                '--plant',
-                plant,
-                '--noise',
-                'field',
-                '--duration',
-                str(a.duration),
-                '--speed',
-                '0',
-                '--quiet',
-                '--params',
-                case_params(plant, case, a.out),
-            ],
-        )  # fmt: skip
-        for plant, case in runs
+    common = ['--noise', 'field', '--duration', str(a.duration), '--speed', '0', '--quiet']
+    batch = [
+        (_rid(p, c), ['--plant', p] + common + ['--params', case_params(p, c, a.out)])
+        for p, c in runs
     ]
-    batch = []
-    for rid, argv in args:
-        engine, why = cli.case_engine(a.engine, argv)
-        if why:
-            print(f'[robustness] {rid}: on the graph ({why})', flush=True)
-        batch.append((rid, argv, engine))
-    rr.execute(batch, a.jobs, a.out, 'robustness')
+    rr.execute(cli.engine_batch(a.engine, batch, 'robustness'), a.jobs, a.out, 'robustness')
 
 
 load_trace = rr.load_trace
@@ -128,18 +109,6 @@ def result(plant, case, outdir):
     return row
 
 
-def _engines_line(rows):
-    n = sum(r.get('engine') == 'headless' for r in rows)
-    if n == len(rows):
-        return (
-            'Every case on the headless twin (`--engine headless`, the default: the same cores '
-            'without rclpy, equal to the graph, [twin.md](twin.md)).'
-        )
-    if n == 0:
-        return 'Every case on the ROS 2 graph (`--engine graph`).'
-    return f'{n} of {len(rows)} cases on the headless twin, the others on the ROS 2 graph.'
-
-
 def write_md(rows, path, duration):
     lines = [
         '# Robustness matrix (issue 13)',
@@ -154,7 +123,7 @@ def write_md(rows, path, duration):
         'the field-trial gains, no g_z prior, no braking: the previous default) is a '
         'comparison, not part of the criteria.',
         '',
-        _engines_line(rows),
+        engines_line(rows),
         '',
         '| plant | case | what | ne_mean_m | ne_max_m | down_rms_m | heading_rms_deg | '
         'saturation | diverged | pass |',

@@ -149,3 +149,16 @@ def case_engine(engine: str, args) -> tuple:
         return engine, None
     reason = headless.problem(launcher.LaunchConfig(**vars(ns)))
     return ('graph', reason) if reason else ('headless', None)
+
+
+def engine_batch(engine: str, batch, tag: str) -> list:
+    """[(run id, launcher arguments)] -> [(run id, arguments, the engine it takes)] for
+    rov_bringup.runs.execute, each on ``engine`` unless only the graph can show it
+    (:func:`case_engine`), which a line ``[tag] id: on the graph (why)`` says."""
+    out = []
+    for rid, args in batch:
+        eng, why = case_engine(engine, args)
+        if why:
+            print(f'[{tag}] {rid}: on the graph ({why})', flush=True)
+        out.append((rid, list(args), eng))
+    return out

@@ -1,6 +1,7 @@
 """What the measuring scripts (scripts/acceptance.py, plant_acceptance.py, dvl_gate.py, soak.py)
 share: one named launcher run with its report and trace, the checks table of a Markdown report
-and its exit code, the DP footprint figure, and a process's memory and CPU from /proc."""
+and its exit code, the DP footprint figure, a process's memory and CPU from /proc, and the
+table of the runs' logs (scripts/reproduce.py)."""
 
 import os
 
@@ -108,3 +109,50 @@ def growth_kb_per_sim_hour(sim_s, rss_kb, warmup_s: float, end_s: float = np.inf
         return None
     slope = np.polyfit(t[sel], r[sel], 1)[0]  # KB per sim-second
     return float(slope * 3600.0)
+
+
+#: log lines that say a run did not go as configured
+LOG_ERROR_MARKS = ('[ERROR]', 'using default', 'using the default', 'Traceback')
+
+
+def log_rows(outdir, ids, rcs) -> tuple:
+    """The Markdown rows ``| run | exit | engine | error lines | WARN lines | first error line |``
+    of the logs ``outdir/<id>.log`` (a value refused at start-up stops the launch with exit 2,
+    so it shows here too); ``rcs``: {id: exit code} of the runs of this invocation, the others
+    show ``earlier``. -> (rows, the ids of the runs that failed or logged an error)."""
+    rows, bad = [], []
+    for rid in ids:
+        path = os.path.join(outdir, rid + '.log')
+        if not os.path.exists(path):
+            rows.append(f'| {rid} | - | - | - | - | no log |')
+            bad.append(rid)
+            continue
+        with open(path, errors='replace') as f:
+            lines = f.read().splitlines()
+        errors = [ln for ln in lines if any(m in ln for m in LOG_ERROR_MARKS)]
+        warns = [ln for ln in lines if '[WARN]' in ln]
+        rc = rcs.get(rid, 'earlier')  # not run by this invocation (--only): its last log
+        first = errors[0][:120].replace('|', '/') if errors else ''
+        eng = runs.logged_engine(path)
+        rows.append(f'| {rid} | {rc} | {eng} | {len(errors)} | {len(warns)} | {first} |')
+        if errors or (rid in rcs and rcs[rid] != 0):
+            bad.append(rid)
+    return rows, bad
+
+
+def engines_line(rows) -> str:
+    """The line of a results table that says which engine its cases ran on (``rows``: dicts
+    with 'case' and 'engine', rov_bringup.runs.logged_engine)."""
+    on = {e: [r['case'] for r in rows if r.get('engine') == e] for e in ('headless', 'graph')}
+    if not on['headless']:
+        return 'Every case on the ROS 2 graph (`--engine graph`).'
+    twin = (
+        'the headless twin (`--engine headless`, the default: the same cores without rclpy, '
+        'equal to the graph, [twin.md](twin.md))'
+    )
+    if len(on['headless']) == len(rows):
+        return f'Every case on {twin}.'
+    graph = ', '.join(on['graph'])
+    return f'{len(on["headless"])} cases on {twin}' + (
+        f'; on the graph, which only it can show: {graph}.' if graph else '.'
+    )

@@ -363,6 +363,22 @@ def logged_engine(log_path) -> Optional[str]:
     return 'headless' if 'wall (headless)' in text else 'graph'
 
 
+def lockstep_timeouts(log_path) -> Optional[int]:
+    """Frames the sim stepped without the allocator's ack (the sim's shutdown line in a run's
+    log): 0 is the deterministic lockstep run, a loaded machine can make it > 0; the twin steps
+    in lockstep by construction: 0. None without a log or the line."""
+    import re
+
+    if logged_engine(log_path) == 'headless':
+        return 0
+    try:
+        with open(log_path) as f:
+            hits = re.findall(r'(\d+) lockstep timeouts', f.read())
+    except OSError:
+        return None
+    return int(hits[-1]) if hits else None
+
+
 def load_report(path) -> Optional[dict]:
     """The JSON report at ``path``, None if there is none (or it is unreadable)."""
     try:
