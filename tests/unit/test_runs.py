@@ -1,9 +1,8 @@
 """rov_bringup.runs without a run: the domain lock, the launcher's command line of a RunSpec, the
-report and trace loaders, and the rule that it is the one module that starts the launcher and
-assigns ROS_DOMAIN_ID."""
+report and trace loaders (that it is the one module that starts the launcher and assigns
+ROS_DOMAIN_ID: test_layout.py)."""
 
 import os
-import re
 import subprocess
 import sys
 
@@ -131,37 +130,3 @@ def test_the_twin_runs_a_case_unless_only_the_graph_can_show_it():
         assert eng == 'graph' and opt in why, (extra, why)
     # a scenario without a length: the twin needs one
     assert cli.case_engine('headless', ['--scenario', 'station-keeping'])[0] == 'graph'
-
-
-#: what assigns ROS_DOMAIN_ID in Python (environ[...] = , dict(..., ROS_DOMAIN_ID=...),
-#: setdefault) and what starts the launcher (its module or its script as a command)
-ASSIGNS = re.compile(
-    r"""\[\s*(['"]ROS_DOMAIN_ID['"]|DOMAIN_VAR)\s*\]\s*=(?!=)"""
-    r"""|ROS_DOMAIN_ID\s*=\s*str|setdefault\(\s*['"]ROS_DOMAIN_ID"""
-)
-STARTS = re.compile(r"""['"]-m['"]\s*,\s*['"]rov_bringup\.launcher['"]|['"]launch\.py['"]\)""")
-
-
-def _python_files():
-    for top in ('scripts', 'tests', 'ros2_ws'):
-        for d, dirs, files in os.walk(os.path.join(ROOT, top)):
-            dirs[:] = [x for x in dirs if x not in ('build', 'install', '__pycache__')]
-            for f in files:
-                if f.endswith('.py'):
-                    yield os.path.join(d, f)
-
-
-def test_one_module_starts_the_launcher_and_assigns_the_domain():
-    assigns, starts = set(), set()
-    for path in _python_files():
-        with open(path) as f:
-            text = f.read()
-        rel = os.path.relpath(path, ROOT)
-        if ASSIGNS.search(text):
-            assigns.add(rel)
-        if STARTS.search(text):
-            starts.add(rel)
-    assert assigns == {'ros2_ws/src/rov_bringup/rov_bringup/runs.py'}, assigns
-    assert starts - {os.path.relpath(__file__, ROOT)} == {
-        'ros2_ws/src/rov_bringup/rov_bringup/runs.py'
-    }, starts
