@@ -15,7 +15,7 @@ import sys
 
 import cli_common as cli
 
-from rov_bringup.results import exit_code, footprint_png, write_checks
+from rov_bringup.results import exit_code, footprint_png, run_row, write_checks
 from rov_bringup.results import run as _run
 
 ROOT = cli.ROOT
@@ -116,12 +116,8 @@ def main(argv=None) -> int:
             '| sim s | wall s | wall/sim |\n|---|---|---|---|---|---|---|---|---|---|\n'
         )
         for n, r in runs.items():
-            f.write(
-                f'| {n} | {r["exit_code"]} | {r["ne_mean_m"]:.4f} | {r["ne_std_m"]:.4f} | '
-                f'{r["ne_max_m"]:.4f} | {r["down_rms_m"]:.4f} | {r["heading_rms_deg"]:.3f} | '
-                f'{r["sim_time_s"]:.1f} | {r["wall_time_s"]:.1f} | '
-                f'{r["wall_time_s"] / r["sim_time_s"]:.3f} |\n'
-            )
+            sim, wall = r['sim_time_s'], r['wall_time_s']
+            f.write(run_row(n, r) + f' {sim:.1f} | {wall:.1f} | {wall / sim:.3f} |\n')
         write_checks(f, checks)
         f.write('\n![DP footprint](acceptance_footprint.png)\n')
     return exit_code(checks)

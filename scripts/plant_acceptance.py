@@ -16,7 +16,7 @@ import os
 import sys
 
 import cli_common as cli
-from acceptance import OUT, exit_code, footprint_png, run, write_checks
+from acceptance import OUT, exit_code, footprint_png, run, run_row, write_checks
 
 from rov_sim.plants import PAPER4DOF, SIXDOF
 
@@ -146,11 +146,7 @@ def main(argv=None) -> int:
             '| wall s |\n|---|---|---|---|---|---|---|---|\n'
         )
         for n, r in runs.items():
-            f.write(
-                f'| {n} | {r["exit_code"]} | {r["ne_mean_m"]:.4f} | {r["ne_std_m"]:.4f} | '
-                f'{r["ne_max_m"]:.4f} | {r["down_rms_m"]:.4f} | {r["heading_rms_deg"]:.2f} | '
-                f'{r["wall_time_s"]:.1f} |\n'
-            )
+            f.write(run_row(n, r, heading_digits=2) + f' {r["wall_time_s"]:.1f} |\n')
         write_checks(f, checks)
         f.write('\n![footprints](plant_footprint.png)\n\n![errors](plant_error.png)\n')
     return exit_code(checks)

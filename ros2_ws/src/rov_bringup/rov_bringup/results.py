@@ -78,6 +78,15 @@ def write_checks(f, checks):
         )
 
 
+def run_row(name, r, heading_digits=3) -> str:
+    """The start of a Markdown row of a run's report ``r``: ``| name | exit | ne_mean_m |
+    ne_std_m | ne_max_m | down_rms_m | heading_rms_deg |``; the caller adds its own columns."""
+    return (
+        f'| {name} | {r["exit_code"]} | {r["ne_mean_m"]:.4f} | {r["ne_std_m"]:.4f} | '
+        f'{r["ne_max_m"]:.4f} | {r["down_rms_m"]:.4f} | {r["heading_rms_deg"]:.{heading_digits}f} |'
+    )
+
+
 def exit_code(checks) -> int:
     """0 if every check passed, else 1."""
     return 0 if all(ch['ok'] for ch in checks) else 1
