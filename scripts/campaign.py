@@ -160,6 +160,7 @@ def compare_engines(doc, a, out) -> dict:
     runs per hour, and whether every run's metrics are equal (to a relative 1e-9)."""
     from rov_bringup.headless import differences
 
+    load0 = list(os.getloadavg())
     compare, per = {}, {}
     for eng in ('headless', 'graph'):
         s, rows = execute(dict(doc, engine=eng), a, os.path.join(out, f'compare-{eng}'),
@@ -191,6 +192,7 @@ def compare_engines(doc, a, out) -> dict:
         identical_metrics=not mism,
         metric_mismatches=mism[:20],
         cores=os.cpu_count(),
+        load_avg_start=load0,
         load_avg_end=list(os.getloadavg()),
     )
 
