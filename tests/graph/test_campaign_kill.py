@@ -59,7 +59,10 @@ def test_killed_worker_loses_no_run(tmp_path):
                     continue
                 if _alive(pid):
                     os.kill(pid, signal.SIGKILL)
-                    killed = rid
+                    # a run that wrote its record between the listing and the kill had finished
+                    # (a headless run of 1 sim-s is quick): not caught in flight, try another
+                    if not (out / 'records' / f'{rid}.json').exists():
+                        killed = rid
                     break
         _, err = p.communicate(timeout=max(1.0, t_end - time.monotonic()))
     finally:

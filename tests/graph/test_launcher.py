@@ -11,6 +11,7 @@ import types
 
 import pytest
 
+import rov_bringup
 from rov_bringup import launcher, runs
 
 REPORT_KEYS = {
@@ -123,6 +124,9 @@ def test_the_command_line_is_a_launch_config(monkeypatch):
     fake.__spec__ = importlib.machinery.ModuleSpec('rov_bringup.headless', None)
     fake.run = lambda c: seen.append(c) or 0
     monkeypatch.setitem(sys.modules, 'rov_bringup.headless', fake)
+    # `from rov_bringup import headless` takes the package's attribute once it is imported
+    # (another test in this process may have): the fake goes there too
+    monkeypatch.setattr(rov_bringup, 'headless', fake, raising=False)
     assert launcher.run(cfg) == 0 and seen == [cfg]
     # a config the command line would refuse: exit 2 (one line), nothing run
     bad = launcher.LaunchConfig(engine='headless', kill=['ekf@5'])
