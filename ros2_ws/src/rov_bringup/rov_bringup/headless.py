@@ -194,6 +194,8 @@ class _Call:
         return self.answer
 
 
+#: the scenario actions that are messages (no answer)
+MESSAGE_KINDS = ('setpoint', 'goto', 'path', 'cmd_vel')
 #: the queued messages (Twin._queue)
 WRENCH, STATE, COMMAND, ENABLED, DIAGNOSTICS, ODOMETRY = range(6)
 DIAG_PERIOD_NS = NS  # the EKF's /diagnostics timer (1 Hz, created at t = 0)
@@ -237,6 +239,7 @@ class Twin:
         self._current_spec = next(
             s for s in node_schemas()[c.NODE_SIM][0] if s.name == 'current_force_ned'
         )
+        self._ctl_specs = {s.name: s for s in node_schemas()[c.NODE_CONTROLLER][0]}
         self.clock_ns = 0  # the nodes' clock: the last /clock
         self.tracing = False  # the operator's odometry/filtered subscription (est_sig columns)
         self._actions = []  # the operator's actions of this truth: handled after the clock
@@ -247,15 +250,21 @@ class Twin:
         self._state_taken = True
         self._next_diag = DIAG_PERIOD_NS
         self._next_tick = TICK_PERIOD_NS
+        # the operator flies (operator_node.FlightIO): dp/wrench, the controller's /rosout
+        self.flying = any(e.kind in mission.FLIGHT_KINDS for e in scenario.events)
 
     # the operator's actions (OperatorCore's ``actions``): every service is there
     def ready(self, kind) -> bool:
         return True
 
     def start(self, t, ev):
-        call = None if ev.kind == 'setpoint' else _Call()  # a setpoint is a message
+        call = None if ev.kind in MESSAGE_KINDS else _Call()  # a message, no answer
         self._actions.append((ev, call))
         return call
+
+    def cmd_vel(self, t, vel):
+        """dp/cmd_vel from the operator's ground-truth callback (handled after the clock)."""
+        self._actions.append((mission.Event(t, 'cmd_vel', tuple(vel)), None))
 
     # -------------------------------------------------------------- messages
     def _emit(self, events):
@@ -266,6 +275,13 @@ class Twin:
             kind = ev[0]
             if kind == 'wrench':
                 q.append((WRENCH, ev[1], ev[2]))
+            elif kind == 'setpoint':  # the parameter mirror (controller_node._mirror)
+                self.ctl.params['setpoint'] = list(ev[1])
+            elif kind == 'mode':
+                p = self.ctl.params
+                p['mode'], p['depth_hold'], p['heading_hold'] = ev[1], bool(ev[2]), bool(ev[3])
+            elif kind == 'log' and ev[1] != 'info' and self.flying:  # its /rosout
+                self.op.on_controller_log(ev[1], ev[2])
             elif kind == 'state':
                 self._state = (ev[2], ev[3], ev[4])
                 self._state_taken = False
@@ -279,8 +295,10 @@ class Twin:
         while q:
             m = q.popleft()
             kind = m[0]
-            if kind == WRENCH:  # dp/wrench: the allocator
+            if kind == WRENCH:  # dp/wrench: the allocator (and a flying operator)
                 stamp_ns, tau = m[1], m[2]  # float64 [X, Y, Z, N]: the values the message carries
+                if self.flying:
+                    self.op.on_wrench(_ns_to_time(stamp_ns), tau)
                 q.append(
                     (
                         COMMAND,
@@ -345,6 +363,8 @@ class Twin:
                     self._emit(self.ctl.on_setpoint_error(str(err)))
                 else:
                     self._emit(self.ctl.on_setpoint(eta_r))
+            elif ev.kind in mission.FLIGHT_KINDS:
+                self._run_flight(ev, call)
             elif ev.kind == 'current':  # the sim's set_parameters, checked as its ParamSet does
                 value = [float(x) for x in ev.value]
                 reason = self._current_spec.check(value)
@@ -352,6 +372,64 @@ class Twin:
                 if reason is None:
                     self.sim.set_param('current_force_ned', value)
         self._actions.clear()
+
+    def _run_flight(self, ev, call):
+        """A flying action as the controller node handles it (operator_flight.FlightIO)."""
+        ctl, now = self.ctl, self.clock_ns
+        p = ctl.params
+        if ev.kind in ('mode', 'param'):  # SetParameters: one parameter after the other
+            reasons = [r for r in map(self._set_param, mission.flight_params(ev)) if r]
+            call.answer = (not reasons, '; '.join(reasons) or 'ok')
+        elif ev.kind == 'hold':
+            ok, text, events = ctl.hold(now)
+            call.answer = (ok, text)
+            self._emit(events)
+        elif ev.kind == 'goto':  # the goal through its PoseStamped (setpoint_from_msg)
+            n, e, d, yaw = ev.value
+            psi = _q_yaw(*_yaw_q(float(math.radians(yaw))))
+            try:
+                goal = validate_setpoint([float(n), float(e), float(d), psi])
+            except ValueError as err:
+                self._emit(ctl.on_input_error('goto', str(err)))
+            else:
+                self._emit(ctl.goto(now, goal, speed=p['goto_speed'])[2])
+        elif ev.kind == 'path':
+            from rov_dp_controller.controller_params import path_heading_args
+
+            wp = np.array([[float(x) for x in q] for q in ev.value], dtype=float).reshape(-1, 3)
+            heading, value = path_heading_args(p)
+            self._emit(ctl.follow_path(now, wp, p['path_speed'], heading, value)[2])
+        else:  # cmd_vel
+            self._emit(ctl.on_cmd_vel(now, np.array([float(x) for x in ev.value[:4]])))
+
+    def _set_param(self, pair):
+        """One controller parameter set as its ParamSet does (the spec, the cross checks on the
+        staged set, then the change applied) -> None or the reason."""
+        from rov_dp_controller.controller_params import CROSS_CHECKS
+
+        name, value = pair
+        ctl = self.ctl
+        spec = self._ctl_specs.get(name)
+        if spec is None:
+            return f'parameter {name} is not declared'
+        v = pm.plain(pm.coerce(spec, value))
+        reason = f'{name} is read-only at run time' if spec.read_only else spec.check(v)
+        staged = dict(ctl.params, **{name: v})
+        for cc in CROSS_CHECKS:
+            if reason is None and cc.at_run_time and name in cc.names:
+                reason = cc.check(dict(staged))
+        if reason is None and name in ('setpoint', 'workspace_min', 'workspace_max'):
+            reason = ctl.check_setpoint(staged)
+        if reason is None and name == 'mode':
+            reason = ctl.check_mode_param(self.clock_ns, staged)
+        if reason is not None:
+            return reason
+        ctl.params[name] = v
+        if name == 'mode':
+            self._emit(ctl.apply_mode_param(self.clock_ns))
+        else:
+            self._emit(ctl.param_changed(name, v))
+        return None
 
     # -------------------------------------------------------------- one frame
     def start_up(self):

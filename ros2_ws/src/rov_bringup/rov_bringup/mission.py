@@ -12,7 +12,7 @@ import math
 import os
 import tempfile
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional
 
 import numpy as np
 
@@ -56,11 +56,42 @@ APPENDIX_A_PSI = (144.0, 162.0, 450.0, 18.2,  # M = M_RB + M_A
 NOMINAL_PSI = list(APPENDIX_A_PSI[:12]) + [0.0] * 3
 
 
+#: the operator's actions of the flying modes (issue 26), each through a standard interface on
+#: the graph (operator_node.py) and the same supervisor call headless (headless.py):
+#:
+#: - ``mode``: (mode, [depth_hold, heading_hold]): the controller's ``mode`` parameter (and the
+#:   holds) set, one SetParameters call;
+#: - ``param``: ((name, value), ...): controller parameters set (one call, set one by one as
+#:   ``ros2 param set`` does);
+#: - ``cmd_vel``: (u, v, w, r, duration_s): dp/cmd_vel (TwistStamped) on every ground truth for
+#:   duration_s (None: until the next cmd_vel), then one zero (released);
+#: - ``goto``: (N, E, D, yaw_deg): dp/goto (PoseStamped; the speed: ``param`` goto_speed);
+#: - ``path``: ((N, E, D), ...): dp/path (nav_msgs/Path; path_speed, path_heading: ``param``);
+#: - ``hold``: dp/hold (std_srvs/Trigger).
+#:
+#: A refused flying action is recorded (OperatorCore.outcomes) and not tried again: refusals are
+#: what a geofence case measures.
+FLIGHT_KINDS = ('mode', 'param', 'cmd_vel', 'goto', 'path', 'hold')
+EVENT_KINDS = ('enable', 'disable', 'setpoint', 'current') + FLIGHT_KINDS
+
+
 @dataclass
 class Event:
     t: float  # sim time (s)
-    kind: str  # 'enable' | 'disable' | 'setpoint' | 'current'
-    value: Optional[Tuple[float, ...]] = None
+    kind: str  # one of EVENT_KINDS
+    value: Optional[tuple] = None
+
+
+def flight_params(ev: Event) -> list:
+    """[(name, value)] of the controller parameters a ``mode`` or ``param`` event sets, in the
+    order they are set (the holds before the mode: the mode starts with them)."""
+    if ev.kind == 'mode':
+        v = tuple(ev.value)
+        pairs = []
+        if len(v) > 1:
+            pairs = [('depth_hold', bool(v[1])), ('heading_hold', bool(v[2]))]
+        return pairs + [('mode', str(v[0]))]
+    return [(str(k), list(x) if isinstance(x, (list, tuple)) else x) for k, x in ev.value]
 
 
 @dataclass

@@ -126,6 +126,13 @@ class OperatorCore:
         self._trace_file = None
         self._trace_path = None
         self._est_sig = (NAN, NAN)  # N, E std of odometry/filtered (trace)
+        # the flying actions (mission.FLIGHT_KINDS): their answers [t, kind, ok, text], the
+        # controller's warnings and errors [level, text] (its log), the cmd_vel stream
+        # (velocity, end time or None) and an optional per-frame log (missions.FlightLog)
+        self.outcomes = []
+        self.controller_log = []
+        self._stream = None
+        self.flight = None
 
     @property
     def dp_state(self) -> dict:
@@ -146,6 +153,17 @@ class OperatorCore:
 
     def on_command(self, t: float, u):
         self.metrics.on_command(t, u)
+        if self.flight is not None:
+            self.flight.on_command(t, u)
+
+    def on_wrench(self, t: float, tau):
+        """dp/wrench (taken only when the scenario flies): the per-frame log."""
+        if self.flight is not None:
+            self.flight.on_wrench(t, tau)
+
+    def on_controller_log(self, level: str, text: str):
+        """A warning or error of the controller (its /rosout; headless: its LOG events)."""
+        self.controller_log.append([level, text])
 
     def on_ekf_diagnostics(self, values: dict):
         self.ekf_diag = values
@@ -165,7 +183,11 @@ class OperatorCore:
             self.trace.append(row)
             if self._trace_file is not None:
                 self._trace_file.write(self._trace_line(row))
+        if self.flight is not None:
+            self.flight.on_truth(t, eta, nu, self.dp_state)
         if actions is not None:
+            if self._stream is not None:
+                self._stream_tick(t, actions)
             self._run_events(t, actions)
 
     def after_truth(self, t: float, eta) -> None:
@@ -214,21 +236,36 @@ class OperatorCore:
         return [t, *eta, *spv, *nu, *ref, *w, *ps, *est, *self._est_sig, alarm]
 
     # ---------------------------------------------------------------- scenario
+    def _stream_tick(self, t, actions):
+        """The cmd_vel stream: the velocity on every ground truth until its end, then a zero."""
+        vel, t_end = self._stream
+        if t_end is not None and t + 1e-9 >= t_end:
+            self._stream = None
+            actions.cmd_vel(t, [0.0, 0.0, 0.0, 0.0])
+        else:
+            actions.cmd_vel(t, vel)
+
     def _run_events(self, t, actions):
         if self._pending is not None:
             if not self._pending.done():
                 return
             ok, text = self._pending.outcome()
             self._pending = None
-            if not ok:
+            if self.events[0].kind in mission.FLIGHT_KINDS:  # recorded, not tried again
+                ev = self.events.pop(0)
+                self.outcomes.append([ev.t, ev.kind, bool(ok), str(text)])
+                if not ok:
+                    self.log('warn', f'operator action {ev.kind} refused: {text}')
+            elif not ok:
                 self.log('warn', f'operator action refused: {text}; retrying in {RETRY_S:g} s')
                 self._retry_at = t + RETRY_S
                 return
-            self.events.pop(0)
+            else:
+                self.events.pop(0)
         if not self.events or t + 1e-9 < self.events[0].t or t < self._retry_at:
             return
         ev = self.events[0]
-        if ev.kind not in ('enable', 'disable', 'setpoint', 'current'):
+        if ev.kind not in mission.EVENT_KINDS:
             self.log('error', f'unknown scenario event {ev.kind}')
             self.events.pop(0)
             return
@@ -239,11 +276,22 @@ class OperatorCore:
         elif ev.kind == 'setpoint':
             n, e, d, yaw = ev.value
             self.log('info', f'[{t:.2f} s] setpoint {n} {e} {d} {yaw} deg')
-        else:
+        elif ev.kind == 'current':
             self.log('info', f'[{t:.2f} s] current {list(ev.value)} N')
+        else:
+            self.log('info', f'[{t:.2f} s] {ev.kind} {ev.value if ev.value is not None else ""}')
+        if ev.kind == 'cmd_vel':
+            vel, dur = [float(x) for x in ev.value[:4]], ev.value[4]
+            self._stream = (vel, None if dur is None else t + float(dur))
+            actions.cmd_vel(t, vel)
+            self.events.pop(0)
+            self.outcomes.append([ev.t, ev.kind, True, 'published'])
+            return
         self._pending = actions.start(t, ev)
         if self._pending is None:
             self.events.pop(0)
+            if ev.kind in mission.FLIGHT_KINDS:
+                self.outcomes.append([ev.t, ev.kind, True, 'published'])
 
     # ---------------------------------------------------------------- trace
     def _trace_header(self) -> str:

@@ -31,6 +31,7 @@ from rov_bringup.operator_core import (  # noqa: F401 - re-exported (rovctl, lau
     OperatorCore,
     status_line,
 )
+from rov_bringup.operator_flight import FlightIO
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 from rov_msgs_py.node_utils import LeanNode, ParamSet
@@ -104,6 +105,8 @@ class OperatorNode(LeanNode):
         self.sim_param_cli = self.create_client(
             SetParameters, f'{c.NODE_SIM}/set_parameters', qos_profile=c.QOS_SERVICE
         )
+        if any(e.kind in mission.FLIGHT_KINDS for e in scenario.events):
+            self.flight_io = FlightIO(self)
 
     def _log(self, level: str, text: str):
         log = self.get_logger()  # one call site per severity (rclpy keys its logger by it)
@@ -199,10 +202,17 @@ class OperatorNode(LeanNode):
             return self.enable_cli.service_is_ready()
         if kind == 'current':
             return self.sim_param_cli.service_is_ready()
+        if kind in mission.FLIGHT_KINDS:
+            return self.flight_io.ready(kind)
         return True
+
+    def cmd_vel(self, t: float, vel):
+        self.flight_io.cmd_vel(t, vel)
 
     def start(self, t: float, ev: mission.Event):
         """Carry out a due scenario event: a call in flight, or None (done: a setpoint)."""
+        if ev.kind in mission.FLIGHT_KINDS:
+            return self.flight_io.start(t, ev)
         if ev.kind in ('enable', 'disable'):
             return _Call(self.enable_cli.call_async(SetBool.Request(data=ev.kind == 'enable')))
         if ev.kind == 'setpoint':
