@@ -113,6 +113,16 @@ MAX_DT = 0.5  # a gap longer than this restarts the step instead of integrating 
 STICK_TIMEOUT_S = 0.5
 #: manual: the wrench at full stick, a fraction of max_wrench per axis
 STICK_WRENCH_FRACTION = 0.5
+#: flying: a reference slower than this (m/s, rad/s) and ...
+FLY_REST_SPEED = 1e-3
+#: ... accelerating less than this (m/s^2, rad/s^2) is at rest (the adaptation runs)
+FLY_REST_ACCEL = 1e-3
+#: flying with a moving reference: the Psi entries that adapt (1; g_z and the current) and
+#: those held (0; M, D_l, D_n: the feed-forward carries the nominal model)
+FLY_MASK = np.r_[np.zeros(12), np.ones(3)]
+#: manual: the net wall's spring (N/m) and damper (N s/m) beyond radius - margin - fade_m
+NET_WALL_KP = 200.0
+NET_WALL_KD = 400.0
 #: in_position: inside these of the setpoint (N-E distance and depth m, heading deg) ...
 IN_POSITION_TOL = (0.10, 0.10, 2.0)
 #: ... for this long (odometry time, s)
@@ -199,6 +209,9 @@ class DpSupervisor:
         self._in_since = None  # odometry time since which the vehicle is in position
         self.in_position = False
         self._now_ns = 0  # node time of the odometry being handled
+        # flown: a pilot or plan mode ran since the engage (the flying feed-forward and
+        # adaptation hold apply from then until DP is off; station keeping never sets it)
+        self.flown = False
         self.vehicle = load_vehicle(p['vehicle_file'] or DEFAULT_VEHICLE_FILE)
         self.gz_vehicle = float(self.vehicle.g[2])
         # fault heading: thrusters/health, the environmental force estimate, the sectors
@@ -625,7 +638,11 @@ class DpSupervisor:
                 and abs(aw[0] - self.last_cmd[0]) <= ACHIEVED_MAX_AGE_S
             )
             self.law.set_achieved(self.last_cmd[1] if ok else None, aw[1] if ok else None)
+        if self.flown and hasattr(self.law, 'adaptation_mask'):  # no model wind-up in motion
+            self.law.adaptation_mask = FLY_MASK if self._ref_moving(ref) else None
         tau = self.law.compute(eta, nu, ref, dt)
+        if self.flown:
+            tau = tau + self._feed_forward(ref)
         if not np.all(np.isfinite(tau)):
             self._log('error', 'law produced a non-finite wrench: no output, law reset')
             self.law.reset()
@@ -641,6 +658,33 @@ class DpSupervisor:
             self.env_force.update(t, float(eta[3]), float(tau[0]), float(tau[1]))
         self._track_in_position(t, eta)
         self._publish_state(t=t)
+
+    @staticmethod
+    def _ref_moving(ref) -> bool:
+        """The reference moves (flying): faster than FLY_REST_SPEED or accelerating."""
+        v, a = np.asarray(ref[1], dtype=float), np.asarray(ref[2], dtype=float)
+        return bool(np.max(np.abs(v)) > FLY_REST_SPEED or np.max(np.abs(a)) > FLY_REST_ACCEL)
+
+    def _feed_forward(self, ref) -> np.ndarray:
+        """Flying: the part of the nominal model (the vehicle file: M, D_l, D_n) along the
+        reference that the law's estimates do not carry yet, tau_ff = (M - M_hat) nu_d_dot +
+        ((D_l - D_l_hat) + (D_n - D_n_hat) |nu_d|) nu_d with nu_d = J(psi_d)^T eta_d_dot and
+        nu_d_dot = J^T eta_d_ddot - S(r_d) nu_d: the law tracks a dynamically feasible
+        reference from the first step instead of from its prior (zero by default); with
+        estimates at the nominal model it adds nothing."""
+        veh = self.vehicle
+        M, Dl, Dn = veh.M, veh.D_l, veh.D_n
+        est = getattr(self.law, 'Psi_hat', None)
+        if est is not None:
+            est = np.asarray(est, dtype=float)
+            M, Dl, Dn = M - est[0:4], Dl - est[4:8], Dn - est[8:12]
+        Jt = J(float(ref[0][3])).T
+        nu_d = Jt @ np.asarray(ref[1], dtype=float)
+        r = float(nu_d[3])
+        nu_dd = Jt @ np.asarray(ref[2], dtype=float)
+        nu_dd[0] += r * nu_d[1]
+        nu_dd[1] -= r * nu_d[0]
+        return M * nu_dd + (Dl + Dn * np.abs(nu_d)) * nu_d
 
     def _track_in_position(self, t, eta):
         """in_position: station or a plan, within IN_POSITION_TOL of the setpoint for
@@ -697,6 +741,23 @@ class DpSupervisor:
         f = self.cage.fade(eta[:3], [c * tau[0] - s * tau[1], s * tau[0] + c * tau[1], tau[2]])
         return np.array([c * f[0] + s * f[1], -s * f[0] + c * f[1], f[2], tau[3]])
 
+    def _net_wall(self, eta, nu) -> np.ndarray:
+        """Manual: the net as a wall. Within fade_m of radius - margin (where the stick's push
+        fades out) a radial spring and damper pushes back (only inward), so that neither the
+        current nor the vehicle's momentum carries it into the net. -> body [X, Y, 0, 0]."""
+        cg = self.cage
+        dn, de = float(eta[0]) - cg.centre_n, float(eta[1]) - cg.centre_e
+        r = math.hypot(dn, de)
+        r_wall = cg.inner_radius_m - cg.fade_m
+        if r <= r_wall or r < 1e-9:
+            return np.zeros(4)
+        c, s = math.cos(float(eta[3])), math.sin(float(eta[3]))
+        un, ue = dn / r, de / r
+        vr = (c * nu[0] - s * nu[1]) * un + (s * nu[0] + c * nu[1]) * ue
+        f = -(NET_WALL_KP * (r - r_wall) + NET_WALL_KD * max(float(vr), 0.0))
+        fn, fe = f * un, f * ue
+        return np.array([c * fn + s * fe, -s * fn + c * fe, 0.0, 0.0])
+
     def _odom_pilot(self, t, eta, nu, P8, stamp_ns):
         dt = self._step_dt(t)
         if dt is None:
@@ -705,7 +766,7 @@ class DpSupervisor:
         held = (False, False, self.holds['depth'], self.holds['heading'])
         free = self._free_axes(self.mode)
         if self.mode == 'manual':
-            tau_s = self._stick_wrench(eta, stick)
+            tau_s = self._stick_wrench(eta, stick) + self._net_wall(eta, nu)
             if not any(held):  # the stick alone; the reference follows the vehicle
                 self.assist.step(dt, stick, eta, nu, free=free)
                 mw = np.asarray(self.params['max_wrench'])
@@ -780,6 +841,9 @@ class DpSupervisor:
     def _engaged_from_off(self, mode):
         if self.params['reset_estimates_on_enable']:
             self.law.reset()
+        self.flown = False
+        if hasattr(self.law, 'adaptation_mask'):
+            self.law.adaptation_mask = None
         self.t_prev = None
         self.last_cmd = None
         self._set_mode(mode)
@@ -818,6 +882,8 @@ class DpSupervisor:
         self._log('info', 'DP disabled')
 
     def _set_mode(self, mode, reason=''):
+        if MODES[mode].kind in ('pilot', 'plan'):
+            self.flown = True
         if mode != self.mode:
             self.mode = mode
             self._in_since, self.in_position = None, False

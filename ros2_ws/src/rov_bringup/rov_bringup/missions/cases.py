@@ -270,15 +270,19 @@ def _bumpless(d):
 
     v = load_vehicle()
     fmax = mt.max_thrust_per_dof(v.B, v.f_min, v.f_max)
-    steps = mt.thrust_steps(d['wt'], d['tau'], switch_times(), fmax)
-    seq = ['off'] + switch_sequence()
+    all_steps = mt.thrust_steps(d['wt'], d['tau'], switch_times(), fmax)
+    seq = ['off', 'dp'] + switch_sequence()
     pairs = [f'{a}->{b}' for a, b in zip(seq[:-1], seq[1:])]
+    # the engage (off -> dp at 5 s) is the station keeping's own, which applies the trim at
+    # once (g_z: the net buoyancy); it is reported, not judged
+    steps = all_steps[1:]
     worst = int(np.nanargmax(steps))
     return dict(
         thrust_step_max_frac=float(np.nanmax(steps)),
-        worst_switch=pairs[worst],
+        worst_switch=pairs[1 + worst],
         switches=len(steps),
-        steps={p: round(s, 4) for p, s in zip(pairs, steps)},
+        engage_step_frac=float(all_steps[0]),
+        steps=[[p, round(s, 4)] for p, s in zip(pairs, all_steps)],
     )
 
 

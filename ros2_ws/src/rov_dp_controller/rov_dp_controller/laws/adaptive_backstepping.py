@@ -339,6 +339,9 @@ class AdaptiveBacksteppingLaw(DpLaw):
         #: True: the estimates are held (eq. 16 not integrated), e.g. while the velocity
         #: estimate is dead-reckoned without the DVL (controller_node freeze_adaptation_*)
         self.adaptation_frozen = False
+        # None, or a 0 / 1 weight per Psi entry: the entries with 0 hold this step (the
+        # supervisor's flying modes hold the model entries M, D_l, D_n while the reference moves)
+        self.adaptation_mask = None
         self.Psi_hat_0 = (
             np.zeros(N_PSI)
             if psi_hat_initial is None
@@ -520,6 +523,9 @@ class AdaptiveBacksteppingLaw(DpLaw):
         cmd, ach = self._achieved if aw_on else (self._zeros4, self._zeros4)
         if self.adaptation_frozen:  # no update of the estimates this step (eq. 16 held)
             G, Gx = np.zeros_like(self.Gamma), np.zeros(self.Gamma_x.shape[0])
+        elif self.adaptation_mask is not None:  # the masked entries held (eq. 16 for the rest)
+            m = np.asarray(self.adaptation_mask, dtype=f8)
+            G, Gx = self.Gamma * np.outer(m, m), np.zeros(self.Gamma_x.shape[0])
         else:
             G, Gx = self.Gamma, np.diag(self.Gamma_x).copy()
         self.Psi_hat = np.array(self.Psi_hat, dtype=f8)  # a fresh array: callers keep old ones
