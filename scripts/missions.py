@@ -30,11 +30,21 @@ def parse_args(argv=None):
     ap.add_argument('--case', nargs='*', choices=list(cases.CASES), default=None)
     cli.add_engine(ap)
     cli.add_seed(ap, 1)
+    ap.add_argument(
+        '--mcap',
+        metavar='FILE',
+        help='only record the short survey of '
+        'cases.RECORDED_SURVEY on the graph with the recorder into FILE',
+    )
     return ap.parse_args(argv)
 
 
 def main(argv=None) -> int:
     a = parse_args(argv)
+    if a.mcap:
+        row, _ = runner.run_case(cases.RECORDED_SURVEY, 'paper4dof', 'graph', a.seed, a.mcap)
+        print(f'[missions] {a.mcap}: {os.path.getsize(a.mcap) / 1e6:.2f} MB, {row}', flush=True)
+        return 0
     plants = PLANTS if a.plant == 'both' else (a.plant,)
     names = a.case or list(cases.CASES)
     todo = [(n, p) for n in names for p in plants]

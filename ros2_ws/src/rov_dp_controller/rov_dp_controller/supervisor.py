@@ -120,6 +120,10 @@ FLY_REST_ACCEL = 1e-3
 #: flying with a moving reference: the Psi entries that adapt (1; g_z and the current) and
 #: those held (0; M, D_l, D_n: the feed-forward carries the nominal model)
 FLY_MASK = np.r_[np.zeros(12), np.ones(3)]
+#: flying: the PD beside the law on the error to the reference, body [X, Y, Z, N] per m (rad)
+#: and per m/s (rad/s)
+FLY_KP = np.array([40.0, 40.0, 0.0, 20.0])
+FLY_KD = np.array([80.0, 80.0, 0.0, 10.0])
 #: manual: the net wall's spring (N/m) and damper (N s/m) beyond radius - margin - fade_m
 NET_WALL_KP = 200.0
 NET_WALL_KD = 400.0
@@ -642,7 +646,7 @@ class DpSupervisor:
             self.law.adaptation_mask = FLY_MASK if self._ref_moving(ref) else None
         tau = self.law.compute(eta, nu, ref, dt)
         if self.flown:
-            tau = tau + self._feed_forward(ref)
+            tau = tau + self._feed_forward(ref) + self._fly_pd(eta, nu, ref)
         if not np.all(np.isfinite(tau)):
             self._log('error', 'law produced a non-finite wrench: no output, law reset')
             self.law.reset()
@@ -685,6 +689,17 @@ class DpSupervisor:
         nu_dd[0] += r * nu_d[1]
         nu_dd[1] -= r * nu_d[0]
         return M * nu_dd + (Dl + Dn * np.abs(nu_d)) * nu_d
+
+    @staticmethod
+    def _fly_pd(eta, nu, ref) -> np.ndarray:
+        """Flying: a body-frame PD on the error to the reference (FLY_KP, FLY_KD) beside the
+        law, whose field-trial gains are soft in N, E and yaw (K1 0.5, K2 30: 16 N/m; yaw K1 10,
+        K2 0.5: 6 N m/rad) and rely on the adaptation, which a moving vehicle perturbs."""
+        e = np.asarray(eta, dtype=float) - np.asarray(ref[0], dtype=float)
+        e[3] = wrap_angle_array(e[3])
+        Jt = J(float(eta[3])).T
+        ev = np.asarray(nu, dtype=float) - Jt @ np.asarray(ref[1], dtype=float)
+        return -FLY_KP * (Jt @ e) - FLY_KD * ev
 
     def _track_in_position(self, t, eta):
         """in_position: station or a plan, within IN_POSITION_TOL of the setpoint for

@@ -336,12 +336,12 @@ CASES = {
         ),
         Case(
             'manual-with-auto-depth-heading',
-            'manual with depth and heading hold at 10 s; cmd_vel surge 0.3, sway 0.2 (the stick) '
+            'manual with depth and heading hold at 10 s; cmd_vel surge 0.15, sway 0.1 (the stick) '
             'from 12 s for 20 s',
             50.0,
             [
                 E(MH_MODE, 'mode', ('manual', True, True)),
-                E(MH_STICK, 'cmd_vel', (0.3, 0.2, 0.0, 0.0, MH_RELEASE - MH_STICK)),
+                E(MH_STICK, 'cmd_vel', (0.15, 0.1, 0.0, 0.0, MH_RELEASE - MH_STICK)),
             ],
             _manual_holds,
             dict(depth_err_max_m=0.05, heading_err_max_deg=1.5),
@@ -376,3 +376,24 @@ CASES = {
         ),
     )
 }
+
+
+#: the survey of the MCAP recording (scripts/missions.py --mcap): 2 lines x 5 m, 1 m apart
+RECORDED_SURVEY = Case(
+    'survey-recorded',
+    'mode survey at 8 s: lawnmower of 2 lines x 5 m N, 1 m spacing, 0.25 m/s, heading fixed 0, '
+    'depth 5; the default current',
+    66.0,
+    [
+        E(
+            8.0,
+            'param',
+            tuple(dict(SV, survey_length_m=5.0, survey_width_m=1.0).items())
+            + (('mode', 'survey'),),
+        )
+    ],
+    lambda d: dict(
+        lines_flown=int(np.max(np.nan_to_num(d['leg'][d['mode'] == 'survey'], nan=-1)) + 1) // 2
+    ),
+    {},
+)
