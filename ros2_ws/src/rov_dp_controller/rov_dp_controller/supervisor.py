@@ -124,6 +124,13 @@ FLY_MASK = np.r_[np.zeros(12), np.ones(3)]
 #: and per m/s (rad/s)
 FLY_KP = np.array([40.0, 40.0, 0.0, 20.0])
 FLY_KD = np.array([80.0, 80.0, 0.0, 10.0])
+#: manual entered from an engaged mode: the law's last wrench fades out over this (s)
+MANUAL_TRIM_S = 5.0
+#: flying: the share of the nominal inertia in the acceleration feed-forward. A switch starts a
+#: new reference whose acceleration may step (a brake, a plan's ramp): the full M a would step
+#: the thrust by M da (0.10 of the thrusters' maximum measured at goto -> manual); 0.6 keeps
+#: the speed limit of a go-to within 0.33 m/s on both plants (scripts/missions.py)
+FF_ACCEL = 0.6
 #: manual: the net wall's spring (N/m) and damper (N s/m) beyond radius - margin - fade_m
 NET_WALL_KP = 200.0
 NET_WALL_KD = 400.0
@@ -216,6 +223,7 @@ class DpSupervisor:
         # flown: a pilot or plan mode ran since the engage (the flying feed-forward and
         # adaptation hold apply from then until DP is off; station keeping never sets it)
         self.flown = False
+        self._trim = None  # manual's fading trim: [start time or None, wrench]
         self.vehicle = load_vehicle(p['vehicle_file'] or DEFAULT_VEHICLE_FILE)
         self.gz_vehicle = float(self.vehicle.g[2])
         # fault heading: thrusters/health, the environmental force estimate, the sectors
@@ -688,7 +696,7 @@ class DpSupervisor:
         nu_dd = Jt @ np.asarray(ref[2], dtype=float)
         nu_dd[0] += r * nu_d[1]
         nu_dd[1] -= r * nu_d[0]
-        return M * nu_dd + (Dl + Dn * np.abs(nu_d)) * nu_d
+        return FF_ACCEL * M * nu_dd + (Dl + Dn * np.abs(nu_d)) * nu_d
 
     @staticmethod
     def _fly_pd(eta, nu, ref) -> np.ndarray:
@@ -756,6 +764,19 @@ class DpSupervisor:
         f = self.cage.fade(eta[:3], [c * tau[0] - s * tau[1], s * tau[0] + c * tau[1], tau[2]])
         return np.array([c * f[0] + s * f[1], -s * f[0] + c * f[1], f[2], tau[3]])
 
+    def _trim_now(self, t) -> np.ndarray:
+        """Manual entered from an engaged mode: the wrench the law gave last, faded out along a
+        raised cosine over MANUAL_TRIM_S (the stick axes take over without a thrust step)."""
+        if self._trim is None:
+            return np.zeros(4)
+        if self._trim[0] is None:
+            self._trim[0] = t
+        tau = t - self._trim[0]
+        if tau >= MANUAL_TRIM_S:
+            self._trim = None
+            return np.zeros(4)
+        return 0.5 * (1.0 + math.cos(math.pi * tau / MANUAL_TRIM_S)) * self._trim[1]
+
     def _net_wall(self, eta, nu) -> np.ndarray:
         """Manual: the net as a wall. Within fade_m of radius - margin (where the stick's push
         fades out) a radial spring and damper pushes back (only inward), so that neither the
@@ -781,7 +802,7 @@ class DpSupervisor:
         held = (False, False, self.holds['depth'], self.holds['heading'])
         free = self._free_axes(self.mode)
         if self.mode == 'manual':
-            tau_s = self._stick_wrench(eta, stick) + self._net_wall(eta, nu)
+            tau_s = self._stick_wrench(eta, stick) + self._net_wall(eta, nu) + self._trim_now(t)
             if not any(held):  # the stick alone; the reference follows the vehicle
                 self.assist.step(dt, stick, eta, nu, free=free)
                 mw = np.asarray(self.params['max_wrench'])
@@ -1000,6 +1021,8 @@ class DpSupervisor:
                 _t, eta, nu, _ = self.odom
                 ref = (eta_d, v, a) if from_law else None
                 self.assist.reset(eta, nu, ref=ref, free=self._free_axes(mode))
+                if mode == 'manual' and self.mode != 'stale':
+                    self._trim = [None, np.array(self.last_tau, dtype=float)]
             self._set_mode(mode)
         text = f'mode {mode}' + (f' ({hold_text})' if pilot else '')
         if mode == 'dp':

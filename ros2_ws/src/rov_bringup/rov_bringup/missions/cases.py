@@ -89,9 +89,16 @@ def _hold_while_moving(d):
     j = i + int(np.argmax(d['mode'][i:] == 'dp'))  # the first dp/state after the hold
     stop = d['sp'][j]
     err = np.hypot(eta[:, 0] - stop[0], eta[:, 1] - stop[1])
+    est = d['est']
+    err_est = np.hypot(est[:, 0] - stop[0], est[:, 1] - stop[1])
     return dict(
         overshoot_m=mt.overshoot(t, eta, stop, v, HM_HOLD),
         settle_s=mt.settle_time(t, err, 0.05, HM_HOLD),
+        # the same on the controller's estimate (dp/state): what the control settles
+        settle_on_estimate_s=mt.settle_time(t, np.nan_to_num(err_est, nan=1.0), 0.05, HM_HOLD),
+        estimate_error_max_m=float(
+            np.nanmax(np.hypot(*(eta[t >= HM_HOLD, :2] - est[t >= HM_HOLD, :2]).T))
+        ),
         speed_at_hold_mps=float(np.hypot(*v)),
         stop_point=[float(x) for x in stop[:3]],
     )

@@ -20,6 +20,9 @@ STATE_KEYS = (
     'leg',
     'along_track_m',
     'cross_track_m',
+    'estimate_n',
+    'estimate_e',
+    'estimate_yaw_deg',
 )
 
 
@@ -58,6 +61,9 @@ class FlightLog:
         ref = a[:, 13:17].copy()
         ref[:, 3] = np.radians(ref[:, 3])
         out['sp'], out['ref'] = sp, ref
+        est = a[:, 9 + len(STATE_KEYS) - 3 : 9 + len(STATE_KEYS)].copy()
+        est[:, 2] = np.radians(est[:, 2])
+        out['est'] = est  # the controller's N, E, yaw (dp/state at its rate)
         w = np.array(self.wrench, dtype=float).reshape(-1, 5)
         out['wt'], out['tau'] = w[:, 0], w[:, 1:5]
         return out

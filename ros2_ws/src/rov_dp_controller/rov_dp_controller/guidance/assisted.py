@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rov_dp_controller.guidance.profile import CosineBrake
+from rov_dp_controller.guidance.profile import MIN_BRAKE_S, CosineBrake
 from rov_msgs_py.kinematics import wrap_angle
 
 AXES = ('surge', 'sway', 'heave', 'yaw')
@@ -86,7 +86,7 @@ class AssistedReference:
                 self._start_brake(i)
 
     def _start_brake(self, i):
-        self._brake[i] = [CosineBrake(self.nu_d[i], self.limits.brake_accel[i]), 0.0]
+        self._brake[i] = [CosineBrake(self.nu_d[i], self.limits.brake_accel[i], MIN_BRAKE_S), 0.0]
         self.state[i] = BRAKE if self._brake[i][0].duration > 0.0 else HOLD
         if self.state[i] == HOLD:
             self.nu_d[i] = 0.0

@@ -20,7 +20,7 @@ from typing import List, Optional
 
 import numpy as np
 
-from rov_dp_controller.guidance.profile import CosineBrake, RestToRest
+from rov_dp_controller.guidance.profile import MIN_BRAKE_S, CosineBrake, RestToRest
 from rov_msgs_py.kinematics import wrap_angle
 
 #: below this (m/s, rad/s) a starting reference counts as at rest (no braking segment)
@@ -75,8 +75,8 @@ class Brake(Segment):
         v = np.asarray(eta_dot0, dtype=float)
         speed = float(np.linalg.norm(v[:3]))
         self.dir = v[:3] / speed if speed > 0.0 else np.zeros(3)
-        self.lin = CosineBrake(speed, limits.accel)
-        self.yaw = CosineBrake(float(v[3]), limits.yaw_accel)
+        self.lin = CosineBrake(speed, limits.accel, MIN_BRAKE_S)
+        self.yaw = CosineBrake(float(v[3]), limits.yaw_accel, MIN_BRAKE_S)
         self.duration = max(self.lin.duration, self.yaw.duration)
         self.end = self.at(self.duration)[0]
 

@@ -58,14 +58,22 @@ class RestToRest:
         return s, 0.5 * v * (1.0 + math.cos(x)), -a_pk * math.sin(x)
 
 
-class CosineBrake:
-    """A speed v0 (any sign) to rest within |accel| <= a_max: (distance, speed, accel) at t."""
+#: a brake lasts at least this (s): a slow reference is not stopped at the full acceleration
+#: limit within a few frames (a thrust spike of M a_max at a mode switch)
+MIN_BRAKE_S = 1.5
 
-    def __init__(self, v0: float, a_max: float):
+
+class CosineBrake:
+    """A speed v0 (any sign) to rest within |accel| <= a_max, in at least ``min_duration`` s
+    when it moves: (distance, speed, accel) at t."""
+
+    def __init__(self, v0: float, a_max: float, min_duration: float = 0.0):
         self.v0 = float(v0)
         if not a_max > 0.0:
             raise ValueError('braking needs a positive acceleration limit')
         self.duration = math.pi * abs(self.v0) / (2.0 * float(a_max))
+        if self.v0 != 0.0:
+            self.duration = max(self.duration, float(min_duration))
         self.stop = 0.5 * self.v0 * self.duration
 
     def at(self, t: float):
