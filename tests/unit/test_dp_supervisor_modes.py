@@ -209,7 +209,11 @@ def test_assisted_release_stops_ahead_without_rebound(current, warm_up, rebound_
 
 def test_manual_stick_to_wrench_and_with_depth_and_heading_held():
     lp = _engaged()
+    law_tau = lp.tau.copy()
     assert lp.call('set_mode', 'manual')[0]
+    lp.step()  # from an engaged mode the law's last wrench fades out over MANUAL_TRIM_S
+    np.testing.assert_allclose(lp.tau, law_tau, atol=1e-9)
+    lp.run(sv.MANUAL_TRIM_S)
     lp.stick = np.array([0.2, -0.1, 0.3, 0.4])
     lp.run(0.1)
     np.testing.assert_allclose(lp.tau, lp.stick * sv.STICK_WRENCH_FRACTION * MAX_WRENCH)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rov_dp_controller import guidance as gd
-from rov_dp_controller.guidance.profile import CosineBrake, RestToRest
+from rov_dp_controller.guidance.profile import MIN_BRAKE_S, CosineBrake, RestToRest
 from rov_msgs_py.kinematics import wrap_angle
 
 DT = 0.02
@@ -226,7 +226,9 @@ def test_assisted_release_captures_at_the_vehicle():
     r = ref.step(DT, (0, 0, 0, 0), veh, np.array([0.2, 0, 0, 0]))
     assert ref.state[0] == 'brake'
     assert r[0][0] == pytest.approx(veh[0]) and r[1][0] == pytest.approx(0.2)
-    assert ref.stop_point(0) == pytest.approx(math.pi * 0.04 / (4 * 0.3))
+    # a cosine brake within 0.3 m/s^2, lasting at least MIN_BRAKE_S (no spike on a slow one)
+    T = max(math.pi * 0.2 / (2 * 0.3), MIN_BRAKE_S)
+    assert ref.stop_point(0) == pytest.approx(0.5 * 0.2 * T)
 
 
 def test_assisted_holds_free_axes_and_yaw_turns_the_body_velocity():
