@@ -43,7 +43,17 @@ def main(argv=None) -> int:
     a = parse_args(argv)
     if a.mcap:
         row, _ = runner.run_case(cases.RECORDED_SURVEY, 'paper4dof', 'graph', a.seed, a.mcap)
-        print(f'[missions] {a.mcap}: {os.path.getsize(a.mcap) / 1e6:.2f} MB, {row}', flush=True)
+        row.update(file=os.path.basename(a.mcap), size_mb=round(os.path.getsize(a.mcap) / 1e6, 2))
+        report.write_json(
+            [row],
+            os.path.splitext(a.mcap)[0] + '.json',
+            dict(
+                command=' '.join(
+                    ['scripts/missions.py'] + list(argv if argv is not None else sys.argv[1:])
+                )
+            ),
+        )
+        print(f'[missions] {a.mcap}: {row}', flush=True)
         return 0
     plants = PLANTS if a.plant == 'both' else (a.plant,)
     names = a.case or list(cases.CASES)
@@ -64,7 +74,9 @@ def main(argv=None) -> int:
             flush=True,
         )
     meta = dict(
-        command='scripts/missions.py ' + ' '.join(argv if argv is not None else sys.argv[1:]),
+        command=' '.join(
+            ['scripts/missions.py'] + list(argv if argv is not None else sys.argv[1:])
+        ),
         engine=a.engine,
         seed=a.seed,
         noise='field',
@@ -72,7 +84,8 @@ def main(argv=None) -> int:
     os.makedirs(os.path.dirname(os.path.abspath(a.json)), exist_ok=True)
     report.write_json(rows, a.json, meta)
     with open(os.path.join(a.out, 'missions.md'), 'w') as f:
-        f.write(report.markdown(rows, meta, figs))
+        f.write(report.markdown(rows, meta, figs, os.path.join(a.out, 'missions_survey.json')))
+    print(report.summary_table(rows), flush=True)
     print(f'[missions] {sum(r["pass"] for r in rows)}/{len(rows)} pass; {a.json}', flush=True)
     return 0
 

@@ -35,6 +35,7 @@ class Case:
     limits: Dict[str, float]  # metric -> upper limit (<=); a bool metric must be True
     sim: dict = field(default_factory=dict)
     controller: dict = field(default_factory=dict)
+    note: str = ''  # what limits the case where it is not met (missions.md)
 
     def scenario(self) -> mission.Scenario:
         return mission.Scenario(
@@ -45,19 +46,30 @@ class Case:
             params={'sim': dict(self.sim), 'dp_controller': dict(self.controller)},
         )
 
+    def within(self, key: str, v) -> bool:
+        """The metric key's value v within its limit."""
+        lim = self.limits[key]
+        if isinstance(lim, bool):
+            return v is lim
+        return isinstance(v, (int, float)) and math.isfinite(v) and v <= lim
+
     def judge(self, m: dict) -> bool:
-        ok = True
-        for k, lim in self.limits.items():
-            v = m.get(k)
-            if isinstance(lim, bool):
-                ok &= v is lim
-            else:
-                ok &= isinstance(v, (int, float)) and math.isfinite(v) and v <= lim
-        return bool(ok)
+        return all(self.within(k, m.get(k)) for k in self.limits)
 
 
 def _idx(d, t0):
     return int(np.searchsorted(d['t'], t0))
+
+
+def _held_errors(d, t0):
+    """The largest depth and heading errors (truth) to what the controller holds there (the
+    reference of dp/state: the depth and heading captured at the switch) from t0 on."""
+    t, eta, ref = d['t'], d['eta'], d['ref']
+    sel = (t >= t0) & np.isfinite(ref[:, 2])
+    return dict(
+        depth_err_max_m=float(np.max(np.abs(eta[sel, 2] - ref[sel, 2]))),
+        heading_err_max_deg=mt.heading_deviation_deg(t[sel], eta[sel, 3] - ref[sel, 3], 0, psi0=0),
+    )
 
 
 # ------------------------------------------------------------------ assisted-release
@@ -72,8 +84,7 @@ def _assisted_release(d):
     return dict(
         stop_distance_m=stop,
         rebound_m=rebound,
-        depth_err_max_m=mt.max_deviation(t, eta[:, 2], AR_STICK),
-        heading_err_max_deg=mt.heading_deviation_deg(t, eta[:, 3], AR_STICK),
+        **_held_errors(d, AR_STICK),
         speed_at_release_mps=mt.peak_speed(d['nu'][i : i + 1]),
     )
 
@@ -177,11 +188,10 @@ MH_MODE, MH_STICK, MH_RELEASE = 10.0, 12.0, 32.0
 
 
 def _manual_holds(d):
-    t, eta = d['t'], d['eta']
+    eta = d['eta']
     i = _idx(d, MH_STICK)
     return dict(
-        depth_err_max_m=mt.max_deviation(t, eta[:, 2], MH_MODE),
-        heading_err_max_deg=mt.heading_deviation_deg(t, eta[:, 3], MH_MODE),
+        **_held_errors(d, MH_MODE + 0.5),
         distance_flown_m=float(np.hypot(*(eta[_idx(d, MH_RELEASE), :2] - eta[i, :2]))),
     )
 
@@ -293,6 +303,25 @@ def _bumpless(d):
     )
 
 
+HEADING_NOTE = (
+    'the heading error is on ground truth: the compass through the EKF (field noise) and, on '
+    '6dof, the heading wander of the 6-DOF plant are of the size of the limit in plain '
+    'station keeping already (the station-reference row); a stiffer heading loop while flying '
+    "(FLY_KP yaw above 20 N m/rad) oscillates against the thrusters' slew limit"
+)
+
+
+def _station_reference(d):
+    t, eta, ref = d['t'], d['eta'], d['ref']
+    sel = t >= 25.0
+    e = eta[sel] - ref[sel]
+    return dict(
+        ne_err_max_m=float(np.max(np.hypot(e[:, 0], e[:, 1]))),
+        **_held_errors(d, 25.0),
+        estimate_error_max_m=float(np.nanmax(np.hypot(*(eta[sel, :2] - d['est'][sel, :2]).T))),
+    )
+
+
 CASES = {
     c.name: c
     for c in (
@@ -317,6 +346,10 @@ CASES = {
             ],
             _hold_while_moving,
             dict(overshoot_m=0.10, settle_s=10.0),
+            note='settle_s is on ground truth; the controller settles its estimate on the stop '
+            'point (settle_on_estimate_s), while the estimate itself, the EKF on field noise, '
+            'wanders from the truth by more than the 0.05 m band (estimate_error_max_m; the '
+            'station-reference row: the same in plain station keeping)',
         ),
         Case(
             'goto-speed-limit',
@@ -340,6 +373,7 @@ CASES = {
                 heading_rms_deg=2.0,
             ),
             sim={'current_force_ned': current_force(0.2, 45.0)},
+            note=HEADING_NOTE,
         ),
         Case(
             'manual-with-auto-depth-heading',
@@ -352,6 +386,7 @@ CASES = {
             ],
             _manual_holds,
             dict(depth_err_max_m=0.05, heading_err_max_deg=1.5),
+            note=HEADING_NOTE,
         ),
         Case(
             'geofence',
@@ -370,6 +405,15 @@ CASES = {
             dict(cage_excursion_m=0.10, all_refused=True),
             sim={'initial_pose': [19.0, 0.0, 5.0, 0.0]},
             controller={'setpoint': [19.0, 0.0, 5.0, 0.0]},
+        ),
+        Case(
+            'station-reference',
+            'no flying: DP engaged at 5 s holds; the errors to the reference from 25 s, the '
+            'yardstick of the flying cases (no limits)',
+            85.0,
+            [],
+            _station_reference,
+            {},
         ),
         Case(
             'mode-switch-bumpless',

@@ -18,18 +18,47 @@ def _fmt(v):
     return str(v)
 
 
+def summary_table(rows) -> str:
+    """One line per case: each metric with its limit, both plants side by side (README)."""
+    by = {}
+    for r in rows:
+        by.setdefault(r['case'], {})[r['plant']] = r
+    plants = sorted({r['plant'] for r in rows}, key=lambda p: p != 'paper4dof')
+    out = [
+        '| case | metric (limit) | ' + ' | '.join(plants) + ' |',
+        '|---|---|' + '---|' * len(plants),
+    ]
+    for case, per in by.items():
+        any_row = next(iter(per.values()))
+        for k, lim in any_row['limits'].items():
+            limit = ('must be ' + _fmt(lim)) if isinstance(lim, bool) else f'<= {_fmt(lim)}'
+            cells = []
+            for p in plants:
+                r = per.get(p)
+                if r is None:
+                    cells.append('')
+                    continue
+                ok = CASES[case].within(k, r.get(k))
+                cells.append(f'{_fmt(r.get(k))}' + ('' if ok else ' (**not met**)'))
+            out.append(f'| `{case}` | `{k}` ({limit}) | ' + ' | '.join(cells) + ' |')
+    return '\n'.join(out) + '\n'
+
+
 def write_json(rows, path, meta):
     with open(path, 'w') as f:
         json.dump(dict(meta, cases=rows), f, indent=1)
 
 
-def markdown(rows, meta, figures) -> str:
+def markdown(rows, meta, figures, recording=None) -> str:
     out = [
         '# Missions: flying the vehicle (issue 26)',
         '',
         f'Written by `{meta["command"]}` ({meta["engine"]} engine, field noise, seed '
         f'{meta["seed"]}); metrics on ground truth. Every case, plant and number below is in '
         '[missions.json](missions.json). `pass`: every metric within its limit.',
+        '',
+        summary_table(rows),
+        'Per case and plant:',
         '',
         '| case | plant | pass | metric | limit | measured |',
         '|---|---|---|---|---|---|',
@@ -43,9 +72,48 @@ def markdown(rows, meta, figures) -> str:
             limit = ('must be ' + _fmt(v)) if isinstance(v, bool) else f'<= {_fmt(v)}'
             out.append(f'| {cells} | `{k}` | {limit} | {_fmt(r.get(k))} |')
             first = False
+        if not lim:
+            out.append(f'| `{r["case"]}` | {r["plant"]} | (no limits) | | | |')
+    fails = [r for r in rows if not r['pass']]
+    if fails:
+        out += ['', '## Not met', '']
+        for r in fails:
+            c = CASES[r['case']]
+            bad = [
+                f'`{k}` {_fmt(r.get(k))} (limit {_fmt(v)})'
+                for k, v in r['limits'].items()
+                if not c.within(k, r.get(k))
+            ]
+            out.append(f'- `{r["case"]}` on {r["plant"]}: ' + ', '.join(bad) + '.')
+        out.append('')
+        for name in dict.fromkeys(r['case'] for r in fails):
+            if CASES[name].note:
+                out.append(f'- `{name}`: {CASES[name].note}.')
     out += ['', '## The cases', '']
     for name, c in CASES.items():
         out.append(f'- `{name}` ({c.duration_s:g} s): {c.description}.')
+    if recording and os.path.exists(recording):
+        with open(recording) as f:
+            rec = json.load(f)
+        r = rec['cases'][0]
+        c = (
+            CASES.get(r['case'])
+            or __import__(
+                'rov_bringup.missions.cases', fromlist=['RECORDED_SURVEY']
+            ).RECORDED_SURVEY
+        )
+        st = r.get('recording', {})
+        out += [
+            '',
+            '## A survey recorded',
+            '',
+            f'[{r["file"]}]({r["file"]}) ({r["size_mb"]} MB, written by `{rec["command"]}`): '
+            f'the one-process graph with the recorder (every topic, as `./scripts/run --record` '
+            f'writes it), {c.duration_s:g} s of {c.description}; {st.get("written")} messages on '
+            f'{st.get("channels")} topics, {st.get("dropped")} dropped, {st.get("lost")} lost; '
+            f'survey lines flown: {r.get("lines_flown")}. `./scripts/plot {r["file"]}` draws its '
+            'figures.',
+        ]
     out += ['', '## Figures', '']
     for r, fig in zip(rows, figures):
         out.append(f'![{r["case"]} on {r["plant"]}]({os.path.basename(fig)})')

@@ -57,9 +57,13 @@ def run_graph(case, plant: str, seed: int = 1, record: str = None, timeout_s: fl
             if time.monotonic() > t_end:
                 raise RuntimeError(f'{sc.name}: not done after {timeout_s:g} s wall')
             s.executor.spin_once(timeout_sec=0.05)
+        data = _data(op.core)
         if rec is not None:
             rec.finish()
-        return _data(op.core), op.core.flight
+            st = rec.stats()
+            keep = ('written', 'channels', 'dropped', 'lost')
+            data['recording'] = {k: st[k] for k in keep if k in st}
+        return data, op.core.flight
     finally:
         s.close()
 
@@ -74,6 +78,8 @@ def run_case(case, plant: str, engine: str = 'headless', seed: int = 1, record: 
     m = case.measure(data)
     row = dict(case=case.name, plant=plant, engine=engine, **{'pass': case.judge(m)})
     row.update(m)
+    if 'recording' in data:
+        row['recording'] = data['recording']
     row['limits'] = dict(case.limits)
     row['wall_s'] = round(time.monotonic() - wall, 1)
     return row, data
