@@ -200,9 +200,10 @@ def test_a_stream_that_stops_is_released_after_its_timeout(fly):
     assert s.spin_until_sim_time(t_stop + 16.0, wall_timeout_s=60)
     ref = np.array([[st['time'], st['reference_n'], st['reference_e']] for st in p.states[n0:]])
     # released STICK_TIMEOUT_S (0.5 s) after the last message, then braked: the reference
-    # covers 0.5 s at 0.25 m/s and its braking distance, and then holds
+    # covers 0.5 s at 0.25 m/s and its braking distance (a cosine brake of at least
+    # MIN_BRAKE_S: 0.19 m from 0.25 m/s), and then holds
     travel = np.linalg.norm(ref[-1, 1:] - ref[0, 1:])
-    assert 0.05 < travel < 0.35, travel
+    assert 0.05 < travel < 0.40, travel
     late = ref[ref[:, 0] > t_stop + 3.0, 1:]
     assert np.ptp(late, axis=0).max() < 1e-6
     assert math.dist(p.pos()[:2], ref[-1, 1:]) < 0.25
