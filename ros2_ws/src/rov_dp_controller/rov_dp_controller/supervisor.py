@@ -122,8 +122,8 @@ FLY_REST_ACCEL = 1e-3
 FLY_MASK = np.r_[np.zeros(12), np.ones(3)]
 #: flying: the PD beside the law on the error to the reference, body [X, Y, Z, N] per m (rad)
 #: and per m/s (rad/s)
-FLY_KP = np.array([40.0, 40.0, 0.0, 20.0])
-FLY_KD = np.array([80.0, 80.0, 0.0, 10.0])
+FLY_KP = np.array([80.0, 80.0, 0.0, 20.0])
+FLY_KD = np.array([120.0, 120.0, 0.0, 10.0])
 #: manual entered from an engaged mode: the law's last wrench fades out over this (s)
 MANUAL_TRIM_S = 5.0
 #: flying: the share of the nominal inertia in the acceleration feed-forward. A switch starts a
