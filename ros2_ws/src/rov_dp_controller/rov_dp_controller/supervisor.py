@@ -124,6 +124,11 @@ FLY_MASK = np.r_[np.zeros(12), np.ones(3)]
 #: and per m/s (rad/s)
 FLY_KP = np.array([80.0, 80.0, 0.0, 20.0])
 FLY_KD = np.array([120.0, 120.0, 0.0, 10.0])
+#: ... and its integral in yaw (N m / (rad s)), clipped to FLY_INT_MAX (N m), restarted at every
+#: mode switch: the steady yaw moment of a vehicle moving through the current (the 6-DOF
+#: plant's), which the soft yaw loop leaves as a heading offset
+FLY_KI = np.array([0.0, 0.0, 0.0, 5.0])
+FLY_INT_MAX = np.array([0.0, 0.0, 0.0, 5.0])
 #: manual entered from an engaged mode: the law's last wrench fades out over this (s)
 MANUAL_TRIM_S = 5.0
 #: flying: the share of the nominal inertia in the acceleration feed-forward. A switch starts a
@@ -224,6 +229,7 @@ class DpSupervisor:
         # adaptation hold apply from then until DP is off; station keeping never sets it)
         self.flown = False
         self._trim = None  # manual's fading trim: [start time or None, wrench]
+        self._fly_int = np.zeros(4)  # the flying PD's integral (yaw)
         self.vehicle = load_vehicle(p['vehicle_file'] or DEFAULT_VEHICLE_FILE)
         self.gz_vehicle = float(self.vehicle.g[2])
         # fault heading: thrusters/health, the environmental force estimate, the sectors
@@ -654,7 +660,7 @@ class DpSupervisor:
             self.law.adaptation_mask = FLY_MASK if self._ref_moving(ref) else None
         tau = self.law.compute(eta, nu, ref, dt)
         if self.flown:
-            tau = tau + self._feed_forward(ref) + self._fly_pd(eta, nu, ref)
+            tau = tau + self._feed_forward(ref) + self._fly_pd(eta, nu, ref, dt)
         if not np.all(np.isfinite(tau)):
             self._log('error', 'law produced a non-finite wrench: no output, law reset')
             self.law.reset()
@@ -698,16 +704,18 @@ class DpSupervisor:
         nu_dd[1] -= r * nu_d[0]
         return FF_ACCEL * M * nu_dd + (Dl + Dn * np.abs(nu_d)) * nu_d
 
-    @staticmethod
-    def _fly_pd(eta, nu, ref) -> np.ndarray:
-        """Flying: a body-frame PD on the error to the reference (FLY_KP, FLY_KD) beside the
-        law, whose field-trial gains are soft in N, E and yaw (K1 0.5, K2 30: 16 N/m; yaw K1 10,
-        K2 0.5: 6 N m/rad) and rely on the adaptation, which a moving vehicle perturbs."""
+    def _fly_pd(self, eta, nu, ref, dt=0.0) -> np.ndarray:
+        """Flying: a body-frame PD on the error to the reference (FLY_KP, FLY_KD; in yaw also
+        an integral, FLY_KI) beside the law, whose field-trial gains are soft in N, E and yaw
+        (K1 0.5, K2 30: 16 N/m; yaw K1 10, K2 0.5: 6 N m/rad) and rely on the adaptation, which
+        a moving vehicle perturbs."""
         e = np.asarray(eta, dtype=float) - np.asarray(ref[0], dtype=float)
         e[3] = wrap_angle_array(e[3])
         Jt = J(float(eta[3])).T
         ev = np.asarray(nu, dtype=float) - Jt @ np.asarray(ref[1], dtype=float)
-        return -FLY_KP * (Jt @ e) - FLY_KD * ev
+        eb = Jt @ e
+        self._fly_int = np.clip(self._fly_int + FLY_KI * eb * dt, -FLY_INT_MAX, FLY_INT_MAX)
+        return -FLY_KP * eb - FLY_KD * ev - self._fly_int
 
     def _track_in_position(self, t, eta):
         """in_position: station or a plan, within IN_POSITION_TOL of the setpoint for
@@ -920,6 +928,7 @@ class DpSupervisor:
     def _set_mode(self, mode, reason=''):
         if MODES[mode].kind in ('pilot', 'plan'):
             self.flown = True
+        self._fly_int = np.zeros(4)
         if mode != self.mode:
             self.mode = mode
             self._in_since, self.in_position = None, False

@@ -306,8 +306,11 @@ def _bumpless(d):
 HEADING_NOTE = (
     'the heading error is on ground truth: the compass through the EKF (field noise) and, on '
     '6dof, the heading wander of the 6-DOF plant are of the size of the limit in plain '
-    'station keeping already (the station-reference row); a stiffer heading loop while flying '
-    "(FLY_KP yaw above 20 N m/rad) oscillates against the thrusters' slew limit"
+    'station keeping already (the station-reference row); on 6dof a vehicle moving through the '
+    'current also feels a yaw moment the soft yaw loop leaves as an offset (manual); a stiffer '
+    "heading loop while flying (FLY_KP yaw above 20 N m/rad) oscillates against the thrusters' "
+    "slew limit, and the yaw integral that holds the survey's heading keeps the moment it "
+    "learnt for a while after a stop (the assisted release's peak, a few seconds after it)"
 )
 
 
