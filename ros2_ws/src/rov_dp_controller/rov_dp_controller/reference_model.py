@@ -63,8 +63,12 @@ class ReferenceModel:
         self.omega, self.zeta = omega, zeta
         self._cont = [continuous_matrices(w, z) for w, z in zip(omega, zeta)]
         self._cache = {}
+        self._last_dt, self._last_d = None, None
+        self._stacked = None  # (the _discrete list, Ad stack, bd stack)
 
     def _discrete(self, dt: float):
+        if dt == self._last_dt:  # the step of the last call (the loop's frame period)
+            return self._last_d
         key = int(round(dt * 1e9))  # cache per dt (integer nanoseconds)
         d = self._cache.get(key)
         if d is None:
@@ -72,7 +76,15 @@ class ReferenceModel:
                 self._cache.clear()
             d = [discretize_zoh(A, b, key * 1e-9) for A, b in self._cont]
             self._cache[key] = d
+        self._last_dt, self._last_d = dt, d
         return d
+
+    def _discrete_stacked(self, dt: float):
+        """:meth:`_discrete` as (Ad (4, 3, 3), bd (4, 3)) stacks, kept for the last dt."""
+        d = self._discrete(dt)
+        if self._stacked is None or self._stacked[0] is not d:
+            self._stacked = (d, np.array([a for a, _ in d]), np.array([b for _, b in d]))
+        return self._stacked[1], self._stacked[2]
 
     def reset(self, eta, eta_dot=None, eta_ddot=None):
         """Bumpless engage: the reference starts at eta with zero velocity / acceleration
@@ -130,14 +142,17 @@ class ReferenceModel:
                 self._brake = None
         elif dt > 0.0:
             r = self.unwrap_setpoint(eta_r)
-            for i, (Ad, bd) in enumerate(self._discrete(dt)):
-                self.x[i] = Ad @ self.x[i] + bd * r[i]
-            wrapped = _wrap(self.x[YAW, 0])
-            self.x[YAW, 0] = wrapped
+            Ad, bd = self._discrete_stacked(dt)
+            # per DOF i: x_i <- Ad_i x_i + bd_i r_i, the four as one stacked matmul (numpy runs
+            # the same matrix-vector product for each item of a stack)
+            x = np.matmul(Ad, self.x[:, :, None])[:, :, 0] + bd * r[:, None]
+            x[YAW, 0] = _wrap(x[YAW, 0])
+            self.x = x
         return self.output()
 
     def output(self):
-        return self.x[:, 0].copy(), self.x[:, 1].copy(), self.x[:, 2].copy()
+        x = self.x.T.copy()  # one copy: its rows are the three outputs
+        return x[0], x[1], x[2]
 
     @property
     def eta_d(self) -> np.ndarray:
