@@ -18,7 +18,6 @@ from sensor_msgs.msg import JointState
 from rov_bringup import rovctl
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
-from rov_msgs_py.kinematics import wrap_angle_array
 
 
 class Probe:
@@ -59,18 +58,25 @@ def graph(station_keeping):
     return station_keeping(Probe)
 
 
-def test_setpoint_change_converges_and_dp_off_zeroes_thrust(graph):
+def test_setpoint_through_cli_moves_and_dp_off_zeroes_thrust(graph):
+    """The operator CLI's setpoint reaches the controller and the vehicle sets off to it; DP off
+    through the CLI then commands 0. That the new setpoint is reached (0.2 m, 2 deg by 110 s)
+    runs on the headless twin (tests/unit/test_closed_loop_twin.py): the closed loop lives in
+    the cores and the twin equals the graph (tests/graph/test_twin_equals_graph.py)."""
     s, probe = graph
     assert s.spin_until_sim_time(10.0, wall_timeout_s=60)
     assert s.operator.dp_state.get('mode') == 'dp', s.operator.dp_state
+    d0 = math.dist(probe.truth[-1][1][:3], [2.0, -1.0, 6.0])
     ok, msg = rovctl.set_setpoint(probe.node, s.executor, 2.0, -1.0, 6.0, 45.0)
     assert ok, msg
-    assert s.spin_until_sim_time(110.0, wall_timeout_s=240)
+    assert s.spin_until_sim_time(22.0, wall_timeout_s=120)
+    st = rovctl.read_state(probe.node, s.executor)
+    sp = [st[k] for k in ('setpoint_n', 'setpoint_e', 'setpoint_d', 'setpoint_yaw_deg')]
+    assert sp == pytest.approx([2.0, -1.0, 6.0, 45.0], abs=1e-6), st
     t, eta, nu, _ = probe.truth[-1]
     dist = math.dist(eta[:3], [2.0, -1.0, 6.0])
-    dyaw = math.degrees(abs(wrap_angle_array(eta[3] - math.radians(45.0))))
-    assert dist < 0.2, f'position error {dist:.3f} m'
-    assert dyaw < 2.0, f'heading error {dyaw:.2f} deg'
+    assert dist < 0.8 * d0, f'{dist:.3f} m from the new setpoint 12 s on, {d0:.3f} m before'
+    assert math.degrees(eta[3]) > 20.0, f'heading {math.degrees(eta[3]):.2f} deg'
     assert np.max(np.abs(probe.cmds[-1][1])) > 0.01  # really holding against the current
     ok, msg = rovctl.dp_enable(probe.node, s.executor, False)
     assert ok, msg

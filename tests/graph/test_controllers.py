@@ -1,5 +1,10 @@
-"""One closed loop per controller on the graph (in process, sim time, lockstep, fast): every law
-holds station and answers every odometry message with a wrench of the same stamp."""
+"""A closed loop on the graph (in process, sim time, lockstep, fast): the controller node answers
+every odometry message with a wrench of the same stamp, and its law holds station.
+
+Every other law's closed loop runs on the headless twin (tests/unit/test_closed_loop_twin.py,
+the same checks): the laws live in the cores and the twin equals the graph
+(tests/graph/test_twin_equals_graph.py); what only the graph shows, the node's lockstep answer
+on ROS topics, is checked here with the default law."""
 
 import math
 
@@ -9,42 +14,20 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from rov_bringup import mission, suite
-from rov_dp_controller.laws import law_names
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 
-CONTROLLERS = law_names()
-#: N-E and depth error bounds after 55 s of DP against the 50/50 N current with the field gains.
-#: The integral law integrates the 98 N buoyancy and the current slowly (K_I), and pd-bias is the
-#: vehicle's soft PD whose bias estimate has a 100 s time constant (the paper: "the Down degree
-#: of freedom takes a long time to converge"): bounded and converging, not yet on station.
-BOUNDS = {
-    'adaptive-backstepping': (0.3, 0.3),
-    'disturbance-adaptive': (0.3, 0.3),
-    'sliding-mode': (0.5, 0.5),
-    'integral-backstepping': (1.0, 1.0),
-    'pd-bias': (2.5, 2.5),
-}
+CONTROLLERS = ['adaptive-backstepping']  # the default law; the others: on the twin
+#: N-E and depth error bounds after 55 s of DP against the 50/50 N current with the field gains
+#: (every law's: tests/unit/test_closed_loop_twin.py)
+BOUNDS = {'adaptive-backstepping': (0.3, 0.3)}
 T_END = 60.0
 
 
 @pytest.mark.parametrize('controller', CONTROLLERS)
 def test_controller_closes_the_loop(controller):
     sc = mission.get_scenario('station-keeping')
-    extra = {}
-    if controller == 'disturbance-adaptive':
-        extra = {c.NODE_CONTROLLER: {'psi_hat_initial': list(mission.NOMINAL_PSI)}}
-    if controller == 'integral-backstepping':
-        # eq. 44 is the paper's Sec. 4.3.2 comparison law: it runs with its own gains (with the
-        # field-trial yaw gain K2 = 0.5 its integral action winds the heading off)
-        extra = {
-            c.NODE_CONTROLLER: dict(
-                K1=[5.0, 5.0, 5.0, 1.0], K2=[30.0] * 4, K_I=[50.0, 50.0, 20.0, 50.0]
-            )
-        }
-    per_node = suite.scenario_overrides(
-        sc, noise='none', seed=2, speed=0.0, controller=controller, extra=extra
-    )
+    per_node = suite.scenario_overrides(sc, noise='none', seed=2, speed=0.0, controller=controller)
     per_node[c.NODE_CONTROLLER]['odometry_topic'] = c.TOPIC_GROUND_TRUTH
     s = suite.InProcessSuite(sc, per_node)
     node = Node('probe_ctl', parameter_overrides=[])

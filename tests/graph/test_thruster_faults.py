@@ -2,9 +2,12 @@
 
 Thruster 2 (horizontal) dies at t = 5 s (the sim's ``faults`` parameter) and the sim flags it on
 ``thrusters/health`` (``publish_thruster_health``): the allocator re-allocates over the other
-five, commands 0 to thruster 2, and the vehicle keeps station in the 50/50 N current. Then the
-allocator's and the sim's input checks: a malformed health message and a bad fault spec are
-rejected and change nothing.
+five and commands 0 to thruster 2. Then the allocator's and the sim's input checks: a malformed
+health message and a bad fault spec are rejected and change nothing.
+
+That the vehicle keeps station on the five (60 s in the 50/50 N current) runs on the headless
+twin (tests/unit/test_closed_loop_twin.py, the same checks): the re-allocation lives in the cores
+and the twin equals the graph, also with a thruster fault (tests/graph/test_twin_equals_graph.py).
 """
 
 import numpy as np
@@ -43,19 +46,16 @@ def graph():
     s.close()
 
 
-def test_dead_thruster_flagged_keeps_station(graph):
+def test_dead_thruster_flagged_and_bad_inputs_rejected(graph):
     s, probe, cmds = graph
     sim = s.nodes[c.NODE_SIM]
     alloc = s.nodes[c.NODE_ALLOCATOR]
-    assert s.spin_until_sim_time(60.0, wall_timeout_s=240)
+    assert s.spin_until_sim_time(10.0, wall_timeout_s=120)
     assert alloc.health == 'thruster_2 dead'
     late = [u for t, u in cmds if t >= 5.1]
-    assert late and all(u[1] == 0.0 for u in late)  # command 0 to the dead thruster
+    assert len(late) > 200 and all(u[1] == 0.0 for u in late)  # 0 to the dead thruster
+    assert any(np.any(u != 0.0) for u in late)  # DP on (from 5 s) on the other five
     assert sim.plant.thrust[1] == 0.0
-    rep = s.operator.recorder.report(s.operator.scenario.metrics_from_s)
-    assert rep['samples'] > 1000
-    assert rep['ne_mean_m'] < 0.15, rep
-    assert rep['heading_rms_deg'] < 2.0, rep
 
     # a malformed health message: rejected, the previous health stays
     pub = probe.create_publisher(JointState, c.TOPIC_THRUSTER_HEALTH, c.QOS_LATCHED)

@@ -126,3 +126,112 @@ def pytest_collection_modifyitems(config, items):
         if os.path.dirname(str(item.path)) == _HERE:
             item.add_marker(pytest.mark.unit)
             item.add_marker(pytest.mark.quick)
+
+
+# ---------------------------------------------------------------- the headless twin
+class TwinKit:
+    """Closed-loop runs on the headless twin (rov_bringup.headless.Twin: the suite's cores in the
+    one-process graph's lockstep order, no rclpy), recorded as the graph tests' probe nodes
+    record them. The twin gives the graph's report and trace to a relative 1e-9
+    (tests/graph/test_twin_equals_graph.py, test_missions_twin.py), so a loop-behaviour check
+    that is not about ROS runs here in place of the graph."""
+
+    @staticmethod
+    def run(
+        duration_s: float,
+        scenario: str = 'station-keeping',
+        noise=None,
+        seed: int = 1,
+        controller=None,
+        faults=(),
+        thruster_health: bool = False,
+        events=(),
+        extra=None,
+        trace=None,
+    ):
+        """One run of ``scenario`` (plus the operator ``events``, mission.Event, or a function of
+        the nodes' parameter values that returns them, and the per-node parameter overrides
+        ``extra``) for ``duration_s`` sim-s -> the twin after it ran, with
+        ``truth`` [(t, eta, nu)], ``cmds`` [(t, u)] (thrusters/command), ``wrench_stamps``
+        {stamp s} (dp/wrench), ``odom_stamps`` [t] (the controller's odometry input) and
+        ``logs`` [(level, text)] (the controller's log); the 10 Hz trace CSV to ``trace`` as
+        the launcher's --trace writes it."""
+        import dataclasses
+
+        from rov_bringup import headless, mission, suite
+
+        sc = mission.get_scenario(scenario)
+        per_node = suite.run_overrides(
+            sc,
+            noise=noise,
+            seed=seed,
+            speed=0.0,
+            controller=controller,
+            faults=faults,
+            thruster_health=thruster_health,
+        )
+        for name, p in (extra or {}).items():
+            per_node.setdefault(name, {}).update(p)
+        values = headless.resolve(per_node, label=sc.name)
+        if callable(events):
+            events = events(values)
+        if events:
+            sc = dataclasses.replace(sc, events=sorted([*sc.events, *events], key=lambda e: e.t))
+        return _RecordedTwin(sc, values, duration_s).ran(trace)
+
+
+def _recorded_twin_class():
+    from rov_bringup import headless
+    from rov_msgs_py import values as mv
+
+    class RecordedTwin(headless.Twin):
+        def __init__(self, *a, **kw):
+            super().__init__(*a, **kw)
+            self.truth, self.cmds, self.odom_stamps, self.logs = [], [], [], []
+            self.wrench_stamps = set()
+            op = self.op
+            on_truth, on_command = op.on_truth, op.on_command
+
+            def truth(t, eta, nu, actions=None):
+                self.truth.append((t, np.array(eta, dtype=float), np.array(nu, dtype=float)))
+                on_truth(t, eta, nu, actions)
+
+            def command(t, u):
+                self.cmds.append((t, np.array(u, dtype=float)))
+                on_command(t, u)
+
+            op.on_truth, op.on_command = truth, command
+
+        def _emit(self, events):
+            for ev in events:
+                if ev[0] == 'wrench':
+                    self.wrench_stamps.add(mv.ns_to_time(ev[1]))
+                elif ev[0] == 'log':
+                    self.logs.append((ev[1], ev[2]))
+            super()._emit(events)
+
+        def _odometry(self, odom):
+            self.odom_stamps.append(odom[0])
+            super()._odometry(odom)
+
+        def ran(self, trace=None):
+            if trace:  # as headless.simulate writes it
+                self.op.open_trace(str(trace))
+                self.tracing = True
+            try:
+                self.run()
+            finally:
+                if trace:
+                    self.op.write_trace(str(trace))
+            return self
+
+    return RecordedTwin
+
+
+def _RecordedTwin(*a):
+    return _recorded_twin_class()(*a)
+
+
+@pytest.fixture(scope='session')
+def twin_kit():
+    return TwinKit
