@@ -12,6 +12,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from rov_bringup import mission, suite
 from rov_msgs_py.executor import default_executor_kind, executor_kind
@@ -31,29 +32,44 @@ def _run(executor=None, speed=0.0, t_end=12.0):
         s.close()
 
 
-def test_default_executor_is_the_events_executor_and_deterministic():
-    fast, mode_fast, kind = _run(None, speed=0.0)
+@pytest.fixture(scope='module')
+def run12():
+    """The 12 s runs shared by the tests (the same configuration is not run twice, but for the
+    determinism check's repeat): executor kind -> (trace rows, mode, kind) at --speed 0."""
+    made = {}
+
+    def get(executor):
+        if executor not in made:
+            made[executor] = _run(executor)
+        return made[executor]
+
+    return get
+
+
+def test_default_executor_is_the_events_executor_and_deterministic(run12):
+    fast, mode_fast, kind = run12(None)
     assert kind == 'events'
     real, mode_real, _ = _run(None, speed=1.0)
-    again, _, _ = _run(None, speed=0.0)
+    again, _, _ = _run(None, speed=0.0)  # a second run of the same: deterministic
     assert mode_fast == mode_real == 'dp'
     n = min(len(fast), len(real), len(again))
     assert n > 100
     assert fast[:n] == real[:n] == again[:n]
 
 
-def test_lean_executor_gives_the_same_closed_loop_as_rclpys():
-    lean, mode_lean, _ = _run('lean')
-    stock, mode_stock, _ = _run('stock')
+def test_lean_executor_gives_the_same_closed_loop_as_rclpys(run12):
+    lean, mode_lean, _ = run12('lean')
+    stock, mode_stock, _ = run12('stock')
     assert mode_lean == mode_stock == 'dp'
     n = min(len(lean), len(stock))
     assert n > 100
     assert lean[:n] == stock[:n]
 
 
-def test_events_executor_gives_the_closed_loop_of_rclpys_executor():
-    ev, mode_ev, _ = _run('events')
-    stock, mode_stock, _ = _run('stock')
+def test_events_executor_gives_the_closed_loop_of_rclpys_executor(run12):
+    ev, mode_ev, kind = run12(None)  # the default's run (the events executor)
+    assert kind == 'events'
+    stock, mode_stock, _ = run12('stock')
     assert mode_ev == mode_stock == 'dp'
     n = min(len(ev), len(stock))
     assert n > 100

@@ -44,11 +44,12 @@ def test_independent_of_dt():
     t2, b = run(0.001, 30.0)
     np.testing.assert_allclose(a[-1], b[-1], atol=1e-10)
     np.testing.assert_allclose(a[::10][: len(b[::100])], b[::100], atol=1e-10)
-    # irregular steps end at the same state
+    # irregular steps end at the same state (each new step length costs an expm: 250 of
+    # them, 5 ms .. 0.22 s)
     rm = ReferenceModel((0.2, 0.2, 0.2, 0.5), (1, 1, 1, 1))
     rm.reset(np.zeros(4))
     rng = np.random.default_rng(0)
-    steps = rng.uniform(0.001, 0.05, size=2000)
+    steps = rng.uniform(0.001, 0.05, size=250)
     steps *= 30.0 / steps.sum()
     for h in steps:
         rm.step(np.ones(4), float(h))
