@@ -410,34 +410,35 @@ SMOKE = (
     'test_launcher.py::test_run_writes_report[one-process]',
 )
 
-#: the longest modules first (their serial times under load, 2026-12-22, in the comments), so
-#: that the two pytest-xdist workers of ./scripts/test end together: xdist hands out modules (and
-#: the group of tests/conftest.py SHARED_WORKER) in this order, then the other graph modules,
-#: then the other unit modules
+#: the longest modules first, so that the two pytest-xdist workers of ./scripts/test end together:
+#: xdist hands out modules (and the group of tests/conftest.py SHARED_WORKER) in this order, then
+#: the other graph modules, then the other unit modules. The times in the comments: the sums of
+#: the module's slowest tests (--durations=60) of `./scripts/test -m "not quick"` (2 workers,
+#: load 5) and, for the unit modules, of `./scripts/test --quick`, 2026-12-22
 HEAVY_FIRST = (
-    'test_node_loss.py',  # 291 s
-    'test_campaign_kill.py',  # 247 s
-    'test_launcher.py',  # 212 s
-    'test_bridge_e2e.py',  # 105 s, the pty group with the next four (131 s) and a unit module
+    'test_node_loss.py',  # 185 s
+    'test_campaign_kill.py',  # 131 s
+    'test_bridge_e2e.py',  # 52 s, the pty group with the next four (77 s) and a unit module
     'test_bridge_first_dive.py',
     'test_recording.py',
     'test_bridge_watchdog.py',
     'test_bridge_replay.py',
-    'test_controllers.py',  # 128 s
-    'test_console_browser.py',  # 86 s
-    'test_closed_loop.py',  # 72 s
-    'test_executor.py',  # 59 s
-    'test_gain_recovery.py',  # 56 s
-    'test_ctrl_reference_model.py',  # 53 s (unit)
-    'test_fault_heading_launch.py',  # 44 s
-    'test_ekf_usbl_lockout.py',  # 42 s (unit)
-    'test_campaign_dask.py',  # 41 s
-    'test_ekf_extended.py',  # 40 s (unit)
-    'test_thruster_faults.py',  # 39 s
-    'test_ctrl_law.py',  # 28 s (unit)
-    'test_colcon_install.py',  # 28 s
-    'test_packaged_config.py',  # 26 s (unit)
-    'test_usbl_spoof.py',  # 25 s
+    'test_launcher.py',  # 88 s
+    'test_console_browser.py',  # 63 s
+    'test_modes_node.py',  # 46 s
+    'test_colcon_install.py',  # 39 s
+    'test_closed_loop_twin.py',  # 34 s (unit)
+    'test_twin_equals_graph.py',  # 30 s
+    'test_executor.py',  # 23 s
+    'test_closed_loop.py',  # 23 s
+    'test_campaign_engines.py',  # 21 s
+    'test_fault_heading_launch.py',  # 18 s
+    'test_campaign_dask.py',  # 17 s
+    'test_dp_supervisor_modes.py',  # 16 s (unit)
+    'test_ekf_usbl_lockout.py',  # 15 s (unit)
+    'test_ctrl_law.py',  # 10 s (unit)
+    'test_usbl_spoof.py',  # 8 s
+    'test_ekf_extended.py',  # 8 s (unit)
 )
 
 _HERE = os.path.dirname(os.path.abspath(__file__))
