@@ -14,14 +14,25 @@ from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 
 
-class _FlightCall:
-    """A flying action's call: (ok, the reasons of a refusal or the message)."""
+class ServiceCall:
+    """A service call in flight, as OperatorCore's schedule sees it: (ok, the response)."""
 
     def __init__(self, future):
         self.future = future
 
     def done(self) -> bool:
         return self.future.done()
+
+    def outcome(self):
+        res = self.future.result()
+        ok = getattr(res, 'success', True)
+        if hasattr(res, 'results'):
+            ok = all(r.successful for r in res.results)
+        return ok, res
+
+
+class _FlightCall(ServiceCall):
+    """A flying action's call: (ok, the reasons of a refusal or the message)."""
 
     def outcome(self):
         res = self.future.result()

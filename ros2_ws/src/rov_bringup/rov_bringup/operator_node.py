@@ -31,7 +31,7 @@ from rov_bringup.operator_core import (  # noqa: F401 - re-exported (rovctl, lau
     OperatorCore,
     status_line,
 )
-from rov_bringup.operator_flight import FlightIO
+from rov_bringup.operator_flight import FlightIO, ServiceCall
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 from rov_msgs_py.node_utils import LeanNode, ParamSet
@@ -40,23 +40,6 @@ from rov_msgs_py.node_utils import LeanNode, ParamSet
 def param_schema():
     """(specs, cross checks) of the node's parameters, for the launcher's check."""
     return SPECS, []
-
-
-class _Call:
-    """A service call in flight, as OperatorCore's schedule sees it."""
-
-    def __init__(self, future):
-        self.future = future
-
-    def done(self) -> bool:
-        return self.future.done()
-
-    def outcome(self):
-        res = self.future.result()
-        ok = getattr(res, 'success', True)
-        if hasattr(res, 'results'):
-            ok = all(r.successful for r in res.results)
-        return ok, res
 
 
 class OperatorNode(LeanNode):
@@ -205,7 +188,8 @@ class OperatorNode(LeanNode):
         if ev.kind in mission.FLIGHT_KINDS:
             return self.flight_io.start(t, ev)
         if ev.kind in ('enable', 'disable'):
-            return _Call(self.enable_cli.call_async(SetBool.Request(data=ev.kind == 'enable')))
+            req = SetBool.Request(data=ev.kind == 'enable')
+            return ServiceCall(self.enable_cli.call_async(req))
         if ev.kind == 'setpoint':
             n, e, d, yaw = ev.value
             self.sp_pub.publish(cv.setpoint_to_msg(t, [n, e, d, math.radians(yaw)]))
@@ -214,7 +198,7 @@ class OperatorNode(LeanNode):
         req = SetParameters.Request(
             parameters=[Parameter('current_force_ned', value=value).to_parameter_msg()]
         )
-        return _Call(self.sim_param_cli.call_async(req))
+        return ServiceCall(self.sim_param_cli.call_async(req))
 
     # ---------------------------------------------------------------- trace and report
     TRACE_COLUMNS = TRACE_COLUMNS
