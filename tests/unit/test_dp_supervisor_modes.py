@@ -215,8 +215,12 @@ def test_manual_stick_to_wrench_and_with_depth_and_heading_held():
     np.testing.assert_allclose(lp.tau, law_tau, atol=1e-9)
     lp.run(sv.MANUAL_TRIM_S)
     lp.stick = np.array([0.2, -0.1, 0.3, 0.4])
-    lp.run(0.1)
-    np.testing.assert_allclose(lp.tau, lp.stick * sv.STICK_WRENCH_FRACTION * MAX_WRENCH)
+    target = lp.stick * sv.STICK_WRENCH_FRACTION * MAX_WRENCH
+    lp.run(0.1)  # the stick's wrench through its first-order lag: no thrust step
+    frac = lp.tau / target
+    assert np.all(frac > 0.05) and np.all(frac < 0.5) and np.ptp(frac) < 1e-9
+    lp.run(8.0 * sv.MANUAL_STICK_TAU_S)
+    np.testing.assert_allclose(lp.tau, target, rtol=1e-3)
     assert lp.sup.state(lp.t)[2]['depth_hold'] == 0
     ok, msg = lp.call('set_mode', 'manual', depth_hold=True, heading_hold=True)
     assert ok and msg == 'mode manual (depth hold, heading hold)'
@@ -225,10 +229,12 @@ def test_manual_stick_to_wrench_and_with_depth_and_heading_held():
     lp.stick = np.array([0.3, 0.2, 0.8, -0.8])  # heave and yaw sticks are ignored now
     i0 = len(lp.log)
     lp.run(20.0)
-    _t, eta, _nu, tau = lp.since(i0)
-    assert eta[-1, 0] > 5.0  # it flew
+    t, eta, _nu, tau = lp.since(i0)
+    # it flew (forward along the held heading; the yaw stick above turned it first)
+    assert (eta[-1, :2] - eta[0, :2]) @ [np.cos(psi0), np.sin(psi0)] > 5.0
+    late = t >= t[0] + 8.0 * sv.MANUAL_STICK_TAU_S
     np.testing.assert_allclose(
-        tau[:, :2], np.tile(lp.stick[:2] * 0.5 * MAX_WRENCH[:2], (len(tau), 1))
+        tau[late, :2], np.tile(lp.stick[:2] * 0.5 * MAX_WRENCH[:2], (int(late.sum()), 1)), rtol=1e-3
     )
     assert np.abs(eta[:, 2] - d0).max() <= 0.05
     assert np.degrees(np.abs(eta[:, 3] - psi0)).max() <= 1.5

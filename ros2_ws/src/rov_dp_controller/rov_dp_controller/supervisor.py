@@ -124,11 +124,19 @@ FLY_MASK = np.r_[np.zeros(12), np.ones(3)]
 #: and per m/s (rad/s)
 FLY_KP = np.array([80.0, 80.0, 0.0, 20.0])
 FLY_KD = np.array([120.0, 120.0, 0.0, 10.0])
-#: ... and its integral in yaw (N m / (rad s)), clipped to FLY_INT_MAX (N m), restarted at every
-#: mode switch: the steady yaw moment of a vehicle moving through the current (the 6-DOF
-#: plant's), which the soft yaw loop leaves as a heading offset
-FLY_KI = np.array([0.0, 0.0, 0.0, 5.0])
-FLY_INT_MAX = np.array([0.0, 0.0, 0.0, 5.0])
+#: flying: the Munk moment (M_A,v - M_A,u) u_r v_r of the relative flow (DpSupervisor.
+#: _munk_moment) is fed forward with a coefficient k learnt while flying, k_dot = -MUNK_GAIN
+#: e_psi u_r v_r within [0, MUNK_K_MAX (M_A,v - M_A,u)], from MUNK_PRIOR (M_A,v - M_A,u) at every
+#: engage (kept across mode switches). The paper's 4-DOF model (its plant and its law) has no
+#: such moment, the 6-DOF plant has it (Fossen's C_A(nu_r) nu_r): learnt, not assumed. It
+#: replaces a yaw integral (5 N m/(rad s)), which held the moment of the motion after the stop
+#: (the heading error after a release). Gain 2000 oscillates on the 6-DOF plant.
+MUNK_GAIN = 1000.0
+MUNK_K_MAX = 2.0
+MUNK_PRIOR = 0.0
+#: manual: the stick's wrench through a first-order lag of this time constant (s): a stick
+#: step would step the thrust (slew-limited thrusters give the yaw a transient)
+MANUAL_STICK_TAU_S = 0.5
 #: manual entered from an engaged mode: the law's last wrench fades out over this (s)
 MANUAL_TRIM_S = 5.0
 #: flying: the share of the nominal inertia in the acceleration feed-forward. A switch starts a
@@ -229,7 +237,8 @@ class DpSupervisor:
         # adaptation hold apply from then until DP is off; station keeping never sets it)
         self.flown = False
         self._trim = None  # manual's fading trim: [start time or None, wrench]
-        self._fly_int = np.zeros(4)  # the flying PD's integral (yaw)
+        self._stick_f = np.zeros(4)  # manual's stick wrench through its first-order lag
+        self._munk_k, self._munk_phi = 0.0, 0.0  # the Munk coefficient learnt while flying
         self.vehicle = load_vehicle(p['vehicle_file'] or DEFAULT_VEHICLE_FILE)
         self.gz_vehicle = float(self.vehicle.g[2])
         # fault heading: thrusters/health, the environmental force estimate, the sectors
@@ -702,20 +711,50 @@ class DpSupervisor:
         nu_dd = Jt @ np.asarray(ref[2], dtype=float)
         nu_dd[0] += r * nu_d[1]
         nu_dd[1] -= r * nu_d[0]
-        return FF_ACCEL * M * nu_dd + (Dl + Dn * np.abs(nu_d)) * nu_d
+        tau = FF_ACCEL * M * nu_dd + (Dl + Dn * np.abs(nu_d)) * nu_d
+        tau[3] += self._munk_moment(ref, est)
+        return tau
+
+    def _munk_prior(self) -> float:
+        return MUNK_PRIOR * max(float(self.vehicle.M_A[1] - self.vehicle.M_A[0]), 0.0)
+
+    def _munk_moment(self, ref, est) -> float:
+        """Flying: the yaw moment (N m) that cancels the added-mass (Munk) moment of the
+        relative flow, (M_A,v - M_A,u) u_r v_r with nu_r = nu_d - R(psi_d)^T v_c: a body moving
+        obliquely through the water turns (Fossen's C_A(nu_r) nu_r; the 6-DOF plant has it, the
+        paper's 4-DOF model and its law do not). v_c is the current velocity that gives the law's
+        current force estimate (Psi_hat 13:15, NED) through the surge / sway damping, as the
+        simulator turns a current force into a current (0 without an estimate)."""
+        veh = self.vehicle
+        vc = np.zeros(2)
+        if est is not None and len(est) >= 15:
+            for i in range(2):
+                f, dl, dn = float(est[13 + i]), float(veh.D_l[i]), float(veh.D_n[i])
+                a = abs(f)
+                v = a / dl if dn <= 0.0 else 2.0 * a / (dl + math.sqrt(dl * dl + 4.0 * dn * a))
+                vc[i] = math.copysign(v, f)
+        psi = float(ref[0][3])
+        c, s = math.cos(psi), math.sin(psi)
+        v = np.asarray(ref[1], dtype=float)
+        ur = c * (v[0] - vc[0]) + s * (v[1] - vc[1])
+        vr = -s * (v[0] - vc[0]) + c * (v[1] - vc[1])
+        self._munk_phi = ur * vr
+        return self._munk_k * ur * vr
 
     def _fly_pd(self, eta, nu, ref, dt=0.0) -> np.ndarray:
-        """Flying: a body-frame PD on the error to the reference (FLY_KP, FLY_KD; in yaw also
-        an integral, FLY_KI) beside the law, whose field-trial gains are soft in N, E and yaw
-        (K1 0.5, K2 30: 16 N/m; yaw K1 10, K2 0.5: 6 N m/rad) and rely on the adaptation, which
-        a moving vehicle perturbs."""
+        """Flying: a body-frame PD on the error to the reference (FLY_KP, FLY_KD) beside the
+        law, whose field-trial gains are soft in N, E and yaw (K1 0.5, K2 30: 16 N/m; yaw K1
+        10, K2 0.5: 6 N m/rad) and rely on the adaptation, which a moving vehicle perturbs; the
+        step also adapts the Munk coefficient on the heading error (MUNK_GAIN)."""
         e = np.asarray(eta, dtype=float) - np.asarray(ref[0], dtype=float)
         e[3] = wrap_angle_array(e[3])
         Jt = J(float(eta[3])).T
         ev = np.asarray(nu, dtype=float) - Jt @ np.asarray(ref[1], dtype=float)
         eb = Jt @ e
-        self._fly_int = np.clip(self._fly_int + FLY_KI * eb * dt, -FLY_INT_MAX, FLY_INT_MAX)
-        return -FLY_KP * eb - FLY_KD * ev - self._fly_int
+        kmax = MUNK_K_MAX * abs(float(self.vehicle.M_A[1] - self.vehicle.M_A[0]))
+        k = self._munk_k - MUNK_GAIN * float(eb[3]) * self._munk_phi * dt
+        self._munk_k = min(max(k, 0.0), kmax)
+        return -FLY_KP * eb - FLY_KD * ev
 
     def _track_in_position(self, t, eta):
         """in_position: station or a plan, within IN_POSITION_TOL of the setpoint for
@@ -810,7 +849,9 @@ class DpSupervisor:
         held = (False, False, self.holds['depth'], self.holds['heading'])
         free = self._free_axes(self.mode)
         if self.mode == 'manual':
-            tau_s = self._stick_wrench(eta, stick) + self._net_wall(eta, nu) + self._trim_now(t)
+            k = 1.0 - math.exp(-dt / MANUAL_STICK_TAU_S)
+            self._stick_f = self._stick_f + k * (self._stick_wrench(eta, stick) - self._stick_f)
+            tau_s = self._stick_f + self._net_wall(eta, nu) + self._trim_now(t)
             if not any(held):  # the stick alone; the reference follows the vehicle
                 self.assist.step(dt, stick, eta, nu, free=free)
                 mw = np.asarray(self.params['max_wrench'])
@@ -886,6 +927,7 @@ class DpSupervisor:
         if self.params['reset_estimates_on_enable']:
             self.law.reset()
         self.flown = False
+        self._munk_k, self._munk_phi = self._munk_prior(), 0.0
         if hasattr(self.law, 'adaptation_mask'):
             self.law.adaptation_mask = None
         self.t_prev = None
@@ -928,8 +970,8 @@ class DpSupervisor:
     def _set_mode(self, mode, reason=''):
         if MODES[mode].kind in ('pilot', 'plan'):
             self.flown = True
-        self._fly_int = np.zeros(4)
         if mode != self.mode:
+            self._stick_f = np.zeros(4)
             self.mode = mode
             self._in_since, self.in_position = None, False
             self._publish_state(force=True, reason=reason)

@@ -304,13 +304,14 @@ def _bumpless(d):
 
 
 HEADING_NOTE = (
-    'the heading error is on ground truth: the compass through the EKF (field noise) and, on '
-    '6dof, the heading wander of the 6-DOF plant are of the size of the limit in plain '
-    'station keeping already (the station-reference row); on 6dof a vehicle moving through the '
-    'current also feels a yaw moment the soft yaw loop leaves as an offset (manual); a stiffer '
-    "heading loop while flying (FLY_KP yaw above 20 N m/rad) oscillates against the thrusters' "
-    "slew limit, and the yaw integral that holds the survey's heading keeps the moment it "
-    "learnt for a while after a stop (the assisted release's peak, a few seconds after it)"
+    'the heading error is on ground truth: the compass through the EKF (field noise) is off the '
+    'truth by up to about 1.6 deg over these windows (the station-reference row: of the size '
+    'of the limit in plain station keeping already on 6dof); on 6dof a vehicle moving '
+    'obliquely through the water also feels the added-mass (Munk) moment of the 6-DOF plant, '
+    "which the paper's 4-DOF model has not: the flying feed-forward learns its coefficient "
+    'from zero while flying (supervisor.MUNK_GAIN), and the manual case peaks while it learns '
+    "(the first seconds of the stick); a prior at the vehicle file's added masses passes 6dof "
+    'but fails paper4dof, whose plant has no such moment'
 )
 
 
