@@ -66,9 +66,14 @@ def _held_errors(d, t0):
     reference of dp/state: the depth and heading captured at the switch) from t0 on."""
     t, eta, ref = d['t'], d['eta'], d['ref']
     sel = (t >= t0) & np.isfinite(ref[:, 2])
+    nav = sel & np.isfinite(d['est'][:, 2])
     return dict(
         depth_err_max_m=float(np.max(np.abs(eta[sel, 2] - ref[sel, 2]))),
         heading_err_max_deg=mt.heading_deviation_deg(t[sel], eta[sel, 3] - ref[sel, 3], 0, psi0=0),
+        # the controller's heading (the EKF's, dp/state) to the truth over the same window
+        heading_estimate_error_max_deg=mt.heading_deviation_deg(
+            t[nav], d['est'][nav, 2] - eta[nav, 3], 0, psi0=0
+        ),
     )
 
 
@@ -305,13 +310,13 @@ def _bumpless(d):
 
 HEADING_NOTE = (
     'the heading error is on ground truth: the compass through the EKF (field noise) is off the '
-    'truth by up to about 1.6 deg over these windows (the station-reference row: of the size '
-    'of the limit in plain station keeping already on 6dof); on 6dof a vehicle moving '
+    'truth by heading_estimate_error_max_deg over the same window, of the size of the limit '
+    '(the station-reference row: plain station keeping); on 6dof a vehicle moving '
     'obliquely through the water also feels the added-mass (Munk) moment of the 6-DOF plant, '
     "which the paper's 4-DOF model has not: the flying feed-forward learns its coefficient "
     'from zero while flying (supervisor.MUNK_GAIN), and the manual case peaks while it learns '
-    "(the first seconds of the stick); a prior at the vehicle file's added masses passes 6dof "
-    'but fails paper4dof, whose plant has no such moment'
+    '(the first seconds of the stick): a prior at the added masses of the vehicle file would '
+    'be wrong on paper4dof, whose plant has no such moment'
 )
 
 
@@ -352,8 +357,10 @@ CASES = {
             dict(overshoot_m=0.10, settle_s=10.0),
             note='settle_s is on ground truth; the controller settles its estimate on the stop '
             'point (settle_on_estimate_s), while the estimate itself, the EKF on field noise, '
-            'wanders from the truth by more than the 0.05 m band (estimate_error_max_m; the '
-            'station-reference row: the same in plain station keeping)',
+            'wanders from the truth by more than the 0.05 m band after the stop '
+            '(estimate_error_max_m, from the hold on), so the truth leaves the band again '
+            'while the estimate holds; the station-reference row: the same in plain station '
+            'keeping (its ne_err_max_m and estimate_error_max_m, both above 0.05 m)',
         ),
         Case(
             'goto-speed-limit',
