@@ -240,6 +240,42 @@ def test_manual_stick_to_wrench_and_with_depth_and_heading_held():
     assert np.degrees(np.abs(eta[:, 3] - psi0)).max() <= 1.5
 
 
+def _munk_loop(k_true):
+    """An engaged loop whose plant also feels the added-mass (Munk) yaw moment
+    -k_true u v (no current: the relative velocity is the vehicle's), as the 6-DOF plant does."""
+    lp = _engaged()
+    f = lp.plant.derivative
+    lp.plant.derivative = lambda x, tau: f(x, tau - np.r_[0.0, 0.0, 0.0, k_true * x[4] * x[5]])
+    return lp
+
+
+def _manual_oblique(lp):
+    """Manual with depth and heading held, an oblique stick for 20 s: (heading errors (deg)
+    over the last 10 s of it, the learnt coefficient)."""
+    assert lp.call('set_mode', 'manual', depth_hold=True, heading_hold=True)[0]
+    lp.run(2.0)
+    psi0 = lp.sup.last_ref[0][3]
+    lp.stick = np.array([0.3, 0.2, 0.0, 0.0])
+    lp.run(10.0)
+    i0 = len(lp.log)
+    lp.run(10.0)
+    _t, eta, _nu, _tau = lp.since(i0)
+    return np.degrees(np.abs((eta[:, 3] - psi0 + np.pi) % (2 * np.pi) - np.pi)), lp.sup._munk_k
+
+
+def test_flying_learns_the_munk_moment(monkeypatch):
+    k_true = float(VEHICLE.M_A[1] - VEHICLE.M_A[0])
+    err, k = _manual_oblique(_munk_loop(k_true))
+    # the coefficient is learnt from zero (MUNK_PRIOR) and the heading holds with it
+    assert sv.MUNK_PRIOR == 0.0 and 0.5 * k_true <= k <= 1.5 * k_true
+    monkeypatch.setattr(sv, 'MUNK_GAIN', 0.0)  # the same without the learning
+    err0, k0 = _manual_oblique(_munk_loop(k_true))
+    assert k0 == 0.0 and err.max() < 0.5 * err0.max()
+    # a plant without the moment (the paper's): nothing is learnt that is not there
+    err_p, k_p = _manual_oblique(_engaged())
+    assert k_p <= 0.1 * k_true and err_p.max() <= 1.0
+
+
 def test_mode_switches_are_bumpless():
     lp = _engaged()
     steps = []
