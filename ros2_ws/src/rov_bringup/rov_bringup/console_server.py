@@ -30,27 +30,14 @@ from urllib.parse import urlsplit
 from aiohttp import WSMsgType, web
 
 from rov_bringup import commands
+from rov_bringup.console_config import (  # noqa: F401 - re-exported
+    LOOPBACK,
+    TOKEN_ENV,
+    ConsoleConfigError,
+    check_bind,
+)
 
 STATIC_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'static', 'console')
-LOOPBACK = ('127.0.0.1', 'localhost', '::1')
-TOKEN_ENV = 'ROV_CONSOLE_TOKEN'
-
-
-class ConsoleConfigError(ValueError):
-    """A refused configuration (e.g. a non-loopback bind without a token)."""
-
-
-def check_bind(host: str, token: Optional[str]) -> None:
-    """Loopback needs nothing; any other bind address needs a token of >= 16 characters."""
-    if host in LOOPBACK:
-        return
-    if not token:
-        raise ConsoleConfigError(
-            f'the console binds {host}, not the loopback: it needs a token '
-            f'(--console-token TOKEN or the environment variable {TOKEN_ENV}); refusing to start'
-        )
-    if len(token) < 16:
-        raise ConsoleConfigError('the console token must have at least 16 characters')
 
 
 class ConsoleServer:

@@ -9,7 +9,7 @@ LaunchConfig) and :func:`start`; tests build the same nodes with :func:`make_con
 import os
 from typing import Optional
 
-from rov_bringup.console_server import TOKEN_ENV, ConsoleConfigError, check_bind
+from rov_bringup.console_config import TOKEN_ENV, ConsoleConfigError, check_bind
 
 FOXGLOVE_PORT = 8765
 CONSOLE_PORT = 8080
