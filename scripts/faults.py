@@ -31,7 +31,7 @@ from typing import Callable, List
 import cli_common as cli
 import numpy as np
 
-from rov_bringup import runs
+from rov_bringup import engines, runs
 from rov_bringup.results import engines_line
 
 ROOT = cli.ROOT
@@ -402,7 +402,7 @@ def main(argv=None) -> int:
     cases = [CASES[n] for n in names]
     rcs = {}
     common = ['--noise', 'field', '--duration', f'{a.duration:g}', '--quiet']
-    batch = cli.engine_batch(a.engine, [(c.name, common + c.args) for c in cases], 'faults')
+    batch = engines.engine_batch(a.engine, [(c.name, common + c.args) for c in cases], 'faults')
     if not a.tables_only:
         sim = [(n, ['--speed', '0'] + args, e) for n, args, e in batch if '--kill' not in args]
         kill = [b for b in batch if '--kill' in b[1]]

@@ -16,6 +16,7 @@ import tempfile
 import cli_common as cli
 import numpy as np
 
+from rov_bringup import engines
 from rov_bringup import runs as rr
 from rov_bringup.mission import APPENDIX_A_PSI, GAINS, NOMINAL_PSI
 from rov_bringup.results import log_rows
@@ -173,7 +174,7 @@ def execute(todo, outdir, jobs, engine='graph'):
     for rid, sc, ctl, files, dur in todo:
         args = ['--scenario', sc, '--controller', ctl, '--speed', '0', '--duration', str(dur)]
         batch.append((rid, args + ['--quiet'] + [x for f in files for x in ('--params', f)]))
-    batch = cli.engine_batch(engine, batch, 'reproduce')
+    batch = engines.engine_batch(engine, batch, 'reproduce')
     return rr.execute(batch, jobs, outdir, 'reproduce', rr.DOMAIN_BASE, rr.DOMAIN_SPAN)
 
 

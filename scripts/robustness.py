@@ -33,6 +33,7 @@ import sys
 import cli_common as cli
 import numpy as np
 
+from rov_bringup import engines
 from rov_bringup import runs as rr
 from rov_bringup.campaigns.variations import CASES, ONLY_ON, case_params
 from rov_bringup.results import engines_line
@@ -82,7 +83,7 @@ def execute(runs, a):
         (_rid(p, c), ['--plant', p] + common + ['--params', case_params(p, c, a.out)])
         for p, c in runs
     ]
-    rr.execute(cli.engine_batch(a.engine, batch, 'robustness'), a.jobs, a.out, 'robustness')
+    rr.execute(engines.engine_batch(a.engine, batch, 'robustness'), a.jobs, a.out, 'robustness')
 
 
 load_trace = rr.load_trace

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from rov_bringup import runs
+from rov_bringup import engines, runs
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -116,17 +116,16 @@ def test_a_batch_runs_on_its_engine_or_on_the_one_an_item_names(tmp_path, monkey
 
 
 def test_the_twin_runs_a_case_unless_only_the_graph_can_show_it():
-    from rov_bringup import cli
 
     base = ['--duration', '30', '--faults', 'thruster_dead:3@6', '--thruster-health']
-    assert cli.case_engine('headless', base) == ('headless', None)
-    assert cli.case_engine('graph', base) == ('graph', None)
+    assert engines.case_engine('headless', base) == ('headless', None)
+    assert engines.case_engine('graph', base) == ('graph', None)
     for extra, opt in (
         (['--multiprocess', '--kill', 'ekf@6'], '--multiprocess'),
         (['--record', 'r.mcap'], '--record'),
         (['--vehicle', 'bridge', '--bridge-config', 'b.yaml'], '--vehicle bridge'),
     ):
-        eng, why = cli.case_engine('headless', base + extra)
+        eng, why = engines.case_engine('headless', base + extra)
         assert eng == 'graph' and opt in why, (extra, why)
     # a scenario without a length: the twin needs one
-    assert cli.case_engine('headless', ['--scenario', 'station-keeping'])[0] == 'graph'
+    assert engines.case_engine('headless', ['--scenario', 'station-keeping'])[0] == 'graph'

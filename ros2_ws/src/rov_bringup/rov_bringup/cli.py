@@ -122,7 +122,7 @@ def check_duration(ap, a, allow_zero=True):
 def add_engine(ap, default='headless', help='how the runs go'):
     """``--engine {graph,headless}``: the runs on the ROS 2 graph or on the headless twin (the
     same cores without rclpy, equal to the graph: docs/results/twin.md). A case the twin cannot
-    show runs on the graph whatever this says (:func:`case_engine`)."""
+    show runs on the graph whatever this says (:func:`rov_bringup.engines.case_engine`)."""
     from rov_bringup.runs import ENGINES
 
     shown = default if isinstance(default, str) and default in ENGINES else None
@@ -134,31 +134,3 @@ def add_engine(ap, default='headless', help='how the runs go'):
         'nodes, to validate); cases only the graph can show run on it'
         + (f' (default {shown})' if shown else ''),
     )
-
-
-def case_engine(engine: str, args) -> tuple:
-    """The engine a run of the launcher arguments ``args`` takes when ``engine`` is asked ->
-    (engine, None) or ('graph', why the twin cannot run it: rov_bringup.headless.problem)."""
-    if engine != 'headless':
-        return engine, None
-    from rov_bringup import headless, launcher
-
-    try:
-        ns = launcher.parser().parse_args(list(args))
-    except SystemExit:  # not the launcher's options: the run itself says so, on either engine
-        return engine, None
-    reason = headless.problem(launcher.LaunchConfig(**vars(ns)))
-    return ('graph', reason) if reason else ('headless', None)
-
-
-def engine_batch(engine: str, batch, tag: str) -> list:
-    """[(run id, launcher arguments)] -> [(run id, arguments, the engine it takes)] for
-    rov_bringup.runs.execute, each on ``engine`` unless only the graph can show it
-    (:func:`case_engine`), which a line ``[tag] id: on the graph (why)`` says."""
-    out = []
-    for rid, args in batch:
-        eng, why = case_engine(engine, args)
-        if why:
-            print(f'[{tag}] {rid}: on the graph ({why})', flush=True)
-        out.append((rid, list(args), eng))
-    return out

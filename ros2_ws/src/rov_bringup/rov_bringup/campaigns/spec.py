@@ -204,7 +204,7 @@ def make_run(
     )
     run = dict(rid=rid, axes=axes, args=args, files=files, engine=engine)
     if engine == 'headless':
-        from rov_bringup.cli import case_engine
+        from rov_bringup.engines import case_engine
 
         run['engine'], why = case_engine(engine, args)
         if why:
