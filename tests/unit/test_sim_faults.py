@@ -64,6 +64,8 @@ def test_every_kind_parses():
         'depth_stuck': 'depth_stuck@1',
         'clock_offset': 'clock_offset:depth=-0.2@1',
         'transport_loss': 'transport_loss=100@1',
+        'dvlf_beam_lost': 'dvlf_beam_lost:4@1+2',
+        'dvlf_lost': 'dvlf_lost@1',
     }
     assert set(examples) == set(KINDS)
     assert [f.kind for f in parse_faults(list(examples.values()))] == list(examples)

@@ -25,3 +25,22 @@ six_dof:
   quadratic_damping: [400.0, 400.0, 460.0, 24.0, 24.0, 85.0]
   tether_point: [-0.25, 0.0, -0.15]
   thrusters: {time_constant_s: 0.15, deadband: 0.04, curve_linear: 0.8}
+# Forward-looking DVL (issue 28: net inspection; rov_msgs_py/dvl_forward.py): a Water Linked A50
+# turned forward, 4 beams at 22.5 deg from its boresight. Mount: position in base_link_frd (m),
+# orientation roll/pitch/yaw (deg, ZYX, sensor -> body): pitch 90 puts the boresight on body +x.
+# The sim simulates it, and the estimator fits the net plane to it, only when enabled.
+dvl_forward:
+  enabled: false
+  position: [0.35, 0.0, 0.0]
+  rpy_deg: [0.0, 90.0, 0.0]
+  beam_tilt_deg: 22.5
+  beam_azimuths_deg: [45.0, 135.0, 225.0, 315.0]  # about the boresight, from the sensor x to y
+  min_range_m: 0.05
+  max_range_m: 50.0
+  max_incidence_deg: 70.0    # beam to net normal; beyond: no usable return (grazing)
+  rate_hz: 5.0
+  range_sigma_m: 0.01        # range noise hypot(sigma0, frac * range)
+  range_sigma_frac: 0.005
+  velocity_sigma_m_s: 0.01
+  dropout_prob: 0.0          # random per-beam dropout probability per sample
+  field_of_view_deg: 2.2     # sensor_msgs/Range field_of_view

@@ -30,6 +30,8 @@ spec                         target / value            effect
                              depth, compass), X s
 ``transport_loss[:S]=P@T``   sensor S (default all),   P % of the messages dropped (seeded,
                              P in [0, 100]             deterministic)
+``dvlf_beam_lost:B@T+D``     forward DVL beam 1..4     that beam gives no return (nan)
+``dvlf_lost@T+D``            -                         no forward DVL beam returns (nan)
 ===========================  ========================  =====================================
 
 Faults of the measurement value (lost, multipath, step, stuck, loss) apply to the measurements
@@ -65,7 +67,10 @@ SENSOR_KINDS = (
     'clock_offset',
     'transport_loss',
 )
-KINDS = THRUSTER_KINDS + SENSOR_KINDS
+#: the forward DVL's beams (rov_sim.sensors.sensor_dvl_forward), not a SensorSuite sensor
+FORWARD_DVL_KINDS = ('dvlf_beam_lost', 'dvlf_lost')
+N_FORWARD_BEAMS = 4
+KINDS = THRUSTER_KINDS + SENSOR_KINDS + FORWARD_DVL_KINDS
 
 #: per kind: (target: None = none allowed, 'thruster', 'sensor' (required), 'sensor?'
 #: (optional), 'bearing?' (optional number); value: None = none allowed, else (lo, hi) required)
@@ -81,6 +86,8 @@ _RULES = {
     'depth_stuck': (None, None),
     'clock_offset': ('sensor', (-60.0, 60.0)),
     'transport_loss': ('sensor?', (0.0, 100.0)),
+    'dvlf_beam_lost': ('beam', None),
+    'dvlf_lost': (None, None),
 }
 
 _NUM = r'[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?'
@@ -117,7 +124,7 @@ class Fault:
     def spec(self) -> str:
         """The canonical spec string (parses back to this fault)."""
         s = self.kind
-        if self.kind in THRUSTER_KINDS:
+        if self.kind in THRUSTER_KINDS or self.kind == 'dvlf_beam_lost':
             s += f':{self.target + 1}'
         elif self.target is not None:
             s += f':{self.target:g}' if isinstance(self.target, float) else f':{self.target}'
@@ -155,6 +162,10 @@ def parse_fault(spec: str, n_thrusters: int = N_THRUSTERS) -> Fault:
     elif tgt_rule == 'thruster':
         if raw_t is None or not raw_t.isdigit() or not 1 <= int(raw_t) <= n_thrusters:
             raise ValueError(f'fault "{spec}": {kind} needs a thruster 1..{n_thrusters}')
+        target = int(raw_t) - 1
+    elif tgt_rule == 'beam':
+        if raw_t is None or not raw_t.isdigit() or not 1 <= int(raw_t) <= N_FORWARD_BEAMS:
+            raise ValueError(f'fault "{spec}": {kind} needs a beam 1..{N_FORWARD_BEAMS}')
         target = int(raw_t) - 1
     elif tgt_rule in ('sensor', 'sensor?'):
         if raw_t is None and tgt_rule == 'sensor':
@@ -230,6 +241,7 @@ class FaultInjector:
         self.spoofed = 0  # extra USBL fixes made (usbl_spoof)
         self._usbl_sigma = np.array([0.15, 0.15, 0.3])  # of the last genuine fix (the spoof's)
         self.spoof_faults = [f for f in self.sensor_faults if f.kind == 'usbl_spoof']
+        self.forward_dvl_faults = [f for f in self.faults if f.kind in FORWARD_DVL_KINDS]
 
     @classmethod
     def from_specs(cls, specs: Sequence[str], seed: int = 1, n_thrusters: int = N_THRUSTERS):
@@ -290,6 +302,21 @@ class FaultInjector:
         gain, stuck, u_stuck = self.thruster_state(t_ns)
         effort = np.where(stuck, 0.0, gain)
         return effort, np.where(stuck & (gain > 0.0), u_stuck, 0.0)
+
+    # ------------------------------------------------------------------ forward DVL
+    def forward_beams_lost(self, t_ns: int) -> Optional[Tuple[bool, ...]]:
+        """Per forward-DVL beam: lost (no return) at measurement time t_ns; None when no
+        forward-DVL fault is active."""
+        lost = [False] * N_FORWARD_BEAMS
+        hit = False
+        for f in self.forward_dvl_faults:
+            if f.active(t_ns):
+                hit = True
+                if f.kind == 'dvlf_lost':
+                    lost = [True] * N_FORWARD_BEAMS
+                else:
+                    lost[f.target] = True
+        return tuple(lost) if hit else None
 
     # ------------------------------------------------------------------ sensors
     def _covers(self, f: Fault, name: str) -> bool:
