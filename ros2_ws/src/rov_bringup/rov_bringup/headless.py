@@ -200,7 +200,7 @@ class _Call:
 #: the scenario actions that are messages (no answer)
 MESSAGE_KINDS = ('setpoint', 'goto', 'path', 'cmd_vel')
 #: the queued messages (Twin._queue)
-WRENCH, STATE, COMMAND, ENABLED, DIAGNOSTICS, ODOMETRY = range(6)
+WRENCH, STATE, COMMAND, ENABLED, DIAGNOSTICS, ODOMETRY, NET_LOCKED, NET_RELATIVE = range(8)
 DIAG_PERIOD_NS = NS  # the EKF's /diagnostics timer (1 Hz, created at t = 0)
 TICK_PERIOD_NS = NS // 10  # the controller's odometry watchdog (10 Hz)
 
@@ -255,6 +255,16 @@ class Twin:
         self._next_tick = TICK_PERIOD_NS
         # the operator flies (operator_node.FlightIO): dp/wrench, the controller's /rosout
         self.flying = any(e.kind in mission.FLIGHT_KINDS for e in scenario.events)
+        # the net (issue 28): the EKF node's estimator on the forward DVL's beams, the
+        # controller's side of net/relative and net/locked (rov_msgs_py.net_convert)
+        self.net_est = self.net_rx = None
+        if self.sim.net is not None and ekf_p['net_relative']:
+            from rov_ekf.net_relative import NetRelativeEstimator, params_from
+            from rov_msgs_py.net_convert import NetReceiver
+
+            self.net_est = NetRelativeEstimator(params_from(ekf_p))
+            self.net_rx = NetReceiver()
+        self.net_estimates = []  # what the controller was handed (NetEstimate), in order
 
     # the operator's actions (OperatorCore's ``actions``): every service is there
     def ready(self, kind) -> bool:
@@ -331,6 +341,12 @@ class Twin:
                 self.op.on_ekf_diagnostics(kv)
                 alarm = (kv['position_alarm'] == 'True', kv.get('position_alarm_reason', ''))
                 self._emit(self.ctl.on_position_alarm(alarm))
+            elif kind == NET_LOCKED:  # net/locked: the operator, the controller
+                self.op.on_net_locked(m[1])
+                self._on_net(self.net_rx.on_locked(m[1]))
+            elif kind == NET_RELATIVE:  # net/relative: the operator, the controller
+                self.op.on_net_relative(*m[1][:3])
+                self._on_net(self.net_rx.on_relative(*m[1]))
             elif kind == ODOMETRY:  # odometry/filtered: the controller, the operator's trace
                 odom = m[1]
                 if not self.truth_feedback:
@@ -346,6 +362,30 @@ class Twin:
             for ev in self.ekf.on_sensor(m.name, now, t, z, R):
                 if ev.kind == 'diagnostics':  # at once: an alarm edge, a lasting rejection
                     self._queue.append((DIAGNOSTICS, dict(ev.status.values)))
+
+    def _net_frame(self, f):
+        """The forward DVL's samples of a frame through the EKF node's estimator (its Range
+        messages carry float32): net/locked on a change, then net/relative while locked; the
+        frame's ground_truth/net to the operator."""
+        from rov_msgs_py import net_convert as nc
+
+        self.op.on_net_truth(nc.net_truth_values(f.t_ns, f.net_truth))
+        if self.net_est is None:
+            return
+        for s in f.net:
+            ranges = [nc.range_wire(r) for r in s.ranges]
+            est = self.net_est.update(_ns_to_time(s.t_ns), ranges)
+            if est.event:
+                self._queue.append((NET_LOCKED, est.locked))
+            if est.locked:
+                wire = nc.net_relative_values(s.t_ns, est.distance_m, est.rel_heading_rad, est.cov)
+                self._queue.append((NET_RELATIVE, wire))
+
+    def _on_net(self, est):
+        self.net_estimates.append(est)
+        on_net = getattr(self.ctl, 'on_net', None)  # the net_follow mode (rov_dp_controller)
+        if on_net is not None:
+            self._emit(on_net(est) or [])
 
     def _odometry(self, odom):
         t, eta, nu, P8, stamp_ns = odom
@@ -459,6 +499,8 @@ class Twin:
             self.alloc.on_health(effort, stuck)
             self._emit(self.ctl.on_health(effort, stuck))
         self._sensors(f.sensors)
+        if f.net_truth is not None:  # the forward DVL's beams, ground_truth/net
+            self._net_frame(f)
         self.clock_ns = t_ns
         self._run_actions()  # queued before what the truth's callbacks published
         self._drain()

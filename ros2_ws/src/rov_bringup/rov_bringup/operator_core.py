@@ -113,6 +113,7 @@ class OperatorCore:
         self.psi_hat_samples = 0  # 1 Hz samples of psi_hat (the full history: --trace)
         self.lines = collections.deque(maxlen=STATUS_LINES_KEPT)  # the newest status lines
         self.ekf_diag = {}  # the EKF's per-sensor counts for the report (ekf_sensors)
+        self.net = None  # rov_bringup.net_report.NetReport, at the first net message
         self._next_status = 0.0
         self._pending = None  # the scenario action in flight
         self._retry_at = -1.0
@@ -167,6 +168,26 @@ class OperatorCore:
 
     def on_ekf_diagnostics(self, values: dict):
         self.ekf_diag = values
+
+    def _net(self):
+        if self.net is None:
+            from rov_bringup.net_report import NetReport
+
+            self.net = NetReport()
+        return self.net
+
+    def on_net_truth(self, values):
+        """ground_truth/net (issue 28): its values (contract NET_TRUTH_LABELS)."""
+        if not self.done:
+            self._net().on_truth(values)
+
+    def on_net_relative(self, t: float, d: float, r: float):
+        if not self.done:
+            self._net().on_relative(t, d, r)
+
+    def on_net_locked(self, locked: bool):
+        if not self.done:
+            self._net().on_locked(locked)
 
     def on_filtered_covariance(self, var_n: float, var_e: float):
         self._est_sig = (math.sqrt(max(var_n, 0.0)), math.sqrt(max(var_e, 0.0)))
@@ -347,6 +368,8 @@ class OperatorCore:
             **rng,
             note='full history at 10 Hz in the --trace CSV (psi_* columns)',
         )
+        if self.net is not None:
+            r['net'] = self.net.report(self.sim_time)
         if extra:
             r.update(extra)
         return r

@@ -12,12 +12,12 @@ import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from rov_bringup import mission
@@ -34,6 +34,7 @@ from rov_bringup.operator_core import (  # noqa: F401 - re-exported (rovctl, lau
 from rov_bringup.operator_flight import FlightIO, ServiceCall
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
+from rov_msgs_py import net_convert
 from rov_msgs_py.node_utils import LeanNode, ParamSet
 
 
@@ -84,6 +85,20 @@ class OperatorNode(LeanNode):
             JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND, raw=True
         )
         self.sp_pub = self.create_publisher(PoseStamped, c.TOPIC_SETPOINT, c.QOS_COMMAND)
+        # the net (issue 28; no messages without it): the report's net section
+        nr = self.core
+        self.create_subscription(
+            Float64MultiArray,
+            c.TOPIC_GROUND_TRUTH_NET,
+            lambda m: nr.on_net_truth(m.data),
+            c.QOS_TRUTH,
+        )
+        self.create_subscription(
+            Bool, c.TOPIC_NET_LOCKED, lambda m: nr.on_net_locked(m.data), c.QOS_LATCHED
+        )
+        self.create_subscription(
+            PoseWithCovarianceStamped, c.TOPIC_NET_RELATIVE, self._on_net_relative, c.QOS_ODOM
+        )
         self.enable_cli = self.create_client(SetBool, c.SRV_DP_ENABLE, qos_profile=c.QOS_SERVICE)
         self.sim_param_cli = self.create_client(
             SetParameters, f'{c.NODE_SIM}/set_parameters', qos_profile=c.QOS_SERVICE
@@ -150,6 +165,13 @@ class OperatorNode(LeanNode):
             self.core.on_estimates([v for v in cv.estimates_from_msg(msg).values()])
         except cv.MessageError as e:
             self.get_logger().warn(f'estimates: {e}')
+
+    def _on_net_relative(self, msg):
+        try:
+            t, d, r, _ = net_convert.net_relative_from_msg(msg)
+        except cv.MessageError:
+            return
+        self.core.on_net_relative(t, d, r)
 
     def _on_cmd(self, data):
         try:

@@ -30,6 +30,7 @@ from rov_ekf.core import DIAGNOSTICS, LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, EkfCore
 from rov_ekf.ekf import warm_up as warm_up_kernels
 from rov_ekf.ekf_params import CROSS_CHECKS, SPECS
 from rov_ekf.layout import COMPASS, DEPTH, DVL, SENSORS, USBL
+from rov_ekf.net_io import NetRelativeIO
 from rov_ekf.process import MODEL_AIDED
 from rov_ekf.rejections import WARN
 from rov_msgs_py import contract as c
@@ -94,6 +95,8 @@ class EkfNode(LeanNode):
             if p['process_model'] == MODEL_AIDED
             else None
         )
+        # the forward DVL's beams -> net/relative, net/locked (issue 28)
+        self.net = NetRelativeIO(self, p, self._publish) if p['net_relative'] else None
         self.srv_reset = self.create_service(
             Trigger, c.SRV_EKF_RESET, self._on_reset, qos_profile=c.QOS_SERVICE
         )

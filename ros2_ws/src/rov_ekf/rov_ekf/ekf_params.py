@@ -137,6 +137,21 @@ SPECS = [
           'keeps being published with growing covariance)', lo=0.1, hi=3600.0),
     Param('max_future_s', 0.5, 'sensor stamps further than this ahead of the node clock are '
           'dropped (0 disables the check)', lo=0.0, hi=3600.0),
+    # the net-relative estimator (issue 28, rov_ekf/net_relative.py; the forward DVL's geometry
+    # from vehicle_file): runs on the sensors/dvl_forward beams when they come
+    Param('net_relative', True, 'fit the net plane to the forward DVL beams and publish '
+          'net/relative and net/locked (nothing runs while no beam arrives)', read_only=True),
+    Param('net.range_sigma_m', 0.01, 'forward DVL range noise sigma0 (m): sigma = hypot(sigma0, '
+          'frac * range)', lo=1e-6, hi=1.0, read_only=True),
+    Param('net.range_sigma_frac', 0.005, 'forward DVL range noise, fraction of the range',
+          lo=0.0, hi=0.2, read_only=True),
+    Param('net.lock_samples', 3, 'good samples in a row that lock', lo=1, hi=100, read_only=True),
+    Param('net.loss_timeout_s', 1.0, 'locked: no good sample for this long loses the lock (s)',
+          lo=0.0, hi=60.0, read_only=True),
+    Param('net.max_distance_m', 20.0, 'a fitted plane further than this is not a lock (m)',
+          lo=0.1, hi=100.0, read_only=True),
+    Param('net.max_residual_m', 0.15, '4-beam fit: RMS residual gate (m)', lo=0.0, hi=10.0,
+          read_only=True),
 ] + _sensor_specs()
 
 CROSS_CHECKS = [

@@ -27,11 +27,12 @@ estimate keeps the last values (nan before the first lock) with ``locked`` False
 
 import math
 from dataclasses import dataclass, field
-from typing import Optional, Sequence
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from rov_msgs_py.dvl_forward import N_BEAMS, ForwardDvlGeometry, geometry
+from rov_msgs_py.dvl_forward import N_BEAMS, ForwardDvlGeometry, geometry, load_geometry
+from rov_msgs_py.net_convert import NetEstimate  # noqa: F401  (defined there: the controller's)
 
 EVENTS = ('', 'locked', 'lost')
 
@@ -61,22 +62,6 @@ class NetRelativeParams:
                 raise ValueError(f'net_relative {k} must be finite and >= 0')
         if self.range_sigma_m <= 0.0 and self.range_sigma_frac <= 0.0:
             raise ValueError('net_relative range sigma must be > 0')
-
-
-@dataclass
-class NetEstimate:
-    """One update's result (the contract's fields, plus ``fresh``: this sample gave a fit, and
-    ``residual_m``: its RMS residual, 0 with 3 beams)."""
-
-    t: float
-    locked: bool
-    distance_m: float
-    rel_heading_rad: float
-    cov: np.ndarray
-    n_beams: int
-    event: str = ''
-    fresh: bool = False
-    residual_m: float = math.nan
 
 
 def _level(roll: float, pitch: float) -> np.ndarray:
@@ -206,3 +191,50 @@ class NetRelativeEstimator:
             res is not None,
             rms,
         )
+
+
+def params_from(values: dict) -> NetRelativeParams:
+    """The estimator's parameters from the EKF node's values (``net.*``) and the forward DVL's
+    geometry from its ``vehicle_file`` ('' = the packaged argus_mini.yaml)."""
+    from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE
+
+    return NetRelativeParams(
+        geometry=load_geometry(values['vehicle_file'] or DEFAULT_VEHICLE_FILE)[1],
+        range_sigma_m=float(values['net.range_sigma_m']),
+        range_sigma_frac=float(values['net.range_sigma_frac']),
+        lock_samples=int(values['net.lock_samples']),
+        loss_timeout_s=float(values['net.loss_timeout_s']),
+        max_distance_m=float(values['net.max_distance_m']),
+        max_residual_m=float(values['net.max_residual_m']),
+    )
+
+
+class BeamCollector:
+    """The four beams of one sample arrive as four messages with the sample's stamp: collects
+    them and gives each sample once, complete; a sample whose beams stop coming is given with
+    nan for the missing beams when the next stamp starts (a lost message)."""
+
+    def __init__(self):
+        self._stamp = None
+        self._r = [math.nan] * N_BEAMS
+        self._have = [False] * N_BEAMS
+        self.incomplete = 0
+
+    def add(self, beam: int, stamp_ns: int, r: float) -> List[Tuple[int, List[float]]]:
+        out = []
+        if self._stamp is not None and stamp_ns != self._stamp:
+            if stamp_ns < self._stamp:  # older than the sample being collected: dropped
+                return out
+            out.append((self._stamp, list(self._r)))
+            self.incomplete += 1
+            self._stamp = None
+        if self._stamp is None:
+            self._stamp = stamp_ns
+            self._r = [math.nan] * N_BEAMS
+            self._have = [False] * N_BEAMS
+        self._r[beam] = r
+        self._have[beam] = True
+        if all(self._have):
+            out.append((self._stamp, list(self._r)))
+            self._stamp = None
+        return out

@@ -43,7 +43,26 @@ dp/enabled                       std_msgs/Bool                              -   
 dp/state                         diagnostic_msgs/DiagnosticStatus           -            LATCHED
 dp/estimates                     std_msgs/Float64MultiArray (15, labelled)  -            LATCHED
 /clock                           rosgraph_msgs/Clock (sim only)             -            CLOCK
+sensors/dvl_forward/range_<i>    sensor_msgs/Range, i = 0..3 (the forward   dvl_forward_ SENSOR
+                                 DVL's beams; +inf = no return, nan =       beam_<i>
+                                 invalid; issue 28)
+sensors/dvl_forward/twist        geometry_msgs/TwistWithCovarianceStamped   dvl_forward  SENSOR
+                                 (velocity relative to the net)
+net/relative                     geometry_msgs/PoseWithCovarianceStamped    base_link_frd ODOM
+                                 (the foot of the perpendicular on the
+                                 fitted net plane; yaw = relative heading;
+                                 only while locked)
+net/locked                       std_msgs/Bool (on every lock change)       -            LATCHED
+ground_truth/net                 std_msgs/Float64MultiArray (sim truth:     -            TRUTH
+                                 NET_TRUTH_LABELS)
 ===============================  =========================================  ===========  =======
+
+The net topics (issue 28, docs/net.md) exist only when the sim's ``dvl_forward`` parameter (or
+the vehicle file's ``dvl_forward.enabled``) is on; the EKF node's net-relative estimator
+(rov_ekf/net_relative.py) turns the beams into ``net/relative`` and ``net/locked``. On
+``net/relative`` with d the distance and r the relative heading: position = (d cos r, d sin r,
+0), orientation = yaw r, the x-y covariance block = J cov(d, r) J^T with J = d(x, y)/d(d, r),
+the yaw variance = var r (rov_msgs_py.net_convert decodes it back).
 
 ``thrusters/health`` (input of the allocator; the sim publishes the truth when its
 ``publish_thruster_health`` is true, a health monitor or the operator on a real vehicle): names
@@ -133,6 +152,19 @@ TOPIC_THRUSTERS_ENABLED = 'thrusters/enabled'  # std_msgs/Bool, LATCHED: the all
 #: (position) -> the allocator re-allocates over what is left
 TOPIC_THRUSTER_HEALTH = 'thrusters/health'
 TOPIC_CLOCK = '/clock'
+#: the forward DVL (issue 28): one sensor_msgs/Range per beam, frame DVL_FORWARD_BEAM_FRAME
+N_DVL_FORWARD_BEAMS = 4
+TOPIC_DVL_FORWARD_RANGES = tuple(f'sensors/dvl_forward/range_{i}' for i in range(4))
+TOPIC_DVL_FORWARD_TWIST = 'sensors/dvl_forward/twist'
+DVL_FORWARD_FRAME = 'dvl_forward'
+DVL_FORWARD_BEAM_FRAMES = tuple(f'dvl_forward_beam_{i}' for i in range(4))
+#: geometry_msgs/PoseWithCovarianceStamped in BODY_FRAME, published only while locked
+TOPIC_NET_RELATIVE = 'net/relative'
+#: std_msgs/Bool, LATCHED: the net-relative lock, on every change
+TOPIC_NET_LOCKED = 'net/locked'
+#: std_msgs/Float64MultiArray, the sim's truth per frame (NET_TRUTH_LABELS)
+TOPIC_GROUND_TRUTH_NET = 'ground_truth/net'
+NET_TRUTH_LABELS = ('t', 'distance_m', 'azimuth_rad', 'depth_m', 'contacts', 'in_contact')
 TOPIC_DIAGNOSTICS = '/diagnostics'
 
 #: the values of the controller's ``mode`` parameter (rov_dp_controller.supervisor.PARAM_MODES):

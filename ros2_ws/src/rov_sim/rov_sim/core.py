@@ -39,6 +39,8 @@ from rov_msgs_py.kinematics import rotate_ne
 from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 from rov_sim.dynamics import Paper4DofPlant
 from rov_sim.faults import FaultInjector
+from rov_sim.net_sensing import NetSensing, NetTruth
+from rov_sim.net_sensing import enabled as net_enabled
 from rov_sim.plant6dof import SixDofPlant
 from rov_sim.plants import SIXDOF
 from rov_sim.sensors import SensorSuite
@@ -102,6 +104,10 @@ class Frame:
     health: Optional[Tuple[np.ndarray, np.ndarray]]
     sensors: List[Sample]
     events: List[Event] = field(default_factory=list)
+    #: with the net (sim parameter dvl_forward): the forward DVL samples taken in this frame
+    #: (inner steps included, own stamps; rov_sim.sensors.sensor_dvl_forward) and the truth
+    net: List = field(default_factory=list)
+    net_truth: Optional[NetTruth] = None
 
 
 class SimCore:
@@ -151,6 +157,11 @@ class SimCore:
         self._thrust_gain = None  # the gain last set on the plant
         self._health_sent = None  # the (effort, stuck) last published on thrusters/health
         self.init_events = self._set_faults(p['faults'])
+        # the net and the forward DVL (issue 28): None = not constructed (runs unchanged)
+        self.net = None
+        self._net_samples = []
+        if net_enabled(p, self.vehicle_path):
+            self.net = NetSensing(p, self.vehicle_path, self.vehicle, p['noise'] != 'none')
 
         self.k = 0  # step index; t = k * dt_ns
         self.started = False  # frame 0 is out: commands stamped >= t_k ack the frame
@@ -228,6 +239,8 @@ class SimCore:
             self._step()
             if i < last:
                 subs.append(self._sensors(False))  # due inside the frame, own stamps
+                if self.net is not None:
+                    self._net_sample()
         return self._frame(subs)
 
     def _frame(self, subs) -> Frame:
@@ -240,7 +253,17 @@ class SimCore:
         health, events = self._health(t)
         sensors = self._sensors(True)
         self.frames += 1
-        return Frame(t, subs, truth, self._applied_u, health, sensors, events)
+        f = Frame(t, subs, truth, self._applied_u, health, sensors, events)
+        if self.net is not None:
+            self._net_sample()
+            f.net, self._net_samples = self._net_samples, []
+            f.net_truth = self.net.truth(plant, self._six)
+        return f
+
+    def _net_sample(self):
+        s = self.net.sample(self.t_ns, self.plant, self._six, self.faults)
+        if s is not None:
+            self._net_samples.append(s)
 
     def _command_now(self) -> np.ndarray:
         t = self.t_ns

@@ -32,14 +32,13 @@ from rov_msgs_py.node_utils import (
     ParamSet,
     StampLog,
     create_sensor_publishers,
-    find_config,
     spin_node,
 )
-from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE
 from rov_sim.core import SimCore
 from rov_sim.health import sim_health
+from rov_sim.net_io import NetPublishers
 from rov_sim.plants import PLANTS  # noqa: F401 - the registry, re-exported here
-from rov_sim.sim_params import CROSS_CHECKS, NS, SPECS
+from rov_sim.sim_params import CROSS_CHECKS, NS, SPECS, vehicle_path
 
 #: wall timer of the pacing / timeout logic: fine when pacing (speed > 0); when running as fast as
 #: possible it only checks lockstep timeouts, and every wake-up costs the executor a wait-set
@@ -60,15 +59,6 @@ def param_schema():
     return SPECS, CROSS_CHECKS
 
 
-def _vehicle_path(p: str) -> str:
-    if p:
-        return p
-    try:
-        return find_config('rov_msgs_py', 'argus_mini.yaml')
-    except FileNotFoundError:
-        return DEFAULT_VEHICLE_FILE
-
-
 class SimNode(LeanNode):
     """SimCore + /clock with the lockstep protocol."""
 
@@ -78,7 +68,7 @@ class SimNode(LeanNode):
         self.params = ParamSet(self, SPECS, on_change=self._on_param, cross_checks=CROSS_CHECKS)
         p = self.params
         cfg = {s.name: p[s.name] for s in SPECS}
-        self.core = SimCore(cfg, vehicle_path=_vehicle_path(p['vehicle_file']))
+        self.core = SimCore(cfg, vehicle_path=vehicle_path(p['vehicle_file']))
         self._log(self.core.init_events)
 
         self.timeouts = 0  # lockstep timeouts
@@ -106,6 +96,7 @@ class SimNode(LeanNode):
             qos = c.QOS_COMMAND
             self.pub_applied = self.create_publisher(JointState, c.TOPIC_THRUSTERS_APPLIED, qos)
         self.pub_health = self.create_publisher(JointState, c.TOPIC_THRUSTER_HEALTH, c.QOS_LATCHED)
+        self.pub_net = None if self.core.net is None else NetPublishers(self, self.core)
         self.cmd_source = CommandSource(self, c.TOPIC_THRUSTER_CMD, p['command_source'])
         self.sub_cmd = self.create_subscription(
             JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND, raw=True
@@ -167,7 +158,8 @@ class SimNode(LeanNode):
         if self.count_publishers(c.TOPIC_THRUSTER_CMD) == 0:
             missing.append(f'a {c.TOPIC_THRUSTER_CMD} publisher')
         if nodes:
-            for topic in (c.TOPIC_DVL, c.TOPIC_USBL, c.TOPIC_PRESSURE, c.TOPIC_COMPASS):
+            net = c.TOPIC_DVL_FORWARD_RANGES if self.pub_net is not None else ()
+            for topic in (c.TOPIC_DVL, c.TOPIC_USBL, c.TOPIC_PRESSURE, c.TOPIC_COMPASS, *net):
                 if self.count_subscribers(topic) == 0:
                     missing.append(f'a {topic} subscriber')
             # the ack chain's own link (controller -> allocator): its first wrenches must not be
@@ -306,6 +298,8 @@ class SimNode(LeanNode):
             self.pub_health.publish(msg)
         self._log(f.events)
         self._publish_sensors(f.sensors)
+        if self.pub_net is not None:  # the forward DVL's beams and twist, the net truth
+            self.pub_net.publish(f)
         if self.pub_clock is not None:
             self.pub_clock.publish(ClockMsg(clock=convert.ns_to_stamp(t_ns)))
         self._acked = False

@@ -3,6 +3,8 @@ a run: rov_bringup.config_check, read by SimCore). Pure."""
 
 from rov_msgs_py import contract as c
 from rov_msgs_py.params import CrossCheck, Param, node_name_check
+from rov_msgs_py.paths import find_config
+from rov_msgs_py.vehicle import DEFAULT_VEHICLE_FILE
 from rov_sim.faults import FORMAT as FAULT_FORMAT
 from rov_sim.faults import check_faults
 from rov_sim.plants import PLANTS
@@ -91,6 +93,16 @@ SPECS = [
           "+DURATION = to the end); [''] = none", validator=check_faults),
     Param('publish_thruster_health', False, 'publish the truth thrusters/health (latched) '
           'whenever a thruster fault starts or ends: the fault is flagged to the allocator'),
+    Param('dvl_forward', False, 'simulate the net cage and the forward DVL of the vehicle '
+          "file's dvl_forward section (issue 28; also on when that section says enabled: true): "
+          'sensors/dvl_forward/range_0..3 and twist, ground_truth/net; false = none of it runs',
+          read_only=True),
+    Param('site_file', '', "the site's cage the net is built on ('' = rov_msgs_py "
+          'config/site.yaml)', read_only=True),
+    Param('net_file', '', "the net's sim-only shape and deformation ('' = rov_sim "
+          'config/net.yaml; rov_sim/net.py)', read_only=True),
+    Param('net_contact_clearance_m', 0.5, 'a net contact: the body origin comes nearer the net '
+          'than this (m; counted once per entry)', lo=0.0, hi=5.0, read_only=True),
     Param('command_source', c.COMMAND_SOURCE_DEFAULT,
           'the only node whose thrusters/command the plant applies (name in this namespace, or '
           "/ns/name); other publishers are ignored, counted and logged; '' = any publisher",
@@ -115,3 +127,14 @@ def default_config() -> dict:
         s.name: list(s.default) if isinstance(s.default, (list, tuple)) else s.default
         for s in SPECS
     }
+
+
+def vehicle_path(p: str) -> str:
+    """The vehicle file of the ``vehicle_file`` parameter ('' = the packaged argus_mini.yaml,
+    from the source tree or the install)."""
+    if p:
+        return p
+    try:
+        return find_config('rov_msgs_py', 'argus_mini.yaml')
+    except FileNotFoundError:
+        return DEFAULT_VEHICLE_FILE
