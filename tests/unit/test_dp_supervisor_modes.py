@@ -449,3 +449,31 @@ def test_off_to_a_plan_engages_from_the_vehicle():
     assert lp.sup.mode == 'dp' and np.hypot(*(lp.plant.eta[:2] - 1.0)) < 0.05
     st = _states(lp.events)[-1]
     assert st[2] == 'dp' and st[3]['in_position'] in (0, 1)
+
+
+def _onset_peak(k_true):
+    """The largest heading error (deg) from an oblique stick's onset on a plant with the Munk
+    moment -k_true u v, the learnt coefficient at its end."""
+    lp = _munk_loop(k_true)
+    assert lp.call('set_mode', 'manual', depth_hold=True, heading_hold=True)[0]
+    lp.run(2.0)
+    psi0 = lp.sup.last_ref[0][3]
+    lp.stick = np.array([0.3, 0.2, 0.0, 0.0])
+    i0 = len(lp.log)
+    lp.run(20.0)
+    _t, eta, _nu, _tau = lp.since(i0)
+    err = np.degrees(np.abs((eta[:, 3] - psi0 + np.pi) % (2 * np.pi) - np.pi))
+    return float(err.max()), lp.sup._munk_k
+
+
+def test_munk_learning_is_normalised_from_the_stick_onset(monkeypatch):
+    """The normalised gradient learns the moment as the vehicle speeds up: the heading's peak
+    from the stick's onset is below that of the plain gradient (1000 e phi, the limit
+    of the normalised law for MUNK_PHI_EPS >> phi^2), which learns slowly at low speed."""
+    k_true = float(VEHICLE.M_A[1] - VEHICLE.M_A[0])
+    peak, k = _onset_peak(k_true)
+    monkeypatch.setattr(sv, 'MUNK_PHI_EPS', 1e6)
+    monkeypatch.setattr(sv, 'MUNK_GAIN', 1000.0 * 1e6)
+    peak_plain, k_plain = _onset_peak(k_true)
+    assert 0.5 * k_true <= k <= 1.5 * k_true
+    assert peak < 0.85 * peak_plain  # 1.21 vs 1.54 deg here (6-DOF mission: 1.40 vs 3.90)

@@ -125,13 +125,21 @@ FLY_MASK = np.r_[np.zeros(12), np.ones(3)]
 FLY_KP = np.array([80.0, 80.0, 0.0, 20.0])
 FLY_KD = np.array([120.0, 120.0, 0.0, 10.0])
 #: flying: the Munk moment (M_A,v - M_A,u) u_r v_r of the relative flow (DpSupervisor.
-#: _munk_moment) is fed forward with a coefficient k learnt while flying, k_dot = -MUNK_GAIN
-#: e_psi u_r v_r within [0, MUNK_K_MAX (M_A,v - M_A,u)], from MUNK_PRIOR (M_A,v - M_A,u) at every
-#: engage (kept across mode switches). The paper's 4-DOF model (its plant and its law) has no
-#: such moment, the 6-DOF plant has it (Fossen's C_A(nu_r) nu_r): learnt, not assumed. It
-#: replaces a yaw integral (5 N m/(rad s)), which held the moment of the motion after the stop
-#: (the heading error after a release). Gain 2000 oscillates on the 6-DOF plant.
-MUNK_GAIN = 1000.0
+#: _munk_moment) is fed forward with a coefficient k learnt while flying by a normalised
+#: gradient, k_dot = -MUNK_GAIN e_psi phi / (phi^2 + MUNK_PHI_EPS) with phi = u_r v_r, within
+#: [0, MUNK_K_MAX (M_A,v - M_A,u)], from MUNK_PRIOR (M_A,v - M_A,u) at every engage (kept across
+#: mode switches). The paper's 4-DOF model (its plant and its law) has no such moment, the 6-DOF
+#: plant has it (Fossen's C_A(nu_r) nu_r): learnt, not assumed (a prior at the vehicle file's
+#: value is wrong on the 4-DOF plant: 2.7 deg there). It replaces a yaw integral (5 N m/(rad
+#: s)), which held the moment of the motion after the stop (the heading error after a release).
+#: The normalisation gives the learnt moment k phi an integral action of MUNK_GAIN N m/(rad s)
+#: on the heading error at any speed above sqrt(MUNK_PHI_EPS) (0.14 m/s per axis): the plain
+#: gradient (1000 e phi) had 1000 phi^2, 0.2 at the 0.14 m/s of a stick's first second, and
+#: learnt the moment only after the heading had gone 3.9 deg off (the 6-DOF manual case);
+#: faster is limited by the yaw loop (as is a stiffer yaw PD, FLY_KP): the gain 30 or the
+#: eps 1e-4 oscillates on the 6-DOF plant, as did the plain gradient at 2000.
+MUNK_GAIN = 16.0
+MUNK_PHI_EPS = 4e-4
 MUNK_K_MAX = 2.0
 MUNK_PRIOR = 0.0
 #: manual: the stick's wrench through a first-order lag of this time constant (s): a stick
@@ -745,14 +753,15 @@ class DpSupervisor:
         """Flying: a body-frame PD on the error to the reference (FLY_KP, FLY_KD) beside the
         law, whose field-trial gains are soft in N, E and yaw (K1 0.5, K2 30: 16 N/m; yaw K1
         10, K2 0.5: 6 N m/rad) and rely on the adaptation, which a moving vehicle perturbs; the
-        step also adapts the Munk coefficient on the heading error (MUNK_GAIN)."""
+        step also adapts the Munk coefficient on the heading error (MUNK_GAIN, normalised)."""
         e = np.asarray(eta, dtype=float) - np.asarray(ref[0], dtype=float)
         e[3] = wrap_angle_array(e[3])
         Jt = J(float(eta[3])).T
         ev = np.asarray(nu, dtype=float) - Jt @ np.asarray(ref[1], dtype=float)
         eb = Jt @ e
         kmax = MUNK_K_MAX * abs(float(self.vehicle.M_A[1] - self.vehicle.M_A[0]))
-        k = self._munk_k - MUNK_GAIN * float(eb[3]) * self._munk_phi * dt
+        phi = self._munk_phi
+        k = self._munk_k - MUNK_GAIN * float(eb[3]) * phi / (phi * phi + MUNK_PHI_EPS) * dt
         self._munk_k = min(max(k, 0.0), kmax)
         return -FLY_KP * eb - FLY_KD * ev
 

@@ -314,9 +314,9 @@ HEADING_NOTE = (
     '(the station-reference row: plain station keeping); on 6dof a vehicle moving '
     'obliquely through the water also feels the added-mass (Munk) moment of the 6-DOF plant, '
     "which the paper's 4-DOF model has not: the flying feed-forward learns its coefficient "
-    'from zero while flying (supervisor.MUNK_GAIN), and the manual case peaks while it learns '
-    '(the first seconds of the stick): a prior at the added masses of the vehicle file would '
-    'be wrong on paper4dof, whose plant has no such moment'
+    'from zero while flying (supervisor.MUNK_GAIN, a normalised gradient), and the heading is '
+    'at its largest while it learns (the first seconds of the stick): a prior at the added '
+    'masses of the vehicle file would be wrong on paper4dof, whose plant has no such moment'
 )
 
 
@@ -360,7 +360,14 @@ CASES = {
             'wanders from the truth by more than the 0.05 m band after the stop '
             '(estimate_error_max_m, from the hold on), so the truth leaves the band again '
             'while the estimate holds; the station-reference row: the same in plain station '
-            'keeping (its ne_err_max_m and estimate_error_max_m, both above 0.05 m)',
+            'keeping (its ne_err_max_m and estimate_error_max_m, both above 0.05 m, over the '
+            "same seconds of the same sensor noise: not the brake, the navigation; the EKF's "
+            'RMSE_h on this noise is about the band itself, docs/results/ekf.md). On 6dof the '
+            "estimate also settles late (settle_on_estimate_s): in the cruise the law's "
+            'current estimate takes up the part of the relative-flow damping that the nominal '
+            'model of the feed-forward lacks (the 6-DOF plant drags on the velocity through '
+            'the water, the 4-DOF model adds the current as a force), and after the brake it '
+            'holds the vehicle short of the stop point until the adaptation at rest unlearns it',
         ),
         Case(
             'goto-speed-limit',
