@@ -284,3 +284,49 @@ def markdown(out) -> str:
         ),
     ]
     return '\n'.join(lines) + '\n'
+
+
+def replay_cost(duration_s: float = 60.0, scenario: str = 'station-keeping') -> dict:
+    """The late-USBL replay on its own (issue 29): every roll-back and re-filter of the EKF
+    (rov_ekf.ekf.DpEkf._replay_from, the call a late fix makes) in a headless run, timed with
+    the process clock -> {'n', 'median_us', 'max_us', 'mean_us', 'entries_median'} (entries:
+    the buffered measurements each replay re-filters)."""
+    from types import SimpleNamespace
+
+    from rov_ekf.ekf import DpEkf
+
+    cfg = SimpleNamespace(
+        scenario=scenario, plant=None, controller=None, duration=duration_s, speed=0.0,
+        noise=None, seed=1, faults=[], thruster_health=False, params=[], report=None,
+        trace=None, quiet=True, namespace='/rov',
+    )  # fmt: skip
+    headless.simulate(SimpleNamespace(**dict(vars(cfg), duration=2.0)))  # imports, JIT caches
+    original = DpEkf._replay_from
+    times, entries = [], []
+    clock = time.process_time_ns
+
+    def timed(self, i):
+        n = len(self.history.entries) - i
+        t0 = clock()
+        try:
+            return original(self, i)
+        finally:
+            times.append((clock() - t0) * 1e-3)
+            entries.append(n)
+
+    DpEkf._replay_from = timed
+    try:
+        headless.simulate(cfg)
+    finally:
+        DpEkf._replay_from = original
+    if not times:
+        return dict(n=0, median_us=None, max_us=None, mean_us=None, entries_median=None)
+    import statistics
+
+    return dict(
+        n=len(times),
+        median_us=statistics.median(times),
+        max_us=max(times),
+        mean_us=statistics.fmean(times),
+        entries_median=statistics.median(entries),
+    )
