@@ -51,6 +51,7 @@ from typing import Dict, List, Optional
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
+from numpy.linalg import _umath_linalg
 
 from rov_ekf.checks import (
     LIMITS,
@@ -498,44 +499,46 @@ class DpEkf(ExtendedKalmanFilter):
         return hit
 
     def _H(self, sensor, rows):
-        """The measurement matrix of a sensor's fused rows (cached)."""
-        H = self._H_cache.get((sensor, rows))
-        if H is None:
-            H = self._H_cache[(sensor, rows)] = self._Hs[sensor][list(rows)]
-        return H
+        """(H, H^T, filterpy's HJacobian and Hx of H) of a sensor's fused rows (cached)."""
+        hit = self._H_cache.get((sensor, rows))
+        if hit is None:
+            H = self._Hs[sensor][list(rows)]
+            hit = self._H_cache[(sensor, rows)] = (H, H.T, lambda _x: H, lambda x: H @ x)
+        return hit
 
     def _gate_reason(self, e: Entry) -> str:
         return f'gate: NIS {e.nis:.2f} > {self.gates[e.sensor]:.2f}'
 
     def _fuse(self, e: Entry):
         """Gate and fuse entry e at the current filter time; store the posterior in it."""
-        st = self.stats[e.sensor]
+        sensor = e.sensor
+        st = self.stats[sensor]
         if e.status:
             count(st, e.status, -1)  # replay: undo the previous decision
-        H = self._H(e.sensor, e.rows)
-        hx = H @ self.x
-        y = e.z - hx
-        if e.sensor == COMPASS:
+        H, HT, h_jac, h_x = self._H(sensor, e.rows)
+        y = e.z - H @ self.x
+        if sensor == COMPASS:
             y[0] = wrap(y[0])
             residual = _heading_residual
         else:
             residual = np.subtract
-        S = H @ self.P @ H.T + e.R
+        S = H @ self.P @ HT + e.R
         if S.shape[0] == 1:  # what solve gives for a 1 x 1 (y0 / s), without LAPACK
             s0, y0 = float(S[0, 0]), float(y[0])
             nis = y0 * (y0 / s0) if s0 != 0.0 else math.inf
         else:
-            try:
-                nis = float(y @ np.linalg.solve(S, y))
-            except np.linalg.LinAlgError:
-                nis = math.inf
+            nis = _nis(S, y)
         e.nis = nis
-        gated = not nis <= self.gates[e.sensor]
-        hph = S - e.R if e.sensor == USBL else None
-        lockout, pair = self.lockout.decide(e, y, hph, gated, self.history.entries, self.gates[DVL])
+        gate = self.gates[sensor]
+        gated = not nis <= gate
+        lock = self.lockout
+        hph = S - e.R if sensor == USBL else None
+        lockout, pair = lock.decide(e, y, hph, gated, self.history.entries, self.gates[DVL])
         if gated and not lockout:
             e.status = 'gated'
-            self.lockout.gated(e.sensor)
+            lock.runs[sensor] += 1  # Lockout.gated
+            st.gated += 1  # count(st, 'gated', +1)
+            st.rejected += 1
         else:
             if lockout:  # widen the measured states, then fuse
                 self.P = self.P + np.diag(widening(H, y, e, self._last_dvl_t, self.x[IX_PSI]))
@@ -545,17 +548,17 @@ class DpEkf(ExtendedKalmanFilter):
                     e.pair = True
                     st.pair_recoveries += 1
             e.status = 'accepted'
-            self.lockout.fused(e.sensor)
-            self.update(
-                e.z, HJacobian=lambda _x, H=H: H, Hx=lambda x, H=H: H @ x, R=e.R, residual=residual
-            )
-            self.x[IX_PSI] = wrap(self.x[IX_PSI])
-            self.P = 0.5 * (self.P + self.P.T)
-        count(st, e.status, +1)
-        if e.sensor == DVL and e.status == 'accepted':
-            self._last_dvl_t = e.t
+            lock.runs[sensor] = 0  # Lockout.fused
+            self.update(e.z, HJacobian=h_jac, Hx=h_x, R=e.R, residual=residual)
+            x = self.x
+            x[IX_PSI] = wrap(x[IX_PSI])
+            P = self.P
+            self.P = 0.5 * (P + P.T)
+            st.accepted += 1  # count(st, 'accepted', +1)
+            if sensor == DVL:
+                self._last_dvl_t = e.t
         e.x, e.P = self.x.copy(), self.P.copy()
-        e.lock = self.lockout.usbl
+        e.lock = lock.usbl
 
     def _replay_from(self, i: int):
         """Back to the state before buffered entry i, then re-filter it and every later one."""
@@ -609,6 +612,24 @@ class DpEkf(ExtendedKalmanFilter):
 
     def counters(self) -> Dict[str, Dict[str, int]]:
         return counters(self.stats)
+
+
+_solve1 = _umath_linalg.solve1
+_SOLVE_ERRSTATE = dict(invalid='ignore', over='ignore', divide='ignore', under='ignore')
+
+
+def _nis(S, y) -> float:
+    """y^T S^-1 y of a 2 x 2 or larger S: what ``y @ np.linalg.solve(S, y)`` gives (its gufunc
+    without the wrapper), inf for a singular S (where solve raises LinAlgError)."""
+    if S.dtype == np.float64 and y.dtype == np.float64:
+        with np.errstate(**_SOLVE_ERRSTATE):
+            v = _solve1(S, y, signature='dd->d')
+        if np.isfinite(v).all():
+            return float(y @ v)
+    try:
+        return float(y @ np.linalg.solve(S, y))
+    except np.linalg.LinAlgError:
+        return math.inf
 
 
 def _heading_residual(a, b):

@@ -145,4 +145,6 @@ class History:
                 self.base_runs[e.sensor] += 1
             elif e.status == 'accepted':
                 self.base_runs[e.sensor] = 0
-        self.init_keys = {k for k in self.init_keys if k[0] >= horizon}
+        keys = self.init_keys
+        if keys and any(k[0] < horizon for k in keys):
+            self.init_keys = {k for k in keys if k[0] >= horizon}
