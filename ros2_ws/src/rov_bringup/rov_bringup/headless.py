@@ -171,6 +171,13 @@ def wire_state(mode: str, values: dict) -> dict:
     the rest as str; dp_state_from_msg: back to float where it parses)."""
     out = {'mode': mode}
     for k, x in values.items():
+        tx = type(x)
+        if tx is float:  # '%.6f' always parses back
+            out[k] = float(f'{x:.6f}')
+            continue
+        if tx is int:  # float(str(n)) is float(n)
+            out[k] = float(x)
+            continue
         s = f'{x:.6f}' if isinstance(x, float) else str(x)
         try:
             out[k] = float(s)

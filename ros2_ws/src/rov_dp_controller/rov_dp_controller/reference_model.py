@@ -64,7 +64,8 @@ class ReferenceModel:
         self._cont = [continuous_matrices(w, z) for w, z in zip(omega, zeta)]
         self._cache = {}
         self._last_dt, self._last_d = None, None
-        self._stacked = None  # (the _discrete list, Ad stack, bd stack)
+        self._stacks = {}  # integer ns -> (Ad stack, bd stack) (_discrete_stacked)
+        self._last_stack_dt, self._last_stack = None, None
 
     def _discrete(self, dt: float):
         if dt == self._last_dt:  # the step of the last call (the loop's frame period)
@@ -80,11 +81,19 @@ class ReferenceModel:
         return d
 
     def _discrete_stacked(self, dt: float):
-        """:meth:`_discrete` as (Ad (4, 3, 3), bd (4, 3)) stacks, kept for the last dt."""
-        d = self._discrete(dt)
-        if self._stacked is None or self._stacked[0] is not d:
-            self._stacked = (d, np.array([a for a, _ in d]), np.array([b for _, b in d]))
-        return self._stacked[1], self._stacked[2]
+        """:meth:`_discrete` as (Ad (4, 3, 3), bd (4, 3)) stacks, cached per dt as it is (the
+        odometry's steps alternate between neighbouring nanoseconds)."""
+        if dt == self._last_stack_dt:
+            return self._last_stack
+        key = int(round(dt * 1e9))
+        st = self._stacks.get(key)
+        if st is None:
+            d = self._discrete(dt)
+            if len(self._stacks) > 64:
+                self._stacks.clear()
+            st = self._stacks[key] = (np.array([a for a, _ in d]), np.array([b for _, b in d]))
+        self._last_stack_dt, self._last_stack = dt, st
+        return st
 
     def reset(self, eta, eta_dot=None, eta_ddot=None):
         """Bumpless engage: the reference starts at eta with zero velocity / acceleration
@@ -122,8 +131,12 @@ class ReferenceModel:
 
     def unwrap_setpoint(self, eta_r) -> np.ndarray:
         """The setpoint with its yaw moved by whole turns to within pi of the reference yaw."""
-        r = np.asarray(eta_r, dtype=float).reshape(N_DOF).copy()
-        r[YAW] = self.x[YAW, 0] + _wrap(r[YAW] - self.x[YAW, 0])
+        if type(eta_r) is np.ndarray and eta_r.dtype == np.float64 and eta_r.shape == (N_DOF,):
+            r = eta_r.copy()
+        else:
+            r = np.asarray(eta_r, dtype=float).reshape(N_DOF).copy()
+        y0 = self.x[YAW, 0]
+        r[YAW] = y0 + _wrap(r[YAW] - y0)
         return r
 
     def step(self, eta_r, dt: float):

@@ -193,6 +193,13 @@ def fmt_sectors(sectors) -> str:
     )
 
 
+def _all_finite(v) -> bool:
+    """np.all(np.isfinite(v)) of a wrench, in scalar checks for an array."""
+    if type(v) is np.ndarray and v.dtype == np.float64:
+        return all(map(math.isfinite, v.tolist()))
+    return bool(np.all(np.isfinite(v)))
+
+
 class DpSupervisor:
     """The DP controller's logic. ``params``: a mapping name -> value of every parameter of
     controller_params.controller_specs() (the node's ParamSet, or a dict), read live; a change
@@ -670,21 +677,31 @@ class DpSupervisor:
         tau = self.law.compute(eta, nu, ref, dt)
         if self.flown:
             tau = tau + self._feed_forward(ref) + self._fly_pd(eta, nu, ref, dt)
-        if not np.all(np.isfinite(tau)):
+        if not _all_finite(tau):
             self._log('error', 'law produced a non-finite wrench: no output, law reset')
             self.law.reset()
             return
         if law_axes is not None:
             tau = np.where(law_axes, tau, stick_tau)
-        mw = np.asarray(self.params['max_wrench'])
+        mw, neg_mw = self._wrench_bounds()
         self.last_cmd = (t, np.array(tau))  # before the clip: anti-windup input
-        tau = np.clip(tau, -mw, mw)
+        tau = np.minimum(np.maximum(tau, neg_mw), mw)  # np.clip(tau, -mw, mw)
         self.last_ref, self.last_tau = ref, tau
         self._out.append((WRENCH, stamp_ns, tau))
         if self.degraded is None and law_axes is None:  # the environment, on healthy thrusters
             self.env_force.update(t, float(eta[3]), float(tau[0]), float(tau[1]))
         self._track_in_position(t, eta)
         self._publish_state(t=t)
+
+    def _wrench_bounds(self):
+        """(max_wrench, -max_wrench) as arrays, kept while the parameter's value is the same."""
+        v = self.params['max_wrench']
+        key = tuple(v)
+        c = getattr(self, '_mw_cache', None)
+        if c is None or c[0] != key:
+            mw = np.asarray(v)
+            c = self._mw_cache = (key, mw, -mw)
+        return c[1], c[2]
 
     @staticmethod
     def _ref_moving(ref) -> bool:
