@@ -499,11 +499,16 @@ class DpEkf(ExtendedKalmanFilter):
         return hit
 
     def _H(self, sensor, rows):
-        """(H, H^T, filterpy's HJacobian and Hx of H) of a sensor's fused rows (cached)."""
+        """(H, H^T, filterpy's HJacobian and Hx of H, the state indices H selects or None) of a
+        sensor's fused rows (cached). A selection (one 1 per row, zeros elsewhere): H x and
+        H P H^T are x and P at those indices, exactly (products with 1 and 0, sums with 0)."""
         hit = self._H_cache.get((sensor, rows))
         if hit is None:
             H = self._Hs[sensor][list(rows)]
-            hit = self._H_cache[(sensor, rows)] = (H, H.T, lambda _x: H, lambda x: H @ x)
+            cols = [int(np.flatnonzero(h)[0]) for h in H] if _is_selection(H) else None
+            sel = None if cols is None else (np.array(cols), np.ix_(cols, cols))
+            hit = (H, H.T, lambda _x: H, lambda x: H @ x, sel)
+            self._H_cache[(sensor, rows)] = hit
         return hit
 
     def _gate_reason(self, e: Entry) -> str:
@@ -515,14 +520,18 @@ class DpEkf(ExtendedKalmanFilter):
         st = self.stats[sensor]
         if e.status:
             count(st, e.status, -1)  # replay: undo the previous decision
-        H, HT, h_jac, h_x = self._H(sensor, e.rows)
-        y = e.z - H @ self.x
+        H, HT, h_jac, h_x, sel = self._H(sensor, e.rows)
+        if sel is None:
+            y = e.z - H @ self.x
+            S = H @ self.P @ HT + e.R
+        else:
+            y = e.z - self.x[sel[0]]
+            S = self.P[sel[1]] + e.R
         if sensor == COMPASS:
             y[0] = wrap(y[0])
             residual = _heading_residual
         else:
             residual = np.subtract
-        S = H @ self.P @ HT + e.R
         if S.shape[0] == 1:  # what solve gives for a 1 x 1 (y0 / s), without LAPACK
             s0, y0 = float(S[0, 0]), float(y[0])
             nis = y0 * (y0 / s0) if s0 != 0.0 else math.inf
@@ -612,6 +621,11 @@ class DpEkf(ExtendedKalmanFilter):
 
     def counters(self) -> Dict[str, Dict[str, int]]:
         return counters(self.stats)
+
+
+def _is_selection(H) -> bool:
+    """Every row of H one 1.0 and zeros."""
+    return bool(np.all((H == 0.0) | (H == 1.0)) and np.all((H == 1.0).sum(axis=1) == 1))
 
 
 _solve1 = _umath_linalg.solve1
