@@ -125,8 +125,8 @@ from rov_ekf.process import (
     extra_states_reason,
     general_step,
     transition,
-    warm_up,
 )
+from rov_ekf.process import warm_up as _warm_up_process
 from rov_ekf.stats import (
     SensorStats,
     UpdateResult,
@@ -136,6 +136,7 @@ from rov_ekf.stats import (
     new_stats,
     reject,
 )
+from rov_msgs_py.jit import njit
 from rov_msgs_py.kinematics import wrap_angle as wrap
 
 #: the names callers import from here (the facade re-exports its modules' public API)
@@ -524,9 +525,8 @@ class DpEkf(ExtendedKalmanFilter):
         if sel is None:
             y = e.z - H @ self.x
             S = H @ self.P @ HT + e.R
-        else:
-            y = e.z - self.x[sel[0]]
-            S = self.P[sel[1]] + e.R
+        else:  # z - x[cols], P[cols, cols] + R
+            y, S = _select_innovation(e.z, self.x, self.P, e.R, sel[0])
         if sensor == COMPASS:
             y[0] = wrap(y[0])
             residual = _heading_residual
@@ -561,8 +561,7 @@ class DpEkf(ExtendedKalmanFilter):
             self.update(e.z, HJacobian=h_jac, Hx=h_x, R=e.R, residual=residual)
             x = self.x
             x[IX_PSI] = wrap(x[IX_PSI])
-            P = self.P
-            self.P = 0.5 * (P + P.T)
+            self.P = _symmetrize(self.P)  # 0.5 (P + P^T)
             st.accepted += 1  # count(st, 'accepted', +1)
             if sensor == DVL:
                 self._last_dvl_t = e.t
@@ -621,6 +620,40 @@ class DpEkf(ExtendedKalmanFilter):
 
     def counters(self) -> Dict[str, Dict[str, int]]:
         return counters(self.stats)
+
+
+@njit
+def _select_innovation(z, x, P, R, cols):
+    """(z - x[cols], P[cols][:, cols] + R): the innovation and its covariance for a selection H
+    (each element the one subtraction / addition numpy does)."""
+    m = cols.shape[0]
+    y = np.empty(m)
+    S = np.empty((m, m))
+    for a in range(m):
+        y[a] = z[a] - x[cols[a]]
+        for b in range(m):
+            S[a, b] = P[cols[a], cols[b]] + R[a, b]
+    return y, S
+
+
+@njit
+def _symmetrize(P):
+    """0.5 * (P + P.T), element by element as numpy computes it."""
+    n = P.shape[0]
+    out = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = 0.5 * (P[i, j] + P[j, i])
+    return out
+
+
+def warm_up():
+    """Compile (or load from numba's cache) the filter's kernels now (the process model's,
+    rov_ekf.process.warm_up, and the fuse's)."""
+    _warm_up_process()
+    z, x, P = np.zeros(1), np.zeros(N_STATES + 2), np.eye(N_STATES + 2)
+    _select_innovation(z, x, P, np.eye(1), np.zeros(1, dtype=np.int64))
+    _symmetrize(P)
 
 
 def _is_selection(H) -> bool:
