@@ -64,8 +64,7 @@ class ReferenceModel:
         self._cont = [continuous_matrices(w, z) for w, z in zip(omega, zeta)]
         self._cache = {}
         self._last_dt, self._last_d = None, None
-        self._stacks = {}  # integer ns -> (Ad stack, bd stack) (_discrete_stacked)
-        self._last_stack_dt, self._last_stack = None, None
+        self._stacks = {}  # dt -> (Ad stack, bd stack) (_discrete_stacked)
 
     def _discrete(self, dt: float):
         if dt == self._last_dt:  # the step of the last call (the loop's frame period)
@@ -82,17 +81,13 @@ class ReferenceModel:
 
     def _discrete_stacked(self, dt: float):
         """:meth:`_discrete` as (Ad (4, 3, 3), bd (4, 3)) stacks, cached per dt as it is (the
-        odometry's steps alternate between neighbouring nanoseconds)."""
-        if dt == self._last_stack_dt:
-            return self._last_stack
-        key = int(round(dt * 1e9))
-        st = self._stacks.get(key)
+        odometry's steps take a few neighbouring float values)."""
+        st = self._stacks.get(dt)
         if st is None:
             d = self._discrete(dt)
             if len(self._stacks) > 64:
                 self._stacks.clear()
-            st = self._stacks[key] = (np.array([a for a, _ in d]), np.array([b for _, b in d]))
-        self._last_stack_dt, self._last_stack = dt, st
+            st = self._stacks[dt] = (np.array([a for a, _ in d]), np.array([b for _, b in d]))
         return st
 
     def reset(self, eta, eta_dot=None, eta_ddot=None):
