@@ -85,11 +85,18 @@ def check(cases=None, duration: float = 300.0) -> dict:
         + ', '.join(f'{k} {v:.0f}' for k, v in budget['inside'].items()),
         flush=True,
     )
+    replay = replay_cost()
+    print(
+        f'late-USBL replay: {replay["n"]} replays, median {replay["median_us"]:.0f} us, max '
+        f'{replay["max_us"]:.0f} us ({replay["entries_median"]:g} entries re-filtered, median)',
+        flush=True,
+    )
     return dict(
         duration_s=duration,
         load_average=os.getloadavg(),
         cases=results,
         cpu_us_per_frame=budget,
+        late_usbl_replay_us=replay,
     )
 
 
@@ -283,6 +290,16 @@ def markdown(out) -> str:
             )
         ),
     ]
+    rp = out.get('late_usbl_replay_us')
+    if rp and rp.get('n'):
+        lines += [
+            '',
+            f'The late-USBL replay on its own (`rov_bringup.twin_check.replay_cost`: every '
+            f'roll-back and re-filter of the EKF in 60 s of the headless station keeping, timed '
+            f'with the process clock): {rp["n"]} replays, median {rp["median_us"]:.0f} us, max '
+            f'{rp["max_us"]:.0f} us, {rp["entries_median"]:g} buffered measurements re-filtered '
+            "per replay (median); filterpy's update runs for each of them.",
+        ]
     return '\n'.join(lines) + '\n'
 
 
