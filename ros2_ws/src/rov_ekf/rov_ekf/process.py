@@ -435,9 +435,15 @@ class ProcessModel:
         )
 
     def steps(self, x, t0, dt, last_dvl_t):
-        """The steps (x_new, F, Q) from x at t0 over dt > 0, each from the state before it."""
+        """The steps (x_new, F, Q) from x at t0 over dt > 0, each from the state before it (one
+        step, the usual case: a tuple of it)."""
         n = max(1, int(math.ceil(dt / self.max_step_s - 1e-9)))
         h = dt / n
+        if n == 1:
+            return (self.step(x, t0 + 0 * h, h, last_dvl_t),)
+        return self._steps(x, t0, h, n, last_dvl_t)
+
+    def _steps(self, x, t0, h, n, last_dvl_t):
         for k in range(n):
             x, F, Q = self.step(x, t0 + k * h, h, last_dvl_t)
             yield x, F, Q
