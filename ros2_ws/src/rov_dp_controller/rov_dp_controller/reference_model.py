@@ -65,6 +65,7 @@ class ReferenceModel:
         self._cache = {}
         self._last_dt, self._last_d = None, None
         self._stacks = {}  # dt -> (Ad stack, bd stack) (_discrete_stacked)
+        self._bd_r = None  # (bd stack, setpoint as a list, bd * setpoint) (step)
 
     def _discrete(self, dt: float):
         if dt == self._last_dt:  # the step of the last call (the loop's frame period)
@@ -152,8 +153,13 @@ class ReferenceModel:
             r = self.unwrap_setpoint(eta_r)
             Ad, bd = self._discrete_stacked(dt)
             # per DOF i: x_i <- Ad_i x_i + bd_i r_i, the four as one stacked matmul (numpy runs
-            # the same matrix-vector product for each item of a stack)
-            x = np.matmul(Ad, self.x[:, :, None])[:, :, 0] + bd * r[:, None]
+            # the same matrix-vector product for each item of a stack); bd_i r_i kept while the
+            # setpoint and the step are the same
+            rl = r.tolist()
+            c = self._bd_r
+            if c is None or c[0] is not bd or c[1] != rl:
+                c = self._bd_r = (bd, rl, bd * r[:, None])
+            x = np.matmul(Ad, self.x[:, :, None])[:, :, 0] + c[2]
             x[YAW, 0] = _wrap(x[YAW, 0])
             self.x = x
         return self.output()

@@ -281,6 +281,19 @@ def warm_up():
     law.compute(np.array([0.0, 0.0, 1.0, 0.0]), z, (z, z, z), 0.02)
 
 
+_F8 = np.dtype(np.float64)
+
+
+def _f8(a):
+    """np.asarray(a, dtype=float64), without the call for a float64 array."""
+    return a if type(a) is np.ndarray and a.dtype == _F8 else np.asarray(a, dtype=np.float64)
+
+
+def _fresh(a):
+    """np.array(a, dtype=float64): a new float64 array."""
+    return a.copy() if type(a) is np.ndarray and a.dtype == _F8 else np.array(a, dtype=np.float64)
+
+
 class FixedModelFeedforward:
     """A fixed nominal-model feedforward Phi^T Psi_0 (eq. 28 with Psi_0 = psi_hat_initial, no
     adaptation), shared by the non-adaptive laws; zeros (the default) = no model."""
@@ -543,11 +556,10 @@ class AdaptiveBacksteppingLaw(DpLaw):
             G, Gx = self.Gamma * np.outer(m, m), np.zeros(self.Gamma_x.shape[0])
         else:
             G, Gx = self.Gamma, self._gx_diag()
-        self.Psi_hat = np.array(self.Psi_hat, dtype=f8)  # a fresh array: callers keep old ones
-        self.Theta_hat = np.array(self.Theta_hat, dtype=f8)
+        self.Psi_hat = _fresh(self.Psi_hat)  # a fresh array: callers keep old ones
+        self.Theta_hat = _fresh(self.Theta_hat)
         _implicit_step(
-            np.asarray(eta, dtype=f8), np.asarray(nu, dtype=f8), np.asarray(eta_d, dtype=f8),
-            np.asarray(eta_d_dot, dtype=f8), np.asarray(eta_d_ddot, dtype=f8),
+            _f8(eta), _f8(nu), _f8(eta_d), _f8(eta_d_dot), _f8(eta_d_ddot),
             self.K1, self.K2, G, self.Psi_hat, self.psi_lo, self.psi_hi,
             self.psi_eps, self.projection, aw_on, cmd, ach, Gx,
             self.Theta_hat, self._ext_lo(), self.ext_bound, self.ext_eps, self.extended,
