@@ -347,3 +347,79 @@ def replay_cost(duration_s: float = 60.0, scenario: str = 'station-keeping') -> 
         mean_us=statistics.fmean(times),
         entries_median=statistics.median(entries),
     )
+
+
+#: what one budget process of compare_budget runs (in this tree or the baseline's): the frame
+#: budget and the replay cost (timed here, so that a tree without replay_cost has it too)
+_BUDGET_CODE = r"""
+import json, statistics, time
+from types import SimpleNamespace
+from rov_bringup import headless, twin_check
+from rov_ekf.ekf import DpEkf
+b = twin_check.frame_budget(DURATION)
+b.update({'inside: ' + k: v for k, v in b.pop('inside', {}).items()})
+orig, times = DpEkf._replay_from, []
+def timed(self, i):
+    t0 = time.process_time_ns()
+    try:
+        return orig(self, i)
+    finally:
+        times.append((time.process_time_ns() - t0) * 1e-3)
+DpEkf._replay_from = timed
+headless.simulate(SimpleNamespace(scenario='station-keeping', plant=None, controller=None,
+    duration=DURATION, speed=0.0, noise=None, seed=1, faults=[], thruster_health=False,
+    params=[], report=None, trace=None, quiet=True, namespace='/rov'))
+b['late-USBL replay median'] = statistics.median(times)
+b['late-USBL replay max'] = max(times)
+print('BUDGET' + json.dumps(b))
+"""
+
+
+def compare_budget(baseline: str, reps: int = 3, duration_s: float = 60.0) -> dict:
+    """The frame budget (:func:`frame_budget`) and the late-USBL replay of this tree and of
+    the checkout ``baseline`` (another commit: its ros2_ws/src packages first on the path, this
+    tree's interpreter), in alternating processes, ``reps`` each -> {key: [baseline, this
+    tree]}, the smallest value of each (the least disturbed by the machine's load)."""
+    import glob
+    import json
+    import subprocess
+    import sys
+
+    code = _BUDGET_CODE.replace('DURATION', repr(float(duration_s)))
+    src = sorted(glob.glob(os.path.join(os.path.abspath(baseline), 'ros2_ws', 'src', '*')))
+    if not src:
+        raise ValueError(f'{baseline}: no ros2_ws/src packages')
+    runs_ = {'baseline': [], 'this': []}
+    for _ in range(reps):
+        for which in runs_:
+            env = dict(os.environ)
+            if which == 'baseline':
+                env['PYTHONPATH'] = os.pathsep.join(src + [env.get('PYTHONPATH', '')])
+            p = subprocess.run(
+                [sys.executable, '-c', code], env=env, capture_output=True, text=True, cwd='/'
+            )
+            line = [ln for ln in p.stdout.splitlines() if ln.startswith('BUDGET')]
+            if p.returncode != 0 or not line:
+                raise RuntimeError(f'budget run ({which}) failed:\n{p.stderr[-2000:]}')
+            runs_[which].append(json.loads(line[0][len('BUDGET') :]))
+    keys = [k for k in runs_['this'][0] if all(k in r for r in runs_['baseline'])]
+    return {
+        k: [min(r[k] for r in runs_['baseline']), min(r[k] for r in runs_['this'])] for k in keys
+    }
+
+
+def compare_markdown(cmp: dict, baseline: str, commit: str, reps: int, load) -> str:
+    lines = [
+        '',
+        f'Before and after (`scripts/twin_check.py --baseline` {commit}: the frame budget and '
+        f'the late-USBL replay of that commit and of this tree, {reps} alternating processes '
+        'each, the smallest value of each; CPU microseconds; load average at the end '
+        + ' / '.join(f'{x:.1f}' for x in load)
+        + '):',
+        '',
+        '| | baseline | this tree |',
+        '|---|---|---|',
+    ]
+    for k, (b, t) in cmp.items():
+        lines.append(f'| {k} | {b:.0f} | {t:.0f} |')
+    return '\n'.join(lines) + '\n'
