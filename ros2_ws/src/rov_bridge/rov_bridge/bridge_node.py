@@ -41,6 +41,7 @@ from std_msgs.msg import Bool
 
 from rov_bridge.bridge_params import CROSS_CHECKS, param_schema, param_specs  # noqa: F401
 from rov_bridge.core import THROTTLE_S, BridgeCore
+from rov_bridge.forward_dvl_io import ForwardDvlPublishers
 from rov_bridge.logfile import LogWriter
 from rov_bridge.safety import Backoff
 from rov_bridge.transport import Link
@@ -101,6 +102,8 @@ class BridgeNode(LeanNode):
         self.pub_diag = self.create_publisher(
             DiagnosticArray, c.TOPIC_DIAGNOSTICS, c.QOS_DIAGNOSTICS
         )
+        # a forward-mounted A50 (issue 28): its beams and twist, as the sim publishes them
+        self.pub_net = ForwardDvlPublishers(self, p) if 'dvl_forward' in core.decoders else None
         self.cmd_source = CommandSource(self, c.TOPIC_THRUSTER_CMD, p['command_source'])
         self.create_subscription(JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND)
         self.create_subscription(Bool, c.TOPIC_THRUSTERS_ENABLED, self._on_gate, c.QOS_LATCHED)
@@ -164,6 +167,9 @@ class BridgeNode(LeanNode):
         self._log(self.core.on_line(tr, line, t, now_m, now_ns, self._publish))
 
     def _publish(self, s):
+        if s.name == 'dvl_forward':
+            self.pub_net.publish(s)
+            return
         if s.name == 'dvl':
             msg, pub = cv.dvl_to_msg(0.0, s.value, 0.0, cov3=s.cov), self.pub_dvl
         elif s.name == 'usbl':

@@ -2,7 +2,7 @@
 checked by the launcher before a run: rov_bringup.config_check). Pure."""
 
 from rov_bridge.frames import XY_AXES
-from rov_bridge.inputs import DEPTH_FORMATS, DVL_FORMATS, INPUTS, SURFACE_BAND_M
+from rov_bridge.inputs import ALL_INPUTS, DEPTH_FORMATS, DVL_FORMATS, SURFACE_BAND_M
 from rov_bridge.output import PROTOCOLS
 from rov_bridge.transport import parse_transport
 from rov_msgs_py import contract as c
@@ -65,8 +65,8 @@ def param_specs():
         P('diagnostics_rate_hz', 1.0, '/diagnostics rate (steady clock)', lo=0.1, hi=10.0,
           read_only=True),
     ]
-    stale = {'dvl': 1.0, 'usbl': 3.0, 'compass': 1.0, 'depth': 1.0}
-    for name in INPUTS:
+    stale = {'dvl': 1.0, 'usbl': 3.0, 'compass': 1.0, 'depth': 1.0, 'dvl_forward': 1.0}
+    for name in ALL_INPUTS:
         out += [
             P(f'{name}.transport', '', f'{name} link: tcp://HOST:PORT, udp://HOST:PORT, a serial '
               "device path or pyserial URL; '' = not connected", read_only=True,
@@ -93,6 +93,14 @@ def param_specs():
           read_only=True),
         P('dvl.max_sigma', 0.5, 'a report with a larger sigma is rejected (m/s)', lo=1e-3,
           hi=10.0, read_only=True),
+        P('dvl_forward.stamp_source', 'arrival', "forward DVL: arrival | device (the "
+          "report's time_of_validity)", choices=STAMP_SOURCES, read_only=True),
+        P('dvl_forward.min_range_m', 0.05, 'forward DVL: sensor_msgs/Range min_range (m)',
+          lo=0.0, hi=10.0, read_only=True),
+        P('dvl_forward.max_range_m', 50.0, 'forward DVL: max_range (m); a longer distance is '
+          '+inf (REP 117)', lo=0.1, hi=1000.0, read_only=True),
+        P('dvl_forward.field_of_view_deg', 2.2, 'forward DVL: Range field_of_view (deg)',
+          lo=0.0, hi=90.0, read_only=True),
         P('usbl.stamp_source', 'arrival', 'arrival | device (the sentence time, UTC of day)',
           choices=STAMP_SOURCES, read_only=True),
         P('usbl.transponder', '', "accept fixes of this transponder code only ('' = any)",

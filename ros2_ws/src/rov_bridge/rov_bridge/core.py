@@ -24,6 +24,7 @@ from typing import Callable, Dict, List, NamedTuple, Optional, Tuple
 import numpy as np
 
 from rov_bridge import ParseError
+from rov_bridge.forward_dvl import ForwardDvlDecoder
 from rov_bridge.frames import (
     DepthCorrection,
     DvlMounting,
@@ -32,6 +33,7 @@ from rov_bridge.frames import (
     YawRateEstimator,
 )
 from rov_bridge.inputs import (
+    ALL_INPUTS,
     INPUTS,
     CompassDecoder,
     DepthDecoder,
@@ -122,6 +124,7 @@ class Status:
 
 def _decoder_builders(p, corr_depth):
     return {
+        'dvl_forward': lambda: ForwardDvlDecoder(p['dvl_forward.max_range_m']),
         'dvl': lambda: DvlDecoder(
             p['dvl.format'],
             DvlMounting(
@@ -170,7 +173,7 @@ class BridgeCore:
 
     def __init__(self, params, now_m: float):
         self.p = p = params
-        self.stats = {name: InputStats() for name in INPUTS}
+        self.stats = {name: InputStats() for name in ALL_INPUTS}
         self.yaw_rate = YawRateEstimator()
         self._psi = None  # (monotonic, psi) of the last heading
         self.startup_logs: List[Log] = []
@@ -184,7 +187,7 @@ class BridgeCore:
         )
         self.decoders = {}
         builders = _decoder_builders(p, self.depth_correction)
-        for name in INPUTS:
+        for name in ALL_INPUTS:
             if not p[f'{name}.transport']:
                 continue
             try:
@@ -222,7 +225,7 @@ class BridgeCore:
     def _layout_links(self):
         p = self.p
         backoff = (p['reconnect_min_s'], max(p['reconnect_max_s'], p['reconnect_min_s']))
-        for name in INPUTS:
+        for name in ALL_INPUTS:
             tr = p[f'{name}.transport']
             if name not in self.decoders:
                 continue
@@ -318,7 +321,14 @@ class BridgeCore:
         return self._psi[1]
 
     def _decode(self, name, dec, line, t, now_m, now_ns, emit):
-        if name == 'dvl':
+        if name == 'dvl_forward':  # ranges in value, the velocity (or None) in sigma
+            m = dec.decode(line)
+            if m is None:
+                return
+            dev = m.device_time if self.p['dvl_forward.stamp_source'] == 'device' else None
+            ns = self.stamp_ns(name, t, now_m, now_ns, dev)
+            s = Sample(name, ns, m.ranges, m.velocity, m.cov)
+        elif name == 'dvl':
             m = dec.decode(line, self.yaw_rate.value(t))
             if m is None:
                 return
@@ -431,7 +441,7 @@ class BridgeCore:
         command-source guard (expected, rejected, last_rejected, last_rejected_t, foreign)."""
         p = self.p
         out = []
-        for name in INPUTS:
+        for name in INPUTS + tuple(n for n in ALL_INPUTS if n not in INPUTS and n in self.decoders):
             st = self.stats[name]
             tr = p[f'{name}.transport']
             link = links.get(tr) if name in self.decoders else None

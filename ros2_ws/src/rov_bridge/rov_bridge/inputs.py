@@ -45,9 +45,15 @@ __all__ = [
     'DVL_FORMATS',
     'DEPTH_FORMATS',
     'INPUTS',
+    'OPTIONAL_INPUTS',
+    'ALL_INPUTS',
 ]
 
 INPUTS = ('dvl', 'usbl', 'compass', 'depth')
+#: inputs shown in the diagnostics only when configured (issue 28: a forward-mounted A50,
+#: rov_bridge.forward_dvl)
+OPTIONAL_INPUTS = ('dvl_forward',)
+ALL_INPUTS = INPUTS + OPTIONAL_INPUTS
 DVL_FORMATS = ('json', 'serial')
 DEPTH_FORMATS = ('dpt', 'xdr', 'bar30')
 

@@ -28,7 +28,7 @@ class NetRelativeIO:
         self.pub_locked = node.create_publisher(Bool, c.TOPIC_NET_LOCKED, c.QOS_LATCHED)
         self.subs = [
             node.create_subscription(Range, t, self._on_range, c.QOS_SENSOR)
-            for t in c.TOPIC_DVL_FORWARD_RANGES
+            for t in c.DVL_FORWARD_RANGE_TOPICS
         ]
 
     def _on_range(self, msg):

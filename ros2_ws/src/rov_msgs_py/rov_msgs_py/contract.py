@@ -154,7 +154,17 @@ TOPIC_THRUSTER_HEALTH = 'thrusters/health'
 TOPIC_CLOCK = '/clock'
 #: the forward DVL (issue 28): one sensor_msgs/Range per beam, frame DVL_FORWARD_BEAM_FRAME
 N_DVL_FORWARD_BEAMS = 4
-TOPIC_DVL_FORWARD_RANGES = tuple(f'sensors/dvl_forward/range_{i}' for i in range(4))
+TOPIC_DVL_FORWARD_RANGE_0 = 'sensors/dvl_forward/range_0'
+TOPIC_DVL_FORWARD_RANGE_1 = 'sensors/dvl_forward/range_1'
+TOPIC_DVL_FORWARD_RANGE_2 = 'sensors/dvl_forward/range_2'
+TOPIC_DVL_FORWARD_RANGE_3 = 'sensors/dvl_forward/range_3'
+#: the four beams' topics, by beam index
+DVL_FORWARD_RANGE_TOPICS = (
+    TOPIC_DVL_FORWARD_RANGE_0,
+    TOPIC_DVL_FORWARD_RANGE_1,
+    TOPIC_DVL_FORWARD_RANGE_2,
+    TOPIC_DVL_FORWARD_RANGE_3,
+)
 TOPIC_DVL_FORWARD_TWIST = 'sensors/dvl_forward/twist'
 DVL_FORWARD_FRAME = 'dvl_forward'
 DVL_FORWARD_BEAM_FRAMES = tuple(f'dvl_forward_beam_{i}' for i in range(4))

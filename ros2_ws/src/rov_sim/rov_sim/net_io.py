@@ -14,7 +14,7 @@ class NetPublishers:
     def __init__(self, node, core):
         self.geom = core.net.geometry
         self.ranges = [
-            node.create_publisher(Range, t, c.QOS_SENSOR) for t in c.TOPIC_DVL_FORWARD_RANGES
+            node.create_publisher(Range, t, c.QOS_SENSOR) for t in c.DVL_FORWARD_RANGE_TOPICS
         ]
         self.twist = node.create_publisher(
             TwistWithCovarianceStamped, c.TOPIC_DVL_FORWARD_TWIST, c.QOS_SENSOR

@@ -158,7 +158,7 @@ class SimNode(LeanNode):
         if self.count_publishers(c.TOPIC_THRUSTER_CMD) == 0:
             missing.append(f'a {c.TOPIC_THRUSTER_CMD} publisher')
         if nodes:
-            net = c.TOPIC_DVL_FORWARD_RANGES if self.pub_net is not None else ()
+            net = c.DVL_FORWARD_RANGE_TOPICS if self.pub_net is not None else ()
             for topic in (c.TOPIC_DVL, c.TOPIC_USBL, c.TOPIC_PRESSURE, c.TOPIC_COMPASS, *net):
                 if self.count_subscribers(topic) == 0:
                     missing.append(f'a {topic} subscriber')
