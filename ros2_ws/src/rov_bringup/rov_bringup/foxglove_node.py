@@ -111,6 +111,19 @@ class FoxgloveNode(Node):
         self.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, st.on_dp_state, c.QOS_LATCHED)
         self.create_subscription(PoseWithCovarianceStamped, c.TOPIC_USBL, st.on_usbl, c.QOS_SENSOR)
         subscribe_plans(self, st.plans)
+        # the forward DVL's beams and the fitted net plane (issue 28; no messages without it)
+        from sensor_msgs.msg import Range
+        from std_msgs.msg import Bool
+
+        from rov_bringup.foxglove_net import BeamView
+
+        self.beams = bv = BeamView()
+        for topic in c.DVL_FORWARD_RANGE_TOPICS:
+            self.create_subscription(Range, topic, bv.on_range, c.QOS_SENSOR)
+        self.create_subscription(
+            PoseWithCovarianceStamped, c.TOPIC_NET_RELATIVE, bv.on_relative, c.QOS_ODOM
+        )
+        self.create_subscription(Bool, c.TOPIC_NET_LOCKED, bv.on_locked, c.QOS_LATCHED)
         steady = _steady_clock()
         # the server thread's events are applied on the executor thread by a 20 ms wall timer
         # (the EventsExecutor has no guard conditions)
@@ -204,9 +217,10 @@ class FoxgloveNode(Node):
         t_ns = self._now_ns()
         t = t_ns * 1e-9
         self.tf_channel.log(self._scene.frame_transforms(t), log_time=t_ns)
-        self.scene_channel.log(
-            self._scene.scene_update(self.state, list(self.track), t), log_time=t_ns
-        )
+        est = self.state.est
+        net = self.beams.entities(None if est is None else est[1], t)
+        ents = self._scene.scene_entities(self.state, list(self.track), t) + net
+        self.scene_channel.log(self._scene.SceneUpdate(entities=ents), log_time=t_ns)
 
     def destroy_node(self):
         self.server.stop()
