@@ -93,11 +93,9 @@ def test_covariance_matches_monte_carlo(d, rel_deg):
     (_, _, cov, _, _), _ = est.fit(r0)
     rng = np.random.default_rng(5)
     sig = np.array([est.sigma(x) for x in r0])
-    out = []
-    for _ in range(4000):
-        res, _ = est.fit(r0 + sig * rng.standard_normal(4))
-        out.append(res[:2])
-    out = np.array(out)
+    # the point estimate of each noisy sample (the fit itself, without its covariance)
+    noisy = r0 + sig * rng.standard_normal((4000, 4))
+    out = np.array([fit_plane(G.hit_points_body(r))[:2] for r in noisy])
     mc = np.cov(out.T)
     # standard deviations within 6 % (4000 samples: about 1.1 % standard error), correlation
     # within 0.05

@@ -91,7 +91,7 @@ def fit_checks(n=300, seed=1):
 
 
 def covariance_checks(n=4000, seed=5):
-    from rov_ekf.net_relative import NetRelativeEstimator
+    from rov_ekf.net_relative import NetRelativeEstimator, fit_plane
     from rov_msgs_py.dvl_forward import geometry
 
     g = geometry()
@@ -102,7 +102,8 @@ def covariance_checks(n=4000, seed=5):
         r0 = _plane_ranges(g, d, math.radians(rel_deg))
         cov = est.fit(r0)[0][2]
         sig = np.array([est.sigma(x) for x in r0])
-        fits = np.array([est.fit(r0 + sig * rng.standard_normal(4))[0][:2] for _ in range(n)])
+        noisy = r0 + sig * rng.standard_normal((n, 4))
+        fits = np.array([fit_plane(g.hit_points_body(r))[:2] for r in noisy])
         mc = np.cov(fits.T)
         out.append(
             dict(
