@@ -61,9 +61,36 @@ def ray_checks():
     return [dict(case=n, computed=v, by_hand=h, error=abs(v - h)) for n, v, h in cases]
 
 
-def _plane_ranges(g, d, rel, tilt=0.0):
+def _plane_ranges(g, d, rel, tilt=0.0, roll=0.0, pitch=0.0):
+    from rov_msgs_py.kinematics import Rzyx
+
     n = np.array([math.cos(tilt) * math.cos(rel), math.cos(tilt) * math.sin(rel), math.sin(tilt)])
+    n = Rzyx(roll, pitch, 0.0).T @ n  # the levelled normal in the (rolled, pitched) body
     return (d - n @ g.origin_body) / (g.beams_body @ n)
+
+
+def attitude_checks():
+    """The EKF node fits without roll and pitch (its filter is 4-DOF): the error that makes on
+    a vertical net, 1.5 m off, for the 6-DOF plant's small angles."""
+    from rov_ekf.net_relative import NetRelativeEstimator
+    from rov_msgs_py.dvl_forward import geometry
+
+    g = geometry()
+    est = NetRelativeEstimator()
+    out = []
+    for roll, pitch, rel in ((2.0, 0.0, 0.0), (0.0, 2.0, 0.0), (2.0, 2.0, 17.0), (5.0, 5.0, 17.0)):
+        r = _plane_ranges(g, 1.5, math.radians(rel), 0.0, math.radians(roll), math.radians(pitch))
+        d, rr = est.fit(r)[0][:2]
+        out.append(
+            dict(
+                roll_deg=roll,
+                pitch_deg=pitch,
+                rel_heading_deg=rel,
+                distance_err_m=d - 1.5,
+                rel_heading_err_deg=math.degrees(rr) - rel,
+            )
+        )
+    return out
 
 
 def fit_checks(n=300, seed=1):
@@ -181,6 +208,7 @@ def run(samples_dir):
         fit=fit_checks(),
         covariance=covariance_checks(),
         cage=cage_checks(),
+        attitude=attitude_checks(),
         a50=a50_check(samples_dir),
     )
 
@@ -241,6 +269,18 @@ def markdown(r) -> str:
         f'| {x["heading_deg"]:g} | {x["distance_m"]:.4f} | {x["distance_err_m"]:+.4f} | '
         f'{x["rel_heading_deg"]:.3f} | {x["rel_heading_err_deg"]:+.4f} |'
         for x in r['cage']
+    ]
+    L += [
+        '',
+        '## Roll and pitch left out (the EKF node fits with 0: its filter is 4-DOF)',
+        '',
+        '| roll, pitch (deg) | relative heading (deg) | distance error (m) | heading error (deg) |',
+        '|---|---|---|---|',
+    ]
+    L += [
+        f'| {x["roll_deg"]:g}, {x["pitch_deg"]:g} | {x["rel_heading_deg"]:g} | '
+        f'{x["distance_err_m"]:+.1e} | {x["rel_heading_err_deg"]:+.3f} |'
+        for x in r['attitude']
     ]
     a = r['a50']
     L += ['', '## The genuine A50 report of the Water Linked protocol page', '']
