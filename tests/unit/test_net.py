@@ -202,3 +202,14 @@ def test_radius_at_matches_the_horizontal_ray(az, z, cur):
     r = FLAT.radius_at(az, z, cur)
     s = FLAT.ray([0.0, 0.0, z], [math.cos(az), math.sin(az), 0.0], cur)
     assert r == pytest.approx(s, abs=1e-9)
+
+
+def test_the_printed_checks_agree_with_the_hand_values():
+    # rov_bringup.net_checks writes docs/results/net_model.md from the same cases
+    from rov_bringup import net_checks
+
+    rows = net_checks.ray_checks()
+    assert len(rows) == 10 and max(r['error'] for r in rows) < 1e-12
+    att = net_checks.attitude_checks()
+    assert max(abs(a['distance_err_m']) for a in att) < 1e-12
+    assert max(abs(a['rel_heading_err_deg']) for a in att) < 0.5
