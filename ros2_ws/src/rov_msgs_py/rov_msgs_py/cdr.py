@@ -118,9 +118,9 @@ def _header(buf) -> tuple:
 def _decoding(fn):
     """struct and unicode failures of a decoder as CdrError (one kind of error for callers)."""
 
-    def wrapped(buf):
+    def wrapped(buf, *args):
         try:
-            return fn(buf)
+            return fn(buf, *args)
         except (struct.error, UnicodeDecodeError, IndexError) as e:
             raise CdrError(f'malformed {fn.__name__[7:]}: {e}') from None
 
@@ -271,3 +271,146 @@ def encode_joint_state(sec, nsec, frame, names, position, velocity, effort) -> b
     for seq in (position, velocity, effort):
         w.doubles(seq)
     return w.bytes()
+
+
+# ------------------------------------------------------------------------------------------
+# the stamped messages whose body is doubles only (after one alignment): the sensors
+# ------------------------------------------------------------------------------------------
+#: doubles after the header: geometry_msgs/TwistWithCovarianceStamped (twist6, covariance36),
+#: PoseWithCovarianceStamped (pose7, covariance36), sensor_msgs/FluidPressure (fluid_pressure,
+#: variance), sensor_msgs/Imu (orientation4, its covariance9, angular_velocity3, its
+#: covariance9, linear_acceleration3, its covariance9)
+N_TWIST_COV, N_POSE_COV, N_FLUID_PRESSURE, N_IMU = 42, 43, 2, 37
+
+_DOUBLES = {}  # (frame, n) -> the Struct of the whole little-endian message
+
+
+def _doubles_struct(frame: str, n: int) -> struct.Struct:
+    s = _DOUBLES.get((frame, n))
+    if s is None:
+        b = frame.encode('utf-8')
+        pad = -(8 + 4 + len(b) + 1) % 8
+        s = struct.Struct(f'<4siII{len(b) + 1}s{pad}x{n}d')
+        if len(_DOUBLES) < 64:
+            _DOUBLES[(frame, n)] = s
+    return s
+
+
+def encode_stamped_doubles(sec, nsec, frame, values) -> bytes:
+    """A stamped message whose fields after the header are ``len(values)`` doubles (the
+    N_* layouts above, WrenchStamped's six) -> its XCDR1 little-endian bytes, in one pack."""
+    b = frame.encode('utf-8')
+    return _doubles_struct(frame, len(values)).pack(
+        HEADER_LE, sec, nsec, len(b) + 1, b + b'\x00', *values
+    )
+
+
+@_decoding
+def decode_stamped_doubles(buf, n: int = 0):
+    """The reader of :func:`encode_stamped_doubles` (n doubles after the header; any plain CDR
+    encapsulation) -> (sec, nanosec, frame_id, n doubles)."""
+    s, sec, nsec, frame, o = _header(buf)
+    o = _align(o, s['a8'])
+    if o + 8 * n > len(buf):
+        raise CdrError(f'{len(buf)} bytes: shorter than a header and {n} doubles')
+    return sec, nsec, frame, struct.unpack_from(f'{s["e"]}{n}d', buf, o)
+
+
+# ------------------------------------------------------------------------------------------
+# diagnostic_msgs/DiagnosticStatus (dp/state) and std_msgs/Float64MultiArray (dp/estimates)
+# ------------------------------------------------------------------------------------------
+def _string_bytes(text: str, n: int) -> tuple:
+    """(the CDR string at offset n (4-aligned first), the offset after it)."""
+    b = text.encode('utf-8')
+    pad = -n % 4
+    return b'\x00' * pad + _W['u32'].pack(len(b) + 1) + b + b'\x00', n + pad + 5 + len(b)
+
+
+def encode_diagnostic_status(level: int, name: str, message: str, hardware_id: str, values):
+    """DiagnosticStatus (level byte, name, message, hardware_id, values: (key, value) string
+    pairs) -> its XCDR1 little-endian bytes."""
+    parts = [HEADER_LE, bytes((level,))]
+    n = 1
+    for text in (name, message, hardware_id):
+        b, n = _string_bytes(text, n)
+        parts.append(b)
+    pad = -n % 4
+    parts.append(b'\x00' * pad + _W['u32'].pack(len(values)))
+    n += pad + 4
+    for k, v in values:
+        b, n = _string_bytes(k, n)
+        parts.append(b)
+        b, n = _string_bytes(v, n)
+        parts.append(b)
+    return b''.join(parts)
+
+
+@_decoding
+def decode_diagnostic_status(buf):
+    """DiagnosticStatus -> (level, name, message, hardware_id, [(key, value)])."""
+    if len(buf) < _BASE + 1:
+        raise CdrError(f'{len(buf)} bytes: shorter than an encapsulation header and a level')
+    kind = (buf[0] << 8) | buf[1]
+    if kind not in _KINDS:
+        raise CdrError(f'encapsulation 0x{kind:04x} is not plain CDR')
+    s = _S[_KINDS[kind]]
+    level = buf[_BASE]
+    name, o = _string(buf, _BASE + 1, s)
+    message, o = _string(buf, o, s)
+    hw, o = _string(buf, o, s)
+    n, o = _count(buf, o, s, 8)  # a key and a value are at least their two lengths
+    kv = []
+    for _ in range(n):
+        k, o = _string(buf, o, s)
+        v, o = _string(buf, o, s)
+        kv.append((k, v))
+    return level, name, message, hw, kv
+
+
+_F64_PREFIX = {}  # (label, size, stride, data_offset) -> the bytes up to the data's count
+
+
+def encode_float64_multi_array(label: str, size: int, stride: int, data) -> bytes:
+    """Float64MultiArray with one dimension (label, size, stride), data_offset 0 and ``data``
+    -> its XCDR1 little-endian bytes."""
+    key = (label, size, stride)
+    pre = _F64_PREFIX.get(key)
+    if pre is None:
+        b, n = _string_bytes(label, 4)  # after the dimension count
+        pre = _W['u32'].pack(1) + b
+        pre += b'\x00' * (-n % 4) + struct.pack('<III', size, stride, 0)
+        if len(_F64_PREFIX) < 64:
+            _F64_PREFIX[key] = pre
+    n = len(pre) + 4  # the data's count
+    return b''.join(
+        (HEADER_LE, pre, _W['u32'].pack(len(data)), b'\x00' * (-n % 8),
+         struct.pack(f'<{len(data)}d', *data))
+    )  # fmt: skip
+
+
+@_decoding
+def decode_float64_multi_array(buf):
+    """Float64MultiArray -> ([(label, size, stride)], data_offset, data)."""
+    if len(buf) < _BASE + 4:
+        raise CdrError(f'{len(buf)} bytes: shorter than an encapsulation header and a count')
+    kind = (buf[0] << 8) | buf[1]
+    if kind not in _KINDS:
+        raise CdrError(f'encapsulation 0x{kind:04x} is not plain CDR')
+    s = _S[_KINDS[kind]]
+    n, o = _count(buf, _BASE, s, 12)
+    dims = []
+    for _ in range(n):
+        label, o = _string(buf, o, s)
+        o = _align(o, 4)
+        size, stride = struct.unpack_from(s['e'] + 'II', buf, o)
+        o += 8
+        dims.append((label, size, stride))
+    o = _align(o, 4)
+    (offset,) = s['u32'].unpack_from(buf, o)
+    data, o = _doubles(buf, o + 4, s)
+    return dims, offset, data
+
+
+def encode_clock(sec, nsec) -> bytes:
+    """rosgraph_msgs/Clock (one builtin_interfaces/Time) -> its XCDR1 little-endian bytes."""
+    return HEADER_LE + _W['stamp'].pack(sec, nsec)

@@ -44,9 +44,7 @@ from rov_msgs_py.values import (  # noqa: F401  (re-exported: the message paths 
     quaternion_to_yaw,
     yaw_to_quaternion,
 )
-
-#: variance used for a quantity a message carries but the sensor does not measure
-UNMEASURED_VARIANCE = 1.0e6
+from rov_msgs_py.wire import DP_STATE_KEYS, UNMEASURED_VARIANCE  # noqa: F401  (re-exported)
 
 #: the most poses a dp/path may hold (a survey of a 50 m cage at 0.5 m spacing has ~200)
 MAX_PATH_POSES = 1000
@@ -589,40 +587,6 @@ def estimates_from_msg(m: Float64MultiArray) -> dict:
 # ------------------------------------------------------------------------------------------
 # DP state: DiagnosticStatus with labelled key/values (readable with `ros2 topic echo`)
 # ------------------------------------------------------------------------------------------
-DP_STATE_KEYS = (
-    'mode',
-    'controller',
-    'time',
-    'setpoint_n',
-    'setpoint_e',
-    'setpoint_d',
-    'setpoint_yaw_deg',
-    'reference_n',
-    'reference_e',
-    'reference_d',
-    'reference_yaw_deg',
-    'estimate_n',
-    'estimate_e',
-    'estimate_d',
-    'estimate_yaw_deg',
-    'error_n',
-    'error_e',
-    'error_d',
-    'error_yaw_deg',
-    'error_ne',
-    'wrench_x',
-    'wrench_y',
-    'wrench_z',
-    'wrench_n',
-    'anti_windup_dofs',
-    'position_alarm',
-    'position_alarm_reason',
-    'thruster_health',
-    'environment_force_n',
-    'environment_force_e',
-    'fault_heading_deg',
-    'reason',
-)
 
 
 def dp_state_to_msg(level: int, mode: str, values: dict) -> DiagnosticStatus:
