@@ -32,6 +32,7 @@ from rov_bringup.operator_core import (  # noqa: F401 - re-exported (rovctl, lau
     status_line,
 )
 from rov_bringup.operator_flight import FlightIO, ServiceCall
+from rov_msgs_py import cdr, wire
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
 from rov_msgs_py.node_utils import LeanNode, ParamSet
@@ -71,14 +72,16 @@ class OperatorNode(LeanNode):
         self.create_subscription(
             Odometry, c.TOPIC_GROUND_TRUTH, self._on_truth, c.QOS_TRUTH, raw=True
         )
-        self.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, self._on_state, c.QOS_LATCHED)
+        self.create_subscription(
+            DiagnosticStatus, c.TOPIC_DP_STATE, self._on_state, c.QOS_LATCHED, raw=True
+        )
         # the EKF's per-sensor counts for the report (ekf_sensors)
         self._ekf_status_name = f'{self.get_namespace().rstrip("/")}/{c.NODE_EKF}'
         self.create_subscription(
             DiagnosticArray, c.TOPIC_DIAGNOSTICS, self._on_diagnostics, c.QOS_DIAGNOSTICS
         )
         self.create_subscription(
-            Float64MultiArray, c.TOPIC_DP_ESTIMATES, self._on_estimates, c.QOS_LATCHED
+            Float64MultiArray, c.TOPIC_DP_ESTIMATES, self._on_estimates, c.QOS_LATCHED, raw=True
         )
         self.create_subscription(
             JointState, c.TOPIC_THRUSTER_CMD, self._on_cmd, c.QOS_COMMAND, raw=True
@@ -138,16 +141,22 @@ class OperatorNode(LeanNode):
             if st.name == self._ekf_status_name:
                 self.core.on_ekf_diagnostics({kv.key: kv.value for kv in st.values})
 
-    def _on_state(self, msg):
-        self.core.on_state(cv.dp_state_from_msg(msg))
+    def _on_state(self, data):
+        try:
+            self.core.on_state(wire.dp_state_from_cdr(data))
+        except cv.MessageError as e:
+            self.get_logger().warn(f'dp/state: {e}')
 
-    def _on_est(self, msg):
-        cov = msg.pose.covariance
+    def _on_est(self, data):
+        try:
+            cov = cdr.decode_odometry(data)[5]
+        except cdr.CdrError:
+            return
         self.core.on_filtered_covariance(cov[0], cov[7])
 
-    def _on_estimates(self, msg):
+    def _on_estimates(self, data):
         try:
-            self.core.on_estimates([v for v in cv.estimates_from_msg(msg).values()])
+            self.core.on_estimates([v for v in wire.estimates_from_cdr(data).values()])
         except cv.MessageError as e:
             self.get_logger().warn(f'estimates: {e}')
 
@@ -160,7 +169,7 @@ class OperatorNode(LeanNode):
 
     def _on_truth(self, data):
         try:
-            t, eta, nu, _, _ = cv.odometry_from_cdr(data)
+            t, eta, nu = cv.odometry_motion_from_cdr(data)
         except cv.MessageError as e:
             self.get_logger().warn(f'ground truth: {e}')
             return
@@ -207,7 +216,9 @@ class OperatorNode(LeanNode):
         """Write the trace CSV to `path` while the run goes (before the first ground truth; the
         memory keeps only the newest TRACE_ROWS_KEPT rows); write_trace(path) closes it."""
         # the estimate's N and E standard deviations (est_sig_* columns)
-        self.create_subscription(Odometry, c.TOPIC_ODOM_FILTERED, self._on_est, c.QOS_ODOM)
+        self.create_subscription(
+            Odometry, c.TOPIC_ODOM_FILTERED, self._on_est, c.QOS_ODOM, raw=True
+        )
         self.core.open_trace(path)
 
     def write_trace(self, path: str):

@@ -106,7 +106,7 @@ class AllocatorNode(LeanNode):
     rejected_health = property(lambda self: self.core.rejected_health)
 
     def _now_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
+        return self.clock_ns()
 
     def _on_param(self, name, value):
         self.core.set_param(name, value)
@@ -141,15 +141,15 @@ class AllocatorNode(LeanNode):
         self.core.on_health(effort, stuck)
 
     def _on_wrench(self, data):
-        # serialized (raw subscription: rov_msgs_py.cdr, the per-frame hot path)
+        # serialized (raw subscription: rov_msgs_py.cdr, the per-frame hot path), decoded once
         now_ns = self._now_ns()
         try:
-            stamp = cv.header_from_cdr(data)[0]
-        except cv.MessageError:  # not even a header: no stamp to ack, zero stamped now
-            stamp = now_ns
-        try:
-            t, tau, _ = cv.wrench_from_cdr(data)
+            t, tau, stamp = cv.wrench_from_cdr(data)
         except cv.MessageError as e:
+            try:
+                stamp = cv.header_from_cdr(data)[0]
+            except cv.MessageError:  # not even a header: no stamp to ack, zero stamped now
+                stamp = now_ns
             out = self.core.on_wrench(now_ns, stamp, error=e)
         else:
             out = self.core.on_wrench(now_ns, stamp, t, tau)

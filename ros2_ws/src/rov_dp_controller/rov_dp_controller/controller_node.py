@@ -24,6 +24,7 @@ from rov_dp_controller import supervisor as sv
 from rov_dp_controller.controller_params import CROSS_CHECKS, controller_specs, path_heading_args
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
+from rov_msgs_py import wire
 from rov_msgs_py.joy import JoyError, JoyMapper, load_joy_mapping
 from rov_msgs_py.node_utils import (
     CrossCheck,
@@ -109,7 +110,7 @@ class ControllerNode(LeanNode):
         )
 
     def _now_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
+        return self.clock_ns()
 
     def _emit(self, events):
         """Publish and log the supervisor's events, in their order."""
@@ -124,9 +125,9 @@ class ControllerNode(LeanNode):
                     self.get_logger().error(ev[2])
             elif kind == sv.WRENCH:  # the odometry's exact stamp (the lockstep ack), wire form
                 self.pub_wrench.publish(cv.wrench_to_cdr(ev[1], ev[2]))
-            elif kind == sv.STATE:
-                self.pub_state.publish(cv.dp_state_to_msg(ev[1], ev[2], ev[3]))
-                self.pub_est.publish(cv.estimates_to_msg(ev[4]))
+            elif kind == sv.STATE:  # wire form too
+                self.pub_state.publish(wire.dp_state_to_cdr(ev[1], ev[2], ev[3]))
+                self.pub_est.publish(wire.estimates_to_cdr(ev[4]))
             elif kind == sv.ENABLED:
                 self.pub_enabled.publish(Bool(data=ev[1]))
             elif kind == sv.SETPOINT:  # stored in the parameter, not applied again

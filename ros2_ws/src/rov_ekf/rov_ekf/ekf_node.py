@@ -33,15 +33,15 @@ from rov_ekf.layout import COMPASS, DEPTH, DVL, SENSORS, USBL
 from rov_ekf.process import MODEL_AIDED
 from rov_ekf.rejections import WARN
 from rov_msgs_py import contract as c
-from rov_msgs_py import convert
+from rov_msgs_py import convert, wire
 from rov_msgs_py.node_utils import LeanNode, ParamSet, Throttle, spin_node
 
-#: sensor id (= parameter prefix) -> (topic, message type)
+#: sensor id (= parameter prefix) -> (topic, message type, reader of its wire form)
 _TOPICS = {
-    DVL: (c.TOPIC_DVL, TwistWithCovarianceStamped),
-    USBL: (c.TOPIC_USBL, PoseWithCovarianceStamped),
-    DEPTH: (c.TOPIC_PRESSURE, FluidPressure),
-    COMPASS: (c.TOPIC_COMPASS, Imu),
+    DVL: (c.TOPIC_DVL, TwistWithCovarianceStamped, wire.dvl_from_cdr),
+    USBL: (c.TOPIC_USBL, PoseWithCovarianceStamped, wire.usbl_from_cdr),
+    DEPTH: (c.TOPIC_PRESSURE, FluidPressure, None),  # its reader takes the water parameters
+    COMPASS: (c.TOPIC_COMPASS, Imu, wire.compass_from_cdr),
 }
 _LEVELS = {
     LEVEL_OK: DiagnosticStatus.OK,
@@ -79,9 +79,14 @@ class EkfNode(LeanNode):
         self.pub_diag = self.create_publisher(
             DiagnosticArray, c.TOPIC_DIAGNOSTICS, c.QOS_DIAGNOSTICS
         )
+        # the sensors arrive serialized (raw: rov_msgs_py.wire reads them; no message objects)
         self.subs = [
             self.create_subscription(
-                _TOPICS[s][1], _TOPICS[s][0], lambda m, s=s: self._on_sensor(s, m), c.QOS_SENSOR
+                _TOPICS[s][1],
+                _TOPICS[s][0],
+                lambda m, s=s: self._on_sensor(s, m),
+                c.QOS_SENSOR,
+                raw=True,
             )
             for s in SENSORS
         ]
@@ -133,23 +138,19 @@ class EkfNode(LeanNode):
                     log.info(text)
 
     def _now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self.clock_ns() * 1e-9
 
-    def _on_sensor(self, sensor: str, msg):
+    def _on_sensor(self, sensor: str, data):
         now = self._now_s()
+        read = _TOPICS[sensor][2]
         try:
-            if sensor == DVL:
-                t, z, R = convert.dvl_from_msg(msg)
-            elif sensor == USBL:
-                t, z, R = convert.usbl_from_msg(msg)
-            elif sensor == DEPTH:
-                t, z, R = convert.pressure_from_msg(
-                    msg,
-                    rho=self.params['water_density'],
-                    p_atm=self.params['atmospheric_pressure_pa'],
+            if read is None:
+                p = self.params
+                t, z, R = wire.pressure_from_cdr(
+                    data, rho=p['water_density'], p_atm=p['atmospheric_pressure_pa']
                 )
             else:
-                t, z, R = convert.compass_from_msg(msg)
+                t, z, R = read(data)
         except convert.MessageError as e:
             self._emit(self.core.on_bad_message(sensor, now, e))
             return
@@ -165,7 +166,7 @@ class EkfNode(LeanNode):
         self._emit(self.core.on_wrench(now, t, tau))
 
     def _on_timer(self):
-        ns = self.get_clock().now().nanoseconds
+        ns = self.clock_ns()
         events, out = self.core.on_timer(ns)
         self._emit(events)
         if out is None:

@@ -134,6 +134,76 @@ def decode_header(buf):
     return _header(buf)[1:4]
 
 
+def _string_chunk(text: str) -> bytes:
+    b = text.encode('utf-8')
+    return _W['u32'].pack(len(b) + 1) + b + b'\x00'
+
+
+class _Fixed:
+    """The little-endian XCDR1 layout of an odometry with the given frame ids: the offsets of
+    its two strings and one Struct for its 85 doubles, to read a buffer of that layout in one
+    unpack after two compares (the padding between is not compared: rclpy leaves it
+    uninitialized) and to write one in one pack."""
+
+    def __init__(self, frame: str, child: str):
+        self.frame, self.child = frame, child
+        self.a = _string_chunk(frame)
+        o = 8 + len(self.a)  # from the end of the encapsulation header
+        self.pad1 = -o % 4
+        self.b_at = _BASE + o + self.pad1
+        self.b = _string_chunk(child)
+        o += self.pad1 + len(self.b)
+        self.pad2 = -o % 8
+        self.d_at = _BASE + o + self.pad2
+        self.size = self.d_at + 85 * 8
+        self.doubles = struct.Struct('<85d')
+        self.whole = struct.Struct(f'<4siI{len(self.a)}s{self.pad1}x{len(self.b)}s{self.pad2}x85d')
+
+    def read(self, buf):
+        """-> the 85 doubles, or None when buf is not of this layout."""
+        if (
+            len(buf) == self.size
+            and buf[:4] == HEADER_LE
+            and buf[12 : 12 + len(self.a)] == self.a
+            and buf[self.b_at : self.b_at + len(self.b)] == self.b
+        ):
+            return self.doubles.unpack_from(buf, self.d_at)
+        return None
+
+
+_FIXED = {}  # (frame, child) -> _Fixed
+
+
+def _fixed(frame: str, child: str) -> _Fixed:
+    f = _FIXED.get((frame, child))
+    if f is None:
+        f = _Fixed(frame, child)
+        if len(_FIXED) < 16:
+            _FIXED[(frame, child)] = f
+    return f
+
+
+def decode_odometry_as(buf, frame: str, child: str):
+    """decode_odometry for the expected frame ids: one unpack when the buffer has their
+    little-endian layout (what every writer of the suite sends), decode_odometry otherwise.
+    -> (sec, nanosec, frame_id, child_frame_id, 85 doubles: pose7, pose_cov36, twist6,
+    twist_cov36)."""
+    f = _fixed(frame, child)
+    d = f.read(buf)
+    if d is not None:
+        sec, nsec = _W['stamp'].unpack_from(buf, _BASE)
+        return sec, nsec, frame, child, d
+    sec, nsec, fr, ch, pose, pcov, twist, tcov = decode_odometry(buf)
+    return sec, nsec, fr, ch, pose + pcov + twist + tcov
+
+
+def encode_odometry_values(sec, nsec, frame, child, values85) -> bytes:
+    """encode_odometry of the 85 doubles in their order (pose7, pose_cov36, twist6,
+    twist_cov36), in one pack."""
+    f = _fixed(frame, child)
+    return f.whole.pack(HEADER_LE, sec, nsec, f.a, f.b, *values85)
+
+
 @_decoding
 def decode_odometry(buf):
     """nav_msgs/Odometry -> (sec, nanosec, frame_id, child_frame_id, pose7, pose_cov36,
@@ -326,23 +396,37 @@ def _string_bytes(text: str, n: int) -> tuple:
     return b'\x00' * pad + _W['u32'].pack(len(b) + 1) + b + b'\x00', n + pad + 5 + len(b)
 
 
+_CHUNKS = {}  # text -> its chunk (the keys of dp/state: the same every time)
+
+
+def _chunk(text: str, keep: bool = True) -> bytes:
+    """The CDR string of text followed by the padding to the next 4-byte boundary (a string
+    starts 4-aligned: such chunks follow one another without computing offsets); ``keep``:
+    remember it (a key, not a value)."""
+    c = _CHUNKS.get(text) if keep else None
+    if c is None:
+        b = text.encode('utf-8')
+        n = len(b) + 1
+        c = _W['u32'].pack(n) + b + b'\x00' * (1 + (-n % 4))
+        if keep and len(_CHUNKS) < 512:
+            _CHUNKS[text] = c
+    return c
+
+
 def encode_diagnostic_status(level: int, name: str, message: str, hardware_id: str, values):
     """DiagnosticStatus (level byte, name, message, hardware_id, values: (key, value) string
     pairs) -> its XCDR1 little-endian bytes."""
-    parts = [HEADER_LE, bytes((level,))]
-    n = 1
-    for text in (name, message, hardware_id):
-        b, n = _string_bytes(text, n)
-        parts.append(b)
-    pad = -n % 4
-    parts.append(b'\x00' * pad + _W['u32'].pack(len(values)))
-    n += pad + 4
+    chunk = _chunk
+    parts = [HEADER_LE, bytes((level, 0, 0, 0)), chunk(name), chunk(message), chunk(hardware_id)]
+    parts.append(_W['u32'].pack(len(values)))
     for k, v in values:
-        b, n = _string_bytes(k, n)
-        parts.append(b)
-        b, n = _string_bytes(v, n)
-        parts.append(b)
-    return b''.join(parts)
+        parts.append(chunk(k))
+        parts.append(chunk(v, False))
+    out = b''.join(parts)
+    if values:  # the message ends after the last NUL: no padding behind it
+        pad = -(len(values[-1][1].encode('utf-8')) + 1) % 4
+        return out[: len(out) - pad]
+    return out
 
 
 @_decoding
@@ -359,12 +443,29 @@ def decode_diagnostic_status(buf):
     message, o = _string(buf, o, s)
     hw, o = _string(buf, o, s)
     n, o = _count(buf, o, s, 8)  # a key and a value are at least their two lengths
-    kv = []
+    texts = _strings(buf, o, 2 * n, s['u32'].unpack_from)
+    return level, name, message, hw, list(zip(texts[0::2], texts[1::2]))
+
+
+def _strings(buf, o: int, n: int, u32) -> list:
+    """n CDR strings from offset o (the loop of _string, inline: dp/state has about 70)."""
+    out = []
+    size = len(buf)
     for _ in range(n):
-        k, o = _string(buf, o, s)
-        v, o = _string(buf, o, s)
-        kv.append((k, v))
-    return level, name, message, hw, kv
+        o += -(o - _BASE) % 4
+        (k,) = u32(buf, o)
+        o += 4
+        if k == 0:
+            out.append('')
+            continue
+        end = o + k
+        if end > size:
+            raise CdrError(f'a string of {k} bytes runs past the end ({size} bytes)')
+        if buf[end - 1] != 0:
+            raise CdrError('a string is not NUL-terminated')
+        out.append(bytes(buf[o : end - 1]).decode('utf-8'))
+        o = end
+    return out
 
 
 _F64_PREFIX = {}  # (label, size, stride, data_offset) -> the bytes up to the data's count

@@ -174,20 +174,57 @@ def odometry_from_msg(m: Odometry):
 def odometry_from_cdr(buf):
     """odometry_from_msg for the serialized message (a ``raw=True`` subscription's bytes,
     rov_msgs_py.cdr) -> (t, eta, nu, P8, stamp_ns)."""
-    sec, nsec, frame, _child, pose7, pcov, twist6, tcov = _decoded(cdr.decode_odometry, buf)
-    eta, nu, P8 = _odometry_values(frame, pose7, twist6, pcov, tcov)
+    sec, nsec, frame, d = _odometry_doubles(buf)
+    eta, nu = _odometry_motion(frame, d[0:7], d[43:49])
+    P8 = np.zeros(64)
+    P8[_P8_DST] = np.array(d)[_P8_SRC]
     t, stamp_ns = _stamp(sec, nsec)
-    return t, eta, nu, P8, stamp_ns
+    return t, eta, nu, P8.reshape(8, 8), stamp_ns
+
+
+def odometry_motion_from_cdr(buf):
+    """odometry_from_cdr without the covariance (its checks: the covariance has none)
+    -> (t, eta, nu)."""
+    sec, nsec, frame, d = _odometry_doubles(buf)
+    eta, nu = _odometry_motion(frame, d[0:7], d[43:49])
+    return sec + nsec * 1e-9, eta, nu
+
+
+def _odometry_doubles(buf):
+    """-> (sec, nanosec, frame_id, the 85 doubles) of a serialized odometry (one unpack for
+    the suite's own frame ids, rov_msgs_py.cdr.decode_odometry_as)."""
+    try:
+        sec, nsec, frame, _child, d = cdr.decode_odometry_as(buf, c.WORLD_FRAME, c.BODY_FRAME)
+    except cdr.CdrError as e:
+        raise MessageError(str(e)) from None
+    return sec, nsec, frame, d
+
+
+#: the 85 doubles of an odometry (pose7, pose_cov36, twist6, twist_cov36): where the 4x4
+#: blocks of x, y, z, yaw (u, v, w, r) are, and where they go in a flat 8x8 P8
+_P8_SRC = np.concatenate((7 + _COV_FLAT4, 49 + _COV_FLAT4))
+_P8_DST = np.array([8 * r + k for r in range(4) for k in range(4)] + [
+    8 * r + k for r in range(4, 8) for k in range(4, 8)
+])  # fmt: skip
+
+
+def _odometry_motion(frame_id, pose7, twist6):
+    """The checks of both odometry readers -> (eta, nu)."""
+    _check_frame('odometry', frame_id, c.WORLD_FRAME)
+    x, y, z, qx, qy, qz, qw = pose7
+    isf = math.isfinite
+    if not (isf(x) and isf(y) and isf(z)):
+        _finite_values('odometry position', x, y, z)
+    psi = quaternion_to_yaw(qx, qy, qz, qw)
+    u, v, w, r = twist6[0], twist6[1], twist6[2], twist6[5]
+    if not (isf(u) and isf(v) and isf(w) and isf(r)):
+        _finite_values('odometry twist', u, v, w, r)
+    return np.array([x, y, z, psi]), np.array([u, v, w, r])
 
 
 def _odometry_values(frame_id, pose7, twist6, pose_cov, twist_cov):
     """The checks and the arrays of both odometry readers -> (eta, nu, P8)."""
-    _check_frame('odometry', frame_id, c.WORLD_FRAME)
-    x, y, z, qx, qy, qz, qw = pose7
-    _finite_values('odometry position', x, y, z)
-    psi = quaternion_to_yaw(qx, qy, qz, qw)
-    nu = _finite_values('odometry twist', twist6[0], twist6[1], twist6[2], twist6[5])
-    eta = np.array([x, y, z, psi], dtype=float)
+    eta, nu = _odometry_motion(frame_id, pose7, twist6)
     P8 = np.zeros((8, 8))
     P8[:4, :4] = np.asarray(pose_cov, dtype=float)[_COV_FLAT4].reshape(4, 4)
     P8[4:, 4:] = np.asarray(twist_cov, dtype=float)[_COV_FLAT4].reshape(4, 4)
@@ -195,6 +232,16 @@ def _odometry_values(frame_id, pose7, twist6, pose_cov, twist_cov):
 
 
 _ZERO36 = (0.0,) * 36
+
+
+#: the 72 covariance doubles of an odometry from a flat 8x8 P8 followed by (0.0, UNMEASURED):
+#: the 4x4 blocks at x, y, z, yaw (u, v, w, r), roll and pitch unmeasured, zeros elsewhere
+_COV72 = np.full(72, 64)
+for _k in range(2):
+    _COV72[36 * _k + _COV_FLAT4] = [
+        8 * (4 * _k + a) + 4 * _k + b for a in range(4) for b in range(4)
+    ]
+    _COV72[36 * _k + _COV_UNMEASURED_RP] = 65
 
 
 def odometry_to_cdr(stamp_ns: int, eta, nu, P8=None, quaternion=None, angular_xy=None) -> bytes:
@@ -207,18 +254,16 @@ def odometry_to_cdr(stamp_ns: int, eta, nu, P8=None, quaternion=None, angular_xy
     if P8 is None:
         pcov = tcov = _ZERO36
     else:
-        P8 = np.asarray(P8, dtype=float)
-        pcov = _cov6_from_block4(P8[:4, :4]).tolist()
-        tcov = _cov6_from_block4(P8[4:8, 4:8]).tolist()
-    return cdr.encode_odometry(
+        flat = np.asarray(P8, dtype=float)[:8, :8].ravel()
+        cov = np.concatenate((flat, (0.0, UNMEASURED_VARIANCE)))[_COV72].tolist()
+        pcov, tcov = cov[:36], cov[36:]
+    return cdr.encode_odometry_values(
         sec,
         nsec,
         c.WORLD_FRAME,
         c.BODY_FRAME,
-        (float(eta[0]), float(eta[1]), float(eta[2])) + q,
-        pcov,
-        (float(nu[0]), float(nu[1]), float(nu[2]), ax, ay, float(nu[3])),
-        tcov,
+        (float(eta[0]), float(eta[1]), float(eta[2]), *q, *pcov)
+        + (float(nu[0]), float(nu[1]), float(nu[2]), ax, ay, float(nu[3]), *tcov),
     )
 
 

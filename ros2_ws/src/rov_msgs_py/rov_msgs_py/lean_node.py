@@ -65,6 +65,15 @@ class LeanNode(_Node):
                 self.__dict__['callback_times'] = timing
         return timing
 
+    def clock_ns(self) -> int:
+        """The node clock's time in integer nanoseconds: ``get_clock().now().nanoseconds`` in
+        one rcl call (``now()`` builds a Time object around it: measured 5 us against 1). A
+        callback reads it once and hands the value on."""
+        handle = self.__dict__.get('_clock_handle')
+        if handle is None:
+            handle = self.__dict__['_clock_handle'] = self.get_clock().handle
+        return handle.get_now().nanoseconds
+
     def log_at(self, level: str, text: str) -> None:
         """Log ``text`` at ``level`` ('info', 'warn', anything else: error): the ``log``
         callback the pure cores take (AllocatorCore, OperatorCore)."""

@@ -24,7 +24,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from rov_msgs_py import contract as c
-from rov_msgs_py import convert
+from rov_msgs_py import convert, wire
 from rov_msgs_py.node_utils import (
     CommandSource,
     HealthPublisher,
@@ -93,11 +93,11 @@ class SimNode(LeanNode):
         self.pub_gt = self.create_publisher(Odometry, c.TOPIC_GROUND_TRUTH, c.QOS_TRUTH)
         pubs = create_sensor_publishers(self)
         self.pub_dvl, self.pub_usbl, self.pub_pressure, self.pub_compass = pubs
-        self._sensor_out = {
-            'usbl': (convert.usbl_to_msg, self.pub_usbl),
-            'dvl': (convert.dvl_to_msg, self.pub_dvl),
-            'depth': (convert.pressure_to_msg, self.pub_pressure),
-            'compass': (convert.compass_to_msg, self.pub_compass),
+        self._sensor_out = {  # wire form (rov_msgs_py.wire: no message objects per frame)
+            'usbl': (wire.usbl_to_cdr, self.pub_usbl),
+            'dvl': (wire.dvl_to_cdr, self.pub_dvl),
+            'depth': (wire.pressure_to_cdr, self.pub_pressure),
+            'compass': (wire.compass_to_cdr, self.pub_compass),
         }
         self.pub_clock = self.pub_applied = None
         if p['publish_clock']:
@@ -193,19 +193,21 @@ class SimNode(LeanNode):
             self._reanchor(time.monotonic_ns())
             self._frame_wall_ns = time.monotonic_ns()  # no lockstep timeout for the pause
 
-    # ------------------------------------------------------------------------------------------
     def _on_cmd(self, data: bytes):
         # the serialized command (raw subscription: rov_msgs_py.cdr, the per-frame hot path)
+        error = source = None
         try:
-            source = convert.header_from_cdr(data)[1]
-        except convert.MessageError:
-            source = None  # undecodable: rejected below, whoever sent it
+            _, u, stamp_ns, source = convert.thruster_command_from_cdr(data)  # decoded once
+        except convert.MessageError as e:
+            error = e
+            try:
+                source = convert.header_from_cdr(data)[1]
+            except convert.MessageError:
+                pass  # undecodable: rejected below, whoever sent it
         if source is not None and not self.cmd_source.accept(source):
             return  # a foreign publisher: neither applied nor an ack (logged, counted)
-        try:
-            _, u, stamp_ns, _ = convert.thruster_command_from_cdr(data)
-        except convert.MessageError as e:
-            ev = self.core.reject_command(e)
+        if error is not None:
+            ev = self.core.reject_command(error)
             self.get_logger().warning(ev.text, throttle_duration_sec=ev.throttle_s)
             return
         if self.core.on_command(stamp_ns, u):  # the ack of the current frame
@@ -307,16 +309,14 @@ class SimNode(LeanNode):
         self._log(f.events)
         self._publish_sensors(f.sensors)
         if self.pub_clock is not None:
-            self.pub_clock.publish(ClockMsg(clock=convert.ns_to_stamp(t_ns)))
+            self.pub_clock.publish(wire.clock_to_cdr(t_ns))
         self._acked = False
         self._frame_wall_ns = now_ns
 
     def _publish_sensors(self, samples):
         for m in samples:
-            to_msg, pub = self._sensor_out[m.name]
-            msg = to_msg(m.t_ns / NS, *m.values)  # stamped at the measurement time (latency)
-            msg.header.stamp = convert.ns_to_stamp(m.t_ns)
-            pub.publish(msg)
+            to_cdr, pub = self._sensor_out[m.name]
+            pub.publish(to_cdr(m.t_ns, *m.values))  # stamped at the measurement time (latency)
 
     def _node_health(self):
         core = self.core
