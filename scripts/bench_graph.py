@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
-"""Benchmark of the ROS graph (issue 15): how fast the suite runs through its topics, how long a
-frame takes from the simulator's sensors to the allocator's thruster command, and what the pure
-cores cost. Everything is measured in ONE invocation, so that the ratios hold on a noisy machine.
+"""Benchmark of the ROS graph (issues 15 and 29): how fast the suite runs through its topics, how
+long a frame takes from the simulator's sensors to the allocator's thruster command, and what the
+pure cores cost. Everything is measured in ONE invocation, so that the ratios hold on a noisy
+machine.
 
 Keys of ``--json FILE``:
 
@@ -30,18 +31,26 @@ Keys of ``--json FILE``:
   QoS, executors and lockstep) with callbacks that only publish prebuilt messages: what rclpy
   and the middleware alone cost. {``one_process``, ``multiprocess``, ``multiprocess_lean``}:
   {``rt_factor``, ``frame_us`` at --speed 0, ``latency_ms`` at --speed 1}. No suite with real
-  callbacks can beat it. ``budget_us_per_frame`` (the same keys): what the rt targets (30x one
-  process, 12x multiprocess) leave for the nodes' own work: the target's frame time less the
-  floor's.
+  callbacks can beat it. ``rt_ratio_to_floor`` {``one_process``, ``multiprocess``}: the
+  suite's rt factor over the floor's (issue 29's targets: at least 0.25 and 0.40,
+  rov_bringup.graph_report.RT_TARGETS); ``budget_us_per_frame`` (the floor's keys): what those
+  targets leave for the nodes' own work: the target's frame time less the floor's.
 - ``frame_us``: the suite's wall time per frame of the rt runs; ``callbacks_by_node``
   {``one_process``, ``multiprocess``}: {node: {``us_per_frame``, ``callbacks``: {name:
-  {``calls``, ``median_us``}}}} of the same runs, every subscription and timer callback timed
-  (ROV_CALLBACK_TIMES_DIR, rov_msgs_py.node_utils.LeanNode), and ``callbacks_us_per_frame``
-  their sum over the nodes.
+  {``calls``, ``median_us``, ``median_cpu_us``}}, ``cpu_us_per_frame``}} of the same runs,
+  every subscription and timer callback timed in wall and thread CPU time
+  (ROV_CALLBACK_TIMES_DIR, rov_msgs_py.instrumentation.CallbackTimes), and
+  ``callbacks_us_per_frame`` their wall time summed over the nodes.
+- ``late_usbl_replay_us`` (when rov_bringup.twin_check has ``replay_cost``): the EKF's roll-back
+  and re-filter of a late USBL fix, timed on its own in a headless run: {``n``, ``median_us``,
+  ``max_us``, ...}.
 
 - ``baseline`` (with ``--baseline DIR``: an earlier checkout with its own .venv): the
   one-process rt run alternately in DIR and in this tree, ``--baseline-runs`` pairs, and
-  ``speedup_median``, the median of the pair ratios (each pair in the same conditions).
+  ``speedup_median``, the median of the pair ratios (each pair in the same conditions), and
+  ``callbacks_us_per_frame`` {``baseline``, ``this_tree``}: {node: us per frame, the median
+  over the pairs}. The baseline tree's own packages come first on its PYTHONPATH, so a copy
+  that shares this tree's .venv runs its own code.
 
 A PNG of the latency distributions goes to ``--png`` (default docs/results/graph_latency.png).
 
@@ -57,40 +66,16 @@ import tempfile
 import time
 
 import cli_common as cli
-import numpy as np
 
 from rov_bringup import graph_bench as gb
+from rov_bringup import graph_report, twin_check
 from rov_bringup.bench import FRAME_S, bench_alloc, bench_ekf, bench_law, latency_from_logs
 
 _log = gb.log
 ROOT = cli.ROOT
 PNG = os.path.join(cli.RESULTS, 'graph_latency.png')
 MD = os.path.join(cli.RESULTS, 'graph.md')
-#: the issue's rt targets
-RT_TARGETS = {'one_process': 30.0, 'multiprocess': 12.0}
-
-
-# --------------------------------------------------------------------------------------------
-def plot(lat_one, lat_multi, path):
-    import matplotlib
-
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(8, 4))
-    hi = max([np.percentile(x, 99.9) for x in (lat_one, lat_multi) if x.size] + [1.0])
-    bins = np.linspace(0, hi, 80)
-    for x, lab in ((lat_one, 'one process'), (lat_multi, '--multiprocess')):
-        if x.size:
-            ax.hist(x, bins=bins, alpha=0.6, label=f'{lab}: p50 {np.median(x):.2f} ms, '
-                    f'p99 {np.percentile(x, 99):.2f} ms')  # fmt: skip
-    ax.set_xlabel('sim frame published -> its thruster command published (ms, wall)')
-    ax.set_ylabel('frames')
-    ax.set_title('Frame latency through the ROS graph at --speed 1')
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+RT_TARGETS = graph_report.RT_TARGETS
 
 
 def main(argv=None):
@@ -166,8 +151,9 @@ def main(argv=None):
     out['callbacks_us_per_frame'] = {  # measured: the sum over the nodes of their callbacks
         k: sum(n['us_per_frame'] for n in out['callbacks_by_node'][k].values()) for k in RT_TARGETS
     }
-    out['budget_us_per_frame'] = {
-        k: frame_us / RT_TARGETS[k.replace('_lean', '')] - v['frame_us'] for k, v in fl.items()
+    out['rt_ratio_to_floor'] = {k: out[f'rt_factor_{k}'] / fl[k]['rt_factor'] for k in RT_TARGETS}
+    out['budget_us_per_frame'] = {  # the target's frame time (a share of the floor's rt) less it
+        k: v['frame_us'] / RT_TARGETS[k.replace('_lean', '')] - v['frame_us'] for k, v in fl.items()
     }
     _log(
         f'  callbacks {out["callbacks_us_per_frame"]}, budget {out["budget_us_per_frame"]} us/frame'
@@ -182,6 +168,12 @@ def main(argv=None):
             out['latency_ms'][key], lats[key] = latency_from_logs(tmp)
         _log(f'  {out["latency_ms"][key]}')
 
+    replay_cost = getattr(twin_check, 'replay_cost', None)  # helper "lean"'s measurement
+    if replay_cost is not None:
+        _log('the late-USBL replay, headless ...')
+        out['late_usbl_replay_us'] = replay_cost()
+        _log(f'  {out["late_usbl_replay_us"]}')
+
     _log('messages per frame ...')
     total, taken, per_topic, deliveries = gb.count_messages(d + 8)
     out.update(
@@ -193,7 +185,7 @@ def main(argv=None):
     _log(f'  {total:.2f} messages / frame, {taken:.2f} deliveries / frame')
     out['wall_s'] = time.monotonic() - t_start
     out['load_avg_at_end'] = os.getloadavg()[0]
-    plot(lats['one_process'], lats['multiprocess'], a.png)
+    graph_report.plot(lats['one_process'], lats['multiprocess'], a.png)
     out['png'] = os.path.relpath(a.png, ROOT)
     text = json.dumps(out, indent=2)
     print(text)
@@ -201,120 +193,7 @@ def main(argv=None):
         with open(a.json, 'w') as f:
             f.write(text + '\n')
     if a.md:
-        write_md(out, a.md)
-
-
-def write_md(o, path):
-    lo, lm = o['latency_ms']['one_process'], o['latency_ms']['multiprocess']
-
-    def f(x, fmt='.2f'):
-        return '-' if x is None else format(x, fmt)
-
-    rows = [
-        ('rt_factor_one_process', f(o['rt_factor_one_process']), '>= 30'),
-        ('rt_factor_multiprocess', f(o['rt_factor_multiprocess']), '>= 12'),
-        ('latency_ms one process p50 / p99 / max', f'{f(lo["p50"])} / {f(lo["p99"])} / '
-         f'{f(lo["max"])}', 'p99 <= 2'),
-        ('latency_ms multiprocess p50 / p99 / max', f'{f(lm["p50"])} / {f(lm["p99"])} / '
-         f'{f(lm["max"])}', 'p99 <= 5'),
-        ('law_step_us / oracle_law_step_us', f'{f(o["law_step_us"], ".1f")} / '
-         f'{f(o["oracle_law_step_us"], ".1f")}', 'law <= oracle'),
-        ('ekf_predict_update_us', f(o['ekf_predict_update_us'], '.1f'), ''),
-        ('alloc_us', f(o['alloc_us'], '.1f'), ''),
-        ('messages_per_frame / deliveries_per_frame',
-         f'{f(o["messages_per_frame"])} / {f(o["deliveries_per_frame"])}', ''),
-    ]  # fmt: skip
-    ex = ', '.join(f'{k} {v:.2f}x' for k, v in o.get('rt_factor_by_executor', {}).items())
-    top = sorted(o['per_topic'].items(), key=lambda kv: -kv[1])
-    lines = [
-        '# The ROS graph: speed and latency (issue 15)',
-        '',
-        'Written by `scripts/bench_graph.py --json docs/results/graph.json --md '
-        'docs/results/graph.md` (one invocation: every figure below comes from the same run, '
-        f'{o["wall_s"]:.0f} s of wall time; {o["cpus"]} cores, load average '
-        f'{o["load_avg_at_start"]:.1f} at the start and {o["load_avg_at_end"]:.1f} at the end). '
-        'How each key is measured: the docstring of scripts/bench_graph.py.',
-        '',
-        '| key | measured | target |',
-        '|---|---|---|',
-    ]
-    lines += [f'| {a} | {b} | {c} |' for a, b, c in rows]
-    lines += [
-        '',
-        f'One process by executor, the same {o.get("duration_s", 120):g} sim-s run: {ex} '
-        '(events is the default; `ROV_EXECUTOR=lean|stock` selects another).',
-        f'Closed loop of these runs: ne_mean {f(o.get("ne_mean_m_one_process"), ".4f")} m one '
-        f'process, {f(o.get("ne_mean_m_multiprocess"), ".4f")} m multiprocess (node processes on '
-        'the EventsExecutor as well). With the LeanExecutor in every node process instead: '
-        + (
-            f'{o["multiprocess_lean"]["rt_factor"]:.2f}x, ne_mean '
-            f'{f(o["multiprocess_lean"]["ne_mean_m"], ".4f")} m (rov_msgs_py/executor.py, '
-            'node_process_executor_kind).'
-            if 'multiprocess_lean' in o
-            else 'not measured.'
-        ),
-        '',
-    ]
-    fl = o.get('floor')
-    if fl:
-
-        def fr(k):
-            lat = fl[k]['latency_ms']
-            return (
-                f'{fl[k]["rt_factor"]:.1f}x ({fl[k]["frame_us"]:.0f} us per frame), latency '
-                f'p50 / p99 / max {lat["p50"]:.2f} / {lat["p99"]:.2f} / {lat["max"]:.2f} ms'
-            )
-
-        cb, bud, fu = o['callbacks_us_per_frame'], o['budget_us_per_frame'], o['frame_us']
-        lines += [
-            '**The floor** (`scripts/graph_floor.py`: the same five nodes, topics, types, QoS, '
-            'executors and lockstep, callbacks that only publish prebuilt messages; no suite '
-            f'with real callbacks can beat it): one process {fr("one_process")}; multiprocess '
-            f'{fr("multiprocess")}; multiprocess on the LeanExecutor '
-            f'{fr("multiprocess_lean")}.',
-            '',
-            f'The suite takes {fu["one_process"]:.0f} us per frame in one process, of which its '
-            f'callbacks {cb["one_process"]:.0f} us (table below); the 30x target (667 us) leaves '
-            f'the callbacks {bud["one_process"]:.0f} us over the floor. Across processes it takes '
-            f'{fu["multiprocess"]:.0f} us per frame; there the 12x target (1667 us) leaves '
-            f'{bud["multiprocess"]:.0f} us over the floor ({bud["multiprocess_lean"]:.0f} us '
-            "over the LeanExecutor's floor; negative: that floor alone is slower than the "
-            "target). (The node processes' callback times, in graph.json, overlap on the two "
-            'cores and include the time a process waits for a core, so they do not add up to '
-            'the frame.)',
-            '',
-            '| node (callbacks, one process) | us per frame | median us per call |',
-            '|---|---|---|',
-        ]
-        for node, v in sorted(
-            o['callbacks_by_node']['one_process'].items(), key=lambda kv: -kv[1]['us_per_frame']
-        ):
-            calls = sorted(v['callbacks'].items(), key=lambda kv: -kv[1]['calls'])
-            per = ', '.join(f'{k} {c["median_us"]:.0f} (x{c["calls"]})' for k, c in calls)
-            lines.append(f'| {node} | {v["us_per_frame"]:.0f} | {per} |')
-        lines.append('')
-    bl = o.get('baseline')
-    if bl:
-        lines += [
-            f'Against the baseline tree {bl["commit"]} (`--baseline`), the one-process run '
-            f'alternately in each, {len(bl["speedups"])} pairs: baseline '
-            + ', '.join(f'{x:.2f}x' for x in bl['rt_factors_baseline'])
-            + ', this tree '
-            + ', '.join(f'{x:.2f}x' for x in bl['rt_factors'])
-            + f': **{bl["speedup_median"]:.2f}x faster** (median of the pair ratios); ne_mean '
-            f'{bl["ne_mean_m"]["baseline"]} m there, {bl["ne_mean_m"]["this_tree"]} m here.',
-            '',
-        ]
-    lines += [
-        'Messages per 20 ms frame, by topic (published; the suite takes each once per '
-        'subscribing node): '
-        + ', '.join(f'`{k}` {v:.2f} (x{o["subscriptions_per_topic"].get(k, 0)})' for k, v in top)
-        + '.',
-        '',
-        f'![latency]({os.path.basename(o["png"])})',
-    ]
-    with open(path, 'w') as fh:
-        fh.write('\n'.join(lines) + '\n')
+        graph_report.write_md(out, a.md)
 
 
 if __name__ == '__main__':

@@ -93,3 +93,6 @@ def test_callback_times_are_recorded_per_node_and_change_nothing(tmp_path, monke
     assert 190 <= len(cmd) <= 210  # one command per 20 ms frame of the 4 sim-s
     assert all(isinstance(t, int) and t > 0 for t in cmd)
     assert any(k.startswith('sensors/usbl') for k in files['ekf'])
+    cpu = files['sim.cpu']['thrusters/command _on_cmd']  # and the thread's CPU time of each
+    assert len(cpu) == len(cmd) and all(isinstance(t, int) and t >= 0 for t in cpu)
+    assert sum(cpu) <= sum(cmd) * 1.05  # a thread runs at most the wall time it is in

@@ -14,20 +14,33 @@ FRAME_S = 0.02
 
 
 def callback_times(directory, frames) -> dict:
-    """The nodes' callback times of a run (rov_msgs_py.node_utils.LeanNode._timed files) ->
-    {node: {``us_per_frame``: all its callbacks' time / frames, ``callbacks``: {name: {``calls``,
-    ``median_us``}}}}."""
+    """The nodes' callback times of a run (rov_msgs_py.instrumentation.CallbackTimes files) ->
+    {node: {``us_per_frame``: all its callbacks' wall time / frames, ``cpu_us_per_frame``: their
+    CPU time / frames (when recorded), ``callbacks``: {name: {``calls``, ``median_us``,
+    ``median_cpu_us``}}}}."""
     out = {}
     for name in sorted(os.listdir(directory)):
+        if name.endswith('.cpu.json'):
+            continue
         with open(os.path.join(directory, name)) as f:
             calls = {k: np.array(v) for k, v in json.load(f).items() if v}
-        out[name[: -len('.json')]] = {
+        cpu_path = os.path.join(directory, name[: -len('.json')] + '.cpu.json')
+        cpu = {}
+        if os.path.exists(cpu_path):
+            with open(cpu_path) as f:
+                cpu = {k: np.array(v) for k, v in json.load(f).items() if v}
+        node = out[name[: -len('.json')]] = {
             'us_per_frame': sum(float(v.sum()) for v in calls.values()) * 1e-3 / frames,
             'callbacks': {
                 k: {'calls': int(v.size), 'median_us': float(np.median(v)) * 1e-3}
                 for k, v in calls.items()
             },
         }
+        if cpu:
+            node['cpu_us_per_frame'] = sum(float(v.sum()) for v in cpu.values()) * 1e-3 / frames
+            for k, v in cpu.items():
+                if k in node['callbacks']:
+                    node['callbacks'][k]['median_cpu_us'] = float(np.median(v)) * 1e-3
     return out
 
 

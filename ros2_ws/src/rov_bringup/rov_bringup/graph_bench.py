@@ -29,6 +29,11 @@ def launch_run(
     args = ['--scenario', 'station-keeping', '--duration', str(duration), '--speed', str(speed)]
     args += ['--quiet'] + (['--multiprocess'] if multiprocess else [])
     env = {'ROV_EXECUTOR': executor or None}
+    if tree:  # its own packages first (a tree may share this tree's .venv, whose paths are ours)
+        src = os.path.join(os.path.abspath(tree), 'ros2_ws', 'src')
+        env['PYTHONPATH'] = os.pathsep.join(
+            os.path.join(src, d) for d in sorted(os.listdir(src)) if not d.startswith('.')
+        )
     if stamp_dir:
         env['ROV_STAMP_LOG_DIR'] = stamp_dir
     tmp = tempfile.TemporaryDirectory() if times is not None else None
@@ -60,13 +65,18 @@ def compare_baseline(tree, pairs, duration, domain) -> dict:
         ['git', '-C', tree, 'rev-parse', '--short', 'HEAD'], capture_output=True, text=True
     ).stdout.strip()
     base, this, ne = [], [], {}
+    nodes = {'baseline': {}, 'this_tree': {}}  # node -> [us per frame, one per run]
     for k in range(pairs):
         log(f'baseline {tree} ({commit}) against this tree, pair {k + 1}/{pairs} ...')
-        rb = launch_run(duration, 0, False, domain, tree=tree)
-        rt = launch_run(duration, 0, False, domain)
+        tb, tt = {}, {}
+        rb = launch_run(duration, 0, False, domain, tree=tree, times=tb)
+        rt = launch_run(duration, 0, False, domain, times=tt)
         base.append(rt_factor(rb))
         this.append(rt_factor(rt))
         ne = {'baseline': rb['ne_mean_m'], 'this_tree': rt['ne_mean_m']}
+        for key, times in (('baseline', tb), ('this_tree', tt)):
+            for node, v in times.items():
+                nodes[key].setdefault(node, []).append(v['us_per_frame'])
     ratios = [t / b for t, b in zip(this, base)]
     return dict(
         tree=tree,
@@ -76,6 +86,10 @@ def compare_baseline(tree, pairs, duration, domain) -> dict:
         speedups=ratios,
         speedup_median=float(np.median(ratios)),
         ne_mean_m=ne,
+        # each node's callbacks, us per frame: the median over the pairs' runs
+        callbacks_us_per_frame={
+            key: {n: float(np.median(v)) for n, v in by.items()} for key, by in nodes.items()
+        },
     )
 
 

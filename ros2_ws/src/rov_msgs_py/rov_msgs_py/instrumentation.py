@@ -47,14 +47,17 @@ class StampLog:
 
 
 class CallbackTimes:
-    """Wall time of every call of a node's subscription and timer callbacks, written as
-    ``<dir>/<node name>.json`` ({callback: [ns of each call]}) by :meth:`dump`. A LeanNode
-    creates one when ``ROV_CALLBACK_TIMES_DIR`` is set (:meth:`from_env`) and wraps its
-    callbacks with :meth:`wrap`; without it the production callbacks carry nothing of this."""
+    """Wall and CPU time of every call of a node's subscription and timer callbacks, written
+    as ``<dir>/<node name>.json`` ({callback: [wall ns of each call]}) and
+    ``<dir>/<node name>.cpu.json`` (the thread's CPU ns of each call: what a loaded machine's
+    preemption does not inflate) by :meth:`dump`. A LeanNode creates one when
+    ``ROV_CALLBACK_TIMES_DIR`` is set (:meth:`from_env`) and wraps its callbacks with
+    :meth:`wrap`; without it the production callbacks carry nothing of this."""
 
     def __init__(self, directory: str):
         self.directory = directory
         self.times = {}
+        self.cpu = {}
 
     @classmethod
     def from_env(cls) -> Optional['CallbackTimes']:
@@ -69,16 +72,19 @@ class CallbackTimes:
         while name in times:
             name += "'"
         acc = times[name] = []
-        clock = time.perf_counter_ns
+        cpu = self.cpu[name] = []
+        clock, cpu_clock = time.perf_counter_ns, time.thread_time_ns
 
         def live(*a):
             if node._destroyed:
                 return None
+            c0 = cpu_clock()
             t0 = clock()
             try:
                 return callback(*a)
             finally:
                 acc.append(clock() - t0)
+                cpu.append(cpu_clock() - c0)
 
         return live
 
@@ -86,3 +92,5 @@ class CallbackTimes:
         if self.times:
             with open(os.path.join(self.directory, f'{node_name}.json'), 'w') as f:
                 json.dump(self.times, f)
+            with open(os.path.join(self.directory, f'{node_name}.cpu.json'), 'w') as f:
+                json.dump(self.cpu, f)
