@@ -64,8 +64,14 @@ def compare_baseline(tree, pairs, duration, domain) -> dict:
     commit = subprocess.run(
         ['git', '-C', tree, 'rev-parse', '--short', 'HEAD'], capture_output=True, text=True
     ).stdout.strip()
+    changed = subprocess.run(  # a baseline with local changes says which (e.g. its timing)
+        ['git', '-C', tree, 'status', '--porcelain', '--untracked-files=no'],
+        capture_output=True,
+        text=True,
+    ).stdout.split()[1::2]
     base, this, ne = [], [], {}
     nodes = {'baseline': {}, 'this_tree': {}}  # node -> [us per frame, one per run]
+    cpu = {'baseline': {}, 'this_tree': {}}  # the same in CPU time (when the tree records it)
     for k in range(pairs):
         log(f'baseline {tree} ({commit}) against this tree, pair {k + 1}/{pairs} ...')
         tb, tt = {}, {}
@@ -77,10 +83,13 @@ def compare_baseline(tree, pairs, duration, domain) -> dict:
         for key, times in (('baseline', tb), ('this_tree', tt)):
             for node, v in times.items():
                 nodes[key].setdefault(node, []).append(v['us_per_frame'])
+                if 'cpu_us_per_frame' in v:
+                    cpu[key].setdefault(node, []).append(v['cpu_us_per_frame'])
     ratios = [t / b for t, b in zip(this, base)]
     return dict(
         tree=tree,
         commit=commit,
+        changed_files=changed,
         rt_factors_baseline=base,
         rt_factors=this,
         speedups=ratios,
@@ -89,6 +98,9 @@ def compare_baseline(tree, pairs, duration, domain) -> dict:
         # each node's callbacks, us per frame: the median over the pairs' runs
         callbacks_us_per_frame={
             key: {n: float(np.median(v)) for n, v in by.items()} for key, by in nodes.items()
+        },
+        callbacks_cpu_us_per_frame={
+            key: {n: float(np.median(v)) for n, v in by.items()} for key, by in cpu.items()
         },
     )
 

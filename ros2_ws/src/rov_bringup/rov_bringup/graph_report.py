@@ -191,21 +191,33 @@ def _baseline_lines(o) -> list:
         f'{bl["ne_mean_m"]["baseline"]} m there, {bl["ne_mean_m"]["this_tree"]} m here.',
         '',
     ]
-    per = bl.get('callbacks_us_per_frame')
-    if per:
-        lines += [
-            '| node (callbacks, one process) | baseline us per frame | this tree | ratio |',
-            '|---|---|---|---|',
-        ]
-        b, t = per['baseline'], per['this_tree']
-        for node in sorted(b, key=lambda n: -b[n]):
-            if node in t:
-                lines.append(
-                    f'| {node} | {b[node]:.0f} | {t[node]:.0f} | {t[node] / b[node]:.2f} |'
-                )
-        lines.append(
-            f'| all | {sum(b.values()):.0f} | {sum(t.get(n, 0.0) for n in b):.0f} | '
-            f'{sum(t.get(n, 0.0) for n in b) / sum(b.values()):.2f} |'
+    per, cpu = bl.get('callbacks_us_per_frame'), bl.get('callbacks_cpu_us_per_frame') or {}
+    if bl.get('changed_files'):
+        lines[0] = lines[0].replace(
+            ' (`--baseline`)',
+            f' with local changes to {", ".join(bl["changed_files"])} (`--baseline`)',
         )
-        lines.append('')
+    if per:
+        b, t = per['baseline'], per['this_tree']
+        cb, ct = cpu.get('baseline', {}), cpu.get('this_tree', {})
+        both = [n for n in sorted(b, key=lambda n: -b[n]) if n in t]
+        has_cpu = all(n in cb and n in ct for n in both)
+        lines += [
+            '| node (callbacks, one process) | baseline us per frame, wall'
+            + (' / CPU' if has_cpu else '') + ' | this tree | ratio |',
+            '|---|---|---|---|',
+        ]  # fmt: skip
+
+        def row(name, wb, wt, xb=None, xt=None):
+            if has_cpu:
+                return (
+                    f'| {name} | {wb:.0f} / {xb:.0f} | {wt:.0f} / {xt:.0f} | '
+                    f'{wt / wb:.2f} / {xt / xb:.2f} |'
+                )
+            return f'| {name} | {wb:.0f} | {wt:.0f} | {wt / wb:.2f} |'
+
+        for n in both:
+            lines.append(row(n, b[n], t[n], cb.get(n), ct.get(n)))
+        total = [sum(d.get(n, 0.0) for n in both) for d in (b, t, cb, ct)]
+        lines += [row('all', *total) if has_cpu else row('all', *total[:2]), '']
     return lines
