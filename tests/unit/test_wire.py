@@ -180,3 +180,27 @@ def test_estimates_of_the_wrong_length_are_refused():
 def test_clock(ns):
     msg = Clock(clock=Time(sec=ns // 10**9, nanosec=ns % 10**9))
     assert wire.clock_to_cdr(ns) == serialize_message(msg)  # no padding: byte for byte
+
+
+def test_a_layout_seen_before_reads_the_same_as_the_walk():
+    """cdr._Seen: the second buffer of a layout is read in one unpack; another frame id of the
+    same size, or rclpy's bytes (uninitialized padding), walk again: the same values."""
+    from rov_msgs_py import cdr
+
+    a = cv.thruster_command_to_cdr(10**9, [0.1] * 6, '/rov/a')
+    b = cv.thruster_command_to_cdr(2 * 10**9 + 7, [-0.5, 0.25, 0, 0, 1, -1], '/rov/a')
+    other = cv.thruster_command_to_cdr(3 * 10**9, [0.2] * 6, '/rov/b')  # the same size
+    cdr._SEEN_JOINTS.by_size.clear()
+    first = cdr.decode_joint_state(a)
+    assert cdr._SEEN_JOINTS.get(b) is not None and cdr._SEEN_JOINTS.get(other) is None
+    assert cdr.decode_joint_state(b) == (2, 7, '/rov/a', list(c.THRUSTER_NAMES), (), (),
+                                         (-0.5, 0.25, 0.0, 0.0, 1.0, -1.0))  # fmt: skip
+    assert cdr.decode_joint_state(other)[2] == '/rov/b' and first[6] == (0.1,) * 6
+    msg = cv.thruster_command_to_msg(0.0, [0.3] * 6, '/rov/a')
+    assert cdr.decode_joint_state(serialize_message(msg))[6] == (0.3,) * 6
+    w = cv.wrench_to_cdr(10**9, [1.0, 2.0, 3.0, 4.0])
+    w2 = cv.wrench_to_cdr(5 * 10**9, [-1.0, 0.5, 0.0, 9.0])
+    assert cdr.decode_wrench_stamped(w)[3] == (1.0, 2.0, 3.0, 0.0, 0.0, 4.0)
+    assert cdr.decode_wrench_stamped(w2) == (5, 0, c.BODY_FRAME, (-1.0, 0.5, 0.0, 0.0, 0.0, 9.0))
+    with pytest.raises(cdr.CdrError):
+        cdr.decode_wrench_stamped(w2[:-8])  # another size: the walk, which refuses it

@@ -218,11 +218,44 @@ def decode_odometry(buf):
     return sec, nsec, frame, child, pose, pcov, twist, tcov
 
 
+class _Seen:
+    """The layouts of a message type's buffers decoded before, by size: a buffer of the same
+    size whose bytes from the frame id's length to its trailing doubles (its "skeleton": the
+    strings, the counts, the padding) equal a decoded one's has the same strings and counts,
+    and its doubles at the same offset: one compare and one unpack instead of the walk. A
+    writer that leaves its padding uninitialized (rclpy) differs there and takes the walk."""
+
+    def __init__(self):
+        self.by_size = {}
+
+    def get(self, buf):
+        m = self.by_size.get(len(buf))
+        if m is not None and buf[:4] == HEADER_LE and buf[12 : m[0]] == m[1]:
+            return m
+        return None
+
+    def add(self, buf, s, at: int, n: int, fields):
+        """Remember buf's layout: n doubles at ``at`` end it, ``fields`` its decoded strings
+        and counts (little-endian XCDR1 only)."""
+        if s is _W and len(self.by_size) < 16 and at + 8 * n == len(buf):
+            self.by_size[len(buf)] = (at, bytes(buf[12:at]), struct.Struct(f'<{n}d'), fields)
+
+
+_SEEN_WRENCH = _Seen()
+
+
 @_decoding
 def decode_wrench_stamped(buf):
     """geometry_msgs/WrenchStamped -> (sec, nanosec, frame_id, wrench6)."""
+    m = _SEEN_WRENCH.get(buf)
+    if m is not None:
+        sec, nsec = _W['stamp'].unpack_from(buf, _BASE)
+        return sec, nsec, m[3], m[2].unpack_from(buf, m[0])
     s, sec, nsec, frame, o = _header(buf)
-    return sec, nsec, frame, s['six'].unpack_from(buf, _align(o, s['a8']))
+    at = _align(o, s['a8'])
+    w6 = s['six'].unpack_from(buf, at)
+    _SEEN_WRENCH.add(buf, s, at, 6, frame)
+    return sec, nsec, frame, w6
 
 
 #: the names of a joint state as they were last decoded, by their bytes (the thruster command's
@@ -230,9 +263,17 @@ def decode_wrench_stamped(buf):
 _NAMES_SEEN = {}
 
 
+_SEEN_JOINTS = _Seen()  # (a thruster command: no positions, no velocities)
+
+
 @_decoding
 def decode_joint_state(buf):
     """sensor_msgs/JointState -> (sec, nanosec, frame_id, names, position, velocity, effort)."""
+    m = _SEEN_JOINTS.get(buf)
+    if m is not None:
+        sec, nsec = _W['stamp'].unpack_from(buf, _BASE)
+        frame, names = m[3]
+        return sec, nsec, frame, list(names), (), (), m[2].unpack_from(buf, m[0])
     s, sec, nsec, frame, o = _header(buf)
     start = o = _align(o, 4)
     n, o = _count(buf, o, s, 4)  # a string is at least its length
@@ -257,6 +298,8 @@ def decode_joint_state(buf):
     pos, o = _doubles(buf, o, s)
     vel, o = _doubles(buf, o, s)
     eff, o = _doubles(buf, o, s)
+    if not pos and not vel and eff:
+        _SEEN_JOINTS.add(buf, s, o - 8 * len(eff), len(eff), (frame, tuple(names)))
     return sec, nsec, frame, names, pos, vel, eff
 
 
