@@ -32,10 +32,9 @@ from rov_bringup.operator_core import (  # noqa: F401 - re-exported (rovctl, lau
     status_line,
 )
 from rov_bringup.operator_flight import FlightIO, ServiceCall
-from rov_msgs_py import cdr, wire
+from rov_msgs_py import cdr, net_convert, wire
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
-from rov_msgs_py import net_convert
 from rov_msgs_py.node_utils import LeanNode, ParamSet
 
 
