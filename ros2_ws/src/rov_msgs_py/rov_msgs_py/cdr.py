@@ -118,9 +118,9 @@ def _header(buf) -> tuple:
 def _decoding(fn):
     """struct and unicode failures of a decoder as CdrError (one kind of error for callers)."""
 
-    def wrapped(buf):
+    def wrapped(buf, *args):
         try:
-            return fn(buf)
+            return fn(buf, *args)
         except (struct.error, UnicodeDecodeError, IndexError) as e:
             raise CdrError(f'malformed {fn.__name__[7:]}: {e}') from None
 
@@ -132,6 +132,76 @@ def _decoding(fn):
 def decode_header(buf):
     """The std_msgs/Header every stamped message starts with -> (sec, nanosec, frame_id)."""
     return _header(buf)[1:4]
+
+
+def _string_chunk(text: str) -> bytes:
+    b = text.encode('utf-8')
+    return _W['u32'].pack(len(b) + 1) + b + b'\x00'
+
+
+class _Fixed:
+    """The little-endian XCDR1 layout of an odometry with the given frame ids: the offsets of
+    its two strings and one Struct for its 85 doubles, to read a buffer of that layout in one
+    unpack after two compares (the padding between is not compared: rclpy leaves it
+    uninitialized) and to write one in one pack."""
+
+    def __init__(self, frame: str, child: str):
+        self.frame, self.child = frame, child
+        self.a = _string_chunk(frame)
+        o = 8 + len(self.a)  # from the end of the encapsulation header
+        self.pad1 = -o % 4
+        self.b_at = _BASE + o + self.pad1
+        self.b = _string_chunk(child)
+        o += self.pad1 + len(self.b)
+        self.pad2 = -o % 8
+        self.d_at = _BASE + o + self.pad2
+        self.size = self.d_at + 85 * 8
+        self.doubles = struct.Struct('<85d')
+        self.whole = struct.Struct(f'<4siI{len(self.a)}s{self.pad1}x{len(self.b)}s{self.pad2}x85d')
+
+    def read(self, buf):
+        """-> the 85 doubles, or None when buf is not of this layout."""
+        if (
+            len(buf) == self.size
+            and buf[:4] == HEADER_LE
+            and buf[12 : 12 + len(self.a)] == self.a
+            and buf[self.b_at : self.b_at + len(self.b)] == self.b
+        ):
+            return self.doubles.unpack_from(buf, self.d_at)
+        return None
+
+
+_FIXED = {}  # (frame, child) -> _Fixed
+
+
+def _fixed(frame: str, child: str) -> _Fixed:
+    f = _FIXED.get((frame, child))
+    if f is None:
+        f = _Fixed(frame, child)
+        if len(_FIXED) < 16:
+            _FIXED[(frame, child)] = f
+    return f
+
+
+def decode_odometry_as(buf, frame: str, child: str):
+    """decode_odometry for the expected frame ids: one unpack when the buffer has their
+    little-endian layout (what every writer of the suite sends), decode_odometry otherwise.
+    -> (sec, nanosec, frame_id, child_frame_id, 85 doubles: pose7, pose_cov36, twist6,
+    twist_cov36)."""
+    f = _fixed(frame, child)
+    d = f.read(buf)
+    if d is not None:
+        sec, nsec = _W['stamp'].unpack_from(buf, _BASE)
+        return sec, nsec, frame, child, d
+    sec, nsec, fr, ch, pose, pcov, twist, tcov = decode_odometry(buf)
+    return sec, nsec, fr, ch, pose + pcov + twist + tcov
+
+
+def encode_odometry_values(sec, nsec, frame, child, values85) -> bytes:
+    """encode_odometry of the 85 doubles in their order (pose7, pose_cov36, twist6,
+    twist_cov36), in one pack."""
+    f = _fixed(frame, child)
+    return f.whole.pack(HEADER_LE, sec, nsec, f.a, f.b, *values85)
 
 
 @_decoding
@@ -148,11 +218,44 @@ def decode_odometry(buf):
     return sec, nsec, frame, child, pose, pcov, twist, tcov
 
 
+class _Seen:
+    """The layouts of a message type's buffers decoded before, by size: a buffer of the same
+    size whose bytes from the frame id's length to its trailing doubles (its "skeleton": the
+    strings, the counts, the padding) equal a decoded one's has the same strings and counts,
+    and its doubles at the same offset: one compare and one unpack instead of the walk. A
+    writer that leaves its padding uninitialized (rclpy) differs there and takes the walk."""
+
+    def __init__(self):
+        self.by_size = {}
+
+    def get(self, buf):
+        m = self.by_size.get(len(buf))
+        if m is not None and buf[:4] == HEADER_LE and buf[12 : m[0]] == m[1]:
+            return m
+        return None
+
+    def add(self, buf, s, at: int, n: int, fields):
+        """Remember buf's layout: n doubles at ``at`` end it, ``fields`` its decoded strings
+        and counts (little-endian XCDR1 only)."""
+        if s is _W and len(self.by_size) < 16 and at + 8 * n == len(buf):
+            self.by_size[len(buf)] = (at, bytes(buf[12:at]), struct.Struct(f'<{n}d'), fields)
+
+
+_SEEN_WRENCH = _Seen()
+
+
 @_decoding
 def decode_wrench_stamped(buf):
     """geometry_msgs/WrenchStamped -> (sec, nanosec, frame_id, wrench6)."""
+    m = _SEEN_WRENCH.get(buf)
+    if m is not None:
+        sec, nsec = _W['stamp'].unpack_from(buf, _BASE)
+        return sec, nsec, m[3], m[2].unpack_from(buf, m[0])
     s, sec, nsec, frame, o = _header(buf)
-    return sec, nsec, frame, s['six'].unpack_from(buf, _align(o, s['a8']))
+    at = _align(o, s['a8'])
+    w6 = s['six'].unpack_from(buf, at)
+    _SEEN_WRENCH.add(buf, s, at, 6, frame)
+    return sec, nsec, frame, w6
 
 
 #: the names of a joint state as they were last decoded, by their bytes (the thruster command's
@@ -160,9 +263,17 @@ def decode_wrench_stamped(buf):
 _NAMES_SEEN = {}
 
 
+_SEEN_JOINTS = _Seen()  # (a thruster command: no positions, no velocities)
+
+
 @_decoding
 def decode_joint_state(buf):
     """sensor_msgs/JointState -> (sec, nanosec, frame_id, names, position, velocity, effort)."""
+    m = _SEEN_JOINTS.get(buf)
+    if m is not None:
+        sec, nsec = _W['stamp'].unpack_from(buf, _BASE)
+        frame, names = m[3]
+        return sec, nsec, frame, list(names), (), (), m[2].unpack_from(buf, m[0])
     s, sec, nsec, frame, o = _header(buf)
     start = o = _align(o, 4)
     n, o = _count(buf, o, s, 4)  # a string is at least its length
@@ -187,6 +298,8 @@ def decode_joint_state(buf):
     pos, o = _doubles(buf, o, s)
     vel, o = _doubles(buf, o, s)
     eff, o = _doubles(buf, o, s)
+    if not pos and not vel and eff:
+        _SEEN_JOINTS.add(buf, s, o - 8 * len(eff), len(eff), (frame, tuple(names)))
     return sec, nsec, frame, names, pos, vel, eff
 
 
@@ -271,3 +384,177 @@ def encode_joint_state(sec, nsec, frame, names, position, velocity, effort) -> b
     for seq in (position, velocity, effort):
         w.doubles(seq)
     return w.bytes()
+
+
+# ------------------------------------------------------------------------------------------
+# the stamped messages whose body is doubles only (after one alignment): the sensors
+# ------------------------------------------------------------------------------------------
+#: doubles after the header: geometry_msgs/TwistWithCovarianceStamped (twist6, covariance36),
+#: PoseWithCovarianceStamped (pose7, covariance36), sensor_msgs/FluidPressure (fluid_pressure,
+#: variance), sensor_msgs/Imu (orientation4, its covariance9, angular_velocity3, its
+#: covariance9, linear_acceleration3, its covariance9)
+N_TWIST_COV, N_POSE_COV, N_FLUID_PRESSURE, N_IMU = 42, 43, 2, 37
+
+_DOUBLES = {}  # (frame, n) -> the Struct of the whole little-endian message
+
+
+def _doubles_struct(frame: str, n: int) -> struct.Struct:
+    s = _DOUBLES.get((frame, n))
+    if s is None:
+        b = frame.encode('utf-8')
+        pad = -(8 + 4 + len(b) + 1) % 8
+        s = struct.Struct(f'<4siII{len(b) + 1}s{pad}x{n}d')
+        if len(_DOUBLES) < 64:
+            _DOUBLES[(frame, n)] = s
+    return s
+
+
+def encode_stamped_doubles(sec, nsec, frame, values) -> bytes:
+    """A stamped message whose fields after the header are ``len(values)`` doubles (the
+    N_* layouts above, WrenchStamped's six) -> its XCDR1 little-endian bytes, in one pack."""
+    b = frame.encode('utf-8')
+    return _doubles_struct(frame, len(values)).pack(
+        HEADER_LE, sec, nsec, len(b) + 1, b + b'\x00', *values
+    )
+
+
+@_decoding
+def decode_stamped_doubles(buf, n: int = 0):
+    """The reader of :func:`encode_stamped_doubles` (n doubles after the header; any plain CDR
+    encapsulation) -> (sec, nanosec, frame_id, n doubles)."""
+    s, sec, nsec, frame, o = _header(buf)
+    o = _align(o, s['a8'])
+    if o + 8 * n > len(buf):
+        raise CdrError(f'{len(buf)} bytes: shorter than a header and {n} doubles')
+    return sec, nsec, frame, struct.unpack_from(f'{s["e"]}{n}d', buf, o)
+
+
+# ------------------------------------------------------------------------------------------
+# diagnostic_msgs/DiagnosticStatus (dp/state) and std_msgs/Float64MultiArray (dp/estimates)
+# ------------------------------------------------------------------------------------------
+def _string_bytes(text: str, n: int) -> tuple:
+    """(the CDR string at offset n (4-aligned first), the offset after it)."""
+    b = text.encode('utf-8')
+    pad = -n % 4
+    return b'\x00' * pad + _W['u32'].pack(len(b) + 1) + b + b'\x00', n + pad + 5 + len(b)
+
+
+_CHUNKS = {}  # text -> its chunk (the keys of dp/state: the same every time)
+
+
+def _chunk(text: str, keep: bool = True) -> bytes:
+    """The CDR string of text followed by the padding to the next 4-byte boundary (a string
+    starts 4-aligned: such chunks follow one another without computing offsets); ``keep``:
+    remember it (a key, not a value)."""
+    c = _CHUNKS.get(text) if keep else None
+    if c is None:
+        b = text.encode('utf-8')
+        n = len(b) + 1
+        c = _W['u32'].pack(n) + b + b'\x00' * (1 + (-n % 4))
+        if keep and len(_CHUNKS) < 512:
+            _CHUNKS[text] = c
+    return c
+
+
+def encode_diagnostic_status(level: int, name: str, message: str, hardware_id: str, values):
+    """DiagnosticStatus (level byte, name, message, hardware_id, values: (key, value) string
+    pairs) -> its XCDR1 little-endian bytes."""
+    chunk = _chunk
+    parts = [HEADER_LE, bytes((level, 0, 0, 0)), chunk(name), chunk(message), chunk(hardware_id)]
+    parts.append(_W['u32'].pack(len(values)))
+    for k, v in values:
+        parts.append(chunk(k))
+        parts.append(chunk(v, False))
+    out = b''.join(parts)
+    if values:  # the message ends after the last NUL: no padding behind it
+        pad = -(len(values[-1][1].encode('utf-8')) + 1) % 4
+        return out[: len(out) - pad]
+    return out
+
+
+@_decoding
+def decode_diagnostic_status(buf):
+    """DiagnosticStatus -> (level, name, message, hardware_id, [(key, value)])."""
+    if len(buf) < _BASE + 1:
+        raise CdrError(f'{len(buf)} bytes: shorter than an encapsulation header and a level')
+    kind = (buf[0] << 8) | buf[1]
+    if kind not in _KINDS:
+        raise CdrError(f'encapsulation 0x{kind:04x} is not plain CDR')
+    s = _S[_KINDS[kind]]
+    level = buf[_BASE]
+    name, o = _string(buf, _BASE + 1, s)
+    message, o = _string(buf, o, s)
+    hw, o = _string(buf, o, s)
+    n, o = _count(buf, o, s, 8)  # a key and a value are at least their two lengths
+    texts = _strings(buf, o, 2 * n, s['u32'].unpack_from)
+    return level, name, message, hw, list(zip(texts[0::2], texts[1::2]))
+
+
+def _strings(buf, o: int, n: int, u32) -> list:
+    """n CDR strings from offset o (the loop of _string, inline: dp/state has about 70)."""
+    out = []
+    size = len(buf)
+    for _ in range(n):
+        o += -(o - _BASE) % 4
+        (k,) = u32(buf, o)
+        o += 4
+        if k == 0:
+            out.append('')
+            continue
+        end = o + k
+        if end > size:
+            raise CdrError(f'a string of {k} bytes runs past the end ({size} bytes)')
+        if buf[end - 1] != 0:
+            raise CdrError('a string is not NUL-terminated')
+        out.append(bytes(buf[o : end - 1]).decode('utf-8'))
+        o = end
+    return out
+
+
+_F64_PREFIX = {}  # (label, size, stride, data_offset) -> the bytes up to the data's count
+
+
+def encode_float64_multi_array(label: str, size: int, stride: int, data) -> bytes:
+    """Float64MultiArray with one dimension (label, size, stride), data_offset 0 and ``data``
+    -> its XCDR1 little-endian bytes."""
+    key = (label, size, stride)
+    pre = _F64_PREFIX.get(key)
+    if pre is None:
+        b, n = _string_bytes(label, 4)  # after the dimension count
+        pre = _W['u32'].pack(1) + b
+        pre += b'\x00' * (-n % 4) + struct.pack('<III', size, stride, 0)
+        if len(_F64_PREFIX) < 64:
+            _F64_PREFIX[key] = pre
+    n = len(pre) + 4  # the data's count
+    return b''.join(
+        (HEADER_LE, pre, _W['u32'].pack(len(data)), b'\x00' * (-n % 8),
+         struct.pack(f'<{len(data)}d', *data))
+    )  # fmt: skip
+
+
+@_decoding
+def decode_float64_multi_array(buf):
+    """Float64MultiArray -> ([(label, size, stride)], data_offset, data)."""
+    if len(buf) < _BASE + 4:
+        raise CdrError(f'{len(buf)} bytes: shorter than an encapsulation header and a count')
+    kind = (buf[0] << 8) | buf[1]
+    if kind not in _KINDS:
+        raise CdrError(f'encapsulation 0x{kind:04x} is not plain CDR')
+    s = _S[_KINDS[kind]]
+    n, o = _count(buf, _BASE, s, 12)
+    dims = []
+    for _ in range(n):
+        label, o = _string(buf, o, s)
+        o = _align(o, 4)
+        size, stride = struct.unpack_from(s['e'] + 'II', buf, o)
+        o += 8
+        dims.append((label, size, stride))
+    o = _align(o, 4)
+    (offset,) = s['u32'].unpack_from(buf, o)
+    data, o = _doubles(buf, o + 4, s)
+    return dims, offset, data
+
+
+def encode_clock(sec, nsec) -> bytes:
+    """rosgraph_msgs/Clock (one builtin_interfaces/Time) -> its XCDR1 little-endian bytes."""
+    return HEADER_LE + _W['stamp'].pack(sec, nsec)
