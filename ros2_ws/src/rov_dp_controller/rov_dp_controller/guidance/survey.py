@@ -1,6 +1,12 @@
 """Survey patterns (pure): each turns a plan of the area into the waypoint list that
-plan.path_plan follows, as a ``Survey`` (waypoints, speed, heading). ``PATTERNS`` names them; a
-net-sector pattern (azimuth and depth bands over the cage net) is the next entry.
+plan.path_plan follows, as a ``Survey`` (waypoints, speed, heading). ``PATTERNS`` names them.
+
+The net sector (``net_sector``): the cage net parameterised by azimuth (from the cage centre,
+from North, clockwise) and depth; a sector azimuth a0 .. a1 x depth z0 .. z1 is covered by a
+boustrophedon of rows by depth, each row one traverse along the net at constant depth, the next
+row in the other direction. Its rows feed the ``net_follow`` mode (net_follow.NetFollower, which
+holds the distance to the net it measures); ``NetSector.waypoints(radius)`` is the same plan on
+a nominal cylinder (plots, coverage planning).
 """
 
 import math
@@ -80,6 +86,87 @@ def transects(lines, depth: float, speed: float, heading: str = 'path') -> Surve
         d = w[1] - w[0]
         value = math.atan2(d[1], d[0])
     return Survey(w, speed, heading, value, 'transects')
+
+
+@dataclass(frozen=True)
+class NetRow:
+    """One row of a net-sector survey: a traverse at depth_m from az_start_rad to az_end_rad
+    (azimuth from the cage centre, from North, clockwise), direction 'right' (increasing
+    azimuth: to starboard of a vehicle facing the net from inside) or 'left'."""
+
+    depth_m: float
+    az_start_rad: float
+    az_end_rad: float
+    direction: str
+
+
+@dataclass(frozen=True)
+class NetSector:
+    rows: tuple
+    centre: tuple
+    distance_m: float
+    speed: float
+    az_start_deg: float
+    az_end_deg: float
+    depth_top_m: float
+    depth_bottom_m: float
+    pattern: str = 'net-sector'
+
+    def waypoints(self, radius_m: float, step_deg: float = 2.0) -> np.ndarray:
+        """The rows on a nominal cylinder of radius_m, distance_m inside it: N x 3 [N, E, D]
+        (each row sampled every step_deg, the depth change between rows a vertical leg)."""
+        r = float(radius_m) - self.distance_m
+        out = []
+        for row in self.rows:
+            span = row.az_end_rad - row.az_start_rad
+            k = max(int(math.ceil(abs(math.degrees(span)) / step_deg)), 1)
+            for a in np.linspace(row.az_start_rad, row.az_end_rad, k + 1):
+                out.append(
+                    [
+                        self.centre[0] + r * math.cos(a),
+                        self.centre[1] + r * math.sin(a),
+                        row.depth_m,
+                    ]
+                )
+        return np.array(out)
+
+
+def net_sector(
+    centre,
+    az_start_deg: float,
+    az_end_deg: float,
+    depth_top_m: float,
+    depth_bottom_m: float,
+    row_spacing_m: float,
+    distance_m: float = 1.5,
+    speed: float = 0.2,
+) -> NetSector:
+    """A boustrophedon over the net sector az_start_deg .. az_end_deg (the first row runs that
+    way; the span is the signed difference, below 180 deg) x depth_top_m .. depth_bottom_m:
+    n = ceil(height / row_spacing_m) rows (one if the height is 0), at the centres of n equal
+    depth bands from the top, alternating direction."""
+    spacing = _positive('row_spacing_m', row_spacing_m)
+    speed = _positive('speed', speed)
+    distance = _positive('distance_m', distance_m)
+    a0, a1 = float(az_start_deg), float(az_end_deg)
+    z0, z1 = float(depth_top_m), float(depth_bottom_m)
+    if not all(map(math.isfinite, (a0, a1, z0, z1))):
+        raise ValueError('net sector azimuths and depths must be finite')
+    if a0 == a1 or abs(a1 - a0) >= 180.0:
+        raise ValueError(f'net sector span {a1 - a0:g} deg must be nonzero and below 180')
+    if not 0.0 <= z0 <= z1:
+        raise ValueError(f'net sector depths need 0 <= top <= bottom, got {z0:g} .. {z1:g}')
+    h = z1 - z0
+    n = max(int(math.ceil(h / spacing - 1e-9)), 1)
+    first = 'right' if a1 > a0 else 'left'
+    other = 'left' if first == 'right' else 'right'
+    ra0, ra1 = math.radians(a0), math.radians(a1)
+    rows = []
+    for k in range(n):
+        z = z0 + (k + 0.5) * h / n
+        rows.append(NetRow(z, ra0, ra1, first) if k % 2 == 0 else NetRow(z, ra1, ra0, other))
+    c = np.asarray(centre, dtype=float).reshape(-1)[:2]
+    return NetSector(tuple(rows), (float(c[0]), float(c[1])), distance, speed, a0, a1, z0, z1)
 
 
 #: pattern name -> generator (keyword arguments as above)
