@@ -431,7 +431,9 @@ def test_set_mode_refusals_and_alias():
     assert not ok and msg == 'no fresh odometry: cannot start assisted'
     lp = Loop().run(0.1)
     ok, msg = lp.call('set_mode', 'warp')
-    assert not ok and msg.startswith("'warp': not one of off, manual, assisted, dp, station")
+    assert not ok and msg.startswith(
+        "'warp': not one of off, manual, assisted, dp, net_follow, net_survey, station"
+    )
     ok, msg = lp.call('set_mode', 'goto')
     assert not ok and msg == "'goto': started by its own command"
     ok, msg = lp.call('set_mode', 'station')

@@ -219,9 +219,11 @@ def controller_specs():
         # flying: the modes of supervisor.py (docs/architecture.md, Modes)
         Param('mode', 'off', 'the mode: off, manual (stick to wrench), assisted (stick to '
               'body velocity, released axes held), dp / station (hold the braking stop '
-              'point), survey (start the survey_* pattern); goto and path show while a dp/goto '
-              'pose or a dp/path runs; refused with the reason (no fresh odometry, out of the '
-              'cage); mirrors the mode the controller is in', choices=c.DP_MODES),
+              'point), survey (start the survey_* pattern), net_follow (hold net_distance_m to '
+              'the net facing it, along it at net_speed), net_survey (the net_sector_* rows); '
+              'goto and path show while a dp/goto pose or a dp/path runs; refused with the '
+              'reason (no fresh odometry, out of the cage, no net lock); mirrors the mode the '
+              'controller is in', choices=c.DP_MODES),
         Param('depth_hold', False, 'manual and assisted: the law holds the depth (heave stick '
               'ignored)'),
         Param('heading_hold', False, 'manual and assisted: the law holds the heading (yaw '
@@ -254,6 +256,29 @@ def controller_specs():
         Param('survey_speed', 0.25, 'survey speed along the lines (m/s)', lo=0.01, hi=2.0),
         Param('survey_heading', 'fixed', 'survey heading: fixed (the line direction on every '
               'line, crabbing back) or path (along each line)', choices=('fixed', 'path')),
+        # net following: the net_follow and net_survey modes (guidance/net_follow.py)
+        Param('net_distance_m', 1.5, 'net_follow / net_survey: the distance held to the net '
+              '(m, from the net-relative estimate of the forward DVL); at least net_keep_out_m '
+              '+ 0.2', lo=0.5, hi=10.0),
+        Param('net_speed', 0.2, 'net_follow / net_survey: the speed along the net (m/s; 0 = '
+              'hold the distance and face the net)', lo=0.0, hi=1.0),
+        Param('net_direction', 'right', 'net_follow: along the net to starboard (right: '
+              'increasing azimuth from the cage centre) or port (left) of the vehicle facing it',
+              choices=('right', 'left')),
+        Param('net_keep_out_m', 1.0, 'the keep-out: no reference, setpoint, waypoint or stick '
+              'toward the net closer than this to the last net plane seen (m); the distance '
+              'reference is limited to it + 0.2', lo=0.3, hi=5.0),
+        Param('net_backoff_m', 1.0, 'net lock lost: stop the traverse and back off this much '
+              'from the last net plane (m), hold, resume when the lock returns', lo=0.0,
+              hi=5.0),
+        Param('net_sector_azimuth_deg', [0.0, 90.0], 'net_survey: [from, to] azimuth (deg, '
+              'from the cage centre, from North, clockwise; span below 180) of the sector, the '
+              'first row runs that way', length=2, lo=-360.0, hi=360.0),
+        Param('net_sector_depth_m', [3.0, 8.0], 'net_survey: [top, bottom] depth of the sector '
+              '(m)', length=2, lo=0.0, hi=sp.SETPOINT_POSITION_LIMIT_M),
+        Param('net_row_spacing_m', 1.0, 'net_survey: the largest spacing of the rows (m; '
+              'ceil(height / spacing) rows at the centres of equal depth bands)', lo=0.1,
+              hi=20.0),
         Param('site_file', '', "the site's cage (rov_msgs_py/site.py; '' = rov_msgs_py "
               'config/site.yaml): setpoints, goals, paths and surveys outside it are refused, '
               'sticks toward the net fade', read_only=True, validator=_site_file_reason),
@@ -305,6 +330,19 @@ def _mode_off_at_start(values):
     return None
 
 
+def _net_distance_outside_keep_out(values):
+    """CrossCheck: the net distance lies beyond the keep-out (and its buffer)."""
+    from rov_dp_controller.guidance.net_follow import KEEP_OUT_BUFFER_M
+
+    lo = values['net_keep_out_m'] + KEEP_OUT_BUFFER_M
+    if values['net_distance_m'] < lo:
+        return (
+            f'net_distance_m {values["net_distance_m"]:g} is inside the keep-out: at least '
+            f'net_keep_out_m {values["net_keep_out_m"]:g} + {KEEP_OUT_BUFFER_M:g}'
+        )
+    return None
+
+
 def path_heading_args(values):
     """(heading, heading_value) of supervisor.follow_path from the path_heading parameters."""
     h = values['path_heading']
@@ -320,6 +358,7 @@ CROSS_CHECKS = [
     CrossCheck(('psi_lo', 'psi_hi'), _below('psi_lo', 'psi_hi')),
     CrossCheck(('workspace_min', 'workspace_max'), _below('workspace_min', 'workspace_max')),
     CrossCheck(('composite_gain', 'disturbance_model'), _composite_paper_only),
+    CrossCheck(('net_distance_m', 'net_keep_out_m'), _net_distance_outside_keep_out),
     # at run time DpSupervisor.check_setpoint checks the same with the latched setpoint
     CrossCheck(
         ('setpoint', 'workspace_min', 'workspace_max'), _configured_setpoint, at_run_time=False

@@ -147,6 +147,10 @@ FF_ACCEL = 0.6
 #: manual: the net wall's spring (N/m) and damper (N s/m) beyond radius - margin - fade_m
 NET_WALL_KP = 200.0
 NET_WALL_KD = 400.0
+#: net following: the surge stick moves the distance reference at this rate (m/s at full
+#: stick, toward the net forward), up to NET_STICK_DISTANCE_MAX (m)
+NET_STICK_DISTANCE_RATE = 0.2
+NET_STICK_DISTANCE_MAX = 5.0
 #: in_position: inside these of the setpoint (N-E distance and depth m, heading deg) ...
 IN_POSITION_TOL = (0.10, 0.10, 2.0)
 #: ... for this long (odometry time, s)
@@ -172,12 +176,14 @@ MODES = {
     'goto': Mode(OK, engaged=True, kind='plan'),
     'path': Mode(OK, engaged=True, kind='plan'),
     'survey': Mode(OK, engaged=True, kind='plan'),
+    'net_follow': Mode(OK, engaged=True, kind='net'),  # guidance.net_follow
+    'net_survey': Mode(OK, engaged=True, kind='net'),
     'stale': Mode(ERROR, engaged=True),  # engaged, but no wrench until odometry is back
 }
 #: other names of a mode
 MODE_ALIASES = {'station': 'dp'}
 #: the modes set_mode switches to (the plan modes start with goto / follow_path / survey)
-SELECTABLE_MODES = ('off', 'manual', 'assisted', 'dp')
+SELECTABLE_MODES = ('off', 'manual', 'assisted', 'dp', 'net_follow', 'net_survey')
 #: the values of the ``mode`` parameter: the selectable modes, their aliases and the plan modes
 #: (shown while they run; survey starts the pattern of the survey_* parameters)
 PARAM_MODES = SELECTABLE_MODES + tuple(MODE_ALIASES) + ('goto', 'path', 'survey')
@@ -239,6 +245,12 @@ class DpSupervisor:
         self._trim = None  # manual's fading trim: [start time or None, wrench]
         self._stick_f = np.zeros(4)  # manual's stick wrench through its first-order lag
         self._munk_k, self._munk_phi = 0.0, 0.0  # the Munk coefficient learnt while flying
+        # net following (guidance.net_follow): the last net estimate, the keep-out, the follower
+        self.net_est = None
+        self.keep_out = gd.KeepOut(p['net_keep_out_m'])
+        self.net = None
+        self._net_fading = False
+        self.net_limited = 0  # stick pushes toward the net that the keep-out limited
         self.vehicle = load_vehicle(p['vehicle_file'] or DEFAULT_VEHICLE_FILE)
         self.gz_vehicle = float(self.vehicle.g[2])
         # fault heading: thrusters/health, the environmental force estimate, the sectors
@@ -357,6 +369,8 @@ class DpSupervisor:
         elif name in ('depth_hold', 'heading_hold'):
             p = self.params
             return self.set_holds(p['depth_hold'], p['heading_hold'], mirror=False)
+        elif name.startswith('net_'):
+            self._net_param(name, value)
         return out
 
     @staticmethod
@@ -375,7 +389,7 @@ class DpSupervisor:
             self.params['workspace_min'] if ws_min is None else ws_min,
             self.params['workspace_max'] if ws_max is None else ws_max,
         )
-        why = self.cage.reason(out, what)
+        why = self.cage.reason(out, what) or self.keep_out.reason(out, what)
         if why:
             raise ValueError(why)
         return out
@@ -808,7 +822,7 @@ class DpSupervisor:
         """Manual: the stick's body wrench, its push toward the net faded (site.Cage.fade)."""
         tau = stick * STICK_WRENCH_FRACTION * np.asarray(self.params['max_wrench'], dtype=float)
         c, s = math.cos(float(eta[3])), math.sin(float(eta[3]))
-        f = self.cage.fade(eta[:3], [c * tau[0] - s * tau[1], s * tau[0] + c * tau[1], tau[2]])
+        f = self._fence(eta[:3], [c * tau[0] - s * tau[1], s * tau[0] + c * tau[1], tau[2]])
         return np.array([c * f[0] + s * f[1], -s * f[0] + c * f[1], f[2], tau[3]])
 
     def _trim_now(self, t) -> np.ndarray:
@@ -865,7 +879,7 @@ class DpSupervisor:
             ref = self.assist.step(dt, stick, eta, nu, held=held, free=free)
             self._law_wrench(t, eta, nu, P8, stamp_ns, ref, dt, tau_s, np.array(held))
             return
-        ref = self.assist.step(dt, stick, eta, nu, held=held, free=free, fence=self.cage.fade)
+        ref = self.assist.step(dt, stick, eta, nu, held=held, free=free, fence=self._fence)
         self._law_wrench(t, eta, nu, P8, stamp_ns, ref, dt)
 
     _odom_manual = _odom_assisted = _odom_pilot
@@ -946,7 +960,7 @@ class DpSupervisor:
 
     def _station_for_setpoint(self, source):
         """A new setpoint in a pilot or plan mode: station (dp) from the current reference."""
-        if MODES[self.mode].kind not in ('pilot', 'plan'):
+        if MODES[self.mode].kind not in ('pilot', 'plan', 'net'):
             return
         eta, v, a, _law = self._reference()
         self.ref_model.reset(eta, v, a)
@@ -968,7 +982,7 @@ class DpSupervisor:
         self._log('info', 'DP disabled')
 
     def _set_mode(self, mode, reason=''):
-        if MODES[mode].kind in ('pilot', 'plan'):
+        if MODES[mode].kind in ('pilot', 'plan', 'net'):
             self.flown = True
         if mode != self.mode:
             self._stick_f = np.zeros(4)
@@ -1042,6 +1056,8 @@ class DpSupervisor:
             return True, 'DP disabled', out
         if not self._fresh_odom(now_ns):
             return self._refuse('mode', f'no fresh odometry: cannot start {mode}', out)
+        if MODES[mode].kind == 'net':
+            return self._start_net(mode, out)
         holds = dict(self.holds)
         if depth_hold is not None:
             self.holds['depth'] = bool(depth_hold)
@@ -1197,9 +1213,13 @@ class DpSupervisor:
                 f'mode {mode} starts with its input (goto: a pose on dp/goto; path: a '
                 'nav_msgs/Path on dp/path), not with the mode parameter'
             )
-        if mode in ('off', self.mode) or self._fresh_odom(now_ns):
+        if mode in ('off', self.mode):
             return None
-        return f'no fresh odometry: cannot start {mode}'
+        if not self._fresh_odom(now_ns):
+            return f'no fresh odometry: cannot start {mode}'
+        if MODES.get(mode) is not None and MODES[mode].kind == 'net':
+            return self._net_reason(mode, values)
+        return None
 
     def apply_mode_param(self, now_ns: int) -> list:
         """The ``mode`` parameter (checked by check_mode_param) applied: set_mode with the
@@ -1289,7 +1309,7 @@ class DpSupervisor:
         for k, q in enumerate(wp):
             if np.any(q < lo) or np.any(q > hi):
                 return f'{what} waypoint {k} {list(q)} is outside the workspace'
-        why = self.cage.path_reason(wp, what)
+        why = self.cage.path_reason(wp, what) or self.keep_out.path_reason(wp, what)
         if why:
             return why
         if not self._fresh_odom(now_ns):
@@ -1430,6 +1450,10 @@ class DpSupervisor:
             v['heading_hold'] = int(self.holds['heading'])
         elif kind == 'plan' and self.progress is not None:
             v.update(self.progress)
+        elif kind == 'net' and self.net is not None:
+            v.update(self.net.progress())
+        if self.net_est is not None:
+            v.update(self._net_values())
         level = MODES[self.mode].level
         if alarm and level != ERROR:
             level = WARN
@@ -1450,3 +1474,145 @@ class DpSupervisor:
             self.health,
             self.eta_r is not None,
         )
+
+    # ------------------------------------------------------------------ net following
+    def _fence(self, point, v_ned):
+        """A stick's velocity or force toward the outside faded: the cage (site.Cage.fade) and,
+        once a net plane has been seen, the keep-out (guidance.KeepOut.fade; logged once per
+        push into it, with the distance)."""
+        v = self.cage.fade(point, v_ned)
+        ko = self.keep_out
+        if ko.plane is not None:
+            w = ko.fade(point, v)
+            cut = float(np.hypot(*(np.asarray(v[:2]) - w[:2])))
+            if cut > 1e-6 and not self._net_fading:
+                self._log(
+                    'warn',
+                    f'stick toward the net limited: {ko.plane.distance(point):.2f} m from the '
+                    f'net (keep-out {ko.keep_out_m:g} m, fading over {ko.fade_m:g} m)',
+                )
+                self.net_limited += 1
+            self._net_fading = cut > 1e-6
+            v = w
+        return v
+
+    def _net_param(self, name, value):
+        """A net_* parameter changed: the keep-out, and the follower of a running net mode."""
+        p = self.params
+        self.keep_out.keep_out_m = float(p['net_keep_out_m'])
+        if self.net is not None and MODES[self.mode].kind == 'net':
+            self.net.cfg = self._net_config()
+            if name == 'net_distance_m':
+                self.net.set_distance(float(value))
+            if name == 'net_direction' and not self.net.rows:
+                self.net.direction = str(value)
+            self._net_log()
+
+    def _net_config(self, values=None):
+        return gd.net_config_from_params(self.params if values is None else values)
+
+    def _net_rows(self, values):
+        a0, a1 = values['net_sector_azimuth_deg']
+        z0, z1 = values['net_sector_depth_m']
+        cg = self.cage
+        return gd.net_sector(
+            (cg.centre_n, cg.centre_e),
+            a0,
+            a1,
+            z0,
+            z1,
+            values['net_row_spacing_m'],
+            values['net_distance_m'],
+            values['net_speed'],
+        )
+
+    def _net_reason(self, mode, values):
+        """Why mode (net_follow / net_survey) cannot start with the parameter values, or None."""
+        try:
+            self._net_config(values).check()
+            if mode == 'net_survey':
+                self._net_rows(values)
+        except ValueError as e:
+            return f'{mode}: {e}'
+        why = gd.net_usable(self.net_est)
+        if why is not None:
+            return f'{mode}: no net lock ({why})'
+        return None
+
+    def _start_net(self, mode, out):
+        """net_follow / net_survey from the current reference (bumpless), on a net lock."""
+        why = self._net_reason(mode, self.params)
+        if why:
+            return self._refuse('mode', why, out)
+        p = self.params
+        rows = self._net_rows(p).rows if mode == 'net_survey' else None
+        cg = self.cage
+        follower = gd.NetFollower(self._net_config(), (cg.centre_n, cg.centre_e), rows)
+        _t, eta, nu, _ = self.odom
+        if not self.enabled:
+            eta_d = np.array(eta, dtype=float)
+            follower.reset(eta_d, J(float(eta[3])) @ np.asarray(nu, dtype=float))
+            follower.on_estimate(self.net_est, eta)
+            self.net = follower
+            self._engaged_from_off(mode)
+        else:
+            eta_d, v, _a, _from_law = self._reference()
+            follower.reset(eta_d, v)
+            follower.on_estimate(self.net_est, eta)
+            self.net = follower
+            self.plan = None
+            self._set_mode(mode)
+        self._net_log()
+        text = (
+            f'mode {mode}: {follower.cfg.distance_m:g} m from the net, {follower.cfg.speed:g} m/s '
+            + (f'{len(rows)} rows' if rows else follower.cfg.direction)
+        )
+        self._log('info', text)
+        return True, text, out
+
+    def _net_log(self):
+        if self.net is not None:
+            for level, text in self.net.events:
+                self._log(level, text)
+            self.net.events.clear()
+
+    def on_net(self, estimate) -> list:
+        """A net-relative estimate (rov_ekf.net_relative.NetEstimate: locked, distance_m,
+        rel_heading_rad, cov): the keep-out's plane (at the last odometry), the follower's
+        input in a net mode; a lock change is logged."""
+        out = self._begin()
+        was = gd.net_usable(self.net_est) is None
+        self.net_est = estimate
+        ok = gd.net_usable(estimate) is None
+        if ok and self.odom is not None:
+            self.keep_out.plane = gd.NetPlane.from_estimate(estimate, self.odom[1])
+        if ok != was:
+            self._log('info' if ok else 'warn', 'net lock ' + ('acquired' if ok else 'lost'))
+        if self.net is not None and MODES[self.mode].kind == 'net' and self.odom is not None:
+            self.net.on_estimate(estimate, self.odom[1])
+            self._net_log()
+        if ok != was:
+            self._publish_state(force=True)
+        return out
+
+    def _net_values(self) -> dict:
+        e = self.net_est
+        return {
+            'net_lock': int(gd.net_usable(e) is None),
+            'net_distance_m': float(e.distance_m),
+            'net_rel_heading_deg': math.degrees(float(e.rel_heading_rad)),
+        }
+
+    def _odom_net(self, t, eta, nu, P8, stamp_ns):
+        dt = self._step_dt(t)
+        if dt is None:
+            return
+        stick = self._stick_now()
+        if stick[0] != 0.0:  # surge toward the net: a closer distance, limited by the keep-out
+            d = self.net.distance_ref - stick[0] * NET_STICK_DISTANCE_RATE * dt
+            self.net.set_distance(min(d, NET_STICK_DISTANCE_MAX))
+        ref = self.net.step(dt)
+        self._net_log()
+        self._law_wrench(t, eta, nu, P8, stamp_ns, ref, dt)
+
+    _odom_net_follow = _odom_net_survey = _odom_net

@@ -137,7 +137,18 @@ TOPIC_DIAGNOSTICS = '/diagnostics'
 
 #: the values of the controller's ``mode`` parameter (rov_dp_controller.supervisor.PARAM_MODES):
 #: off, manual, assisted, dp (alias station), and the plan modes goto, path, survey
-DP_MODES = ('off', 'manual', 'assisted', 'dp', 'station', 'goto', 'path', 'survey')
+DP_MODES = (
+    'off',
+    'manual',
+    'assisted',
+    'dp',
+    'net_follow',
+    'net_survey',
+    'station',
+    'goto',
+    'path',
+    'survey',
+)
 
 # --------------------------------------------------------------------------------------------
 # Services

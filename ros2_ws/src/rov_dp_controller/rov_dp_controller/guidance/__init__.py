@@ -12,6 +12,14 @@ supervisor.DpSupervisor.
 """
 
 from rov_dp_controller.guidance.assisted import AssistedReference
+from rov_dp_controller.guidance.net_follow import (
+    KeepOut,
+    NetFollowConfig,
+    NetFollower,
+    NetPlane,
+)
+from rov_dp_controller.guidance.net_follow import config_from_params as net_config_from_params
+from rov_dp_controller.guidance.net_follow import usable as net_usable
 from rov_dp_controller.guidance.plan import HEADINGS, Limits, Plan, goto_plan, path_plan
 from rov_dp_controller.guidance.survey import (
     PATTERNS,
@@ -26,6 +34,10 @@ from rov_dp_controller.guidance.survey import (
 __all__ = [
     'AssistedReference',
     'HEADINGS',
+    'KeepOut',
+    'NetFollowConfig',
+    'NetFollower',
+    'NetPlane',
     'Limits',
     'NetRow',
     'NetSector',
@@ -34,7 +46,9 @@ __all__ = [
     'Survey',
     'goto_plan',
     'lawnmower',
+    'net_config_from_params',
     'net_sector',
+    'net_usable',
     'path_plan',
     'transects',
 ]

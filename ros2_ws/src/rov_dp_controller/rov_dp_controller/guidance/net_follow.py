@@ -13,7 +13,8 @@ law) is integrated from where the law's last reference was (bumpless):
   cage centre on its inside) or to port, ramped within ``accel``;
 - across: the distance of the reference to the plane relaxes to ``distance_m`` with the time
   constant ``distance_tau_s``, at most ``approach_speed``;
-- heading: towards the plane's normal with ``heading_tau_s``, within ``yaw_rate``;
+- heading: towards the plane's normal with ``heading_tau_s``, within ``yaw_rate``, plus the
+  turn rate of the normal along a cylindrical cage around ``centre`` (speed / radius);
 - depth: a target depth (the row of a net-sector survey, or the depth at the start) reached at
   ``vertical_speed``.
 
@@ -45,6 +46,8 @@ DIRECTIONS = ('right', 'left')
 APPROACH, FOLLOW, ROW_CHANGE, LOST, DONE = 'approach', 'follow', 'row_change', 'lost', 'done'
 #: in follow once the reference is within this (m) of the distance and heading (deg)
 ON_NET_TOL = (0.10, 3.0)
+#: the curvature feed-forward of the heading uses at least this radius (m)
+MIN_RADIUS_M = 2.0
 #: a row's end is reached within this arc length (m) of it, at rest
 ROW_END_M = 0.02
 
@@ -213,6 +216,7 @@ class NetFollower:
         self.events = []
         self.lost_count = 0
         self.limited_count = 0
+        self._limiting = False
         self.p = np.zeros(3)
         self.v = np.zeros(3)
         self.psi, self.r = 0.0, 0.0
@@ -263,18 +267,23 @@ class NetFollower:
                 )
 
     def set_distance(self, d: float) -> float:
-        """The distance reference (m), limited to the keep-out (logged) -> the value used."""
+        """The distance reference (m), limited to the keep-out (logged once per push into it)
+        -> the value used."""
         lo = self.cfg.min_reference_m
         if d < lo:
-            self.limited_count += 1
-            self.events.append(
-                (
-                    'warn',
-                    f'net distance {d:.2f} m limited to {lo:.2f} m (keep-out '
-                    f'{self.cfg.keep_out_m:g} m + {KEEP_OUT_BUFFER_M:g} m)',
+            if not self._limiting:
+                self.limited_count += 1
+                self.events.append(
+                    (
+                        'warn',
+                        f'net distance {d:.2f} m limited to {lo:.2f} m (keep-out '
+                        f'{self.cfg.keep_out_m:g} m + {KEEP_OUT_BUFFER_M:g} m)',
+                    )
                 )
-            )
+            self._limiting = True
             d = lo
+        else:
+            self._limiting = False
         self.distance_ref = float(d)
         return self.distance_ref
 
@@ -354,6 +363,10 @@ class NetFollower:
         # heading toward the normal
         r_old = self.r
         r_cmd = wrap_angle(psi_t - self.psi) / cfg.heading_tau_s
+        if plane is not None:  # the cage's curvature: the normal turns at speed / radius
+            sgn = 1.0 if self.direction == 'right' else -1.0
+            rc = float(np.hypot(*(self.p[:2] - self.centre))) + plane.distance(self.p)
+            r_cmd += sgn * self.speed_along / max(rc, MIN_RADIUS_M)
         r_cmd = min(max(r_cmd, -cfg.yaw_rate), cfg.yaw_rate)
         ya = math.radians(5.0)
         self.r = _approach(self.r, r_cmd, ya, dt)
