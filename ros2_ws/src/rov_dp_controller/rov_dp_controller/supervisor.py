@@ -1584,7 +1584,7 @@ class DpSupervisor:
         was = gd.net_usable(self.net_est) is None
         self.net_est = estimate
         ok = gd.net_usable(estimate) is None
-        if ok and self.odom is not None:
+        if ok and self.odom is not None and getattr(estimate, 'fresh', True):
             self.keep_out.plane = gd.NetPlane.from_estimate(estimate, self.odom[1])
         if ok != was:
             self._log('info' if ok else 'warn', 'net lock ' + ('acquired' if ok else 'lost'))

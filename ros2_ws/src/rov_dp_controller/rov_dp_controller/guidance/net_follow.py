@@ -24,7 +24,8 @@ removed), the distance reference cannot be set below that (limited, with the rea
 or a waypoint closer than ``keep_out_m`` to the plane is refused (``KeepOut.reason``), and a
 stick's push toward the net fades to zero over ``fade_m`` before it (``KeepOut.fade``).
 
-A lost lock (the estimate's ``locked`` false, or an estimate that is not usable) is an event:
+An estimate that is locked but not ``fresh`` (the estimator holds its last fit through a short
+dropout) keeps the plane as it is. A lost lock (the estimate's ``locked`` false, or an estimate that is not usable) is an event:
 the traverse stops within ``accel`` and the reference backs off ``backoff_m`` from the last
 plane, then holds; when the lock returns the traverse resumes from there.
 """
@@ -247,7 +248,8 @@ class NetFollower:
         self.est = est
         why = usable(est)
         if why is None:
-            self.plane = NetPlane.from_estimate(est, eta)
+            if getattr(est, 'fresh', True) or self.plane is None:  # not a held last value
+                self.plane = NetPlane.from_estimate(est, eta)
             if not self.locked:
                 self.locked = True
                 if self.state == LOST:
