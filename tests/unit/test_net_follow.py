@@ -144,17 +144,18 @@ def test_keep_out_distance_reference_limited_with_reason():
 
 def test_keep_out_refuses_setpoints_and_fades_sticks():
     ko = nf.KeepOut(keep_out_m=1.0, fade_m=0.5)
+    assert ko.limit_m == pytest.approx(1.0 + nf.KEEP_OUT_BUFFER_M)
     assert ko.reason([24.5, 0.0, 5.0]) is None  # no plane seen: nothing checked
     ko.plane = nf.NetPlane((25.0, 0.0), 0.0)  # the net at N = 25, facing north
     why = ko.reason([24.5, 0.0, 5.0, 0.0])
     assert why and 'keep-out' in why and '0.50 m from the net' in why
-    assert ko.reason([23.9, 3.0, 5.0]) is None
+    assert ko.reason([23.85, 0.0, 5.0]) and ko.reason([23.75, 3.0, 5.0]) is None
     assert 'waypoint 1' in ko.path_reason([[20.0, 0.0, 5.0], [24.2, 0.0, 5.0]])
-    # toward the net: full at 1.5 m, half at 1.25 m, zero at 1.0 m and closer; away kept
+    # toward the net: full at 1.7 m, half at 1.45 m, zero at 1.2 m and closer; away kept
     v = [1.0, 0.3, 0.1]
-    assert ko.fade([23.5, 0.0, 5.0], v) == pytest.approx(v)
-    assert ko.fade([23.75, 0.0, 5.0], v) == pytest.approx([0.5, 0.3, 0.1])
-    assert ko.fade([24.2, 0.0, 5.0], v) == pytest.approx([0.0, 0.3, 0.1])
+    assert ko.fade([23.3, 0.0, 5.0], v) == pytest.approx(v)
+    assert ko.fade([23.55, 0.0, 5.0], v) == pytest.approx([0.5, 0.3, 0.1])
+    assert ko.fade([23.9, 0.0, 5.0], v) == pytest.approx([0.0, 0.3, 0.1])
     assert ko.fade([24.2, 0.0, 5.0], [-1.0, 0.0, 0.0]) == pytest.approx([-1.0, 0.0, 0.0])
 
 

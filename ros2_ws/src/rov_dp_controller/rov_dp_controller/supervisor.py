@@ -151,6 +151,11 @@ NET_WALL_KD = 400.0
 #: stick, toward the net forward), up to NET_STICK_DISTANCE_MAX (m)
 NET_STICK_DISTANCE_RATE = 0.2
 NET_STICK_DISTANCE_MAX = 5.0
+#: manual: the keep-out's wall, spring (N/m) and damper (N s/m) within fade of the keep-out
+KEEP_OUT_WALL_KP = 800.0
+KEEP_OUT_WALL_KD = 600.0
+#: a stick limited by the keep-out is logged at most once per this (odometry s)
+NET_LOG_S = 10.0
 #: in_position: inside these of the setpoint (N-E distance and depth m, heading deg) ...
 IN_POSITION_TOL = (0.10, 0.10, 2.0)
 #: ... for this long (odometry time, s)
@@ -249,7 +254,7 @@ class DpSupervisor:
         self.net_est = None
         self.keep_out = gd.KeepOut(p['net_keep_out_m'])
         self.net = None
-        self._net_fading = False
+        self._net_fade_t = None  # odometry time of the last stick-limited warning
         self.net_limited = 0  # stick pushes toward the net that the keep-out limited
         self.vehicle = load_vehicle(p['vehicle_file'] or DEFAULT_VEHICLE_FILE)
         self.gz_vehicle = float(self.vehicle.g[2])
@@ -866,6 +871,7 @@ class DpSupervisor:
             k = 1.0 - math.exp(-dt / MANUAL_STICK_TAU_S)
             self._stick_f = self._stick_f + k * (self._stick_wrench(eta, stick) - self._stick_f)
             tau_s = self._stick_f + self._net_wall(eta, nu) + self._trim_now(t)
+            tau_s = tau_s + self._keep_out_wall(eta, nu)
             if not any(held):  # the stick alone; the reference follows the vehicle
                 self.assist.step(dt, stick, eta, nu, free=free)
                 mw = np.asarray(self.params['max_wrench'])
@@ -1485,16 +1491,37 @@ class DpSupervisor:
         if ko.plane is not None:
             w = ko.fade(point, v)
             cut = float(np.hypot(*(np.asarray(v[:2]) - w[:2])))
-            if cut > 1e-6 and not self._net_fading:
+            t = self.odom[0] if self.odom is not None else 0.0
+            if cut > 1e-6 and (self._net_fade_t is None or t - self._net_fade_t >= NET_LOG_S):
                 self._log(
                     'warn',
                     f'stick toward the net limited: {ko.plane.distance(point):.2f} m from the '
-                    f'net (keep-out {ko.keep_out_m:g} m, fading over {ko.fade_m:g} m)',
+                    f'net (keep-out {ko.keep_out_m:g} m + {ko.buffer_m:g} m, fading over '
+                    f'{ko.fade_m:g} m)',
                 )
                 self.net_limited += 1
-            self._net_fading = cut > 1e-6
+                self._net_fade_t = t
             v = w
         return v
+
+    def _keep_out_wall(self, eta, nu) -> np.ndarray:
+        """Manual: the keep-out as a wall. Within fade_m of the keep-out (where the stick's push
+        toward the net fades out) a spring and damper along the net plane's normal pushes back,
+        so that neither the current nor the momentum carries the vehicle into the net.
+        -> body [X, Y, 0, 0]."""
+        ko = self.keep_out
+        if ko.plane is None:
+            return np.zeros(4)
+        d_wall = ko.limit_m + ko.fade_m
+        d = ko.plane.distance(eta)
+        if d >= d_wall:
+            return np.zeros(4)
+        n = ko.plane.normal
+        c, s = math.cos(float(eta[3])), math.sin(float(eta[3]))
+        v_toward = (c * nu[0] - s * nu[1]) * n[0] + (s * nu[0] + c * nu[1]) * n[1]
+        f = -(KEEP_OUT_WALL_KP * (d_wall - d) + KEEP_OUT_WALL_KD * max(float(v_toward), 0.0))
+        fn, fe = f * n[0], f * n[1]
+        return np.array([c * fn + s * fe, -s * fn + c * fe, 0.0, 0.0])
 
     def _net_param(self, name, value):
         """A net_* parameter changed: the keep-out, and the follower of a running net mode."""

@@ -21,13 +21,14 @@ law) is integrated from where the law's last reference was (bumpless):
 The keep-out ``keep_out_m``: the reference is never put closer to the plane than
 ``keep_out_m + KEEP_OUT_BUFFER_M`` (it is projected back and its velocity toward the net
 removed), the distance reference cannot be set below that (limited, with the reason), a setpoint
-or a waypoint closer than ``keep_out_m`` to the plane is refused (``KeepOut.reason``), and a
-stick's push toward the net fades to zero over ``fade_m`` before it (``KeepOut.fade``).
+or a waypoint closer than that to the plane is refused (``KeepOut.reason``), and a stick's push
+toward the net fades to zero over ``fade_m`` before it (``KeepOut.fade``).
 
 An estimate that is locked but not ``fresh`` (the estimator holds its last fit through a short
-dropout) keeps the plane as it is. A lost lock (the estimate's ``locked`` false, or an estimate that is not usable) is an event:
-the traverse stops within ``accel`` and the reference backs off ``backoff_m`` from the last
-plane, then holds; when the lock returns the traverse resumes from there.
+dropout) keeps the plane as it is. A lost lock (the estimate's ``locked`` false, or an estimate
+that is not usable) is an event: the traverse stops within ``accel`` and the reference backs
+off ``backoff_m`` from the last plane, then holds; when the lock returns the traverse resumes
+from there.
 """
 
 import math
@@ -150,21 +151,28 @@ class NetPlane:
 
 
 class KeepOut:
-    """The keep-out against the last good net plane: no setpoint, waypoint or stick toward the
-    net closer than keep_out_m. ``plane`` None: nothing is checked (no net seen)."""
+    """The keep-out against the last good net plane: no setpoint or waypoint closer than
+    keep_out_m + buffer_m to it (refused with the reason), a stick's push toward the net
+    faded to zero over fade_m before that. ``plane`` None: nothing is checked (no net seen)."""
 
-    def __init__(self, keep_out_m: float = 1.0, fade_m: float = 0.5):
+    def __init__(self, keep_out_m: float = 1.0, fade_m: float = 0.5, buffer_m=None):
         self.keep_out_m, self.fade_m = float(keep_out_m), float(fade_m)
+        self.buffer_m = KEEP_OUT_BUFFER_M if buffer_m is None else float(buffer_m)
         self.plane = None
+
+    @property
+    def limit_m(self) -> float:
+        """The closest a command may bring the body origin to the net plane (m)."""
+        return self.keep_out_m + self.buffer_m
 
     def reason(self, point, what: str = 'setpoint') -> Optional[str]:
         if self.plane is None:
             return None
         d = self.plane.distance(point)
-        if d < self.keep_out_m:
+        if d < self.limit_m:
             return (
                 f'{what} [{float(point[0]):.2f}, {float(point[1]):.2f}] is {d:.2f} m from the net '
-                f'(keep-out {self.keep_out_m:g} m)'
+                f'(keep-out {self.keep_out_m:g} m + {self.buffer_m:g} m)'
             )
         return None
 
@@ -177,14 +185,14 @@ class KeepOut:
 
     def fade(self, point, v_ned) -> np.ndarray:
         """A commanded velocity or force v_ned [N, E, D] at point: its part toward the net
-        scaled by (distance - keep_out_m) / fade_m within [0, 1]; the rest kept."""
+        scaled by (distance - limit_m) / fade_m within [0, 1]; the rest kept."""
         v = np.array(v_ned, dtype=float).reshape(-1)
         if self.plane is None:
             return v
         n = self.plane.normal
         toward = float(v[:2] @ n)
         if toward > 0.0:
-            d = self.plane.distance(point) - self.keep_out_m
+            d = self.plane.distance(point) - self.limit_m
             if self.fade_m <= 0.0:
                 k = 1.0 if d > 0.0 else 0.0
             else:
