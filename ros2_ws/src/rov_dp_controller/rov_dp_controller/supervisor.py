@@ -54,6 +54,15 @@ A new mode is a new entry and its handler.
   end, hand over to ``dp`` at rest on the goal;
 - ``stale``: engaged without fresh odometry, no wrench; back to the mode it left (a plan mode:
   ``dp`` braked from the vehicle's state, as dp/hold).
+- net modes (guidance.net_follow, fed by ``on_net`` with the forward DVL's net-relative
+  estimate): ``net_follow`` holds ``net_distance_m`` to the net facing it and traverses along it
+  at ``net_speed`` (the surge stick moves the distance, down to the keep-out); ``net_survey``
+  flies the boustrophedon rows of the ``net_sector_*`` sector (guidance.net_sector). A lost lock
+  stops the traverse and backs off ``net_backoff_m``, the lock back resumes it. They start only
+  on a lock; the cage geofence's margin does not apply to their reference (the net they measure
+  does). Once a net plane has been seen, the keep-out (``net_keep_out_m`` + 0.2 m to that plane)
+  refuses setpoints, go-to goals and waypoints closer than it, fades sticks toward the net and
+  in manual pushes back like the cage's net wall.
 
 Every switch is bumpless: the new reference starts at the reference the law tracked (or at the
 vehicle when none was tracked: off, manual), braked if it moves. ``dp/hold`` brakes from the
