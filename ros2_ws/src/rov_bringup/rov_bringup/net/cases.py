@@ -98,8 +98,10 @@ def _following(d, case, distance, speed, direction):
         relative_heading_rms_deg=nm.rms(rel[follow]),
         follow_s=float(np.count_nonzero(follow)) * float(np.median(np.diff(t))),
     )
-    if speed > 0.0:
-        v = nm.along_speed(eta[cruise], nu[cruise], chi[cruise], direction)
+    if speed > 0.0:  # direction None: either way (the rows of a sector alternate)
+        v = nm.along_speed(eta[cruise], nu[cruise], chi[cruise], direction or 'right')
+        if direction is None:
+            v = np.abs(v)
         out['speed_err_rms_frac'] = nm.rms((v - speed) / speed)
     return out
 
@@ -167,7 +169,7 @@ def _coverage_sector(d, case):
     d['coverage_grid'] = g
     m = dict(coverage_frac=g.fraction)
     m.update(_safety(d, case))
-    m.update(_following(d, case, 1.5, 0.2, 'right'))
+    m.update(_following(d, case, 1.5, 0.2, None))
     m['rows_done'] = int(np.any(d['net_state'] == 'done'))
     m.update(_estimate(d))
     return m

@@ -286,8 +286,8 @@ class NetFollower:
                 self.events.append(
                     (
                         'warn',
-                        f'net distance {d:.2f} m limited to {lo:.2f} m (keep-out '
-                        f'{self.cfg.keep_out_m:g} m + {KEEP_OUT_BUFFER_M:g} m)',
+                        f'net distance reference {d:.3f} m asked: limited to {lo:.2f} m '
+                        f'(keep-out {self.cfg.keep_out_m:g} m + {KEEP_OUT_BUFFER_M:g} m)',
                     )
                 )
             self._limiting = True
