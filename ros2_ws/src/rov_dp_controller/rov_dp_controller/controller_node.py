@@ -5,14 +5,14 @@ describes the behaviour. This node turns messages, the clock and parameters into
 calls and the events the supervisor returns into messages and log lines.
 
 Inputs: odometry (``odometry_topic``), dp/setpoint, thrusters/achieved_wrench, thrusters/health,
-/diagnostics (the EKF's position alarm); flying: dp/goto, dp/path, dp/cmd_vel, joy (mapped by
-rov_msgs_py.joy) and the ``mode`` parameter; services dp/enable and dp/hold; a 10 Hz odometry
-watchdog. Outputs: dp/wrench (stamped with the odometry stamp), dp/enabled, dp/state,
-dp/estimates, the node's health on /diagnostics.
+/diagnostics (the EKF's position alarm), net/relative and net/locked (the net modes); flying:
+dp/goto, dp/path, dp/cmd_vel, joy (mapped by rov_msgs_py.joy) and the ``mode`` parameter;
+services dp/enable and dp/hold; a 10 Hz odometry watchdog. Outputs: dp/wrench (stamped with the
+odometry stamp), dp/enabled, dp/state, dp/estimates, the node's health on /diagnostics.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.parameter import Parameter
@@ -24,6 +24,7 @@ from rov_dp_controller import supervisor as sv
 from rov_dp_controller.controller_params import CROSS_CHECKS, controller_specs, path_heading_args
 from rov_msgs_py import contract as c
 from rov_msgs_py import convert as cv
+from rov_msgs_py import net_convert as nc
 from rov_msgs_py.joy import JoyError, JoyMapper, load_joy_mapping
 from rov_msgs_py.node_utils import (
     CrossCheck,
@@ -92,6 +93,13 @@ class ControllerNode(LeanNode):
         self.create_subscription(
             WrenchStamped, c.TOPIC_ACHIEVED_WRENCH, self._on_achieved, c.QOS_COMMAND, raw=True
         )
+        # the net-relative estimate (issue 28): net/locked on every change, net/relative while
+        # locked -> the supervisor's on_net (the net modes, the keep-out)
+        self.net_rx = nc.NetReceiver()
+        self.create_subscription(
+            PoseWithCovarianceStamped, c.TOPIC_NET_RELATIVE, self._on_net_relative, c.QOS_ODOM
+        )
+        self.create_subscription(Bool, c.TOPIC_NET_LOCKED, self._on_net_locked, c.QOS_LATCHED)
         self.create_subscription(
             JointState, c.TOPIC_THRUSTER_HEALTH, self._on_health, c.QOS_LATCHED
         )
@@ -216,6 +224,17 @@ class ControllerNode(LeanNode):
         except cv.MessageError:
             return
         self.sup.on_achieved(t, tau)
+
+    def _on_net_relative(self, msg):
+        try:
+            values = nc.net_relative_from_msg(msg)
+        except ValueError as e:  # MessageError: dropped, never used
+            self.get_logger().warning(f'net/relative dropped: {e}', throttle_duration_sec=2.0)
+            return
+        self._emit(self.sup.on_net(self.net_rx.on_relative(*values)))
+
+    def _on_net_locked(self, msg):
+        self._emit(self.sup.on_net(self.net_rx.on_locked(msg.data)))
 
     def _on_diagnostics(self, msg):
         alarm = cv.position_alarm_from_diagnostics(msg, self._ekf_diag_name)

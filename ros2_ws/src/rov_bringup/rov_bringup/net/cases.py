@@ -42,12 +42,6 @@ class NetCase:
     site_margin_m: Optional[float] = None
     note: str = ''
 
-    @property
-    def current_ne(self):
-        speed, towards = self.current or (DEFAULT_CURRENT_SPEED, DEFAULT_CURRENT_TOWARDS)
-        a = math.radians(towards)
-        return (speed * math.cos(a), speed * math.sin(a))
-
     def scenario(self, site_file: str = '') -> mission.Scenario:
         sim = {'initial_pose': list(START)}
         if self.current is not None:
@@ -76,12 +70,15 @@ class NetCase:
 
 
 def _truth(d, case):
-    """Per truth row: distance to the net, the normal's heading, the relative heading (deg)."""
-    if 'net_truth_distance' not in d:
-        net, cur = d['net_model'], case.current_ne
-        d['net_truth_distance'] = nm.truth_distance(d['eta'], net, cur)
-        d['net_truth_chi'] = nm.normal_heading(d['eta'], net, cur)
+    """Per truth row: the sim's distance to the net, the heading of the net's normal there (the
+    net deformed by the current of that frame)."""
+    if 'net_truth_chi' not in d:
+        d['net_truth_chi'] = nm.normal_heading(d['eta'], d['net_model'], d['net_current_ne'])
     return d['net_truth_distance'], d['net_truth_chi']
+
+
+def mean_current(d):
+    return tuple(float(x) for x in np.mean(d['net_current_ne'], axis=0))
 
 
 def _following(d, case, distance, speed, direction):
@@ -107,20 +104,22 @@ def _following(d, case, distance, speed, direction):
 
 
 def _safety(d, case, t0=NET_T):
+    """The closest approach from t0 on and the contacts: the sim's counter (entries of the body
+    origin within net_contact_clearance_m, 0.5 m) and the same count on the truth rows."""
     dist, _chi = _truth(d, case)
     sel = d['t'] >= t0
     return dict(
         distance_min_m=float(np.min(dist[sel])),
-        contacts=nm.contacts(dist),
+        contacts=int(d['net_contacts'][-1]),
+        contacts_on_truth_rows=nm.contacts(dist),
     )
 
 
 def _estimate(d):
-    """How the estimate compared with the truth (locked samples): distance and heading."""
-    out = {}
-    if 'net_t' in d and len(d['net_t']):
-        out['lock_fraction'] = float(np.mean(d['net_locked'][d['net_t'] >= NET_T]))
-    return out
+    """The share of the truth rows from the net mode's start on whose dp/state says locked."""
+    sel = d['t'] >= NET_T
+    lock = d['net_lock'][sel]
+    return dict(lock_fraction=float(np.mean(np.nan_to_num(lock, nan=0.0) > 0.5)))
 
 
 def _az_span(d):
@@ -164,7 +163,7 @@ SECTOR = dict(
 
 def _coverage_sector(d, case):
     g = nm.coverage(
-        d['eta'], d['net_model'], case.current_ne, SECTOR['net_sector_azimuth_deg'], [3.0, 8.0]
+        d['eta'], d['net_model'], mean_current(d), SECTOR['net_sector_azimuth_deg'], [3.0, 8.0]
     )
     d['coverage_grid'] = g
     m = dict(coverage_frac=g.fraction)

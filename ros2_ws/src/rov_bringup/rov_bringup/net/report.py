@@ -10,7 +10,7 @@ import os
 import numpy as np
 
 from rov_bringup.net import metrics as nm
-from rov_bringup.net.cases import CASES, NET_T
+from rov_bringup.net.cases import CASES, NET_T, mean_current
 
 SKIP = ('case', 'plant', 'engine', 'pass', 'limits', 'wall_s', 'reasons', 'estimator')
 
@@ -150,13 +150,12 @@ def figure(row, data, path):
     plt = _plt()
     net, case = data['net_model'], CASES[row['case']]
     t, eta = data['t'], data['eta']
-    dist = data.get('net_truth_distance')
-    if dist is None:
-        dist = nm.truth_distance(eta, net, case.current_ne)
+    dist = data['net_truth_distance']
+    cur = mean_current(data)
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.4))
     th = np.linspace(-0.3, math.pi / 2 + 0.3, 300)
     for z, st in ((float(np.median(eta[:, 2])), '-'),):
-        r = np.array([net.radius_at(x, z, case.current_ne) for x in th])
+        r = np.array([net.radius_at(x, z, cur) for x in th])
         a.plot(
             net.centre_e + r * np.sin(th),
             net.centre_n + r * np.cos(th),
@@ -236,7 +235,7 @@ def write_mcap(path, row, data, case) -> dict:
     from rov_bringup import mcap_record as mr
 
     grid = nm.coverage(
-        data['eta'][:0], data['net_model'], case.current_ne, [0.0, 90.0], [3.0, 8.0]
+        data['eta'][:0], data['net_model'], mean_current(data), [0.0, 90.0], [3.0, 8.0]
     )  # an empty grid of the same sector: filled frame by frame below
     rec = mr.McapRecorder(path, threaded=False, metadata={'net_inspection': _meta(row)})
     ch_f = rec.add_channel(

@@ -58,43 +58,56 @@ def site_file_with_margin(margin_m: float, directory: str) -> str:
     return path
 
 
-def net_model(deformation=True):
-    """The simulator's net (the packaged site and config/net.yaml)."""
-    from rov_sim.net import load_net
+class NetLogTwin(headless.Twin):
+    """headless.Twin (the net chain of the suite: SimCore's net and forward DVL -> the EKF side's
+    net-relative estimator -> net/locked, net/relative -> the supervisor's on_net) that also
+    keeps, per frame, the sim's net truth and the current that deforms the net (for the
+    metrics that need the net's shape: the normal's heading, the coverage)."""
 
-    net = load_net()
-    return net if deformation else net.with_config(deformation=False)
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.net_rows = []
+
+    def frame(self, f) -> bool:
+        sn = self.sim.net
+        if f.net_truth is not None and sn is not None:
+            cur = sn.current_ne(self.sim.plant, self.sim._six)
+            tr = f.net_truth
+            self.net_rows.append([f.t_ns / 1e9, tr.distance_m, tr.contacts, cur[0], cur[1]])
+        return super().frame(f)
 
 
 def run_headless(case, plant: str, seed: int = 1):
-    """-> data of the case on the twin with the net."""
-    from rov_bringup.net.twin import NetTwin
-
+    """-> data of the case on the twin with the net (the sim parameter dvl_forward)."""
     with tempfile.TemporaryDirectory() as tmp:
         site = site_file_with_margin(case.site_margin_m, tmp) if case.site_margin_m else ''
         sc = case.scenario(site)
-        per_node = suite.run_overrides(sc, seed=seed, speed=0.0, plant=plant)
+        faults = [f'dvlf_lost@{a:g}+{b - a:g}' for a, b in case.beam_faults]
+        per_node = suite.run_overrides(sc, seed=seed, speed=0.0, plant=plant, faults=faults)
+        per_node['sim']['dvl_forward'] = True
         values = headless.resolve(per_node, label=sc.name)
-        net = net_model()
-        twin = NetTwin(
-            sc,
-            values,
-            case.duration_s,
-            net,
-            current_ne=case.current_ne,
-            beam_faults=case.beam_faults,
-            noisy=values['sim']['noise'] != 'none',
-            seed=seed,
-        )
+        twin = NetLogTwin(sc, values, case.duration_s)
         twin.op.flight = NetFlightLog()
         twin.run()
     d = twin.op.flight.arrays()
     d['outcomes'] = [list(o) for o in twin.op.outcomes]
     d['controller_log'] = [list(x) for x in twin.op.controller_log]
-    d.update(twin.net_arrays())
-    d['net_model'] = net
-    d['estimator'] = dict(locks=twin.estimator.locks, losses=twin.estimator.losses)
+    _align_net(d, np.array(twin.net_rows, dtype=float).reshape(-1, 5))
+    d['net_model'] = twin.sim.net.net
+    est = twin.net_est
+    d['estimator'] = dict(locks=est.locks, losses=est.losses) if est is not None else {}
+    d['net_t'] = np.array([e.t for e in twin.net_estimates], dtype=float)
+    d['net_locked'] = np.array([bool(e.locked) for e in twin.net_estimates])
     return d
+
+
+def _align_net(d, rows):
+    """The sim's per-frame net truth on the FlightLog's truth rows (the same frames)."""
+    idx = np.searchsorted(rows[:, 0], d['t'] - 1e-6)
+    idx = np.clip(idx, 0, len(rows) - 1)
+    d['net_truth_distance'] = rows[idx, 1]
+    d['net_contacts'] = rows[idx, 2]
+    d['net_current_ne'] = rows[idx, 3:5]
 
 
 def run_case(case, plant: str, engine: str = 'headless', seed: int = 1):
