@@ -32,18 +32,30 @@ def run_headless(case, plant: str, seed: int = 1):
     return _data(twin.op), twin.op.flight
 
 
-def run_graph(case, plant: str, seed: int = 1, record: str = None, timeout_s: float = 1800.0):
-    """-> (data, FlightLog) of the case on the one-process graph (record: an MCAP file)."""
+def run_graph(
+    case,
+    plant: str,
+    seed: int = 1,
+    record: str = None,
+    timeout_s: float = 1800.0,
+    scenario=None,
+    overrides=None,
+    flight=None,
+):
+    """-> (data, FlightLog) of the case on the one-process graph (record: an MCAP file;
+    scenario / overrides / flight: instead of the case's scenario, its run_overrides and a
+    FlightLog)."""
     global _DOMAIN
     from rov_bringup import launcher, runs
 
     if _DOMAIN is None:
         _DOMAIN = runs.claim_domain()
-    sc = case.scenario()
-    s = suite.InProcessSuite(sc, _overrides(case, plant, seed), duration_s=case.duration_s)
+    sc = scenario or case.scenario()
+    over = overrides or _overrides(case, plant, seed)
+    s = suite.InProcessSuite(sc, over, duration_s=case.duration_s)
     try:
         op = s.operator
-        op.core.flight = FlightLog()
+        op.core.flight = flight or FlightLog()
         rec = None
         if record:
             from rov_bringup import recorder_node

@@ -9,7 +9,8 @@ Writes ``{"cases": [{"case", "plant", "pass", <metrics>, "limits"}]}`` to --json
 docs/results/net_inspection.json), net_inspection.md, a PNG per case and plant (plan view,
 distance over time), the coverage map PNG and the coverage MCAP (net_coverage.mcap) of
 coverage-sector to --out (default docs/results). Exit code 0 whether or not the cases pass
-(the JSON says); 2 for an engine that cannot run the net chain.
+(the JSON says); 2 for --engine graph: the cases are measured on the twin, which the graph
+equals frame by frame on a net_follow run with a lost lock (tests/graph/test_net_twin.py).
 """
 
 import os
@@ -38,8 +39,8 @@ def main(argv=None, results='docs/results', root=None) -> int:
     a = parse_args(argv, results, root)
     if a.engine != 'headless':
         print(
-            f'[net] --engine {a.engine}: the net chain (forward DVL, estimator) runs on the '
-            'headless twin only so far (net.twin.NetTwin)',
+            f'[net] --engine {a.engine}: the cases are measured on the twin; the graph gives '
+            'the same per-frame log (tests/graph/test_net_twin.py, runner.run_graph)',
             file=sys.stderr,
         )
         return 2

@@ -77,14 +77,21 @@ class NetLogTwin(headless.Twin):
         return super().frame(f)
 
 
+def _setup(case, plant, seed, tmp):
+    """(scenario, per-node overrides) of the case: the net on (the sim's dvl_forward), the
+    beam faults, the keep-out case's site file."""
+    site = site_file_with_margin(case.site_margin_m, tmp) if case.site_margin_m else ''
+    sc = case.scenario(site)
+    faults = [f'dvlf_lost@{a:g}+{b - a:g}' for a, b in case.beam_faults]
+    per_node = suite.run_overrides(sc, seed=seed, speed=0.0, plant=plant, faults=faults)
+    per_node['sim']['dvl_forward'] = True
+    return sc, per_node
+
+
 def run_headless(case, plant: str, seed: int = 1):
-    """-> data of the case on the twin with the net (the sim parameter dvl_forward)."""
+    """-> (data, NetFlightLog) of the case on the twin with the net."""
     with tempfile.TemporaryDirectory() as tmp:
-        site = site_file_with_margin(case.site_margin_m, tmp) if case.site_margin_m else ''
-        sc = case.scenario(site)
-        faults = [f'dvlf_lost@{a:g}+{b - a:g}' for a, b in case.beam_faults]
-        per_node = suite.run_overrides(sc, seed=seed, speed=0.0, plant=plant, faults=faults)
-        per_node['sim']['dvl_forward'] = True
+        sc, per_node = _setup(case, plant, seed, tmp)
         values = headless.resolve(per_node, label=sc.name)
         twin = NetLogTwin(sc, values, case.duration_s)
         twin.op.flight = NetFlightLog()
@@ -96,9 +103,19 @@ def run_headless(case, plant: str, seed: int = 1):
     d['net_model'] = twin.sim.net.net
     est = twin.net_est
     d['estimator'] = dict(locks=est.locks, losses=est.losses) if est is not None else {}
-    d['net_t'] = np.array([e.t for e in twin.net_estimates], dtype=float)
-    d['net_locked'] = np.array([bool(e.locked) for e in twin.net_estimates])
-    return d
+    return d, twin.op.flight
+
+
+def run_graph(case, plant: str, seed: int = 1):
+    """-> (data, NetFlightLog) of the case on the one-process graph (missions.runner.run_graph
+    with the net on): the per-frame log only (the net truth's metrics need the twin)."""
+    from rov_bringup.missions import runner as mr
+
+    with tempfile.TemporaryDirectory() as tmp:
+        sc, per_node = _setup(case, plant, seed, tmp)
+        return mr.run_graph(
+            case, plant, seed, scenario=sc, overrides=per_node, flight=NetFlightLog()
+        )
 
 
 def _align_net(d, rows):
@@ -114,11 +131,12 @@ def run_case(case, plant: str, engine: str = 'headless', seed: int = 1):
     """-> (row, data): the row {'case', 'plant', 'engine', 'pass', <metrics>, 'limits'}."""
     if engine != 'headless':
         raise ValueError(
-            f'engine {engine}: the net chain runs on the headless twin (net.twin.NetTwin); the '
-            'graph needs the forward DVL and the net estimator as nodes'
+            f'engine {engine}: the cases are measured on the twin (the net truth per frame, the '
+            'current that deforms the net); the graph is validated against it frame by frame '
+            '(run_graph, tests/graph/test_net_twin.py)'
         )
     wall = time.monotonic()
-    data = run_headless(case, plant, seed)
+    data, _log = run_headless(case, plant, seed)
     m = case.measure(data, case)
     row = dict(case=case.name, plant=plant, engine=engine, **{'pass': case.judge(m)})
     row.update(m)
