@@ -200,19 +200,3 @@ def test_sector_rows_are_flown_in_order():
     assert az[r1].max() >= 20.0 and az[r1].max() < 21.0
     assert az[r2].min() <= 0.0 and az[r2].min() > -1.0
     assert np.argmax(r2) > np.argmax(r1)
-
-
-def test_backstop_holds_the_reference_inside_the_nominal_cage():
-    """An estimate 2 m too far (a biased fit) cannot take the reference beyond radius -
-    keep-out of the centre."""
-    f = nf.NetFollower(nf.NetFollowConfig(), centre=(0.0, 0.0), cage_radius=R)
-    eta = np.array([21.0, 0.0, 5.0, 0.0])
-    f.reset(eta)
-    for k in range(3000):
-        if k % 5 == 0:
-            e = cyl_estimate(eta)
-            e.distance_m += 2.0
-            f.on_estimate(e, eta)
-        eta = f.step(0.02)[0].copy()
-    assert np.hypot(eta[0], eta[1]) <= R - 1.0 + 1e-9
-    assert f.backstop_count > 0 and f.progress()['net_backstop_count'] == f.backstop_count

@@ -1592,9 +1592,7 @@ class DpSupervisor:
         p = self.params
         rows = self._net_rows(p).rows if mode == 'net_survey' else None
         cg = self.cage
-        follower = gd.NetFollower(
-            self._net_config(), (cg.centre_n, cg.centre_e), rows, cage_radius=cg.radius_m
-        )
+        follower = gd.NetFollower(self._net_config(), (cg.centre_n, cg.centre_e), rows)
         _t, eta, nu, _ = self.odom
         if not self.enabled:
             eta_d = np.array(eta, dtype=float)

@@ -18,9 +18,7 @@ law) is integrated from where the law's last reference was (bumpless):
 - depth: a target depth (the row of a net-sector survey, or the depth at the start) reached at
   ``vertical_speed``.
 
-The keep-out ``keep_out_m``: a backstop keeps the reference within ``cage_radius - keep_out_m``
-of the cage centre (the site's nominal net), whatever the estimate says; the reference is never
-put closer to the plane than
+The keep-out ``keep_out_m``: the reference is never put closer to the plane than
 ``keep_out_m + KEEP_OUT_BUFFER_M`` (it is projected back and its velocity toward the net
 removed), the distance reference cannot be set below that (limited, with the reason), a setpoint
 or a waypoint closer than that to the plane is refused (``KeepOut.reason``), and a stick's push
@@ -215,13 +213,9 @@ class NetFollower:
     (eta_d, eta_d_dot, eta_d_ddot). ``rows``: a net-sector survey's rows (survey.NetSector) or
     None (one traverse until stopped). Messages for the log collect in ``events``."""
 
-    def __init__(self, cfg: NetFollowConfig, centre=(0.0, 0.0), rows=None, cage_radius=None):
+    def __init__(self, cfg: NetFollowConfig, centre=(0.0, 0.0), rows=None):
         self.cfg = cfg.check()
         self.centre = np.asarray(centre, dtype=float)[:2].copy()
-        #: the backstop: the reference within cage_radius - keep_out_m of the centre whatever
-        #: the estimate says (None: no cage known)
-        self.r_max = None if cage_radius is None else float(cage_radius) - cfg.keep_out_m
-        self.backstop_count = 0
         self.rows = None if rows is None else list(rows)
         self.row = 0
         self.plane = None
@@ -375,16 +369,6 @@ class NetFollower:
                 toward = float(self.v[:2] @ n)
                 if toward > 0.0:
                     self.v[:2] -= toward * n
-        if self.r_max is not None:  # the nominal cage, whatever the estimate says
-            rel = self.p[:2] - self.centre
-            r = float(np.hypot(*rel))
-            if r > self.r_max:
-                u = rel / r
-                self.p[:2] = self.centre + self.r_max * u
-                out = float(self.v[:2] @ u)
-                if out > 0.0:
-                    self.v[:2] -= out * u
-                self.backstop_count += 1
         acc = (self.v - v_old) / dt if dt > 0.0 else np.zeros(3)
         # heading toward the normal
         r_old = self.r
@@ -422,8 +406,6 @@ class NetFollower:
             'net_azimuth_deg': math.degrees(self.azimuth()),
             'net_speed_ref': float(self.speed_along),
         }
-        if self.backstop_count:
-            out['net_backstop_count'] = int(self.backstop_count)
         if self.plane is not None:
             out['net_reference_distance_m'] = self.plane.distance(self.p)
         if self.rows:
