@@ -382,12 +382,13 @@ class NetFollower:
         self.r = _approach(self.r, r_cmd, ya, dt)
         self.psi += self.r * dt
         ra = (self.r - r_old) / dt if dt > 0.0 else 0.0
-        # approach -> follow once on the net; row change -> follow once at the row depth
+        # approach -> follow once on the net (distance, heading, depth); row change -> follow
+        # once at the row's depth (the distance is held all along)
         if plane is not None and self.state in (APPROACH, ROW_CHANGE) and self.locked:
             on_d = abs(plane.distance(self.p) - self.distance_ref) <= ON_NET_TOL[0]
             on_h = abs(math.degrees(wrap_angle(plane.chi - self.psi))) <= ON_NET_TOL[1]
             on_z = abs(self.depth_target - self.p[2]) <= 0.02
-            if on_d and on_h and on_z:
+            if on_z and (self.state == ROW_CHANGE or (on_d and on_h)):
                 self.state = FOLLOW
         return (
             np.r_[self.p, self.psi],
