@@ -3,24 +3,16 @@ table, limits and measured numbers), the PNGs (per case and plant: the plan view
 and the distance over time; the coverage map of the sector) and the MCAP of the coverage
 (the fraction over time, the map, the truth distance)."""
 
-import json
 import math
 import os
 
 import numpy as np
 
+from rov_bringup.missions.report import _fmt, write_json  # noqa: F401 (write_json: the CLI's)
 from rov_bringup.net import metrics as nm
 from rov_bringup.net.cases import CASES, NET_T, mean_current
 
 SKIP = ('case', 'plant', 'engine', 'pass', 'limits', 'wall_s', 'reasons', 'estimator')
-
-
-def _fmt(v):
-    if isinstance(v, bool):
-        return 'yes' if v else 'no'
-    if isinstance(v, float):
-        return f'{v:.3f}' if abs(v) < 100 else f'{v:.1f}'
-    return str(v)
 
 
 def _limit(op_v):
@@ -49,11 +41,6 @@ def summary_table(rows) -> str:
                 cells.append(_fmt(r.get(k)) + ('' if ok else ' (**not met**)'))
             out.append(f'| `{case}` | `{k}` ({_limit(lim)}) | ' + ' | '.join(cells) + ' |')
     return '\n'.join(out) + '\n'
-
-
-def write_json(rows, path, meta):
-    with open(path, 'w') as f:
-        json.dump(dict(meta, cases=rows), f, indent=1, default=str)
 
 
 def markdown(rows, meta, figures, mcap=None) -> str:
