@@ -18,8 +18,10 @@ def _fmt(v):
     return str(v)
 
 
-def summary_table(rows) -> str:
-    """One line per case: each metric with its limit, both plants side by side (README)."""
+def case_table(rows, cases, limits, label) -> str:
+    """One line per case and metric, the plants side by side (README): ``limits(case, per)``
+    -> {metric: limit} of a case (``per``: its rows by plant), ``label(limit)`` -> the limit's
+    text; a value outside ``cases[case].within`` is marked not met."""
     by = {}
     for r in rows:
         by.setdefault(r['case'], {})[r['plant']] = r
@@ -29,19 +31,26 @@ def summary_table(rows) -> str:
         '|---|---|' + '---|' * len(plants),
     ]
     for case, per in by.items():
-        any_row = next(iter(per.values()))
-        for k, lim in any_row['limits'].items():
-            limit = ('must be ' + _fmt(lim)) if isinstance(lim, bool) else f'<= {_fmt(lim)}'
+        for k, lim in limits(case, per).items():
             cells = []
             for p in plants:
                 r = per.get(p)
                 if r is None:
                     cells.append('')
                     continue
-                ok = CASES[case].within(k, r.get(k))
-                cells.append(f'{_fmt(r.get(k))}' + ('' if ok else ' (**not met**)'))
-            out.append(f'| `{case}` | `{k}` ({limit}) | ' + ' | '.join(cells) + ' |')
+                ok = cases[case].within(k, r.get(k))
+                cells.append(_fmt(r.get(k)) + ('' if ok else ' (**not met**)'))
+            out.append(f'| `{case}` | `{k}` ({label(lim)}) | ' + ' | '.join(cells) + ' |')
     return '\n'.join(out) + '\n'
+
+
+def _limit(lim) -> str:
+    return ('must be ' + _fmt(lim)) if isinstance(lim, bool) else f'<= {_fmt(lim)}'
+
+
+def summary_table(rows) -> str:
+    """The missions' :func:`case_table` (the limits each row carries)."""
+    return case_table(rows, CASES, lambda case, per: next(iter(per.values()))['limits'], _limit)
 
 
 def write_json(rows, path, meta):
@@ -69,8 +78,7 @@ def markdown(rows, meta, figures, recording=None) -> str:
         for k, v in lim.items():
             head = f'`{r["case"]}` | {r["plant"]} | {"**yes**" if r["pass"] else "NO"}'
             cells = head if first else ' | | '
-            limit = ('must be ' + _fmt(v)) if isinstance(v, bool) else f'<= {_fmt(v)}'
-            out.append(f'| {cells} | `{k}` | {limit} | {_fmt(r.get(k))} |')
+            out.append(f'| {cells} | `{k}` | {_limit(v)} | {_fmt(r.get(k))} |')
             first = False
         if not lim:
             out.append(f'| `{r["case"]}` | {r["plant"]} | (no limits) | | | |')

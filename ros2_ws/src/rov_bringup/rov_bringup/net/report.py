@@ -8,7 +8,7 @@ import os
 
 import numpy as np
 
-from rov_bringup.missions.report import _fmt, write_json  # noqa: F401 (write_json: the CLI's)
+from rov_bringup.missions.report import _fmt, case_table, write_json  # noqa: F401 (write_json: the CLI's)
 from rov_bringup.net import metrics as nm
 from rov_bringup.net.cases import CASES, NET_T, mean_current
 
@@ -21,26 +21,8 @@ def _limit(op_v):
 
 
 def summary_table(rows) -> str:
-    by = {}
-    for r in rows:
-        by.setdefault(r['case'], {})[r['plant']] = r
-    plants = sorted({r['plant'] for r in rows}, key=lambda p: p != 'paper4dof')
-    out = [
-        '| case | metric (limit) | ' + ' | '.join(plants) + ' |',
-        '|---|---|' + '---|' * len(plants),
-    ]
-    for case, per in by.items():
-        for k, lim in CASES[case].limits.items():
-            cells = []
-            for p in plants:
-                r = per.get(p)
-                if r is None:
-                    cells.append('')
-                    continue
-                ok = CASES[case].within(k, r.get(k))
-                cells.append(_fmt(r.get(k)) + ('' if ok else ' (**not met**)'))
-            out.append(f'| `{case}` | `{k}` ({_limit(lim)}) | ' + ' | '.join(cells) + ' |')
-    return '\n'.join(out) + '\n'
+    """The net cases' :func:`rov_bringup.missions.report.case_table` (their (op, value) limits)."""
+    return case_table(rows, CASES, lambda case, per: CASES[case].limits, _limit)
 
 
 def markdown(rows, meta, figures, mcap=None) -> str:
