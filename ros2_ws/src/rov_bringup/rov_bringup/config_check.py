@@ -27,6 +27,7 @@ SCHEMA_MODULES = {
     c.NODE_ALLOCATOR: 'rov_dp_controller.allocator_node',
     c.NODE_OPERATOR: 'rov_bringup.operator_node',
     c.NODE_RECORDER: 'rov_bringup.recorder_node',
+    c.NODE_COVERAGE: 'rov_bringup.coverage_live',
     'bridge': 'rov_bridge.bridge_node',
 }
 

@@ -343,7 +343,9 @@ def _run_sim(a: LaunchConfig) -> int:
         faults=a.faults,
         thruster_health=a.thruster_health,
     )
-    names = suite.run_node_names(record=bool(a.record))
+    # the forward DVL on: the coverage node too (net/coverage, rov_bringup/coverage_node.py)
+    coverage = suite.forward_dvl_on(per_node, extra, a.namespace)
+    names = suite.run_node_names(record=bool(a.record), coverage=coverage)
     problems = suite.check_parameters(per_node, extra, names, a.namespace, scenario.name)
     if problems:  # no node runs on a value that was asked for and refused
         for line in problems:
@@ -372,6 +374,16 @@ def _run_sim(a: LaunchConfig) -> int:
         skip_nodes=[n for n, _, _ in suite.NODES] if a.multiprocess else (),
     )
     operator = s.operator
+    if coverage:  # in this process, also with --multiprocess (as the recorder)
+        from rov_bringup.coverage_node import make_coverage
+
+        try:
+            s.nodes[c.NODE_COVERAGE] = make_coverage(s.param_files, a.namespace)
+        except ValueError as err:  # ParamConfigError, a bad site file: with the reason
+            print(f'[launch] coverage: {err}', file=sys.stderr, flush=True)
+            s.close()
+            return 2
+        s.add_node(s.nodes[c.NODE_COVERAGE])
     try:
         live.start(a, s)  # --console, --foxglove: closed with the suite
     except (OSError, RuntimeError) as err:

@@ -100,9 +100,28 @@ def run_overrides(
     )
 
 
-def run_node_names(record: bool = False) -> List[str]:
-    """The nodes of a simulated run: the operator and NODES (and the recorder)."""
-    return [c.NODE_OPERATOR] + [n for n, _, _ in NODES] + ([c.NODE_RECORDER] if record else [])
+def run_node_names(record: bool = False, coverage: bool = False) -> List[str]:
+    """The nodes of a simulated run: the operator and NODES (and the recorder, the coverage
+    node when the forward DVL is on)."""
+    return (
+        [c.NODE_OPERATOR]
+        + [n for n, _, _ in NODES]
+        + ([c.NODE_RECORDER] if record else [])
+        + ([c.NODE_COVERAGE] if coverage else [])
+    )
+
+
+def forward_dvl_on(per_node: dict, user_files=(), namespace: str = c.DEFAULT_NAMESPACE) -> bool:
+    """Would the run's sim have the forward DVL on (its ``dvl_forward`` parameter or the
+    vehicle file's ``dvl_forward.enabled``), from the packaged files, ``per_node`` and the
+    operator's files: then the launcher adds the coverage node."""
+    from rov_bringup.coverage_live import forward_dvl_on as on
+
+    override = write_override_file(per_node)
+    try:
+        return on(config_files() + [override] + list(user_files), namespace)
+    finally:
+        os.unlink(override)
 
 
 def check_parameters(

@@ -55,6 +55,10 @@ net/relative                     geometry_msgs/PoseWithCovarianceStamped    base
 net/locked                       std_msgs/Bool (on every lock change)       -            LATCHED
 ground_truth/net                 std_msgs/Float64MultiArray (sim truth:     -            TRUTH
                                  NET_TRUTH_LABELS)
+net/coverage                     nav_msgs/OccupancyGrid (camera coverage:   net_cylinder LATCHED
+                                 x = arc along the net, y = depth;
+                                 100 seen, 0 not yet)
+net/coverage_fraction            std_msgs/Float64 (covered share, 0..1)     -            LATCHED
 ===============================  =========================================  ===========  =======
 
 The net topics (issue 28, docs/net.md) exist only when the sim's ``dvl_forward`` parameter (or
@@ -110,6 +114,9 @@ NODE_OPERATOR = 'operator'
 #: ``--record FILE``: every topic into an MCAP file (rov_bringup/recorder_node.py); its
 #: DiagnosticStatus on /diagnostics is named ``<namespace>/recorder`` (dropped messages)
 NODE_RECORDER = 'recorder'
+#: the camera coverage of the net (rov_bringup/coverage_node.py): started by the launcher when
+#: the forward DVL is on (the sim's ``dvl_forward``)
+NODE_COVERAGE = 'coverage'
 #: the only node whose ``thrusters/command`` the sim and the bridge obey (their
 #: ``command_source`` parameter; relative: in the node's namespace; '' = any publisher)
 COMMAND_SOURCE_DEFAULT = NODE_ALLOCATOR
@@ -164,6 +171,15 @@ TOPIC_NET_RELATIVE = 'net/relative'
 TOPIC_NET_LOCKED = 'net/locked'
 #: std_msgs/Float64MultiArray, the sim's truth per frame (NET_TRUTH_LABELS)
 TOPIC_GROUND_TRUTH_NET = 'ground_truth/net'
+#: nav_msgs/OccupancyGrid, LATCHED, frame NET_COVERAGE_FRAME: the azimuth x depth camera
+#: coverage of the net (rov_bringup/coverage_live.py: x = arc length along the net, y = depth,
+#: 100 = seen, 0 = not yet)
+TOPIC_NET_COVERAGE = 'net/coverage'
+#: std_msgs/Float64, LATCHED: the covered fraction of the map's cells, in [0, 1]
+TOPIC_NET_COVERAGE_FRACTION = 'net/coverage_fraction'
+#: the net unrolled: x = R * azimuth (m, azimuth from North, clockwise, R the site's cage
+#: radius), y = depth (m, down), z = 0
+NET_COVERAGE_FRAME = 'net_cylinder'
 NET_TRUTH_LABELS = ('t', 'distance_m', 'azimuth_rad', 'depth_m', 'contacts', 'in_contact')
 TOPIC_DIAGNOSTICS = '/diagnostics'
 
