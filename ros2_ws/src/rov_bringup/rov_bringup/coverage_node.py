@@ -56,7 +56,7 @@ class CoverageNode(LeanNode):
             f'{c.TOPIC_NET_COVERAGE}'
         )
 
-    def _live(self):  # the parameters that may change at run time
+    def _live_params(self):  # the parameters that may change at run time
         for k in ('camera_rate_hz', 'publish_rate_hz', 'use_net_estimate', 'max_net_age_s'):
             self.cov.p[k] = self.params[k]
 
@@ -66,7 +66,7 @@ class CoverageNode(LeanNode):
         except cv.MessageError:
             self.bad_messages += 1
             return
-        self._live()
+        self._live_params()
         self._t = t
         self.cov.on_estimate(t, eta)
         if self.cov.publish_due(t):
