@@ -144,6 +144,7 @@ def test_console_engages_dp_and_moves_the_vehicle_by_a_click(console_suite):
     assert _js(drv, 'rovConsole.hello.cage.radius_m') == 25.0
     assert _js(drv, 'innerWidth') == 1400, 'the window is not 1400 x 900'
     assert not _out_of_view(drv), _out_of_view(drv)
+    assert _js(drv, "document.getElementById('net-panel').hidden")  # no forward DVL: no net
 
     # history from before the page was opened: the track and the events
     assert s.wait(lambda: _js(drv, 'rovConsole.historyRows') > 0, 10.0)

@@ -27,7 +27,8 @@ def test_whole_cage_grid_geometry():
     step = np.diff(g.grid.az_edges)
     assert np.allclose(step * 25.0, 0.25) and np.allclose(np.diff(g.grid.depth_edges), 0.25)
     f = g.grid_fields()
-    assert f['resolution'] == 0.25 and (f['origin_x'], f['origin_y']) == (0.0, 0.0)
+    assert f['resolution'] == 0.25 and f['origin_y'] == 0.0
+    assert f['origin_x'] == pytest.approx(-25.0 * math.pi)  # azimuth -180 deg
     assert len(f['data']) == 629 * 80 and set(f['data']) == {cl.FREE}
 
 

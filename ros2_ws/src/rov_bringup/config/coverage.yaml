@@ -5,7 +5,7 @@
 /**/coverage:
   ros__parameters:
     site_file: ''                   # the site's cage ('' = rov_msgs_py/config/site.yaml)
-    azimuth_deg: [0.0, 360.0]       # the mapped sector (deg from North, clockwise)
+    azimuth_deg: [-180.0, 180.0]    # the mapped sector (deg from North, clockwise)
     depth_m: [0.0, 0.0]             # its depths (m); [0, 0] = the cage's whole depth
     resolution_m: 0.25              # cell side along the net and in depth (m)
     camera_rate_hz: 5.0             # camera frames per sim second

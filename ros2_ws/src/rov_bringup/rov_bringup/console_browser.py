@@ -111,7 +111,9 @@ class ConsoleSuite:
     the console node on port 0, spun by a background thread; ``probe=True`` adds
     :func:`make_probe`'s node (``self.probe``); ``own_domain=True`` first claims a free ROS
     domain for this process (``runs.claim_domain``: a benchmark's graph must not share its
-    /clock with another run on this host; the tests run in their session's domain)."""
+    /clock with another run on this host; the tests run in their session's domain);
+    ``sim_params``: more sim parameters (e.g. ``dvl_forward``: the net, with the coverage node
+    as the launcher starts it, ``coverage_params`` its parameters)."""
 
     def __init__(
         self,
@@ -120,6 +122,8 @@ class ConsoleSuite:
         noise: str = 'field',
         probe=False,
         own_domain=False,
+        sim_params=None,
+        coverage_params=None,
         **console,
     ):
         from rov_bringup import live, mission, runs, suite
@@ -130,16 +134,24 @@ class ConsoleSuite:
         sc = mission.get_scenario('station-keeping')
         self.suite = suite.InProcessSuite(
             sc,
-            suite.scenario_overrides(sc, noise=noise, seed=seed, speed=speed),
+            suite.scenario_overrides(
+                sc, noise=noise, seed=seed, speed=speed, extra={'sim': dict(sim_params or {})}
+            ),
             with_operator=False,
         )
         try:
             self.console = live.make_console(port=0, **console)
+            self.suite.nodes['console'] = self.console
+            self.suite.add_node(self.console)
+            if (sim_params or {}).get('dvl_forward'):
+                from rov_bringup.coverage_node import make_coverage
+
+                cov = make_coverage(self.suite.param_files, **(coverage_params or {}))
+                self.suite.nodes['coverage'] = cov
+                self.suite.add_node(self.suite.nodes['coverage'])
         except Exception:
             self.suite.close()
             raise
-        self.suite.nodes['console'] = self.console
-        self.suite.add_node(self.console)
         self.probe = None
         if probe:
             self.probe = make_probe()

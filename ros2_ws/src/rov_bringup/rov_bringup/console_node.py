@@ -2,13 +2,14 @@
 
 It subscribes to what rovctl and the launcher's status lines read (``odometry/filtered``,
 ``dp/state``, ``/diagnostics``, ``sensors/usbl``, ``thrusters/command``, ``dp/enabled``,
-``thrusters/enabled``, and ``ground_truth/odometry`` when a sim runs) and sends the page a state
-message (``console_state.ConsoleState.snapshot``) on the arrival of an estimate, at most
-``state_rate_hz``. The console's memory (``console_history.ConsoleMemory``: the last 5 minutes of
-the vehicle at 5 Hz of sim time and the last 200 events) is kept whether or not a page is open
-and sent to each page when it connects; events (mode, DP on / off, thrusters armed / disarmed,
-alarms, setpoints, the page's commands and refusals, and the warnings and errors that the nodes
-of the namespace log on ``/rosout``) go to the pages as they happen.
+``thrusters/enabled``, ``ground_truth/odometry`` when a sim runs, the net's topics: console_net)
+and sends the page a state message (``console_state.ConsoleState.snapshot``) on the arrival of
+an estimate, at most ``state_rate_hz``. The console's memory (``console_history.ConsoleMemory``:
+the last 5 minutes of the vehicle at 5 Hz of sim time and the last 200 events) is kept whether
+or not a page is open and sent to each page when it connects; events (mode, DP on / off,
+thrusters armed / disarmed, alarms, setpoints, the page's commands and refusals, and the
+warnings and errors that the nodes of the namespace log on ``/rosout``) go to the pages as they
+happen.
 
 Commands from the page (validated by ``commands.parse``, the checks of rovctl) are the same
 service calls as rovctl's (``commands.request``), made asynchronously: the web thread queues
@@ -40,15 +41,16 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
-from nav_msgs.msg import Odometry, Path
+from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from rcl_interfaces.msg import Log, ParameterDescriptor, ParameterEvent
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool
+from std_msgs.msg import Bool, Float64
 
 from rov_bringup import commands
 from rov_bringup.console_history import ConsoleMemory
+from rov_bringup.console_net import NetView
 from rov_bringup.console_plan import parameter_values
 from rov_bringup.console_server import TOKEN_ENV, ConsoleServer
 from rov_bringup.console_state import PROTOCOL_VERSION, ConsoleState, cage_json
@@ -125,6 +127,14 @@ class ConsoleNode(Node):
             c.QOS_LATCHED,
         )
         self.create_subscription(Log, TOPIC_ROSOUT, self._on_rosout, QOS_ROSOUT)
+        self.net = NetView(self.site.cage.radius_m)  # the net (issue 28): console_net.py
+        for typ, topic, cb, qos in (
+            (Bool, c.TOPIC_NET_LOCKED, self.net.on_locked, c.QOS_LATCHED),
+            (PoseWithCovarianceStamped, c.TOPIC_NET_RELATIVE, self.net.on_relative, c.QOS_ODOM),
+            (Float64, c.TOPIC_NET_COVERAGE_FRACTION, self.net.on_fraction, c.QOS_LATCHED),
+            (OccupancyGrid, c.TOPIC_NET_COVERAGE, self._on_coverage, c.QOS_LATCHED),
+        ):
+            self.create_subscription(typ, topic, cb, qos)
         subscribe_plans(self, self.state.plans)
         self.create_timer(0.5, self._expire, clock=_wall_clock())
         token = p['token'] or os.environ.get(TOKEN_ENV) or None
@@ -140,8 +150,9 @@ class ConsoleNode(Node):
         self.get_logger().info(f'operator console at {self.server.url}')
 
     # ------------------------------------------------------------------ to the page
-    def _hello(self) -> dict:  # web thread: constant data only
-        return {
+    def _hello(self) -> dict:  # web thread: constant data only (the map: replaced, never changed)
+        cov = self.net.map_message()
+        return ({'coverage': cov} if cov else {}) | {
             'version': PROTOCOL_VERSION,
             'namespace': self.get_namespace(),
             'cage': cage_json(self.state.cage, self.site.path),
@@ -160,7 +171,14 @@ class ConsoleNode(Node):
         if t_rx - self._last_sent < self._period * 0.9:
             return
         self._last_sent = t_rx
-        self.server.publish(self.state.snapshot(t_rx))
+        snap, net = self.state.snapshot(t_rx), self.net.snapshot()
+        if net is not None:
+            snap['net'] = net
+        self.server.publish(snap)
+
+    def _on_coverage(self, m):  # a new map goes to the pages in order (never replaced)
+        if self.net.on_coverage(m):
+            self.server.publish_ordered(self.net.map_message())
 
     def _watching(self, callback):  # an input whose changes are events
         def cb(m):

@@ -137,6 +137,13 @@ class ConsoleServer:
         text = json.dumps(finite(msg), allow_nan=False, default=_json_default)
         self.loop.call_soon_threadsafe(self._broadcast, text)
 
+    def publish_ordered(self, msg: dict):
+        """Send ``msg`` (with its own ``type``) to every page, in order, never replaced by a
+        newer message (the coverage map); callable from any thread."""
+        if not self._clients or self.loop is None:
+            return
+        self.loop.call_soon_threadsafe(self._send_all, finite(msg))
+
     def publish_event(self, event: dict):
         """Send one ``event`` message to every page, in order, never replaced by a newer
         message (unlike :meth:`publish`); callable from any thread."""

@@ -43,7 +43,7 @@ SPECS = [
     Param('site_file', '', "the site's net cage ('' = config/site.yaml)", read_only=True),
     Param(
         'azimuth_deg',
-        [0.0, 360.0],
+        [-180.0, 180.0],
         'the mapped sector: azimuth from the cage centre (deg from North, clockwise), '
         'first < last, at most 360 deg wide',
         length=2,

@@ -64,6 +64,9 @@
       } else if (m.type === 'hello') {
         app.hello = m;
         app.view.half = Math.min(5, m.cage.radius_m * 1.1);
+        if (m.coverage) onCoverage(m.coverage);
+      } else if (m.type === 'coverage') {
+        onCoverage(m);
       } else if (m.type === 'reply') {
         app.replies.push(m);
         const r = $('reply');
@@ -138,6 +141,7 @@
     drawPlan(s);
     drawBars(s.thrusters);
     drawHealth(s);
+    drawNet(s);
     if (app.eventsDirty) drawEvents();
     const now = performance.now();
     if (now - app.lastPlot > 200) { app.lastPlot = now; updatePlots(); drawDepth(s); }
@@ -692,6 +696,72 @@
     return `${p50}, p95 ${pct(v, 95).toFixed(1)} ms (last ${LAT_WINDOW_MS / 1000} s, ${v.length} msgs)`;
   }
   app.latencyText = latencyText;
+
+  // ------------------------------------------------------------------ the net (issue 28)
+  // net/coverage (console_net.NetView.map_message): width x height cells, cell k = j * width + i
+  // (i: azimuth, j: depth), as bits (most significant first); the panel shows once a net topic
+  // has come (a run without the forward DVL never shows it).
+  const ncv = $('coverage'), nctx = ncv.getContext('2d');
+  app.coverage = null; app.coverageDrawn = 0;
+  let lastNetDraw = 0;
+  function onCoverage(m) {
+    const raw = atob(m.bits), n = m.width * m.height, cells = new Uint8Array(n);
+    for (let k = 0; k < n; k++) cells[k] = (raw.charCodeAt(k >> 3) >> (7 - (k & 7))) & 1;
+    const off = document.createElement('canvas'); off.width = m.width; off.height = m.height;
+    const c2 = off.getContext('2d'), im = c2.createImageData(m.width, m.height);
+    for (let k = 0; k < n; k++) {
+      const rgb = cells[k] ? [63, 191, 111] : [16, 44, 62];
+      im.data[4 * k] = rgb[0]; im.data[4 * k + 1] = rgb[1]; im.data[4 * k + 2] = rgb[2]; im.data[4 * k + 3] = 255;
+    }
+    c2.putImageData(im, 0, 0);
+    m.cells = cells; m.seen = cells.reduce((a, b) => a + b, 0); m.image = off;
+    app.coverage = m;
+    showNet(); drawCoverage(app.state);
+  }
+  function showNet() {
+    const p = $('net-panel');
+    if (!p.hidden) return;
+    p.hidden = false;
+    ncv.width = Math.max($('right').clientWidth - 18, 300); ncv.style.width = ncv.width + 'px';
+    fitLayout();
+  }
+  function drawNet(s) {
+    const n = s.net;
+    if (!n && !app.coverage) return;
+    showNet();
+    const lock = $('net-lock'), on = !!(n && n.locked);
+    if (lock.dataset.on !== String(on)) { lock.dataset.on = String(on); lock.textContent = on ? 'locked' : 'no lock'; }
+    setText($('net-dist'), n && n.distance_m !== null ? `d ${n.distance_m.toFixed(2)} m, ${n.rel_heading_deg >= 0 ? '+' : ''}${n.rel_heading_deg.toFixed(1)}\u00b0` : 'd ?');
+    const f = n && n.fraction !== null ? n.fraction : (app.coverage ? app.coverage.fraction : null);
+    setText($('net-frac'), f !== null ? `coverage ${(100 * f).toFixed(1)} %` : 'coverage ?');
+    const now = performance.now();
+    if (now - lastNetDraw > 250) { lastNetDraw = now; drawCoverage(s); }
+  }
+  function drawCoverage(s) {
+    const m = app.coverage, W = ncv.width, H = ncv.height, L = 34, R = 6, T = 4, B = 14;
+    nctx.clearRect(0, 0, W, H);
+    if (!m) return;
+    nctx.imageSmoothingEnabled = false;
+    nctx.drawImage(m.image, L, T, W - L - R, H - T - B);
+    const az1 = m.az0_deg + m.width * m.az_step_deg, d1 = m.depth0_m + m.height * m.depth_step_m;
+    nctx.fillStyle = '#8b98a8'; nctx.font = '10px sans-serif';
+    nctx.fillText(`${+m.az0_deg.toFixed(0)}\u00b0`, L, H - 3);
+    nctx.fillText(`${+az1.toFixed(0)}\u00b0 azimuth`, W - R - 62, H - 3);
+    nctx.fillText(`${+m.depth0_m.toFixed(1)} m`, 0, T + 9);
+    nctx.fillText(`${+d1.toFixed(1)} m`, 0, H - B);
+    const cage = app.hello ? app.hello.cage : null;
+    if (s && s.est && cage) { // the vehicle: its azimuth from the cage centre and its depth
+      let az = Math.atan2(s.est.e - cage.center_e, s.est.n - cage.center_n) * 180 / Math.PI;
+      while (az < m.az0_deg) az += 360;
+      while (az >= m.az0_deg + 360) az -= 360;
+      if (az <= az1 && s.est.d >= m.depth0_m && s.est.d <= d1) {
+        const x = L + (az - m.az0_deg) / (az1 - m.az0_deg) * (W - L - R);
+        const y = T + (s.est.d - m.depth0_m) / (d1 - m.depth0_m) * (H - T - B);
+        nctx.fillStyle = '#ffd24a'; nctx.beginPath(); nctx.arc(x, y, 3, 0, 2 * Math.PI); nctx.fill();
+      }
+    }
+    app.coverageDrawn += 1;
+  }
 
   fitLayout();
   connect();
