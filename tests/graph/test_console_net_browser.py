@@ -72,14 +72,15 @@ def test_console_net_panel(net_console):
         lambda: _js(drv, "document.getElementById('net-lock').dataset.on") == 'true', 20.0
     )
     assert _js(drv, "document.getElementById('net-lock').textContent") == 'locked'
-    text = _js(drv, "document.getElementById('net-dist').textContent")
+    text, shown = drv.execute_script(  # in one go: the text and the state it was drawn from
+        "return [document.getElementById('net-dist').textContent, rovConsole.rendered.net];"
+    )
     m = re.match(r'd (\d+\.\d\d) m, ([+-]\d+\.\d)\u00b0', text)
     assert m, text
     core = s.suite.nodes['sim'].core  # the truth: the sim's net, deformed by its current
     d_true = core.net.net.distance(core.plant.eta[:3], core.net.current_ne(core.plant, core._six))
     assert abs(float(m.group(1)) - d_true) < 0.3, (text, d_true)
     assert abs(float(m.group(2))) < 15.0, text
-    shown = _js(drv, 'rovConsole.rendered.net')
     assert m.group(1) == f'{shown["distance_m"]:.2f}'
     # the map: the page's cells are the server's newest map, cell for cell
     assert s.wait(lambda: _js(drv, 'rovConsole.coverage.seq') == net.seq, 10.0)
