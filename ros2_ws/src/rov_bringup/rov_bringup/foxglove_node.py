@@ -19,7 +19,8 @@ Parameters: ``port`` (8765; 0 = any), ``bind`` (127.0.0.1), ``scene_rate_hz`` (1
 ``discovery_period_s`` (1), ``site_file`` ('' = the packaged config/site.yaml: the net cage the
 controller's geofence reads). The scene has the cage (net and the margin's ring), the active
 plan (goto goal, path or survey, read off dp/goto, dp/path and /parameter_events as the
-console does) and the stop point (the setpoint DP holds in station).
+console does) and the stop point (the setpoint DP holds in station); with the forward DVL the
+net plane (net/relative, net/locked) and the coverage band (net/coverage; foxglove_scene).
 
     ros2 run rov_bringup foxglove_node --ros-args -r __ns:=/rov -p port:=8765
 """
@@ -30,11 +31,13 @@ from collections import deque
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseWithCovarianceStamped
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import OccupancyGrid, Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Bool
 
+from rov_bringup.console_net import NetView
 from rov_bringup.console_node import subscribe_plans
 from rov_bringup.console_state import ConsoleState
 from rov_msgs_py import contract as c
@@ -111,6 +114,14 @@ class FoxgloveNode(Node):
         self.create_subscription(DiagnosticStatus, c.TOPIC_DP_STATE, st.on_dp_state, c.QOS_LATCHED)
         self.create_subscription(PoseWithCovarianceStamped, c.TOPIC_USBL, st.on_usbl, c.QOS_SENSOR)
         subscribe_plans(self, st.plans)
+        self.net = NetView(st.cage.radius_m)  # the forward DVL's net plane, the coverage
+        self._cov_seq = 0
+        for typ, topic, cb, qos in (
+            (Bool, c.TOPIC_NET_LOCKED, self.net.on_locked, c.QOS_LATCHED),
+            (PoseWithCovarianceStamped, c.TOPIC_NET_RELATIVE, self.net.on_relative, c.QOS_ODOM),
+            (OccupancyGrid, c.TOPIC_NET_COVERAGE, self.net.on_coverage, c.QOS_LATCHED),
+        ):
+            self.create_subscription(typ, topic, cb, qos)
         steady = _steady_clock()
         # the server thread's events are applied on the executor thread by a 20 ms wall timer
         # (the EventsExecutor has no guard conditions)
@@ -204,8 +215,12 @@ class FoxgloveNode(Node):
         t_ns = self._now_ns()
         t = t_ns * 1e-9
         self.tf_channel.log(self._scene.frame_transforms(t), log_time=t_ns)
+        extra = self._scene.net_entities(self.net, self.state, t)
+        if self.net.seq != self._cov_seq:  # a new coverage map: its band (kept until replaced)
+            self._cov_seq = self.net.seq
+            extra.append(self._scene.coverage_entity(self.net, self.state.cage, t))
         self.scene_channel.log(
-            self._scene.scene_update(self.state, list(self.track), t), log_time=t_ns
+            self._scene.scene_update(self.state, list(self.track), t, extra), log_time=t_ns
         )
 
     def destroy_node(self):

@@ -7,6 +7,14 @@ DP holds in station: a ring of the in-position tolerance), the active plan (``pl
 goal, the path or the survey as a line through its waypoints, spheres at them), the last USBL
 fixes (spheres), the track and the estimate's 2-sigma N-E covariance ellipse.
 
+With the forward DVL on (issue 28; ``console_net.NetView``): the net plane the estimator
+fitted (``net_plane``: a 2 x 2 m square at the foot of the perpendicular, normal to its
+heading, green while locked, grey after the lock is lost, and a line from the vehicle to it)
+and the camera coverage (``net_coverage``: the seen cells of net/coverage as a green band on the
+cage cylinder, one quad per run of seen cells along a depth row, split every
+COVERAGE_SEGMENT_CELLS so that it follows the curve; :func:`coverage_entity`, sent when a new
+map arrives).
+
 Everything is in ``map_ned`` (the contract's world frame, z down); :func:`frame_transforms`
 gives the z-up display frame ``world`` (x North, y West, z up: ``map_ned`` rotated 180 deg about
 North) that the shipped layout (``config/foxglove_layout.json``) follows.
@@ -30,6 +38,7 @@ from foxglove.messages import (
     SceneUpdate,
     SpherePrimitive,
     Timestamp,
+    TriangleListPrimitive,
     Vector3,
 )
 
@@ -52,6 +61,16 @@ STOP_COLOR = Color(r=1.0, g=1.0, b=1.0, a=0.9)
 #: the stop point's ring: the controller's in-position N-E tolerance (supervisor.IN_POSITION_TOL)
 STOP_RING_M = 0.10
 RING_POINTS = 72
+NET_LOCKED_COLOR = Color(r=0.25, g=0.9, b=0.45, a=0.6)
+NET_LOST_COLOR = Color(r=0.6, g=0.6, b=0.6, a=0.35)
+COVERAGE_COLOR = Color(r=0.25, g=0.85, b=0.45, a=0.75)
+#: the net plane's square (m) and thickness (m)
+NET_PLANE_SIZE = 2.0
+#: a run of seen cells is drawn as quads of at most this many cells (0.25 m cells at R = 25 m:
+#: 2 m chords, 2 cm from the circle)
+COVERAGE_SEGMENT_CELLS = 8
+#: the band sits this much inside the net (m), so it is not hidden in the cage cylinder
+COVERAGE_INSET_M = 0.05
 
 
 def _ring(n, e, d, r, k=RING_POINTS):
@@ -118,9 +137,12 @@ def _vehicle(eid, p, t, color, arrow=True) -> SceneEntity:
     )
 
 
-def scene_update(state: ConsoleState, track: Sequence[Tuple[float, float, float]], t: float):
-    """The SceneUpdate of ``state`` at sim time ``t`` (s); ``track``: (N, E, D) points."""
-    return SceneUpdate(entities=scene_entities(state, track, t))
+def scene_update(
+    state: ConsoleState, track: Sequence[Tuple[float, float, float]], t: float, extra=()
+):
+    """The SceneUpdate of ``state`` at sim time ``t`` (s); ``track``: (N, E, D) points;
+    ``extra``: more entities (the net's)."""
+    return SceneUpdate(entities=scene_entities(state, track, t) + list(extra))
 
 
 def scene_entities(state: ConsoleState, track, t: float) -> List[SceneEntity]:
@@ -250,6 +272,69 @@ def scene_entities(state: ConsoleState, track, t: float) -> List[SceneEntity]:
             )
         )
     return ents
+
+
+def net_entities(net, state: ConsoleState, t: float) -> List[SceneEntity]:
+    """The net plane of ``net`` (console_net.NetView) seen from the estimate of ``state``, []
+    before a net/relative or without an estimate."""
+    if net is None or net.relative is None or not state.est:
+        return []
+    _tn, d, r = net.relative
+    eta = state.est[1]
+    est = {'n': float(eta[0]), 'e': float(eta[1]), 'd': float(eta[2])}
+    psi = float(eta[3])
+    chi = psi + r  # the normal's heading
+    n = est['n'] + d * math.cos(chi)
+    e = est['e'] + d * math.sin(chi)
+    color = NET_LOCKED_COLOR if net.locked else NET_LOST_COLOR
+    size = Vector3(x=0.02, y=NET_PLANE_SIZE, z=NET_PLANE_SIZE)
+    foot = Point3(x=n, y=e, z=est['d'])
+    return [
+        _entity(
+            'net_plane',
+            t,
+            cubes=[CubePrimitive(pose=_pose(n, e, est['d'], chi), size=size, color=color)],
+            lines=[_line([Point3(x=est['n'], y=est['e'], z=est['d']), foot], color, 2.0)],
+        )
+    ]
+
+
+def coverage_entity(net, cage, t: float) -> SceneEntity:
+    """The seen cells of the newest net/coverage map of ``net`` (console_net.NetView) on the
+    cage cylinder (radius - COVERAGE_INSET_M): per depth row, each run of seen cells as quads
+    of at most COVERAGE_SEGMENT_CELLS cells (two triangles each)."""
+    pts = []
+    if net is not None and net.covered is not None:
+        az_deg, dep = net.edges
+        az = [math.radians(a) for a in az_deg]
+        rho = cage.radius_m - COVERAGE_INSET_M
+        cn, ce = cage.centre_n, cage.centre_e
+
+        def p(i, z):
+            return Point3(x=cn + rho * math.cos(az[i]), y=ce + rho * math.sin(az[i]), z=z)
+
+        cov = net.covered
+        for j in range(cov.shape[1]):
+            col = cov[:, j]
+            i = 0
+            while i < len(col):
+                if not col[i]:
+                    i += 1
+                    continue
+                k = i
+                while k < len(col) and col[k] and k - i < COVERAGE_SEGMENT_CELLS:
+                    k += 1
+                z0, z1 = float(dep[j]), float(dep[j + 1])
+                a0, a1, b0, b1 = p(i, z0), p(k, z0), p(i, z1), p(k, z1)
+                pts += [a0, a1, b1, a0, b1, b0]
+                i = k
+    return _entity(
+        'net_coverage',
+        t,
+        triangles=[TriangleListPrimitive(pose=_pose(0, 0, 0), points=pts, color=COVERAGE_COLOR)]
+        if pts
+        else [],
+    )
 
 
 def frame_transforms(t: float) -> FrameTransforms:
