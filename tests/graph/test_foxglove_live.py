@@ -174,3 +174,62 @@ def test_foxglove_server_streams_every_topic_and_the_scene(fox_suite):
     # a subscribed topic has its raw ROS subscription; the others have none (lazy)
     assert ODOM in subs_while_connected and f'{NS}/{c.TOPIC_DVL}' not in subs_while_connected
     assert fox.forwarded >= 5
+
+
+def test_foxglove_scene_has_the_net_and_the_coverage():
+    """With the forward DVL on (the vehicle 1.5 m from the net, facing it) and the coverage
+    node: the scene's net plane about 1.5 m ahead and the coverage band on the cage cylinder."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    from rov_bringup.coverage_node import make_coverage
+
+    sc = mission.get_scenario('station-keeping')
+    extra = {'sim': dict(dvl_forward=True, initial_pose=[23.5, 0.0, 5.0, 0.0])}
+    s = suite.InProcessSuite(
+        sc, suite.scenario_overrides(sc, noise='field', seed=3, speed=0.0, extra=extra)
+    )
+    try:
+        fox = live.make_foxglove(port=0, scene_rate_hz=20.0, discovery_period_s=0.5)
+        s.nodes['foxglove'] = fox
+        s.add_node(fox)
+        s.nodes['coverage'] = make_coverage(s.param_files)
+        s.add_node(s.nodes['coverage'])
+        assert s.spin_until_sim_time(4.0, 120.0)
+        cli = FoxgloveClient(f'ws://127.0.0.1:{fox.port}', [SCENE], want=400)
+        cli.start()
+        t_end = time.monotonic() + 90.0
+        seen = set()
+        while not cli.done.is_set() and time.monotonic() < t_end:
+            s.executor.spin_once(timeout_sec=0.02)
+            if cli.collected.is_set():
+                break
+        cli.release.set()
+        cli.join(10.0)
+        assert cli.error is None, repr(cli.error)
+        adv = cli.advertised()
+        fds = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(adv[SCENE]['schema']))
+        pool = descriptor_pool.DescriptorPool()
+        for f in fds.file:
+            pool.Add(f)
+        SceneUpdate = message_factory.GetMessageClass(
+            pool.FindMessageTypeByName('foxglove.SceneUpdate')
+        )
+        band = plane = None
+        for _lt, payload in cli.frames[SCENE]:
+            for e in SceneUpdate.FromString(payload).entities:
+                seen.add(e.id)
+                if e.id == 'net_coverage' and e.triangles:
+                    band = e
+                elif e.id == 'net_plane':
+                    plane = e
+        assert band is not None and plane is not None, seen
+        pts = band.triangles[0].points
+        assert len(pts) >= 6 and len(pts) % 6 == 0
+        assert all(math.hypot(p.x, p.y) == pytest.approx(24.95, abs=1e-6) for p in pts)
+        assert all(abs(math.degrees(math.atan2(p.y, p.x))) < 10.0 for p in pts)
+        foot = plane.cubes[0].pose.position  # the net about 1.5 m ahead of the vehicle (north)
+        assert abs(math.hypot(foot.x, foot.y) - 25.0) < 0.5  # (the deformed net: +-0.5 m)
+        assert abs(foot.z - fox.state.est[1][2]) < 0.5  # at the vehicle's depth (it drifts)
+        assert s.nodes['coverage'].cov.fraction > 0.0
+    finally:
+        s.close()
