@@ -38,6 +38,9 @@ def generate() -> str:
     os.unlink(override)
     nodes = []
     try:
+        from rov_bringup.coverage_node import make_coverage
+
+        nodes.append(make_coverage())  # the launcher's with the forward DVL on: shown last
         for _name, module, cls in suite.NODES:
             nodes.append(suite.make_node(module, cls))
         lines = [
