@@ -132,3 +132,28 @@ def test_forward_dvl_switch(tmp_path):
     assert not cl.forward_dvl_on([str(off)], '/rov')
     assert cl.forward_dvl_on([str(off), str(on)], '/rov')
     assert not cl.forward_dvl_on([str(other)], '/rov')
+
+
+def test_near_cells_give_the_same_coverage():
+    """CoverageGrid.observe(near=True) (only the cells in the camera's reach) covers exactly
+    what the whole grid's observe does, from poses all round the cage, near and far."""
+    from rov_bringup.net.coverage import CameraModel, CoverageGrid
+
+    rng = np.random.default_rng(5)
+    cam = CameraModel(mount_m=(0.3, 0.1, 0.2))
+    a = CoverageGrid((1.0, -2.0), (-180.0, 180.0), (0.0, 20.0), 25.0, 1.0, 0.25, cam)
+    b = CoverageGrid((1.0, -2.0), (-180.0, 180.0), (0.0, 20.0), 25.0, 1.0, 0.25, cam)
+    for _ in range(300):
+        phi = rng.uniform(-math.pi, math.pi)
+        rho = rng.uniform(20.0, 24.7)
+        pose = [
+            1.0 + rho * math.cos(phi),
+            -2.0 + rho * math.sin(phi),
+            rng.uniform(0, 20),
+            phi + rng.normal(0.0, 0.5),
+        ]
+        assert a.observe(pose) == b.observe(pose, near=True)
+    assert np.array_equal(a.covered, b.covered) and a.fraction > 0.05
+    assert a.near([0.0, 0.0, 5.0, 0.0]) is not None
+    far = CoverageGrid((0, 0), (0.0, 90.0), (0.0, 5.0), 2.0, camera=cam)  # range >= radius
+    assert far.near([0.5, 0.5, 1.0, 0.0]) is None

@@ -196,7 +196,7 @@ class LiveCoverage:
             self.skipped += 1
             return False
         self.frames += 1
-        return self.grid.observe(pose) > 0
+        return self.grid.observe(pose, near=True) > 0  # only the cells in reach
 
     def publish_due(self, t: float) -> bool:
         """True once per 1 / publish_rate_hz of sim time (the first estimate included)."""

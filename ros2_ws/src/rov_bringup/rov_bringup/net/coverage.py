@@ -82,14 +82,17 @@ class CoverageGrid:
         self.covered = np.zeros(self.az.shape, dtype=bool)
         self.frames = 0
 
-    def seen(self, pose) -> np.ndarray:
-        """The cells the camera sees from pose [N, E, D, psi] (bool, na x nz)."""
+    def seen(self, pose, cells=None) -> np.ndarray:
+        """The cells the camera sees from pose [N, E, D, psi] (bool, na x nz; ``cells``: only
+        those of this index, e.g. :meth:`near`'s, bool of their shape)."""
         cam = self.camera
+        pts = self.points if cells is None else self.points[cells]
+        azc = self.az if cells is None else self.az[cells]
         n, e, d, psi = (float(x) for x in pose[:4])
         c, s = math.cos(psi), math.sin(psi)
         mx, my, mz = cam.mount_m
         o = np.array([n + c * mx - s * my, e + s * mx + c * my, d + mz])
-        v = self.points - o
+        v = pts - o
         x = c * v[..., 0] + s * v[..., 1]
         y = -s * v[..., 0] + c * v[..., 1]
         z = v[..., 2]
@@ -98,15 +101,39 @@ class CoverageGrid:
         ok &= np.abs(np.arctan2(y, np.maximum(x, 1e-12))) <= math.radians(cam.hfov_deg) / 2.0
         ok &= np.abs(np.arctan2(z, np.maximum(x, 1e-12))) <= math.radians(cam.vfov_deg) / 2.0
         # incidence: the view ray against the net's radial normal (cos >= cos max)
-        nr = np.stack((np.cos(self.az), np.sin(self.az)), axis=-1)
+        nr = np.stack((np.cos(azc), np.sin(azc)), axis=-1)
         cos_inc = (v[..., 0] * nr[..., 0] + v[..., 1] * nr[..., 1]) / np.maximum(rng, 1e-12)
         ok &= cos_inc >= math.cos(math.radians(cam.max_incidence_deg))
         return ok
 
-    def observe(self, pose) -> int:
-        """Mark what the camera sees from pose -> the number of newly covered cells."""
-        s = self.seen(pose) & ~self.covered
-        self.covered |= s
+    def near(self, pose):
+        """The index (numpy.ix_) of the cells the camera at pose could see at all: within its
+        range in depth and within asin(range / r_min) of its azimuth (a net point at radius r
+        and azimuth delta off the camera's is at least r |sin delta| from it); None: all."""
+        cam = self.camera
+        n, e, d, psi = (float(x) for x in pose[:4])
+        c, s = math.cos(psi), math.sin(psi)
+        mx, my, mz = cam.mount_m
+        on, oe = n + c * mx - s * my - self.centre[0], e + s * mx + c * my - self.centre[1]
+        r_min = float(np.min(self.radius))
+        if cam.max_range_m >= r_min:
+            return None
+        half = math.asin(cam.max_range_m / r_min)
+        daz = (self.az[:, 0] - math.atan2(oe, on) + math.pi) % (2.0 * math.pi) - math.pi
+        cols = np.flatnonzero(np.abs(daz) <= half)
+        rows = np.flatnonzero(np.abs(self.depth[0, :] - (d + mz)) <= cam.max_range_m)
+        return np.ix_(cols, rows)
+
+    def observe(self, pose, near: bool = False) -> int:
+        """Mark what the camera sees from pose -> the number of newly covered cells; ``near``:
+        look only at :meth:`near`'s cells (the same result, less work on a large grid)."""
+        cells = self.near(pose) if near else None
+        if cells is None:
+            s = self.seen(pose) & ~self.covered
+            self.covered |= s
+        else:
+            s = self.seen(pose, cells) & ~self.covered[cells]
+            self.covered[cells] |= s
         self.frames += 1
         return int(np.count_nonzero(s))
 
