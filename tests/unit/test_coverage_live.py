@@ -132,6 +132,9 @@ def test_forward_dvl_switch(tmp_path):
     assert not cl.forward_dvl_on([str(off)], '/rov')
     assert cl.forward_dvl_on([str(off), str(on)], '/rov')
     assert not cl.forward_dvl_on([str(other)], '/rov')
+    broken = tmp_path / 'd.yaml'
+    broken.write_text('/**/sim:\n  ros__parameters:\n    K1: [0.5, 0.5\n')
+    assert cl.forward_dvl_on([str(on), str(broken)], '/rov')  # left to the launcher's check
 
 
 def test_near_cells_give_the_same_coverage():

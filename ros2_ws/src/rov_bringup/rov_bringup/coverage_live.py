@@ -276,7 +276,8 @@ def page_map(fields: dict, radius_m: float, fraction: float, seq: int) -> dict:
 
 def forward_dvl_on(files, namespace: str) -> bool:
     """Would the run's sim (parameter files ``files`` in load order) have the forward DVL on:
-    its ``dvl_forward`` or its vehicle file's ``dvl_forward.enabled`` (rov_sim.net_sensing)."""
+    its ``dvl_forward`` or its vehicle file's ``dvl_forward.enabled`` (rov_sim.net_sensing). A
+    file that does not parse is skipped (the launcher's parameter check refuses it)."""
     from rov_msgs_py import params as pm
     from rov_msgs_py.dvl_forward import load_geometry
     from rov_sim.sim_params import vehicle_path
@@ -285,9 +286,16 @@ def forward_dvl_on(files, namespace: str) -> bool:
     fqn = f'{ns}/sim'
     vals = {'dvl_forward': False, 'vehicle_file': ''}
     for path in files:
-        for pattern, params in pm.read_params_file(path):
+        try:
+            entries = pm.read_params_file(path)
+        except pm.ParamsFileError:  # the launcher's check says why, and stops
+            continue
+        for pattern, params in entries:
             if pm.matches(pattern, fqn):
                 vals.update({k: v for k, v in params.items() if k in vals})
     if bool(vals['dvl_forward']):
         return True
-    return bool(load_geometry(vehicle_path(vals['vehicle_file']))[0])
+    try:
+        return bool(load_geometry(vehicle_path(vals['vehicle_file']))[0])
+    except (OSError, ValueError):  # a vehicle file the sim will refuse with the reason
+        return False
