@@ -21,7 +21,7 @@ ENTRY_POINTS = {
     'rov_ekf': ['ekf_node'],
     'rov_dp_controller': ['controller_node', 'allocator_node'],
     'rov_bridge': ['bridge_node', 'bridge_replay'],
-    'rov_bringup': ['operator_node', 'rovctl', 'bridgectl', 'fake_rov', 'launch'],
+    'rov_bringup': ['operator_node', 'rovctl', 'bridgectl', 'fake_rov', 'launch', 'coverage_node'],
 }
 
 
@@ -52,8 +52,7 @@ def test_packages_install_entry_points_and_config(install):
             install / pkg / 'share' / 'ament_index' / 'resource_index' / 'packages' / pkg
         ).exists()
         assert (install / pkg / 'share' / pkg / 'package.xml').exists()
-        if pkg != 'rov_bringup':  # the one package without a config/
-            assert glob.glob(str(install / pkg / 'share' / pkg / 'config' / '*.yaml')), pkg
+        assert glob.glob(str(install / pkg / 'share' / pkg / 'config' / '*.yaml')), pkg
         for ep in ENTRY_POINTS.get(pkg, []):
             assert (install / pkg / 'lib' / pkg / ep).exists(), (pkg, ep)
 
