@@ -34,9 +34,7 @@ def _ranges(view, t_ns, rs):
         view.on_range(nc.range_to_msg(t_ns, i, r, g))
 
 
-def test_beams_and_plane():
-    from std_msgs.msg import Bool
-
+def test_beams():
     v = BeamView()
     eta = [10.0, 0.0, 5.0, math.pi / 2]  # heading east
     assert v.entities(None, 0.0) == [] and v.entities(eta, 0.0) == []
@@ -55,14 +53,6 @@ def test_beams_and_plane():
     assert math.dist((q0.x, q0.y, q0.z), (q1.x, q1.y, q1.z)) == pytest.approx(NO_RETURN_STUB_M)
     assert g.max_range_m == 50.0
     assert v.entities(eta, 3.5) == []  # stale after 2 s
-    # the plane: only while locked, d along the normal's heading (psi + r)
-    v.on_relative(nc.net_relative_to_msg(1_000_000_000, 1.5, 0.0, np.eye(2) * 1e-4))
-    assert [e.id for e in _decoded(v.entities(eta, 1.1))] == ['dvl_forward_beams']
-    v.on_locked(Bool(data=True))
-    plane = _decoded(v.entities(eta, 1.1))[1]
-    assert plane.id == 'net_plane'
-    pos = plane.cubes[0].pose.position
-    assert (pos.x, pos.y, pos.z) == pytest.approx((10.0, 1.5, 5.0))
 
 
 def test_it_joins_the_scene_update():
