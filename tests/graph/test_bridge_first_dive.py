@@ -93,6 +93,9 @@ def test_nothing_is_dropped_as_malformed(dive):
         )
     )
     for name, s in st.items():
+        if name not in b.bridge.decoders:  # an optional input not configured (the forward DVL)
+            assert s.received == 0, name
+            continue
         assert s.received > 0, name
         assert s.parse_errors == 0, (name, s.last_error)
     assert st['depth'].rejected == 0, st['depth'].last_error

@@ -82,12 +82,29 @@ def test_console_net_panel(net_console):
     assert abs(float(m.group(1)) - d_true) < 0.3, (text, d_true)
     assert abs(float(m.group(2))) < 15.0, text
     assert m.group(1) == f'{shown["distance_m"]:.2f}'
-    # the map: the page's cells are the server's newest map, cell for cell
-    assert s.wait(lambda: _js(drv, 'rovConsole.coverage.seq') == net.seq, 10.0)
-    page = np.array(_js(drv, 'Array.from(rovConsole.coverage.cells)'), dtype=bool)
-    w, h = _js(drv, 'rovConsole.coverage.width'), _js(drv, 'rovConsole.coverage.height')
-    assert (w, h) == net.covered.shape == (105, 40)  # 60 deg x 10 m in 0.25 m cells
-    assert np.array_equal(page.reshape(h, w).T, net.covered) and page.sum() > 0
+    # the map: the page's cells are the server's newest map, cell for cell (maps come at 1 Hz
+    # on the suite's thread: the server's map and the page's are each read in one go, and
+    # compared when both carry the same sequence number: a map that lands between the two
+    # reads makes one try unequal, the next one compares again)
+    got = []
+
+    def same_map():
+        seq = net.seq
+        cov = None if net.covered is None else np.array(net.covered, dtype=bool)
+        if net.seq != seq or cov is None:
+            return False
+        pseq, cells, w, h = drv.execute_script(
+            'const c = rovConsole.coverage; return [c.seq, Array.from(c.cells), c.width, c.height];'
+        )
+        if pseq != seq:
+            return False
+        got[:] = [cov, np.array(cells, dtype=bool), w, h]
+        return cov.shape == (w, h) and np.array_equal(got[1].reshape(h, w).T, cov)
+
+    assert s.wait(same_map, 10.0), ('the page never showed the server map', got[2:])
+    cov, page, w, h = got
+    assert (w, h) == cov.shape == (105, 40)  # 60 deg x 10 m in 0.25 m cells
+    assert np.array_equal(page.reshape(h, w).T, cov) and page.sum() > 0
     frac = _js(drv, "document.getElementById('net-frac').textContent")
     assert re.fullmatch(r'coverage \d+\.\d %', frac), frac
     # painted: seen cells in green on the canvas

@@ -5,7 +5,7 @@ health goes out when flagged, and a bad spec list is rejected."""
 import numpy as np
 from rclpy.parameter import Parameter
 
-from rov_msgs_py import convert
+from rov_msgs_py import convert, wire
 from rov_sim.sim_node import NS, SimNode
 
 
@@ -69,11 +69,12 @@ def test_sensor_faults_reach_the_messages_and_bad_specs_are_rejected(ctx):
     try:
         usbl, compass, dvl = _record(n.pub_usbl), _record(n.pub_compass), _record(n.pub_dvl)
         _run_to(n, 6.0)
-        t_usbl = [convert.stamp_to_time(m.header.stamp) for m in usbl]
+        # the sim publishes its sensors in wire form (rov_msgs_py.wire)
+        t_usbl = [wire.usbl_from_cdr(m)[0] for m in usbl]
         assert [round(t) for t in t_usbl] == [0, 1, 4, 5, 6]  # none taken in [2, 4)
-        yaws = [convert.compass_from_msg(m)[1] for m in compass]
+        yaws = [wire.compass_from_cdr(m)[1] for m in compass]
         assert abs(np.degrees(yaws[0])) < 1e-9 and abs(np.degrees(yaws[-1]) - 10.0) < 1e-6
-        t_dvl = [convert.stamp_to_time(m.header.stamp) for m in dvl]
+        t_dvl = [wire.dvl_from_cdr(m)[0] for m in dvl]
         assert abs(t_dvl[1] - 0.1) < 1e-9  # taken at 0.2 s, stamped 0.1 s
         res = n.set_parameters([Parameter('faults', value=['usbl_lost@2+2', 'dvl_lost'])])[0]
         assert not res.successful and 'not of the form' in res.reason
