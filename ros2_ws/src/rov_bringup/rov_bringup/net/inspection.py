@@ -1,6 +1,6 @@
 """``scripts/net_inspection.py``: the must-show cases of issue 28 (rov_bringup.net.cases) on each
-plant, field noise, measured on ground truth, on the twin with the net (net.twin.NetTwin: sim
-beams -> estimator -> supervisor).
+plant, field noise, measured on ground truth, on the headless twin with the sim's forward DVL
+(sim beams -> the net-relative estimator -> the supervisor's net modes).
 
     scripts/net_inspection.py [--json FILE] [--plant paper4dof|6dof|both] [--case NAME ...]
                               [--engine headless|graph] [--out DIR] [--seed N] [--no-mcap]

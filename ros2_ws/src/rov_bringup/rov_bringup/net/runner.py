@@ -1,6 +1,6 @@
-"""One net-inspection case on the twin with the net (twin.NetTwin: sim beams -> estimator ->
-supervisor) -> its data (the mission FlightLog arrays plus the net fields of dp/state and the
-estimator's log) and metrics."""
+"""One net-inspection case on the headless twin with the net (rov_bringup.headless with the
+sim's dvl_forward: sim beams -> estimator -> supervisor) -> its data (the mission FlightLog
+arrays plus the net fields of dp/state and the estimator's log) and metrics."""
 
 import os
 import tempfile
