@@ -42,8 +42,8 @@ Keys of ``--json FILE``:
   (ROV_CALLBACK_TIMES_DIR, rov_msgs_py.instrumentation.CallbackTimes), and
   ``callbacks_us_per_frame`` their wall time summed over the nodes.
 - ``late_usbl_replay_us`` (when rov_bringup.twin_check has ``replay_cost``): the EKF's roll-back
-  and re-filter of a late USBL fix, timed on its own in a headless run: {``n``, ``median_us``,
-  ``max_us``, ...}.
+  and re-filter of a late USBL fix, timed on its own in a headless run (thread CPU clock):
+  {``n``, ``median_us``, ``max_us``, ...}.
 
 - ``baseline`` (with ``--baseline DIR``: an earlier checkout with its own .venv): the
   one-process rt run alternately in DIR and in this tree, ``--baseline-runs`` pairs, and
@@ -168,7 +168,7 @@ def main(argv=None):
             out['latency_ms'][key], lats[key] = latency_from_logs(tmp)
         _log(f'  {out["latency_ms"][key]}')
 
-    replay_cost = getattr(twin_check, 'replay_cost', None)  # helper "lean"'s measurement
+    replay_cost = getattr(twin_check, 'replay_cost', None)
     if replay_cost is not None:
         _log('the late-USBL replay, headless ...')
         out['late_usbl_replay_us'] = replay_cost()

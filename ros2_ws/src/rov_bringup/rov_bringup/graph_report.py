@@ -73,7 +73,7 @@ def target_rows(o) -> list:
         rows.append((
             'late_usbl_replay_us median / max',
             f'{rp["median_us"]:.0f} / {rp["max_us"]:.0f} (n {rp["n"]})',
-            'measured on its own (before: helper lean\'s report)',
+            'measured on its own, thread CPU clock (before and after: twin.md)',
             '',
         ))  # fmt: skip
     return rows

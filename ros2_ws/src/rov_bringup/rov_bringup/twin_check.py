@@ -118,15 +118,15 @@ def trace_differences(a, b, rtol=1e-9):
 
 def frame_budget(duration_s: float = 60.0) -> dict:
     """CPU microseconds per frame of the headless station keeping, by core (each core's calls
-    timed with the process clock; "glue": the twin's own frame work, the message values and
-    the order between the cores)."""
+    timed with the thread's CPU clock, the twin being one thread; "glue": the twin's own frame
+    work, the message values and the order between the cores)."""
     from types import SimpleNamespace
 
     from rov_bringup import headless
 
     acc = {}
     inner_acc = {}  # calls inside the cores (in their totals, not beside them)
-    clock = time.process_time
+    clock = time.thread_time  # not the process clock: it adds idle BLAS threads' spinning
     parts = (
         ('sim', 'SimCore', ('frame',)),
         ('ekf', 'EkfCore', ('on_sensor', 'on_timer', 'diagnostics')),
@@ -262,7 +262,7 @@ def markdown(out) -> str:
         'as well).',
         '',
         f"Where the twin's frame goes (CPU microseconds per frame of the station keeping, "
-        f'{b["total"]:.0f} in all; each core timed with the process clock): '
+        f'{b["total"]:.0f} in all; each core timed with the thread CPU clock): '
         + ', '.join(
             f'{k} {v:.0f}' for k, v in b.items() if k not in ('total', 'total_untimed', 'inside')
         )
@@ -296,7 +296,7 @@ def markdown(out) -> str:
             '',
             f'The late-USBL replay on its own (`rov_bringup.twin_check.replay_cost`: every '
             f'roll-back and re-filter of the EKF in 60 s of the headless station keeping, timed '
-            f'with the process clock): {rp["n"]} replays, median {rp["median_us"]:.0f} us, max '
+            f'with the thread CPU clock): {rp["n"]} replays, median {rp["median_us"]:.0f} us, max '
             f'{rp["max_us"]:.0f} us, {rp["entries_median"]:g} buffered measurements re-filtered '
             "per replay (median); filterpy's update runs for each of them.",
         ]
@@ -306,8 +306,9 @@ def markdown(out) -> str:
 def replay_cost(duration_s: float = 60.0, scenario: str = 'station-keeping') -> dict:
     """The late-USBL replay on its own (issue 29): every roll-back and re-filter of the EKF
     (rov_ekf.ekf.DpEkf._replay_from, the call a late fix makes) in a headless run, timed with
-    the process clock -> {'n', 'median_us', 'max_us', 'mean_us', 'entries_median'} (entries:
-    the buffered measurements each replay re-filters)."""
+    the thread's CPU clock (the process clock also counts the BLAS library's worker threads:
+    it read single replays of 1.05 ms as 5 ms) -> {'n', 'median_us', 'max_us', 'mean_us',
+    'entries_median'} (entries: the buffered measurements each replay re-filters)."""
     from types import SimpleNamespace
 
     from rov_ekf.ekf import DpEkf
@@ -320,7 +321,7 @@ def replay_cost(duration_s: float = 60.0, scenario: str = 'station-keeping') -> 
     headless.simulate(SimpleNamespace(**dict(vars(cfg), duration=2.0)))  # imports, JIT caches
     original = DpEkf._replay_from
     times, entries = [], []
-    clock = time.process_time_ns
+    clock = time.thread_time_ns
 
     def timed(self, i):
         n = len(self.history.entries) - i
@@ -356,15 +357,16 @@ import json, statistics, time
 from types import SimpleNamespace
 from rov_bringup import headless, twin_check
 from rov_ekf.ekf import DpEkf
+time.process_time = time.thread_time  # a baseline's frame_budget on the same (thread) clock
 b = twin_check.frame_budget(DURATION)
 b.update({'inside: ' + k: v for k, v in b.pop('inside', {}).items()})
 orig, times = DpEkf._replay_from, []
 def timed(self, i):
-    t0 = time.process_time_ns()
+    t0 = time.thread_time_ns()
     try:
         return orig(self, i)
     finally:
-        times.append((time.process_time_ns() - t0) * 1e-3)
+        times.append((time.thread_time_ns() - t0) * 1e-3)
 DpEkf._replay_from = timed
 headless.simulate(SimpleNamespace(scenario='station-keeping', plant=None, controller=None,
     duration=DURATION, speed=0.0, noise=None, seed=1, faults=[], thruster_health=False,
