@@ -40,22 +40,9 @@ def browser_paths():
         pytest.skip(f'no browser for the console test: {err}')
 
 
-def _suite_and_driver(**kw):
-    """A ConsoleSuite and a headless Chromium driver, both closed afterwards."""
-    s = cb.ConsoleSuite(speed=1.0, **kw)
-    drv = None
-    try:
-        drv = cb.make_driver()
-        yield s, drv
-    finally:
-        if drv is not None:
-            drv.quit()
-        s.close()
-
-
 @pytest.fixture
 def console_suite(browser_paths):
-    yield from _suite_and_driver()
+    yield from cb.suite_and_driver()
 
 
 def _js(drv, expr):
@@ -264,7 +251,7 @@ LB, Y_BUTTON = 4, 3  # the browser's standard mapping: left shoulder (the deadma
 
 @pytest.fixture
 def fly_suite(browser_paths):
-    yield from _suite_and_driver(probe=True)
+    yield from cb.suite_and_driver(probe=True)
 
 
 def _reply_after(s, drv, n, timeout=20.0):

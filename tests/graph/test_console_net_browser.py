@@ -23,19 +23,10 @@ def net_console():
         cb.ensure_chromium(allow_install=True)
     except cb.BrowserUnavailable as err:
         pytest.skip(f'no browser for the console test: {err}')
-    s = cb.ConsoleSuite(
-        speed=1.0,
+    yield from cb.suite_and_driver(
         sim_params=dict(dvl_forward=True, initial_pose=[22.5, 0.0, 5.0, 0.0]),
         coverage_params=dict(azimuth_deg=[-30.0, 30.0], depth_m=[0.0, 10.0]),
     )
-    drv = None
-    try:
-        drv = cb.make_driver()
-        yield s, drv
-    finally:
-        if drv is not None:
-            drv.quit()
-        s.close()
 
 
 def _js(drv, expr):

@@ -196,3 +196,17 @@ class ConsoleSuite:
         self._stop.set()
         self._thread.join(timeout=10.0)
         self.suite.close()
+
+
+def suite_and_driver(**kw):
+    """A ConsoleSuite (``kw``: its arguments; speed 1 unless given) and a headless Chromium
+    driver, both closed afterwards: the body of the browser tests' fixtures (``yield from``)."""
+    s = ConsoleSuite(**dict(dict(speed=1.0), **kw))
+    drv = None
+    try:
+        drv = make_driver()
+        yield s, drv
+    finally:
+        if drv is not None:
+            drv.quit()
+        s.close()
