@@ -61,9 +61,10 @@ _KINDS = {0x0000: ('>', 8), 0x0001: ('<', 8), 0x0006: ('>', 4), 0x0007: ('<', 4)
 _S = {k: _structs(*k) for k in _KINDS.values()}
 
 
-def _layout(buf) -> dict:
-    if len(buf) < _BASE + 8:
-        raise CdrError(f'{len(buf)} bytes: shorter than an encapsulation header and a stamp')
+def _layout(buf, need: int = 8, what: str = 'a stamp') -> dict:
+    """The layout of ``buf``'s encapsulation; ``need`` bytes (``what``) must follow its header."""
+    if len(buf) < _BASE + need:
+        raise CdrError(f'{len(buf)} bytes: shorter than an encapsulation header and {what}')
     kind = (buf[0] << 8) | buf[1]
     if kind not in _KINDS:
         raise CdrError(
@@ -475,12 +476,7 @@ def encode_diagnostic_status(level: int, name: str, message: str, hardware_id: s
 @_decoding
 def decode_diagnostic_status(buf):
     """DiagnosticStatus -> (level, name, message, hardware_id, [(key, value)])."""
-    if len(buf) < _BASE + 1:
-        raise CdrError(f'{len(buf)} bytes: shorter than an encapsulation header and a level')
-    kind = (buf[0] << 8) | buf[1]
-    if kind not in _KINDS:
-        raise CdrError(f'encapsulation 0x{kind:04x} is not plain CDR')
-    s = _S[_KINDS[kind]]
+    s = _layout(buf, 1, 'a level')
     level = buf[_BASE]
     name, o = _string(buf, _BASE + 1, s)
     message, o = _string(buf, o, s)
@@ -535,12 +531,7 @@ def encode_float64_multi_array(label: str, size: int, stride: int, data) -> byte
 @_decoding
 def decode_float64_multi_array(buf):
     """Float64MultiArray -> ([(label, size, stride)], data_offset, data)."""
-    if len(buf) < _BASE + 4:
-        raise CdrError(f'{len(buf)} bytes: shorter than an encapsulation header and a count')
-    kind = (buf[0] << 8) | buf[1]
-    if kind not in _KINDS:
-        raise CdrError(f'encapsulation 0x{kind:04x} is not plain CDR')
-    s = _S[_KINDS[kind]]
+    s = _layout(buf, 4, 'a count')
     n, o = _count(buf, _BASE, s, 12)
     dims = []
     for _ in range(n):

@@ -44,7 +44,7 @@ from rov_msgs_py.values import (  # noqa: F401  (re-exported: the message paths 
     quaternion_to_yaw,
     yaw_to_quaternion,
 )
-from rov_msgs_py.wire import DP_STATE_KEYS, UNMEASURED_VARIANCE  # noqa: F401  (re-exported)
+from rov_msgs_py.wire import DP_STATE_KEYS, UNMEASURED_VARIANCE, dp_state_pairs  # noqa: F401  (re-exported)
 
 #: the most poses a dp/path may hold (a survey of a 50 m cage at 0.5 m spacing has ~200)
 MAX_PATH_POSES = 1000
@@ -643,13 +643,7 @@ def dp_state_to_msg(level: int, mode: str, values: dict) -> DiagnosticStatus:
     m.name = 'dp'
     m.message = mode
     m.hardware_id = 'rov'
-    kv = [KeyValue(key='mode', value=mode)]
-    known = [k for k in DP_STATE_KEYS if k in values]
-    for k in known + [k for k in values if k not in DP_STATE_KEYS]:
-        if k != 'mode':
-            v = values[k]
-            kv.append(KeyValue(key=k, value=(f'{v:.6f}' if isinstance(v, float) else str(v))))
-    m.values = kv
+    m.values = [KeyValue(key=k, value=v) for k, v in dp_state_pairs(mode, values)]
     return m
 
 
